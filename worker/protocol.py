@@ -1,0 +1,296 @@
+"""The wire format shared by the worker and the server: a run's settings and its episode records.
+
+The server imports this module (and the world), never the learners. Records travel in batches in
+a columnar binary form (``EpisodeBatch.to_bytes``: an uncompressed ``.npz``) because a
+25,000-iteration log holds millions of floats; JSON (``EpisodeRecord.to_json``) is for
+single records, NDJSON export and humans.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+from dataclasses import dataclass
+from typing import Any, Literal
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
+
+from worker import __version__
+from worker.evaluation.config import EvaluationConfig
+from worker.learners.config import Algorithm, LearnerConfig
+from worker.world.config import WorldConfig
+from worker.world.spaces import TOTAL_DIM
+
+STRATEGIES: tuple[str, ...] = ("random", "policy", "procedure")
+Strategy = Literal["random", "policy", "procedure"]
+EXPLORATIONS: tuple[str, ...] = ("random", "local")
+GOAL_WIDTH = 4  # the widest outcome space; narrower goals are NaN-padded in a batch
+
+
+class RunSettings(BaseModel):
+    """Everything that determines a run: same settings, same episode log, bit for bit."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    algorithm: Algorithm
+    seed: int = Field(0, ge=0, le=2**32 - 1)
+    iterations: int = Field(25_000, ge=1, le=1_000_000)
+    learner: LearnerConfig = LearnerConfig()
+    world: WorldConfig = WorldConfig()
+    evaluation: EvaluationConfig = EvaluationConfig()
+
+
+@dataclass(frozen=True)
+class ProcedureRecord:
+    """A procedure as executed: its two spaces, the subtasks drawn or optimized (``target_*``)
+    and the subtasks after refinement (``refined_*``: the outcomes of the two chosen entries)."""
+
+    space_a: int
+    space_b: int
+    target_a: tuple[float, ...]
+    target_b: tuple[float, ...]
+    refined_a: tuple[float, ...]
+    refined_b: tuple[float, ...]
+
+
+@dataclass(frozen=True)
+class EpisodeRecord:
+    """One iteration of a learner: what it chose, what it executed, what each primitive reached.
+
+    ``outcomes`` is ``(n, TOTAL_DIM)`` packed as ``worker.world.spaces`` says, NaN where a space
+    was not reached; ``policy`` is ``(n, 13)``.
+    """
+
+    iteration: int
+    strategy: Strategy
+    mode: int | None
+    goal_space: int | None
+    goal: tuple[float, ...] | None
+    exploration: Literal["random", "local"] | None
+    procedure: ProcedureRecord | None
+    policy: np.ndarray
+    outcomes: np.ndarray
+
+    @property
+    def size(self) -> int:
+        return int(self.policy.shape[0])
+
+    def to_json(self) -> dict[str, Any]:
+        """A JSON-ready dict; unreached components are ``null``."""
+        proc = None
+        if self.procedure is not None:
+            p = self.procedure
+            proc = {
+                "space_a": p.space_a,
+                "space_b": p.space_b,
+                "target_a": list(p.target_a),
+                "target_b": list(p.target_b),
+                "refined_a": list(p.refined_a),
+                "refined_b": list(p.refined_b),
+            }
+        return {
+            "iteration": self.iteration,
+            "strategy": self.strategy,
+            "mode": self.mode,
+            "goal_space": self.goal_space,
+            "goal": None if self.goal is None else list(self.goal),
+            "exploration": self.exploration,
+            "procedure": proc,
+            "policy": self.policy.tolist(),
+            "outcomes": [[None if np.isnan(v) else float(v) for v in row] for row in self.outcomes],
+        }
+
+    @classmethod
+    def from_json(cls, data: dict[str, Any]) -> EpisodeRecord:
+        proc = data.get("procedure")
+        return cls(
+            iteration=int(data["iteration"]),
+            strategy=data["strategy"],
+            mode=data.get("mode"),
+            goal_space=data.get("goal_space"),
+            goal=None if data.get("goal") is None else tuple(data["goal"]),
+            exploration=data.get("exploration"),
+            procedure=None
+            if proc is None
+            else ProcedureRecord(
+                proc["space_a"],
+                proc["space_b"],
+                tuple(proc["target_a"]),
+                tuple(proc["target_b"]),
+                tuple(proc["refined_a"]),
+                tuple(proc["refined_b"]),
+            ),
+            policy=np.asarray(data["policy"], dtype=float),
+            outcomes=np.array(
+                [[np.nan if v is None else v for v in row] for row in data["outcomes"]],
+                dtype=float,
+            ),
+        )
+
+
+def _pad(values: tuple[float, ...] | None) -> np.ndarray:
+    out = np.full(GOAL_WIDTH, np.nan)
+    if values is not None:
+        out[: len(values)] = values
+    return out
+
+
+def _unpad(row: np.ndarray) -> tuple[float, ...]:
+    return tuple(float(v) for v in row[~np.isnan(row)])
+
+
+@dataclass(frozen=True)
+class EpisodeBatch:
+    """Consecutive episode records in columns: the unit a worker uploads and the server stores.
+
+    ``sizes[i]`` primitives of record ``i`` occupy rows ``offsets[i]:offsets[i+1]`` of
+    ``policies`` and ``outcomes``. Codes: strategy and exploration index ``STRATEGIES`` and
+    ``EXPLORATIONS`` (-1: none); mode, goal_space, space_a/b are -1 where absent.
+    """
+
+    iteration: np.ndarray  # (m,) int64
+    strategy: np.ndarray  # (m,) int8
+    mode: np.ndarray  # (m,) int8
+    goal_space: np.ndarray  # (m,) int8
+    goal: np.ndarray  # (m, 4) float64, NaN-padded
+    exploration: np.ndarray  # (m,) int8
+    proc_spaces: np.ndarray  # (m, 2) int8
+    proc_subtasks: np.ndarray  # (m, 4, 4): target_a, target_b, refined_a, refined_b
+    sizes: np.ndarray  # (m,) int16
+    policies: np.ndarray  # (sum sizes, 13) float64
+    outcomes: np.ndarray  # (sum sizes, TOTAL_DIM) float64
+
+    FIELDS = (
+        "iteration",
+        "strategy",
+        "mode",
+        "goal_space",
+        "goal",
+        "exploration",
+        "proc_spaces",
+        "proc_subtasks",
+        "sizes",
+        "policies",
+        "outcomes",
+    )
+
+    def __len__(self) -> int:
+        return int(self.iteration.shape[0])
+
+    @property
+    def offsets(self) -> np.ndarray:
+        return np.concatenate(([0], np.cumsum(self.sizes, dtype=np.int64)))
+
+    @classmethod
+    def from_records(cls, records: list[EpisodeRecord]) -> EpisodeBatch:
+        m = len(records)
+        proc_spaces = np.full((m, 2), -1, dtype=np.int8)
+        proc_subtasks = np.full((m, 4, GOAL_WIDTH), np.nan)
+        for i, r in enumerate(records):
+            if r.procedure is not None:
+                p = r.procedure
+                proc_spaces[i] = (p.space_a, p.space_b)
+                for j, v in enumerate((p.target_a, p.target_b, p.refined_a, p.refined_b)):
+                    proc_subtasks[i, j] = _pad(v)
+        width = records[0].policy.shape[1] if records else 13
+        return cls(
+            iteration=np.array([r.iteration for r in records], dtype=np.int64),
+            strategy=np.array([STRATEGIES.index(r.strategy) for r in records], dtype=np.int8),
+            mode=np.array([-1 if r.mode is None else r.mode for r in records], dtype=np.int8),
+            goal_space=np.array(
+                [-1 if r.goal_space is None else r.goal_space for r in records], dtype=np.int8
+            ),
+            goal=np.array([_pad(r.goal) for r in records]).reshape(m, GOAL_WIDTH),
+            exploration=np.array(
+                [-1 if r.exploration is None else EXPLORATIONS.index(r.exploration) for r in records],
+                dtype=np.int8,
+            ),
+            proc_spaces=proc_spaces,
+            proc_subtasks=proc_subtasks,
+            sizes=np.array([r.size for r in records], dtype=np.int16),
+            policies=np.concatenate([r.policy for r in records]) if records else np.empty((0, width)),
+            outcomes=np.concatenate([r.outcomes for r in records])
+            if records
+            else np.empty((0, TOTAL_DIM)),
+        )
+
+    def records(self) -> list[EpisodeRecord]:
+        off = self.offsets
+        out = []
+        for i in range(len(self)):
+            sa, sb = (int(v) for v in self.proc_spaces[i])
+            proc = None
+            if sa >= 0:
+                sub = self.proc_subtasks[i]
+                proc = ProcedureRecord(sa, sb, *(_unpad(sub[j]) for j in range(4)))
+            out.append(
+                EpisodeRecord(
+                    iteration=int(self.iteration[i]),
+                    strategy=STRATEGIES[self.strategy[i]],  # type: ignore[arg-type]
+                    mode=None if self.mode[i] < 0 else int(self.mode[i]),
+                    goal_space=None if self.goal_space[i] < 0 else int(self.goal_space[i]),
+                    goal=None if self.goal_space[i] < 0 else _unpad(self.goal[i]),
+                    exploration=None
+                    if self.exploration[i] < 0
+                    else EXPLORATIONS[self.exploration[i]],  # type: ignore[arg-type]
+                    procedure=proc,
+                    policy=self.policies[off[i] : off[i + 1]],
+                    outcomes=self.outcomes[off[i] : off[i + 1]],
+                )
+            )
+        return out
+
+    @classmethod
+    def concatenate(cls, batches: list[EpisodeBatch]) -> EpisodeBatch:
+        if not batches:
+            return cls.from_records([])
+        return cls(*(np.concatenate([getattr(b, f) for b in batches]) for f in cls.FIELDS))
+
+    def to_bytes(self) -> bytes:
+        buf = io.BytesIO()
+        np.savez(buf, **{f: getattr(self, f) for f in self.FIELDS})
+        return buf.getvalue()
+
+    @classmethod
+    def from_bytes(cls, data: bytes) -> EpisodeBatch:
+        """Parse a batch; raises ``ValueError`` if it is not a well-formed batch."""
+        try:
+            with np.load(io.BytesIO(data), allow_pickle=False) as z:
+                arrays = {f: z[f] for f in cls.FIELDS}
+        except Exception as exc:  # zip, key and format errors all mean a malformed batch
+            raise ValueError(f"episode batch: not a valid batch ({exc})") from None
+        batch = cls(**arrays)
+        batch.check()
+        return batch
+
+    def check(self) -> None:
+        m = len(self)
+        for f in self.FIELDS[:-2]:
+            if getattr(self, f).shape[:1] != (m,):
+                raise ValueError(f"episode batch: field {f} has {getattr(self, f).shape[0]} rows, not {m}")
+        total = int(self.sizes.astype(np.int64).sum())
+        if self.policies.shape[0] != total or self.outcomes.shape != (total, TOTAL_DIM):
+            raise ValueError("episode batch: policies/outcomes rows do not match the sizes")
+        if (self.sizes < 1).any():
+            raise ValueError("episode batch: a record has no primitive")
+
+    def digest(self) -> str:
+        """A content hash: the same records give the same digest (re-sent uploads, determinism)."""
+        import hashlib
+
+        h = hashlib.sha256()
+        for f in self.FIELDS:
+            a = np.ascontiguousarray(getattr(self, f))
+            h.update(f.encode())
+            h.update(str(a.dtype).encode())
+            h.update(str(a.shape).encode())
+            h.update(a.tobytes())
+        return h.hexdigest()
+
+
+def settings_json(settings: RunSettings) -> str:
+    return json.dumps(settings.model_dump(mode="json"), sort_keys=True)
+
+
+PACKAGE_VERSION = __version__

@@ -1,0 +1,169 @@
+"""The arm world: execute a complex policy, get one outcome record per primitive.
+
+``World`` is a deterministic function of the policy (the world resets before every policy): it
+holds its configuration and, built on first use, the constants precomputed from it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+
+from worker.world.config import WorldConfig
+from worker.world.contacts import Contacts, ContactTrace
+from worker.world.kinematics import Kinematics, tip_positions
+from worker.world.policy import as_policy
+from worker.world.spaces import N_SPACES, TOTAL_DIM, OutcomeSpace, outcome_spaces
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """Every step of one execution, for drawing it (``S = n * T``)."""
+
+    angles: np.ndarray  # (S, J)
+    tip: np.ndarray  # (S, 3)
+    contacts: ContactTrace
+    character: np.ndarray  # (S, 2): the character, refreshed at the end of each primitive
+    steps_per_primitive: int
+
+    def to_dict(self) -> dict[str, object]:
+        """Plain lists for JSON (the dashboard's arm animation reads this)."""
+        c = self.contacts
+        return {
+            "steps_per_primitive": self.steps_per_primitive,
+            "angles": self.angles.tolist(),
+            "tip": self.tip.tolist(),
+            "hand": c.hand.tolist(),
+            "pen": c.pen.tolist(),
+            "pen_functional": c.pen_functional.tolist(),
+            "drawing": c.drawing.tolist(),
+            "line": [None if np.isnan(r[0]) else r.tolist() for r in c.line],
+            "joystick1": c.handles[0].tolist(),
+            "joystick2": c.handles[1].tolist(),
+            "character": self.character.tolist(),
+        }
+
+
+@dataclass(frozen=True)
+class Execution:
+    """The ``n`` outcome records of a policy of ``n`` primitives.
+
+    ``outcomes[k]`` packs the six spaces side by side (``SPACES[i].slice``), NaN where
+    ``reached[k, i]`` is False. Record ``k`` is what the first ``k + 1`` primitives alone give.
+    """
+
+    outcomes: np.ndarray  # (n, TOTAL_DIM)
+    reached: np.ndarray  # (n, N_SPACES) bool
+    trajectory: Trajectory | None = None
+
+
+class World:
+    """The simulated 3-joint arm with a pen, a floor, two joysticks and a video-game character."""
+
+    def __init__(self, config: WorldConfig | None = None) -> None:
+        self.config = config if config is not None else WorldConfig()
+
+    @cached_property
+    def spaces(self) -> tuple[OutcomeSpace, ...]:
+        return outcome_spaces(self.config)
+
+    @cached_property
+    def reset_tip(self) -> np.ndarray:
+        c = self.config
+        xy = tip_positions(np.asarray(c.reset_angles, dtype=float), c.link_length)
+        return np.array([xy[0], xy[1], max(c.reset_height, c.floor)])
+
+    @cached_property
+    def _kinematics(self) -> Kinematics:
+        return Kinematics(self.config)
+
+    @cached_property
+    def _contacts(self) -> Contacts:
+        return Contacts(self.config, self.reset_tip)
+
+    @cached_property
+    def _slices(self) -> tuple[slice, ...]:
+        return tuple(s.slice for s in self.spaces)
+
+    def execute(self, policy: object, trajectory: bool = False) -> Execution:
+        """Execute a complex policy (``n x 13`` or flat ``13 n``, values in ``[-1, 1]``).
+
+        Raises ``ValueError`` naming the problem for a malformed policy.
+        """
+        cfg = self.config
+        pol = as_policy(policy, cfg)
+        n, T = pol.shape[0], cfg.steps
+        tips, angles = self._kinematics.tips(pol)
+        ends = tips[T - 1 :: T]
+        sl = self._slices
+        outcomes = np.full((n, TOTAL_DIM), np.nan)
+        reached = np.zeros((n, N_SPACES), dtype=bool)
+        outcomes[:, sl[0]] = ends
+        reached[:, 0] = True
+
+        contacts = self._contacts
+        if contacts.touches_nothing(tips):
+            trace = contacts.idle_trace(n) if trajectory else None
+        else:
+            z_cmd = pol[:, -1]
+            trace = contacts.simulate(
+                tips, np.maximum(0.0, cfg.floor - z_cmd), z_cmd <= cfg.floor
+            )
+            _read_records(trace, T, outcomes, reached, sl)
+
+        traj = None
+        if trajectory:
+            assert trace is not None
+            moved = trace.joystick_moved
+            character, _ = _character(moved, trace.handles[:, T - 1 :: T])
+            step_char = np.repeat(np.vstack(([[0.0, 0.0]], character[:-1])), T, axis=0)
+            step_char[T - 1 :: T] = character
+            flat_angles = angles.transpose(0, 2, 1).reshape(n * T, -1)
+            traj = Trajectory(flat_angles, tips, trace, step_char, T)
+        return Execution(outcomes, reached, traj)
+
+
+def _read_records(
+    trace: ContactTrace,
+    T: int,
+    outcomes: np.ndarray,
+    reached: np.ndarray,
+    sl: tuple[slice, ...],
+) -> None:
+    """Fill the object spaces of each primitive's record from the step-by-step trace."""
+    ends = slice(T - 1, None, T)
+    pen_ok = trace.pen_functional[ends]
+    r1 = pen_ok & trace.pen_held_ever[ends]
+    line = trace.line[ends]
+    r2 = pen_ok & ~np.isnan(line[:, 0])
+    reached[:, 1] = r1
+    reached[:, 2] = r2
+    outcomes[r1, sl[1]] = trace.pen[ends][r1]
+    outcomes[r2, sl[2]] = line[r2]
+    moved = trace.joystick_moved
+    handles = trace.handles[:, ends]
+    for j in range(2):
+        ever = np.logical_or.accumulate(moved[j])
+        reached[:, 3 + j] = ever
+        outcomes[ever, sl[3 + j]] = handles[j][ever]
+    character, char_moved = _character(moved, handles)
+    reached[:, 5] = char_moved
+    outcomes[char_moved, sl[5]] = character[char_moved]
+
+
+def _character(moved: np.ndarray, handles_at_ends: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The character after each primitive: ``x`` from joystick 1, ``y`` from joystick 2.
+
+    Refreshed only at the end of a primitive in which that joystick moved (paper); the last
+    refresh of each axis carries forward, a forward-fill over primitives.
+    """
+    n = moved.shape[1]
+    idx = np.arange(n)
+    char = np.zeros((n, 2))
+    for axis in range(2):
+        last = np.maximum.accumulate(np.where(moved[axis], idx, -1))
+        has = last >= 0
+        char[has, axis] = handles_at_ends[axis, last[has], axis]
+    return char, np.logical_or.accumulate(moved.any(0))
