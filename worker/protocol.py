@@ -203,13 +203,18 @@ class EpisodeBatch:
             ),
             goal=np.array([_pad(r.goal) for r in records]).reshape(m, GOAL_WIDTH),
             exploration=np.array(
-                [-1 if r.exploration is None else EXPLORATIONS.index(r.exploration) for r in records],
+                [
+                    -1 if r.exploration is None else EXPLORATIONS.index(r.exploration)
+                    for r in records
+                ],
                 dtype=np.int8,
             ),
             proc_spaces=proc_spaces,
             proc_subtasks=proc_subtasks,
             sizes=np.array([r.size for r in records], dtype=np.int16),
-            policies=np.concatenate([r.policy for r in records]) if records else np.empty((0, width)),
+            policies=np.concatenate([r.policy for r in records])
+            if records
+            else np.empty((0, width)),
             outcomes=np.concatenate([r.outcomes for r in records])
             if records
             else np.empty((0, TOTAL_DIM)),
@@ -268,7 +273,8 @@ class EpisodeBatch:
         m = len(self)
         for f in self.FIELDS[:-2]:
             if getattr(self, f).shape[:1] != (m,):
-                raise ValueError(f"episode batch: field {f} has {getattr(self, f).shape[0]} rows, not {m}")
+                rows = getattr(self, f).shape[0]
+                raise ValueError(f"episode batch: field {f} has {rows} rows, not {m}")
         total = int(self.sizes.astype(np.int64).sum())
         if self.policies.shape[0] != total or self.outcomes.shape != (total, TOTAL_DIM):
             raise ValueError("episode batch: policies/outcomes rows do not match the sizes")

@@ -19,11 +19,14 @@ CONTRACT (fixed; the server and the worker loop are written against it):
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
-from worker.protocol import EpisodeBatch, RunSettings
+import numpy as np
+
+from worker.protocol import EpisodeBatch, EpisodeRecord, RunSettings
 
 
 @dataclass(frozen=True)
@@ -63,5 +66,109 @@ def run(
     on_progress: Callable[[Progress], None] | None = None,
     should_stop: Callable[[], bool] | None = None,
     batch_size: int = 500,
+    analysis_workers: int = 1,
 ) -> RunOutput:
-    raise NotImplementedError("filled in once the learners and the evaluation exist")
+    """Execute one run to its end (or until ``should_stop``), see the module's contract.
+
+    The analysis draws its goals from a generator of its own (seeded from the run's seed and a
+    fixed tag) so that it never shifts the learner's random stream.
+    """
+    from worker.evaluation.analysis import analyse
+    from worker.evaluation.curves import Curves, Evaluator
+    from worker.learners import make_learner
+    from worker.world import World
+
+    if batch_size < 1:
+        raise ValueError("batch_size must be at least 1")
+    start = time.perf_counter()
+    world = World(settings.world)
+    learner = make_learner(settings, world)
+    spaces = world.spaces
+    names = [s.name for s in spaces]
+    evaluator = Evaluator(spaces, settings.evaluation)
+    curves = Curves(names)
+    schedule = set(settings.evaluation.schedule(settings.iterations))
+    folded = [0] * len(spaces)  # entries of each space already handed to the evaluator
+    memory = learner.memory_
+    pending: list[EpisodeRecord] = []
+    latest: np.ndarray | None = None
+
+    def evaluate(iteration: int) -> None:
+        nonlocal latest
+        for i in range(len(spaces)):
+            outcomes = memory.space_outcomes(i)
+            if len(outcomes) > folded[i]:
+                evaluator.add(i, outcomes[folded[i] :])
+                folded[i] = len(outcomes)
+        latest = evaluator.evaluate()
+        curves.append(iteration, latest)
+
+    def report(done: int) -> None:
+        if on_progress is None:
+            return
+        elapsed = time.perf_counter() - start
+        errors = None if latest is None else dict(zip(names, map(float, latest), strict=True))
+        on_progress(
+            Progress(
+                iteration=done,
+                iterations=settings.iterations,
+                rate=done / elapsed if elapsed > 0 else 0.0,
+                errors=errors,
+                global_error=None if latest is None else float(latest.mean()),
+            )
+        )
+
+    def flush() -> None:
+        if pending and on_batch is not None:
+            on_batch(EpisodeBatch.from_records(pending))
+        pending.clear()
+
+    if 0 in schedule:
+        evaluate(0)
+        report(0)
+    done = 0
+    complete = True
+    while done < settings.iterations:
+        if should_stop is not None and should_stop():
+            complete = False
+            break
+        pending.append(learner.step())
+        done += 1
+        evaluated = done in schedule
+        if evaluated:
+            evaluate(done)
+        if len(pending) >= batch_size:
+            flush()
+            report(done)
+        elif evaluated:
+            report(done)
+    flush()
+    if not complete and (not curves.iterations or curves.iterations[-1] != done):
+        evaluate(done)  # a stopped run still says where it got to
+    report(done)
+
+    analysis: dict[str, Any] = {}
+    ev = settings.evaluation
+    if complete and ev.analysis_goals > 0:
+        arrays = {i: (memory.space_outcomes(i), memory.space_sizes(i)) for i in ev.analysis_spaces}
+        analysis = analyse(
+            arrays,
+            spaces,
+            gamma=settings.learner.gamma,
+            n_goals=ev.analysis_goals,
+            rng=np.random.default_rng([settings.seed, ANALYSIS_STREAM]),
+            space_indices=ev.analysis_spaces,
+            max_size=settings.learner.max_policy_size,
+            workers=analysis_workers,
+        )
+    return RunOutput(
+        complete=complete,
+        iterations_done=done,
+        seconds=time.perf_counter() - start,
+        curves=curves.to_dict(),
+        analysis=analysis,
+        regions=learner.regions(),
+    )
+
+
+ANALYSIS_STREAM = 0x0A11  # tags the analysis' generator apart from the learner's

@@ -1,0 +1,361 @@
+"""The worker loop: claim a run, run it, heartbeat, upload its episode log in batches, report.
+
+A compute node runs ``impb worker --server URL --token TOKEN``; it needs only HTTP(S) to the
+server. While a run executes, a heartbeat thread renews the lease (with the latest progress) and
+learns whether the run was cancelled; episode batches are uploaded in order with their sequence
+numbers, buffered while the server is away and re-sent (the server stores a re-sent batch once).
+Every call that fails because the server is away is retried with exponential backoff. SIGINT or
+SIGTERM stops the current run and gives it back to the queue, so nothing is left ``running``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import logging
+import os
+import random
+import signal
+import socket
+import sys
+import threading
+import time
+import traceback
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+from typing import Any, TypeVar
+
+from pydantic import ValidationError
+
+from worker.client import (
+    Assignment,
+    AuthError,
+    LeaseLost,
+    RequestRejected,
+    ServerUnavailable,
+    WorkerClient,
+)
+from worker.protocol import EpisodeBatch, RunSettings
+
+log = logging.getLogger("impb.worker")
+T = TypeVar("T")
+RunFn = Callable[..., Any]  # worker.runner.run's signature
+
+
+def default_run_fn(*args: Any, **kwargs: Any) -> Any:
+    from worker.runner import run  # imported late: the learners load only when a run starts
+
+    return run(*args, **kwargs)
+
+
+@dataclass(frozen=True)
+class AgentConfig:
+    max_runs: int | None = None  # exit after this many runs
+    idle_exit: float | None = None  # exit after this many seconds without a run
+    poll: float = 2.0  # longest wait between claims while the queue is empty
+    batch_size: int = 500  # records per upload
+    max_pending: int = 50  # batches buffered while the server is away, then the run waits
+    retry_for: float = 900.0  # give up a call (and the run's lease) after this long
+    backoff_max: float = 30.0
+
+
+def backoff(limit: float, start: float = 0.5) -> Iterator[float]:
+    """Exponential delays with jitter: 0.5, 1, 2, ... up to ``limit`` seconds."""
+    delay = start
+    while True:
+        yield delay * (0.5 + random.random() / 2)
+        delay = min(delay * 2, limit)
+
+
+class _Abort(Exception):  # noqa: N818 - named as the HTTP condition
+    """The run must stop now: its lease is gone or the worker is shutting down."""
+
+
+class _RunState:
+    def __init__(self) -> None:
+        self.stop = threading.Event()
+        self.lost = False
+        self.cancelled = False
+        self.progress: dict[str, Any] = {}
+        self.lock = threading.Lock()
+
+
+class Agent:
+    """One worker process's loop; ``shutdown`` (an event) stops it cleanly from outside."""
+
+    def __init__(
+        self,
+        client: WorkerClient,
+        config: AgentConfig | None = None,
+        run_fn: RunFn | None = None,
+        shutdown: threading.Event | None = None,
+    ) -> None:
+        self.client = client
+        self.config = config or AgentConfig()
+        self.run_fn = run_fn or default_run_fn
+        self.shutdown = shutdown or threading.Event()
+        self.runs_done = 0
+
+    # -- the loop ---------------------------------------------------------------------------
+    def serve(self) -> int:
+        """Claim and execute runs until told to stop; returns the process exit code."""
+        cfg = self.config
+        idle_since = time.monotonic()
+        waits = backoff(cfg.backoff_max)
+        poll_delay = 0.2
+        while not self.shutdown.is_set():
+            if cfg.max_runs is not None and self.runs_done >= cfg.max_runs:
+                break
+            try:
+                assignment = self.client.claim()
+                waits = backoff(cfg.backoff_max)
+            except ServerUnavailable as exc:
+                if self._idle_expired(idle_since):
+                    break
+                delay = next(waits)
+                log.warning("server unavailable (%s); retrying in %.1fs", exc, delay)
+                self.shutdown.wait(delay)
+                continue
+            except AuthError as exc:
+                log.error("the server refused the token: %s", exc)
+                return 2
+            if assignment is None:
+                if self._idle_expired(idle_since):
+                    log.info("idle for %ss: exiting", cfg.idle_exit)
+                    break
+                self.shutdown.wait(poll_delay)
+                poll_delay = min(poll_delay * 1.5, cfg.poll)
+                continue
+            poll_delay = 0.2
+            self.execute(assignment)
+            self.runs_done += 1
+            idle_since = time.monotonic()
+        return 0
+
+    def _idle_expired(self, since: float) -> bool:
+        idle = self.config.idle_exit
+        return idle is not None and time.monotonic() - since >= idle
+
+    # -- one run ----------------------------------------------------------------------------
+    def execute(self, a: Assignment) -> None:
+        """Run ``a`` to the end (complete), or fail it, or give it back on shutdown."""
+        log.info("run %s: claimed (attempt %s)", a.run_id, a.attempt)
+        state = _RunState()
+        try:
+            settings = RunSettings.model_validate(a.settings)
+        except ValidationError as exc:
+            message = f"settings rejected by the worker: {exc}"
+            self._report(lambda: self.client.fail(a, message))
+            return
+        beat = threading.Thread(
+            target=self._heartbeats, args=(a, state), daemon=True, name=f"heartbeat-{a.run_id}"
+        )
+        beat.start()
+        uploader = _Uploader(self, a, state)
+        try:
+            try:
+                out = self.run_fn(
+                    settings,
+                    on_batch=uploader.add,
+                    on_progress=lambda p: self._progress(state, p),
+                    should_stop=lambda: state.stop.is_set() or self.shutdown.is_set(),
+                    batch_size=self.config.batch_size,
+                )
+            except _Abort:
+                out = None
+            except Exception:
+                if not (state.lost or state.cancelled or self.shutdown.is_set()):
+                    text = traceback.format_exc()
+                    log.error("run %s failed:\n%s", a.run_id, text)
+                    self._report(lambda: self.client.fail(a, text))
+                    return
+                out = None
+            if state.lost or state.cancelled:
+                log.info("run %s: %s", a.run_id, "cancelled" if state.cancelled else "lease lost")
+                return
+            if self.shutdown.is_set() or out is None or not out.complete:
+                log.info("run %s: stopping, giving it back to the queue", a.run_id)
+                self._report(lambda: self.client.release(a), patient=False)
+                return
+            try:
+                uploader.flush(block=True)
+            except _Abort:
+                if self.shutdown.is_set() and not state.lost:
+                    self._report(lambda: self.client.release(a), patient=False)
+                return
+            self._report(
+                lambda: self.client.complete(
+                    a,
+                    iterations_done=out.iterations_done,
+                    seconds=out.seconds,
+                    curves=out.curves,
+                    analysis=out.analysis,
+                    regions=out.regions,
+                )
+            )
+            log.info("run %s: complete (%.1fs)", a.run_id, out.seconds)
+        finally:
+            state.stop.set()
+            beat.join(timeout=5)
+
+    def _progress(self, state: _RunState, p: Any) -> None:
+        with state.lock:
+            state.progress = {
+                "iteration": int(p.iteration),
+                "rate": None if p.rate is None else max(0.0, float(p.rate)),
+                "errors": None if p.errors is None else {k: float(v) for k, v in p.errors.items()},
+                "global_error": None if p.global_error is None else float(p.global_error),
+            }
+
+    def _heartbeats(self, a: Assignment, state: _RunState) -> None:
+        interval = max(0.2, min(a.lease_seconds / 3.0, 10.0))
+        while not state.stop.wait(interval):
+            with state.lock:
+                progress = dict(state.progress)
+            try:
+                answer = self.client.heartbeat(a, **progress)
+            except ServerUnavailable as exc:
+                log.warning("run %s: heartbeat failed (%s)", a.run_id, exc)
+                continue
+            except LeaseLost:
+                state.lost = True
+                state.stop.set()
+                return
+            except RequestRejected as exc:
+                log.error("run %s: heartbeat rejected: %s", a.run_id, exc)
+                continue
+            if answer.cancelled:
+                state.cancelled = True
+                state.stop.set()
+                return
+
+    def _retry(self, call: Callable[[], T], patient: bool = True) -> T:
+        """``call()``, retried with backoff while the server is away (``retry_for`` at most)."""
+        deadline = time.monotonic() + (self.config.retry_for if patient else 10.0)
+        waits = backoff(self.config.backoff_max)
+        while True:
+            try:
+                return call()
+            except ServerUnavailable as exc:
+                delay = next(waits)
+                if time.monotonic() + delay > deadline:
+                    raise
+                log.warning("server unavailable (%s); retrying in %.1fs", exc, delay)
+                time.sleep(delay)
+
+    def _report(self, call: Callable[[], Any], patient: bool = True) -> None:
+        """A final report (complete, fail, release): lost leases and a gone server are logged."""
+        try:
+            self._retry(call, patient)
+        except LeaseLost as exc:
+            log.warning("report dropped, lease lost: %s", exc)
+        except (ServerUnavailable, RequestRejected) as exc:
+            log.error("report failed: %s", exc)
+
+
+class _Uploader:
+    """Uploads batches in order, each with its sequence number; buffers while the server is away."""
+
+    def __init__(self, agent: Agent, a: Assignment, state: _RunState) -> None:
+        self.agent = agent
+        self.a = a
+        self.state = state
+        self.seq = 0
+        self.pending: list[tuple[int, bytes]] = []
+
+    def add(self, batch: EpisodeBatch) -> None:
+        if len(batch) == 0:
+            return
+        self.pending.append((self.seq, batch.to_bytes()))
+        self.seq += 1
+        self.flush(block=len(self.pending) >= self.agent.config.max_pending)
+
+    def flush(self, block: bool) -> None:
+        cfg = self.agent.config
+        waits = backoff(cfg.backoff_max)
+        deadline = time.monotonic() + cfg.retry_for
+        while self.pending:
+            seq, data = self.pending[0]
+            try:
+                self.agent.client.upload(self.a, seq, data)
+            except ServerUnavailable as exc:
+                if not block:
+                    return
+                delay = next(waits)
+                if time.monotonic() + delay > deadline:
+                    raise _Abort(f"upload {seq}: server away too long") from exc
+                log.warning("upload %s: server unavailable; retrying in %.1fs", seq, delay)
+                if self.agent.shutdown.wait(delay):
+                    raise _Abort("shutting down") from exc
+                continue
+            except LeaseLost as exc:
+                self.state.lost = True
+                self.state.stop.set()
+                raise _Abort(str(exc)) from exc
+            self.pending.pop(0)
+
+
+# -- command line -----------------------------------------------------------------------------
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--server", default=os.environ.get("IMPB_SERVER"), help="server URL ($IMPB_SERVER)"
+    )
+    p.add_argument("--token", default=os.environ.get("IMPB_TOKEN"), help="API token ($IMPB_TOKEN)")
+    p.add_argument("--max-runs", type=int, default=None, help="exit after this many runs")
+    p.add_argument(
+        "--idle-exit",
+        type=float,
+        default=None,
+        metavar="SECONDS",
+        help="exit after this long without a run",
+    )
+    p.add_argument("--name", default=None, help="worker name (default host-pid)")
+    p.add_argument("--batch-size", type=int, default=500, help="records per upload")
+    p.add_argument("--run-fn", default=None, help=argparse.SUPPRESS)  # module:function, for tests
+
+
+def register(subparsers: Any) -> None:
+    """Add ``impb worker`` to the ``impb`` command."""
+    p = subparsers.add_parser("worker", help="claim and execute runs from a server")
+    add_arguments(p)
+    p.set_defaults(func=run_from_args)
+
+
+def run_from_args(args: argparse.Namespace) -> int:
+    if not args.server or not args.token:
+        print(
+            "impb worker: --server and --token (or IMPB_SERVER, IMPB_TOKEN) are needed",
+            file=sys.stderr,
+        )
+        return 2
+    if not logging.getLogger().handlers:
+        logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(message)s")
+    host = socket.gethostname()
+    name = args.name or f"{host}-{os.getpid()}"
+    shutdown = threading.Event()
+
+    def _stop(signum: int, _frame: Any) -> None:
+        log.info("signal %s: finishing up", signum)
+        shutdown.set()
+
+    signal.signal(signal.SIGINT, _stop)
+    signal.signal(signal.SIGTERM, _stop)
+    run_fn = None
+    if getattr(args, "run_fn", None):
+        module, _, func = args.run_fn.partition(":")
+        run_fn = getattr(importlib.import_module(module), func)
+    config = AgentConfig(
+        max_runs=args.max_runs, idle_exit=args.idle_exit, batch_size=args.batch_size
+    )
+    with WorkerClient(args.server, args.token, name, host=host) as client:
+        return Agent(client, config, run_fn=run_fn, shutdown=shutdown).serve()
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="impb worker", description=__doc__.splitlines()[0])
+    add_arguments(parser)
+    return run_from_args(parser.parse_args(argv))
+
+
+if __name__ == "__main__":
+    sys.exit(main())

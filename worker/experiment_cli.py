@@ -1,0 +1,187 @@
+"""``impb run`` and ``impb reproduce``: runs on this machine, no server needed."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import signal
+import sys
+from pathlib import Path
+from typing import Any
+
+from pydantic import ValidationError
+
+from worker.errors import CliError
+from worker.learners.config import ALGORITHMS
+from worker.protocol import RunSettings
+
+
+def _error(message: str) -> CliError:
+    return CliError(message)
+
+
+def validation_message(exc: ValidationError) -> str:
+    """The first pydantic error as one line that names the field."""
+    first = exc.errors()[0]
+    where = ".".join(str(p) for p in first["loc"]) or "settings"
+    more = f" (and {exc.error_count() - 1} more)" if exc.error_count() > 1 else ""
+    return f"{where}: {first['msg']}{more}"
+
+
+def settings_from(args: argparse.Namespace, base: dict[str, Any] | None = None) -> RunSettings:
+    """RunSettings from a config file's data and the command line (flags win)."""
+    data = dict(base or {})
+    for key in ("algorithm", "seed", "iterations"):
+        value = getattr(args, key, None)
+        if value is not None:
+            data[key] = value
+    try:
+        return RunSettings.model_validate(data)
+    except ValidationError as exc:
+        raise _error(validation_message(exc)) from None
+
+
+def read_config(path: str | None) -> dict[str, Any]:
+    if path is None:
+        return {}
+    try:
+        data = json.loads(Path(path).read_text())
+    except OSError as exc:
+        raise _error(f"--config {path}: {exc.strerror}") from None
+    except json.JSONDecodeError as exc:
+        raise _error(f"--config {path}: not valid JSON ({exc.msg} at line {exc.lineno})") from None
+    if not isinstance(data, dict):
+        raise _error(f"--config {path}: expected a JSON object of settings")
+    return data
+
+
+def _fresh_dir(path: str, force: bool) -> Path:
+    out = Path(path)
+    if out.exists() and not out.is_dir():
+        raise _error(f"--out {path}: exists and is not a directory")
+    if out.is_dir() and any(out.iterdir()) and not force:
+        raise _error(f"--out {path}: directory is not empty (use --force to overwrite)")
+    out.mkdir(parents=True, exist_ok=True)
+    return out
+
+
+class StopFlag:
+    """First Ctrl-C asks the run to stop cleanly; a second one interrupts at once."""
+
+    def __init__(self) -> None:
+        self.stop = False
+        self._previous: Any = None
+
+    def __enter__(self) -> StopFlag:
+        self._previous = signal.signal(signal.SIGINT, self._handle)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        signal.signal(signal.SIGINT, self._previous)
+
+    def _handle(self, signum: int, frame: object) -> None:
+        if self.stop:
+            raise KeyboardInterrupt
+        self.stop = True
+        print("\nstopping after this iteration (Ctrl-C again to abort)", file=sys.stderr)
+
+    def __call__(self) -> bool:
+        return self.stop
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from worker.progress import ProgressBar
+    from worker.protocol import EpisodeBatch
+    from worker.results import write_run
+    from worker.runner import run
+
+    settings = settings_from(args, read_config(args.config))
+    out = _fresh_dir(args.out, args.force)
+    batches: list[EpisodeBatch] = []
+    bar = ProgressBar(f"{settings.algorithm} seed {settings.seed}")
+    with StopFlag() as stop:
+        output = run(
+            settings,
+            on_batch=batches.append,
+            on_progress=bar,
+            should_stop=stop,
+            analysis_workers=args.workers,
+        )
+    bar.close()
+    write_run(out, settings, output, EpisodeBatch.concatenate(batches))
+    final = output.curves["global"][-1] if output.curves.get("global") else float("nan")
+    state = "complete" if output.complete else "INCOMPLETE (stopped early)"
+    print(
+        f"{state}: {output.iterations_done} iterations in {output.seconds:.1f} s, "
+        f"final global error {final:.4f}; results in {out}"
+    )
+    return 0 if output.complete else 130
+
+
+def cmd_reproduce(args: argparse.Namespace) -> int:
+    from worker.reproduce import reproduce
+
+    if args.seeds < 1 or args.iterations < 1 or args.jobs < 1:
+        raise _error("--seeds, --iterations and --jobs must be at least 1")
+    unknown = [a for a in args.algorithms if a not in ALGORITHMS]
+    if unknown:
+        raise _error(f"--algorithms: unknown {unknown[0]!r} (choose from {', '.join(ALGORITHMS)})")
+    base = read_config(args.config)
+    base["iterations"] = args.iterations
+    evaluation = dict(base.get("evaluation", {}))
+    evaluation["analysis_goals"] = args.analysis_goals
+    base["evaluation"] = evaluation
+    try:
+        RunSettings.model_validate({**base, "algorithm": "IM-PB"})
+    except ValidationError as exc:
+        raise _error(validation_message(exc)) from None
+    out = _fresh_dir(args.out, args.force)
+    reproduce(
+        out,
+        base=base,
+        algorithms=args.algorithms,
+        seeds=list(range(args.seeds)),
+        jobs=args.jobs,
+        analyse=args.analyse,
+    )
+    return 0
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must not be negative, got {value}")
+    return value
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    r = sub.add_parser("run", help="one run on this machine, results in a directory")
+    r.add_argument("--algorithm", required=True, choices=ALGORITHMS)
+    r.add_argument("--seed", type=_positive_int, default=0)
+    r.add_argument("--iterations", type=_positive_int, default=None, help="default 25000")
+    r.add_argument("--config", help="JSON file of settings (learner, world, evaluation)")
+    r.add_argument("--out", required=True, help="result directory")
+    r.add_argument("--force", action="store_true", help="write into a non-empty --out")
+    r.add_argument("--workers", type=int, default=1, help="threads for the analysis")
+    r.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("reproduce", help="the paper's experiment: 4 algorithms x seeds")
+    p.add_argument("--iterations", type=_positive_int, default=25_000)
+    p.add_argument("--seeds", type=_positive_int, default=5)
+    p.add_argument("--jobs", type=_positive_int, default=os.cpu_count() or 1)
+    p.add_argument("--algorithms", nargs="+", default=list(ALGORITHMS), metavar="NAME")
+    p.add_argument("--analysis-goals", type=_positive_int, default=1_000_000)
+    p.add_argument(
+        "--analyse",
+        choices=("IM-PB", "all", "none"),
+        default="IM-PB",
+        help="which runs get the policy-size analysis (the paper shows IM-PB's)",
+    )
+    p.add_argument("--config", help="JSON file of shared settings")
+    p.add_argument("--out", required=True)
+    p.add_argument("--force", action="store_true")
+    p.set_defaults(func=cmd_reproduce)

@@ -1,0 +1,43 @@
+"""The experiment's figures, from the run directories that ``impb reproduce`` wrote."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from worker.evaluation.figures import (
+    curve_panels,
+    write_learning_curves,
+    write_policy_size_histograms,
+)
+from worker.results import read_run, run_dir
+
+
+def write_experiment_figures(
+    out: Path, summary: dict[str, Any], algorithms: Sequence[str], seeds: Sequence[int]
+) -> list[str]:
+    """Global and per-space learning curves (mean, std band) and the pooled size histograms.
+
+    Returns the file names written, relative to ``out``.
+    """
+    runs = {a: [read_run(run_dir(out, a, s))["curves"] for s in seeds] for a in algorithms}
+    names = list(next(iter(runs.values()))[0]["spaces"])
+    written = []
+    write_learning_curves(out / "curves_global.svg", curve_panels(runs, ["global"]), log_x=True)
+    written.append("curves_global.svg")
+    write_learning_curves(
+        out / "curves_spaces.svg", curve_panels(runs, names), log_x=True, columns=3
+    )
+    written.append("curves_spaces.svg")
+    for algorithm, hist in summary.get("analysis", {}).items():
+        one = read_run(run_dir(out, algorithm, seeds[0]))["analysis"] or {}
+        pooled = {
+            "gamma": one.get("gamma"),
+            "goals": len(seeds) * int(one.get("goals", 0)),  # histograms pool the seeds
+            "spaces": hist,
+        }
+        name = f"policy_sizes_{algorithm}.svg"
+        write_policy_size_histograms(out / name, pooled)
+        written.append(name)
+    return written

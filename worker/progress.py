@@ -1,0 +1,44 @@
+"""A one-line progress bar for the terminal (no dependency: a carriage return and a line)."""
+
+from __future__ import annotations
+
+import sys
+import time
+from typing import TextIO
+
+from worker.runner import Progress
+
+
+class ProgressBar:
+    """Redraws at most every ``interval`` seconds; a non-terminal gets a line per update."""
+
+    def __init__(self, label: str, stream: TextIO | None = None, interval: float = 0.2) -> None:
+        self.label = label
+        self.stream = stream if stream is not None else sys.stderr
+        self.interval = interval
+        self._last = 0.0
+        self._tty = hasattr(self.stream, "isatty") and self.stream.isatty()
+
+    def __call__(self, p: Progress) -> None:
+        now = time.monotonic()
+        final = p.iteration >= p.iterations
+        if not final and now - self._last < self.interval:
+            return
+        self._last = now
+        line = self.render(p)
+        self.stream.write(f"\r{line}" if self._tty else f"{line}\n")
+        self.stream.flush()
+
+    def render(self, p: Progress, width: int = 30) -> str:
+        frac = p.iteration / p.iterations if p.iterations else 1.0
+        filled = round(frac * width)
+        err = "-" if p.global_error is None else f"{p.global_error:.4f}"
+        return (
+            f"{self.label} [{'#' * filled}{'.' * (width - filled)}] "
+            f"{p.iteration}/{p.iterations} {p.rate:,.0f} it/s global error {err}"
+        )
+
+    def close(self) -> None:
+        if self._tty:
+            self.stream.write("\n")
+            self.stream.flush()

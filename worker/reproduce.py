@@ -1,0 +1,190 @@
+"""The paper's experiment on this machine: algorithms x seeds in parallel processes, then a summary.
+
+Each run is independent and deterministic, so runs go to a process pool longest-first (IM-PB and
+SAGG-RIAC cost the most) and the summary is computed from the run directories they write.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import sys
+import time
+from collections.abc import Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from multiprocessing import get_context
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from worker.figures_experiment import write_experiment_figures
+from worker.protocol import RunSettings
+from worker.results import read_run, run_dir
+
+COST_ORDER = ("IM-PB", "SAGG-RIAC", "Random-PB", "RandomPolicy")
+
+
+def _job(settings_json: str, directory: str) -> dict[str, Any]:
+    """One run in a worker process; returns what the parent prints."""
+    from worker.protocol import EpisodeBatch
+    from worker.results import write_run
+    from worker.runner import run
+
+    settings = RunSettings.model_validate_json(settings_json)
+    batches: list[EpisodeBatch] = []
+    output = run(settings, on_batch=batches.append)
+    write_run(Path(directory), settings, output, EpisodeBatch.concatenate(batches))
+    return {
+        "algorithm": settings.algorithm,
+        "seed": settings.seed,
+        "seconds": output.seconds,
+        "global": output.curves["global"][-1],
+    }
+
+
+def plan(
+    base: dict[str, Any], algorithms: Sequence[str], seeds: Sequence[int], analyse: str
+) -> list[RunSettings]:
+    """The runs of the experiment, most expensive first."""
+    order = sorted(algorithms, key=lambda a: COST_ORDER.index(a) if a in COST_ORDER else 99)
+    runs = []
+    for algorithm in order:
+        for seed in seeds:
+            data = json.loads(json.dumps(base))
+            if analyse == "none" or (analyse == "IM-PB" and algorithm != "IM-PB"):
+                data.setdefault("evaluation", {})["analysis_goals"] = 0
+            runs.append(RunSettings.model_validate({**data, "algorithm": algorithm, "seed": seed}))
+    return runs
+
+
+def reproduce(
+    out: Path,
+    *,
+    base: dict[str, Any],
+    algorithms: Sequence[str],
+    seeds: Sequence[int],
+    jobs: int,
+    analyse: str = "IM-PB",
+    stream: Any = None,
+) -> dict[str, Any]:
+    """Run everything, write ``summary.{json,csv,md}`` and the figures; return the summary."""
+    stream = stream if stream is not None else sys.stdout
+    runs = plan(base, algorithms, seeds, analyse)
+    start = time.perf_counter()
+    print(f"reproduce: {len(runs)} runs on {jobs} processes -> {out}", file=stream, flush=True)
+    with ProcessPoolExecutor(max_workers=jobs, mp_context=get_context("spawn")) as pool:
+        futures = {
+            pool.submit(_job, s.model_dump_json(), str(run_dir(out, s.algorithm, s.seed))): s
+            for s in runs
+        }
+        for done, fut in enumerate(as_completed(futures), start=1):
+            r = fut.result()
+            print(
+                f"[{done}/{len(runs)}] {r['algorithm']} seed {r['seed']}: {r['seconds']:.1f} s, "
+                f"final global error {r['global']:.4f}",
+                file=stream,
+                flush=True,
+            )
+    wall = time.perf_counter() - start
+    summary = summarize(out, algorithms, seeds)
+    summary["wall_seconds"] = wall
+    summary["runs"] = len(runs)
+    summary["jobs"] = jobs
+    write_summary(out, summary)
+    summary["figures"] = write_experiment_figures(out, summary, algorithms, seeds)
+    (out / "summary.json").write_text(json.dumps(summary, indent=1))
+    print(format_table(summary), file=stream)
+    print(f"reproduce: done in {wall:.1f} s; summary in {out / 'summary.md'}", file=stream)
+    return summary
+
+
+def summarize(out: Path, algorithms: Sequence[str], seeds: Sequence[int]) -> dict[str, Any]:
+    """Final error per algorithm and space over seeds (mean, sample std), plus the curves."""
+    table: dict[str, Any] = {}
+    curves: dict[str, Any] = {}
+    seconds: dict[str, list[float]] = {}
+    for algorithm in algorithms:
+        runs = [read_run(run_dir(out, algorithm, s)) for s in seeds]
+        names = list(runs[0]["curves"]["spaces"])
+        finals = {name: [r["curves"]["spaces"][name][-1] for r in runs] for name in names}
+        finals["global"] = [r["curves"]["global"][-1] for r in runs]
+        table[algorithm] = {k: _mean_std(v) for k, v in finals.items()}
+        iterations = runs[0]["curves"]["iterations"]
+        per: dict[str, Any] = {}
+        for key in [*names, "global"]:
+            rows = np.array(
+                [
+                    r["curves"]["global"] if key == "global" else r["curves"]["spaces"][key]
+                    for r in runs
+                ]
+            )
+            per[key] = {
+                "mean": rows.mean(0).tolist(),
+                "std": (rows.std(0, ddof=1) if len(runs) > 1 else np.zeros(rows.shape[1])).tolist(),
+            }
+        curves[algorithm] = {"iterations": iterations, "series": per}
+        seconds[algorithm] = [r["status"]["seconds"] for r in runs]
+    analysis = {}
+    for algorithm in algorithms:
+        counts = [read_run(run_dir(out, algorithm, s))["analysis"] for s in seeds]
+        counts = [c for c in counts if c]
+        if counts:
+            analysis[algorithm] = _sum_histograms(counts)
+    return {
+        "algorithms": list(algorithms),
+        "seeds": list(seeds),
+        "final": table,
+        "curves": curves,
+        "analysis": analysis,
+        "run_seconds": seconds,
+    }
+
+
+def _mean_std(values: list[float]) -> dict[str, float]:
+    a = np.asarray(values, dtype=float)
+    return {"mean": float(a.mean()), "std": float(a.std(ddof=1)) if len(a) > 1 else 0.0}
+
+
+def _sum_histograms(analyses: list[dict[str, Any]]) -> dict[str, Any]:
+    """Histograms of several runs added up, per space (the paper's figure pools its runs)."""
+    out: dict[str, Any] = {}
+    for name in analyses[0]["spaces"]:
+        width = max(len(a["spaces"][name]["counts"]) for a in analyses)
+        total = np.zeros(width, dtype=np.int64)
+        for a in analyses:
+            c = a["spaces"][name]["counts"]
+            total[: len(c)] += c
+        out[name] = {"sizes": list(range(1, width + 1)), "counts": total.tolist()}
+    return out
+
+
+def format_table(summary: dict[str, Any]) -> str:
+    """Markdown table of final errors: mean ± std over seeds."""
+    algorithms = summary["algorithms"]
+    keys = [*next(iter(summary["final"].values())).keys()]
+    keys = ["global", *[k for k in keys if k != "global"]]
+    lines = [
+        "| algorithm | " + " | ".join(keys) + " |",
+        "|---|" + "---|" * len(keys),
+    ]
+    for a in algorithms:
+        cells = [
+            f"{summary['final'][a][k]['mean']:.4f} ± {summary['final'][a][k]['std']:.4f}"
+            for k in keys
+        ]
+        lines.append(f"| {a} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def write_summary(out: Path, summary: dict[str, Any]) -> None:
+    (out / "summary.md").write_text(
+        f"Final evaluation error (mean ± sample std over seeds {summary['seeds']}), "
+        "raw units, lower is better.\n\n" + format_table(summary) + "\n"
+    )
+    with (out / "summary.csv").open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["algorithm", "space", "mean", "std"])
+        for a in summary["algorithms"]:
+            for k, v in summary["final"][a].items():
+                w.writerow([a, k, v["mean"], v["std"]])
