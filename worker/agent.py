@@ -330,6 +330,7 @@ def run_from_args(args: argparse.Namespace) -> int:
         return 2
     if not logging.getLogger().handlers:
         logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(message)s")
+        logging.getLogger("httpx").setLevel(logging.WARNING)
     host = socket.gethostname()
     name = args.name or f"{host}-{os.getpid()}"
     shutdown = threading.Event()

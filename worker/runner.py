@@ -75,7 +75,7 @@ def run(
     """
     from worker.evaluation.analysis import analyse
     from worker.evaluation.curves import Curves, Evaluator
-    from worker.learners import make_learner
+    from worker.learners.factory import make_learner
     from worker.world import World
 
     if batch_size < 1:

@@ -55,22 +55,39 @@ class Contacts:
         self.zones = np.vstack(([config.pen_rest], self.centres))  # pen at rest, then cubes
         d = self.reset_tip - self.zones
         self.reset_inside = np.array(
-            [d[0] @ d[0] <= config.grab_radius**2, *(np.abs(d[1:]).max(-1) <= config.joystick_half_side)]
+            [
+                d[0] @ d[0] <= config.grab_radius**2,
+                *(np.abs(d[1:]).max(-1) <= config.joystick_half_side),
+            ]
         )
 
-    def touches_nothing(self, tips: np.ndarray) -> bool:
+    def touches_nothing(self, x: np.ndarray, y: np.ndarray, z: np.ndarray) -> bool:
         """True when no zone is ever entered from the reset state: then nothing else happens.
 
-        This is the common case, and one pass over the steps decides it.
+        ``x``, ``y`` are the tip at every step, ``z`` the height of each primitive. This is the
+        common case; primitives whose height is outside every zone are ruled out first.
         """
         c = self.config
-        d = tips[:, None, :] - self.zones  # (S, 3, 3)
-        inside = np.empty((tips.shape[0] + 1, 3), dtype=bool)
-        inside[0] = self.reset_inside
-        p = d[:, 0]
-        inside[1:, 0] = np.einsum("ij,ij->i", p, p) <= c.grab_radius**2
-        inside[1:, 1:] = np.abs(d[:, 1:]).max(-1) <= c.joystick_half_side
-        return not (inside[1:] & ~inside[:-1]).any()
+        T = c.steps
+        half = c.joystick_half_side
+        px, py, pz = c.pen_rest
+        pen_room = c.grab_radius**2 - (z - pz) ** 2  # (n,) squared xy radius left at this z
+        cube_z = np.abs(z[None, :] - self.centres[:, 2:3]) <= half  # (2, n)
+        pen_z = pen_room >= 0
+        if not (pen_z.any() or cube_z.any()):
+            return True
+        S = x.shape[0]
+        inside = np.zeros((3, S + 1), dtype=bool)
+        inside[:, 0] = self.reset_inside
+        if pen_z.any():
+            inside[0, 1:] = (x - px) ** 2 + (y - py) ** 2 <= np.repeat(pen_room, T)
+        for j in range(2):
+            if cube_z[j].any():
+                cx, cy, _ = self.centres[j]
+                inside[1 + j, 1:] = (
+                    (np.abs(x - cx) <= half) & (np.abs(y - cy) <= half) & np.repeat(cube_z[j], T)
+                )
+        return not (inside[:, 1:] & ~inside[:, :-1]).any()
 
     def idle_trace(self, n: int) -> ContactTrace:
         """The trace of a policy that touched nothing."""
@@ -113,7 +130,12 @@ def simulate_contacts(
     step_floor = np.repeat(at_floor, T)
 
     # Cubes never move: membership of every tip, and of every step's `prev`, computed once.
-    in_cube = (np.abs(tips[:, None, :] - centres[None]) <= half).all(-1).T  # (2, S)
+    # Per-component rows: numpy is much faster on them than on broadcasts over (S, 3).
+    x, y, z = (np.ascontiguousarray(tips[:, i]) for i in range(3))
+    in_cube = np.empty((2, S), dtype=bool)
+    for j in range(2):
+        cx, cy, cz = centres[j]
+        in_cube[j] = (np.abs(x - cx) <= half) & (np.abs(y - cy) <= half) & (np.abs(z - cz) <= half)
     reset_in_cube = (np.abs(reset_tip[None] - centres) <= half).all(-1)  # (2,)
     in_cube_prev = np.concatenate((reset_in_cube[:, None], in_cube[:, :-1]), axis=1)
     entered_cube = in_cube & ~in_cube_prev
@@ -136,8 +158,8 @@ def simulate_contacts(
     check_from = 0  # first step at which the hand may change (at most one change a step)
 
     def in_pen_zone(lo: int, hi: int) -> np.ndarray:
-        d = tips[lo:hi] - pen_pos
-        return np.einsum("ij,ij->i", d, d) <= r2
+        px, py, pz = pen_pos
+        return (x[lo:hi] - px) ** 2 + (y[lo:hi] - py) ** 2 + (z[lo:hi] - pz) ** 2 <= r2
 
     def pen_entered(lo: int) -> np.ndarray:
         """Entered the pen's zone, as it is now, at steps ``lo..S-1``."""
@@ -248,3 +270,23 @@ def _draw(
     seg[has, 2:4] = tips[a + run_last[has], 0:2]
     drawing[a:end] = f
     return seg[-1].copy()
+
+
+def character_track(
+    moved: np.ndarray, handles_at_ends: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """The character after each primitive, and whether it has moved yet in this policy.
+
+    ``moved`` is ``(2, n)`` (joystick j moved during primitive k), ``handles_at_ends`` is
+    ``(2, n, 3)``. ``x`` follows joystick 1 and ``y`` joystick 2, refreshed only at the end of a
+    primitive in which that joystick moved (paper); the last refresh of each axis carries
+    forward, a forward-fill over primitives.
+    """
+    n = moved.shape[1]
+    idx = np.arange(n)
+    char = np.zeros((n, 2))
+    for axis in range(2):
+        last = np.maximum.accumulate(np.where(moved[axis], idx, -1))
+        has = last >= 0
+        char[has, axis] = handles_at_ends[axis, last[has], axis]
+    return char, np.logical_or.accumulate(moved.any(0))

@@ -58,18 +58,28 @@ class Kinematics:
         drive += starts[:, :, None] * self._from_start
         return drive
 
-    def tips(self, policy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Tip ``(x, y, z)`` at every step, ``(n * T, 3)``, and the joint angles ``(n, J, T)``."""
-        c = self.config
-        angles = self.joint_angles(policy)
-        phi = np.cumsum(angles, axis=1)
-        n, T = policy.shape[0], c.steps
-        out = np.empty((n, T, 3))
-        out[:, :, 0] = np.cos(phi).sum(1)
-        out[:, :, 1] = np.sin(phi).sum(1)
-        out[:, :, :2] *= c.link_length
-        out[:, :, 2] = np.maximum(policy[:, -1], c.floor)[:, None]
-        return out.reshape(n * T, 3), angles
+    def tip_rows(self, policy: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Tip ``x`` and ``y`` at every step as flat ``(n * T,)`` rows, and the joint angles.
+
+        Rows rather than an ``(S, 3)`` array because every later test is per component and numpy
+        is several times faster on contiguous rows; the height is constant per primitive.
+        """
+        angles = self.joint_angles(policy)  # (n, J, T)
+        J = angles.shape[1]
+        phi = angles.copy()
+        for j in range(1, J):  # cumulative angles; J is 3, a loop beats np.cumsum's overhead
+            phi[:, j] += phi[:, j - 1]
+        c, s = np.cos(phi), np.sin(phi)
+        x, y = c[:, 0], s[:, 0]
+        for j in range(1, J):
+            x = x + c[:, j]
+            y = y + s[:, j]
+        L = self.config.link_length
+        return (x * L).ravel(), (y * L).ravel(), angles
+
+    def heights(self, policy: np.ndarray) -> np.ndarray:
+        """The arm's height during each primitive: ``z = max(z_cmd, floor)``."""
+        return np.maximum(policy[:, -1], self.config.floor)
 
 
 def tip_positions(angles: np.ndarray, link_length: float) -> np.ndarray:

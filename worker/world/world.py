@@ -12,7 +12,7 @@ from functools import cached_property
 import numpy as np
 
 from worker.world.config import WorldConfig
-from worker.world.contacts import Contacts, ContactTrace
+from worker.world.contacts import Contacts, ContactTrace, character_track
 from worker.world.kinematics import Kinematics, tip_positions
 from worker.world.policy import as_policy
 from worker.world.spaces import N_SPACES, TOTAL_DIM, OutcomeSpace, outcome_spaces
@@ -95,29 +95,37 @@ class World:
         cfg = self.config
         pol = as_policy(policy, cfg)
         n, T = pol.shape[0], cfg.steps
-        tips, angles = self._kinematics.tips(pol)
-        ends = tips[T - 1 :: T]
-        sl = self._slices
+        kin = self._kinematics
+        x, y, angles = kin.tip_rows(pol)
+        z = kin.heights(pol)
         outcomes = np.full((n, TOTAL_DIM), np.nan)
         reached = np.zeros((n, N_SPACES), dtype=bool)
-        outcomes[:, sl[0]] = ends
+        sl = self._slices
+        tip_end = outcomes[:, sl[0]]
+        tip_end[:, 0] = x[T - 1 :: T]
+        tip_end[:, 1] = y[T - 1 :: T]
+        tip_end[:, 2] = z
         reached[:, 0] = True
 
         contacts = self._contacts
-        if contacts.touches_nothing(tips):
-            trace = contacts.idle_trace(n) if trajectory else None
-        else:
+        quiet = contacts.touches_nothing(x, y, z)
+        tips = None
+        trace = None
+        if not quiet or trajectory:
+            tips = np.column_stack((x, y, np.repeat(z, T)))
+        if not quiet:
+            assert tips is not None
             z_cmd = pol[:, -1]
-            trace = contacts.simulate(
-                tips, np.maximum(0.0, cfg.floor - z_cmd), z_cmd <= cfg.floor
-            )
+            trace = contacts.simulate(tips, np.maximum(0.0, cfg.floor - z_cmd), z_cmd <= cfg.floor)
             _read_records(trace, T, outcomes, reached, sl)
+        elif trajectory:
+            trace = contacts.idle_trace(n)
 
         traj = None
         if trajectory:
-            assert trace is not None
+            assert trace is not None and tips is not None
             moved = trace.joystick_moved
-            character, _ = _character(moved, trace.handles[:, T - 1 :: T])
+            character, _ = character_track(moved, trace.handles[:, T - 1 :: T])
             step_char = np.repeat(np.vstack(([[0.0, 0.0]], character[:-1])), T, axis=0)
             step_char[T - 1 :: T] = character
             flat_angles = angles.transpose(0, 2, 1).reshape(n * T, -1)
@@ -148,22 +156,6 @@ def _read_records(
         ever = np.logical_or.accumulate(moved[j])
         reached[:, 3 + j] = ever
         outcomes[ever, sl[3 + j]] = handles[j][ever]
-    character, char_moved = _character(moved, handles)
+    character, char_moved = character_track(moved, handles)
     reached[:, 5] = char_moved
     outcomes[char_moved, sl[5]] = character[char_moved]
-
-
-def _character(moved: np.ndarray, handles_at_ends: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The character after each primitive: ``x`` from joystick 1, ``y`` from joystick 2.
-
-    Refreshed only at the end of a primitive in which that joystick moved (paper); the last
-    refresh of each axis carries forward, a forward-fill over primitives.
-    """
-    n = moved.shape[1]
-    idx = np.arange(n)
-    char = np.zeros((n, 2))
-    for axis in range(2):
-        last = np.maximum.accumulate(np.where(moved[axis], idx, -1))
-        has = last >= 0
-        char[has, axis] = handles_at_ends[axis, last[has], axis]
-    return char, np.logical_or.accumulate(moved.any(0))

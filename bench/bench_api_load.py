@@ -1,0 +1,187 @@
+"""The experiment-curves endpoint under load: p50/p95/p99 latency while four workers upload.
+
+Starts ``impb serve --workers 0`` (SQLite, a temporary data directory) on a loopback port, fills
+an experiment with 20 finished runs (curves on the 25,000-iteration schedule), then four
+uploader processes claim runs and upload 500-record episode batches (built from real world
+executions) as fast as they can while this process times ``GET /api/experiments/{id}/curves``.
+Target: p95 < 100 ms (goal 20 ms).
+
+    .venv/bin/python -m bench.bench_api_load [--requests 300] [--uploaders 4]
+"""
+
+from __future__ import annotations
+
+import argparse
+import multiprocessing as mp
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import httpx
+import numpy as np
+
+import worker.learners  # noqa: F401 - loads before worker.protocol (import order of the learners)
+from bench.synthetic import records
+from worker.evaluation.config import EvaluationConfig
+from worker.protocol import EpisodeBatch, RunSettings
+from worker.world.spaces import SPACES
+
+ALGORITHMS = ["RandomPolicy", "SAGG-RIAC", "Random-PB", "IM-PB"]
+
+
+def _free_port() -> int:
+    s = socket.socket()
+    s.bind(("127.0.0.1", 0))
+    port = s.getsockname()[1]
+    s.close()
+    return port
+
+
+def _uploader(url: str, token: str, stop: mp.Event, counter: mp.Value, per_second: float) -> None:  # type: ignore[valid-type]
+    blob = EpisodeBatch.from_records(
+        records(RunSettings(algorithm="RandomPolicy", iterations=500), 0, 500)
+    ).to_bytes()
+    h = {"Authorization": f"Bearer {token}"}
+    with httpx.Client(base_url=url, headers=h, timeout=60) as c:
+        a = c.post("/api/worker/claim", json={"worker": f"up-{mp.current_process().pid}"})
+        a = a.json()["assignment"]
+        seq = 0
+        t0 = time.perf_counter()
+        while not stop.is_set():
+            if per_second > 0:  # a worker's pace: one batch every 1/per_second seconds
+                wait = t0 + seq / per_second - time.perf_counter()
+                if wait > 0:
+                    time.sleep(wait)
+            r = c.put(
+                f"/api/worker/runs/{a['run_id']}/episodes/{seq}",
+                content=blob,
+                headers={"X-Lease-Id": a["lease_id"], "Content-Type": "application/octet-stream"},
+            )
+            r.raise_for_status()
+            seq += 1
+            with counter.get_lock():
+                counter.value += 500
+            if seq % 10 == 0:
+                c.post(
+                    f"/api/worker/runs/{a['run_id']}/heartbeat",
+                    json={"lease_id": a["lease_id"], "iteration": seq * 500},
+                )
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--requests", type=int, default=300)
+    p.add_argument("--uploaders", type=int, default=4)
+    p.add_argument(
+        "--batches-per-second",
+        type=float,
+        default=0.0,
+        help="each uploader's pace (500-record batches); 0: as fast as it can",
+    )
+    args = p.parse_args()
+    with tempfile.TemporaryDirectory() as tmp:
+        port = _free_port()
+        url = f"http://127.0.0.1:{port}"
+        server = subprocess.Popen(
+            [
+                sys.executable,
+                "-m",
+                "worker.cli",
+                "serve",
+                "--data-dir",
+                tmp,
+                "--port",
+                str(port),
+                "--workers",
+                "0",
+            ],
+            stdout=subprocess.DEVNULL,
+        )
+        try:
+            token_file = Path(tmp) / "token"
+            deadline = time.monotonic() + 30
+            while True:
+                try:
+                    if token_file.exists() and httpx.get(f"{url}/api/health").status_code == 200:
+                        break
+                except httpx.TransportError:
+                    pass
+                if time.monotonic() > deadline:
+                    raise SystemExit("server did not start")
+                time.sleep(0.2)
+            token = token_file.read_text().strip()
+            api = httpx.Client(base_url=url, headers={"Authorization": f"Bearer {token}"})
+            exp = api.post(
+                "/api/experiments",
+                json={
+                    "name": "load",
+                    "algorithms": ALGORITHMS,
+                    "seeds": list(range(5)),
+                    "settings": {"iterations": 25_000},
+                },
+            ).json()
+            schedule = EvaluationConfig().schedule(25_000)
+            rng = np.random.default_rng(0)
+            for _ in range(20):
+                a = api.post("/api/worker/claim", json={"worker": "filler"}).json()["assignment"]
+                curves = {
+                    "iterations": schedule,
+                    "spaces": {s.name: rng.random(len(schedule)).tolist() for s in SPACES},
+                    "global": rng.random(len(schedule)).tolist(),
+                }
+                api.post(
+                    f"/api/worker/runs/{a['run_id']}/complete",
+                    json={
+                        "lease_id": a["lease_id"],
+                        "iterations_done": 25_000,
+                        "seconds": 1.0,
+                        "curves": curves,
+                        "analysis": {},
+                        "regions": {},
+                    },
+                ).raise_for_status()
+            for _ in range(args.uploaders):  # runs for the uploaders to claim
+                api.post("/api/runs", json={"settings": {"algorithm": "IM-PB"}})
+
+            stop, counter = mp.Event(), mp.Value("q", 0)
+            ups = [
+                mp.Process(
+                    target=_uploader, args=(url, token, stop, counter, args.batches_per_second)
+                )
+                for _ in range(args.uploaders)
+            ]
+            for u in ups:
+                u.start()
+            time.sleep(2.0)  # let the uploads get going
+            times = []
+            t_start, c_start = time.perf_counter(), counter.value
+            for _ in range(args.requests):
+                t0 = time.perf_counter()
+                r = api.get(f"/api/experiments/{exp['id']}/curves")
+                times.append(time.perf_counter() - t0)
+                assert r.status_code == 200 and len(r.json()["algorithms"]) == 4
+            elapsed = time.perf_counter() - t_start
+            uploaded = counter.value - c_start
+            stop.set()
+            for u in ups:
+                u.join(timeout=30)
+            ms = np.array(times) * 1000
+            p50, p95, p99 = np.percentile(ms, [50, 95, 99])
+            print(
+                f"experiment curves, 20 runs, {args.uploaders} uploaders: "
+                f"p50 {p50:.1f} ms, p95 {p95:.1f} ms, p99 {p99:.1f} ms, max {ms.max():.1f} ms "
+                f"over {len(ms)} requests"
+            )
+            print(f"meanwhile uploaded {uploaded:,} records ({uploaded / elapsed:,.0f} records/s)")
+            verdict = "PASS" if p95 < 100 else "FAIL"
+            print(f"target p95 < 100 ms: {verdict}; goal 20 ms: {'met' if p95 < 20 else 'not met'}")
+        finally:
+            server.terminate()
+            server.wait(timeout=30)
+
+
+if __name__ == "__main__":
+    main()

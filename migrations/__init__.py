@@ -1,0 +1,1 @@
+"""Alembic environment and versions, shipped as package data so an installed impb can migrate."""

@@ -1,0 +1,170 @@
+"""An experiment's curves and policy-size histograms, aggregated per algorithm.
+
+Only finished runs (those with results) count. Curves are compared on the evaluation points that
+every such run has (a sweep shares its schedule, so this is the schedule), and summarised by the
+mean and the population standard deviation over runs.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import warnings
+from collections import defaultdict
+from typing import Any
+
+import numpy as np
+from sqlalchemy import func, select
+
+from server.db.models import Run, RunResult
+from server.db.session import Database
+from server.runs import get_experiment
+from server.schemas.experiments import (
+    AlgorithmCurves,
+    AlgorithmHistograms,
+    ExperimentCurves,
+    ExperimentHistograms,
+    MeanStd,
+    SizeHistogram,
+)
+
+
+def _results(db: Database, experiment_id: int, column: Any) -> list[tuple[int, str, int, Any]]:
+    with db.transaction(write=False) as s:
+        get_experiment(s, experiment_id)
+        rows = s.execute(
+            select(Run.id, Run.algorithm, Run.seed, column)
+            .join(RunResult, RunResult.run_id == Run.id)
+            .where(Run.experiment_id == experiment_id)
+            .order_by(Run.id)
+        ).all()
+    return [tuple(r) for r in rows]  # type: ignore[misc]
+
+
+def _common(curves: list[dict[str, Any]]) -> list[int]:
+    if not curves:
+        return []
+    common = set(curves[0].get("iterations", []))
+    for c in curves[1:]:
+        common &= set(c.get("iterations", []))
+    return sorted(common)
+
+
+def _series(curve: dict[str, Any], key: str | None, points: list[int]) -> np.ndarray:
+    values = curve.get("global", []) if key is None else curve.get("spaces", {}).get(key, [])
+    its = curve.get("iterations", [])
+    if its == points and len(values) == len(points):  # the usual case: the shared schedule
+        return np.array([np.nan if v is None else v for v in values], dtype=float)
+    index = {it: i for i, it in enumerate(its)}
+    out = np.full(len(points), np.nan)
+    for j, p in enumerate(points):
+        i = index[p]
+        if i < len(values) and values[i] is not None:
+            out[j] = values[i]
+    return out
+
+
+def _mean_std(matrix: np.ndarray) -> MeanStd:
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN columns give NaN, sent as null
+        mean = np.nanmean(matrix, axis=0)
+        std = np.nanstd(matrix, axis=0)
+    return MeanStd(mean=_list(mean), std=_list(std))
+
+
+def _list(a: np.ndarray) -> list[float | None]:
+    return [None if np.isnan(v) else float(v) for v in a]
+
+
+def _signature(db: Database, experiment_id: int) -> tuple[int, int, int]:
+    """Changes whenever a run of the experiment gains or loses its results."""
+    with db.transaction(write=False) as s:
+        get_experiment(s, experiment_id)
+        n, total, top = s.execute(
+            select(func.count(), func.coalesce(func.sum(Run.id), 0), func.max(Run.id))
+            .select_from(RunResult)
+            .join(Run, RunResult.run_id == Run.id)
+            .where(Run.experiment_id == experiment_id)
+        ).one()
+    return int(n), int(total), int(top or 0)
+
+
+def experiment_curves_json(db: Database, experiment_id: int) -> bytes:
+    """``experiment_curves`` serialized, cached until a run of the experiment finishes.
+
+    The dashboard polls this while workers upload; recomputing and re-serializing 20 runs'
+    curves on every poll is most of its cost, and they only change when a run completes.
+    """
+    sig = _signature(db, experiment_id)
+    key = ("experiment_curves", experiment_id)
+    hit = db.cache.get(key)
+    if isinstance(hit, tuple) and hit[0] == sig:
+        return hit[1]
+    data = experiment_curves(db, experiment_id).model_dump_json(by_alias=True).encode()
+    if len(db.cache) > 256:
+        db.cache.clear()
+    db.cache[key] = (sig, data)
+    return data
+
+
+def experiment_curves(db: Database, experiment_id: int) -> ExperimentCurves:
+    rows = _results(db, experiment_id, RunResult.curves)
+    points = _common([r[3] for r in rows])
+    groups: dict[str, list[tuple[int, dict[str, Any]]]] = defaultdict(list)
+    for run_id, algorithm, _seed, curves in rows:
+        groups[algorithm].append((run_id, curves))
+    out: dict[str, AlgorithmCurves] = {}
+    for algorithm, members in groups.items():
+        names = sorted({k for _, c in members for k in c.get("spaces", {})})
+        spaces = {
+            name: _mean_std(np.array([_series(c, name, points) for _, c in members]))
+            for name in names
+        }
+        glob = _mean_std(np.array([_series(c, None, points) for _, c in members]))
+        out[algorithm] = AlgorithmCurves(
+            runs=len(members), run_ids=[i for i, _ in members], spaces=spaces, global_=glob
+        )
+    return ExperimentCurves(experiment_id=experiment_id, iterations=points, algorithms=out)
+
+
+def experiment_histograms(db: Database, experiment_id: int) -> ExperimentHistograms:
+    rows = _results(db, experiment_id, RunResult.analysis)
+    groups: dict[str, list[dict[str, Any]]] = defaultdict(list)
+    for _run_id, algorithm, _seed, analysis in rows:
+        groups[algorithm].append(analysis or {})
+    out: dict[str, AlgorithmHistograms] = {}
+    for algorithm, analyses in groups.items():
+        per_space: dict[str, dict[int, int]] = defaultdict(lambda: defaultdict(int))
+        for a in analyses:
+            for name, h in a.get("spaces", {}).items():
+                for size, count in zip(h.get("sizes", []), h.get("counts", []), strict=False):
+                    per_space[name][int(size)] += int(count)
+        spaces = {}
+        for name, counts in sorted(per_space.items()):
+            sizes = list(range(1, max(counts) + 1)) if counts else []
+            summed = [counts.get(k, 0) for k in sizes]
+            total = sum(summed) or 1
+            spaces[name] = SizeHistogram(
+                sizes=sizes,
+                counts=summed,
+                mean=[c / len(analyses) for c in summed],
+                fraction=[c / total for c in summed],
+            )
+        out[algorithm] = AlgorithmHistograms(runs=len(analyses), spaces=spaces)
+    return ExperimentHistograms(experiment_id=experiment_id, algorithms=out)
+
+
+def curves_csv(db: Database, experiment_id: int) -> str:
+    """Every finished run's curves, one row per (run, evaluation point)."""
+    rows = _results(db, experiment_id, RunResult.curves)
+    names = sorted({k for r in rows for k in r[3].get("spaces", {})})
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(["run_id", "algorithm", "seed", "iteration", *names, "global"])
+    for run_id, algorithm, seed, curves in rows:
+        its = curves.get("iterations", [])
+        series = [curves.get("spaces", {}).get(n, []) for n in names] + [curves.get("global", [])]
+        for i, it in enumerate(its):
+            vals = [s[i] if i < len(s) and s[i] is not None else "" for s in series]
+            w.writerow([run_id, algorithm, seed, it, *vals])
+    return buf.getvalue()

@@ -1,0 +1,1 @@
+"""The REST API: ``deps`` hands routes their database and caller; one module per resource."""

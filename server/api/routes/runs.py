@@ -1,0 +1,109 @@
+"""Runs: create, list and filter, details, results, cancel, re-queue, episode-log export."""
+
+from __future__ import annotations
+
+from typing import Annotated, Any, Literal
+
+from fastapi import APIRouter, Query, Response
+from fastapi.responses import StreamingResponse
+
+from server import episodes, queue
+from server import runs as store
+from server.api.deps import AdminToken, AnyToken, DbDep, SettingsDep
+from server.schemas.common import Page
+from server.schemas.runs import CurvesPublic, RunCreate, RunDetail, RunPublic, RunStatus
+from worker.learners.config import Algorithm
+
+router = APIRouter(prefix="/runs", tags=["runs"])
+
+
+@router.post("", status_code=201)
+def create_run(body: RunCreate, db: DbDep, settings: SettingsDep, _: AdminToken) -> RunDetail:
+    run = store.create_run(
+        db, body.settings, body.experiment_id, body.max_attempts or settings.max_attempts
+    )
+    return RunDetail.model_validate({**RunPublic.of(run).model_dump(), "settings": run.settings})
+
+
+@router.get("")
+def list_runs(
+    db: DbDep,
+    _: AnyToken,
+    experiment_id: Annotated[int | None, Query(ge=1)] = None,
+    algorithm: Algorithm | None = None,
+    status: RunStatus | None = None,
+    offset: Annotated[int, Query(ge=0)] = 0,
+    limit: Annotated[int, Query(ge=1, le=1000)] = 100,
+) -> Page[RunPublic]:
+    rows, total = store.list_runs(
+        db,
+        experiment_id=experiment_id,
+        algorithm=algorithm,
+        status=status,
+        offset=offset,
+        limit=limit,
+    )
+    return Page[RunPublic](
+        items=[RunPublic.of(r) for r in rows], total=total, offset=offset, limit=limit
+    )
+
+
+@router.get("/{run_id}")
+def get_run(run_id: int, db: DbDep, _: AnyToken) -> RunDetail:
+    with db.transaction(write=False) as s:
+        run = store.get_run(s, run_id)
+        return RunDetail.model_validate(
+            {**RunPublic.of(run).model_dump(), "settings": run.settings}
+        )
+
+
+@router.get("/{run_id}/curves")
+def get_curves(run_id: int, db: DbDep, _: AnyToken) -> CurvesPublic:
+    return CurvesPublic.model_validate(store.get_result(db, run_id).curves)
+
+
+@router.get("/{run_id}/analysis")
+def get_analysis(run_id: int, db: DbDep, _: AnyToken) -> dict[str, Any]:
+    return store.get_result(db, run_id).analysis
+
+
+@router.get("/{run_id}/regions")
+def get_regions(run_id: int, db: DbDep, _: AnyToken) -> dict[str, Any]:
+    return store.get_result(db, run_id).regions
+
+
+@router.post("/{run_id}/cancel")
+def cancel_run(run_id: int, db: DbDep, _: AdminToken) -> RunPublic:
+    return RunPublic.of(queue.cancel(db, run_id))
+
+
+@router.post("/{run_id}/requeue")
+def requeue_run(run_id: int, db: DbDep, _: AdminToken) -> RunPublic:
+    return RunPublic.of(queue.requeue(db, run_id))
+
+
+MEDIA = {"ndjson": "application/x-ndjson", "csv": "text/csv", "npz": "application/octet-stream"}
+
+
+@router.get(
+    "/{run_id}/episodes",
+    response_class=Response,
+    responses={200: {"content": {m: {} for m in MEDIA.values()}}},
+)
+def export_episodes(
+    run_id: int,
+    db: DbDep,
+    _: AnyToken,
+    format: Literal["ndjson", "csv", "npz"] = "ndjson",
+) -> Response:
+    """The whole episode log: NDJSON (one record a line) or CSV (one primitive a row), streamed;
+    or the ``EpisodeBatch`` ``.npz`` of all records."""
+    seqs = episodes.chunk_seqs(db, run_id)
+    name = f"run-{run_id}-episodes.{format}"
+    headers = {"Content-Disposition": f'attachment; filename="{name}"'}
+    if format == "npz":
+        data = episodes.load_log(db, run_id).to_bytes()
+        return Response(data, media_type=MEDIA["npz"], headers=headers)
+    batches = episodes.iter_batches(db, run_id, seqs)
+    lines = episodes.ndjson_lines(batches) if format == "ndjson" else episodes.csv_lines(batches)
+    return StreamingResponse(lines, media_type=MEDIA[format], headers=headers)

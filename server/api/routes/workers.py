@@ -1,0 +1,122 @@
+"""The worker API: claim a run, heartbeat, upload episode batches, complete, fail, release.
+
+Any valid token may call these (a worker-scope token is made for compute nodes); the list of
+workers seen is here too.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+from fastapi import APIRouter, Header, Path, Request
+from sqlalchemy import select
+from starlette.concurrency import run_in_threadpool
+
+from server import episodes, queue
+from server.api.deps import AnyToken, DbDep, SettingsDep
+from server.db.models import Worker
+from server.errors import InvalidInput
+from server.schemas.runs import RunPublic
+from server.schemas.workers import (
+    Assignment,
+    ClaimRequest,
+    ClaimResponse,
+    CompleteRequest,
+    FailRequest,
+    HeartbeatRequest,
+    HeartbeatResponse,
+    ReleaseRequest,
+    UploadResponse,
+    WorkerPublic,
+)
+
+router = APIRouter(tags=["workers"])
+
+
+@router.post("/worker/claim")
+def claim(body: ClaimRequest, db: DbDep, settings: SettingsDep, _: AnyToken) -> ClaimResponse:
+    got = queue.claim(db, body.worker, settings.lease_seconds, body.host, body.version)
+    if got is None:
+        return ClaimResponse(assignment=None)
+    return ClaimResponse(assignment=Assignment(**got.__dict__))
+
+
+@router.post("/worker/runs/{run_id}/heartbeat")
+def heartbeat(
+    run_id: int, body: HeartbeatRequest, db: DbDep, settings: SettingsDep, _: AnyToken
+) -> HeartbeatResponse:
+    cancelled, status, expires = queue.heartbeat(
+        db,
+        run_id,
+        body.lease_id,
+        settings.lease_seconds,
+        iteration=body.iteration,
+        rate=body.rate,
+        errors=body.errors,
+        global_error=body.global_error,
+    )
+    return HeartbeatResponse(cancelled=cancelled, status=status, lease_expires_at=expires)
+
+
+@router.put(
+    "/worker/runs/{run_id}/episodes/{seq}",
+    openapi_extra={
+        "requestBody": {
+            "required": True,
+            "content": {
+                "application/octet-stream": {"schema": {"type": "string", "format": "binary"}}
+            },
+        }
+    },
+)
+async def upload(
+    run_id: int,
+    seq: Annotated[int, Path(ge=0)],
+    request: Request,
+    settings: SettingsDep,
+    _: AnyToken,
+    x_lease_id: Annotated[str, Header(min_length=1, max_length=64)],
+) -> UploadResponse:
+    """Batch ``seq`` of the run's episode log (``EpisodeBatch.to_bytes``); re-sending it is safe."""
+    length = request.headers.get("content-length")
+    if length is not None and length.isdigit() and int(length) > settings.max_upload_bytes:
+        raise InvalidInput(f"body: {length} bytes, at most {settings.max_upload_bytes}")
+    data = await request.body()
+    stored, records = await run_in_threadpool(
+        episodes.store_chunk, request.app.state.db, run_id, x_lease_id, seq, data
+    )
+    return UploadResponse(seq=seq, stored=stored, records=records)
+
+
+@router.post("/worker/runs/{run_id}/complete")
+def complete(run_id: int, body: CompleteRequest, db: DbDep, _: AnyToken) -> RunPublic:
+    run = queue.complete(
+        db,
+        run_id,
+        body.lease_id,
+        curves=body.curves.model_dump(by_alias=True),
+        analysis=body.analysis,
+        regions=body.regions,
+        iterations_done=body.iterations_done,
+        seconds=body.seconds,
+        version=body.version,
+    )
+    return RunPublic.of(run)
+
+
+@router.post("/worker/runs/{run_id}/fail")
+def fail(run_id: int, body: FailRequest, db: DbDep, _: AnyToken) -> RunPublic:
+    return RunPublic.of(queue.fail(db, run_id, body.lease_id, body.error))
+
+
+@router.post("/worker/runs/{run_id}/release")
+def release(run_id: int, body: ReleaseRequest, db: DbDep, _: AnyToken) -> RunPublic:
+    """A worker stopping (Ctrl-C, end of its Slurm slot) gives its run back to the queue."""
+    return RunPublic.of(queue.release(db, run_id, body.lease_id))
+
+
+@router.get("/workers")
+def list_workers(db: DbDep, _: AnyToken) -> list[WorkerPublic]:
+    with db.transaction(write=False) as s:
+        rows = s.scalars(select(Worker).order_by(Worker.last_seen_at.desc()))
+        return [WorkerPublic.model_validate(w) for w in rows]

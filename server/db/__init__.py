@@ -1,0 +1,1 @@
+"""Storage: the engine factory, the models, the transaction scope and the migrations."""

@@ -1,0 +1,63 @@
+"""The transaction scope: one ``with`` block commits, or rolls back and raises the service's error.
+
+Like Optuna's ``_create_scoped_session``: routes and the queue never see a driver exception; an
+integrity error becomes ``Conflict`` and a locked or lost database becomes ``StorageError``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from contextlib import contextmanager
+from datetime import UTC, datetime
+
+from sqlalchemy import Engine
+from sqlalchemy.exc import DBAPIError, IntegrityError, OperationalError, SQLAlchemyError
+from sqlalchemy.orm import Session, sessionmaker
+
+from server.db.engine import WRITE
+from server.errors import Conflict, StorageError
+
+
+def utcnow() -> datetime:
+    """Naive UTC: what every timestamp column holds (SQLite keeps no time zone)."""
+    return datetime.now(UTC).replace(tzinfo=None)
+
+
+class Database:
+    """An engine and two session makers: reads (deferred) and writes (SQLite: BEGIN IMMEDIATE)."""
+
+    def __init__(self, engine: Engine) -> None:
+        self.engine = engine
+        self._read = sessionmaker(engine, expire_on_commit=False)
+        self._write = sessionmaker(engine.execution_options(**WRITE), expire_on_commit=False)
+        self.cache: dict[object, object] = {}  # derived views, keyed and validated by their users
+
+    @contextmanager
+    def transaction(self, write: bool = True) -> Iterator[Session]:
+        """A session in one transaction: committed at the end, rolled back on any error."""
+        session = (self._write if write else self._read)()
+        try:
+            yield session
+            session.commit()
+        except IntegrityError as exc:
+            session.rollback()
+            raise Conflict(f"conflicting change: {_short(exc)}") from exc
+        except (OperationalError, DBAPIError) as exc:
+            session.rollback()
+            raise StorageError(f"database unavailable: {_short(exc)}") from exc
+        except SQLAlchemyError as exc:
+            session.rollback()
+            raise StorageError(f"database error: {_short(exc)}") from exc
+        except BaseException:
+            session.rollback()
+            raise
+        finally:
+            session.close()
+
+    def dispose(self) -> None:
+        self.engine.dispose()
+
+
+def _short(exc: SQLAlchemyError) -> str:
+    orig = getattr(exc, "orig", None)
+    return str(orig if orig is not None else exc).splitlines()[0][:300]

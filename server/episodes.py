@@ -1,0 +1,145 @@
+"""A run's episode log: stored one uploaded batch per row, read back batch by batch.
+
+A worker sends batch ``seq`` (0, 1, 2, ...) in order; a batch sent twice (the answer was lost,
+the worker retried) is recognised by its sequence number and content digest and stored once.
+Exports stream one batch at a time, so a 25,000-iteration log is never all in memory as JSON.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+from collections.abc import Iterator
+
+import numpy as np
+from sqlalchemy import select
+
+from server.db.models import EpisodeChunk, Run
+from server.db.session import Database
+from server.errors import Conflict, InvalidInput, NotFound
+from server.queue import leased_run
+from worker.protocol import EXPLORATIONS, GOAL_WIDTH, STRATEGIES, EpisodeBatch
+from worker.world.spaces import SPACES
+
+
+def store_chunk(
+    db: Database, run_id: int, lease_id: str, seq: int, data: bytes
+) -> tuple[bool, int]:
+    """Store upload ``seq`` of a run; returns (stored, records so far); False: a duplicate."""
+    try:
+        batch = EpisodeBatch.from_bytes(data)
+    except ValueError as exc:
+        raise InvalidInput(f"body: {exc}") from None
+    if len(batch) == 0:
+        raise InvalidInput("body: episode batch: no records")
+    digest = batch.digest()
+    with db.transaction() as s:
+        run = leased_run(s, run_id, lease_id)
+        existing = s.get(EpisodeChunk, (run_id, seq))
+        if existing is not None:
+            if existing.digest == digest:
+                return False, run.records
+            raise Conflict(f"seq: upload {seq} of run {run_id} was stored with other content")
+        if seq != run.next_seq:
+            raise Conflict(f"seq: expected upload {run.next_seq} of run {run_id}, got {seq}")
+        s.add(
+            EpisodeChunk(
+                run_id=run_id,
+                seq=seq,
+                first_iteration=int(batch.iteration[0]),
+                count=len(batch),
+                digest=digest,
+                data=data,
+            )
+        )
+        run.next_seq = seq + 1
+        run.records = run.records + len(batch)
+        return True, run.records
+
+
+def chunk_seqs(db: Database, run_id: int) -> list[int]:
+    with db.transaction(write=False) as s:
+        if s.get(Run, run_id) is None:
+            raise NotFound(f"run {run_id} not found")
+        return list(
+            s.scalars(
+                select(EpisodeChunk.seq)
+                .where(EpisodeChunk.run_id == run_id)
+                .order_by(EpisodeChunk.seq)
+            )
+        )
+
+
+def iter_batches(db: Database, run_id: int, seqs: list[int]) -> Iterator[EpisodeBatch]:
+    """The run's batches in order, each read in its own short transaction."""
+    for seq in seqs:
+        with db.transaction(write=False) as s:
+            data = s.scalar(
+                select(EpisodeChunk.data).where(
+                    EpisodeChunk.run_id == run_id, EpisodeChunk.seq == seq
+                )
+            )
+        if data is None:  # re-queued while we were reading
+            return
+        yield EpisodeBatch.from_bytes(bytes(data))
+
+
+def load_log(db: Database, run_id: int) -> EpisodeBatch:
+    return EpisodeBatch.concatenate(list(iter_batches(db, run_id, chunk_seqs(db, run_id))))
+
+
+def ndjson_lines(batches: Iterator[EpisodeBatch]) -> Iterator[bytes]:
+    for batch in batches:
+        yield "".join(json.dumps(r.to_json()) + "\n" for r in batch.records()).encode()
+
+
+def csv_header() -> list[str]:
+    cols = ["iteration", "strategy", "mode", "goal_space"]
+    cols += [f"goal_{i}" for i in range(GOAL_WIDTH)]
+    cols += ["exploration", "proc_space_a", "proc_space_b", "size", "primitive"]
+    cols += [f"p{i}" for i in range(13)]
+    cols += [f"{s.name}.{c}" for s in SPACES for c in s.components]
+    return cols
+
+
+def csv_lines(batches: Iterator[EpisodeBatch]) -> Iterator[bytes]:
+    """One CSV row per primitive (a record of size n gives n rows); empty cells are NaN/none."""
+    buf = io.StringIO()
+    writer = csv.writer(buf, lineterminator="\n")
+    writer.writerow(csv_header())
+    yield buf.getvalue().encode()
+    for batch in batches:
+        buf.seek(0)
+        buf.truncate()
+        off = batch.offsets
+        for i in range(len(batch)):
+            head = [
+                int(batch.iteration[i]),
+                STRATEGIES[batch.strategy[i]],
+                _code(batch.mode[i]),
+                _code(batch.goal_space[i]),
+                *(_num(v) for v in batch.goal[i]),
+                EXPLORATIONS[batch.exploration[i]] if batch.exploration[i] >= 0 else "",
+                _code(batch.proc_spaces[i, 0]),
+                _code(batch.proc_spaces[i, 1]),
+                int(batch.sizes[i]),
+            ]
+            for k in range(off[i], off[i + 1]):
+                writer.writerow(
+                    [
+                        *head,
+                        k - off[i],
+                        *(repr(float(v)) for v in batch.policies[k]),
+                        *(_num(v) for v in batch.outcomes[k]),
+                    ]
+                )
+        yield buf.getvalue().encode()
+
+
+def _code(v: np.integer) -> str:
+    return "" if v < 0 else str(int(v))
+
+
+def _num(v: float) -> str:
+    return "" if np.isnan(v) else repr(float(v))

@@ -1,0 +1,109 @@
+"""Experiments: a sweep's input, and its aggregated views."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from pydantic import BaseModel, ConfigDict, Field, field_validator
+
+from server.schemas.common import UTCDateTime
+from worker.evaluation.config import EvaluationConfig
+from worker.learners.config import Algorithm, LearnerConfig
+from worker.world.config import WorldConfig
+
+MAX_SWEEP = 10_000
+
+
+class SweepSettings(BaseModel):
+    """What the runs of a sweep share: ``RunSettings`` without algorithm and seed."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    iterations: int = Field(25_000, ge=1, le=1_000_000)
+    learner: LearnerConfig = LearnerConfig()
+    world: WorldConfig = WorldConfig()
+    evaluation: EvaluationConfig = EvaluationConfig()
+
+
+class ExperimentCreate(BaseModel):
+    """A sweep: one run per (algorithm, seed), all with the shared ``settings``."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    name: str = Field(min_length=1, max_length=200)
+    description: str = Field("", max_length=10_000)
+    algorithms: list[Algorithm] = Field(min_length=1)
+    seeds: list[int] = Field(min_length=1)
+    settings: SweepSettings = SweepSettings()
+    max_attempts: int | None = Field(None, ge=1, le=100)
+
+    @field_validator("algorithms")
+    @classmethod
+    def _unique_algorithms(cls, v: list[str]) -> list[str]:
+        if len(set(v)) != len(v):
+            raise ValueError("algorithms must not repeat")
+        return v
+
+    @field_validator("seeds")
+    @classmethod
+    def _valid_seeds(cls, v: list[int]) -> list[int]:
+        if len(set(v)) != len(v):
+            raise ValueError("seeds must not repeat")
+        if any(s < 0 or s > 2**32 - 1 for s in v):
+            raise ValueError("seeds must lie in [0, 2**32 - 1]")
+        return v
+
+    def size(self) -> int:
+        return len(self.algorithms) * len(self.seeds)
+
+
+class ExperimentPublic(BaseModel):
+    model_config = ConfigDict(from_attributes=True)
+
+    id: int
+    name: str
+    description: str
+    algorithms: list[str]
+    seeds: list[int]
+    settings: dict[str, Any]
+    created_at: UTCDateTime
+    status_counts: dict[str, int] = {}
+
+
+class MeanStd(BaseModel):
+    mean: list[float | None]
+    std: list[float | None]
+
+
+class AlgorithmCurves(BaseModel):
+    runs: int
+    run_ids: list[int]
+    spaces: dict[str, MeanStd]
+    global_: MeanStd = Field(alias="global")
+
+    model_config = ConfigDict(populate_by_name=True)
+
+
+class ExperimentCurves(BaseModel):
+    """Mean and std over an algorithm's finished runs, on the schedule common to all runs."""
+
+    experiment_id: int
+    iterations: list[int]
+    algorithms: dict[str, AlgorithmCurves]
+
+
+class SizeHistogram(BaseModel):
+    sizes: list[int]
+    counts: list[int]  # summed over runs
+    mean: list[float]  # per run
+    fraction: list[float]
+
+
+class AlgorithmHistograms(BaseModel):
+    runs: int
+    spaces: dict[str, SizeHistogram]
+
+
+class ExperimentHistograms(BaseModel):
+    experiment_id: int
+    algorithms: dict[str, AlgorithmHistograms]

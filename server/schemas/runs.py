@@ -1,0 +1,82 @@
+"""Runs: what a client sends to create one, and what it gets back."""
+
+from __future__ import annotations
+
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from server.schemas.common import UTCDateTime
+from worker.protocol import RunSettings
+
+RunStatus = Literal["queued", "running", "succeeded", "failed", "cancelled"]
+
+
+class RunCreate(BaseModel):
+    """One run; ``settings`` is the wire format's ``RunSettings``, validated field by field."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    settings: RunSettings
+    experiment_id: int | None = Field(None, ge=1)
+    max_attempts: int | None = Field(None, ge=1, le=100)
+
+
+class ProgressPublic(BaseModel):
+    iteration: int
+    iterations: int
+    rate: float | None
+    errors: dict[str, float] | None
+    global_error: float | None
+
+
+class RunPublic(BaseModel):
+    model_config = ConfigDict(from_attributes=True)
+
+    id: int
+    experiment_id: int | None
+    algorithm: str
+    seed: int
+    iterations: int
+    status: RunStatus
+    attempts: int
+    max_attempts: int
+    worker: str | None
+    created_at: UTCDateTime
+    queued_at: UTCDateTime
+    started_at: UTCDateTime | None
+    finished_at: UTCDateTime | None
+    heartbeat_at: UTCDateTime | None
+    lease_expires_at: UTCDateTime | None
+    progress: ProgressPublic
+    records: int
+    seconds: float | None
+    error: str | None
+    package_version: str
+    worker_version: str | None
+
+    @classmethod
+    def of(cls, run: Any) -> RunPublic:
+        data = {f: getattr(run, f) for f in cls.model_fields if f != "progress"}
+        data["progress"] = ProgressPublic(
+            iteration=run.iteration,
+            iterations=run.iterations,
+            rate=run.rate,
+            errors=run.errors,
+            global_error=run.global_error,
+        )
+        return cls.model_validate(data)
+
+
+class RunDetail(RunPublic):
+    settings: dict[str, Any]
+
+
+class CurvesPublic(BaseModel):
+    """A run's evaluation curves: one value per schedule point, per space and global."""
+
+    model_config = ConfigDict(populate_by_name=True)
+
+    iterations: list[int]
+    spaces: dict[str, list[float | None]]
+    global_: list[float | None] = Field(alias="global")

@@ -1,0 +1,66 @@
+"""The server's settings: one validated object, built from the environment and the command line.
+
+Built by ``Settings.from_env`` at start, never at import, so tests (and ``impb serve --data-dir``)
+can point the server anywhere.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+DB_FILENAME = "impb.sqlite3"
+TOKEN_FILENAME = "token"
+
+
+class Settings(BaseModel):
+    """Where the data lives and how the queue behaves."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    data_dir: Path = Path("data")
+    database_url: str = ""  # empty: the SQLite file in data_dir
+    lease_seconds: float = Field(60.0, gt=0, description="a claimed run's lease")
+    max_attempts: int = Field(3, ge=1, le=100, description="claims before an expiring run fails")
+    reap_interval: float = Field(5.0, gt=0, description="seconds between lease-expiry sweeps")
+    auto_upgrade: bool = Field(True, description="upgrade the schema at start")
+    max_upload_bytes: int = Field(256 * 1024 * 1024, gt=0)
+
+    @model_validator(mode="after")
+    def _default_url(self) -> Settings:
+        if not self.database_url:
+            object.__setattr__(self, "database_url", sqlite_url(self.data_dir / DB_FILENAME))
+        return self
+
+    @property
+    def is_sqlite(self) -> bool:
+        return self.database_url.startswith("sqlite")
+
+    @property
+    def token_file(self) -> Path:
+        return self.data_dir / TOKEN_FILENAME
+
+    @classmethod
+    def from_env(cls, env: Mapping[str, str] | None = None, **overrides: Any) -> Settings:
+        """Settings from ``IMPB_*`` variables, then ``overrides`` (None values are ignored)."""
+        env = os.environ if env is None else env
+        values: dict[str, Any] = {}
+        names = {
+            "IMPB_DATA_DIR": "data_dir",
+            "IMPB_DATABASE_URL": "database_url",
+            "IMPB_LEASE_SECONDS": "lease_seconds",
+            "IMPB_MAX_ATTEMPTS": "max_attempts",
+        }
+        for var, field in names.items():
+            if env.get(var):
+                values[field] = env[var]
+        values.update({k: v for k, v in overrides.items() if v is not None})
+        return cls.model_validate(values)
+
+
+def sqlite_url(path: Path) -> str:
+    return f"sqlite:///{Path(path).resolve()}"

@@ -1,0 +1,172 @@
+"""The dashboard's pages and JSON endpoints in-process (FastAPI's TestClient, a SQLite file)."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from fastapi.testclient import TestClient
+
+from server.app import create_app, open_database
+from server.auth import create_token
+from server.settings import Settings
+from tests.webui.test_episodes import random_log
+from webui.episodes import clear_cache
+
+HTML_NAME = '<script>alert("x")</script><b>bold</b>'
+
+
+@pytest.fixture
+def client(tmp_path: Path) -> Iterator[TestClient]:
+    settings = Settings(data_dir=tmp_path)
+    db = open_database(settings)
+    token = create_token(db, "test", "admin")
+    clear_cache()
+    with TestClient(create_app(settings, db)) as c:
+        c.headers["Authorization"] = f"Bearer {token}"
+        yield c
+    db.dispose()
+
+
+def stored_run(client: TestClient, records: int = 200) -> dict[str, Any]:
+    """A run whose episode log (random policies in the real world) is stored and completed."""
+    exp = client.post(
+        "/api/experiments",
+        json={
+            "name": HTML_NAME,
+            "algorithms": ["IM-PB"],
+            "seeds": [0],
+            "settings": {"iterations": records},
+        },
+    ).json()
+    run_id = exp["runs"][0]["id"]
+    got = client.post("/api/worker/claim", json={"worker": "w"}).json()["assignment"]
+    assert got["run_id"] == run_id
+    lease = got["lease_id"]
+    log = random_log(records)
+    r = client.put(
+        f"/api/worker/runs/{run_id}/episodes/0",
+        content=log.to_bytes(),
+        headers={"x-lease-id": lease, "content-type": "application/octet-stream"},
+    )
+    assert r.status_code == 200, r.text
+    regions = {"Omega0": [{"lo": [-1, -1, -0.2], "hi": [1, 1, 1], "points": 3,
+                           "interest": {"policy": 0.1, "procedure": 0.2}}]}  # fmt: skip
+    r = client.post(
+        f"/api/worker/runs/{run_id}/complete",
+        json={
+            "lease_id": lease,
+            "iterations_done": records,
+            "seconds": 1.0,
+            "curves": {"iterations": [0, records], "spaces": {}, "global": [5.0, 1.0]},
+            "regions": regions,
+        },
+    )
+    assert r.status_code == 200, r.text
+    return {"id": run_id, "experiment_id": exp["id"], "log": log}
+
+
+def test_pages_render_as_shells(client: TestClient) -> None:
+    for path in ("/", "/runs", "/launch", "/experiments/1", "/runs/1"):
+        r = client.get(path)
+        assert r.status_code == 200, path
+        assert r.headers["content-type"].startswith("text/html")
+        assert "/static/vendor/uplot/uPlot.iife.min.js" in r.text
+    assert client.get("/static/vendor/uplot/uPlot.iife.min.js").status_code == 200
+    assert "MIT" in client.get("/static/vendor/uplot/LICENSE").text
+
+
+def test_launch_form_shows_the_code_defaults(client: TestClient) -> None:
+    html = client.get("/launch").text
+    assert 'data-path="settings.learner.gamma"' in html
+    assert 'value="1.2"' in html  # LearnerConfig.gamma's default
+    assert 'data-path="settings.evaluation.analysis_goals"' in html
+    for algo in ("RandomPolicy", "SAGG-RIAC", "Random-PB", "IM-PB"):
+        assert f'value="{algo}"' in html
+    schema = client.get("/api/ui/settings-schema").json()
+    names = [f["name"] for g in schema["groups"] for f in g["fields"]]
+    assert "settings.iterations" in names and "settings.world.floor" in names
+
+
+def test_login_link_sets_the_cookie(client: TestClient) -> None:
+    token = client.headers.pop("Authorization").split()[1]
+    assert client.get("/api/runs").status_code == 401
+    r = client.get(f"/?token={token}", follow_redirects=False)
+    assert r.status_code == 303 and r.headers["location"] == "/"
+    assert "httponly" in r.headers["set-cookie"].lower()
+
+
+def test_dashboard_endpoints_need_a_token(client: TestClient) -> None:
+    client.headers.pop("Authorization")
+    assert client.get("/api/runs/1/choices").status_code == 401
+    assert (
+        client.post("/api/runs/1/reach", json={"space": "Omega0", "goal": [0]}).status_code == 401
+    )
+
+
+def test_choices_and_scatter(client: TestClient) -> None:
+    run = stored_run(client)
+    c = client.get(f"/api/runs/{run['id']}/choices", params={"window": 50}).json()
+    assert c["starts"] == [0, 50, 100, 150]
+    assert set(c["strategies"]) == {"random", "policy", "procedure"}
+    default = client.get(f"/api/runs/{run['id']}/choices").json()
+    assert default["window"] == 8  # about 25 windows
+    s = client.get(f"/api/runs/{run['id']}/scatter", params={"space": "Omega0", "x": 0, "y": 2})
+    body = s.json()
+    assert body["total"] == int(run["log"].sizes.sum())
+    assert 0 < body["shown"] <= body["total"]
+    assert client.get(f"/api/runs/{run['id']}/scatter", params={"space": "Nope"}).status_code == 422
+    r = client.get(f"/api/runs/{run['id']}/scatter", params={"space": "Omega5", "x": 0, "y": 2})
+    assert r.status_code == 422 and "component" in r.json()["detail"]
+
+
+def test_reach_returns_the_policy_and_its_trajectory(client: TestClient) -> None:
+    run = stored_run(client)
+    r = client.post(
+        f"/api/runs/{run['id']}/reach", json={"space": "Omega0", "goal": [0.3, 0.3, None]}
+    )
+    assert r.status_code == 200, r.text
+    body = r.json()
+    size = body["entry"]["size"]
+    assert len(body["policy"]) == size
+    traj = body["trajectory"]
+    assert len(traj["tip"]) == size * traj["steps_per_primitive"]
+    assert body["reached"] == pytest.approx(traj["tip"][-1])
+    assert body["reached"] == pytest.approx(body["entry"]["outcome"])
+    for key in ("angles", "pen", "drawing", "line", "joystick1", "joystick2", "character", "hand"):
+        assert len(traj[key]) == len(traj["tip"])
+    bad = client.post(
+        f"/api/runs/{run['id']}/reach", json={"space": "Omega0", "goal": [1, 2, 3, 4]}
+    )
+    assert bad.status_code == 422
+
+
+def test_reach_before_any_episode_is_404(client: TestClient) -> None:
+    run = client.post("/api/runs", json={"settings": {"algorithm": "IM-PB"}}).json()
+    r = client.post(f"/api/runs/{run['id']}/reach", json={"space": "Omega0", "goal": [0, 0, 0]})
+    assert r.status_code == 404
+    assert client.get("/api/runs/999/choices").status_code == 404
+
+
+def test_endpoints_answer_on_a_long_log(client: TestClient) -> None:
+    """A 25,000-iteration log: thinned scatter, windowed choices, a reach (timed in bench/)."""
+    run = stored_run(client, records=200)
+    big = random_log(2000, seed=1)
+    from webui import episodes
+
+    # Tile the 2,000 records into 26,000 (the server's parsing is tested elsewhere).
+    reps = 13
+    tiled = type(big)(*(np.concatenate([getattr(big, f)] * reps) for f in big.FIELDS))
+    episodes._cache[(run["id"], 200)] = tiled  # seeding the cache
+    r = client.get(f"/api/runs/{run['id']}/scatter", params={"space": "Omega0"})
+    assert r.status_code == 200
+    assert 0 < r.json()["shown"] == len(r.json()["points"]["x"]) <= 5000 < r.json()["total"]
+    r = client.get(f"/api/runs/{run['id']}/choices")
+    assert r.status_code == 200
+    r = client.post(
+        f"/api/runs/{run['id']}/reach", json={"space": "Omega1", "goal": [0, 0.5, None]}
+    )
+    assert r.status_code == 200

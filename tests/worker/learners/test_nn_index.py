@@ -1,0 +1,102 @@
+"""The incremental index answers exactly what brute force answers, whatever the rebuild state."""
+
+from __future__ import annotations
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from worker.learners.nn_index import GroupedIndex
+
+WEIGHTS = 1.2 ** np.arange(8)
+
+
+def brute_best(points, groups, q, max_group=None):
+    d = np.linalg.norm(points - q, axis=1)
+    perf = d * WEIGHTS[groups]
+    if max_group is not None:
+        perf = np.where(groups <= max_group, perf, np.inf)
+    return perf.min()
+
+
+@st.composite
+def scenarios(draw):
+    dim = draw(st.integers(1, 4))
+    seed = draw(st.integers(0, 2**32 - 1))
+    batches = draw(st.lists(st.integers(1, 12), min_size=1, max_size=25))
+    min_tail = draw(st.integers(0, 10))
+    fraction = draw(st.sampled_from([0.0, 0.1, 0.5, 2.0]))  # 0: always rebuild the big level
+    brute_group = draw(st.sampled_from([0, 3, 1000]))  # groups by tree, mixed, by brute force
+    return dim, seed, batches, min_tail, fraction, brute_group
+
+
+@settings(max_examples=80, deadline=None)
+@given(scenarios())
+def test_index_equals_brute_force(scenario):
+    dim, seed, batches, min_tail, fraction, brute_group = scenario
+    rng = np.random.default_rng(seed)
+    index = GroupedIndex(dim, big_fraction=fraction, min_tail=min_tail, brute_group=brute_group)
+    all_points = np.empty((0, dim))
+    all_groups = np.empty(0, dtype=np.int64)
+    for m in batches:
+        pts = rng.random((m, dim))
+        grp = rng.integers(1, 6, m)
+        index.add(pts, grp)
+        all_points = np.vstack((all_points, pts))
+        all_groups = np.concatenate((all_groups, grp))
+        q = rng.random(dim)
+        dists = np.linalg.norm(all_points - q, axis=1)
+
+        d, j = index.nearest(q)
+        assert np.isclose(d, dists.min(), rtol=0, atol=1e-12)
+        assert np.isclose(dists[j], d, rtol=0, atol=1e-12)
+
+        max_group = int(rng.integers(1, 7))
+        for cap in (None, max_group):
+            perf, dist, j, near = index.best(q, WEIGHTS, cap)
+            assert np.isclose(near, dists.min(), rtol=0, atol=1e-12)
+            expected = brute_best(all_points, all_groups, q, cap)
+            if np.isinf(expected):
+                assert j == -1
+                continue
+            assert np.isclose(perf, expected, rtol=1e-12, atol=1e-15)
+            assert np.isclose(dists[j] * WEIGHTS[all_groups[j]], perf, rtol=1e-12, atol=1e-15)
+            assert np.isclose(dist, dists[j], rtol=0, atol=1e-12)
+            assert cap is None or all_groups[j] <= cap
+
+        g = int(rng.integers(1, 6))
+        k = int(rng.integers(1, 12))
+        kd, kj = index.knn(q, k, g)
+        members = np.flatnonzero(all_groups == g)
+        expected_d = np.sort(dists[members])[:k]
+        np.testing.assert_allclose(kd, expected_d, rtol=0, atol=1e-12)
+        assert set(all_groups[kj].tolist()) <= {g}
+        np.testing.assert_allclose(dists[kj], kd, rtol=0, atol=1e-12)
+        assert len(set(kj.tolist())) == kj.size
+
+    queries = rng.random((20, dim))
+    dm = np.linalg.norm(all_points[None] - queries[:, None], axis=2)
+    nd, _ = index.nearest_many(queries)
+    np.testing.assert_allclose(nd, dm.min(axis=1), rtol=0, atol=1e-12)
+    bp, bj = index.best_many(queries, WEIGHTS)
+    expected = (dm * WEIGHTS[all_groups][None]).min(axis=1)
+    np.testing.assert_allclose(bp, expected, rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(dm[np.arange(20), bj] * WEIGHTS[all_groups[bj]], bp, rtol=1e-12)
+
+
+def test_rebuilds_are_geometric_not_per_query():
+    """A memory growing by a few points per query is rebuilt O(log n) times, not n times."""
+    rng = np.random.default_rng(0)
+    index = GroupedIndex(3)
+    for _ in range(5_000):
+        index.add(rng.random((3, 3)), rng.integers(1, 4, 3))
+        index.nearest(rng.random(3))
+    assert 5 <= index.rebuilds <= 300
+
+
+def test_empty_index_answers_nothing():
+    index = GroupedIndex(2)
+    assert index.nearest(np.zeros(2)) == (np.inf, -1)
+    assert index.best(np.zeros(2), WEIGHTS)[2] == -1
+    d, j = index.knn(np.zeros(2), 3, 1)
+    assert d.size == 0 and j.size == 0

@@ -1,0 +1,94 @@
+"""Refinement (Algo. 1), random procedures and local optimization, on hand-built memories."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from tests.worker.learners.helpers import add_entry, new_memory, policy_of
+from worker.learners.config import LearnerConfig
+from worker.learners.strategies import (
+    ProcedureDraft,
+    explores_randomly,
+    optimize_policy,
+    random_procedure,
+    refine,
+)
+
+T1 = np.array([0.5, 0.5, 0.5])  # in Omega3
+T2 = np.array([-0.5, 0.0, 0.5])  # in Omega4
+
+
+def test_refinement_chains_the_two_best_entries():
+    memory = new_memory()
+    add_entry(memory, policy_of(0.1, 2), 3, T1 + 0.01)  # best for t1
+    add_entry(memory, policy_of(0.2, 2), 3, T1 + 0.5)
+    add_entry(memory, policy_of(0.3, 1), 4, T2 + 0.02)  # best for t2
+    add_entry(memory, policy_of(0.4, 1), 4, T2 - 0.6)
+    out = refine(memory, LearnerConfig(), ProcedureDraft(3, T1, 4, T2))
+    np.testing.assert_array_equal(out.policy, np.vstack((policy_of(0.1, 2), policy_of(0.3, 1))))
+    np.testing.assert_allclose(out.refined_a, T1 + 0.01)
+    np.testing.assert_allclose(out.refined_b, T2 + 0.02)
+
+
+def test_refinement_respects_max_policy_size():
+    memory = new_memory()
+    add_entry(memory, policy_of(0.1, 3), 3, T1)  # best for t1, size 3
+    add_entry(memory, policy_of(0.2, 3), 4, T2)  # exact for t2 but 3 + 3 > 5
+    add_entry(memory, policy_of(0.3, 2), 4, T2 + 0.3)  # fits: 3 + 2 = 5
+    out = refine(
+        memory, LearnerConfig(max_policy_size=5, max_random_size=3), ProcedureDraft(3, T1, 4, T2)
+    )
+    assert out.policy.shape[0] == 5
+    np.testing.assert_array_equal(out.policy, np.vstack((policy_of(0.1, 3), policy_of(0.3, 2))))
+    # With room for both, the exact one is taken.
+    out = refine(memory, LearnerConfig(max_policy_size=6), ProcedureDraft(3, T1, 4, T2))
+    np.testing.assert_array_equal(out.policy[3:], policy_of(0.2, 3))
+
+
+def test_first_subtask_leaves_room_for_the_second():
+    memory = new_memory()
+    add_entry(memory, policy_of(0.1, 4), 3, T1)  # exact for t1 but leaves 0 room in 4
+    add_entry(memory, policy_of(0.2, 2), 3, T1 + 0.4)
+    add_entry(memory, policy_of(0.3, 2), 4, T2)  # smallest size reaching Omega4: 2
+    out = refine(
+        memory, LearnerConfig(max_policy_size=4, max_random_size=2), ProcedureDraft(3, T1, 4, T2)
+    )
+    np.testing.assert_array_equal(out.policy, np.vstack((policy_of(0.2, 2), policy_of(0.3, 2))))
+
+
+def test_random_procedure_draws_among_reached_spaces_only():
+    memory = new_memory()
+    rng = np.random.default_rng(0)
+    add_entry(memory, policy_of(0.1, 1), 0, (0.1, 0.1, 0.1))
+    drafts = [random_procedure(rng, memory) for _ in range(50)]
+    assert {(d.space_a, d.space_b) for d in drafts} == {(0, 0)}
+    add_entry(memory, policy_of(0.1, 1), 5, (0.1, 0.1))
+    drafts = [random_procedure(rng, memory) for _ in range(400)]
+    assert {(d.space_a, d.space_b) for d in drafts} == {(0, 0), (0, 5), (5, 0), (5, 5)}
+    for d in drafts:
+        space = memory.spaces[d.space_a]
+        assert np.all(d.target_a >= space.lo_array) and np.all(d.target_a <= space.hi_array)
+
+
+def test_random_or_local_probability():
+    rng = np.random.default_rng(1)
+    cfg = LearnerConfig()
+    assert all(explores_randomly(rng, cfg, 0.1) for _ in range(200))  # 0.1 + 0.9 = 1
+    share = np.mean([explores_randomly(rng, cfg, 0.0) for _ in range(4000)])
+    assert abs(share - 0.1) < 0.02
+
+
+def test_local_policy_optimization_interpolates_a_linear_world():
+    """Entries whose outcome is a linear function of their (size-1) policy: the regression's
+    policy, without noise, reaches the goal's neighbourhood of that linear map."""
+    memory = new_memory()
+    rng = np.random.default_rng(2)
+    for _ in range(40):
+        pol = rng.uniform(-0.5, 0.5, (1, 13))
+        add_entry(memory, pol, 5, pol[0, :2] * 1.5)
+    cfg = LearnerConfig(explore_base=0.0, explore_slope=0.0, local_noise=0.0, ridge=1e-9)
+    goal = np.array([0.1, -0.2])
+    policy, exploration = optimize_policy(rng, cfg, memory, 5, goal)
+    assert exploration == "local"
+    assert policy.shape == (1, 13)
+    np.testing.assert_allclose(policy[0, :2] * 1.5, goal, atol=1e-6)

@@ -1,0 +1,109 @@
+"""The worker loop in this process against a real uvicorn server: retries, failures, limits.
+
+The runs are ``bench.synthetic.run`` (real world executions, the runner's callbacks), so these
+tests do not depend on the learners.
+"""
+
+from __future__ import annotations
+
+import socket
+import sys
+import threading
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "server"))
+import server_fixtures as fx  # also puts the repository root on the path (bench.synthetic)
+
+from bench.synthetic import records
+from bench.synthetic import run as synthetic_run
+from server import episodes
+from server import runs as store
+from server.db.session import Database
+from server.settings import Settings
+from worker.agent import Agent, AgentConfig
+from worker.client import WorkerClient
+from worker.protocol import EpisodeBatch, RunSettings
+
+# The server tests' fixtures, used here by name.
+admin_token, db, db_url, live_server = fx.admin_token, fx.db, fx.db_url, fx.live_server
+pg_database, settings, LiveServer = fx.pg_database, fx.settings, fx.LiveServer
+
+SETTINGS = RunSettings(algorithm="RandomPolicy", seed=5, iterations=45)
+
+
+def _status(db: Database, run_id: int) -> str:
+    with db.transaction(write=False) as s:
+        return store.get_run(s, run_id).status
+
+
+def test_agent_runs_uploads_in_batches_and_completes(
+    live_server: LiveServer, db: Database, admin_token: str
+) -> None:
+    run = store.create_run(db, SETTINGS, None, 2)
+    with WorkerClient(live_server.url, admin_token, "t1") as client:
+        agent = Agent(client, AgentConfig(max_runs=1, batch_size=10), run_fn=synthetic_run)
+        assert agent.serve() == 0
+    assert _status(db, run.id) == "succeeded"
+    assert episodes.chunk_seqs(db, run.id) == [0, 1, 2, 3, 4]
+    stored = episodes.load_log(db, run.id)
+    assert stored.digest() == EpisodeBatch.from_records(records(SETTINGS, 0, 45)).digest()
+    result = store.get_result(db, run.id)
+    assert result.curves == synthetic_run(SETTINGS).curves
+
+
+def test_agent_waits_for_a_server_that_is_not_up_yet(
+    settings: Settings, db: Database, admin_token: str
+) -> None:
+    run = store.create_run(db, SETTINGS, None, 2)
+    sock = socket.socket()
+    sock.bind(("127.0.0.1", 0))
+    port = sock.getsockname()[1]
+    sock.close()
+    client = WorkerClient(f"http://127.0.0.1:{port}", admin_token, "early")
+    agent = Agent(client, AgentConfig(max_runs=1, backoff_max=0.5), run_fn=synthetic_run)
+    result: list[int] = []
+    thread = threading.Thread(target=lambda: result.append(agent.serve()))
+    thread.start()
+    time.sleep(1.0)  # the agent is retrying against a closed port
+    assert _status(db, run.id) == "queued"
+    import uvicorn
+
+    from server.app import create_app
+
+    server = uvicorn.Server(
+        uvicorn.Config(create_app(settings, db), host="127.0.0.1", port=port, log_level="warning")
+    )
+    st = threading.Thread(target=server.run, daemon=True)
+    st.start()
+    try:
+        thread.join(timeout=30)
+        assert result == [0] and _status(db, run.id) == "succeeded"
+    finally:
+        server.should_exit = True
+        st.join(timeout=10)
+        client.close()
+
+
+def test_a_run_that_raises_is_failed_with_its_traceback(
+    live_server: LiveServer, db: Database, admin_token: str
+) -> None:
+    run = store.create_run(db, SETTINGS, None, 2)
+
+    def broken(settings: RunSettings, **kwargs: object) -> object:
+        raise RuntimeError("learner exploded")
+
+    with WorkerClient(live_server.url, admin_token, "t2") as client:
+        Agent(client, AgentConfig(max_runs=1), run_fn=broken).serve()
+    with db.transaction(write=False) as s:
+        r = store.get_run(s, run.id)
+        assert r.status == "failed" and "RuntimeError: learner exploded" in r.error
+
+
+def test_idle_exit_and_bad_token(live_server: LiveServer, admin_token: str) -> None:
+    with WorkerClient(live_server.url, admin_token, "idle") as client:
+        t0 = time.monotonic()
+        assert Agent(client, AgentConfig(idle_exit=0.5), run_fn=synthetic_run).serve() == 0
+        assert 0.5 <= time.monotonic() - t0 < 5
+    with WorkerClient(live_server.url, "impb_wrong", "bad") as client:
+        assert Agent(client, AgentConfig(idle_exit=5), run_fn=synthetic_run).serve() == 2

@@ -1,0 +1,17 @@
+"""One call wiring the whole dashboard into the server's app."""
+
+from __future__ import annotations
+
+from fastapi import FastAPI
+
+from webui import assets
+from webui.api import api_router
+from webui.pages import router
+
+
+def install(app: FastAPI) -> None:
+    """Pages at ``/``, ``/runs``, ``/launch``, ``/experiments/{id}``, ``/runs/{id}``; the
+    dashboard's JSON under ``/api``; static files under ``/static``."""
+    app.include_router(api_router, prefix="/api")
+    app.include_router(router)
+    assets.mount(app)

@@ -1,0 +1,136 @@
+// Shared helpers of every page: the API client, DOM building (textContent only), formatting.
+"use strict";
+
+(function () {
+  const ctxNode = document.getElementById("impb-context");
+  const context = ctxNode ? JSON.parse(ctxNode.textContent) : { spaces: [], algorithms: [] };
+
+  class ApiError extends Error {
+    constructor(status, body) {
+      const detail = body && body.detail;
+      super(typeof detail === "string" ? detail : `HTTP ${status}`);
+      this.status = status;
+      this.body = body;
+    }
+  }
+
+  // fetch the JSON API with the login cookie; state-changing calls carry the CSRF header.
+  async function api(path, options = {}) {
+    const method = (options.method || "GET").toUpperCase();
+    const headers = { Accept: "application/json" };
+    if (method !== "GET" && method !== "HEAD") headers["X-Requested-With"] = "impb";
+    let body;
+    if (options.json !== undefined) {
+      headers["Content-Type"] = "application/json";
+      body = JSON.stringify(options.json);
+    }
+    const resp = await fetch(path, { method, headers, body, credentials: "same-origin" });
+    let data = null;
+    const type = resp.headers.get("content-type") || "";
+    if (type.includes("json")) data = await resp.json();
+    if (!resp.ok) {
+      const err = new ApiError(resp.status, data);
+      if (resp.status === 401) showBanner(
+        "Not logged in: open the login link the server printed at start (/?token=…), " +
+        "or send an Authorization header.", true);
+      throw err;
+    }
+    return data;
+  }
+
+  function showBanner(text, bad) {
+    const b = document.getElementById("banner");
+    if (!b) return;
+    b.textContent = text;
+    b.classList.toggle("bad", !!bad);
+    b.hidden = false;
+  }
+
+  function hideBanner() {
+    const b = document.getElementById("banner");
+    if (b) b.hidden = true;
+  }
+
+  // el("td", {class: "num"}, "text", child, ...): strings become text nodes, never HTML.
+  function el(tag, attrs, ...children) {
+    const node = document.createElement(tag);
+    for (const [k, v] of Object.entries(attrs || {})) {
+      if (v === null || v === undefined || v === false) continue;
+      if (k === "class") node.className = v;
+      else if (k === "dataset") Object.assign(node.dataset, v);
+      else if (k.startsWith("on")) node.addEventListener(k.slice(2), v);
+      else node.setAttribute(k, v === true ? "" : String(v));
+    }
+    for (const c of children) {
+      if (c === null || c === undefined) continue;
+      node.append(c instanceof Node ? c : document.createTextNode(String(c)));
+    }
+    return node;
+  }
+
+  function fmt(v, digits = 3) {
+    if (v === null || v === undefined || Number.isNaN(v)) return "–";
+    if (typeof v !== "number") return String(v);
+    if (v !== 0 && (Math.abs(v) < 1e-3 || Math.abs(v) >= 1e5)) return v.toExponential(2);
+    return Number(v.toPrecision(digits)).toString();
+  }
+
+  function duration(seconds) {
+    if (seconds === null || seconds === undefined || !Number.isFinite(seconds)) return "–";
+    const s = Math.max(0, Math.round(seconds));
+    const h = Math.floor(s / 3600), m = Math.floor((s % 3600) / 60), r = s % 60;
+    if (h) return `${h}h ${String(m).padStart(2, "0")}m`;
+    if (m) return `${m}m ${String(r).padStart(2, "0")}s`;
+    return `${r}s`;
+  }
+
+  function runDuration(run, now = Date.now()) {
+    if (!run.started_at) return null;
+    const end = run.finished_at ? Date.parse(run.finished_at) : now;
+    return (end - Date.parse(run.started_at)) / 1000;
+  }
+
+  function when(iso) {
+    if (!iso) return "–";
+    const d = new Date(iso);
+    return d.toLocaleString();
+  }
+
+  // Flatten a settings dict into [["learner.gamma", 1.2], ...] rows for a table.
+  function flatten(obj, prefix = "") {
+    const rows = [];
+    for (const [k, v] of Object.entries(obj || {})) {
+      const key = prefix ? `${prefix}.${k}` : k;
+      if (v && typeof v === "object" && !Array.isArray(v)) rows.push(...flatten(v, key));
+      else rows.push([key, Array.isArray(v) ? v.join(", ") : v]);
+    }
+    return rows;
+  }
+
+  function fillSettings(tbody, settings) {
+    tbody.replaceChildren(...flatten(settings).map(([k, v]) =>
+      el("tr", {}, el("th", { scope: "row" }, k), el("td", {}, String(v)))));
+  }
+
+  // Call fn now and every `ms` while it returns true; pauses while the tab is hidden.
+  function poll(fn, ms) {
+    let timer = null;
+    let stopped = false;
+    async function tick() {
+      timer = null;
+      if (stopped) return;
+      let again = true;
+      if (!document.hidden) {
+        try { again = await fn(); } catch (e) { console.error(e); again = !(e instanceof ApiError && e.status === 401); }
+      }
+      if (again !== false && !stopped) timer = setTimeout(tick, ms);
+    }
+    document.addEventListener("visibilitychange", () => { if (!document.hidden && timer === null && !stopped) tick(); });
+    tick();
+    return { stop() { stopped = true; if (timer) clearTimeout(timer); } };
+  }
+
+  window.impb = { context, api, ApiError, el, fmt, duration, runDuration, when, flatten,
+    fillSettings, poll, showBanner, hideBanner,
+    pollMs: Number(new URLSearchParams(location.search).get("poll_ms")) || 1500 };
+})();

@@ -1,0 +1,30 @@
+// Experiments page: the list of sweeps with their runs' status counts.
+"use strict";
+
+(function () {
+  const { api, el, when, poll } = window.impb;
+  const tbody = document.querySelector("#experiments tbody");
+  const summary = document.getElementById("summary");
+
+  function counts(c) {
+    const order = ["running", "queued", "succeeded", "failed", "cancelled"];
+    return el("span", {}, ...order.filter((s) => c[s]).map((s) =>
+      el("span", { class: `status ${s}` }, `${c[s]} ${s}`)));
+  }
+
+  async function refresh() {
+    const page = await api("/api/experiments?limit=1000");
+    const items = page.items.slice().reverse();
+    summary.textContent = `${page.total} experiment${page.total === 1 ? "" : "s"}`;
+    tbody.replaceChildren(...items.map((e) => el("tr", { dataset: { id: e.id } },
+      el("td", { class: "num" }, e.id),
+      el("td", { class: "name" }, el("a", { href: `/experiments/${e.id}` }, e.name)),
+      el("td", {}, e.algorithms.join(", ")),
+      el("td", { class: "num" }, e.seeds.length),
+      el("td", {}, counts(e.status_counts || {})),
+      el("td", {}, when(e.created_at)))));
+    return true;
+  }
+
+  poll(refresh, 5000);
+})();

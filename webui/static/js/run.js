@@ -1,0 +1,225 @@
+// Run page: its curves, its choices over time, its outcomes with the interest regions, its
+// policy sizes, and the arm reaching a clicked goal.
+"use strict";
+
+(function () {
+  const { api, el, fmt, duration, runDuration, fillSettings, poll, pollMs, context } = window.impb;
+  const { lineChart, stackedChart, barChart, scatterChart, empty, PALETTE } = window.impbChart;
+  const root = document.getElementById("run");
+  const id = Number(root.dataset.runId);
+  const spaces = Object.fromEntries(context.spaces.map((s) => [s.name, s]));
+  const spaceSel = document.getElementById("scatter-space");
+  const xSel = document.getElementById("scatter-x");
+  const ySel = document.getElementById("scatter-y");
+  const reachForm = document.getElementById("reach-form");
+  const reachInputs = document.getElementById("reach-inputs");
+  const reachError = document.getElementById("reach-error");
+  const reachResult = document.getElementById("reach-result");
+  const canvas = document.getElementById("arm-canvas");
+  const replay = document.getElementById("replay");
+  let run = null;
+  let regions = {};
+  let lastReach = null;
+  let player = null;
+  let loaded = { records: -1, finished: false };
+  let finalGlobal = null;
+
+  function fact(label, value) {
+    return el("div", {}, el("dt", {}, label), el("dd", {}, value));
+  }
+
+  function drawFacts(r, exp) {
+    document.getElementById("run-title").textContent = `${r.algorithm}, seed ${r.seed}`;
+    document.title = `Run ${r.id}: ${r.algorithm} · impb-lab`;
+    const link = document.getElementById("exp-link");
+    if (r.experiment_id) { link.href = `/experiments/${r.experiment_id}`; link.hidden = false; }
+    const p = r.progress;
+    document.getElementById("run-facts").replaceChildren(
+      fact("status", el("span", { class: `status ${r.status}` }, r.status)),
+      fact("experiment", exp ? exp.name : (r.experiment_id ? `#${r.experiment_id}` : "–")),
+      fact("worker", r.worker || "–"),
+      fact("duration", duration(r.seconds ?? runDuration(r))),
+      fact("attempts", `${r.attempts} of ${r.max_attempts}`),
+      fact("records stored", r.records),
+      fact("global error", el("span", { id: "run-global-error" }, fmt(p.global_error ?? finalGlobal))),
+      fact("version", r.worker_version || r.package_version));
+    const bar = document.getElementById("run-progress");
+    bar.max = p.iterations; bar.value = p.iteration;
+    document.getElementById("run-progress-text").textContent =
+      `${p.iteration} / ${p.iterations} iterations` + (p.rate ? ` · ${fmt(p.rate)} it/s` : "") +
+      (r.error ? ` · ${r.error.split("\n")[0]}` : "");
+    fillSettings(document.querySelector("#settings-table tbody"), r.settings);
+  }
+
+  async function drawCurves() {
+    const node = document.getElementById("chart-curves");
+    let c;
+    try { c = await api(`/api/runs/${id}/curves`); } catch (e) {
+      if (e.status === 404) { empty("run-curves", node, "Curves arrive when the run finishes."); return; }
+      throw e;
+    }
+    finalGlobal = c.global.length ? c.global[c.global.length - 1] : null;
+    const ge = document.getElementById("run-global-error");
+    if (ge && finalGlobal !== null) ge.textContent = fmt(finalGlobal);
+    const lines = Object.entries(c.spaces).map(([name, values], i) => ({ label: name, values, colour: PALETTE[i % PALETTE.length] }));
+    lines.push({ label: "global", values: c.global, colour: "#000000" });
+    lineChart("run-curves", node, { x: c.iterations, lines, xLabel: "iteration (episodes)", yLabel: "error (normalized distance)", height: 300 });
+  }
+
+  async function drawChoices() {
+    const w = document.getElementById("choices-window").value.trim();
+    const q = w ? `?window=${encodeURIComponent(w)}` : "";
+    const goalsNode = document.getElementById("chart-goals");
+    const stratNode = document.getElementById("chart-strategies");
+    let c;
+    try { c = await api(`/api/runs/${id}/choices${q}`); } catch (e) {
+      if (e.status === 404) { empty("run-goals", goalsNode, "No episode stored yet."); empty("run-strategies", stratNode, "No episode stored yet."); return; }
+      if (e.status === 422) { window.impb.showBanner(`Window: ${e.message}`, true); return; }
+      throw e;
+    }
+    if (!w) document.getElementById("choices-window").value = c.window;
+    const xLabel = `iteration (window start; ${c.window} per window)`;
+    const gl = Object.entries(c.spaces).map(([n, v], i) => ({ label: n === "none" ? "no goal" : n, values: v, colour: n === "none" ? "#adb5bd" : PALETTE[i % PALETTE.length] }));
+    stackedChart("run-goals", goalsNode, { x: c.starts, layers: gl, xLabel, yLabel: "share of iterations" });
+    const sl = Object.entries(c.strategies).map(([n, v], i) => ({ label: n, values: v, colour: ["#495057", "#1f5fbf", "#d9480f"][i] }));
+    stackedChart("run-strategies", stratNode, { x: c.starts, layers: sl, xLabel, yLabel: "share of iterations" });
+  }
+
+  function fillComponentSelects() {
+    const sp = spaces[spaceSel.value];
+    const opts = (sel) => sp.components.map((c, i) => el("option", { value: String(i) }, c));
+    xSel.replaceChildren(...opts()); ySel.replaceChildren(...opts());
+    xSel.value = "0"; ySel.value = String(Math.min(1, sp.dim - 1));
+    document.getElementById("reach-space-name").textContent = `${sp.name} (${sp.label})`;
+    reachInputs.replaceChildren(...sp.components.map((c, i) => el("label", {}, c,
+      el("input", { name: `g${i}`, inputmode: "decimal", "aria-label": `goal ${c}`, placeholder: "any" }))));
+  }
+
+  async function drawScatter() {
+    const sp = spaces[spaceSel.value];
+    const x = Number(xSel.value), y = Number(ySel.value);
+    const node = document.getElementById("chart-scatter");
+    const info = document.getElementById("scatter-info");
+    let s;
+    try { s = await api(`/api/runs/${id}/scatter?space=${sp.name}&x=${x}&y=${y}`); } catch (e) {
+      if (e.status === 404) { empty("run-scatter", node, "No episode stored yet."); info.textContent = ""; return; }
+      throw e;
+    }
+    info.textContent = `${s.shown} of ${s.total} outcomes shown`;
+    const rects = (regions[sp.name] || []).map((r) => ({
+      x0: r.lo[x], x1: r.hi[x], y0: r.lo[y], y1: r.hi[y],
+      interest: Math.max(r.interest.policy || 0, r.interest.procedure || 0), points: r.points,
+    }));
+    const u = scatterChart("run-scatter", node, {
+      xs: s.points.x, ys: s.points.y,
+      xLabel: `${sp.name} ${sp.components[x]} (world units)`, yLabel: `${sp.name} ${sp.components[y]} (world units)`,
+      xRange: [sp.lo[x], sp.hi[x]], yRange: [sp.lo[y], sp.hi[y]], rects,
+      onPick: (gx, gy) => {
+        for (const inp of reachInputs.querySelectorAll("input")) inp.value = "";
+        reachForm.elements[`g${x}`].value = gx.toFixed(3);
+        reachForm.elements[`g${y}`].value = gy.toFixed(3);
+        reachForm.requestSubmit();
+      },
+    });
+    u.impbSpace = sp.name; u.impbX = x; u.impbY = y;
+    u.impbTotal = s.total;
+  }
+
+  async function reach(ev) {
+    ev.preventDefault();
+    reachError.hidden = true;
+    const sp = spaces[spaceSel.value];
+    const goal = sp.components.map((_, i) => {
+      const v = reachForm.elements[`g${i}`].value.trim();
+      return v === "" ? null : Number(v);
+    });
+    if (goal.every((g) => g === null) || goal.some((g) => g !== null && !Number.isFinite(g))) {
+      reachError.textContent = "Give at least one component of the goal, as numbers.";
+      reachError.hidden = false;
+      return;
+    }
+    reachResult.textContent = "Finding the entry of least dn·γ^size…";
+    let r;
+    try { r = await api(`/api/runs/${id}/reach`, { method: "POST", json: { space: sp.name, goal } }); } catch (e) {
+      reachResult.textContent = "";
+      reachError.textContent = e.message;
+      reachError.hidden = false;
+      return;
+    }
+    lastReach = r;
+    const u = window.impbCharts["run-scatter"];
+    const x = Number(xSel.value), y = Number(ySel.value);
+    if (u && u.impbSpace === sp.name) {
+      u.impbMarker = { x: goal[x] ?? r.entry.outcome[x], y: goal[y] ?? r.entry.outcome[y],
+        reached: r.reached[x] !== null && r.reached[y] !== null ? { x: r.reached[x], y: r.reached[y] } : null };
+      u.redraw(false);
+    }
+    animate(r);
+  }
+
+  function animate(r) {
+    if (player) player.stop();
+    const fmtVec = (v) => `(${v.map((c) => (c === null ? "any" : fmt(c))).join(", ")})`;
+    reachResult.replaceChildren(`Executing a policy of ${r.entry.size} primitive${r.entry.size === 1 ? "" : "s"} (${r.entry.strategy}, stored at iteration ${r.entry.iteration}, dn·γ^size = ${fmt(r.entry.perf)})…`);
+    replay.disabled = false;
+    player = window.impbArmView.play(canvas, r, {
+      onDone: () => {
+        const reached = r.reached.some((v) => v === null) ? "not reached" : fmtVec(r.reached);
+        reachResult.replaceChildren(
+          el("span", { id: "reach-outcome" }, `Goal ${fmtVec(r.goal)} → reached ${reached}`),
+          el("br"),
+          `normalized distance dn = ${fmt(r.entry.dn)} with ${r.entry.size} primitive${r.entry.size === 1 ? "" : "s"}; dn·γ^size = ${fmt(r.entry.perf)}`);
+      },
+    });
+  }
+
+  async function drawHistograms() {
+    const grid = document.getElementById("hist-grid");
+    let a;
+    try { a = await api(`/api/runs/${id}/analysis`); } catch (e) {
+      if (e.status === 404) { grid.replaceChildren(el("p", { class: "muted" }, "The policy-size analysis arrives when the run finishes.")); return; }
+      throw e;
+    }
+    const entries = Object.entries(a.spaces || {});
+    if (!entries.length) { grid.replaceChildren(el("p", { class: "muted" }, "No policy-size analysis for this run.")); return; }
+    grid.replaceChildren();
+    for (const [name, h] of entries) {
+      const node = el("div", { class: "chart", id: `hist-${name}`, role: "img", "aria-label": `policy sizes for ${name}` });
+      grid.append(el("figure", {}, el("figcaption", {}, `${name}: ${spaces[name] ? spaces[name].label : ""}`), node));
+      const total = h.counts.reduce((s, c) => s + c, 0) || 1;
+      barChart(`run-hist-${name}`, node, { cats: h.sizes, groups: [{ label: run.algorithm, values: h.counts.map((c) => c / total) }],
+        xLabel: "policy size (primitives)", yLabel: "fraction of goals" });
+    }
+  }
+
+  async function loadResults() {
+    try { regions = await api(`/api/runs/${id}/regions`); } catch (e) { if (e.status !== 404) throw e; regions = {}; }
+    await Promise.all([drawCurves(), drawHistograms()]);
+  }
+
+  async function refresh() {
+    run = await api(`/api/runs/${id}`);
+    let exp = null;
+    if (run.experiment_id) { try { exp = await api(`/api/experiments/${run.experiment_id}`); } catch (e) { /* shown as its id */ } }
+    drawFacts(run, exp);
+    const finished = ["succeeded", "failed", "cancelled"].includes(run.status);
+    if (finished && !loaded.finished) { await loadResults(); loaded.finished = true; }
+    else if (!finished && loaded.records < 0) { await drawCurves(); await drawHistograms(); }
+    if (run.records !== loaded.records && (finished || loaded.records < 0 || run.records - loaded.records >= 500)) {
+      loaded.records = run.records;
+      await Promise.all([drawChoices(), drawScatter()]);
+    }
+    root.dataset.loaded = "true";
+    return !finished;
+  }
+
+  spaceSel.addEventListener("change", () => { fillComponentSelects(); drawScatter(); });
+  xSel.addEventListener("change", drawScatter);
+  ySel.addEventListener("change", drawScatter);
+  document.getElementById("scatter-form").addEventListener("submit", (e) => { e.preventDefault(); drawScatter(); });
+  document.getElementById("choices-form").addEventListener("submit", (e) => { e.preventDefault(); drawChoices(); });
+  reachForm.addEventListener("submit", reach);
+  replay.addEventListener("click", () => { if (lastReach) animate(lastReach); });
+  fillComponentSelects();
+  poll(refresh, Math.max(pollMs, 2000));
+})();

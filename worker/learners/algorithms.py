@@ -1,0 +1,259 @@
+"""The four learners of the paper: RandomPolicy, SAGG-RIAC, Random-PB and IM-PB.
+
+A learner is one run: ``step()`` plans a policy (the algorithm's part), executes it in the world,
+stores it (episodic and procedural memory), updates the interest model if it has one, and returns
+the iteration's ``EpisodeRecord``. Following scikit-learn, the constructor only stores the
+settings; ``reset()`` (called by ``make_learner`` and by the first ``step``) builds the state,
+every piece of it named with a trailing underscore, and all randomness comes from ``rng_``, one
+``numpy.random.Generator`` seeded with the run's seed.
+
+Choices where the spec is silent:
+- ``EpisodeRecord.iteration`` is 1-based: the number of iterations done once it is executed.
+- Records: RandomPolicy and Random-PB's random policies have strategy ``"random"`` and no mode,
+  goal or exploration; Random-PB's procedures have strategy ``"procedure"``, exploration
+  ``"random"`` and no goal. SAGG-RIAC and IM-PB record the mode, goal space, goal (raw units),
+  strategy and exploration they used.
+- With an empty memory (iteration 1) no procedure can be refined: Random-PB then executes a
+  random policy, and IM-PB runs the policy strategy instead (which, with nothing in memory,
+  explores randomly) and records and credits that strategy.
+- Progress of a reached outcome uses the *final* record: a space reached by an earlier record
+  only (the pen broken later) adds no point.
+- ``D`` (distance to the nearest outcome) is capped at 1, the value for an empty space; it can
+  never exceed 1 for outcomes inside the bounds anyway.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import numpy as np
+
+from worker.learners.config import LearnerConfig
+from worker.learners.interest_model import InterestModel
+from worker.learners.memory import EpisodicMemory
+from worker.learners.procedural_memory import ProceduralMemory
+from worker.learners.strategies import (
+    ProcedureDraft,
+    Refined,
+    optimize_policy,
+    optimize_procedure,
+    random_policy,
+    random_procedure,
+    refine,
+)
+from worker.protocol import EpisodeRecord, ProcedureRecord, RunSettings, Strategy
+from worker.world import Execution, World
+
+STRATEGIES: tuple[str, str] = ("policy", "procedure")
+
+
+@dataclass(frozen=True)
+class Plan:
+    """What the algorithm decided for one iteration, before execution."""
+
+    policy: np.ndarray
+    strategy: Strategy
+    mode: int | None = None
+    goal_space: int | None = None
+    goal: np.ndarray | None = None  # raw units
+    goal_normalized: np.ndarray | None = None
+    exploration: str | None = None
+    draft: ProcedureDraft | None = None
+    refined: Refined | None = None
+
+    def record(self, iteration: int, outcomes: np.ndarray) -> EpisodeRecord:
+        procedure = None
+        if self.draft is not None and self.refined is not None:
+            d, r = self.draft, self.refined
+            procedure = ProcedureRecord(
+                d.space_a,
+                d.space_b,
+                tuple(d.target_a.tolist()),
+                tuple(d.target_b.tolist()),
+                tuple(r.refined_a.tolist()),
+                tuple(r.refined_b.tolist()),
+            )
+        return EpisodeRecord(
+            iteration=iteration,
+            strategy=self.strategy,
+            mode=self.mode,
+            goal_space=self.goal_space,
+            goal=None if self.goal is None else tuple(self.goal.tolist()),
+            exploration=self.exploration,  # type: ignore[arg-type]
+            procedure=procedure,
+            policy=self.policy,
+            outcomes=outcomes,
+        )
+
+
+class Learner:
+    """One run of one algorithm; subclasses define ``_plan``."""
+
+    algorithm: ClassVar[str] = ""
+    strategies: ClassVar[tuple[str, ...]] = ()  # of the interest model; () for none
+
+    def __init__(self, settings: RunSettings, world: World | None = None) -> None:
+        self.settings = settings
+        self.world = world
+
+    # -- state -----------------------------------------------------------------------------------
+
+    def reset(self) -> Learner:
+        """Build (or rebuild) the run's state from the settings: the same settings, the same run."""
+        cfg = self.settings.learner
+        self.config_: LearnerConfig = cfg
+        self.world_ = self.world if self.world is not None else World(self.settings.world)
+        self.spaces_ = self.world_.spaces
+        self.rng_ = np.random.default_rng(self.settings.seed)
+        self.primitive_size_ = self.world_.config.primitive_size
+        self.memory_ = EpisodicMemory(self.spaces_, cfg.gamma, self.primitive_size_)
+        self.procedures_ = ProceduralMemory(self.spaces_, cfg.gamma)
+        costs = {"policy": cfg.cost_policy, "procedure": cfg.cost_procedure}
+        self.interest_: InterestModel | None = (
+            InterestModel(self.spaces_, self.strategies, [costs[s] for s in self.strategies], cfg)
+            if self.strategies
+            else None
+        )
+        self.iteration_ = 0
+        return self
+
+    def _ensure(self) -> None:
+        if not hasattr(self, "rng_"):
+            self.reset()
+
+    # -- the loop --------------------------------------------------------------------------------
+
+    def step(self) -> EpisodeRecord:
+        """One iteration: plan, execute, learn. Returns its record."""
+        self._ensure()
+        plan = self._plan()
+        execution = self.world_.execute(plan.policy)
+        self._learn(plan, execution)
+        self.iteration_ += 1
+        return plan.record(self.iteration_, execution.outcomes)
+
+    def run(self, n: int) -> list[EpisodeRecord]:
+        """``n`` more iterations."""
+        return [self.step() for _ in range(n)]
+
+    def regions(self) -> dict[str, Any]:
+        """The interest model's leaves per space (``{}`` for a learner without one)."""
+        self._ensure()
+        return {} if self.interest_ is None else self.interest_.regions()
+
+    # -- pieces ----------------------------------------------------------------------------------
+
+    def _plan(self) -> Plan:
+        raise NotImplementedError
+
+    def _random_policy_plan(self) -> Plan:
+        return Plan(random_policy(self.rng_, self.config_, self.primitive_size_), "random")
+
+    def _procedure_plan(self, draft: ProcedureDraft, **fields: Any) -> Plan:
+        refined = refine(self.memory_, self.config_, draft)
+        return Plan(refined.policy, "procedure", draft=draft, refined=refined, **fields)
+
+    def _learn(self, plan: Plan, execution: Execution) -> None:
+        memory = self.memory_
+        outcomes, reached = execution.outcomes, execution.reached
+        interest = self.interest_
+        track = interest is not None and plan.goal_space is not None
+        if track:
+            g = plan.goal_space
+            assert g is not None and plan.goal is not None
+            final, final_reached = outcomes[-1], np.flatnonzero(reached[-1]).tolist()
+            points = [final[self.spaces_[i].slice] for i in final_reached]
+            d = memory.distances([g, *final_reached], [plan.goal, *points])
+            d_goal, before = float(d[0]), d[1:].tolist()
+        memory.add(plan.policy, outcomes, reached)
+        r = plan.refined
+        if r is not None and r.refined_b.size and plan.draft is not None:
+            self.procedures_.add(
+                plan.draft.space_a,
+                r.refined_a,
+                plan.draft.space_b,
+                r.refined_b,
+                outcomes[-1],
+                reached[-1],
+                plan.policy.shape[0],
+            )
+        if not track:
+            return
+        assert interest is not None and g is not None and plan.goal_normalized is not None
+        s = self.strategies.index(plan.strategy)
+        metric = memory.metric(g)
+        rows = reached[:, g]
+        d_after = d_goal
+        if rows.any():
+            d_after = min(
+                d_goal, float(metric.dn(outcomes[rows, self.spaces_[g].slice], plan.goal).min())
+            )
+        interest.add(g, plan.goal_normalized, d_goal - d_after, s)
+        for i, d in zip(final_reached, before, strict=True):
+            interest.add(i, memory.metric(i).normalize(final[self.spaces_[i].slice]), d, s)
+
+
+class RandomPolicy(Learner):
+    """Baseline: a random policy every iteration."""
+
+    algorithm = "RandomPolicy"
+
+    def _plan(self) -> Plan:
+        return self._random_policy_plan()
+
+
+class RandomPB(Learner):
+    """Random Procedure Babbling: a random policy or a random procedure, refined, half and half."""
+
+    algorithm = "Random-PB"
+
+    def _plan(self) -> Plan:
+        procedure = self.rng_.random() < self.config_.p_random_procedure
+        if procedure and len(self.memory_):
+            draft = random_procedure(self.rng_, self.memory_)
+            return self._procedure_plan(draft, exploration="random")
+        return self._random_policy_plan()
+
+
+class _GoalDriven(Learner):
+    """Interest model choosing goal and strategy, then the strategy's optimization."""
+
+    def _plan(self) -> Plan:
+        assert self.interest_ is not None
+        choice = self.interest_.choose(self.rng_)
+        space = choice.space
+        goal = self.memory_.metric(space).denormalize(choice.goal)
+        fields: dict[str, Any] = {
+            "mode": choice.mode,
+            "goal_space": space,
+            "goal": goal,
+            "goal_normalized": choice.goal,
+        }
+        strategy = self.strategies[choice.strategy]
+        if strategy == "procedure" and len(self.memory_):
+            draft, exploration = optimize_procedure(
+                self.rng_, self.config_, self.memory_, self.procedures_, space, goal
+            )
+            return self._procedure_plan(draft, exploration=exploration, **fields)
+        policy, exploration = optimize_policy(self.rng_, self.config_, self.memory_, space, goal)
+        return Plan(policy, "policy", exploration=exploration, **fields)
+
+
+class SaggRiac(_GoalDriven):
+    """SAGG-RIAC (Baranes & Oudeyer 2010): the interest model with the policy strategy only."""
+
+    algorithm = "SAGG-RIAC"
+    strategies = ("policy",)
+
+
+class IMPB(_GoalDriven):
+    """IM-PB (the paper): the interest model with the policy and procedure strategies."""
+
+    algorithm = "IM-PB"
+    strategies = STRATEGIES
+
+
+LEARNERS: dict[str, type[Learner]] = {
+    cls.algorithm: cls for cls in (RandomPolicy, SaggRiac, RandomPB, IMPB)
+}

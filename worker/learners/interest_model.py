@@ -1,0 +1,161 @@
+"""The interest model (learners.md; paper: SGIM-ACTS): region trees over every space, progress
+points, and the three modes choosing the next goal and strategy.
+
+Every leaf of every space has a row (its *slot*) in one ``(leaves, strategies)`` table of
+interests, kept up to date as points arrive, so that choosing a ``(leaf, strategy)`` in modes 2
+and 3 is a couple of vectorized operations rather than a walk over all trees. When a leaf splits,
+its left child takes its slot and its right child a new one.
+
+Choices where the spec is silent:
+- The ``(leaf, strategy)`` pairs are ordered by slot, then strategy; mode 3 takes the first of
+  equal maxima in that order.
+- Mode 3 in a leaf holding no point of the chosen strategy (possible only when every interest
+  is 0) draws the goal uniformly in the leaf, as mode 2 would.
+- Mode 1's "random strategy" is uniform over the model's strategies.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from worker.learners.config import LearnerConfig
+from worker.learners.interest_tree import Region, RegionTree
+from worker.world.spaces import OutcomeSpace
+
+
+@dataclass(frozen=True)
+class Choice:
+    """A goal (normalized units) in a space, a strategy (index) and the mode that chose them."""
+
+    mode: int
+    space: int
+    goal: np.ndarray
+    strategy: int
+
+
+class InterestModel:
+    """Region trees of all spaces and the choice of goal and strategy."""
+
+    def __init__(
+        self,
+        spaces: Sequence[OutcomeSpace],
+        strategies: Sequence[str],
+        costs: Sequence[float],
+        config: LearnerConfig,
+    ) -> None:
+        self.spaces = tuple(spaces)
+        self.strategies = tuple(strategies)
+        self.costs = tuple(float(c) for c in costs)
+        self.config = config
+        c = config
+        n_s = len(self.strategies)
+        self.trees = [
+            RegionTree(
+                s.dim,
+                n_s,
+                window=c.interest_window,
+                threshold=c.split_threshold,
+                min_width=c.min_split_width,
+            )
+            for s in self.spaces
+        ]
+        self._slots: list[Region] = []
+        self._slot_space: list[int] = []
+        self._table = np.zeros((64, n_s))
+        for i, tree in enumerate(self.trees):
+            self._new_slot(tree.root, i)
+
+    def _new_slot(self, leaf: Region, space: int) -> None:
+        slot = len(self._slots)
+        if slot >= self._table.shape[0]:
+            table = np.zeros((2 * self._table.shape[0], self._table.shape[1]))
+            table[:slot] = self._table
+            self._table = table
+        leaf.slot = slot
+        self._slots.append(leaf)
+        self._slot_space.append(space)
+
+    @property
+    def n_leaves(self) -> int:
+        return len(self._slots)
+
+    def table(self) -> np.ndarray:
+        """Interest of every ``(leaf slot, strategy)``."""
+        return self._table[: len(self._slots)]
+
+    # -- updating --------------------------------------------------------------------------------
+
+    def add(self, space: int, point: np.ndarray, progress: float, strategy: int) -> None:
+        """Add a progress point (normalized coordinates) with ``interest = p / K(strategy)``."""
+        x = np.minimum(np.maximum(point, 0.0), 1.0)
+        leaf, children = self.trees[space].add(x, progress / self.costs[strategy], strategy)
+        if children is None:
+            self._table[leaf.slot] = leaf.interest_row()
+            return
+        left, right = children
+        left.slot = leaf.slot
+        self._slots[leaf.slot] = left
+        leaf.slot = -1
+        self._new_slot(right, space)
+        self._table[left.slot] = left.interest_row()
+        self._table[right.slot] = right.interest_row()
+
+    # -- choosing --------------------------------------------------------------------------------
+
+    def choose(self, rng: np.random.Generator) -> Choice:
+        """Draw the mode, then the goal and strategy as that mode says."""
+        c = self.config
+        u = rng.random()
+        n_s = len(self.strategies)
+        if u < c.p_mode1:
+            space = int(rng.integers(len(self.spaces)))
+            goal = rng.random(self.spaces[space].dim)
+            return Choice(1, space, goal, int(rng.integers(n_s)))
+        table = self.table().ravel()
+        if u < c.p_mode1 + c.p_mode2:
+            total = float(table.sum())
+            if total > 0:
+                k = int(np.searchsorted(np.cumsum(table), rng.random() * total, side="right"))
+                k = min(k, table.size - 1)
+            else:
+                k = int(rng.integers(table.size))
+            leaf, strategy = self._slots[k // n_s], k % n_s
+            goal = leaf.lo + rng.random(leaf.lo.shape[0]) * (leaf.hi - leaf.lo)
+            return Choice(2, self._slot_space[k // n_s], goal, strategy)
+        k = int(np.argmax(table))
+        leaf, strategy = self._slots[k // n_s], k % n_s
+        best = leaf.best_point(strategy)
+        if best is None:
+            goal = leaf.lo + rng.random(leaf.lo.shape[0]) * (leaf.hi - leaf.lo)
+        else:
+            noise = rng.normal(0.0, c.mode3_noise, best.shape[0])
+            goal = np.clip(best + noise, leaf.lo, leaf.hi)
+        return Choice(3, self._slot_space[k // n_s], goal, strategy)
+
+    # -- reporting -------------------------------------------------------------------------------
+
+    def regions(self) -> dict[str, Any]:
+        """Every leaf of every space: raw bounds, point count, interest per strategy name
+        (``policy`` and ``procedure`` always present; 0 for a strategy the model lacks)."""
+        out: dict[str, Any] = {}
+        for space, tree in zip(self.spaces, self.trees, strict=True):
+            lo, width = space.lo_array, space.hi_array - space.lo_array
+            rows = []
+            for leaf in tree.leaves():
+                interest = {"policy": 0.0, "procedure": 0.0}
+                for s, name in enumerate(self.strategies):
+                    interest[name] = float(self._table[leaf.slot, s])
+                rows.append(
+                    {
+                        "lo": (lo + leaf.lo * width).tolist(),
+                        "hi": (lo + leaf.hi * width).tolist(),
+                        "points": leaf.n_points,
+                        "interest": interest,
+                    }
+                )
+            out[space.name] = rows
+        return out

@@ -1,0 +1,220 @@
+"""The episodic memory (learners.md, "Memory"): every prefix of every executed policy.
+
+An iteration executing ``n`` primitives adds ``n`` entries: entry ``k`` is the policy's first
+``k + 1`` primitives, of size ``k + 1``, with the outcome of record ``k`` in each space that record
+reached (world.md: record ``k`` is what the first ``k + 1`` primitives alone give).
+
+Entries are stored without copying policies: the primitives of every executed policy go once into
+one growing array, and an entry is an offset and a size into it. Each space keeps, in insertion
+order, the entries reaching it: their raw outcomes, sizes and offsets, and a ``GroupedIndex`` of
+their scaled outcomes grouped by size (for ``dn`` nearest and least-``perf`` queries).
+
+One more index holds every space's scaled outcomes side by side, zero-padded to the widest
+space plus one coordinate ``SEPARATION * space``: points of different spaces are at least
+``SEPARATION > 1`` apart while ``dn <= 1`` within a space, so a nearest-neighbour query there
+stays in its own space, and the interest model's distances ``D`` for all the spaces of one
+iteration cost one batched query instead of one query per space (a KD-tree query has a high
+fixed cost here, tens of microseconds).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from worker.learners.buffers import RowBuffer
+from worker.learners.distance import Metric
+from worker.learners.nn_index import GroupedIndex
+from worker.world.spaces import OutcomeSpace
+
+SEPARATION = 10.0
+
+
+@dataclass(frozen=True)
+class BestEntry:
+    """The entry of least ``perf`` for a goal: its position among the space's entries."""
+
+    position: int
+    perf: float
+    dn: float
+    size: int
+    nearest: float  # dn to the nearest outcome of the space, any size (a by-product)
+
+
+class PolicyView(Sequence[np.ndarray]):
+    """Read access to the policies of one space's entries: item ``j`` is ``(size_j, P)``."""
+
+    def __init__(self, primitives: np.ndarray, starts: np.ndarray, sizes: np.ndarray) -> None:
+        self._primitives = primitives
+        self._starts = starts
+        self._sizes = sizes
+
+    def __len__(self) -> int:
+        return int(self._starts.shape[0])
+
+    def __getitem__(self, j):  # type: ignore[override]
+        if isinstance(j, slice):
+            return [self[i] for i in range(*j.indices(len(self)))]
+        a = int(self._starts[j])
+        return self._primitives[a : a + int(self._sizes[j])]
+
+
+class _SpaceStore:
+    """The entries reaching one space."""
+
+    def __init__(self, space: OutcomeSpace) -> None:
+        self.metric = Metric(space)
+        self.raw = RowBuffer((space.dim,))
+        self.sizes = RowBuffer((), np.int64)
+        self.starts = RowBuffer((), np.int64)
+        self.index = GroupedIndex(space.dim)
+        self.min_size = 0  # 0 while empty
+
+
+class EpisodicMemory:
+    """Every entry of every executed policy, queryable per outcome space."""
+
+    def __init__(self, spaces: Sequence[OutcomeSpace], gamma: float, primitive_size: int) -> None:
+        self.spaces = tuple(spaces)
+        self.gamma = gamma
+        self.primitive_size = primitive_size
+        self._primitives = RowBuffer((primitive_size,))
+        self._stores = [_SpaceStore(s) for s in self.spaces]
+        self._slices = [s.slice for s in self.spaces]
+        self._n_entries = 0
+        self._weights = np.power(gamma, np.arange(16, dtype=float))
+        self._width = max(s.dim for s in self.spaces)
+        # Packed-vector versions of every space's Metric.scale, for scaling a record at once.
+        self._lo = np.concatenate([s.lo_array for s in self.spaces])
+        self._factor = np.concatenate(
+            [1.0 / ((s.hi_array - s.lo_array) * np.sqrt(s.dim)) for s in self.spaces]
+        )
+        self._joint = GroupedIndex(self._width + 1, grouped=False)
+
+    # -- writing ---------------------------------------------------------------------------------
+
+    def add(self, policy: np.ndarray, outcomes: np.ndarray, reached: np.ndarray) -> None:
+        """Store the ``n`` entries of one executed policy (``(n, P)``, ``(n, 18)``, ``(n, 6)``)."""
+        n = policy.shape[0]
+        start = len(self._primitives)
+        self._primitives.extend(policy)
+        self._n_entries += n
+        if n >= self._weights.shape[0]:
+            self._weights = np.power(self.gamma, np.arange(2 * n, dtype=float))
+        scaled_all = (outcomes - self._lo) * self._factor  # every space at once, NaN kept
+        any_reached = reached.any(axis=0)
+        for i in np.flatnonzero(any_reached).tolist():
+            store = self._stores[i]
+            sl = self._slices[i]
+            rows = np.flatnonzero(reached[:, i])
+            sizes = rows + 1
+            scaled = scaled_all[rows, sl]
+            store.raw.extend(outcomes[rows, sl])
+            store.sizes.extend(sizes)
+            store.starts.extend(np.full(rows.shape[0], start, dtype=np.int64))
+            store.index.add(scaled, sizes)
+            joint = np.zeros((rows.shape[0], self._width + 1))
+            joint[:, : scaled.shape[1]] = scaled
+            joint[:, -1] = SEPARATION * i
+            self._joint.add(joint, sizes)
+            first = int(sizes[0])
+            if store.min_size == 0 or first < store.min_size:
+                store.min_size = first
+
+    # -- the required read API -------------------------------------------------------------------
+
+    def __len__(self) -> int:
+        return self._n_entries
+
+    def space_outcomes(self, i: int) -> np.ndarray:
+        """Raw outcomes ``(m_i, dim_i)`` of every entry reaching space ``i``, insertion order."""
+        return self._stores[i].raw.readonly()
+
+    def space_sizes(self, i: int) -> np.ndarray:
+        """Sizes ``(m_i,)`` of those entries."""
+        return self._stores[i].sizes.readonly()
+
+    def space_policies(self, i: int) -> PolicyView:
+        """Those entries' policies: item ``j`` is ``(size_j, P)``."""
+        s = self._stores[i]
+        return PolicyView(self._primitives.view, s.starts.view, s.sizes.view)
+
+    def space_count(self, i: int) -> int:
+        return len(self._stores[i].sizes)
+
+    def reached_spaces(self) -> list[int]:
+        """Indices of the spaces some entry reaches, ascending."""
+        return [i for i, s in enumerate(self._stores) if len(s.sizes)]
+
+    def min_size(self, i: int) -> int:
+        """The smallest size of an entry reaching space ``i`` (0 if none)."""
+        return self._stores[i].min_size
+
+    def metric(self, i: int) -> Metric:
+        return self._stores[i].metric
+
+    def weights(self) -> np.ndarray:
+        """``gamma ** size``, indexed by size."""
+        return self._weights
+
+    # -- queries ---------------------------------------------------------------------------------
+
+    def best(self, i: int, goal: np.ndarray, max_size: int | None = None) -> BestEntry | None:
+        """The entry of least ``perf = dn * gamma ** size`` for raw ``goal`` in space ``i``,
+        among entries of size ``<= max_size``; ``None`` when there is none."""
+        store = self._stores[i]
+        perf, d, j, near = store.index.best(store.metric.scale(goal), self._weights, max_size)
+        if j < 0:
+            return None
+        return BestEntry(j, perf, d, int(store.sizes.view[j]), near)
+
+    def nearest_distance(self, i: int, point: np.ndarray) -> float:
+        """``dn`` from raw ``point`` to the nearest outcome of space ``i`` (inf if none)."""
+        store = self._stores[i]
+        return store.index.nearest(store.metric.scale(point))[0]
+
+    def distances(self, spaces: Sequence[int], points: Sequence[np.ndarray]) -> np.ndarray:
+        """``D`` of the interest model for several (space, raw point) pairs at once: the ``dn``
+        to the nearest outcome of that space, 1 where the space has none (capped at 1)."""
+        queries = np.zeros((len(spaces), self._width + 1))
+        for row, (i, p) in enumerate(zip(spaces, points, strict=True)):
+            scaled = self._stores[i].metric.scale(p)
+            queries[row, : scaled.shape[0]] = scaled
+            queries[row, -1] = SEPARATION * i
+        return np.minimum(self._joint.nearest_rows(queries), 1.0)
+
+    def knn(self, i: int, goal: np.ndarray, k: int, size: int) -> tuple[np.ndarray, np.ndarray]:
+        """The ``k`` entries of size ``size`` reaching space ``i`` nearest to ``goal`` by ``dn``:
+        ``(dn ascending, positions)``."""
+        store = self._stores[i]
+        return store.index.knn(store.metric.scale(goal), k, size)
+
+    def policies(self, i: int, positions: np.ndarray, size: int) -> np.ndarray:
+        """Policies of entries of one size, stacked ``(m, size, P)``."""
+        starts = self._stores[i].starts.view[positions]
+        return self._primitives.view[starts[:, None] + np.arange(size)]
+
+    def policy(self, i: int, position: int) -> np.ndarray:
+        store = self._stores[i]
+        a = int(store.starts.view[position])
+        return self._primitives.view[a : a + int(store.sizes.view[position])]
+
+    def outcomes_at(self, i: int, positions: np.ndarray) -> np.ndarray:
+        return self._stores[i].raw.view[positions]
+
+    # -- batched queries for the evaluation (exact) -----------------------------------------------
+
+    def nearest_many(self, i: int, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """For raw ``points (m, dim_i)``: ``dn`` to the nearest outcome and its position."""
+        store = self._stores[i]
+        return store.index.nearest_many(store.metric.scale(np.asarray(points, dtype=float)))
+
+    def best_many(self, i: int, goals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """For raw ``goals (m, dim_i)``: least ``perf`` and the chosen entry's position
+        (``space_sizes(i)[position]`` is its size); ``(inf, -1)`` when the space is empty."""
+        store = self._stores[i]
+        return store.index.best_many(
+            store.metric.scale(np.asarray(goals, dtype=float)), self._weights
+        )
