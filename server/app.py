@@ -22,6 +22,7 @@ from server.db import migrate
 from server.db.engine import make_engine
 from server.db.session import Database
 from server.errors import ServiceError
+from server.limits import BodyLimit
 from server.settings import Settings
 from webui.install import install as install_dashboard
 from worker.protocol import PACKAGE_VERSION
@@ -87,6 +88,8 @@ def create_app(settings: Settings, db: Database | None = None) -> FastAPI:
 
     for module in (health, runs, experiments, workers):
         app.include_router(module.router, prefix="/api")
+
+    app.add_middleware(BodyLimit, max_bytes=settings.max_body_bytes)
 
     # The dashboard: pages (``/`` also takes the ``?token=`` login link), its JSON, static files.
     install_dashboard(app)

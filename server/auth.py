@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import hashlib
 import hmac
+import logging
 import os
 import secrets
 import time
@@ -19,7 +20,9 @@ from sqlalchemy import select, update
 
 from server.db.models import Token
 from server.db.session import Database, utcnow
-from server.errors import InvalidInput, Unauthorized
+from server.errors import InvalidInput, StorageError, Unauthorized
+
+log = logging.getLogger("impb.server")
 
 SCOPES = ("admin", "worker")
 PREFIX = "impb_"
@@ -78,11 +81,19 @@ def authenticate(db: Database, token: str | None) -> Principal:
             raise Unauthorized("invalid token")
         principal = Principal(row.id, row.name, row.scope)
         stale = row.last_used_at is None or utcnow() - row.last_used_at > TOUCH_EVERY
+    db.cache[("token", digest)] = (principal, time.monotonic() + CACHE_SECONDS)
     if stale:
-        with db.transaction() as s:
-            s.execute(
-                update(Token).where(Token.id == principal.token_id).values(last_used_at=utcnow())
-            )
+        # Best effort: a request must not fail because its bookkeeping cannot be written (a
+        # full disk, a long write lock): reads keep being served; the next call retries.
+        try:
+            with db.transaction() as s:
+                s.execute(
+                    update(Token)
+                    .where(Token.id == principal.token_id)
+                    .values(last_used_at=utcnow())
+                )
+        except StorageError as exc:
+            log.warning("token %s: last use not recorded: %s", principal.name, exc.message)
     return principal
 
 

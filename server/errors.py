@@ -58,6 +58,14 @@ class StorageError(ServiceError):
     code = "storage_unavailable"
 
 
+class StorageFull(StorageError):  # noqa: N818 - named as the HTTP condition
+    """The disk under the database is full: nothing was written; reads still work, and writes
+    succeed again once space is freed (a worker keeps its batches and retries)."""
+
+    status_code = 507
+    code = "storage_full"
+
+
 class SchemaOutOfDate(ServiceError):  # noqa: N818 - named as the HTTP condition
     """The database schema is older (or newer) than the code; the message names the fix."""
 

@@ -154,8 +154,12 @@ def heartbeat(
 
 
 def leased_run(s: Session, run_id: int, lease_id: str) -> Run:
-    """The run if ``lease_id`` is its live lease, else the error that says why not."""
-    run = s.get(Run, run_id)
+    """The run if ``lease_id`` is its live lease, else the error that says why not.
+
+    The row is locked (``FOR UPDATE`` on PostgreSQL; SQLite's write transactions are serial
+    already) so a claim of the run's next attempt cannot slip in between this check and the
+    caller's writes: a stale worker's upload can never land in the new attempt's log."""
+    run = s.get(Run, run_id, with_for_update=True)
     if run is None:
         raise NotFound(f"run {run_id} not found")
     if run.lease_id != lease_id or run.status != "running":

@@ -15,6 +15,7 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 DB_FILENAME = "impb.sqlite3"
 TOKEN_FILENAME = "token"
+MAX_BODY_BYTES = 64 * 1024 * 1024
 
 
 class Settings(BaseModel):
@@ -28,7 +29,12 @@ class Settings(BaseModel):
     max_attempts: int = Field(3, ge=1, le=100, description="claims before an expiring run fails")
     reap_interval: float = Field(5.0, gt=0, description="seconds between lease-expiry sweeps")
     auto_upgrade: bool = Field(True, description="upgrade the schema at start")
-    max_upload_bytes: int = Field(256 * 1024 * 1024, gt=0)
+    max_body_bytes: int = Field(
+        MAX_BODY_BYTES,
+        gt=0,
+        description="largest request body accepted (413 above); an episode batch of 500 "
+        "records is about 0.5 MB, a run's complete report a few MB",
+    )
 
     @model_validator(mode="after")
     def _default_url(self) -> Settings:
@@ -54,6 +60,8 @@ class Settings(BaseModel):
             "IMPB_DATABASE_URL": "database_url",
             "IMPB_LEASE_SECONDS": "lease_seconds",
             "IMPB_MAX_ATTEMPTS": "max_attempts",
+            "IMPB_REAP_INTERVAL": "reap_interval",
+            "IMPB_MAX_BODY_BYTES": "max_body_bytes",
         }
         for var, field in names.items():
             if env.get(var):

@@ -20,11 +20,12 @@ from worker import __version__
 from worker.evaluation.config import EvaluationConfig
 from worker.learners.config import Algorithm, LearnerConfig
 from worker.world.config import WorldConfig
-from worker.world.spaces import TOTAL_DIM
+from worker.world.spaces import SPACES, TOTAL_DIM
 
 STRATEGIES: tuple[str, ...] = ("random", "policy", "procedure")
 Strategy = Literal["random", "policy", "procedure"]
 EXPLORATIONS: tuple[str, ...] = ("random", "local")
+TOTAL_SPACES = len(SPACES)
 GOAL_WIDTH = 4  # the widest outcome space; narrower goals are NaN-padded in a batch
 
 
@@ -138,6 +139,23 @@ def _pad(values: tuple[float, ...] | None) -> np.ndarray:
 
 def _unpad(row: np.ndarray) -> tuple[float, ...]:
     return tuple(float(v) for v in row[~np.isnan(row)])
+
+
+# What ``from_records`` makes: (dtype, trailing shape); the first dimension is m (records)
+# for all but policies and outcomes, whose first is the number of primitives.
+BATCH_LAYOUT: dict[str, tuple[str, tuple[int, ...]]] = {
+    "iteration": ("int64", ()),
+    "strategy": ("int8", ()),
+    "mode": ("int8", ()),
+    "goal_space": ("int8", ()),
+    "goal": ("float64", (GOAL_WIDTH,)),
+    "exploration": ("int8", ()),
+    "proc_spaces": ("int8", (2,)),
+    "proc_subtasks": ("float64", (4, GOAL_WIDTH)),
+    "sizes": ("int16", ()),
+    "policies": ("float64", (-1,)),
+    "outcomes": ("float64", (TOTAL_DIM,)),
+}
 
 
 @dataclass(frozen=True)
@@ -270,16 +288,42 @@ class EpisodeBatch:
         return batch
 
     def check(self) -> None:
+        """Raise ``ValueError`` unless every array has the layout and the codes their range
+        (what ``records()``, the exports and the dashboard rely on)."""
+        for f, (dtype, tail) in BATCH_LAYOUT.items():
+            a = getattr(self, f)
+            if not isinstance(a, np.ndarray) or str(a.dtype) != dtype:
+                got = getattr(a, "dtype", type(a).__name__)
+                raise ValueError(f"episode batch: field {f} must be {dtype}, not {got}")
+            if a.ndim != 1 + len(tail) or any(
+                t >= 0 and t != n for t, n in zip(tail, a.shape[1:], strict=True)
+            ):
+                want = ", ".join(["n", *("k" if t < 0 else str(t) for t in tail)])
+                raise ValueError(f"episode batch: field {f} has shape {a.shape}, not ({want})")
         m = len(self)
         for f in self.FIELDS[:-2]:
-            if getattr(self, f).shape[:1] != (m,):
+            if getattr(self, f).shape[0] != m:
                 rows = getattr(self, f).shape[0]
                 raise ValueError(f"episode batch: field {f} has {rows} rows, not {m}")
-        total = int(self.sizes.astype(np.int64).sum())
-        if self.policies.shape[0] != total or self.outcomes.shape != (total, TOTAL_DIM):
-            raise ValueError("episode batch: policies/outcomes rows do not match the sizes")
         if (self.sizes < 1).any():
             raise ValueError("episode batch: a record has no primitive")
+        total = int(self.sizes.astype(np.int64).sum())
+        if self.policies.shape[0] != total or self.outcomes.shape[0] != total:
+            raise ValueError("episode batch: policies/outcomes rows do not match the sizes")
+        n_spaces = TOTAL_SPACES
+        codes = {
+            "strategy": (0, len(STRATEGIES)),
+            "exploration": (-1, len(EXPLORATIONS)),
+            "mode": (-1, 127),
+            "goal_space": (-1, n_spaces),
+            "proc_spaces": (-1, n_spaces),
+        }
+        for f, (lo, hi) in codes.items():
+            a = getattr(self, f)
+            if a.size and (a.min() < lo or a.max() >= hi):
+                raise ValueError(f"episode batch: field {f} has codes outside {lo}..{hi - 1}")
+        if m and self.iteration.min() < 0:
+            raise ValueError("episode batch: field iteration has negative values")
 
     def digest(self) -> str:
         """A content hash: the same records give the same digest (re-sent uploads, determinism)."""

@@ -15,7 +15,7 @@ from sqlalchemy.exc import DBAPIError, IntegrityError, OperationalError, SQLAlch
 from sqlalchemy.orm import Session, sessionmaker
 
 from server.db.engine import WRITE
-from server.errors import Conflict, StorageError
+from server.errors import Conflict, StorageError, StorageFull
 
 
 def utcnow() -> datetime:
@@ -44,6 +44,11 @@ class Database:
             raise Conflict(f"conflicting change: {_short(exc)}") from exc
         except (OperationalError, DBAPIError) as exc:
             session.rollback()
+            if _disk_full(exc):
+                raise StorageFull(
+                    f"the server's disk is full, nothing was written: {_short(exc)}; "
+                    "free space under the data directory (reads still work)"
+                ) from exc
             raise StorageError(f"database unavailable: {_short(exc)}") from exc
         except SQLAlchemyError as exc:
             session.rollback()
@@ -56,6 +61,14 @@ class Database:
 
     def dispose(self) -> None:
         self.engine.dispose()
+
+
+def _disk_full(exc: DBAPIError) -> bool:
+    """SQLite's SQLITE_FULL (a full disk or tmpfs) or PostgreSQL's disk_full (SQLSTATE 53100)."""
+    orig = getattr(exc, "orig", None)
+    name = getattr(orig, "sqlite_errorname", "")
+    sqlstate = getattr(orig, "sqlstate", None) or getattr(orig, "pgcode", None)
+    return name == "SQLITE_FULL" or sqlstate == "53100" or "disk is full" in str(orig)
 
 
 def _short(exc: SQLAlchemyError) -> str:

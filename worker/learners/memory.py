@@ -183,7 +183,9 @@ class EpisodicMemory:
             scaled = self._stores[i].metric.scale(p)
             queries[row, : scaled.shape[0]] = scaled
             queries[row, -1] = SEPARATION * i
-        return np.minimum(self._joint.nearest_rows(queries), 1.0)
+        # The bound keeps each search inside its space's slab: nothing beyond 1 matters, and
+        # a space without outcomes would otherwise send the search through its neighbours'.
+        return np.minimum(self._joint.nearest_rows(queries, bound=1.0 + 1e-9), 1.0)
 
     def knn(self, i: int, goal: np.ndarray, k: int, size: int) -> tuple[np.ndarray, np.ndarray]:
         """The ``k`` entries of size ``size`` reaching space ``i`` nearest to ``goal`` by ``dn``:

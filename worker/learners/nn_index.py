@@ -195,13 +195,14 @@ class GroupedIndex:
                 best_d, best_j = d, self._n_indexed + j
         return best_d, best_j
 
-    def nearest_rows(self, queries: np.ndarray) -> np.ndarray:
-        """Nearest distance for each of a few queries ``(m, dim)``, in one query per level
-        (inf when empty). For the handful of queries of one iteration."""
+    def nearest_rows(self, queries: np.ndarray, bound: float = np.inf) -> np.ndarray:
+        """Nearest distance for each of a few queries ``(m, dim)``, in one query per level,
+        for the handful of queries of one iteration. Distances beyond ``bound`` may be
+        reported as inf (the search does not look further: much faster when it is small)."""
         self.sync()
         best = np.full(queries.shape[0], np.inf)
         for level in self._levels:
-            d, _ = level.tree.query(queries)
+            d, _ = level.tree.query(queries, distance_upper_bound=bound)
             np.minimum(best, d, out=best)
         tail, _ = self._tail()
         if tail.shape[0]:

@@ -15,7 +15,6 @@ from starlette.concurrency import run_in_threadpool
 from server import episodes, queue
 from server.api.deps import AnyToken, DbDep, SettingsDep
 from server.db.models import Worker
-from server.errors import InvalidInput
 from server.schemas.runs import RunPublic
 from server.schemas.workers import (
     Assignment,
@@ -73,14 +72,12 @@ async def upload(
     run_id: int,
     seq: Annotated[int, Path(ge=0)],
     request: Request,
-    settings: SettingsDep,
     _: AnyToken,
     x_lease_id: Annotated[str, Header(min_length=1, max_length=64)],
 ) -> UploadResponse:
-    """Batch ``seq`` of the run's episode log (``EpisodeBatch.to_bytes``); re-sending it is safe."""
-    length = request.headers.get("content-length")
-    if length is not None and length.isdigit() and int(length) > settings.max_upload_bytes:
-        raise InvalidInput(f"body: {length} bytes, at most {settings.max_upload_bytes}")
+    """Batch ``seq`` of the run's episode log (``EpisodeBatch.to_bytes``); re-sending it is safe.
+
+    A body over ``max_body_bytes`` is refused with 413 before it is read (``server.limits``)."""
     data = await request.body()
     stored, records = await run_in_threadpool(
         episodes.store_chunk, request.app.state.db, run_id, x_lease_id, seq, data

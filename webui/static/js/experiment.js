@@ -30,7 +30,7 @@
       });
       lineChart(`curve-${key}`, node, {
         x, lines, xLabel: "iteration (episodes)",
-        yLabel: space ? "error (normalized distance)" : "mean error (normalized distance)",
+        yLabel: space ? "error (mean distance, world units)" : "mean error over spaces (world units)",
         height: key === "global" ? 320 : 240,
       });
     }

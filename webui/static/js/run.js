@@ -63,7 +63,7 @@
     if (ge && finalGlobal !== null) ge.textContent = fmt(finalGlobal);
     const lines = Object.entries(c.spaces).map(([name, values], i) => ({ label: name, values, colour: PALETTE[i % PALETTE.length] }));
     lines.push({ label: "global", values: c.global, colour: "#000000" });
-    lineChart("run-curves", node, { x: c.iterations, lines, xLabel: "iteration (episodes)", yLabel: "error (normalized distance)", height: 300 });
+    lineChart("run-curves", node, { x: c.iterations, lines, xLabel: "iteration (episodes)", yLabel: "error (mean distance, world units)", height: 300 });
   }
 
   async function drawChoices() {

@@ -1,0 +1,253 @@
+"""Bad input at the library's boundaries (hypothesis) and over the size limit (a live server).
+
+Each boundary answers a clear ``ValueError`` / ``ValidationError`` or a result, never another
+exception and never a hang (pytest-timeout bounds every test):
+- ``EpisodeBatch.from_bytes``: what the server parses from every upload; a batch it accepts must
+  also export (records, NDJSON, CSV), since the server stores it and serves it later.
+- ``World.execute``: policies of any shape and value.
+- ``RunSettings`` (with ``LearnerConfig``, ``WorldConfig``, ``EvaluationConfig``): any JSON; a
+  configuration it accepts builds a world and runs a few iterations of every learner.
+"""
+
+from __future__ import annotations
+
+import io
+import sys
+from pathlib import Path
+from typing import Any
+
+import httpx
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given
+from hypothesis import settings as hsettings
+from hypothesis import strategies as st
+from hypothesis.extra import numpy as hnp
+from pydantic import ValidationError
+
+import worker.learners  # noqa: F401 - the learners load before worker.protocol
+from bench.synthetic import records
+from server import episodes as server_episodes
+from server.settings import Settings
+from worker.protocol import EpisodeBatch, RunSettings
+from worker.world import World
+from worker.world.config import WorldConfig
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "server"))
+import server_fixtures as fx
+
+admin_token, db, db_url, live_server = fx.admin_token, fx.db, fx.db_url, fx.live_server
+pg_database = fx.pg_database
+
+VALID = EpisodeBatch.from_records(records(RunSettings(algorithm="RandomPolicy", seed=1), 0, 6))
+FIELDS = EpisodeBatch.FIELDS
+
+dtypes = st.sampled_from(["int8", "int16", "int64", "uint8", "float64", "float32", "bool", "U3"])
+any_array = hnp.arrays(
+    dtype=dtypes,
+    shape=hnp.array_shapes(min_dims=0, max_dims=3, min_side=0, max_side=7),
+    elements=None,
+)
+
+
+def _npz(arrays: dict[str, np.ndarray]) -> bytes:
+    buf = io.BytesIO()
+    np.savez(buf, **arrays)
+    return buf.getvalue()
+
+
+@st.composite
+def batch_bytes(draw: st.DrawFn) -> bytes:
+    kind = draw(st.sampled_from(["mutate", "drop", "bytes", "truncate"]))
+    arrays = {f: getattr(VALID, f) for f in FIELDS}
+    if kind == "bytes":
+        return draw(st.binary(max_size=300))
+    if kind == "truncate":
+        data = VALID.to_bytes()
+        return data[: draw(st.integers(0, len(data) - 1))]
+    if kind == "drop":
+        del arrays[draw(st.sampled_from(FIELDS))]
+        return _npz(arrays)
+    for f in draw(st.lists(st.sampled_from(FIELDS), min_size=1, max_size=3, unique=True)):
+        if draw(st.booleans()):
+            arrays[f] = draw(any_array)
+        else:  # same shape and dtype, other values (codes out of range, NaN, negatives)
+            a = arrays[f]
+            arrays[f] = draw(hnp.arrays(a.dtype, a.shape))
+    return _npz(arrays)
+
+
+def _consume(batch: EpisodeBatch) -> None:
+    """Everything the server does later with a stored batch."""
+    assert len(batch) >= 0
+    batch.digest()
+    batch.records()
+    for _ in server_episodes.ndjson_lines(iter([batch])):
+        pass
+    for _ in server_episodes.csv_lines(iter([batch])):
+        pass
+    EpisodeBatch.concatenate([batch, batch])
+
+
+@pytest.mark.timeout(180)
+@hsettings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(batch_bytes())
+def test_episode_batch_from_bytes_is_a_batch_or_a_value_error(data: bytes) -> None:
+    try:
+        batch = EpisodeBatch.from_bytes(data)
+    except ValueError as exc:
+        assert str(exc).startswith("episode batch")
+        return
+    _consume(batch)
+
+
+def test_the_valid_batch_round_trips() -> None:
+    back = EpisodeBatch.from_bytes(VALID.to_bytes())
+    assert back.digest() == VALID.digest()
+    _consume(back)
+
+
+policies = st.one_of(
+    hnp.arrays(
+        np.float64,
+        hnp.array_shapes(min_dims=0, max_dims=3, min_side=0, max_side=30),
+        elements=st.floats(allow_nan=True, allow_infinity=True, width=64),
+    ),
+    hnp.arrays(np.float64, st.tuples(st.integers(1, 6), st.just(13)), elements=st.floats(-1, 1)),
+    st.lists(st.one_of(st.floats(), st.text(max_size=2), st.none()), max_size=30),
+    st.text(max_size=10),
+)
+
+
+@pytest.mark.timeout(120)
+@hsettings(max_examples=200, deadline=None)
+@given(policies)
+def test_world_execute_is_an_execution_or_a_value_error(policy: Any) -> None:
+    world = World(WorldConfig())
+    try:
+        ex = world.execute(policy)
+    except ValueError as exc:
+        assert str(exc).startswith("policy")
+        return
+    assert ex.outcomes.shape[0] == np.asarray(policy).reshape(-1, 13).shape[0]
+
+
+weird = st.one_of(
+    st.none(),
+    st.booleans(),
+    st.integers(-(2**40), 2**40),
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.sampled_from([0, 1, 2, -1, 0.5, 1e-9, 1e9, "1", "x", [], {}, [0.0, 0.0, 0.0]]),
+    st.lists(st.floats(-2, 2), max_size=5),
+)
+LEARNER_FIELDS = [
+    "gamma",
+    "max_random_size",
+    "max_policy_size",
+    "neighbours",
+    "ridge",
+    "local_noise",
+    "explore_base",
+    "explore_slope",
+    "interest_window",
+    "split_threshold",
+    "min_split_width",
+    "p_mode1",
+    "p_mode2",
+    "p_mode3",
+    "p_random_procedure",
+    "unknown_field",
+]
+WORLD_FIELDS = [
+    "link_length",
+    "n_joints",
+    "reset_angles",
+    "floor",
+    "K",
+    "D",
+    "dt",
+    "steps",
+    "n_basis",
+    "pen_rest",
+    "joystick_half_side",
+    "grab_radius",
+    "break_press",
+]
+
+
+@st.composite
+def settings_json(draw: st.DrawFn) -> dict[str, Any]:
+    def part(fields: list[str]) -> dict[str, Any]:
+        keys = draw(st.lists(st.sampled_from(fields), max_size=4, unique=True))
+        return {k: draw(weird) for k in keys}
+
+    out: dict[str, Any] = {
+        "algorithm": draw(st.sampled_from(["IM-PB", "SAGG-RIAC", "Random-PB", "RandomPolicy", ""])),
+        "seed": draw(st.one_of(st.integers(-5, 2**33), weird)),
+        "iterations": draw(st.integers(-1, 12)),
+        "learner": part(LEARNER_FIELDS),
+        "world": {**part(WORLD_FIELDS), "steps": draw(st.integers(-1, 60))},
+        "evaluation": {"early": [0, 5], "every": 5, "analysis_goals": 20},
+    }
+    if draw(st.booleans()):
+        out["evaluation"] = draw(st.dictionaries(st.sampled_from(["early", "every"]), weird))
+    return out
+
+
+@pytest.mark.timeout(240)
+@hsettings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(settings_json())
+def test_run_settings_are_validated_and_what_passes_runs(data: dict[str, Any]) -> None:
+    from worker import runner
+
+    try:
+        s = RunSettings.model_validate(data)
+    except ValidationError as exc:
+        assert exc.errors() and all(e["loc"] for e in exc.errors())
+        return
+    out = runner.run(s)  # a handful of iterations: must not raise
+    assert out.complete and out.iterations_done == s.iterations
+
+
+# -- the size limit (a live server with a 1 MB limit) ---------------------------------------------
+@pytest.fixture
+def settings(db_url: str, tmp_path: Path) -> Settings:
+    """The server fixtures' settings (``db`` and ``live_server`` use them), a 1 MB body limit."""
+    return Settings(data_dir=tmp_path / "data", database_url=db_url, max_body_bytes=1_000_000)
+
+
+def test_a_body_over_the_limit_gets_413(live_server: fx.LiveServer, admin_token: str) -> None:
+    api = httpx.Client(
+        base_url=live_server.url, headers={"Authorization": f"Bearer {admin_token}"}, timeout=30
+    )
+    run = api.post("/api/runs", json={"settings": {"algorithm": "IM-PB", "iterations": 5}})
+    assert run.status_code == 201
+    claim = api.post("/api/worker/claim", json={"worker": "w"}).json()["assignment"]
+    url = f"/api/worker/runs/{claim['run_id']}/episodes/0"
+    lease = {"X-Lease-Id": claim["lease_id"], "Content-Type": "application/octet-stream"}
+    big = b"\0" * 1_000_001
+    r = api.put(url, content=big, headers=lease)
+    assert r.status_code == 413 and r.json()["code"] == "too_large"
+    assert "at most 1000000" in r.json()["detail"]
+
+    def chunks():  # no Content-Length: counted as it arrives
+        for _ in range(20):
+            yield b"\0" * 100_000
+
+    r = api.put(url, content=chunks(), headers=lease)
+    assert r.status_code == 413
+    r = api.post("/api/runs", json={"settings": {"algorithm": "IM-PB"}, "x": "y" * 1_000_001})
+    assert r.status_code == 413
+    # Under the limit, the same route still works, and the server is unharmed.
+    ok = api.put(url, content=VALID.to_bytes(), headers=lease)
+    assert ok.status_code == 200 and ok.json()["stored"] is True
+    assert api.get(f"/api/runs/{claim['run_id']}").json()["records"] == len(VALID)
+
+
+def test_html_in_a_run_name_is_shown_escaped() -> None:
+    """In a real browser: ``tests/webui/test_browser.py::test_launch_sweep_and_follow_it`` (the
+    runs table) and ``::test_experiment_page_draws_the_data`` (the experiment's title) launch a
+    sweep named with ``<img onerror>``, ``<script>`` and quotes, and check the page shows the text
+    as typed and that no injected script ran (``window.__xss`` stays unset)."""
+    src = (Path(__file__).resolve().parents[1] / "webui" / "test_browser.py").read_text()
+    assert "window.__xss" in src and "<script>" in src
