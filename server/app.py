@@ -23,6 +23,7 @@ from server.db.engine import make_engine
 from server.db.session import Database
 from server.errors import ServiceError
 from server.limits import BodyLimit
+from server.schemas.common import ERROR_RESPONSES
 from server.settings import Settings
 from webui.install import install as install_dashboard
 from worker.protocol import PACKAGE_VERSION
@@ -87,7 +88,7 @@ def create_app(settings: Settings, db: Database | None = None) -> FastAPI:
         return JSONResponse({"detail": "internal error", "code": "internal"}, status_code=500)
 
     for module in (health, runs, experiments, workers):
-        app.include_router(module.router, prefix="/api")
+        app.include_router(module.router, prefix="/api", responses=ERROR_RESPONSES)
 
     app.add_middleware(BodyLimit, max_bytes=settings.max_body_bytes)
 

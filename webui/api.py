@@ -22,6 +22,7 @@ from server import runs as store
 from server.api.deps import AnyToken, DbDep
 from server.db.session import Database
 from server.errors import InvalidInput, NotFound
+from server.schemas.common import RunId
 from webui import episodes
 from webui.forms import settings_fields
 from worker.protocol import EpisodeBatch, RunSettings
@@ -67,7 +68,7 @@ def spaces(_: AnyToken) -> list[dict[str, Any]]:
 
 @api_router.get("/runs/{run_id}/choices")
 async def choices(
-    run_id: int,
+    run_id: RunId,
     db: DbDep,
     _: AnyToken,
     window: Annotated[int | None, Query(ge=1, le=1_000_000)] = None,
@@ -85,7 +86,7 @@ async def choices(
 
 @api_router.get("/runs/{run_id}/scatter")
 async def scatter(
-    run_id: int,
+    run_id: RunId,
     db: DbDep,
     _: AnyToken,
     space: str = "Omega0",
@@ -112,7 +113,7 @@ class ReachRequest(BaseModel):
 
 
 @api_router.post("/runs/{run_id}/reach")
-async def reach(run_id: int, body: ReachRequest, db: DbDep, _: AnyToken) -> dict[str, Any]:
+async def reach(run_id: RunId, body: ReachRequest, db: DbDep, _: AnyToken) -> dict[str, Any]:
     """The stored entry of least ``dn * gamma ** size`` for the goal, and the world executing it."""
 
     def work() -> dict[str, Any]:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from fastapi import FastAPI
 
+from server.schemas.common import ERROR_RESPONSES
 from webui import assets
 from webui.api import api_router
 from webui.pages import router
@@ -12,6 +13,6 @@ from webui.pages import router
 def install(app: FastAPI) -> None:
     """Pages at ``/``, ``/runs``, ``/launch``, ``/experiments/{id}``, ``/runs/{id}``; the
     dashboard's JSON under ``/api``; static files under ``/static``."""
-    app.include_router(api_router, prefix="/api")
+    app.include_router(api_router, prefix="/api", responses=ERROR_RESPONSES)
     app.include_router(router)
     assets.mount(app)

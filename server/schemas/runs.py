@@ -6,7 +6,7 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from server.schemas.common import UTCDateTime
+from server.schemas.common import MAX_INT, UTCDateTime
 from worker.protocol import RunSettings
 
 RunStatus = Literal["queued", "running", "succeeded", "failed", "cancelled"]
@@ -18,7 +18,7 @@ class RunCreate(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
     settings: RunSettings
-    experiment_id: int | None = Field(None, ge=1)
+    experiment_id: int | None = Field(None, ge=1, le=MAX_INT)
     max_attempts: int | None = Field(None, ge=1, le=100)
 
 

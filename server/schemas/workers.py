@@ -6,7 +6,7 @@ from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from server.schemas.common import UTCDateTime
+from server.schemas.common import MAX_INT, UTCDateTime
 
 
 class ClaimRequest(BaseModel):
@@ -33,7 +33,7 @@ class HeartbeatRequest(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
     lease_id: str = Field(min_length=1, max_length=64)
-    iteration: int = Field(0, ge=0)
+    iteration: int = Field(0, ge=0, le=MAX_INT)
     rate: float | None = Field(None, ge=0)
     errors: dict[str, float] | None = None
     global_error: float | None = None
@@ -63,7 +63,7 @@ class CompleteRequest(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
     lease_id: str = Field(min_length=1, max_length=64)
-    iterations_done: int = Field(ge=0)
+    iterations_done: int = Field(ge=0, le=MAX_INT)
     seconds: float = Field(ge=0)
     curves: CurvesIn
     analysis: dict[str, Any] = {}

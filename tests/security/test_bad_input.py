@@ -19,7 +19,7 @@ from typing import Any
 import httpx
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given
+from hypothesis import HealthCheck, event, given
 from hypothesis import settings as hsettings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
@@ -140,6 +140,7 @@ weird = st.one_of(
     st.sampled_from([0, 1, 2, -1, 0.5, 1e-9, 1e9, "1", "x", [], {}, [0.0, 0.0, 0.0]]),
     st.lists(st.floats(-2, 2), max_size=5),
 )
+plausible = st.one_of(st.floats(0, 3), st.integers(1, 12))
 LEARNER_FIELDS = [
     "gamma",
     "max_random_size",
@@ -156,7 +157,6 @@ LEARNER_FIELDS = [
     "p_mode2",
     "p_mode3",
     "p_random_procedure",
-    "unknown_field",
 ]
 WORLD_FIELDS = [
     "link_length",
@@ -175,17 +175,48 @@ WORLD_FIELDS = [
 ]
 
 
+VALID_LEARNER = {
+    "gamma": st.floats(0.01, 5),
+    "max_random_size": st.integers(1, 6),
+    "max_policy_size": st.integers(2, 8),
+    "neighbours": st.integers(1, 30),
+    "local_noise": st.floats(0, 1),
+    "interest_window": st.integers(1, 40),
+    "split_threshold": st.integers(2, 40),
+    "min_split_width": st.floats(0, 0.5),
+    "explore_base": st.floats(0, 1),
+}
+
+
 @st.composite
 def settings_json(draw: st.DrawFn) -> dict[str, Any]:
+    """Half plausible (edges of the valid ranges: they must run), half anything at all."""
+    if draw(st.booleans()):
+        keys = draw(st.lists(st.sampled_from(sorted(VALID_LEARNER)), max_size=5, unique=True))
+        joints = draw(st.integers(1, 6))
+        return {
+            "algorithm": draw(st.sampled_from(["IM-PB", "SAGG-RIAC", "Random-PB", "RandomPolicy"])),
+            "seed": draw(st.integers(0, 2**32 - 1)),
+            "iterations": draw(st.integers(1, 15)),
+            "learner": {k: draw(VALID_LEARNER[k]) for k in keys},
+            "world": {
+                "n_joints": joints,
+                "reset_angles": [0.0] * joints,
+                "steps": draw(st.integers(1, 60)),
+                "link_length": draw(st.floats(0.05, 1)),
+            },
+            "evaluation": {"early": [0, 5], "every": 5, "analysis_goals": 20},
+        }
+
     def part(fields: list[str]) -> dict[str, Any]:
         keys = draw(st.lists(st.sampled_from(fields), max_size=4, unique=True))
-        return {k: draw(weird) for k in keys}
+        return {k: draw(st.one_of(plausible, weird)) for k in keys}
 
     out: dict[str, Any] = {
         "algorithm": draw(st.sampled_from(["IM-PB", "SAGG-RIAC", "Random-PB", "RandomPolicy", ""])),
         "seed": draw(st.one_of(st.integers(-5, 2**33), weird)),
         "iterations": draw(st.integers(-1, 12)),
-        "learner": part(LEARNER_FIELDS),
+        "learner": part([*LEARNER_FIELDS, "unknown_field"]),
         "world": {**part(WORLD_FIELDS), "steps": draw(st.integers(-1, 60))},
         "evaluation": {"early": [0, 5], "every": 5, "analysis_goals": 20},
     }
@@ -204,7 +235,9 @@ def test_run_settings_are_validated_and_what_passes_runs(data: dict[str, Any]) -
         s = RunSettings.model_validate(data)
     except ValidationError as exc:
         assert exc.errors() and all(e["loc"] for e in exc.errors())
+        event("invalid settings: ValidationError")
         return
+    event("valid settings: run")
     out = runner.run(s)  # a handful of iterations: must not raise
     assert out.complete and out.iterations_done == s.iterations
 

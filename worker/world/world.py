@@ -12,10 +12,10 @@ from functools import cached_property
 import numpy as np
 
 from worker.world.config import WorldConfig
-from worker.world.contacts import Contacts, ContactTrace, character_track
+from worker.world.contacts import Contacts, ContactTrace
 from worker.world.kinematics import Kinematics, tip_positions
 from worker.world.policy import as_policy
-from worker.world.spaces import N_SPACES, TOTAL_DIM, OutcomeSpace, outcome_spaces
+from worker.world.spaces import OutcomeSpace, outcome_spaces
 
 
 @dataclass(frozen=True)
@@ -83,10 +83,6 @@ class World:
     def _contacts(self) -> Contacts:
         return Contacts(self.config, self.reset_tip)
 
-    @cached_property
-    def _slices(self) -> tuple[slice, ...]:
-        return tuple(s.slice for s in self.spaces)
-
     def execute(self, policy: object, trajectory: bool = False) -> Execution:
         """Execute a complex policy (``n x 13`` or flat ``13 n``, values in ``[-1, 1]``).
 
@@ -95,67 +91,15 @@ class World:
         cfg = self.config
         pol = as_policy(policy, cfg)
         n, T = pol.shape[0], cfg.steps
-        kin = self._kinematics
-        x, y, angles = kin.tip_rows(pol)
-        z = kin.heights(pol)
-        outcomes = np.full((n, TOTAL_DIM), np.nan)
-        reached = np.zeros((n, N_SPACES), dtype=bool)
-        sl = self._slices
-        tip_end = outcomes[:, sl[0]]
-        tip_end[:, 0] = x[T - 1 :: T]
-        tip_end[:, 1] = y[T - 1 :: T]
-        tip_end[:, 2] = z
-        reached[:, 0] = True
-
-        contacts = self._contacts
-        quiet = contacts.touches_nothing(x, y, z)
-        tips = None
-        trace = None
-        if not quiet or trajectory:
-            tips = np.column_stack((x, y, np.repeat(z, T)))
-        if not quiet:
-            assert tips is not None
-            z_cmd = pol[:, -1]
-            trace = contacts.simulate(tips, np.maximum(0.0, cfg.floor - z_cmd), z_cmd <= cfg.floor)
-            _read_records(trace, T, outcomes, reached, sl)
-        elif trajectory:
-            trace = contacts.idle_trace(n)
-
+        tips, angles = self._kinematics.tips(pol)
+        z_cmd = pol[:, -1]
+        trace = self._contacts.simulate(
+            tips, np.maximum(0.0, cfg.floor - z_cmd), z_cmd <= cfg.floor
+        )
         traj = None
         if trajectory:
-            assert trace is not None and tips is not None
-            moved = trace.joystick_moved
-            character, _ = character_track(moved, trace.handles[:, T - 1 :: T])
-            step_char = np.repeat(np.vstack(([[0.0, 0.0]], character[:-1])), T, axis=0)
-            step_char[T - 1 :: T] = character
+            step_char = np.repeat(np.vstack(([[0.0, 0.0]], trace.character[:-1])), T, axis=0)
+            step_char[T - 1 :: T] = trace.character
             flat_angles = angles.transpose(0, 2, 1).reshape(n * T, -1)
             traj = Trajectory(flat_angles, tips, trace, step_char, T)
-        return Execution(outcomes, reached, traj)
-
-
-def _read_records(
-    trace: ContactTrace,
-    T: int,
-    outcomes: np.ndarray,
-    reached: np.ndarray,
-    sl: tuple[slice, ...],
-) -> None:
-    """Fill the object spaces of each primitive's record from the step-by-step trace."""
-    ends = slice(T - 1, None, T)
-    pen_ok = trace.pen_functional[ends]
-    r1 = pen_ok & trace.pen_held_ever[ends]
-    line = trace.line[ends]
-    r2 = pen_ok & ~np.isnan(line[:, 0])
-    reached[:, 1] = r1
-    reached[:, 2] = r2
-    outcomes[r1, sl[1]] = trace.pen[ends][r1]
-    outcomes[r2, sl[2]] = line[r2]
-    moved = trace.joystick_moved
-    handles = trace.handles[:, ends]
-    for j in range(2):
-        ever = np.logical_or.accumulate(moved[j])
-        reached[:, 3 + j] = ever
-        outcomes[ever, sl[3 + j]] = handles[j][ever]
-    character, char_moved = character_track(moved, handles)
-    reached[:, 5] = char_moved
-    outcomes[char_moved, sl[5]] = character[char_moved]
+        return Execution(trace.outcomes, trace.reached, traj)

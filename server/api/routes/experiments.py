@@ -9,7 +9,7 @@ from fastapi import APIRouter, Query, Response
 from server import aggregate
 from server import runs as store
 from server.api.deps import AdminToken, AnyToken, DbDep, SettingsDep
-from server.schemas.common import Page
+from server.schemas.common import MAX_INT, ExperimentId, Page
 from server.schemas.experiments import (
     ExperimentCreate,
     ExperimentCurves,
@@ -43,7 +43,7 @@ def create_experiment(
 def list_experiments(
     db: DbDep,
     _: AnyToken,
-    offset: Annotated[int, Query(ge=0)] = 0,
+    offset: Annotated[int, Query(ge=0, le=MAX_INT)] = 0,
     limit: Annotated[int, Query(ge=1, le=1000)] = 100,
 ) -> Page[ExperimentPublic]:
     rows, total, counts = store.list_experiments(db, offset, limit)
@@ -55,7 +55,7 @@ def list_experiments(
 
 
 @router.get("/{experiment_id}")
-def get_experiment(experiment_id: int, db: DbDep, _: AnyToken) -> ExperimentPublic:
+def get_experiment(experiment_id: ExperimentId, db: DbDep, _: AnyToken) -> ExperimentPublic:
     with db.transaction(write=False) as s:
         exp = store.get_experiment(s, experiment_id)
         counts = store.status_counts(s, [experiment_id])[experiment_id]
@@ -63,7 +63,7 @@ def get_experiment(experiment_id: int, db: DbDep, _: AnyToken) -> ExperimentPubl
 
 
 @router.get("/{experiment_id}/curves", response_model=ExperimentCurves)
-def get_curves(experiment_id: int, db: DbDep, _: AnyToken) -> Response:
+def get_curves(experiment_id: ExperimentId, db: DbDep, _: AnyToken) -> Response:
     """Mean and std per algorithm, per space and global, on the common evaluation schedule."""
     return Response(
         aggregate.experiment_curves_json(db, experiment_id), media_type="application/json"
@@ -71,7 +71,7 @@ def get_curves(experiment_id: int, db: DbDep, _: AnyToken) -> Response:
 
 
 @router.get("/{experiment_id}/histograms")
-def get_histograms(experiment_id: int, db: DbDep, _: AnyToken) -> ExperimentHistograms:
+def get_histograms(experiment_id: ExperimentId, db: DbDep, _: AnyToken) -> ExperimentHistograms:
     return aggregate.experiment_histograms(db, experiment_id)
 
 
@@ -80,7 +80,7 @@ def get_histograms(experiment_id: int, db: DbDep, _: AnyToken) -> ExperimentHist
     response_class=Response,
     responses={200: {"content": {"text/csv": {}}}},
 )
-def export_curves(experiment_id: int, db: DbDep, _: AnyToken) -> Response:
+def export_curves(experiment_id: ExperimentId, db: DbDep, _: AnyToken) -> Response:
     """Every finished run's curves: one row per run and evaluation point."""
     return Response(
         aggregate.curves_csv(db, experiment_id),

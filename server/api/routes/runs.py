@@ -10,7 +10,7 @@ from fastapi.responses import StreamingResponse
 from server import episodes, queue
 from server import runs as store
 from server.api.deps import AdminToken, AnyToken, DbDep, SettingsDep
-from server.schemas.common import Page
+from server.schemas.common import MAX_INT, Page, RunId
 from server.schemas.runs import CurvesPublic, RunCreate, RunDetail, RunPublic, RunStatus
 from worker.learners.config import Algorithm
 
@@ -29,10 +29,10 @@ def create_run(body: RunCreate, db: DbDep, settings: SettingsDep, _: AdminToken)
 def list_runs(
     db: DbDep,
     _: AnyToken,
-    experiment_id: Annotated[int | None, Query(ge=1)] = None,
+    experiment_id: Annotated[int | None, Query(ge=1, le=MAX_INT)] = None,
     algorithm: Algorithm | None = None,
     status: RunStatus | None = None,
-    offset: Annotated[int, Query(ge=0)] = 0,
+    offset: Annotated[int, Query(ge=0, le=MAX_INT)] = 0,
     limit: Annotated[int, Query(ge=1, le=1000)] = 100,
 ) -> Page[RunPublic]:
     rows, total = store.list_runs(
@@ -49,7 +49,7 @@ def list_runs(
 
 
 @router.get("/{run_id}")
-def get_run(run_id: int, db: DbDep, _: AnyToken) -> RunDetail:
+def get_run(run_id: RunId, db: DbDep, _: AnyToken) -> RunDetail:
     with db.transaction(write=False) as s:
         run = store.get_run(s, run_id)
         return RunDetail.model_validate(
@@ -58,27 +58,27 @@ def get_run(run_id: int, db: DbDep, _: AnyToken) -> RunDetail:
 
 
 @router.get("/{run_id}/curves")
-def get_curves(run_id: int, db: DbDep, _: AnyToken) -> CurvesPublic:
+def get_curves(run_id: RunId, db: DbDep, _: AnyToken) -> CurvesPublic:
     return CurvesPublic.model_validate(store.get_result(db, run_id).curves)
 
 
 @router.get("/{run_id}/analysis")
-def get_analysis(run_id: int, db: DbDep, _: AnyToken) -> dict[str, Any]:
+def get_analysis(run_id: RunId, db: DbDep, _: AnyToken) -> dict[str, Any]:
     return store.get_result(db, run_id).analysis
 
 
 @router.get("/{run_id}/regions")
-def get_regions(run_id: int, db: DbDep, _: AnyToken) -> dict[str, Any]:
+def get_regions(run_id: RunId, db: DbDep, _: AnyToken) -> dict[str, Any]:
     return store.get_result(db, run_id).regions
 
 
 @router.post("/{run_id}/cancel")
-def cancel_run(run_id: int, db: DbDep, _: AdminToken) -> RunPublic:
+def cancel_run(run_id: RunId, db: DbDep, _: AdminToken) -> RunPublic:
     return RunPublic.of(queue.cancel(db, run_id))
 
 
 @router.post("/{run_id}/requeue")
-def requeue_run(run_id: int, db: DbDep, _: AdminToken) -> RunPublic:
+def requeue_run(run_id: RunId, db: DbDep, _: AdminToken) -> RunPublic:
     return RunPublic.of(queue.requeue(db, run_id))
 
 
@@ -91,7 +91,7 @@ MEDIA = {"ndjson": "application/x-ndjson", "csv": "text/csv", "npz": "applicatio
     responses={200: {"content": {m: {} for m in MEDIA.values()}}},
 )
 def export_episodes(
-    run_id: int,
+    run_id: RunId,
     db: DbDep,
     _: AnyToken,
     format: Literal["ndjson", "csv", "npz"] = "ndjson",

@@ -15,6 +15,7 @@ from starlette.concurrency import run_in_threadpool
 from server import episodes, queue
 from server.api.deps import AnyToken, DbDep, SettingsDep
 from server.db.models import Worker
+from server.schemas.common import MAX_INT, RunId
 from server.schemas.runs import RunPublic
 from server.schemas.workers import (
     Assignment,
@@ -42,7 +43,7 @@ def claim(body: ClaimRequest, db: DbDep, settings: SettingsDep, _: AnyToken) -> 
 
 @router.post("/worker/runs/{run_id}/heartbeat")
 def heartbeat(
-    run_id: int, body: HeartbeatRequest, db: DbDep, settings: SettingsDep, _: AnyToken
+    run_id: RunId, body: HeartbeatRequest, db: DbDep, settings: SettingsDep, _: AnyToken
 ) -> HeartbeatResponse:
     cancelled, status, expires = queue.heartbeat(
         db,
@@ -69,8 +70,8 @@ def heartbeat(
     },
 )
 async def upload(
-    run_id: int,
-    seq: Annotated[int, Path(ge=0)],
+    run_id: RunId,
+    seq: Annotated[int, Path(ge=0, le=MAX_INT)],
     request: Request,
     _: AnyToken,
     x_lease_id: Annotated[str, Header(min_length=1, max_length=64)],
@@ -86,7 +87,7 @@ async def upload(
 
 
 @router.post("/worker/runs/{run_id}/complete")
-def complete(run_id: int, body: CompleteRequest, db: DbDep, _: AnyToken) -> RunPublic:
+def complete(run_id: RunId, body: CompleteRequest, db: DbDep, _: AnyToken) -> RunPublic:
     run = queue.complete(
         db,
         run_id,
@@ -102,12 +103,12 @@ def complete(run_id: int, body: CompleteRequest, db: DbDep, _: AnyToken) -> RunP
 
 
 @router.post("/worker/runs/{run_id}/fail")
-def fail(run_id: int, body: FailRequest, db: DbDep, _: AnyToken) -> RunPublic:
+def fail(run_id: RunId, body: FailRequest, db: DbDep, _: AnyToken) -> RunPublic:
     return RunPublic.of(queue.fail(db, run_id, body.lease_id, body.error))
 
 
 @router.post("/worker/runs/{run_id}/release")
-def release(run_id: int, body: ReleaseRequest, db: DbDep, _: AnyToken) -> RunPublic:
+def release(run_id: RunId, body: ReleaseRequest, db: DbDep, _: AnyToken) -> RunPublic:
     """A worker stopping (Ctrl-C, end of its Slurm slot) gives its run back to the queue."""
     return RunPublic.of(queue.release(db, run_id, body.lease_id))
 

@@ -3,7 +3,7 @@
 import numpy as np
 
 from tests.worker.world.scenario import CFG, RESET, path
-from worker.world.contacts import EMPTY, JOY1, PEN, character_track, simulate_contacts
+from worker.world.contacts import EMPTY, JOY1, PEN, simulate_contacts
 
 T = CFG.steps
 PEN_AT = (0.0, 0.6, 0.0)
@@ -73,7 +73,7 @@ def test_joysticks_move_the_character_only_at_the_end_of_a_primitive():
     )
     tr = run(tips)
     handles_at_ends = tr.handles[:, T - 1 :: T]
-    char, moved = character_track(tr.joystick_moved, handles_at_ends)
+    char, moved = tr.character, tr.reached[:, 5]
     np.testing.assert_array_equal(tr.joystick_moved, [[1, 1, 0, 0], [0, 0, 0, 1]])
     np.testing.assert_allclose(handles_at_ends[0, 1], (j1_target - c1) / 0.2)
     # x follows joystick 1's x at the end of primitives 1 and 2, then stays; y follows j2 at 4.
