@@ -245,9 +245,7 @@ def main() -> None:
             env = {"IMPB_DATA_DIR": str(Path(tmp) / "data"), "IMPB_LEASE_SECONDS": "30"}
             ok &= scenario("SQLite", env, 1, args, Path(tmp))
     if args.backend in ("postgresql", "both"):
-        base = os.environ.get("IMPB_BENCH_POSTGRES_URL") or os.environ.get(
-            "IMPB_TEST_POSTGRES_URL"
-        )
+        base = os.environ.get("IMPB_BENCH_POSTGRES_URL") or os.environ.get("IMPB_TEST_POSTGRES_URL")
         if not base:
             print("== PostgreSQL: skipped (set IMPB_BENCH_POSTGRES_URL or IMPB_TEST_POSTGRES_URL)")
         else:

@@ -66,14 +66,22 @@ def list_tokens(db: Database) -> list[Token]:
         return list(s.scalars(select(Token).order_by(Token.id)))
 
 
+def cached(db: Database, token: str) -> Principal | None:
+    """The principal of a token checked less than ``CACHE_SECONDS`` ago (no query), else None."""
+    hit = db.cache.get(("token", hash_token(token)))
+    if isinstance(hit, tuple) and hit[1] > time.monotonic():
+        return hit[0]
+    return None
+
+
 def authenticate(db: Database, token: str | None) -> Principal:
     """The principal of ``token``, or ``Unauthorized``."""
     if not token:
         raise Unauthorized("missing token: send `Authorization: Bearer <token>`")
+    hit = cached(db, token)
+    if hit is not None:
+        return hit
     digest = hash_token(token)
-    hit = db.cache.get(("token", digest))
-    if isinstance(hit, tuple) and hit[1] > time.monotonic():
-        return hit[0]
     with db.transaction(write=False) as s:
         row = s.scalars(select(Token).where(Token.hash == digest)).first()
         # The lookup is by hash (an index); the compare below keeps the final check constant-time.

@@ -35,19 +35,13 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _register_optional(sub: argparse._SubParsersAction) -> None:
-    """Sub-commands that live in other modules or in the server's distribution."""
-    try:
-        from worker.experiment_cli import register as register_runs
-    except ImportError:  # pragma: no cover - during development of that module
-        register_runs = None
-    if register_runs is not None:
-        register_runs(sub)
-    try:
-        from worker.agent import register as register_agent
-    except ImportError:  # pragma: no cover
-        register_agent = None
-    if register_agent is not None:
-        register_agent(sub)
+    """Sub-commands defined in their own modules, and those of the server's distribution
+    (the ``impb.commands`` entry points): this package never imports the server itself."""
+    from worker.agent import register as register_agent
+    from worker.experiment_cli import register as register_runs
+
+    register_runs(sub)
+    register_agent(sub)
     for ep in entry_points(group="impb.commands"):
         ep.load()(sub)
 

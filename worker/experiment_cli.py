@@ -136,7 +136,12 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         RunSettings.model_validate({**base, "algorithm": "IM-PB"})
     except ValidationError as exc:
         raise _error(validation_message(exc)) from None
-    out = _fresh_dir(args.out, args.force)
+    if args.summary_only:
+        out = Path(args.out)
+        if not (out / "runs").is_dir():
+            raise _error(f"--out {args.out}: holds no runs to summarize")
+    else:
+        out = _fresh_dir(args.out, args.force)
     reproduce(
         out,
         base=base,
@@ -144,6 +149,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         seeds=list(range(args.seeds)),
         jobs=args.jobs,
         analyse=args.analyse,
+        summary_only=args.summary_only,
     )
     return 0
 
@@ -184,4 +190,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--config", help="JSON file of shared settings")
     p.add_argument("--out", required=True)
     p.add_argument("--force", action="store_true")
+    p.add_argument(
+        "--summary-only", action="store_true", help="summarize the runs already in --out again"
+    )
     p.set_defaults(func=cmd_reproduce)

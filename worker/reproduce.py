@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from worker.claims import check_claims
 from worker.figures_experiment import write_experiment_figures
 from worker.protocol import RunSettings
 from worker.results import read_run, run_dir
@@ -67,11 +68,40 @@ def reproduce(
     jobs: int,
     analyse: str = "IM-PB",
     stream: Any = None,
+    summary_only: bool = False,
 ) -> dict[str, Any]:
-    """Run everything, write ``summary.{json,csv,md}`` and the figures; return the summary."""
+    """Run everything, write ``summary.{json,csv,md}`` and the figures; return the summary.
+
+    With ``summary_only`` the runs already in ``out`` are summarized again and none is run (the
+    wall time is then the one recorded by the run that made them).
+    """
     stream = stream if stream is not None else sys.stdout
     runs = plan(base, algorithms, seeds, analyse)
-    start = time.perf_counter()
+    previous = out / "summary.json"
+    if summary_only:
+        wall = json.loads(previous.read_text()).get("wall_seconds") if previous.exists() else None
+    else:
+        start = time.perf_counter()
+        _run_all(out, runs, jobs, stream)
+        wall = time.perf_counter() - start
+    summary = summarize(out, algorithms, seeds)
+    summary["wall_seconds"] = wall
+    summary["runs"] = len(runs)
+    summary["jobs"] = jobs
+    summary["figures"] = write_experiment_figures(out, summary, algorithms, seeds)
+    summary["claims"] = check_claims(summary)
+    write_summary(out, summary)
+    previous.write_text(json.dumps(summary, indent=1))
+    print(format_table(summary), file=stream)
+    for c in summary["claims"]:
+        verdict = "holds" if c["holds"] else "does NOT hold"
+        print(f"- {c['claim']}: {verdict} ({c['detail']})", file=stream)
+    took = "?" if wall is None else f"{wall:.1f} s"
+    print(f"reproduce: done in {took}; summary in {out / 'summary.md'}", file=stream)
+    return summary
+
+
+def _run_all(out: Path, runs: list[RunSettings], jobs: int, stream: Any) -> None:
     print(f"reproduce: {len(runs)} runs on {jobs} processes -> {out}", file=stream, flush=True)
     with ProcessPoolExecutor(max_workers=jobs, mp_context=get_context("spawn")) as pool:
         futures = {
@@ -86,17 +116,6 @@ def reproduce(
                 file=stream,
                 flush=True,
             )
-    wall = time.perf_counter() - start
-    summary = summarize(out, algorithms, seeds)
-    summary["wall_seconds"] = wall
-    summary["runs"] = len(runs)
-    summary["jobs"] = jobs
-    write_summary(out, summary)
-    summary["figures"] = write_experiment_figures(out, summary, algorithms, seeds)
-    (out / "summary.json").write_text(json.dumps(summary, indent=1))
-    print(format_table(summary), file=stream)
-    print(f"reproduce: done in {wall:.1f} s; summary in {out / 'summary.md'}", file=stream)
-    return summary
 
 
 def summarize(out: Path, algorithms: Sequence[str], seeds: Sequence[int]) -> dict[str, Any]:
@@ -178,9 +197,16 @@ def format_table(summary: dict[str, Any]) -> str:
 
 
 def write_summary(out: Path, summary: dict[str, Any]) -> None:
+    claims = "".join(
+        f"- {c['claim']}: **{'holds' if c['holds'] else 'does not hold'}** ({c['detail']})\n"
+        for c in summary.get("claims", [])
+    )
     (out / "summary.md").write_text(
         f"Final evaluation error (mean ± sample std over seeds {summary['seeds']}), "
-        "raw units, lower is better.\n\n" + format_table(summary) + "\n"
+        "raw units, lower is better.\n\n"
+        + format_table(summary)
+        + "\n"
+        + (f"\nThe paper's claims, checked:\n\n{claims}" if claims else "")
     )
     with (out / "summary.csv").open("w", newline="") as fh:
         w = csv.writer(fh)

@@ -7,7 +7,7 @@ from typing import Annotated
 from fastapi import Depends, Request
 from starlette.concurrency import run_in_threadpool
 
-from server.auth import Principal, authenticate
+from server.auth import Principal, authenticate, cached
 from server.db.session import Database
 from server.errors import Forbidden
 from server.settings import Settings
@@ -51,7 +51,12 @@ def _token(request: Request) -> str | None:
 
 async def get_principal(request: Request) -> Principal:
     """The caller, from ``Authorization: Bearer`` (or the dashboard's login cookie)."""
-    return await run_in_threadpool(authenticate, request.app.state.db, _token(request))
+    token = _token(request)
+    if token:  # a token seen in the last seconds: no thread hop, no query
+        hit = cached(request.app.state.db, token)
+        if hit is not None:
+            return hit
+    return await run_in_threadpool(authenticate, request.app.state.db, token)
 
 
 async def require_admin(principal: Annotated[Principal, Depends(get_principal)]) -> Principal:

@@ -139,3 +139,14 @@ def test_reproduce_at_a_tiny_size(tmp_path: Path):
     for name in summary["figures"]:
         assert (out / name).stat().st_size > 500
     assert os.path.exists(out / "summary.csv")
+    # The paper's five claims are checked (whether they hold at 100 iterations is beside the point).
+    assert len(summary["claims"]) == 5
+    assert all(isinstance(c["holds"], bool) and c["detail"] for c in summary["claims"])
+    assert "The paper's claims, checked" in (out / "summary.md").read_text()
+    # Summarizing again runs nothing and gives the same table.
+    again = impb(
+        "reproduce", "--summary-only", "--seeds", "2", "--iterations", "100", "--out", str(out)
+    )
+    assert again.returncode == 0, again.stderr
+    assert "[1/8]" not in again.stdout
+    assert json.loads((out / "summary.json").read_text())["final"] == summary["final"]

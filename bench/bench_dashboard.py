@@ -1,0 +1,206 @@
+"""How long the dashboard's pages take to load in a real browser, on loopback.
+
+Issue 6's target: a page with 100 runs, and an experiment of 20 runs x 25,000 iterations, each
+load in under a second. The bench starts a real server (uvicorn) with a fresh SQLite data
+directory and two real ``impb worker`` processes, which execute 20 runs of 25,000 iterations
+with the synthetic stand-in of the runner (real world executions, so the stored episode logs
+have the real size and shape; the learner itself is not what is being measured); 80 more runs
+are made and cancelled so the runs page lists 100. Then headless Chromium (Debian's, driven by
+Playwright) loads each page several times and the time until its data is drawn is printed.
+
+    .venv/bin/python -m bench.bench_dashboard [--iterations 25000] [--loads 5]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import socket
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import httpx
+
+ROOT = Path(__file__).resolve().parents[1]
+ALGORITHMS = ["RandomPolicy", "SAGG-RIAC", "Random-PB", "IM-PB"]
+CHROMIUM_ARGS = [
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--no-first-run",
+]
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _wait_health(url: str, proc: subprocess.Popen[bytes], seconds: float = 60) -> None:
+    deadline = time.monotonic() + seconds
+    while time.monotonic() < deadline:
+        if proc.poll() is not None:
+            raise SystemExit("bench_dashboard: the server exited at start")
+        try:
+            if httpx.get(f"{url}/api/health", timeout=1).status_code == 200:
+                return
+        except httpx.HTTPError:
+            pass
+        time.sleep(0.2)
+    raise SystemExit("bench_dashboard: the server did not start")
+
+
+def _populate(url: str, token: str, iterations: int, data: Path) -> tuple[int, int]:
+    """Returns (experiment id of the 20 finished runs, experiment id of the 100-run list)."""
+    api = httpx.Client(base_url=url, headers={"Authorization": f"Bearer {token}"}, timeout=60)
+    exp = api.post(
+        "/api/experiments",
+        json={
+            "name": "bench: 4 algorithms x 5 seeds",
+            "algorithms": ALGORITHMS,
+            "seeds": list(range(5)),
+            "settings": {"iterations": iterations},
+        },
+    ).json()
+    workers = [
+        subprocess.Popen(
+            [
+                sys.executable,
+                "-m",
+                "worker.cli",
+                "worker",
+                "--server",
+                url,
+                "--token",
+                token,
+                "--run-fn",
+                "bench.synthetic:run",
+                "--max-runs",
+                "10",
+                "--idle-exit",
+                "5",
+            ],
+            cwd=ROOT,
+            stdout=subprocess.DEVNULL,
+            stderr=(data / f"worker{i}.log").open("wb"),
+        )
+        for i in range(2)
+    ]
+    start = time.monotonic()
+    while True:
+        runs = api.get("/api/runs", params={"experiment_id": exp["id"], "limit": 100}).json()
+        states = [r["status"] for r in runs["items"]]
+        if all(s == "succeeded" for s in states):
+            break
+        if any(s in ("failed", "cancelled") for s in states) or time.monotonic() - start > 1800:
+            raise SystemExit(f"bench_dashboard: runs did not all succeed: {states}")
+        time.sleep(1)
+    print(
+        f"dashboard: 20 runs x {iterations} iterations stored in {time.monotonic() - start:.0f} s"
+    )
+    for w in workers:
+        w.wait(timeout=60)
+    extra = api.post(
+        "/api/experiments",
+        json={
+            "name": "bench: 80 more runs",
+            "algorithms": ALGORITHMS,
+            "seeds": list(range(20)),
+            "settings": {"iterations": iterations},
+        },
+    ).json()
+    for run in extra["runs"]:
+        api.post(f"/api/runs/{run['id']}/cancel")
+    return exp["id"], exp["runs"][-1]["id"]
+
+
+def _time_pages(url: str, token: str, exp_id: int, run_id: int, loads: int) -> None:
+    from playwright.sync_api import sync_playwright
+
+    pages = {
+        "runs page, 100 runs": (
+            "/runs",
+            "document.querySelectorAll('#runs tbody tr').length === 100",
+        ),
+        "experiment page, 20 runs x 25,000 iterations": (
+            f"/experiments/{exp_id}",
+            "window.impbCharts && Object.keys(window.impbCharts).length >= 10",
+        ),
+        "run page, a 25,000-iteration log": (
+            f"/runs/{run_id}",
+            "window.impbCharts && Object.keys(window.impbCharts).length >= 4",
+        ),
+    }
+    with sync_playwright() as pw:
+        browser = pw.chromium.launch(
+            executable_path="/usr/bin/chromium", headless=True, args=CHROMIUM_ARGS
+        )
+        page = browser.new_page(viewport={"width": 1280, "height": 900})
+        page.goto(f"{url}/?token={token}")
+        for label, (path, ready) in pages.items():
+            times = []
+            for _ in range(loads + 1):  # the first load warms the server's caches
+                t0 = time.perf_counter()
+                page.goto(url + path)
+                page.wait_for_function(ready, timeout=30_000)
+                times.append(time.perf_counter() - t0)
+            warm = times[1:]
+            print(
+                f"dashboard: {label}: first {times[0] * 1000:.0f} ms, then median "
+                f"{statistics.median(warm) * 1000:.0f} ms, max {max(warm) * 1000:.0f} ms "
+                "(target < 1000 ms)"
+            )
+        browser.close()
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--iterations", type=int, default=25_000)
+    parser.add_argument("--loads", type=int, default=5)
+    args = parser.parse_args(argv)
+    if not Path("/usr/bin/chromium").exists():
+        print("dashboard: skipped, /usr/bin/chromium is not installed (apt-get install chromium)")
+        return 0
+    with tempfile.TemporaryDirectory(prefix="impb-bench-dash-") as tmp:
+        data = Path(tmp)
+        port = _free_port()
+        url = f"http://127.0.0.1:{port}"
+        server = subprocess.Popen(
+            [
+                sys.executable,
+                "-m",
+                "uvicorn",
+                "--factory",
+                "server.app:app_from_env",
+                "--host",
+                "127.0.0.1",
+                "--port",
+                str(port),
+                "--log-level",
+                "warning",
+            ],
+            cwd=ROOT,
+            env={**os.environ, "IMPB_DATA_DIR": str(data)},
+            stdout=subprocess.DEVNULL,
+            stderr=(data / "server.log").open("wb"),
+        )
+        try:
+            _wait_health(url, server)
+            token = (data / "token").read_text().strip()
+            exp_id, run_id = _populate(url, token, args.iterations, data)
+            _time_pages(url, token, exp_id, run_id, args.loads)
+        finally:
+            server.terminate()
+            server.wait(timeout=30)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

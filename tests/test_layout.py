@@ -1,0 +1,64 @@
+"""The import rules of the design card, checked on the source and in a fresh interpreter."""
+
+from __future__ import annotations
+
+import ast
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def imported_modules(path: Path) -> set[str]:
+    tree = ast.parse(path.read_text())
+    names: set[str] = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            names.update(alias.name for alias in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            names.add(node.module)
+    return names
+
+
+def test_worker_never_imports_server_or_webui():
+    offenders = {
+        str(p.relative_to(ROOT)): sorted(
+            m for m in imported_modules(p) if m.split(".")[0] in {"server", "webui", "migrations"}
+        )
+        for p in (ROOT / "worker").rglob("*.py")
+    }
+    assert {k: v for k, v in offenders.items() if v} == {}
+
+
+def test_server_and_dashboard_import_no_learner_code():
+    """The server may import the world, the spaces and the wire format, never the learners."""
+    for package in ("server", "webui"):
+        for p in (ROOT / package).rglob("*.py"):
+            bad = [
+                m
+                for m in imported_modules(p)
+                if m.startswith("worker.learners") and m != "worker.learners.config"
+            ]
+            assert not bad, f"{p.relative_to(ROOT)} imports {bad}"
+    code = (
+        "import sys, server.app, server.cli, webui.install, worker.protocol; "
+        "print(sorted(m for m in sys.modules if m.startswith('worker.learners')))"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=ROOT
+    ).stdout.strip()
+    # Only the settings model (part of the wire format: RunSettings holds it) is loaded.
+    assert out == "['worker.learners', 'worker.learners.config']"
+
+
+def test_a_compute_node_loads_no_web_or_database_code():
+    code = (
+        "import sys, worker.agent, worker.runner, worker.learners.factory; "
+        "print(sorted({m.split('.')[0] for m in sys.modules} & "
+        "{'server', 'webui', 'fastapi', 'sqlalchemy', 'alembic', 'uvicorn'}))"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=ROOT
+    ).stdout.strip()
+    assert out == "[]"
