@@ -144,9 +144,15 @@ def optimize_procedure(
 
     Local: the candidates are the procedures with the best procedure's ``(space_a, space_b)``
     reaching the goal's space; ``x`` = their normalized outcome, ``y`` = their normalized
-    refined ``(t1', t2')``."""
+    refined ``(t1', t2')``.
+
+    Random or local follows learners.md for both strategies: ``d*`` is the ``dn`` of the best
+    *entry* of the episodic memory for the goal (1 where the space has none), not of the best
+    procedure; with no procedure reaching the goal's space there is nothing to optimize locally
+    and the procedure is random."""
+    best_entry = memory.best(space, goal)
+    dstar = 1.0 if best_entry is None else best_entry.dn
     best = procedures.best(space, goal)
-    dstar = 1.0 if best is None else best.dn
     if explores_randomly(rng, config, dstar) or best is None:
         return random_procedure(rng, memory), "random"
     a, b = best.space_a, best.space_b

@@ -92,3 +92,26 @@ def test_local_policy_optimization_interpolates_a_linear_world():
     assert exploration == "local"
     assert policy.shape == (1, 13)
     np.testing.assert_allclose(policy[0, :2] * 1.5, goal, atol=1e-6)
+
+
+def test_procedure_random_or_local_reads_the_best_entry_not_the_best_procedure():
+    """learners.md: d* is the dn of the best entry of the episodic memory for the goal. Here an
+    entry sits on the goal (d* = 0: local 90% of the time) while the only procedure reaching the
+    goal's space is far from it (its dn alone would make every choice random)."""
+    from worker.learners.procedural_memory import ProceduralMemory
+    from worker.learners.strategies import optimize_procedure
+    from worker.world.spaces import SPACES, TOTAL_DIM
+
+    memory = new_memory()
+    add_entry(memory, policy_of(0.1, 1), 3, T1)
+    procedures = ProceduralMemory(SPACES, 1.2)
+    far = np.full(TOTAL_DIM, np.nan)
+    far[SPACES[3].slice] = -T1
+    reached = np.zeros(len(SPACES), dtype=bool)
+    reached[3] = True
+    procedures.add(0, np.zeros(3), 3, T1, far, reached, 2)
+    config = LearnerConfig()
+    rng = np.random.default_rng(0)
+    kinds = [optimize_procedure(rng, config, memory, procedures, 3, T1)[1] for _ in range(400)]
+    local = kinds.count("local") / len(kinds)
+    assert 0.85 < local < 0.95  # min(1, 0.1 + 9 * 0) = 0.1 random
