@@ -110,8 +110,9 @@ class Agent:
                 assignment = self.client.claim()
                 waits = backoff(cfg.backoff_max)
             except ServerUnavailable as exc:
-                if self._idle_expired(idle_since):
-                    break
+                # Idle means "the server has no run for us": time spent waiting for a server
+                # that is away does not count, or an outage would end a cluster's workers.
+                idle_since = time.monotonic()
                 delay = next(waits)
                 log.warning("server unavailable (%s); retrying in %.1fs", exc, delay)
                 self.shutdown.wait(delay)

@@ -104,11 +104,13 @@ def check_claims(summary: dict[str, Any]) -> list[dict[str, Any]]:
             means_size[name] = (
                 float((sizes * counts).sum() / counts.sum()) if counts.sum() else None
             )
-        holds = (
+        # Read on the most chosen size, as the paper's figure is read: 1 for Omega0, 3 or 4 for
+        # Omega1 and Omega2, and no larger for Omega2 than for Omega1. Mean sizes are reported.
+        holds = None not in modes.values() and (
             modes["Omega0"] == 1
             and modes["Omega1"] in (3, 4)
             and modes["Omega2"] in (3, 4)
-            and means_size["Omega2"] <= means_size["Omega1"] + 0.25
+            and modes["Omega2"] <= modes["Omega1"]
         )
         out.append(
             {
@@ -118,7 +120,9 @@ def check_claims(summary: dict[str, Any]) -> list[dict[str, Any]]:
                 "detail": "most chosen size: "
                 + ", ".join(f"{k} {v}" for k, v in modes.items())
                 + "; mean size: "
-                + ", ".join(f"{k} {v:.2f}" for k, v in means_size.items()),
+                + ", ".join(
+                    f"{k} {'-' if v is None else f'{v:.2f}'}" for k, v in means_size.items()
+                ),
             }
         )
     return out

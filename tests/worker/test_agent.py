@@ -61,11 +61,14 @@ def test_agent_waits_for_a_server_that_is_not_up_yet(
     port = sock.getsockname()[1]
     sock.close()
     client = WorkerClient(f"http://127.0.0.1:{port}", admin_token, "early")
-    agent = Agent(client, AgentConfig(max_runs=1, backoff_max=0.5), run_fn=synthetic_run)
+    # idle_exit shorter than the outage: waiting for a server that is away is not being idle.
+    config = AgentConfig(max_runs=1, backoff_max=0.5, idle_exit=0.5)
+    agent = Agent(client, config, run_fn=synthetic_run)
     result: list[int] = []
     thread = threading.Thread(target=lambda: result.append(agent.serve()))
     thread.start()
-    time.sleep(1.0)  # the agent is retrying against a closed port
+    time.sleep(1.5)  # the agent is retrying against a closed port
+    assert thread.is_alive()
     assert _status(db, run.id) == "queued"
     import uvicorn
 
