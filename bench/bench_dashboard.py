@@ -121,7 +121,9 @@ def _populate(url: str, token: str, iterations: int, data: Path) -> tuple[int, i
     return exp["id"], exp["runs"][-1]["id"]
 
 
-def _time_pages(url: str, token: str, exp_id: int, run_id: int, loads: int) -> None:
+def _time_pages(
+    url: str, token: str, exp_id: int, run_id: int, loads: int, iterations: int
+) -> None:
     from playwright.sync_api import sync_playwright
 
     pages = {
@@ -129,13 +131,16 @@ def _time_pages(url: str, token: str, exp_id: int, run_id: int, loads: int) -> N
             "/runs",
             "document.querySelectorAll('#runs tbody tr').length === 100",
         ),
-        "experiment page, 20 runs x 25,000 iterations": (
+        f"experiment page, 20 runs x {iterations:,} iterations": (
             f"/experiments/{exp_id}",
-            "window.impbCharts && Object.keys(window.impbCharts).length >= 10",
+            # The global curve and the six spaces' (the synthetic runs carry no histograms).
+            "window.impbCharts && ['global', 'Omega0', 'Omega1', 'Omega2', 'Omega3', 'Omega4',"
+            " 'Omega5'].every(k => window.impbCharts['curve-' + k])",
         ),
-        "run page, a 25,000-iteration log": (
+        f"run page, a {iterations:,}-iteration log": (
             f"/runs/{run_id}",
-            "window.impbCharts && Object.keys(window.impbCharts).length >= 4",
+            "window.impbCharts && ['run-curves', 'run-scatter', 'run-goals', 'run-strategies']"
+            ".every(k => window.impbCharts[k])",
         ),
     }
     with sync_playwright() as pw:
@@ -195,7 +200,7 @@ def main(argv: list[str] | None = None) -> int:
             _wait_health(url, server)
             token = (data / "token").read_text().strip()
             exp_id, run_id = _populate(url, token, args.iterations, data)
-            _time_pages(url, token, exp_id, run_id, args.loads)
+            _time_pages(url, token, exp_id, run_id, args.loads, args.iterations)
         finally:
             server.terminate()
             server.wait(timeout=30)
