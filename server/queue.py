@@ -226,20 +226,25 @@ def fail(db: Database, run_id: int, lease_id: str, error: str) -> Run:
         return run
 
 
+def _given_back() -> dict[str, Any]:
+    """A run handed back by its worker: queued again, and the attempt it used not counted."""
+    return {
+        "status": "queued",
+        "worker": None,
+        "lease_id": None,
+        "lease_expires_at": None,
+        "attempts": Run.attempts - 1,
+        "iteration": 0,
+    }
+
+
 def release(db: Database, run_id: int, lease_id: str) -> Run:
     """A worker shutting down gives its run back: queued again, the attempt not counted."""
     with db.transaction() as s:
         done = s.execute(
             update(Run)
             .where(Run.id == run_id, Run.lease_id == lease_id, Run.status == "running")
-            .values(
-                status="queued",
-                worker=None,
-                lease_id=None,
-                lease_expires_at=None,
-                attempts=Run.attempts - 1,
-                iteration=0,
-            )
+            .values(**_given_back())
             .execution_options(synchronize_session=False)
         ).rowcount
         if done != 1:
@@ -301,14 +306,7 @@ def release_worker_runs(db: Database, workers: list[str]) -> int:
         return s.execute(
             update(Run)
             .where(Run.status == "running", Run.worker.in_(workers))
-            .values(
-                status="queued",
-                worker=None,
-                lease_id=None,
-                lease_expires_at=None,
-                attempts=Run.attempts - 1,
-                iteration=0,
-            )
+            .values(**_given_back())
             .execution_options(synchronize_session=False)
         ).rowcount
 
