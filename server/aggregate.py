@@ -2,7 +2,7 @@
 
 Only finished runs (those with results) count. Curves are compared on the evaluation points that
 every such run has (a sweep shares its schedule, so this is the schedule), and summarised by the
-mean and the population standard deviation over runs.
+mean and the sample standard deviation over runs (ddof=1; 0 for a single run).
 """
 
 from __future__ import annotations
@@ -65,10 +65,14 @@ def _series(curve: dict[str, Any], key: str | None, points: list[int]) -> np.nda
 
 
 def _mean_std(matrix: np.ndarray) -> MeanStd:
+    """Mean and sample standard deviation (``ddof=1``) over runs, per column, as everywhere in
+    the project (``impb reproduce``'s table and figures); 0 where one run has a value."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN columns give NaN, sent as null
         mean = np.nanmean(matrix, axis=0)
-        std = np.nanstd(matrix, axis=0)
+        std = np.nanstd(matrix, axis=0, ddof=1)
+    count = np.sum(~np.isnan(matrix), axis=0)
+    std = np.where(count == 1, 0.0, std)
     return MeanStd(mean=_list(mean), std=_list(std))
 
 

@@ -164,7 +164,8 @@ def test_experiment_curves_histograms_and_csv(client: TestClient) -> None:
     c1 = client.get(f"/api/runs/{done[1]}/curves").json()
     both = np.array([c0["global"], c1["global"]])
     np.testing.assert_allclose(rp["global"]["mean"], both.mean(0))
-    np.testing.assert_allclose(rp["global"]["std"], both.std(0))
+    np.testing.assert_allclose(rp["global"]["std"], both.std(0, ddof=1))  # sample std
+    assert sr["global"]["std"] == [0.0] * 4  # a single run has no spread
     np.testing.assert_allclose(
         rp["spaces"]["Omega0"]["mean"], np.mean([c0["spaces"]["Omega0"], c1["spaces"]["Omega0"]], 0)
     )
