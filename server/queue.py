@@ -181,6 +181,18 @@ def complete(
 ) -> Run:
     with db.transaction() as s:
         now = utcnow()
+        stored = s.scalar(
+            select(Run.records).where(
+                Run.id == run_id, Run.lease_id == lease_id, Run.status == "running"
+            )
+        )
+        if stored is not None and stored != iterations_done:
+            # A run is complete only with its whole episode log: a lost batch must not make a
+            # "succeeded" run with a short log.
+            raise Conflict(
+                f"run {run_id} has {stored} episode records stored but reports "
+                f"{iterations_done} iterations done: upload the missing batches first"
+            )
         done = s.execute(
             update(Run)
             .where(Run.id == run_id, Run.lease_id == lease_id, Run.status == "running")
@@ -241,6 +253,7 @@ def _given_back() -> dict[str, Any]:
 def release(db: Database, run_id: int, lease_id: str) -> Run:
     """A worker shutting down gives its run back: queued again, the attempt not counted."""
     with db.transaction() as s:
+        holder = s.scalar(select(Run.worker).where(Run.id == run_id))
         done = s.execute(
             update(Run)
             .where(Run.id == run_id, Run.lease_id == lease_id, Run.status == "running")
@@ -249,6 +262,7 @@ def release(db: Database, run_id: int, lease_id: str) -> Run:
         ).rowcount
         if done != 1:
             _why_not(s, run_id, lease_id)
+        _free_worker(s, holder)
         run = s.get(Run, run_id, populate_existing=True)
         assert run is not None
         return run
@@ -288,13 +302,22 @@ def reap(db: Database, now: datetime | None = None) -> int:
                     "finished_at": now,
                     "error": f"{lost}; gave up after {row.attempts} attempts",
                 }
-            changed += s.execute(
+            # The expiry is tested again in the UPDATE: a heartbeat committed since the SELECT
+            # (another server process, PostgreSQL's READ COMMITTED) has renewed the lease.
+            done = s.execute(
                 update(Run)
-                .where(Run.id == row.id, Run.lease_id == row.lease_id, Run.status == "running")
+                .where(
+                    Run.id == row.id,
+                    Run.lease_id == row.lease_id,
+                    Run.status == "running",
+                    Run.lease_expires_at < now,
+                )
                 .values(**values)
                 .execution_options(synchronize_session=False)
             ).rowcount
-            _free_worker(s, row.worker)
+            if done == 1:
+                _free_worker(s, row.worker)
+            changed += done
     return changed
 
 
@@ -303,12 +326,19 @@ def release_worker_runs(db: Database, workers: list[str]) -> int:
     if not workers:
         return 0
     with db.transaction() as s:
-        return s.execute(
+        done = s.execute(
             update(Run)
             .where(Run.status == "running", Run.worker.in_(workers))
             .values(**_given_back())
             .execution_options(synchronize_session=False)
         ).rowcount
+        s.execute(
+            update(Worker)
+            .where(Worker.name.in_(workers))
+            .values(run_id=None)
+            .execution_options(synchronize_session=False)
+        )
+        return done
 
 
 def cancel(db: Database, run_id: int) -> Run:

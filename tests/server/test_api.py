@@ -30,7 +30,15 @@ def _finish(client: TestClient, worker: str = "w") -> int:
     """Claim a run over the API and complete it with the synthetic run's real output."""
     a = client.post("/api/worker/claim", json={"worker": worker}).json()["assignment"]
     assert a is not None
-    out = synthetic_run(RunSettings.model_validate(a["settings"]))
+    batches: list = []
+    out = synthetic_run(RunSettings.model_validate(a["settings"]), on_batch=batches.append)
+    for seq, batch in enumerate(batches):  # a run completes only with its whole log stored
+        up = client.put(
+            f"/api/worker/runs/{a['run_id']}/episodes/{seq}",
+            content=batch.to_bytes(),
+            headers={"X-Lease-Id": a["lease_id"], "Content-Type": "application/octet-stream"},
+        )
+        assert up.status_code == 200, up.text
     r = client.post(
         f"/api/worker/runs/{a['run_id']}/complete",
         json={

@@ -158,3 +158,42 @@ def test_fail_and_release(db: Database) -> None:
     again = queue.claim(db, "w2", 30)
     assert again is not None and again.run_id == b and again.attempt == 1
     assert queue.requeue(db, a).status == "queued"
+
+
+def _holding(db: Database, worker: str) -> int | None:
+    from server.db.models import Worker
+
+    with db.transaction(write=False) as s:
+        w = s.get(Worker, worker)
+        return None if w is None else w.run_id
+
+
+def test_a_worker_that_gives_its_run_back_holds_nothing(db: Database) -> None:
+    a, b = _runs(db, 2)
+    ca = queue.claim(db, "w1", 30)
+    cb = queue.claim(db, "w2", 30)
+    assert ca and cb and _holding(db, "w1") == a and _holding(db, "w2") == b
+    queue.release(db, a, ca.lease_id)
+    assert _holding(db, "w1") is None
+    assert queue.release_worker_runs(db, ["w2"]) == 1
+    assert _holding(db, "w2") is None
+
+
+def test_a_run_completes_only_with_its_whole_log(db: Database) -> None:
+    (run_id,) = _runs(db, 1)
+    c = queue.claim(db, "w", 30)
+    assert c is not None
+    with pytest.raises(Conflict, match="0 episode records stored but reports 5"):
+        queue.complete(
+            db,
+            run_id,
+            c.lease_id,
+            curves={},
+            analysis={},
+            regions={},
+            iterations_done=5,
+            seconds=1,
+            version="",
+        )
+    with db.transaction(write=False) as s:
+        assert store.get_run(s, run_id).status == "running"  # nothing changed
