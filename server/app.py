@@ -58,7 +58,10 @@ def create_app(settings: Settings, db: Database | None = None) -> FastAPI:
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         stop = threading.Event()
-        queue.reap(db)  # leases that expired while the server was down
+        try:
+            queue.reap(db)  # leases that expired while the server was down
+        except ServiceError as exc:  # a locked database now: the background sweep retries
+            log.warning("lease sweep at start: %s", exc.message)
         thread = threading.Thread(
             target=_reaper, args=(db, settings.reap_interval, stop), daemon=True, name="reaper"
         )

@@ -59,11 +59,16 @@ class AgentConfig:
     backoff_max: float = 30.0
 
 
-def backoff(limit: float, start: float = 0.5) -> Iterator[float]:
-    """Exponential delays with jitter: 0.5, 1, 2, ... up to ``limit`` seconds."""
+def backoff(limit: float, start: float = 0.5, rng: random.Random | None = None) -> Iterator[float]:
+    """Exponential delays with jitter: 0.5, 1, 2, ... up to ``limit`` seconds.
+
+    The jitter (which keeps a cluster's workers from retrying in step) has a generator of its
+    own, never the global one: nothing here may shift another component's random stream.
+    """
+    rng = rng if rng is not None else random.Random()
     delay = start
     while True:
-        yield delay * (0.5 + random.random() / 2)
+        yield delay * (0.5 + rng.random() / 2)
         delay = min(delay * 2, limit)
 
 
@@ -119,6 +124,9 @@ class Agent:
                 continue
             except AuthError as exc:
                 log.error("the server refused the token: %s", exc)
+                return 2
+            except RequestRejected as exc:  # e.g. a worker name the server does not accept
+                log.error("the server refused to give this worker a run: %s", exc)
                 return 2
             if assignment is None:
                 if self._idle_expired(idle_since):
@@ -183,6 +191,11 @@ class Agent:
             except _Abort:
                 if self.shutdown.is_set() and not state.lost:
                     self._report(lambda: self.client.release(a), patient=False)
+                return
+            except RequestRejected as exc:  # the server refused a batch (409, 413, 422, ...)
+                text = f"an upload was refused by the server: {exc}"
+                log.error("run %s failed: %s", a.run_id, text)
+                self._report(lambda: self.client.fail(a, text))
                 return
             self._report(
                 lambda: self.client.complete(

@@ -164,6 +164,16 @@ def _positive_int(text: str) -> int:
     return value
 
 
+def _threads(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if value == 0 or value < -1:
+        raise argparse.ArgumentTypeError(f"must be -1 (all cores) or at least 1, got {value}")
+    return value
+
+
 def register(sub: argparse._SubParsersAction) -> None:
     r = sub.add_parser("run", help="one run on this machine, results in a directory")
     r.add_argument("--algorithm", required=True, choices=ALGORITHMS)
@@ -172,7 +182,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     r.add_argument("--config", help="JSON file of settings (learner, world, evaluation)")
     r.add_argument("--out", required=True, help="result directory")
     r.add_argument("--force", action="store_true", help="write into a non-empty --out")
-    r.add_argument("--workers", type=int, default=1, help="threads for the analysis")
+    r.add_argument(
+        "--workers", type=_threads, default=1, help="threads for the analysis (-1: all cores)"
+    )
     r.set_defaults(func=cmd_run)
 
     p = sub.add_parser("reproduce", help="the paper's experiment: 4 algorithms x seeds")

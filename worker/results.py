@@ -34,6 +34,9 @@ def run_dir(out: Path, algorithm: str, seed: int) -> Path:
 
 def write_run(directory: Path, settings: RunSettings, output: RunOutput, log: EpisodeBatch) -> None:
     directory.mkdir(parents=True, exist_ok=True)
+    # Removed first and written last: a status saying complete vouches for every other file,
+    # even over an earlier run's directory (``--force``) or if a write below fails.
+    (directory / "status.json").unlink(missing_ok=True)
     _write_json(directory / "settings.json", settings.model_dump(mode="json"))
     (directory / "episodes.npz").write_bytes(log.to_bytes())
     _write_json(directory / "curves.json", output.curves)

@@ -80,6 +80,8 @@ def run(
 
     if batch_size < 1:
         raise ValueError("batch_size must be at least 1")
+    if analysis_workers == 0 or analysis_workers < -1:  # checked now, not after the last step
+        raise ValueError(f"analysis_workers must be -1 or at least 1, got {analysis_workers}")
     start = time.perf_counter()
     world = World(settings.world)
     learner = make_learner(settings, world)

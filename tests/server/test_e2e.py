@@ -79,12 +79,9 @@ def test_sweep_runs_to_completion_and_matches_direct_runs(
     for algorithm in ALGORITHMS:
         for seed in (0, 1):
             batches: list[EpisodeBatch] = []
-            try:
-                out = runner.run(
-                    RunSettings(algorithm=algorithm, seed=seed, **SMALL), on_batch=batches.append
-                )
-            except NotImplementedError:
-                pytest.skip("worker.runner.run is not implemented yet")
+            out = runner.run(
+                RunSettings(algorithm=algorithm, seed=seed, **SMALL), on_batch=batches.append
+            )
             direct[algorithm, seed] = (out.curves, EpisodeBatch.concatenate(batches).digest())
 
     api = _api(live_server, admin_token)

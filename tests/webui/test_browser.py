@@ -124,11 +124,8 @@ def test_experiment_page_draws_the_data(page: Any, server: Server, state: dict[s
     if "experiment_id" not in state:
         pytest.skip("the sweep was not launched")
     exp_id = state["experiment_id"]
-    t0 = time.monotonic()
-    page.goto(f"{server.url}/experiments/{exp_id}")
+    page.goto(f"{server.url}/experiments/{exp_id}")  # its load time: bench/bench_dashboard.py
     page.wait_for_selector("#experiment[data-loaded=true]")
-    loaded = time.monotonic() - t0
-    assert loaded < 3, f"experiment page took {loaded:.2f} s"
     assert page.locator("#exp-name").inner_text() == NAME
     assert page.evaluate("window.__xss") is None
     with server.api() as api:

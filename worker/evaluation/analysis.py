@@ -182,6 +182,8 @@ def analyse(
     """
     if rng is None:
         raise ValueError("rng must be a numpy Generator (no global random state)")
+    if workers == 0 or workers < -1:
+        raise ValueError(f"workers must be -1 (all cores) or at least 1, got {workers}")
     if n_goals < 0:
         raise ValueError(f"n_goals must be >= 0, got {n_goals}")
     memory = {}
