@@ -110,3 +110,27 @@ def test_idle_exit_and_bad_token(live_server: LiveServer, admin_token: str) -> N
         assert time.monotonic() - t0 >= 0.5  # it waited its idle time before leaving
     with WorkerClient(live_server.url, "impb_wrong", "bad") as client:
         assert Agent(client, AgentConfig(idle_exit=5), run_fn=synthetic_run).serve() == 2
+
+
+def test_a_refused_upload_fails_the_run_and_the_worker_goes_on(
+    settings: Settings, db: Database, admin_token: str
+) -> None:
+    """A batch the server will never accept (here: over its body limit, 413) fails the run with
+    the server's reason instead of killing the worker; the next run is claimed as usual."""
+    small = settings.model_copy(update={"max_body_bytes": 100_000})
+    big = RunSettings(algorithm="RandomPolicy", seed=1, iterations=200)
+    first = store.create_run(db, big, None, 2)
+    second = store.create_run(db, SETTINGS, None, 2)
+    live, server, thread = fx.start_server(small, db)
+    try:
+        with WorkerClient(live.url, admin_token, "refused") as client:
+            config = AgentConfig(max_runs=2, batch_size=200)  # ~190 kB for 200 records
+            assert Agent(client, config, run_fn=synthetic_run).serve() == 0
+        with db.transaction(write=False) as s:
+            failed = store.get_run(s, first.id)
+            assert failed.status == "failed" and "HTTP 413" in (failed.error or "")
+        # The second run's 45 records (~42 kB) fit: it succeeds on the same worker.
+        assert _status(db, second.id) == "succeeded"
+    finally:
+        server.should_exit = True  # type: ignore[attr-defined]
+        thread.join(timeout=10)
