@@ -72,16 +72,26 @@ def chunk_seqs(db: Database, run_id: int) -> list[int]:
 
 
 def iter_batches(db: Database, run_id: int, seqs: list[int]) -> Iterator[EpisodeBatch]:
-    """The run's batches in order, each read in its own short transaction."""
+    """The run's batches in order, each read in its own short transaction.
+
+    A run re-queued while it is read (a new attempt deletes the old chunks) would give a log
+    cut short or mixing two attempts: that raises ``Conflict`` instead (before the first byte of
+    an export it is a 409; in mid-stream the response is aborted, never a silent short 200).
+    """
+    first = True
+    attempt: str | None = None  # the lease of the attempt being read identifies it
     for seq in seqs:
         with db.transaction(write=False) as s:
+            now = s.scalar(select(Run.lease_id).where(Run.id == run_id))
             data = s.scalar(
                 select(EpisodeChunk.data).where(
                     EpisodeChunk.run_id == run_id, EpisodeChunk.seq == seq
                 )
             )
-        if data is None:  # re-queued while we were reading
-            return
+        if first:
+            attempt, first = now, False
+        if data is None or now != attempt:
+            raise Conflict(f"run {run_id} was re-queued while its log was read: read it again")
         yield EpisodeBatch.from_bytes(bytes(data))
 
 

@@ -68,3 +68,20 @@ def test_upload_sent_twice_is_stored_once(db: Database) -> None:
         episodes.store_chunk(db, run_id, lease, 1, b"not an npz")
     with pytest.raises(LeaseLost):
         episodes.store_chunk(db, run_id, "not-the-lease", 1, other)
+
+
+def test_a_log_read_across_a_new_attempt_is_refused_not_cut_short(db: Database) -> None:
+    run_id, lease = _claimed(db)
+    recs = records(SETTINGS, 0, 60)
+    for seq, start in enumerate(range(0, 60, 20)):
+        batch = EpisodeBatch.from_records(recs[start : start + 20])
+        episodes.store_chunk(db, run_id, lease, seq, batch.to_bytes())
+    seqs = episodes.chunk_seqs(db, run_id)
+    reading = episodes.iter_batches(db, run_id, seqs)
+    assert len(next(reading)) == 20
+    # Meanwhile the worker gives the run back and another claims it: a new attempt begins.
+    queue.release(db, run_id, lease)
+    again = queue.claim(db, "w2", 30)
+    assert again is not None and again.run_id == run_id
+    with pytest.raises(Conflict, match="re-queued while its log was read"):
+        list(reading)
