@@ -15,6 +15,21 @@ from server.errors import Conflict, LeaseLost
 from worker.protocol import RunSettings
 
 
+def _complete(db: Database, run_id: int, lease_id: str) -> None:
+    """A worker reporting 5 iterations done, with empty results."""
+    queue.complete(
+        db,
+        run_id,
+        lease_id,
+        curves={},
+        analysis={},
+        regions={},
+        iterations_done=5,
+        seconds=1,
+        version="",
+    )
+
+
 def _runs(db: Database, n: int, max_attempts: int = 2) -> list[int]:
     return [
         store.create_run(
@@ -73,17 +88,7 @@ def test_expired_lease_requeues_then_fails_after_max_attempts(db: Database) -> N
     second = queue.claim(db, "w2", 30)
     assert second is not None and second.attempt == 2
     with pytest.raises(LeaseLost):
-        queue.complete(
-            db,
-            run_id,
-            first.lease_id,
-            curves={},
-            analysis={},
-            regions={},
-            iterations_done=5,
-            seconds=1,
-            version="",
-        )
+        _complete(db, run_id, first.lease_id)
     assert queue.reap(db, utcnow() + timedelta(seconds=31)) == 1
     with db.transaction(write=False) as s:
         run = store.get_run(s, run_id)
@@ -127,17 +132,7 @@ def test_cancel_queued_and_running_then_requeue(db: Database) -> None:
     )
     assert cancelled and status == "cancelled"
     with pytest.raises(LeaseLost):
-        queue.complete(
-            db,
-            queued,
-            c.lease_id,
-            curves={},
-            analysis={},
-            regions={},
-            iterations_done=5,
-            seconds=1,
-            version="",
-        )
+        _complete(db, queued, c.lease_id)
     with pytest.raises(Conflict):
         queue.cancel(db, queued)
     assert queue.claim(db, "w", 30) is None
@@ -184,16 +179,6 @@ def test_a_run_completes_only_with_its_whole_log(db: Database) -> None:
     c = queue.claim(db, "w", 30)
     assert c is not None
     with pytest.raises(Conflict, match="0 episode records stored but reports 5"):
-        queue.complete(
-            db,
-            run_id,
-            c.lease_id,
-            curves={},
-            analysis={},
-            regions={},
-            iterations_done=5,
-            seconds=1,
-            version="",
-        )
+        _complete(db, run_id, c.lease_id)
     with db.transaction(write=False) as s:
         assert store.get_run(s, run_id).status == "running"  # nothing changed
