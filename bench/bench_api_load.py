@@ -13,9 +13,6 @@ from __future__ import annotations
 
 import argparse
 import multiprocessing as mp
-import socket
-import subprocess
-import sys
 import tempfile
 import time
 from pathlib import Path
@@ -23,21 +20,13 @@ from pathlib import Path
 import httpx
 import numpy as np
 
-import worker.learners  # noqa: F401 - loads before worker.protocol (import order of the learners)
+from bench import loopback
 from bench.synthetic import records
 from worker.evaluation.config import EvaluationConfig
 from worker.protocol import EpisodeBatch, RunSettings
 from worker.world.spaces import SPACES
 
 ALGORITHMS = ["RandomPolicy", "SAGG-RIAC", "Random-PB", "IM-PB"]
-
-
-def _free_port() -> int:
-    s = socket.socket()
-    s.bind(("127.0.0.1", 0))
-    port = s.getsockname()[1]
-    s.close()
-    return port
 
 
 def _uploader(url: str, token: str, stop: mp.Event, counter: mp.Value, per_second: float) -> None:  # type: ignore[valid-type]
@@ -83,36 +72,12 @@ def main() -> None:
     )
     args = p.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
-        port = _free_port()
+        port = loopback.free_port()
         url = f"http://127.0.0.1:{port}"
-        server = subprocess.Popen(
-            [
-                sys.executable,
-                "-m",
-                "worker.cli",
-                "serve",
-                "--data-dir",
-                tmp,
-                "--port",
-                str(port),
-                "--workers",
-                "0",
-            ],
-            stdout=subprocess.DEVNULL,
-        )
+        data, log = Path(tmp), Path(tmp) / "server.log"
+        server = loopback.start_server(port, data, log)
         try:
-            token_file = Path(tmp) / "token"
-            deadline = time.monotonic() + 30
-            while True:
-                try:
-                    if token_file.exists() and httpx.get(f"{url}/api/health").status_code == 200:
-                        break
-                except httpx.TransportError:
-                    pass
-                if time.monotonic() > deadline:
-                    raise SystemExit("server did not start")
-                time.sleep(0.2)
-            token = token_file.read_text().strip()
+            token = loopback.wait_serving(url, server, data, log, timeout=30)
             api = httpx.Client(base_url=url, headers={"Authorization": f"Bearer {token}"})
             exp = api.post(
                 "/api/experiments",
@@ -125,8 +90,23 @@ def main() -> None:
             ).json()
             schedule = EvaluationConfig().schedule(25_000)
             rng = np.random.default_rng(0)
+            # The 20 finished runs carry 25,000-iteration curves (the schedule's 56 points, which
+            # is what the endpoint aggregates) and, since a run completes only with its whole
+            # log, a stored log of the 500 records they report (not 25,000: the endpoint never
+            # reads logs, and 20 full logs would only slow the set-up).
+            filler_log = EpisodeBatch.from_records(
+                records(RunSettings(algorithm="RandomPolicy", iterations=500), 0, 500)
+            ).to_bytes()
             for _ in range(20):
                 a = api.post("/api/worker/claim", json={"worker": "filler"}).json()["assignment"]
+                api.put(
+                    f"/api/worker/runs/{a['run_id']}/episodes/0",
+                    content=filler_log,
+                    headers={
+                        "X-Lease-Id": a["lease_id"],
+                        "Content-Type": "application/octet-stream",
+                    },
+                ).raise_for_status()
                 curves = {
                     "iterations": schedule,
                     "spaces": {s.name: rng.random(len(schedule)).tolist() for s in SPACES},
@@ -136,7 +116,7 @@ def main() -> None:
                     f"/api/worker/runs/{a['run_id']}/complete",
                     json={
                         "lease_id": a["lease_id"],
-                        "iterations_done": 25_000,
+                        "iterations_done": 500,
                         "seconds": 1.0,
                         "curves": curves,
                         "analysis": {},
@@ -179,8 +159,7 @@ def main() -> None:
             verdict = "PASS" if p95 < 100 else "FAIL"
             print(f"target p95 < 100 ms: {verdict}; goal 20 ms: {'met' if p95 < 20 else 'not met'}")
         finally:
-            server.terminate()
-            server.wait(timeout=30)
+            loopback.stop(server, grace=30)
 
 
 if __name__ == "__main__":

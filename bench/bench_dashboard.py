@@ -14,8 +14,6 @@ Playwright) loads each page several times and the time until its data is drawn i
 from __future__ import annotations
 
 import argparse
-import os
-import socket
 import statistics
 import subprocess
 import sys
@@ -24,6 +22,8 @@ import time
 from pathlib import Path
 
 import httpx
+
+from bench import loopback
 
 ROOT = Path(__file__).resolve().parents[1]
 ALGORITHMS = ["RandomPolicy", "SAGG-RIAC", "Random-PB", "IM-PB"]
@@ -35,26 +35,6 @@ CHROMIUM_ARGS = [
     "--disable-sync",
     "--no-first-run",
 ]
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def _wait_health(url: str, proc: subprocess.Popen[bytes], seconds: float = 60) -> None:
-    deadline = time.monotonic() + seconds
-    while time.monotonic() < deadline:
-        if proc.poll() is not None:
-            raise SystemExit("bench_dashboard: the server exited at start")
-        try:
-            if httpx.get(f"{url}/api/health", timeout=1).status_code == 200:
-                return
-        except httpx.HTTPError:
-            pass
-        time.sleep(0.2)
-    raise SystemExit("bench_dashboard: the server did not start")
 
 
 def _populate(url: str, token: str, iterations: int, data: Path) -> tuple[int, int]:
@@ -175,35 +155,16 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     with tempfile.TemporaryDirectory(prefix="impb-bench-dash-") as tmp:
         data = Path(tmp)
-        port = _free_port()
+        port = loopback.free_port()
         url = f"http://127.0.0.1:{port}"
-        server = subprocess.Popen(
-            [
-                sys.executable,
-                "-m",
-                "uvicorn",
-                "--factory",
-                "server.app:app_from_env",
-                "--host",
-                "127.0.0.1",
-                "--port",
-                str(port),
-                "--log-level",
-                "warning",
-            ],
-            cwd=ROOT,
-            env={**os.environ, "IMPB_DATA_DIR": str(data)},
-            stdout=subprocess.DEVNULL,
-            stderr=(data / "server.log").open("wb"),
-        )
+        log = data / "server.log"
+        server = loopback.start_server(port, data, log)
         try:
-            _wait_health(url, server)
-            token = (data / "token").read_text().strip()
+            token = loopback.wait_serving(url, server, data, log)
             exp_id, run_id = _populate(url, token, args.iterations, data)
             _time_pages(url, token, exp_id, run_id, args.loads, args.iterations)
         finally:
-            server.terminate()
-            server.wait(timeout=30)
+            loopback.stop(server, grace=30)
     return 0
 
 

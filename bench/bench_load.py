@@ -33,18 +33,12 @@ from pathlib import Path
 import httpx
 import numpy as np
 
+from bench import loopback
+
 ROOT = Path(__file__).resolve().parents[1]
 ALGORITHMS = ["RandomPolicy", "SAGG-RIAC", "Random-PB", "IM-PB"]
 LOCKED = re.compile(r"database is locked", re.I)
 SERVER_5XX = re.compile(r"HTTP 5\d\d|unexpected error|Traceback", re.I)
-
-
-def _free_port() -> int:
-    import socket
-
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
 
 
 class Poller(threading.Thread):
@@ -81,56 +75,18 @@ class Poller(threading.Thread):
         self.http.close()
 
 
-def _start_server(
-    port: int, env: dict[str, str], processes: int, log: Path
-) -> subprocess.Popen[bytes]:
-    out = open(log, "wb")  # noqa: SIM115 - the process owns it
-    cmd = [sys.executable, "-m", "uvicorn", "--factory", "server.app:app_from_env"]
-    cmd += ["--host", "127.0.0.1", "--port", str(port), "--log-level", "warning"]
-    if processes > 1:
-        cmd += ["--workers", str(processes)]
-    proc = subprocess.Popen(
-        cmd, cwd=ROOT, env={**os.environ, **env}, stdout=out, stderr=subprocess.STDOUT
-    )
-    out.close()
-    return proc
-
-
-def _wait_up(url: str, proc: subprocess.Popen[bytes], token_file: Path, timeout: float) -> str:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if proc.poll() is not None:
-            raise SystemExit("the server exited at start")
-        try:
-            if token_file.exists() and httpx.get(f"{url}/api/health").status_code == 200:
-                time.sleep(0.5)  # with --workers 2, both processes have written their token
-                return token_file.read_text().strip()
-        except httpx.TransportError:
-            pass
-        time.sleep(0.2)
-    raise SystemExit("the server did not start")
-
-
-def _stop(proc: subprocess.Popen[bytes], grace: float = 10.0) -> None:
-    if proc.poll() is None:
-        proc.terminate()
-        try:
-            proc.wait(timeout=grace)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
-
-
 def scenario(
     name: str, env: dict[str, str], processes: int, args: argparse.Namespace, tmp: Path
 ) -> bool:
-    port = _free_port()
+    port = loopback.free_port()
     url = f"http://127.0.0.1:{port}"
-    server = _start_server(port, env, processes, tmp / "server.log")
+    data_dir, log = Path(env["IMPB_DATA_DIR"]), tmp / "server.log"
+    server = loopback.start_server(port, data_dir, log, env=env, processes=processes)
     workers: list[subprocess.Popen[bytes]] = []
     pollers: list[Poller] = []
     try:
-        token = _wait_up(url, server, Path(env["IMPB_DATA_DIR"]) / "token", 60)
+        # With --workers 2, the pause lets both processes read the token once it is written.
+        token = loopback.wait_serving(url, server, data_dir, log, 60, settle=0.5)
         api = httpx.Client(base_url=url, headers={"Authorization": f"Bearer {token}"}, timeout=60)
         seeds = list(range(-(-args.runs // len(ALGORITHMS))))
         exp = api.post(
@@ -182,8 +138,8 @@ def scenario(
         succeeded = sum(r["status"] == "succeeded" for r in runs["items"])
     finally:
         for w in workers:
-            _stop(w)
-        _stop(server)
+            loopback.stop(w)
+        loopback.stop(server)
 
     logs = {p.name: p.read_text(errors="replace") for p in sorted(tmp.glob("*.log"))}
     locked = sum(len(LOCKED.findall(t)) for t in logs.values())

@@ -11,7 +11,6 @@ from __future__ import annotations
 import contextlib
 import os
 import signal
-import socket
 import sqlite3
 import subprocess
 import sys
@@ -23,15 +22,11 @@ from typing import Any
 
 import httpx
 
+from bench import loopback
+
 ROOT = Path(__file__).resolve().parents[2]
 SMALL_EVAL = {"early": [0, 10, 50, 100], "every": 50, "analysis_goals": 100}
 SYNTH = ("--run-fn", "bench.synthetic:run")
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
 
 
 def wait_for(cond: Callable[[], Any], timeout: float, what: str, every: float = 0.05) -> Any:
@@ -72,41 +67,9 @@ class ServerProc:
         return f"http://127.0.0.1:{self.port}"
 
     def start(self, timeout: float = 30.0) -> ServerProc:
-        env = {**os.environ, "IMPB_DATA_DIR": str(self.data_dir), **self.env}
-        out = open(self.log, "ab")  # noqa: SIM115 - the process owns it
-        self.proc = subprocess.Popen(
-            [
-                sys.executable,
-                "-m",
-                "uvicorn",
-                "--factory",
-                "server.app:app_from_env",
-                "--host",
-                "127.0.0.1",
-                "--port",
-                str(self.port),
-                "--log-level",
-                "warning",
-            ],
-            cwd=ROOT,
-            env=env,
-            stdout=out,
-            stderr=subprocess.STDOUT,
-        )
-        out.close()
+        self.proc = loopback.start_server(self.port, self.data_dir, self.log, env=self.env)
         self.starts += 1
-
-        def up() -> bool:
-            assert self.proc is not None
-            if self.proc.poll() is not None:
-                raise AssertionError(f"server exited:\n{self.log.read_text()[-3000:]}")
-            try:
-                return httpx.get(f"{self.url}/api/health", timeout=1).status_code == 200
-            except httpx.HTTPError:
-                return False
-
-        wait_for(up, timeout, "the server to answer", every=0.1)
-        self.token = (self.data_dir / "token").read_text().strip()
+        self.token = loopback.wait_serving(self.url, self.proc, self.data_dir, self.log, timeout)
         return self
 
     def kill(self) -> None:
@@ -136,7 +99,7 @@ class Procs:
         data_dir.mkdir(parents=True, exist_ok=True)
         srv = ServerProc(
             data_dir=data_dir,
-            port=free_port(),
+            port=loopback.free_port(),
             env={k: str(v) for k, v in env.items()},
             log=self.tmp / f"server{len(self.servers)}.log",
         )

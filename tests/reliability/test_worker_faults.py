@@ -14,7 +14,6 @@ import signal
 
 import httpx
 
-import worker.learners  # noqa: F401 - the learners load before worker.protocol
 from bench.synthetic import run as synthetic_run
 from tests.reliability.procs import SMALL_EVAL, SYNTH, Procs, run_of, wait_for
 from worker import runner

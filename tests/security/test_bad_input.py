@@ -25,7 +25,6 @@ from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 from pydantic import ValidationError
 
-import worker.learners  # noqa: F401 - the learners load before worker.protocol
 from bench.synthetic import records
 from server import episodes as server_episodes
 from server.settings import Settings

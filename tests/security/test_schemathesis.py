@@ -19,7 +19,6 @@ from hypothesis.errors import Unsatisfiable  # noqa: E402
 from schemathesis import checks as st_checks  # noqa: E402
 from schemathesis.specs.openapi import checks as oa_checks  # noqa: E402
 
-import worker.learners  # noqa: E402, F401 - the learners load before worker.protocol
 from bench.synthetic import records  # noqa: E402
 from tests.reliability.procs import Procs, ServerProc  # noqa: E402
 from worker.protocol import EpisodeBatch, RunSettings  # noqa: E402

@@ -9,17 +9,16 @@ from __future__ import annotations
 
 import os
 import shutil
-import signal
-import socket
 import subprocess
 import sys
-import time
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
 import httpx
 import pytest
+
+from bench import loopback
 
 ROOT = Path(__file__).resolve().parents[2]
 CHROMIUM = os.environ.get("IMPB_CHROMIUM", "/usr/bin/chromium")
@@ -49,66 +48,18 @@ class Server:
         )
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
-def _stop(proc: subprocess.Popen[bytes]) -> None:
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGTERM)
-        try:
-            proc.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait(timeout=5)
-
-
 @pytest.fixture(scope="session")
 def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Server]:
     data_dir = tmp_path_factory.mktemp("impb-data")
-    port = _free_port()
-    env = {**os.environ, "IMPB_DATA_DIR": str(data_dir), "IMPB_LEASE_SECONDS": LEASE_SECONDS}
-    log = open(data_dir / "server.log", "wb")  # noqa: SIM115 - closed below
-    proc = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "uvicorn",
-            "--factory",
-            "server.app:app_from_env",
-            "--host",
-            "127.0.0.1",
-            "--port",
-            str(port),
-            "--log-level",
-            "warning",
-        ],
-        cwd=ROOT,
-        env=env,
-        stdout=log,
-        stderr=subprocess.STDOUT,
-    )
+    port = loopback.free_port()
+    log = data_dir / "server.log"
+    proc = loopback.start_server(port, data_dir, log, env={"IMPB_LEASE_SECONDS": LEASE_SECONDS})
     url = f"http://127.0.0.1:{port}"
     try:
-        deadline = time.monotonic() + 30
-        while True:
-            if proc.poll() is not None:
-                raise RuntimeError(f"server exited: {(data_dir / 'server.log').read_text()}")
-            try:
-                if httpx.get(f"{url}/api/health", timeout=1).status_code == 200:
-                    break
-            except httpx.HTTPError:
-                pass
-            if time.monotonic() > deadline:
-                raise RuntimeError("server did not start in 30 s")
-            time.sleep(0.2)
-        token = (data_dir / "token").read_text().strip()
+        token = loopback.wait_serving(url, proc, data_dir, log, timeout=30)
         yield Server(url, token, data_dir)
     finally:
-        _stop(proc)
-        log.close()
+        loopback.stop(proc)
 
 
 @pytest.fixture(scope="session")
@@ -143,7 +94,7 @@ def workers(server: Server) -> Iterator[list[subprocess.Popen[bytes]]]:
         yield procs
     finally:
         for p in procs:
-            _stop(p)
+            loopback.stop(p)
         for log in logs:
             log.close()
 
