@@ -23,7 +23,7 @@ import numpy as np
 from bench import loopback
 from bench.synthetic import records
 from worker.evaluation.config import EvaluationConfig
-from worker.protocol import EpisodeBatch, RunSettings
+from worker.protocol import PROTOCOL_VERSION, EpisodeBatch, RunSettings
 from worker.world.spaces import SPACES
 
 ALGORITHMS = ["RandomPolicy", "SAGG-RIAC", "Random-PB", "IM-PB"]
@@ -35,7 +35,10 @@ def _uploader(url: str, token: str, stop: mp.Event, counter: mp.Value, per_secon
     ).to_bytes()
     h = {"Authorization": f"Bearer {token}"}
     with httpx.Client(base_url=url, headers=h, timeout=60) as c:
-        a = c.post("/api/worker/claim", json={"worker": f"up-{mp.current_process().pid}"})
+        a = c.post(
+            "/api/worker/claim",
+            json={"protocol": PROTOCOL_VERSION, "worker": f"up-{mp.current_process().pid}"},
+        )
         a = a.json()["assignment"]
         seq = 0
         t0 = time.perf_counter()
@@ -98,7 +101,9 @@ def main() -> None:
                 records(RunSettings(algorithm="RandomPolicy", iterations=500), 0, 500)
             ).to_bytes()
             for _ in range(20):
-                a = api.post("/api/worker/claim", json={"worker": "filler"}).json()["assignment"]
+                a = api.post(
+                    "/api/worker/claim", json={"protocol": PROTOCOL_VERSION, "worker": "filler"}
+                ).json()["assignment"]
                 api.put(
                     f"/api/worker/runs/{a['run_id']}/episodes/0",
                     content=filler_log,

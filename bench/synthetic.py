@@ -22,7 +22,8 @@ from worker.world.world import World
 
 
 def records(settings: RunSettings, start: int, stop: int) -> list[EpisodeRecord]:
-    """Records ``start..stop-1`` of the synthetic run of ``settings`` (each from its own seed)."""
+    """The synthetic run's records after ``start`` iterations, up to ``stop`` iterations done:
+    iterations ``start + 1..stop`` (numbered from 1, each from its own seed)."""
     world = World(settings.world)
     width = settings.world.primitive_size
     out = []
@@ -33,7 +34,7 @@ def records(settings: RunSettings, start: int, stop: int) -> list[EpisodeRecord]
         ex = world.execute(policy)
         out.append(
             EpisodeRecord(
-                iteration=it,
+                iteration=it + 1,
                 strategy="random",
                 mode=None,
                 goal_space=None,

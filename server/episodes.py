@@ -2,6 +2,8 @@
 
 A worker sends batch ``seq`` (0, 1, 2, ...) in order; a batch sent twice (the answer was lost,
 the worker retried) is recognised by its sequence number and content digest and stored once.
+Any other batch must hold the run's next iterations, with its world's widths and finite numbers
+(``server.protocol_checks.check_batch``): the stored log is always iterations 1..records.
 Exports stream one batch at a time, so a 25,000-iteration log is never all in memory as JSON.
 """
 
@@ -18,6 +20,7 @@ from sqlalchemy import select
 from server.db.models import EpisodeChunk, Run
 from server.db.session import Database
 from server.errors import Conflict, InvalidInput, NotFound
+from server.protocol_checks import check_batch, run_settings
 from server.queue import leased_run
 from worker.protocol import EXPLORATIONS, GOAL_WIDTH, STRATEGIES, EpisodeBatch
 from worker.world.spaces import SPACES
@@ -43,6 +46,7 @@ def store_chunk(
             raise Conflict(f"seq: upload {seq} of run {run_id} was stored with other content")
         if seq != run.next_seq:
             raise Conflict(f"seq: expected upload {run.next_seq} of run {run_id}, got {seq}")
+        check_batch(batch, run_settings(run.settings), run.records)
         s.add(
             EpisodeChunk(
                 run_id=run_id,

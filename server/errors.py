@@ -41,6 +41,18 @@ class LeaseLost(Conflict):
     code = "lease_lost"
 
 
+class WorkerBusy(Conflict):
+    """The worker name holds as many runs as it may (``Settings.max_runs_per_worker``)."""
+
+    code = "worker_busy"
+
+
+class ProtocolMismatch(Conflict):
+    """The worker speaks another protocol version than the server."""
+
+    code = "protocol_mismatch"
+
+
 class Unauthorized(ServiceError):  # noqa: N818 - named as the HTTP condition
     status_code = 401
     code = "unauthorized"

@@ -20,7 +20,10 @@ from sqlalchemy.orm import Session
 
 from server.db.models import EpisodeChunk, Run, RunResult, Worker
 from server.db.session import Database, utcnow
-from server.errors import Conflict, LeaseLost, NotFound
+from server.errors import Conflict, InvalidInput, LeaseLost, NotFound, WorkerBusy
+from server.protocol_checks import check_curves, check_progress, run_settings
+from worker.protocol import EpisodeBatch
+from worker.world.spaces import outcome_spaces
 
 CLAIM_TRIES = 8
 
@@ -32,6 +35,8 @@ class Claimed:
     lease_seconds: float
     attempt: int
     settings: dict[str, Any]
+    resume_from: int = 0  # iterations of the stored log this attempt keeps
+    next_seq: int = 0  # the sequence number of its first upload
 
 
 def touch_worker(
@@ -54,11 +59,40 @@ def touch_worker(
 
 
 def claim(
-    db: Database, worker: str, lease_seconds: float, host: str = "", version: str = ""
+    db: Database,
+    worker: str,
+    lease_seconds: float,
+    host: str = "",
+    version: str = "",
+    *,
+    max_runs: int | None = None,
 ) -> Claimed | None:
-    """The oldest queued run, now leased to ``worker``; None when the queue is empty."""
+    """The oldest queued run, now leased to ``worker``; None when the queue is empty.
+
+    ``max_runs``: a worker name holding that many running runs is refused (``WorkerBusy``); its
+    worker row is locked first, so two claims under one name cannot both pass the count. The new
+    attempt keeps the stored log up to the run's ``resume_from`` and the rest is cut."""
+    if max_runs is not None:
+        _ensure_worker(db, worker, host, version)
     for _ in range(CLAIM_TRIES):
         with db.transaction() as s:
+            if max_runs is not None:
+                s.get(Worker, worker, with_for_update=True)
+                held = list(
+                    s.scalars(
+                        select(Run.id)
+                        .where(Run.status == "running", Run.worker == worker)
+                        .order_by(Run.id)
+                    )
+                )
+                if len(held) >= max_runs:
+                    touch_worker(s, worker, host=host, version=version)
+                    runs = ", ".join(str(r) for r in held[:5])
+                    raise WorkerBusy(
+                        f"worker {worker!r} holds run {runs} already, and a worker name may hold "
+                        f"{max_runs} at once (IMPB_MAX_RUNS_PER_WORKER): complete, fail or "
+                        "release it first"
+                    )
             row = s.execute(
                 select(Run.id, Run.settings, Run.attempts)
                 .where(Run.status == "queued")
@@ -83,20 +117,118 @@ def claim(
                     started_at=now,
                     heartbeat_at=now,
                     finished_at=None,
-                    iteration=0,
-                    rate=None,
-                    records=0,
-                    next_seq=0,
+                    **_NO_PROGRESS,
                 )
                 .execution_options(synchronize_session=False)
             ).rowcount
             if won != 1:
                 continue  # another worker took it between our read and our update
-            # A new attempt starts from iteration 0: the previous attempt's chunks go.
-            s.execute(delete(EpisodeChunk).where(EpisodeChunk.run_id == row.id))
+            run = s.get(Run, row.id, populate_existing=True)
+            assert run is not None
+            # A new attempt starts after the kept prefix: the previous attempt's rest goes.
+            _cut_log(s, run)
             touch_worker(s, worker, host=host, version=version, run_id=row.id)
-            return Claimed(row.id, lease_id, lease_seconds, row.attempts + 1, row.settings)
+            return Claimed(
+                row.id,
+                lease_id,
+                lease_seconds,
+                row.attempts + 1,
+                row.settings,
+                resume_from=run.resume_from,
+                next_seq=run.next_seq,
+            )
     return None
+
+
+_NO_PROGRESS: dict[str, Any] = {
+    "rate": None,
+    "errors": None,
+    "global_error": None,
+    "live_curves": None,
+}
+"""A lost or given-back attempt's progress: cleared, so a queued run shows none of it."""
+
+
+def _ensure_worker(db: Database, name: str, host: str, version: str) -> None:
+    """The worker's row exists (a row to lock: two first claims under one name race here)."""
+    with db.transaction(write=False) as s:
+        if s.get(Worker, name) is not None:
+            return
+    try:
+        with db.transaction() as s:
+            if s.get(Worker, name) is None:
+                touch_worker(s, name, host=host, version=version)
+    except Conflict:
+        pass  # inserted by the other claim meanwhile
+
+
+def _chunks(s: Session, run_id: int) -> list[Any]:
+    return list(
+        s.execute(
+            select(EpisodeChunk.seq, EpisodeChunk.first_iteration, EpisodeChunk.count)
+            .where(EpisodeChunk.run_id == run_id)
+            .order_by(EpisodeChunk.seq)
+        )
+    )
+
+
+def _prefix(chunks: list[Any]) -> int:
+    """The last iteration of the stored log's contiguous prefix 1..k (0: none)."""
+    end = 0
+    for seq, (c_seq, first, count) in enumerate(chunks):
+        if c_seq != seq or first != end + 1:
+            break
+        end += count
+    return end
+
+
+def _cut_log(s: Session, run: Run) -> None:
+    """Keep the stored log's iterations 1..``resume_from`` (the batch holding the boundary cut
+    to its head), delete the rest, and set the run's counters to what is kept."""
+    keep = run.resume_from
+    if keep <= 0:
+        s.execute(delete(EpisodeChunk).where(EpisodeChunk.run_id == run.id))
+        kept_seqs = 0
+        keep = 0
+    else:
+        chunks = _chunks(s, run.id)
+        keep = min(keep, _prefix(chunks))
+        kept_seqs = 0
+        for seq, first, count in chunks:
+            if first > keep or seq != kept_seqs:
+                break
+            if first + count - 1 > keep:
+                chunk = s.get(EpisodeChunk, (run.id, seq))
+                assert chunk is not None
+                head = EpisodeBatch.from_bytes(bytes(chunk.data)).part(0, keep - first + 1)
+                chunk.data = head.to_bytes()
+                chunk.digest = head.digest()
+                chunk.count = len(head)
+            kept_seqs += 1
+        s.execute(
+            delete(EpisodeChunk).where(EpisodeChunk.run_id == run.id, EpisodeChunk.seq >= kept_seqs)
+        )
+    run.resume_from = keep
+    run.records = keep
+    run.iteration = keep
+    run.next_seq = kept_seqs
+
+
+def set_resume_from(db: Database, run_id: int, lease_id: str, iteration: int) -> Run:
+    """The run's next attempt keeps the stored log up to ``iteration`` (a stored checkpoint's).
+
+    Only the lease holder may set it, and only to an iteration the stored log holds
+    contiguously from 1; 0 makes the next attempt start from scratch."""
+    with db.transaction() as s:
+        run = leased_run(s, run_id, lease_id)
+        prefix = _prefix(_chunks(s, run_id))
+        if not 0 <= iteration <= prefix:
+            raise InvalidInput(
+                f"iteration: {iteration} is not within the stored log's contiguous prefix "
+                f"(iterations 1..{prefix}) of run {run_id}"
+            )
+        run.resume_from = iteration
+        return run
 
 
 def _why_not(s: Session, run_id: int, lease_id: str) -> Run:
@@ -117,40 +249,47 @@ def heartbeat(
     lease_id: str,
     lease_seconds: float,
     *,
-    iteration: int,
+    iteration: int | None,
     rate: float | None,
     errors: dict[str, float] | None,
     global_error: float | None,
+    curves: dict[str, Any] | None = None,
 ) -> tuple[bool, str, datetime | None]:
-    """Renew the lease and record progress; returns (cancelled, status, new expiry)."""
+    """Renew the lease and record progress; returns (cancelled, status, new expiry).
+
+    ``iteration`` None: no progress yet (the lease is renewed, nothing else changes). Progress
+    is checked against the run (``protocol_checks.check_progress``); refused progress renews
+    nothing. ``curves`` become the run's live curves."""
     now = utcnow()
     expires = now + timedelta(seconds=lease_seconds)
     with db.transaction() as s:
-        renewed = s.execute(
-            update(Run)
-            .where(Run.id == run_id, Run.lease_id == lease_id, Run.status == "running")
-            .values(
-                lease_expires_at=expires,
-                heartbeat_at=now,
-                iteration=iteration,
-                rate=rate,
-                errors=errors,
-                global_error=global_error,
-            )
-            .execution_options(synchronize_session=False)
-        ).rowcount
-        if renewed == 1:
-            worker = s.scalar(select(Run.worker).where(Run.id == run_id))
-            if worker:
-                touch_worker(s, worker, run_id=run_id)
-            return False, "running", expires
-        run = s.get(Run, run_id)
+        run = s.get(Run, run_id, with_for_update=True)
         if run is None:
             raise NotFound(f"run {run_id} not found")
         if run.lease_id == lease_id and run.status == "cancelled":
             return True, "cancelled", None
-        _why_not(s, run_id, lease_id)
-        raise LeaseLost(f"run {run_id}: lease lost")  # pragma: no cover - _why_not raised
+        if run.lease_id != lease_id or run.status != "running":
+            _why_not(s, run_id, lease_id)
+        check_progress(
+            run_settings(run.settings),
+            run.iteration,
+            iteration=iteration,
+            errors=errors,
+            global_error=global_error,
+            curves=curves,
+        )
+        run.lease_expires_at = expires
+        run.heartbeat_at = now
+        if iteration is not None:
+            run.iteration = iteration
+            run.rate = rate
+            run.errors = errors
+            run.global_error = global_error
+        if curves is not None:
+            run.live_curves = curves
+        if run.worker:
+            touch_worker(s, run.worker, run_id=run_id)
+        return False, "running", expires
 
 
 def leased_run(s: Session, run_id: int, lease_id: str) -> Run:
@@ -179,39 +318,42 @@ def complete(
     seconds: float,
     version: str,
 ) -> Run:
+    """The run succeeded: only with its stored log exactly its iterations 1..N, and curves on
+    its whole evaluation schedule (the worker's own count is not trusted)."""
     with db.transaction() as s:
         now = utcnow()
-        stored = s.scalar(
-            select(Run.records).where(
-                Run.id == run_id, Run.lease_id == lease_id, Run.status == "running"
-            )
-        )
-        if stored is not None and stored != iterations_done:
+        run = leased_run(s, run_id, lease_id)
+        settings = run_settings(run.settings)
+        chunks = _chunks(s, run_id)
+        prefix, total = _prefix(chunks), sum(c.count for c in chunks)
+        if prefix != run.iterations or total != run.iterations:
             # A run is complete only with its whole episode log: a lost batch must not make a
             # "succeeded" run with a short log.
             raise Conflict(
-                f"run {run_id} has {stored} episode records stored but reports "
-                f"{iterations_done} iterations done: upload the missing batches first"
+                f"run {run_id} has {total} episode records stored (iterations 1..{prefix} in "
+                f"order) but {run.iterations} iterations: a run completes only with iterations "
+                f"1..{run.iterations} stored; upload the missing batches first"
             )
-        done = s.execute(
-            update(Run)
-            .where(Run.id == run_id, Run.lease_id == lease_id, Run.status == "running")
-            .values(
-                status="succeeded",
-                finished_at=now,
-                lease_expires_at=None,
-                iteration=iterations_done,
-                seconds=seconds,
-                error=None,
-                worker_version=version or None,
+        if iterations_done != run.iterations:
+            raise Conflict(
+                f"iterations_done: run {run_id} has {run.iterations} iterations, the worker "
+                f"reports {iterations_done} done"
             )
-            .execution_options(synchronize_session=False)
-        ).rowcount
-        if done != 1:
-            _why_not(s, run_id, lease_id)
+        check_curves("curves", curves, settings, None)
+        spaces = outcome_spaces(settings.world)
+        if regions:
+            _only_spaces("regions", regions, spaces)
+        if isinstance(analysis.get("spaces"), dict):
+            _only_spaces("analysis.spaces", analysis["spaces"], spaces)
+        run.status = "succeeded"
+        run.finished_at = now
+        run.lease_expires_at = None
+        run.iteration = run.iterations
+        run.seconds = seconds
+        run.error = None
+        run.worker_version = version or None
+        run.live_curves = None
         s.merge(RunResult(run_id=run_id, curves=curves, analysis=analysis, regions=regions))
-        run = s.get(Run, run_id, populate_existing=True)
-        assert run is not None
         if run.worker:
             w = s.get(Worker, run.worker)
             if w is not None:
@@ -219,6 +361,16 @@ def complete(
                 w.run_id = None
                 w.last_seen_at = now
         return run
+
+
+def _only_spaces(field: str, values: dict[str, Any], spaces: Any) -> None:
+    names = {sp.name for sp in spaces}
+    extra = [k for k in values if k not in names]
+    if extra:
+        raise InvalidInput(
+            f"{field}: {', '.join(repr(k)[:40] for k in extra[:5])} is not one of this run's "
+            f"spaces ({', '.join(sp.name for sp in spaces)})"
+        )
 
 
 def fail(db: Database, run_id: int, lease_id: str, error: str) -> Run:
@@ -238,33 +390,25 @@ def fail(db: Database, run_id: int, lease_id: str, error: str) -> Run:
         return run
 
 
-def _given_back() -> dict[str, Any]:
-    """A run handed back by its worker: queued again, and the attempt it used not counted."""
-    return {
-        "status": "queued",
-        "worker": None,
-        "lease_id": None,
-        "lease_expires_at": None,
-        "attempts": Run.attempts - 1,
-        "iteration": 0,
-    }
+def _back_to_queue(s: Session, run: Run) -> None:
+    """The run queued again: no lease, no progress, its log cut back to ``resume_from``."""
+    run.status = "queued"
+    run.worker = None
+    run.lease_id = None
+    run.lease_expires_at = None
+    for k, v in _NO_PROGRESS.items():
+        setattr(run, k, v)
+    _cut_log(s, run)
 
 
 def release(db: Database, run_id: int, lease_id: str) -> Run:
     """A worker shutting down gives its run back: queued again, the attempt not counted."""
     with db.transaction() as s:
-        holder = s.scalar(select(Run.worker).where(Run.id == run_id))
-        done = s.execute(
-            update(Run)
-            .where(Run.id == run_id, Run.lease_id == lease_id, Run.status == "running")
-            .values(**_given_back())
-            .execution_options(synchronize_session=False)
-        ).rowcount
-        if done != 1:
-            _why_not(s, run_id, lease_id)
+        run = leased_run(s, run_id, lease_id)
+        holder = run.worker
+        _back_to_queue(s, run)
+        run.attempts = run.attempts - 1
         _free_worker(s, holder)
-        run = s.get(Run, run_id, populate_existing=True)
-        assert run is not None
         return run
 
 
@@ -287,13 +431,15 @@ def reap(db: Database, now: datetime | None = None) -> int:
         ).all()
         for row in expired:
             lost = f"attempt {row.attempts} lost its lease (worker {row.worker} stopped reporting)"
-            if row.attempts < row.max_attempts:
+            requeued = row.attempts < row.max_attempts
+            if requeued:
                 values: dict[str, Any] = {
                     "status": "queued",
                     "worker": None,
                     "lease_id": None,
                     "lease_expires_at": None,
                     "error": lost,
+                    **_NO_PROGRESS,
                 }
             else:
                 values = {
@@ -317,6 +463,10 @@ def reap(db: Database, now: datetime | None = None) -> int:
             ).rowcount
             if done == 1:
                 _free_worker(s, row.worker)
+                if requeued:
+                    run = s.get(Run, row.id, populate_existing=True)
+                    assert run is not None
+                    _cut_log(s, run)
             changed += done
     return changed
 
@@ -326,19 +476,24 @@ def release_worker_runs(db: Database, workers: list[str]) -> int:
     if not workers:
         return 0
     with db.transaction() as s:
-        done = s.execute(
-            update(Run)
-            .where(Run.status == "running", Run.worker.in_(workers))
-            .values(**_given_back())
-            .execution_options(synchronize_session=False)
-        ).rowcount
+        held = list(
+            s.scalars(
+                select(Run)
+                .where(Run.status == "running", Run.worker.in_(workers))
+                .order_by(Run.id)
+                .with_for_update()
+            )
+        )
+        for run in held:
+            _back_to_queue(s, run)
+            run.attempts = run.attempts - 1
         s.execute(
             update(Worker)
             .where(Worker.name.in_(workers))
             .values(run_id=None)
             .execution_options(synchronize_session=False)
         )
-        return done
+        return len(held)
 
 
 def cancel(db: Database, run_id: int) -> Run:
@@ -380,6 +535,8 @@ def requeue(db: Database, run_id: int) -> Run:
                 global_error=None,
                 records=0,
                 next_seq=0,
+                resume_from=0,
+                live_curves=None,
                 error=None,
             )
             .execution_options(synchronize_session=False)

@@ -28,6 +28,12 @@ class Settings(BaseModel):
     lease_seconds: float = Field(60.0, gt=0, description="a claimed run's lease")
     max_attempts: int = Field(3, ge=1, le=100, description="claims before an expiring run fails")
     reap_interval: float = Field(5.0, gt=0, description="seconds between lease-expiry sweeps")
+    max_runs_per_worker: int = Field(
+        1,
+        ge=1,
+        le=1000,
+        description="runs one worker name may hold at once (a claim over it gets 409)",
+    )
     auto_upgrade: bool = Field(True, description="upgrade the schema at start")
     max_body_bytes: int = Field(
         MAX_BODY_BYTES,
@@ -62,6 +68,7 @@ class Settings(BaseModel):
             "IMPB_MAX_ATTEMPTS": "max_attempts",
             "IMPB_REAP_INTERVAL": "reap_interval",
             "IMPB_MAX_BODY_BYTES": "max_body_bytes",
+            "IMPB_MAX_RUNS_PER_WORKER": "max_runs_per_worker",
         }
         for var, field in names.items():
             if env.get(var):

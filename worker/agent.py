@@ -31,8 +31,10 @@ from worker.client import (
     Assignment,
     AuthError,
     LeaseLost,
+    ProtocolMismatch,
     RequestRejected,
     ServerUnavailable,
+    WorkerBusy,
     WorkerClient,
 )
 from worker.protocol import EpisodeBatch, RunSettings
@@ -125,6 +127,14 @@ class Agent:
             except AuthError as exc:
                 log.error("the server refused the token: %s", exc)
                 return 2
+            except ProtocolMismatch as exc:  # retrying cannot help: this worker is out of date
+                log.error("the server refused this worker's protocol version: %s", exc)
+                print(f"impb worker: {exc}", file=sys.stderr)
+                return 2
+            except WorkerBusy as exc:  # an earlier run's report was lost: wait for its lease
+                log.warning("%s; retrying in %.1fs", exc, cfg.poll)
+                self.shutdown.wait(cfg.poll)
+                continue
             except RequestRejected as exc:  # e.g. a worker name the server does not accept
                 log.error("the server refused to give this worker a run: %s", exc)
                 return 2
@@ -156,6 +166,8 @@ class Agent:
             message = f"settings rejected by the worker: {exc}"
             self._report(lambda: self.client.fail(a, message))
             return
+        if a.resume_from:
+            log.info("run %s: the server keeps iterations 1..%s", a.run_id, a.resume_from)
         beat = threading.Thread(
             target=self._heartbeats, args=(a, state), daemon=True, name=f"heartbeat-{a.run_id}"
         )
@@ -166,7 +178,7 @@ class Agent:
                 out = self.run_fn(
                     settings,
                     on_batch=uploader.add,
-                    on_progress=lambda p: self._progress(state, p),
+                    on_progress=lambda p: self._progress(state, p, a.resume_from),
                     should_stop=lambda: state.stop.is_set() or self.shutdown.is_set(),
                     batch_size=self.config.batch_size,
                 )
@@ -212,7 +224,9 @@ class Agent:
             state.stop.set()
             beat.join(timeout=5)
 
-    def _progress(self, state: _RunState, p: Any) -> None:
+    def _progress(self, state: _RunState, p: Any, resume_from: int = 0) -> None:
+        if int(p.iteration) < resume_from:  # recomputing the kept part: nothing new to report
+            return
         with state.lock:
             state.progress = {
                 "iteration": int(p.iteration),
@@ -268,16 +282,22 @@ class Agent:
 
 
 class _Uploader:
-    """Uploads batches in order, each with its sequence number; buffers while the server is away."""
+    """Uploads batches in order, each with its sequence number; buffers while the server is away.
+
+    An attempt that resumes (``Assignment.resume_from``) numbers its uploads from the
+    assignment's ``next_seq`` and sends only the iterations after ``resume_from``: a run that
+    recomputes the kept iterations (it has no checkpoint) drops them, as the server has them."""
 
     def __init__(self, agent: Agent, a: Assignment, state: _RunState) -> None:
         self.agent = agent
         self.a = a
         self.state = state
-        self.seq = 0
+        self.seq = a.next_seq
         self.pending: list[tuple[int, bytes]] = []
 
     def add(self, batch: EpisodeBatch) -> None:
+        if len(batch) and int(batch.iteration[0]) <= self.a.resume_from:
+            batch = batch.part(int(self.a.resume_from - batch.iteration[0]) + 1, len(batch))
         if len(batch) == 0:
             return
         self.pending.append((self.seq, batch.to_bytes()))

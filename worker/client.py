@@ -2,19 +2,22 @@
 
 Errors are mapped to this module's own at the boundary, so the worker loop decides by kind:
 ``ServerUnavailable`` (could not connect, timed out, 5xx: retry later), ``LeaseLost`` (409: the
-run is no longer ours, stop it), ``AuthError`` (401/403: retrying will not help), and
+run is no longer ours, stop it), ``AuthError`` (401/403: retrying will not help),
+``ProtocolMismatch`` (409: the server speaks another protocol version: this worker must be
+upgraded), ``WorkerBusy`` (409: this worker name holds its bound of runs), and
 ``RequestRejected`` (any other 4xx: a bug or bad input; the message is the server's).
 """
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from typing import Any
 
 import httpx
 
 from worker import __version__
-from worker.protocol import EpisodeBatch
+from worker.protocol import PROTOCOL_VERSION, EpisodeBatch
 
 
 class ClientError(Exception):
@@ -42,6 +45,22 @@ class LeaseLost(RequestRejected):
     """The run is no longer leased to us (expired and re-queued, cancelled, or finished)."""
 
 
+class ProtocolMismatch(RequestRejected):
+    """The server speaks another worker protocol version; the message names both."""
+
+
+class WorkerBusy(RequestRejected):
+    """This worker name holds as many runs as the server allows (an earlier run's report was
+    lost: its lease ends, or the report is retried, before a new claim succeeds)."""
+
+
+BY_CODE: dict[str, type[RequestRejected]] = {
+    "lease_lost": LeaseLost,
+    "protocol_mismatch": ProtocolMismatch,
+    "worker_busy": WorkerBusy,
+}
+
+
 @dataclass(frozen=True)
 class Assignment:
     run_id: int
@@ -49,6 +68,14 @@ class Assignment:
     lease_seconds: float
     attempt: int
     settings: dict[str, Any]
+    resume_from: int = 0  # iterations of the stored log kept: this attempt starts after them
+    next_seq: int = 0  # the sequence number of this attempt's first upload
+
+    @classmethod
+    def from_json(cls, data: dict[str, Any]) -> Assignment:
+        """The server's assignment; fields a newer server adds are ignored."""
+        names = {f.name for f in dataclasses.fields(cls)}
+        return cls(**{k: v for k, v in data.items() if k in names})
 
 
 @dataclass(frozen=True)
@@ -69,9 +96,11 @@ class WorkerClient:
         host: str = "",
         timeout: float = 30.0,
         transport: httpx.BaseTransport | None = None,
+        protocol: int = PROTOCOL_VERSION,
     ) -> None:
         self.worker = worker
         self.host = host
+        self.protocol = protocol  # another value only to test the server's refusal
         self._http = httpx.Client(
             base_url=base_url.rstrip("/"),
             headers={
@@ -103,8 +132,8 @@ class WorkerClient:
             msg = f"{method} {path}: HTTP {resp.status_code}: {detail}"
             if resp.status_code in (401, 403):
                 raise AuthError(msg, resp.status_code, code)
-            if resp.status_code == 409 and code == "lease_lost":
-                raise LeaseLost(msg, resp.status_code, code)
+            if resp.status_code == 409 and code in BY_CODE:
+                raise BY_CODE[code](msg, resp.status_code, code)
             raise RequestRejected(msg, resp.status_code, code)
         return resp.json() if resp.content else None
 
@@ -112,26 +141,36 @@ class WorkerClient:
         return self._call("GET", "/api/health")
 
     def claim(self) -> Assignment | None:
-        body = {"worker": self.worker, "host": self.host, "version": __version__}
+        body = {
+            "worker": self.worker,
+            "host": self.host,
+            "version": __version__,
+            "protocol": self.protocol,
+        }
         got = self._call("POST", "/api/worker/claim", json=body)["assignment"]
-        return None if got is None else Assignment(**got)
+        return None if got is None else Assignment.from_json(got)
 
     def heartbeat(
         self,
         a: Assignment,
         *,
-        iteration: int = 0,
+        iteration: int | None = None,
         rate: float | None = None,
         errors: dict[str, float] | None = None,
         global_error: float | None = None,
+        curves: dict[str, Any] | None = None,
     ) -> HeartbeatAnswer:
-        body = {
+        """Renew the lease; ``iteration`` None: no progress to report yet. ``curves``: the
+        run's curves so far (the schedule's points up to ``iteration``)."""
+        body: dict[str, Any] = {
             "lease_id": a.lease_id,
             "iteration": iteration,
             "rate": rate,
             "errors": errors,
             "global_error": global_error,
         }
+        if curves is not None:
+            body["curves"] = curves
         got = self._call("POST", f"/api/worker/runs/{a.run_id}/heartbeat", json=body)
         return HeartbeatAnswer(cancelled=got["cancelled"], status=got["status"])
 

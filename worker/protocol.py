@@ -28,6 +28,15 @@ EXPLORATIONS: tuple[str, ...] = ("random", "local")
 TOTAL_SPACES = len(SPACES)
 GOAL_WIDTH = 4  # the widest outcome space; narrower goals are NaN-padded in a batch
 
+PROTOCOL_VERSION = 2
+"""The worker API's version, sent by a worker when it claims (``ClaimRequest.protocol``).
+
+The server hands runs only to a worker of its own version: a worker of another version would
+reject the run's settings or send what the server refuses. 1 was the first release's protocol
+(which sent no version); 2 checks every stored iteration, width and number, bounds the runs per
+worker name, and lets a new attempt resume from a kept prefix of the log (``resume_from``).
+"""
+
 
 class RunSettings(BaseModel):
     """Everything that determines a run: same settings, same episode log, bit for bit."""
@@ -263,6 +272,22 @@ class EpisodeBatch:
                 )
             )
         return out
+
+    def part(self, start: int, stop: int) -> EpisodeBatch:
+        """Records ``start:stop`` (a new attempt keeping, or skipping, part of a batch)."""
+        m = len(self)
+        start, stop = max(0, min(start, m)), max(0, min(stop, m))
+        stop = max(start, stop)
+        off = self.offsets
+        lo, hi = int(off[start]), int(off[stop])
+        return type(self)(
+            *(
+                getattr(self, f)[lo:hi]
+                if f in ("policies", "outcomes")
+                else getattr(self, f)[start:stop]
+                for f in self.FIELDS
+            )
+        )
 
     @classmethod
     def concatenate(cls, batches: list[EpisodeBatch]) -> EpisodeBatch:

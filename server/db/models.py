@@ -83,6 +83,10 @@ class Run(Base):
     global_error: Mapped[float | None] = mapped_column(Float)
     records: Mapped[int] = mapped_column(Integer, default=0)  # episode records stored
     next_seq: Mapped[int] = mapped_column(Integer, default=0)  # the upload expected next
+    # Leading iterations of the stored log a new attempt keeps (a checkpoint's): a claim cuts
+    # the log beyond it and the attempt continues from resume_from + 1.
+    resume_from: Mapped[int] = mapped_column(Integer, default=0, server_default="0")
+    live_curves: Mapped[dict[str, Any] | None] = mapped_column(JSON)  # while running
     seconds: Mapped[float | None] = mapped_column(Float)
     error: Mapped[str | None] = mapped_column(Text)
     package_version: Mapped[str] = mapped_column(String(32))  # the server's at creation

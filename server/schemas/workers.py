@@ -1,12 +1,24 @@
-"""The worker API's messages (the client side is ``worker.client``, which cannot import these)."""
+"""The worker API's messages (the client side is ``worker.client``, which cannot import these).
+
+What needs no run is checked here (finite numbers, lists of matching lengths); what depends on
+the run's settings (its spaces, schedule, length) in ``server.protocol_checks``.
+"""
 
 from __future__ import annotations
 
-from typing import Any
+import itertools
+from typing import Annotated, Any
 
-from pydantic import BaseModel, ConfigDict, Field
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from server.schemas.common import MAX_INT, UTCDateTime
+
+Error = Annotated[float, Field(ge=0, allow_inf_nan=False)]
+"""An evaluation error: a distance, finite and non-negative (an unreached space scores the
+evaluation's ``unreached_error``, never null)."""
+MAX_SPACES = 64  # more keys than any world has spaces: refused before any per-run check
+MAX_POINTS = 100_000  # more evaluation points than any schedule of 1,000,000 iterations has
 
 
 class ClaimRequest(BaseModel):
@@ -15,6 +27,13 @@ class ClaimRequest(BaseModel):
     worker: str = Field(min_length=1, max_length=200, description="a name unique per process")
     host: str = Field("", max_length=200)
     version: str = Field("", max_length=32)
+    protocol: int | None = Field(
+        None,
+        ge=0,
+        le=MAX_INT,
+        description="the worker's protocol version (worker.protocol.PROTOCOL_VERSION); a claim "
+        "without one, or with another than the server's, is refused with 409",
+    )
 
 
 class Assignment(BaseModel):
@@ -23,20 +42,56 @@ class Assignment(BaseModel):
     lease_seconds: float
     attempt: int
     settings: dict[str, Any]
+    resume_from: int = Field(
+        0,
+        description="iterations of the stored log this attempt keeps; its uploads continue "
+        "with iteration resume_from + 1",
+    )
+    next_seq: int = Field(0, description="the sequence number of this attempt's first upload")
 
 
 class ClaimResponse(BaseModel):
     assignment: Assignment | None
 
 
+class CurvesIn(BaseModel):
+    """A run's evaluation curves: one finite error per evaluation point, per space and global."""
+
+    model_config = ConfigDict(populate_by_name=True, extra="forbid")
+
+    iterations: list[Annotated[int, Field(ge=0, le=MAX_INT)]] = Field(max_length=MAX_POINTS)
+    spaces: dict[str, list[Error]] = Field(max_length=MAX_SPACES)
+    global_: list[Error] = Field(alias="global")
+
+    @model_validator(mode="after")
+    def _aligned(self) -> CurvesIn:
+        its = self.iterations
+        if any(b <= a for a, b in itertools.pairwise(its)):
+            raise ValueError("iterations must increase strictly")
+        n = len(its)
+        for name, values in [*self.spaces.items(), ("global", self.global_)]:
+            if len(values) != n:
+                raise ValueError(f"{name[:40]!r} has {len(values)} values for {n} iterations")
+        if self.spaces and n:
+            mean = np.mean(np.array(list(self.spaces.values()), dtype=float), axis=0)
+            if not np.allclose(self.global_, mean, rtol=1e-9, atol=0.0):
+                raise ValueError("global must be the mean of the spaces at each iteration")
+        return self
+
+
 class HeartbeatRequest(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
     lease_id: str = Field(min_length=1, max_length=64)
-    iteration: int = Field(0, ge=0, le=MAX_INT)
-    rate: float | None = Field(None, ge=0)
-    errors: dict[str, float] | None = None
-    global_error: float | None = None
+    iteration: int | None = Field(
+        None, ge=0, le=MAX_INT, description="iterations done; null: no progress yet"
+    )
+    rate: float | None = Field(None, ge=0, allow_inf_nan=False)
+    errors: dict[str, Error] | None = Field(None, max_length=MAX_SPACES)
+    global_error: Error | None = None
+    curves: CurvesIn | None = Field(
+        None, description="the run's curves so far (the schedule's points up to iteration)"
+    )
 
 
 class HeartbeatResponse(BaseModel):
@@ -51,20 +106,12 @@ class UploadResponse(BaseModel):
     records: int  # records stored for the run so far
 
 
-class CurvesIn(BaseModel):
-    model_config = ConfigDict(populate_by_name=True)
-
-    iterations: list[int]
-    spaces: dict[str, list[float | None]]
-    global_: list[float | None] = Field(alias="global")
-
-
 class CompleteRequest(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
     lease_id: str = Field(min_length=1, max_length=64)
     iterations_done: int = Field(ge=0, le=MAX_INT)
-    seconds: float = Field(ge=0)
+    seconds: float = Field(ge=0, allow_inf_nan=False)
     curves: CurvesIn
     analysis: dict[str, Any] = {}
     regions: dict[str, Any] = {}

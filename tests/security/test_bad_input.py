@@ -28,7 +28,7 @@ from pydantic import ValidationError
 from bench.synthetic import records
 from server import episodes as server_episodes
 from server.settings import Settings
-from worker.protocol import EpisodeBatch, RunSettings
+from worker.protocol import PROTOCOL_VERSION, EpisodeBatch, RunSettings
 from worker.world import World
 from worker.world.config import WorldConfig
 
@@ -254,7 +254,9 @@ def test_a_body_over_the_limit_gets_413(live_server: fx.LiveServer, admin_token:
     )
     run = api.post("/api/runs", json={"settings": {"algorithm": "IM-PB", "iterations": 5}})
     assert run.status_code == 201
-    claim = api.post("/api/worker/claim", json={"worker": "w"}).json()["assignment"]
+    claim = api.post(
+        "/api/worker/claim", json={"protocol": PROTOCOL_VERSION, "worker": "w"}
+    ).json()["assignment"]
     url = f"/api/worker/runs/{claim['run_id']}/episodes/0"
     lease = {"X-Lease-Id": claim["lease_id"], "Content-Type": "application/octet-stream"}
     big = b"\0" * 1_000_001

@@ -21,7 +21,7 @@ from schemathesis.specs.openapi import checks as oa_checks  # noqa: E402
 
 from bench.synthetic import records  # noqa: E402
 from tests.reliability.procs import Procs, ServerProc  # noqa: E402
-from worker.protocol import EpisodeBatch, RunSettings  # noqa: E402
+from worker.protocol import PROTOCOL_VERSION, EpisodeBatch, RunSettings  # noqa: E402
 
 CHECKS = [
     st_checks.not_a_server_error,
@@ -42,7 +42,9 @@ def api_server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[ServerProc]
             "/api/experiments",
             json={"name": "st", "algorithms": ["IM-PB", "RandomPolicy"], "seeds": [0]},
         ).json()
-        a = api.post("/api/worker/claim", json={"worker": "st"}).json()["assignment"]
+        a = api.post(
+            "/api/worker/claim", json={"protocol": PROTOCOL_VERSION, "worker": "st"}
+        ).json()["assignment"]
         settings_ = RunSettings.model_validate(a["settings"])
         batch = EpisodeBatch.from_records(records(settings_, 0, 20))
         api.put(

@@ -28,6 +28,7 @@ import server_fixtures as fx
 from server import auth
 from server.app import create_app
 from server.db.models import Token
+from worker.protocol import PROTOCOL_VERSION
 
 admin_token, db, db_url, live_server = fx.admin_token, fx.db, fx.db_url, fx.live_server
 pg_database, settings, worker_token = fx.pg_database, fx.settings, fx.worker_token
@@ -150,7 +151,9 @@ def test_worker_token_claims_and_reports_but_cannot_reshape_the_queue(
         assert "needs admin" in r.json()["detail"]
     assert not [r for r in _routes(app) if r[0] == "DELETE"]  # nothing is deleted over HTTP
     # ... but it claims, heartbeats, uploads, reports.
-    got = wk.post("/api/worker/claim", json={"worker": "w"}).json()["assignment"]
+    got = wk.post("/api/worker/claim", json={"protocol": PROTOCOL_VERSION, "worker": "w"}).json()[
+        "assignment"
+    ]
     assert got["run_id"] == run["id"]
     beat = wk.post(f"/api/worker/runs/{run['id']}/heartbeat", json={"lease_id": got["lease_id"]})
     assert beat.status_code == 200

@@ -14,7 +14,7 @@ from bench.synthetic import run as synthetic_run
 from server.app import create_app
 from server.db.session import Database
 from server.settings import Settings
-from worker.protocol import EpisodeBatch, RunSettings
+from worker.protocol import PROTOCOL_VERSION, EpisodeBatch, RunSettings
 
 SMALL = {"iterations": 30, "evaluation": {"early": [0, 10], "every": 10, "analysis_goals": 5}}
 
@@ -28,7 +28,9 @@ def client(settings: Settings, db: Database, admin_token: str) -> Iterator[TestC
 
 def _finish(client: TestClient, worker: str = "w") -> int:
     """Claim a run over the API and complete it with the synthetic run's real output."""
-    a = client.post("/api/worker/claim", json={"worker": worker}).json()["assignment"]
+    a = client.post(
+        "/api/worker/claim", json={"protocol": PROTOCOL_VERSION, "worker": worker}
+    ).json()["assignment"]
     assert a is not None
     batches: list = []
     out = synthetic_run(RunSettings.model_validate(a["settings"]), on_batch=batches.append)
@@ -79,7 +81,9 @@ def test_worker_scope_may_claim_but_not_create_or_cancel(client: TestClient, wor
         == 403
     )
     assert client.post(f"/api/runs/{run['id']}/cancel", headers=h).status_code == 403
-    got = client.post("/api/worker/claim", json={"worker": "node1"}, headers=h).json()
+    got = client.post(
+        "/api/worker/claim", json={"protocol": PROTOCOL_VERSION, "worker": "node1"}, headers=h
+    ).json()
     assert got["assignment"]["run_id"] == run["id"]
     assert client.get(f"/api/runs/{run['id']}", headers=h).json()["status"] == "running"
 
@@ -190,7 +194,9 @@ def test_experiment_curves_histograms_and_csv(client: TestClient) -> None:
 def test_upload_twice_and_export_formats(client: TestClient) -> None:
     settings = RunSettings(algorithm="RandomPolicy", seed=3, iterations=20)
     client.post("/api/runs", json={"settings": settings.model_dump(mode="json")})
-    a = client.post("/api/worker/claim", json={"worker": "w"}).json()["assignment"]
+    a = client.post("/api/worker/claim", json={"protocol": PROTOCOL_VERSION, "worker": "w"}).json()[
+        "assignment"
+    ]
     url = f"/api/worker/runs/{a['run_id']}/episodes"
     recs = records(settings, 0, 20)
     h = {"X-Lease-Id": a["lease_id"], "Content-Type": "application/octet-stream"}
@@ -210,7 +216,7 @@ def test_upload_twice_and_export_formats(client: TestClient) -> None:
     assert client.put(f"{url}/2", content=b1).status_code == 422  # no lease header
     base = f"/api/runs/{a['run_id']}/episodes"
     nd = client.get(base).text.splitlines()
-    assert len(nd) == 20 and json.loads(nd[5])["iteration"] == 5
+    assert len(nd) == 20 and json.loads(nd[5])["iteration"] == 6
     npz = EpisodeBatch.from_bytes(client.get(base, params={"format": "npz"}).content)
     assert npz.digest() == EpisodeBatch.from_records(recs).digest()
     csv_text = client.get(base, params={"format": "csv"}).text.splitlines()
@@ -222,7 +228,9 @@ def test_cancel_requeue_and_workers_list(client: TestClient) -> None:
     run = client.post(
         "/api/runs", json={"settings": {"algorithm": "IM-PB", "iterations": 5}}
     ).json()
-    a = client.post("/api/worker/claim", json={"worker": "wx", "host": "h1"}).json()["assignment"]
+    a = client.post(
+        "/api/worker/claim", json={"protocol": PROTOCOL_VERSION, "worker": "wx", "host": "h1"}
+    ).json()["assignment"]
     assert client.post(f"/api/runs/{run['id']}/cancel").json()["status"] == "cancelled"
     hb = client.post(f"/api/worker/runs/{run['id']}/heartbeat", json={"lease_id": a["lease_id"]})
     assert hb.json()["cancelled"] is True

@@ -95,6 +95,9 @@ def test_expired_lease_requeues_then_fails_after_max_attempts(db: Database) -> N
         assert run.status == "failed" and "gave up after 2 attempts" in run.error
 
 
+ERRORS = {f"Omega{i}": 0.1 * (i + 1) for i in range(6)}  # mean 0.35
+
+
 def test_heartbeat_renews_and_reports_progress(db: Database) -> None:
     (run_id,) = _runs(db, 1)
     c = queue.claim(db, "w", 30)
@@ -106,18 +109,13 @@ def test_heartbeat_renews_and_reports_progress(db: Database) -> None:
         30,
         iteration=3,
         rate=2.5,
-        errors={"Omega0": 0.5},
-        global_error=0.4,
+        errors=ERRORS,
+        global_error=0.35,
     )
     assert (cancelled, status) == (False, "running") and expires is not None
     with db.transaction(write=False) as s:
         run = store.get_run(s, run_id)
-        assert (run.iteration, run.rate, run.errors, run.global_error) == (
-            3,
-            2.5,
-            {"Omega0": 0.5},
-            0.4,
-        )
+        assert (run.iteration, run.rate, run.errors, run.global_error) == (3, 2.5, ERRORS, 0.35)
 
 
 def test_cancel_queued_and_running_then_requeue(db: Database) -> None:
@@ -178,7 +176,7 @@ def test_a_run_completes_only_with_its_whole_log(db: Database) -> None:
     (run_id,) = _runs(db, 1)
     c = queue.claim(db, "w", 30)
     assert c is not None
-    with pytest.raises(Conflict, match="0 episode records stored but reports 5"):
+    with pytest.raises(Conflict, match="0 episode records stored"):
         _complete(db, run_id, c.lease_id)
     with db.transaction(write=False) as s:
         assert store.get_run(s, run_id).status == "running"  # nothing changed

@@ -15,6 +15,7 @@ from server.auth import create_token
 from server.settings import Settings
 from tests.webui.test_episodes import random_log
 from webui.episodes import clear_cache
+from worker.protocol import PROTOCOL_VERSION
 
 HTML_NAME = '<script>alert("x")</script><b>bold</b>'
 
@@ -43,7 +44,9 @@ def stored_run(client: TestClient, records: int = 200) -> dict[str, Any]:
         },
     ).json()
     run_id = exp["runs"][0]["id"]
-    got = client.post("/api/worker/claim", json={"worker": "w"}).json()["assignment"]
+    got = client.post(
+        "/api/worker/claim", json={"protocol": PROTOCOL_VERSION, "worker": "w"}
+    ).json()["assignment"]
     assert got["run_id"] == run_id
     lease = got["lease_id"]
     log = random_log(records)

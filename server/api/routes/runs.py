@@ -59,6 +59,11 @@ def get_run(run_id: RunId, db: DbDep, _: AnyToken) -> RunDetail:
 
 @router.get("/{run_id}/curves")
 def get_curves(run_id: RunId, db: DbDep, _: AnyToken) -> CurvesPublic:
+    """A finished run's curves; a running one's so far (its worker's last heartbeat's)."""
+    with db.transaction(write=False) as s:
+        live = store.get_run(s, run_id).live_curves
+    if live is not None:
+        return CurvesPublic.model_validate(live)
     return CurvesPublic.model_validate(store.get_result(db, run_id).curves)
 
 

@@ -15,6 +15,7 @@ from starlette.concurrency import run_in_threadpool
 from server import episodes, queue
 from server.api.deps import AnyToken, DbDep, SettingsDep
 from server.db.models import Worker
+from server.errors import ProtocolMismatch
 from server.schemas.common import MAX_INT, RunId
 from server.schemas.runs import RunPublic
 from server.schemas.workers import (
@@ -29,13 +30,33 @@ from server.schemas.workers import (
     UploadResponse,
     WorkerPublic,
 )
+from worker.protocol import PROTOCOL_VERSION
 
 router = APIRouter(tags=["workers"])
 
 
 @router.post("/worker/claim")
 def claim(body: ClaimRequest, db: DbDep, settings: SettingsDep, _: AnyToken) -> ClaimResponse:
-    got = queue.claim(db, body.worker, settings.lease_seconds, body.host, body.version)
+    """The oldest queued run for this worker, or none; refused (409) to a worker of another
+    protocol version (``protocol_mismatch``) or one holding its bound of runs (``worker_busy``)."""
+    if body.protocol != PROTOCOL_VERSION:
+        said = (
+            "none (a worker from before protocol versions)"
+            if body.protocol is None
+            else (str(body.protocol))
+        )
+        raise ProtocolMismatch(
+            f"protocol: this server speaks worker protocol {PROTOCOL_VERSION}, the worker "
+            f"{said}: install the server's impb-lab version on the worker"
+        )
+    got = queue.claim(
+        db,
+        body.worker,
+        settings.lease_seconds,
+        body.host,
+        body.version,
+        max_runs=settings.max_runs_per_worker,
+    )
     if got is None:
         return ClaimResponse(assignment=None)
     return ClaimResponse(assignment=Assignment(**got.__dict__))
@@ -54,6 +75,7 @@ def heartbeat(
         rate=body.rate,
         errors=body.errors,
         global_error=body.global_error,
+        curves=None if body.curves is None else body.curves.model_dump(by_alias=True),
     )
     return HeartbeatResponse(cancelled=cancelled, status=status, lease_expires_at=expires)
 
