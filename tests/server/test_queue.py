@@ -11,7 +11,7 @@ from server import queue
 from server import runs as store
 from server.db.engine import make_engine
 from server.db.session import Database, utcnow
-from server.errors import Conflict, LeaseLost
+from server.errors import Conflict, InvalidInput, LeaseLost, WorkerBusy
 from worker.protocol import RunSettings
 
 
@@ -180,3 +180,193 @@ def test_a_run_completes_only_with_its_whole_log(db: Database) -> None:
         _complete(db, run_id, c.lease_id)
     with db.transaction(write=False) as s:
         assert store.get_run(s, run_id).status == "running"  # nothing changed
+
+
+def _store_log(db: Database, run_id: int, lease_id: str, iterations: int = 5) -> None:
+    from bench.synthetic import records
+    from server import episodes
+    from worker.protocol import EpisodeBatch
+
+    settings = RunSettings(algorithm="RandomPolicy", seed=0, iterations=iterations)
+    batch = EpisodeBatch.from_records(records(settings, 0, iterations))
+    episodes.store_chunk(db, run_id, lease_id, 0, batch.to_bytes())
+
+
+def _curves(iterations: list[int], value: float = 0.5) -> dict:
+    n = len(iterations)
+    return {
+        "iterations": iterations,
+        "spaces": {f"Omega{i}": [value] * n for i in range(6)},
+        "global": [value] * n,
+    }
+
+
+def test_a_run_completes_only_with_iterations_1_to_n_and_its_whole_schedule(
+    db: Database,
+) -> None:
+    (run_id,) = _runs(db, 1)
+    c = queue.claim(db, "w", 30)
+    assert c is not None
+    schedule = RunSettings(algorithm="RandomPolicy", iterations=5).evaluation.schedule(5)
+    assert schedule == [0, 5]
+
+    def complete(**kw: object) -> None:
+        args = {"curves": _curves(schedule), "iterations_done": 5}
+        args.update(kw)
+        queue.complete(
+            db, run_id, c.lease_id, analysis={}, regions={}, seconds=1, version="", **args
+        )  # type: ignore[arg-type]
+
+    _store_log(db, run_id, c.lease_id)
+    with pytest.raises(Conflict, match="has 5 iterations, the worker reports 4 done"):
+        complete(iterations_done=4)
+    with pytest.raises(InvalidInput, match="whole evaluation schedule"):
+        complete(curves=_curves([0]))
+    junk = _curves(schedule)
+    junk["spaces"]["Omega9"] = junk["spaces"].pop("Omega5")
+    with pytest.raises(InvalidInput, match="missing Omega5; unknown 'Omega9'"):
+        complete(curves=junk)
+    with pytest.raises(InvalidInput, match="regions: 'nowhere' is not one of this run's spaces"):
+        queue.complete(
+            db,
+            run_id,
+            c.lease_id,
+            curves=_curves(schedule),
+            analysis={},
+            regions={"nowhere": []},
+            iterations_done=5,
+            seconds=1,
+            version="",
+        )
+    with db.transaction(write=False) as s:
+        assert store.get_run(s, run_id).status == "running"  # nothing changed
+    complete()
+    with db.transaction(write=False) as s:
+        run = store.get_run(s, run_id)
+        assert (run.status, run.iteration, run.records) == ("succeeded", 5, 5)
+
+
+def test_a_worker_name_holds_at_most_max_runs(db: Database) -> None:
+    a, b, c = _runs(db, 3)
+    first = queue.claim(db, "w", 30, max_runs=1)
+    assert first is not None and first.run_id == a
+    with pytest.raises(WorkerBusy, match=f"worker 'w' holds run {a} already"):
+        queue.claim(db, "w", 30, max_runs=1)
+    other = queue.claim(db, "other", 30, max_runs=1)
+    assert other is not None and other.run_id == b
+    queue.fail(db, a, first.lease_id, "boom")
+    again = queue.claim(db, "w", 30, max_runs=1)
+    assert again is not None and again.run_id == c
+    two = queue.claim(db, "other", 30, max_runs=2)  # a larger bound: a second run
+    assert two is None  # the queue is empty now, and that is not a refusal
+
+
+def test_claims_racing_under_one_worker_name_win_at_most_the_bound(
+    db_url: str, db: Database
+) -> None:
+    _runs(db, 6)
+    dbs = [Database(make_engine(db_url)) for _ in range(6)]
+    barrier = threading.Barrier(len(dbs))
+    results: list[object] = [None] * len(dbs)
+
+    def race(i: int) -> None:
+        barrier.wait()
+        try:
+            results[i] = queue.claim(dbs[i], "same-name", 30, max_runs=1)
+        except WorkerBusy as exc:
+            results[i] = exc
+
+    threads = [threading.Thread(target=race, args=(i,)) for i in range(len(dbs))]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    won = [r for r in results if isinstance(r, queue.Claimed)]
+    assert len(won) == 1, results
+    assert all(isinstance(r, WorkerBusy) for r in results if r not in won)
+    assert (
+        len(
+            store.list_runs(
+                db, experiment_id=None, algorithm=None, status="running", offset=0, limit=10
+            )[0]
+        )
+        == 1
+    )
+    for d in dbs:
+        d.dispose()
+
+
+def _progress(db: Database, run_id: int) -> tuple:
+    with db.transaction(write=False) as s:
+        r = store.get_run(s, run_id)
+        return (r.status, r.iteration, r.rate, r.errors, r.global_error, r.live_curves, r.records)
+
+
+def test_a_requeued_run_shows_none_of_its_lost_attempts_progress(db: Database) -> None:
+    """Re-queued by reap, by release, by release_worker_runs or by requeue; claimed again:
+    iteration, rate, errors, global error and live curves of the lost attempt are gone."""
+    (run_id,) = _runs(db, 1, max_attempts=10)
+    cleared = ("queued", 0, None, None, None, None, 0)
+
+    def claim_and_progress() -> str:
+        c = queue.claim(db, "w", 30)
+        assert c is not None
+        _store_log(db, run_id, c.lease_id)
+        queue.heartbeat(
+            db,
+            run_id,
+            c.lease_id,
+            30,
+            iteration=5,
+            rate=2.0,
+            errors=ERRORS,
+            global_error=0.35,
+            curves=_curves([0, 5]),
+        )
+        assert _progress(db, run_id) == ("running", 5, 2.0, ERRORS, 0.35, _curves([0, 5]), 5)
+        return c.lease_id
+
+    claim_and_progress()
+    assert queue.reap(db, utcnow() + timedelta(seconds=31)) == 1
+    assert _progress(db, run_id) == cleared
+    lease = claim_and_progress()
+    queue.release(db, run_id, lease)
+    assert _progress(db, run_id) == cleared
+    claim_and_progress()
+    assert queue.release_worker_runs(db, ["w"]) == 1
+    assert _progress(db, run_id) == cleared
+    lease = claim_and_progress()
+    queue.cancel(db, run_id)
+    queue.requeue(db, run_id)
+    assert _progress(db, run_id) == cleared
+
+
+def test_heartbeats_are_checked_against_the_run(db: Database) -> None:
+    (run_id,) = _runs(db, 1)
+    c = queue.claim(db, "w", 30)
+    assert c is not None
+
+    def beat(**kw: object) -> None:
+        args: dict = {"iteration": 3, "rate": 1.0, "errors": ERRORS, "global_error": 0.35}
+        args.update(kw)
+        queue.heartbeat(db, run_id, c.lease_id, 30, **args)
+
+    beat()
+    with pytest.raises(InvalidInput, match="iteration: 6 is beyond this run's 5 iterations"):
+        beat(iteration=6)
+    with pytest.raises(Conflict, match="2 goes backwards"):
+        beat(iteration=2)
+    with pytest.raises(InvalidInput, match=r"errors: .*missing Omega5; unknown 'junk'"):
+        beat(errors={**{k: v for k, v in ERRORS.items() if k != "Omega5"}, "junk": 1.0})
+    with pytest.raises(InvalidInput, match=r"global_error: 0\.9 is not the mean"):
+        beat(global_error=0.9)
+    with pytest.raises(
+        InvalidInput, match=r"curves.iterations: at iteration 3 .*\(\[0\]\), not \[0, 5\]"
+    ):
+        beat(curves=_curves([0, 5]))
+    beat(iteration=5, curves=_curves([0]))  # the point at 5 not evaluated yet: taken
+    beat(iteration=5, curves=_curves([0, 5]))
+    queue.heartbeat(  # no progress yet (null iteration): only the lease is renewed
+        db, run_id, c.lease_id, 30, iteration=None, rate=None, errors=None, global_error=None
+    )
+    assert _progress(db, run_id)[1] == 5

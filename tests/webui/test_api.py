@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -15,7 +16,9 @@ from server.auth import create_token
 from server.settings import Settings
 from tests.webui.test_episodes import random_log
 from webui.episodes import clear_cache
+from worker.evaluation.config import EvaluationConfig
 from worker.protocol import PROTOCOL_VERSION
+from worker.world.spaces import SPACE_NAMES
 
 HTML_NAME = '<script>alert("x")</script><b>bold</b>'
 
@@ -50,6 +53,8 @@ def stored_run(client: TestClient, records: int = 200) -> dict[str, Any]:
     assert got["run_id"] == run_id
     lease = got["lease_id"]
     log = random_log(records)
+    log = dataclasses.replace(log, iteration=log.iteration + 1)  # a run's log counts from 1
+    schedule = EvaluationConfig().schedule(records)
     r = client.put(
         f"/api/worker/runs/{run_id}/episodes/0",
         content=log.to_bytes(),
@@ -64,7 +69,11 @@ def stored_run(client: TestClient, records: int = 200) -> dict[str, Any]:
             "lease_id": lease,
             "iterations_done": records,
             "seconds": 1.0,
-            "curves": {"iterations": [0, records], "spaces": {}, "global": [5.0, 1.0]},
+            "curves": {
+                "iterations": schedule,
+                "spaces": {name: [1.0] * len(schedule) for name in SPACE_NAMES},
+                "global": [1.0] * len(schedule),
+            },
             "regions": regions,
         },
     )
@@ -113,7 +122,7 @@ def test_dashboard_endpoints_need_a_token(client: TestClient) -> None:
 def test_choices_and_scatter(client: TestClient) -> None:
     run = stored_run(client)
     c = client.get(f"/api/runs/{run['id']}/choices", params={"window": 50}).json()
-    assert c["starts"] == [0, 50, 100, 150]
+    assert c["starts"] == [1, 51, 101, 151]
     assert set(c["strategies"]) == {"random", "policy", "procedure"}
     default = client.get(f"/api/runs/{run['id']}/choices").json()
     assert default["window"] == 8  # about 25 windows
