@@ -252,7 +252,7 @@ def test_a_body_over_the_limit_gets_413(live_server: fx.LiveServer, admin_token:
     api = httpx.Client(
         base_url=live_server.url, headers={"Authorization": f"Bearer {admin_token}"}, timeout=30
     )
-    run = api.post("/api/runs", json={"settings": {"algorithm": "IM-PB", "iterations": 5}})
+    run = api.post("/api/runs", json={"settings": {"algorithm": "IM-PB", "iterations": 6}})
     assert run.status_code == 201
     claim = api.post(
         "/api/worker/claim", json={"protocol": PROTOCOL_VERSION, "worker": "w"}

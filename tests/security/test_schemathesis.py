@@ -22,6 +22,7 @@ from schemathesis.specs.openapi import checks as oa_checks  # noqa: E402
 from bench.synthetic import records  # noqa: E402
 from tests.reliability.procs import Procs, ServerProc  # noqa: E402
 from worker.protocol import PROTOCOL_VERSION, EpisodeBatch, RunSettings  # noqa: E402
+from worker.world.spaces import SPACE_NAMES  # noqa: E402
 
 CHECKS = [
     st_checks.not_a_server_error,
@@ -40,7 +41,12 @@ def api_server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[ServerProc]
         api = srv.api()
         exp = api.post(
             "/api/experiments",
-            json={"name": "st", "algorithms": ["IM-PB", "RandomPolicy"], "seeds": [0]},
+            json={
+                "name": "st",
+                "algorithms": ["IM-PB", "RandomPolicy"],
+                "seeds": [0],
+                "settings": {"iterations": 20, "evaluation": {"early": [0, 10], "every": 10}},
+            },
         ).json()
         a = api.post(
             "/api/worker/claim", json={"protocol": PROTOCOL_VERSION, "worker": "st"}
@@ -58,10 +64,10 @@ def api_server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[ServerProc]
                 "lease_id": a["lease_id"],
                 "iterations_done": 20,
                 "seconds": 1.0,
-                "curves": {
-                    "iterations": [0, 10],
-                    "spaces": {"Omega0": [1.0, 0.5]},
-                    "global": [1, 0],
+                "curves": {  # the run's schedule: 0, 10, 20
+                    "iterations": [0, 10, 20],
+                    "spaces": {name: [1.0, 0.5, 0.25] for name in SPACE_NAMES},
+                    "global": [1.0, 0.5, 0.25],
                 },
                 "analysis": {},
                 "regions": {},
