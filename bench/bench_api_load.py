@@ -12,6 +12,7 @@ Target: p95 < 100 ms (goal 20 ms).
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import multiprocessing as mp
 import tempfile
 import time
@@ -27,12 +28,13 @@ from worker.protocol import PROTOCOL_VERSION, EpisodeBatch, RunSettings
 from worker.world.spaces import SPACES
 
 ALGORITHMS = ["RandomPolicy", "SAGG-RIAC", "Random-PB", "IM-PB"]
+FILLER_EVALUATION = {"early": list(range(0, 495, 9)), "every": 500, "analysis_goals": 0}
 
 
 def _uploader(url: str, token: str, stop: mp.Event, counter: mp.Value, per_second: float) -> None:  # type: ignore[valid-type]
-    blob = EpisodeBatch.from_records(
+    batch = EpisodeBatch.from_records(
         records(RunSettings(algorithm="RandomPolicy", iterations=500), 0, 500)
-    ).to_bytes()
+    )
     h = {"Authorization": f"Bearer {token}"}
     with httpx.Client(base_url=url, headers=h, timeout=60) as c:
         a = c.post(
@@ -47,6 +49,8 @@ def _uploader(url: str, token: str, stop: mp.Event, counter: mp.Value, per_secon
                 wait = t0 + seq / per_second - time.perf_counter()
                 if wait > 0:
                     time.sleep(wait)
+            # Each batch holds the run's next 500 iterations (the server stores each once).
+            blob = dataclasses.replace(batch, iteration=batch.iteration + 500 * seq).to_bytes()
             r = c.put(
                 f"/api/worker/runs/{a['run_id']}/episodes/{seq}",
                 content=blob,
@@ -88,15 +92,16 @@ def main() -> None:
                     "name": "load",
                     "algorithms": ALGORITHMS,
                     "seeds": list(range(5)),
-                    "settings": {"iterations": 25_000},
+                    "settings": {"iterations": 500, "evaluation": FILLER_EVALUATION},
                 },
             ).json()
-            schedule = EvaluationConfig().schedule(25_000)
+            schedule = EvaluationConfig.model_validate(FILLER_EVALUATION).schedule(500)
+            assert len(schedule) == len(EvaluationConfig().schedule(25_000))
             rng = np.random.default_rng(0)
-            # The 20 finished runs carry 25,000-iteration curves (the schedule's 56 points, which
-            # is what the endpoint aggregates) and, since a run completes only with its whole
-            # log, a stored log of the 500 records they report (not 25,000: the endpoint never
-            # reads logs, and 20 full logs would only slow the set-up).
+            # The 20 finished runs carry curves of as many points as a 25,000-iteration run's
+            # schedule (56, which is what the endpoint aggregates) on runs of 500 iterations:
+            # a run completes only with its whole log and its schedule's curves, and 20 logs of
+            # 25,000 records would only slow the set-up (the endpoint never reads logs).
             filler_log = EpisodeBatch.from_records(
                 records(RunSettings(algorithm="RandomPolicy", iterations=500), 0, 500)
             ).to_bytes()
@@ -112,10 +117,11 @@ def main() -> None:
                         "Content-Type": "application/octet-stream",
                     },
                 ).raise_for_status()
+                values = rng.random((len(SPACES), len(schedule)))
                 curves = {
                     "iterations": schedule,
-                    "spaces": {s.name: rng.random(len(schedule)).tolist() for s in SPACES},
-                    "global": rng.random(len(schedule)).tolist(),
+                    "spaces": {s.name: values[i].tolist() for i, s in enumerate(SPACES)},
+                    "global": values.mean(axis=0).tolist(),
                 }
                 api.post(
                     f"/api/worker/runs/{a['run_id']}/complete",
@@ -129,7 +135,9 @@ def main() -> None:
                     },
                 ).raise_for_status()
             for _ in range(args.uploaders):  # runs for the uploaders to claim
-                api.post("/api/runs", json={"settings": {"algorithm": "IM-PB"}})
+                api.post(
+                    "/api/runs", json={"settings": {"algorithm": "IM-PB", "iterations": 1_000_000}}
+                )
 
             stop, counter = mp.Event(), mp.Value("q", 0)
             ups = [
