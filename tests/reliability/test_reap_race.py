@@ -11,7 +11,7 @@ What must hold whatever the interleaving (no timing decides the verdict):
   after the lease's last known expiry (a reap that read the lease as expired before a heartbeat
   renewed it must not re-queue it: ``reap`` re-tests lease and expiry in its UPDATE);
 - none is lost: at the end every run is queued or held by the lease of its last claim, its
-  attempts count every claim, and each can be claimed and completed once more.
+  attempts count every claim, and each can be claimed once more.
 
 It already holds in the code: this test is a guard. PostgreSQL only (READ COMMITTED, row locks:
 SQLite's write transactions are serial and cannot interleave like this).
