@@ -86,7 +86,6 @@ def claim(
                     )
                 )
                 if len(held) >= max_runs:
-                    touch_worker(s, worker, host=host, version=version)
                     runs = ", ".join(str(r) for r in held[:5])
                     raise WorkerBusy(
                         f"worker {worker!r} holds run {runs} already, and a worker name may hold "

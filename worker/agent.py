@@ -200,7 +200,8 @@ class Agent:
                 return
             try:
                 uploader.flush(block=True)
-            except _Abort:
+            except _Abort as exc:
+                log.info("run %s: the last uploads stopped (%s)", a.run_id, exc)
                 if self.shutdown.is_set() and not state.lost:
                     self._report(lambda: self.client.release(a), patient=False)
                 return
