@@ -1,8 +1,10 @@
-"""``impb serve``, ``impb db upgrade`` and ``impb token create|list``.
+"""``impb serve``, ``impb db upgrade`` and ``impb token create|list|revoke|login``.
 
 ``impb serve`` is the one-command setup: the server on 127.0.0.1, SQLite in a data directory, and
-one local worker process per core. Ctrl-C stops the workers first (each gives its run back to the
-queue), then the server, so no run is left ``running``.
+one local worker process per core (``server/local_workers.py``: a worker-scope token, replaced
+when one dies, ended with the server however it ends). It prints a login link carrying a one-time
+code, never a token. Ctrl-C stops the workers first (each gives its run back to the queue), then
+the server, so no run is left ``running``.
 """
 
 from __future__ import annotations
@@ -10,17 +12,18 @@ from __future__ import annotations
 import argparse
 import ipaddress
 import os
+import shlex
 import signal
 import socket
-import subprocess
 import sys
 import threading
 import time
+from datetime import datetime
 from pathlib import Path
 from typing import Any
 
 from server.errors import ServiceError
-from server.settings import Settings
+from server.settings import RestartPolicy, Settings
 
 STOP_GRACE = 20.0  # seconds a worker gets to give its run back
 
@@ -36,6 +39,14 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument("--no-upgrade", action="store_true", help="refuse an old schema, do not upgrade")
     p.add_argument("--lease-seconds", type=float, default=None)
+    p.add_argument(
+        "--worker-restarts",
+        type=int,
+        default=RestartPolicy.max_restarts,
+        help="times a dead local worker is started again within 10 minutes before giving up "
+        f"(default {RestartPolicy.max_restarts})",
+    )
+    p.add_argument("--worker-args", default="", help=argparse.SUPPRESS)  # for the tests
     p.set_defaults(func=serve)
 
     db = subparsers.add_parser("db", help="database maintenance")
@@ -55,10 +66,29 @@ def register(subparsers: Any) -> None:
         default="admin",
         help="worker tokens may claim and report runs, not create or cancel them",
     )
+    create.add_argument(
+        "--expires-in",
+        type=duration,
+        default=None,
+        metavar="DURATION",
+        help="refuse the token after this long: seconds, or a number with s, m, h or d "
+        "(30d); default never",
+    )
     create.set_defaults(func=token_create)
     ls = toks.add_parser("list", help="list tokens (never their values)")
     _storage_args(ls)
     ls.set_defaults(func=token_list)
+    rv = toks.add_parser("revoke", help="revoke a token: every server refuses it within a second")
+    _storage_args(rv)
+    rv.add_argument("which", metavar="NAME|ID", help="the token's id, or its name")
+    rv.add_argument("--all", action="store_true", help="revoke every token of that name")
+    rv.set_defaults(func=token_revoke)
+    lg = toks.add_parser("login", help="print a new dashboard login link (one-time code)")
+    _storage_args(lg)
+    lg.add_argument(
+        "--url", default="http://127.0.0.1:8000", help="the server's address as a browser sees it"
+    )
+    lg.set_defaults(func=token_login)
 
 
 def _storage_args(p: argparse.ArgumentParser) -> None:
@@ -72,6 +102,22 @@ def _storage_args(p: argparse.ArgumentParser) -> None:
 
 def _settings(args: argparse.Namespace, **extra: Any) -> Settings:
     return Settings.from_env(data_dir=args.data_dir, database_url=args.database_url, **extra)
+
+
+UNITS = {"s": 1, "m": 60, "h": 3600, "d": 86400}
+
+
+def duration(text: str) -> int:
+    """``30d``, ``12h``, ``90m``, ``45s`` or plain seconds, as seconds (for ``--expires-in``)."""
+    value = text.strip().lower()
+    factor = UNITS.get(value[-1:])
+    number = value[:-1] if factor else value
+    if not number.isdigit() or int(number) <= 0:
+        raise argparse.ArgumentTypeError(
+            f"{text!r} is not a duration: a positive whole number of seconds, or one with "
+            "s, m, h or d (e.g. 30d)"
+        )
+    return int(number) * (factor or 1)
 
 
 def _fail(exc: ServiceError) -> int:
@@ -100,7 +146,7 @@ def token_create(args: argparse.Namespace) -> int:
 
     try:
         db = open_database(_settings(args))
-        print(create_token(db, args.name, args.scope))
+        print(create_token(db, args.name, args.scope, args.expires_in))
     except ServiceError as exc:
         return _fail(exc)
     db.dispose()
@@ -109,19 +155,74 @@ def token_create(args: argparse.Namespace) -> int:
 
 def token_list(args: argparse.Namespace) -> int:
     from server.app import open_database
-    from server.auth import list_tokens
+    from server.auth import list_tokens, token_state
 
     try:
         db = open_database(_settings(args))
         rows = list_tokens(db)
     except ServiceError as exc:
         return _fail(exc)
-    print(f"{'id':>4}  {'scope':6}  {'created (UTC)':19}  {'last used (UTC)':19}  name")
+    print(
+        f"{'id':>4}  {'scope':6}  {'state':7}  {'created (UTC)':19}  {'last used (UTC)':19}  "
+        f"{'expires (UTC)':19}  {'revoked (UTC)':19}  name"
+    )
     for t in rows:
-        used = t.last_used_at.strftime("%Y-%m-%d %H:%M:%S") if t.last_used_at else "-"
-        print(f"{t.id:>4}  {t.scope:6}  {t.created_at:%Y-%m-%d %H:%M:%S}  {used:19}  {t.name}")
+        print(
+            f"{t.id:>4}  {t.scope:6}  {token_state(t):7}  {_at(t.created_at)}  "
+            f"{_at(t.last_used_at)}  {_at(t.expires_at)}  {_at(t.revoked_at)}  {t.name}"
+        )
     db.dispose()
     return 0
+
+
+def _at(t: datetime | None) -> str:
+    return f"{t:%Y-%m-%d %H:%M:%S}" if t else f"{'-':19}"
+
+
+def token_revoke(args: argparse.Namespace) -> int:
+    from server.app import open_database
+    from server.auth import find_tokens, revoke_token
+
+    try:
+        db = open_database(_settings(args))
+        rows = find_tokens(db, args.which)
+        if not rows:
+            print(f"impb: no token has the id or name {args.which!r}", file=sys.stderr)
+            return 2
+        if len(rows) > 1 and not args.all:
+            ids = ", ".join(str(t.id) for t in rows)
+            print(
+                f"impb: {len(rows)} tokens are named {args.which!r} (ids {ids}): "
+                "revoke one by its id, or all of them with --all",
+                file=sys.stderr,
+            )
+            return 2
+        for t in rows:
+            done = revoke_token(db, t.id)
+            print(f"revoked token {done.id} ({done.name}, {done.scope})")
+    except ServiceError as exc:
+        return _fail(exc)
+    db.dispose()
+    return 0
+
+
+def token_login(args: argparse.Namespace) -> int:
+    from server.app import open_database
+    from server.auth import create_login_code
+
+    settings = _settings(args)
+    try:
+        db = open_database(settings)
+        code = create_login_code(db, settings.login_code_seconds)
+    except ServiceError as exc:
+        return _fail(exc)
+    db.dispose()
+    print(_login_link(args.url.rstrip("/"), code, settings.login_code_seconds))
+    return 0
+
+
+def _login_link(url: str, code: str, seconds: float) -> str:
+    return f"{url}/login?code={code}  (works once, for {seconds / 60:.0f} minutes)"
 
 
 def _is_loopback(host: str) -> bool:
@@ -136,12 +237,13 @@ def serve(args: argparse.Namespace) -> int:
 
     from server import queue
     from server.app import create_app, open_database
-    from server.auth import ensure_first_token
+    from server.auth import create_login_code, ensure_first_token, issue_token, revoke_token
+    from server.local_workers import LocalWorkers
 
     settings = _settings(args, auto_upgrade=not args.no_upgrade, lease_seconds=args.lease_seconds)
     try:
         db = open_database(settings)
-        token = ensure_first_token(db, settings.token_file)
+        ensure_first_token(db, settings.token_file)
     except ServiceError as exc:
         return _fail(exc)
     app = create_app(settings, db)
@@ -167,43 +269,51 @@ def serve(args: argparse.Namespace) -> int:
     shown = "127.0.0.1" if args.host in ("0.0.0.0", "::") else args.host
     url = f"http://{shown}:{port}"
     n = (os.cpu_count() or 1) if args.workers is None else max(0, args.workers)
-    names = [f"{socket.gethostname()}-serve{os.getpid()}-{i}" for i in range(n)]
-    env = {**os.environ, "IMPB_TOKEN": token}
-    procs = [
-        subprocess.Popen(
-            [sys.executable, "-m", "worker.cli", "worker", "--server", url, "--name", name],
-            env=env,
-            start_new_session=True,  # Ctrl-C reaches us; we stop the workers in order
+    host = socket.gethostname()
+    names = [f"{host}-serve{os.getpid()}-{i}" for i in range(n)]
+    try:
+        worker_token, worker_row = issue_token(
+            db, f"local workers of impb serve {host}:{os.getpid()}", "worker"
         )
-        for name in names
-    ]
+        code = create_login_code(db, settings.login_code_seconds)
+    except ServiceError as exc:
+        server.should_exit = True
+        thread.join(timeout=10)
+        return _fail(exc)
+    workers = LocalWorkers(
+        db,
+        url,
+        worker_token,
+        names,
+        RestartPolicy(max_restarts=max(0, args.worker_restarts)),
+        extra_args=tuple(shlex.split(args.worker_args)),
+    )
+    workers.start()
     if not _is_loopback(args.host):
         print(f"impb: WARNING: listening on {args.host}, reachable from the network", flush=True)
     print(f"impb-lab serving {settings.data_dir.resolve()} with {n} local workers", flush=True)
-    print(f"    Open the dashboard: {url}/?token={token}", flush=True)
+    print(
+        f"    Open the dashboard: {_login_link(url, code, settings.login_code_seconds)}",
+        flush=True,
+    )
+    print(f"    Another login link: impb token login --url {url}", flush=True)
     print("    Press Ctrl-C to stop.", flush=True)
 
     stop = threading.Event()
-    for sig in (signal.SIGINT, signal.SIGTERM):
+    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
         signal.signal(sig, lambda *_: stop.set())
+    # The main thread supervises the workers (and is the one that forks them: the kernel's
+    # parent-death signal follows the forking thread).
     while not stop.wait(0.5) and thread.is_alive():
-        pass
+        workers.check()
 
     print("impb: stopping workers...", flush=True)
-    for p in procs:
-        if p.poll() is None:
-            p.send_signal(signal.SIGTERM)
-    deadline = time.monotonic() + STOP_GRACE
-    for p in procs:
-        try:
-            p.wait(timeout=max(0.1, deadline - time.monotonic()))
-        except subprocess.TimeoutExpired:
-            p.kill()
-            p.wait()
+    workers.stop(STOP_GRACE)
     try:
-        released = queue.release_worker_runs(db, names)
+        released = queue.release_worker_runs(db, workers.names)
         if released:
             print(f"impb: {released} runs put back in the queue", flush=True)
+        revoke_token(db, worker_row.id)
     except ServiceError as exc:
         print(f"impb: could not release runs: {exc.message}", file=sys.stderr)
     server.should_exit = True

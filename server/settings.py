@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Mapping
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -16,6 +17,16 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 DB_FILENAME = "impb.sqlite3"
 TOKEN_FILENAME = "token"
 MAX_BODY_BYTES = 64 * 1024 * 1024
+LOGIN_CODE_SECONDS = 600.0  # a login link's one-time code: 10 minutes
+LOGIN_SESSION_SECONDS = 30 * 24 * 3600.0  # the dashboard session it opens: 30 days
+
+
+@dataclass(frozen=True)
+class RestartPolicy:
+    """How often ``impb serve`` replaces a dead local worker before giving up on it."""
+
+    max_restarts: int = 5
+    window_seconds: float = 600.0
 
 
 class Settings(BaseModel):
@@ -34,6 +45,20 @@ class Settings(BaseModel):
         gt=0,
         description="largest request body accepted (413 above); an episode batch of 500 "
         "records is about 0.5 MB, a run's complete report a few MB",
+    )
+
+    login_code_seconds: float = Field(
+        LOGIN_CODE_SECONDS,
+        gt=0,
+        le=7 * 24 * 3600,
+        description="how long the one-time code of a login link (`impb serve`, `impb token "
+        "login`) can be exchanged for a dashboard session",
+    )
+    login_session_seconds: float = Field(
+        LOGIN_SESSION_SECONDS,
+        gt=0,
+        le=10 * 366 * 24 * 3600,
+        description="lifetime of the session token a login code opens",
     )
 
     @model_validator(mode="after")
@@ -62,6 +87,8 @@ class Settings(BaseModel):
             "IMPB_MAX_ATTEMPTS": "max_attempts",
             "IMPB_REAP_INTERVAL": "reap_interval",
             "IMPB_MAX_BODY_BYTES": "max_body_bytes",
+            "IMPB_LOGIN_CODE_SECONDS": "login_code_seconds",
+            "IMPB_LOGIN_SESSION_SECONDS": "login_session_seconds",
         }
         for var, field in names.items():
             if env.get(var):

@@ -7,12 +7,16 @@ from fastapi import FastAPI
 from server.schemas.common import ERROR_RESPONSES
 from webui import assets
 from webui.api import api_router
+from webui.login import QueryTokenLogin
+from webui.login import router as login_router
 from webui.pages import router
 
 
 def install(app: FastAPI) -> None:
-    """Pages at ``/``, ``/runs``, ``/launch``, ``/experiments/{id}``, ``/runs/{id}``; the
-    dashboard's JSON under ``/api``; static files under ``/static``."""
+    """Pages at ``/``, ``/login``, ``/runs``, ``/launch``, ``/experiments/{id}``,
+    ``/runs/{id}``; the dashboard's JSON under ``/api``; static files under ``/static``."""
     app.include_router(api_router, prefix="/api", responses=ERROR_RESPONSES)
     app.include_router(router)
+    app.include_router(login_router)
+    app.add_middleware(QueryTokenLogin)  # ``?token=`` on any page: checked, then stripped
     assets.mount(app)

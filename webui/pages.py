@@ -1,7 +1,8 @@
 """The HTML pages. Each is a server-rendered shell (Jinja2, autoescaped); its script fetches the
 JSON API (same origin, the login cookie) and draws the data.
 
-    /                    experiments (and the login link ``/?token=...``)
+    /                    experiments
+    /login?code=...      the login link (``webui/login.py``; ``?token=`` works on every page)
     /runs                every run, live
     /launch              the sweep form
     /experiments/{id}    the paper's figures for one sweep
@@ -14,10 +15,9 @@ from pathlib import Path
 from typing import Any
 
 from fastapi import APIRouter, Request
-from fastapi.responses import HTMLResponse, RedirectResponse, Response
+from fastapi.responses import HTMLResponse
 from fastapi.templating import Jinja2Templates
 
-from server.api.deps import COOKIE
 from webui.assets import STATIC_URL
 from webui.forms import ALGORITHMS, settings_fields
 from worker.protocol import PACKAGE_VERSION, STRATEGIES
@@ -46,14 +46,9 @@ def _page(request: Request, template: str, active: str, **context: Any) -> HTMLR
     )
 
 
-@router.get("/", response_model=None)
-def home(request: Request, token: str | None = None) -> Response:
-    """Experiments. The login link (``/?token=...``, as Jupyter's) sets the cookie and drops the
-    token from the address bar."""
-    if token:
-        resp = RedirectResponse("/", status_code=303)
-        resp.set_cookie(COOKIE, token, httponly=True, samesite="strict")
-        return resp
+@router.get("/")
+def home(request: Request) -> HTMLResponse:
+    """Experiments."""
     return _page(request, "home.html", "home")
 
 

@@ -326,6 +326,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--name", default=None, help="worker name (default host-pid)")
     p.add_argument("--batch-size", type=int, default=500, help="records per upload")
     p.add_argument("--run-fn", default=None, help=argparse.SUPPRESS)  # module:function, for tests
+    p.add_argument(
+        "--parent-pid",
+        type=int,
+        default=None,
+        help="stop when this process ends, however it ends (impb serve sets it)",
+    )
 
 
 def register(subparsers: Any) -> None:
@@ -355,6 +361,10 @@ def run_from_args(args: argparse.Namespace) -> int:
 
     signal.signal(signal.SIGINT, _stop)
     signal.signal(signal.SIGTERM, _stop)
+    if getattr(args, "parent_pid", None):
+        from worker.parent_watch import exit_with_parent
+
+        exit_with_parent(args.parent_pid, shutdown)
     run_fn = None
     if getattr(args, "run_fn", None):
         module, _, func = args.run_fn.partition(":")

@@ -114,7 +114,7 @@ class RunResult(Base):
 
 
 class Token(Base):
-    """An API token, kept only as its sha256."""
+    """An API token, kept only as its sha256. Refused once past ``expires_at`` or revoked."""
 
     __tablename__ = "tokens"
 
@@ -124,6 +124,22 @@ class Token(Base):
     hash: Mapped[str] = mapped_column(String(64), unique=True)
     created_at: Mapped[datetime] = mapped_column(DateTime)
     last_used_at: Mapped[datetime | None] = mapped_column(DateTime)
+    expires_at: Mapped[datetime | None] = mapped_column(DateTime)  # None: never
+    revoked_at: Mapped[datetime | None] = mapped_column(DateTime)
+
+
+class LoginCode(Base):
+    """A one-time code of a login link, kept only as its sha256: exchanged once (``used_at``)
+    for a dashboard session token of ``scope``, and only before ``expires_at``."""
+
+    __tablename__ = "login_codes"
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    hash: Mapped[str] = mapped_column(String(64), unique=True)
+    scope: Mapped[str] = mapped_column(String(16))
+    created_at: Mapped[datetime] = mapped_column(DateTime)
+    expires_at: Mapped[datetime] = mapped_column(DateTime)
+    used_at: Mapped[datetime | None] = mapped_column(DateTime)
 
 
 class Worker(Base):

@@ -6,6 +6,7 @@ Public on purpose (carry no data; everything they show is fetched with the token
   - ``GET /api/health``                          status and version
   - the dashboard's HTML shells: ``/``, ``/runs``, ``/launch``, ``/experiments/{id}``,
     ``/runs/{id}``, and its static files under ``/static``
+  - ``/login``, where a login link's one-time code is exchanged for the cookie
   - FastAPI's ``/openapi.json``, ``/docs``, ``/docs/oauth2-redirect``, ``/redoc``
 """
 
@@ -36,6 +37,7 @@ LiveServer = fx.LiveServer
 PUBLIC = {
     ("GET", "/api/health"),
     ("GET", "/"),
+    ("GET", "/login"),
     ("GET", "/runs"),
     ("GET", "/launch"),
     ("GET", "/experiments/{experiment_id}"),
@@ -148,7 +150,8 @@ def test_worker_token_claims_and_reports_but_cannot_reshape_the_queue(
         r = wk.request(method, _concrete(path).replace("/1/", f"/{other['id']}/"), json=body)
         assert r.status_code == 403, (method, path, r.status_code, r.text)
         assert "needs admin" in r.json()["detail"]
-    assert not [r for r in _routes(app) if r[0] == "DELETE"]  # nothing is deleted over HTTP
+    # Nothing is deleted over HTTP but a token's revocation (refused above to a worker token).
+    assert [r for r in _routes(app) if r[0] == "DELETE"] == [("DELETE", "/api/tokens/{token_id}")]
     # ... but it claims, heartbeats, uploads, reports.
     got = wk.post("/api/worker/claim", json={"worker": "w"}).json()["assignment"]
     assert got["run_id"] == run["id"]
