@@ -168,7 +168,9 @@ def authenticate(db: Database, token: str | None) -> Principal:
     if hit is not None:
         return hit
     digest = hash_token(token)
-    checked = time.monotonic()  # before the query: a revocation it misses is seen a second later
+    # Both clocks read before the query: a revocation it misses is seen a second later, and the
+    # cache's deadline never passes the token's expiry.
+    checked, now = time.monotonic(), utcnow()
     with db.transaction(write=False) as s:
         row = s.scalars(select(Token).where(Token.hash == digest)).first()
         # The lookup is by hash (an index); the compare below keeps the final check constant-time.
@@ -176,7 +178,6 @@ def authenticate(db: Database, token: str | None) -> Principal:
             if token.startswith(CODE_PREFIX):
                 raise Unauthorized("a login code is not a token: open it as a login link")
             raise Unauthorized("invalid token")
-        now = utcnow()
         if row.revoked_at is not None:
             raise Unauthorized(f"token {row.name!r} was revoked at {_when(row.revoked_at)}")
         if row.expires_at is not None and row.expires_at <= now:
@@ -187,7 +188,7 @@ def authenticate(db: Database, token: str | None) -> Principal:
         stale = row.last_used_at is None or now - row.last_used_at > TOUCH_EVERY
     until = checked + CACHE_SECONDS
     if principal.expires_at is not None:
-        until = min(until, time.monotonic() + (principal.expires_at - now).total_seconds())
+        until = min(until, checked + (principal.expires_at - now).total_seconds())
     db.cache[("token", digest)] = (principal, until)
     if stale:
         # Best effort: a request must not fail because its bookkeeping cannot be written (a
