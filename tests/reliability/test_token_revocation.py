@@ -1,0 +1,52 @@
+"""Revocation is seen by every server process on one database within a second, token cache or
+not: two real uvicorn processes share one SQLite file (or one PostgreSQL schema)."""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+from tests.reliability.procs import Procs
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "server"))
+import server_fixtures as fx
+
+db_url, pg_database = fx.db_url, fx.pg_database
+WITHIN = 1.0  # the guarantee: a revocation is seen everywhere within a second
+
+
+def test_a_token_revoked_on_one_server_is_refused_by_the_other_within_a_second(
+    procs: Procs, db_url: str, tmp_path: Path
+) -> None:
+    env = {"IMPB_DATABASE_URL": db_url}
+    a = procs.server(tmp_path / "data", **env)
+    b = procs.server(tmp_path / "data", **env)  # the same data directory and database
+    made = a.api().post("/api/tokens", json={"name": "cluster", "scope": "worker"}).json()
+    on_a, on_b = a.api(made["token"]), b.api(made["token"])
+    for _ in range(3):  # trusted, and so in both processes' caches
+        assert on_a.get("/api/runs").status_code == 200
+        assert on_b.get("/api/runs").status_code == 200
+    r = a.api().delete(f"/api/tokens/{made['id']}")
+    assert r.status_code == 200 and r.json()["state"] == "revoked"
+    assert on_a.get("/api/runs").status_code == 401  # the revoking process: at once
+    # Any cache entry was made before the revocation committed and lasts CACHE_SECONDS from
+    # then: once a second has passed, the other process must have asked the database again.
+    time.sleep(WITHIN)
+    refused = on_b.get("/api/runs")
+    assert refused.status_code == 401, refused.text
+    assert "'cluster' was revoked at" in refused.json()["detail"]
+
+
+def test_impb_token_revoke_reaches_a_running_server_within_a_second(
+    procs: Procs, db_url: str, tmp_path: Path
+) -> None:
+    from worker.cli import main
+
+    srv = procs.server(tmp_path / "data", IMPB_DATABASE_URL=db_url)
+    made = srv.api().post("/api/tokens", json={"name": "laptop", "scope": "admin"}).json()
+    assert srv.api(made["token"]).get("/api/runs").status_code == 200
+    where = ["--data-dir", str(srv.data_dir), "--database-url", db_url]
+    assert main(["token", "revoke", *where, "laptop"]) == 0
+    time.sleep(WITHIN)
+    assert srv.api(made["token"]).get("/api/runs").status_code == 401
