@@ -112,14 +112,29 @@ def browser() -> Iterator[object]:
             b.close()
 
 
+def login_link(server: Server) -> str:
+    """A fresh one-time login link, as ``impb token login`` prints it."""
+    from server.app import open_database
+    from server.auth import create_login_code
+    from server.settings import Settings
+
+    settings = Settings(data_dir=server.data_dir, auto_upgrade=False)
+    db = open_database(settings)
+    try:
+        return f"{server.url}/login?code={create_login_code(db, settings.login_code_seconds)}"
+    finally:
+        db.dispose()
+
+
 @pytest.fixture
 def page(browser: object, server: Server) -> Iterator[object]:
-    """A logged-in page (the login link sets the cookie) at a laptop's width."""
+    """A logged-in page (a login link's one-time code sets the cookie) at a laptop's width."""
     context = browser.new_context(viewport={"width": 1280, "height": 860})  # type: ignore[attr-defined]
     pg = context.new_page()
     errors: list[str] = []
     pg.on("pageerror", lambda exc: errors.append(str(exc)))
-    pg.goto(f"{server.url}/?token={server.token}")
+    pg.goto(login_link(server))
+    assert pg.url == f"{server.url}/", pg.url  # the code spent, the address clean
     pg.impb_errors = errors  # type: ignore[attr-defined]
     try:
         yield pg

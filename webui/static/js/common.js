@@ -31,8 +31,8 @@
     if (!resp.ok) {
       const err = new ApiError(resp.status, data);
       if (resp.status === 401) showBanner(
-        "Not logged in: open the login link the server printed at start (/?token=…), " +
-        "or send an Authorization header.", true);
+        "Not logged in (" + err.message + "): open a login link (impb serve prints one at " +
+        "start, impb token login another), or add ?token=… to this address.", true);
       throw err;
     }
     return data;
