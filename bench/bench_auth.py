@@ -90,9 +90,9 @@ def main() -> None:
             f"from the cache {hit * 1e6:.1f} us"
         )
         print(
-            f"  cost of the 1 s bound: one query per busy token per process per second = "
-            f"{miss / auth.CACHE_SECONDS * 100:.3f}% of a core (10 s cache: "
-            f"{miss / 10 * 100:.4f}%)"
+            "  cost of the 1 s bound: at most one such check per busy token and server process "
+            f"per second, {miss / auth.CACHE_SECONDS * 1e3:.2f} ms of each second "
+            f"(10 s cache: {miss / 10 * 1e3:.2f} ms)"
         )
         url_env = {"IMPB_DATABASE_URL": args.database_url} if args.database_url else {}
         for cache in (auth.CACHE_SECONDS, 10.0):
