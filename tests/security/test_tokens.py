@@ -112,6 +112,10 @@ def test_a_revoked_token_is_refused_at_once_here_with_a_clear_401(
     assert admin.delete(f"/api/tokens/{made['id']}").status_code == 200  # again: a no-op
     assert admin.delete("/api/tokens/999999").status_code == 404
     assert admin.delete("/api/tokens/0").status_code == 422
+    me = auth.authenticate(live_server.db, admin_token).token_id
+    itself = admin.delete(f"/api/tokens/{me}")
+    assert itself.status_code == 409 and "the one making this request" in itself.json()["detail"]
+    assert admin.get("/api/tokens").status_code == 200  # still in
 
 
 def test_an_expired_token_is_refused_with_a_clear_401(

@@ -7,6 +7,7 @@ from fastapi import APIRouter
 
 from server import auth
 from server.api.deps import AdminToken, DbDep
+from server.errors import Conflict
 from server.schemas.tokens import TokenCreate, TokenCreated, TokenId, TokenPublic
 
 router = APIRouter(prefix="/tokens", tags=["tokens"])
@@ -26,6 +27,14 @@ def list_tokens(db: DbDep, _: AdminToken) -> list[TokenPublic]:
 
 
 @router.delete("/{token_id}")
-def revoke_token(token_id: TokenId, db: DbDep, _: AdminToken) -> TokenPublic:
-    """Revoke: every server process on this database refuses the token within a second."""
+def revoke_token(token_id: TokenId, db: DbDep, caller: AdminToken) -> TokenPublic:
+    """Revoke: every server process on this database refuses the token within a second.
+
+    A token cannot revoke itself (409): a slip would lock its holder out mid-session; use
+    another admin token, or ``impb token revoke`` on the server."""
+    if token_id == caller.token_id:
+        raise Conflict(
+            f"token {token_id} is the one making this request: revoke it with another admin "
+            "token, or `impb token revoke` on the server"
+        )
     return TokenPublic.of(auth.revoke_token(db, token_id))
