@@ -95,7 +95,7 @@ def create_app(settings: Settings, db: Database | None = None) -> FastAPI:
 
     app.add_middleware(BodyLimit, max_bytes=settings.max_body_bytes)
 
-    # The dashboard: pages (``/`` also takes the ``?token=`` login link), its JSON, static files.
+    # The dashboard: pages (``/login`` and ``?token=`` on any page log in), its JSON, static files.
     install_dashboard(app)
 
     return app

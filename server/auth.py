@@ -26,7 +26,7 @@ from dataclasses import dataclass
 from datetime import datetime, timedelta
 from pathlib import Path
 
-from sqlalchemy import select, update
+from sqlalchemy import delete, select, update
 
 from server.db.models import LoginCode, Token
 from server.db.session import Database, utcnow
@@ -41,6 +41,7 @@ TOUCH_EVERY = timedelta(seconds=60)  # last_used_at is refreshed at most this of
 CACHE_SECONDS = 1.0  # a checked token is trusted this long without a query (revocation bound)
 MAX_LIFETIME_SECONDS = 10 * 366 * 24 * 3600  # the longest expiry a token may be given
 SESSION_NAME = "dashboard login"
+CODES_KEPT = timedelta(days=1)  # a spent or expired login code is remembered this long
 
 
 @dataclass(frozen=True)
@@ -212,6 +213,8 @@ def create_login_code(db: Database, seconds: float, scope: str = "admin") -> str
     code = CODE_PREFIX + secrets.token_urlsafe(24)
     now = utcnow()
     with db.transaction() as s:
+        # Codes a day past their expiry go (until then a reused one is refused by name).
+        s.execute(delete(LoginCode).where(LoginCode.expires_at < now - CODES_KEPT))
         s.add(
             LoginCode(
                 hash=hash_token(code),

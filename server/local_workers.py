@@ -37,7 +37,7 @@ log = logging.getLogger("impb.server")
 @dataclass
 class _Slot:
     name: str
-    proc: subprocess.Popen[bytes] | None = None
+    proc: subprocess.Popen[bytes] | _Failed | None = None
     restarts: deque[float] = field(default_factory=deque)
     given_up: bool = False
 
@@ -121,11 +121,15 @@ class LocalWorkers:
                 file=sys.stderr,
                 flush=True,
             )
-            self._spawn(slot)
+            try:
+                self._spawn(slot)
+            except OSError as exc:  # no memory or pids left to fork: counted, tried next round
+                print(f"impb: cannot start {slot.name}: {exc}", file=sys.stderr, flush=True)
+                slot.proc = _Failed()
 
     def stop(self, grace: float) -> None:
         """SIGTERM (each gives its run back), SIGKILL whatever is left after ``grace`` seconds."""
-        procs = [s.proc for s in self.slots if s.proc is not None]
+        procs = [s.proc for s in self.slots if isinstance(s.proc, subprocess.Popen)]
         for p in procs:
             if p.poll() is None:
                 p.send_signal(signal.SIGTERM)
@@ -136,6 +140,16 @@ class LocalWorkers:
             except subprocess.TimeoutExpired:
                 p.kill()
                 p.wait()
+
+
+class _Failed:
+    """A start that failed: looks like a process that exited at once, so the next check counts
+    it against the restart bound and tries again."""
+
+    returncode = 1
+
+    def poll(self) -> int:
+        return self.returncode
 
 
 def _how(code: int | None) -> str:

@@ -235,3 +235,24 @@ def test_a_revoked_data_dir_token_is_replaced_at_next_start(db, tmp_path: Path) 
     assert second != first and token_file.read_text().strip() == second
     assert auth.authenticate(db, second).is_admin
     assert token_file.stat().st_mode & 0o777 == 0o600
+
+
+def test_impb_token_login_prints_a_fresh_one_time_link(
+    db_url: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    where = ["--data-dir", str(tmp_path), "--database-url", db_url]
+    code, out, _ = _cli(capsys, "token", "login", *where, "--url", "http://127.0.0.1:8123/")
+    assert code == 0 and out.startswith("http://127.0.0.1:8123/login?code=impbl_")
+    assert "works once, for 10 minutes" in out
+    login_code = out.split("code=", 1)[1].split()[0]
+    from server.app import open_database
+    from server.settings import Settings
+
+    database = open_database(Settings(data_dir=tmp_path, database_url=db_url))
+    try:
+        token, who = auth.exchange_login_code(database, login_code, 60)
+        assert auth.authenticate(database, token).is_admin and who.name == auth.SESSION_NAME
+        with pytest.raises(auth.Unauthorized, match="already used"):
+            auth.exchange_login_code(database, login_code, 60)
+    finally:
+        database.dispose()
