@@ -20,6 +20,7 @@ from server import auth
 from server.db.models import Token
 from server.db.session import utcnow
 from worker.cli import main
+from worker.protocol import PROTOCOL_VERSION
 
 admin_token, db, db_url, live_server = fx.admin_token, fx.db, fx.db_url, fx.live_server
 pg_database, settings, worker_token = fx.pg_database, fx.settings, fx.worker_token
@@ -46,7 +47,9 @@ def test_an_admin_makes_a_worker_token_that_claims_but_cannot_reshape_the_queue(
     wk = client(live_server, made["token"])
     run = admin.post("/api/runs", json={"settings": {"algorithm": "RandomPolicy"}}).json()
     assert (
-        wk.post("/api/worker/claim", json={"worker": "c1"}).json()["assignment"]["run_id"]
+        wk.post("/api/worker/claim", json={"worker": "c1", "protocol": PROTOCOL_VERSION}).json()[
+            "assignment"
+        ]["run_id"]
         == (run["id"])
     )
     assert wk.post("/api/runs", json={"settings": {}}).status_code == 403
