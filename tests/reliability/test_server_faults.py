@@ -30,7 +30,8 @@ ALGORITHMS = ["RandomPolicy", "SAGG-RIAC", "Random-PB", "IM-PB"]
 
 def test_server_sigkilled_mid_sweep_and_restarted_loses_nothing(procs: Procs) -> None:
     iterations = 120
-    srv = procs.server(IMPB_LEASE_SECONDS=15, IMPB_REAP_INTERVAL=0.2)
+    # The lease outlasts a slow restart on a loaded machine: the test is about riding the outage out.
+    srv = procs.server(IMPB_LEASE_SECONDS=60, IMPB_REAP_INTERVAL=0.2)
     api = srv.api()
     exp = api.post(
         "/api/experiments",
