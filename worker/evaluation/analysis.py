@@ -31,6 +31,7 @@ from typing import Any
 import numpy as np
 from scipy.spatial import cKDTree
 
+from worker.numerics.elementary import integer_powers
 from worker.world.spaces import SPACES, OutcomeSpace
 
 _CHUNKS = 16  # goal chunks per bounded query: more chunks, tighter bounds, more calls
@@ -65,6 +66,11 @@ def _spatial_order(points01: np.ndarray) -> np.ndarray:
     for column in cells.T:
         key = key * _CELLS + column
     return np.argsort(key, kind="stable")
+
+
+def _power(gamma: float, size: int) -> float:
+    """``gamma ** size`` as the memories compute it (libm's ``pow`` differs by CPU)."""
+    return float(integer_powers(gamma, size + 1)[size])
 
 
 def _bounded_query(tree: cKDTree, goals: np.ndarray, bound: np.ndarray, workers: int) -> np.ndarray:
@@ -115,13 +121,13 @@ def best_sizes(
 
     threads = workers if len(g) >= _THREADED else 1
     dist, _ = cKDTree(x[sizes == levels[0]]).query(g, k=1, workers=threads)
-    best = dist * float(gamma) ** int(levels[0])  # best perf * sqrt(dim), per goal
+    best = dist * _power(gamma, int(levels[0]))  # best perf * sqrt(dim), per goal
     chosen = np.full(len(g), levels[0], dtype=np.int64)
     lower = np.zeros(len(g))  # a lower bound on the distance to any entry not yet visited
     active = np.arange(len(g))
     retire = gamma >= 1  # a goal beaten at size s stays beaten at longer sizes only then
     for j, size in enumerate(levels[1:], start=1):
-        factor = float(gamma) ** int(size)
+        factor = _power(gamma, int(size))
         if retire:
             # Free: no entry of size >= ``size`` is nearer than ``lower``.
             active = active[lower[active] * factor <= best[active] * _MARGIN]

@@ -33,7 +33,9 @@ def choose_cut(
     ok = (n_left > 0) & (n_right > 0) & (cuts - lo >= min_width) & (hi - cuts >= min_width)
     if not ok.any():
         return None
-    sum_left = interests @ left
+    # Not ``interests @ left``: a matrix product goes to OpenBLAS, whose per-CPU kernels sum in
+    # different orders; numpy's own reduction sums in one order on every CPU.
+    sum_left = np.where(left, interests[:, None], 0.0).sum(axis=0)
     total = interests.sum()
     with np.errstate(invalid="ignore", divide="ignore"):
         gap = np.abs(sum_left / n_left - (total - sum_left) / n_right)

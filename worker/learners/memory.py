@@ -27,6 +27,7 @@ import numpy as np
 from worker.learners.buffers import RowBuffer
 from worker.learners.distance import Metric
 from worker.learners.nn_index import GroupedIndex
+from worker.numerics.elementary import integer_powers
 from worker.world.spaces import OutcomeSpace
 
 SEPARATION = 10.0
@@ -84,7 +85,7 @@ class EpisodicMemory:
         self._stores = [_SpaceStore(s) for s in self.spaces]
         self._slices = [s.slice for s in self.spaces]
         self._n_entries = 0
-        self._weights = np.power(gamma, np.arange(16, dtype=float))
+        self._weights = integer_powers(gamma, 16)
         self._width = max(s.dim for s in self.spaces)
         # Packed-vector versions of every space's Metric.scale, for scaling a record at once.
         self._lo = np.concatenate([s.lo_array for s in self.spaces])
@@ -102,7 +103,7 @@ class EpisodicMemory:
         self._primitives.extend(policy)
         self._n_entries += n
         if n >= self._weights.shape[0]:
-            self._weights = np.power(self.gamma, np.arange(2 * n, dtype=float))
+            self._weights = integer_powers(self.gamma, 2 * n)
         scaled_all = (outcomes - self._lo) * self._factor  # every space at once, NaN kept
         any_reached = reached.any(axis=0)
         for i in np.flatnonzero(any_reached).tolist():

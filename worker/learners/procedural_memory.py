@@ -22,6 +22,7 @@ import numpy as np
 from worker.learners.buffers import RowBuffer
 from worker.learners.distance import Metric
 from worker.learners.nn_index import GroupedIndex
+from worker.numerics.elementary import integer_powers
 from worker.world.spaces import OutcomeSpace
 
 WIDTH = 4  # the widest space; subtasks are NaN-padded to it
@@ -60,7 +61,7 @@ class ProceduralMemory:
         self._sizes = RowBuffer((), np.int64)
         self._stores = [_GoalSpaceStore(s) for s in self.spaces]
         self._slices = [s.slice for s in self.spaces]
-        self._weights = np.power(gamma, np.arange(16, dtype=float))
+        self._weights = integer_powers(gamma, 16)
 
     def __len__(self) -> int:
         return len(self._sizes)
@@ -84,7 +85,7 @@ class ProceduralMemory:
         self._subtasks.append(sub)
         self._sizes.append(size)
         if size >= self._weights.shape[0]:
-            self._weights = np.power(self.gamma, np.arange(2 * size, dtype=float))
+            self._weights = integer_powers(self.gamma, 2 * size)
         pair = space_a * self.n_spaces + space_b
         for i in np.flatnonzero(final_reached).tolist():
             store = self._stores[i]

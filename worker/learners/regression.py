@@ -7,11 +7,22 @@ Choices where the spec is silent: ``x`` is centred at the goal (``x - goal``), s
 the intercept ``b`` and the ridge applies to ``A`` only -- a ridge on the intercept would pull
 every prediction towards 0, which has no meaning for policy parameters. ``x`` is in normalized
 units (``[0, 1]`` per component) so that the ridge weighs every space alike.
+
+The normal equations ``(D^T W D + ridge) beta = D^T W y`` are formed and solved by a compiled
+loop of our own in a fixed order (Cholesky; a pseudo-inverse when the system is singular, which
+needs ``ridge = 0`` and degenerate neighbours) with our own ``exp``: BLAS, LAPACK and numpy's
+``np.exp`` pick their kernels per CPU and would make the run depend on the machine
+(``worker/numerics``). The answer agrees with ``np.linalg.solve``'s to ~1e-15 on ordinary inputs
+(``tests/worker/learners/test_regression.py``).
 """
 
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
+
+from worker.numerics.elementary import exp
+from worker.numerics.symmetric_solve import cholesky_last_row, pseudo_inverse_last_row
 
 
 def local_linear_regression(
@@ -25,18 +36,52 @@ def local_linear_regression(
 ) -> np.ndarray:
     """Predict ``y`` at ``goal`` from neighbours ``x (m, d)``, ``y (m, q)`` at ``distances
     (m,)`` ascending (the last is ``d_k``). Returns ``(q,)``."""
-    dk = max(float(distances[-1]), floor)
-    w = np.exp(-((distances / dk) ** 2))
+    out = np.empty(y.shape[1])
+    _predict(
+        np.ascontiguousarray(goal, dtype=np.float64),
+        np.ascontiguousarray(x, dtype=np.float64),
+        np.ascontiguousarray(y, dtype=np.float64),
+        np.ascontiguousarray(distances, dtype=np.float64),
+        float(ridge),
+        float(floor),
+        out,
+    )
+    return out
+
+
+@njit(cache=True)
+def _predict(goal, x, y, distances, ridge, floor, out):
+    """The normal equations in index order, then the intercept of their solution."""
     m, d = x.shape
-    design = np.empty((m, d + 1))
-    design[:, :d] = x - goal
-    design[:, d] = 1.0
-    weighted = design.T * w  # (d + 1, m)
-    gram = weighted @ design
-    gram[np.arange(d), np.arange(d)] += ridge
-    rhs = weighted @ y
-    try:
-        beta = np.linalg.solve(gram, rhs)
-    except np.linalg.LinAlgError:  # singular only with ridge = 0 and degenerate neighbours
-        beta = np.linalg.lstsq(gram, rhs, rcond=None)[0]
-    return beta[d]
+    q = y.shape[1]
+    n = d + 1
+    dk = max(distances[m - 1], floor)
+    weighted = np.empty((n, m))  # row a: design column a times the weights
+    design = np.empty((m, n))
+    for j in range(m):
+        r = distances[j] / dk
+        w = exp(-(r * r))
+        for a in range(d):
+            design[j, a] = x[j, a] - goal[a]
+        design[j, d] = 1.0
+        for a in range(n):
+            weighted[a, j] = design[j, a] * w
+    gram = np.empty((n, n))
+    for a in range(n):
+        for b in range(a + 1):
+            s = 0.0
+            for j in range(m):
+                s += weighted[a, j] * design[j, b]
+            gram[a, b] = s
+            gram[b, a] = s
+    for a in range(d):
+        gram[a, a] += ridge
+    rhs = np.empty((n, q))
+    for a in range(n):
+        for c in range(q):
+            s = 0.0
+            for j in range(m):
+                s += weighted[a, j] * y[j, c]
+            rhs[a, c] = s
+    if not cholesky_last_row(gram, rhs, out):
+        pseudo_inverse_last_row(gram, rhs, out)

@@ -5,6 +5,9 @@ step of the exact Euler integration of world.md is a fixed linear combination of
 ``(q0, g, w_0, ..., w_{N-1})``. We integrate the recurrence once on the basis inputs and keep the
 ``T x (N + 2)`` coefficient matrix; a rollout is then a matrix product, with no loop over steps.
 Running the spec's loop literally gives the same numbers to rounding (tested).
+
+``exp`` is ours (``worker/numerics/elementary.py``), not ``np.exp``: numpy's picks an AVX2 or
+AVX-512 loop per CPU, and the matrix's last bits would follow the machine into every rollout.
 """
 
 from __future__ import annotations
@@ -13,13 +16,14 @@ from functools import lru_cache
 
 import numpy as np
 
+from worker.numerics.elementary import exp_array
 from worker.world.config import WorldConfig
 
 
 def basis(config: WorldConfig) -> tuple[np.ndarray, np.ndarray]:
     """Centres and widths of the forcing-term Gaussians (world.md)."""
     n = config.n_basis
-    centres = np.exp(-config.alpha * np.arange(n) / (n - 1))
+    centres = exp_array(-config.alpha * np.arange(n) / (n - 1))
     widths = np.empty(n)
     widths[:-1] = 1.0 / (centres[:-1] - centres[1:]) ** 2
     widths[-1] = widths[-2]
@@ -47,7 +51,7 @@ def rollout_matrix(config: WorldConfig) -> np.ndarray:
     out = np.empty((config.steps, width))
     # A loop over T steps, run once per configuration and cached: the hot path never integrates.
     for t in range(config.steps):
-        psi = np.exp(-widths * (s - centres) ** 2)
+        psi = exp_array(-widths * (s - centres) ** 2)
         f = np.zeros(width)
         f[2:] = psi * s / psi.sum()
         vdot = (K * (e_goal - q) - D * v - K * (e_goal - e_start) * s + K * f) / tau

@@ -5,6 +5,9 @@ parameter scales folded in (worker/world/dmp.py). A learner executes tens of tho
 policies one at a time, and then numpy's per-call overhead, not arithmetic, is what an execution
 costs (a vectorized version took ~70 us a policy, a dozen calls); the map is applied by a small
 compiled loop instead (~2 us).
+
+``sin``/``cos`` are ours (``worker/numerics/elementary.py``), not libm's: glibc picks an FMA or
+an SSE2 version by CPU, and they differ in the last bit for a few percent of the angles.
 """
 
 from __future__ import annotations
@@ -12,6 +15,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from worker.numerics.elementary import sincos, sincos_array
 from worker.world.config import WorldConfig
 from worker.world.dmp import rollout_matrix
 
@@ -83,8 +87,9 @@ def _rollout(policy, drive_t, from_start, reset, B, L, floor, tips, angles):
             ys = 0.0
             for j in range(J):
                 phi += angles[k, j, t]
-                xs += np.cos(phi)
-                ys += np.sin(phi)
+                sin_phi, cos_phi = sincos(phi)
+                xs += cos_phi
+                ys += sin_phi
             s = k * T + t
             tips[s, 0] = L * xs
             tips[s, 1] = L * ys
@@ -94,4 +99,5 @@ def _rollout(policy, drive_t, from_start, reset, B, L, floor, tips, angles):
 def tip_positions(angles: np.ndarray, link_length: float) -> np.ndarray:
     """Planar forward kinematics for angles ``(..., J)``: tip ``(..., 2)``."""
     phi = np.cumsum(angles, axis=-1)
-    return link_length * np.stack((np.cos(phi).sum(-1), np.sin(phi).sum(-1)), axis=-1)
+    sin_phi, cos_phi = sincos_array(phi)
+    return link_length * np.stack((cos_phi.sum(-1), sin_phi.sum(-1)), axis=-1)

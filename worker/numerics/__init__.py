@@ -1,0 +1,2 @@
+"""Arithmetic whose bits do not depend on the CPU: elementary functions and the small linear
+algebra of the learners, written out in a fixed order and compiled (docs/determinism.md)."""
