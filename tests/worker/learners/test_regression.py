@@ -1,8 +1,11 @@
-"""Local linear regression recovers an exactly linear map."""
+"""Local linear regression: recovers an exactly linear map, weighs by the spec, and gives the
+answer of the numpy/LAPACK solve it replaced (our own compiled one, the same on every CPU)."""
 
 from __future__ import annotations
 
 import numpy as np
+from hypothesis import assume, given
+from hypothesis import strategies as st
 
 from worker.learners.regression import local_linear_regression
 
@@ -44,3 +47,81 @@ def test_weights_favour_the_nearest():
     unweighted = np.linalg.lstsq(X2, y2[:, 0], rcond=None)[0][1]
     np.testing.assert_allclose(pred2, [weighted], atol=1e-12)
     assert abs(weighted - unweighted) > 0.1
+
+
+def _numpy_reference(goal, x, y, distances, *, ridge=1e-3, floor=1e-12):
+    """The regression as it was before our own solve: numpy, OpenBLAS and LAPACK. Kept as the
+    statement of the answer the compiled loop must keep (to rounding)."""
+    dk = max(float(distances[-1]), floor)
+    w = np.exp(-((distances / dk) ** 2))
+    m, d = x.shape
+    design = np.empty((m, d + 1))
+    design[:, :d] = x - goal
+    design[:, d] = 1.0
+    weighted = design.T * w
+    gram = weighted @ design
+    gram[np.arange(d), np.arange(d)] += ridge
+    rhs = weighted @ y
+    try:
+        beta = np.linalg.solve(gram, rhs)
+    except np.linalg.LinAlgError:
+        beta = np.linalg.lstsq(gram, rhs, rcond=None)[0]
+    return beta[d], np.linalg.cond(gram)
+
+
+def _neighbours(seed: int, d: int, m: int, q: int):
+    """An ordinary call: uniform candidates in normalized units, sorted by distance."""
+    rng = np.random.default_rng(seed)
+    goal = rng.random(d)
+    x = rng.random((m, d))
+    y = rng.uniform(-1.0, 1.0, (m, q))
+    dist = np.sqrt(((x - goal) ** 2).sum(axis=1))
+    order = np.argsort(dist, kind="stable")
+    return goal, x[order], y[order], dist[order]
+
+
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    d=st.integers(1, 4),
+    extra=st.integers(3, 16),
+    q=st.integers(1, 40),
+    ridge=st.sampled_from([1e-3, 3e-3, 1e-2, 1e-1]),
+)
+def test_agrees_with_the_numpy_solve_on_well_conditioned_inputs(seed, d, extra, q, ridge):
+    goal, x, y, dist = _neighbours(seed, d, d + 1 + extra, q)
+    want, cond = _numpy_reference(goal, x, y, dist, ridge=ridge)
+    assume(cond < 1e5)  # well-conditioned: the two solves then agree to ~cond * eps
+    got = local_linear_regression(goal, x, y, dist, ridge=ridge)
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
+
+
+def test_agrees_with_the_numpy_solve_on_fixed_cases():
+    # The learners' defaults: 10 neighbours, ridge 1e-3, the spaces' dimensions, 1..10 primitives.
+    for seed, d, q in [(0, 2, 13), (1, 3, 26), (2, 4, 130), (3, 2, 4), (4, 4, 8), (5, 1, 13)]:
+        goal, x, y, dist = _neighbours(seed, d, 10, q)
+        want, _ = _numpy_reference(goal, x, y, dist)
+        got = local_linear_regression(goal, x, y, dist)
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
+    # Distances that are all zero use the floor: every weight is exp(0) = 1.
+    x = np.array([[0.5, 0.5]] * 3 + [[0.6, 0.5], [0.5, 0.6]])
+    goal = np.array([0.5, 0.5])
+    dist = np.zeros(5)
+    y = np.arange(10.0).reshape(5, 2)
+    np.testing.assert_allclose(
+        local_linear_regression(goal, x, y, dist), _numpy_reference(goal, x, y, dist)[0], atol=1e-12
+    )
+
+
+def test_singular_system_gives_the_minimum_norm_answer():
+    # ridge 0 and every candidate on one line: the Gram matrix is singular; numpy fell back to
+    # lstsq (minimum norm), and so does our own solve (a Jacobi pseudo-inverse).
+    x = np.array([[0.1, 0.1], [0.2, 0.2], [0.3, 0.3], [0.4, 0.4]])
+    y = np.array([[1.0], [2.0], [3.0], [4.0]])
+    goal = np.array([0.25, 0.25])
+    dist = np.sqrt(((x - goal) ** 2).sum(axis=1))
+    order = np.argsort(dist, kind="stable")
+    x, y, dist = x[order], y[order], dist[order]
+    want, _ = _numpy_reference(goal, x, y, dist, ridge=0.0)
+    got = local_linear_regression(goal, x, y, dist, ridge=0.0)
+    np.testing.assert_allclose(got, want, atol=1e-9)
+    np.testing.assert_allclose(got, [2.5], atol=1e-9)  # on the line, y = 10 x_0
