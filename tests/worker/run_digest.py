@@ -1,6 +1,6 @@
 """Run one short learner run and print the digests of what it produced, as one JSON line.
 
-    python -m tests.worker.run_digest --algorithm IM-PB --seed 0 --iterations 400
+    python -m tests.worker.run_digest --algorithm IM-PB,SAGG-RIAC --seed 0 --iterations 400
 
 The cross-CPU test starts this under different CPU settings (OpenBLAS kernels, NumPy's and
 glibc's SIMD dispatch, the numba target) and compares the lines; the golden-log test compares
@@ -29,6 +29,28 @@ def _json_digest(value: Any) -> str:
     return hashlib.sha256(text.encode()).hexdigest()
 
 
+def probes() -> dict[str, Any]:
+    """What the libraries compute per CPU, to show that a test's CPU setting took effect:
+    glibc's ``exp``/``sin`` (FMA variants or not), numpy's ``np.exp`` (AVX2 and AVX-512 loops),
+    the OpenBLAS kernels and numpy's dispatch targets in use, the numba target."""
+    import math
+
+    import numpy as np
+
+    from worker.platform_info import collect
+
+    x = np.linspace(-20.0, 20.0, 100_001)
+    libm = np.array([math.exp(v) + math.sin(v) for v in x.tolist()])
+    info = collect()
+    return {
+        "libm": hashlib.sha256(libm.tobytes()).hexdigest(),
+        "numpy_exp": hashlib.sha256(np.exp(x).tobytes()).hexdigest(),
+        "openblas": info["openblas"],
+        "numpy_simd": info["numpy_simd"],
+        "numba_cpu": info["numba_cpu"],
+    }
+
+
 def digests(algorithm: str, seed: int, iterations: int) -> dict[str, Any]:
     """The digests of one run's episode log, curves, analysis and regions."""
     settings = RunSettings(
@@ -53,11 +75,17 @@ def digests(algorithm: str, seed: int, iterations: int) -> dict[str, Any]:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--algorithm", required=True)
+    parser.add_argument("--algorithm", required=True, help="comma-separated")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--iterations", type=int, required=True)
+    parser.add_argument("--probes", action="store_true", help="add what the CPU settings changed")
     args = parser.parse_args(argv)
-    print(json.dumps(digests(args.algorithm, args.seed, args.iterations)))
+    result: dict[str, Any] = {"runs": []}
+    for algorithm in args.algorithm.split(","):
+        result["runs"].append(digests(algorithm, args.seed, args.iterations))
+    if args.probes:
+        result["probes"] = probes()
+    print(json.dumps(result))
     return 0
 
 
