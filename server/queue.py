@@ -178,6 +178,7 @@ def complete(
     iterations_done: int,
     seconds: float,
     version: str,
+    platform: dict[str, str] | None = None,
 ) -> Run:
     with db.transaction() as s:
         now = utcnow()
@@ -204,6 +205,7 @@ def complete(
                 seconds=seconds,
                 error=None,
                 worker_version=version or None,
+                platform=platform,
             )
             .execution_options(synchronize_session=False)
         ).rowcount

@@ -13,7 +13,7 @@ from typing import Any
 
 import httpx
 
-from worker import __version__
+from worker import __version__, platform_info
 from worker.protocol import EpisodeBatch
 
 
@@ -164,6 +164,7 @@ class WorkerClient:
             "analysis": analysis,
             "regions": regions,
             "version": __version__,
+            "platform": platform_info.collect(),
         }
         return self._call("POST", f"/api/worker/runs/{a.run_id}/complete", json=body)
 

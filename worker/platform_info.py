@@ -7,6 +7,7 @@ with a run's completion and the server keeps it with the run.
 
 from __future__ import annotations
 
+import functools
 import platform
 import sys
 from pathlib import Path
@@ -75,6 +76,11 @@ def numpy_simd() -> str:
 
 def collect() -> dict[str, str]:
     """The record, as short strings (JSON-ready; the server stores it as is)."""
+    return dict(_collect())
+
+
+@functools.cache
+def _collect() -> dict[str, str]:  # once per process: nothing in it changes while it runs
     import llvmlite
     import numba
     import numpy as np

@@ -339,6 +339,28 @@ class EpisodeBatch:
         return h.hexdigest()
 
 
+class PlatformInfo(BaseModel):
+    """What a run ran on (``worker.platform_info.collect``): short strings, kept with the run so
+    that a difference between two runs can be traced to a machine or a library version."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    cpu: str = Field("", max_length=200, description="CPU model name")
+    cpu_flags: str = Field("", max_length=200, description="SIMD extensions present")
+    machine: str = Field("", max_length=200)
+    platform: str = Field("", max_length=200, description="OS, kernel and libc")
+    python: str = Field("", max_length=200)
+    package: str = Field("", max_length=200, description="impb-lab's version")
+    numpy: str = Field("", max_length=200)
+    numpy_simd: str = Field("", max_length=200, description="numpy's active dispatch targets")
+    numba: str = Field("", max_length=200)
+    numba_cpu: str = Field("", max_length=200, description="numba's target CPU")
+    llvmlite: str = Field("", max_length=200)
+    scipy: str = Field("", max_length=200)
+    openblas: str = Field("", max_length=200, description="version and kernel set in use")
+    libc: str = Field("", max_length=200)
+
+
 def settings_json(settings: RunSettings) -> str:
     return json.dumps(settings.model_dump(mode="json"), sort_keys=True)
 

@@ -87,6 +87,8 @@ class Run(Base):
     error: Mapped[str | None] = mapped_column(Text)
     package_version: Mapped[str] = mapped_column(String(32))  # the server's at creation
     worker_version: Mapped[str | None] = mapped_column(String(32))  # the worker's that ran it
+    # What it ran on (worker.protocol.PlatformInfo): CPU, numpy/numba/OpenBLAS versions, ...
+    platform: Mapped[dict[str, str] | None] = mapped_column(JSON)
 
 
 class EpisodeChunk(Base):

@@ -54,6 +54,9 @@ class RunPublic(BaseModel):
     error: str | None
     package_version: str
     worker_version: str | None
+    platform: dict[str, str] | None = Field(
+        None, description="what the run ran on: CPU, numpy/numba/OpenBLAS versions, ..."
+    )
 
     @classmethod
     def of(cls, run: Any) -> RunPublic:

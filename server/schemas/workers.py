@@ -7,6 +7,7 @@ from typing import Any
 from pydantic import BaseModel, ConfigDict, Field
 
 from server.schemas.common import MAX_INT, UTCDateTime
+from worker.protocol import PlatformInfo
 
 
 class ClaimRequest(BaseModel):
@@ -69,6 +70,7 @@ class CompleteRequest(BaseModel):
     analysis: dict[str, Any] = {}
     regions: dict[str, Any] = {}
     version: str = Field("", max_length=32)
+    platform: PlatformInfo | None = None  # what it ran on (worker.platform_info)
 
 
 class FailRequest(BaseModel):

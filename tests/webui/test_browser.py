@@ -190,6 +190,14 @@ def test_run_page_and_the_arm(page: Any, server: Server, state: dict[str, Any]) 
     assert info["points"] > 50
     assert info["rects"] >= 1
     assert sorted(info["hist"]) == ["run-hist-Omega0", "run-hist-Omega1", "run-hist-Omega2"]
+    # The "Ran on" box: the worker (on this machine) reported its CPU and library versions.
+    from worker.platform_info import collect
+
+    here = collect()
+    ran_on = page.locator("#ran-on")
+    assert ran_on.is_visible()
+    text = ran_on.inner_text()
+    assert all(here[k] in text for k in ("cpu", "numpy", "numba", "openblas", "python")), text
 
     # Click a point of the tip's view: the arm executes the chosen entry.
     over = page.locator("#chart-scatter .u-over")

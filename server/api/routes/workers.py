@@ -98,6 +98,7 @@ def complete(run_id: RunId, body: CompleteRequest, db: DbDep, _: AnyToken) -> Ru
         iterations_done=body.iterations_done,
         seconds=body.seconds,
         version=body.version,
+        platform=None if body.platform is None else body.platform.model_dump(),
     )
     return RunPublic.of(run)
 

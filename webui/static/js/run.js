@@ -43,12 +43,30 @@
       fact("records stored", r.records),
       fact("global error", el("span", { id: "run-global-error" }, fmt(p.global_error ?? finalGlobal))),
       fact("version", r.worker_version || r.package_version));
+    drawPlatform(r.platform);
     const bar = document.getElementById("run-progress");
     bar.max = p.iterations; bar.value = p.iteration;
     document.getElementById("run-progress-text").textContent =
       `${p.iteration} / ${p.iterations} iterations` + (p.rate ? ` · ${fmt(p.rate)} it/s` : "") +
       (r.error ? ` · ${r.error.split("\n")[0]}` : "");
     fillSettings(document.querySelector("#settings-table tbody"), r.settings);
+  }
+
+  // What the run ran on (sent by its worker at completion), to trace a difference between runs.
+  function drawPlatform(pf) {
+    const box = document.getElementById("ran-on");
+    box.hidden = !pf;
+    if (!pf) return;
+    const v = (x) => x || "–";
+    document.getElementById("ran-on-facts").replaceChildren(
+      fact("CPU", v(pf.cpu)),
+      fact("SIMD", v(pf.cpu_flags)),
+      fact("OpenBLAS", v(pf.openblas)),
+      fact("numpy", `${v(pf.numpy)}${pf.numpy_simd ? ` (${pf.numpy_simd})` : ""}`),
+      fact("numba", `${v(pf.numba)} (${v(pf.numba_cpu)})`),
+      fact("Python", v(pf.python)),
+      fact("impb-lab", v(pf.package)),
+      fact("platform", v(pf.platform)));
   }
 
   async function drawCurves() {
