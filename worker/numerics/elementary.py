@@ -1,12 +1,13 @@
 """``exp``, ``sin`` and ``cos`` computed in a fixed order, the same bits on every x86-64 CPU.
 
 Why our own: every library version of these functions picks its code by the CPU it runs on.
-NumPy's ``np.exp`` has AVX2/FMA3 and AVX-512 loops (each rounds differently); glibc's ``exp``,
-``sin``, ``cos``, ``pow`` (which numba's ``np.exp``/``math.exp`` and Python's ``math`` call) have
-FMA variants chosen at load time. Measured here on 2,000,000 arguments: glibc with its FMA
-variants disabled (``GLIBC_TUNABLES=glibc.cpu.hwcaps=-AVX2,-FMA``, what a CPU without FMA runs)
-changes the bits of ``exp`` for ~4.6 % of them, and numpy's AVX-512 ``np.exp`` differs from
-glibc's for as many. A learner's trajectory amplifies one flipped last bit into another run.
+NumPy's ``np.exp`` (and ``np.power``) have AVX-512 loops; glibc's ``exp``, ``sin``, ``cos``,
+``pow`` (which numba's ``np.exp``/``math.exp`` and Python's ``math`` call) have FMA variants
+chosen at load time. Measured on 2,000,000 arguments in [-5, 5] (numpy 2.4, glibc 2.36): numpy's
+AVX-512 ``np.exp`` differs from its other loop for 4.6 % of them; glibc with its FMA variants
+disabled (``GLIBC_TUNABLES=glibc.cpu.hwcaps=-AVX2,-FMA``, what a CPU without FMA runs) changes
+``exp``, ``sin``, ``cos`` and ``pow`` for ~0.07 % of them. One flipped last bit is enough: a
+learner's trajectory amplifies it into another run.
 
 These are the FreeBSD msun algorithms (fdlibm's ``e_exp.c``, ``e_rem_pio2.c``' medium-size
 reduction, ``k_sin.c``, ``k_cos.c``) with their coefficients, compiled by numba without
