@@ -21,7 +21,7 @@ Each child also reports probes (glibc's exp/sin, numpy's exp, the OpenBLAS kerne
 numpy's dispatch targets, the numba target), and the test checks that every setting did change
 what it should on this machine, so that a passing test is not one whose settings were ignored.
 On the code before our own numerics (OpenBLAS solve, numpy's exp, libm's sin/cos) the logs
-differ from the 50th IM-PB iteration and the 100th SAGG-RIAC one.
+differ by the 50th IM-PB iteration and the 100th SAGG-RIAC one.
 """
 
 from __future__ import annotations
