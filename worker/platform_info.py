@@ -70,7 +70,10 @@ def numpy_simd() -> str:
     try:
         from numpy._core._multiarray_umath import __cpu_dispatch__, __cpu_features__
     except ImportError:
-        return ""
+        try:  # numpy 1.x
+            from numpy.core._multiarray_umath import __cpu_dispatch__, __cpu_features__
+        except ImportError:
+            return ""
     return " ".join(f for f in __cpu_dispatch__ if __cpu_features__.get(f))
 
 
