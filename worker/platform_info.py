@@ -45,23 +45,27 @@ def cpu_flags() -> str:
 
 
 def openblas() -> str:
-    """OpenBLAS's version and the kernel set it chose for this CPU (``threadpoolctl``), e.g.
-    ``"0.3.31 SkylakeX"``; numpy's build record of its BLAS where threadpoolctl is absent."""
-    try:
-        from threadpoolctl import threadpool_info
-
-        for lib in threadpool_info():
-            if lib.get("internal_api") == "openblas":
-                return f"{lib.get('version')} {lib.get('architecture')}".strip()
-    except Exception:  # an optional probe: its failure must not fail a run
-        pass
+    """numpy's OpenBLAS: its version and the kernel set it chose for this CPU, e.g. ``"0.3.31
+    SkylakeX"`` (``threadpoolctl``, which scikit-learn brings); numpy's build record where
+    threadpoolctl is absent. scipy may load an OpenBLAS of its own: numpy's is the one named."""
+    built = ""
     try:
         import numpy as np
 
         blas = np.show_config(mode="dicts")["Build Dependencies"]["blas"]
-        return f"{blas.get('name')} {blas.get('version')}"
+        built = str(blas.get("version") or "")
+    except Exception:  # an optional probe: its failure must not fail a run
+        pass
+    try:
+        from threadpoolctl import threadpool_info
+
+        libs = [lib for lib in threadpool_info() if lib.get("internal_api") == "openblas"]
+        libs.sort(key=lambda lib: lib.get("version") != built)  # numpy's first
+        if libs:
+            return f"{libs[0].get('version')} {libs[0].get('architecture')}".strip()
     except Exception:
-        return "unknown"
+        pass
+    return f"{built} (build)" if built else "unknown"
 
 
 def numpy_simd() -> str:
