@@ -6,8 +6,8 @@ step of the exact Euler integration of world.md is a fixed linear combination of
 ``T x (N + 2)`` coefficient matrix; a rollout is then a matrix product, with no loop over steps.
 Running the spec's loop literally gives the same numbers to rounding (tested).
 
-``exp`` is ours (``worker/numerics/elementary.py``), not ``np.exp``: numpy's picks an AVX2 or
-AVX-512 loop per CPU, and the matrix's last bits would follow the machine into every rollout.
+``exp`` is ours (``worker/numerics/elementary.py``), not ``np.exp``: numpy's runs an AVX-512 loop
+where the CPU has one, and the matrix's last bits would follow the machine into every rollout.
 """
 
 from __future__ import annotations

@@ -7,7 +7,7 @@ costs (a vectorized version took ~70 us a policy, a dozen calls); the map is app
 compiled loop instead (~2 us).
 
 ``sin``/``cos`` are ours (``worker/numerics/elementary.py``), not libm's: glibc picks an FMA or
-an SSE2 version by CPU, and they differ in the last bit for a few percent of the angles.
+an SSE2 version by CPU, and they differ in the last bit for ~0.07 % of the angles.
 """
 
 from __future__ import annotations
