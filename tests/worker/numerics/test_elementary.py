@@ -58,7 +58,7 @@ def test_sincos_agrees_with_libm(x):
     s, c = sincos(x)
     assert abs(s - math.sin(x)) <= np.spacing(abs(math.sin(x)) + 1e-300)
     assert abs(c - math.cos(x)) <= np.spacing(abs(math.cos(x)) + 1e-300)
-    assert s * s + c * c == np.float64(s * s + c * c)  # finite
+    assert abs(s * s + c * c - 1.0) < 1e-15
 
 
 @given(st.floats(-745.0, 709.0, allow_nan=False))
