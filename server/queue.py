@@ -316,6 +316,7 @@ def complete(
     iterations_done: int,
     seconds: float,
     version: str,
+    platform: dict[str, str] | None = None,
 ) -> Run:
     """The run succeeded: only with its stored log exactly its iterations 1..N, and curves on
     its whole evaluation schedule (the worker's own count is not trusted)."""
@@ -351,6 +352,7 @@ def complete(
         run.seconds = seconds
         run.error = None
         run.worker_version = version or None
+        run.platform = platform
         run.live_curves = None
         s.merge(RunResult(run_id=run_id, curves=curves, analysis=analysis, regions=regions))
         if run.worker:

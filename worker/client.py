@@ -16,7 +16,7 @@ from typing import Any
 
 import httpx
 
-from worker import __version__
+from worker import __version__, platform_info
 from worker.protocol import PROTOCOL_VERSION, EpisodeBatch
 
 
@@ -203,6 +203,7 @@ class WorkerClient:
             "analysis": analysis,
             "regions": regions,
             "version": __version__,
+            "platform": platform_info.collect(),
         }
         return self._call("POST", f"/api/worker/runs/{a.run_id}/complete", json=body)
 

@@ -13,6 +13,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from server.schemas.common import MAX_INT, UTCDateTime
+from worker.protocol import PlatformInfo
 
 Error = Annotated[float, Field(ge=0, allow_inf_nan=False)]
 """An evaluation error: a distance, finite and non-negative (an unreached space scores the
@@ -116,6 +117,7 @@ class CompleteRequest(BaseModel):
     analysis: dict[str, Any] = {}
     regions: dict[str, Any] = {}
     version: str = Field("", max_length=32)
+    platform: PlatformInfo | None = None  # what it ran on (worker.platform_info)
 
 
 class FailRequest(BaseModel):
