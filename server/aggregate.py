@@ -35,7 +35,8 @@ def _results(db: Database, experiment_id: int, column: Any) -> list[tuple[int, s
         rows = s.execute(
             select(Run.id, Run.algorithm, Run.seed, column)
             .join(RunResult, RunResult.run_id == Run.id)
-            .where(Run.experiment_id == experiment_id)
+            # Only finished runs: a running run's curves so far are stored as its curves too.
+            .where(Run.experiment_id == experiment_id, Run.status == "succeeded")
             .order_by(Run.id)
         ).all()
     return [tuple(r) for r in rows]  # type: ignore[misc]

@@ -17,7 +17,7 @@ from fastapi import FastAPI, Request
 from fastapi.responses import JSONResponse
 
 from server import queue
-from server.api.routes import experiments, health, runs, workers
+from server.api.routes import experiments, health, run_logs, runs, workers
 from server.db import migrate
 from server.db.engine import make_engine
 from server.db.session import Database
@@ -77,6 +77,8 @@ def create_app(settings: Settings, db: Database | None = None) -> FastAPI:
         version=PACKAGE_VERSION,
         description="Queue, run and compare IM-PB robot-learning experiments.",
         lifespan=lifespan,
+        docs_url=None,  # the dashboard serves /docs and /redoc from vendored files (webui)
+        redoc_url=None,
     )
     app.state.settings = settings
     app.state.db = db
@@ -90,7 +92,7 @@ def create_app(settings: Settings, db: Database | None = None) -> FastAPI:
         log.exception("unexpected error", exc_info=exc)
         return JSONResponse({"detail": "internal error", "code": "internal"}, status_code=500)
 
-    for module in (health, runs, experiments, workers):
+    for module in (health, runs, experiments, workers, run_logs):
         app.include_router(module.router, prefix="/api", responses=ERROR_RESPONSES)
 
     app.add_middleware(BodyLimit, max_bytes=settings.max_body_bytes)

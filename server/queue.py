@@ -87,6 +87,8 @@ def claim(
                     rate=None,
                     records=0,
                     next_seq=0,
+                    phase=None,
+                    eta_seconds=None,
                 )
                 .execution_options(synchronize_session=False)
             ).rowcount
@@ -94,6 +96,8 @@ def claim(
                 continue  # another worker took it between our read and our update
             # A new attempt starts from iteration 0: the previous attempt's chunks go.
             s.execute(delete(EpisodeChunk).where(EpisodeChunk.run_id == row.id))
+            # ... and so do the curves a previous attempt sent while it ran (server.run_live).
+            s.execute(delete(RunResult).where(RunResult.run_id == row.id))
             touch_worker(s, worker, host=host, version=version, run_id=row.id)
             return Claimed(row.id, lease_id, lease_seconds, row.attempts + 1, row.settings)
     return None
@@ -221,13 +225,20 @@ def complete(
         return run
 
 
-def fail(db: Database, run_id: int, lease_id: str, error: str) -> Run:
-    """A run whose worker reported an error: failed at once (runs are deterministic)."""
+def fail(db: Database, run_id: int, lease_id: str, error: str, kind: str = "error") -> Run:
+    """A run whose worker reported an error: failed at once (runs are deterministic); ``kind``
+    is a ``server.failures.FailureKind``."""
     with db.transaction() as s:
         done = s.execute(
             update(Run)
             .where(Run.id == run_id, Run.lease_id == lease_id, Run.status == "running")
-            .values(status="failed", finished_at=utcnow(), lease_expires_at=None, error=error)
+            .values(
+                status="failed",
+                finished_at=utcnow(),
+                lease_expires_at=None,
+                error=error,
+                failure_kind=kind,
+            )
             .execution_options(synchronize_session=False)
         ).rowcount
         if done != 1:
@@ -301,6 +312,7 @@ def reap(db: Database, now: datetime | None = None) -> int:
                     "lease_expires_at": None,
                     "finished_at": now,
                     "error": f"{lost}; gave up after {row.attempts} attempts",
+                    "failure_kind": "lost",
                 }
             # The expiry is tested again in the UPDATE: a heartbeat committed since the SELECT
             # (another server process, PostgreSQL's READ COMMITTED) has renewed the lease.
@@ -381,6 +393,7 @@ def requeue(db: Database, run_id: int) -> Run:
                 records=0,
                 next_seq=0,
                 error=None,
+                failure_kind=None,
             )
             .execution_options(synchronize_session=False)
         ).rowcount

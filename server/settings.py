@@ -36,6 +36,13 @@ class Settings(BaseModel):
         "records is about 0.5 MB, a run's complete report a few MB",
     )
 
+    run_log_bytes: int = Field(
+        256 * 1024,
+        ge=1024,
+        le=64 * 1024 * 1024,
+        description="bytes of a run's worker log kept (its tail: where a failure is)",
+    )
+
     @model_validator(mode="after")
     def _default_url(self) -> Settings:
         if not self.database_url:
@@ -62,6 +69,7 @@ class Settings(BaseModel):
             "IMPB_MAX_ATTEMPTS": "max_attempts",
             "IMPB_REAP_INTERVAL": "reap_interval",
             "IMPB_MAX_BODY_BYTES": "max_body_bytes",
+            "IMPB_RUN_LOG_BYTES": "run_log_bytes",
         }
         for var, field in names.items():
             if env.get(var):

@@ -36,6 +36,7 @@ from worker.client import (
     WorkerClient,
 )
 from worker.protocol import EpisodeBatch, RunSettings
+from worker.run_log import RunLog
 
 log = logging.getLogger("impb.worker")
 T = TypeVar("T")
@@ -79,10 +80,45 @@ class _Abort(Exception):  # noqa: N818 - named as the HTTP condition
 class _RunState:
     def __init__(self) -> None:
         self.stop = threading.Event()
+        self.wake = threading.Event()  # something worth a heartbeat now: a phase, a curve point
         self.lost = False
         self.cancelled = False
         self.progress: dict[str, Any] = {}
+        self.curves: dict[str, Any] | None = None  # the points so far
+        self.curves_sent = 0  # points the server has
         self.lock = threading.Lock()
+        self.log = RunLog()
+        self.log_sent = -1  # the log version the server has
+
+    def set_phase(self, phase: str) -> None:
+        with self.lock:
+            changed = self.progress.get("phase") != phase
+            self.progress["phase"] = phase
+            if phase != "iterating":
+                self.progress["eta_seconds"] = None
+        if changed:
+            self.wake.set()
+
+
+MIN_BEAT_GAP = 1.0  # seconds: the most often a phase change or a new curve point is sent
+
+
+def failure_text(exc: BaseException) -> tuple[str, str]:
+    """(kind, text) of a run's failure: one line saying why, then the full traceback.
+
+    A ``ValidationError`` is a settings error: the run's settings were refused by a model's
+    checks, so running it again would fail again (the server does not re-queue it)."""
+    if isinstance(exc, ValidationError):
+        first = exc.errors()[0] if exc.errors() else {}
+        where = ".".join(str(p) for p in first.get("loc", ())) or exc.title
+        line = f"settings rejected: {where}: {first.get('msg', str(exc))}"
+        kind = "settings"
+    else:
+        message = str(exc).strip().splitlines()
+        line = f"{type(exc).__name__}: {message[0]}" if message else type(exc).__name__
+        kind = "error"
+    tb = "".join(traceback.format_exception(type(exc), exc, exc.__traceback__))
+    return kind, f"{line}\n\n{tb}"
 
 
 class Agent:
@@ -148,13 +184,25 @@ class Agent:
     # -- one run ----------------------------------------------------------------------------
     def execute(self, a: Assignment) -> None:
         """Run ``a`` to the end (complete), or fail it, or give it back on shutdown."""
-        log.info("run %s: claimed (attempt %s)", a.run_id, a.attempt)
         state = _RunState()
+        with state.log:
+            self._execute(a, state)
+
+    def _execute(self, a: Assignment, state: _RunState) -> None:
+        log.info(
+            "run %s: claimed (attempt %s) by worker %s on %s",
+            a.run_id,
+            a.attempt,
+            self.client.worker,
+            self.client.host or "?",
+        )
         try:
             settings = RunSettings.model_validate(a.settings)
         except ValidationError as exc:
-            message = f"settings rejected by the worker: {exc}"
-            self._report(lambda: self.client.fail(a, message))
+            kind, text = failure_text(exc)
+            log.error("run %s: %s", a.run_id, text)
+            self._send_log(a, state)
+            self._report(lambda: self.client.fail(a, text, kind))
             return
         beat = threading.Thread(
             target=self._heartbeats, args=(a, state), daemon=True, name=f"heartbeat-{a.run_id}"
@@ -172,11 +220,12 @@ class Agent:
                 )
             except _Abort:
                 out = None
-            except Exception:
+            except Exception as exc:
                 if not (state.lost or state.cancelled or self.shutdown.is_set()):
-                    text = traceback.format_exc()
-                    log.error("run %s failed:\n%s", a.run_id, text)
-                    self._report(lambda: self.client.fail(a, text))
+                    kind, text = failure_text(exc)
+                    log.error("run %s failed: %s", a.run_id, text)
+                    self._send_log(a, state)
+                    self._report(lambda: self.client.fail(a, text, kind))
                     return
                 out = None
             if state.lost or state.cancelled:
@@ -186,6 +235,7 @@ class Agent:
                 log.info("run %s: stopping, giving it back to the queue", a.run_id)
                 self._report(lambda: self.client.release(a), patient=False)
                 return
+            state.set_phase("uploading")
             try:
                 uploader.flush(block=True)
             except _Abort:
@@ -195,8 +245,11 @@ class Agent:
             except RequestRejected as exc:  # the server refused a batch (409, 413, 422, ...)
                 text = f"an upload was refused by the server: {exc}"
                 log.error("run %s failed: %s", a.run_id, text)
+                self._send_log(a, state)
                 self._report(lambda: self.client.fail(a, text))
                 return
+            log.info("run %s: %s records uploaded; reporting", a.run_id, out.iterations_done)
+            self._send_log(a, state)
             self._report(
                 lambda: self.client.complete(
                     a,
@@ -213,19 +266,50 @@ class Agent:
             beat.join(timeout=5)
 
     def _progress(self, state: _RunState, p: Any) -> None:
+        rate = None if p.rate is None else max(0.0, float(p.rate))
+        phase = getattr(p, "phase", "iterating")
+        left = max(0, int(p.iterations) - int(p.iteration)) if hasattr(p, "iterations") else 0
+        eta = left / rate if phase == "iterating" and rate and left else None
+        curves = getattr(p, "curves", None)
         with state.lock:
+            old_phase = state.progress.get("phase")
             state.progress = {
                 "iteration": int(p.iteration),
-                "rate": None if p.rate is None else max(0.0, float(p.rate)),
+                "rate": rate,
                 "errors": None if p.errors is None else {k: float(v) for k, v in p.errors.items()},
                 "global_error": None if p.global_error is None else float(p.global_error),
+                "phase": phase,
+                "eta_seconds": None if eta is None else min(float(eta), 1e9),
             }
+            grew = curves is not None and len(curves.get("iterations", ())) > state.curves_sent
+            if curves is not None:
+                state.curves = curves
+        if grew or phase != old_phase:
+            state.wake.set()
+
+    def _wait_beat(self, state: _RunState, interval: float, last: float) -> bool:
+        """Wait until the next heartbeat is due (``interval``) or something new is worth one
+        (at most every ``MIN_BEAT_GAP``); False once the run stops."""
+        deadline = last + interval
+        while not state.stop.is_set():
+            now = time.monotonic()
+            if now >= deadline or (state.wake.is_set() and now >= last + MIN_BEAT_GAP):
+                state.wake.clear()
+                return True
+            state.stop.wait(min(0.1, max(0.0, deadline - now)))
+        return False
 
     def _heartbeats(self, a: Assignment, state: _RunState) -> None:
         interval = max(0.2, min(a.lease_seconds / 3.0, 10.0))
-        while not state.stop.wait(interval):
+        last = time.monotonic()
+        while self._wait_beat(state, interval, last):
+            last = time.monotonic()
             with state.lock:
                 progress = dict(state.progress)
+                curves = state.curves
+                points = 0 if curves is None else len(curves.get("iterations", ()))
+                if points > state.curves_sent:
+                    progress["curves"] = curves
             try:
                 answer = self.client.heartbeat(a, **progress)
             except ServerUnavailable as exc:
@@ -242,6 +326,27 @@ class Agent:
                 state.cancelled = True
                 state.stop.set()
                 return
+            if "curves" in progress:
+                state.curves_sent = points
+            self._send_log(a, state, quiet=True)
+
+    def _send_log(self, a: Assignment, state: _RunState, quiet: bool = False) -> None:
+        """Upload the run's log if it has new lines; a failure is not the run's (it is retried
+        at the next heartbeat, or given up at the end)."""
+        version = state.log.version
+        if version == state.log_sent:
+            return
+        try:
+            if quiet:
+                self.client.put_log(a, state.log.text())
+            else:
+                self._retry(lambda: self.client.put_log(a, state.log.text()), patient=False)
+            state.log_sent = version
+        except LeaseLost:
+            state.lost = True
+            state.stop.set()
+        except (ServerUnavailable, RequestRejected):
+            pass  # logged nowhere: a line here would be a new line to send
 
     def _retry(self, call: Callable[[], T], patient: bool = True) -> T:
         """``call()``, retried with backoff while the server is away (``retry_for`` at most)."""

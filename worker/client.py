@@ -124,14 +124,22 @@ class WorkerClient:
         rate: float | None = None,
         errors: dict[str, float] | None = None,
         global_error: float | None = None,
+        phase: str | None = None,
+        eta_seconds: float | None = None,
+        curves: dict[str, Any] | None = None,
     ) -> HeartbeatAnswer:
-        body = {
+        """Renew the lease with the progress; ``curves`` (the points so far) only when new."""
+        body: dict[str, Any] = {
             "lease_id": a.lease_id,
             "iteration": iteration,
             "rate": rate,
             "errors": errors,
             "global_error": global_error,
+            "phase": phase,
+            "eta_seconds": eta_seconds,
         }
+        if curves is not None:
+            body["curves"] = curves
         got = self._call("POST", f"/api/worker/runs/{a.run_id}/heartbeat", json=body)
         return HeartbeatAnswer(cancelled=got["cancelled"], status=got["status"])
 
@@ -167,9 +175,15 @@ class WorkerClient:
         }
         return self._call("POST", f"/api/worker/runs/{a.run_id}/complete", json=body)
 
-    def fail(self, a: Assignment, error: str) -> dict[str, Any]:
-        body = {"lease_id": a.lease_id, "error": error[-100_000:]}
+    def fail(self, a: Assignment, error: str, kind: str = "error") -> dict[str, Any]:
+        """``kind``: "settings" when the run's settings were refused (it would fail again)."""
+        body = {"lease_id": a.lease_id, "error": error[-100_000:], "kind": kind}
         return self._call("POST", f"/api/worker/runs/{a.run_id}/fail", json=body)
+
+    def put_log(self, a: Assignment, text: str) -> dict[str, Any]:
+        """Replace the run's stored worker log with ``text`` (the server keeps its tail)."""
+        body = {"lease_id": a.lease_id, "text": text[-2_000_000:]}
+        return self._call("PUT", f"/api/worker/runs/{a.run_id}/log", json=body)
 
     def release(self, a: Assignment) -> dict[str, Any]:
         return self._call(

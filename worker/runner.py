@@ -11,7 +11,9 @@ CONTRACT (fixed; the server and the worker loop are written against it):
 - ``on_batch(batch: EpisodeBatch)`` is called with consecutive records, in order, at most
   ``batch_size`` at a time, and once more at the end with the rest.
 - ``on_progress(progress: Progress)`` is called after every evaluation and at least every
-  ``batch_size`` iterations.
+  ``batch_size`` iterations, and when the phase changes (``evaluating`` the last point,
+  ``analysing``); ``progress.curves`` is the curve points so far (the ``RunOutput.curves``
+  format), so a worker can send the curves as they grow.
 - ``should_stop()`` is polled between iterations; when it returns True the run stops early and
   ``RunOutput.complete`` is False.
 - ``RunOutput.curves``, ``.analysis`` and ``.regions`` are JSON-ready dicts (formats below).
@@ -38,6 +40,8 @@ class Progress:
     rate: float  # iterations per second so far
     errors: dict[str, float] | None  # latest evaluation per space name, or None
     global_error: float | None  # latest global evaluation
+    phase: str = "iterating"  # "iterating", "evaluating" (the last point), "analysing"
+    curves: dict[str, Any] | None = None  # the curve points so far (RunOutput.curves' format)
 
 
 @dataclass
@@ -105,7 +109,7 @@ def run(
         latest = evaluator.evaluate()
         curves.append(iteration, latest)
 
-    def report(done: int) -> None:
+    def report(done: int, phase: str = "iterating") -> None:
         if on_progress is None:
             return
         elapsed = time.perf_counter() - start
@@ -117,6 +121,8 @@ def run(
                 rate=done / elapsed if elapsed > 0 else 0.0,
                 errors=errors,
                 global_error=None if latest is None else float(latest.mean()),
+                phase=phase,
+                curves=curves.to_dict(),
             )
         )
 
@@ -138,6 +144,8 @@ def run(
         done += 1
         evaluated = done in schedule
         if evaluated:
+            if done == settings.iterations:
+                report(done, "evaluating")
             evaluate(done)
         if len(pending) >= batch_size:
             flush()
@@ -152,6 +160,7 @@ def run(
     analysis: dict[str, Any] = {}
     ev = settings.evaluation
     if complete and ev.analysis_goals > 0:
+        report(done, "analysing")
         arrays = {i: (memory.space_outcomes(i), memory.space_sizes(i)) for i in ev.analysis_spaces}
         analysis = analyse(
             arrays,

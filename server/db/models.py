@@ -85,6 +85,11 @@ class Run(Base):
     next_seq: Mapped[int] = mapped_column(Integer, default=0)  # the upload expected next
     seconds: Mapped[float | None] = mapped_column(Float)
     error: Mapped[str | None] = mapped_column(Text)
+    # Live progress and failures (issue 15): what the worker is doing now, its estimate of the
+    # seconds left, and what kind of failure ended the run (``server.failures``).
+    phase: Mapped[str | None] = mapped_column(String(16))
+    eta_seconds: Mapped[float | None] = mapped_column(Float)
+    failure_kind: Mapped[str | None] = mapped_column(String(16))
     package_version: Mapped[str] = mapped_column(String(32))  # the server's at creation
     worker_version: Mapped[str | None] = mapped_column(String(32))  # the worker's that ran it
 
@@ -111,6 +116,19 @@ class RunResult(Base):
     curves: Mapped[dict[str, Any]] = mapped_column(JSON)
     analysis: Mapped[dict[str, Any]] = mapped_column(JSON)
     regions: Mapped[dict[str, Any]] = mapped_column(JSON)
+
+
+class RunLog(Base):
+    """The tail of a run's worker log (its lines, warnings, the traceback), bounded in size.
+
+    Apart from ``runs`` (as results are) so that listing runs never reads logs."""
+
+    __tablename__ = "run_logs"
+
+    run_id: Mapped[int] = mapped_column(ForeignKey("runs.id", ondelete="CASCADE"), primary_key=True)
+    text: Mapped[str] = mapped_column(Text)
+    dropped_bytes: Mapped[int] = mapped_column(Integer, default=0)  # cut from the head
+    updated_at: Mapped[datetime] = mapped_column(DateTime)
 
 
 class Token(Base):

@@ -6,6 +6,7 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
+from server.failures import FailureKind, summary
 from server.schemas.common import MAX_INT, UTCDateTime
 from worker.protocol import RunSettings
 
@@ -28,6 +29,8 @@ class ProgressPublic(BaseModel):
     rate: float | None
     errors: dict[str, float] | None
     global_error: float | None
+    phase: Literal["queued", "iterating", "evaluating", "analysing", "uploading"] | None = None
+    eta_seconds: float | None = None
 
 
 class RunPublic(BaseModel):
@@ -52,20 +55,36 @@ class RunPublic(BaseModel):
     records: int
     seconds: float | None
     error: str | None
+    error_summary: str | None = None  # one line saying why a run failed
+    failure_kind: FailureKind | None = None
     package_version: str
     worker_version: str | None
 
     @classmethod
     def of(cls, run: Any) -> RunPublic:
-        data = {f: getattr(run, f) for f in cls.model_fields if f != "progress"}
+        data = {f: getattr(run, f) for f in cls.model_fields if f not in DERIVED}
+        running = run.status == "running"
         data["progress"] = ProgressPublic(
-            iteration=run.iteration,
+            # The records stored are iterations done: the count shown never lags behind them
+            # between heartbeats.
+            iteration=max(run.iteration, run.records) if running else run.iteration,
             iterations=run.iterations,
             rate=run.rate,
             errors=run.errors,
             global_error=run.global_error,
+            phase=(run.phase or "iterating")
+            if running
+            else "queued"
+            if run.status == "queued"
+            else None,
+            eta_seconds=run.eta_seconds if running else None,
         )
+        data["error_summary"] = summary(run.error)
+        data["failure_kind"] = run.failure_kind if run.status == "failed" else None
         return cls.model_validate(data)
+
+
+DERIVED = frozenset({"progress", "error_summary", "failure_kind"})
 
 
 class RunDetail(RunPublic):

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
@@ -29,6 +29,17 @@ class ClaimResponse(BaseModel):
     assignment: Assignment | None
 
 
+class CurvesIn(BaseModel):
+    model_config = ConfigDict(populate_by_name=True)
+
+    iterations: list[int]
+    spaces: dict[str, list[float | None]]
+    global_: list[float | None] = Field(alias="global")
+
+
+Phase = Literal["iterating", "evaluating", "analysing", "uploading"]
+
+
 class HeartbeatRequest(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
@@ -37,6 +48,11 @@ class HeartbeatRequest(BaseModel):
     rate: float | None = Field(None, ge=0)
     errors: dict[str, float] | None = None
     global_error: float | None = None
+    # Live runs (contract 3): the curve points so far, what the worker is doing, and its
+    # estimate of the seconds left (from its measured rate).
+    curves: CurvesIn | None = None
+    phase: Phase | None = None
+    eta_seconds: float | None = Field(None, ge=0, le=1e9)
 
 
 class HeartbeatResponse(BaseModel):
@@ -49,14 +65,6 @@ class UploadResponse(BaseModel):
     seq: int
     stored: bool  # False: this sequence number was already stored with the same content
     records: int  # records stored for the run so far
-
-
-class CurvesIn(BaseModel):
-    model_config = ConfigDict(populate_by_name=True)
-
-    iterations: list[int]
-    spaces: dict[str, list[float | None]]
-    global_: list[float | None] = Field(alias="global")
 
 
 class CompleteRequest(BaseModel):
@@ -76,6 +84,9 @@ class FailRequest(BaseModel):
 
     lease_id: str = Field(min_length=1, max_length=64)
     error: str = Field(max_length=100_000)
+    kind: Literal["settings", "error"] = Field(
+        "error", description="settings: the run's settings were refused (re-running fails again)"
+    )
 
 
 class ReleaseRequest(BaseModel):

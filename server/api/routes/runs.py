@@ -7,9 +7,11 @@ from typing import Annotated, Any, Literal
 from fastapi import APIRouter, Query, Response
 from fastapi.responses import StreamingResponse
 
-from server import episodes, queue
+from server import episodes, failures, queue
 from server import runs as store
 from server.api.deps import AdminToken, AnyToken, DbDep, SettingsDep
+from server.errors import Conflict
+from server.failures import NOT_REQUEUEABLE
 from server.schemas.common import MAX_INT, Page, RunId
 from server.schemas.runs import CurvesPublic, RunCreate, RunDetail, RunPublic, RunStatus
 from worker.learners.config import Algorithm
@@ -79,6 +81,15 @@ def cancel_run(run_id: RunId, db: DbDep, _: AdminToken) -> RunPublic:
 
 @router.post("/{run_id}/requeue")
 def requeue_run(run_id: RunId, db: DbDep, _: AdminToken) -> RunPublic:
+    """A failed or cancelled run, queued again; not one that failed on its settings (409): a
+    run is deterministic, so it would fail the same way."""
+    with db.transaction(write=False) as s:
+        run = store.get_run(s, run_id)
+        if run.failure_kind in NOT_REQUEUEABLE:
+            raise Conflict(
+                f"run {run_id} failed on its settings ({failures.summary(run.error)}): "
+                "re-queueing it would fail again; launch a run with corrected settings"
+            )
     return RunPublic.of(queue.requeue(db, run_id))
 
 

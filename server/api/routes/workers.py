@@ -12,7 +12,7 @@ from fastapi import APIRouter, Header, Path, Request
 from sqlalchemy import select
 from starlette.concurrency import run_in_threadpool
 
-from server import episodes, queue
+from server import episodes, queue, run_live
 from server.api.deps import AnyToken, DbDep, SettingsDep
 from server.db.models import Worker
 from server.schemas.common import MAX_INT, RunId
@@ -55,6 +55,16 @@ def heartbeat(
         errors=body.errors,
         global_error=body.global_error,
     )
+    if not cancelled:
+        run_live.record(
+            db,
+            run_id,
+            body.lease_id,
+            iteration=body.iteration,
+            phase=body.phase,
+            eta_seconds=body.eta_seconds,
+            curves=None if body.curves is None else body.curves.model_dump(by_alias=True),
+        )
     return HeartbeatResponse(cancelled=cancelled, status=status, lease_expires_at=expires)
 
 
@@ -104,7 +114,7 @@ def complete(run_id: RunId, body: CompleteRequest, db: DbDep, _: AnyToken) -> Ru
 
 @router.post("/worker/runs/{run_id}/fail")
 def fail(run_id: RunId, body: FailRequest, db: DbDep, _: AnyToken) -> RunPublic:
-    return RunPublic.of(queue.fail(db, run_id, body.lease_id, body.error))
+    return RunPublic.of(queue.fail(db, run_id, body.lease_id, body.error, body.kind))
 
 
 @router.post("/worker/runs/{run_id}/release")
