@@ -72,9 +72,17 @@ def _mean_std(matrix: np.ndarray) -> MeanStd:
         warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN columns give NaN, sent as null
         mean = np.nanmean(matrix, axis=0)
         std = np.nanstd(matrix, axis=0, ddof=1)
+        lo = np.nanmin(matrix, axis=0)
+        hi = np.nanmax(matrix, axis=0)
     count = np.sum(~np.isnan(matrix), axis=0)
     std = np.where(count == 1, 0.0, std)
-    return MeanStd(mean=_list(mean), std=_list(std))
+    return MeanStd(
+        mean=_list(mean),
+        std=_list(std),
+        min=_list(lo),
+        max=_list(hi),
+        count=[int(n) for n in count],
+    )
 
 
 def _list(a: np.ndarray) -> list[float | None]:

@@ -5,14 +5,16 @@ from __future__ import annotations
 from fastapi import FastAPI
 
 from server.schemas.common import ERROR_RESPONSES
-from webui import assets
+from webui import assets, not_found
 from webui.api import api_router
 from webui.pages import router
 
 
 def install(app: FastAPI) -> None:
-    """Pages at ``/``, ``/runs``, ``/launch``, ``/experiments/{id}``, ``/runs/{id}``; the
-    dashboard's JSON under ``/api``; static files under ``/static``."""
+    """Pages at ``/``, ``/runs``, ``/launch``, ``/experiments/{id}``, ``/runs/{id}``, the API
+    reference at ``/docs`` and ``/redoc``; the dashboard's JSON under ``/api``; static files
+    under ``/static``; 404 pages for unknown pages (JSON under ``/api``)."""
     app.include_router(api_router, prefix="/api", responses=ERROR_RESPONSES)
     app.include_router(router)
     assets.mount(app)
+    not_found.install(app)

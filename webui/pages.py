@@ -6,6 +6,10 @@ JSON API (same origin, the login cookie) and draws the data.
     /launch              the sweep form
     /experiments/{id}    the paper's figures for one sweep
     /runs/{id}           one run: curves, choices, outcomes, interest regions, the arm
+    /docs, /redoc        the API's reference (Swagger UI, ReDoc; vendored files, no CDN)
+
+An unknown run or experiment (or any unknown page) answers 404 with a page that says so and
+where to go; under ``/api`` a 404 stays JSON (``webui.not_found``).
 """
 
 from __future__ import annotations
@@ -18,8 +22,10 @@ from fastapi.responses import HTMLResponse, RedirectResponse, Response
 from fastapi.templating import Jinja2Templates
 
 from server.api.deps import COOKIE
+from server.db.models import Experiment, Run
 from webui.assets import STATIC_URL
 from webui.forms import ALGORITHMS, settings_fields
+from worker.evaluation.config import EvaluationConfig
 from worker.protocol import PACKAGE_VERSION, STRATEGIES
 from worker.world.spaces import SPACES
 
@@ -41,6 +47,7 @@ def _page(request: Request, template: str, active: str, **context: Any) -> HTMLR
             "algorithms": ALGORITHMS,
             "spaces": [s.to_dict() for s in SPACES],
             "strategies": STRATEGIES,
+            "unreached_error": EvaluationConfig().unreached_error,
             **context,
         },
     )
@@ -67,11 +74,53 @@ def launch_page(request: Request) -> HTMLResponse:
     return _page(request, "launch.html", "launch", groups=settings_fields())
 
 
-@router.get("/experiments/{experiment_id}")
-def experiment_page(request: Request, experiment_id: int) -> HTMLResponse:
-    return _page(request, "experiment.html", "home", experiment_id=experiment_id)
+def not_found_page(request: Request, what: str, back: str = "/", back_label: str = "") -> Response:
+    """The 404 page: what was not found, and a link to where the existing ones are listed."""
+    resp = _page(
+        request,
+        "not_found.html",
+        "",
+        what=what,
+        back=back,
+        back_label=back_label or "the experiments",
+    )
+    resp.status_code = 404
+    return resp
 
 
-@router.get("/runs/{run_id}")
-def run_page(request: Request, run_id: int) -> HTMLResponse:
-    return _page(request, "run.html", "runs", run_id=run_id)
+def _existing_id(request: Request, model: type[Run] | type[Experiment], raw: str) -> int | None:
+    """``raw`` as the id of a stored row, else None (not a number, or no such row).
+
+    The page shell reads no data (its script does, with the login cookie); only whether the id
+    exists is checked here, so an unknown one gets a 404 page instead of an empty shell."""
+    if not raw.isdigit() or len(raw) > 12:
+        return None
+    with request.app.state.db.transaction(write=False) as s:
+        return int(raw) if s.get(model, int(raw)) is not None else None
+
+
+@router.get("/experiments/{experiment_id}", response_model=None)
+def experiment_page(request: Request, experiment_id: str) -> Response:
+    found = _existing_id(request, Experiment, experiment_id)
+    if found is None:
+        return not_found_page(request, f"experiment {experiment_id}", "/", "the experiments")
+    return _page(request, "experiment.html", "home", experiment_id=found)
+
+
+@router.get("/runs/{run_id}", response_model=None)
+def run_page(request: Request, run_id: str) -> Response:
+    found = _existing_id(request, Run, run_id)
+    if found is None:
+        return not_found_page(request, f"run {run_id}", "/runs", "the runs")
+    return _page(request, "run.html", "runs", run_id=found)
+
+
+@router.get("/docs")
+def swagger_page(request: Request) -> HTMLResponse:
+    """Swagger UI from the vendored bundle; its set-up is an external script (CSP-safe)."""
+    return _page(request, "api_docs.html", "api", viewer="swagger")
+
+
+@router.get("/redoc")
+def redoc_page(request: Request) -> HTMLResponse:
+    return _page(request, "api_docs.html", "api", viewer="redoc")

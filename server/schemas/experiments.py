@@ -73,6 +73,10 @@ class ExperimentPublic(BaseModel):
 class MeanStd(BaseModel):
     mean: list[float | None]
     std: list[float | None]
+    # The other spreads the dashboard offers (standard error = std / sqrt(count), min-max).
+    min: list[float | None] | None = None
+    max: list[float | None] | None = None
+    count: list[int] | None = None
 
 
 class AlgorithmCurves(BaseModel):

@@ -43,6 +43,7 @@
   }
 
   function empty(key, node, text) {
+    delete lastArgs[key];
     const old = window.impbCharts[key];
     if (old) { resizers.delete(old); old.destroy(); delete window.impbCharts[key]; }
     node.replaceChildren(impb.el("p", { class: "empty" }, text));
@@ -55,34 +56,157 @@
     ];
   }
 
-  // lines: [{label, values, colour?, lo?, hi?}] over x; lo/hi shade a band around the line.
-  function lineChart(key, node, { x, lines, xLabel, yLabel, height = 260, yRange, logY }) {
-    const data = [x];
-    const series = [{ label: xLabel }];
+  // Per-chart choices that survive a redraw (a live chart is redrawn as its data grows); charts
+  // of one `group` share them (the experiment's seven curve charts switch log-x together).
+  const prefs = {};
+  const lastArgs = {};
+  const groups = {};
+  const SPREADS = { std: "± std", se: "± standard error", minmax: "min–max" };
+
+  function prefOf(opts, key) {
+    const g = opts.group || key;
+    if (!prefs[g]) prefs[g] = { logX: opts.logX !== undefined ? !!opts.logX : false, spread: "std" };
+    return prefs[g];
+  }
+
+  function redrawGroup(g) {
+    for (const k of groups[g] || []) {
+      const a = lastArgs[k];
+      if (a && document.body.contains(a.node)) lineChart(k, a.node, a.opts);
+    }
+  }
+
+  // Log-x without losing iteration 0 (the empty memory): positions are log10(iteration), and 0
+  // sits a little left of the first positive point, at the axis' left edge, labelled as such.
+  function logAxis(x) {
+    const pos = x.filter((v) => v > 0);
+    const first = pos.length ? Math.min(...pos) : 1;
+    const last = pos.length ? Math.max(...pos) : 10;
+    const zero = Math.log10(first) - Math.max(0.25, (Math.log10(last) - Math.log10(first)) * 0.06);
+    const fwd = (v) => (v > 0 ? Math.log10(v) : zero);
+    const ticks = [];
+    if (x.some((v) => v <= 0)) ticks.push(zero);
+    for (let d = Math.floor(Math.log10(first)); d <= Math.ceil(Math.log10(last)); d++) {
+      for (const m of [1, 2, 5]) {
+        const v = m * 10 ** d;
+        if (v >= first * 0.999 && v <= last * 1.001) ticks.push(Math.log10(v));
+      }
+    }
+    const label = (t) => (t === zero ? "0 (empty)" : impb.fmt(Math.round(10 ** t)));
+    return { fwd, zero, ticks, label };
+  }
+
+  function clip(values, range) {
+    if (!range) return values;
+    return values.map((v) => (v === null || v === undefined ? null : Math.min(range[1], Math.max(range[0], v))));
+  }
+
+  // The band of a line from its statistics ({std, count, min, max}) for the chosen spread.
+  function bandOf(ln, spread) {
+    const st = ln.stats;
+    const m = ln.values;
+    if (!st) return ln.lo && ln.hi ? { lo: ln.lo, hi: ln.hi, text: null } : null;
+    const ok = (i) => m[i] !== null && m[i] !== undefined;
+    if (spread === "minmax" && st.min && st.max) {
+      return { lo: st.min.slice(), hi: st.max.slice(),
+        text: (i) => (ok(i) && st.min[i] !== null ? `${impb.fmt(st.min[i])}–${impb.fmt(st.max[i])}` : "") };
+    }
+    const w = m.map((v, i) => {
+      if (!ok(i) || st.std[i] === null) return null;
+      if (spread === "se") return st.count && st.count[i] > 0 ? st.std[i] / Math.sqrt(st.count[i]) : null;
+      return st.std[i];
+    });
+    return { lo: m.map((v, i) => (w[i] === null ? null : v - w[i])), hi: m.map((v, i) => (w[i] === null ? null : v + w[i])),
+      text: (i) => (w[i] === null ? "" : `± ${impb.fmt(w[i], 2)}`) };
+  }
+
+  function tools(key, node, opts, pref, hasStats) {
+    const g = opts.group || key;
+    const box = impb.el("div", { class: "chart-tools" });
+    const logx = impb.el("input", { type: "checkbox", class: "logx", "aria-label": "logarithmic iteration axis" });
+    logx.checked = pref.logX;
+    logx.addEventListener("change", () => { pref.logX = logx.checked; redrawGroup(g); });
+    box.append(impb.el("label", {}, logx, " log x"));
+    if (hasStats) {
+      const sel = impb.el("select", { class: "spread", "aria-label": "spread shaded around each line" },
+        ...Object.entries(SPREADS).map(([v, t]) => impb.el("option", { value: v }, t)));
+      sel.value = pref.spread;
+      sel.addEventListener("change", () => { pref.spread = sel.value; redrawGroup(g); });
+      box.append(impb.el("label", {}, "band ", sel));
+    }
+    const reset = impb.el("button", { type: "button", class: "small secondary reset-zoom", title: "or double-click the chart" }, "Reset zoom");
+    box.append(reset, impb.el("span", { class: "hint" }, "drag across the chart to zoom"));
+    return { box, reset };
+  }
+
+  // lines: [{label, values, colour?, running?, stats?: {std, count, min, max}, lo?, hi?}] over x.
+  // stats give the band (spread chosen in the chart's tools), clipped to `clip` ([lo, hi], the
+  // possible range); a running line is dashed. logX (default for learning curves) is a toggle.
+  function lineChart(key, node, opts) {
+    const { x, lines, xLabel, yLabel, height = 260, yRange, logY } = opts;
+    lastArgs[key] = { node, opts };
+    const g = opts.group || key;
+    (groups[g] = groups[g] || new Set()).add(key);
+    const pref = prefOf(opts, key);
+    const hasStats = lines.some((ln) => ln.stats);
+    const { box, reset } = tools(key, node, opts, pref, hasStats);
+    const plot = impb.el("div", { class: "chart-plot" });
+    const log = pref.logX && x.some((v) => v > 0) ? logAxis(x) : null;
+    const xs = log ? x.map(log.fwd) : x;
+    const data = [xs];
+    const series = [{ label: xLabel, value: (u, v, si, idx) => (idx === null || idx === undefined ? "–" : x[idx] === 0 ? "0 (empty memory)" : impb.fmt(x[idx])) }];
     const bands = [];
     const edges = [];
     lines.forEach((ln, i) => {
       const c = ln.colour || colour(ln.label, i);
-      data.push(ln.values);
+      const band = bandOf(ln, pref.spread);
+      data.push(clip(ln.values, opts.clip));
       const at = data.length - 1;
-      series.push({ label: ln.label, stroke: c, width: 2, spanGaps: true, points: { show: x.length < 40 } });
-      if (ln.lo && ln.hi) {
-        data.push(ln.hi, ln.lo);
-        series.push({ label: `${ln.label} +σ`, stroke: "transparent", spanGaps: true, points: { show: false } });
-        series.push({ label: `${ln.label} −σ`, stroke: "transparent", spanGaps: true, points: { show: false } });
+      const label = ln.running ? `${ln.label} (running)` : ln.label;
+      series.push({
+        label, stroke: c, width: ln.running ? 1.5 : 2, dash: ln.running ? [6, 4] : undefined, spanGaps: true,
+        points: { show: x.length < 40 },
+        value: (u, v, si, idx) => {
+          if (idx === null || idx === undefined || ln.values[idx] === null || ln.values[idx] === undefined) return "–";
+          const extra = band && band.text ? band.text(idx) : "";
+          return extra ? `${impb.fmt(ln.values[idx])} ${extra}` : impb.fmt(ln.values[idx]);
+        },
+      });
+      if (band) {
+        data.push(clip(band.hi, opts.clip), clip(band.lo, opts.clip));
+        series.push({ label: `${ln.label} band high`, stroke: "transparent", spanGaps: true, points: { show: false } });
+        series.push({ label: `${ln.label} band low`, stroke: "transparent", spanGaps: true, points: { show: false } });
         bands.push({ series: [at + 1, at + 2], fill: alpha(c, 0.16) });
         edges.push(at + 1, at + 2);
       }
     });
-    const opts = {
+    const xAxis = { label: log ? `${xLabel}, log scale` : xLabel, labelSize: 20, size: 40 };
+    if (log) {
+      xAxis.splits = () => log.ticks;
+      xAxis.values = (u, splits) => splits.map(log.label);
+    }
+    const uopts = {
       width: widthOf(node), height,
       series, bands,
-      scales: { x: { time: false }, y: Object.assign(logY ? { distr: 3 } : {}, yRange ? { range: yRange } : {}) },
-      axes: axes(xLabel, yLabel),
+      scales: {
+        x: Object.assign({ time: false }, log ? { range: (u, a, b) => [log.zero, b] } : {}),
+        y: Object.assign(logY ? { distr: 3 } : {}, yRange ? { range: yRange } : {}),
+      },
+      axes: [xAxis, { label: yLabel, labelSize: 20, size: 60 }],
       legend: { live: true },
       cursor: { drag: { x: true, y: false } },
     };
-    const u = place(key, node, opts, data);
+    const old = window.impbCharts[key];
+    if (old) { resizers.delete(old); old.destroy(); }
+    node.replaceChildren(box, plot);
+    const u = new uPlot(uopts, data, plot);
+    window.impbCharts[key] = u;
+    resizers.set(u, node);
+    u.impbLogX = !!log;
+    u.impbX = x;
+    u.impbSpread = pref.spread;
+    u.impbLines = lines;
+    reset.addEventListener("click", () => u.setScale("x", { min: log ? log.zero : xs[0], max: xs[xs.length - 1] }));
     const legendRows = u.root.querySelectorAll(".u-legend .u-series");
     for (const i of edges) if (legendRows[i]) legendRows[i].classList.add("band-edge");
     return u;
@@ -114,6 +238,9 @@
     };
     const u = place(key, node, opts, data);
     u.impbLayers = layers;
+    const reset = impb.el("button", { type: "button", class: "small secondary reset-zoom" }, "Reset zoom");
+    reset.addEventListener("click", () => u.setScale("x", { min: x[0], max: x[x.length - 1] }));
+    node.append(impb.el("div", { class: "chart-tools" }, reset, impb.el("span", { class: "hint" }, "drag across the chart to zoom")));
     return u;
   }
 
@@ -124,7 +251,9 @@
     const xs = [];
     for (const c of cats) for (let j = 0; j < n; j++) xs.push(c + (j - (n - 1) / 2) * w);
     const data = [xs];
-    const series = [{ label: xLabel }];
+    // Hovering anywhere on a category shows every group's value there (and the category).
+    const catOf = (idx) => (idx === null || idx === undefined ? null : Math.floor(idx / n));
+    const series = [{ label: xLabel, value: (u, v, si, idx) => (catOf(idx) === null ? "–" : String(cats[catOf(idx)])) }];
     groups.forEach((g, j) => {
       const col = g.colour || colour(g.label, j);
       const vals = xs.map(() => null);
@@ -134,6 +263,7 @@
         label: g.label, stroke: col, fill: alpha(col, 0.75), width: 1,
         paths: uPlot.paths.bars({ size: [0.92, Infinity], align: 0 }),
         points: { show: false },
+        value: (u, v, si, idx) => (catOf(idx) === null ? "–" : `${impb.fmt(100 * (g.values[catOf(idx)] ?? 0), 3)} %`),
       });
     });
     const lo = cats.length ? Math.min(...cats) - 0.5 : 0;
@@ -145,8 +275,8 @@
         { label: xLabel, labelSize: 20, size: 40, splits: () => cats, values: (u, v) => v.map(String) },
         { label: yLabel, labelSize: 20, size: 56 },
       ],
-      legend: { live: false },
-      cursor: { points: { show: false } },
+      legend: { live: true },
+      cursor: { points: { show: false }, drag: { x: false, y: false } },
     };
     const u = place(key, node, opts, data);
     u.impbGroups = groups;

@@ -30,13 +30,74 @@
     if (type.includes("json")) data = await resp.json();
     if (!resp.ok) {
       const err = new ApiError(resp.status, data);
-      if (resp.status === 401) showBanner(
-        "Not logged in: open the login link the server printed at start (/?token=…), " +
-        "or send an Authorization header.", true);
+      if (resp.status === 401) showBanner(unauthorizedText(data), true);
       throw err;
     }
     return data;
   }
+
+  // A missing token and a wrong one are different problems with different fixes.
+  function unauthorizedText(body) {
+    const detail = body && typeof body.detail === "string" ? body.detail : "";
+    if (/missing/i.test(detail)) {
+      return "Not logged in: open the login link the server printed at start (/?token=…), " +
+        "or send an Authorization header.";
+    }
+    return "The token this browser holds was refused (" + (detail || "invalid token") + "): it is wrong, " +
+      "expired or revoked. Open a current login link (/?token=…) from the server's operator.";
+  }
+
+  // Pydantic's messages, in plain words, each naming its field ("gamma: must be more than 0").
+  const FRIENDLY = [
+    [/^Input should be greater than or equal to (.+)$/, (m) => `must be ${m[1]} or more`],
+    [/^Input should be greater than (.+)$/, (m) => `must be greater than ${m[1]}`],
+    [/^Input should be less than or equal to (.+)$/, (m) => `must be ${m[1]} or less`],
+    [/^Input should be less than (.+)$/, (m) => `must be less than ${m[1]}`],
+    [/^Input should be a valid integer.*$/, () => "must be a whole number (an integer)"],
+    [/^Input should be a valid number.*$/, () => "must be a number"],
+    [/^Input should be a finite number.*$/, () => "must be a finite number"],
+    [/^Input should be a valid boolean.*$/, () => "must be on or off"],
+    [/^Input should be a valid (list|array|tuple).*$/, () => "must be a list of values separated by commas"],
+    [/^Field required$/, () => "is required"],
+    [/^String should have at least 1 character$/, () => "must not be empty"],
+    [/^String should have at most (\d+) characters?$/, (m) => `must be at most ${m[1]} characters`],
+    [/^List should have at least (\d+) items?.*$/, (m) => `needs at least ${m[1]} value${m[1] === "1" ? "" : "s"}`],
+    [/^(Tuple|List) should have at most (\d+) items?.*$/, (m) => `takes at most ${m[2]} values`],
+    [/^Extra inputs are not permitted$/, () => "is not a setting this version knows"],
+    [/^Value error, (.*)$/s, (m) => m[1]],
+    [/^Assertion failed, (.*)$/s, (m) => m[1]],
+  ];
+
+  function friendlyMessage(msg) {
+    const text = String(msg || "").trim();
+    for (const [re, f] of FRIENDLY) {
+      const m = re.exec(text);
+      if (m) return f(m);
+    }
+    return text;
+  }
+
+  // One line for an ApiError: the friendly text of each 422 entry, or the server's detail.
+  function friendlyError(e) {
+    const detail = e && e.body && e.body.detail;
+    if (Array.isArray(detail)) {
+      return detail.map((d) => {
+        const loc = (d.loc || []).filter((x) => x !== "body" && x !== "query" && x !== "path");
+        const name = loc.length ? String(loc[loc.length - 1]) : "";
+        return `${name ? name + ": " : ""}${friendlyMessage(d.msg)}`;
+      }).join("; ");
+    }
+    return e && e.message ? e.message : String(e);
+  }
+
+  const PHASES = {
+    queued: "waiting for a worker",
+    iterating: "iterating",
+    evaluating: "evaluating the last point",
+    analysing: "analysing the policy sizes",
+    uploading: "uploading the episode log",
+  };
+  function phaseText(phase) { return PHASES[phase] || phase || ""; }
 
   function showBanner(text, bad) {
     const b = document.getElementById("banner");
@@ -131,6 +192,6 @@
   }
 
   window.impb = { context, api, ApiError, el, fmt, duration, runDuration, when, flatten,
-    fillSettings, poll, showBanner, hideBanner,
+    fillSettings, poll, showBanner, hideBanner, friendlyMessage, friendlyError, phaseText,
     pollMs: Number(new URLSearchParams(location.search).get("poll_ms")) || 1500 };
 })();

@@ -16,6 +16,16 @@
     const page = await api("/api/experiments?limit=1000");
     const items = page.items.slice().reverse();
     summary.textContent = `${page.total} experiment${page.total === 1 ? "" : "s"}`;
+    const none = page.total === 0;
+    document.getElementById("empty-state").hidden = !none;
+    document.getElementById("experiments-wrap").hidden = none;
+    if (none) {
+      const workers = await api("/api/workers");
+      const recent = workers.filter((w) => Date.now() - Date.parse(w.last_seen_at) < 60000).length;
+      document.getElementById("workers-seen").textContent = recent
+        ? `${recent} worker${recent === 1 ? " is" : "s are"} connected now.`
+        : "No worker has been seen in the last minute: start one (below), or `impb serve` with local workers.";
+    }
     tbody.replaceChildren(...items.map((e) => el("tr", { dataset: { id: e.id } },
       el("td", { class: "num" }, e.id),
       el("td", { class: "name" }, el("a", { href: `/experiments/${e.id}` }, e.name)),

@@ -2,7 +2,7 @@
 "use strict";
 
 (function () {
-  const { api } = window.impb;
+  const { api, friendlyMessage } = window.impb;
   const form = document.getElementById("launch");
   const status = document.getElementById("launch-status");
   const formError = document.getElementById("err-form");
@@ -61,13 +61,18 @@
     for (const n of form.querySelectorAll("[aria-invalid]")) n.removeAttribute("aria-invalid");
   }
 
-  // Show msg at the field of `path` (the longest known prefix), else at the form's top.
-  function showError(path, msg) {
+  // Show msg at the field of `path` (the longest known prefix), else at the form's top; the
+  // message names the field ("gamma must be greater than 0"), in plain words.
+  function showError(path, raw) {
     const parts = path.split(".");
     for (let n = parts.length; n > 0; n--) {
       const p = parts.slice(0, n).join(".");
       const box = document.getElementById(`err-${idOf(p)}`);
       if (box) {
+        const field = form.querySelector(`[data-path="${CSS.escape(p)}"]`);
+        const extra = parts.slice(n).join(".");
+        const name = [field && field.dataset.label ? field.dataset.label : parts[n - 1], extra].filter(Boolean).join(".");
+        const msg = `${name} ${friendlyMessage(raw)}`;
         box.textContent = box.textContent ? `${box.textContent}; ${msg}` : msg;
         box.hidden = false;
         const input = form.querySelector(`[data-path="${CSS.escape(p)}"]`);
@@ -75,6 +80,7 @@
         return input || box;
       }
     }
+    const msg = friendlyMessage(raw);
     formError.textContent = formError.textContent ? `${formError.textContent}; ${path}: ${msg}` : `${path ? path + ": " : ""}${msg}`;
     formError.hidden = false;
     return formError;

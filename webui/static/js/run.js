@@ -3,7 +3,7 @@
 "use strict";
 
 (function () {
-  const { api, el, fmt, duration, runDuration, fillSettings, poll, pollMs, context } = window.impb;
+  const { api, el, fmt, duration, runDuration, fillSettings, flatten, poll, pollMs, context, phaseText } = window.impb;
   const { lineChart, stackedChart, barChart, scatterChart, empty, PALETTE } = window.impbChart;
   const root = document.getElementById("run");
   const id = Number(root.dataset.runId);
@@ -21,8 +21,15 @@
   let regions = {};
   let lastReach = null;
   let player = null;
-  let loaded = { records: -1, finished: false };
+  let loaded = { records: -1, finished: false, curvePoints: -1, curvesRunning: null };
   let finalGlobal = null;
+  const FINISHED = ["succeeded", "failed", "cancelled"];
+  let restart = () => {};
+  const KIND_TEXT = {
+    settings: "A settings error: the run's settings were refused, so it would fail the same way again. It is not offered for re-queueing; launch a run with corrected settings.",
+    error: "An error while the run executed; the traceback and the worker log below say where.",
+    lost: "Its worker stopped reporting and the run ran out of attempts.",
+  };
 
   function fact(label, value) {
     return el("div", {}, el("dt", {}, label), el("dd", {}, value));
@@ -40,43 +47,133 @@
       fact("worker", r.worker || "–"),
       fact("duration", duration(r.seconds ?? runDuration(r))),
       fact("attempts", `${r.attempts} of ${r.max_attempts}`),
-      fact("records stored", r.records),
+      fact("records stored", r.records.toLocaleString("en-US")),
       fact("global error", el("span", { id: "run-global-error" }, fmt(p.global_error ?? finalGlobal))),
       fact("version", r.worker_version || r.package_version));
     const bar = document.getElementById("run-progress");
     bar.max = p.iterations; bar.value = p.iteration;
-    document.getElementById("run-progress-text").textContent =
-      `${p.iteration} / ${p.iterations} iterations` + (p.rate ? ` · ${fmt(p.rate)} it/s` : "") +
-      (r.error ? ` · ${r.error.split("\n")[0]}` : "");
+    const parts = [`${p.iteration.toLocaleString("en-US")} / ${p.iterations.toLocaleString("en-US")} iterations`];
+    if (p.phase) parts.push(phaseText(p.phase));
+    if (r.status === "running" && p.rate) parts.push(`${fmt(p.rate)} it/s`);
+    if (r.status === "running" && p.eta_seconds !== null && p.eta_seconds !== undefined) parts.push(`about ${duration(p.eta_seconds)} left`);
+    if (r.status !== "running" && r.status !== "queued") parts.push(r.status);
+    const text = document.getElementById("run-progress-text");
+    text.textContent = parts.join(" · ");
+    root.dataset.status = r.status;
+    root.dataset.phase = p.phase || "";
     fillSettings(document.querySelector("#settings-table tbody"), r.settings);
+    drawFailure(r);
+    drawPlatform(r);
+    drawActions(r);
   }
 
-  async function drawCurves() {
-    const node = document.getElementById("chart-curves");
-    let c;
-    try { c = await api(`/api/runs/${id}/curves`); } catch (e) {
-      if (e.status === 404) { empty("run-curves", node, "Curves arrive when the run finishes."); return; }
+  function drawFailure(r) {
+    const box = document.getElementById("failure-box");
+    box.hidden = r.status !== "failed";
+    if (box.hidden) return;
+    document.getElementById("failure-summary").textContent = r.error_summary || "The worker gave no reason.";
+    document.getElementById("failure-kind").textContent = KIND_TEXT[r.failure_kind] || "";
+    box.dataset.kind = r.failure_kind || "";
+    document.getElementById("failure-traceback").textContent = r.error || "";
+    document.getElementById("failure-details").hidden = !r.error || r.error.trim() === (r.error_summary || "").trim();
+  }
+
+  // What the run ran on (the platform record, when the server has one): a box only then.
+  function drawPlatform(r) {
+    const slot = document.getElementById("platform-slot");
+    const rec = r.platform;
+    if (!rec || typeof rec !== "object" || !Object.keys(rec).length) { slot.replaceChildren(); return; }
+    slot.replaceChildren(el("section", { class: "platform", id: "platform-box", "aria-labelledby": "h-platform" },
+      el("h2", { id: "h-platform" }, "What it ran on"),
+      el("dl", { class: "facts" }, ...flatten(rec).map(([k, v]) => fact(k, String(v))))));
+  }
+
+  function drawActions(r) {
+    const cancel = document.getElementById("run-cancel");
+    const requeue = document.getElementById("run-requeue");
+    cancel.hidden = !["queued", "running"].includes(r.status);
+    requeue.hidden = !["failed", "cancelled"].includes(r.status) || r.failure_kind === "settings";
+  }
+
+  async function act(action, question) {
+    if (!window.confirm(question)) return;
+    try {
+      await api(`/api/runs/${id}/${action}`, { method: "POST" });
+      loaded = { records: -1, finished: false, curvePoints: -1, curvesRunning: null };
+      restart();
+    } catch (e) {
+      window.impb.showBanner(`Could not ${action === "requeue" ? "re-queue" : action} run ${id}: ${e.message}`, true);
+    }
+  }
+
+  async function drawLog(force) {
+    const details = document.getElementById("log-details");
+    if (!force && !details.open) return;
+    const pre = document.getElementById("run-log");
+    const info = document.getElementById("log-info");
+    let g;
+    try { g = await api(`/api/runs/${id}/log`); } catch (e) {
+      if (e.status === 404) { pre.textContent = ""; info.textContent = "(none yet: the worker sends it as the run goes)"; return; }
       throw e;
     }
+    const atEnd = pre.scrollTop + pre.clientHeight >= pre.scrollHeight - 4;
+    pre.textContent = g.text;
+    if (atEnd) pre.scrollTop = pre.scrollHeight;
+    const lines = g.text ? g.text.trimEnd().split("\n").length : 0;
+    info.textContent = `(${lines} line${lines === 1 ? "" : "s"}` + (g.dropped_bytes ? `; the first ${g.dropped_bytes.toLocaleString("en-US")} bytes were dropped to keep the size bound)` : ")");
+  }
+
+  // The curves so far: drawn again whenever a point arrives, dashed while the run runs.
+  async function drawCurves() {
+    const node = document.getElementById("chart-curves");
+    const running = !run || !FINISHED.includes(run.status);
+    let c;
+    try { c = await api(`/api/runs/${id}/curves`); } catch (e) {
+      if (e.status === 404) {
+        empty("run-curves", node, running ? "The curves appear here as the run evaluates them (at iteration 0, then on the evaluation schedule)." : "This run stored no curves.");
+        return;
+      }
+      throw e;
+    }
+    if (c.iterations.length === loaded.curvePoints && running === loaded.curvesRunning) return;
+    loaded.curvePoints = c.iterations.length;
+    loaded.curvesRunning = running;
     finalGlobal = c.global.length ? c.global[c.global.length - 1] : null;
     const ge = document.getElementById("run-global-error");
     if (ge && finalGlobal !== null) ge.textContent = fmt(finalGlobal);
-    const lines = Object.entries(c.spaces).map(([name, values], i) => ({ label: name, values, colour: PALETTE[i % PALETTE.length] }));
-    lines.push({ label: "global", values: c.global, colour: "#000000" });
-    lineChart("run-curves", node, { x: c.iterations, lines, xLabel: "iteration (episodes)", yLabel: "error (mean distance, world units)", height: 300 });
+    const lines = Object.entries(c.spaces).map(([name, values], i) => ({ label: name, values, colour: PALETTE[i % PALETTE.length], running }));
+    lines.push({ label: "global", values: c.global, colour: "#000000", running });
+    const cap = (run && run.settings && run.settings.evaluation && run.settings.evaluation.unreached_error) ?? context.unreached_error;
+    lineChart("run-curves", node, { x: c.iterations, lines, xLabel: "iteration (episodes)", yLabel: "error (raw units)",
+      height: 300, logX: true, clip: cap !== undefined ? [0, cap] : undefined });
+    node.dataset.points = String(c.iterations.length);
+    node.dataset.running = String(running);
+  }
+
+  function windowError(text) {
+    const box = document.getElementById("choices-error");
+    const input = document.getElementById("choices-window");
+    box.textContent = text || "";
+    box.hidden = !text;
+    if (text) input.setAttribute("aria-invalid", "true"); else input.removeAttribute("aria-invalid");
   }
 
   async function drawChoices() {
     const w = document.getElementById("choices-window").value.trim();
+    if (w && !(/^\d+$/.test(w) && Number(w) >= 1 && Number(w) <= 1000000)) {
+      windowError("Window: give a whole number of iterations from 1 to 1,000,000.");
+      return;
+    }
     const q = w ? `?window=${encodeURIComponent(w)}` : "";
     const goalsNode = document.getElementById("chart-goals");
     const stratNode = document.getElementById("chart-strategies");
     let c;
     try { c = await api(`/api/runs/${id}/choices${q}`); } catch (e) {
       if (e.status === 404) { empty("run-goals", goalsNode, "No episode stored yet."); empty("run-strategies", stratNode, "No episode stored yet."); return; }
-      if (e.status === 422) { window.impb.showBanner(`Window: ${e.message}`, true); return; }
+      if (e.status === 422) { windowError(`Window: ${window.impb.friendlyError(e)}`); return; }
       throw e;
     }
+    windowError("");
     if (!w) document.getElementById("choices-window").value = c.window;
     const xLabel = `iteration (window start; ${c.window} per window)`;
     const gl = Object.entries(c.spaces).map(([n, v], i) => ({ label: n === "none" ? "no goal" : n, values: v, colour: n === "none" ? "#adb5bd" : PALETTE[i % PALETTE.length] }));
@@ -176,8 +273,10 @@
   async function drawHistograms() {
     const grid = document.getElementById("hist-grid");
     let a;
+    const later = el("p", { class: "muted" }, "The policy-size analysis arrives when the run finishes.");
+    if (!run || !FINISHED.includes(run.status)) { grid.replaceChildren(later); return; }
     try { a = await api(`/api/runs/${id}/analysis`); } catch (e) {
-      if (e.status === 404) { grid.replaceChildren(el("p", { class: "muted" }, "The policy-size analysis arrives when the run finishes.")); return; }
+      if (e.status === 404) { grid.replaceChildren(later); return; }
       throw e;
     }
     const entries = Object.entries(a.spaces || {});
@@ -202,9 +301,17 @@
     let exp = null;
     if (run.experiment_id) { try { exp = await api(`/api/experiments/${run.experiment_id}`); } catch (e) { /* shown as its id */ } }
     drawFacts(run, exp);
-    const finished = ["succeeded", "failed", "cancelled"].includes(run.status);
-    if (finished && !loaded.finished) { await loadResults(); loaded.finished = true; }
-    else if (!finished && loaded.records < 0) { await drawCurves(); await drawHistograms(); }
+    const finished = FINISHED.includes(run.status);
+    if (finished && !loaded.finished) {
+      await loadResults();
+      loaded.finished = true;
+      if (run.status === "failed") document.getElementById("log-details").open = true;
+      await drawLog(run.status === "failed");
+    } else if (!finished) {
+      await drawCurves();
+      if (loaded.records < 0) await drawHistograms();
+      await drawLog(false);
+    }
     if (run.records !== loaded.records && (finished || loaded.records < 0 || run.records - loaded.records >= 500)) {
       loaded.records = run.records;
       await Promise.all([drawChoices(), drawScatter()]);
@@ -219,7 +326,13 @@
   document.getElementById("scatter-form").addEventListener("submit", (e) => { e.preventDefault(); drawScatter(); });
   document.getElementById("choices-form").addEventListener("submit", (e) => { e.preventDefault(); drawChoices(); });
   reachForm.addEventListener("submit", reach);
+  document.getElementById("log-details").addEventListener("toggle", (e) => { if (e.target.open) drawLog(true); });
+  document.getElementById("run-cancel").addEventListener("click", () => act("cancel",
+    `Cancel run ${id}? A running run stops at its worker's next heartbeat; what it stored so far is kept.`));
+  document.getElementById("run-requeue").addEventListener("click", () => act("requeue",
+    `Re-queue run ${id}? Its stored episodes, curves and results are deleted and it runs again from the start.`));
   replay.addEventListener("click", () => { if (lastReach) animate(lastReach); });
   fillComponentSelects();
-  poll(refresh, Math.max(pollMs, 2000));
+  let poller = poll(refresh, Math.max(pollMs, 2000));
+  restart = () => { poller.stop(); poller = poll(refresh, Math.max(pollMs, 2000)); };
 })();

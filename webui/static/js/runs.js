@@ -46,7 +46,13 @@
     expSelect.value = current;
   }
 
+  const QUESTIONS = {
+    cancel: (id) => `Cancel run ${id}? A running run stops at its worker's next heartbeat; what it stored so far is kept.`,
+    requeue: (id) => `Re-queue run ${id}? Its stored episodes, curves and results are deleted and it runs again from the start.`,
+  };
+
   async function act(run, action, button) {
+    if (!window.confirm(QUESTIONS[action](run.id))) return;
     button.disabled = true;
     try {
       await api(`/api/runs/${run.id}/${action}`, { method: "POST" });
@@ -97,15 +103,17 @@
     c.bar.max = p.iterations;
     c.bar.value = p.iteration;
     c.tr.dataset.iteration = p.iteration;
-    const parts = [`${p.iteration} / ${p.iterations}`];
-    if (p.rate) parts.push(`${fmt(p.rate)} it/s`);
+    const parts = [`${p.iteration.toLocaleString("en-US")} / ${p.iterations.toLocaleString("en-US")}`];
+    if (run.status === "running" && p.phase) parts.push(window.impb.phaseText(p.phase));
+    if (run.status === "running" && p.rate) parts.push(`${fmt(p.rate)} it/s`);
+    if (run.status === "running" && p.eta_seconds !== null && p.eta_seconds !== undefined) parts.push(`${duration(p.eta_seconds)} left`);
     if (p.global_error !== null && p.global_error !== undefined) parts.push(`error ${fmt(p.global_error)}`);
-    if (run.status === "failed" && run.error) parts.push(run.error.split("\n")[0].slice(0, 80));
+    if (run.status === "failed" && run.error_summary) parts.push(run.error_summary.slice(0, 100));
     c.ptext.textContent = parts.join(" · ");
     c.worker.textContent = run.worker || "–";
     c.duration.textContent = duration(run.seconds ?? runDuration(run));
     c.cancel.hidden = !["queued", "running"].includes(run.status);
-    c.requeue.hidden = !["failed", "cancelled"].includes(run.status);
+    c.requeue.hidden = !["failed", "cancelled"].includes(run.status) || run.failure_kind === "settings";
     c.cancel.disabled = false;
     c.requeue.disabled = false;
   }
