@@ -224,6 +224,7 @@ class Agent:
                 if not (state.lost or state.cancelled or self.shutdown.is_set()):
                     kind, text = failure_text(exc)
                     log.error("run %s failed: %s", a.run_id, text)
+                    self._send_curves(a, state)  # the points it made are kept with it
                     self._send_log(a, state)
                     self._report(lambda: self.client.fail(a, text, kind))
                     return
@@ -329,6 +330,18 @@ class Agent:
             if "curves" in progress:
                 state.curves_sent = points
             self._send_log(a, state, quiet=True)
+
+    def _send_curves(self, a: Assignment, state: _RunState) -> None:
+        """One last heartbeat carrying the curve points the server does not have yet."""
+        with state.lock:
+            progress = dict(state.progress)
+            curves = state.curves
+        if curves is None or len(curves.get("iterations", ())) <= state.curves_sent:
+            return
+        try:
+            self._retry(lambda: self.client.heartbeat(a, **progress, curves=curves), patient=False)
+        except (ServerUnavailable, RequestRejected) as exc:
+            log.warning("run %s: its last curve points were not stored: %s", a.run_id, exc)
 
     def _send_log(self, a: Assignment, state: _RunState, quiet: bool = False) -> None:
         """Upload the run's log if it has new lines; a failure is not the run's (it is retried

@@ -16,7 +16,10 @@ from tests.webui.conftest import Server, screenshot
 
 pytestmark = pytest.mark.timeout(240)
 
-NAME = '<img src=x onerror="window.__xss=1"><b>sweep</b> & "quotes" <script>window.__xss=2</script>'
+NAME = "Four learners, two seeds"  # an ordinary name: these pages are the README's screenshots
+HOSTILE = (
+    '<img src=x onerror="window.__xss=1"><b>sweep</b> & "quotes" <script>window.__xss=2</script>'
+)
 ITERATIONS = 1500
 SEEDS = 2
 ALGORITHMS = ["RandomPolicy", "SAGG-RIAC", "Random-PB", "IM-PB"]
@@ -35,13 +38,20 @@ def test_bad_values_show_their_errors(page: Any, server: Server) -> None:
     page.goto(f"{server.url}/launch")
     _fill(page, "name", "bad values")
     _fill(page, "settings.learner.gamma", "-1")
-    _fill(page, "settings.iterations", "ten")
+    _fill(page, "settings.iterations", "2.5")
     page.get_by_role("button", name="Launch").click()
     gamma = page.locator("#err-settings-learner-gamma")
     gamma.wait_for(state="visible")
-    assert "greater than 0" in gamma.inner_text()
+    # Plain words, naming the field (not pydantic's "Input should be greater than 0").
+    assert gamma.inner_text() == "gamma must be greater than 0"
     assert page.locator("#f-settings-learner-gamma").get_attribute("aria-invalid") == "true"
-    assert "integer" in page.locator("#err-settings-iterations").inner_text()
+    iterations = page.locator("#err-settings-iterations").inner_text()
+    assert iterations.startswith("iterations must be a whole number"), iterations
+    # Number fields are number inputs with the model's range.
+    field = page.locator("#f-settings-iterations")
+    assert field.get_attribute("type") == "number"
+    assert field.get_attribute("step") == "1"
+    assert field.get_attribute("min") is not None
     # A setting's model-level rule (the modes' probabilities sum to 1) lands on its group.
     _fill(page, "settings.learner.gamma", "1.2")
     _fill(page, "settings.iterations", "100")
@@ -103,11 +113,6 @@ def test_launch_sweep_and_follow_it(
     assert all(ITERATIONS in vs for vs in seen.values())
     assert page.locator("#runs tbody tr .status.succeeded").count() == len(ALGORITHMS) * SEEDS
 
-    # The run name full of HTML is text, never markup.
-    cell = page.locator("#runs tbody tr td.name a").first
-    assert cell.inner_text() == NAME
-    assert cell.locator("img, b, script").count() == 0
-    assert page.evaluate("window.__xss") is None
     state["runs"] = {
         tr[0]: tr[1]
         for tr in page.evaluate(
@@ -127,7 +132,6 @@ def test_experiment_page_draws_the_data(page: Any, server: Server, state: dict[s
     page.goto(f"{server.url}/experiments/{exp_id}")  # its load time: bench/bench_dashboard.py
     page.wait_for_selector("#experiment[data-loaded=true]")
     assert page.locator("#exp-name").inner_text() == NAME
-    assert page.evaluate("window.__xss") is None
     with server.api() as api:
         curves = api.get(f"/api/experiments/{exp_id}/curves").json()
         hists = api.get(f"/api/experiments/{exp_id}/histograms").json()
@@ -145,9 +149,11 @@ def test_experiment_page_draws_the_data(page: Any, server: Server, state: dict[s
         mean = curves["algorithms"][algo]["global"]["mean"]
         std = curves["algorithms"][algo]["global"]["std"]
         assert glob["data"][i] == pytest.approx(mean)
-        # The band: mean + std and mean - std follow the line.
-        assert glob["data"][i + 1] == pytest.approx([m + s for m, s in zip(mean, std, strict=True)])
-        assert glob["data"][i + 2] == pytest.approx([m - s for m, s in zip(mean, std, strict=True)])
+        # The band: mean + std and mean - std follow the line, clipped to the possible [0, 5].
+        hi = [min(5.0, m + s) for m, s in zip(mean, std, strict=True)]
+        lo = [max(0.0, m - s) for m, s in zip(mean, std, strict=True)]
+        assert glob["data"][i + 1] == pytest.approx(hi)
+        assert glob["data"][i + 2] == pytest.approx(lo)
     for space in ("Omega0", "Omega1", "Omega2", "Omega3", "Omega4", "Omega5"):
         c = charts[f"curve-{space}"]
         i = c["labels"].index("IM-PB (2)")
@@ -162,6 +168,15 @@ def test_experiment_page_draws_the_data(page: Any, server: Server, state: dict[s
             assert sum(drawn) == pytest.approx(1.0)
     rows = page.locator("#final-table tbody tr")
     assert rows.count() == len(ALGORITHMS)
+    # One format (3 decimals) and the lowest final mean of each column marked.
+    assert page.locator("#final-table td.best").count() == 7
+    for text in page.locator("#final-table tbody td.num:not(:first-of-type)").all_inner_texts():
+        assert re.fullmatch(r"\d+\.\d{3} ± \d+\.\d{3}", text.strip()), text
+    last = len(curves["iterations"]) - 1
+    glob_means = {a: curves["algorithms"][a]["global"]["mean"][last] for a in ALGORITHMS}
+    best = min(glob_means, key=glob_means.get)
+    marked = page.locator(f'#final-table tr[data-algorithm="{best}"] td.best').count()
+    assert marked >= 1
     csv = page.locator("#csv-link").get_attribute("href")
     with server.api() as api:
         text = api.get(csv).text
@@ -219,9 +234,41 @@ def test_run_page_and_the_arm(page: Any, server: Server, state: dict[str, Any]) 
     screenshot(page, "run")
 
 
+def test_hostile_names_are_text_never_markup(page: Any, server: Server) -> None:
+    with server.api() as api:
+        exp = api.post(
+            "/api/experiments",
+            json={
+                "name": HOSTILE,
+                "algorithms": ["RandomPolicy"],
+                "seeds": [0],
+                "settings": {"iterations": 1_000_000},
+            },
+        ).json()
+        api.post(f"/api/runs/{exp['runs'][0]['id']}/cancel")
+    page.goto(f"{server.url}/runs?experiment_id={exp['id']}")
+    cell = page.locator("#runs tbody tr td.name a").first
+    cell.wait_for()
+    assert cell.inner_text() == HOSTILE
+    assert cell.locator("img, b, script").count() == 0
+    page.goto(f"{server.url}/experiments/{exp['id']}")
+    page.wait_for_selector("#experiment[data-loaded=true]")
+    assert page.locator("#exp-name").inner_text() == HOSTILE
+    page.goto(f"{server.url}/")
+    page.get_by_role("link", name=HOSTILE).wait_for()
+    assert page.evaluate("window.__xss") is None
+
+
 def test_cancel_and_requeue_from_the_runs_page(
     page: Any, server: Server, state: dict[str, Any]
 ) -> None:
+    questions: list[str] = []
+
+    def answer(dialog: Any) -> None:
+        questions.append(dialog.message)
+        dialog.accept()
+
+    page.on("dialog", answer)
     with server.api() as api:
         settings = {"algorithm": "RandomPolicy", "iterations": 1_000_000}
         run = api.post("/api/runs", json={"settings": settings}).json()
@@ -241,6 +288,12 @@ def test_cancel_and_requeue_from_the_runs_page(
     )
     cancel.click()
     page.wait_for_selector(f'#runs tbody tr[data-id="{run["id"]}"][data-status=cancelled]')
+    # Each was asked first, in words saying what happens.
+    assert [q.split("?")[0] for q in questions] == [
+        f"Cancel run {run['id']}",
+        f"Re-queue run {run['id']}",
+        f"Cancel run {run['id']}",
+    ]
     # Filters narrow the table and live in the address bar.
     page.select_option("#f-status", "cancelled")
     page.wait_for_function(

@@ -203,6 +203,7 @@
     window.impbCharts[key] = u;
     resizers.set(u, node);
     u.impbLogX = !!log;
+    u.impbTicks = log ? log.ticks.map(log.label) : null;
     u.impbX = x;
     u.impbSpread = pref.spread;
     u.impbLines = lines;
