@@ -35,7 +35,8 @@ def tail(text: str, max_bytes: int) -> tuple[str, int]:
     newline = cut.find(b"\n")
     if 0 <= newline < len(cut) - 1:
         cut = cut[newline + 1 :]
-    return cut.decode("utf-8", errors="ignore"), len(data) - len(cut)
+    kept = cut.decode("utf-8", errors="ignore")  # a character cut in two is dropped whole
+    return kept, len(data) - len(kept.encode("utf-8"))
 
 
 def store(db: Database, run_id: int, lease_id: str, text: str, max_bytes: int) -> LogTail:

@@ -66,8 +66,8 @@ class RunPublic(BaseModel):
         running = run.status == "running"
         data["progress"] = ProgressPublic(
             # The records stored are iterations done: the count shown never lags behind them
-            # between heartbeats.
-            iteration=max(run.iteration, run.records) if running else run.iteration,
+            # (between heartbeats, or when a run fails or is cancelled between two).
+            iteration=run.iteration if run.status == "queued" else max(run.iteration, run.records),
             iterations=run.iterations,
             rate=run.rate,
             errors=run.errors,

@@ -137,11 +137,11 @@ def test_experiment_page_draws_the_data(page: Any, server: Server, state: dict[s
         hists = api.get(f"/api/experiments/{exp_id}/histograms").json()
     charts = page.evaluate(
         """() => Object.fromEntries(Object.entries(window.impbCharts).map(([k, u]) => [k, {
-            labels: u.series.map(s => s.label), data: u.data,
+            labels: u.series.map(s => s.label), data: u.data, x: u.impbX || u.data[0],
             axes: u.axes.map(a => a.label)}]))"""
     )
     glob = charts["curve-global"]
-    assert glob["data"][0] == curves["iterations"]
+    assert glob["x"] == curves["iterations"]  # (drawn on a log axis: data[0] is log10)
     assert len(curves["iterations"]) >= 3
     for algo in ALGORITHMS:
         label = f"{algo} ({SEEDS})"
