@@ -8,12 +8,18 @@ have the real size and shape; the learner itself is not what is being measured);
 are made and cancelled so the runs page lists 100. Then headless Chromium (Debian's, driven by
 Playwright) loads each page several times and the time until its data is drawn is printed.
 
+With live updates on (the default; ``--no-live`` to leave them out): a real IM-PB run (the real
+runner, in a third worker) is running in the experiment while the pages are timed, so the
+experiment page also draws its growing line and the run page of that run is timed too (its
+curves arriving with the heartbeats); the load average is printed with the figures.
+
     .venv/bin/python -m bench.bench_dashboard [--iterations 25000] [--loads 5]
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import subprocess
 import sys
@@ -101,8 +107,34 @@ def _populate(url: str, token: str, iterations: int, data: Path) -> tuple[int, i
     return exp["id"], exp["runs"][-1]["id"]
 
 
+def _start_live(url: str, token: str, exp_id: int, data: Path) -> tuple[subprocess.Popen, int]:
+    """A long real IM-PB run in the experiment, running in a worker of its own, once it has
+    sent its first curve points."""
+    api = httpx.Client(base_url=url, headers={"Authorization": f"Bearer {token}"}, timeout=60)
+    settings = {"algorithm": "IM-PB", "iterations": 1_000_000, "seed": 99}
+    run = api.post("/api/runs", json={"settings": settings, "experiment_id": exp_id}).json()
+    worker = subprocess.Popen(
+        [sys.executable, "-m", "worker.cli", "worker", "--server", url, "--token", token],
+        cwd=ROOT,
+        stdout=subprocess.DEVNULL,
+        stderr=(data / "worker-live.log").open("wb"),
+    )
+    deadline = time.monotonic() + 300
+    while api.get(f"/api/runs/{run['id']}/curves").status_code != 200:
+        if time.monotonic() > deadline:
+            raise SystemExit("bench_dashboard: the live run sent no curves in 300 s")
+        time.sleep(0.5)
+    return worker, run["id"]
+
+
 def _time_pages(
-    url: str, token: str, exp_id: int, run_id: int, loads: int, iterations: int
+    url: str,
+    token: str,
+    exp_id: int,
+    run_id: int,
+    loads: int,
+    iterations: int,
+    live_run: int | None = None,
 ) -> None:
     from playwright.sync_api import sync_playwright
 
@@ -123,6 +155,16 @@ def _time_pages(
             ".every(k => window.impbCharts[k])",
         ),
     }
+    if live_run is not None:
+        pages[f"experiment page, 20 runs x {iterations:,} iterations + 1 running"] = (
+            f"/experiments/{exp_id}",
+            "document.getElementById('experiment').dataset.live === '1' && window.impbCharts"
+            " && window.impbCharts['curve-global']",
+        )
+        pages["run page of the running run, curves live"] = (
+            f"/runs/{live_run}",
+            "document.getElementById('chart-curves').dataset.running === 'true'",
+        )
     with sync_playwright() as pw:
         browser = pw.chromium.launch(
             executable_path="/usr/bin/chromium", headless=True, args=CHROMIUM_ARGS
@@ -137,10 +179,11 @@ def _time_pages(
                 page.wait_for_function(ready, timeout=30_000)
                 times.append(time.perf_counter() - t0)
             warm = times[1:]
+            load = ", ".join(f"{v:.1f}" for v in os.getloadavg())
             print(
                 f"dashboard: {label}: first {times[0] * 1000:.0f} ms, then median "
                 f"{statistics.median(warm) * 1000:.0f} ms, max {max(warm) * 1000:.0f} ms "
-                "(target < 1000 ms)"
+                f"(target < 1000 ms; load average {load})"
             )
         browser.close()
 
@@ -149,6 +192,9 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--iterations", type=int, default=25_000)
     parser.add_argument("--loads", type=int, default=5)
+    parser.add_argument(
+        "--no-live", dest="live", action="store_false", help="no run running while timing"
+    )
     args = parser.parse_args(argv)
     if not Path("/usr/bin/chromium").exists():
         print("dashboard: skipped, /usr/bin/chromium is not installed (apt-get install chromium)")
@@ -162,7 +208,12 @@ def main(argv: list[str] | None = None) -> int:
         try:
             token = loopback.wait_serving(url, server, data, log)
             exp_id, run_id = _populate(url, token, args.iterations, data)
-            _time_pages(url, token, exp_id, run_id, args.loads, args.iterations)
+            live, live_run = _start_live(url, token, exp_id, data) if args.live else (None, None)
+            try:
+                _time_pages(url, token, exp_id, run_id, args.loads, args.iterations, live_run)
+            finally:
+                if live is not None:
+                    loopback.stop(live)
         finally:
             loopback.stop(server, grace=30)
     return 0

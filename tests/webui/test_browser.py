@@ -171,7 +171,7 @@ def test_experiment_page_draws_the_data(page: Any, server: Server, state: dict[s
     # One format (3 decimals) and the lowest final mean of each column marked.
     assert page.locator("#final-table td.best").count() == 7
     for text in page.locator("#final-table tbody td.num:not(:first-of-type)").all_inner_texts():
-        assert re.fullmatch(r"\d+\.\d{3} ± \d+\.\d{3}", text.strip()), text
+        assert re.fullmatch(r"\d+\.\d{3} ± \d+\.\d{3}(\s*\(best\))?", text.strip()), text
     last = len(curves["iterations"]) - 1
     glob_means = {a: curves["algorithms"][a]["global"]["mean"][last] for a in ALGORITHMS}
     best = min(glob_means, key=glob_means.get)

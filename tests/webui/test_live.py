@@ -353,3 +353,40 @@ def test_learning_curves_log_x_spread_and_bars(lpage: Any, fresh: Server, worker
     assert full == pytest.approx(curves["iterations"][-1])
     assert over.count() == 1
     screenshot(lpage, "experiment-small")
+
+
+CSP = "default-src 'self'; script-src 'self'; img-src 'self' data:; object-src 'none'; base-uri 'none'"
+
+
+def test_the_pages_work_under_a_strict_script_policy(lpage: Any, fresh: Server) -> None:
+    """No inline script or handler anywhere: every page works under ``script-src 'self'``
+    (the header itself is the security middleware's; here the browser is handed it)."""
+
+    def with_csp(route: Any) -> None:
+        if route.request.resource_type != "document":
+            route.continue_()
+            return
+        resp = route.fetch()
+        route.fulfill(response=resp, headers={**resp.headers, "content-security-policy": CSP})
+
+    lpage.route("**/*", with_csp)
+    lpage.add_init_script(
+        "window.__csp = []; document.addEventListener('securitypolicyviolation',"
+        " e => window.__csp.push(e.violatedDirective + ' ' + e.blockedURI));"
+    )
+    with fresh.api() as api:
+        runs = api.get("/api/runs", params={"status": "failed"}).json()["items"]
+        exps = api.get("/api/experiments").json()["items"]
+    ready = {
+        "/": "#summary",
+        "/runs": "#runs tbody tr",
+        "/launch": "#f-settings-iterations",
+        f"/runs/{runs[0]['id']}": "#run[data-loaded=true]",
+        f"/experiments/{exps[0]['id']}": "#experiment[data-loaded=true]",
+        "/docs": "#api-docs[data-loaded=true]",
+        "/runs/999": "#not-found",
+    }
+    for path, selector in ready.items():
+        lpage.goto(f"{fresh.url}{path}")
+        lpage.wait_for_selector(selector)
+        assert lpage.evaluate("window.__csp") == [], path
