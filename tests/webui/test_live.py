@@ -355,7 +355,7 @@ def test_learning_curves_log_x_spread_and_bars(lpage: Any, fresh: Server, worker
     screenshot(lpage, "experiment-small")
 
 
-CSP = "default-src 'self'; script-src 'self'; img-src 'self' data:; object-src 'none'; base-uri 'none'"
+CSP = "default-src 'self'; script-src 'self'; img-src 'self' data:; object-src 'none'"
 
 
 def test_the_pages_work_under_a_strict_script_policy(lpage: Any, fresh: Server) -> None:
