@@ -78,11 +78,15 @@
 
   // Log-x without losing iteration 0 (the empty memory): positions are log10(iteration), and 0
   // sits a little left of the first positive point, at the axis' left edge, labelled as such.
-  function logAxis(x) {
+  function logAxis(x, plotWidth) {
     const pos = x.filter((v) => v > 0);
     const first = pos.length ? Math.min(...pos) : 1;
     const last = pos.length ? Math.max(...pos) : 10;
-    const zero = Math.log10(first) - Math.max(0.25, (Math.log10(last) - Math.log10(first)) * 0.06);
+    // Iteration 0 about 50 px left of the first point, whatever the chart's width.
+    const p = Math.min(0.2, 50 / Math.max(100, plotWidth));
+    const span = Math.max(0.5, Math.log10(last) - Math.log10(first));
+    const zero = Math.log10(first) - Math.max(0.15, (span * p) / (1 - p));
+    const zeroLabel = plotWidth > 500 ? "0 (empty)" : "0";
     const fwd = (v) => (v > 0 ? Math.log10(v) : zero);
     const ticks = [];
     if (x.some((v) => v <= 0)) ticks.push(zero);
@@ -92,7 +96,7 @@
         if (v >= first * 0.999 && v <= last * 1.001) ticks.push(Math.log10(v));
       }
     }
-    const label = (t) => (t === zero ? "0 (empty)" : impb.fmt(Math.round(10 ** t)));
+    const label = (t) => (t === zero ? zeroLabel : impb.fmt(Math.round(10 ** t)));
     return { fwd, zero, ticks, label };
   }
 
@@ -128,14 +132,15 @@
     logx.addEventListener("change", () => { pref.logX = logx.checked; redrawGroup(g); });
     box.append(impb.el("label", {}, logx, " log x"));
     if (hasStats) {
-      const sel = impb.el("select", { class: "spread", "aria-label": "spread shaded around each line" },
+      const sel = impb.el("select", { class: opts.compact ? "spread compact" : "spread", "aria-label": "spread shaded around each line" },
         ...Object.entries(SPREADS).map(([v, t]) => impb.el("option", { value: v }, t)));
       sel.value = pref.spread;
       sel.addEventListener("change", () => { pref.spread = sel.value; redrawGroup(g); });
       box.append(impb.el("label", {}, "band ", sel));
     }
     const reset = impb.el("button", { type: "button", class: "small secondary reset-zoom", title: "or double-click the chart" }, "Reset zoom");
-    box.append(reset, impb.el("span", { class: "hint" }, "drag across the chart to zoom"));
+    box.append(reset);
+    if (!opts.compact) box.append(impb.el("span", { class: "hint" }, "drag across the chart to zoom"));
     return { box, reset };
   }
 
@@ -151,7 +156,7 @@
     const hasStats = lines.some((ln) => ln.stats);
     const { box, reset } = tools(key, node, opts, pref, hasStats);
     const plot = impb.el("div", { class: "chart-plot" });
-    const log = pref.logX && x.some((v) => v > 0) ? logAxis(x) : null;
+    const log = pref.logX && x.some((v) => v > 0) ? logAxis(x, widthOf(node) - 80) : null;
     const xs = log ? x.map(log.fwd) : x;
     const data = [xs];
     const series = [{ label: xLabel, value: (u, v, si, idx) => (idx === null || idx === undefined ? "–" : x[idx] === 0 ? "0 (empty memory)" : impb.fmt(x[idx])) }];
@@ -180,7 +185,8 @@
         edges.push(at + 1, at + 2);
       }
     });
-    const xAxis = { label: log ? `${xLabel}, log scale` : xLabel, labelSize: 20, size: 40 };
+    const zeroNote = log && x.some((v) => v <= 0) ? "; 0: the empty memory" : "";
+    const xAxis = { label: log ? `${xLabel}, log scale${zeroNote}` : xLabel, labelSize: 20, size: 40 };
     if (log) {
       xAxis.splits = () => log.ticks;
       xAxis.values = (u, splits) => splits.map(log.label);

@@ -48,7 +48,7 @@
         x, lines, xLabel: "iteration (episodes)", group: "curves", logX: true,
         clip: cap !== undefined ? [0, cap] : undefined,
         yLabel: space ? "error (raw units)" : "mean error over spaces (raw units)",
-        height: key === "global" ? 320 : 240,
+        height: key === "global" ? 320 : 240, compact: key !== "global",
       });
     }
   }

@@ -158,8 +158,12 @@
     if (text) input.setAttribute("aria-invalid", "true"); else input.removeAttribute("aria-invalid");
   }
 
+  let windowChosen = false;  // by the reader; else about 25 windows over what is stored so far
+
   async function drawChoices() {
-    const w = document.getElementById("choices-window").value.trim();
+    const input = document.getElementById("choices-window");
+    if (!windowChosen && run && run.records > 0) input.value = String(Math.max(1, Math.ceil(run.records / 25)));
+    const w = input.value.trim();
     if (w && !(/^\d+$/.test(w) && Number(w) >= 1 && Number(w) <= 1000000)) {
       windowError("Window: give a whole number of iterations from 1 to 1,000,000.");
       return;
@@ -324,7 +328,7 @@
   xSel.addEventListener("change", drawScatter);
   ySel.addEventListener("change", drawScatter);
   document.getElementById("scatter-form").addEventListener("submit", (e) => { e.preventDefault(); drawScatter(); });
-  document.getElementById("choices-form").addEventListener("submit", (e) => { e.preventDefault(); drawChoices(); });
+  document.getElementById("choices-form").addEventListener("submit", (e) => { e.preventDefault(); windowChosen = true; drawChoices(); });
   reachForm.addEventListener("submit", reach);
   document.getElementById("log-details").addEventListener("toggle", (e) => { if (e.target.open) drawLog(true); });
   document.getElementById("run-cancel").addEventListener("click", () => act("cancel",

@@ -104,7 +104,7 @@
     c.bar.value = p.iteration;
     c.tr.dataset.iteration = p.iteration;
     const parts = [`${p.iteration.toLocaleString("en-US")} / ${p.iterations.toLocaleString("en-US")}`];
-    if (run.status === "running" && p.phase) parts.push(window.impb.phaseText(p.phase));
+    if (["running", "queued"].includes(run.status) && p.phase) parts.push(window.impb.phaseText(p.phase));
     if (run.status === "running" && p.rate) parts.push(`${fmt(p.rate)} it/s`);
     if (run.status === "running" && p.eta_seconds !== null && p.eta_seconds !== undefined) parts.push(`${duration(p.eta_seconds)} left`);
     if (p.global_error !== null && p.global_error !== undefined) parts.push(`error ${fmt(p.global_error)}`);
