@@ -141,7 +141,7 @@ def _time_pages(
     pages = {
         "runs page, 100 runs": (
             "/runs",
-            "document.querySelectorAll('#runs tbody tr').length === 100",
+            "document.querySelectorAll('#runs tbody tr').length >= 100",
         ),
         f"experiment page, 20 runs x {iterations:,} iterations": (
             f"/experiments/{exp_id}",
