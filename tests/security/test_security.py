@@ -42,7 +42,6 @@ PUBLIC = {
     ("GET", "/runs/{run_id}"),
     ("GET", "/openapi.json"),
     ("GET", "/docs"),
-    ("GET", "/docs/oauth2-redirect"),
     ("GET", "/redoc"),
 }
 # Not state-changing though not GET: the arm view's "how would it reach this?" (a computation).
