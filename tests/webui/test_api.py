@@ -70,11 +70,20 @@ def stored_run(client: TestClient, records: int = 200) -> dict[str, Any]:
 
 
 def test_pages_render_as_shells(client: TestClient) -> None:
-    for path in ("/", "/runs", "/launch", "/experiments/1", "/runs/1"):
+    exp = client.post(
+        "/api/experiments", json={"name": "shell", "algorithms": ["IM-PB"], "seeds": [0]}
+    ).json()
+    run_id = exp["runs"][0]["id"]
+    for path in ("/", "/runs", "/launch", f"/experiments/{exp['id']}", f"/runs/{run_id}"):
         r = client.get(path)
         assert r.status_code == 200, path
         assert r.headers["content-type"].startswith("text/html")
         assert "/static/vendor/uplot/uPlot.iife.min.js" in r.text
+    # An unknown run or experiment is a 404 page, not an empty shell.
+    for path in ("/experiments/999", "/runs/999", "/runs/abc"):
+        r = client.get(path)
+        assert r.status_code == 404, path
+        assert r.headers["content-type"].startswith("text/html")
     assert client.get("/static/vendor/uplot/uPlot.iife.min.js").status_code == 200
     assert "MIT" in client.get("/static/vendor/uplot/LICENSE").text
 
