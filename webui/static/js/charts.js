@@ -185,8 +185,9 @@
         edges.push(at + 1, at + 2);
       }
     });
-    const zeroNote = log && x.some((v) => v <= 0) ? "; 0: the empty memory" : "";
-    const xAxis = { label: log ? `${xLabel}, log scale${zeroNote}` : xLabel, labelSize: 20, size: 40 };
+    const zeroNote = log && x.some((v) => v <= 0) ? (opts.compact ? "; 0: empty memory" : "; 0: the empty memory") : "";
+    const logLabel = opts.compact ? `iteration (log scale${zeroNote})` : `${xLabel}, log scale${zeroNote}`;
+    const xAxis = { label: log ? logLabel : xLabel, labelSize: 20, size: 40 };
     if (log) {
       xAxis.splits = () => log.ticks;
       xAxis.values = (u, splits) => splits.map(log.label);
