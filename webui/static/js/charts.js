@@ -91,7 +91,7 @@
     const ticks = [];
     if (x.some((v) => v <= 0)) ticks.push(zero);
     for (let d = Math.floor(Math.log10(first)); d <= Math.ceil(Math.log10(last)); d++) {
-      for (const m of [1, 2, 5]) {
+      for (const m of plotWidth > 500 ? [1, 2, 5] : [1]) {  // ticks that fit the width
         const v = m * 10 ** d;
         if (v >= first * 0.999 && v <= last * 1.001) ticks.push(Math.log10(v));
       }
