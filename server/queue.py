@@ -144,6 +144,8 @@ _NO_PROGRESS: dict[str, Any] = {
     "errors": None,
     "global_error": None,
     "live_curves": None,
+    "phase": None,
+    "eta_seconds": None,
 }
 """A lost or given-back attempt's progress: cleared, so a queued run shows none of it."""
 
@@ -253,12 +255,15 @@ def heartbeat(
     errors: dict[str, float] | None,
     global_error: float | None,
     curves: dict[str, Any] | None = None,
+    phase: str | None = None,
+    eta_seconds: float | None = None,
 ) -> tuple[bool, str, datetime | None]:
     """Renew the lease and record progress; returns (cancelled, status, new expiry).
 
     ``iteration`` None: no progress yet (the lease is renewed, nothing else changes). Progress
     is checked against the run (``protocol_checks.check_progress``); refused progress renews
-    nothing. ``curves`` become the run's live curves."""
+    nothing. ``curves`` become the run's live curves; ``phase`` and ``eta_seconds`` say what
+    the worker is doing and how long it expects to take."""
     now = utcnow()
     expires = now + timedelta(seconds=lease_seconds)
     with db.transaction() as s:
@@ -286,6 +291,8 @@ def heartbeat(
             run.global_error = global_error
         if curves is not None:
             run.live_curves = curves
+        run.phase = phase
+        run.eta_seconds = eta_seconds
         if run.worker:
             touch_worker(s, run.worker, run_id=run_id)
         return False, "running", expires
@@ -374,13 +381,20 @@ def _only_spaces(field: str, values: dict[str, Any], spaces: Any) -> None:
         )
 
 
-def fail(db: Database, run_id: int, lease_id: str, error: str) -> Run:
-    """A run whose worker reported an error: failed at once (runs are deterministic)."""
+def fail(db: Database, run_id: int, lease_id: str, error: str, kind: str = "error") -> Run:
+    """A run whose worker reported an error: failed at once (runs are deterministic); ``kind``
+    is a ``server.failures.FailureKind``."""
     with db.transaction() as s:
         done = s.execute(
             update(Run)
             .where(Run.id == run_id, Run.lease_id == lease_id, Run.status == "running")
-            .values(status="failed", finished_at=utcnow(), lease_expires_at=None, error=error)
+            .values(
+                status="failed",
+                finished_at=utcnow(),
+                lease_expires_at=None,
+                error=error,
+                failure_kind=kind,
+            )
             .execution_options(synchronize_session=False)
         ).rowcount
         if done != 1:
@@ -448,6 +462,7 @@ def reap(db: Database, now: datetime | None = None) -> int:
                     "lease_expires_at": None,
                     "finished_at": now,
                     "error": f"{lost}; gave up after {row.attempts} attempts",
+                    "failure_kind": "lost",
                 }
             # The expiry is tested again in the UPDATE: a heartbeat committed since the SELECT
             # (another server process, PostgreSQL's READ COMMITTED) has renewed the lease.
@@ -539,6 +554,7 @@ def requeue(db: Database, run_id: int) -> Run:
                 resume_from=0,
                 live_curves=None,
                 error=None,
+                failure_kind=None,
             )
             .execution_options(synchronize_session=False)
         ).rowcount

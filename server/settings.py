@@ -66,6 +66,12 @@ class Settings(BaseModel):
         le=10 * 366 * 24 * 3600,
         description="lifetime of the session token a login code opens",
     )
+    run_log_bytes: int = Field(
+        256 * 1024,
+        ge=1024,
+        le=64 * 1024 * 1024,
+        description="bytes of a run's worker log kept (its tail: where a failure is)",
+    )
 
     @model_validator(mode="after")
     def _default_url(self) -> Settings:
@@ -96,6 +102,7 @@ class Settings(BaseModel):
             "IMPB_MAX_RUNS_PER_WORKER": "max_runs_per_worker",
             "IMPB_LOGIN_CODE_SECONDS": "login_code_seconds",
             "IMPB_LOGIN_SESSION_SECONDS": "login_session_seconds",
+            "IMPB_RUN_LOG_BYTES": "run_log_bytes",
         }
         for var, field in names.items():
             if env.get(var):

@@ -5,7 +5,7 @@ from __future__ import annotations
 from fastapi import FastAPI
 
 from server.schemas.common import ERROR_RESPONSES
-from webui import assets
+from webui import assets, not_found
 from webui.api import api_router
 from webui.login import QueryTokenLogin
 from webui.login import router as login_router
@@ -13,10 +13,12 @@ from webui.pages import router
 
 
 def install(app: FastAPI) -> None:
-    """Pages at ``/``, ``/login``, ``/runs``, ``/launch``, ``/experiments/{id}``,
-    ``/runs/{id}``; the dashboard's JSON under ``/api``; static files under ``/static``."""
+    """Pages at ``/``, ``/login``, ``/runs``, ``/launch``, ``/experiments/{id}``, ``/runs/{id}``,
+    the API reference at ``/docs`` and ``/redoc``; the dashboard's JSON under ``/api``; static
+    files under ``/static``; 404 pages for unknown pages (JSON under ``/api``)."""
     app.include_router(api_router, prefix="/api", responses=ERROR_RESPONSES)
     app.include_router(router)
     app.include_router(login_router)
     app.add_middleware(QueryTokenLogin)  # ``?token=`` on any page: checked, then stripped
     assets.mount(app)
+    not_found.install(app)

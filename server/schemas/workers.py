@@ -7,7 +7,7 @@ the run's settings (its spaces, schedule, length) in ``server.protocol_checks``.
 from __future__ import annotations
 
 import itertools
-from typing import Annotated, Any
+from typing import Annotated, Any, Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
@@ -80,6 +80,9 @@ class CurvesIn(BaseModel):
         return self
 
 
+Phase = Literal["iterating", "evaluating", "analysing", "uploading"]
+
+
 class HeartbeatRequest(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
@@ -93,6 +96,10 @@ class HeartbeatRequest(BaseModel):
     curves: CurvesIn | None = Field(
         None, description="the run's curves so far (the schedule's points up to iteration)"
     )
+    # Live runs: what the worker is doing, and its estimate of the seconds left (from its
+    # measured rate).
+    phase: Phase | None = None
+    eta_seconds: float | None = Field(None, ge=0, le=1e9, allow_inf_nan=False)
 
 
 class HeartbeatResponse(BaseModel):
@@ -125,6 +132,9 @@ class FailRequest(BaseModel):
 
     lease_id: str = Field(min_length=1, max_length=64)
     error: str = Field(max_length=100_000)
+    kind: Literal["settings", "error"] = Field(
+        "error", description="settings: the run's settings were refused (re-running fails again)"
+    )
 
 
 class ReleaseRequest(BaseModel):

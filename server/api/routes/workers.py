@@ -76,6 +76,8 @@ def heartbeat(
         errors=body.errors,
         global_error=body.global_error,
         curves=None if body.curves is None else body.curves.model_dump(by_alias=True),
+        phase=body.phase,
+        eta_seconds=body.eta_seconds,
     )
     return HeartbeatResponse(cancelled=cancelled, status=status, lease_expires_at=expires)
 
@@ -127,7 +129,7 @@ def complete(run_id: RunId, body: CompleteRequest, db: DbDep, _: AnyToken) -> Ru
 
 @router.post("/worker/runs/{run_id}/fail")
 def fail(run_id: RunId, body: FailRequest, db: DbDep, _: AnyToken) -> RunPublic:
-    return RunPublic.of(queue.fail(db, run_id, body.lease_id, body.error))
+    return RunPublic.of(queue.fail(db, run_id, body.lease_id, body.error, body.kind))
 
 
 @router.post("/worker/runs/{run_id}/release")
