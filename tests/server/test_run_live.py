@@ -12,8 +12,11 @@ from server.db.session import Database
 from server.failures import summary
 from server.run_logs import tail
 from server.settings import Settings
+from worker.protocol import PROTOCOL_VERSION
 
 SPACES = [f"Omega{i}" for i in range(6)]
+UPTO_300 = [0, 10, 25, 50, 100, 250]  # the default schedule's points up to iteration 300
+CLAIM = {"worker": "w", "protocol": PROTOCOL_VERSION}
 LOG_BYTES = 2048
 
 
@@ -28,7 +31,7 @@ def client(settings: Settings, db: Database, admin_token: str) -> Iterator[TestC
 def _claimed(client: TestClient, iterations: int = 1000, seed: int = 0) -> dict:
     settings = {"algorithm": "IM-PB", "iterations": iterations, "seed": seed}
     assert client.post("/api/runs", json={"settings": settings}).status_code == 201
-    a = client.post("/api/worker/claim", json={"worker": "w"}).json()["assignment"]
+    a = client.post("/api/worker/claim", json=CLAIM).json()["assignment"]
     assert a is not None
     return a
 
@@ -47,22 +50,22 @@ def test_heartbeat_curves_phase_and_eta_are_the_runs_while_it_runs(client: TestC
     a = _claimed(client)
     rid = a["run_id"]
     assert client.get(f"/api/runs/{rid}/curves").status_code == 404  # nothing sent yet
-    got = _beat(client, a, curves=_curves([0, 100, 250]), phase="iterating", eta_seconds=7.0)
+    got = _beat(client, a, curves=_curves(UPTO_300), phase="iterating", eta_seconds=7.0)
     assert got.status_code == 200, got.text
     run = client.get(f"/api/runs/{rid}").json()
     assert run["progress"]["phase"] == "iterating"
     assert run["progress"]["eta_seconds"] == 7.0
-    assert client.get(f"/api/runs/{rid}/curves").json()["iterations"] == [0, 100, 250]
+    assert client.get(f"/api/runs/{rid}/curves").json()["iterations"] == UPTO_300
     # A beat without curves keeps the stored ones; the next with more points replaces them.
     assert _beat(client, a, phase="analysing").status_code == 200
-    assert client.get(f"/api/runs/{rid}/curves").json()["iterations"] == [0, 100, 250]
+    assert client.get(f"/api/runs/{rid}/curves").json()["iterations"] == UPTO_300
     assert client.get(f"/api/runs/{rid}").json()["progress"] == {
         **run["progress"],
         "phase": "analysing",
         "eta_seconds": None,
     }
-    assert _beat(client, a, curves=_curves([0, 100, 250, 300])).status_code == 200
-    assert len(client.get(f"/api/runs/{rid}/curves").json()["global"]) == 4
+    assert _beat(client, a, iteration=500, curves=_curves([*UPTO_300, 500])).status_code == 200
+    assert len(client.get(f"/api/runs/{rid}/curves").json()["global"]) == 7
 
 
 def test_a_running_runs_curves_stay_out_of_the_experiment_aggregate(client: TestClient) -> None:
@@ -75,8 +78,8 @@ def test_a_running_runs_curves_stay_out_of_the_experiment_aggregate(client: Test
             "settings": {"iterations": 900},
         },
     ).json()
-    a = client.post("/api/worker/claim", json={"worker": "w"}).json()["assignment"]
-    assert _beat(client, a, curves=_curves([0, 100])).status_code == 200
+    a = client.post("/api/worker/claim", json=CLAIM).json()["assignment"]
+    assert _beat(client, a, curves=_curves(UPTO_300)).status_code == 200
     agg = client.get(f"/api/experiments/{exp['id']}/curves").json()
     assert agg["algorithms"] == {} and agg["iterations"] == []
 
@@ -84,10 +87,10 @@ def test_a_running_runs_curves_stay_out_of_the_experiment_aggregate(client: Test
 @pytest.mark.parametrize(
     ("curves", "field"),
     [
-        (_curves([0, 100, 400]), "curves.iterations"),  # beyond the iteration reported (300)
-        (_curves([0, 100, 100]), "curves.iterations"),
-        ({**_curves([0, 100]), "spaces": {"Omega0": [1.0, 2.0]}}, "curves.spaces"),
-        ({**_curves([0, 100]), "global": [1.0]}, "curves.global"),
+        (_curves([*UPTO_300, 500]), "curves.iterations"),  # beyond the iteration reported
+        (_curves([0, 10, 10]), "iterations must increase"),
+        ({**_curves(UPTO_300), "spaces": {"Omega0": _curves(UPTO_300)["global"]}}, "curves.spaces"),
+        ({**_curves(UPTO_300), "global": [1.0]}, "'global' has 1 values"),
     ],
 )
 def test_curves_that_are_not_the_runs_get_422_naming_the_field(
@@ -96,16 +99,16 @@ def test_curves_that_are_not_the_runs_get_422_naming_the_field(
     a = _claimed(client)
     got = _beat(client, a, curves=curves)
     assert got.status_code == 422
-    assert got.json()["detail"].startswith(field)
+    assert field in str(got.json()["detail"])
     assert client.get(f"/api/runs/{a['run_id']}/curves").status_code == 404  # nothing stored
 
 
 def test_a_new_attempt_starts_without_the_previous_attempts_curves(client: TestClient) -> None:
     a = _claimed(client)
-    assert _beat(client, a, curves=_curves([0, 100]), phase="analysing").status_code == 200
+    assert _beat(client, a, curves=_curves(UPTO_300), phase="analysing").status_code == 200
     release = {"lease_id": a["lease_id"]}
     assert client.post(f"/api/worker/runs/{a['run_id']}/release", json=release).status_code == 200
-    b = client.post("/api/worker/claim", json={"worker": "w2"}).json()["assignment"]
+    b = client.post("/api/worker/claim", json={**CLAIM, "worker": "w2"}).json()["assignment"]
     assert b["run_id"] == a["run_id"]
     assert client.get(f"/api/runs/{a['run_id']}/curves").status_code == 404
     assert client.get(f"/api/runs/{a['run_id']}").json()["progress"]["phase"] == "iterating"
