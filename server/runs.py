@@ -2,22 +2,34 @@
 
 from __future__ import annotations
 
+import json
 from collections.abc import Sequence
+from typing import Any
 
-from sqlalchemy import func, select
+from sqlalchemy import String, cast, func, select
 from sqlalchemy.orm import Session
 
 from server.db.models import Experiment, Run, RunResult
 from server.db.session import Database, utcnow
-from server.errors import InvalidInput, NotFound
-from server.schemas.experiments import MAX_SWEEP, ExperimentCreate
+from server.errors import Conflict, InvalidInput, NotFound
+from server.run_query import contains_pattern
+from server.schemas.experiments import ExperimentCreate, ExperimentExtend
+from worker import grid as grids
 from worker.protocol import PACKAGE_VERSION, RunSettings
 
 
-def _new_run(settings: RunSettings, experiment_id: int | None, max_attempts: int) -> Run:
+def _new_run(
+    settings: RunSettings,
+    experiment_id: int | None,
+    max_attempts: int,
+    cell: dict[str, Any] | None = None,
+) -> Run:
     now = utcnow()
     return Run(
         experiment_id=experiment_id,
+        cell=cell or {},
+        tags=[],
+        notes="",
         algorithm=settings.algorithm,
         seed=settings.seed,
         iterations=settings.iterations,
@@ -34,9 +46,23 @@ def _new_run(settings: RunSettings, experiment_id: int | None, max_attempts: int
     )
 
 
+def _plan(
+    base: dict[str, Any], grid: dict[str, list[Any]], algorithms: Sequence[str], seeds: list[int]
+) -> list[grids.PlannedRun]:
+    """The runs of a whole grid, validated before anything is written (422 naming the path)."""
+    try:
+        return grids.plan(base, grid, algorithms, seeds)
+    except grids.GridError as exc:
+        raise InvalidInput(str(exc)) from None
+
+
 def create_run(
     db: Database, settings: RunSettings, experiment_id: int | None, max_attempts: int
 ) -> Run:
+    try:
+        grids.cross_check(settings)
+    except grids.GridError as exc:
+        raise InvalidInput(f"settings.{exc}") from None
     with db.transaction() as s:
         if experiment_id is not None and s.get(Experiment, experiment_id) is None:
             raise NotFound(f"experiment {experiment_id} not found")
@@ -49,10 +75,11 @@ def create_run(
 def create_experiment(
     db: Database, body: ExperimentCreate, max_attempts: int
 ) -> tuple[Experiment, list[Run]]:
-    """An experiment and its runs, algorithm-major (all seeds of the first algorithm first)."""
-    if body.size() > MAX_SWEEP:
-        raise InvalidInput(f"algorithms x seeds: {body.size()} runs, at most {MAX_SWEEP}")
+    """An experiment and its runs, algorithm-major, then cell, then seed. The whole grid is
+    validated first: nothing is written unless every run can be queued."""
     shared = body.settings.model_dump(mode="json")
+    grid = _normalized(body.grid)
+    planned = _plan(shared, grid, body.algorithms, body.seeds)
     with db.transaction() as s:
         exp = Experiment(
             name=body.name,
@@ -60,15 +87,59 @@ def create_experiment(
             algorithms=list(body.algorithms),
             seeds=list(body.seeds),
             settings=shared,
+            grid=grid,
+            tags=list(body.tags),
+            notes=body.notes,
             created_at=utcnow(),
         )
         s.add(exp)
         s.flush()
-        runs = []
-        for algorithm in body.algorithms:
-            for seed in body.seeds:
-                settings = RunSettings(algorithm=algorithm, seed=seed, **body.settings.__dict__)
-                runs.append(_new_run(settings, exp.id, body.max_attempts or max_attempts))
+        attempts = body.max_attempts or max_attempts
+        runs = [_new_run(p.settings, exp.id, attempts, p.cell) for p in planned]
+        s.add_all(runs)
+        s.flush()
+        return exp, runs
+
+
+def _normalized(grid: dict[str, list[Any]]) -> dict[str, list[Any]]:
+    try:
+        return grids.normalize(grid)
+    except grids.GridError as exc:
+        raise InvalidInput(str(exc)) from None
+
+
+def extend_experiment(
+    db: Database, experiment_id: int, body: ExperimentExtend, max_attempts: int
+) -> tuple[Experiment, list[Run]]:
+    """Queue the runs an extended grid (more seeds, values, algorithms) adds; the runs already
+    there are kept as they are. Validated as a whole, like a new experiment."""
+    with db.transaction(write=False) as s:
+        exp = get_experiment(s, experiment_id)
+        old_grid, shared = dict(exp.grid or {}), dict(exp.settings)
+        algorithms, seeds = list(exp.algorithms), list(exp.seeds)
+    try:
+        grid = grids.merge(old_grid, _normalized(body.grid))
+    except grids.GridError as exc:
+        raise InvalidInput(str(exc)) from None
+    algorithms += [a for a in body.algorithms if a not in algorithms]
+    seeds += [x for x in body.seeds if x not in seeds]
+    planned = _plan(shared, grid, algorithms, seeds)
+    with db.transaction() as s:
+        exp = get_experiment(s, experiment_id)
+        if (exp.grid or {}) != old_grid or list(exp.seeds) != seeds[: len(exp.seeds)]:
+            raise Conflict(f"experiment {experiment_id} was extended meanwhile: try again")
+        have = {
+            (a, grids.cell_key(c or {}), seed)
+            for a, c, seed in s.execute(
+                select(Run.algorithm, Run.cell, Run.seed).where(Run.experiment_id == experiment_id)
+            )
+        }
+        attempts = s.scalar(
+            select(func.max(Run.max_attempts)).where(Run.experiment_id == experiment_id)
+        )
+        exp.grid, exp.algorithms, exp.seeds = grid, algorithms, seeds
+        new = [p for p in planned if p.key not in have]
+        runs = [_new_run(p.settings, exp.id, attempts or max_attempts, p.cell) for p in new]
         s.add_all(runs)
         s.flush()
         return exp, runs
@@ -102,35 +173,27 @@ def status_counts(s: Session, experiment_ids: Sequence[int]) -> dict[int, dict[s
     return out
 
 
-def list_runs(
-    db: Database,
-    *,
-    experiment_id: int | None,
-    algorithm: str | None,
-    status: str | None,
-    offset: int,
-    limit: int,
-) -> tuple[list[Run], int]:
-    conditions = []
-    if experiment_id is not None:
-        conditions.append(Run.experiment_id == experiment_id)
-    if algorithm is not None:
-        conditions.append(Run.algorithm == algorithm)
-    if status is not None:
-        conditions.append(Run.status == status)
-    with db.transaction(write=False) as s:
-        total = s.scalar(select(func.count()).select_from(Run).where(*conditions)) or 0
-        rows = s.scalars(
-            select(Run).where(*conditions).order_by(Run.id).offset(offset).limit(limit)
+def list_experiments(
+    db: Database, offset: int, limit: int, *, q: str | None = None, tag: str | None = None
+) -> tuple[list[Experiment], int, dict]:
+    where = []
+    if q:
+        pattern = contains_pattern(q)
+        where.append(
+            func.lower(Experiment.name).like(pattern, escape="\\")
+            | func.lower(Experiment.description).like(pattern, escape="\\")
+            | func.lower(Experiment.notes).like(pattern, escape="\\")
+            | func.lower(cast(Experiment.tags, String)).like(pattern, escape="\\")
         )
-        return list(rows), total
-
-
-def list_experiments(db: Database, offset: int, limit: int) -> tuple[list[Experiment], int, dict]:
+    if tag:
+        tagged = contains_pattern(json.dumps(tag))
+        where.append(func.lower(cast(Experiment.tags, String)).like(tagged, escape="\\"))
     with db.transaction(write=False) as s:
-        total = s.scalar(select(func.count()).select_from(Experiment)) or 0
+        total = s.scalar(select(func.count()).select_from(Experiment).where(*where)) or 0
         rows = list(
-            s.scalars(select(Experiment).order_by(Experiment.id).offset(offset).limit(limit))
+            s.scalars(
+                select(Experiment).where(*where).order_by(Experiment.id).offset(offset).limit(limit)
+            )
         )
         counts = status_counts(s, [e.id for e in rows])
         return rows, total, counts

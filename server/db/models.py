@@ -21,6 +21,7 @@ from sqlalchemy import (
     MetaData,
     String,
     Text,
+    text,
 )
 from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column
 
@@ -49,6 +50,10 @@ class Experiment(Base):
     seeds: Mapped[list[int]] = mapped_column(JSON)
     settings: Mapped[dict[str, Any]] = mapped_column(JSON)  # the shared settings of a sweep
     created_at: Mapped[datetime] = mapped_column(DateTime)
+    # A grid: setting path -> values (``worker.grid``); {} for algorithms x seeds alone.
+    grid: Mapped[dict[str, Any]] = mapped_column(JSON, server_default=text("'{}'"))
+    tags: Mapped[list[str]] = mapped_column(JSON, server_default=text("'[]'"))
+    notes: Mapped[str] = mapped_column(Text, server_default="")
 
 
 class Run(Base):
@@ -87,6 +92,11 @@ class Run(Base):
     error: Mapped[str | None] = mapped_column(Text)
     package_version: Mapped[str] = mapped_column(String(32))  # the server's at creation
     worker_version: Mapped[str | None] = mapped_column(String(32))  # the worker's that ran it
+    # The grid cell the run stands for: the grid paths its algorithm reads -> their values.
+    cell: Mapped[dict[str, Any]] = mapped_column(JSON, server_default=text("'{}'"))
+    name: Mapped[str | None] = mapped_column(String(200))
+    tags: Mapped[list[str]] = mapped_column(JSON, server_default=text("'[]'"))
+    notes: Mapped[str] = mapped_column(Text, server_default="")
 
 
 class EpisodeChunk(Base):

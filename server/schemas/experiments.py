@@ -7,11 +7,16 @@ from typing import Any
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from server.schemas.common import UTCDateTime
+from server.schemas.labels import Notes, Tags
 from worker.evaluation.config import EvaluationConfig
+from worker.grid import MAX_RUNS
 from worker.learners.config import Algorithm, LearnerConfig
 from worker.world.config import WorldConfig
 
-MAX_SWEEP = 10_000
+MAX_SWEEP = MAX_RUNS
+
+GridIn = dict[str, list[Any]]
+"""Setting path (``learner.gamma``) -> its values; checked as a whole by ``worker.grid``."""
 
 
 class SweepSettings(BaseModel):
@@ -25,16 +30,29 @@ class SweepSettings(BaseModel):
     evaluation: EvaluationConfig = EvaluationConfig()
 
 
+def _check_seeds(v: list[int]) -> list[int]:
+    if len(set(v)) != len(v):
+        raise ValueError("seeds must not repeat")
+    if any(s < 0 or s > 2**32 - 1 for s in v):
+        raise ValueError("seeds must lie in [0, 2**32 - 1]")
+    return v
+
+
 class ExperimentCreate(BaseModel):
-    """A sweep: one run per (algorithm, seed), all with the shared ``settings``."""
+    """A sweep: one run per (algorithm, grid cell, seed), all with the shared ``settings`` and
+    the cell's values (``grid``: setting path -> values; cells an algorithm cannot tell apart
+    are one run for it)."""
 
     model_config = ConfigDict(extra="forbid")
 
     name: str = Field(min_length=1, max_length=200)
     description: str = Field("", max_length=10_000)
     algorithms: list[Algorithm] = Field(min_length=1)
-    seeds: list[int] = Field(min_length=1)
+    seeds: list[int] = Field(min_length=1, max_length=10_000)
     settings: SweepSettings = SweepSettings()
+    grid: GridIn = Field(default_factory=dict, max_length=50)
+    tags: Tags = []
+    notes: Notes = ""
     max_attempts: int | None = Field(None, ge=1, le=100)
 
     @field_validator("algorithms")
@@ -47,14 +65,51 @@ class ExperimentCreate(BaseModel):
     @field_validator("seeds")
     @classmethod
     def _valid_seeds(cls, v: list[int]) -> list[int]:
-        if len(set(v)) != len(v):
-            raise ValueError("seeds must not repeat")
-        if any(s < 0 or s > 2**32 - 1 for s in v):
-            raise ValueError("seeds must lie in [0, 2**32 - 1]")
-        return v
+        return _check_seeds(v)
 
     def size(self) -> int:
         return len(self.algorithms) * len(self.seeds)
+
+
+class ExperimentExtend(BaseModel):
+    """More of an experiment: seeds, values of its grid's paths, algorithms. Only the runs the
+    experiment lacks are queued; the whole extended grid is validated first."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    seeds: list[int] = Field(default_factory=list, max_length=10_000)
+    grid: GridIn = Field(default_factory=dict, max_length=50)
+    algorithms: list[Algorithm] = Field(default_factory=list)
+
+    @field_validator("seeds")
+    @classmethod
+    def _valid_seeds(cls, v: list[int]) -> list[int]:
+        return _check_seeds(v)
+
+
+class ExperimentUpdate(BaseModel):
+    """Rename, describe, tag, annotate; absent fields are left as they are."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    name: str | None = Field(None, min_length=1, max_length=200)
+    description: str | None = Field(None, max_length=10_000)
+    tags: Tags | None = None
+    notes: Notes | None = None
+
+
+class ExperimentProgress(BaseModel):
+    """How far an experiment is: runs by status, iterations done, and an estimate of the rest
+    (the remaining iterations over the running runs' summed rate; null with none running)."""
+
+    experiment_id: int
+    runs: int
+    done: int
+    status_counts: dict[str, int]
+    iterations_done: int
+    iterations_total: int
+    rate: float | None
+    eta_seconds: float | None
 
 
 class ExperimentPublic(BaseModel):
@@ -66,6 +121,9 @@ class ExperimentPublic(BaseModel):
     algorithms: list[str]
     seeds: list[int]
     settings: dict[str, Any]
+    grid: dict[str, list[Any]] = {}
+    tags: list[str] = []
+    notes: str = ""
     created_at: UTCDateTime
     status_counts: dict[str, int] = {}
 

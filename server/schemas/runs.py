@@ -7,6 +7,7 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field
 
 from server.schemas.common import MAX_INT, UTCDateTime
+from server.schemas.labels import Notes, Tags
 from worker.protocol import RunSettings
 
 RunStatus = Literal["queued", "running", "succeeded", "failed", "cancelled"]
@@ -54,6 +55,10 @@ class RunPublic(BaseModel):
     error: str | None
     package_version: str
     worker_version: str | None
+    name: str | None = None
+    tags: list[str] = []
+    notes: str = ""
+    cell: dict[str, Any] = {}
 
     @classmethod
     def of(cls, run: Any) -> RunPublic:
@@ -66,6 +71,16 @@ class RunPublic(BaseModel):
             global_error=run.global_error,
         )
         return cls.model_validate(data)
+
+
+class RunUpdate(BaseModel):
+    """Rename, tag, annotate; absent fields are left as they are (``name: null`` clears it)."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    name: str | None = Field(None, min_length=1, max_length=200)
+    tags: Tags | None = None
+    notes: Notes | None = None
 
 
 class RunDetail(RunPublic):

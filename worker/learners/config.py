@@ -50,3 +50,32 @@ class LearnerConfig(BaseModel):
         if self.max_random_size > self.max_policy_size:
             raise ValueError("max_random_size must not exceed max_policy_size")
         return self
+
+
+# The learner settings each algorithm reads, as data the server may import (it never imports
+# the learners). Every algorithm keeps an episodic memory ranked by ``dn * gamma ** size``, draws
+# random policies of up to ``max_random_size`` primitives and has its memory analysed up to
+# ``max_policy_size``; the rest is what its strategies and interest model read
+# (``worker/learners/algorithms.py``, ``strategies.py``, ``interest_model.py``). A grid's cells
+# that differ only in settings an algorithm does not read are one run for that algorithm.
+_COMMON = frozenset({"gamma", "max_random_size", "max_policy_size"})
+_POLICY_OPTIMIZATION = frozenset(
+    {"neighbours", "ridge", "local_noise", "distance_floor", "explore_base", "explore_slope"}
+)
+_INTEREST_MODEL = frozenset(
+    {
+        "interest_window",
+        "split_threshold",
+        "min_split_width",
+        "p_mode1",
+        "p_mode2",
+        "p_mode3",
+        "mode3_noise",
+    }
+)
+LEARNER_READS: dict[str, frozenset[str]] = {
+    "RandomPolicy": _COMMON,
+    "Random-PB": _COMMON | {"p_random_procedure"},
+    "SAGG-RIAC": _COMMON | _POLICY_OPTIMIZATION | _INTEREST_MODEL | {"cost_policy"},
+    "IM-PB": _COMMON | _POLICY_OPTIMIZATION | _INTEREST_MODEL | {"cost_policy", "cost_procedure"},
+}

@@ -4,21 +4,27 @@ from __future__ import annotations
 
 from typing import Annotated
 
-from fastapi import APIRouter, Query, Response
+from fastapi import APIRouter, Depends, Query, Response
 
-from server import aggregate
+from server import aggregate, experiment_state, labels
 from server import runs as store
 from server.api.deps import AdminToken, AnyToken, DbDep, SettingsDep
+from server.api.strict_query import reject_unknown_query
 from server.schemas.common import MAX_INT, ExperimentId, Page
 from server.schemas.experiments import (
     ExperimentCreate,
     ExperimentCurves,
+    ExperimentExtend,
     ExperimentHistograms,
+    ExperimentProgress,
     ExperimentPublic,
+    ExperimentUpdate,
 )
 from server.schemas.runs import RunPublic
 
-router = APIRouter(prefix="/experiments", tags=["experiments"])
+router = APIRouter(
+    prefix="/experiments", tags=["experiments"], dependencies=[Depends(reject_unknown_query)]
+)
 
 
 class ExperimentCreated(ExperimentPublic):
@@ -39,14 +45,24 @@ def create_experiment(
     )
 
 
+class ExperimentExtended(ExperimentPublic):
+    added: list[RunPublic]
+
+
+class ExperimentCancelled(ExperimentProgress):
+    cancelled: int
+
+
 @router.get("")
 def list_experiments(
     db: DbDep,
     _: AnyToken,
+    q: Annotated[str | None, Query(max_length=200, description="in names, tags, notes")] = None,
+    tag: Annotated[str | None, Query(min_length=1, max_length=64)] = None,
     offset: Annotated[int, Query(ge=0, le=MAX_INT)] = 0,
     limit: Annotated[int, Query(ge=1, le=1000)] = 100,
 ) -> Page[ExperimentPublic]:
-    rows, total, counts = store.list_experiments(db, offset, limit)
+    rows, total, counts = store.list_experiments(db, offset, limit, q=q, tag=tag)
     items = [
         ExperimentPublic.model_validate(e).model_copy(update={"status_counts": counts[e.id]})
         for e in rows
@@ -60,6 +76,60 @@ def get_experiment(experiment_id: ExperimentId, db: DbDep, _: AnyToken) -> Exper
         exp = store.get_experiment(s, experiment_id)
         counts = store.status_counts(s, [experiment_id])[experiment_id]
         return ExperimentPublic.model_validate(exp).model_copy(update={"status_counts": counts})
+
+
+@router.patch("/{experiment_id}")
+def update_experiment(
+    experiment_id: ExperimentId, body: ExperimentUpdate, db: DbDep, _: AdminToken
+) -> ExperimentPublic:
+    """Rename, describe, tag or annotate an experiment."""
+    exp = labels.update_experiment(db, experiment_id, body)
+    with db.transaction(write=False) as s:
+        counts = store.status_counts(s, [experiment_id])[experiment_id]
+    return ExperimentPublic.model_validate(exp).model_copy(update={"status_counts": counts})
+
+
+@router.delete("/{experiment_id}", status_code=204, response_class=Response)
+def delete_experiment(experiment_id: ExperimentId, db: DbDep, _: AdminToken) -> Response:
+    """Delete an experiment, its runs and their logs; 409 while a run is running."""
+    labels.delete_experiment(db, experiment_id)
+    return Response(status_code=204)
+
+
+@router.post("/{experiment_id}/extend", status_code=201)
+def extend_experiment(
+    experiment_id: ExperimentId,
+    body: ExperimentExtend,
+    db: DbDep,
+    settings: SettingsDep,
+    _: AdminToken,
+) -> ExperimentExtended:
+    """More seeds, more values of the grid's paths, more algorithms: the runs the experiment
+    lacks are queued (``added``), after the whole extended grid is validated."""
+    exp, runs = store.extend_experiment(db, experiment_id, body, settings.max_attempts)
+    with db.transaction(write=False) as s:
+        counts = store.status_counts(s, [experiment_id])[experiment_id]
+    return ExperimentExtended.model_validate(
+        {
+            **ExperimentPublic.model_validate(exp).model_dump(),
+            "status_counts": counts,
+            "added": [RunPublic.of(r) for r in runs],
+        }
+    )
+
+
+@router.post("/{experiment_id}/cancel")
+def cancel_experiment(experiment_id: ExperimentId, db: DbDep, _: AdminToken) -> ExperimentCancelled:
+    """Cancel every queued or running run of the experiment."""
+    n = experiment_state.cancel(db, experiment_id)
+    got = experiment_state.progress(db, experiment_id)
+    return ExperimentCancelled(**got.model_dump(), cancelled=n)
+
+
+@router.get("/{experiment_id}/progress")
+def get_progress(experiment_id: ExperimentId, db: DbDep, _: AnyToken) -> ExperimentProgress:
+    """Runs done of all, iterations done, and the estimated time left."""
+    return experiment_state.progress(db, experiment_id)
 
 
 @router.get("/{experiment_id}/curves", response_model=ExperimentCurves)

@@ -4,17 +4,25 @@ from __future__ import annotations
 
 from typing import Annotated, Any, Literal
 
-from fastapi import APIRouter, Query, Response
+from fastapi import APIRouter, Depends, Query, Request, Response
 from fastapi.responses import StreamingResponse
 
-from server import episodes, queue
+from server import episodes, labels, queue, run_query
 from server import runs as store
 from server.api.deps import AdminToken, AnyToken, DbDep, SettingsDep
+from server.api.strict_query import reject_unknown_query
 from server.schemas.common import MAX_INT, Page, RunId
-from server.schemas.runs import CurvesPublic, RunCreate, RunDetail, RunPublic, RunStatus
+from server.schemas.runs import (
+    CurvesPublic,
+    RunCreate,
+    RunDetail,
+    RunPublic,
+    RunStatus,
+    RunUpdate,
+)
 from worker.learners.config import Algorithm
 
-router = APIRouter(prefix="/runs", tags=["runs"])
+router = APIRouter(prefix="/runs", tags=["runs"], dependencies=[Depends(reject_unknown_query)])
 
 
 @router.post("", status_code=201)
@@ -27,25 +35,56 @@ def create_run(body: RunCreate, db: DbDep, settings: SettingsDep, _: AdminToken)
 
 @router.get("")
 def list_runs(
+    request: Request,
     db: DbDep,
     _: AnyToken,
     experiment_id: Annotated[int | None, Query(ge=1, le=MAX_INT)] = None,
     algorithm: Algorithm | None = None,
     status: RunStatus | None = None,
+    seed: Annotated[list[int] | None, Query(ge=0, le=2**32 - 1)] = None,
+    tag: Annotated[str | None, Query(min_length=1, max_length=64)] = None,
+    q: Annotated[str | None, Query(max_length=200, description="in names, tags, notes")] = None,
+    sort: Annotated[
+        str,
+        Query(max_length=100, description="a column or setting path; a leading - sorts down"),
+    ] = "id",
     offset: Annotated[int, Query(ge=0, le=MAX_INT)] = 0,
     limit: Annotated[int, Query(ge=1, le=1000)] = 100,
 ) -> Page[RunPublic]:
-    rows, total = store.list_runs(
-        db,
+    """Runs, filtered, searched, sorted and paged; the total counts every match. Any number
+    setting filters by its dotted path (``?learner.gamma=1.2&world.grab_radius=0.15``); other
+    unknown parameters answer 422."""
+    query = run_query.RunQuery(
         experiment_id=experiment_id,
         algorithm=algorithm,
         status=status,
-        offset=offset,
-        limit=limit,
+        seeds=seed or [],
+        tag=tag,
+        q=q,
+        sort=sort,
+        settings={k: v for k, v in request.query_params.items() if "." in k},
     )
-    return Page[RunPublic](
-        items=[RunPublic.of(r) for r in rows], total=total, offset=offset, limit=limit
-    )
+    with db.transaction(write=False) as s:
+        rows, total = run_query.page(s, query, offset, limit)
+        items = [RunPublic.of(r) for r in rows]
+    return Page[RunPublic](items=items, total=total, offset=offset, limit=limit)
+
+
+list_runs.accepts_setting_paths = True  # type: ignore[attr-defined]
+
+
+@router.patch("/{run_id}")
+def update_run(run_id: RunId, body: RunUpdate, db: DbDep, _: AdminToken) -> RunPublic:
+    """Rename, tag or annotate a run."""
+    return RunPublic.of(labels.update_run(db, run_id, body))
+
+
+@router.delete("/{run_id}", status_code=204, response_class=Response)
+def delete_run(run_id: RunId, db: DbDep, _: AdminToken) -> Response:
+    """Delete a run with its episode log and results; a running run answers 409 (cancel it
+    first)."""
+    labels.delete_run(db, run_id)
+    return Response(status_code=204)
 
 
 @router.get("/{run_id}")

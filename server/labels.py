@@ -1,0 +1,93 @@
+"""What a researcher does to stored experiments and runs: rename, tag, annotate, delete.
+
+Deleting a run removes its episode log and results with it (the chunk and result rows; other
+rows hanging off a run follow by ``ON DELETE CASCADE``). A running run is refused (cancel it
+first): its worker would keep uploading into a run that no longer exists. The refusal is part
+of the DELETE's own condition, so a run claimed in between is never deleted.
+"""
+
+from __future__ import annotations
+
+from sqlalchemy import delete, func, select
+
+from server.db.models import EpisodeChunk, Experiment, Run, RunResult
+from server.db.session import Database
+from server.errors import Conflict, InvalidInput
+from server.runs import get_experiment, get_run
+from server.schemas.experiments import ExperimentUpdate
+from server.schemas.runs import RunUpdate
+
+
+def update_run(db: Database, run_id: int, body: RunUpdate) -> Run:
+    given = body.model_fields_set
+    with db.transaction() as s:
+        run = get_run(s, run_id)
+        if "name" in given:
+            run.name = body.name
+        if "tags" in given:
+            run.tags = list(body.tags or [])
+        if "notes" in given:
+            run.notes = body.notes or ""
+        s.flush()
+        return run
+
+
+def update_experiment(db: Database, experiment_id: int, body: ExperimentUpdate) -> Experiment:
+    given = body.model_fields_set
+    if "name" in given and body.name is None:
+        raise InvalidInput("name: an experiment keeps a name (give a new one)")
+    with db.transaction() as s:
+        exp = get_experiment(s, experiment_id)
+        if body.name is not None:
+            exp.name = body.name
+        if "description" in given:
+            exp.description = body.description or ""
+        if "tags" in given:
+            exp.tags = list(body.tags or [])
+        if "notes" in given:
+            exp.notes = body.notes or ""
+        s.flush()
+        return exp
+
+
+def delete_run(db: Database, run_id: int) -> None:
+    with db.transaction() as s:
+        gone = s.execute(
+            delete(Run)
+            .where(Run.id == run_id, Run.status != "running")
+            .execution_options(synchronize_session=False)
+        ).rowcount
+        if gone != 1:
+            run = get_run(s, run_id)  # NotFound if there is none
+            raise Conflict(f"run {run_id} is {run.status}: cancel it first, then delete it")
+        s.execute(delete(EpisodeChunk).where(EpisodeChunk.run_id == run_id))
+        s.execute(delete(RunResult).where(RunResult.run_id == run_id))
+
+
+def delete_experiment(db: Database, experiment_id: int) -> int:
+    """Delete an experiment with all its runs; refused while any of them is running. Returns
+    the number of runs deleted."""
+    with db.transaction() as s:
+        get_experiment(s, experiment_id)
+        ids = select(Run.id).where(Run.experiment_id == experiment_id).scalar_subquery()
+        s.execute(delete(EpisodeChunk).where(EpisodeChunk.run_id.in_(ids)))
+        s.execute(delete(RunResult).where(RunResult.run_id.in_(ids)))
+        gone = s.execute(
+            delete(Run)
+            .where(Run.experiment_id == experiment_id, Run.status != "running")
+            .execution_options(synchronize_session=False)
+        ).rowcount
+        running = s.scalar(
+            select(func.count()).select_from(Run).where(Run.experiment_id == experiment_id)
+        )
+        if running:
+            raise Conflict(
+                f"experiment {experiment_id} has {running} running run"
+                f"{'s' if running != 1 else ''}: cancel them first, then delete it"
+            )
+        s.execute(
+            delete(Experiment)
+            .where(Experiment.id == experiment_id)
+            .execution_options(synchronize_session=False)
+        )
+        return int(gone)

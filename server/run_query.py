@@ -1,0 +1,156 @@
+"""The run list's query: filters (experiment, algorithm, status, seed, tag, any setting), a
+search over names, tags and notes, a sort on any column or setting, and a page with its total.
+
+Settings are filtered and sorted inside the database through JSON paths (SQLite's
+``json_extract``, PostgreSQL's ``#>>``), so a page of a 100,000-run table costs one indexed scan,
+not a Python pass. Numbers compare as numbers: ``learner.gamma=1.2`` matches the stored ``1.2``.
+"""
+
+from __future__ import annotations
+
+import json
+import typing
+from dataclasses import dataclass, field
+from typing import Any
+
+from sqlalchemy import String, cast, func, select
+from sqlalchemy.orm import Session
+from sqlalchemy.sql.elements import ColumnElement
+
+from server.db.models import Experiment, Run
+from server.errors import InvalidInput
+from worker import grid as grids
+from worker.protocol import RunSettings
+
+SORTABLE: dict[str, Any] = {
+    "id": Run.id,
+    "experiment_id": Run.experiment_id,
+    "name": Run.name,
+    "algorithm": Run.algorithm,
+    "seed": Run.seed,
+    "status": Run.status,
+    "iterations": Run.iterations,
+    "progress": Run.iteration,
+    "worker": Run.worker,
+    "attempts": Run.attempts,
+    "records": Run.records,
+    "created_at": Run.created_at,
+    "started_at": Run.started_at,
+    "finished_at": Run.finished_at,
+    "duration": Run.seconds,
+    "global_error": Run.global_error,
+}
+"""The run list's columns (``sort=global_error``, ``sort=-seed``); setting paths sort too."""
+
+
+@dataclass
+class RunQuery:
+    experiment_id: int | None = None
+    algorithm: str | None = None
+    status: str | None = None
+    seeds: list[int] = field(default_factory=list)
+    tag: str | None = None
+    q: str | None = None
+    sort: str = "id"
+    settings: dict[str, str] = field(default_factory=dict)  # path -> value as sent
+
+
+def _kind(path: str) -> str:
+    """``int`` or ``float`` for a scalar setting; anything else cannot be filtered."""
+    if path in grids.TOP_LEVEL:
+        ann: Any = RunSettings.model_fields[path].annotation
+    else:
+        section, name = path.split(".", 1)
+        ann = grids.SECTIONS[section].model_fields[name].annotation
+    if ann is int:
+        return "int"
+    if ann is float:
+        return "float"
+    return typing.get_origin(ann).__name__ if typing.get_origin(ann) else str(ann)
+
+
+def _setting(path: str) -> tuple[ColumnElement[Any], str]:
+    try:
+        grids.check_path(path)
+    except grids.GridError:
+        raise InvalidInput(
+            f"{path}: not a query parameter of the run list nor a setting "
+            "(settings filter as learner.gamma=1.2)"
+        ) from None
+    kind = _kind(path)
+    element = Run.settings[tuple(path.split("."))]
+    if kind == "int":
+        return element.as_integer(), kind
+    if kind == "float":
+        return element.as_float(), kind
+    raise InvalidInput(f"{path}: a {kind} setting; only number settings filter and sort")
+
+
+def _number(path: str, kind: str, text: str) -> float | int:
+    try:
+        value = json.loads(text)
+    except ValueError:
+        value = None
+    ok = isinstance(value, int | float) and not isinstance(value, bool)
+    if not ok or (kind == "int" and not float(value).is_integer()):
+        raise InvalidInput(
+            f"{path}: {text!r} is not a{'n integer' if kind == 'int' else ' number'}"
+        )
+    return int(value) if kind == "int" else float(value)
+
+
+def contains_pattern(text: str) -> str:
+    """A LIKE pattern (escape ``\\``) matching text containing ``text``, lower-cased."""
+    escaped = text.lower().replace("\\", "\\\\").replace("%", "\\%").replace("_", "\\_")
+    return f"%{escaped}%"
+
+
+def conditions(query: RunQuery) -> list[ColumnElement[bool]]:
+    out: list[ColumnElement[bool]] = []
+    if query.experiment_id is not None:
+        out.append(Run.experiment_id == query.experiment_id)
+    if query.algorithm is not None:
+        out.append(Run.algorithm == query.algorithm)
+    if query.status is not None:
+        out.append(Run.status == query.status)
+    if query.seeds:
+        out.append(Run.seed.in_(query.seeds))
+    if query.tag is not None:
+        tagged = contains_pattern(json.dumps(query.tag))
+        out.append(func.lower(cast(Run.tags, String)).like(tagged, escape="\\"))
+    if query.q:
+        pattern = contains_pattern(query.q)
+        out.append(
+            func.lower(func.coalesce(Run.name, "")).like(pattern, escape="\\")
+            | func.lower(Run.notes).like(pattern, escape="\\")
+            | func.lower(cast(Run.tags, String)).like(pattern, escape="\\")
+            | Run.experiment_id.in_(
+                select(Experiment.id).where(func.lower(Experiment.name).like(pattern, escape="\\"))
+            )
+        )
+    for path, text in query.settings.items():
+        element, kind = _setting(path)
+        out.append(element == _number(path, kind, text))
+    return out
+
+
+def order(sort: str) -> list[Any]:
+    desc = sort.startswith("-")
+    name = sort[1:] if desc else sort
+    column = SORTABLE.get(name)
+    if column is None:
+        if "." not in name:
+            raise InvalidInput(
+                f"sort: {name!r} is not a column ({', '.join(SORTABLE)}) nor a setting path"
+            )
+        column, _ = _setting(name)
+    key = column.desc() if desc else column.asc()
+    return [key.nulls_last(), Run.id.desc() if desc else Run.id.asc()]
+
+
+def page(s: Session, query: RunQuery, offset: int, limit: int) -> tuple[list[Run], int]:
+    where = conditions(query)
+    ordering = order(query.sort)
+    total = s.scalar(select(func.count()).select_from(Run).where(*where)) or 0
+    rows = s.scalars(select(Run).where(*where).order_by(*ordering).offset(offset).limit(limit))
+    return list(rows), int(total)

@@ -1,0 +1,154 @@
+"""Grids from REST on a live server: product with de-duplication, whole-grid validation,
+the 10,000-run bound, extend, cancel and progress."""
+
+from __future__ import annotations
+
+from collections import Counter
+from collections.abc import Iterator
+
+import httpx
+import pytest
+
+from tests.server.live_client import claim, client, finish_next
+
+ALL = ["RandomPolicy", "SAGG-RIAC", "Random-PB", "IM-PB"]
+SMALL = {"iterations": 30, "evaluation": {"early": [0, 10], "every": 10, "analysis_goals": 5}}
+
+
+@pytest.fixture
+def api(live_server, admin_token: str) -> Iterator[httpx.Client]:
+    with client(live_server.url, admin_token) as c:
+        yield c
+
+
+def _create(api: httpx.Client, **body) -> httpx.Response:
+    return api.post("/api/experiments", json={"name": "grid", "settings": SMALL, **body})
+
+
+def test_grid_is_the_product_without_duplicates(api: httpx.Client) -> None:
+    grid = {"learner.cost_procedure": [1.0, 2.0], "learner.local_noise": [0.02, 0.05, 0.1]}
+    r = _create(api, algorithms=ALL, seeds=[0, 1, 2], grid=grid)
+    assert r.status_code == 201, r.text
+    exp = r.json()
+    assert exp["grid"] == grid
+    per = Counter(run["algorithm"] for run in exp["runs"])
+    # RandomPolicy and Random-PB read neither; SAGG-RIAC reads local_noise only; IM-PB both.
+    assert per == {"RandomPolicy": 3, "Random-PB": 3, "SAGG-RIAC": 9, "IM-PB": 18}
+    cells = {(run["algorithm"], tuple(sorted(run["cell"].items()))) for run in exp["runs"]}
+    assert len(cells) == 1 + 1 + 3 + 6
+    # Each run's settings hold its cell's values.
+    impb = [x for x in exp["runs"] if x["algorithm"] == "IM-PB"]
+    for run in impb:
+        full = api.get(f"/api/runs/{run['id']}").json()["settings"]
+        assert full["learner"]["cost_procedure"] == run["cell"]["learner.cost_procedure"]
+        assert full["learner"]["local_noise"] == run["cell"]["learner.local_noise"]
+    # The same 2 x 3 grid over settings every algorithm reads makes 4 x 6 x 3 = 72 runs.
+    r = _create(
+        api,
+        algorithms=ALL,
+        seeds=[0, 1, 2],
+        grid={"learner.gamma": [1.2, 1.5], "world.grab_radius": [0.1, 0.15, 0.2]},
+    )
+    assert r.status_code == 201 and len(r.json()["runs"]) == 72
+
+
+@pytest.mark.parametrize(
+    ("grid", "where"),
+    [
+        ({"learner.gamma": [1.2, -1]}, "grid.learner.gamma[1]"),
+        ({"learner.nope": [1]}, "grid.learner.nope"),
+        ({"seed": [1]}, "grid.seed"),
+        ({"learner.gamma": []}, "grid.learner.gamma"),
+        ({"learner.gamma": [1.2, 1.2]}, "grid.learner.gamma[1]"),
+        ({"learner.p_mode1": [0.25, 0.5]}, "grid.learner.p_mode1"),
+        ({"evaluation.analysis_spaces": [[0, 1], [0, 7]]}, "grid.evaluation.analysis_spaces"),
+        ({"learner.gamma": "1.2"}, "grid.learner.gamma"),
+    ],
+)
+def test_bad_grid_is_refused_naming_it_and_queues_nothing(
+    api: httpx.Client, grid: dict, where: str
+) -> None:
+    r = _create(api, algorithms=["IM-PB"], seeds=[0], grid=grid)
+    assert r.status_code == 422, r.text
+    detail = r.json()["detail"]
+    text = detail if isinstance(detail, str) else str(detail)
+    assert where in text or (isinstance(detail, list) and "grid" in str(detail[0]["loc"]))
+    assert api.get("/api/runs").json()["total"] == 0
+    assert api.get("/api/experiments").json()["total"] == 0
+
+
+def test_cross_field_rule_checked_without_a_grid_too(api: httpx.Client) -> None:
+    bad = {**SMALL, "evaluation": {**SMALL["evaluation"], "analysis_spaces": [0, 6]}}
+    r = api.post(
+        "/api/experiments",
+        json={"name": "x", "algorithms": ["IM-PB"], "seeds": [0], "settings": bad},
+    )
+    assert r.status_code == 422 and "analysis_spaces" in r.json()["detail"]
+    r = api.post(
+        "/api/runs", json={"settings": {"algorithm": "IM-PB", "evaluation": bad["evaluation"]}}
+    )
+    assert r.status_code == 422 and "analysis_spaces" in r.json()["detail"]
+
+
+def test_at_most_ten_thousand_runs(api: httpx.Client) -> None:
+    grid = {"learner.gamma": [1.0 + i / 100 for i in range(100)]}
+    r = _create(api, algorithms=["IM-PB", "SAGG-RIAC"], seeds=list(range(51)), grid=grid)
+    assert r.status_code == 422
+    assert "10,200 runs" in r.json()["detail"] and "at most 10,000" in r.json()["detail"]
+    # Cells an algorithm does not read do not count: RandomPolicy x 100 cost_procedure values
+    # is one cell.
+    r = _create(
+        api,
+        algorithms=["RandomPolicy"],
+        seeds=list(range(51)),
+        grid={"learner.cost_procedure": [1.0 + i for i in range(100)]},
+    )
+    assert r.status_code == 201 and len(r.json()["runs"]) == 51
+    assert api.get("/api/runs").json()["total"] == 51
+
+
+def test_extend_cancel_and_progress(api: httpx.Client) -> None:
+    exp = _create(
+        api, algorithms=["SAGG-RIAC"], seeds=[0], grid={"learner.local_noise": [0.02, 0.05]}
+    ).json()
+    eid = exp["id"]
+    p = api.get(f"/api/experiments/{eid}/progress").json()
+    assert (p["runs"], p["done"], p["iterations_total"], p["eta_seconds"]) == (2, 0, 60, None)
+    finish_next(api)
+    p = api.get(f"/api/experiments/{eid}/progress").json()
+    assert (p["done"], p["iterations_done"]) == (1, 30)
+    # More seeds and one more value: the runs missing from the 3 x 2 product are added.
+    r = api.post(
+        f"/api/experiments/{eid}/extend",
+        json={"seeds": [1], "grid": {"learner.local_noise": [0.05, 0.1]}},
+    )
+    assert r.status_code == 201, r.text
+    ext = r.json()
+    assert ext["grid"] == {"learner.local_noise": [0.02, 0.05, 0.1]} and ext["seeds"] == [0, 1]
+    assert len(ext["added"]) == 4
+    keys = {(x["seed"], x["cell"]["learner.local_noise"]) for x in ext["added"]}
+    assert keys == {(1, 0.02), (1, 0.05), (0, 0.1), (1, 0.1)}
+    assert api.post(f"/api/experiments/{eid}/extend", json={}).json()["added"] == []
+    bad = api.post(f"/api/experiments/{eid}/extend", json={"grid": {"learner.gamma": [1.5]}})
+    assert bad.status_code == 422 and "grid.learner.gamma" in bad.json()["detail"]
+    bad = api.post(f"/api/experiments/{eid}/extend", json={"grid": {"learner.local_noise": [-1]}})
+    assert bad.status_code == 422 and "grid.learner.local_noise[0]" in bad.json()["detail"]
+    # One running (with a rate), the rest queued: the ETA is the iterations left over the rate.
+    a = claim(api)
+    hb = api.post(
+        f"/api/worker/runs/{a['run_id']}/heartbeat",
+        json={"lease_id": a["lease_id"], "iteration": 10, "rate": 5.0},
+    )
+    assert hb.status_code == 200, hb.text
+    p = api.get(f"/api/experiments/{eid}/progress").json()
+    assert p["runs"] == 6 and p["rate"] == 5.0
+    assert p["eta_seconds"] == pytest.approx((180 - 30 - 10) / 5.0)
+    c = api.post(f"/api/experiments/{eid}/cancel").json()
+    assert c["cancelled"] == 5 and c["status_counts"] == {"succeeded": 1, "cancelled": 5}
+    assert c["done"] == 6
+    hb = api.post(
+        f"/api/worker/runs/{a['run_id']}/heartbeat",
+        json={"lease_id": a["lease_id"], "iteration": 11},
+    )
+    assert hb.status_code != 200 or hb.json()["cancelled"] is True
+    assert api.post(f"/api/experiments/{eid}/cancel").json()["cancelled"] == 0

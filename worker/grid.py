@@ -1,0 +1,285 @@
+"""Grids over settings: an experiment is algorithms x grid cells x seeds.
+
+A grid maps a setting's dotted path (``learner.gamma``, ``world.grab_radius``, ``iterations``) to
+the values it takes; its cells are the product of those lists. Each algorithm reads only some of
+the learner's settings (``worker.learners.config.LEARNER_READS``): cells that differ only in
+settings an algorithm does not read are one run for that algorithm, not duplicates. So an
+algorithm's *cell* holds only the grid's paths it reads, and the number of runs is, summed over
+algorithms, the product of the value counts of the paths it reads, times the seeds.
+
+The whole grid is validated before anything is queued: every cell must be a valid ``RunSettings``
+and pass the cross-field checks a run would otherwise fail at its end (``cross_check``). Both the
+server and ``impb sweep`` (no server) use this module; it holds settings logic only (no learner
+code), so the server may import it.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import math
+from collections.abc import Iterator, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Annotated, Any
+
+from pydantic import BaseModel, TypeAdapter, ValidationError
+
+from worker.evaluation.config import EvaluationConfig
+from worker.learners.config import LEARNER_READS, LearnerConfig
+from worker.protocol import RunSettings
+from worker.world.config import WorldConfig
+from worker.world.spaces import outcome_spaces
+
+MAX_RUNS = 10_000
+"""Runs an experiment may hold (after removing the cells an algorithm does not tell apart)."""
+MAX_CELLS = 10_000
+"""Cells a grid may have: each is validated before anything is queued."""
+MAX_VALUES = 1_000
+"""Values one path may take."""
+
+SECTIONS: dict[str, type[BaseModel]] = {
+    "learner": LearnerConfig,
+    "world": WorldConfig,
+    "evaluation": EvaluationConfig,
+}
+TOP_LEVEL = ("iterations",)
+
+Grid = dict[str, list[Any]]
+Cell = dict[str, Any]
+
+
+class GridError(ValueError):
+    """A grid that cannot be run; ``path`` names the offending entry (``grid.learner.gamma``)."""
+
+    def __init__(self, path: str, message: str) -> None:
+        super().__init__(f"{path}: {message}")
+        self.path = path
+        self.message = message
+
+
+def setting_paths() -> list[str]:
+    """Every path a grid (or a run-list filter) may name."""
+    out = list(TOP_LEVEL)
+    for section, model in SECTIONS.items():
+        out.extend(f"{section}.{name}" for name in model.model_fields)
+    return out
+
+
+def check_path(path: str) -> None:
+    if path in TOP_LEVEL:
+        return
+    section, _, name = path.partition(".")
+    model = SECTIONS.get(section)
+    if model is None or name not in model.model_fields:
+        raise GridError(
+            f"grid.{path}",
+            "not a setting (paths look like learner.gamma, world.grab_radius, "
+            "evaluation.every or iterations; algorithm and seed are axes of their own)",
+        )
+
+
+def reads(algorithm: str, path: str) -> bool:
+    """Whether ``algorithm`` reads the setting at ``path`` (world, evaluation and iterations are
+    read by all; a learner setting only by the algorithms that declare it)."""
+    section, _, name = path.partition(".")
+    if section != "learner":
+        return True
+    return name in LEARNER_READS[algorithm]
+
+
+def cell_key(cell: Mapping[str, Any]) -> str:
+    """A cell's canonical text: the same settings, the same key (grouping, de-duplication)."""
+    return json.dumps(cell, sort_keys=True, separators=(",", ":"))
+
+
+def apply(base: Mapping[str, Any], cell: Mapping[str, Any]) -> dict[str, Any]:
+    """``base`` (shared settings as JSON) with the cell's values set at their paths."""
+    data = json.loads(json.dumps(dict(base)))
+    for path, value in cell.items():
+        if "." in path:
+            section, name = path.split(".", 1)
+            data.setdefault(section, {})[name] = value
+        else:
+            data[path] = value
+    return data
+
+
+def cross_check(settings: RunSettings) -> None:
+    """Rules across fields that the models alone do not see; raises ``GridError``."""
+    n = len(outcome_spaces(settings.world))
+    spaces = settings.evaluation.analysis_spaces
+    bad = [i for i in spaces if not 0 <= i < n]
+    if bad:
+        raise GridError(
+            "evaluation.analysis_spaces",
+            f"space {bad[0]} does not exist: the world has spaces 0..{n - 1}",
+        )
+    if len(set(spaces)) != len(spaces):
+        raise GridError("evaluation.analysis_spaces", "a space is listed twice")
+
+
+def validation_message(exc: ValidationError) -> str:
+    first = exc.errors()[0]
+    where = ".".join(str(p) for p in first["loc"]) or "settings"
+    more = f" (and {exc.error_count() - 1} more)" if exc.error_count() > 1 else ""
+    return f"{where}: {first['msg']}{more}"
+
+
+def _error_path(cell: Mapping[str, Any], exc: ValidationError) -> str:
+    """The grid path a cell's validation error points at, if it is one of the grid's."""
+    loc = ".".join(str(p) for p in exc.errors()[0]["loc"])
+    for path in cell:
+        if loc == path or loc.startswith(path + "."):
+            return f"grid.{path}"
+    section = loc.split(".")[0]
+    varied = [p for p in cell if p.split(".")[0] == section]
+    return f"grid.{varied[0]}" if varied else f"settings.{loc}" if loc else "settings"
+
+
+@dataclass(frozen=True)
+class PlannedRun:
+    """One run of an experiment: its algorithm, seed, cell (the grid paths it reads) and
+    settings."""
+
+    algorithm: str
+    seed: int
+    cell: Cell
+    settings: RunSettings
+
+    @property
+    def key(self) -> tuple[str, str, int]:
+        return (self.algorithm, cell_key(self.cell), self.seed)
+
+
+def normalize(grid: Mapping[str, Sequence[Any]] | None) -> Grid:
+    """Checked paths and value lists (non-empty, no repeats); raises ``GridError``."""
+    out: Grid = {}
+    for path, values in (grid or {}).items():
+        check_path(path)
+        if not isinstance(values, list | tuple) or isinstance(values, str):
+            raise GridError(f"grid.{path}", "expected a list of values")
+        if not values:
+            raise GridError(f"grid.{path}", "give at least one value")
+        if len(values) > MAX_VALUES:
+            raise GridError(f"grid.{path}", f"{len(values)} values, at most {MAX_VALUES}")
+        adapter = _adapter(path)
+        seen: set[str] = set()
+        coerced = []
+        for i, v in enumerate(values):
+            try:
+                value = adapter.dump_python(adapter.validate_python(v), mode="json")
+            except ValidationError as exc:
+                msg = exc.errors()[0]["msg"]
+                raise GridError(f"grid.{path}[{i}]", f"{json.dumps(v)}: {msg}") from None
+            k = json.dumps(value, sort_keys=True)
+            if k in seen:
+                raise GridError(f"grid.{path}[{i}]", f"the value {k} is listed twice")
+            seen.add(k)
+            coerced.append(value)
+        out[path] = coerced
+    return out
+
+
+def _adapter(path: str) -> TypeAdapter[Any]:
+    """The field's own type and bounds, to check and coerce one value alone (the model-level
+    rules across fields are checked on whole cells)."""
+    if path in TOP_LEVEL:
+        info = RunSettings.model_fields[path]
+    else:
+        section, name = path.split(".", 1)
+        info = SECTIONS[section].model_fields[name]
+    if not info.metadata:
+        return TypeAdapter(info.annotation)
+    return TypeAdapter(Annotated[info.annotation, *info.metadata])
+
+
+def count_cells(grid: Grid) -> int:
+    return math.prod(len(v) for v in grid.values())
+
+
+def count_runs(grid: Grid, algorithms: Sequence[str], seeds: int) -> int:
+    """Runs after de-duplication, computed without expanding the grid."""
+    return seeds * sum(
+        math.prod(len(v) for p, v in grid.items() if reads(a, p)) for a in algorithms
+    )
+
+
+def cells(grid: Grid) -> Iterator[Cell]:
+    """Every cell of the grid, in order (the first path varies slowest)."""
+    paths = list(grid)
+    for values in itertools.product(*(grid[p] for p in paths)):
+        yield dict(zip(paths, values, strict=True))
+
+
+def validate(base: Mapping[str, Any], grid: Grid, algorithms: Sequence[str], seeds: int) -> None:
+    """Raise ``GridError`` unless every cell is a valid ``RunSettings`` that passes
+    ``cross_check`` and the experiment's runs are at most ``MAX_RUNS``."""
+    n_cells = count_cells(grid)
+    if n_cells > MAX_CELLS:
+        sizes = " x ".join(str(len(v)) for v in grid.values())
+        raise GridError("grid", f"{sizes} = {n_cells:,} cells, at most {MAX_CELLS:,}")
+    runs = count_runs(grid, algorithms, seeds)
+    if runs > MAX_RUNS:
+        raise GridError(
+            "grid",
+            f"{runs:,} runs (algorithms x cells x seeds, without duplicates), "
+            f"at most {MAX_RUNS:,} an experiment: fewer seeds, values or algorithms",
+        )
+    for cell in cells(grid):
+        data = apply(base, cell)
+        try:
+            settings = RunSettings.model_validate({**data, "algorithm": algorithms[0], "seed": 0})
+        except ValidationError as exc:
+            where = _error_path(cell, exc)
+            values = ", ".join(f"{p}={json.dumps(v)}" for p, v in cell.items())
+            raise GridError(
+                where, f"{validation_message(exc)} (in the cell {values or 'of no factor'})"
+            ) from None
+        try:
+            cross_check(settings)
+        except GridError as exc:
+            path = f"grid.{exc.path}" if exc.path in cell else f"settings.{exc.path}"
+            raise GridError(path, exc.message) from None
+
+
+def plan(
+    base: Mapping[str, Any], grid: Grid, algorithms: Sequence[str], seeds: Sequence[int]
+) -> list[PlannedRun]:
+    """The experiment's runs, algorithm-major, then cell, then seed; validated first.
+
+    A run's settings take, for a path its algorithm does not read, the path's first value (so
+    they are those of the first cell it stands for)."""
+    grid = normalize(grid)
+    validate(base, grid, algorithms, len(seeds))
+    out = []
+    for algorithm in algorithms:
+        read = {p: v for p, v in grid.items() if reads(algorithm, p)}
+        fixed = {p: v[0] for p, v in grid.items() if p not in read}
+        for cell in cells(read):
+            data = apply(base, {**fixed, **cell})
+            for seed in seeds:
+                settings = RunSettings.model_validate(
+                    {**data, "algorithm": algorithm, "seed": seed}
+                )
+                out.append(PlannedRun(algorithm, seed, cell, settings))
+    return out
+
+
+def merge(old: Grid, more: Mapping[str, Sequence[Any]]) -> Grid:
+    """An experiment's grid extended by more values of its paths (new values appended)."""
+    out = {p: list(v) for p, v in old.items()}
+    for path, values in more.items():
+        if path not in out:
+            check_path(path)
+            raise GridError(
+                f"grid.{path}",
+                "not a factor of this experiment (its factors: "
+                f"{', '.join(out) or 'none'}); launch a new experiment to vary it",
+            )
+        known = {json.dumps(v, sort_keys=True) for v in out[path]}
+        for v in values:
+            k = json.dumps(v, sort_keys=True)
+            if k not in known:
+                known.add(k)
+                out[path].append(v)
+    return out
