@@ -21,6 +21,7 @@ from sqlalchemy.orm import Session
 from server.db.models import EpisodeChunk, Run, RunResult, Worker
 from server.db.session import Database, utcnow
 from server.errors import Conflict, LeaseLost, NotFound
+from server.final_errors import final_values
 
 CLAIM_TRIES = 8
 
@@ -204,6 +205,7 @@ def complete(
                 seconds=seconds,
                 error=None,
                 worker_version=version or None,
+                **final_values(curves),  # the final evaluation, for the run list
             )
             .execution_options(synchronize_session=False)
         ).rowcount

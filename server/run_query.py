@@ -49,6 +49,7 @@ class RunQuery:
     algorithm: str | None = None
     status: str | None = None
     seeds: list[int] = field(default_factory=list)
+    iterations: int | None = None
     tag: str | None = None
     q: str | None = None
     sort: str = "id"
@@ -115,6 +116,8 @@ def conditions(query: RunQuery) -> list[ColumnElement[bool]]:
         out.append(Run.status == query.status)
     if query.seeds:
         out.append(Run.seed.in_(query.seeds))
+    if query.iterations is not None:
+        out.append(Run.iterations == query.iterations)
     if query.tag is not None:
         tagged = contains_pattern(json.dumps(query.tag))
         out.append(func.lower(cast(Run.tags, String)).like(tagged, escape="\\"))

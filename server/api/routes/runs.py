@@ -6,6 +6,7 @@ from typing import Annotated, Any, Literal
 
 from fastapi import APIRouter, Depends, Query, Request, Response
 from fastapi.responses import StreamingResponse
+from pydantic import Field
 
 from server import episodes, labels, queue, run_query
 from server import runs as store
@@ -21,6 +22,8 @@ from server.schemas.runs import (
     RunUpdate,
 )
 from worker.learners.config import Algorithm
+
+Seed = Annotated[int, Field(ge=0, le=2**32 - 1)]
 
 router = APIRouter(prefix="/runs", tags=["runs"], dependencies=[Depends(reject_unknown_query)])
 
@@ -41,7 +44,8 @@ def list_runs(
     experiment_id: Annotated[int | None, Query(ge=1, le=MAX_INT)] = None,
     algorithm: Algorithm | None = None,
     status: RunStatus | None = None,
-    seed: Annotated[list[int] | None, Query(ge=0, le=2**32 - 1)] = None,
+    seed: Annotated[list[Seed] | None, Query(description="one or more seeds")] = None,
+    iterations: Annotated[int | None, Query(ge=1, le=1_000_000)] = None,
     tag: Annotated[str | None, Query(min_length=1, max_length=64)] = None,
     q: Annotated[str | None, Query(max_length=200, description="in names, tags, notes")] = None,
     sort: Annotated[
@@ -59,6 +63,7 @@ def list_runs(
         algorithm=algorithm,
         status=status,
         seeds=seed or [],
+        iterations=iterations,
         tag=tag,
         q=q,
         sort=sort,

@@ -1,0 +1,120 @@
+"""The run list on a live server: sort by any column or setting, filter by seed, tag and any
+setting, search names, tags and notes, pages past 1,000 runs with the total; unknown query
+parameters are refused."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+
+import httpx
+import pytest
+
+from tests.server.live_client import client, finish_next
+
+SMALL = {"iterations": 30, "evaluation": {"early": [0, 10], "every": 10, "analysis_goals": 5}}
+
+
+@pytest.fixture
+def api(live_server, admin_token: str) -> Iterator[httpx.Client]:
+    with client(live_server.url, admin_token) as c:
+        yield c
+
+
+def _ids(page: dict) -> list[int]:
+    return [r["id"] for r in page["items"]]
+
+
+def test_filters_sorts_and_search(api: httpx.Client) -> None:
+    exp = api.post(
+        "/api/experiments",
+        json={
+            "name": "noise study",
+            "algorithms": ["SAGG-RIAC", "RandomPolicy"],
+            "seeds": [0, 1, 2],
+            "settings": SMALL,
+            "grid": {"learner.local_noise": [0.02, 0.1]},
+        },
+    ).json()
+    runs = exp["runs"]
+    assert len(runs) == 2 * 3 + 3
+    first = runs[0]["id"]
+    api.patch(f"/api/runs/{first}", json={"name": "Baseline A", "tags": ["keep", "Paper"]})
+    api.patch(f"/api/runs/{first + 1}", json={"notes": "diverged at 20k, check the ridge"})
+    get = lambda **p: api.get("/api/runs", params=p)  # noqa: E731
+
+    assert _ids(get(seed=1).json()) == [r["id"] for r in runs if r["seed"] == 1]
+    two = get(seed=[0, 2]).json()
+    assert two["total"] == 6 and {r["seed"] for r in two["items"]} == {0, 2}
+    # Any number setting, by its path: SAGG-RIAC reads local_noise; RandomPolicy's runs hold
+    # the first value.
+    noisy = api.get("/api/runs", params={"learner.local_noise": "0.1"}).json()
+    assert noisy["total"] == 3 and {r["algorithm"] for r in noisy["items"]} == {"SAGG-RIAC"}
+    assert (
+        api.get("/api/runs", params={"learner.local_noise": "0.02", "seed": 0}).json()["total"] == 2
+    )
+    assert api.get("/api/runs", params={"iterations": 30}).json()["total"] == 9
+    # Search names, tags and notes (case-insensitive), and the experiment's name; exact tag.
+    assert _ids(get(q="baseline").json()) == [first]
+    assert _ids(get(q="paper").json()) == [first]
+    assert _ids(get(q="RIDGE").json()) == [first + 1]
+    assert get(q="noise stud").json()["total"] == 9
+    assert _ids(get(tag="keep").json()) == [first]
+    assert get(tag="kee").json()["total"] == 0
+    assert get(q="100%").json()["total"] == 0  # LIKE wildcards are literal
+    # Sort by columns and settings, both ways, ties by id.
+    assert _ids(get(sort="-id").json()) == sorted(_ids(get().json()), reverse=True)
+    by_seed = get(sort="seed").json()["items"]
+    assert [r["seed"] for r in by_seed] == sorted(r["seed"] for r in by_seed)
+    down = get(sort="-learner.local_noise").json()["items"]
+    assert [r["algorithm"] for r in down[:3]] == ["SAGG-RIAC"] * 3
+    assert get(sort="name").json()["items"][0]["id"] == first  # named first, nulls last
+    # Finished runs sort by their final global error.
+    finish_next(api)
+    finish_next(api)
+    ranked = get(sort="global_error").json()["items"]
+    assert ranked[0]["progress"]["global_error"] is not None
+    assert ranked[-1]["progress"]["global_error"] is None
+
+
+@pytest.mark.parametrize(
+    ("params", "word"),
+    [
+        ({"colour": "red"}, "colour"),
+        ({"sort": "nope"}, "sort"),
+        ({"learner.nope": "1"}, "learner.nope"),
+        ({"learner.gamma": "big"}, "learner.gamma"),
+        ({"evaluation.early": "1"}, "evaluation.early"),
+        ({"world.n_joints": "2.5"}, "world.n_joints"),
+        ({"seed": "x"}, "seed"),
+    ],
+)
+def test_unknown_or_bad_parameters_answer_422(api: httpx.Client, params: dict, word: str) -> None:
+    r = api.get("/api/runs", params=params)
+    assert r.status_code == 422, r.text
+    assert word in str(r.json()["detail"])
+
+
+def test_token_parameter_and_other_routes(api: httpx.Client) -> None:
+    assert api.get("/api/runs", params={"token": "x"}).status_code == 200
+    assert api.get("/api/experiments", params={"limit": 5, "typo": 1}).status_code == 422
+    assert api.get("/api/experiments/1/curves", params={"x": 1}).status_code == 422
+
+
+def test_pages_past_a_thousand_runs_with_the_total(api: httpx.Client) -> None:
+    r = api.post(
+        "/api/experiments",
+        json={"name": "many", "algorithms": ["RandomPolicy"], "seeds": list(range(1500))},
+    )
+    assert r.status_code == 201
+    seen: list[int] = []
+    offset = 0
+    while True:
+        page = api.get(
+            "/api/runs", params={"offset": offset, "limit": 1000, "sort": "-seed"}
+        ).json()
+        assert page["total"] == 1500
+        seen += [x["seed"] for x in page["items"]]
+        offset += len(page["items"])
+        if offset >= page["total"]:
+            break
+    assert seen == list(range(1499, -1, -1))
