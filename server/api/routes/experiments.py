@@ -6,7 +6,7 @@ from typing import Annotated
 
 from fastapi import APIRouter, Depends, Query, Response
 
-from server import aggregate, experiment_state, labels
+from server import aggregate, cells, experiment_state, labels
 from server import runs as store
 from server.api.deps import AdminToken, AnyToken, DbDep, SettingsDep
 from server.api.strict_query import reject_unknown_query
@@ -138,6 +138,40 @@ def get_curves(experiment_id: ExperimentId, db: DbDep, _: AnyToken) -> Response:
     return Response(
         aggregate.experiment_curves_json(db, experiment_id), media_type="application/json"
     )
+
+
+@router.get(
+    "/{experiment_id}/cells",
+    responses={200: {"description": "the table by (algorithm, cell)"}},
+)
+def get_cells(experiment_id: ExperimentId, db: DbDep, _: AnyToken) -> Response:
+    """One row per (algorithm, grid cell): its cell's values (only the grid paths the algorithm
+    reads), runs and runs done, final errors per space and global (mean, std, n over finished
+    runs); ``best`` names, for each column, the row(s) of least mean."""
+    return Response(cells.table_json(db, experiment_id), media_type="application/json")
+
+
+@router.get(
+    "/{experiment_id}/cells.csv",
+    response_class=Response,
+    responses={200: {"content": {"text/csv": {}}}},
+)
+def export_cells(experiment_id: ExperimentId, db: DbDep, _: AnyToken) -> Response:
+    """The table by cell as CSV (a factor an algorithm does not read says ``(not read)``)."""
+    return Response(
+        cells.table_csv(db, experiment_id),
+        media_type="text/csv",
+        headers={
+            "Content-Disposition": f'attachment; filename="experiment-{experiment_id}-cells.csv"'
+        },
+    )
+
+
+@router.get("/{experiment_id}/cell-curves")
+def get_cell_curves(experiment_id: ExperimentId, db: DbDep, _: AnyToken) -> Response:
+    """Curves per (algorithm, cell): mean and std over the cell's finished runs, on the
+    iterations all of them have, global and per space."""
+    return Response(cells.curves_json(db, experiment_id), media_type="application/json")
 
 
 @router.get("/{experiment_id}/histograms")

@@ -1,0 +1,164 @@
+"""An experiment by cell: the table (one row per (algorithm, grid cell)) and the curves grouped
+the same way (mean and spread over seeds).
+
+The table reads only run rows: a finished run keeps its final evaluation on its row
+(``server.final_errors``), so 600 runs cost one light query, not 600 curve documents. Both
+views are cached, serialized, until a run of the experiment changes status or gains results
+(the signature is two aggregate queries), because the dashboard polls them while a grid runs.
+"""
+
+from __future__ import annotations
+
+import json
+import warnings
+from collections import defaultdict
+from typing import Any
+
+import numpy as np
+from sqlalchemy import func, select
+
+from server.db.models import Run, RunResult
+from server.db.session import Database
+from server.runs import get_experiment
+from worker import cells as tables
+from worker.grid import cell_key
+from worker.world.spaces import SPACES
+
+SPACE_NAMES = [s.name for s in SPACES]
+CACHE_LIMIT = 256
+
+
+def _signature(db: Database, experiment_id: int) -> tuple[Any, ...]:
+    with db.transaction(write=False) as s:
+        exp = get_experiment(s, experiment_id)
+        by_status = tuple(
+            sorted(
+                s.execute(
+                    select(Run.status, func.count(), func.coalesce(func.sum(Run.id), 0))
+                    .where(Run.experiment_id == experiment_id)
+                    .group_by(Run.status)
+                ).all()
+            )
+        )
+        results = s.execute(
+            select(func.count(), func.coalesce(func.sum(Run.id), 0))
+            .select_from(RunResult)
+            .join(Run, RunResult.run_id == Run.id)
+            .where(Run.experiment_id == experiment_id)
+        ).one()
+        return (by_status, tuple(results), json.dumps(exp.grid, sort_keys=True))
+
+
+def _cached(db: Database, kind: str, experiment_id: int, build: Any) -> bytes:
+    sig = _signature(db, experiment_id)
+    key = (kind, experiment_id)
+    hit = db.cache.get(key)
+    if isinstance(hit, tuple) and hit[0] == sig:
+        return hit[1]
+    data = json.dumps(build(), separators=(",", ":"), allow_nan=False).encode()
+    if len(db.cache) > CACHE_LIMIT:
+        db.cache.clear()
+    db.cache[key] = (sig, data)
+    return data
+
+
+def table(db: Database, experiment_id: int) -> dict[str, Any]:
+    with db.transaction(write=False) as s:
+        exp = get_experiment(s, experiment_id)
+        algorithms, grid = list(exp.algorithms), dict(exp.grid or {})
+        rows = s.execute(
+            select(
+                Run.id,
+                Run.algorithm,
+                Run.cell,
+                Run.seed,
+                Run.status,
+                Run.errors,
+                Run.global_error,
+            )
+            .where(Run.experiment_id == experiment_id)
+            .order_by(Run.id)
+        ).all()
+    finals = []
+    for run_id, algorithm, cell, seed, status, errors, glob in rows:
+        final = None
+        if status == "succeeded":
+            final = {**(errors or {}), tables.GLOBAL: glob}
+        finals.append(tables.RunFinal(run_id, algorithm, cell or {}, seed, status, final))
+    out = tables.summarize(finals, algorithms, list(grid), SPACE_NAMES)
+    out["experiment_id"] = experiment_id
+    out["grid"] = grid
+    return out
+
+
+def table_json(db: Database, experiment_id: int) -> bytes:
+    return _cached(db, "cell_table", experiment_id, lambda: table(db, experiment_id))
+
+
+def table_csv(db: Database, experiment_id: int) -> str:
+    return tables.to_csv(json.loads(table_json(db, experiment_id)))
+
+
+def _common(curves: list[dict[str, Any]]) -> list[int]:
+    common = set(curves[0].get("iterations", []))
+    for c in curves[1:]:
+        common &= set(c.get("iterations", []))
+    return sorted(common)
+
+
+def _series(curve: dict[str, Any], key: str | None, points: list[int]) -> np.ndarray:
+    values = curve.get("global", []) if key is None else curve.get("spaces", {}).get(key, [])
+    index = {it: i for i, it in enumerate(curve.get("iterations", []))}
+    out = np.full(len(points), np.nan)
+    for j, p in enumerate(points):
+        i = index.get(p)
+        if i is not None and i < len(values) and values[i] is not None:
+            out[j] = values[i]
+    return out
+
+
+def _mean_std(matrix: np.ndarray) -> dict[str, list[float | None]]:
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN columns: sent as null
+        mean = np.nanmean(matrix, axis=0)
+        std = np.nanstd(matrix, axis=0, ddof=1)
+    std = np.where(np.sum(~np.isnan(matrix), axis=0) == 1, 0.0, std)
+    as_list = lambda a: [None if np.isnan(v) else round(float(v), 6) for v in a]  # noqa: E731
+    return {"mean": as_list(mean), "std": as_list(std)}
+
+
+def curves(db: Database, experiment_id: int) -> dict[str, Any]:
+    """Per (algorithm, cell): the iterations every finished run of it has, and mean and std of
+    the global and per-space errors over its runs."""
+    with db.transaction(write=False) as s:
+        get_experiment(s, experiment_id)
+        rows = s.execute(
+            select(Run.id, Run.algorithm, Run.cell, RunResult.curves)
+            .join(RunResult, RunResult.run_id == Run.id)
+            .where(Run.experiment_id == experiment_id)
+            .order_by(Run.id)
+        ).all()
+    groups: dict[str, list[tuple[int, str, dict[str, Any], dict[str, Any]]]] = defaultdict(list)
+    for run_id, algorithm, cell, c in rows:
+        groups[tables.row_key(algorithm, cell or {})].append((run_id, algorithm, cell or {}, c))
+    out = {}
+    for key, members in groups.items():
+        docs = [m[3] for m in members]
+        points = _common(docs)
+        out[key] = {
+            "algorithm": members[0][1],
+            "cell": members[0][2],
+            "cell_key": cell_key(members[0][2]),
+            "runs": len(members),
+            "run_ids": [m[0] for m in members],
+            "iterations": points,
+            "global": _mean_std(np.array([_series(d, None, points) for d in docs])),
+            "spaces": {
+                n: _mean_std(np.array([_series(d, n, points) for d in docs])) for n in SPACE_NAMES
+            },
+        }
+    return {"experiment_id": experiment_id, "groups": out}
+
+
+def curves_json(db: Database, experiment_id: int) -> bytes:
+    return _cached(db, "cell_curves", experiment_id, lambda: curves(db, experiment_id))

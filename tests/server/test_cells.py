@@ -1,0 +1,103 @@
+"""The experiment by cell (table, CSV, grouped curves) and comparison, on a live server."""
+
+from __future__ import annotations
+
+import csv
+import io
+from collections.abc import Iterator
+
+import httpx
+import numpy as np
+import pytest
+
+from tests.server.live_client import client, finish_next
+
+SMALL = {"iterations": 30, "evaluation": {"early": [0, 10], "every": 10, "analysis_goals": 5}}
+
+
+@pytest.fixture
+def api(live_server, admin_token: str) -> Iterator[httpx.Client]:
+    with client(live_server.url, admin_token) as c:
+        yield c
+
+
+def _grid_experiment(api: httpx.Client) -> dict:
+    r = api.post(
+        "/api/experiments",
+        json={
+            "name": "cells",
+            "algorithms": ["SAGG-RIAC", "RandomPolicy"],
+            "seeds": [0, 1],
+            "settings": SMALL,
+            "grid": {"learner.local_noise": [0.02, 0.1], "iterations": [20, 30]},
+        },
+    )
+    assert r.status_code == 201, r.text
+    return r.json()
+
+
+def test_table_by_cell_with_best_marked_and_csv(api: httpx.Client) -> None:
+    exp = _grid_experiment(api)
+    assert len(exp["runs"]) == 2 * 2 * 2 + 2 * 2
+    for _ in range(len(exp["runs"]) - 1):  # all but the last (a queued one stays)
+        finish_next(api)
+    t = api.get(f"/api/experiments/{exp['id']}/cells").json()
+    assert t["factors"] == ["learner.local_noise", "iterations"]
+    rows = t["rows"]
+    assert len(rows) == 4 + 2
+    assert [r["algorithm"] for r in rows] == ["SAGG-RIAC"] * 4 + ["RandomPolicy"] * 2
+    rp = [r for r in rows if r["algorithm"] == "RandomPolicy"]
+    assert all(set(r["cell"]) == {"iterations"} for r in rp)  # noise is not read
+    assert sum(r["runs"] for r in rows) == 12 and sum(r["done"] for r in rows) == 11
+    # Mean and std of the final errors, recomputed from each run's curves.
+    row = rows[0]
+    finals = [api.get(f"/api/runs/{i}/curves").json()["global"][-1] for i in row["run_ids"]]
+    assert row["final"]["global"]["mean"] == pytest.approx(np.mean(finals))
+    assert row["final"]["global"]["std"] == pytest.approx(np.std(finals, ddof=1))
+    best = min(
+        (r for r in rows if r["final"]["global"]["mean"] is not None),
+        key=lambda r: r["final"]["global"]["mean"],
+    )
+    assert best["key"] in t["best"]["global"]
+    text = api.get(f"/api/experiments/{exp['id']}/cells.csv").text
+    table = list(csv.DictReader(io.StringIO(text)))
+    assert len(table) == 6 and table[-1]["learner.local_noise"] == "(not read)"
+    assert float(table[0]["global_mean"]) == pytest.approx(row["final"]["global"]["mean"])
+    # Grouped curves: one group per (algorithm, cell) with finished runs, on its own schedule.
+    g = api.get(f"/api/experiments/{exp['id']}/cell-curves").json()["groups"]
+    assert set(g) <= {r["key"] for r in rows} and len(g) == 6
+    short = next(v for v in g.values() if v["cell"].get("iterations") == 20)
+    assert short["iterations"][-1] == 20
+    assert len(short["global"]["mean"]) == len(short["iterations"])
+    # A new finished run shows at once (the cached views follow the runs' changes).
+    finish_next(api)
+    again = api.get(f"/api/experiments/{exp['id']}/cells").json()
+    assert sum(r["done"] for r in again["rows"]) == 12
+
+
+def test_compare_runs_and_experiments(api: httpx.Client) -> None:
+    exp = _grid_experiment(api)
+    a = finish_next(api)["run_id"]
+    b = finish_next(api)["run_id"]
+    c = api.get("/api/compare", params={"runs": f"{a},{b}"}).json()
+    assert [r["id"] for r in c["runs"]] == [a, b]
+    assert all(r["curves"]["global"] for r in c["runs"])
+    differs = {row["path"] for row in c["settings"] if row["differs"]}
+    assert "seed" in differs or "learner.local_noise" in differs or "iterations" in differs
+    same = next(row for row in c["settings"] if row["path"] == "learner.gamma")
+    assert same["differs"] is False and same["values"] == [1.2, 1.2]
+    other = api.post(
+        "/api/experiments",
+        json={"name": "other", "algorithms": ["IM-PB"], "seeds": [0], "settings": SMALL},
+    ).json()
+    e = api.get("/api/compare", params={"experiments": f"{exp['id']},{other['id']}"}).json()
+    assert [x["id"] for x in e["experiments"]] == [exp["id"], other["id"]]
+    assert any(row["path"] == "algorithms" and row["differs"] for row in e["settings"])
+    for bad in (
+        {},
+        {"runs": "1,x"},
+        {"runs": "1", "experiments": "1"},
+        {"runs": ",".join(map(str, range(1, 30)))},
+    ):
+        assert api.get("/api/compare", params=bad).status_code == 422, bad
+    assert api.get("/api/compare", params={"runs": "999999"}).status_code == 404
