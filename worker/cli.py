@@ -39,8 +39,10 @@ def _register_optional(sub: argparse._SubParsersAction) -> None:
     (the ``impb.commands`` entry points): this package never imports the server itself."""
     from worker.agent import register as register_agent
     from worker.experiment_cli import register as register_runs
+    from worker.sweep_cli import register as register_sweep
 
     register_runs(sub)
+    register_sweep(sub)
     register_agent(sub)
     for ep in entry_points(group="impb.commands"):
         ep.load()(sub)

@@ -1,0 +1,151 @@
+"""``from worker import Lab`` and ``impb sweep`` against a live server (SQLite and PostgreSQL),
+and ``impb sweep --out`` with no server."""
+
+from __future__ import annotations
+
+import csv
+import json
+import subprocess
+import sys
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+import server_fixtures as fx
+
+from bench.synthetic import records
+from tests.server.live_client import client, finish_next
+from worker import Lab
+from worker import lab as lab_module
+from worker.lab import LabError
+from worker.protocol import EpisodeBatch, RunSettings
+
+admin_token, db, db_url, live_server = fx.admin_token, fx.db, fx.db_url, fx.live_server
+pg_database, settings = fx.pg_database, fx.settings
+
+ROOT = Path(__file__).resolve().parents[2]
+SMALL = {"iterations": 30, "evaluation": {"early": [0, 10], "every": 10, "analysis_goals": 5}}
+
+
+def test_lab_launch_summary_runs_curves_episodes(live_server, admin_token) -> None:
+    pd = pytest.importorskip("pandas")
+    with Lab(live_server.url, admin_token) as lab:
+        exp = lab.launch(
+            "notebook",
+            ["SAGG-RIAC", "RandomPolicy"],
+            seeds=2,
+            settings=SMALL,
+            grid={"learner.local_noise": [0.02, 0.1]},
+            tags=["nb"],
+        )
+        with client(live_server.url, admin_token) as api:
+            done = [finish_next(api)["run_id"] for _ in range(6)]
+        assert exp.wait(poll=0.1, quiet=True)["done"] == 6
+        s = exp.summary()
+        assert isinstance(s, pd.DataFrame) and len(s) == 3
+        assert list(s.columns[:4]) == ["algorithm", "learner.local_noise", "runs", "done"]
+        assert s["global_mean"].notna().all() and (s["done"] == 2).all()
+        runs = lab.runs(experiment_id=exp.id, learner__local_noise=0.1)
+        assert isinstance(runs, pd.DataFrame) and len(runs) == 2
+        assert set(runs["algorithm"]) == {"SAGG-RIAC"}
+        assert (lab.runs(seed=[1], experiment_id=exp.id)["seed"] == 1).all()
+        curves = lab.curves(experiment=exp.id)
+        assert list(curves.columns[:3]) == ["run_id", "algorithm", "seed"]
+        assert set(curves["space"]) == {*(f"Omega{i}" for i in range(6)), "global"}
+        one = curves[(curves.run_id == done[0]) & (curves.space == "global")]
+        assert one["iteration"].tolist() == [0, 10, 20, 30]
+        ep = lab.episodes(done[0])
+        run = lab.run(done[0])
+        want = EpisodeBatch.from_records(
+            records(RunSettings.model_validate(run["settings"]), 0, 30)
+        )
+        assert np.array_equal(ep["policies"], want.policies)
+        assert np.array_equal(ep["iteration"], want.iteration)
+        assert exp.extend(seeds=[2]) and exp.cancel() == 3
+        with pytest.raises(LabError, match=r"learner\.nope"):
+            lab.runs(learner__nope=1)
+        with pytest.raises(LabError, match="404"):
+            lab.experiment(99999)
+
+
+def test_lab_without_pandas_returns_lists_and_says_how(live_server, admin_token, monkeypatch):
+    monkeypatch.setattr(lab_module, "_pandas", lambda: None)
+    monkeypatch.setattr(lab_module, "_warned", False)
+    with Lab(live_server.url, admin_token) as lab:
+        lab.launch("plain", ["RandomPolicy"], seeds=[4], settings=SMALL)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            rows = lab.runs()
+        assert isinstance(rows, list) and rows[0]["seed"] == 4
+        assert any("impb-lab[notebook]" in str(w.message) for w in caught)
+
+
+def test_lab_reads_the_environment(monkeypatch, live_server, admin_token) -> None:
+    monkeypatch.delenv("IMPB_SERVER", raising=False)
+    with pytest.raises(LabError, match="IMPB_SERVER"):
+        Lab()
+    monkeypatch.setenv("IMPB_SERVER", live_server.url)
+    monkeypatch.setenv("IMPB_TOKEN", admin_token)
+    with Lab() as lab:
+        assert lab.experiments() is not None
+
+
+def _impb(*args: str, env: dict | None = None) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-m", "worker.cli", *args],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        env=env,
+        timeout=300,
+    )
+
+
+def test_sweep_command_on_a_server(tmp_path, live_server, admin_token) -> None:
+    f = tmp_path / "grid.json"
+    f.write_text(
+        json.dumps(
+            {
+                "name": "cli",
+                "algorithms": ["IM-PB", "RandomPolicy"],
+                "seeds": 2,
+                "settings": SMALL,
+                "grid": {"learner.cost_procedure": [1, 2]},
+            }
+        )
+    )
+    r = _impb("sweep", str(f), "--server", live_server.url, "--token", admin_token)
+    assert r.returncode == 0, r.stderr
+    assert "6 runs queued" in r.stdout and "/experiments/" in r.stdout
+    f.write_text(json.dumps({"algorithms": ["IM-PB"], "grid": {"learner.gamma": [-1]}}))
+    r = _impb("sweep", str(f), "--server", live_server.url, "--token", admin_token)
+    assert r.returncode == 2 and "grid.learner.gamma[0]" in r.stderr
+    assert "Traceback" not in r.stderr
+
+
+def test_sweep_command_here(tmp_path) -> None:
+    f = tmp_path / "grid.json"
+    body = {
+        "name": "here",
+        "algorithms": ["RandomPolicy", "Random-PB"],
+        "seeds": [0, 1],
+        "settings": {**SMALL, "evaluation": {**SMALL["evaluation"], "analysis_goals": 0}},
+        "grid": {"learner.p_random_procedure": [0.2, 0.8]},
+    }
+    f.write_text(json.dumps(body))
+    out = tmp_path / "out"
+    r = _impb("sweep", str(f), "--out", str(out), "--jobs", "2")
+    assert r.returncode == 0, r.stderr
+    assert "sweep: 6 runs (0 already done)" in r.stdout
+    rows = list(csv.DictReader((out / "cells.csv").open()))
+    assert [(x["algorithm"], x["learner.p_random_procedure"]) for x in rows] == [
+        ("RandomPolicy", "(not read)"),
+        ("Random-PB", "0.2"),
+        ("Random-PB", "0.8"),
+    ]
+    # Run again with one more seed: only the new runs are run.
+    f.write_text(json.dumps({**body, "seeds": [0, 1, 2]}))
+    r = _impb("sweep", str(f), "--out", str(out), "--jobs", "2")
+    assert r.returncode == 0 and "9 runs (6 already done)" in r.stdout
+    assert all(x["runs"] == "3" for x in csv.DictReader((out / "cells.csv").open()))
