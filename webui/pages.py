@@ -6,6 +6,7 @@ JSON API (same origin, the login cookie) and draws the data.
     /launch              the sweep form
     /experiments/{id}    the paper's figures for one sweep
     /runs/{id}           one run: curves, choices, outcomes, interest regions, the arm
+    /compare?runs=...    runs (or ?experiments=...) overlaid, settings side by side
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ from fastapi.templating import Jinja2Templates
 from server.api.deps import COOKIE
 from webui.assets import STATIC_URL
 from webui.forms import ALGORITHMS, settings_fields
+from worker.learners.config import LEARNER_READS
 from worker.protocol import PACKAGE_VERSION, STRATEGIES
 from worker.world.spaces import SPACES
 
@@ -64,12 +66,19 @@ def runs_page(request: Request) -> HTMLResponse:
 
 @router.get("/launch")
 def launch_page(request: Request) -> HTMLResponse:
-    return _page(request, "launch.html", "launch", groups=settings_fields())
+    reads = {a: sorted(f) for a, f in LEARNER_READS.items()}
+    return _page(request, "launch.html", "launch", groups=settings_fields(), reads=reads)
 
 
 @router.get("/experiments/{experiment_id}")
 def experiment_page(request: Request, experiment_id: int) -> HTMLResponse:
     return _page(request, "experiment.html", "home", experiment_id=experiment_id)
+
+
+@router.get("/compare")
+def compare_page(request: Request) -> HTMLResponse:
+    """``/compare?runs=3,8`` or ``?experiments=1,2``: the address is the shareable link."""
+    return _page(request, "compare.html", "runs")
 
 
 @router.get("/runs/{run_id}")

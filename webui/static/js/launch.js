@@ -80,6 +80,10 @@
     return formError;
   }
 
+  // A list of values makes the field a factor of the grid: "1.2, 1.5" for a number,
+  // "0, 1 | 0, 1, 2" for a list setting (impb.grid, launch-grid.js).
+  const gridValues = (window.impbLaunchGrid && window.impbLaunchGrid.values) || (() => null);
+
   function body() {
     const errors = [];
     const out = {
@@ -87,9 +91,12 @@
       description: form.elements.description.value,
       algorithms: [...form.querySelectorAll('input[name="algorithms"]:checked')].map((i) => i.value),
       settings: {},
+      grid: {},
     };
     try { out.seeds = parseSeeds(form.elements.seeds.value); } catch (e) { errors.push(["seeds", e.message]); }
     for (const input of form.querySelectorAll("[data-kind]")) {
+      const values = gridValues(input, parseNumber);
+      if (values) { out.grid[input.dataset.path.replace(/^settings\./, "")] = values; continue; }
       const value = valueOf(input);
       const dflt = JSON.parse(input.dataset.default);
       if (JSON.stringify(value) === JSON.stringify(dflt)) continue;
@@ -113,7 +120,7 @@
     try {
       const exp = await api("/api/experiments", { method: "POST", json: out });
       status.textContent = `Experiment ${exp.id} queued with ${exp.runs.length} runs.`;
-      location.assign(`/runs?experiment_id=${exp.id}`);
+      location.assign(Object.keys(out.grid).length ? `/experiments/${exp.id}` : `/runs?experiment_id=${exp.id}`);
     } catch (e) {
       status.textContent = "";
       let first = null;
@@ -124,6 +131,9 @@
           const node = showError(loc.join("."), d.msg);
           first = first || node;
         }
+      } else if (/^grid\./.test(e.message)) {  // a grid's value: shown at its field
+        const m = /^grid\.([\w.]+)(\[\d+\])?: (.*)$/s.exec(e.message);
+        first = m ? showError(`settings.${m[1]}`, m[3]) : showError("", e.message);
       } else {
         const m = /^([\w. x]+): (.*)$/s.exec(e.message);
         first = m && !m[1].includes(" ") ? showError(m[1], m[2]) : showError("", e.message);

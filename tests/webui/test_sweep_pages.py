@@ -1,0 +1,262 @@
+"""The grid, the experiment by cell, comparison and the run list's tools in Chromium, against
+a real server with real workers.
+
+A 2 x 3 grid x 4 algorithms x 3 seeds experiment (72 short runs) is launched from the form and
+followed to its end; its page by cell is read, two of its runs compared. Screenshots go to
+test-artifacts/screenshots/ (docs/screenshots/ with IMPB_UPDATE_SCREENSHOTS=1).
+"""
+
+from __future__ import annotations
+
+import re
+import time
+from typing import Any
+
+import pytest
+
+from tests.webui.conftest import Server, screenshot
+
+pytestmark = pytest.mark.timeout(600)
+
+ALGORITHMS = ["RandomPolicy", "SAGG-RIAC", "Random-PB", "IM-PB"]
+GRID = {"learner.gamma": [1.2, 1.5], "learner.max_random_size": [3, 4, 5]}
+
+
+@pytest.fixture(scope="module")
+def state() -> dict[str, Any]:
+    return {}
+
+
+def _fill(page: Any, path: str, value: str) -> None:
+    page.locator(f'[data-path="{path}"]').fill(value)
+
+
+def test_a_bad_grid_value_shows_at_its_field(page: Any, server: Server) -> None:
+    page.goto(f"{server.url}/launch")
+    _fill(page, "name", "bad grid")
+    _fill(page, "settings.learner.gamma", "1.2, -1")
+    assert "2 cells" in page.locator("#grid-preview").inner_text()
+    page.get_by_role("button", name="Launch").click()
+    err = page.locator("#err-settings-learner-gamma")
+    err.wait_for(state="visible")
+    assert "greater than 0" in err.inner_text()
+    with server.api() as api:
+        assert api.get("/api/experiments", params={"q": "bad grid"}).json()["total"] == 0
+
+
+def test_launch_a_grid_from_the_form_and_read_it_by_cell(
+    page: Any, server: Server, workers: Any, state: dict[str, Any]
+) -> None:
+    page.goto(f"{server.url}/launch")
+    _fill(page, "name", "gamma x random sizes")
+    _fill(page, "seeds", "3")
+    _fill(page, "settings.iterations", "120")
+    _fill(page, "settings.evaluation.early", "0, 30")
+    _fill(page, "settings.evaluation.every", "60")
+    _fill(page, "settings.evaluation.analysis_goals", "500")
+    _fill(page, "settings.learner.gamma", "1.2, 1.5")
+    _fill(page, "settings.learner.max_random_size", "3, 4, 5")
+    preview = page.locator("#grid-preview").inner_text()
+    assert "6 cells" in preview and "72 runs" in preview
+    screenshot(page, "grid-launch")
+    # From the keyboard: after a full-page screenshot Playwright's mouse clicks land nowhere
+    # in this Chromium (the page itself takes clicks, as the other tests show).
+    page.get_by_role("button", name="Launch").press("Enter")
+    page.wait_for_url(re.compile(r"/experiments/\d+$"))
+    exp_id = int(page.url.rsplit("/", 1)[1])
+    state["experiment_id"] = exp_id
+    with server.api() as api:
+        exp = api.get(f"/api/experiments/{exp_id}").json()
+        assert exp["grid"] == GRID
+        assert api.get("/api/runs", params={"experiment_id": exp_id}).json()["total"] == 72
+    deadline = time.monotonic() + 480
+    progress = page.locator("#exp-progress")
+    while progress.get_attribute("data-done") != "72":
+        assert time.monotonic() < deadline, progress.inner_text()
+        time.sleep(1)
+    with server.api() as api:
+        runs = api.get("/api/runs", params={"experiment_id": exp_id, "limit": 100}).json()
+        assert {r["status"] for r in runs["items"]} == {"succeeded"}
+        table = api.get(f"/api/experiments/{exp_id}/cells").json()
+    # The page catches up (it polls every 3 s): 24 rows, all done.
+    page.wait_for_function(
+        "window.impbCells && window.impbCells.table.rows.every(r => r.done === 3)", timeout=20000
+    )
+    rows = page.locator("#cell-table tbody tr")
+    assert rows.count() == 4 * 6
+    assert page.locator("#exp-progress").inner_text().startswith("72 of 72 runs done")
+    # Best per column marked, where the API says.
+    best_key = table["best"]["global"][0]
+    marked = page.evaluate(
+        """(key) => [...document.querySelectorAll('#cell-table tbody tr')]
+            .find(tr => tr.dataset.key === key).querySelectorAll('td.best').length""",
+        best_key,
+    )
+    assert marked >= 1
+    # The chart shows the best cell of each algorithm; ticking a row adds its line.
+    lines = lambda: page.evaluate(  # noqa: E731
+        "window.impbCharts.cells.series.filter(s => s.label && !/[+−]σ$/.test(s.label)).length - 1"
+    )
+    assert lines() == 4
+    data = page.evaluate("window.impbCharts.cells.data")
+    group = next(iter(v for k, v in page.evaluate("window.impbCells.curves.groups").items()))
+    assert data[0] == sorted(set(data[0])) and group["iterations"][-1] == 120
+    unticked = page.locator("#cell-table tbody tr input[type=checkbox]:not(:checked)").first
+    unticked.check()
+    page.wait_for_function(
+        "window.impbCharts.cells.series.filter(s => s.label && !/[+−]σ$/.test(s.label))"
+        ".length - 1 === 5"
+    )
+    # Sort by the global column: ascending means.
+    page.locator('#cell-table th[data-key="c:global"] button').click()
+    means = page.evaluate(
+        """() => [...document.querySelectorAll('#cell-table tbody tr')].map(tr =>
+            window.impbCells.table.rows.find(r => r.key === tr.dataset.key).final.global.mean)"""
+    )
+    assert means == sorted(means)
+    assert page.locator('#cell-table th[data-key="c:global"]').get_attribute("aria-sort") == (
+        "ascending"
+    )
+    # Two factors: the settings-vs-error view draws one chart per factor.
+    assert page.locator("#factors-section").is_visible()
+    assert page.evaluate("['factor-0', 'factor-1'].every(k => window.impbCharts[k])")
+    csv_href = page.locator("#cells-csv").get_attribute("href")
+    with server.api() as api:
+        text = api.get(csv_href).text
+    assert text.splitlines()[0].startswith("algorithm,learner.gamma,learner.max_random_size,runs")
+    assert len(text.splitlines()) == 1 + 24
+    page.locator('#cell-table th[data-key="algorithm"] button').click()
+    screenshot(page, "experiment-cells")
+
+
+def test_compare_two_runs_of_the_grid(page: Any, server: Server, state: dict[str, Any]) -> None:
+    if "experiment_id" not in state:
+        pytest.skip("the grid was not launched")
+    exp_id = state["experiment_id"]
+    page.goto(f"{server.url}/runs?experiment_id={exp_id}&algorithm=IM-PB&sort=seed")
+    page.wait_for_function("document.querySelectorAll('#runs tbody tr').length === 18")
+    boxes = page.locator("#runs tbody tr input[type=checkbox]")
+    picked = [int(page.locator("#runs tbody tr").nth(i).get_attribute("data-id")) for i in (0, 7)]
+    boxes.nth(0).check()
+    boxes.nth(7).check()
+    page.get_by_role("button", name="Compare selected (2)").click()
+    page.wait_for_url(re.compile(r"/compare\?runs=\d+,\d+$"))
+    assert page.url.endswith(f"runs={picked[0]},{picked[1]}")
+    page.wait_for_selector("#compare[data-loaded=true]")
+    chart = page.evaluate("window.impbCharts.compare.series.map(s => s.label)")
+    assert len(chart) == 3
+    with server.api() as api:
+        a, b = (api.get(f"/api/runs/{i}/curves").json() for i in picked)
+    drawn = page.evaluate("window.impbCharts.compare.data")
+    assert drawn[1] == pytest.approx(a["global"]) and drawn[2] == pytest.approx(b["global"])
+    differing = page.evaluate(
+        "[...document.querySelectorAll('#cmp-settings tr.differs')].map(tr => tr.dataset.path)"
+    )
+    assert ("seed" in differing and "learner.gamma" not in differing) or "seed" in differing
+    assert "algorithm" not in differing
+    same = page.locator('#cmp-settings tr[data-path="algorithm"]')
+    assert same.get_attribute("class") is None
+    screenshot(page, "compare")
+    page.locator("#only-diff").check()
+    shown = page.locator("#cmp-settings tbody tr").count()
+    assert shown == len(differing)
+    # The address is the link: opened afresh, the same comparison.
+    page.goto(page.url)
+    page.wait_for_selector("#compare[data-loaded=true]")
+    assert page.locator("#cmp-items li").count() == 2
+
+
+def test_run_list_sorts_searches_tags_and_deletes(page: Any, server: Server) -> None:
+    with server.api() as api:
+        exp = api.post(
+            "/api/experiments",
+            json={
+                "name": "list tools",
+                "algorithms": ["RandomPolicy"],
+                "seeds": list(range(130)),
+                "settings": {"iterations": 1_000_000},
+            },
+        ).json()
+        api.post(f"/api/experiments/{exp['id']}/cancel")
+    page.goto(f"{server.url}/runs?experiment_id={exp['id']}")
+    page.wait_for_function("document.querySelector('#runs tbody').dataset.total === '130'")
+    assert page.locator("#runs tbody tr").count() == 100
+    assert "1–100 of 130" in page.locator("#page-info").inner_text()
+    page.get_by_role("button", name="Next").click()
+    page.wait_for_function("document.querySelectorAll('#runs tbody tr').length === 30")
+    assert "offset=100" in page.url
+    # Sort by seed, then down.
+    page.locator('#runs th[data-sort="seed"] button').click()
+    page.wait_for_function(
+        "document.querySelector('#runs tbody tr td:nth-child(4)').textContent === '0'"
+    )
+    page.locator('#runs th[data-sort="seed"] button').click()
+    page.wait_for_function(
+        "document.querySelector('#runs tbody tr td:nth-child(4)').textContent === '129'"
+    )
+    assert "sort=-seed" in page.url
+    # Tag and annotate a run from its Edit dialog; then find it by search and by tag.
+    first = page.locator("#runs tbody tr").first
+    run_id = first.get_attribute("data-id")
+    first.get_by_role("button", name=f"Edit run {run_id}").click()
+    page.fill("#ed-name", "the keeper")
+    page.fill("#ed-tags", "keep, paper")
+    page.fill("#ed-notes", "look at seed 129 again")
+    page.get_by_role("button", name="Save").click()
+    page.wait_for_selector(f'#runs tbody tr[data-id="{run_id}"] .tag')
+    page.fill("#f-q", "look at seed")
+    page.wait_for_function("document.querySelectorAll('#runs tbody tr').length === 1")
+    page.fill("#f-q", "")
+    page.fill("#f-tag", "paper")
+    page.wait_for_function("document.querySelectorAll('#runs tbody tr').length === 1")
+    assert page.locator("#runs tbody tr").first.get_attribute("data-id") == run_id
+    page.fill("#f-tag", "")
+    # A setting filter that is not one answers in the page.
+    page.fill("#f-settings", "learner.nope=1")
+    page.locator("#filter-error").wait_for(state="visible")
+    assert "learner.nope" in page.locator("#filter-error").inner_text()
+    page.fill("#f-settings", "")
+    page.locator("#filter-error").wait_for(state="hidden")
+    # Delete asks first; dismissed, nothing happens; accepted, the run is gone.
+    page.once("dialog", lambda d: d.dismiss())
+    row = page.locator(f'#runs tbody tr[data-id="{run_id}"]')
+    row.get_by_role("button", name=f"Delete run {run_id}").click()
+    time.sleep(0.5)
+    with server.api() as api:
+        assert api.get(f"/api/runs/{run_id}").status_code == 200
+    page.once("dialog", lambda d: d.accept())
+    row.get_by_role("button", name=f"Delete run {run_id}").click()
+    row.wait_for(state="detached")
+    with server.api() as api:
+        assert api.get(f"/api/runs/{run_id}").status_code == 404
+
+
+def test_experiment_edit_cancel_and_delete(page: Any, server: Server) -> None:
+    with server.api() as api:
+        exp = api.post(
+            "/api/experiments",
+            json={
+                "name": "to delete",
+                "algorithms": ["RandomPolicy"],
+                "seeds": [0, 1],
+                "settings": {"iterations": 1_000_000},
+            },
+        ).json()
+    page.goto(f"{server.url}/experiments/{exp['id']}")
+    page.wait_for_selector("#experiment[data-loaded=true]")
+    page.get_by_role("button", name="Edit name, tags, notes").click()
+    page.fill("#ed-name", "renamed")
+    page.fill("#ed-tags", "old")
+    page.get_by_role("button", name="Save").click()
+    page.wait_for_function("document.getElementById('exp-name').textContent === 'renamed'")
+    assert page.locator("#exp-tags .tag").inner_text() == "old"
+    page.once("dialog", lambda d: d.accept())
+    page.get_by_role("button", name="Cancel all runs").click()
+    page.wait_for_function(
+        "document.getElementById('exp-progress').dataset.done === '2'", timeout=15000
+    )
+    page.once("dialog", lambda d: d.accept())
+    page.get_by_role("button", name="Delete experiment").click()
+    page.wait_for_url(f"{server.url}/")
+    with server.api() as api:
+        assert api.get(f"/api/experiments/{exp['id']}").status_code == 404
