@@ -9,6 +9,7 @@ not a Python pass. Numbers compare as numbers: ``learner.gamma=1.2`` matches the
 from __future__ import annotations
 
 import json
+import math
 import typing
 from dataclasses import dataclass, field
 from typing import Any
@@ -93,9 +94,11 @@ def _number(path: str, kind: str, text: str) -> float | int:
     except ValueError:
         value = None
     ok = isinstance(value, int | float) and not isinstance(value, bool)
+    ok = ok and math.isfinite(value) and abs(value) <= 2**31 - 1  # what the columns hold
     if not ok or (kind == "int" and not float(value).is_integer()):
         raise InvalidInput(
-            f"{path}: {text!r} is not a{'n integer' if kind == 'int' else ' number'}"
+            f"{path}: {text!r} is not a{'n integer' if kind == 'int' else ' finite number'}"
+            " within the settings' range"
         )
     return int(value) if kind == "int" else float(value)
 
@@ -107,6 +110,9 @@ def contains_pattern(text: str) -> str:
 
 
 def conditions(query: RunQuery) -> list[ColumnElement[bool]]:
+    for name, text in (("q", query.q), ("tag", query.tag), *query.settings.items()):
+        if text and "\x00" in text:
+            raise InvalidInput(f"{name}: must not contain the NUL character")
     out: list[ColumnElement[bool]] = []
     if query.experiment_id is not None:
         out.append(Run.experiment_id == query.experiment_id)

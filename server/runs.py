@@ -176,6 +176,9 @@ def status_counts(s: Session, experiment_ids: Sequence[int]) -> dict[int, dict[s
 def list_experiments(
     db: Database, offset: int, limit: int, *, q: str | None = None, tag: str | None = None
 ) -> tuple[list[Experiment], int, dict]:
+    for name, text in (("q", q), ("tag", tag)):
+        if text and "\x00" in text:
+            raise InvalidInput(f"{name}: must not contain the NUL character")
     where = []
     if q:
         pattern = contains_pattern(q)

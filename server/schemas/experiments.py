@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Annotated, Any
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from server.schemas.common import UTCDateTime
-from server.schemas.labels import Notes, Tags
+from server.schemas.labels import Name, Notes, Tags, Text
 from worker.evaluation.config import EvaluationConfig
 from worker.grid import MAX_RUNS
 from worker.learners.config import Algorithm, LearnerConfig
@@ -92,8 +92,8 @@ class ExperimentUpdate(BaseModel):
 
     model_config = ConfigDict(extra="forbid")
 
-    name: str | None = Field(None, min_length=1, max_length=200)
-    description: str | None = Field(None, max_length=10_000)
+    name: Name | None = None
+    description: Annotated[Text, Field(max_length=10_000)] | None = None
     tags: Tags | None = None
     notes: Notes | None = None
 

@@ -8,7 +8,21 @@ from pydantic import AfterValidator, Field, StringConstraints
 
 MAX_TAGS = 50
 
-Tag = Annotated[str, StringConstraints(strip_whitespace=True, min_length=1, max_length=64)]
+
+def _no_nul(text: str) -> str:
+    """PostgreSQL text cannot hold NUL: refused here (422) rather than by the driver."""
+    if "\x00" in text:
+        raise ValueError("must not contain the NUL character")
+    return text
+
+
+Text = Annotated[str, AfterValidator(_no_nul)]
+Tag = Annotated[
+    str,
+    StringConstraints(strip_whitespace=True, min_length=1, max_length=64),
+    AfterValidator(_no_nul),
+]
+Name = Annotated[str, Field(min_length=1, max_length=200), AfterValidator(_no_nul)]
 
 
 def _unique(tags: list[str]) -> list[str]:
@@ -17,4 +31,4 @@ def _unique(tags: list[str]) -> list[str]:
 
 
 Tags = Annotated[list[Tag], Field(max_length=MAX_TAGS), AfterValidator(_unique)]
-Notes = Annotated[str, Field(max_length=100_000)]
+Notes = Annotated[str, Field(max_length=100_000), AfterValidator(_no_nul)]

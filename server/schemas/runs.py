@@ -7,7 +7,7 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field
 
 from server.schemas.common import MAX_INT, UTCDateTime
-from server.schemas.labels import Notes, Tags
+from server.schemas.labels import Name, Notes, Tags
 from worker.protocol import RunSettings
 
 RunStatus = Literal["queued", "running", "succeeded", "failed", "cancelled"]
@@ -78,7 +78,7 @@ class RunUpdate(BaseModel):
 
     model_config = ConfigDict(extra="forbid")
 
-    name: str | None = Field(None, min_length=1, max_length=200)
+    name: Name | None = None
     tags: Tags | None = None
     notes: Notes | None = None
 

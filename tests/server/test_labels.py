@@ -58,7 +58,14 @@ def test_rename_tag_and_annotate(api: httpx.Client) -> None:
     r = api.patch(f"/api/runs/{run}", json={"notes": "only notes"})
     assert r.json()["name"] == "best one" and r.json()["tags"] == ["x"]  # the rest kept
     assert api.patch(f"/api/runs/{run}", json={"name": None}).json()["name"] is None
-    for bad in ({"tags": ["a" * 65]}, {"name": ""}, {"tags": "x"}, {"colour": 1}):
+    for bad in (
+        {"tags": ["a" * 65]},
+        {"name": ""},
+        {"tags": "x"},
+        {"colour": 1},
+        {"notes": "a\x00"},
+        {"tags": ["\x00"]},
+    ):
         assert api.patch(f"/api/runs/{run}", json=bad).status_code == 422, bad
     bad = api.patch(f"/api/experiments/{exp['id']}", json={"name": None})
     assert bad.status_code == 422 and "name" in bad.json()["detail"]

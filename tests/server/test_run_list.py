@@ -86,6 +86,10 @@ def test_filters_sorts_and_search(api: httpx.Client) -> None:
         ({"evaluation.early": "1"}, "evaluation.early"),
         ({"world.n_joints": "2.5"}, "world.n_joints"),
         ({"seed": "x"}, "seed"),
+        ({"learner.gamma": "NaN"}, "learner.gamma"),
+        ({"world.n_joints": "1e20"}, "world.n_joints"),
+        ({"q": "a\x00b"}, "NUL"),
+        ({"tag": "\x00"}, "NUL"),
     ],
 )
 def test_unknown_or_bad_parameters_answer_422(api: httpx.Client, params: dict, word: str) -> None:
