@@ -40,6 +40,7 @@ PUBLIC = {
     ("GET", "/launch"),
     ("GET", "/experiments/{experiment_id}"),
     ("GET", "/runs/{run_id}"),
+    ("GET", "/compare"),
     ("GET", "/openapi.json"),
     ("GET", "/docs"),
     ("GET", "/docs/oauth2-redirect"),
@@ -101,7 +102,14 @@ def test_every_route_but_health_and_data_free_pages_needs_a_token(
             json={"name": "secret-name-7f3a", "algorithms": ["IM-PB"], "seeds": [0]},
         ).json()
         run_id = exp["runs"][0]["id"]
-        for path in ("/", "/runs", f"/experiments/{exp['id']}", f"/runs/{run_id}"):
+        pages = (
+            "/",
+            "/runs",
+            f"/experiments/{exp['id']}",
+            f"/runs/{run_id}",
+            f"/compare?runs={run_id}",
+        )
+        for path in pages:
             page = anon.get(path)
             assert page.status_code == 200 and "secret-name-7f3a" not in page.text
 
@@ -148,7 +156,10 @@ def test_worker_token_claims_and_reports_but_cannot_reshape_the_queue(
         r = wk.request(method, _concrete(path).replace("/1/", f"/{other['id']}/"), json=body)
         assert r.status_code == 403, (method, path, r.status_code, r.text)
         assert "needs admin" in r.json()["detail"]
-    assert not [r for r in _routes(app) if r[0] == "DELETE"]  # nothing is deleted over HTTP
+    # Deleting runs and experiments (issue 13) is among the routes refused just above.
+    assert {("DELETE", "/api/runs/{run_id}"), ("DELETE", "/api/experiments/{experiment_id}")} <= {
+        r for r in _routes(app) if r[0] == "DELETE"
+    }
     # ... but it claims, heartbeats, uploads, reports.
     got = wk.post("/api/worker/claim", json={"worker": "w"}).json()["assignment"]
     assert got["run_id"] == run["id"]
