@@ -68,6 +68,9 @@ def _kind(path: str) -> str:
         return "int"
     if ann is float:
         return "float"
+    args = [a for a in typing.get_args(ann) if a is not Ellipsis]
+    if typing.get_origin(ann) is tuple and args and all(a is int for a in args):
+        return "int-list"
     return typing.get_origin(ann).__name__ if typing.get_origin(ann) else str(ann)
 
 
@@ -85,7 +88,19 @@ def _setting(path: str) -> tuple[ColumnElement[Any], str]:
         return element.as_integer(), kind
     if kind == "float":
         return element.as_float(), kind
-    raise InvalidInput(f"{path}: a {kind} setting; only number settings filter and sort")
+    if kind == "int-list":  # compared as minified JSON text (both databases' text of it)
+        return func.replace(element.as_string(), " ", ""), kind
+    raise InvalidInput(
+        f"{path}: a {kind} setting; number settings and lists of integers filter, "
+        "number settings sort"
+    )
+
+
+def _int_list(path: str, text: str) -> str:
+    parts = [p for p in text.strip().strip("[]").replace(" ", "").split(",") if p]
+    if not all(p.lstrip("-").isdigit() and len(p) < 10 for p in parts):
+        raise InvalidInput(f"{path}: {text!r} is not a list of integers (like 0,1,2)")
+    return json.dumps([int(p) for p in parts], separators=(",", ":"))
 
 
 def _number(path: str, kind: str, text: str) -> float | int:
@@ -139,7 +154,8 @@ def conditions(query: RunQuery) -> list[ColumnElement[bool]]:
         )
     for path, text in query.settings.items():
         element, kind = _setting(path)
-        out.append(element == _number(path, kind, text))
+        value = _int_list(path, text) if kind == "int-list" else _number(path, kind, text)
+        out.append(element == value)
     return out
 
 
@@ -152,7 +168,9 @@ def order(sort: str) -> list[Any]:
             raise InvalidInput(
                 f"sort: {name!r} is not a column ({', '.join(SORTABLE)}) nor a setting path"
             )
-        column, _ = _setting(name)
+        column, kind = _setting(name)
+        if kind == "int-list":
+            raise InvalidInput(f"sort: {name} is a list; only number settings sort")
     key = column.desc() if desc else column.asc()
     return [key.nulls_last(), Run.id.desc() if desc else Run.id.asc()]
 

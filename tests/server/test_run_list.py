@@ -53,6 +53,10 @@ def test_filters_sorts_and_search(api: httpx.Client) -> None:
         api.get("/api/runs", params={"learner.local_noise": "0.02", "seed": 0}).json()["total"] == 2
     )
     assert api.get("/api/runs", params={"iterations": 30}).json()["total"] == 9
+    # A list of integers, as written or in brackets.
+    assert api.get("/api/runs", params={"evaluation.early": "0,10"}).json()["total"] == 9
+    assert api.get("/api/runs", params={"evaluation.early": "[0, 10]"}).json()["total"] == 9
+    assert api.get("/api/runs", params={"evaluation.early": "0"}).json()["total"] == 0
     # Search names, tags and notes (case-insensitive), and the experiment's name; exact tag.
     assert _ids(get(q="baseline").json()) == [first]
     assert _ids(get(q="paper").json()) == [first]
@@ -83,7 +87,9 @@ def test_filters_sorts_and_search(api: httpx.Client) -> None:
         ({"sort": "nope"}, "sort"),
         ({"learner.nope": "1"}, "learner.nope"),
         ({"learner.gamma": "big"}, "learner.gamma"),
-        ({"evaluation.early": "1"}, "evaluation.early"),
+        ({"evaluation.early": "a,b"}, "evaluation.early"),
+        ({"world.reset_angles": "0,0,0"}, "world.reset_angles"),
+        ({"sort": "evaluation.early"}, "evaluation.early"),
         ({"world.n_joints": "2.5"}, "world.n_joints"),
         ({"seed": "x"}, "seed"),
         ({"learner.gamma": "NaN"}, "learner.gamma"),

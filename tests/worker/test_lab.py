@@ -12,6 +12,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "server"))
 import server_fixtures as fx
 
 from bench.synthetic import records
@@ -118,6 +120,35 @@ def test_sweep_command_on_a_server(tmp_path, live_server, admin_token) -> None:
     r = _impb("sweep", str(f), "--server", live_server.url, "--token", admin_token)
     assert r.returncode == 0, r.stderr
     assert "6 runs queued" in r.stdout and "/experiments/" in r.stdout
+    # --follow prints progress until every run of the new experiment has ended.
+    follow = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "worker.cli",
+            "sweep",
+            str(f),
+            "--server",
+            live_server.url,
+            "--token",
+            admin_token,
+            "--follow",
+            "--poll",
+            "0.2",
+        ],
+        cwd=ROOT,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    with client(live_server.url, admin_token) as api:
+        while api.get("/api/runs", params={"status": "queued"}).json()["total"] < 12:
+            assert follow.poll() is None, follow.communicate()
+        for _ in range(12):
+            finish_next(api)
+    out, err = follow.communicate(timeout=120)
+    assert follow.returncode == 0, err
+    assert out.strip().splitlines()[-1] == "6/6 runs done"
     f.write_text(json.dumps({"algorithms": ["IM-PB"], "grid": {"learner.gamma": [-1]}}))
     r = _impb("sweep", str(f), "--server", live_server.url, "--token", admin_token)
     assert r.returncode == 2 and "grid.learner.gamma[0]" in r.stderr
