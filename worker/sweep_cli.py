@@ -3,10 +3,11 @@
 FILE.json is the body of ``POST /api/experiments``: ``name``, ``algorithms``, ``seeds`` (a list,
 or a count), ``settings`` (shared), ``grid`` (setting path -> values), optional ``description``,
 ``tags``, ``notes``. With ``--server URL`` (or ``$IMPB_SERVER``) it is queued there (``--follow``
-then prints progress until it ends); with ``--out DIR`` it runs on this machine in parallel
-processes, like ``impb reproduce``, and writes the table by cell (``cells.csv``, ``cells.json``).
-A local sweep run again into the same DIR runs only what is missing, so a grid file with more
-seeds or values extends it.
+then prints progress until it ends; ``--extend ID`` adds the file's seeds, values and
+algorithms to experiment ID instead, queuing only its missing runs); with ``--out DIR`` it runs on
+this machine in parallel processes, like ``impb reproduce``, and writes the table by cell
+(``cells.csv``, ``cells.json``). A local sweep run again into the same DIR runs only what is
+missing, so a grid file with more seeds or values extends it.
 """
 
 from __future__ import annotations
@@ -28,7 +29,7 @@ KEYS = {"name", "description", "algorithms", "seeds", "settings", "grid", "tags"
 KEYS_SERVER_ONLY = {"max_attempts"}
 
 
-def read_sweep(path: str) -> dict[str, Any]:
+def read_sweep(path: str, defaults: bool = True) -> dict[str, Any]:
     try:
         data = json.loads(Path(path).read_text())
     except OSError as exc:
@@ -45,8 +46,9 @@ def read_sweep(path: str) -> dict[str, Any]:
         if seeds < 1:
             raise CliError(f"{path}: seeds: a count of seeds must be at least 1")
         data["seeds"] = list(range(seeds))
-    data.setdefault("name", Path(path).stem)
-    data.setdefault("algorithms", list(ALGORITHMS))
+    if defaults:
+        data.setdefault("name", Path(path).stem)
+        data.setdefault("algorithms", list(ALGORITHMS))
     return data
 
 
@@ -59,9 +61,19 @@ def _on_server(args: argparse.Namespace, body: dict[str, Any]) -> int:
     try:
         lab = Lab(args.server, args.token)
         with lab:
-            got = lab._call("POST", "/api/experiments", json=body)
-            eid = got["id"]
-            print(f"experiment {eid}: {len(got['runs'])} runs queued; {lab.url}/experiments/{eid}")
+            if args.extend is not None:
+                eid = args.extend
+                more = {k: body[k] for k in ("seeds", "grid", "algorithms") if k in body}
+                got = lab._call("POST", f"/api/experiments/{eid}/extend", json=more)
+                print(
+                    f"experiment {eid}: {len(got['added'])} runs added; {lab.url}/experiments/{eid}"
+                )
+            else:
+                got = lab._call("POST", "/api/experiments", json=body)
+                eid = got["id"]
+                print(
+                    f"experiment {eid}: {len(got['runs'])} runs queued; {lab.url}/experiments/{eid}"
+                )
             if args.follow:
                 exp = lab.experiment(eid)
                 last = None
@@ -168,7 +180,11 @@ def _locally(args: argparse.Namespace, body: dict[str, Any]) -> int:
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
-    body = read_sweep(args.file)
+    body = read_sweep(args.file, defaults=args.extend is None)
+    if args.out and args.extend is not None:
+        raise CliError(
+            "--extend adds to an experiment on a server; a local sweep extends by running again"
+        )
     if args.out:
         if args.jobs < 1:
             raise CliError("--jobs must be at least 1")
@@ -191,6 +207,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--server", default=None, help="server URL (default $IMPB_SERVER)")
     p.add_argument("--token", default=None, help="admin token (default $IMPB_TOKEN)")
     p.add_argument("--follow", action="store_true", help="print progress until every run ends")
+    p.add_argument(
+        "--extend",
+        type=int,
+        default=None,
+        metavar="ID",
+        help="add FILE's seeds, grid values and algorithms to experiment ID (its missing runs)",
+    )
     p.add_argument("--poll", type=float, default=5.0, help=argparse.SUPPRESS)
     p.add_argument("--out", default=None, help="run here, results in this directory")
     p.add_argument("--jobs", type=int, default=os.cpu_count() or 1)

@@ -149,6 +149,15 @@ def test_sweep_command_on_a_server(tmp_path, live_server, admin_token) -> None:
     out, err = follow.communicate(timeout=120)
     assert follow.returncode == 0, err
     assert out.strip().splitlines()[-1] == "6/6 runs done"
+    # --extend: the file's seeds and values added to an experiment, only missing runs queued.
+    eid = int(out.split("experiment ")[1].split(":")[0])
+    f.write_text(json.dumps({"seeds": [0, 1, 2], "grid": {"learner.cost_procedure": [2, 3]}}))
+    r = _impb(
+        "sweep", str(f), "--server", live_server.url, "--token", admin_token, "--extend", str(eid)
+    )
+    assert r.returncode == 0, r.stderr
+    # IM-PB: 3 values x 3 seeds = 9 (4 there); RandomPolicy: 3 seeds (2 there).
+    assert f"experiment {eid}: 6 runs added" in r.stdout
     f.write_text(json.dumps({"algorithms": ["IM-PB"], "grid": {"learner.gamma": [-1]}}))
     r = _impb("sweep", str(f), "--server", live_server.url, "--token", admin_token)
     assert r.returncode == 2 and "grid.learner.gamma[0]" in r.stderr
