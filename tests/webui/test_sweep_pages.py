@@ -36,6 +36,10 @@ def test_a_bad_grid_value_shows_at_its_field(page: Any, server: Server) -> None:
     _fill(page, "name", "bad grid")
     _fill(page, "settings.learner.gamma", "1.2, -1")
     assert "2 cells" in page.locator("#grid-preview").inner_text()
+    # A list setting's alternatives are separated by |.
+    _fill(page, "settings.evaluation.analysis_spaces", "0, 1 | 0, 1, 2")
+    preview = page.locator("#grid-preview").inner_text()
+    assert "evaluation.analysis_spaces (2)" in preview and "4 cells" in preview
     page.get_by_role("button", name="Launch").click()
     err = page.locator("#err-settings-learner-gamma")
     err.wait_for(state="visible")
