@@ -21,6 +21,7 @@ from sqlalchemy.orm import Session
 from server.db.models import EpisodeChunk, Run, RunResult, Worker
 from server.db.session import Database, utcnow
 from server.errors import Conflict, InvalidInput, LeaseLost, NotFound, WorkerBusy
+from server.final_errors import final_values
 from server.protocol_checks import check_curves, check_progress, run_settings
 from worker.protocol import EpisodeBatch
 from worker.world.spaces import outcome_spaces
@@ -361,6 +362,8 @@ def complete(
         run.worker_version = version or None
         run.platform = platform
         run.live_curves = None
+        for name, value in final_values(curves).items():  # the final evaluation, for the run list
+            setattr(run, name, value)
         s.merge(RunResult(run_id=run_id, curves=curves, analysis=analysis, regions=regions))
         if run.worker:
             w = s.get(Worker, run.worker)

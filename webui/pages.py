@@ -7,6 +7,7 @@ JSON API (same origin, the login cookie) and draws the data.
     /launch              the sweep form
     /experiments/{id}    the paper's figures for one sweep
     /runs/{id}           one run: curves, choices, outcomes, interest regions, the arm
+    /compare?runs=...    runs (or ?experiments=...) overlaid, settings side by side
     /docs, /redoc        the API's reference (Swagger UI, ReDoc; vendored files, no CDN)
 
 An unknown run or experiment (or any unknown page) answers 404 with a page that says so and
@@ -26,6 +27,7 @@ from server.db.models import Experiment, Run
 from webui.assets import STATIC_URL
 from webui.forms import ALGORITHMS, settings_fields
 from worker.evaluation.config import EvaluationConfig
+from worker.learners.config import LEARNER_READS
 from worker.protocol import PACKAGE_VERSION, STRATEGIES
 from worker.world.spaces import SPACES
 
@@ -66,7 +68,8 @@ def runs_page(request: Request) -> HTMLResponse:
 
 @router.get("/launch")
 def launch_page(request: Request) -> HTMLResponse:
-    return _page(request, "launch.html", "launch", groups=settings_fields())
+    reads = {a: sorted(f) for a, f in LEARNER_READS.items()}
+    return _page(request, "launch.html", "launch", groups=settings_fields(), reads=reads)
 
 
 def not_found_page(request: Request, what: str, back: str = "/", back_label: str = "") -> Response:
@@ -119,3 +122,9 @@ def swagger_page(request: Request) -> HTMLResponse:
 @router.get("/redoc")
 def redoc_page(request: Request) -> HTMLResponse:
     return _page(request, "api_docs.html", "api", viewer="redoc")
+
+
+@router.get("/compare")
+def compare_page(request: Request) -> HTMLResponse:
+    """``/compare?runs=3,8`` or ``?experiments=1,2``: the address is the shareable link."""
+    return _page(request, "compare.html", "runs")

@@ -8,6 +8,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from server.failures import FailureKind, summary
 from server.schemas.common import MAX_INT, UTCDateTime
+from server.schemas.labels import Name, Notes, Tags
 from worker.protocol import RunSettings
 
 RunStatus = Literal["queued", "running", "succeeded", "failed", "cancelled"]
@@ -62,6 +63,10 @@ class RunPublic(BaseModel):
     platform: dict[str, str] | None = Field(
         None, description="what the run ran on: CPU, numpy/numba/OpenBLAS versions, ..."
     )
+    name: str | None = None
+    tags: list[str] = []
+    notes: str = ""
+    cell: dict[str, Any] = {}
 
     @classmethod
     def of(cls, run: Any) -> RunPublic:
@@ -88,6 +93,16 @@ class RunPublic(BaseModel):
 
 
 DERIVED = frozenset({"progress", "error_summary", "failure_kind"})
+
+
+class RunUpdate(BaseModel):
+    """Rename, tag, annotate; absent fields are left as they are (``name: null`` clears it)."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    name: Name | None = None
+    tags: Tags | None = None
+    notes: Notes | None = None
 
 
 class RunDetail(RunPublic):
