@@ -6,10 +6,12 @@ import threading
 from datetime import timedelta
 
 import pytest
+from sqlalchemy import select
 
 from server import queue
 from server import runs as store
 from server.db.engine import make_engine
+from server.db.models import Run
 from server.db.session import Database, utcnow
 from server.errors import Conflict, InvalidInput, LeaseLost, WorkerBusy
 from worker.protocol import RunSettings
@@ -284,14 +286,9 @@ def test_claims_racing_under_one_worker_name_win_at_most_the_bound(
     won = [r for r in results if isinstance(r, queue.Claimed)]
     assert len(won) == 1, results
     assert all(isinstance(r, WorkerBusy) for r in results if r not in won)
-    assert (
-        len(
-            store.list_runs(
-                db, experiment_id=None, algorithm=None, status="running", offset=0, limit=10
-            )[0]
-        )
-        == 1
-    )
+    with db.transaction(write=False) as s:
+        running = s.scalars(select(Run.id).where(Run.status == "running")).all()
+    assert len(running) == 1
     for d in dbs:
         d.dispose()
 
