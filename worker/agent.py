@@ -35,6 +35,7 @@ from worker.client import (
     ServerUnavailable,
     WorkerClient,
 )
+from worker.errors import one_line, one_line_validation
 from worker.protocol import EpisodeBatch, RunSettings
 
 log = logging.getLogger("impb.worker")
@@ -153,7 +154,7 @@ class Agent:
         try:
             settings = RunSettings.model_validate(a.settings)
         except ValidationError as exc:
-            message = f"settings rejected by the worker: {exc}"
+            message = one_line_validation("settings rejected by the worker", exc)
             self._report(lambda: self.client.fail(a, message))
             return
         beat = threading.Thread(
@@ -172,11 +173,11 @@ class Agent:
                 )
             except _Abort:
                 out = None
-            except Exception:
+            except Exception as exc:
                 if not (state.lost or state.cancelled or self.shutdown.is_set()):
-                    text = traceback.format_exc()
-                    log.error("run %s failed:\n%s", a.run_id, text)
-                    self._report(lambda: self.client.fail(a, text))
+                    log.error("run %s failed:\n%s", a.run_id, traceback.format_exc())
+                    reason = one_line(exc)
+                    self._report(lambda: self.client.fail(a, reason))
                     return
                 out = None
             if state.lost or state.cancelled:

@@ -14,11 +14,12 @@ from dataclasses import dataclass
 from typing import Any, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, Field
 
 from worker import __version__
 from worker.evaluation.config import EvaluationConfig
 from worker.learners.config import Algorithm, LearnerConfig
+from worker.settings_types import FINITE, Integer
 from worker.world.config import WorldConfig
 from worker.world.spaces import SPACES, TOTAL_DIM
 
@@ -32,11 +33,11 @@ GOAL_WIDTH = 4  # the widest outcome space; narrower goals are NaN-padded in a b
 class RunSettings(BaseModel):
     """Everything that determines a run: same settings, same episode log, bit for bit."""
 
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    model_config = FINITE
 
     algorithm: Algorithm
-    seed: int = Field(0, ge=0, le=2**32 - 1)
-    iterations: int = Field(25_000, ge=1, le=1_000_000)
+    seed: Integer = Field(0, ge=0, le=2**32 - 1)
+    iterations: Integer = Field(25_000, ge=1, le=1_000_000)
     learner: LearnerConfig = LearnerConfig()
     world: WorldConfig = WorldConfig()
     evaluation: EvaluationConfig = EvaluationConfig()

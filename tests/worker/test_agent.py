@@ -88,7 +88,7 @@ def test_agent_waits_for_a_server_that_is_not_up_yet(
         client.close()
 
 
-def test_a_run_that_raises_is_failed_with_its_traceback(
+def test_a_run_that_raises_is_failed_with_its_reason_in_one_line(
     live_server: LiveServer, db: Database, admin_token: str
 ) -> None:
     run = store.create_run(db, SETTINGS, None, 2)
@@ -100,7 +100,10 @@ def test_a_run_that_raises_is_failed_with_its_traceback(
         Agent(client, AgentConfig(max_runs=1), run_fn=broken).serve()
     with db.transaction(write=False) as s:
         r = store.get_run(s, run.id)
-        assert r.status == "failed" and "RuntimeError: learner exploded" in r.error
+        assert r.status == "failed"
+        # One line: the exception, its message and where (the traceback is in the worker's log).
+        assert r.error.startswith("RuntimeError: learner exploded (at test_agent.py:")
+        assert r.error.endswith(" in broken)") and "\n" not in r.error
 
 
 def test_idle_exit_and_bad_token(live_server: LiveServer, admin_token: str) -> None:

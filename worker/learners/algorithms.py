@@ -210,7 +210,7 @@ class RandomPB(Learner):
 
     def _plan(self) -> Plan:
         procedure = self.rng_.random() < self.config_.p_random_procedure
-        if procedure and len(self.memory_):
+        if procedure and self.memory_.reached_spaces():
             draft = random_procedure(self.rng_, self.memory_)
             return self._procedure_plan(draft, exploration="random")
         return self._random_policy_plan()
@@ -231,7 +231,7 @@ class _GoalDriven(Learner):
             "goal_normalized": choice.goal,
         }
         strategy = self.strategies[choice.strategy]
-        if strategy == "procedure" and len(self.memory_):
+        if strategy == "procedure" and self.memory_.reached_spaces():
             draft, exploration = optimize_procedure(
                 self.rng_, self.config_, self.memory_, self.procedures_, space, goal
             )

@@ -7,7 +7,9 @@ from __future__ import annotations
 
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, Field, model_validator
+
+from worker.settings_types import FINITE, Integer, Real
 
 Algorithm = Literal["RandomPolicy", "SAGG-RIAC", "Random-PB", "IM-PB"]
 ALGORITHMS: tuple[str, ...] = ("RandomPolicy", "SAGG-RIAC", "Random-PB", "IM-PB")
@@ -16,31 +18,31 @@ ALGORITHMS: tuple[str, ...] = ("RandomPolicy", "SAGG-RIAC", "Random-PB", "IM-PB"
 class LearnerConfig(BaseModel):
     """Every setting of the four learners; each algorithm reads the fields it uses."""
 
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    model_config = FINITE
 
-    gamma: float = Field(1.2, gt=0, description="perf = dn * gamma ** size (paper)")
-    max_random_size: int = Field(5, ge=1, le=50, description="random policies: size in 1..this")
-    max_policy_size: int = Field(10, ge=2, le=100, description="refined procedures: size cap")
+    gamma: Real = Field(1.2, gt=0, description="perf = dn * gamma ** size (paper)")
+    max_random_size: Integer = Field(5, ge=1, le=50, description="random policies: size in 1..this")
+    max_policy_size: Integer = Field(10, ge=2, le=100, description="refined procedures: size cap")
     # Local linear regression.
-    neighbours: int = Field(10, ge=1, le=1000, description="k nearest neighbours")
-    ridge: float = Field(1e-3, ge=0)
-    local_noise: float = Field(0.05, ge=0, description="Gaussian noise, normalized units")
-    distance_floor: float = Field(1e-12, gt=0, description="floor of d_k in the weights")
+    neighbours: Integer = Field(10, ge=1, le=1000, description="k nearest neighbours")
+    ridge: Real = Field(1e-3, ge=0)
+    local_noise: Real = Field(0.05, ge=0, description="Gaussian noise, normalized units")
+    distance_floor: Real = Field(1e-12, gt=0, description="floor of d_k in the weights")
     # Random or local: explore randomly with probability min(1, explore_base + explore_slope*d*).
-    explore_base: float = Field(0.1, ge=0, le=1)
-    explore_slope: float = Field(9.0, ge=0)
+    explore_base: Real = Field(0.1, ge=0, le=1)
+    explore_slope: Real = Field(9.0, ge=0)
     # Interest model.
-    cost_policy: float = Field(1.0, gt=0, description="K(policy strategy)")
-    cost_procedure: float = Field(1.0, gt=0, description="K(procedure strategy)")
-    interest_window: int = Field(20, ge=1, description="last points of a strategy averaged")
-    split_threshold: int = Field(50, ge=2, description="a leaf with more points is split")
-    min_split_width: float = Field(1e-3, ge=0, description="normalized width of a side")
-    p_mode1: float = Field(0.25, ge=0, le=1, description="random goal (paper's source)")
-    p_mode2: float = Field(0.60, ge=0, le=1, description="leaf by interest")
-    p_mode3: float = Field(0.15, ge=0, le=1, description="best leaf, best point")
-    mode3_noise: float = Field(0.05, ge=0, description="normalized")
+    cost_policy: Real = Field(1.0, gt=0, description="K(policy strategy)")
+    cost_procedure: Real = Field(1.0, gt=0, description="K(procedure strategy)")
+    interest_window: Integer = Field(20, ge=1, description="last points of a strategy averaged")
+    split_threshold: Integer = Field(50, ge=2, description="a leaf with more points is split")
+    min_split_width: Real = Field(1e-3, ge=0, description="normalized width of a side")
+    p_mode1: Real = Field(0.25, ge=0, le=1, description="random goal (paper's source)")
+    p_mode2: Real = Field(0.60, ge=0, le=1, description="leaf by interest")
+    p_mode3: Real = Field(0.15, ge=0, le=1, description="best leaf, best point")
+    mode3_noise: Real = Field(0.05, ge=0, description="normalized")
     # Random-PB.
-    p_random_procedure: float = Field(0.5, ge=0, le=1)
+    p_random_procedure: Real = Field(0.5, ge=0, le=1)
 
     @model_validator(mode="after")
     def _check(self) -> LearnerConfig:

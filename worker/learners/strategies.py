@@ -25,6 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from worker.errors import LearnerStateError
 from worker.learners.config import LearnerConfig
 from worker.learners.memory import EpisodicMemory
 from worker.learners.procedural_memory import ProceduralMemory
@@ -83,11 +84,18 @@ def refine(memory: EpisodicMemory, config: LearnerConfig, draft: ProcedureDraft)
     first = memory.best(a, draft.target_a, max_size=cap - memory.min_size(b))
     if first is None:
         only = memory.best(a, draft.target_a, max_size=cap)
-        assert only is not None, "refine needs an entry in space a"
+        if only is None:
+            raise LearnerStateError(
+                f"refine: the memory holds no entry of space {a} of at most {cap} primitives, "
+                "yet lists the space as reached"
+            )
         pos = only.position
         return Refined(memory.policy(a, pos).copy(), memory.outcomes_at(a, pos).copy(), np.empty(0))
     second = memory.best(b, draft.target_b, max_size=cap - first.size)
-    assert second is not None  # guaranteed by the cap on the first
+    if second is None:  # the cap on the first leaves room for the shortest entry of b
+        raise LearnerStateError(
+            f"refine: no entry of space {b} fits after {first.size} primitives of space {a}"
+        )
     policy = np.concatenate((memory.policy(a, first.position), memory.policy(b, second.position)))
     return Refined(
         policy,

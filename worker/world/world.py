@@ -15,7 +15,11 @@ from worker.world.config import WorldConfig
 from worker.world.contacts import Contacts, ContactTrace
 from worker.world.kinematics import Kinematics, tip_positions
 from worker.world.policy import as_policy
-from worker.world.spaces import OutcomeSpace, outcome_spaces
+from worker.world.spaces import SPACES, OutcomeSpace, outcome_spaces
+
+# The width of each space and where it starts among the outcome columns.
+_SPACE_DIM = np.array([s.dim for s in SPACES])
+_SPACE_START = np.array([s.offset for s in SPACES])
 
 
 @dataclass(frozen=True)
@@ -102,4 +106,21 @@ class World:
             step_char[T - 1 :: T] = trace.character
             flat_angles = angles.transpose(0, 2, 1).reshape(n * T, -1)
             traj = Trajectory(flat_angles, tips, trace, step_char, T)
-        return Execution(trace.outcomes, trace.reached, traj)
+        outcomes, reached = only_finite_reached(trace.outcomes, trace.reached)
+        return Execution(outcomes, reached, traj)
+
+
+def only_finite_reached(outcomes: np.ndarray, reached: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """A space whose outcome is not finite was not reached: NaN and ``reached`` False.
+
+    Settings validation keeps the DMP stable (``WorldConfig``), so this holds by construction;
+    the check makes it hold whatever the configuration (an unstable DMP's outcomes overflow),
+    since a non-finite outcome marked reached poisons the memory, the interest model and the
+    evaluation. One comparison in the common case: the count of finite numbers equals the width
+    of the spaces reached.
+    """
+    finite = np.isfinite(outcomes)
+    if np.count_nonzero(finite) == np.count_nonzero(np.repeat(reached, _SPACE_DIM, axis=1)):
+        return outcomes, reached
+    good = reached & np.logical_and.reduceat(finite, _SPACE_START, axis=1)
+    return np.where(np.repeat(good, _SPACE_DIM, axis=1), outcomes, np.nan), good
