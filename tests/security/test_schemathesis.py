@@ -99,9 +99,7 @@ def test_api_conforms_to_its_openapi_document(
             max_examples=MAX_EXAMPLES,
             deadline=None,
             suppress_health_check=list(HealthCheck),
-            derandomize=True,
-            database=None,
-        )
+        )  # derandomized in CI, exploring elsewhere: the suite's profile (tests/conftest.py)
         def check(case) -> None:  # type: ignore[no-untyped-def]
             case.call_and_validate(
                 base_url=api_server.url, headers=headers, checks=CHECKS, timeout=30

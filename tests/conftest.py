@@ -1,0 +1,55 @@
+"""The hypothesis profiles of the whole suite: one verdict on every machine in CI.
+
+- ``ci`` (chosen when ``CI=true``, as CI sets it): derandomized (examples drawn from each test's
+  name, the same on every machine and every run), no example database (nothing carried over
+  from an earlier run), the blob to reproduce a failure printed.
+- ``dev`` (the default elsewhere): random exploration, as hypothesis does by default, with the
+  example database in ``.hypothesis/`` replaying earlier failures first.
+- ``explore``: ``dev`` with every test's example budget multiplied by
+  ``HYPOTHESIS_EXPLORE_FACTOR`` (default 10), to shake out rare crashes (README, "Tests").
+
+``HYPOTHESIS_PROFILE`` (or ``--hypothesis-profile``) picks one explicitly. No profile has a
+deadline or the too-slow health check: both are timed verdicts, and the machines are shared.
+"""
+
+from __future__ import annotations
+
+import os
+
+import pytest
+from hypothesis import HealthCheck, settings
+
+# hypothesis loads a built-in ``ci`` profile of its own when it detects CI; every profile here is
+# built from hypothesis' plain defaults instead, so that the choice below is the only one.
+BASE = settings.get_profile("default")
+UNTIMED = {"deadline": None, "suppress_health_check": [HealthCheck.too_slow]}
+settings.register_profile("ci", BASE, derandomize=True, database=None, print_blob=True, **UNTIMED)
+settings.register_profile("dev", BASE, derandomize=False, **UNTIMED)
+settings.register_profile("explore", BASE, derandomize=False, print_blob=True, **UNTIMED)
+
+PROFILE = os.environ.get("HYPOTHESIS_PROFILE") or (
+    "ci" if os.environ.get("CI", "").lower() == "true" else "dev"
+)
+settings.load_profile(PROFILE)
+
+
+def explore_factor() -> int:
+    return max(1, int(os.environ.get("HYPOTHESIS_EXPLORE_FACTOR", "10")))
+
+
+def pytest_report_header() -> str:
+    extra = f", budgets x{explore_factor()}" if PROFILE == "explore" else ""
+    return f"hypothesis profile: {PROFILE}{extra}"
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """Under ``explore``, multiply each property test's own ``max_examples`` (a test's
+    ``@settings`` wins over any profile, so the profile alone could not raise it)."""
+    if PROFILE != "explore":
+        return
+    for item in items:
+        test = getattr(item, "obj", None)
+        own = getattr(test, "_hypothesis_internal_use_settings", None)
+        if isinstance(own, settings):
+            scaled = settings(own, max_examples=own.max_examples * explore_factor())
+            test._hypothesis_internal_use_settings = scaled  # type: ignore[union-attr]
