@@ -3,7 +3,8 @@
 Opening the database upgrades its schema (``settings.auto_upgrade``, under a lock) or refuses an
 out-of-date one with the command that fixes it. A background thread expires lost leases. Every
 ``ServiceError`` becomes its status code with ``{"detail", "code"}``; anything else is logged and
-answered 500 with a generic message.
+answered 500 with a generic message. What every request passes before a route sees it (the
+security headers, the token, the body's size, its JSON) is in the middlewares added last.
 """
 
 from __future__ import annotations
@@ -14,6 +15,8 @@ from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 
 from fastapi import FastAPI, Request
+from fastapi.encoders import jsonable_encoder
+from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 
 from server import queue
@@ -22,9 +25,12 @@ from server.db import migrate
 from server.db.engine import make_engine
 from server.db.session import Database
 from server.errors import ServiceError
+from server.gate import AuthGate
+from server.headers import SecurityHeaders, security_headers
 from server.limits import BodyLimit
 from server.schemas.common import ERROR_RESPONSES
 from server.settings import Settings
+from server.strict_json import StrictJson, printable
 from webui.install import install as install_dashboard
 from worker.protocol import PACKAGE_VERSION
 
@@ -85,15 +91,36 @@ def create_app(settings: Settings, db: Database | None = None) -> FastAPI:
     async def _service_error(_request: Request, exc: ServiceError) -> JSONResponse:
         return JSONResponse({"detail": exc.message, "code": exc.code}, status_code=exc.status_code)
 
+    @app.exception_handler(RequestValidationError)
+    async def _invalid(_request: Request, exc: RequestValidationError) -> JSONResponse:
+        # FastAPI's own handler fails on a value JSON cannot encode (NaN, a lone surrogate).
+        detail = printable(jsonable_encoder(exc.errors()))
+        return JSONResponse({"detail": detail, "code": "invalid"}, status_code=422)
+
     @app.exception_handler(Exception)
-    async def _unexpected(_request: Request, exc: Exception) -> JSONResponse:
+    async def _unexpected(request: Request, exc: Exception) -> JSONResponse:
         log.exception("unexpected error", exc_info=exc)
-        return JSONResponse({"detail": "internal error", "code": "internal"}, status_code=500)
+        # Sent from outside every middleware (Starlette's ServerErrorMiddleware): the security
+        # headers are added here.
+        return JSONResponse(
+            {"detail": "internal error", "code": "internal"},
+            status_code=500,
+            headers=security_headers(request.url.path),
+        )
 
     for module in (health, runs, experiments, workers):
         app.include_router(module.router, prefix="/api", responses=ERROR_RESPONSES)
 
-    app.add_middleware(BodyLimit, max_bytes=settings.max_body_bytes)
+    # Outermost last: headers and HEAD, then the token checked, then the body's size, then its
+    # JSON; only then does a route read it (server.headers, .gate, .limits, .strict_json).
+    app.add_middleware(StrictJson)
+    app.add_middleware(
+        BodyLimit,
+        max_bytes=settings.max_body_bytes,
+        max_small_bytes=settings.max_small_body_bytes,
+    )
+    app.add_middleware(AuthGate, db=db)
+    app.add_middleware(SecurityHeaders)
 
     # The dashboard: pages (``/`` also takes the ``?token=`` login link), its JSON, static files.
     install_dashboard(app)

@@ -1,40 +1,70 @@
-"""The request-size limit: a body larger than ``Settings.max_body_bytes`` is answered 413.
+"""Request-size limits per route: a body over its route's limit is answered 413.
 
-A pure ASGI middleware, so it covers every route (the API, the dashboard's JSON, uploads) and
-both kinds of body: one that declares a ``Content-Length`` over the limit is refused without
-being buffered (it is read and dropped, so the client gets the answer, not a reset); a chunked
-one is counted as it arrives and cut off at the limit. Nothing over the limit is ever kept.
+Two limits (``server.settings``): ``max_body_bytes`` (64 MiB) for the routes that carry a run's
+data, and ``max_small_body_bytes`` (1 MiB) for every other request, so that a JSON route is never
+made to buffer and parse tens of megabytes. The large routes are listed here (``LARGE_BODY``,
+matched on the path before routing):
+
+- the episode upload ``PUT /api/worker/runs/{id}/episodes/{seq}`` (a batch of 500 records is
+  about 0.5 MB; a worker's batches are bounded by its ``--batch-size``);
+- the completion report ``POST /api/worker/runs/{id}/complete``: its interest regions grow with
+  the run (one entry per leaf of the interest tree: a 25,000-iteration run with
+  ``split_threshold = 2`` holds tens of thousands of leaves, several MB).
+
+A pure ASGI middleware behind authentication (``server.gate``: nobody is read for before their
+token is checked). A body declaring a ``Content-Length`` over the limit is refused without being
+buffered (read and dropped, so the client gets the answer, not a reset); a chunked one is counted
+as it arrives and cut off at the limit. Nothing over the limit is ever kept.
 """
 
 from __future__ import annotations
 
-import json
+import re
 from typing import Any
 
-DRAIN_BYTES = 256 * 1024 * 1024  # past this, a refused body is cut off (the client sees a reset)
-Scope = dict[str, Any]
-Message = dict[str, Any]
+from server.asgi import (
+    DRAIN_BYTES,
+    Message,
+    Receive,
+    Scope,
+    Send,
+    declared_length,
+    drain,
+    send_json,
+)
+
+LARGE_BODY = (
+    re.compile(r"^/api/worker/runs/[^/]+/episodes/[^/]+/?$"),
+    re.compile(r"^/api/worker/runs/[^/]+/complete/?$"),
+)
+
+
+def is_large_route(path: str) -> bool:
+    return any(p.match(path) for p in LARGE_BODY)
 
 
 class BodyLimit:
-    def __init__(self, app: Any, max_bytes: int) -> None:
+    def __init__(self, app: Any, max_bytes: int, max_small_bytes: int | None = None) -> None:
         self.app = app
         self.max_bytes = max_bytes
+        self.max_small_bytes = max_bytes if max_small_bytes is None else max_small_bytes
 
-    async def __call__(self, scope: Scope, receive: Any, send: Any) -> None:
+    def limit_for(self, path: str) -> tuple[int, str]:
+        """The limit of ``path`` and the setting that fixes it."""
+        if is_large_route(path):
+            return self.max_bytes, "IMPB_MAX_BODY_BYTES"
+        return min(self.max_small_bytes, self.max_bytes), "IMPB_MAX_SMALL_BODY_BYTES"
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
         if scope["type"] != "http":
             await self.app(scope, receive, send)
             return
-        for name, value in scope.get("headers", []):
-            if name == b"content-length":
-                try:
-                    declared = int(value)
-                except ValueError:
-                    declared = -1
-                if declared > self.max_bytes:
-                    await self._drain(receive, declared)
-                    await self._refuse(send, declared)
-                    return
+        limit, setting = self.limit_for(scope.get("path", ""))
+        declared = declared_length(scope)
+        if declared is not None and declared > limit:
+            await drain(scope, receive, min(declared, DRAIN_BYTES))
+            await self._refuse(send, declared, limit, setting)
+            return
         seen = 0
         started = refused = False
 
@@ -45,14 +75,14 @@ class BodyLimit:
             message = await receive()
             if message["type"] == "http.request":
                 seen += len(message.get("body", b""))
-                if seen > self.max_bytes:
+                if seen > limit:
                     # Answer now and tell the app the client went away: whatever it sends
                     # afterwards (its own error for a cut body) is dropped.
                     refused = True
                     if message.get("more_body", False):
-                        await self._drain(receive, DRAIN_BYTES)
+                        await drain(scope, receive, DRAIN_BYTES)
                     if not started:
-                        await self._refuse(send, -1)
+                        await self._refuse(send, -1, limit, setting)
                     return {"type": "http.disconnect"}
             return message
 
@@ -70,35 +100,7 @@ class BodyLimit:
             if not refused:
                 raise
 
-    async def _drain(self, receive: Any, declared: int) -> None:
-        """Read and drop the body (up to ``DRAIN_BYTES``) before answering: a client still
-        sending when the server closes gets a connection reset instead of the 413."""
-        left = min(declared, DRAIN_BYTES)
-        while left > 0:
-            message = await receive()
-            if message["type"] != "http.request":
-                return
-            left -= len(message.get("body", b""))
-            if not message.get("more_body", False):
-                return
-
-    async def _refuse(self, send: Any, size: int) -> None:
-        body = json.dumps(
-            {
-                "detail": f"body: {f'{size} bytes' if size >= 0 else 'more bytes'} than the "
-                f"server accepts (at most {self.max_bytes}, IMPB_MAX_BODY_BYTES)",
-                "code": "too_large",
-            }
-        ).encode()
-        await send(
-            {
-                "type": "http.response.start",
-                "status": 413,
-                "headers": [
-                    (b"content-type", b"application/json"),
-                    (b"content-length", str(len(body)).encode()),
-                    (b"connection", b"close"),
-                ],
-            }
-        )
-        await send({"type": "http.response.body", "body": body})
+    async def _refuse(self, send: Send, size: int, limit: int, setting: str) -> None:
+        what = f"{size} bytes" if size >= 0 else "more bytes"
+        detail = f"body: {what} than this route accepts (at most {limit}, {setting})"
+        await send_json(send, 413, {"detail": detail, "code": "too_large"}, close=True)

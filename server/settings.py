@@ -16,6 +16,7 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 DB_FILENAME = "impb.sqlite3"
 TOKEN_FILENAME = "token"
 MAX_BODY_BYTES = 64 * 1024 * 1024
+MAX_SMALL_BODY_BYTES = 1024 * 1024
 
 
 class Settings(BaseModel):
@@ -34,6 +35,12 @@ class Settings(BaseModel):
         gt=0,
         description="largest request body accepted (413 above); an episode batch of 500 "
         "records is about 0.5 MB, a run's complete report a few MB",
+    )
+    max_small_body_bytes: int = Field(
+        MAX_SMALL_BODY_BYTES,
+        gt=0,
+        description="largest body of every other request (413 above): JSON settings, "
+        "heartbeats, commands (server.limits lists the routes that take max_body_bytes)",
     )
 
     @model_validator(mode="after")
@@ -62,6 +69,7 @@ class Settings(BaseModel):
             "IMPB_MAX_ATTEMPTS": "max_attempts",
             "IMPB_REAP_INTERVAL": "reap_interval",
             "IMPB_MAX_BODY_BYTES": "max_body_bytes",
+            "IMPB_MAX_SMALL_BODY_BYTES": "max_small_body_bytes",
         }
         for var, field in names.items():
             if env.get(var):

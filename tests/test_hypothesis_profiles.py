@@ -56,5 +56,5 @@ def test_the_profile_follows_the_environment() -> None:
     expected = os.environ.get("HYPOTHESIS_PROFILE") or (
         "ci" if os.environ.get("CI") == "true" else "dev"
     )
-    assert conftest.PROFILE == expected
+    assert expected == conftest.PROFILE
     assert settings.default.derandomize == (expected == "ci")

@@ -28,7 +28,7 @@ CSRF_HEADER = "x-requested-with"
 CSRF_VALUE = "impb"
 
 
-def _token(request: Request) -> str | None:
+def request_token(request: Request) -> str | None:
     """The bearer token, else the dashboard's cookie.
 
     The cookie is HttpOnly and SameSite=strict; on top of that a state-changing request that
@@ -51,7 +51,7 @@ def _token(request: Request) -> str | None:
 
 async def get_principal(request: Request) -> Principal:
     """The caller, from ``Authorization: Bearer`` (or the dashboard's login cookie)."""
-    token = _token(request)
+    token = request_token(request)
     if token:  # a token seen in the last seconds: no thread hop, no query
         hit = cached(request.app.state.db, token)
         if hit is not None:

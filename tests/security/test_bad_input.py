@@ -203,6 +203,19 @@ def settings_json(draw: st.DrawFn) -> dict[str, Any]:
                 "reset_angles": [0.0] * joints,
                 "steps": draw(st.integers(1, 60)),
                 "link_length": draw(st.floats(0.05, 1)),
+                # Around the DMP's stability bound: either side must validate or run.
+                **draw(
+                    st.fixed_dictionaries(
+                        {},
+                        optional={
+                            "dt": st.floats(0.001, 0.12),
+                            "D": st.floats(0.01, 60),
+                            "K": st.floats(0.01, 600),
+                            "tau": st.floats(0.2, 3),
+                            "alpha": st.floats(0.01, 60),
+                        },
+                    )
+                ),
             },
             "evaluation": {"early": [0, 5], "every": 5, "analysis_goals": 20},
         }

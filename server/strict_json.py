@@ -1,0 +1,164 @@
+"""JSON bodies hold finite numbers and valid unicode, or get a 422 naming the field.
+
+Python's ``json`` (which FastAPI parses with) takes the non-JSON literals ``NaN``, ``Infinity``
+and ``-Infinity`` and keeps a lone surrogate escape (``"\\ud800"``) as a string no UTF-8 encoder
+accepts. Both then broke the service: a float field took ``Infinity`` (stored as null), and the
+422 handler could not encode the bad value back (a 500 and a reset connection). ``StrictJson``
+checks each JSON body before the app sees it and answers 422 with FastAPI's error shape
+(``detail`` a list of ``{type, loc, msg, input}``), the field's path in ``loc``; ``printable``
+makes any error detail encodable, for the validation handler (``server.app``).
+
+A pure ASGI middleware behind authentication and the body limit (``server.gate``,
+``server.limits``): it buffers a body the route would buffer anyway (a JSON body is parsed whole)
+and replays it. The check costs one extra parse; the walk for the field's path runs only when
+the parse met a non-finite literal or the raw body holds a surrogate escape.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+from typing import Any
+
+from server.asgi import Message, Receive, Scope, Send, send_json
+
+SURROGATE_ESCAPE = re.compile(rb"\\u[dD][89a-fA-F]", re.ASCII)
+JSON_TYPES = ("application/json",)
+
+
+class _NonFinite:
+    """Stands for a ``NaN``/``Infinity`` literal in the parsed body, so the walk can find it."""
+
+    def __init__(self, literal: str) -> None:
+        self.literal = literal
+
+
+def _problem(value: Any) -> tuple[list[Any], str, str, str] | None:
+    """The first bad value of a parsed body: (path, error type, message, input shown)."""
+    stack: list[tuple[list[Any], Any]] = [([], value)]
+    while stack:
+        path, v = stack.pop()
+        if isinstance(v, _NonFinite):
+            return (
+                path,
+                "finite_number",
+                "Input should be a finite number (NaN and Infinity are not JSON)",
+                v.literal,
+            )
+        if isinstance(v, str):
+            if not _encodable(v):
+                return (
+                    path,
+                    "string_unicode",
+                    "Input should be valid unicode (a lone surrogate)",
+                    (printable(v)),
+                )
+        elif isinstance(v, dict):
+            for k, item in reversed(list(v.items())):
+                if not _encodable(k):
+                    return (
+                        [*path, printable(k)],
+                        "string_unicode",
+                        "Keys should be valid unicode (a lone surrogate)",
+                        printable(k),
+                    )
+                stack.append(([*path, k], item))
+        elif isinstance(v, list):
+            stack.extend(([*path, i], item) for i, item in reversed(list(enumerate(v))))
+    return None
+
+
+def _encodable(s: str) -> bool:
+    try:
+        s.encode("utf-8")
+    except UnicodeEncodeError:
+        return False
+    return True
+
+
+def check_body(body: bytes) -> dict[str, Any] | None:
+    """The 422 error for a JSON ``body`` holding a non-finite number, a lone surrogate or bytes
+    that are not UTF-8; None when it has none (or is not JSON at all: the app says so)."""
+    found_constant = False
+
+    def constant(literal: str) -> _NonFinite:
+        nonlocal found_constant
+        found_constant = True
+        return _NonFinite(literal)
+
+    try:
+        text = body.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        return _error(["body"], "utf8", f"The body is not UTF-8 (byte {exc.start})", None)
+    try:
+        parsed = json.loads(text, parse_constant=constant)
+    except ValueError:
+        return None  # malformed: FastAPI answers its own 422 with the position
+    if not found_constant and not SURROGATE_ESCAPE.search(body):
+        return None  # the common case: nothing to look for
+    problem = _problem(parsed)
+    if problem is None:
+        return None
+    path, kind, msg, shown = problem
+    return _error(["body", *path], kind, msg, shown)
+
+
+def _error(loc: list[Any], kind: str, msg: str, shown: str | None) -> dict[str, Any]:
+    return {"detail": [{"type": kind, "loc": loc, "msg": msg, "input": shown}], "code": "invalid"}
+
+
+def printable(value: Any) -> Any:
+    """``value`` with every non-finite float made a string and every string made encodable
+    (lone surrogates escaped): an error detail that always renders as JSON."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return str(value)
+    if isinstance(value, str):
+        return value if _encodable(value) else value.encode("utf-8", "backslashreplace").decode()
+    if isinstance(value, dict):
+        return {printable(k): printable(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [printable(v) for v in value]
+    return value
+
+
+def _is_json(scope: Scope) -> bool:
+    """FastAPI parses a body as JSON when its content type says so, or says nothing."""
+    for name, value in scope.get("headers", []):
+        if name == b"content-type":
+            kind = value.split(b";", 1)[0].strip().lower().decode("latin-1")
+            return kind in JSON_TYPES or kind.endswith("+json")
+    return True
+
+
+class StrictJson:
+    def __init__(self, app: Any) -> None:
+        self.app = app
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] != "http" or scope["method"] in ("GET", "HEAD") or not _is_json(scope):
+            await self.app(scope, receive, send)
+            return
+        chunks: list[bytes] = []
+        while True:
+            message = await receive()
+            if message["type"] != "http.request":
+                return  # the client went away (or the body limit cut it off)
+            chunks.append(message.get("body", b""))
+            if not message.get("more_body", False):
+                break
+        body = b"".join(chunks)
+        error = check_body(body) if body else None
+        if error is not None:
+            await send_json(send, 422, error)
+            return
+        replayed = False
+
+        async def replay() -> Message:
+            nonlocal replayed
+            if not replayed:
+                replayed = True
+                return {"type": "http.request", "body": body, "more_body": False}
+            return await receive()
+
+        await self.app(scope, replay, send)
