@@ -9,6 +9,7 @@ another writer got in between, without waiting for the busy timeout.
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 from typing import Any
 
@@ -24,7 +25,7 @@ def make_engine(url: str, **kwargs: Any) -> Engine:
     parsed = make_url(url)
     if parsed.get_backend_name() == "sqlite":
         if parsed.database and parsed.database != ":memory:":
-            Path(parsed.database).parent.mkdir(parents=True, exist_ok=True)
+            create_private(Path(parsed.database))
         engine = create_engine(
             url,
             connect_args={"timeout": SQLITE_BUSY_SECONDS, "check_same_thread": False},
@@ -36,6 +37,22 @@ def make_engine(url: str, **kwargs: Any) -> Engine:
     kwargs.setdefault("pool_size", 10)
     kwargs.setdefault("max_overflow", 20)
     return create_engine(url, **kwargs)
+
+
+def create_private(path: Path) -> None:
+    """Make the database's directory (0700) and empty file (0600) if they do not exist yet.
+
+    The database holds every token's hash and every run; SQLite would create the file with the
+    umask's mode (typically 0644, world-readable). Its ``-wal`` and ``-shm`` files take the
+    database file's mode (SQLite copies it), so they are private too. Existing files keep the
+    mode their owner gave them.
+    """
+    path.parent.mkdir(mode=0o700, parents=True, exist_ok=True)
+    try:
+        fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+    except FileExistsError:
+        return
+    os.close(fd)
 
 
 def _tune_sqlite(engine: Engine) -> None:

@@ -8,6 +8,7 @@ PostgreSQL, a file lock next to a SQLite file), so the schema is upgraded once.
 from __future__ import annotations
 
 import fcntl
+import os
 from collections.abc import Iterator
 from contextlib import contextmanager
 from importlib.resources import files
@@ -82,8 +83,9 @@ def _lock(engine: Engine) -> Iterator[None]:
         return
     if url.get_backend_name() == "sqlite" and url.database and url.database != ":memory:":
         lock_path = Path(url.database).with_suffix(".migrate.lock")
-        lock_path.parent.mkdir(parents=True, exist_ok=True)
-        with open(lock_path, "a") as fh:
+        lock_path.parent.mkdir(mode=0o700, parents=True, exist_ok=True)
+        fd = os.open(lock_path, os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o600)
+        with os.fdopen(fd, "a") as fh:
             fcntl.flock(fh, fcntl.LOCK_EX)
             try:
                 yield
