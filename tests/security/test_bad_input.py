@@ -233,7 +233,15 @@ def settings_json(draw: st.DrawFn) -> dict[str, Any]:
         "evaluation": {"early": [0, 5], "every": 5, "analysis_goals": 20},
     }
     if draw(st.booleans()):
-        out["evaluation"] = draw(st.dictionaries(st.sampled_from(["early", "every"]), weird))
+        out["evaluation"] = {
+            "analysis_goals": 20,
+            **draw(
+                st.dictionaries(
+                    st.sampled_from(["early", "every", "analysis_spaces", "unreached_error"]),
+                    st.one_of(weird, st.lists(st.integers(-8, 8), max_size=3)),
+                )
+            ),
+        }
     return out
 
 

@@ -195,8 +195,8 @@ def test_run_page_and_the_arm(page: Any, server: Server, state: dict[str, Any]) 
     over = page.locator("#chart-scatter .u-over")
     box = over.bounding_box()
     over.click(position={"x": box["width"] * 0.7, "y": box["height"] * 0.35})
-    page.wait_for_function("window.impbArm && window.impbArm.frame > 0", timeout=15000)
-    page.wait_for_function("window.impbArm.done", timeout=15000)
+    page.wait_for_function("() => window.impbArm && window.impbArm.frame > 0", timeout=15000)
+    page.wait_for_function("() => window.impbArm.done", timeout=15000)
     arm = page.evaluate(
         """() => { const a = window.impbArm, r = a.result; return {
             steps: a.steps, frame: a.frame, goal: r.goal, reached: r.reached,
@@ -210,11 +210,13 @@ def test_run_page_and_the_arm(page: Any, server: Server, state: dict[str, Any]) 
     assert outcome.startswith("Goal (") and "reached (" in outcome
     # The same, from the keyboard: type a goal for the character and submit.
     page.select_option("#scatter-space", "Omega5")
-    page.wait_for_function("window.impbCharts['run-scatter'].impbSpace === 'Omega5'")
+    page.wait_for_function("() => window.impbCharts['run-scatter'].impbSpace === 'Omega5'")
     page.fill("input[name=g0]", "0.2")
     page.fill("input[name=g1]", "-0.1")
     page.locator("input[name=g1]").press("Enter")
-    page.wait_for_function("window.impbArm.done && window.impbArm.result.space.name === 'Omega5'")
+    page.wait_for_function(
+        "() => window.impbArm.done && window.impbArm.result.space.name === 'Omega5'"
+    )
     assert "reached" in page.locator("#reach-outcome").inner_text()
     screenshot(page, "run")
 
@@ -244,7 +246,7 @@ def test_cancel_and_requeue_from_the_runs_page(
     # Filters narrow the table and live in the address bar.
     page.select_option("#f-status", "cancelled")
     page.wait_for_function(
-        "[...document.querySelectorAll('#runs tbody tr')]"
+        "() => [...document.querySelectorAll('#runs tbody tr')]"
         ".every(tr => tr.dataset.status === 'cancelled')"
     )
     assert "status=cancelled" in page.url
@@ -265,4 +267,4 @@ def test_a_hundred_runs_are_listed(page: Any, server: Server) -> None:
             api.post(f"/api/runs/{run['id']}/cancel")
     # How fast this loads is measured by bench/bench_dashboard.py, not asserted here.
     page.goto(f"{server.url}/runs?experiment_id={exp['id']}")
-    page.wait_for_function("document.querySelectorAll('#runs tbody tr').length === 100")
+    page.wait_for_function("() => document.querySelectorAll('#runs tbody tr').length === 100")
