@@ -19,22 +19,30 @@ import os
 import pytest
 from hypothesis import HealthCheck, settings
 
+
+def explore_factor() -> int:
+    return max(1, int(os.environ.get("HYPOTHESIS_EXPLORE_FACTOR", "10")))
+
+
 # hypothesis loads a built-in ``ci`` profile of its own when it detects CI; every profile here is
 # built from hypothesis' plain defaults instead, so that the choice below is the only one.
 BASE = settings.get_profile("default")
 UNTIMED = {"deadline": None, "suppress_health_check": [HealthCheck.too_slow]}
 settings.register_profile("ci", BASE, derandomize=True, database=None, print_blob=True, **UNTIMED)
 settings.register_profile("dev", BASE, derandomize=False, **UNTIMED)
-settings.register_profile("explore", BASE, derandomize=False, print_blob=True, **UNTIMED)
+settings.register_profile(
+    "explore",
+    BASE,
+    derandomize=False,
+    print_blob=True,
+    max_examples=BASE.max_examples * explore_factor(),
+    **UNTIMED,
+)
 
 PROFILE = os.environ.get("HYPOTHESIS_PROFILE") or (
     "ci" if os.environ.get("CI", "").lower() == "true" else "dev"
 )
 settings.load_profile(PROFILE)
-
-
-def explore_factor() -> int:
-    return max(1, int(os.environ.get("HYPOTHESIS_EXPLORE_FACTOR", "10")))
 
 
 def pytest_report_header() -> str:
@@ -44,12 +52,13 @@ def pytest_report_header() -> str:
 
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
     """Under ``explore``, multiply each property test's own ``max_examples`` (a test's
-    ``@settings`` wins over any profile, so the profile alone could not raise it)."""
+    ``@settings`` wins over any profile, so the profile alone could not raise it); tests without
+    one take the profile's, already multiplied."""
     if PROFILE != "explore":
         return
     for item in items:
         test = getattr(item, "obj", None)
         own = getattr(test, "_hypothesis_internal_use_settings", None)
-        if isinstance(own, settings):
+        if isinstance(own, settings) and own is not settings.default:  # the default: scaled
             scaled = settings(own, max_examples=own.max_examples * explore_factor())
             test._hypothesis_internal_use_settings = scaled  # type: ignore[union-attr]

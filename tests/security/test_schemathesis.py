@@ -96,7 +96,8 @@ def test_api_conforms_to_its_openapi_document(
 
         @given(case=strategy)
         @settings(
-            max_examples=MAX_EXAMPLES,
+            # 25 under ci and dev (whose default is 100), more under explore.
+            max_examples=MAX_EXAMPLES * settings.default.max_examples // 100,
             deadline=None,
             suppress_health_check=list(HealthCheck),
         )  # derandomized in CI, exploring elsewhere: the suite's profile (tests/conftest.py)
