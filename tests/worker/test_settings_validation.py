@@ -129,3 +129,38 @@ def test_the_ci_crash_settings_run_to_the_end_when_forced_through(iterations: in
     assert out.complete and out.iterations_done == iterations
     log = EpisodeBatch.concatenate(batches)
     assert len(log) == iterations and not np.isinf(log.outcomes).any()
+
+
+# -- huge finite values (found by the exploring schemathesis run: a 500 from an OverflowError) ---
+OVERFLOWED = [
+    {"world": {"link_length": 1.77e308, "dt": 2.47e16, "tau": 3.36e307}},
+    {"learner": {"local_noise": 4.27e16}, "world": {"grab_radius": 1.27e39, "tau": 3.05e307}},
+]
+
+
+@pytest.mark.parametrize("extra", OVERFLOWED)
+def test_values_that_overflowed_the_validation_are_refused(extra: dict[str, object]) -> None:
+    with pytest.raises(ValidationError) as err:
+        RunSettings.model_validate({"algorithm": "IM-PB", **extra})
+    assert all(loc and loc[0] == "world" for loc in _locs(err.value)), _locs(err.value)
+
+
+@pytest.mark.parametrize(("part", "field"), [p for p in _numeric_fields(float) if p[0] != ""])
+def test_a_huge_or_tiny_value_is_refused_or_runs(part: str, field: str) -> None:
+    """Every float field at 1e300, at its upper bound if it has one (``LARGE``: 1e6), and
+    1e-300: a ``ValidationError`` naming the field (or its part), or a run to the end."""
+    model = PARTS[part]
+    bound = next((m.le for m in model.model_fields[field].metadata if hasattr(m, "le")), None)
+    for value in sorted({1e300, 1e-300, *([bound] if bound is not None else [])}):
+        data = _with(part, field, value)
+        data.update(iterations=6, evaluation={"early": [0, 3], "every": 3, "analysis_goals": 20})
+        if part == "evaluation":
+            data["evaluation"] = {**data["evaluation"], field: value}  # type: ignore[dict-item]
+        try:
+            settings = RunSettings.model_validate(data)
+        except ValidationError as exc:
+            assert all(loc[0] == part for loc in _locs(exc)), (field, value, _locs(exc))
+            continue
+        with np.errstate(all="ignore"):
+            out = runner.run(settings)
+        assert out.complete, (field, value)

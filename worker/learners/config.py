@@ -20,7 +20,8 @@ class LearnerConfig(BaseModel):
 
     model_config = FINITE
 
-    gamma: Real = Field(1.2, gt=0, description="perf = dn * gamma ** size (paper)")
+    # At most 1000: gamma ** max_policy_size (<= 100) must stay finite, or every perf is inf.
+    gamma: Real = Field(1.2, gt=0, le=1000, description="perf = dn * gamma ** size (paper)")
     max_random_size: Integer = Field(5, ge=1, le=50, description="random policies: size in 1..this")
     max_policy_size: Integer = Field(10, ge=2, le=100, description="refined procedures: size cap")
     # Local linear regression.

@@ -14,6 +14,11 @@ from worker.settings_types import FINITE, Integer, Real
 
 Vec3 = tuple[Real, Real, Real]
 
+LARGE = 1e6
+"""The upper bound of the lengths, gains and scales: far beyond any meaningful arm, and where
+the world's arithmetic (squares of distances, gains times errors) stays far from overflowing.
+Without it, a finite but huge value (``grab_radius = 1e300``) overflowed in the world."""
+
 
 class WorldConfig(BaseModel):
     """The arm world (spec: world.md). Defaults are the spec's; (paper) marks the paper's values."""
@@ -21,30 +26,32 @@ class WorldConfig(BaseModel):
     model_config = FINITE
 
     # The arm (paper: 3 joints, links of 0.33).
-    link_length: Real = Field(0.33, gt=0)
+    link_length: Real = Field(0.33, gt=0, le=LARGE)
     n_joints: Integer = Field(3, ge=1, le=12)
     reset_angles: tuple[Real, ...] = (0.0, 0.0, 0.0)
     reset_height: Real = 0.0
     floor: Real = Field(-0.2, description="z of the floor (paper: motions limited to z > -0.2)")
 
     # The DMP (Pastor et al. 2009 form).
-    K: Real = Field(100.0, gt=0)
+    K: Real = Field(100.0, gt=0, le=LARGE)
     D: Real = Field(20.0, ge=0)
-    alpha: Real = Field(4.0, gt=0)
-    tau: Real = Field(1.0, gt=0)
+    alpha: Real = Field(4.0, gt=0, le=LARGE)
+    tau: Real = Field(1.0, gt=0, le=LARGE)
     dt: Real = Field(0.02, gt=0)
     steps: Integer = Field(50, ge=1, le=10_000, description="time steps of one primitive")
     n_basis: Integer = Field(3, ge=2, le=50, description="forcing-term basis functions per joint")
-    weight_scale: Real = Field(math.pi, gt=0)
-    goal_scale: Real = Field(math.pi, gt=0)
+    weight_scale: Real = Field(math.pi, gt=0, le=LARGE)
+    goal_scale: Real = Field(math.pi, gt=0, le=LARGE)
 
     # Objects.
     pen_rest: Vec3 = (0.0, 0.6, 0.0)
     joystick1_centre: Vec3 = (-0.6, -0.3, 0.2)
     joystick2_centre: Vec3 = (0.6, -0.3, 0.2)
-    joystick_half_side: Real = Field(0.2, gt=0)
-    grab_radius: Real = Field(0.15, gt=0)
-    break_press: Real = Field(0.2, ge=0, description="the pen breaks when press exceeds this")
+    joystick_half_side: Real = Field(0.2, gt=0, le=LARGE)
+    grab_radius: Real = Field(0.15, gt=0, le=LARGE)
+    break_press: Real = Field(
+        0.2, ge=0, le=LARGE, description="the pen breaks when press exceeds this"
+    )
 
     @model_validator(mode="after")
     def _fits_workspace(self) -> WorldConfig:
@@ -68,9 +75,10 @@ class WorldConfig(BaseModel):
         phase ``s``, which decays only when ``c = dt alpha/tau`` lies in (0, 2). Checked either
         side of each bound in ``tests/worker/world/test_dmp_stability.py``.
         """
-        a = self.dt * self.D / self.tau
-        b = self.dt**2 * self.K / self.tau**2
-        c = self.dt * self.alpha / self.tau
+        r = self.dt / self.tau  # products, not powers: an overflow gives inf (refused), not
+        a = r * self.D  # an OverflowError
+        b = r * r * self.K
+        c = r * self.alpha
         if not (0 < a < 2 and 2 * a + b < 4):
             raise ValueError(
                 "dt, D, K, tau: the DMP's Euler step diverges unless 0 < a < 2 and 2a + b < 4, "
