@@ -52,7 +52,7 @@ def _problem(value: Any) -> tuple[list[Any], str, str, str] | None:
                     path,
                     "string_unicode",
                     "Input should be valid unicode (a lone surrogate)",
-                    (printable(v)),
+                    printable(v),
                 )
         elif isinstance(v, dict):
             for k, item in reversed(list(v.items())):
@@ -95,6 +95,8 @@ def check_body(body: bytes) -> dict[str, Any] | None:
         parsed = json.loads(text, parse_constant=constant)
     except ValueError:
         return None  # malformed: FastAPI answers its own 422 with the position
+    except RecursionError:  # "[[[[..." deeper than the parser's stack: not a 500
+        return _error(["body"], "json_depth", "The body is nested too deeply", None)
     if not found_constant and not SURROGATE_ESCAPE.search(body):
         return None  # the common case: nothing to look for
     problem = _problem(parsed)

@@ -115,6 +115,14 @@ def test_a_body_that_is_not_utf8_is_422() -> None:
     assert check_body(b"{not json") is None  # left to FastAPI's own 422 (with the position)
 
 
+def test_a_body_nested_too_deeply_is_422_not_500(live_server: LiveServer, admin_token: str) -> None:
+    api = httpx.Client(base_url=live_server.url, headers={"Authorization": f"Bearer {admin_token}"})
+    for path in ("/api/runs", "/api/worker/claim"):
+        r = api.post(path, content=b"[" * 100_000, headers={"Content-Type": "application/json"})
+        assert r.status_code == 422, (path, r.status_code, r.text)
+    assert api.get("/api/health").status_code == 200
+
+
 def test_printable_makes_any_error_detail_encodable() -> None:
     weird = {"\ud800": [float("nan"), float("inf"), "a\udfffb", (1, -float("inf"))]}
     out = printable(weird)
