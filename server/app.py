@@ -93,8 +93,9 @@ def create_app(settings: Settings, db: Database | None = None) -> FastAPI:
 
     @app.exception_handler(RequestValidationError)
     async def _invalid(_request: Request, exc: RequestValidationError) -> JSONResponse:
-        # FastAPI's own handler fails on a value JSON cannot encode (NaN, a lone surrogate).
-        detail = printable(jsonable_encoder(exc.errors()))
+        # FastAPI's own handler fails on a value JSON cannot encode (NaN, a lone surrogate,
+        # the undecodable bytes of a body sent as text/plain): each is made printable first.
+        detail = printable(jsonable_encoder(printable(exc.errors())))
         return JSONResponse({"detail": detail, "code": "invalid"}, status_code=422)
 
     @app.exception_handler(Exception)

@@ -24,6 +24,7 @@ from typing import Any
 from server.asgi import Message, Receive, Scope, Send, send_json
 
 SURROGATE_ESCAPE = re.compile(rb"\\u[dD][89a-fA-F]", re.ASCII)
+BIG_EXPONENT = re.compile(rb"[eE][+]?0*[0-9]{3,}")  # a number that may overflow to inf
 JSON_TYPES = ("application/json",)
 
 
@@ -91,8 +92,16 @@ def check_body(body: bytes) -> dict[str, Any] | None:
         text = body.decode("utf-8")
     except UnicodeDecodeError as exc:
         return _error(["body"], "utf8", f"The body is not UTF-8 (byte {exc.start})", None)
+
+    def number(literal: str) -> float | _NonFinite:
+        value = float(literal)
+        return value if math.isfinite(value) else constant(literal)  # 1e999 overflows to inf
+
+    big_exponent = BIG_EXPONENT.search(body) is not None
     try:
-        parsed = json.loads(text, parse_constant=constant)
+        parsed = json.loads(
+            text, parse_constant=constant, parse_float=number if big_exponent else None
+        )
     except ValueError:
         return None  # malformed: FastAPI answers its own 422 with the position
     except RecursionError:  # "[[[[..." deeper than the parser's stack: not a 500
@@ -111,12 +120,15 @@ def _error(loc: list[Any], kind: str, msg: str, shown: str | None) -> dict[str, 
 
 
 def printable(value: Any) -> Any:
-    """``value`` with every non-finite float made a string and every string made encodable
-    (lone surrogates escaped): an error detail that always renders as JSON."""
+    """``value`` with every non-finite float made a string and every string or byte string made
+    encodable (lone surrogates and undecodable bytes escaped): an error detail that always
+    renders as JSON."""
     if isinstance(value, float) and not math.isfinite(value):
         return str(value)
     if isinstance(value, str):
         return value if _encodable(value) else value.encode("utf-8", "backslashreplace").decode()
+    if isinstance(value, bytes | bytearray):  # a body of another content type, as received
+        return bytes(value).decode("utf-8", "backslashreplace")
     if isinstance(value, dict):
         return {printable(k): printable(v) for k, v in value.items()}
     if isinstance(value, list | tuple):

@@ -49,6 +49,7 @@ def _cases(prop: str) -> list[tuple[str, str, list[Any]]]:
         ("NaN", f"{{{p}: NaN}}", ["body", prop]),
         ("Infinity nested", f'{{{p}: {{"a": [1, 2, Infinity]}}}}', ["body", prop, "a", 2]),
         ("-Infinity", f"{{{p}: [-Infinity]}}", ["body", prop, 0]),
+        ("a number overflowing to inf", f'{{{p}: {{"b": -1E+999}}}}', ["body", prop, "b"]),
         ("lone surrogate", f'{{{p}: "x\\ud800y"}}', ["body", prop]),
         ("low surrogate in a list", f'{{{p}: ["ok", "\\uDC00"]}}', ["body", prop, 1]),
         ("surrogate key", f'{{{p}: {{"\\ud83d": 1}}}}', ["body", prop, "\\ud83d"]),
@@ -73,6 +74,10 @@ def test_every_json_route_answers_422_naming_the_field(
                 body = r.json()
                 assert body["detail"][0]["loc"] == loc, (method, path, name, body)
                 assert body["code"] == "invalid"
+            # Bytes that are not UTF-8 under another content type (FastAPI's 422 echoes them).
+            for kind in ("text/plain", "application/octet-stream", "application/json"):
+                r = api.request(method, path, content=b"\xff\xfe{", headers={"Content-Type": kind})
+                assert r.status_code == 422, (method, path, kind, r.status_code, r.text)
             # The connection survived every refusal: the same client still gets answers.
             assert api.get("/api/health").status_code == 200
 
