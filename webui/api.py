@@ -15,16 +15,17 @@ from __future__ import annotations
 from typing import Annotated, Any
 
 from fastapi import APIRouter, Query
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
 from starlette.concurrency import run_in_threadpool
 
 from server import runs as store
 from server.api.deps import AnyToken, DbDep
 from server.db.session import Database
-from server.errors import InvalidInput, NotFound
+from server.errors import Conflict, InvalidInput, NotFound
 from server.schemas.common import RunId
 from webui import episodes
 from webui.forms import settings_fields
+from worker.errors import one_line_validation
 from worker.protocol import EpisodeBatch, RunSettings
 from worker.world import World
 from worker.world.config import WorldConfig
@@ -36,7 +37,11 @@ api_router = APIRouter(tags=["dashboard"])
 def _run_context(db: Database, run_id: int) -> tuple[RunSettings, int]:
     with db.transaction(write=False) as s:
         run = store.get_run(s, run_id)
-        return RunSettings.model_validate(run.settings), run.records
+        stored, records = run.settings, run.records
+    try:
+        return RunSettings.model_validate(stored), records
+    except ValidationError as exc:  # stored before a check was added (e.g. an unstable DMP)
+        raise Conflict(one_line_validation(f"run {run_id}: its stored settings", exc)) from None
 
 
 def _space(settings: RunSettings, name: str) -> OutcomeSpace:

@@ -1,0 +1,49 @@
+"""Runs stored before a settings check existed (here: an undamped DMP, ``world.D = 0``, valid
+until the stability bound) stay readable, and the dashboard's routes that rebuild the run's world
+answer 409 with the reason in one line instead of a 500."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import httpx
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "server"))
+import server_fixtures as fx
+
+from server import runs as store
+from worker.evaluation.config import EvaluationConfig
+from worker.learners.config import LearnerConfig
+from worker.protocol import RunSettings
+from worker.world.config import WorldConfig
+
+admin_token, db, db_url, live_server = fx.admin_token, fx.db, fx.db_url, fx.live_server
+pg_database, settings = fx.pg_database, fx.settings
+LiveServer = fx.LiveServer
+
+
+def test_a_run_whose_stored_settings_are_now_refused_is_409_not_500(
+    live_server: LiveServer, admin_token: str
+) -> None:
+    old = RunSettings.model_construct(
+        algorithm="IM-PB",
+        seed=0,
+        iterations=5,
+        learner=LearnerConfig(),
+        world=WorldConfig.model_construct(**{**WorldConfig().model_dump(), "D": 0.0}),
+        evaluation=EvaluationConfig(),
+    )
+    run = store.create_run(live_server.db, old, None, 1)
+    api = httpx.Client(base_url=live_server.url, headers={"Authorization": f"Bearer {admin_token}"})
+    assert api.get(f"/api/runs/{run.id}").json()["settings"]["world"]["D"] == 0.0  # still there
+    for r in (
+        api.get(f"/api/runs/{run.id}/choices"),
+        api.get(f"/api/runs/{run.id}/scatter", params={"space": "Omega0"}),
+        api.post(f"/api/runs/{run.id}/reach", json={"space": "Omega0", "goal": [0.1, 0.1, 0.0]}),
+    ):
+        assert r.status_code == 409, (r.request.url, r.status_code, r.text)
+        detail = r.json()["detail"]
+        assert (
+            detail.startswith(f"run {run.id}: its stored settings: world:") and "\n" not in detail
+        )
