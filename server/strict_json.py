@@ -136,13 +136,15 @@ def printable(value: Any) -> Any:
     return value
 
 
-def _is_json(scope: Scope) -> bool:
-    """FastAPI parses a body as JSON when its content type says so, or says nothing."""
+def _json_kind(scope: Scope) -> str | None:
+    """``"json"`` when the content type says JSON, ``"unsaid"`` when there is none (FastAPI
+    parses such a body as JSON for a route taking a model, and the upload route reads it raw),
+    None otherwise."""
     for name, value in scope.get("headers", []):
         if name == b"content-type":
             kind = value.split(b";", 1)[0].strip().lower().decode("latin-1")
-            return kind in JSON_TYPES or kind.endswith("+json")
-    return True
+            return "json" if kind in JSON_TYPES or kind.endswith("+json") else None
+    return "unsaid"
 
 
 class StrictJson:
@@ -150,7 +152,8 @@ class StrictJson:
         self.app = app
 
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
-        if scope["type"] != "http" or scope["method"] in ("GET", "HEAD") or not _is_json(scope):
+        kind = _json_kind(scope) if scope["type"] == "http" else None
+        if kind is None or scope["method"] in ("GET", "HEAD"):
             await self.app(scope, receive, send)
             return
         chunks: list[bytes] = []
@@ -163,6 +166,8 @@ class StrictJson:
                 break
         body = b"".join(chunks)
         error = check_body(body) if body else None
+        if error is not None and kind == "unsaid" and error["detail"][0]["type"] == "utf8":
+            error = None  # not text, and not said to be JSON: a binary upload, the route decides
         if error is not None:
             await send_json(send, 422, error)
             return

@@ -160,6 +160,11 @@ def test_json_routes_take_a_small_body_the_run_data_routes_a_large_one(
         headers={**lease, "Content-Type": "application/octet-stream"},
     )
     assert ok.status_code == 200, ok.text
+    # Sent again without a content type: binary, not judged as JSON (re-sending is accepted).
+    again = api.put(
+        f"/api/worker/runs/{a['run_id']}/episodes/0", content=batch.to_bytes(), headers=lease
+    )
+    assert again.status_code == 200, again.text
 
 
 def test_the_dashboard_cookie_still_authenticates_its_json_calls(
