@@ -27,6 +27,7 @@ class RestartPolicy:
 
     max_restarts: int = 5
     window_seconds: float = 600.0
+MAX_SMALL_BODY_BYTES = 1024 * 1024
 
 
 class Settings(BaseModel):
@@ -51,6 +52,12 @@ class Settings(BaseModel):
         gt=0,
         description="largest request body accepted (413 above); an episode batch of 500 "
         "records is about 0.5 MB, a run's complete report a few MB",
+    )
+    max_small_body_bytes: int = Field(
+        MAX_SMALL_BODY_BYTES,
+        gt=0,
+        description="largest body of every other request (413 above): JSON settings, "
+        "heartbeats, commands (server.limits lists the routes that take max_body_bytes)",
     )
 
     login_code_seconds: float = Field(
@@ -103,6 +110,7 @@ class Settings(BaseModel):
             "IMPB_LOGIN_CODE_SECONDS": "login_code_seconds",
             "IMPB_LOGIN_SESSION_SECONDS": "login_session_seconds",
             "IMPB_RUN_LOG_BYTES": "run_log_bytes",
+            "IMPB_MAX_SMALL_BODY_BYTES": "max_small_body_bytes",
         }
         for var, field in names.items():
             if env.get(var):

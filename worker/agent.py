@@ -37,6 +37,7 @@ from worker.client import (
     WorkerBusy,
     WorkerClient,
 )
+from worker.errors import one_line, one_line_validation
 from worker.protocol import EpisodeBatch, RunSettings
 from worker.run_log import RunLog
 
@@ -106,19 +107,15 @@ MIN_BEAT_GAP = 1.0  # seconds: the most often a phase change or a new curve poin
 
 
 def failure_text(exc: BaseException) -> tuple[str, str]:
-    """(kind, text) of a run's failure: one line saying why, then the full traceback.
+    """(kind, text) of a run's failure: one line saying why (``worker.errors.one_line``: the
+    exception, its message and where), then the full traceback.
 
     A ``ValidationError`` is a settings error: the run's settings were refused by a model's
     checks, so running it again would fail again (the server does not re-queue it)."""
     if isinstance(exc, ValidationError):
-        first = exc.errors()[0] if exc.errors() else {}
-        where = ".".join(str(p) for p in first.get("loc", ())) or exc.title
-        line = f"settings rejected: {where}: {first.get('msg', str(exc))}"
-        kind = "settings"
+        kind, line = "settings", one_line_validation("settings rejected", exc)
     else:
-        message = str(exc).strip().splitlines()
-        line = f"{type(exc).__name__}: {message[0]}" if message else type(exc).__name__
-        kind = "error"
+        kind, line = "error", one_line(exc)
     tb = "".join(traceback.format_exception(type(exc), exc, exc.__traceback__))
     return kind, f"{line}\n\n{tb}"
 

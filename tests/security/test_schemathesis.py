@@ -104,12 +104,11 @@ def test_api_conforms_to_its_openapi_document(
 
         @given(case=strategy)
         @settings(
-            max_examples=MAX_EXAMPLES,
+            # 25 under ci and dev (whose default is 100), more under explore.
+            max_examples=MAX_EXAMPLES * settings.default.max_examples // 100,
             deadline=None,
             suppress_health_check=list(HealthCheck),
-            derandomize=True,
-            database=None,
-        )
+        )  # derandomized in CI, exploring elsewhere: the suite's profile (tests/conftest.py)
         def check(case) -> None:  # type: ignore[no-untyped-def]
             case.call_and_validate(
                 base_url=api_server.url, headers=headers, checks=CHECKS, timeout=30

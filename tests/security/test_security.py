@@ -7,7 +7,7 @@ Public on purpose (carry no data; everything they show is fetched with the token
   - the dashboard's HTML shells: ``/``, ``/runs``, ``/launch``, ``/experiments/{id}``,
     ``/runs/{id}``, and its static files under ``/static``
   - ``/login``, where a login link's one-time code is exchanged for the cookie
-  - FastAPI's ``/openapi.json``, ``/docs``, ``/docs/oauth2-redirect``, ``/redoc``
+  - FastAPI's ``/openapi.json``, ``/docs``, ``/redoc``
 """
 
 from __future__ import annotations

@@ -20,6 +20,7 @@ from bench.synthetic import run as synthetic_run
 from server import episodes
 from server import runs as store
 from server.db.session import Database
+from server.failures import summary
 from server.settings import Settings
 from worker.agent import Agent, AgentConfig
 from worker.client import WorkerClient
@@ -88,7 +89,7 @@ def test_agent_waits_for_a_server_that_is_not_up_yet(
         client.close()
 
 
-def test_a_run_that_raises_is_failed_with_its_traceback(
+def test_a_run_that_raises_is_failed_with_its_reason_in_one_line(
     live_server: LiveServer, db: Database, admin_token: str
 ) -> None:
     run = store.create_run(db, SETTINGS, None, 2)
@@ -100,7 +101,13 @@ def test_a_run_that_raises_is_failed_with_its_traceback(
         Agent(client, AgentConfig(max_runs=1), run_fn=broken).serve()
     with db.transaction(write=False) as s:
         r = store.get_run(s, run.id)
-        assert r.status == "failed" and "RuntimeError: learner exploded" in r.error
+        assert r.status == "failed"
+        # One line first: the exception, its message and where; the full traceback below it.
+        line, _, traceback_text = r.error.partition("\n\n")
+        assert line.startswith("RuntimeError: learner exploded (at test_agent.py:")
+        assert line.endswith(" in broken)") and "\n" not in line
+        assert traceback_text.startswith("Traceback (most recent call last):")
+        assert summary(r.error) == line  # the one line the run list and the run page show
 
 
 def test_idle_exit_and_bad_token(live_server: LiveServer, admin_token: str) -> None:
