@@ -27,6 +27,8 @@ class RestartPolicy:
 
     max_restarts: int = 5
     window_seconds: float = 600.0
+
+
 MAX_SMALL_BODY_BYTES = 1024 * 1024
 
 

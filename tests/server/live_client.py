@@ -17,7 +17,9 @@ def client(url: str, token: str) -> httpx.Client:
 
 def finish_next(api: httpx.Client, worker: str = "w") -> dict[str, Any]:
     """Claim the next queued run and complete it; returns the assignment."""
-    a = api.post("/api/worker/claim", json={"worker": worker, "protocol": PROTOCOL_VERSION}).json()["assignment"]
+    a = api.post("/api/worker/claim", json={"worker": worker, "protocol": PROTOCOL_VERSION}).json()[
+        "assignment"
+    ]
     assert a is not None
     batches: list = []
     out = synthetic_run(RunSettings.model_validate(a["settings"]), on_batch=batches.append)
@@ -44,6 +46,8 @@ def finish_next(api: httpx.Client, worker: str = "w") -> dict[str, Any]:
 
 
 def claim(api: httpx.Client, worker: str = "w") -> dict[str, Any]:
-    a = api.post("/api/worker/claim", json={"worker": worker, "protocol": PROTOCOL_VERSION}).json()["assignment"]
+    a = api.post("/api/worker/claim", json={"worker": worker, "protocol": PROTOCOL_VERSION}).json()[
+        "assignment"
+    ]
     assert a is not None
     return a
