@@ -21,7 +21,7 @@ import server_fixtures as fx
 
 from bench.synthetic import records
 from tests.reliability.procs import Procs
-from worker.protocol import EpisodeBatch, RunSettings
+from worker.protocol import PROTOCOL_VERSION, EpisodeBatch, RunSettings
 
 admin_token, db, db_url, live_server = fx.admin_token, fx.db, fx.db_url, fx.live_server
 pg_database, settings, worker_token = fx.pg_database, fx.settings, fx.worker_token
@@ -141,7 +141,8 @@ def test_json_routes_take_a_small_body_the_run_data_routes_a_large_one(
     assert r.status_code == 413
     run = api.post("/api/runs", json={"settings": {"algorithm": "IM-PB", "iterations": 5}})
     assert run.status_code == 201
-    a = api.post("/api/worker/claim", json={"worker": "w"}).json()["assignment"]
+    a = api.post("/api/worker/claim", json={"worker": "w", "protocol": PROTOCOL_VERSION})
+    a = a.json()["assignment"]
     lease = {"X-Lease-Id": a["lease_id"]}
     # A 2 MB upload and a 2 MB completion report are read and judged on their content.
     up = api.put(

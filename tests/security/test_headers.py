@@ -110,12 +110,15 @@ def test_error_answers_carry_the_headers_too(
             _check(r)
 
 
-def test_the_dashboard_policy_allows_no_inline_script_and_the_docs_theirs(
+def test_no_page_allows_inline_scripts_the_docs_only_their_styles_and_worker(
     live_server: LiveServer,
 ) -> None:
     with httpx.Client(base_url=live_server.url, timeout=30) as client:
         page = client.get("/").headers["content-security-policy"]
         assert "script-src 'self';" in page and "unsafe-inline" not in page
         assert "unsafe-eval" not in page
-        docs = client.get("/docs").headers["content-security-policy"]
-        assert "script-src 'self' 'unsafe-inline'" in docs and "frame-ancestors 'none'" in docs
+        for path in ("/docs", "/redoc"):  # the vendored Swagger UI and ReDoc
+            docs = client.get(path).headers["content-security-policy"]
+            assert "script-src 'self';" in docs and "frame-ancestors 'none'" in docs
+            assert "style-src 'self' 'unsafe-inline'" in docs and "worker-src 'self' blob:" in docs
+            assert "http" not in docs and "unsafe-eval" not in docs  # no CDN, no eval

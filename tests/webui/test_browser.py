@@ -35,6 +35,8 @@ def _fill(page: Any, path: str, value: str) -> None:
 
 
 def test_bad_values_show_their_errors(page: Any, server: Server) -> None:
+    with server.api() as api:
+        before = api.get("/api/experiments").json()["total"]  # the server is shared by the module
     page.goto(f"{server.url}/launch")
     _fill(page, "name", "bad values")
     _fill(page, "settings.learner.gamma", "-1")
@@ -47,11 +49,13 @@ def test_bad_values_show_their_errors(page: Any, server: Server) -> None:
     assert page.locator("#f-settings-learner-gamma").get_attribute("aria-invalid") == "true"
     iterations = page.locator("#err-settings-iterations").inner_text()
     assert iterations.startswith("iterations must be a whole number"), iterations
-    # Number fields are number inputs with the model's range.
+    # Number fields take one number or a list of them (a grid's factor, issue 13): text inputs
+    # with a numeric keyboard, their range from the model as data and in the hint.
     field = page.locator("#f-settings-iterations")
-    assert field.get_attribute("type") == "number"
-    assert field.get_attribute("step") == "1"
-    assert field.get_attribute("min") is not None
+    assert field.get_attribute("inputmode") == "numeric"
+    assert field.get_attribute("data-min") is not None
+    assert "≥ " in page.locator("#f-settings-iterations-h").inner_text()
+    assert page.locator("#f-settings-learner-gamma").get_attribute("inputmode") == "decimal"
     # A setting's model-level rule (the modes' probabilities sum to 1) lands on its group.
     _fill(page, "settings.learner.gamma", "1.2")
     _fill(page, "settings.iterations", "100")
@@ -67,7 +71,7 @@ def test_bad_values_show_their_errors(page: Any, server: Server) -> None:
     assert "two" in page.locator("#err-seeds").inner_text()
     screenshot(page, "launch-errors")
     with server.api() as api:
-        assert api.get("/api/experiments").json()["total"] == 0  # nothing was created
+        assert api.get("/api/experiments").json()["total"] == before  # nothing was created
 
 
 def test_launch_sweep_and_follow_it(

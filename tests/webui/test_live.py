@@ -180,7 +180,7 @@ def test_live_curves_grow_while_the_run_runs(
     chart.wait_for(timeout=120000)
     first = int(chart.get_attribute("data-points"))
     lpage.wait_for_function(
-        f"Number(document.getElementById('chart-curves').dataset.points) > {first}",
+        f"() => Number(document.getElementById('chart-curves').dataset.points) > {first}",
         timeout=120000,
     )
     drawn = lpage.evaluate(
@@ -235,7 +235,9 @@ def test_a_failed_run_says_why_and_shows_its_traceback(
     assert lpage.locator("#run-requeue").is_visible()  # an error may be worth another try
     # The worker log: its own lines, the warning, the traceback, stored with the run.
     log = lpage.locator("#run-log")
-    lpage.wait_for_function("document.getElementById('run-log').textContent.includes('Traceback')")
+    lpage.wait_for_function(
+        "() => document.getElementById('run-log').textContent.includes('Traceback')"
+    )
     text = log.inner_text()
     assert "claimed (attempt 1)" in text
     assert "out of its tested range" in text  # the warning

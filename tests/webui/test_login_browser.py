@@ -27,7 +27,9 @@ def test_the_login_link_works_once_and_the_history_holds_nothing_reusable(
         pg.goto(link)
         assert pg.url == f"{server.url}/"  # redirected, the code gone from the address bar
         pg.locator("#summary").wait_for()
-        pg.wait_for_function("!document.querySelector('#summary').textContent.includes('Loading')")
+        pg.wait_for_function(
+            "() => !document.querySelector('#summary').textContent.includes('Loading')"
+        )
         assert pg.locator("#banner").is_hidden()  # logged in: the API answered
         cookies = ctx.cookies()
         (session,) = [c for c in cookies if c["name"] == "impb_token"]
@@ -59,7 +61,9 @@ def test_a_token_in_the_address_is_checked_then_dropped(browser: Any, server: Se
         pg.goto(f"{server.url}/runs?status=failed&token={server.token}")
         assert pg.url == f"{server.url}/runs?status=failed"
         assert [c["name"] for c in ctx.cookies()] == ["impb_token"]
-        pg.wait_for_function("!document.querySelector('#summary').textContent.includes('Loading')")
+        pg.wait_for_function(
+            "() => !document.querySelector('#summary').textContent.includes('Loading')"
+        )
         assert pg.locator("#banner").is_hidden()
     finally:
         ctx.close()

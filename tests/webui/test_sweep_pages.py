@@ -84,7 +84,8 @@ def test_launch_a_grid_from_the_form_and_read_it_by_cell(
         table = api.get(f"/api/experiments/{exp_id}/cells").json()
     # The page catches up (it polls every 3 s): 24 rows, all done.
     page.wait_for_function(
-        "window.impbCells && window.impbCells.table.rows.every(r => r.done === 3)", timeout=20000
+        "() => window.impbCells && window.impbCells.table.rows.every(r => r.done === 3)",
+        timeout=20000,
     )
     rows = page.locator("#cell-table tbody tr")
     assert rows.count() == 4 * 6
@@ -99,7 +100,8 @@ def test_launch_a_grid_from_the_form_and_read_it_by_cell(
     assert marked >= 1
     # The chart shows the best cell of each algorithm; ticking a row adds its line.
     lines = lambda: page.evaluate(  # noqa: E731
-        "window.impbCharts.cells.series.filter(s => s.label && !/[+−]σ$/.test(s.label)).length - 1"
+        "window.impbCharts.cells.series"
+        ".filter(s => s.label && !/ band (high|low)$/.test(s.label)).length - 1"
     )
     assert lines() == 4
     data = page.evaluate("window.impbCharts.cells.data")
@@ -108,7 +110,8 @@ def test_launch_a_grid_from_the_form_and_read_it_by_cell(
     unticked = page.locator("#cell-table tbody tr input[type=checkbox]:not(:checked)").first
     unticked.check()
     page.wait_for_function(
-        "window.impbCharts.cells.series.filter(s => s.label && !/[+−]σ$/.test(s.label))"
+        "() => window.impbCharts.cells.series"
+        ".filter(s => s.label && !/ band (high|low)$/.test(s.label))"
         ".length - 1 === 5"
     )
     # Sort by the global column: ascending means.
@@ -138,7 +141,7 @@ def test_compare_two_runs_of_the_grid(page: Any, server: Server, state: dict[str
         pytest.skip("the grid was not launched")
     exp_id = state["experiment_id"]
     page.goto(f"{server.url}/runs?experiment_id={exp_id}&algorithm=IM-PB&sort=seed")
-    page.wait_for_function("document.querySelectorAll('#runs tbody tr').length === 18")
+    page.wait_for_function("() => document.querySelectorAll('#runs tbody tr').length === 18")
     boxes = page.locator("#runs tbody tr input[type=checkbox]")
     picked = [int(page.locator("#runs tbody tr").nth(i).get_attribute("data-id")) for i in (0, 7)]
     boxes.nth(0).check()
@@ -183,20 +186,20 @@ def test_run_list_sorts_searches_tags_and_deletes(page: Any, server: Server) -> 
         ).json()
         api.post(f"/api/experiments/{exp['id']}/cancel")
     page.goto(f"{server.url}/runs?experiment_id={exp['id']}")
-    page.wait_for_function("document.querySelector('#runs tbody').dataset.total === '130'")
+    page.wait_for_function("() => document.querySelector('#runs tbody').dataset.total === '130'")
     assert page.locator("#runs tbody tr").count() == 100
     assert "1–100 of 130" in page.locator("#page-info").inner_text()
     page.get_by_role("button", name="Next").click()
-    page.wait_for_function("document.querySelectorAll('#runs tbody tr').length === 30")
+    page.wait_for_function("() => document.querySelectorAll('#runs tbody tr').length === 30")
     assert "offset=100" in page.url
     # Sort by seed, then down.
     page.locator('#runs th[data-sort="seed"] button').click()
     page.wait_for_function(
-        "document.querySelector('#runs tbody tr td:nth-child(4)').textContent === '0'"
+        "() => document.querySelector('#runs tbody tr td:nth-child(4)').textContent === '0'"
     )
     page.locator('#runs th[data-sort="seed"] button').click()
     page.wait_for_function(
-        "document.querySelector('#runs tbody tr td:nth-child(4)').textContent === '129'"
+        "() => document.querySelector('#runs tbody tr td:nth-child(4)').textContent === '129'"
     )
     assert "sort=-seed" in page.url
     # Tag and annotate a run from its Edit dialog; then find it by search and by tag.
@@ -209,10 +212,10 @@ def test_run_list_sorts_searches_tags_and_deletes(page: Any, server: Server) -> 
     page.get_by_role("button", name="Save").click()
     page.wait_for_selector(f'#runs tbody tr[data-id="{run_id}"] .tag')
     page.fill("#f-q", "look at seed")
-    page.wait_for_function("document.querySelectorAll('#runs tbody tr').length === 1")
+    page.wait_for_function("() => document.querySelectorAll('#runs tbody tr').length === 1")
     page.fill("#f-q", "")
     page.fill("#f-tag", "paper")
-    page.wait_for_function("document.querySelectorAll('#runs tbody tr').length === 1")
+    page.wait_for_function("() => document.querySelectorAll('#runs tbody tr').length === 1")
     assert page.locator("#runs tbody tr").first.get_attribute("data-id") == run_id
     page.fill("#f-tag", "")
     # A setting filter that is not one answers in the page.
@@ -252,12 +255,12 @@ def test_experiment_edit_cancel_and_delete(page: Any, server: Server) -> None:
     page.fill("#ed-name", "renamed")
     page.fill("#ed-tags", "old")
     page.get_by_role("button", name="Save").click()
-    page.wait_for_function("document.getElementById('exp-name').textContent === 'renamed'")
+    page.wait_for_function("() => document.getElementById('exp-name').textContent === 'renamed'")
     assert page.locator("#exp-tags .tag").inner_text() == "old"
     page.once("dialog", lambda d: d.accept())
     page.get_by_role("button", name="Cancel all runs").click()
     page.wait_for_function(
-        "document.getElementById('exp-progress').dataset.done === '2'", timeout=15000
+        "() => document.getElementById('exp-progress').dataset.done === '2'", timeout=15000
     )
     page.once("dialog", lambda d: d.accept())
     page.get_by_role("button", name="Delete experiment").click()
