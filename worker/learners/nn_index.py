@@ -5,9 +5,9 @@ times per iteration, for 25,000 iterations. Rebuilding a KD-tree at every query 
 ``O(n log n)`` each time; brute force over the whole memory costs ``O(n)`` numpy work each time.
 Instead the index keeps the points in three consecutive segments:
 
-- a *big* level ``[0, a)`` and a *mid* level ``[a, b)``, each with KD-trees
-  (``scipy.spatial.cKDTree``): one over all its points and one per group (the policy size, or
-  the procedure's pair of spaces);
+- a *big* level ``[0, a)`` and a *mid* level ``[a, b)``, each with KD-trees (built by
+  ``scipy.spatial.cKDTree``): one over all its points and one per group (the policy size, or the
+  procedure's pair of spaces);
 - an unindexed *tail* ``[b, n)``, searched by brute force.
 
 On a query, once the tail exceeds ``max(min_tail, 2 sqrt(n))`` points (``n`` at the last
@@ -27,6 +27,12 @@ query. Otherwise the remaining groups are searched (the best entry of a group is
 point): by brute force for a group of at most ``BRUTE_GROUP`` points, else with its tree and
 ``distance_upper_bound = best / w[g]``.
 
+The searches themselves are compiled (``worker.learners.kd_search``): one call answers a whole
+question, every level, group and tail, replicating what ``cKDTree.query`` and the numpy scans
+answered, ties and roundings included. The trees are still built by ``cKDTree`` and kept as
+arrays (node tables and point orders, packed level after level in one ``_Forest``); the points
+themselves are stored once, in insertion order, and every tree refers to them by row.
+
 Distances are Euclidean in the units of the points given (the learners give scaled units, in
 which the Euclidean distance is ``dn``). Ties between equal distances are broken
 deterministically (same data, same answer) but not by a documented rule.
@@ -35,72 +41,133 @@ deterministically (same data, same answer) but not by a documented rule.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial import cKDTree
 
+from worker.learners import kd_search
 from worker.learners.buffers import RowBuffer
 
 BIG_FRACTION = 0.2
 PROBE = 16  # points examined by the first query of a least-perf search
 BRUTE_GROUP = 384  # a group this small is searched point by point, cheaper than a tree query
 MIN_TAIL = 256
+NO_CAP = 2**62  # max_group when there is none
 
 
-def _tree(points: np.ndarray) -> cKDTree:
-    # Unbalanced, uncompacted trees build about twice as fast and query as fast on these data.
-    return cKDTree(points, leafsize=16, balanced_tree=False, compact_nodes=False)
+_tree = kd_search.build_tree
 
 
-@dataclass
-class _Level:
-    """KD-trees over the points ``[start, stop)``; tree indices map back through ``ids``."""
+class _Forest:
+    """The trees of every level, packed for the compiled searches (see ``kd_search``).
 
-    start: int
-    stop: int
-    tree: cKDTree
-    # group -> (its tree, or None when small enough for brute force; its points; their indices)
-    group_trees: dict[int, tuple[cKDTree | None, np.ndarray, np.ndarray]]
-    group_order: list[int]  # ascending
+    Levels are appended in order; a rebuild of the mid level truncates to the big level and
+    appends anew, so the big level's arrays are never copied again (capacity doubles).
+    """
 
-    @classmethod
-    def build(
-        cls,
+    def __init__(self, dim: int) -> None:
+        self.dim = dim
+        self.nodes = np.empty((0, 5), dtype=np.int32)
+        self.splits = np.empty(0)
+        self.perm = np.empty(0, dtype=np.int64)
+        self.trees = np.empty((0, 3), dtype=np.int64)
+        self.boxes = np.empty((0, 2, dim))
+        self.levels = np.empty((0, 3), dtype=np.int64)
+        self.level_groups = np.full((0, 1), -1, dtype=np.int64)
+        self._n = [0, 0, 0]  # rows used of nodes, perm, trees
+        self._marks: list[tuple[int, int, int]] = []  # the counts before each level
+        self.fscr = np.empty((1, dim + 2))
+        self.iscr = np.empty((1, 2), dtype=np.int64)
+
+    def truncate(self, n_levels: int) -> None:
+        """Keep the first ``n_levels`` levels."""
+        if n_levels < len(self._marks):
+            self._n = list(self._marks[n_levels])
+            del self._marks[n_levels:]
+        self.levels = self.levels[:n_levels]
+        self.level_groups = self.level_groups[:n_levels]
+
+    @staticmethod
+    def _room(a: np.ndarray, need: int) -> np.ndarray:
+        if need <= a.shape[0]:
+            return a
+        grown = np.empty((max(need, 2 * a.shape[0]), *a.shape[1:]), dtype=a.dtype)
+        grown[: a.shape[0]] = a
+        return grown
+
+    def _add_tree(self, root_nodes: np.ndarray | None, splits, order: np.ndarray, box) -> int:
+        """Append one tree (``root_nodes is None``: a brute-force group of rows ``order``)."""
+        n_nodes, n_perm, n_trees = self._n
+        m = order.shape[0]
+        self.perm = self._room(self.perm, n_perm + m)
+        self.perm[n_perm : n_perm + m] = order
+        self.trees = self._room(self.trees, n_trees + 1)
+        self.boxes = self._room(self.boxes, n_trees + 1)
+        root = -1
+        if root_nodes is not None:
+            k = root_nodes.shape[0]
+            self.nodes = self._room(self.nodes, n_nodes + k)
+            self.splits = self._room(self.splits, n_nodes + k)
+            block = self.nodes[n_nodes : n_nodes + k]
+            block[:] = root_nodes
+            inner = block[:, kd_search.SPLIT_DIM] >= 0
+            block[inner, kd_search.LESS] += n_nodes
+            block[inner, kd_search.GREATER] += n_nodes
+            block[:, kd_search.START] += n_perm
+            block[:, kd_search.END] += n_perm
+            self.splits[n_nodes : n_nodes + k] = splits
+            self.boxes[n_trees] = box
+            root = n_nodes
+            if k + 1 > self.fscr.shape[0]:
+                self.fscr = np.empty((k + 1, self.dim + 2))
+                self.iscr = np.empty((k + 1, 2), dtype=np.int64)
+            n_nodes += k
+        self.trees[n_trees] = (root, n_perm, n_perm + m)
+        self._n = [n_nodes, n_perm + m, n_trees + 1]
+        return n_trees
+
+    def _add_built(self, points: np.ndarray, rows: np.ndarray) -> int:
+        nodes, splits, order, box = kd_search.tree_arrays(_tree(points))
+        return self._add_tree(nodes, splits, rows[order], box)
+
+    def add_level(
+        self,
         points: np.ndarray,
         groups: np.ndarray,
         start: int,
         stop: int,
-        grouped: bool = True,
-        brute_group: int = 0,
-    ) -> _Level:
+        grouped: bool,
+        brute_group: int,
+    ) -> None:
+        """Index the points ``[start, stop)``: one tree over all, one per group (or a scan)."""
+        self._marks.append(tuple(self._n))  # type: ignore[arg-type]
         pts = points[start:stop]
-        if not grouped:
-            return cls(start, stop, _tree(pts), {}, [])
-        grp = groups[start:stop]
-        order = np.argsort(grp, kind="stable")
-        keys, starts = np.unique(grp[order], return_index=True)
-        ends = [*starts[1:].tolist(), stop - start]
-        trees = {}
-        for g, a, b in zip(keys.tolist(), starts.tolist(), ends, strict=True):
-            ids = order[a:b]
-            gpts = pts[ids]
-            trees[g] = (_tree(gpts) if b - a > brute_group else None, gpts, ids + start)
-        return cls(start, stop, _tree(pts), trees, keys.tolist())
+        rows = np.arange(start, stop, dtype=np.int64)
+        by_group: dict[int, int] = {}
+        if grouped:
+            grp = groups[start:stop]
+            order = np.argsort(grp, kind="stable")
+            keys, starts = np.unique(grp[order], return_index=True)
+            ends = [*starts[1:].tolist(), stop - start]
+            for g, a, b in zip(keys.tolist(), starts.tolist(), ends, strict=True):
+                ids = order[a:b]
+                if b - a > brute_group:
+                    by_group[g] = self._add_built(pts[ids], ids + start)
+                else:
+                    by_group[g] = self._add_tree(None, None, ids + start, None)
+        everything = self._add_built(pts, rows)
+        self.levels = np.concatenate(
+            (self.levels, np.array([[start, stop, everything]], dtype=np.int64))
+        )
+        width = max(self.level_groups.shape[1], max(by_group, default=0) + 1)
+        table = np.full((self.levels.shape[0], width), -1, dtype=np.int64)
+        table[:-1, : self.level_groups.shape[1]] = self.level_groups
+        for g, t in by_group.items():
+            table[-1, g] = t
+        self.level_groups = table
 
-
-def _brute_nearest(points: np.ndarray, q: np.ndarray) -> tuple[float, int]:
-    diff = points - q
-    d2 = np.einsum("ij,ij->i", diff, diff)
-    j = int(d2.argmin())
-    return math.sqrt(d2[j]), j
-
-
-def _brute_knn(points: np.ndarray, q: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
-    diff = points - q
-    d = np.sqrt(np.einsum("ij,ij->i", diff, diff))
-    order = np.argsort(d, kind="stable")[:k]
-    return d[order], order
+    def level_tree_size(self, level: int) -> int:
+        t = self.trees[self.levels[level, 2]]
+        return int(t[2] - t[1])
 
 
 class GroupedIndex:
@@ -120,6 +187,8 @@ class GroupedIndex:
         grouped: bool = True,
         brute_group: int = BRUTE_GROUP,
     ) -> None:
+        if not 1 <= dim <= kd_search.MAX_DIM:
+            raise ValueError(f"dim must be in 1..{kd_search.MAX_DIM}, got {dim}")
         self.dim = dim
         self.grouped = grouped
         self.brute_group = brute_group
@@ -127,7 +196,7 @@ class GroupedIndex:
         self.min_tail = min_tail
         self._points = RowBuffer((dim,))
         self._groups = RowBuffer((), np.int64)
-        self._levels: list[_Level] = []
+        self._forest = _Forest(dim)
         self._n_indexed = 0
         self._sync_at = min_tail  # index once the tail exceeds this many points
         self.rebuilds = 0
@@ -153,63 +222,55 @@ class GroupedIndex:
     def sync(self, force: bool = False) -> None:
         """Index the tail if it has grown past its share (with ``force``: index everything)."""
         n = len(self._points)
+        forest = self._forest
+        n_levels = forest.levels.shape[0]
         if force:
-            if n == self._n_indexed and len(self._levels) <= 1:
+            if n == self._n_indexed and n_levels <= 1:
                 return
         elif n <= self._sync_at:  # the cheap test every query makes
             return
         pts, groups = self._points.view, self._groups.view
-        big = self._levels[0].stop if self._levels else 0
+        big = int(forest.levels[0, 1]) if n_levels else 0
         if force or n - big > self.big_fraction * big:
-            self._levels = [_Level.build(pts, groups, 0, n, self.grouped, self.brute_group)]
+            forest.truncate(0)
+            forest.add_level(pts, groups, 0, n, self.grouped, self.brute_group)
         else:
-            self._levels = [
-                self._levels[0],
-                _Level.build(pts, groups, big, n, self.grouped, self.brute_group),
-            ]
+            forest.truncate(1)
+            forest.add_level(pts, groups, big, n, self.grouped, self.brute_group)
         self._n_indexed = n
         self._sync_at = n + max(self.min_tail, int(2 * math.sqrt(n)))
         self.rebuilds += 1
 
-    def _tail(self) -> tuple[np.ndarray, np.ndarray]:
-        a = self._n_indexed
-        return self._points.view[a:], self._groups.view[a:]
+    def _forest_args(self) -> tuple:
+        f = self._forest
+        return (f.nodes, f.splits, f.perm, f.trees, f.boxes, f.levels)
 
     # -- single queries (the learners' inner loop) ------------------------------------------------
 
     def nearest(self, q: np.ndarray) -> tuple[float, int]:
         """Distance and index of the nearest point; ``(inf, -1)`` when empty."""
         self.sync()
-        best_d, best_j = np.inf, -1
-        for level in self._levels:
-            d, j = level.tree.query(q)
-            if d < best_d:
-                best_d, best_j = float(d), level.start + int(j)
-        tail, _ = self._tail()
-        if tail.shape[0]:
-            diff = tail - q
-            d2 = np.einsum("ij,ij->i", diff, diff)
-            j = int(d2.argmin())
-            d = math.sqrt(d2[j])
-            if d < best_d:
-                best_d, best_j = d, self._n_indexed + j
-        return best_d, best_j
+        f = self._forest
+        d, j = kd_search.forest_nearest(
+            self._points.view, self._n_indexed, *self._forest_args(), q, f.fscr, f.iscr
+        )
+        return float(d), int(j)
 
     def nearest_rows(self, queries: np.ndarray, bound: float = np.inf) -> np.ndarray:
-        """Nearest distance for each of a few queries ``(m, dim)``, in one query per level,
-        for the handful of queries of one iteration. Distances beyond ``bound`` may be
-        reported as inf (the search does not look further: much faster when it is small)."""
+        """Nearest distance for each of a few queries ``(m, dim)``, for the handful of queries
+        of one iteration. Distances beyond ``bound`` may be reported as inf (the search does
+        not look further: much faster when it is small)."""
         self.sync()
-        best = np.full(queries.shape[0], np.inf)
-        for level in self._levels:
-            d, _ = level.tree.query(queries, distance_upper_bound=bound)
-            np.minimum(best, d, out=best)
-        tail, _ = self._tail()
-        if tail.shape[0]:
-            diff = tail[:, None, :] - queries[None, :, :]
-            d2 = np.einsum("ijk,ijk->ij", diff, diff).min(axis=0)
-            np.minimum(best, np.sqrt(d2), out=best)
-        return best
+        f = self._forest
+        return kd_search.forest_nearest_rows(
+            self._points.view,
+            self._n_indexed,
+            *self._forest_args(),
+            np.ascontiguousarray(queries, dtype=float),
+            float(bound),
+            f.fscr,
+            f.iscr,
+        )
 
     def best(
         self, q: np.ndarray, weights: np.ndarray, max_group: int | None = None
@@ -221,53 +282,21 @@ class GroupedIndex:
         ``weights`` must be positive and indexable by every group present.
         """
         self.sync()
-        best_p, best_d, best_j, near = np.inf, np.inf, -1, np.inf
-        tail, tail_groups = self._tail()
-        if tail.shape[0]:
-            diff = tail - q
-            dist = np.sqrt(np.einsum("ij,ij->i", diff, diff))
-            perf = dist * weights[tail_groups]
-            if max_group is not None:
-                perf[tail_groups > max_group] = np.inf
-            j = int(perf.argmin())
-            near = float(dist.min())
-            if perf[j] < np.inf:
-                best_p, best_d, best_j = float(perf[j]), float(dist[j]), self._n_indexed + j
-        group_view = self._groups.view
-        for level in self._levels:
-            # One k-nearest query usually settles the level: its K nearest points are examined,
-            # and any other point is at least d[-1] away, so its perf is at least d[-1] * w_min.
-            k = min(PROBE, level.tree.n)
-            d, j = level.tree.query(q, k=k)
-            d, j = np.atleast_1d(d), np.atleast_1d(j) + level.start
-            near = min(near, float(d[0]))
-            g = group_view[j]
-            perf = d * weights[g]
-            if max_group is not None:
-                perf[g > max_group] = np.inf
-            i = int(perf.argmin())
-            if perf[i] < best_p:
-                best_p, best_d, best_j = float(perf[i]), float(d[i]), int(j[i])
-            if k == level.tree.n:
-                continue  # every point of the level examined
-            reach = float(d[-1])
-            for g in level.group_order:
-                if max_group is not None and g > max_group:
-                    break
-                w = weights[g]
-                if reach * w >= best_p:
-                    continue  # its unexamined points cannot beat best_p
-                tree, gpts, ids = level.group_trees[g]
-                if tree is None:
-                    dg, jg = _brute_nearest(gpts, q)
-                else:
-                    dg, jg = tree.query(q, distance_upper_bound=best_p / w * (1 + 1e-12))
-                    if jg >= tree.n:
-                        continue
-                p = dg * w
-                if p < best_p:
-                    best_p, best_d, best_j = float(p), float(dg), int(ids[jg])
-        return best_p, best_d, best_j, near
+        f = self._forest
+        p, d, j, near = kd_search.forest_best(
+            self._points.view,
+            self._groups.view,
+            self._n_indexed,
+            *self._forest_args(),
+            f.level_groups,
+            q,
+            weights,
+            NO_CAP if max_group is None else max_group,
+            PROBE,
+            f.fscr,
+            f.iscr,
+        )
+        return float(p), float(d), int(j), float(near)
 
     def knn(self, q: np.ndarray, k: int, group: int) -> tuple[np.ndarray, np.ndarray]:
         """The ``k`` nearest points of one group: ``(distances, indices)``, ascending distance.
@@ -275,42 +304,28 @@ class GroupedIndex:
         Fewer than ``k`` when the group holds fewer points.
         """
         self.sync()
-        dists = []
-        idxs = []
-        for level in self._levels:
-            entry = level.group_trees.get(group)
-            if entry is not None:
-                tree, gpts, ids = entry
-                if tree is None:
-                    d, j = _brute_knn(gpts, q, k)
-                else:
-                    d, j = tree.query(q, k=min(k, tree.n))
-                    d, j = np.atleast_1d(d), np.atleast_1d(j)
-                dists.append(d)
-                idxs.append(ids[j])
-        tail, tail_groups = self._tail()
-        if tail.shape[0]:
-            sel = np.flatnonzero(tail_groups == group)
-            if sel.size:
-                diff = tail[sel] - q
-                dists.append(np.sqrt(np.einsum("ij,ij->i", diff, diff)))
-                idxs.append(sel + self._n_indexed)
-        if not dists:
-            return np.empty(0), np.empty(0, dtype=np.int64)
-        if len(dists) == 1:
-            d, j = dists[0], idxs[0]
-        else:
-            d, j = np.concatenate(dists), np.concatenate(idxs)
-        order = np.argsort(d, kind="stable")[:k]
-        return d[order], j[order]
+        f = self._forest
+        return kd_search.forest_knn(
+            self._points.view,
+            self._groups.view,
+            self._n_indexed,
+            *self._forest_args(),
+            f.level_groups,
+            q,
+            k,
+            group,
+            f.fscr,
+            f.iscr,
+        )
 
     # -- batched queries (evaluation, analysis) ---------------------------------------------------
 
-    def _single_level(self) -> _Level | None:
+    def _single_level(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """Everything in one level; its points and groups (None when empty)."""
         if len(self) == 0:
             return None
         self.sync(force=True)
-        return self._levels[0]
+        return self._points.view, self._groups.view
 
     def nearest_many(self, queries: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Nearest distance and index for each row of ``queries`` (inf, -1 when empty)."""
@@ -318,30 +333,37 @@ class GroupedIndex:
         level = self._single_level()
         if level is None:
             return np.full(m, np.inf), np.full(m, -1, dtype=np.int64)
-        d, j = level.tree.query(queries)
+        d, j = _tree(level[0]).query(queries)
         return np.asarray(d, dtype=float), np.asarray(j, dtype=np.int64)
 
     def best_many(
         self, queries: np.ndarray, weights: np.ndarray, max_group: int | None = None
     ) -> tuple[np.ndarray, np.ndarray]:
-        """``best`` for each row of ``queries``: ``(perf, index)`` arrays, exact."""
+        """``best`` for each row of ``queries``: ``(perf, index)`` arrays, exact.
+
+        Rare (tests, reports): the level's trees are built again here as ``cKDTree``s, the same
+        trees as the index's since a build is deterministic, and queried in batches.
+        """
         m = queries.shape[0]
         best_p = np.full(m, np.inf)
         best_j = np.full(m, -1, dtype=np.int64)
         level = self._single_level()
         if level is None:
             return best_p, best_j
-        d0, _ = level.tree.query(queries)
-        for g in level.group_order:
+        pts, groups = level
+        d0, _ = _tree(pts).query(queries)
+        order = np.argsort(groups, kind="stable")
+        keys, starts = np.unique(groups[order], return_index=True)
+        ends = [*starts[1:].tolist(), pts.shape[0]]
+        for g, a, b in zip(keys.tolist(), starts.tolist(), ends, strict=True):
             if max_group is not None and g > max_group:
                 break
             w = weights[g]
             todo = np.flatnonzero(d0 * w < best_p)
             if todo.size == 0:
                 continue
-            tree, gpts, ids = level.group_trees[g]
-            if tree is None:
-                tree = _tree(gpts)
+            ids = order[a:b]
+            tree = _tree(pts[ids])
             bound = float(best_p[todo].max()) / w * (1 + 1e-12)  # scipy takes one bound only
             d, j = tree.query(queries[todo], distance_upper_bound=bound)
             found = j < tree.n

@@ -1,0 +1,561 @@
+"""Compiled searches of the nearest-neighbour index, answering exactly what scipy answered.
+
+Why this module: the learners ask the episodic memory a few exact nearest-neighbour questions per
+iteration, each of a handful of small k-d tree queries and brute-force scans. Through
+``scipy.spatial.cKDTree.query`` and numpy, each such call costs a fixed 5-20 us of Python and
+array overhead, more than the search itself; a whole question (every level, every group, the
+tail) now costs one compiled call.
+
+The answers must stay the same bit for bit, *ties included*: the memory holds many exact
+duplicates (a procedure re-executes a stored prefix, whose entries then reappear with the same
+outcomes and sizes, and an object left alone keeps its outcome across a policy's records), so
+which of equal candidates a search returns decides which policy a learner reuses. Hence:
+
+- the trees are still built by ``cKDTree`` (sliding midpoint, leaves of 16: its ``__getstate__``
+  gives the node table and the point order, read once per build by ``tree_arrays``) and queried
+  here by a line-for-line replica of scipy's ``query_single_point`` (ckdtree/src/query.cxx: the
+  same node priority queue, the same neighbour heap and heapsort, the same pruning comparisons),
+  for the Euclidean metric, ``eps = 0``, no periodic box;
+- a tree sums the squared differences of a point in order (``sq_tree``, scipy's
+  ``sqeuclidean_distance_double``, whose 4-way unrolled form is sequential below 8 dimensions);
+  the brute-force scans used numpy's ``einsum("ij,ij->i")``, which accumulates even and odd
+  components in two SIMD lanes and adds the lanes (``sq_lanes``, numpy's baseline 128-bit loop;
+  checked equal to ``einsum`` for 1 to 7 dimensions by a test, as the indexes never have more).
+  The two roundings differ in the last bit for some points; each search keeps the one its
+  predecessor used.
+
+No fast-math, no parallel loop, no reduction whose order the compiler may change: the results
+do not depend on the CPU (plain IEEE additions, multiplications, comparisons and square roots).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+from scipy.spatial import cKDTree
+
+MAX_DIM = 7  # sq_lanes reproduces einsum up to here (numpy unrolls further from 8 on)
+
+# Node table columns (int32): split dimension (-1 for a leaf), start and end in the point order,
+# the two children (row numbers in the same table).
+SPLIT_DIM, START, END, LESS, GREATER = range(5)
+
+_NODE = np.dtype(
+    [
+        ("split_dim", "<i8"),
+        ("children", "<i8"),
+        ("split", "<f8"),
+        ("start_idx", "<i8"),
+        ("end_idx", "<i8"),
+        ("less", "<u8"),
+        ("greater", "<u8"),
+        ("_less", "<i8"),
+        ("_greater", "<i8"),
+    ]
+)
+
+
+def build_tree(points: np.ndarray) -> cKDTree:
+    """The index's k-d tree over ``points`` (unbalanced and uncompacted: built about twice as
+    fast as the default and queried as fast on these data)."""
+    return cKDTree(points, leafsize=16, balanced_tree=False, compact_nodes=False)
+
+
+def tree_arrays(tree: cKDTree) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``(nodes (k, 5) int32, splits (k,), order (n,) int64, box (2, dim))`` of a built tree:
+    its node table, the order of its points (positions in the data it was built on) and the
+    data's bounds (mins, maxes), from scipy's pickled state (layout of ckdtree_decl.h's
+    ``ckdtreenode``; checked here, so a different layout fails loudly rather than searching
+    wrongly)."""
+    state = tree.__getstate__()
+    raw, n, maxes, mins, order = state[0], state[2], state[5], state[6], state[7]
+    if raw.nbytes % _NODE.itemsize:
+        raise RuntimeError("scipy's cKDTree node layout is not the one kd_search reads")
+    table = np.frombuffer(raw.tobytes(), dtype=_NODE)
+    nodes = np.empty((table.shape[0], 5), dtype=np.int32)
+    nodes[:, SPLIT_DIM] = table["split_dim"]
+    nodes[:, START] = table["start_idx"]
+    nodes[:, END] = table["end_idx"]
+    leaf = table["split_dim"] == -1
+    nodes[:, LESS] = np.where(leaf, -1, table["_less"])
+    nodes[:, GREATER] = np.where(leaf, -1, table["_greater"])
+    ok = (
+        table.shape[0] >= 1
+        and table["start_idx"][0] == 0
+        and table["end_idx"][0] == n
+        and (table["split_dim"] >= -1).all()
+        and (table["split_dim"] < tree.m).all()
+        and (nodes[~leaf, LESS] < table.shape[0]).all()
+        and (nodes[~leaf, GREATER] < table.shape[0]).all()
+    )
+    if not ok:
+        raise RuntimeError("scipy's cKDTree node layout is not the one kd_search reads")
+    box = np.stack((np.asarray(mins, dtype=float), np.asarray(maxes, dtype=float)))
+    return nodes, table["split"].copy(), np.asarray(order, dtype=np.int64), box
+
+
+# -- distances -------------------------------------------------------------------------------------
+
+
+@njit(cache=True, inline="always")
+def sq_tree(points: np.ndarray, row: int, x: np.ndarray) -> float:
+    """Squared distance as scipy's trees sum it (``sqeuclidean_distance_double``)."""
+    m = x.shape[0]
+    a0 = 0.0
+    a1 = 0.0
+    a2 = 0.0
+    a3 = 0.0
+    i = 0
+    while i + 4 <= m:
+        d0 = points[row, i] - x[i]
+        d1 = points[row, i + 1] - x[i + 1]
+        d2 = points[row, i + 2] - x[i + 2]
+        d3 = points[row, i + 3] - x[i + 3]
+        a0 += d0 * d0
+        a1 += d1 * d1
+        a2 += d2 * d2
+        a3 += d3 * d3
+        i += 4
+    s = a0 + a1 + a2 + a3
+    while i < m:
+        d = points[row, i] - x[i]
+        s += d * d
+        i += 1
+    return s
+
+
+@njit(cache=True, inline="always")
+def sq_lanes(points: np.ndarray, row: int, x: np.ndarray) -> float:
+    """Squared distance as ``np.einsum("ij,ij->i", diff, diff)`` sums it (two lanes)."""
+    m = x.shape[0]
+    even = 0.0
+    odd = 0.0
+    for k in range(0, m, 2):
+        d = points[row, k] - x[k]
+        even += d * d
+    for k in range(1, m, 2):
+        d = points[row, k] - x[k]
+        odd += d * d
+    return even + odd
+
+
+# -- scipy's heaps -------------------------------------------------------------------------------
+
+
+@njit(cache=True, inline="always")
+def _push(pri: np.ndarray, item: np.ndarray, n: int, p: float, it: int) -> int:
+    i = n
+    n += 1
+    pri[i] = p
+    item[i] = it
+    while i > 0 and pri[i] < pri[(i - 1) // 2]:
+        up = (i - 1) // 2
+        pri[i], pri[up] = pri[up], pri[i]
+        item[i], item[up] = item[up], item[i]
+        i = up
+    return n
+
+
+@njit(cache=True, inline="always")
+def _remove(pri: np.ndarray, item: np.ndarray, n: int) -> int:
+    pri[0] = pri[n - 1]
+    item[0] = item[n - 1]
+    n -= 1
+    i = 0
+    j = 1
+    k = 2
+    while (j < n and pri[i] > pri[j]) or (k < n and pri[i] > pri[k]):
+        c = k if k < n and pri[j] > pri[k] else j
+        pri[i], pri[c] = pri[c], pri[i]
+        item[i], item[c] = item[c], item[i]
+        i = c
+        j = 2 * i + 1
+        k = 2 * i + 2
+    return n
+
+
+# -- one tree ------------------------------------------------------------------------------------
+
+
+@njit(cache=True)
+def tree_query(
+    nodes: np.ndarray,
+    splits: np.ndarray,
+    perm: np.ndarray,
+    root: int,
+    box: np.ndarray,
+    points: np.ndarray,
+    x: np.ndarray,
+    kmax: int,
+    bound: float,
+    fscr: np.ndarray,
+    iscr: np.ndarray,
+    out_d: np.ndarray,
+    out_j: np.ndarray,
+) -> int:
+    """``cKDTree.query(x, k=kmax, distance_upper_bound=bound)`` of one tree of a forest.
+
+    The tree's nodes are rows of ``nodes``/``splits`` from ``root`` on (children as row
+    numbers), its leaves' points ``points[perm[start:end]]``; ``box`` its data's (mins,
+    maxes). Writes the distances (ascending; inf past the found) and the point rows (-1 past
+    the found) to ``out_d[:kmax]``, ``out_j[:kmax]`` and returns how many were found.
+    ``fscr (s, dim + 2)`` and ``iscr (s, 2)`` are scratch with ``s`` > the tree's node count.
+    """
+    m = x.shape[0]
+    # Node records (scipy's nodeinfo pool): fscr[r, 0] min distance, fscr[r, 2:] side
+    # distances, iscr[r, 0] node. The node queue: fscr[r, 1] priority, iscr[r, 1] record.
+    n_rec = 1
+    ni1 = 0
+    iscr[0, 0] = root
+    fscr[0, 0] = 0.0
+    for i in range(m):
+        s = 0.0
+        t = x[i] - box[1, i]
+        if t > s:
+            s = t
+        else:
+            t = box[0, i] - x[i]
+            if t > s:
+                s = t
+        s = s * s
+        fscr[0, 2 + i] = 0.0
+        fscr[0, 0] += s - fscr[0, 2 + i]
+        fscr[0, 2 + i] = s
+    qpri = fscr[:, 1]
+    qitem = iscr[:, 1]
+    q_n = 0
+    dub = bound * bound
+    nb_pri = np.empty(kmax)
+    nb_idx = np.empty(kmax, dtype=np.int64)
+    nb_n = 0
+    while True:
+        node = iscr[ni1, 0]
+        if nodes[node, SPLIT_DIM] == -1:
+            for i in range(nodes[node, START], nodes[node, END]):
+                row = perm[i]
+                d = sq_tree(points, row, x)
+                if d < dub:
+                    if nb_n == kmax:
+                        nb_n = _remove(nb_pri, nb_idx, nb_n)
+                    nb_n = _push(nb_pri, nb_idx, nb_n, -d, row)
+                    if nb_n == kmax:
+                        dub = -nb_pri[0]
+            if q_n == 0:
+                break
+            ni1 = qitem[0]
+            q_n = _remove(qpri, qitem, q_n)
+        else:
+            if fscr[ni1, 0] > dub:
+                break
+            ni2 = n_rec
+            n_rec += 1
+            for i in range(m):
+                fscr[ni2, 2 + i] = fscr[ni1, 2 + i]
+            fscr[ni2, 0] = fscr[ni1, 0]
+            sd = nodes[node, SPLIT_DIM]
+            split = splits[node]
+            if x[sd] < split:
+                iscr[ni1, 0] = nodes[node, LESS]
+                iscr[ni2, 0] = nodes[node, GREATER]
+                side = split - x[sd]
+            else:
+                iscr[ni1, 0] = nodes[node, GREATER]
+                iscr[ni2, 0] = nodes[node, LESS]
+                side = x[sd] - split
+            side = side * side
+            fscr[ni2, 0] += side - fscr[ni2, 2 + sd]
+            fscr[ni2, 2 + sd] = side
+            if fscr[ni1, 0] > fscr[ni2, 0]:
+                ni1, ni2 = ni2, ni1
+            if fscr[ni2, 0] <= dub:
+                q_n = _push(qpri, qitem, q_n, fscr[ni2, 0], ni2)
+    found = nb_n
+    sorted_pri = np.empty(kmax)
+    sorted_idx = np.empty(kmax, dtype=np.int64)
+    for i in range(found - 1, -1, -1):
+        sorted_pri[i] = nb_pri[0]
+        sorted_idx[i] = nb_idx[0]
+        nb_n = _remove(nb_pri, nb_idx, nb_n)
+    for i in range(kmax):
+        if i < found:
+            out_d[i] = np.sqrt(-sorted_pri[i])
+            out_j[i] = sorted_idx[i]
+        else:
+            out_d[i] = np.inf
+            out_j[i] = -1
+    return found
+
+
+# -- a forest: the levels of a GroupedIndex ----------------------------------------------------
+#
+# ``trees[t] = (root node row or -1 for a group searched by brute force, start, end)``: the
+# tree's points are ``points[perm[start:end]]`` (a brute-force group's in insertion order);
+# ``boxes[t]`` its data's (mins, maxes). ``levels[l] = (first point, stop, all-points tree)``,
+# ``level_groups[l, g]`` the tree of group ``g`` in level ``l`` (-1: none). The points past
+# ``n_indexed`` are the unindexed tail, scanned point by point.
+
+_MARGIN = 1 + 1e-12  # a group tree's bound inflation (rounding never drops the true best)
+
+
+@njit(cache=True)
+def _brute_nearest(points: np.ndarray, perm: np.ndarray, a: int, b: int, x: np.ndarray):
+    """First least ``sq_lanes`` among ``points[perm[a:b]]``: (distance, row)."""
+    best = np.inf
+    best_i = a
+    for i in range(a, b):
+        d2 = sq_lanes(points, perm[i], x)
+        if d2 < best:
+            best = d2
+            best_i = i
+    return np.sqrt(best), perm[best_i]
+
+
+@njit(cache=True)
+def forest_nearest(points, n_indexed, nodes, splits, perm, trees, boxes, levels, x, fscr, iscr):
+    """``GroupedIndex.nearest``: (distance, row) of the nearest point, (inf, -1) when empty."""
+    best_d = np.inf
+    best_j = -1
+    od = np.empty(1)
+    oj = np.empty(1, dtype=np.int64)
+    for lv in range(levels.shape[0]):
+        t = levels[lv, 2]
+        tree_query(
+            nodes, splits, perm, trees[t, 0], boxes[t], points, x, 1, np.inf, fscr, iscr, od, oj
+        )
+        if od[0] < best_d:
+            best_d = od[0]
+            best_j = oj[0]
+    n = points.shape[0]
+    if n > n_indexed:
+        best2 = np.inf
+        j = n_indexed
+        for i in range(n_indexed, n):
+            d2 = sq_lanes(points, i, x)
+            if d2 < best2:
+                best2 = d2
+                j = i
+        d = np.sqrt(best2)
+        if d < best_d:
+            best_d = d
+            best_j = j
+    return best_d, best_j
+
+
+@njit(cache=True)
+def forest_nearest_rows(
+    points, n_indexed, nodes, splits, perm, trees, boxes, levels, queries, bound, fscr, iscr
+):
+    """``GroupedIndex.nearest_rows``: the nearest distance of each query (inf beyond bound
+    where a tree says so)."""
+    m = queries.shape[0]
+    out = np.full(m, np.inf)
+    od = np.empty(1)
+    oj = np.empty(1, dtype=np.int64)
+    n = points.shape[0]
+    for r in range(m):
+        x = queries[r]
+        best = np.inf
+        for lv in range(levels.shape[0]):
+            t = levels[lv, 2]
+            tree_query(
+                nodes, splits, perm, trees[t, 0], boxes[t], points, x, 1, bound, fscr, iscr, od, oj
+            )
+            if od[0] < best:
+                best = od[0]
+        if n > n_indexed:
+            best2 = np.inf
+            for i in range(n_indexed, n):
+                d2 = sq_lanes(points, i, x)
+                if d2 < best2:
+                    best2 = d2
+            d = np.sqrt(best2)
+            if d < best:
+                best = d
+        out[r] = best
+    return out
+
+
+@njit(cache=True)
+def forest_best(
+    points,
+    groups,
+    n_indexed,
+    nodes,
+    splits,
+    perm,
+    trees,
+    boxes,
+    levels,
+    level_groups,
+    x,
+    weights,
+    max_group,
+    probe,
+    fscr,
+    iscr,
+):
+    """``GroupedIndex.best``: (perf, distance, row, nearest distance) of the least
+    ``distance * weights[group]`` among groups ``<= max_group``."""
+    best_p = np.inf
+    best_d = np.inf
+    best_j = -1
+    near = np.inf
+    n = points.shape[0]
+    if n > n_indexed:
+        p_min = np.inf
+        d_at = np.inf
+        j = -1
+        for i in range(n_indexed, n):
+            d = np.sqrt(sq_lanes(points, i, x))
+            if d < near:
+                near = d
+            g = groups[i]
+            p = np.inf if g > max_group else d * weights[g]
+            if j < 0 or p < p_min:
+                p_min = p
+                d_at = d
+                j = i
+        if p_min < np.inf:
+            best_p = p_min
+            best_d = d_at
+            best_j = j
+    od = np.empty(probe)
+    oj = np.empty(probe, dtype=np.int64)
+    od1 = np.empty(1)
+    oj1 = np.empty(1, dtype=np.int64)
+    n_groups = level_groups.shape[1]
+    for lv in range(levels.shape[0]):
+        t = levels[lv, 2]
+        size = trees[t, 2] - trees[t, 1]
+        k = min(probe, size)
+        tree_query(
+            nodes, splits, perm, trees[t, 0], boxes[t], points, x, k, np.inf, fscr, iscr, od, oj
+        )
+        if od[0] < near:
+            near = od[0]
+        i_min = 0
+        p_min = np.inf
+        for i in range(k):
+            g = groups[oj[i]]
+            p = np.inf if g > max_group else od[i] * weights[g]
+            if i == 0 or p < p_min:
+                p_min = p
+                i_min = i
+        if p_min < best_p:
+            best_p = p_min
+            best_d = od[i_min]
+            best_j = oj[i_min]
+        if k == size:
+            continue
+        reach = od[k - 1]
+        for g in range(n_groups):
+            tg = level_groups[lv, g]
+            if tg < 0:
+                continue
+            if g > max_group:
+                break
+            w = weights[g]
+            if reach * w >= best_p:
+                continue
+            if trees[tg, 0] < 0:
+                dg, jg = _brute_nearest(points, perm, trees[tg, 1], trees[tg, 2], x)
+            else:
+                found = tree_query(
+                    nodes,
+                    splits,
+                    perm,
+                    trees[tg, 0],
+                    boxes[tg],
+                    points,
+                    x,
+                    1,
+                    best_p / w * _MARGIN,
+                    fscr,
+                    iscr,
+                    od1,
+                    oj1,
+                )
+                if found == 0:
+                    continue
+                dg = od1[0]
+                jg = oj1[0]
+            p = dg * w
+            if p < best_p:
+                best_p = p
+                best_d = dg
+                best_j = jg
+    return best_p, best_d, best_j, near
+
+
+@njit(cache=True)
+def forest_knn(
+    points,
+    groups,
+    n_indexed,
+    nodes,
+    splits,
+    perm,
+    trees,
+    boxes,
+    levels,
+    level_groups,
+    x,
+    k,
+    group,
+    fscr,
+    iscr,
+):
+    """``GroupedIndex.knn``: the ``k`` nearest points of one group, (distances, rows), ascending
+    distance, ties in the order: levels (each as its tree or scan lists them), then the tail."""
+    n = points.shape[0]
+    cap = k * levels.shape[0] + (n - n_indexed)
+    cand_d = np.empty(cap)
+    cand_j = np.empty(cap, dtype=np.int64)
+    c = 0
+    for lv in range(levels.shape[0]):
+        if group >= level_groups.shape[1]:
+            break
+        tg = level_groups[lv, group]
+        if tg < 0:
+            continue
+        a = trees[tg, 1]
+        b = trees[tg, 2]
+        if trees[tg, 0] < 0:
+            d = np.empty(b - a)
+            for i in range(a, b):
+                d[i - a] = np.sqrt(sq_lanes(points, perm[i], x))
+            order = np.argsort(d, kind="mergesort")
+            for r in range(min(k, b - a)):
+                cand_d[c] = d[order[r]]
+                cand_j[c] = perm[a + order[r]]
+                c += 1
+        else:
+            kk = min(k, b - a)
+            od = np.empty(kk)
+            oj = np.empty(kk, dtype=np.int64)
+            tree_query(
+                nodes,
+                splits,
+                perm,
+                trees[tg, 0],
+                boxes[tg],
+                points,
+                x,
+                kk,
+                np.inf,
+                fscr,
+                iscr,
+                od,
+                oj,
+            )
+            for r in range(kk):
+                cand_d[c] = od[r]
+                cand_j[c] = oj[r]
+                c += 1
+    for i in range(n_indexed, n):
+        if groups[i] == group:
+            cand_d[c] = np.sqrt(sq_lanes(points, i, x))
+            cand_j[c] = i
+            c += 1
+    order = np.argsort(cand_d[:c], kind="mergesort")[:k]
+    return cand_d[:c][order], cand_j[:c][order]
