@@ -100,8 +100,74 @@ def load_log(db: Database, run_id: int) -> EpisodeBatch:
 
 
 def ndjson_lines(batches: Iterator[EpisodeBatch]) -> Iterator[bytes]:
+    """One JSON object a record (``EpisodeRecord.to_json``), one bytes chunk a batch.
+
+    Byte for byte what ``json.dumps(record.to_json())`` gives for each record, built for a
+    whole batch at once: the columns become Python lists in one call each, the batch's records
+    are encoded by one ``json.dumps`` of their list and the list is cut at its record
+    boundaries (``}, {"iteration": `` occurs nowhere else: every other value is a number, null
+    or a fixed word). A NaN left in a policy would have been a bare ``NaN``, which is not JSON;
+    it is ``null`` here, as an unreached outcome is.
+    """
     for batch in batches:
-        yield "".join(json.dumps(r.to_json()) + "\n" for r in batch.records()).encode()
+        if len(batch) == 0:
+            continue
+        text = json.dumps(_batch_objects(batch))
+        text = text[1:-1].replace('}, {"iteration": ', '}\n{"iteration": ').replace("NaN", "null")
+        yield (text + "\n").encode()
+
+
+def _finite(row: list[float]) -> list[float]:
+    return [v for v in row if v == v]
+
+
+def _batch_objects(batch: EpisodeBatch) -> list[dict]:
+    """``[record.to_json() for record in batch.records()]`` from the columns, NaN kept as
+    NaN (``ndjson_lines`` writes it as null)."""
+    off = batch.offsets.tolist()
+    policies = batch.policies.tolist()
+    outcomes = batch.outcomes.tolist()
+    goals = batch.goal.tolist()
+    subtasks = batch.proc_subtasks.tolist()
+    procs = batch.proc_spaces.tolist()
+    objects = []
+    for i, (it, st, mode, gs, ex) in enumerate(
+        zip(
+            batch.iteration.tolist(),
+            batch.strategy.tolist(),
+            batch.mode.tolist(),
+            batch.goal_space.tolist(),
+            batch.exploration.tolist(),
+            strict=True,
+        )
+    ):
+        sa, sb = procs[i]
+        proc = None
+        if sa >= 0:
+            sub = subtasks[i]
+            proc = {
+                "space_a": sa,
+                "space_b": sb,
+                "target_a": _finite(sub[0]),
+                "target_b": _finite(sub[1]),
+                "refined_a": _finite(sub[2]),
+                "refined_b": _finite(sub[3]),
+            }
+        a, b = off[i], off[i + 1]
+        objects.append(
+            {
+                "iteration": it,
+                "strategy": STRATEGIES[st],
+                "mode": None if mode < 0 else mode,
+                "goal_space": None if gs < 0 else gs,
+                "goal": None if gs < 0 else _finite(goals[i]),
+                "exploration": None if ex < 0 else EXPLORATIONS[ex],
+                "procedure": proc,
+                "policy": policies[a:b],
+                "outcomes": outcomes[a:b],
+            }
+        )
+    return objects
 
 
 def csv_header() -> list[str]:
