@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import csv
 import io
-import json
 from collections.abc import Iterator
 
 import numpy as np
@@ -102,72 +101,84 @@ def load_log(db: Database, run_id: int) -> EpisodeBatch:
 def ndjson_lines(batches: Iterator[EpisodeBatch]) -> Iterator[bytes]:
     """One JSON object a record (``EpisodeRecord.to_json``), one bytes chunk a batch.
 
-    Byte for byte what ``json.dumps(record.to_json())`` gives for each record, built for a
-    whole batch at once: the columns become Python lists in one call each, the batch's records
-    are encoded by one ``json.dumps`` of their list and the list is cut at its record
-    boundaries (``}, {"iteration": `` occurs nowhere else: every other value is a number, null
-    or a fixed word). A NaN left in a policy would have been a bare ``NaN``, which is not JSON;
-    it is ``null`` here, as an unreached outcome is.
+    Byte for byte what ``json.dumps(record.to_json())`` gives for each record, built a batch at
+    a time: most of the cost is writing floats, and a log repeats many (a procedure re-executes
+    stored primitives, an object left alone keeps its position across a policy's records), so
+    each distinct float of the batch's policies and outcomes (by bit pattern: ``-0.0`` is not
+    ``0.0``) is written once, by the same ``float.__repr__`` ``json`` uses, and the rows are
+    joined from those texts. A NaN in a policy would have been a bare ``NaN``, which is not
+    JSON; it is ``null`` here, as an unreached outcome is.
     """
     for batch in batches:
         if len(batch) == 0:
             continue
-        text = json.dumps(_batch_objects(batch))
-        text = text[1:-1].replace('}, {"iteration": ', '}\n{"iteration": ').replace("NaN", "null")
-        yield (text + "\n").encode()
+        yield "".join(_ndjson_records(batch)).encode()
 
 
-def _finite(row: list[float]) -> list[float]:
-    return [v for v in row if v == v]
+def _rows_text(values: np.ndarray) -> list[str]:
+    """``json.dumps(row)`` of every row of a float matrix (NaN as null)."""
+    flat = np.ascontiguousarray(values, dtype=np.float64).reshape(-1)
+    bits, inverse = np.unique(flat.view(np.int64), return_inverse=True)
+    distinct = bits.view(np.float64)
+    texts = np.empty(distinct.shape[0], dtype=object)
+    finite = np.isfinite(distinct)
+    texts[finite] = list(map(float.__repr__, distinct[finite].tolist()))
+    texts[np.isnan(distinct)] = "null"
+    texts[distinct == np.inf] = "Infinity"
+    texts[distinct == -np.inf] = "-Infinity"
+    cells = texts[inverse.reshape(-1)].reshape(values.shape).tolist()
+    return ["[" + ", ".join(row) + "]" for row in cells]
 
 
-def _batch_objects(batch: EpisodeBatch) -> list[dict]:
-    """``[record.to_json() for record in batch.records()]`` from the columns, NaN kept as
-    NaN (``ndjson_lines`` writes it as null)."""
+_QUOTED = [f'"{name}"' for name in EXPLORATIONS]
+
+
+def _ndjson_records(batch: EpisodeBatch) -> Iterator[str]:
     off = batch.offsets.tolist()
-    policies = batch.policies.tolist()
-    outcomes = batch.outcomes.tolist()
+    policies = _rows_text(batch.policies)
+    outcomes = _rows_text(batch.outcomes)
     goals = batch.goal.tolist()
     subtasks = batch.proc_subtasks.tolist()
     procs = batch.proc_spaces.tolist()
-    objects = []
-    for i, (it, st, mode, gs, ex) in enumerate(
-        zip(
-            batch.iteration.tolist(),
-            batch.strategy.tolist(),
-            batch.mode.tolist(),
-            batch.goal_space.tolist(),
-            batch.exploration.tolist(),
-            strict=True,
-        )
-    ):
+    columns = zip(
+        batch.iteration.tolist(),
+        batch.strategy.tolist(),
+        batch.mode.tolist(),
+        batch.goal_space.tolist(),
+        batch.exploration.tolist(),
+        strict=True,
+    )
+    for i, (it, st, mode, gs, ex) in enumerate(columns):
         sa, sb = procs[i]
-        proc = None
+        proc = "null"
         if sa >= 0:
             sub = subtasks[i]
-            proc = {
-                "space_a": sa,
-                "space_b": sb,
-                "target_a": _finite(sub[0]),
-                "target_b": _finite(sub[1]),
-                "refined_a": _finite(sub[2]),
-                "refined_b": _finite(sub[3]),
-            }
+            proc = (
+                f'{{"space_a": {sa}, "space_b": {sb}, "target_a": {_finite(sub[0])}, '
+                f'"target_b": {_finite(sub[1])}, "refined_a": {_finite(sub[2])}, '
+                f'"refined_b": {_finite(sub[3])}}}'
+            )
         a, b = off[i], off[i + 1]
-        objects.append(
-            {
-                "iteration": it,
-                "strategy": STRATEGIES[st],
-                "mode": None if mode < 0 else mode,
-                "goal_space": None if gs < 0 else gs,
-                "goal": None if gs < 0 else _finite(goals[i]),
-                "exploration": None if ex < 0 else EXPLORATIONS[ex],
-                "procedure": proc,
-                "policy": policies[a:b],
-                "outcomes": outcomes[a:b],
-            }
+        yield (
+            f'{{"iteration": {it}, "strategy": "{STRATEGIES[st]}", '
+            f'"mode": {"null" if mode < 0 else mode}, '
+            f'"goal_space": {"null" if gs < 0 else gs}, '
+            f'"goal": {"null" if gs < 0 else _finite(goals[i])}, '
+            f'"exploration": {"null" if ex < 0 else _QUOTED[ex]}, '
+            f'"procedure": {proc}, '
+            f'"policy": [{", ".join(policies[a:b])}], '
+            f'"outcomes": [{", ".join(outcomes[a:b])}]}}\n'
         )
-    return objects
+
+
+def _finite(row: list[float]) -> str:
+    """``json.dumps`` of the row without its NaN padding."""
+    texts = [
+        float.__repr__(v) if v - v == 0 else ("Infinity" if v > 0 else "-Infinity")
+        for v in row
+        if v == v
+    ]
+    return "[" + ", ".join(texts) + "]"
 
 
 def csv_header() -> list[str]:

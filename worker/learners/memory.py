@@ -62,15 +62,18 @@ class PolicyView(Sequence[np.ndarray]):
 
 
 class _SpaceStore:
-    """The entries reaching one space."""
+    """The entries reaching one space (their sizes are the groups of ``index``)."""
 
     def __init__(self, space: OutcomeSpace) -> None:
         self.metric = Metric(space)
         self.raw = RowBuffer((space.dim,))
-        self.sizes = RowBuffer((), np.int64)
         self.starts = RowBuffer((), np.int64)
         self.index = GroupedIndex(space.dim)
         self.min_size = 0  # 0 while empty
+
+    @property
+    def sizes(self) -> RowBuffer:
+        return self.index.group_buffer
 
 
 class EpisodicMemory:
@@ -104,24 +107,29 @@ class EpisodicMemory:
         if n >= self._weights.shape[0]:
             self._weights = np.power(self.gamma, np.arange(2 * n, dtype=float))
         scaled_all = (outcomes - self._lo) * self._factor  # every space at once, NaN kept
-        any_reached = reached.any(axis=0)
-        for i in np.flatnonzero(any_reached).tolist():
+        # The joint index gains every space's entries in one block: space by space, ascending.
+        rows_of = [(i, np.flatnonzero(reached[:, i])) for i in np.flatnonzero(reached.any(axis=0))]
+        total = sum(rows.shape[0] for _, rows in rows_of)
+        joint = np.zeros((total, self._width + 1))
+        joint_sizes = np.empty(total, dtype=np.int64)
+        at = 0
+        for i, rows in rows_of:
             store = self._stores[i]
             sl = self._slices[i]
-            rows = np.flatnonzero(reached[:, i])
+            k = rows.shape[0]
             sizes = rows + 1
             scaled = scaled_all[rows, sl]
             store.raw.extend(outcomes[rows, sl])
-            store.sizes.extend(sizes)
-            store.starts.extend(np.full(rows.shape[0], start, dtype=np.int64))
+            store.starts.extend(np.full(k, start, dtype=np.int64))
             store.index.add(scaled, sizes)
-            joint = np.zeros((rows.shape[0], self._width + 1))
-            joint[:, : scaled.shape[1]] = scaled
-            joint[:, -1] = SEPARATION * i
-            self._joint.add(joint, sizes)
+            joint[at : at + k, : scaled.shape[1]] = scaled
+            joint[at : at + k, -1] = SEPARATION * i
+            joint_sizes[at : at + k] = sizes
+            at += k
             first = int(sizes[0])
             if store.min_size == 0 or first < store.min_size:
                 store.min_size = first
+        self._joint.add(joint, joint_sizes)
 
     # -- the required read API -------------------------------------------------------------------
 

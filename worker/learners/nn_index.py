@@ -212,6 +212,11 @@ class GroupedIndex:
     def groups(self) -> np.ndarray:
         return self._groups.view
 
+    @property
+    def group_buffer(self) -> RowBuffer:
+        """The groups' buffer itself (the memory's entry sizes are its groups: one copy)."""
+        return self._groups
+
     def add(self, points: np.ndarray, groups: np.ndarray) -> None:
         """Append points ``(m, dim)`` with their groups ``(m,)``; queries see them at once."""
         self._points.extend(points)
