@@ -1,20 +1,34 @@
-"""Benchmark of the four learners: iterations per second, and the time of a full-length run.
+"""Benchmark of the four learners: run time, cost per iteration as the memory grows, max RSS.
 
-    .venv/bin/python bench/bench_learners.py [--iterations 25000] [--short 2000] [--seed 0]
+    .venv/bin/python -m bench.bench_learners [--iterations 25000] [--long 100000] [--seed 0]
         [--algorithms IM-PB SAGG-RIAC ...] [--profile ALGORITHM]
 
-Prints, per algorithm, the rate over the first ``--short`` iterations and the seconds of a
-``--iterations`` run (the requirement: IM-PB and SAGG-RIAC, 25,000 iterations in <= 60 s on one
-core, goal 20 s). The machine may be shared: figures are noisy, the CPU time is printed too.
-``--profile`` runs one algorithm under cProfile and prints the top functions instead.
+Each algorithm runs in a process of its own (so that its max RSS is its own), one core, stepping
+as a worker does: records gathered in batches of 500 and dropped once batched (a worker uploads
+them). Printed per algorithm:
+
+- ``cpu``/``wall``: seconds of the first ``--iterations`` iterations (CPU time: the machine may
+  be shared, and other processes' load inflates wall time far more than CPU time);
+- ``ms/it @10k`` and ``@long``: CPU milliseconds per iteration around iteration 10,000 and over
+  the last 2,000 of ``--long`` (``--long 0``: not run), and their ratio;
+- ``RSS``: max RSS (MB) at 10,000 and at ``--long`` iterations, and the growth per iteration
+  between them (KB), the memory a longer run needs per iteration.
+
+Targets (issue 12): IM-PB 25,000 iterations <= 10 s (goal 5 s), SAGG-RIAC <= 8 s (goal 4 s),
+IM-PB 100,000 <= 45 s with the cost per iteration at 100k <= 1.5 x that at 10k, growth <= 1.5 KB
+an iteration (goal 0.8). ``--profile`` runs one algorithm for ``--iterations`` under cProfile
+(CPU-time clock) and prints the top functions instead.
 """
 
 from __future__ import annotations
 
 import argparse
 import cProfile
+import json
 import os
 import pstats
+import resource
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -24,43 +38,93 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 from worker.learners import ALGORITHMS, make_learner
-from worker.protocol import RunSettings
+from worker.protocol import EpisodeBatch, RunSettings
+
+WINDOW = 2_000  # iterations over which a cost per iteration is measured
 
 
-def timed_run(algorithm: str, iterations: int, seed: int) -> tuple[float, float, int]:
-    """Wall and CPU seconds of ``iterations`` iterations, and the entries stored."""
-    learner = make_learner(RunSettings(algorithm=algorithm, seed=seed, iterations=iterations))
-    wall, cpu = time.perf_counter(), time.process_time()
-    learner.run(iterations)
-    return time.perf_counter() - wall, time.process_time() - cpu, len(learner.memory_)
+def _rss_mb() -> float:
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # Linux: KB
+
+
+def child(algorithm: str, iterations: int, long: int, seed: int) -> dict[str, float]:
+    """One algorithm, in this process: CPU time at every 1,000 iterations, RSS at 10k/long."""
+    total = max(iterations, long)
+    learner = make_learner(RunSettings(algorithm=algorithm, seed=seed, iterations=total))
+    learner.step()  # compiled kernels loaded, first allocations made
+    marks: dict[int, float] = {}
+    rss: dict[int, float] = {}
+    pending = []
+    wall0, cpu0 = time.perf_counter(), time.process_time()
+    out: dict[str, float] = {"rss_start": _rss_mb()}
+    for it in range(1, total + 1):
+        pending.append(learner.step())
+        if len(pending) == 500:
+            EpisodeBatch.from_records(pending)
+            pending = []
+        if it % 1000 == 0:
+            marks[it] = time.process_time() - cpu0
+        if it == iterations:
+            out["wall"] = time.perf_counter() - wall0
+            out["cpu"] = time.process_time() - cpu0
+        if it in (10_000, long):
+            rss[it] = _rss_mb()
+    if total >= 12_000:
+        out["ms_10k"] = (marks[11_000] - marks[9_000]) / WINDOW * 1e3
+    if long >= 12_000:
+        out["ms_long"] = (marks[long] - marks[long - WINDOW]) / WINDOW * 1e3
+        out["cpu_long"] = marks[long]
+        out["rss_10k"], out["rss_long"] = rss[10_000], rss[long]
+        out["kb_per_it"] = (rss[long] - rss[10_000]) * 1024 / (long - 10_000)
+    out["rss_max"] = _rss_mb()
+    return out
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--iterations", type=int, default=25_000)
-    parser.add_argument("--short", type=int, default=2_000)
+    parser.add_argument("--long", type=int, default=100_000, help="0: no long run")
+    parser.add_argument("--long-algorithms", nargs="+", default=["IM-PB"], choices=ALGORITHMS)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--algorithms", nargs="+", default=list(ALGORITHMS), choices=ALGORITHMS)
     parser.add_argument("--profile", choices=ALGORITHMS)
+    parser.add_argument("--child", nargs=3, metavar=("ALGORITHM", "ITERATIONS", "LONG"))
     args = parser.parse_args(argv)
 
+    if args.child:
+        algorithm, iterations, long = args.child[0], int(args.child[1]), int(args.child[2])
+        print(json.dumps(child(algorithm, iterations, long, args.seed)))
+        return 0
     if args.profile:
         learner = make_learner(RunSettings(algorithm=args.profile, seed=args.seed))
-        profiler = cProfile.Profile()
+        learner.step()
+        profiler = cProfile.Profile(time.process_time)
         profiler.runcall(learner.run, args.iterations)
-        pstats.Stats(profiler).sort_stats("tottime").print_stats(25)
+        pstats.Stats(profiler).sort_stats("tottime").print_stats(30)
         return 0
 
-    print(f"load average: {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
-    print(f"{'algorithm':<14}{'it/s (short)':>14}{'run (s)':>10}{'cpu (s)':>10}{'it/s':>8}")
+    print(f"load average: {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores", flush=True)
+    head = f"{'algorithm':<13}{'cpu':>7}{'wall':>7}{'ms/it@10k':>10}{'@long':>7}{'ratio':>6}"
+    print(head + f"{'cpu long':>9}{'RSS 10k':>8}{'long':>7}{'KB/it':>7}{'max MB':>7}", flush=True)
     for algorithm in args.algorithms:
-        wall_s, _, _ = timed_run(algorithm, args.short, args.seed)
-        wall, cpu, _ = timed_run(algorithm, args.iterations, args.seed)
+        long = args.long if algorithm in args.long_algorithms else 0
+        cmd = [sys.executable, "-m", "bench.bench_learners", "--seed", str(args.seed)]
+        cmd += ["--child", algorithm, str(args.iterations), str(long)]
+        root = Path(__file__).resolve().parents[1]
+        done = subprocess.run(cmd, capture_output=True, text=True, check=True, cwd=root)
+        r = json.loads(done.stdout.strip().splitlines()[-1])
+
+        def f(key: str, fmt: str, r: dict = r) -> str:
+            return format(r[key], fmt) if key in r else "-"
+
+        ratio = f"{r['ms_long'] / r['ms_10k']:.2f}" if "ms_long" in r else "-"
         print(
-            f"{algorithm:<14}{args.short / wall_s:>14.0f}{wall:>10.1f}{cpu:>10.1f}"
-            f"{args.iterations / wall:>8.0f}",
+            f"{algorithm:<13}{f('cpu', '.1f'):>7}{f('wall', '.1f'):>7}{f('ms_10k', '.3f'):>10}"
+            f"{f('ms_long', '.3f'):>7}{ratio:>6}{f('cpu_long', '.1f'):>9}{f('rss_10k', '.0f'):>8}"
+            f"{f('rss_long', '.0f'):>7}{f('kb_per_it', '.2f'):>7}{f('rss_max', '.0f'):>7}",
             flush=True,
         )
+    print(f"load average: {os.getloadavg()[0]:.2f} (after)")
     return 0
 
 
