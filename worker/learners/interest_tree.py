@@ -1,10 +1,10 @@
 """One outcome space's partition into regions of interest (learners.md, "Interest model").
 
 A region is a box in normalized units. Leaves hold their points in arrival order, each with an
-interest and the strategy that produced it. A leaf's interest for a strategy is the mean interest
-of its last ``window`` points of that strategy (0 if none). A leaf holding more than
-``threshold`` points is cut in two by ``choose_cut``; where no cut is allowed it waits for more
-points (and is tried again at each new point).
+interest and the strategy that produced it (stored once per tree, see ``_Points``). A leaf's
+interest for a strategy is the mean interest of its last ``window`` points of that strategy (0 if
+none). A leaf holding more than ``threshold`` points is cut in two by ``choose_cut``; where no
+cut is allowed it waits for more points (and is tried again at each new point).
 """
 
 from __future__ import annotations
@@ -13,6 +13,8 @@ from collections import deque
 from collections.abc import Iterator
 
 import numpy as np
+
+from worker.learners.buffers import RowBuffer
 
 
 def choose_cut(
@@ -42,33 +44,54 @@ def choose_cut(
     return dim, float(cuts[dim])
 
 
+class _Points:
+    """Every point of one tree, in arrival order: coordinates, interest, strategy.
+
+    A leaf holds only the arrival numbers of its points: a point costs a few dozen bytes
+    (an array object per point cost ~200), and a split or a best-point search reads the
+    leaf's points in one fancy index.
+    """
+
+    def __init__(self, dim: int) -> None:
+        self.coords = RowBuffer((dim,))
+        self.interests = RowBuffer(())
+        self.strategies = RowBuffer((), np.int8)
+
+    def add(self, x: np.ndarray, interest: float, strategy: int) -> int:
+        k = len(self.interests)
+        self.coords.append(x)
+        self.interests.append(interest)
+        self.strategies.append(strategy)
+        return k
+
+
 class Region:
     """A box of a space; a leaf (with points) or an inner node (with two children)."""
 
     __slots__ = (
-        "coords",
         "cut",
         "dim",
         "hi",
-        "interests",
+        "ids",
         "left",
         "lo",
         "recent",
         "right",
         "slot",
-        "strategies",
+        "store",
     )
 
-    def __init__(self, lo: np.ndarray, hi: np.ndarray, n_strategies: int, window: int) -> None:
+    def __init__(
+        self, lo: np.ndarray, hi: np.ndarray, n_strategies: int, window: int, store: _Points
+    ) -> None:
         self.lo = lo
         self.hi = hi
         self.dim = -1
         self.cut = 0.0
         self.left: Region | None = None
         self.right: Region | None = None
-        self.coords: list[np.ndarray] = []
-        self.interests: list[float] = []
-        self.strategies: list[int] = []
+        self.store = store
+        self.ids: list[int] = []  # its points' arrival numbers, in order
         self.recent: list[deque[float]] = [deque(maxlen=window) for _ in range(n_strategies)]
         self.slot = -1  # its row in the interest model's table, for a leaf
 
@@ -78,7 +101,20 @@ class Region:
 
     @property
     def n_points(self) -> int:
-        return len(self.interests)
+        return len(self.ids)
+
+    @property
+    def coords(self) -> np.ndarray:
+        """Its points' coordinates ``(n, dim)``, in arrival order."""
+        return self.store.coords.view[self.ids]
+
+    @property
+    def interests(self) -> np.ndarray:
+        return self.store.interests.view[self.ids]
+
+    @property
+    def strategies(self) -> np.ndarray:
+        return self.store.strategies.view[self.ids]
 
     def interest(self, strategy: int) -> float:
         r = self.recent[strategy]
@@ -87,19 +123,23 @@ class Region:
     def interest_row(self) -> list[float]:
         return [self.interest(s) for s in range(len(self.recent))]
 
-    def _push(self, x: np.ndarray, interest: float, strategy: int) -> None:
-        self.coords.append(x)
-        self.interests.append(interest)
-        self.strategies.append(strategy)
+    def _push(self, k: int, interest: float, strategy: int) -> None:
+        self.ids.append(k)
         self.recent[strategy].append(interest)
 
     def best_point(self, strategy: int) -> np.ndarray | None:
         """The point of highest interest among its points of ``strategy`` (first on ties)."""
-        best, best_v = None, -np.inf
-        for x, v, s in zip(self.coords, self.interests, self.strategies, strict=True):
-            if s == strategy and v > best_v:
-                best, best_v = x, v
-        return best
+        if not self.ids:
+            return None
+        ids = np.asarray(self.ids)
+        mine = ids[self.store.strategies.view[ids] == strategy]
+        if mine.size == 0:
+            return None
+        values = self.store.interests.view[mine]
+        values = np.where(np.isnan(values), -np.inf, values)  # a NaN never wins
+        if not (values > -np.inf).any():
+            return None
+        return self.store.coords.view[mine[int(np.argmax(values))]].copy()
 
 
 class RegionTree:
@@ -113,12 +153,19 @@ class RegionTree:
         self.window = window
         self.threshold = threshold
         self.min_width = min_width
-        self.root = Region(np.zeros(dim), np.ones(dim), n_strategies, window)
+        self.points = _Points(dim)
+        self.root = self._region(np.zeros(dim), np.ones(dim))
+
+    def _region(self, lo: np.ndarray, hi: np.ndarray) -> Region:
+        return Region(lo, hi, self.n_strategies, self.window, self.points)
 
     def leaf_for(self, x: np.ndarray) -> Region:
         node = self.root
+        if node.left is None:
+            return node
+        xs = x.tolist()
         while node.left is not None:
-            node = node.left if x[node.dim] < node.cut else node.right  # type: ignore[assignment]
+            node = node.left if xs[node.dim] < node.cut else node.right  # type: ignore[assignment]
         return node
 
     def add(
@@ -127,13 +174,14 @@ class RegionTree:
         """Add a point (normalized coordinates). Returns the leaf it went to and, if that leaf
         split, its two children (the leaf is then an inner node)."""
         leaf = self.leaf_for(x)
-        leaf._push(x, interest, strategy)
+        leaf._push(self.points.add(x, interest, strategy), interest, strategy)
         children = self._split(leaf) if leaf.n_points > self.threshold else None
         return leaf, children
 
     def _split(self, leaf: Region) -> tuple[Region, Region] | None:
-        coords = np.array(leaf.coords)
-        interests = np.array(leaf.interests)
+        ids = np.asarray(leaf.ids)
+        coords = self.points.coords.view[ids]
+        interests = self.points.interests.view[ids]
         cut = choose_cut(coords, interests, leaf.lo, leaf.hi, self.min_width)
         if cut is None:
             return None
@@ -142,12 +190,14 @@ class RegionTree:
         hi_left[dim] = value
         lo_right = leaf.lo.copy()
         lo_right[dim] = value
-        left = Region(leaf.lo, hi_left, self.n_strategies, self.window)
-        right = Region(lo_right, leaf.hi, self.n_strategies, self.window)
-        for x, v, s in zip(leaf.coords, leaf.interests, leaf.strategies, strict=True):
-            (left if x[dim] < value else right)._push(x, v, s)
+        left = self._region(leaf.lo, hi_left)
+        right = self._region(lo_right, leaf.hi)
+        strategies = self.points.strategies.view[ids].tolist()
+        below = (coords[:, dim] < value).tolist()
+        for k, v, s, b in zip(ids.tolist(), interests.tolist(), strategies, below, strict=True):
+            (left if b else right)._push(k, v, s)
         leaf.dim, leaf.cut, leaf.left, leaf.right = dim, value, left, right
-        leaf.coords, leaf.interests, leaf.strategies = [], [], []
+        leaf.ids = []
         leaf.recent = []
         return left, right
 
