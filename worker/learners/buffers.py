@@ -36,6 +36,12 @@ class RowBuffer:
         self._data[self._n : self._n + m] = rows
         self._n += m
 
+    def fill(self, value: object, m: int) -> None:
+        """Append ``m`` rows equal to ``value``."""
+        self._reserve(m)
+        self._data[self._n : self._n + m] = value
+        self._n += m
+
     def append(self, row: object) -> None:
         self._reserve(1)
         self._data[self._n] = row

@@ -108,24 +108,25 @@ class EpisodicMemory:
             self._weights = np.power(self.gamma, np.arange(2 * n, dtype=float))
         scaled_all = (outcomes - self._lo) * self._factor  # every space at once, NaN kept
         # The joint index gains every space's entries in one block: space by space, ascending.
-        rows_of = [(i, np.flatnonzero(reached[:, i])) for i in np.flatnonzero(reached.any(axis=0))]
-        total = sum(rows.shape[0] for _, rows in rows_of)
+        space_of, all_rows = np.nonzero(reached.T)  # by space, then record
+        total = all_rows.shape[0]
         joint = np.zeros((total, self._width + 1))
-        joint_sizes = np.empty(total, dtype=np.int64)
-        at = 0
-        for i, rows in rows_of:
+        joint_sizes = all_rows + 1
+        bounds = np.searchsorted(space_of, np.arange(len(self._stores) + 1)).tolist()
+        for i in range(len(self._stores)):
+            at, end = bounds[i], bounds[i + 1]
+            if at == end:
+                continue
             store = self._stores[i]
             sl = self._slices[i]
-            k = rows.shape[0]
-            sizes = rows + 1
+            rows = all_rows[at:end]
+            sizes = joint_sizes[at:end]
             scaled = scaled_all[rows, sl]
             store.raw.extend(outcomes[rows, sl])
-            store.starts.extend(np.full(k, start, dtype=np.int64))
+            store.starts.fill(start, end - at)
             store.index.add(scaled, sizes)
-            joint[at : at + k, : scaled.shape[1]] = scaled
-            joint[at : at + k, -1] = SEPARATION * i
-            joint_sizes[at : at + k] = sizes
-            at += k
+            joint[at:end, : scaled.shape[1]] = scaled
+            joint[at:end, -1] = SEPARATION * i
             first = int(sizes[0])
             if store.min_size == 0 or first < store.min_size:
                 store.min_size = first

@@ -246,18 +246,25 @@ class GroupedIndex:
         self._sync_at = n + max(self.min_tail, int(2 * math.sqrt(n)))
         self.rebuilds += 1
 
-    def _forest_args(self) -> tuple:
-        f = self._forest
-        return (f.nodes, f.splits, f.perm, f.trees, f.boxes, f.levels)
-
     # -- single queries (the learners' inner loop) ------------------------------------------------
 
     def nearest(self, q: np.ndarray) -> tuple[float, int]:
         """Distance and index of the nearest point; ``(inf, -1)`` when empty."""
-        self.sync()
+        if len(self._points) > self._sync_at:
+            self.sync()
         f = self._forest
         d, j = kd_search.forest_nearest(
-            self._points.view, self._n_indexed, *self._forest_args(), q, f.fscr, f.iscr
+            self._points.view,
+            self._n_indexed,
+            f.nodes,
+            f.splits,
+            f.perm,
+            f.trees,
+            f.boxes,
+            f.levels,
+            q,
+            f.fscr,
+            f.iscr,
         )
         return float(d), int(j)
 
@@ -265,12 +272,18 @@ class GroupedIndex:
         """Nearest distance for each of a few queries ``(m, dim)``, for the handful of queries
         of one iteration. Distances beyond ``bound`` may be reported as inf (the search does
         not look further: much faster when it is small)."""
-        self.sync()
+        if len(self._points) > self._sync_at:
+            self.sync()
         f = self._forest
         return kd_search.forest_nearest_rows(
             self._points.view,
             self._n_indexed,
-            *self._forest_args(),
+            f.nodes,
+            f.splits,
+            f.perm,
+            f.trees,
+            f.boxes,
+            f.levels,
             np.ascontiguousarray(queries, dtype=float),
             float(bound),
             f.fscr,
@@ -286,13 +299,19 @@ class GroupedIndex:
         point of any group (computed on the way, for free). ``(inf, inf, -1, inf)`` when empty.
         ``weights`` must be positive and indexable by every group present.
         """
-        self.sync()
+        if len(self._points) > self._sync_at:
+            self.sync()
         f = self._forest
         p, d, j, near = kd_search.forest_best(
             self._points.view,
             self._groups.view,
             self._n_indexed,
-            *self._forest_args(),
+            f.nodes,
+            f.splits,
+            f.perm,
+            f.trees,
+            f.boxes,
+            f.levels,
             f.level_groups,
             q,
             weights,
@@ -308,13 +327,19 @@ class GroupedIndex:
 
         Fewer than ``k`` when the group holds fewer points.
         """
-        self.sync()
+        if len(self._points) > self._sync_at:
+            self.sync()
         f = self._forest
         return kd_search.forest_knn(
             self._points.view,
             self._groups.view,
             self._n_indexed,
-            *self._forest_args(),
+            f.nodes,
+            f.splits,
+            f.perm,
+            f.trees,
+            f.boxes,
+            f.levels,
             f.level_groups,
             q,
             k,
