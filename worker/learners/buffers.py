@@ -1,14 +1,36 @@
 """Append-only arrays with amortized O(1) growth.
 
 The memories grow by a few rows every iteration for 25,000 iterations; ``np.concatenate`` at each
-append would copy the whole history every time. A buffer doubles its capacity instead and hands
-out views of its filled part. Rows once written are never modified, so a view taken earlier (or
-a KD-tree built on one) stays valid after the buffer reallocates.
+append would copy the whole history every time. A buffer grows its capacity by half instead
+(doubling would leave a quarter of the memory unused on average, and the moment of a copy holds
+both arrays) and hands out views of its filled part. Rows once written are never modified, so a
+view taken earlier (or a KD-tree built on one) stays valid after the buffer reallocates.
+
+``return_freed_memory``: glibc's allocator raises its mmap threshold each time a large block is
+freed, after which a growing buffer's replaced arrays stay in the process's heap as holes no later
+(larger) array fits: the resident memory of a long run grew by ~4 KB an iteration for ~2.5 of
+data. A fixed threshold gives every large array back to the system when it is replaced.
 """
 
 from __future__ import annotations
 
+import ctypes
+import ctypes.util
+
 import numpy as np
+
+GROWTH = 1.5
+_M_MMAP_THRESHOLD = -3  # glibc's mallopt parameter
+_MMAP_THRESHOLD = 1 << 17  # glibc's initial value, kept fixed
+
+
+def return_freed_memory() -> bool:
+    """Fix glibc's mmap threshold (see the module's docstring); False where there is no glibc."""
+    try:
+        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6")
+        return bool(libc.mallopt(_M_MMAP_THRESHOLD, _MMAP_THRESHOLD))
+    except (OSError, AttributeError):
+        return False
 
 
 class RowBuffer:
@@ -24,7 +46,7 @@ class RowBuffer:
     def _reserve(self, extra: int) -> None:
         need = self._n + extra
         if need > self._data.shape[0]:
-            capacity = max(need, 2 * self._data.shape[0])
+            capacity = max(need, int(GROWTH * self._data.shape[0]))
             data = np.empty((capacity, *self._data.shape[1:]), dtype=self._data.dtype)
             data[: self._n] = self._data[: self._n]
             self._data = data

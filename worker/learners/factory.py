@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from worker.learners.algorithms import LEARNERS, Learner
+from worker.learners.buffers import return_freed_memory
 from worker.learners.config import ALGORITHMS
 from worker.protocol import RunSettings
 from worker.world import World
@@ -13,6 +14,7 @@ def make_learner(settings: RunSettings, world: World | None = None) -> Learner:
 
     Raises ``ValueError`` naming ``algorithm`` for an unknown one.
     """
+    return_freed_memory()  # a long run's memory stays what its data need (buffers.py)
     cls = LEARNERS.get(settings.algorithm)
     if cls is None:
         raise ValueError(

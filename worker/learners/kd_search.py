@@ -559,3 +559,19 @@ def forest_knn(
             c += 1
     order = np.argsort(cand_d[:c], kind="mergesort")[:k]
     return cand_d[:c][order], cand_j[:c][order]
+
+
+def warm() -> None:
+    """Compile (or load from the cache) every search once: ``./dev`` calls it, so that the many
+    worker and test processes started next load the kernels instead of each compiling them."""
+    from worker.learners.nn_index import GroupedIndex
+
+    rng = np.random.default_rng(0)
+    for grouped in (True, False):
+        index = GroupedIndex(3, min_tail=4, grouped=grouped, brute_group=8)
+        index.add(rng.random((64, 3)), rng.integers(1, 4, 64))
+        index.nearest(rng.random(3))
+        index.nearest_rows(rng.random((2, 3)), 1.0)
+        if grouped:
+            index.best(rng.random(3), np.ones(8), None)
+            index.knn(rng.random(3), 5, 1)

@@ -67,7 +67,7 @@ class _SpaceStore:
     def __init__(self, space: OutcomeSpace) -> None:
         self.metric = Metric(space)
         self.raw = RowBuffer((space.dim,))
-        self.starts = RowBuffer((), np.int64)
+        self.starts = RowBuffer((), np.int32)  # < 2**31 primitives: 10**8 iterations
         self.index = GroupedIndex(space.dim)
         self.min_size = 0  # 0 while empty
 
