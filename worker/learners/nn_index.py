@@ -218,9 +218,12 @@ class GroupedIndex:
         return self._groups
 
     def add(self, points: np.ndarray, groups: np.ndarray) -> None:
-        """Append points ``(m, dim)`` with their groups ``(m,)``; queries see them at once."""
+        """Append points ``(m, dim)`` with their groups ``(m,)``; queries see them at once.
+
+        Without groups (``grouped=False``) the groups are not kept: no search reads them."""
         self._points.extend(points)
-        self._groups.extend(groups)
+        if self.grouped:
+            self._groups.extend(groups)
 
     # -- the trees -------------------------------------------------------------------------------
 
