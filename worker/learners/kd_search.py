@@ -575,3 +575,94 @@ def warm() -> None:
         if grouped:
             index.best(rng.random(3), np.ones(8), None)
             index.knn(rng.random(3), 5, 1)
+
+
+_LOOSE = 1 + 1e-9  # pruning slack of forest_nearest_mixed: visits a little more, never less
+
+
+@njit(cache=True)
+def _nearest_mixed_tree(nodes, splits, perm, root, box, points, x, boundary, best2, fscr, iscr):
+    """Least squared distance below ``best2`` among one tree's points, each summed as a tree
+    sums it if its row is below ``boundary``, else as ``einsum`` does (``sq_lanes``)."""
+    m = x.shape[0]
+    ni1 = 0
+    n_rec = 1
+    iscr[0, 0] = root
+    fscr[0, 0] = 0.0
+    for i in range(m):
+        s = 0.0
+        t = x[i] - box[1, i]
+        if t > s:
+            s = t
+        else:
+            t = box[0, i] - x[i]
+            if t > s:
+                s = t
+        s = s * s
+        fscr[0, 2 + i] = s
+        fscr[0, 0] += s
+    qpri = fscr[:, 1]
+    qitem = iscr[:, 1]
+    q_n = 0
+    while True:
+        node = iscr[ni1, 0]
+        if nodes[node, SPLIT_DIM] == -1:
+            for i in range(nodes[node, START], nodes[node, END]):
+                row = perm[i]
+                d = sq_tree(points, row, x) if row < boundary else sq_lanes(points, row, x)
+                if d < best2:
+                    best2 = d
+            if q_n == 0:
+                break
+            ni1 = qitem[0]
+            q_n = _remove(qpri, qitem, q_n)
+        else:
+            if fscr[ni1, 0] > best2 * _LOOSE:
+                if q_n == 0:
+                    break
+                ni1 = qitem[0]
+                q_n = _remove(qpri, qitem, q_n)
+                continue
+            ni2 = n_rec
+            n_rec += 1
+            for i in range(m):
+                fscr[ni2, 2 + i] = fscr[ni1, 2 + i]
+            fscr[ni2, 0] = fscr[ni1, 0]
+            sd = nodes[node, SPLIT_DIM]
+            split = splits[node]
+            if x[sd] < split:
+                iscr[ni1, 0] = nodes[node, LESS]
+                iscr[ni2, 0] = nodes[node, GREATER]
+                side = split - x[sd]
+            else:
+                iscr[ni1, 0] = nodes[node, GREATER]
+                iscr[ni2, 0] = nodes[node, LESS]
+                side = x[sd] - split
+            side = side * side
+            fscr[ni2, 0] += side - fscr[ni2, 2 + sd]
+            fscr[ni2, 2 + sd] = side
+            if fscr[ni1, 0] > fscr[ni2, 0]:
+                ni1, ni2 = ni2, ni1
+            if fscr[ni2, 0] <= best2 * _LOOSE:
+                q_n = _push(qpri, qitem, q_n, fscr[ni2, 0], ni2)
+    return best2
+
+
+@njit(cache=True)
+def forest_nearest_mixed(
+    points, n_indexed, nodes, splits, perm, trees, boxes, levels, x, boundary, fscr, iscr
+):
+    """The nearest distance to ``x`` with each point's distance summed as the tree form below
+    row ``boundary`` and as the two-lane form from it on (see ``EpisodicMemory.distances``):
+    only the value counts, not which point gives it, so any exact search will do."""
+    best2 = np.inf
+    for lv in range(levels.shape[0]):
+        t = levels[lv, 2]
+        best2 = _nearest_mixed_tree(
+            nodes, splits, perm, trees[t, 0], boxes[t], points, x, boundary, best2, fscr, iscr
+        )
+    for i in range(n_indexed, points.shape[0]):
+        d = sq_tree(points, i, x) if i < boundary else sq_lanes(points, i, x)
+        if d < best2:
+            best2 = d
+    return np.sqrt(best2)

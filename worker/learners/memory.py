@@ -9,16 +9,22 @@ one growing array, and an entry is an offset and a size into it. Each space keep
 order, the entries reaching it: their raw outcomes, sizes and offsets, and a ``GroupedIndex`` of
 their scaled outcomes grouped by size (for ``dn`` nearest and least-``perf`` queries).
 
-One more index holds every space's scaled outcomes side by side, zero-padded to the widest
-space plus one coordinate ``SEPARATION * space``: points of different spaces are at least
-``SEPARATION > 1`` apart while ``dn <= 1`` within a space, so a nearest-neighbour query there
-stays in its own space, and the interest model's distances ``D`` for all the spaces of one
-iteration cost one batched query instead of one query per space (a KD-tree query has a high
-fixed cost here, tens of microseconds).
+The interest model's distances ``D`` for the spaces of one iteration are nearest-outcome
+distances in each space (``distances``). They were once answered by one more index holding every
+space's scaled outcomes side by side (zero-padded to the widest space, plus a coordinate
+``10 * space`` keeping each search in its own space) and are now answered by the
+spaces' own indexes, saving that copy of every entry (~1 KB an iteration). The values are the
+same to the last bit: a padded zero or an equal separation adds an exact zero to a squared
+distance, and the one thing the joint index decided, whether an entry's distance was summed as
+its trees sum it (in order) or as its tail scan did (``einsum``'s two lanes), is replayed: the
+memory keeps the joint index's schedule (at a ``distances`` call, it indexed everything once
+more than ``max(256, 2 sqrt(n))`` entries had arrived since it last did) and, per space, how
+many entries it had indexed.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -26,10 +32,8 @@ import numpy as np
 
 from worker.learners.buffers import RowBuffer
 from worker.learners.distance import Metric
-from worker.learners.nn_index import GroupedIndex
+from worker.learners.nn_index import MIN_TAIL, GroupedIndex
 from worker.world.spaces import OutcomeSpace
-
-SEPARATION = 10.0
 
 
 @dataclass(frozen=True)
@@ -88,13 +92,15 @@ class EpisodicMemory:
         self._slices = [s.slice for s in self.spaces]
         self._n_entries = 0
         self._weights = np.power(gamma, np.arange(16, dtype=float))
-        self._width = max(s.dim for s in self.spaces)
         # Packed-vector versions of every space's Metric.scale, for scaling a record at once.
         self._lo = np.concatenate([s.lo_array for s in self.spaces])
         self._factor = np.concatenate(
             [1.0 / ((s.hi_array - s.lo_array) * np.sqrt(s.dim)) for s in self.spaces]
         )
-        self._joint = GroupedIndex(self._width + 1, grouped=False)
+        # The schedule of the joint index these distances replay (see the module's docstring).
+        self._joint_n = 0
+        self._joint_sync_at = MIN_TAIL
+        self._joint_indexed = [0] * len(self.spaces)
 
     # -- writing ---------------------------------------------------------------------------------
 
@@ -107,12 +113,9 @@ class EpisodicMemory:
         if n >= self._weights.shape[0]:
             self._weights = np.power(self.gamma, np.arange(2 * n, dtype=float))
         scaled_all = (outcomes - self._lo) * self._factor  # every space at once, NaN kept
-        # The joint index gains every space's entries in one block: space by space, ascending.
         space_of, all_rows = np.nonzero(reached.T)  # by space, then record
-        total = all_rows.shape[0]
-        joint = np.zeros((total, self._width + 1))
-        joint_sizes = all_rows + 1
         bounds = np.searchsorted(space_of, np.arange(len(self._stores) + 1)).tolist()
+        self._joint_n += all_rows.shape[0]
         for i in range(len(self._stores)):
             at, end = bounds[i], bounds[i + 1]
             if at == end:
@@ -120,17 +123,13 @@ class EpisodicMemory:
             store = self._stores[i]
             sl = self._slices[i]
             rows = all_rows[at:end]
-            sizes = joint_sizes[at:end]
-            scaled = scaled_all[rows, sl]
+            sizes = rows + 1
             store.raw.extend(outcomes[rows, sl])
             store.starts.fill(start, end - at)
-            store.index.add(scaled, sizes)
-            joint[at:end, : scaled.shape[1]] = scaled
-            joint[at:end, -1] = SEPARATION * i
+            store.index.add(scaled_all[rows, sl], sizes)
             first = int(sizes[0])
             if store.min_size == 0 or first < store.min_size:
                 store.min_size = first
-        self._joint.add(joint, joint_sizes)
 
     # -- the required read API -------------------------------------------------------------------
 
@@ -187,14 +186,16 @@ class EpisodicMemory:
     def distances(self, spaces: Sequence[int], points: Sequence[np.ndarray]) -> np.ndarray:
         """``D`` of the interest model for several (space, raw point) pairs at once: the ``dn``
         to the nearest outcome of that space, 1 where the space has none (capped at 1)."""
-        queries = np.zeros((len(spaces), self._width + 1))
+        if self._joint_n > self._joint_sync_at:
+            n = self._joint_n
+            self._joint_sync_at = n + max(MIN_TAIL, int(2 * math.sqrt(n)))
+            self._joint_indexed = [len(store.raw) for store in self._stores]
+        out = np.empty(len(spaces))
         for row, (i, p) in enumerate(zip(spaces, points, strict=True)):
-            scaled = self._stores[i].metric.scale(p)
-            queries[row, : scaled.shape[0]] = scaled
-            queries[row, -1] = SEPARATION * i
-        # The bound keeps each search inside its space's slab: nothing beyond 1 matters, and
-        # a space without outcomes would otherwise send the search through its neighbours'.
-        return np.minimum(self._joint.nearest_rows(queries, bound=1.0 + 1e-9), 1.0)
+            store = self._stores[i]
+            d = store.index.nearest_mixed(store.metric.scale(p), self._joint_indexed[i])
+            out[row] = d if d < 1.0 else 1.0
+        return out
 
     def knn(self, i: int, goal: np.ndarray, k: int, size: int) -> tuple[np.ndarray, np.ndarray]:
         """The ``k`` entries of size ``size`` reaching space ``i`` nearest to ``goal`` by ``dn``:

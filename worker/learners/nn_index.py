@@ -293,6 +293,30 @@ class GroupedIndex:
             f.iscr,
         )
 
+    def nearest_mixed(self, q: np.ndarray, boundary: int) -> float:
+        """The nearest distance, each point's squared distance summed as a tree sums it below
+        row ``boundary`` and as ``einsum`` does from it on (``EpisodicMemory.distances``).
+
+        It never re-indexes: the levels' state decides which entries ``best`` and ``knn`` return
+        among equal ones, and must change only where it did before."""
+        f = self._forest
+        return float(
+            kd_search.forest_nearest_mixed(
+                self._points.view,
+                self._n_indexed,
+                f.nodes,
+                f.splits,
+                f.perm,
+                f.trees,
+                f.boxes,
+                f.levels,
+                q,
+                boundary,
+                f.fscr,
+                f.iscr,
+            )
+        )
+
     def best(
         self, q: np.ndarray, weights: np.ndarray, max_group: int | None = None
     ) -> tuple[float, float, int, float]:

@@ -161,3 +161,38 @@ def test_ties_on_a_lattice_resolve_as_the_scipy_index(dim, brute_group):
             new.add(pts, grp)
             old.add(pts, grp)
             _compare(new, old, rng, dim, weights)
+
+
+def test_memory_distances_are_the_former_joint_index_distances():
+    """``D`` from the spaces' own indexes equals, bit for bit, what the joint index of every
+    space's padded outcomes answered (its schedule replayed), from the first iteration on."""
+    from worker.learners.memory import EpisodicMemory
+    from worker.world.spaces import N_SPACES, SPACES, TOTAL_DIM
+
+    rng = np.random.default_rng(5)
+    memory = EpisodicMemory(SPACES, 1.2, 13)
+    joint = ScipyIndex(5, grouped=False)
+    lo = np.concatenate([s.lo_array for s in SPACES])
+    factor = np.concatenate([1 / ((s.hi_array - s.lo_array) * np.sqrt(s.dim)) for s in SPACES])
+    for _ in range(700):
+        n = int(rng.integers(1, 6))
+        outcomes = rng.uniform(-1, 1, (n, TOTAL_DIM))
+        outcomes[1:] = np.where(rng.random((n - 1, 1)) < 0.5, outcomes[:1], outcomes[1:])
+        reached = rng.random((n, N_SPACES)) < 0.6
+        reached[:, 0] = True
+        scaled = (outcomes - lo) * factor
+        spaces = [int(rng.integers(N_SPACES)), *np.flatnonzero(reached[-1]).tolist()]
+        points = [rng.uniform(-1, 1, SPACES[i].dim) for i in spaces]
+        queries = np.zeros((len(spaces), 5))
+        for row, (i, p) in enumerate(zip(spaces, points, strict=True)):
+            queries[row, : SPACES[i].dim] = memory.metric(i).scale(p)
+            queries[row, -1] = 10.0 * i
+        want = np.minimum(joint.nearest_rows(queries, bound=1.0 + 1e-9), 1.0)
+        np.testing.assert_array_equal(memory.distances(spaces, points), want)
+        memory.add(rng.uniform(-1, 1, (n, 13)), outcomes, reached)
+        for i in range(N_SPACES):
+            rows = np.flatnonzero(reached[:, i])
+            block = np.zeros((rows.size, 5))
+            block[:, : SPACES[i].dim] = scaled[rows, SPACES[i].slice]
+            block[:, -1] = 10.0 * i
+            joint.add(block, rows + 1)
