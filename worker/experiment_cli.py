@@ -12,6 +12,7 @@ from typing import Any
 
 from pydantic import ValidationError
 
+from worker.checkpoint import DEFAULT_CHECKPOINT_EVERY
 from worker.errors import CliError
 from worker.learners.config import ALGORITHMS
 from worker.protocol import RunSettings
@@ -75,10 +76,15 @@ class StopFlag:
 
     def __enter__(self) -> StopFlag:
         self._previous = signal.signal(signal.SIGINT, self._handle)
+        self._previous_term = signal.signal(signal.SIGTERM, self._terminate)
         return self
 
     def __exit__(self, *exc: object) -> None:
         signal.signal(signal.SIGINT, self._previous)
+        signal.signal(signal.SIGTERM, self._previous_term)
+
+    def _terminate(self, signum: int, frame: object) -> None:
+        self.stop = True  # SIGTERM (a batch system's preemption): stop, checkpoint, exit
 
     def _handle(self, signum: int, frame: object) -> None:
         if self.stop:
@@ -91,25 +97,31 @@ class StopFlag:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
+    from worker.local_resume import LocalRun
     from worker.progress import ProgressBar
-    from worker.protocol import EpisodeBatch
     from worker.results import write_run
-    from worker.runner import run
 
-    settings = settings_from(args, read_config(args.config))
-    out = _fresh_dir(args.out, args.force)
-    batches: list[EpisodeBatch] = []
+    if args.resume is not None:
+        local = LocalRun.reopen(Path(args.resume))
+        settings = local.settings
+    else:
+        if args.algorithm is None or args.out is None:
+            raise _error("--algorithm and --out are needed (or --resume DIR)")
+        settings = settings_from(args, read_config(args.config))
+        local = LocalRun.create(_fresh_dir(args.out, args.force), settings)
+    out = local.directory
     bar = ProgressBar(f"{settings.algorithm} seed {settings.seed}")
     with StopFlag() as stop:
-        output = run(
-            settings,
-            on_batch=batches.append,
+        output, log = local.execute(
             on_progress=bar,
             should_stop=stop,
             analysis_workers=args.workers,
+            checkpoint_every=args.checkpoint_every,
         )
     bar.close()
-    write_run(out, settings, output, EpisodeBatch.concatenate(batches))
+    write_run(out, settings, output, log)
+    if output.complete:
+        local.finish()
     final = output.curves["global"][-1] if output.curves.get("global") else float("nan")
     state = "complete" if output.complete else "INCOMPLETE (stopped early)"
     print(
@@ -176,11 +188,23 @@ def _threads(text: str) -> int:
 
 def register(sub: argparse._SubParsersAction) -> None:
     r = sub.add_parser("run", help="one run on this machine, results in a directory")
-    r.add_argument("--algorithm", required=True, choices=ALGORITHMS)
+    r.add_argument("--algorithm", choices=ALGORITHMS, help="required unless --resume")
     r.add_argument("--seed", type=_positive_int, default=0)
     r.add_argument("--iterations", type=_positive_int, default=None, help="default 25000")
     r.add_argument("--config", help="JSON file of settings (learner, world, evaluation)")
-    r.add_argument("--out", required=True, help="result directory")
+    r.add_argument("--out", help="result directory (required unless --resume)")
+    r.add_argument(
+        "--resume",
+        metavar="DIR",
+        help="continue the stopped or killed run in DIR from its last checkpoint",
+    )
+    r.add_argument(
+        "--checkpoint-every",
+        type=_positive_int,
+        default=DEFAULT_CHECKPOINT_EVERY,
+        metavar="N",
+        help=f"iterations between checkpoints (default {DEFAULT_CHECKPOINT_EVERY}; 0: none)",
+    )
     r.add_argument("--force", action="store_true", help="write into a non-empty --out")
     r.add_argument(
         "--workers", type=_threads, default=1, help="threads for the analysis (-1: all cores)"

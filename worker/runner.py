@@ -15,17 +15,25 @@ CONTRACT (fixed; the server and the worker loop are written against it):
 - ``should_stop()`` is polled between iterations; when it returns True the run stops early and
   ``RunOutput.complete`` is False.
 - ``RunOutput.curves``, ``.analysis`` and ``.regions`` are JSON-ready dicts (formats below).
+
+Checkpoints (``worker.checkpoint``): with ``checkpoint_every=k`` and ``on_checkpoint``, the run
+flushes its pending records (``on_batch``) and then hands over a ``Checkpoint`` every ``k``
+iterations and when ``should_stop`` stops it; the records it covers have all been passed to
+``on_batch`` before. ``resume=Resume(checkpoint, records)`` replays those records through the
+learner (no world execution), checks that it is back at the checkpoint (``CheckpointMismatch``
+otherwise) and continues: ``on_batch`` then gets the records after the checkpoint only.
 """
 
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
+from worker.checkpoint import Checkpoint, LogHash, Resume
 from worker.protocol import EpisodeBatch, EpisodeRecord, RunSettings
 
 
@@ -67,6 +75,9 @@ def run(
     should_stop: Callable[[], bool] | None = None,
     batch_size: int = 500,
     analysis_workers: int = 1,
+    checkpoint_every: int = 0,
+    on_checkpoint: Callable[[Checkpoint], None] | None = None,
+    resume: Resume | None = None,
 ) -> RunOutput:
     """Execute one run to its end (or until ``should_stop``), see the module's contract.
 
@@ -125,25 +136,46 @@ def run(
             on_batch(EpisodeBatch.from_records(pending))
         pending.clear()
 
+    log_hash = LogHash()
+    replaying = resume_stream(settings, resume)
+    resume_at = resume.checkpoint.iteration if resume is not None else 0
+
+    def save(done: int) -> None:
+        if on_checkpoint is not None and done > 0:
+            flush()
+            on_checkpoint(make_checkpoint(settings, done, learner.rng_, log_hash, curves))
+
     if 0 in schedule:
         evaluate(0)
         report(0)
     done = 0
     complete = True
     while done < settings.iterations:
-        if should_stop is not None and should_stop():
+        if done >= resume_at and should_stop is not None and should_stop():
             complete = False
             break
-        pending.append(learner.step())
+        record = learner.step() if done >= resume_at else replay_one(learner, replaying)
+        log_hash.add(record)
         done += 1
         evaluated = done in schedule
         if evaluated:
             evaluate(done)
-        if len(pending) >= batch_size:
+        if done <= resume_at:
+            if done == resume_at:
+                check_resumed(resume, learner.rng_, log_hash, curves)
+                report(done)
+            continue
+        pending.append(record)
+        if checkpoint_every > 0 and done % checkpoint_every == 0 and done < settings.iterations:
+            save(done)
+            report(done)
+        elif len(pending) >= batch_size:
             flush()
             report(done)
         elif evaluated:
             report(done)
+    if not complete:
+        save(done)  # on SIGTERM (should_stop): where a resumed attempt will start
     flush()
     if not complete and (not curves.iterations or curves.iterations[-1] != done):
         evaluate(done)  # a stopped run still says where it got to
@@ -174,3 +206,63 @@ def run(
 
 
 ANALYSIS_STREAM = 0x0A11  # tags the analysis' generator apart from the learner's
+
+
+def make_checkpoint(
+    settings: RunSettings, done: int, rng: np.random.Generator, log_hash: LogHash, curves: Any
+) -> Checkpoint:
+    from worker.checkpoint import rng_state_to_json, settings_digest
+
+    return Checkpoint(
+        settings_sha256=settings_digest(settings),
+        iteration=done,
+        rng=rng_state_to_json(rng.bit_generator.state),
+        log_sha256=log_hash.hexdigest(),
+        curves=curves.to_dict(),
+    )
+
+
+def resume_stream(settings: RunSettings, resume: Resume | None) -> Iterator[EpisodeRecord]:
+    """The records to replay, refused up front when the checkpoint is another run's."""
+    from worker.checkpoint import CheckpointMismatch, settings_digest
+
+    if resume is None:
+        return iter(())
+    cp = resume.checkpoint
+    if cp.settings_sha256 != settings_digest(settings):
+        raise CheckpointMismatch("checkpoint: it belongs to a run with other settings")
+    if cp.iteration >= settings.iterations:
+        raise CheckpointMismatch(f"checkpoint: iteration {cp.iteration} is past the run's end")
+
+    def records() -> Iterator[EpisodeRecord]:
+        n = 0
+        for record in resume.records:
+            if n == cp.iteration:
+                return
+            n += 1
+            if record.iteration != n:
+                raise CheckpointMismatch(f"stored log: record {n} is iteration {record.iteration}")
+            yield record
+        raise CheckpointMismatch(f"stored log: {n} records, the checkpoint needs {cp.iteration}")
+
+    return records()
+
+
+def check_resumed(
+    resume: Resume | None, rng: np.random.Generator, log_hash: LogHash, curves: Any
+) -> None:
+    from worker.checkpoint import verify_resume
+
+    assert resume is not None
+    verify_resume(resume.checkpoint, rng, log_hash, curves.to_dict())
+
+
+def replay_one(learner: Any, records: Iterator[EpisodeRecord]) -> EpisodeRecord:
+    from worker.checkpoint import CheckpointMismatch
+
+    try:
+        return learner.replay(next(records))
+    except CheckpointMismatch:
+        raise
+    except ValueError as exc:
+        raise CheckpointMismatch(str(exc)) from None

@@ -133,6 +133,32 @@ class Learner:
         self.iteration_ += 1
         return plan.record(self.iteration_, execution.outcomes)
 
+    def replay(self, record: EpisodeRecord) -> EpisodeRecord:
+        """Relive the next iteration from its stored record, without executing the world.
+
+        The plan is made again (the same random draws, the same memory queries, hence the same
+        lazy index rebuilds and caches as the run had) and learnt with the record's outcomes,
+        so after replaying a log the learner is in exactly the state of the run that wrote it.
+        Raises ``ValueError`` when the plan is not the record's (another run's log).
+        """
+        self._ensure()
+        plan = self._plan()
+        outcomes = np.asarray(record.outcomes, dtype=float)
+        mine = plan.record(self.iteration_ + 1, outcomes)
+        if not (
+            mine.iteration == record.iteration
+            and mine.policy.shape == record.policy.shape
+            and np.array_equal(mine.policy, record.policy)
+            and (mine.strategy, mine.mode, mine.goal_space, mine.goal, mine.exploration)
+            == (record.strategy, record.mode, record.goal_space, record.goal, record.exploration)
+            and mine.procedure == record.procedure
+        ):
+            raise ValueError(f"replay: record {record.iteration} is not what this run planned")
+        reached = np.stack([~np.isnan(outcomes[:, s.slice]).all(axis=1) for s in self.spaces_], 1)
+        self._learn(plan, Execution(outcomes, reached))
+        self.iteration_ += 1
+        return mine
+
     def run(self, n: int) -> list[EpisodeRecord]:
         """``n`` more iterations."""
         return [self.step() for _ in range(n)]

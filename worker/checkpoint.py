@@ -1,0 +1,183 @@
+"""A run's checkpoint: the little that its stored episode log cannot give back, in an explicit,
+versioned, digest-verified format (JSON), never a pickle of live objects.
+
+Why so little. Everything a learner holds (episodic and procedural memory, nearest-neighbour
+indexes, interest trees with their splits, caches) is a function of the run's settings and its
+episode log, so a resumed run rebuilds it by *replaying* the stored log through the learner
+(``Learner.replay``: the same planning, hence the same random draws and the same queries and
+index rebuilds, with the recorded outcomes instead of an execution of the world). The checkpoint
+then only has to say where the run got to and let the resume prove it got back to exactly the
+same place:
+
+- ``iteration``: the number of leading records of the log the checkpoint covers;
+- ``rng``: the learner's ``numpy`` bit generator state after that iteration (PCG64: its 128-bit
+  ``state`` and ``inc`` as decimal strings, so any JSON reader keeps them exact);
+- ``log_sha256``: a running SHA-256 over those records' policies and outcomes (``LogHash``);
+- ``curves``: the evaluations up to that iteration (the evaluator's state is cheaper to recompute
+  during the replay than to store: it is folded again at the same schedule points);
+- ``settings_sha256``: which run it belongs to.
+
+After the replay the learner's generator state, the log's hash and the recomputed curves must all
+equal the checkpoint's, bit for bit, or the resume is refused (``CheckpointMismatch``) and the run
+starts over. The file is ``{"format", "version", "sha256", "body"}`` where ``sha256`` is the
+digest of the body's canonical JSON (sorted keys, no spaces); a file that does not parse, is of
+another format version or whose digest does not verify raises ``CheckpointError``.
+
+The server imports this module (it verifies uploaded checkpoints), so it holds no learner code.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from collections.abc import Iterable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from worker.protocol import EpisodeRecord, RunSettings, settings_json
+
+FORMAT = "impb-checkpoint"
+FORMAT_VERSION = 1
+DEFAULT_CHECKPOINT_EVERY = 2500
+"""Iterations between checkpoints: a checkpoint costs one upload (or fsync) of a few kilobytes
+plus a flush of the pending records; README "Checkpoints" gives the measured overhead."""
+MAX_CHECKPOINT_BYTES = 1 << 20  # a checkpoint is a few kB; anything near this is not one
+
+
+class CheckpointError(ValueError):
+    """Not a checkpoint this worker can use: malformed, another version, or a bad digest."""
+
+
+class CheckpointMismatch(CheckpointError):  # noqa: N818 - a kind of CheckpointError
+    """A verified checkpoint that the replayed log does not lead back to (or another run's)."""
+
+
+def canonical(data: Any) -> bytes:
+    """The canonical JSON bytes that the digest covers."""
+    return json.dumps(data, sort_keys=True, separators=(",", ":"), allow_nan=False).encode()
+
+
+def settings_digest(settings: RunSettings) -> str:
+    return hashlib.sha256(settings_json(settings).encode()).hexdigest()
+
+
+def rng_state_to_json(state: dict[str, Any]) -> dict[str, Any]:
+    """A ``bit_generator.state`` with its big integers as decimal strings."""
+    if state.get("bit_generator") != "PCG64":
+        raise CheckpointError(f"rng: only PCG64 is supported, not {state.get('bit_generator')}")
+    inner = state["state"]
+    return {
+        "bit_generator": "PCG64",
+        "state": {"state": str(int(inner["state"])), "inc": str(int(inner["inc"]))},
+        "has_uint32": int(state["has_uint32"]),
+        "uinteger": int(state["uinteger"]),
+    }
+
+
+class LogHash:
+    """A running SHA-256 over the records' iteration, policy and outcomes, in order."""
+
+    def __init__(self) -> None:
+        self._h = hashlib.sha256()
+
+    def add(self, record: EpisodeRecord) -> None:
+        self._h.update(int(record.iteration).to_bytes(8, "little"))
+        self._h.update(np.ascontiguousarray(record.policy, dtype=np.float64).tobytes())
+        self._h.update(np.ascontiguousarray(record.outcomes, dtype=np.float64).tobytes())
+
+    def hexdigest(self) -> str:
+        return self._h.hexdigest()
+
+
+@dataclass(frozen=True)
+class Checkpoint:
+    """Where a run got to; see the module docstring for each field."""
+
+    settings_sha256: str
+    iteration: int
+    rng: dict[str, Any]
+    log_sha256: str
+    curves: dict[str, Any]
+
+    def body(self) -> dict[str, Any]:
+        return {
+            "settings_sha256": self.settings_sha256,
+            "iteration": self.iteration,
+            "rng": self.rng,
+            "log_sha256": self.log_sha256,
+            "curves": self.curves,
+        }
+
+    def to_bytes(self) -> bytes:
+        body = self.body()
+        digest = hashlib.sha256(canonical(body)).hexdigest()
+        return canonical(
+            {"format": FORMAT, "version": FORMAT_VERSION, "sha256": digest, "body": body}
+        )
+
+    @classmethod
+    def from_bytes(cls, data: bytes) -> Checkpoint:
+        """Parse and verify; raises ``CheckpointError`` saying why it cannot be used."""
+        if len(data) > MAX_CHECKPOINT_BYTES:
+            raise CheckpointError(f"checkpoint: {len(data)} bytes, more than any checkpoint")
+        try:
+            doc = json.loads(data)
+        except (ValueError, UnicodeDecodeError) as exc:
+            raise CheckpointError(f"checkpoint: not JSON ({exc})") from None
+        if not isinstance(doc, dict) or doc.get("format") != FORMAT:
+            raise CheckpointError("checkpoint: not an impb checkpoint")
+        if doc.get("version") != FORMAT_VERSION:
+            raise CheckpointError(
+                f"checkpoint: format version {doc.get('version')!r}, "
+                f"this worker reads version {FORMAT_VERSION}"
+            )
+        body = doc.get("body")
+        try:
+            digest = hashlib.sha256(canonical(body)).hexdigest()
+        except (TypeError, ValueError):
+            raise CheckpointError("checkpoint: body is not canonical JSON") from None
+        if not isinstance(body, dict) or doc.get("sha256") != digest:
+            raise CheckpointError("checkpoint: digest does not verify (corrupted or altered)")
+        try:
+            cp = cls(
+                settings_sha256=str(body["settings_sha256"]),
+                iteration=int(body["iteration"]),
+                rng=dict(body["rng"]),
+                log_sha256=str(body["log_sha256"]),
+                curves=dict(body["curves"]),
+            )
+        except (KeyError, TypeError, ValueError) as exc:
+            raise CheckpointError(f"checkpoint: field missing or malformed ({exc})") from None
+        if cp.iteration < 1:
+            raise CheckpointError(f"checkpoint: iteration {cp.iteration} is not positive")
+        return cp
+
+
+@dataclass(frozen=True)
+class Resume:
+    """What a resumed run starts from: a verified checkpoint and the stored log up to it
+    (at least ``checkpoint.iteration`` records, in order; later ones are ignored)."""
+
+    checkpoint: Checkpoint
+    records: Iterable[EpisodeRecord]
+
+
+def verify_resume(
+    cp: Checkpoint, rng: np.random.Generator, log_hash: LogHash, curves: dict[str, Any]
+) -> None:
+    """After replaying ``cp.iteration`` records: the run must be back where the checkpoint says."""
+    if rng_state_to_json(rng.bit_generator.state) != cp.rng:
+        raise CheckpointMismatch(
+            f"checkpoint at iteration {cp.iteration}: the replayed log does not lead to the "
+            "checkpoint's generator state"
+        )
+    if log_hash.hexdigest() != cp.log_sha256:
+        raise CheckpointMismatch(
+            f"checkpoint at iteration {cp.iteration}: the stored log is not the checkpointed one"
+        )
+    if curves != cp.curves:
+        raise CheckpointMismatch(
+            f"checkpoint at iteration {cp.iteration}: the replayed evaluation differs"
+        )

@@ -1,0 +1,155 @@
+"""``impb run``'s checkpoints on disk and ``impb run --resume DIR``.
+
+While a local run executes, its directory holds ``settings.json`` (written first), the episode
+log so far (``episodes.journal``, see ``worker.journal``), its last checkpoint
+(``checkpoint.json``, written atomically after the journal is synced) and ``run.log``, a line per
+event (checkpoint used, refused, starting over). A run stopped with Ctrl-C, SIGTERM or killed
+outright resumes from its last checkpoint: the journal is cut back to it, its records are
+replayed and the run continues, ending with the same files, bit for bit, as an uninterrupted run.
+A checkpoint that does not verify, or from another format version, or that the log does not lead
+back to, means starting over from iteration 1 (said in ``run.log`` and on stderr). Once the run
+is complete the journal and checkpoint are removed (``episodes.npz`` holds the log).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from pydantic import ValidationError
+
+from worker.checkpoint import Checkpoint, CheckpointError, Resume
+from worker.errors import CliError
+from worker.journal import Journal, cut
+from worker.protocol import EpisodeBatch, EpisodeRecord, RunSettings, settings_json
+
+JOURNAL = "episodes.journal"
+CHECKPOINT = "checkpoint.json"
+RUN_LOG = "run.log"
+
+
+def write_atomic(path: Path, data: bytes) -> None:
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    with tmp.open("wb") as fh:
+        fh.write(data)
+        fh.flush()
+        os.fsync(fh.fileno())
+    tmp.replace(path)
+
+
+@dataclass
+class LocalRun:
+    directory: Path
+    settings: RunSettings
+    resume: Resume | None = None
+
+    @classmethod
+    def create(cls, directory: Path, settings: RunSettings) -> LocalRun:
+        (directory / JOURNAL).unlink(missing_ok=True)
+        (directory / CHECKPOINT).unlink(missing_ok=True)
+        (directory / "status.json").unlink(missing_ok=True)
+        write_atomic(directory / "settings.json", settings_json(settings).encode())
+        return cls(directory, settings)
+
+    @classmethod
+    def reopen(cls, directory: Path) -> LocalRun:
+        """The run of ``directory``, with its checkpoint if one verifies (else from scratch)."""
+        try:
+            data = json.loads((directory / "settings.json").read_text())
+            settings = RunSettings.model_validate(data)
+        except (OSError, ValueError, ValidationError) as exc:
+            raise CliError(f"--resume {directory}: no readable settings.json ({exc})") from None
+        status = directory / "status.json"
+        if status.exists() and json.loads(status.read_text()).get("complete"):
+            raise CliError(f"--resume {directory}: the run is already complete")
+        run = cls(directory, settings)
+        path = directory / CHECKPOINT
+        if not path.exists():
+            run.log("no checkpoint: starting over from iteration 1")
+            return run
+        try:
+            cp = Checkpoint.from_bytes(path.read_bytes())
+            records = cut(directory / JOURNAL, cp.iteration)
+        except (CheckpointError, ValueError) as exc:
+            run.log(f"checkpoint refused ({exc}): starting over from iteration 1")
+            return run
+        run.log(f"resuming from the checkpoint at iteration {cp.iteration}")
+        run.resume = Resume(cp, records)
+        return run
+
+    def log(self, message: str) -> None:
+        stamp = time.strftime("%Y-%m-%dT%H:%M:%S")
+        with (self.directory / RUN_LOG).open("a") as fh:
+            fh.write(f"{stamp} {message}\n")
+        print(f"impb run: {message}", file=sys.stderr)
+
+    def execute(
+        self,
+        *,
+        checkpoint_every: int,
+        on_progress: Callable[[Any], None] | None = None,
+        should_stop: Callable[[], bool] | None = None,
+        analysis_workers: int = 1,
+    ) -> tuple[Any, EpisodeBatch]:
+        """Run (or resume) to the end or until stopped; returns the output and the whole log."""
+        from worker.runner import run
+
+        try:
+            return self._execute(checkpoint_every, on_progress, should_stop, analysis_workers, run)
+        except CheckpointError as exc:
+            if self.resume is None:
+                raise
+            self.log(f"checkpoint refused ({exc}): starting over from iteration 1")
+            self.resume = None
+            return self._execute(checkpoint_every, on_progress, should_stop, analysis_workers, run)
+
+    def _execute(
+        self,
+        checkpoint_every: int,
+        on_progress: Callable[[Any], None] | None,
+        should_stop: Callable[[], bool] | None,
+        analysis_workers: int,
+        run: Callable[..., Any],
+    ) -> tuple[Any, EpisodeBatch]:
+        journal_path = self.directory / JOURNAL
+        kept: list[EpisodeRecord] = []
+        if self.resume is None:
+            journal_path.unlink(missing_ok=True)
+            (self.directory / CHECKPOINT).unlink(missing_ok=True)
+        else:
+            kept = list(self.resume.records)
+        batches = [EpisodeBatch.from_records(kept)] if kept else []
+        journal = Journal(journal_path)
+
+        def on_batch(batch: EpisodeBatch) -> None:
+            batches.append(batch)
+            journal.append(batch)
+
+        def on_checkpoint(cp: Checkpoint) -> None:
+            journal.sync()  # the records a checkpoint covers are on disk before it is
+            write_atomic(self.directory / CHECKPOINT, cp.to_bytes())
+
+        try:
+            output = run(
+                self.settings,
+                on_batch=on_batch,
+                on_progress=on_progress,
+                should_stop=should_stop,
+                analysis_workers=analysis_workers,
+                checkpoint_every=checkpoint_every,
+                on_checkpoint=on_checkpoint,
+                resume=None if self.resume is None else Resume(self.resume.checkpoint, kept),
+            )
+        finally:
+            journal.close()
+        return output, EpisodeBatch.concatenate(batches)
+
+    def finish(self) -> None:
+        (self.directory / JOURNAL).unlink(missing_ok=True)
+        (self.directory / CHECKPOINT).unlink(missing_ok=True)
