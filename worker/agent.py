@@ -6,12 +6,20 @@ learns whether the run was cancelled; episode batches are uploaded in order with
 numbers, buffered while the server is away and re-sent (the server stores a re-sent batch once).
 Every call that fails because the server is away is retried with exponential backoff. SIGINT or
 SIGTERM stops the current run and gives it back to the queue, so nothing is left ``running``.
+
+Checkpoints: every ``checkpoint_every`` iterations and when stopped (SIGTERM: a batch system's
+preemption or time limit), the worker uploads its pending batches and then the run's checkpoint;
+the server keeps the stored log up to it. A later attempt (``Assignment.resume_from > 0``)
+downloads the checkpoint and the kept log, replays it (no world execution) and continues; one
+that cannot be used (it does not verify, another format version, or the log does not lead back
+to it) is discarded on the server and the run given back to start over, said in the log.
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import inspect
 import logging
 import os
 import random
@@ -23,10 +31,18 @@ import time
 import traceback
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, TypeVar
 
 from pydantic import ValidationError
 
+from worker.checkpoint import (
+    DEFAULT_CHECKPOINT_EVERY,
+    Checkpoint,
+    CheckpointError,
+    CheckpointMismatch,
+    Resume,
+)
 from worker.client import (
     Assignment,
     AuthError,
@@ -35,7 +51,8 @@ from worker.client import (
     ServerUnavailable,
     WorkerClient,
 )
-from worker.protocol import EpisodeBatch, RunSettings
+from worker.journal import parse_entries
+from worker.protocol import EpisodeBatch, EpisodeRecord, RunSettings
 
 log = logging.getLogger("impb.worker")
 T = TypeVar("T")
@@ -57,6 +74,7 @@ class AgentConfig:
     max_pending: int = 50  # batches buffered while the server is away, then the run waits
     retry_for: float = 900.0  # give up a call (and the run's lease) after this long
     backoff_max: float = 30.0
+    checkpoint_every: int = DEFAULT_CHECKPOINT_EVERY  # iterations between checkpoints; 0: none
 
 
 def backoff(limit: float, start: float = 0.5, rng: random.Random | None = None) -> Iterator[float]:
@@ -162,6 +180,15 @@ class Agent:
         beat.start()
         uploader = _Uploader(self, a, state)
         try:
+            extra: dict[str, Any] = {}
+            if _takes_checkpoints(self.run_fn):
+                extra = {"checkpoint_every": self.config.checkpoint_every}
+                extra["on_checkpoint"] = uploader.checkpoint
+                if a.resume_from > 0:
+                    got = self._resume(a, uploader)
+                    if got is None:
+                        return
+                    extra["resume"] = got
             try:
                 out = self.run_fn(
                     settings,
@@ -169,9 +196,13 @@ class Agent:
                     on_progress=lambda p: self._progress(state, p),
                     should_stop=lambda: state.stop.is_set() or self.shutdown.is_set(),
                     batch_size=self.config.batch_size,
+                    **extra,
                 )
             except _Abort:
                 out = None
+            except CheckpointMismatch as exc:
+                self._start_over(a, str(exc))
+                return
             except Exception:
                 if not (state.lost or state.cancelled or self.shutdown.is_set()):
                     text = traceback.format_exc()
@@ -211,6 +242,42 @@ class Agent:
         finally:
             state.stop.set()
             beat.join(timeout=5)
+
+    def _resume(self, a: Assignment, uploader: _Uploader) -> Resume | None:
+        """The checkpoint and kept log of a resumed attempt; None when they cannot be used
+        (the run is then given back to start over)."""
+        try:
+            cp = Checkpoint.from_bytes(self._retry(lambda: self.client.download_checkpoint(a)))
+            data, next_seq = self._retry(lambda: self.client.download_kept_log(a))
+            batches = parse_entries(data)
+            records: list[EpisodeRecord] = []
+            for batch in batches:
+                records.extend(batch.records())
+        except (CheckpointError, ValueError) as exc:
+            self._start_over(a, str(exc))
+            return None
+        except RequestRejected as exc:  # includes LeaseLost: nothing to give back then
+            log.warning("run %s: cannot resume (%s)", a.run_id, exc)
+            if not isinstance(exc, LeaseLost):
+                self._start_over(a, str(exc))
+            return None
+        if cp.iteration != a.resume_from or len(records) != a.resume_from:
+            self._start_over(
+                a,
+                f"checkpoint at {cp.iteration}, {len(records)} kept records, "
+                f"resume_from {a.resume_from}",
+            )
+            return None
+        log.info("run %s: resuming from the checkpoint at iteration %s", a.run_id, cp.iteration)
+        uploader.seq = next_seq if next_seq > 0 else len(batches)
+        return Resume(cp, records)
+
+    def _start_over(self, a: Assignment, why: str) -> None:
+        log.warning(
+            "run %s: checkpoint refused (%s): starting over from iteration 1", a.run_id, why
+        )
+        self._report(lambda: self.client.discard_checkpoint(a), patient=False)
+        self._report(lambda: self.client.release(a), patient=False)
 
     def _progress(self, state: _RunState, p: Any) -> None:
         with state.lock:
@@ -277,6 +344,19 @@ class _Uploader:
         self.seq = 0
         self.pending: list[tuple[int, bytes]] = []
 
+    def checkpoint(self, cp: Checkpoint) -> None:
+        """Upload the batches it covers, then the checkpoint (a refused one is only logged:
+        the run goes on, and a later checkpoint may be stored)."""
+        self.flush(block=True)
+        try:
+            self.agent._retry(lambda: self.agent.client.upload_checkpoint(self.a, cp.to_bytes()))
+        except LeaseLost as exc:
+            self.state.lost = True
+            self.state.stop.set()
+            raise _Abort(str(exc)) from exc
+        except (RequestRejected, ServerUnavailable) as exc:
+            log.warning("run %s: checkpoint %s not stored: %s", self.a.run_id, cp.iteration, exc)
+
     def add(self, batch: EpisodeBatch) -> None:
         if len(batch) == 0:
             return
@@ -315,6 +395,18 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--server", default=os.environ.get("IMPB_SERVER"), help="server URL ($IMPB_SERVER)"
     )
     p.add_argument("--token", default=os.environ.get("IMPB_TOKEN"), help="API token ($IMPB_TOKEN)")
+    p.add_argument(
+        "--token-file",
+        default=os.environ.get("IMPB_TOKEN_FILE"),
+        help="read the token from this file instead ($IMPB_TOKEN_FILE; `impb slurm` uses it)",
+    )
+    p.add_argument(
+        "--checkpoint-every",
+        type=int,
+        default=DEFAULT_CHECKPOINT_EVERY,
+        metavar="N",
+        help=f"iterations between checkpoints (default {DEFAULT_CHECKPOINT_EVERY}; 0: none)",
+    )
     p.add_argument("--max-runs", type=int, default=None, help="exit after this many runs")
     p.add_argument(
         "--idle-exit",
@@ -335,7 +427,24 @@ def register(subparsers: Any) -> None:
     p.set_defaults(func=run_from_args)
 
 
+def _takes_checkpoints(fn: RunFn) -> bool:
+    """Whether a run function takes the checkpoint arguments (test doubles may not)."""
+    try:
+        params = inspect.signature(fn).parameters
+    except (TypeError, ValueError):
+        return False
+    if "on_checkpoint" in params:
+        return True
+    return fn is default_run_fn
+
+
 def run_from_args(args: argparse.Namespace) -> int:
+    if getattr(args, "token_file", None) and not args.token:
+        try:
+            args.token = Path(args.token_file).read_text().strip()
+        except OSError as exc:
+            print(f"impb worker: --token-file {args.token_file}: {exc.strerror}", file=sys.stderr)
+            return 2
     if not args.server or not args.token:
         print(
             "impb worker: --server and --token (or IMPB_SERVER, IMPB_TOKEN) are needed",
@@ -360,7 +469,10 @@ def run_from_args(args: argparse.Namespace) -> int:
         module, _, func = args.run_fn.partition(":")
         run_fn = getattr(importlib.import_module(module), func)
     config = AgentConfig(
-        max_runs=args.max_runs, idle_exit=args.idle_exit, batch_size=args.batch_size
+        max_runs=args.max_runs,
+        idle_exit=args.idle_exit,
+        batch_size=args.batch_size,
+        checkpoint_every=max(0, args.checkpoint_every),
     )
     with WorkerClient(args.server, args.token, name, host=host) as client:
         return Agent(client, config, run_fn=run_fn, shutdown=shutdown).serve()

@@ -39,9 +39,11 @@ def _register_optional(sub: argparse._SubParsersAction) -> None:
     (the ``impb.commands`` entry points): this package never imports the server itself."""
     from worker.agent import register as register_agent
     from worker.experiment_cli import register as register_runs
+    from worker.slurm import register as register_slurm
 
     register_runs(sub)
     register_agent(sub)
+    register_slurm(sub)
     for ep in entry_points(group="impb.commands"):
         ep.load()(sub)
 

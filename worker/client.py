@@ -49,6 +49,7 @@ class Assignment:
     lease_seconds: float
     attempt: int
     settings: dict[str, Any]
+    resume_from: int = 0  # leading records of the stored log this attempt keeps (contract 2)
 
 
 @dataclass(frozen=True)
@@ -170,6 +171,53 @@ class WorkerClient:
     def fail(self, a: Assignment, error: str) -> dict[str, Any]:
         body = {"lease_id": a.lease_id, "error": error[-100_000:]}
         return self._call("POST", f"/api/worker/runs/{a.run_id}/fail", json=body)
+
+    # -- checkpoints (worker.checkpoint; the server's routes in server/api/routes/checkpoints.py)
+    def upload_checkpoint(self, a: Assignment, data: bytes) -> dict[str, Any]:
+        """Store the run's checkpoint; the server verifies it and keeps its log up to it."""
+        return self._call(
+            "PUT",
+            f"/api/worker/runs/{a.run_id}/checkpoint",
+            content=data,
+            headers={"Content-Type": "application/json", "X-Lease-Id": a.lease_id},
+        )
+
+    def download_checkpoint(self, a: Assignment) -> bytes:
+        return self._raw("GET", f"/api/worker/runs/{a.run_id}/checkpoint", a)[0]
+
+    def download_kept_log(self, a: Assignment) -> tuple[bytes, int]:
+        """The stored log a resumed attempt keeps (``worker.journal`` framing) and the
+        sequence number its next upload must carry."""
+        data, headers = self._raw("GET", f"/api/worker/runs/{a.run_id}/checkpoint/log", a)
+        return data, int(headers.get("x-next-seq", "0"))
+
+    def discard_checkpoint(self, a: Assignment) -> dict[str, Any]:
+        """Forget the checkpoint: the run's next attempt starts over from iteration 1."""
+        return self._call(
+            "DELETE",
+            f"/api/worker/runs/{a.run_id}/checkpoint",
+            headers={"X-Lease-Id": a.lease_id},
+        )
+
+    def _raw(self, method: str, path: str, a: Assignment) -> tuple[bytes, httpx.Headers]:
+        try:
+            resp = self._http.request(method, path, headers={"X-Lease-Id": a.lease_id})
+        except httpx.TransportError as exc:
+            raise ServerUnavailable(f"{method} {path}: {type(exc).__name__}: {exc}") from exc
+        if resp.status_code >= 400:
+            self._call_error(method, path, resp)
+        return resp.content, resp.headers
+
+    def _call_error(self, method: str, path: str, resp: httpx.Response) -> None:
+        detail, code = _detail(resp), _code(resp)
+        msg = f"{method} {path}: HTTP {resp.status_code}: {detail}"
+        if resp.status_code >= 500:
+            raise ServerUnavailable(msg)
+        if resp.status_code in (401, 403):
+            raise AuthError(msg, resp.status_code, code)
+        if resp.status_code == 409 and code == "lease_lost":
+            raise LeaseLost(msg, resp.status_code, code)
+        raise RequestRejected(msg, resp.status_code, code)
 
     def release(self, a: Assignment) -> dict[str, Any]:
         return self._call(

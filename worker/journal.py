@@ -25,7 +25,7 @@ class Journal:
     def append(self, batch: EpisodeBatch) -> None:
         if len(batch):
             data = batch.to_bytes()
-            self._fh.write(len(data).to_bytes(HEADER, "little") + data)
+            self._fh.write(frame(data))
 
     def sync(self) -> None:
         self._fh.flush()
@@ -35,12 +35,27 @@ class Journal:
         self._fh.close()
 
 
+def frame(data: bytes) -> bytes:
+    """One entry: the length, then the batch's bytes (the server streams kept logs so too)."""
+    return len(data).to_bytes(HEADER, "little") + data
+
+
+def parse_entries(data: bytes) -> list[EpisodeBatch]:
+    """Every entry of a whole stream; raises ``ValueError`` at a torn or malformed one."""
+    out = [batch for _, batch in _entries(data)]
+    consumed = _entries(data)[-1][0] if out else 0
+    if consumed != len(data):
+        raise ValueError(f"kept log: {len(data) - consumed} trailing bytes are not a batch")
+    return out
+
+
 def read_entries(path: Path) -> list[tuple[int, EpisodeBatch]]:
     """Whole batches in order, each with the byte offset just after it; stops at a torn one."""
+    return _entries(path.read_bytes()) if path.exists() else []
+
+
+def _entries(data: bytes) -> list[tuple[int, EpisodeBatch]]:
     out: list[tuple[int, EpisodeBatch]] = []
-    if not path.exists():
-        return out
-    data = path.read_bytes()
     pos = 0
     while pos + HEADER <= len(data):
         n = int.from_bytes(data[pos : pos + HEADER], "little")
