@@ -138,3 +138,16 @@ class Worker(Base):
     last_seen_at: Mapped[datetime] = mapped_column(DateTime)
     run_id: Mapped[int | None] = mapped_column(Integer)  # the run it holds, if any
     runs_done: Mapped[int] = mapped_column(Integer, default=0)
+
+
+class RunCheckpoint(Base):
+    """The last verified checkpoint of a run's current attempt (``worker.checkpoint`` format,
+    stored as uploaded); a resumed attempt starts from it (``server.checkpoints``)."""
+
+    __tablename__ = "run_checkpoints"
+
+    run_id: Mapped[int] = mapped_column(ForeignKey("runs.id", ondelete="CASCADE"), primary_key=True)
+    iteration: Mapped[int] = mapped_column(Integer)
+    sha256: Mapped[str] = mapped_column(String(64))
+    data: Mapped[bytes] = mapped_column(LargeBinary)
+    stored_at: Mapped[datetime] = mapped_column(DateTime)
