@@ -1,0 +1,77 @@
+"""Runs resumed from their checkpoints by other workers, through a real loopback server.
+
+A run is executed by a worker process that kills itself (real SIGKILL) at a fixed iteration; its
+lease expires, another worker process claims it, downloads the checkpoint and the log the server
+kept, replays it and goes on, until it too is killed; after three such deaths a last worker
+finishes the run. What the server then holds (episode log, curves, analysis, regions) equals an
+uninterrupted run of the same settings, bit for bit, for each of the four algorithms.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from tests.reliability.procs import ROOT, SMALL_EVAL, Procs, run_of, wait_for
+from tests.reliability.test_worker_faults import stored
+from worker import runner
+from worker.learners.config import ALGORITHMS
+from worker.protocol import EpisodeBatch, RunSettings
+
+ITERATIONS = 150
+EVERY = 25
+KILLS = (40, 80, 110)  # resumed from 25, 75 and 100
+
+
+def killing_worker(procs: Procs, url: str, token: str, name: str, at: int) -> subprocess.Popen:
+    out = open(procs.tmp / f"{name}.log", "ab")  # noqa: SIM115 - the process owns it
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "tests.worker.kill_at", str(at), "worker", "--server", url,
+         "--name", name, "--checkpoint-every", str(EVERY), "--batch-size", "10"],
+        cwd=ROOT,
+        env={"PATH": "/usr/bin:/bin", "IMPB_TOKEN": token, "OMP_NUM_THREADS": "1"},
+        stdout=out,
+        stderr=subprocess.STDOUT,
+    )  # fmt: skip
+    out.close()
+    procs.started.append(proc)
+    return proc
+
+
+@pytest.mark.parametrize("algorithm", ALGORITHMS)
+def test_killed_three_times_and_resumed_by_other_workers_is_the_uninterrupted_run(
+    algorithm: str, procs: Procs
+) -> None:
+    settings = RunSettings(
+        algorithm=algorithm, seed=2, iterations=ITERATIONS, evaluation=SMALL_EVAL
+    )
+    batches: list[EpisodeBatch] = []
+    want = runner.run(settings, on_batch=batches.append)
+    want_digest = EpisodeBatch.concatenate(batches).digest()
+
+    # Each death is a lost lease, which counts as an attempt: allow more than the default.
+    srv = procs.server(IMPB_LEASE_SECONDS=2, IMPB_REAP_INTERVAL=0.2, IMPB_MAX_ATTEMPTS=10)
+    api = srv.api()
+    run_id = api.post("/api/runs", json={"settings": settings.model_dump(mode="json")}).json()["id"]
+    for k, at in enumerate(KILLS):
+        w = killing_worker(procs, srv.url, srv.token, f"w{k}", at)
+        assert w.wait(timeout=120) == -9, procs.worker_log(f"w{k}")
+        wait_for(lambda: run_of(api, run_id)["status"] == "queued", 60, "the lease to expire")
+    last = procs.worker(
+        srv.url, srv.token, "finisher", "--checkpoint-every", str(EVERY), "--max-runs", "1"
+    )
+    wait_for(lambda: run_of(api, run_id)["status"] == "succeeded", 120, "the last worker")
+    assert last.wait(timeout=30) == 0
+
+    curves, digest, iterations = stored(api, run_id)
+    assert digest == want_digest
+    assert curves == want.curves
+    assert api.get(f"/api/runs/{run_id}/analysis").json() == json.loads(json.dumps(want.analysis))
+    assert api.get(f"/api/runs/{run_id}/regions").json() == json.loads(json.dumps(want.regions))
+    assert iterations == list(range(1, ITERATIONS + 1))
+    for k, frm in enumerate((25, 75, 100)):
+        name = ("w1", "w2", "finisher")[k]
+        assert f"resuming from the checkpoint at iteration {frm}" in procs.worker_log(name)
