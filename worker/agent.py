@@ -435,7 +435,7 @@ def _takes_checkpoints(fn: RunFn) -> bool:
         return False
     if "on_checkpoint" in params:
         return True
-    return fn is default_run_fn
+    return fn is default_run_fn or any(p.kind is p.VAR_KEYWORD for p in params.values())
 
 
 def run_from_args(args: argparse.Namespace) -> int:

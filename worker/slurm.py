@@ -55,6 +55,7 @@ class ArraySpec:
     extra: tuple[str, ...] = ()  # extra #SBATCH lines (without the "#SBATCH " prefix)
     signal_seconds: int = 120  # SIGTERM this long before the time limit: checkpoint, give back
     checkpoint_every: int | None = None
+    worker_args: tuple[str, ...] = ()  # more `impb worker` arguments
     impb: tuple[str, ...] = field(default_factory=lambda: (sys.executable, "-m", "worker.cli"))
 
 
@@ -91,6 +92,7 @@ def render_script(spec: ArraySpec, token_file: Path, log_dir: Path) -> str:
         worker += ["--idle-exit", f"{spec.idle_exit:g}"]
     if spec.checkpoint_every is not None:
         worker += ["--checkpoint-every", str(spec.checkpoint_every)]
+    worker += list(spec.worker_args)
     tail = f' --name "{worker_name_expr()}"'
     lines += [
         "set -euo pipefail",
@@ -198,7 +200,7 @@ def slurm_tasks(job: str) -> list[dict[str, str]]:
                 tasks[jid] = {"id": jid, "state": state, "time": elapsed, "where": nodes}
     if shutil.which("squeue"):
         res = subprocess.run(
-            ["squeue", "-h", "-r", "-j", job, "-o", "%i|%T|%M|%R"],
+            ["squeue", "-h", "-r", "-t", "all", "-j", job, "-o", "%i|%T|%M|%R"],
             capture_output=True,
             text=True,
             check=False,
@@ -279,11 +281,14 @@ def register(sub: argparse._SubParsersAction) -> None:
         action="append",
         default=[],
         metavar="LINE",
-        help="an extra #SBATCH line, e.g. --sbatch '--account=lab' (repeatable)",
+        help="an extra #SBATCH line, e.g. --sbatch=--account=lab (repeatable)",
     )
     p.add_argument("--checkpoint-every", type=_positive, default=None, metavar="N")
     p.add_argument("--state-dir", default=None, help=f"token, script, logs ({DEFAULT_STATE_DIR})")
     p.add_argument("--dry-run", action="store_true", help="print the script, submit nothing")
+    p.add_argument(
+        "--worker-args", default="", metavar="ARGS", help="more `impb worker` arguments (quoted)"
+    )
     p.add_argument("--job", default=None, help="status: the array's job id (default: the last)")
     p.set_defaults(func=run_from_args)
 
@@ -309,6 +314,7 @@ def run_from_args(args: argparse.Namespace) -> int:
         job_name=args.job_name,
         extra=extra,
         checkpoint_every=args.checkpoint_every,
+        worker_args=tuple(shlex.split(args.worker_args)),
     )
     if args.dry_run:
         print(render_script(spec, state_dir / "<made at submission>.token", state_dir / "logs"))
