@@ -59,6 +59,7 @@ def slurm_conf() -> Iterator[str]:
         yield conf
     finally:
         subprocess.run(["bash", str(SCRIPT), "stop", str(state)], timeout=120, check=False)
+        shutil.rmtree(state, ignore_errors=True)
         if previous is None:
             os.environ.pop("SLURM_CONF", None)
         else:
