@@ -10,11 +10,13 @@ uninterrupted run of the same settings, bit for bit, for each of the four algori
 from __future__ import annotations
 
 import json
+import sqlite3
 import subprocess
 import sys
 
 import pytest
 
+from server.settings import DB_FILENAME
 from tests.reliability.procs import ROOT, SMALL_EVAL, Procs, run_of, wait_for
 from tests.reliability.test_worker_faults import stored
 from worker import runner
@@ -75,3 +77,35 @@ def test_killed_three_times_and_resumed_by_other_workers_is_the_uninterrupted_ru
     for k, frm in enumerate((25, 75, 100)):
         name = ("w1", "w2", "finisher")[k]
         assert f"resuming from the checkpoint at iteration {frm}" in procs.worker_log(name)
+
+
+def test_a_stored_checkpoint_that_no_longer_verifies_means_starting_over(procs: Procs) -> None:
+    """A checkpoint altered in storage (here: its format version) is refused by the worker that
+    would resume from it: discarded on the server, the run given back and started over from
+    iteration 1, said in the worker's log, and still ending as the uninterrupted run."""
+    settings = RunSettings(algorithm="Random-PB", seed=7, iterations=100, evaluation=SMALL_EVAL)
+    batches: list[EpisodeBatch] = []
+    want = runner.run(settings, on_batch=batches.append)
+    srv = procs.server(IMPB_LEASE_SECONDS=2, IMPB_REAP_INTERVAL=0.2, IMPB_MAX_ATTEMPTS=10)
+    api = srv.api()
+    run_id = api.post("/api/runs", json={"settings": settings.model_dump(mode="json")}).json()["id"]
+    w = killing_worker(procs, srv.url, srv.token, "w0", 60)
+    assert w.wait(timeout=120) == -9, procs.worker_log("w0")
+    wait_for(lambda: run_of(api, run_id)["status"] == "queued", 60, "the lease to expire")
+    con = sqlite3.connect(srv.data_dir / DB_FILENAME)
+    with con:
+        (data,) = con.execute(
+            "SELECT data FROM run_checkpoints WHERE run_id = ?", (run_id,)
+        ).fetchone()
+        doc = json.loads(data)
+        doc["version"] = 99
+        con.execute("UPDATE run_checkpoints SET data = ?", (json.dumps(doc).encode(),))
+    con.close()
+    last = procs.worker(srv.url, srv.token, "finisher", "--checkpoint-every", str(EVERY))
+    wait_for(lambda: run_of(api, run_id)["status"] == "succeeded", 120, "the run to finish")
+    last.terminate()
+    log = procs.worker_log("finisher")
+    assert "format version 99" in log and "starting over from iteration 1" in log, log
+    curves, digest, iterations = stored(api, run_id)
+    assert digest == EpisodeBatch.concatenate(batches).digest() and curves == want.curves
+    assert iterations == list(range(1, settings.iterations + 1))
