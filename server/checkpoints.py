@@ -13,7 +13,8 @@ cannot use them it discards the checkpoint, and the run's next attempt starts ov
 Why the worker downloads the kept log rather than keeping its own copy: a resumed attempt runs
 on whichever node claims it, usually not the one that was preempted, and the server holds that
 log anyway (it is the run's result); downloading it costs one streamed GET of the stored batches
-(about 25 MB for a 25,000-iteration run), small beside replaying it.
+(23 MB for 25,000 records, 2.6 s on a loaded machine: ``bench/bench_resume_download.py``), small
+beside replaying them (about 20 s of CPU for IM-PB).
 """
 
 from __future__ import annotations

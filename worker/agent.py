@@ -189,6 +189,8 @@ class Agent:
                     if got is None:
                         return
                     extra["resume"] = got
+                    with state.lock:  # heartbeats during the replay: the kept progress
+                        state.progress = {"iteration": a.resume_from}
             try:
                 out = self.run_fn(
                     settings,
