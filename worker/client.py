@@ -194,8 +194,8 @@ class WorkerClient:
     def discard_checkpoint(self, a: Assignment) -> dict[str, Any]:
         """Forget the checkpoint: the run's next attempt starts over from iteration 1."""
         return self._call(
-            "DELETE",
-            f"/api/worker/runs/{a.run_id}/checkpoint",
+            "POST",
+            f"/api/worker/runs/{a.run_id}/checkpoint/discard",
             headers={"X-Lease-Id": a.lease_id},
         )
 

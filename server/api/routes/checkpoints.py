@@ -57,8 +57,8 @@ def get_kept_log(
     )
 
 
-@router.delete("/worker/runs/{run_id}/checkpoint")
-def delete_checkpoint(
+@router.post("/worker/runs/{run_id}/checkpoint/discard")
+def discard_checkpoint(
     run_id: RunId, db: DbDep, _: AnyToken, x_lease_id: LeaseHeader
 ) -> CheckpointStored:
     """Discard the checkpoint (it could not be used): the next attempt starts over."""
