@@ -20,6 +20,8 @@ import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
+
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
@@ -27,7 +29,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 from worker import checkpoint, runner
 from worker.checkpoint import Checkpoint, Resume
 from worker.local_resume import write_atomic
-from worker.protocol import EpisodeBatch, EpisodeRecord, RunSettings
+from worker.protocol import EpisodeBatch, RunSettings
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -46,9 +48,9 @@ def main(argv: list[str] | None = None) -> int:
     spent = {"hash": 0.0, "checkpoint": 0.0}
     add = checkpoint.LogHash.add
 
-    def timed_add(self: checkpoint.LogHash, record: EpisodeRecord) -> None:
+    def timed_add(self: checkpoint.LogHash, outcomes: np.ndarray) -> None:
         t = time.process_time()
-        add(self, record)
+        add(self, outcomes)
         spent["hash"] += time.process_time() - t
 
     checkpoint.LogHash.add = timed_add  # type: ignore[method-assign]

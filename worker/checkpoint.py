@@ -12,7 +12,8 @@ same place:
 - ``iteration``: the number of leading records of the log the checkpoint covers;
 - ``rng``: the learner's ``numpy`` bit generator state after that iteration (PCG64: its 128-bit
   ``state`` and ``inc`` as decimal strings, so any JSON reader keeps them exact);
-- ``log_sha256``: a running SHA-256 over those records' policies and outcomes (``LogHash``);
+- ``log_sha256``: a running SHA-256 over those records' outcomes (``LogHash``; their policies
+  and choices need no hash: the replay makes each plan again and compares it with the record);
 - ``curves``: the evaluations up to that iteration (the evaluator's state is cheaper to recompute
   during the replay than to store: it is folded again at the same schedule points);
 - ``settings_sha256``: which run it belongs to.
@@ -77,15 +78,14 @@ def rng_state_to_json(state: dict[str, Any]) -> dict[str, Any]:
 
 
 class LogHash:
-    """A running SHA-256 over the records' iteration, policy and outcomes, in order."""
+    """A running SHA-256 over the records' outcomes (float64, row-major), in order: fed a batch
+    at a time while running and a record at a time while replaying, the same byte stream."""
 
     def __init__(self) -> None:
         self._h = hashlib.sha256()
 
-    def add(self, record: EpisodeRecord) -> None:
-        self._h.update(int(record.iteration).to_bytes(8, "little"))
-        self._h.update(np.ascontiguousarray(record.policy, dtype=np.float64).tobytes())
-        self._h.update(np.ascontiguousarray(record.outcomes, dtype=np.float64).tobytes())
+    def add(self, outcomes: np.ndarray) -> None:
+        self._h.update(np.ascontiguousarray(outcomes, dtype=np.float64))
 
     def hexdigest(self) -> str:
         return self._h.hexdigest()

@@ -131,12 +131,16 @@ def run(
             )
         )
 
+    log_hash = LogHash()
+
     def flush() -> None:
-        if pending and on_batch is not None:
-            on_batch(EpisodeBatch.from_records(pending))
+        if pending and (on_batch is not None or on_checkpoint is not None):
+            batch = EpisodeBatch.from_records(pending)
+            log_hash.add(batch.outcomes)  # one call per batch: the same stream as per record
+            if on_batch is not None:
+                on_batch(batch)
         pending.clear()
 
-    log_hash = LogHash()
     replaying = resume_stream(settings, resume)
     resume_at = resume.checkpoint.iteration if resume is not None else 0
 
@@ -154,8 +158,11 @@ def run(
         if done >= resume_at and should_stop is not None and should_stop():
             complete = False
             break
-        record = learner.step() if done >= resume_at else replay_one(learner, replaying)
-        log_hash.add(record)
+        if done >= resume_at:
+            record = learner.step()
+        else:
+            record = replay_one(learner, replaying)
+            log_hash.add(record.outcomes)
         done += 1
         evaluated = done in schedule
         if evaluated:
