@@ -154,7 +154,8 @@ class Learner:
             and mine.procedure == record.procedure
         ):
             raise ValueError(f"replay: record {record.iteration} is not what this run planned")
-        reached = np.stack([~np.isnan(outcomes[:, s.slice]).all(axis=1) for s in self.spaces_], 1)
+        # A space's components are all NaN or none (worker.world), so its first one tells.
+        reached = ~np.isnan(outcomes[:, [s.offset for s in self.spaces_]])
         self._learn(plan, Execution(outcomes, reached))
         self.iteration_ += 1
         return mine
