@@ -24,6 +24,12 @@ starts over. The file is ``{"format", "version", "sha256", "body"}`` where ``sha
 digest of the body's canonical JSON (sorted keys, no spaces); a file that does not parse, is of
 another format version or whose digest does not verify raises ``CheckpointError``.
 
+Replay re-plans rather than only re-learning because the state is not a function of the log's
+records alone: the nearest-neighbour indexes rebuild lazily when queried (so their layout, and
+the last bits of the distances they return, follow the run's queries), and the interest model
+files goals in normalized units that the log records only in raw units. A faster, learn-only
+replay would need the log to carry both (a normalized-goal column, the indexes' rebuild points).
+
 The server imports this module (it verifies uploaded checkpoints), so it holds no learner code.
 """
 
