@@ -22,7 +22,7 @@ KILLS = (33, 71, 98)  # resumed from the checkpoints at 20, 60 and 80
 RESULT_FILES = ("episodes.npz", "curves.json", "curves.csv", "analysis.json", "regions.json")
 
 
-def impb(*args: str, kill_at: int | None = None) -> subprocess.CompletedProcess[str]:
+def impb(*args: str, kill_at: int | str | None = None) -> subprocess.CompletedProcess[str]:
     head = ["-m", "worker.cli"] if kill_at is None else ["-m", "tests.worker.kill_at", str(kill_at)]
     return subprocess.run(
         [sys.executable, *head, *args], capture_output=True, text=True, cwd=ROOT, timeout=300
@@ -93,3 +93,22 @@ def test_resume_of_a_complete_run_is_refused(tmp_path: Path):
     assert impb(*start_args("RandomPolicy", cfg, out, EVERY)).returncode == 0
     res = impb("run", "--resume", str(out))
     assert res.returncode == 2 and "already complete" in res.stderr
+
+
+@pytest.mark.parametrize("sig", ["INT", "TERM"])
+def test_ctrl_c_or_sigterm_checkpoints_where_the_run_stops(sig: str, tmp_path: Path):
+    """Ctrl-C (SIGINT) or SIGTERM: the run stops after the iteration in progress (51) and
+    checkpoints there, between the periodic checkpoints; --resume continues from it."""
+    cfg = tmp_path / "cfg.json"
+    cfg.write_text(json.dumps(TINY))
+    ref, out = tmp_path / "ref", tmp_path / "out"
+    assert impb(*start_args("SAGG-RIAC", cfg, ref, 0)).returncode == 0
+    stopped = impb(*start_args("SAGG-RIAC", cfg, out, 40), kill_at=f"50:{sig}")
+    assert stopped.returncode == 130, stopped.stderr
+    assert json.loads((out / "status.json").read_text())["complete"] is False
+    assert Checkpoint.from_bytes((out / "checkpoint.json").read_bytes()).iteration == 51
+    done = impb("run", "--resume", str(out))
+    assert done.returncode == 0, done.stderr
+    assert "resuming from the checkpoint at iteration 51" in (out / "run.log").read_text()
+    for name in RESULT_FILES:
+        assert (out / name).read_bytes() == (ref / name).read_bytes(), name
