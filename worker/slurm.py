@@ -162,10 +162,11 @@ def sbatch(script: Path) -> str:
     return res.stdout.strip().split(";")[0]
 
 
-def submit(spec: ArraySpec, admin_token: str, state_dir: Path) -> tuple[str, Path]:
-    """Make the token, write it and the script, submit: ``(job id, script path)``."""
+def submit(spec: ArraySpec, admin_token: str, state_dir: Path) -> tuple[str, Path, str]:
+    """Make the token, write it and the script, submit: ``(job id, script, token name)``."""
     stamp = time.strftime("%Y%m%d-%H%M%S") + f"-{os.getpid()}"
-    token = make_worker_token(spec.server, admin_token, f"slurm-{stamp}")
+    name = f"slurm-{stamp}"
+    token = make_worker_token(spec.server, admin_token, name)
     token_file = state_dir / f"{stamp}.token"
     write_secret(token_file, token)
     script = state_dir / f"{stamp}.sbatch"
@@ -180,7 +181,7 @@ def submit(spec: ArraySpec, admin_token: str, state_dir: Path) -> tuple[str, Pat
     }
     (state_dir / f"array-{job}.json").write_text(json.dumps(record))
     (state_dir / "last-array.json").write_text(json.dumps(record))
-    return job, script
+    return job, script, name
 
 
 def slurm_tasks(job: str) -> list[dict[str, str]]:
@@ -321,8 +322,9 @@ def run_from_args(args: argparse.Namespace) -> int:
         return 0
     if not args.token:
         raise CliError("--token (or IMPB_TOKEN): an admin token is needed to make worker tokens")
-    job, script = submit(spec, args.token, state_dir)
+    job, script, name = submit(spec, args.token, state_dir)
     print(f"submitted array job {job}: {spec.workers} workers for {spec.server} ({script})")
+    print(f"their worker token is named {name!r}: revoke it once the array is done")
     return 0
 
 

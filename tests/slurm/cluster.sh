@@ -71,6 +71,10 @@ answers() {
 }
 
 start() {
+  if [ "$(id -u)" != 0 ]; then
+    echo "cluster.sh: the test cluster's daemons run as root, and this is not root" >&2
+    exit 3
+  fi
   install_packages
   if [ -f "$CONF" ] && answers; then
     echo "SLURM_CONF=$CONF"
