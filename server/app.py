@@ -17,7 +17,7 @@ from fastapi import FastAPI, Request
 from fastapi.responses import JSONResponse
 
 from server import queue
-from server.api.routes import checkpoints, experiments, health, runs, tokens_standin, workers
+from server.api.routes import checkpoints, experiments, health, runs, workers
 from server.db import migrate
 from server.db.engine import make_engine
 from server.db.session import Database
@@ -90,7 +90,7 @@ def create_app(settings: Settings, db: Database | None = None) -> FastAPI:
         log.exception("unexpected error", exc_info=exc)
         return JSONResponse({"detail": "internal error", "code": "internal"}, status_code=500)
 
-    for module in (health, runs, experiments, workers, checkpoints, tokens_standin):
+    for module in (health, runs, experiments, workers, checkpoints):
         app.include_router(module.router, prefix="/api", responses=ERROR_RESPONSES)
 
     app.add_middleware(BodyLimit, max_bytes=settings.max_body_bytes)

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 from datetime import datetime, timedelta
 from typing import Any
 
-from sqlalchemy import delete, func, select, update
+from sqlalchemy import delete, select, update
 from sqlalchemy.orm import Session
 
 from server.db.models import EpisodeChunk, Run, RunResult, Worker
@@ -32,7 +32,6 @@ class Claimed:
     lease_seconds: float
     attempt: int
     settings: dict[str, Any]
-    resume_from: int = 0  # STAND-IN for proto's contract 2
 
 
 def touch_worker(
@@ -61,7 +60,7 @@ def claim(
     for _ in range(CLAIM_TRIES):
         with db.transaction() as s:
             row = s.execute(
-                select(Run.id, Run.settings, Run.attempts, Run.resume_from)
+                select(Run.id, Run.settings, Run.attempts)
                 .where(Run.status == "queued")
                 .order_by(Run.queued_at, Run.id)
                 .limit(1)
@@ -93,25 +92,10 @@ def claim(
             ).rowcount
             if won != 1:
                 continue  # another worker took it between our read and our update
-            # STAND-IN for proto's contract 2: the new attempt keeps the log up to resume_from.
-            keep = row.resume_from
-            s.execute(
-                delete(EpisodeChunk).where(
-                    EpisodeChunk.run_id == row.id,
-                    EpisodeChunk.first_iteration + EpisodeChunk.count - 1 > keep,
-                )
-            )
-            kept = s.scalar(
-                select(func.count()).select_from(EpisodeChunk).where(EpisodeChunk.run_id == row.id)
-            )
-            s.execute(
-                update(Run)
-                .where(Run.id == row.id)
-                .values(iteration=keep, records=keep, next_seq=kept)
-                .execution_options(synchronize_session=False)
-            )
+            # A new attempt starts from iteration 0: the previous attempt's chunks go.
+            s.execute(delete(EpisodeChunk).where(EpisodeChunk.run_id == row.id))
             touch_worker(s, worker, host=host, version=version, run_id=row.id)
-            return Claimed(row.id, lease_id, lease_seconds, row.attempts + 1, row.settings, keep)
+            return Claimed(row.id, lease_id, lease_seconds, row.attempts + 1, row.settings)
     return None
 
 
@@ -408,12 +392,3 @@ def requeue(db: Database, run_id: int) -> Run:
         s.execute(delete(EpisodeChunk).where(EpisodeChunk.run_id == run_id))
         s.execute(delete(RunResult).where(RunResult.run_id == run_id))
         return run
-
-
-def set_resume_from(db: Database, run_id: int, lease_id: str, iteration: int) -> None:
-    """STAND-IN for proto's contract 2: a later attempt keeps the first ``iteration`` records."""
-    with db.transaction() as s:
-        run = leased_run(s, run_id, lease_id)
-        if not 0 <= iteration <= run.records:
-            raise Conflict(f"resume_from: {iteration} is beyond the {run.records} stored records")
-        run.resume_from = iteration

@@ -87,7 +87,6 @@ class Run(Base):
     error: Mapped[str | None] = mapped_column(Text)
     package_version: Mapped[str] = mapped_column(String(32))  # the server's at creation
     worker_version: Mapped[str | None] = mapped_column(String(32))  # the worker's that ran it
-    resume_from: Mapped[int] = mapped_column(Integer, default=0)  # STAND-IN (contract 2)
 
 
 class EpisodeChunk(Base):

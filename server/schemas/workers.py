@@ -23,7 +23,6 @@ class Assignment(BaseModel):
     lease_seconds: float
     attempt: int
     settings: dict[str, Any]
-    resume_from: int = 0  # STAND-IN for proto's contract 2
 
 
 class ClaimResponse(BaseModel):
