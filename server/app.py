@@ -20,7 +20,16 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 
 from server import queue
-from server.api.routes import compare, experiments, health, run_logs, runs, tokens, workers
+from server.api.routes import (
+    checkpoints,
+    compare,
+    experiments,
+    health,
+    run_logs,
+    runs,
+    tokens,
+    workers,
+)
 from server.db import migrate
 from server.db.engine import make_engine
 from server.db.session import Database
@@ -111,7 +120,7 @@ def create_app(settings: Settings, db: Database | None = None) -> FastAPI:
             headers=security_headers(request.url.path),
         )
 
-    for module in (health, runs, experiments, workers, run_logs, tokens, compare):
+    for module in (health, runs, experiments, workers, run_logs, tokens, compare, checkpoints):
         app.include_router(module.router, prefix="/api", responses=ERROR_RESPONSES)
 
     # Outermost last: headers and HEAD, then the token checked, then the body's size, then its

@@ -125,16 +125,7 @@ class WorkerClient:
             resp = self._http.request(method, path, **kwargs)
         except httpx.TransportError as exc:  # connect, read, timeouts, protocol
             raise ServerUnavailable(f"{method} {path}: {type(exc).__name__}: {exc}") from exc
-        if resp.status_code >= 500:
-            raise ServerUnavailable(f"{method} {path}: HTTP {resp.status_code}: {_detail(resp)}")
-        if resp.status_code >= 400:
-            detail, code = _detail(resp), _code(resp)
-            msg = f"{method} {path}: HTTP {resp.status_code}: {detail}"
-            if resp.status_code in (401, 403):
-                raise AuthError(msg, resp.status_code, code)
-            if resp.status_code == 409 and code in BY_CODE:
-                raise BY_CODE[code](msg, resp.status_code, code)
-            raise RequestRejected(msg, resp.status_code, code)
+        _raise_for(method, path, resp)
         return resp.json() if resp.content else None
 
     def health(self) -> dict[str, Any]:
@@ -221,10 +212,60 @@ class WorkerClient:
         body = {"lease_id": a.lease_id, "text": text[-2_000_000:]}
         return self._call("PUT", f"/api/worker/runs/{a.run_id}/log", json=body)
 
+    # -- checkpoints (worker.checkpoint; the server's routes in server/api/routes/checkpoints.py)
+    def upload_checkpoint(self, a: Assignment, data: bytes) -> dict[str, Any]:
+        """Store the run's checkpoint; the server verifies it and keeps its log up to it."""
+        return self._call(
+            "PUT",
+            f"/api/worker/runs/{a.run_id}/checkpoint",
+            content=data,
+            headers={"Content-Type": "application/json", "X-Lease-Id": a.lease_id},
+        )
+
+    def download_checkpoint(self, a: Assignment) -> bytes:
+        return self._raw("GET", f"/api/worker/runs/{a.run_id}/checkpoint", a)[0]
+
+    def download_kept_log(self, a: Assignment) -> tuple[bytes, int]:
+        """The stored log a resumed attempt keeps (``worker.journal`` framing) and the
+        sequence number its next upload must carry."""
+        data, headers = self._raw("GET", f"/api/worker/runs/{a.run_id}/checkpoint/log", a)
+        return data, int(headers.get("x-next-seq", "0"))
+
+    def discard_checkpoint(self, a: Assignment) -> dict[str, Any]:
+        """Forget the checkpoint: the run's next attempt starts over from iteration 1."""
+        return self._call(
+            "POST",
+            f"/api/worker/runs/{a.run_id}/checkpoint/discard",
+            headers={"X-Lease-Id": a.lease_id},
+        )
+
+    def _raw(self, method: str, path: str, a: Assignment) -> tuple[bytes, httpx.Headers]:
+        try:
+            resp = self._http.request(method, path, headers={"X-Lease-Id": a.lease_id})
+        except httpx.TransportError as exc:
+            raise ServerUnavailable(f"{method} {path}: {type(exc).__name__}: {exc}") from exc
+        _raise_for(method, path, resp)
+        return resp.content, resp.headers
+
     def release(self, a: Assignment) -> dict[str, Any]:
         return self._call(
             "POST", f"/api/worker/runs/{a.run_id}/release", json={"lease_id": a.lease_id}
         )
+
+
+def _raise_for(method: str, path: str, resp: httpx.Response) -> None:
+    """The client's own error for an answer of 400 and more (the one mapping of HTTP to it)."""
+    if resp.status_code < 400:
+        return
+    detail, code = _detail(resp), _code(resp)
+    msg = f"{method} {path}: HTTP {resp.status_code}: {detail}"
+    if resp.status_code >= 500:
+        raise ServerUnavailable(msg)
+    if resp.status_code in (401, 403):
+        raise AuthError(msg, resp.status_code, code)
+    if resp.status_code == 409 and code in BY_CODE:
+        raise BY_CODE[code](msg, resp.status_code, code)
+    raise RequestRejected(msg, resp.status_code, code)
 
 
 def _detail(resp: httpx.Response) -> str:
