@@ -1,6 +1,6 @@
 """runs: resume_from (the log prefix a new attempt keeps) and live_curves (curves while running)
 
-Revision ID: 0002_proto
+Revision ID: 0002
 Revises: 0001
 """
 
@@ -11,7 +11,7 @@ from collections.abc import Sequence
 import sqlalchemy as sa
 from alembic import op
 
-revision: str = "0002_proto"
+revision: str = "0002"
 down_revision: str | None = "0001"
 branch_labels: str | Sequence[str] | None = None
 depends_on: str | Sequence[str] | None = None

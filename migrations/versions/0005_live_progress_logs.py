@@ -1,7 +1,7 @@
 """live progress (phase, ETA), failure kinds and run logs (issue 15)
 
-Revision ID: 0002_live
-Revises: 0001
+Revision ID: 0005
+Revises: 0004
 Create Date: 2026-12-13 17:05:00
 """
 
@@ -12,8 +12,8 @@ from collections.abc import Sequence
 import sqlalchemy as sa
 from alembic import op
 
-revision: str = "0002_live"
-down_revision: str | None = "0002_cpu"
+revision: str = "0005"
+down_revision: str | None = "0004"
 branch_labels: str | Sequence[str] | None = None
 depends_on: str | Sequence[str] | None = None
 

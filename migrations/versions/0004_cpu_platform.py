@@ -1,7 +1,7 @@
 """runs.platform: what a run ran on (CPU, numpy/numba/OpenBLAS versions, ...)
 
-Revision ID: 0002_cpu
-Revises: 0001
+Revision ID: 0004
+Revises: 0003
 Create Date: 2026-12-13 17:30:00
 """
 
@@ -12,8 +12,8 @@ from collections.abc import Sequence
 import sqlalchemy as sa
 from alembic import op
 
-revision: str = "0002_cpu"
-down_revision: str | None = "0002_auth"
+revision: str = "0004"
+down_revision: str | None = "0003"
 branch_labels: str | Sequence[str] | None = None
 depends_on: str | Sequence[str] | None = None
 

@@ -1,7 +1,7 @@
 """grids, cells, names, tags and notes of experiments and runs (helper sweep)
 
-Revision ID: 0002_sweep
-Revises: 0001
+Revision ID: 0006
+Revises: 0005
 """
 
 from __future__ import annotations
@@ -11,8 +11,8 @@ from collections.abc import Sequence
 import sqlalchemy as sa
 from alembic import op
 
-revision: str = "0002_sweep"
-down_revision: str | None = "0002_live"
+revision: str = "0006"
+down_revision: str | None = "0005"
 branch_labels: str | Sequence[str] | None = None
 depends_on: str | Sequence[str] | None = None
 

@@ -1,7 +1,7 @@
 """token expiry and revocation; one-time login codes
 
-Revision ID: 0002_auth
-Revises: 0001
+Revision ID: 0003
+Revises: 0002
 Create Date: 2026-12-13 17:00:00
 """
 
@@ -12,8 +12,8 @@ from collections.abc import Sequence
 import sqlalchemy as sa
 from alembic import op
 
-revision: str = "0002_auth"
-down_revision: str | None = "0002_proto"
+revision: str = "0003"
+down_revision: str | None = "0002"
 branch_labels: str | Sequence[str] | None = None
 depends_on: str | Sequence[str] | None = None
 

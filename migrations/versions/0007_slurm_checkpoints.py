@@ -1,7 +1,7 @@
 """run checkpoints (resumed attempts)
 
-Revision ID: 0002_slurm
-Revises: 0001
+Revision ID: 0007
+Revises: 0006
 """
 
 from __future__ import annotations
@@ -11,8 +11,8 @@ from collections.abc import Sequence
 import sqlalchemy as sa
 from alembic import op
 
-revision: str = "0002_slurm"
-down_revision: str | None = "0002_sweep"
+revision: str = "0007"
+down_revision: str | None = "0006"
 branch_labels: str | Sequence[str] | None = None
 depends_on: str | Sequence[str] | None = None
 
