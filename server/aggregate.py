@@ -42,7 +42,8 @@ def _results(db: Database, experiment_id: int, column: Any) -> list[tuple[int, s
     return [tuple(r) for r in rows]  # type: ignore[misc]
 
 
-def _common(curves: list[dict[str, Any]]) -> list[int]:
+def common_points(curves: list[dict[str, Any]]) -> list[int]:
+    """The evaluation points every curve has (runs of one group share their schedule)."""
     if not curves:
         return []
     common = set(curves[0].get("iterations", []))
@@ -51,7 +52,9 @@ def _common(curves: list[dict[str, Any]]) -> list[int]:
     return sorted(common)
 
 
-def _series(curve: dict[str, Any], key: str | None, points: list[int]) -> np.ndarray:
+def series_on(curve: dict[str, Any], key: str | None, points: list[int]) -> np.ndarray:
+    """One curve (a space's, or global for ``key`` None) at ``points`` (from ``common_points``),
+    NaN where it has no value."""
     values = curve.get("global", []) if key is None else curve.get("spaces", {}).get(key, [])
     its = curve.get("iterations", [])
     if its == points and len(values) == len(points):  # the usual case: the shared schedule
@@ -122,7 +125,7 @@ def experiment_curves_json(db: Database, experiment_id: int) -> bytes:
 
 def experiment_curves(db: Database, experiment_id: int) -> ExperimentCurves:
     rows = _results(db, experiment_id, RunResult.curves)
-    points = _common([r[3] for r in rows])
+    points = common_points([r[3] for r in rows])
     groups: dict[str, list[tuple[int, dict[str, Any]]]] = defaultdict(list)
     for run_id, algorithm, _seed, curves in rows:
         groups[algorithm].append((run_id, curves))
@@ -130,10 +133,10 @@ def experiment_curves(db: Database, experiment_id: int) -> ExperimentCurves:
     for algorithm, members in groups.items():
         names = sorted({k for _, c in members for k in c.get("spaces", {})})
         spaces = {
-            name: _mean_std(np.array([_series(c, name, points) for _, c in members]))
+            name: _mean_std(np.array([series_on(c, name, points) for _, c in members]))
             for name in names
         }
-        glob = _mean_std(np.array([_series(c, None, points) for _, c in members]))
+        glob = _mean_std(np.array([series_on(c, None, points) for _, c in members]))
         out[algorithm] = AlgorithmCurves(
             runs=len(members), run_ids=[i for i, _ in members], spaces=spaces, global_=glob
         )

@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 from sqlalchemy import func, select
 
+from server.aggregate import common_points, series_on
 from server.db.models import Run, RunResult
 from server.db.session import Database
 from server.runs import get_experiment
@@ -99,24 +100,6 @@ def table_csv(db: Database, experiment_id: int) -> str:
     return tables.to_csv(json.loads(table_json(db, experiment_id)))
 
 
-def _common(curves: list[dict[str, Any]]) -> list[int]:
-    common = set(curves[0].get("iterations", []))
-    for c in curves[1:]:
-        common &= set(c.get("iterations", []))
-    return sorted(common)
-
-
-def _series(curve: dict[str, Any], key: str | None, points: list[int]) -> np.ndarray:
-    values = curve.get("global", []) if key is None else curve.get("spaces", {}).get(key, [])
-    index = {it: i for i, it in enumerate(curve.get("iterations", []))}
-    out = np.full(len(points), np.nan)
-    for j, p in enumerate(points):
-        i = index.get(p)
-        if i is not None and i < len(values) and values[i] is not None:
-            out[j] = values[i]
-    return out
-
-
 def _mean_std(matrix: np.ndarray) -> dict[str, list[float | None]]:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN columns: sent as null
@@ -144,7 +127,7 @@ def curves(db: Database, experiment_id: int) -> dict[str, Any]:
     out = {}
     for key, members in groups.items():
         docs = [m[3] for m in members]
-        points = _common(docs)
+        points = common_points(docs)
         out[key] = {
             "algorithm": members[0][1],
             "cell": members[0][2],
@@ -152,9 +135,9 @@ def curves(db: Database, experiment_id: int) -> dict[str, Any]:
             "runs": len(members),
             "run_ids": [m[0] for m in members],
             "iterations": points,
-            "global": _mean_std(np.array([_series(d, None, points) for d in docs])),
+            "global": _mean_std(np.array([series_on(d, None, points) for d in docs])),
             "spaces": {
-                n: _mean_std(np.array([_series(d, n, points) for d in docs])) for n in SPACE_NAMES
+                n: _mean_std(np.array([series_on(d, n, points) for d in docs])) for n in SPACE_NAMES
             },
         }
     return {"experiment_id": experiment_id, "groups": out}

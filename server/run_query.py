@@ -57,6 +57,13 @@ class RunQuery:
     settings: dict[str, str] = field(default_factory=dict)  # path -> value as sent
 
 
+def _bare(ann: Any) -> Any:
+    """The type under ``Annotated[...]`` (the settings' strict and finite number types)."""
+    while typing.get_origin(ann) is typing.Annotated:
+        ann = typing.get_args(ann)[0]
+    return ann
+
+
 def _kind(path: str) -> str:
     """``int`` or ``float`` for a scalar setting; anything else cannot be filtered."""
     if path in grids.TOP_LEVEL:
@@ -64,11 +71,12 @@ def _kind(path: str) -> str:
     else:
         section, name = path.split(".", 1)
         ann = grids.SECTIONS[section].model_fields[name].annotation
+    ann = _bare(ann)
     if ann is int:
         return "int"
     if ann is float:
         return "float"
-    args = [a for a in typing.get_args(ann) if a is not Ellipsis]
+    args = [_bare(a) for a in typing.get_args(ann) if a is not Ellipsis]
     if typing.get_origin(ann) is tuple and args and all(a is int for a in args):
         return "int-list"
     return typing.get_origin(ann).__name__ if typing.get_origin(ann) else str(ann)

@@ -11,6 +11,7 @@ from server.schemas.labels import Name, Notes, Tags, Text
 from worker.evaluation.config import EvaluationConfig
 from worker.grid import MAX_RUNS
 from worker.learners.config import Algorithm, LearnerConfig
+from worker.settings_types import Integer
 from worker.world.config import WorldConfig
 
 MAX_SWEEP = MAX_RUNS
@@ -24,7 +25,7 @@ class SweepSettings(BaseModel):
 
     model_config = ConfigDict(frozen=True, extra="forbid")
 
-    iterations: int = Field(25_000, ge=1, le=1_000_000)
+    iterations: Integer = Field(25_000, ge=1, le=1_000_000)
     learner: LearnerConfig = LearnerConfig()
     world: WorldConfig = WorldConfig()
     evaluation: EvaluationConfig = EvaluationConfig()
@@ -48,12 +49,12 @@ class ExperimentCreate(BaseModel):
     name: str = Field(min_length=1, max_length=200)
     description: str = Field("", max_length=10_000)
     algorithms: list[Algorithm] = Field(min_length=1)
-    seeds: list[int] = Field(min_length=1, max_length=10_000)
+    seeds: list[Integer] = Field(min_length=1, max_length=10_000)
     settings: SweepSettings = SweepSettings()
     grid: GridIn = Field(default_factory=dict, max_length=50)
     tags: Tags = []
     notes: Notes = ""
-    max_attempts: int | None = Field(None, ge=1, le=100)
+    max_attempts: Integer | None = Field(None, ge=1, le=100)
 
     @field_validator("algorithms")
     @classmethod
@@ -77,7 +78,7 @@ class ExperimentExtend(BaseModel):
 
     model_config = ConfigDict(extra="forbid")
 
-    seeds: list[int] = Field(default_factory=list, max_length=10_000)
+    seeds: list[Integer] = Field(default_factory=list, max_length=10_000)
     grid: GridIn = Field(default_factory=dict, max_length=50)
     algorithms: list[Algorithm] = Field(default_factory=list)
 

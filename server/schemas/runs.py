@@ -10,6 +10,7 @@ from server.failures import FailureKind, summary
 from server.schemas.common import MAX_INT, UTCDateTime
 from server.schemas.labels import Name, Notes, Tags
 from worker.protocol import RunSettings
+from worker.settings_types import Integer
 
 RunStatus = Literal["queued", "running", "succeeded", "failed", "cancelled"]
 
@@ -21,7 +22,7 @@ class RunCreate(BaseModel):
 
     settings: RunSettings
     experiment_id: int | None = Field(None, ge=1, le=MAX_INT)
-    max_attempts: int | None = Field(None, ge=1, le=100)
+    max_attempts: Integer | None = Field(None, ge=1, le=100)
 
 
 class ProgressPublic(BaseModel):

@@ -83,11 +83,11 @@ def test_cross_field_rule_checked_without_a_grid_too(api: httpx.Client) -> None:
         "/api/experiments",
         json={"name": "x", "algorithms": ["IM-PB"], "seeds": [0], "settings": bad},
     )
-    assert r.status_code == 422 and "analysis_spaces" in r.json()["detail"]
+    assert r.status_code == 422 and "analysis_spaces" in str(r.json()["detail"])
     r = api.post(
         "/api/runs", json={"settings": {"algorithm": "IM-PB", "evaluation": bad["evaluation"]}}
     )
-    assert r.status_code == 422 and "analysis_spaces" in r.json()["detail"]
+    assert r.status_code == 422 and "analysis_spaces" in str(r.json()["detail"])
 
 
 def test_at_most_ten_thousand_runs(api: httpx.Client) -> None:

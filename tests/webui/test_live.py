@@ -228,7 +228,8 @@ def test_a_failed_run_says_why_and_shows_its_traceback(
     _wait_status(fresh, run["id"], ("failed", "succeeded"))
     lpage.goto(f"{fresh.url}/runs/{run['id']}")
     lpage.wait_for_selector("#run[data-status=failed]")
-    assert lpage.locator("#failure-summary").inner_text() == f"RuntimeError: {CRASH_MESSAGE}"
+    summary_line = lpage.locator("#failure-summary").inner_text()  # the reason, and where
+    assert summary_line.startswith(f"RuntimeError: {CRASH_MESSAGE} (at run_fns.py:"), summary_line
     tb = lpage.locator("#failure-traceback").inner_text()
     assert "Traceback (most recent call last):" in tb and "run_fns.py" in tb
     assert lpage.locator("#failure-box").get_attribute("data-kind") == "error"

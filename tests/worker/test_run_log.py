@@ -51,5 +51,8 @@ def test_failure_text_of_an_error() -> None:
     except RuntimeError as exc:
         kind, text = failure_text(exc)
     assert kind == "error"
-    assert text.splitlines()[0] == "RuntimeError: the arm left the table"
+    # One line (``worker.errors.one_line``): the message's lines joined, and where it was raised.
+    first = text.splitlines()[0]
+    assert first.startswith("RuntimeError: the arm left the table second line (at test_run_log.py:")
+    assert first.endswith(" in test_failure_text_of_an_error)")
     assert "Traceback (most recent call last):" in text
