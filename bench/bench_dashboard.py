@@ -176,7 +176,7 @@ def _time_pages(
             for _ in range(loads + 1):  # the first load warms the server's caches
                 t0 = time.perf_counter()
                 page.goto(url + path)
-                page.wait_for_function(ready, timeout=30_000)
+                page.wait_for_function(f"() => ({ready})", timeout=30_000)  # no eval: CSP
                 times.append(time.perf_counter() - t0)
             warm = times[1:]
             load = ", ".join(f"{v:.1f}" for v in os.getloadavg())

@@ -154,9 +154,9 @@ def time_page(url: str, token: str, exp_id: int, loads: int) -> None:
         for _ in range(loads + 1):  # the first load warms the server's caches
             t0 = time.perf_counter()
             page.goto(f"{url}/experiments/{exp_id}")
-            page.wait_for_function(usable, timeout=60_000, polling=10)
+            page.wait_for_function(f"() => ({usable})", timeout=60_000, polling=10)
             usable_t.append(time.perf_counter() - t0)
-            page.wait_for_function(everything, timeout=60_000, polling=10)
+            page.wait_for_function(f"() => ({everything})", timeout=60_000, polling=10)
             all_t.append(time.perf_counter() - t0)
         browser.close()
     for label, times in (
