@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import json
 import math
-import typing
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -57,29 +56,12 @@ class RunQuery:
     settings: dict[str, str] = field(default_factory=dict)  # path -> value as sent
 
 
-def _bare(ann: Any) -> Any:
-    """The type under ``Annotated[...]`` (the settings' strict and finite number types)."""
-    while typing.get_origin(ann) is typing.Annotated:
-        ann = typing.get_args(ann)[0]
-    return ann
-
-
 def _kind(path: str) -> str:
-    """``int`` or ``float`` for a scalar setting; anything else cannot be filtered."""
+    """``int``, ``float`` or ``int-list`` filter; any other kind cannot."""
     if path in grids.TOP_LEVEL:
-        ann: Any = RunSettings.model_fields[path].annotation
-    else:
-        section, name = path.split(".", 1)
-        ann = grids.SECTIONS[section].model_fields[name].annotation
-    ann = _bare(ann)
-    if ann is int:
-        return "int"
-    if ann is float:
-        return "float"
-    args = [_bare(a) for a in typing.get_args(ann) if a is not Ellipsis]
-    if typing.get_origin(ann) is tuple and args and all(a is int for a in args):
-        return "int-list"
-    return typing.get_origin(ann).__name__ if typing.get_origin(ann) else str(ann)
+        return grids.setting_kind(RunSettings.model_fields[path].annotation)
+    section, name = path.split(".", 1)
+    return grids.setting_kind(grids.SECTIONS[section].model_fields[name].annotation)
 
 
 def _setting(path: str) -> tuple[ColumnElement[Any], str]:

@@ -10,6 +10,7 @@ from pydantic import BaseModel
 from pydantic.fields import FieldInfo
 
 from server.schemas.experiments import SweepSettings
+from worker.grid import setting_kind
 from worker.protocol import RunSettings
 
 GROUPS = (
@@ -19,20 +20,6 @@ GROUPS = (
     ("world", "World", "world"),
 )
 BOUNDS = {at.Ge: "ge", at.Gt: "gt", at.Le: "le", at.Lt: "lt"}
-
-
-def _kind(annotation: Any) -> str:
-    if annotation is bool:
-        return "bool"
-    if annotation is int:
-        return "int"
-    if annotation is float:
-        return "float"
-    origin = typing.get_origin(annotation)
-    if origin in (tuple, list):
-        args = [a for a in typing.get_args(annotation) if a is not Ellipsis]
-        return "int-list" if args and all(a is int for a in args) else "float-list"
-    return "text"
 
 
 def _field(path: str, name: str, info: FieldInfo) -> dict[str, Any]:
@@ -47,7 +34,7 @@ def _field(path: str, name: str, info: FieldInfo) -> dict[str, Any]:
     return {
         "name": f"{path}.{name}",
         "label": name,
-        "kind": _kind(info.annotation),
+        "kind": setting_kind(info.annotation),
         "default": default,
         "description": info.description or "",
         **bounds,

@@ -18,6 +18,7 @@ from __future__ import annotations
 import itertools
 import json
 import math
+import typing
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Annotated, Any
@@ -63,6 +64,26 @@ def setting_paths() -> list[str]:
     for section, model in SECTIONS.items():
         out.extend(f"{section}.{name}" for name in model.model_fields)
     return out
+
+
+def _bare(annotation: Any) -> Any:
+    """The type under ``Annotated[...]`` (the settings' strict and finite number types); pydantic
+    strips it from a field's own annotation, not from a tuple's items."""
+    while typing.get_origin(annotation) is Annotated:
+        annotation = typing.get_args(annotation)[0]
+    return annotation
+
+
+def setting_kind(annotation: Any) -> str:
+    """What a setting holds, for the forms that enter it and the queries that filter on it:
+    ``bool``, ``int``, ``float``, ``int-list``, ``float-list`` or ``text``."""
+    ann = _bare(annotation)
+    if ann in (bool, int, float):
+        return str(ann.__name__)
+    if typing.get_origin(ann) in (tuple, list):
+        items = [_bare(a) for a in typing.get_args(ann) if a is not Ellipsis]
+        return "int-list" if items and all(a is int for a in items) else "float-list"
+    return "text"
 
 
 def check_path(path: str) -> None:

@@ -10,10 +10,10 @@ import pytest
 from fastapi.testclient import TestClient
 
 from bench.synthetic import records
-from bench.synthetic import run as synthetic_run
 from server.app import create_app
 from server.db.session import Database
 from server.settings import Settings
+from tests.server.live_client import finish_next
 from worker.protocol import PROTOCOL_VERSION, EpisodeBatch, RunSettings
 
 SMALL = {"iterations": 30, "evaluation": {"early": [0, 10], "every": 10, "analysis_goals": 5}}
@@ -24,36 +24,6 @@ def client(settings: Settings, db: Database, admin_token: str) -> Iterator[TestC
     with TestClient(create_app(settings, db)) as c:
         c.headers["Authorization"] = f"Bearer {admin_token}"
         yield c
-
-
-def _finish(client: TestClient, worker: str = "w") -> int:
-    """Claim a run over the API and complete it with the synthetic run's real output."""
-    a = client.post(
-        "/api/worker/claim", json={"protocol": PROTOCOL_VERSION, "worker": worker}
-    ).json()["assignment"]
-    assert a is not None
-    batches: list = []
-    out = synthetic_run(RunSettings.model_validate(a["settings"]), on_batch=batches.append)
-    for seq, batch in enumerate(batches):  # a run completes only with its whole log stored
-        up = client.put(
-            f"/api/worker/runs/{a['run_id']}/episodes/{seq}",
-            content=batch.to_bytes(),
-            headers={"X-Lease-Id": a["lease_id"], "Content-Type": "application/octet-stream"},
-        )
-        assert up.status_code == 200, up.text
-    r = client.post(
-        f"/api/worker/runs/{a['run_id']}/complete",
-        json={
-            "lease_id": a["lease_id"],
-            "iterations_done": out.iterations_done,
-            "seconds": out.seconds,
-            "curves": out.curves,
-            "analysis": out.analysis,
-            "regions": out.regions,
-        },
-    )
-    assert r.status_code == 200, r.text
-    return a["run_id"]
 
 
 def test_health_needs_no_token_and_everything_else_does(client: TestClient) -> None:
@@ -167,7 +137,7 @@ def test_experiment_curves_histograms_and_csv(client: TestClient) -> None:
         "settings": SMALL,
     }
     exp = client.post("/api/experiments", json=body).json()
-    done = [_finish(client) for _ in range(3)]  # one SAGG-RIAC run left unfinished
+    done = [finish_next(client)["run_id"] for _ in range(3)]  # one SAGG-RIAC run left unfinished
     agg = client.get(f"/api/experiments/{exp['id']}/curves").json()
     assert agg["iterations"] == [0, 10, 20, 30]
     rp, sr = agg["algorithms"]["RandomPolicy"], agg["algorithms"]["SAGG-RIAC"]
