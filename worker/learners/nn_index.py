@@ -78,6 +78,11 @@ class _Forest:
         self.fscr = np.empty((1, dim + 2))
         self.iscr = np.empty((1, 2), dtype=np.int64)
 
+    @property
+    def trees_args(self) -> tuple[np.ndarray, ...]:
+        """The arrays every compiled search takes, in its argument order (``kd_search``)."""
+        return (self.nodes, self.splits, self.perm, self.trees, self.boxes, self.levels)
+
     def truncate(self, n_levels: int) -> None:
         """Keep the first ``n_levels`` levels."""
         if n_levels < len(self._marks):
@@ -259,12 +264,7 @@ class GroupedIndex:
         d, j = kd_search.forest_nearest(
             self._points.view,
             self._n_indexed,
-            f.nodes,
-            f.splits,
-            f.perm,
-            f.trees,
-            f.boxes,
-            f.levels,
+            *f.trees_args,
             q,
             f.fscr,
             f.iscr,
@@ -281,12 +281,7 @@ class GroupedIndex:
         return kd_search.forest_nearest_rows(
             self._points.view,
             self._n_indexed,
-            f.nodes,
-            f.splits,
-            f.perm,
-            f.trees,
-            f.boxes,
-            f.levels,
+            *f.trees_args,
             np.ascontiguousarray(queries, dtype=float),
             float(bound),
             f.fscr,
@@ -304,12 +299,7 @@ class GroupedIndex:
             kd_search.forest_nearest_mixed(
                 self._points.view,
                 self._n_indexed,
-                f.nodes,
-                f.splits,
-                f.perm,
-                f.trees,
-                f.boxes,
-                f.levels,
+                *f.trees_args,
                 q,
                 boundary,
                 f.fscr,
@@ -333,12 +323,7 @@ class GroupedIndex:
             self._points.view,
             self._groups.view,
             self._n_indexed,
-            f.nodes,
-            f.splits,
-            f.perm,
-            f.trees,
-            f.boxes,
-            f.levels,
+            *f.trees_args,
             f.level_groups,
             q,
             weights,
@@ -361,12 +346,7 @@ class GroupedIndex:
             self._points.view,
             self._groups.view,
             self._n_indexed,
-            f.nodes,
-            f.splits,
-            f.perm,
-            f.trees,
-            f.boxes,
-            f.levels,
+            *f.trees_args,
             f.level_groups,
             q,
             k,
