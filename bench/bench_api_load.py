@@ -23,8 +23,8 @@ import numpy as np
 
 from bench import loopback
 from bench.synthetic import records
-from worker.evaluation.config import EvaluationConfig
-from worker.protocol import PROTOCOL_VERSION, EpisodeBatch, RunSettings
+from worker.protocol import PROTOCOL_VERSION, EpisodeBatch
+from worker.settings import EvaluationConfig, RunSettings
 from worker.world.spaces import SPACES
 
 ALGORITHMS = ["RandomPolicy", "SAGG-RIAC", "Random-PB", "IM-PB"]

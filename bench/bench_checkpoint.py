@@ -28,8 +28,9 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 from worker import checkpoint, runner
 from worker.checkpoint import Checkpoint, Resume
-from worker.local_resume import write_atomic
-from worker.protocol import EpisodeBatch, RunSettings
+from worker.experiment.local_resume import write_atomic
+from worker.protocol import EpisodeBatch
+from worker.settings import RunSettings
 
 
 def main(argv: list[str] | None = None) -> int:

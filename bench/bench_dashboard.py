@@ -60,7 +60,7 @@ def _populate(url: str, token: str, iterations: int, data: Path) -> tuple[int, i
             [
                 sys.executable,
                 "-m",
-                "worker.cli",
+                "worker.cli.main",
                 "worker",
                 "--server",
                 url,

@@ -29,7 +29,7 @@ from server.db.models import Run, RunResult
 from server.db.session import utcnow
 from server.final_errors import final_values
 from server.settings import Settings
-from worker.evaluation.config import EvaluationConfig
+from worker.settings import EvaluationConfig
 from worker.world.spaces import SPACES
 
 ITERATIONS = 25_000

@@ -21,7 +21,8 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 from server.episodes import csv_lines, ndjson_lines
 from worker.learners import make_learner
-from worker.protocol import EpisodeBatch, RunSettings
+from worker.protocol import EpisodeBatch
+from worker.settings import RunSettings
 
 
 def main(argv: list[str] | None = None) -> int:

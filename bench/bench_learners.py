@@ -38,7 +38,8 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 from worker.learners import ALGORITHMS, make_learner
-from worker.protocol import EpisodeBatch, RunSettings
+from worker.protocol import EpisodeBatch
+from worker.settings import RunSettings
 
 WINDOW = 2_000  # iterations over which a cost per iteration is measured
 

@@ -20,9 +20,10 @@ import httpx
 from bench import loopback
 from bench.synthetic import records
 from worker.checkpoint import Checkpoint, settings_digest
-from worker.client import WorkerClient
 from worker.journal import parse_entries
-from worker.protocol import EpisodeBatch, RunSettings
+from worker.protocol import EpisodeBatch
+from worker.remote.client import WorkerClient
+from worker.settings import RunSettings
 
 
 def main() -> None:

@@ -19,7 +19,8 @@ from server import episodes, queue
 from server import runs as store
 from server.app import open_database
 from server.settings import Settings
-from worker.protocol import EpisodeBatch, RunSettings
+from worker.protocol import EpisodeBatch
+from worker.settings import RunSettings
 
 
 def main() -> None:

@@ -29,10 +29,10 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import numpy as np
 
-from worker.evaluation.config import EvaluationConfig
 from worker.learners import ALGORITHMS
 from worker.learners.memory import EpisodicMemory
-from worker.protocol import EpisodeBatch, RunSettings
+from worker.protocol import EpisodeBatch
+from worker.settings import EvaluationConfig, RunSettings
 
 
 def _sha(data: bytes) -> str:

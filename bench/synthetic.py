@@ -15,8 +15,9 @@ from typing import Any
 
 import numpy as np
 
-from worker.protocol import EpisodeBatch, EpisodeRecord, RunSettings
+from worker.protocol import EpisodeBatch, EpisodeRecord
 from worker.runner import Progress, RunOutput
+from worker.settings import RunSettings
 from worker.world.spaces import SPACES
 from worker.world.world import World
 

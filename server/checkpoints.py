@@ -30,7 +30,7 @@ from server.db.session import Database, utcnow
 from server.errors import Conflict, InvalidInput, NotFound
 from worker.checkpoint import Checkpoint, CheckpointError, settings_digest
 from worker.journal import frame
-from worker.protocol import RunSettings
+from worker.settings import RunSettings
 
 
 def store(db: Database, run_id: int, lease_id: str, data: bytes) -> int:

@@ -7,8 +7,8 @@
   run may be what killed it), and it is started again under the same name, at most
   ``RestartPolicy.max_restarts`` times in ``window_seconds``; past that it is logged and given up.
 - They end when the server ends, however it ends: each is started with ``--parent-pid`` (Linux's
-  ``PR_SET_PDEATHSIG`` plus a watch of the parent pid, ``worker/parent_watch.py``). Workers are
-  started from the main thread only: the kernel's parent-death signal follows the forking thread.
+  ``PR_SET_PDEATHSIG`` plus a watch of the parent pid, ``worker/remote/parent_watch.py``). Workers
+  are started from the main thread only: the parent-death signal follows the forking thread.
 """
 
 from __future__ import annotations

@@ -18,7 +18,8 @@ from typing import Any
 import numpy as np
 
 from server.errors import Conflict, InvalidInput
-from worker.protocol import GOAL_WIDTH, EpisodeBatch, RunSettings
+from worker.protocol import GOAL_WIDTH, EpisodeBatch
+from worker.settings import RunSettings
 from worker.world.spaces import OutcomeSpace, outcome_spaces
 
 MEAN_RTOL = 1e-9  # the global error is the spaces' mean, up to rounding

@@ -20,7 +20,7 @@ from sqlalchemy.sql.elements import ColumnElement
 from server.db.models import Experiment, Run
 from server.errors import InvalidInput
 from worker import grid as grids
-from worker.protocol import RunSettings
+from worker.settings import RunSettings
 
 SORTABLE: dict[str, Any] = {
     "id": Run.id,

@@ -15,7 +15,8 @@ from server.errors import Conflict, InvalidInput, NotFound
 from server.run_query import contains_pattern
 from server.schemas.experiments import ExperimentCreate, ExperimentExtend
 from worker import grid as grids
-from worker.protocol import PACKAGE_VERSION, RunSettings
+from worker.protocol import PACKAGE_VERSION
+from worker.settings import RunSettings
 
 
 def _new_run(

@@ -38,7 +38,7 @@ def test_server_and_dashboard_import_no_learner_code():
             bad = [
                 m
                 for m in imported_modules(p)
-                if m.startswith("worker.learners") and m != "worker.learners.config"
+                if m == "worker.learners" or m.startswith("worker.learners.")
             ]
             assert not bad, f"{p.relative_to(ROOT)} imports {bad}"
     code = (
@@ -48,13 +48,13 @@ def test_server_and_dashboard_import_no_learner_code():
     out = subprocess.run(
         [sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=ROOT
     ).stdout.strip()
-    # Only the settings model (part of the wire format: RunSettings holds it) is loaded.
-    assert out == "['worker.learners', 'worker.learners.config']"
+    # The settings (part of the wire format) live in worker.settings: no learner module loads.
+    assert out == "[]"
 
 
 def test_a_compute_node_loads_no_web_or_database_code():
     code = (
-        "import sys, worker.agent, worker.runner, worker.learners.factory; "
+        "import sys, worker.remote.agent, worker.runner, worker.learners.factory; "
         "print(sorted({m.split('.')[0] for m in sys.modules} & "
         "{'server', 'webui', 'fastapi', 'sqlalchemy', 'alembic', 'uvicorn'}))"
     )

@@ -26,7 +26,8 @@ from server.schemas.common import RunId
 from webui import episodes
 from webui.forms import settings_fields
 from worker.errors import one_line_validation
-from worker.protocol import EpisodeBatch, RunSettings
+from worker.protocol import EpisodeBatch
+from worker.settings import RunSettings
 from worker.world import World
 from worker.world.config import WorldConfig
 from worker.world.spaces import OutcomeSpace, outcome_spaces

@@ -11,7 +11,7 @@ from pydantic.fields import FieldInfo
 
 from server.schemas.experiments import SweepSettings
 from worker.grid import setting_kind
-from worker.protocol import RunSettings
+from worker.settings import RunSettings
 
 GROUPS = (
     ("run", "Run", None),

@@ -26,9 +26,8 @@ from fastapi.templating import Jinja2Templates
 from server.db.models import Experiment, Run
 from webui.assets import STATIC_URL
 from webui.forms import ALGORITHMS, settings_fields
-from worker.evaluation.config import EvaluationConfig
-from worker.learners.config import LEARNER_READS
 from worker.protocol import PACKAGE_VERSION, STRATEGIES
+from worker.settings import LEARNER_READS, EvaluationConfig
 from worker.world.spaces import SPACES
 
 TEMPLATES = Jinja2Templates(directory=Path(__file__).parent / "templates")

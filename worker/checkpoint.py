@@ -43,7 +43,8 @@ from typing import Any
 
 import numpy as np
 
-from worker.protocol import EpisodeRecord, RunSettings, settings_json
+from worker.protocol import EpisodeRecord, settings_json
+from worker.settings import RunSettings
 
 FORMAT = "impb-checkpoint"
 FORMAT_VERSION = 1

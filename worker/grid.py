@@ -2,7 +2,7 @@
 
 A grid maps a setting's dotted path (``learner.gamma``, ``world.grab_radius``, ``iterations``) to
 the values it takes; its cells are the product of those lists. Each algorithm reads only some of
-the learner's settings (``worker.learners.config.LEARNER_READS``): cells that differ only in
+the learner's settings (``worker.settings.LEARNER_READS``): cells that differ only in
 settings an algorithm does not read are one run for that algorithm, not duplicates. So an
 algorithm's *cell* holds only the grid's paths it reads, and the number of runs is, summed over
 algorithms, the product of the value counts of the paths it reads, times the seeds.
@@ -25,9 +25,7 @@ from typing import Annotated, Any
 
 from pydantic import BaseModel, TypeAdapter, ValidationError
 
-from worker.evaluation.config import EvaluationConfig
-from worker.learners.config import LEARNER_READS, LearnerConfig
-from worker.protocol import RunSettings
+from worker.settings import LEARNER_READS, EvaluationConfig, LearnerConfig, RunSettings
 from worker.world.config import WorldConfig
 from worker.world.spaces import outcome_spaces
 

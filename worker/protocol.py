@@ -17,10 +17,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from worker import __version__
-from worker.evaluation.config import EvaluationConfig
-from worker.learners.config import Algorithm, LearnerConfig
-from worker.settings_types import FINITE, Integer
-from worker.world.config import WorldConfig
+from worker.settings import RunSettings
 from worker.world.spaces import SPACES, TOTAL_DIM
 
 STRATEGIES: tuple[str, ...] = ("random", "policy", "procedure")
@@ -37,19 +34,6 @@ reject the run's settings or send what the server refuses. 1 was the first relea
 (which sent no version); 2 checks every stored iteration, width and number, bounds the runs per
 worker name, and lets a new attempt resume from a kept prefix of the log (``resume_from``).
 """
-
-
-class RunSettings(BaseModel):
-    """Everything that determines a run: same settings, same episode log, bit for bit."""
-
-    model_config = FINITE
-
-    algorithm: Algorithm
-    seed: Integer = Field(0, ge=0, le=2**32 - 1)
-    iterations: Integer = Field(25_000, ge=1, le=1_000_000)
-    learner: LearnerConfig = LearnerConfig()
-    world: WorldConfig = WorldConfig()
-    evaluation: EvaluationConfig = EvaluationConfig()
 
 
 @dataclass(frozen=True)

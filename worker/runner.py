@@ -36,7 +36,8 @@ from typing import Any
 import numpy as np
 
 from worker.checkpoint import Checkpoint, LogHash, Resume
-from worker.protocol import EpisodeBatch, EpisodeRecord, RunSettings
+from worker.protocol import EpisodeBatch, EpisodeRecord
+from worker.settings import RunSettings
 
 
 @dataclass(frozen=True)

@@ -8,9 +8,8 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from server.schemas.common import UTCDateTime
 from server.schemas.labels import Name, Notes, Tags, Text
-from worker.evaluation.config import EvaluationConfig
 from worker.grid import MAX_RUNS
-from worker.learners.config import Algorithm, LearnerConfig
+from worker.settings import Algorithm, EvaluationConfig, LearnerConfig
 from worker.settings_types import Integer
 from worker.world.config import WorldConfig
 

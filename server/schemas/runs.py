@@ -9,7 +9,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from server.failures import FailureKind, summary
 from server.schemas.common import MAX_INT, UTCDateTime
 from server.schemas.labels import Name, Notes, Tags
-from worker.protocol import RunSettings
+from worker.settings import RunSettings
 from worker.settings_types import Integer
 
 RunStatus = Literal["queued", "running", "succeeded", "failed", "cancelled"]

@@ -1,4 +1,5 @@
-"""The worker API's messages (the client side is ``worker.client``, which cannot import these).
+"""The worker API's messages (the client side is ``worker.remote.client``, which cannot import
+these).
 
 What needs no run is checked here (finite numbers, lists of matching lengths); what depends on
 the run's settings (its spaces, schedule, length) in ``server.protocol_checks``.

@@ -111,7 +111,17 @@ class Procs:
     ) -> subprocess.Popen[bytes]:
         out = open(self.tmp / f"{name}.log", "ab")  # noqa: SIM115 - the process owns it
         proc = subprocess.Popen(
-            [sys.executable, "-m", "worker.cli", "worker", "--server", url, "--name", name, *args],
+            [
+                sys.executable,
+                "-m",
+                "worker.cli.main",
+                "worker",
+                "--server",
+                url,
+                "--name",
+                name,
+                *args,
+            ],
             cwd=ROOT,
             env={**os.environ, "IMPB_TOKEN": token, "OMP_NUM_THREADS": "1", **(env or {})},
             stdout=out,

@@ -12,7 +12,8 @@ import time
 from collections.abc import Callable
 from typing import Any
 
-from worker.protocol import EpisodeBatch, RunSettings
+from worker.protocol import EpisodeBatch
+from worker.settings import RunSettings
 
 
 def run(

@@ -41,7 +41,7 @@ from server.db.engine import make_engine
 from server.db.session import Database, utcnow
 from server.errors import LeaseLost, StorageError, WorkerBusy
 from server.settings import Settings
-from worker.protocol import RunSettings
+from worker.settings import RunSettings
 
 pg_database = fx.pg_database
 

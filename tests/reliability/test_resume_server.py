@@ -20,8 +20,8 @@ from server.settings import DB_FILENAME
 from tests.reliability.procs import ROOT, SMALL_EVAL, Procs, run_of, wait_for
 from tests.reliability.test_worker_faults import stored
 from worker import runner
-from worker.learners.config import ALGORITHMS
-from worker.protocol import EpisodeBatch, RunSettings
+from worker.protocol import EpisodeBatch
+from worker.settings import ALGORITHMS, RunSettings
 
 ITERATIONS = 150
 EVERY = 25

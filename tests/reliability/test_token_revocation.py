@@ -41,7 +41,7 @@ def test_a_token_revoked_on_one_server_is_refused_by_the_other_within_a_second(
 def test_impb_token_revoke_reaches_a_running_server_within_a_second(
     procs: Procs, db_url: str, tmp_path: Path
 ) -> None:
-    from worker.cli import main
+    from worker.cli.main import main
 
     srv = procs.server(tmp_path / "data", IMPB_DATABASE_URL=db_url)
     made = srv.api().post("/api/tokens", json={"name": "laptop", "scope": "admin"}).json()

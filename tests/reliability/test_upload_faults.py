@@ -18,7 +18,7 @@ import pytest
 from bench.synthetic import run as synthetic_run
 from tests.reliability.procs import SYNTH, Procs, run_of, wait_for
 from tests.reliability.test_worker_faults import expected, stored
-from worker.protocol import RunSettings
+from worker.settings import RunSettings
 
 UPLOAD = re.compile(r"^/api/worker/runs/(\d+)/episodes/(\d+)$")
 HOP = {"connection", "keep-alive", "transfer-encoding", "content-length", "host"}

@@ -17,7 +17,8 @@ import httpx
 from bench.synthetic import run as synthetic_run
 from tests.reliability.procs import SMALL_EVAL, SYNTH, Procs, run_of, wait_for
 from worker import runner
-from worker.protocol import EpisodeBatch, RunSettings
+from worker.protocol import EpisodeBatch
+from worker.settings import RunSettings
 
 
 def expected(settings: RunSettings, fn=runner.run) -> tuple[dict, str]:

@@ -21,7 +21,8 @@ import server_fixtures as fx
 
 from bench.synthetic import records
 from tests.reliability.procs import Procs
-from worker.protocol import PROTOCOL_VERSION, EpisodeBatch, RunSettings
+from worker.protocol import PROTOCOL_VERSION, EpisodeBatch
+from worker.settings import RunSettings
 
 admin_token, db, db_url, live_server = fx.admin_token, fx.db, fx.db_url, fx.live_server
 pg_database, settings, worker_token = fx.pg_database, fx.settings, fx.worker_token

@@ -28,7 +28,8 @@ from pydantic import ValidationError
 from bench.synthetic import records
 from server import episodes as server_episodes
 from server.settings import Settings
-from worker.protocol import PROTOCOL_VERSION, EpisodeBatch, RunSettings
+from worker.protocol import PROTOCOL_VERSION, EpisodeBatch
+from worker.settings import RunSettings
 from worker.world import World
 from worker.world.config import WorldConfig
 

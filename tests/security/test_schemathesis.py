@@ -21,7 +21,8 @@ from schemathesis.specs.openapi import checks as oa_checks  # noqa: E402
 
 from bench.synthetic import records  # noqa: E402
 from tests.reliability.procs import Procs, ServerProc  # noqa: E402
-from worker.protocol import PROTOCOL_VERSION, EpisodeBatch, RunSettings  # noqa: E402
+from worker.protocol import PROTOCOL_VERSION, EpisodeBatch  # noqa: E402
+from worker.settings import RunSettings  # noqa: E402
 from worker.world.spaces import SPACE_NAMES  # noqa: E402
 
 CHECKS = [

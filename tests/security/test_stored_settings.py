@@ -13,9 +13,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "server"))
 import server_fixtures as fx
 
 from server import runs as store
-from worker.evaluation.config import EvaluationConfig
-from worker.learners.config import LearnerConfig
-from worker.protocol import RunSettings
+from worker.settings import EvaluationConfig, LearnerConfig, RunSettings
 from worker.world.config import WorldConfig
 
 admin_token, db, db_url, live_server = fx.admin_token, fx.db, fx.db_url, fx.live_server

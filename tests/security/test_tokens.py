@@ -19,7 +19,7 @@ import server_fixtures as fx
 from server import auth
 from server.db.models import Token
 from server.db.session import utcnow
-from worker.cli import main
+from worker.cli.main import main
 from worker.protocol import PROTOCOL_VERSION
 
 admin_token, db, db_url, live_server = fx.admin_token, fx.db, fx.db_url, fx.live_server

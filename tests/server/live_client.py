@@ -8,7 +8,8 @@ from typing import Any
 import httpx
 
 from bench.synthetic import run as synthetic_run
-from worker.protocol import PROTOCOL_VERSION, RunSettings
+from worker.protocol import PROTOCOL_VERSION
+from worker.settings import RunSettings
 
 
 def client(url: str, token: str) -> httpx.Client:

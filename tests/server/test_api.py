@@ -14,7 +14,8 @@ from server.app import create_app
 from server.db.session import Database
 from server.settings import Settings
 from tests.server.live_client import finish_next
-from worker.protocol import PROTOCOL_VERSION, EpisodeBatch, RunSettings
+from worker.protocol import PROTOCOL_VERSION, EpisodeBatch
+from worker.settings import RunSettings
 
 SMALL = {"iterations": 30, "evaluation": {"early": [0, 10], "every": 10, "analysis_goals": 5}}
 

@@ -12,9 +12,10 @@ from server_fixtures import LiveServer
 
 from worker import runner
 from worker.checkpoint import Checkpoint
-from worker.client import LeaseLost, RequestRejected, WorkerClient
 from worker.journal import parse_entries
-from worker.protocol import EpisodeBatch, RunSettings
+from worker.protocol import EpisodeBatch
+from worker.remote.client import LeaseLost, RequestRejected, WorkerClient
+from worker.settings import RunSettings
 
 SETTINGS = RunSettings(
     algorithm="SAGG-RIAC",

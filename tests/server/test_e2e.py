@@ -17,8 +17,9 @@ from server_fixtures import ROOT, LiveServer, start_server
 
 from server.db.session import Database
 from server.settings import Settings
-from worker.client import WorkerClient
-from worker.protocol import EpisodeBatch, RunSettings
+from worker.protocol import EpisodeBatch
+from worker.remote.client import WorkerClient
+from worker.settings import RunSettings
 
 ALGORITHMS = ["RandomPolicy", "SAGG-RIAC", "Random-PB", "IM-PB"]
 SMALL = {

@@ -11,7 +11,8 @@ from hypothesis.extra import numpy as hnp
 
 from server import episodes
 from worker.learners import make_learner
-from worker.protocol import EpisodeBatch, RunSettings
+from worker.protocol import EpisodeBatch
+from worker.settings import RunSettings
 
 
 def _reference(batch: EpisodeBatch) -> bytes:

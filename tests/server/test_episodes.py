@@ -15,7 +15,8 @@ from server import episodes, queue
 from server import runs as store
 from server.db.session import Database
 from server.errors import Conflict, InvalidInput, LeaseLost
-from worker.protocol import EpisodeBatch, EpisodeRecord, RunSettings
+from worker.protocol import EpisodeBatch, EpisodeRecord
+from worker.settings import RunSettings
 from worker.world.spaces import TOTAL_DIM
 
 SETTINGS = RunSettings(algorithm="RandomPolicy", seed=7, iterations=60)

@@ -62,7 +62,7 @@ def test_concurrent_upgrades_run_once(db_url: str) -> None:
 
 
 def test_db_upgrade_command(tmp_path, capsys) -> None:
-    from worker.cli import main
+    from worker.cli.main import main
 
     assert main(["db", "upgrade", "--data-dir", str(tmp_path)]) == 0
     assert migrate.head_revision() in capsys.readouterr().out

@@ -11,8 +11,8 @@ import httpx
 import pytest
 from server_fixtures import ROOT, LiveServer
 
-from worker.client import WorkerClient
 from worker.platform_info import collect
+from worker.remote.client import WorkerClient
 
 SMALL = {"iterations": 40, "evaluation": {"early": [0, 20], "every": 20, "analysis_goals": 50}}
 

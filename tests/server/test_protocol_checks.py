@@ -28,8 +28,9 @@ from server.db.session import Database
 from server.episodes import csv_header
 from server.schemas.workers import CurvesIn, HeartbeatRequest
 from server.settings import Settings
-from worker.agent import Agent, AgentConfig
-from worker.client import (
+from worker.protocol import PROTOCOL_VERSION, EpisodeBatch
+from worker.remote.agent import Agent, AgentConfig
+from worker.remote.client import (
     Assignment,
     LeaseLost,
     ProtocolMismatch,
@@ -37,7 +38,7 @@ from worker.client import (
     WorkerBusy,
     WorkerClient,
 )
-from worker.protocol import PROTOCOL_VERSION, EpisodeBatch, RunSettings
+from worker.settings import RunSettings
 
 SETTINGS = RunSettings.model_validate(
     {
@@ -259,9 +260,9 @@ def test_a_worker_of_another_protocol_is_refused_and_exits(
     # A real `impb worker` process of protocol 1 exits at once with the message (no loop).
     script = (
         "import functools, sys\n"
-        "import worker.client as c\n"
+        "import worker.remote.client as c\n"
         "c.WorkerClient.__init__ = functools.partialmethod(c.WorkerClient.__init__, protocol=1)\n"
-        "from worker.agent import main\n"
+        "from worker.remote.agent import main\n"
         f"sys.exit(main(['--server', {live_server.url!r}, '--name', 'old-proc']))\n"
     )
     proc = subprocess.run(

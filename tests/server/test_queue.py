@@ -14,7 +14,7 @@ from server.db.engine import make_engine
 from server.db.models import Run
 from server.db.session import Database, utcnow
 from server.errors import Conflict, InvalidInput, LeaseLost, WorkerBusy
-from worker.protocol import RunSettings
+from worker.settings import RunSettings
 
 
 def _complete(db: Database, run_id: int, lease_id: str) -> None:

@@ -16,9 +16,9 @@ from pathlib import Path
 from tests.reliability.procs import ROOT, SMALL_EVAL, Procs, run_of, wait_for
 from tests.reliability.test_worker_faults import stored
 from worker import runner
-from worker.learners.config import ALGORITHMS
-from worker.protocol import EpisodeBatch, RunSettings
-from worker.slurm import ArraySpec, render_script, status_lines, write_secret
+from worker.protocol import EpisodeBatch
+from worker.remote.slurm import ArraySpec, render_script, status_lines, write_secret
+from worker.settings import ALGORITHMS, RunSettings
 
 
 def impb(*args: str, env: dict[str, str] | None = None) -> subprocess.CompletedProcess[str]:

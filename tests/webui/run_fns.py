@@ -16,8 +16,8 @@ CRASH_MESSAGE = "simulated crash: the arm's controller diverged"
 
 
 def by_seed(settings: Any, **kwargs: Any) -> Any:
-    from worker.protocol import RunSettings
     from worker.runner import run
+    from worker.settings import RunSettings
 
     if settings.seed == SETTINGS_SEED:
         data = settings.model_dump()

@@ -16,8 +16,8 @@ from server.auth import create_token
 from server.settings import Settings
 from tests.webui.test_episodes import random_log
 from webui.episodes import clear_cache
-from worker.evaluation.config import EvaluationConfig
 from worker.protocol import PROTOCOL_VERSION
+from worker.settings import EvaluationConfig
 from worker.world.spaces import SPACE_NAMES
 
 HTML_NAME = '<script>alert("x")</script><b>bold</b>'

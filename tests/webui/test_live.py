@@ -43,7 +43,7 @@ def worker(fresh: Server) -> Iterator[subprocess.Popen[bytes]]:
             [
                 sys.executable,
                 "-m",
-                "worker.cli",
+                "worker.cli.main",
                 "worker",
                 "--server",
                 fresh.url,

@@ -24,7 +24,7 @@ def main() -> int:
         return step(self)
 
     Learner.step = killing_step  # type: ignore[method-assign]
-    from worker.cli import main as impb
+    from worker.cli.main import main as impb
 
     return impb(sys.argv[2:])
 

@@ -16,9 +16,9 @@ import json
 import sys
 from typing import Any
 
-from worker.evaluation.config import EvaluationConfig
-from worker.protocol import EpisodeBatch, RunSettings
+from worker.protocol import EpisodeBatch
 from worker.runner import run
+from worker.settings import EvaluationConfig, RunSettings
 
 ANALYSIS_GOALS = 2_000  # enough to exercise the analysis, small enough for a test
 

@@ -18,7 +18,8 @@ from worker.checkpoint import (
     CheckpointMismatch,
     Resume,
 )
-from worker.protocol import EpisodeBatch, RunSettings
+from worker.protocol import EpisodeBatch
+from worker.settings import RunSettings
 
 SETTINGS = RunSettings(
     algorithm="IM-PB",

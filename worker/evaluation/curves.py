@@ -18,7 +18,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from worker.evaluation.benchmark import benchmark_points
-from worker.evaluation.config import EvaluationConfig
+from worker.settings import EvaluationConfig
 from worker.world.spaces import SPACES, OutcomeSpace
 
 

@@ -1,4 +1,4 @@
-"""The learners: IM-PB and its three baselines (shared/spec/learners.md).
+"""The learners: IM-PB and its three baselines (docs/model.md, "The learners").
 
 ``make_learner(settings, world=None)`` is the one entry point the runner uses::
 
@@ -7,35 +7,26 @@
     records = learner.run(n)       # n more
     learner.iteration_, learner.memory_, learner.regions()
 
-Names are imported lazily: the wire format (``worker.protocol``) needs only
-``worker.learners.config``, and importing it must not pull in the algorithms (the server
-imports the wire format and must never load the learners).
+The learners' settings live in ``worker.settings`` (with the run's), so that the wire format and
+the server never import this package.
 """
 
 from __future__ import annotations
 
-from importlib import import_module
-from typing import Any
+from worker.learners.algorithms import IMPB, LEARNERS, Learner, RandomPB, RandomPolicy, SaggRiac
+from worker.learners.factory import make_learner
+from worker.learners.memory import EpisodicMemory
+from worker.settings import ALGORITHMS, LearnerConfig
 
-_WHERE = {
-    "IMPB": "algorithms",
-    "LEARNERS": "algorithms",
-    "Learner": "algorithms",
-    "RandomPB": "algorithms",
-    "RandomPolicy": "algorithms",
-    "SaggRiac": "algorithms",
-    "ALGORITHMS": "config",
-    "LearnerConfig": "config",
-    "EpisodicMemory": "memory",
-    "make_learner": "factory",
-}
-
-
-def __getattr__(name: str) -> Any:
-    module = _WHERE.get(name)
-    if module is None:
-        raise AttributeError(f"module 'worker.learners' has no attribute {name!r}")
-    return getattr(import_module(f"worker.learners.{module}"), name)
-
-
-__all__ = sorted(_WHERE)
+__all__ = [
+    "ALGORITHMS",
+    "IMPB",
+    "LEARNERS",
+    "EpisodicMemory",
+    "Learner",
+    "LearnerConfig",
+    "RandomPB",
+    "RandomPolicy",
+    "SaggRiac",
+    "make_learner",
+]

@@ -29,7 +29,6 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from worker.learners.config import LearnerConfig
 from worker.learners.interest_model import InterestModel
 from worker.learners.memory import EpisodicMemory
 from worker.learners.procedural_memory import ProceduralMemory
@@ -42,7 +41,8 @@ from worker.learners.strategies import (
     random_procedure,
     refine,
 )
-from worker.protocol import EpisodeRecord, ProcedureRecord, RunSettings, Strategy
+from worker.protocol import EpisodeRecord, ProcedureRecord, Strategy
+from worker.settings import LearnerConfig, RunSettings
 from worker.world import Execution, World
 
 STRATEGIES: tuple[str, str] = ("policy", "procedure")

@@ -4,8 +4,7 @@ from __future__ import annotations
 
 from worker.learners.algorithms import LEARNERS, Learner
 from worker.learners.buffers import return_freed_memory
-from worker.learners.config import ALGORITHMS
-from worker.protocol import RunSettings
+from worker.settings import ALGORITHMS, RunSettings
 from worker.world import World
 
 

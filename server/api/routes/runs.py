@@ -23,7 +23,7 @@ from server.schemas.runs import (
     RunStatus,
     RunUpdate,
 )
-from worker.learners.config import Algorithm
+from worker.settings import Algorithm
 
 Seed = Annotated[int, Field(ge=0, le=2**32 - 1)]
 

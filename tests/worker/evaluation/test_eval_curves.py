@@ -8,8 +8,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from worker.evaluation.benchmark import benchmark_points
-from worker.evaluation.config import EvaluationConfig
 from worker.evaluation.curves import Curves, Evaluator
+from worker.settings import EvaluationConfig
 from worker.world.spaces import SPACES
 
 

@@ -7,8 +7,8 @@ import pytest
 from pydantic import ValidationError
 
 from worker.learners import ALGORITHMS, make_learner
-from worker.learners.config import LearnerConfig
-from worker.protocol import EpisodeBatch, EpisodeRecord, RunSettings
+from worker.protocol import EpisodeBatch, EpisodeRecord
+from worker.settings import LearnerConfig, RunSettings
 from worker.world.spaces import N_SPACES, TOTAL_DIM
 
 ITERATIONS = 2_000

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from worker.learners.factory import make_learner
-from worker.protocol import RunSettings
+from worker.settings import RunSettings
 
 
 def nearest_dn(space, point: np.ndarray, outcomes: np.ndarray) -> float:

@@ -6,9 +6,9 @@ from __future__ import annotations
 
 import pytest
 
-from worker.learners.config import ALGORITHMS, LEARNER_READS, LearnerConfig
-from worker.protocol import EpisodeBatch, RunSettings
+from worker.protocol import EpisodeBatch
 from worker.runner import run
+from worker.settings import ALGORITHMS, LEARNER_READS, LearnerConfig, RunSettings
 
 OTHER = {
     "gamma": 1.5,

@@ -16,7 +16,8 @@ import pytest
 from pydantic import ValidationError
 
 from worker import runner
-from worker.protocol import EpisodeBatch, RunSettings
+from worker.protocol import EpisodeBatch
+from worker.settings import RunSettings
 from worker.world.config import WorldConfig
 from worker.world.dmp import rollout_reference
 from worker.world.spaces import SPACES

@@ -14,7 +14,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[3]
 PUBLISHED = ROOT / "docs" / "results"
 FILES = ("summary.csv", "summary.md", "curves_global.svg", "curves_spaces.svg")
 

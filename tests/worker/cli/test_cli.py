@@ -13,8 +13,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from worker.protocol import EpisodeBatch, RunSettings
+from worker.protocol import EpisodeBatch
 from worker.runner import run
+from worker.settings import RunSettings
 
 IMPB = [sys.executable, "-m", "worker.cli"]
 TINY = {"evaluation": {"analysis_goals": 2000}}

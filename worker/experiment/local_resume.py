@@ -27,7 +27,8 @@ from pydantic import ValidationError
 from worker.checkpoint import Checkpoint, CheckpointError, Resume
 from worker.errors import CliError
 from worker.journal import Journal, cut
-from worker.protocol import EpisodeBatch, EpisodeRecord, RunSettings, settings_json
+from worker.protocol import EpisodeBatch, EpisodeRecord, settings_json
+from worker.settings import RunSettings
 
 JOURNAL = "episodes.journal"
 CHECKPOINT = "checkpoint.json"

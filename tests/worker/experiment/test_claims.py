@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from worker.claims import check_claims
+from worker.experiment.claims import check_claims
 
 ALGS = ["RandomPolicy", "SAGG-RIAC", "Random-PB", "IM-PB"]
 SPACES = [f"Omega{i}" for i in range(6)]

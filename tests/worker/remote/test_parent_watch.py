@@ -27,7 +27,7 @@ PARENT = textwrap.dedent(
 PDEATHSIG_ONLY = textwrap.dedent(
     """
     import signal, sys, threading
-    from worker.parent_watch import _pdeathsig
+    from worker.remote.parent_watch import _pdeathsig
     assert _pdeathsig(signal.SIGTERM)
     open(sys.argv[1], "w").write("armed")
     threading.Event().wait(600)
@@ -36,7 +36,7 @@ PDEATHSIG_ONLY = textwrap.dedent(
 WATCH_ONLY = textwrap.dedent(
     """
     import sys, os, threading
-    import worker.parent_watch as pw
+    import worker.remote.parent_watch as pw
     pw._pdeathsig = lambda sig: False  # as where prctl does not exist
     stop = threading.Event()
     pw.exit_with_parent(os.getppid(), stop, every=0.1, grace=60)
@@ -48,7 +48,7 @@ WATCH_ONLY = textwrap.dedent(
 WATCH_STUCK = textwrap.dedent(
     """
     import sys, os, threading
-    import worker.parent_watch as pw
+    import worker.remote.parent_watch as pw
     pw._pdeathsig = lambda sig: False
     pw.exit_with_parent(os.getppid(), threading.Event(), every=0.1, grace=0.5)
     open(sys.argv[1], "w").write("armed")

@@ -14,8 +14,7 @@ from pydantic import ValidationError
 
 from worker.checkpoint import DEFAULT_CHECKPOINT_EVERY
 from worker.errors import CliError
-from worker.learners.config import ALGORITHMS
-from worker.protocol import RunSettings
+from worker.settings import ALGORITHMS, RunSettings
 
 
 def _error(message: str) -> CliError:
@@ -97,9 +96,9 @@ class StopFlag:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from worker.local_resume import LocalRun
-    from worker.progress import ProgressBar
-    from worker.results import write_run
+    from worker.cli.progress import ProgressBar
+    from worker.experiment.local_resume import LocalRun
+    from worker.experiment.results import write_run
 
     if args.resume is not None:
         local = LocalRun.reopen(Path(args.resume))
@@ -132,7 +131,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
-    from worker.reproduce import reproduce
+    from worker.experiment.reproduce import reproduce
 
     if args.seeds < 1 or args.iterations < 1 or args.jobs < 1:
         raise _error("--seeds, --iterations and --jobs must be at least 1")

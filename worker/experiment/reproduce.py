@@ -18,18 +18,18 @@ from typing import Any
 
 import numpy as np
 
-from worker.claims import check_claims
-from worker.figures_experiment import write_experiment_figures
-from worker.protocol import RunSettings
-from worker.results import read_run, run_dir
+from worker.experiment.claims import check_claims
+from worker.experiment.figures import write_experiment_figures
+from worker.experiment.results import read_run, run_dir
+from worker.settings import RunSettings
 
 COST_ORDER = ("IM-PB", "SAGG-RIAC", "Random-PB", "RandomPolicy")
 
 
 def _job(settings_json: str, directory: str) -> dict[str, Any]:
     """One run in a worker process; returns what the parent prints."""
+    from worker.experiment.results import write_run
     from worker.protocol import EpisodeBatch
-    from worker.results import write_run
     from worker.runner import run
 
     settings = RunSettings.model_validate_json(settings_json)

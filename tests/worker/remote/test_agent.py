@@ -12,7 +12,7 @@ import threading
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "server"))
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "server"))
 import server_fixtures as fx  # also puts the repository root on the path (bench.synthetic)
 
 from bench.synthetic import records
@@ -22,9 +22,10 @@ from server import runs as store
 from server.db.session import Database
 from server.failures import summary
 from server.settings import Settings
-from worker.agent import Agent, AgentConfig
-from worker.client import WorkerClient
-from worker.protocol import EpisodeBatch, RunSettings
+from worker.protocol import EpisodeBatch
+from worker.remote.agent import Agent, AgentConfig
+from worker.remote.client import WorkerClient
+from worker.settings import RunSettings
 
 # The server tests' fixtures, used here by name.
 admin_token, db, db_url, live_server = fx.admin_token, fx.db, fx.db_url, fx.live_server

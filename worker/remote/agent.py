@@ -43,7 +43,10 @@ from worker.checkpoint import (
     CheckpointMismatch,
     Resume,
 )
-from worker.client import (
+from worker.errors import one_line, one_line_validation
+from worker.journal import parse_entries
+from worker.protocol import EpisodeBatch, EpisodeRecord
+from worker.remote.client import (
     Assignment,
     AuthError,
     LeaseLost,
@@ -53,10 +56,8 @@ from worker.client import (
     WorkerBusy,
     WorkerClient,
 )
-from worker.errors import one_line, one_line_validation
-from worker.journal import parse_entries
-from worker.protocol import EpisodeBatch, EpisodeRecord, RunSettings
-from worker.run_log import RunLog
+from worker.remote.run_log import RunLog
+from worker.settings import RunSettings
 
 log = logging.getLogger("impb.worker")
 T = TypeVar("T")
@@ -609,7 +610,7 @@ def run_from_args(args: argparse.Namespace) -> int:
     signal.signal(signal.SIGINT, _stop)
     signal.signal(signal.SIGTERM, _stop)
     if getattr(args, "parent_pid", None):
-        from worker.parent_watch import exit_with_parent
+        from worker.remote.parent_watch import exit_with_parent
 
         exit_with_parent(args.parent_pid, shutdown)
     run_fn = None

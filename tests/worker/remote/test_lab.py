@@ -13,20 +13,21 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "server"))
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "server"))
 import server_fixtures as fx
 
 from bench.synthetic import records
 from tests.server.live_client import client, finish_next
 from worker import Lab
-from worker import lab as lab_module
-from worker.lab import LabError
-from worker.protocol import EpisodeBatch, RunSettings
+from worker.protocol import EpisodeBatch
+from worker.remote import lab as lab_module
+from worker.remote.lab import LabError
+from worker.settings import RunSettings
 
 admin_token, db, db_url, live_server = fx.admin_token, fx.db, fx.db_url, fx.live_server
 pg_database, settings = fx.pg_database, fx.settings
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[3]
 SMALL = {"iterations": 30, "evaluation": {"early": [0, 10], "every": 10, "analysis_goals": 5}}
 
 
@@ -125,7 +126,7 @@ def test_sweep_command_on_a_server(tmp_path, live_server, admin_token) -> None:
         [
             sys.executable,
             "-m",
-            "worker.cli",
+            "worker.cli.main",
             "sweep",
             str(f),
             "--server",

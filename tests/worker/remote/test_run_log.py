@@ -8,9 +8,9 @@ import warnings
 import pytest
 from pydantic import ValidationError
 
-from worker.agent import failure_text
-from worker.protocol import RunSettings
-from worker.run_log import RunLog
+from worker.remote.agent import failure_text
+from worker.remote.run_log import RunLog
+from worker.settings import RunSettings
 
 
 def test_run_log_collects_lines_and_warnings_and_keeps_its_tail() -> None:

@@ -12,9 +12,9 @@ from pathlib import Path
 import pytest
 
 from worker.checkpoint import Checkpoint, CheckpointError
-from worker.learners.config import ALGORITHMS
+from worker.settings import ALGORITHMS
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[3]
 TINY = {"evaluation": {"analysis_goals": 2000, "every": 25}}
 ITERATIONS = 120
 EVERY = 20

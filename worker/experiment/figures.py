@@ -11,7 +11,7 @@ from worker.evaluation.figures import (
     write_learning_curves,
     write_policy_size_histograms,
 )
-from worker.results import read_run, run_dir
+from worker.experiment.results import read_run, run_dir
 
 
 def write_experiment_figures(

@@ -23,8 +23,9 @@ from pathlib import Path
 from typing import Any
 
 from worker import __version__
-from worker.protocol import EpisodeBatch, RunSettings
+from worker.protocol import EpisodeBatch
 from worker.runner import RunOutput
+from worker.settings import RunSettings
 
 
 def run_dir(out: Path, algorithm: str, seed: int) -> Path:

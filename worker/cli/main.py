@@ -13,7 +13,7 @@ from worker.errors import CliError
 
 
 def _demo(args: argparse.Namespace) -> int:
-    from worker.demo import describe
+    from worker.cli.demo import describe
 
     for line in describe(args.policies, args.seed, args.size):
         print(line)
@@ -37,10 +37,10 @@ def build_parser() -> argparse.ArgumentParser:
 def _register_optional(sub: argparse._SubParsersAction) -> None:
     """Sub-commands defined in their own modules, and those of the server's distribution
     (the ``impb.commands`` entry points): this package never imports the server itself."""
-    from worker.agent import register as register_agent
-    from worker.experiment_cli import register as register_runs
-    from worker.slurm import register as register_slurm
-    from worker.sweep_cli import register as register_sweep
+    from worker.cli.experiment import register as register_runs
+    from worker.cli.sweep import register as register_sweep
+    from worker.remote.agent import register as register_agent
+    from worker.remote.slurm import register as register_slurm
 
     register_runs(sub)
     register_sweep(sub)

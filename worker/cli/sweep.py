@@ -23,7 +23,7 @@ from pathlib import Path
 from typing import Any
 
 from worker.errors import CliError
-from worker.learners.config import ALGORITHMS
+from worker.settings import ALGORITHMS
 
 KEYS = {"name", "description", "algorithms", "seeds", "settings", "grid", "tags", "notes"}
 KEYS_SERVER_ONLY = {"max_attempts"}
@@ -56,7 +56,7 @@ def read_sweep(path: str, defaults: bool = True) -> dict[str, Any]:
 
 
 def _on_server(args: argparse.Namespace, body: dict[str, Any]) -> int:
-    from worker.lab import Lab, LabError
+    from worker.remote.lab import Lab, LabError
 
     try:
         lab = Lab(args.server, args.token)
@@ -111,8 +111,8 @@ def _locally(args: argparse.Namespace, body: dict[str, Any]) -> int:
 
     from worker import cells as tables
     from worker import grid as grids
-    from worker.reproduce import _job
-    from worker.results import read_run
+    from worker.experiment.reproduce import _job
+    from worker.experiment.results import read_run
     from worker.world.spaces import SPACES
 
     algorithms = body["algorithms"]

@@ -1,15 +1,31 @@
-"""The learners' settings (shared/spec/learners.md), one validated object with the spec's defaults.
+"""Everything that determines a run, in one module: the run's settings (``RunSettings``) and the
+learner and evaluation configs it holds, with their defaults (docs/model.md says where each comes
+from: the paper, or our choice). The world's own config (``WorldConfig``) stays with the world,
+whose outcome spaces are derived from it, and is re-exported here.
 
-(paper) marks values from the paper; the rest are the spec's choices. A run records this object.
+This module imports only pydantic, the number types and the world's config and spaces: the server
+imports it (the settings are part of the wire format) without loading any learner code.
 """
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Annotated, Literal
 
 from pydantic import BaseModel, Field, model_validator
 
 from worker.settings_types import FINITE, Integer, Real
+from worker.world.config import WorldConfig
+from worker.world.spaces import SPACES
+
+__all__ = [
+    "ALGORITHMS",
+    "LEARNER_READS",
+    "Algorithm",
+    "EvaluationConfig",
+    "LearnerConfig",
+    "RunSettings",
+    "WorldConfig",
+]
 
 Algorithm = Literal["RandomPolicy", "SAGG-RIAC", "Random-PB", "IM-PB"]
 ALGORITHMS: tuple[str, ...] = ("RandomPolicy", "SAGG-RIAC", "Random-PB", "IM-PB")
@@ -82,3 +98,39 @@ LEARNER_READS: dict[str, frozenset[str]] = {
     "SAGG-RIAC": _COMMON | _POLICY_OPTIMIZATION | _INTEREST_MODEL | {"cost_policy"},
     "IM-PB": _COMMON | _POLICY_OPTIMIZATION | _INTEREST_MODEL | {"cost_policy", "cost_procedure"},
 }
+
+
+Iteration = Annotated[Integer, Field(ge=0)]
+SpaceIndex = Annotated[Integer, Field(ge=0, le=len(SPACES) - 1)]
+
+
+class EvaluationConfig(BaseModel):
+    """When to evaluate, what an unreached space scores, and the policy-size analysis."""
+
+    model_config = FINITE
+
+    early: tuple[Iteration, ...] = Field((0, 10, 25, 50, 100, 250, 500), description="first points")
+    every: Integer = Field(500, ge=1, description="then every this many iterations")
+    unreached_error: Real = Field(5.0, ge=0, description="score of a space never reached")
+    analysis_goals: Integer = Field(1_000_000, ge=0, le=10_000_000, description="goals per space")
+    analysis_spaces: tuple[SpaceIndex, ...] = Field((0, 1, 2), description="spaces analysed")
+
+    def schedule(self, iterations: int) -> list[int]:
+        """Iterations at which to evaluate: the early points, every ``every``, and the last."""
+        points = {t for t in self.early if t <= iterations}
+        points.update(range(self.every, iterations + 1, self.every))
+        points.add(iterations)
+        return sorted(points)
+
+
+class RunSettings(BaseModel):
+    """Everything that determines a run: same settings, same episode log, bit for bit."""
+
+    model_config = FINITE
+
+    algorithm: Algorithm
+    seed: Integer = Field(0, ge=0, le=2**32 - 1)
+    iterations: Integer = Field(25_000, ge=1, le=1_000_000)
+    learner: LearnerConfig = LearnerConfig()
+    world: WorldConfig = WorldConfig()
+    evaluation: EvaluationConfig = EvaluationConfig()

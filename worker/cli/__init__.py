@@ -1,0 +1,1 @@
+"""The ``impb`` command and its worker-side sub-commands: parse, call, print."""
