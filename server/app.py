@@ -13,6 +13,7 @@ import logging
 import threading
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
+from importlib.metadata import entry_points
 
 from fastapi import FastAPI, Request
 from fastapi.encoders import jsonable_encoder
@@ -40,7 +41,6 @@ from server.limits import BodyLimit
 from server.schemas.common import ERROR_RESPONSES
 from server.settings import Settings
 from server.strict_json import StrictJson, printable
-from webui.install import install as install_dashboard
 from worker.protocol import PACKAGE_VERSION
 
 log = logging.getLogger("impb.server")
@@ -134,8 +134,11 @@ def create_app(settings: Settings, db: Database | None = None) -> FastAPI:
     app.add_middleware(AuthGate, db=db)
     app.add_middleware(SecurityHeaders)
 
-    # The dashboard: pages (``/login`` and ``?token=`` on any page log in), its JSON, static files.
-    install_dashboard(app)
+    # The dashboard (``webui``: pages, ``/login``, its JSON, static files) and any other front end
+    # installs itself through the ``impb.apps`` entry points: it imports the server's deps, and
+    # the server never imports it back.
+    for ep in entry_points(group="impb.apps"):
+        ep.load()(app)
 
     return app
 

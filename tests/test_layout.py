@@ -62,3 +62,15 @@ def test_a_compute_node_loads_no_web_or_database_code():
         [sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=ROOT
     ).stdout.strip()
     assert out == "[]"
+
+
+def test_the_server_never_imports_the_dashboard():
+    """webui imports the server's deps; the server finds the dashboard through the ``impb.apps``
+    entry points (pyproject.toml) and never imports it back: no cycle between the two."""
+    offenders = {
+        str(p.relative_to(ROOT)): sorted(
+            m for m in imported_modules(p) if m.split(".")[0] == "webui"
+        )
+        for p in (ROOT / "server").rglob("*.py")
+    }
+    assert {k: v for k, v in offenders.items() if v} == {}
