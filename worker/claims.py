@@ -1,4 +1,5 @@
-"""The paper's five reported results (evaluation.md), checked against an experiment's summary.
+"""The paper's five reported results (docs/model.md, "The claims check"), checked against an
+experiment's summary.
 
 Each check returns whether the claim holds here and the numbers it rests on, so that
 ``docs/results.md`` can state them claim by claim. "Lower" compares means over seeds; the numbers

@@ -1,4 +1,4 @@
-"""Evaluation of a run (shared/spec/evaluation.md): the benchmark grid, the incremental
+"""Evaluation of a run (docs/model.md, "The evaluation"): the benchmark grid, the incremental
 evaluation curves, the policy-size analysis, and the figures drawn from them.
 
 Everything here works on plain numpy arrays (outcomes and sizes per space), not on the learners'

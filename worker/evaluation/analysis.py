@@ -1,7 +1,8 @@
-"""The policy size per task (evaluation.md, "The policy size per task"), counted exactly.
+"""The policy size per task (docs/model.md, "Policy size per task"), counted exactly.
 
 For every goal, the entry the learner would choose is the one of least
-``perf = dn(outcome, goal) * gamma ** size`` (learners.md). Brute force costs goals x entries
+``perf = dn(outcome, goal) * gamma ** size`` (docs/model.md, "Distance and performance"). Brute
+force costs goals x entries
 (10^6 x 10^5 in Omega0); instead there is one k-d tree per size over the normalized outcomes of
 that size, so the best entry *of a size* is one nearest-neighbour query and the best entry is the
 best of the per-size winners. Two exact prunings keep this near the cost of ~3 full queries rather

@@ -1,7 +1,7 @@
-"""The benchmark: a regular grid over each outcome space (evaluation.md, "The benchmark").
+"""The benchmark: a regular grid over each outcome space (docs/model.md, "Benchmark").
 
 The paper only says "linearly distributed across the Omega_i, of 27,600 points"; the grid shapes
-below are the spec's reading of that number (4 x 4,000 + 10,000 + 1,600).
+below are our reading of that number (4 x 4,000 + 10,000 + 1,600).
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Evaluation settings (shared/spec/evaluation.md) with the spec's defaults."""
+"""Evaluation settings and their defaults (docs/model.md, "The evaluation", "The analysis")."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Evaluation curves (evaluation.md, "The evaluation"), computed incrementally.
+"""Evaluation curves (docs/model.md, "Error"), computed incrementally.
 
 The memory only grows, so the distance from a benchmark point to its nearest outcome can only go
 down: the evaluator keeps, per benchmark point, the best distance so far, and at each evaluation

@@ -1,4 +1,4 @@
-"""The learners: IM-PB and its three baselines (shared/spec/learners.md).
+"""The learners: IM-PB and its three baselines (docs/model.md, "The learners").
 
 ``make_learner(settings, world=None)`` is the one entry point the runner uses::
 

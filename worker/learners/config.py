@@ -1,6 +1,7 @@
-"""The learners' settings (shared/spec/learners.md), one validated object with the spec's defaults.
+"""The learners' settings (docs/model.md, "The learners"), one validated object with defaults.
 
-(paper) marks values from the paper; the rest are the spec's choices. A run records this object.
+Each default's source, the paper's or ours: docs/model.md, "Defaults at a glance". A run records
+this object.
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The normalized distance ``dn`` of learners.md, as a plain Euclidean distance after scaling.
+"""``dn`` (docs/model.md, "Distance and performance") as a plain Euclidean distance after scaling.
 
 ``dn(a, b) = norm((a - b) / (hi - lo)) / sqrt(d)``. Mapping every outcome once to
 ``(x - lo) / (hi - lo) / sqrt(d)`` turns ``dn`` into the Euclidean distance of the scaled points,

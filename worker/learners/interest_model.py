@@ -1,5 +1,5 @@
-"""The interest model (learners.md; paper: SGIM-ACTS): region trees over every space, progress
-points, and the three modes choosing the next goal and strategy.
+"""The interest model (docs/model.md, "Interest model"; paper: SGIM-ACTS): region trees over
+every space, progress points, and the three modes choosing the next goal and strategy.
 
 Every leaf of every space has a row (its *slot*) in one ``(leaves, strategies)`` table of
 interests, kept up to date as points arrive, so that choosing a ``(leaf, strategy)`` in modes 2

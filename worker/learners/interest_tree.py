@@ -1,4 +1,4 @@
-"""One outcome space's partition into regions of interest (learners.md, "Interest model").
+"""One outcome space's partition into regions of interest (docs/model.md, "Interest model").
 
 A region is a box in normalized units. Leaves hold their points in arrival order, each with an
 interest and the strategy that produced it (stored once per tree, see ``_Points``). A leaf's

@@ -1,8 +1,9 @@
-"""The episodic memory (learners.md, "Memory"): every prefix of every executed policy.
+"""The episodic memory (docs/model.md, "Memory"): every prefix of every executed policy.
 
 An iteration executing ``n`` primitives adds ``n`` entries: entry ``k`` is the policy's first
 ``k + 1`` primitives, of size ``k + 1``, with the outcome of record ``k`` in each space that record
-reached (world.md: record ``k`` is what the first ``k + 1`` primitives alone give).
+reached (docs/model.md, "Outcome spaces": record ``k`` is what the first ``k + 1`` primitives
+alone give).
 
 Entries are stored without copying policies: the primitives of every executed policy go once into
 one growing array, and an entry is an offset and a size into it. Each space keeps, in insertion

@@ -19,8 +19,9 @@ hundred points. (A single level would have to choose between a long tail and fre
 rebuilds of everything: a tree query costs a fixed ~10-20 us here, brute force ~15 ns a point.)
 Every answer is exact: the best of the levels' answers and the tail's.
 
-The *least-perf* query (learners.md: ``perf = dn * gamma ** size``, least over all entries) first
-examines the ``PROBE`` nearest points of a level (one query of its all-points tree). Any other
+The *least-perf* query (docs/model.md, "Distance and performance": ``perf = dn * gamma ** size``,
+least over all entries) first examines the ``PROBE`` nearest points of a level (one query of its
+all-points tree). Any other
 point of the level is at least ``r`` (the ``PROBE``-th distance) away, so a group with
 ``r * w[g] >= best so far`` cannot win; usually none can and the level is settled by that one
 query. Otherwise the remaining groups are searched (the best entry of a group is its nearest

@@ -1,4 +1,4 @@
-"""The procedural memory (learners.md, "Memory"): every executed procedure, as refined.
+"""The procedural memory (docs/model.md, "Memory"): every executed procedure, as refined.
 
 A procedure is stored as ``(space_a, t1', space_b, t2')`` where ``t1', t2'`` are the refined
 subtasks (the outcomes of the two entries actually chained), with the size of the executed policy

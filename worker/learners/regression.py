@@ -1,4 +1,4 @@
-"""Local linear regression (learners.md, "Building blocks"; paper: local optimization).
+"""Local linear regression (docs/model.md, "Building blocks"; paper: local optimization).
 
 Fit ``y = A x + b`` on the ``k`` nearest candidates with weights ``w_j = exp(-(d_j / d_k)^2)``
 by weighted least squares with a ridge, and predict ``y`` at the goal.

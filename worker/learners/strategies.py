@@ -1,4 +1,4 @@
-"""The building blocks that turn a choice into a policy to execute (learners.md).
+"""From a choice to a policy to execute: the building blocks (docs/model.md, "Building blocks").
 
 Random policy, random procedure, refinement (paper, Algo. 1), random-or-local, and the two
 goal-directed optimizations. Each takes the run's ``Generator`` and draws from it in a fixed
@@ -6,7 +6,7 @@ order, so a run is replayed exactly from its seed.
 
 Choices where the spec is silent or would fail:
 - Random-or-local in the procedural space uses ``d*`` of the best *entry* of the episodic
-  memory, as learners.md says for both strategies (an earlier version used the best procedure's;
+  memory, as the model says for both strategies (an earlier version used the best procedure's;
   docs/results.md reports the effect); with no procedure reaching the goal's space it is random.
 - The random draw deciding random-or-local is made even when the probability is 1, so the
   stream of draws does not depend on ``d*``.
@@ -155,7 +155,8 @@ def optimize_procedure(
     reaching the goal's space; ``x`` = their normalized outcome, ``y`` = their normalized
     refined ``(t1', t2')``.
 
-    Random or local follows learners.md for both strategies: ``d*`` is the ``dn`` of the best
+    Random or local follows docs/model.md, "Building blocks", for both strategies: ``d*`` is the
+    ``dn`` of the best
     *entry* of the episodic memory for the goal (1 where the space has none), not of the best
     procedure; with no procedure reaching the goal's space there is nothing to optimize locally
     and the procedure is random."""

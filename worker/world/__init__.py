@@ -1,4 +1,4 @@
-"""The simulated arm world of the paper, exactly as ``shared/spec/world.md`` fixes it."""
+"""The simulated arm world of the paper, exactly as docs/model.md, "The world", fixes it."""
 
 from worker.world.config import WorldConfig
 from worker.world.spaces import N_SPACES, SPACE_NAMES, SPACES, TOTAL_DIM, OutcomeSpace

@@ -1,4 +1,4 @@
-"""The world's configuration: every constant of ``shared/spec/world.md`` as a validated field.
+"""The world's configuration: every constant of docs/model.md, "The world", a validated field.
 
 A run records the configuration it used, so the world is rebuilt exactly from it; nothing in the
 world reads a constant from anywhere else.
@@ -21,7 +21,7 @@ Without it, a finite but huge value (``grab_radius = 1e300``) overflowed in the 
 
 
 class WorldConfig(BaseModel):
-    """The arm world (spec: world.md). Defaults are the spec's; (paper) marks the paper's values."""
+    """The arm world (docs/model.md, "The world"); the defaults' sources: "Defaults at a glance"."""
 
     model_config = FINITE
 

@@ -1,7 +1,7 @@
-"""Grabbing, releasing, carrying, breaking and drawing: world.md, "Contacts, step by step".
+"""Grabbing, releasing, carrying, breaking and drawing: docs/model.md, "Contacts".
 
 The rules are a state machine over the hand (empty, pen, joystick 1, joystick 2) that must be
-walked step by step, in order, exactly as the spec states them. We write that loop literally and
+walked step by step, in order, exactly as the model states them. We write that loop literally and
 compile it with numba: a first version walked "segments" of constant hand state with whole-array
 numpy tests, but a policy that touches objects (most of IM-PB's, late in a run) then cost about
 90 numpy calls, ~400 us; the compiled loop costs a few microseconds and reads like the spec
@@ -149,7 +149,7 @@ def _walk(
     outcomes,
     reached,
 ):
-    """The spec's step loop, literally (world.md, "Contacts, step by step" and "Outcome spaces")."""
+    """The step loop, literally (docs/model.md, "Contacts" and "Outcome spaces")."""
     S = tips.shape[0]
     n = S // T
     pen = pen_rest.copy()

@@ -1,10 +1,10 @@
 """The DMP rollout as one precomputed linear map.
 
 The canonical phase ``s`` evolves independently of the joint's start, goal and weights, so every
-step of the exact Euler integration of world.md is a fixed linear combination of
+step of the exact Euler integration (docs/model.md, "The DMP") is a fixed linear combination of
 ``(q0, g, w_0, ..., w_{N-1})``. We integrate the recurrence once on the basis inputs and keep the
 ``T x (N + 2)`` coefficient matrix; a rollout is then a matrix product, with no loop over steps.
-Running the spec's loop literally gives the same numbers to rounding (tested).
+Running that loop literally gives the same numbers to rounding (tested).
 
 ``exp`` is ours (``worker/numerics/elementary.py``), not ``np.exp``: numpy's runs an AVX-512 loop
 where the CPU has one, and the matrix's last bits would follow the machine into every rollout.
@@ -21,7 +21,7 @@ from worker.world.config import WorldConfig
 
 
 def basis(config: WorldConfig) -> tuple[np.ndarray, np.ndarray]:
-    """Centres and widths of the forcing-term Gaussians (world.md)."""
+    """Centres and widths of the forcing-term Gaussians (docs/model.md, "The DMP")."""
     n = config.n_basis
     centres = exp_array(-config.alpha * np.arange(n) / (n - 1))
     widths = np.empty(n)
@@ -66,9 +66,10 @@ def rollout_matrix(config: WorldConfig) -> np.ndarray:
 def rollout_reference(
     config: WorldConfig, q0: np.ndarray, goal: np.ndarray, weights: np.ndarray
 ) -> np.ndarray:
-    """The spec's integration loop, literally, for all joints at once: ``(T, n_joints)``.
+    """The model's integration loop, literally, for all joints at once: ``(T, n_joints)``.
 
-    Kept as the executable statement of world.md against which the linear map is tested.
+    Kept as the executable statement of docs/model.md, "The DMP", against which the linear map is
+    tested.
     """
     centres, widths = basis(config)
     q = np.array(q0, dtype=float)

@@ -1,4 +1,4 @@
-"""The six outcome spaces, described once as data (world.md, "Outcome spaces").
+"""The six outcome spaces, described once as data (docs/model.md, "Outcome spaces").
 
 Every other part of the project (learners, evaluation, benchmark, server, dashboard) reads names,
 dimensions, bounds and component names from here. An outcome record is packed as one vector of

@@ -1,4 +1,5 @@
-"""The benchmark grid matches evaluation.md: 27,600 points, per-space counts, bounds, shapes."""
+"""The benchmark grid matches docs/model.md, "Benchmark": 27,600 points, per-space counts,
+bounds, shapes."""
 
 import numpy as np
 import pytest

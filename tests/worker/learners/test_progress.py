@@ -1,4 +1,5 @@
-"""The interest model is fed exactly learners.md's progress points, checked against brute force.
+"""The interest model is fed exactly the progress points of docs/model.md, "Interest model",
+checked against brute force.
 
 For each iteration: the goal, with ``p = D_before(goal) - D_after(goal)``, then each outcome of
 the final record, in every space it reached, with ``p = D_before(outcome)``; ``D`` is the ``dn``

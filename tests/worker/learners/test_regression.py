@@ -1,4 +1,4 @@
-"""Local linear regression: recovers an exactly linear map, weighs by the spec, and gives the
+"""Local linear regression: recovers an exactly linear map, weighs as the model says, and gives the
 answer of the numpy/LAPACK solve it replaced (our own compiled one, the same on every CPU)."""
 
 from __future__ import annotations
@@ -36,7 +36,7 @@ def test_weights_favour_the_nearest():
     beta = np.linalg.solve(X.T @ (w[:, None] * X), X.T @ (w * y[:, 0]))
     np.testing.assert_allclose(pred, [beta[1]], atol=1e-12)
 
-    # And a case where equal weights would answer differently: the spec's weights are in use.
+    # And a case where equal weights would answer differently: the model's weights are in use.
     x2 = np.array([[0.0], [0.5], [1.0]])
     y2 = np.array([[0.0], [0.0], [10.0]])
     d2 = x2[:, 0]

@@ -95,7 +95,8 @@ def test_local_policy_optimization_interpolates_a_linear_world():
 
 
 def test_procedure_random_or_local_reads_the_best_entry_not_the_best_procedure():
-    """learners.md: d* is the dn of the best entry of the episodic memory for the goal. Here an
+    """docs/model.md, "Building blocks": d* is the dn of the best entry of the episodic memory for
+    the goal. Here an
     entry sits on the goal (d* = 0: local 90% of the time) while the only procedure reaching the
     goal's space is far from it (its dn alone would make every choice random)."""
     from worker.learners.procedural_memory import ProceduralMemory

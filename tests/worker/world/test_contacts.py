@@ -1,4 +1,4 @@
-"""Each contact rule of world.md, on a tip path built by hand."""
+"""Each contact rule of docs/model.md, "Contacts", on a tip path built by hand."""
 
 import numpy as np
 

@@ -1,4 +1,4 @@
-"""The DMP's precomputed linear map against the spec's integration loop."""
+"""The DMP's precomputed linear map against the model's integration loop."""
 
 import numpy as np
 from hypothesis import given, settings

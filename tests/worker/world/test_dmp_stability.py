@@ -1,7 +1,8 @@
 """The DMP's stability bound (``WorldConfig._dmp_is_stable``): derived on the linear recurrence,
 then checked either side with the world's own integration (``rollout_reference``) and a run.
 
-The semi-implicit Euler step of world.md, without the forcing term and with ``e = q - g``, is
+The semi-implicit Euler step (docs/model.md, "The DMP"), without the forcing term and with
+``e = q - g``, is
 ``v' = (1 - a) v - (dt K / tau) e``, ``e' = e + (dt / tau) v'``, with ``a = dt D / tau`` and
 ``b = dt^2 K / tau^2``. The settings refuse ``a`` outside (0, 2) or ``2a + b >= 4``.
 """
@@ -21,14 +22,14 @@ from worker.world.config import WorldConfig
 from worker.world.dmp import rollout_reference
 from worker.world.spaces import SPACES
 
-# 2a + b = 4 with the spec's K = 100, D = 20, tau = 1: 40 dt + 100 dt^2 = 4.
+# 2a + b = 4 with the default K = 100, D = 20, tau = 1: 40 dt + 100 dt^2 = 4.
 DT_EDGE = (-40 + math.sqrt(40**2 + 16 * 100)) / 200
 INSIDE, OUTSIDE = DT_EDGE * 0.99, DT_EDGE * 1.01
 
 
 def _step_matrix(a: float, b: float, dt: float, tau: float) -> np.ndarray:
     """One step of the recurrence on (e, v), applied to the unit vectors (the test's own
-    statement of world.md's loop, not the module's)."""
+    statement of the model's loop, not the module's)."""
     k = b * tau**2 / dt**2
     out = np.empty((2, 2))
     for col, (e, v) in enumerate(((1.0, 0.0), (0.0, 1.0))):

@@ -112,9 +112,10 @@ def test_trajectory_agrees_with_the_records():
     assert seen > 5  # the comparison above was exercised on pen-holding policies
 
 
-# world.md's table: share of 1,000 uniform random policies of each size reaching each space.
+# docs/model.md, "The hierarchy": share of 1,000 uniform random policies of each size reaching
+# each space.
 # It was measured by drawing sizes 1, 2, 3, 4 in turn from numpy.random.default_rng(0), 1,000
-# policies each (sizes 1, 2 and 4 are printed in the spec); with that stream every figure is
+# policies each (sizes 1, 2 and 4 are printed there); with that stream every figure is
 # reproduced exactly, so any rule that changes a single outcome in 4,000 breaks this test.
 SPEC_TABLE = {
     1: (100, 2.4, 0.0, 3.1, 7.2, 9.4),
