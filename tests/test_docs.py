@@ -14,7 +14,7 @@ ROOT = Path(__file__).resolve().parents[1]
 OUTSIDE_PATHS = ("shared" + "/spec", "shared" + "/paper")
 SKIPPED_DIRS = {".git", ".venv", "__pycache__", "node_modules", ".pytest_cache", ".ruff_cache"}
 
-# ``docs/model.md, "A"`` or ``docs/model.md, 'A'``, possibly listing more: ``"A" and "B"``, ``"A", "B"``.
+# ``docs/model.md, "A"`` or with single quotes, maybe listing more: ``"A" and "B"``, ``"A", "B"``.
 CITATION = re.compile(r"""docs/model\.md,\s*((?:["'][^"'\n]+["'](?:\s*(?:,|and|or)\s*)?)+)""")
 QUOTED = re.compile(r"""["']([^"'\n]+)["']""")
 
@@ -34,7 +34,8 @@ def repository_files() -> list[Path]:
     return [
         p
         for p in files
-        if p.is_file() and not SKIPPED_DIRS & set(p.relative_to(ROOT).parts[:-1])
+        if p.is_file()
+        and not SKIPPED_DIRS & set(p.relative_to(ROOT).parts[:-1])
         and ".egg-info" not in str(p.relative_to(ROOT))
     ]
 
