@@ -1,7 +1,7 @@
 """Everything that determines a run, in one module: the run's settings (``RunSettings``) and the
-learner and evaluation configs it holds, with their defaults (docs/model.md says where each comes
-from: the paper, or our choice). The world's own config (``WorldConfig``) stays with the world,
-whose outcome spaces are derived from it, and is re-exported here.
+learner and evaluation configs it holds, with their defaults (where each comes from, the paper or
+our choice: docs/model.md, "Defaults at a glance"). The world's own config (``WorldConfig``) stays
+with the world, whose outcome spaces are derived from it, and is re-exported here.
 
 This module imports only pydantic, the number types and the world's config and spaces: the server
 imports it (the settings are part of the wire format) without loading any learner code.
