@@ -38,12 +38,14 @@ def _register_optional(sub: argparse._SubParsersAction) -> None:
     """Sub-commands defined in their own modules, and those of the server's distribution
     (the ``impb.commands`` entry points): this package never imports the server itself."""
     from worker.cli.experiment import register as register_runs
+    from worker.cli.export import register as register_export
     from worker.cli.sweep import register as register_sweep
     from worker.remote.agent import register as register_agent
     from worker.remote.slurm import register as register_slurm
 
     register_runs(sub)
     register_sweep(sub)
+    register_export(sub)
     register_agent(sub)
     register_slurm(sub)
     for ep in entry_points(group="impb.commands"):
