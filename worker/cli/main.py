@@ -39,6 +39,7 @@ def _register_optional(sub: argparse._SubParsersAction) -> None:
     (the ``impb.commands`` entry points): this package never imports the server itself."""
     from worker.cli.experiment import register as register_runs
     from worker.cli.export import register as register_export
+    from worker.cli.study import register as register_study
     from worker.cli.sweep import register as register_sweep
     from worker.remote.agent import register as register_agent
     from worker.remote.slurm import register as register_slurm
@@ -46,6 +47,7 @@ def _register_optional(sub: argparse._SubParsersAction) -> None:
     register_runs(sub)
     register_sweep(sub)
     register_export(sub)
+    register_study(sub)
     register_agent(sub)
     register_slurm(sub)
     for ep in entry_points(group="impb.commands"):
