@@ -258,43 +258,53 @@ def _ms(v: Mapping[str, float], digits: int = 3) -> str:
     return f"{v['mean']:.{digits}f} ± {v['std']:.{digits}f}"
 
 
+def _section(title: str, header: Sequence[str], rows: Sequence[Sequence[Any]]) -> list[str]:
+    """A titled Markdown table."""
+    return [
+        "",
+        f"## {title}",
+        "",
+        "| " + " | ".join(header) + " |",
+        "|" + "---|" * len(header),
+        *("| " + " | ".join(str(v) for v in row) + " |" for row in rows),
+    ]
+
+
 def to_markdown(rep: Mapping[str, Any]) -> str:
     """The report's tables as Markdown (``study.md``): final errors, IM-PB's shares, effects."""
+    strategies = ("random", "policy", "procedure")
+    effects = [
+        [row["factor"], f"{row['a']} -> {row['b']}", label, *(_ms(row[kind][c]) for c in COLUMNS)]
+        for row in rep["effects"]
+        for kind, label in (("error", "final error"), ("margin", "claim 2 margin"))
+        if kind in row
+    ]
     lines = [
         f"# Sensitivity study: {rep['runs']} runs, factors {', '.join(rep['factors'])}",
-        "",
-        "## Final errors (mean ± std over seeds; lower is better)",
-        "",
-        "| algorithm | cell | runs | " + " | ".join(COLUMNS) + " |",
-        "|---|---|---|" + "---|" * len(COLUMNS),
+        *_section(
+            "Final errors (mean ± std over seeds; lower is better)",
+            ["algorithm", "cell", "runs", *COLUMNS],
+            [
+                [r["algorithm"], r["label"], r["runs"], *(_ms(r[c]) for c in COLUMNS)]
+                for r in rep["final"]
+            ],
+        ),
+        *_section(
+            "IM-PB: share of iterations by executed strategy, and of goals per space",
+            ["cell", *strategies, *SPACE_NAMES],
+            [
+                [
+                    r["label"],
+                    *(f"{r['strategy'][k]['mean']:.3f}" for k in strategies),
+                    *(f"{r['goals'][k]['mean']:.3f}" for k in SPACE_NAMES),
+                ]
+                for r in rep["shares"]
+            ],
+        ),
+        *_section(
+            "Main effects on IM-PB (paired by seed: b minus a; mean ± std over seeds)",
+            ["factor", "a -> b", "kind", *COLUMNS],
+            effects,
+        ),
     ]
-    for row in rep["final"]:
-        cells = " | ".join(_ms(row[c]) for c in COLUMNS)
-        lines.append(f"| {row['algorithm']} | {row['label']} | {row['runs']} | {cells} |")
-    lines += [
-        "",
-        "## IM-PB: share of iterations by executed strategy, and of goals per space",
-        "",
-        "| cell | random | policy | procedure | " + " | ".join(SPACE_NAMES) + " |",
-        "|---|---|---|---|" + "---|" * len(SPACE_NAMES),
-    ]
-    for row in rep["shares"]:
-        strategy = " | ".join(
-            f"{row['strategy'][k]['mean']:.3f}" for k in ("random", "policy", "procedure")
-        )
-        goals = " | ".join(f"{row['goals'][k]['mean']:.3f}" for k in SPACE_NAMES)
-        lines.append(f"| {row['label']} | {strategy} | {goals} |")
-    lines += [
-        "",
-        "## Main effects on IM-PB (paired by seed: b minus a; mean ± std over seeds)",
-        "",
-        "| factor | a -> b | kind | " + " | ".join(COLUMNS) + " |",
-        "|---|---|---|" + "---|" * len(COLUMNS),
-    ]
-    for row in rep["effects"]:
-        for kind in ("error", "margin"):
-            if kind in row:
-                values = " | ".join(_ms(row[kind][c]) for c in COLUMNS)
-                label = "final error" if kind == "error" else "claim 2 margin"
-                lines.append(f"| {row['factor']} | {row['a']} -> {row['b']} | {label} | {values} |")
     return "\n".join(lines) + "\n"

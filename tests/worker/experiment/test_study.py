@@ -86,14 +86,18 @@ def test_final_table_and_shares(exported: Path) -> None:
     assert "| IM-PB | cost_procedure=1.0, local_noise=0.05 | 3 | 1.010 ± 0.010" in md
 
 
-def test_impb_study_writes_the_report_and_figures(exported: Path) -> None:
-    proc = subprocess.run(
-        [sys.executable, "-m", "worker.cli", "study", str(exported)],
+def impb_study(directory: Path) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-m", "worker.cli", "study", str(directory)],
         capture_output=True,
         text=True,
         cwd=ROOT,
         timeout=120,
     )
+
+
+def test_impb_study_writes_the_report_and_figures(exported: Path) -> None:
+    proc = impb_study(exported)
     assert proc.returncode == 0, proc.stderr
     assert (exported / "study.md").read_text().startswith("# Sensitivity study: 24 runs")
     curves = (exported / "figures" / "study_curves.svg").read_text()
@@ -103,11 +107,5 @@ def test_impb_study_writes_the_report_and_figures(exported: Path) -> None:
 
 
 def test_impb_study_refuses_a_directory_that_is_no_export(tmp_path: Path) -> None:
-    proc = subprocess.run(
-        [sys.executable, "-m", "worker.cli", "study", str(tmp_path)],
-        capture_output=True,
-        text=True,
-        cwd=ROOT,
-        timeout=60,
-    )
+    proc = impb_study(tmp_path)
     assert proc.returncode == 2 and "not an exported experiment" in proc.stderr
