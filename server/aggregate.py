@@ -18,6 +18,7 @@ from sqlalchemy import func, select
 
 from server.db.models import Run, RunResult
 from server.db.session import Database
+from server.run_status import RunStatus
 from server.runs import get_experiment
 from server.schemas.experiments import (
     AlgorithmCurves,
@@ -36,7 +37,7 @@ def _results(db: Database, experiment_id: int, column: Any) -> list[tuple[int, s
             select(Run.id, Run.algorithm, Run.seed, column)
             .join(RunResult, RunResult.run_id == Run.id)
             # Only finished runs: a running run's curves so far are stored as its curves too.
-            .where(Run.experiment_id == experiment_id, Run.status == "succeeded")
+            .where(Run.experiment_id == experiment_id, Run.status == RunStatus.SUCCEEDED)
             .order_by(Run.id)
         ).all()
     return [tuple(r) for r in rows]  # type: ignore[misc]

@@ -20,6 +20,7 @@ from sqlalchemy import func, select
 from server.aggregate import common_points, series_on
 from server.db.models import Run, RunResult
 from server.db.session import Database
+from server.run_status import RunStatus
 from server.runs import get_experiment
 from worker import cells as tables
 from worker.grid import cell_key
@@ -83,7 +84,7 @@ def table(db: Database, experiment_id: int) -> dict[str, Any]:
     finals = []
     for run_id, algorithm, cell, seed, status, errors, glob in rows:
         final = None
-        if status == "succeeded":
+        if status == RunStatus.SUCCEEDED:
             final = {**(errors or {}), tables.GLOBAL: glob}
         finals.append(tables.RunFinal(run_id, algorithm, cell or {}, seed, status, final))
     out = tables.summarize(finals, algorithms, list(grid), SPACE_NAMES)

@@ -2,16 +2,15 @@
 
 from __future__ import annotations
 
-from sqlalchemy import case, func, select, update
+from sqlalchemy import case, func, select
 
 from server import queue
 from server.db.models import Run
 from server.db.session import Database, utcnow
 from server.errors import Conflict
+from server.run_status import FINISHED, RETRYABLE, RunStatus
 from server.runs import get_experiment, status_counts
 from server.schemas.experiments import ExperimentProgress
-
-FINAL = ("succeeded", "failed", "cancelled")
 
 
 def progress(db: Database, experiment_id: int) -> ExperimentProgress:
@@ -20,11 +19,11 @@ def progress(db: Database, experiment_id: int) -> ExperimentProgress:
         get_experiment(s, experiment_id)
         counts = status_counts(s, [experiment_id])[experiment_id]
         done_its = case(
-            (Run.status == "succeeded", Run.iterations),
-            (Run.status.in_(("failed", "cancelled")), Run.iterations),
+            (Run.status == RunStatus.SUCCEEDED, Run.iterations),
+            (Run.status.in_(RETRYABLE), Run.iterations),
             else_=Run.iteration,
         )
-        running_rate = case((Run.status == "running", Run.rate), else_=None)
+        running_rate = case((Run.status == RunStatus.RUNNING, Run.rate), else_=None)
         its_done, its_total, rate = s.execute(
             select(
                 func.coalesce(func.sum(done_its), 0),
@@ -33,7 +32,7 @@ def progress(db: Database, experiment_id: int) -> ExperimentProgress:
             ).where(Run.experiment_id == experiment_id)
         ).one()
     runs = sum(counts.values())
-    done = sum(counts.get(k, 0) for k in FINAL)
+    done = sum(counts.get(k, 0) for k in FINISHED)
     left = int(its_total) - int(its_done)
     eta = None
     if left == 0:
@@ -60,15 +59,19 @@ def cancel(db: Database, experiment_id: int) -> int:
     """
     with db.transaction() as s:
         get_experiment(s, experiment_id)
-        n = s.execute(
-            update(Run)
-            .where(Run.experiment_id == experiment_id, Run.status == "queued")
-            .values(status="cancelled", finished_at=utcnow(), lease_expires_at=None)
-            .execution_options(synchronize_session=False)
-        ).rowcount
+        n = queue.transition(
+            s,
+            Run.experiment_id == experiment_id,
+            start=RunStatus.QUEUED,
+            to=RunStatus.CANCELLED,
+            finished_at=utcnow(),
+            lease_expires_at=None,
+        )
         running = list(
             s.scalars(
-                select(Run.id).where(Run.experiment_id == experiment_id, Run.status == "running")
+                select(Run.id).where(
+                    Run.experiment_id == experiment_id, Run.status == RunStatus.RUNNING
+                )
             )
         )
     for run_id in running:

@@ -13,6 +13,7 @@ from sqlalchemy import delete, func, select
 from server.db.models import EpisodeChunk, Experiment, Run, RunLog, RunResult
 from server.db.session import Database
 from server.errors import Conflict, InvalidInput
+from server.run_status import RunStatus
 from server.runs import get_experiment, get_run
 from server.schemas.experiments import ExperimentUpdate
 from server.schemas.runs import RunUpdate
@@ -54,7 +55,7 @@ def delete_run(db: Database, run_id: int) -> None:
     with db.transaction() as s:
         gone = s.execute(
             delete(Run)
-            .where(Run.id == run_id, Run.status != "running")
+            .where(Run.id == run_id, Run.status != RunStatus.RUNNING)
             .execution_options(synchronize_session=False)
         ).rowcount
         if gone != 1:
@@ -76,7 +77,7 @@ def delete_experiment(db: Database, experiment_id: int) -> int:
         s.execute(delete(RunLog).where(RunLog.run_id.in_(ids)))
         gone = s.execute(
             delete(Run)
-            .where(Run.experiment_id == experiment_id, Run.status != "running")
+            .where(Run.experiment_id == experiment_id, Run.status != RunStatus.RUNNING)
             .execution_options(synchronize_session=False)
         ).rowcount
         running = s.scalar(

@@ -29,6 +29,7 @@ from server import queue
 from server.db.models import Run
 from server.db.session import Database, utcnow
 from server.errors import ServiceError
+from server.run_status import RunStatus
 from server.settings import RestartPolicy
 
 log = logging.getLogger("impb.server")
@@ -47,7 +48,7 @@ def end_leases_of(db: Database, names: list[str]) -> int:
     with db.transaction() as s:
         s.execute(
             update(Run)
-            .where(Run.status == "running", Run.worker.in_(names))
+            .where(Run.status == RunStatus.RUNNING, Run.worker.in_(names))
             .values(lease_expires_at=utcnow() - timedelta(seconds=1))
             .execution_options(synchronize_session=False)
         )

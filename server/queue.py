@@ -1,10 +1,10 @@
 """The run queue: claim, heartbeat, complete, fail, release, expire, cancel, re-queue.
 
-Every transition is a conditional UPDATE whose row count says whether it happened (the pattern of
-Optuna's and MLflow's job stores): a claim sets ``status='running'`` only ``WHERE status='queued'``,
-so two workers never both win a run; a worker's later calls quote the lease id it was given and
-change the run only ``WHERE lease_id = :lease``, so a worker whose lease expired cannot overwrite
-the run's next attempt. On PostgreSQL the candidate row is read ``FOR UPDATE SKIP LOCKED`` so
+Every transition is one conditional UPDATE whose row count says whether it happened (the pattern of
+Optuna's and MLflow's job stores), made by ``transition``: a claim sets ``status='running'`` only
+``WHERE status='queued'``, so two workers never both win a run; a worker's later calls quote the
+lease id it was given and change the run only ``WHERE lease_id = :lease``, so a worker whose lease
+expired cannot overwrite the run's next attempt. On PostgreSQL the candidate row is read ``FOR UPDATE SKIP LOCKED`` so
 racing workers pick different runs instead of queueing behind one lock.
 """
 
@@ -13,9 +13,9 @@ from __future__ import annotations
 import uuid
 from dataclasses import dataclass
 from datetime import datetime, timedelta
-from typing import Any
+from typing import Any, cast
 
-from sqlalchemy import delete, select, update
+from sqlalchemy import ColumnElement, CursorResult, delete, select, update
 from sqlalchemy.orm import Session
 
 from server.db.models import EpisodeChunk, Run, RunResult, Worker
@@ -23,10 +23,35 @@ from server.db.session import Database, utcnow
 from server.errors import Conflict, InvalidInput, LeaseLost, NotFound, WorkerBusy
 from server.final_errors import final_values
 from server.protocol_checks import check_curves, check_progress, run_settings
+from server.run_status import LIVE, RETRYABLE, RunStatus
 from worker.protocol import EpisodeBatch
 from worker.world.spaces import outcome_spaces
 
 CLAIM_TRIES = 8
+
+
+def transition(
+    s: Session,
+    *where: ColumnElement[bool],
+    start: RunStatus | tuple[RunStatus, ...],
+    to: RunStatus,
+    **values: Any,
+) -> int:
+    """Move the runs matching ``where`` whose status is ``start`` (one, or any of several) to
+    ``to``, setting ``values`` too, in one conditional UPDATE; returns its row count.
+
+    The status test is in the UPDATE itself, so of two racing callers exactly one changes a
+    given run: 1 for one run says this call won, 0 that the run was not (or no longer) in a
+    starting status, and the caller reads the run to say why. The session's objects are not
+    synchronized: read the run again (``populate_existing``) after a transition."""
+    starts = (start,) if isinstance(start, RunStatus) else start
+    stmt = (
+        update(Run)
+        .where(*where, Run.status.in_(starts))
+        .values(status=to, **values)
+        .execution_options(synchronize_session=False)
+    )
+    return cast("CursorResult[Any]", s.execute(stmt)).rowcount
 
 
 @dataclass(frozen=True)
@@ -82,7 +107,7 @@ def claim(
                 held = list(
                     s.scalars(
                         select(Run.id)
-                        .where(Run.status == "running", Run.worker == worker)
+                        .where(Run.status == RunStatus.RUNNING, Run.worker == worker)
                         .order_by(Run.id)
                     )
                 )
@@ -95,7 +120,7 @@ def claim(
                     )
             row = s.execute(
                 select(Run.id, Run.settings, Run.attempts)
-                .where(Run.status == "queued")
+                .where(Run.status == RunStatus.QUEUED)
                 .order_by(Run.queued_at, Run.id)
                 .limit(1)
                 .with_for_update(skip_locked=True)
@@ -105,22 +130,20 @@ def claim(
                 return None
             now = utcnow()
             lease_id = uuid.uuid4().hex
-            won = s.execute(
-                update(Run)
-                .where(Run.id == row.id, Run.status == "queued")
-                .values(
-                    status="running",
-                    worker=worker,
-                    lease_id=lease_id,
-                    lease_expires_at=now + timedelta(seconds=lease_seconds),
-                    attempts=Run.attempts + 1,
-                    started_at=now,
-                    heartbeat_at=now,
-                    finished_at=None,
-                    **_NO_PROGRESS,
-                )
-                .execution_options(synchronize_session=False)
-            ).rowcount
+            won = transition(
+                s,
+                Run.id == row.id,
+                start=RunStatus.QUEUED,
+                to=RunStatus.RUNNING,
+                worker=worker,
+                lease_id=lease_id,
+                lease_expires_at=now + timedelta(seconds=lease_seconds),
+                attempts=Run.attempts + 1,
+                started_at=now,
+                heartbeat_at=now,
+                finished_at=None,
+                **_NO_PROGRESS,
+            )
             if won != 1:
                 continue  # another worker took it between our read and our update
             run = s.get(Run, row.id, populate_existing=True)
@@ -240,7 +263,7 @@ def _why_not(s: Session, run_id: int, lease_id: str) -> Run:
         raise NotFound(f"run {run_id} not found")
     if run.lease_id != lease_id:
         raise LeaseLost(f"run {run_id}: lease_id is not the run's current lease (expired?)")
-    if run.status != "running":
+    if run.status != RunStatus.RUNNING:
         raise LeaseLost(f"run {run_id} is {run.status}")
     return run
 
@@ -271,9 +294,9 @@ def heartbeat(
         run = s.get(Run, run_id, with_for_update=True)
         if run is None:
             raise NotFound(f"run {run_id} not found")
-        if run.lease_id == lease_id and run.status == "cancelled":
-            return True, "cancelled", None
-        if run.lease_id != lease_id or run.status != "running":
+        if run.lease_id == lease_id and run.status == RunStatus.CANCELLED:
+            return True, RunStatus.CANCELLED, None
+        if run.lease_id != lease_id or run.status != RunStatus.RUNNING:
             _why_not(s, run_id, lease_id)
         check_progress(
             run_settings(run.settings),
@@ -296,7 +319,7 @@ def heartbeat(
         run.eta_seconds = eta_seconds
         if run.worker:
             touch_worker(s, run.worker, run_id=run_id)
-        return False, "running", expires
+        return False, RunStatus.RUNNING, expires
 
 
 def leased_run(s: Session, run_id: int, lease_id: str) -> Run:
@@ -308,7 +331,7 @@ def leased_run(s: Session, run_id: int, lease_id: str) -> Run:
     run = s.get(Run, run_id, with_for_update=True)
     if run is None:
         raise NotFound(f"run {run_id} not found")
-    if run.lease_id != lease_id or run.status != "running":
+    if run.lease_id != lease_id or run.status != RunStatus.RUNNING:
         _why_not(s, run_id, lease_id)
     return run
 
@@ -353,7 +376,7 @@ def complete(
             _only_spaces("regions", regions, spaces)
         if isinstance(analysis.get("spaces"), dict):
             _only_spaces("analysis.spaces", analysis["spaces"], spaces)
-        run.status = "succeeded"
+        run.status = RunStatus.SUCCEEDED
         run.finished_at = now
         run.lease_expires_at = None
         run.iteration = run.iterations
@@ -388,18 +411,17 @@ def fail(db: Database, run_id: int, lease_id: str, error: str, kind: str = "erro
     """A run whose worker reported an error: failed at once (runs are deterministic); ``kind``
     is a ``server.failures.FailureKind``."""
     with db.transaction() as s:
-        done = s.execute(
-            update(Run)
-            .where(Run.id == run_id, Run.lease_id == lease_id, Run.status == "running")
-            .values(
-                status="failed",
-                finished_at=utcnow(),
-                lease_expires_at=None,
-                error=error,
-                failure_kind=kind,
-            )
-            .execution_options(synchronize_session=False)
-        ).rowcount
+        done = transition(
+            s,
+            Run.id == run_id,
+            Run.lease_id == lease_id,
+            start=RunStatus.RUNNING,
+            to=RunStatus.FAILED,
+            finished_at=utcnow(),
+            lease_expires_at=None,
+            error=error,
+            failure_kind=kind,
+        )
         if done != 1:
             _why_not(s, run_id, lease_id)
         run = s.get(Run, run_id, populate_existing=True)
@@ -410,7 +432,7 @@ def fail(db: Database, run_id: int, lease_id: str, error: str, kind: str = "erro
 
 def _back_to_queue(s: Session, run: Run) -> None:
     """The run queued again: no lease, no progress, its log cut back to ``resume_from``."""
-    run.status = "queued"
+    run.status = RunStatus.QUEUED
     run.worker = None
     run.lease_id = None
     run.lease_expires_at = None
@@ -444,15 +466,15 @@ def reap(db: Database, now: datetime | None = None) -> int:
     with db.transaction() as s:
         expired = s.execute(
             select(Run.id, Run.lease_id, Run.attempts, Run.max_attempts, Run.worker).where(
-                Run.status == "running", Run.lease_expires_at < now
+                Run.status == RunStatus.RUNNING, Run.lease_expires_at < now
             )
         ).all()
         for row in expired:
             lost = f"attempt {row.attempts} lost its lease (worker {row.worker} stopped reporting)"
             requeued = row.attempts < row.max_attempts
             if requeued:
+                to = RunStatus.QUEUED
                 values: dict[str, Any] = {
-                    "status": "queued",
                     "worker": None,
                     "lease_id": None,
                     "lease_expires_at": None,
@@ -460,8 +482,8 @@ def reap(db: Database, now: datetime | None = None) -> int:
                     **_NO_PROGRESS,
                 }
             else:
+                to = RunStatus.FAILED
                 values = {
-                    "status": "failed",
                     "lease_expires_at": None,
                     "finished_at": now,
                     "error": f"{lost}; gave up after {row.attempts} attempts",
@@ -469,17 +491,15 @@ def reap(db: Database, now: datetime | None = None) -> int:
                 }
             # The expiry is tested again in the UPDATE: a heartbeat committed since the SELECT
             # (another server process, PostgreSQL's READ COMMITTED) has renewed the lease.
-            done = s.execute(
-                update(Run)
-                .where(
-                    Run.id == row.id,
-                    Run.lease_id == row.lease_id,
-                    Run.status == "running",
-                    Run.lease_expires_at < now,
-                )
-                .values(**values)
-                .execution_options(synchronize_session=False)
-            ).rowcount
+            done = transition(
+                s,
+                Run.id == row.id,
+                Run.lease_id == row.lease_id,
+                Run.lease_expires_at < now,
+                start=RunStatus.RUNNING,
+                to=to,
+                **values,
+            )
             if done == 1:
                 _free_worker(s, row.worker)
                 if requeued:
@@ -498,7 +518,7 @@ def release_worker_runs(db: Database, workers: list[str]) -> int:
         held = list(
             s.scalars(
                 select(Run)
-                .where(Run.status == "running", Run.worker.in_(workers))
+                .where(Run.status == RunStatus.RUNNING, Run.worker.in_(workers))
                 .order_by(Run.id)
                 .with_for_update()
             )
@@ -518,12 +538,14 @@ def release_worker_runs(db: Database, workers: list[str]) -> int:
 def cancel(db: Database, run_id: int) -> Run:
     """Cancel a queued or running run; a running one's worker learns it at its next heartbeat."""
     with db.transaction() as s:
-        done = s.execute(
-            update(Run)
-            .where(Run.id == run_id, Run.status.in_(("queued", "running")))
-            .values(status="cancelled", finished_at=utcnow(), lease_expires_at=None)
-            .execution_options(synchronize_session=False)
-        ).rowcount
+        done = transition(
+            s,
+            Run.id == run_id,
+            start=LIVE,
+            to=RunStatus.CANCELLED,
+            finished_at=utcnow(),
+            lease_expires_at=None,
+        )
         run = s.get(Run, run_id, populate_existing=True)
         if run is None:
             raise NotFound(f"run {run_id} not found")
@@ -536,31 +558,29 @@ def cancel(db: Database, run_id: int) -> Run:
 def requeue(db: Database, run_id: int) -> Run:
     """A failed (or cancelled) run queued again from scratch, its attempts reset."""
     with db.transaction() as s:
-        done = s.execute(
-            update(Run)
-            .where(Run.id == run_id, Run.status.in_(("failed", "cancelled")))
-            .values(
-                status="queued",
-                attempts=0,
-                worker=None,
-                lease_id=None,
-                lease_expires_at=None,
-                queued_at=utcnow(),
-                started_at=None,
-                finished_at=None,
-                iteration=0,
-                rate=None,
-                errors=None,
-                global_error=None,
-                records=0,
-                next_seq=0,
-                resume_from=0,
-                live_curves=None,
-                error=None,
-                failure_kind=None,
-            )
-            .execution_options(synchronize_session=False)
-        ).rowcount
+        done = transition(
+            s,
+            Run.id == run_id,
+            start=RETRYABLE,
+            to=RunStatus.QUEUED,
+            attempts=0,
+            worker=None,
+            lease_id=None,
+            lease_expires_at=None,
+            queued_at=utcnow(),
+            started_at=None,
+            finished_at=None,
+            iteration=0,
+            rate=None,
+            errors=None,
+            global_error=None,
+            records=0,
+            next_seq=0,
+            resume_from=0,
+            live_curves=None,
+            error=None,
+            failure_kind=None,
+        )
         run = s.get(Run, run_id, populate_existing=True)
         if run is None:
             raise NotFound(f"run {run_id} not found")

@@ -13,6 +13,7 @@ from server.db.models import Experiment, Run, RunResult
 from server.db.session import Database, utcnow
 from server.errors import Conflict, InvalidInput, NotFound
 from server.run_query import contains_pattern
+from server.run_status import RunStatus
 from server.schemas.experiments import ExperimentCreate, ExperimentExtend
 from worker import grid as grids
 from worker.protocol import PACKAGE_VERSION
@@ -35,7 +36,7 @@ def _new_run(
         seed=settings.seed,
         iterations=settings.iterations,
         settings=settings.model_dump(mode="json"),
-        status="queued",
+        status=RunStatus.QUEUED,
         attempts=0,
         max_attempts=max_attempts,
         created_at=now,

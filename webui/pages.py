@@ -24,6 +24,7 @@ from fastapi.responses import HTMLResponse, Response
 from fastapi.templating import Jinja2Templates
 
 from server.db.models import Experiment, Run
+from server.run_status import RunStatus
 from webui.assets import STATIC_URL
 from webui.forms import ALGORITHMS, settings_fields
 from worker.protocol import PACKAGE_VERSION, STRATEGIES
@@ -62,7 +63,7 @@ def home(request: Request) -> HTMLResponse:
 
 @router.get("/runs")
 def runs_page(request: Request) -> HTMLResponse:
-    return _page(request, "runs.html", "runs")
+    return _page(request, "runs.html", "runs", statuses=[s.value for s in RunStatus])
 
 
 @router.get("/launch")

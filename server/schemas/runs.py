@@ -7,12 +7,11 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field
 
 from server.failures import FailureKind, summary
+from server.run_status import RunStatus
 from server.schemas.common import MAX_INT, UTCDateTime
 from server.schemas.labels import Name, Notes, Tags
 from worker.settings import RunSettings
 from worker.settings_types import Integer
-
-RunStatus = Literal["queued", "running", "succeeded", "failed", "cancelled"]
 
 
 class RunCreate(BaseModel):
@@ -72,11 +71,14 @@ class RunPublic(BaseModel):
     @classmethod
     def of(cls, run: Any) -> RunPublic:
         data = {f: getattr(run, f) for f in cls.model_fields if f not in DERIVED}
-        running = run.status == "running"
+        status = RunStatus(run.status)
+        running = status == RunStatus.RUNNING
         data["progress"] = ProgressPublic(
             # The records stored are iterations done: the count shown never lags behind them
             # (between heartbeats, or when a run fails or is cancelled between two).
-            iteration=run.iteration if run.status == "queued" else max(run.iteration, run.records),
+            iteration=(
+                run.iteration if status == RunStatus.QUEUED else max(run.iteration, run.records)
+            ),
             iterations=run.iterations,
             rate=run.rate,
             errors=run.errors,
@@ -84,12 +86,12 @@ class RunPublic(BaseModel):
             phase=(run.phase or "iterating")
             if running
             else "queued"
-            if run.status == "queued"
+            if status == RunStatus.QUEUED
             else None,
             eta_seconds=run.eta_seconds if running else None,
         )
         data["error_summary"] = summary(run.error)
-        data["failure_kind"] = run.failure_kind if run.status == "failed" else None
+        data["failure_kind"] = run.failure_kind if status == RunStatus.FAILED else None
         return cls.model_validate(data)
 
 

@@ -10,6 +10,7 @@ from server import aggregate, cells, experiment_state, labels
 from server import runs as store
 from server.api.deps import AdminToken, AnyToken, DbDep, SettingsDep
 from server.api.strict_query import reject_unknown_query
+from server.run_status import RunStatus
 from server.schemas.common import MAX_INT, ExperimentId, Page
 from server.schemas.experiments import (
     ExperimentCreate,
@@ -39,7 +40,7 @@ def create_experiment(
     return ExperimentCreated.model_validate(
         {
             **ExperimentPublic.model_validate(exp).model_dump(),
-            "status_counts": {"queued": len(runs)},
+            "status_counts": {RunStatus.QUEUED: len(runs)},
             "runs": [RunPublic.of(r) for r in runs],
         }
     )

@@ -14,13 +14,13 @@ from server.api.deps import AdminToken, AnyToken, DbDep, SettingsDep
 from server.api.strict_query import reject_unknown_query
 from server.errors import Conflict
 from server.failures import NOT_REQUEUEABLE
+from server.run_status import RunStatus
 from server.schemas.common import MAX_INT, Page, RunId
 from server.schemas.runs import (
     CurvesPublic,
     RunCreate,
     RunDetail,
     RunPublic,
-    RunStatus,
     RunUpdate,
 )
 from worker.settings import Algorithm
