@@ -4,8 +4,8 @@ Every transition is one conditional UPDATE whose row count says whether it happe
 Optuna's and MLflow's job stores), made by ``transition``: a claim sets ``status='running'`` only
 ``WHERE status='queued'``, so two workers never both win a run; a worker's later calls quote the
 lease id it was given and change the run only ``WHERE lease_id = :lease``, so a worker whose lease
-expired cannot overwrite the run's next attempt. On PostgreSQL the candidate row is read ``FOR UPDATE SKIP LOCKED`` so
-racing workers pick different runs instead of queueing behind one lock.
+expired cannot overwrite the run's next attempt. On PostgreSQL the candidate row is read ``FOR
+UPDATE SKIP LOCKED`` so racing workers pick different runs instead of queueing behind one lock.
 """
 
 from __future__ import annotations
