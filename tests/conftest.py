@@ -10,6 +10,9 @@
 
 ``HYPOTHESIS_PROFILE`` (or ``--hypothesis-profile``) picks one explicitly. No profile has a
 deadline or the too-slow health check: both are timed verdicts, and the machines are shared.
+
+The shared fixtures are plugins in ``tests/fixtures/`` (registered here, so no test imports one);
+the helpers the tests import are in ``tests/helpers/``.
 """
 
 from __future__ import annotations
@@ -18,6 +21,8 @@ import os
 
 import pytest
 from hypothesis import HealthCheck, settings
+
+pytest_plugins = ["tests.fixtures.databases", "tests.fixtures.live_server", "tests.fixtures.procs"]
 
 
 def explore_factor() -> int:

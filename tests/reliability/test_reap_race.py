@@ -20,7 +20,6 @@ SQLite's write transactions are serial and cannot interleave like this).
 from __future__ import annotations
 
 import os
-import sys
 import threading
 import uuid
 from collections.abc import Iterator
@@ -31,9 +30,6 @@ import pytest
 from sqlalchemy import create_engine, text
 from sqlalchemy.engine import make_url
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "server"))
-import server_fixtures as fx
-
 from server import queue
 from server import runs as store
 from server.app import open_database
@@ -41,13 +37,12 @@ from server.db.engine import make_engine
 from server.db.session import Database, utcnow
 from server.errors import LeaseLost, StorageError, WorkerBusy
 from server.settings import Settings
+from tests.helpers.databases import PG_ENV
 from worker.settings import RunSettings
 
-pg_database = fx.pg_database
-
 pytestmark = pytest.mark.skipif(
-    not os.environ.get(fx.PG_ENV),
-    reason=f"the reap/claim race needs PostgreSQL (READ COMMITTED, two pools): set {fx.PG_ENV}",
+    not os.environ.get(PG_ENV),
+    reason=f"the reap/claim race needs PostgreSQL (READ COMMITTED, two pools): set {PG_ENV}",
 )
 
 LEASE = 0.05

@@ -17,8 +17,8 @@ import sys
 import pytest
 
 from server.settings import DB_FILENAME
-from tests.reliability.procs import ROOT, SMALL_EVAL, Procs, run_of, wait_for
-from tests.reliability.test_worker_faults import stored
+from tests.helpers.procs import ROOT, SMALL_EVAL, Procs, run_of, wait_for
+from tests.helpers.run_results import stored
 from worker import runner
 from worker.protocol import EpisodeBatch
 from worker.settings import ALGORITHMS, RunSettings
@@ -31,7 +31,7 @@ KILLS = (40, 80, 110)  # resumed from 25, 75 and 100
 def killing_worker(procs: Procs, url: str, token: str, name: str, at: int) -> subprocess.Popen:
     out = open(procs.tmp / f"{name}.log", "ab")  # noqa: SIM115 - the process owns it
     proc = subprocess.Popen(
-        [sys.executable, "-m", "tests.worker.kill_at", str(at), "worker", "--server", url,
+        [sys.executable, "-m", "tests.helpers.kill_at", str(at), "worker", "--server", url,
          "--name", name, "--checkpoint-every", str(EVERY), "--batch-size", "10"],
         cwd=ROOT,
         env={"PATH": "/usr/bin:/bin", "IMPB_TOKEN": token, "OMP_NUM_THREADS": "1"},

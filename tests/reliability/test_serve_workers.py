@@ -29,8 +29,8 @@ from server.app import open_database
 from server.auth import authenticate, list_tokens, token_state
 from server.errors import Unauthorized
 from server.settings import Settings
-from tests.reliability import process_tree as pt
-from tests.reliability.procs import ROOT, Procs, run_of, wait_for
+from tests.helpers import process_tree as pt
+from tests.helpers.procs import ROOT, Procs, run_of, wait_for
 
 SLOW_SYNTH = "--run-fn bench.synthetic:run --batch-size 20"
 

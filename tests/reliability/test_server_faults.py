@@ -21,8 +21,8 @@ import pytest
 
 from bench.synthetic import run as synthetic_run
 from server.settings import DB_FILENAME
-from tests.reliability.procs import SYNTH, Procs, integrity_check, run_of, wait_for
-from tests.reliability.test_worker_faults import expected, stored
+from tests.helpers.procs import SYNTH, Procs, integrity_check, run_of, wait_for
+from tests.helpers.run_results import expected, stored
 from worker.settings import RunSettings
 
 ALGORITHMS = ["RandomPolicy", "SAGG-RIAC", "Random-PB", "IM-PB"]

@@ -3,16 +3,11 @@ not: two real uvicorn processes share one SQLite file (or one PostgreSQL schema)
 
 from __future__ import annotations
 
-import sys
 import time
 from pathlib import Path
 
-from tests.reliability.procs import Procs
+from tests.helpers.procs import Procs
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "server"))
-import server_fixtures as fx
-
-db_url, pg_database = fx.db_url, fx.pg_database
 WITHIN = 1.0  # the guarantee: a revocation is seen everywhere within a second
 
 

@@ -16,8 +16,8 @@ import httpx
 import pytest
 
 from bench.synthetic import run as synthetic_run
-from tests.reliability.procs import SYNTH, Procs, run_of, wait_for
-from tests.reliability.test_worker_faults import expected, stored
+from tests.helpers.procs import SYNTH, Procs, run_of, wait_for
+from tests.helpers.run_results import expected, stored
 from worker.settings import RunSettings
 
 UPLOAD = re.compile(r"^/api/worker/runs/(\d+)/episodes/(\d+)$")

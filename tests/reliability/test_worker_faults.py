@@ -9,34 +9,12 @@
 
 from __future__ import annotations
 
-import json
 import signal
 
-import httpx
-
 from bench.synthetic import run as synthetic_run
-from tests.reliability.procs import SMALL_EVAL, SYNTH, Procs, run_of, wait_for
-from worker import runner
-from worker.protocol import EpisodeBatch
+from tests.helpers.procs import SMALL_EVAL, SYNTH, Procs, run_of, wait_for
+from tests.helpers.run_results import expected, stored
 from worker.settings import RunSettings
-
-
-def expected(settings: RunSettings, fn=runner.run) -> tuple[dict, str]:
-    """The curves and episode-log digest of an uninterrupted run, in this process."""
-    batches: list[EpisodeBatch] = []
-    out = fn(settings, on_batch=batches.append)
-    assert out.complete
-    return out.curves, EpisodeBatch.concatenate(batches).digest()
-
-
-def stored(api: httpx.Client, run_id: int) -> tuple[dict, str, list[int]]:
-    """The run's stored curves, its exported log's digest, and the iteration of every record."""
-    curves = api.get(f"/api/runs/{run_id}/curves").json()
-    npz = api.get(f"/api/runs/{run_id}/episodes", params={"format": "npz"})
-    npz.raise_for_status()
-    lines = api.get(f"/api/runs/{run_id}/episodes", params={"format": "ndjson"}).text
-    iterations = [json.loads(line)["iteration"] for line in lines.splitlines()]
-    return curves, EpisodeBatch.from_bytes(npz.content).digest(), iterations
 
 
 def test_sigkilled_worker_run_is_finished_by_another_identically(procs: Procs) -> None:
@@ -52,7 +30,7 @@ def test_sigkilled_worker_run_is_finished_by_another_identically(procs: Procs) -
         srv.token,
         "victim",
         "--run-fn",
-        "tests.reliability.slow:run",
+        "tests.helpers.slow_runner:run",
         "--batch-size",
         "25",
         env={"IMPB_TEST_BATCH_DELAY": "0.4"},

@@ -9,24 +9,18 @@ process's peak memory (``VmHWM``) staying flat while it answers 60 MB bodies.
 from __future__ import annotations
 
 import socket
-import sys
 import threading
 from pathlib import Path
 
 import httpx
 import pytest
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "server"))
-import server_fixtures as fx
-
 from bench.synthetic import records
-from tests.reliability.procs import Procs
+from tests.helpers.live_server import LiveServer
+from tests.helpers.procs import Procs
 from worker.protocol import PROTOCOL_VERSION, EpisodeBatch
 from worker.settings import RunSettings
 
-admin_token, db, db_url, live_server = fx.admin_token, fx.db, fx.db_url, fx.live_server
-pg_database, settings, worker_token = fx.pg_database, fx.settings, fx.worker_token
-LiveServer = fx.LiveServer
 MB = 1_000_000
 
 

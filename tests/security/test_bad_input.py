@@ -12,7 +12,6 @@ exception and never a hang (pytest-timeout bounds every test):
 from __future__ import annotations
 
 import io
-import sys
 from pathlib import Path
 from typing import Any
 
@@ -28,16 +27,11 @@ from pydantic import ValidationError
 from bench.synthetic import records
 from server import episodes as server_episodes
 from server.settings import Settings
+from tests.helpers.live_server import LiveServer
 from worker.protocol import PROTOCOL_VERSION, EpisodeBatch
 from worker.settings import RunSettings
 from worker.world import World
 from worker.world.config import WorldConfig
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "server"))
-import server_fixtures as fx
-
-admin_token, db, db_url, live_server = fx.admin_token, fx.db, fx.db_url, fx.live_server
-pg_database = fx.pg_database
 
 VALID = EpisodeBatch.from_records(records(RunSettings(algorithm="RandomPolicy", seed=1), 0, 6))
 FIELDS = EpisodeBatch.FIELDS
@@ -270,7 +264,7 @@ def settings(db_url: str, tmp_path: Path) -> Settings:
     return Settings(data_dir=tmp_path / "data", database_url=db_url, max_body_bytes=1_000_000)
 
 
-def test_a_body_over_the_limit_gets_413(live_server: fx.LiveServer, admin_token: str) -> None:
+def test_a_body_over_the_limit_gets_413(live_server: LiveServer, admin_token: str) -> None:
     api = httpx.Client(
         base_url=live_server.url, headers={"Authorization": f"Bearer {admin_token}"}, timeout=30
     )

@@ -5,22 +5,14 @@ and the service's error answers (401, 403, 404, 405, 413, 422)."""
 from __future__ import annotations
 
 import re
-import sys
-from pathlib import Path
 
 import httpx
 import pytest
 from fastapi.routing import APIRoute
 from starlette.routing import Route
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "server"))
-import server_fixtures as fx
-
 from server.app import create_app
-
-admin_token, db, db_url, live_server = fx.admin_token, fx.db, fx.db_url, fx.live_server
-pg_database, settings, worker_token = fx.pg_database, fx.settings, fx.worker_token
-LiveServer = fx.LiveServer
+from tests.helpers.live_server import LiveServer
 
 EXPECTED = {
     "x-content-type-options": "nosniff",

@@ -7,21 +7,13 @@ from __future__ import annotations
 
 import json
 import re
-import sys
-from pathlib import Path
 from typing import Any
 
 import httpx
 import pytest
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "server"))
-import server_fixtures as fx
-
 from server.strict_json import check_body, printable
-
-admin_token, db, db_url, live_server = fx.admin_token, fx.db, fx.db_url, fx.live_server
-pg_database, settings = fx.pg_database, fx.settings
-LiveServer = fx.LiveServer
+from tests.helpers.live_server import LiveServer
 
 
 def _json_routes(doc: dict[str, Any]) -> list[tuple[str, str, str]]:

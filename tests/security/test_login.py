@@ -4,26 +4,18 @@ page checked before any cookie is set, then stripped by a redirect."""
 
 from __future__ import annotations
 
-import sys
 import threading
 from datetime import timedelta
-from pathlib import Path
 
 import httpx
 import pytest
 from sqlalchemy import update
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "server"))
-import server_fixtures as fx
-
 from server import auth
 from server.api.deps import COOKIE
 from server.db.models import LoginCode, Token
 from server.db.session import utcnow
-
-admin_token, db, db_url, live_server = fx.admin_token, fx.db, fx.db_url, fx.live_server
-pg_database, settings = fx.pg_database, fx.settings
-LiveServer = fx.LiveServer
+from tests.helpers.live_server import LiveServer
 
 PAGES = ["/", "/runs", "/launch", "/experiments/1", "/runs/1"]
 

@@ -20,7 +20,7 @@ from schemathesis import checks as st_checks  # noqa: E402
 from schemathesis.specs.openapi import checks as oa_checks  # noqa: E402
 
 from bench.synthetic import records  # noqa: E402
-from tests.reliability.procs import Procs, ServerProc  # noqa: E402
+from tests.helpers.procs import Procs, ServerProc  # noqa: E402
 from worker.protocol import PROTOCOL_VERSION, EpisodeBatch  # noqa: E402
 from worker.settings import RunSettings  # noqa: E402
 from worker.world.spaces import SPACE_NAMES  # noqa: E402

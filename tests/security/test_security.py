@@ -14,8 +14,6 @@ from __future__ import annotations
 
 import hashlib
 import re
-import sys
-from pathlib import Path
 
 import httpx
 import pytest
@@ -23,17 +21,11 @@ from fastapi.routing import APIRoute
 from sqlalchemy import select
 from starlette.routing import Mount, Route
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "server"))
-import server_fixtures as fx
-
 from server import auth
 from server.app import create_app
 from server.db.models import Token
+from tests.helpers.live_server import LiveServer
 from worker.protocol import PROTOCOL_VERSION
-
-admin_token, db, db_url, live_server = fx.admin_token, fx.db, fx.db_url, fx.live_server
-pg_database, settings, worker_token = fx.pg_database, fx.settings, fx.worker_token
-LiveServer = fx.LiveServer
 
 PUBLIC = {
     ("GET", "/api/health"),

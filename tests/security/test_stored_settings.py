@@ -4,21 +4,12 @@ answer 409 with the reason in one line instead of a 500."""
 
 from __future__ import annotations
 
-import sys
-from pathlib import Path
-
 import httpx
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "server"))
-import server_fixtures as fx
-
 from server import runs as store
+from tests.helpers.live_server import LiveServer
 from worker.settings import EvaluationConfig, LearnerConfig, RunSettings
 from worker.world.config import WorldConfig
-
-admin_token, db, db_url, live_server = fx.admin_token, fx.db, fx.db_url, fx.live_server
-pg_database, settings = fx.pg_database, fx.settings
-LiveServer = fx.LiveServer
 
 
 def test_a_run_whose_stored_settings_are_now_refused_is_409_not_500(

@@ -4,7 +4,6 @@ commands. Against a real uvicorn on loopback and the CLI in-process, on SQLite a
 
 from __future__ import annotations
 
-import sys
 import time
 from datetime import timedelta
 from pathlib import Path
@@ -13,18 +12,12 @@ import httpx
 import pytest
 from sqlalchemy import update
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "server"))
-import server_fixtures as fx
-
 from server import auth
 from server.db.models import Token
 from server.db.session import utcnow
+from tests.helpers.live_server import LiveServer
 from worker.cli.main import main
 from worker.protocol import PROTOCOL_VERSION
-
-admin_token, db, db_url, live_server = fx.admin_token, fx.db, fx.db_url, fx.live_server
-pg_database, settings, worker_token = fx.pg_database, fx.settings, fx.worker_token
-LiveServer = fx.LiveServer
 
 
 def client(live: LiveServer, token: str | None) -> httpx.Client:

@@ -13,7 +13,7 @@ from bench.synthetic import records
 from server.app import create_app
 from server.db.session import Database
 from server.settings import Settings
-from tests.server.live_client import finish_next
+from tests.helpers.live_client import finish_next
 from worker.protocol import PROTOCOL_VERSION, EpisodeBatch
 from worker.settings import RunSettings
 

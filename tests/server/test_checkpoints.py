@@ -8,8 +8,8 @@ import json
 
 import httpx
 import pytest
-from server_fixtures import LiveServer
 
+from tests.helpers.live_server import LiveServer
 from worker import runner
 from worker.checkpoint import Checkpoint
 from worker.journal import parse_entries

@@ -13,10 +13,10 @@ from pathlib import Path
 
 import httpx
 import pytest
-from server_fixtures import ROOT, LiveServer, start_server
 
 from server.db.session import Database
 from server.settings import Settings
+from tests.helpers.live_server import ROOT, LiveServer, start_server
 from worker.protocol import EpisodeBatch
 from worker.remote.client import WorkerClient
 from worker.settings import RunSettings

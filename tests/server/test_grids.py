@@ -9,7 +9,7 @@ from collections.abc import Iterator
 import httpx
 import pytest
 
-from tests.server.live_client import claim, client, finish_next
+from tests.helpers.live_client import claim, client, finish_next
 
 ALL = ["RandomPolicy", "SAGG-RIAC", "Random-PB", "IM-PB"]
 SMALL = {"iterations": 30, "evaluation": {"early": [0, 10], "every": 10, "analysis_goals": 5}}

@@ -9,7 +9,7 @@ import pytest
 from sqlalchemy import func, select
 
 from server.db.models import EpisodeChunk, Run, RunResult
-from tests.server.live_client import claim, client, finish_next
+from tests.helpers.live_client import claim, client, finish_next
 
 SMALL = {"iterations": 30, "evaluation": {"early": [0, 10], "every": 10, "analysis_goals": 5}}
 

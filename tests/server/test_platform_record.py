@@ -9,8 +9,8 @@ import sys
 
 import httpx
 import pytest
-from server_fixtures import ROOT, LiveServer
 
+from tests.helpers.live_server import ROOT, LiveServer
 from worker.platform_info import collect
 from worker.remote.client import WorkerClient
 

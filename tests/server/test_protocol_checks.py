@@ -18,7 +18,6 @@ import httpx
 import numpy as np
 import pytest
 from pydantic import ValidationError
-from server_fixtures import ROOT, LiveServer, start_server
 
 from bench.synthetic import records
 from bench.synthetic import run as synthetic_run
@@ -28,6 +27,7 @@ from server.db.session import Database
 from server.episodes import csv_header
 from server.schemas.workers import CurvesIn, HeartbeatRequest
 from server.settings import Settings
+from tests.helpers.live_server import ROOT, LiveServer, start_server
 from worker.protocol import PROTOCOL_VERSION, EpisodeBatch
 from worker.remote.agent import Agent, AgentConfig
 from worker.remote.client import (

@@ -13,8 +13,6 @@ from pathlib import Path
 
 import pytest
 
-from tests.reliability.conftest import procs, pytest_runtest_makereport  # noqa: F401
-
 HERE = Path(__file__).resolve().parent
 SCRIPT = HERE / "cluster.sh"
 

@@ -13,8 +13,8 @@ import subprocess
 import sys
 from pathlib import Path
 
-from tests.reliability.procs import ROOT, SMALL_EVAL, Procs, run_of, wait_for
-from tests.reliability.test_worker_faults import stored
+from tests.helpers.procs import ROOT, SMALL_EVAL, Procs, run_of, wait_for
+from tests.helpers.run_results import stored
 from worker import runner
 from worker.protocol import EpisodeBatch
 from worker.remote.slurm import ArraySpec, render_script, status_lines, write_secret
@@ -175,7 +175,7 @@ def test_a_run_preempted_through_slurm_resumes_on_another_task_bit_for_bit(
             "--state-dir",
             str(state),
             "--worker-args",
-            "--run-fn tests.reliability.slow:run --batch-size 25",
+            "--run-fn tests.helpers.slow_runner:run --batch-size 25",
             env={"IMPB_TEST_BATCH_DELAY": "0.25"},
         )
     )

@@ -14,7 +14,7 @@ from fastapi.testclient import TestClient
 from server.app import create_app, open_database
 from server.auth import create_token
 from server.settings import Settings
-from tests.webui.test_episodes import random_log
+from tests.helpers.episode_logs import random_log
 from webui.episodes import clear_cache
 from worker.protocol import PROTOCOL_VERSION
 from worker.settings import EvaluationConfig

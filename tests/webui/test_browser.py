@@ -12,7 +12,7 @@ from typing import Any
 
 import pytest
 
-from tests.webui.conftest import Server, screenshot
+from tests.helpers.browser import Server, screenshot
 
 pytestmark = pytest.mark.timeout(240)
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from tests.webui.conftest import Server
+from tests.helpers.browser import Server
 
 WATCH = """
 window.__csp = [];

@@ -5,37 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from tests.helpers.episode_logs import random_log
 from webui.episodes import best_entry, choices, scatter, space_rows
-from worker.protocol import STRATEGIES, EpisodeBatch, EpisodeRecord
+from worker.protocol import EpisodeBatch
 from worker.world import World
 from worker.world.spaces import SPACE_NAMES, SPACES
-
-
-def random_log(n: int = 300, seed: int = 0) -> EpisodeBatch:
-    """Random policies of 1..4 primitives executed in the world; made-up choices."""
-    rng = np.random.default_rng(seed)
-    world = World()
-    records = []
-    for it in range(n):
-        size = int(rng.integers(1, 5))
-        policy = rng.uniform(-1, 1, (size, 13))
-        strategy = STRATEGIES[int(rng.integers(0, 3))]
-        g = int(rng.integers(-1, 6))
-        goal = None if g < 0 else tuple(rng.uniform(-1, 1, SPACES[g].dim))
-        records.append(
-            EpisodeRecord(
-                iteration=it,
-                strategy=strategy,  # type: ignore[arg-type]
-                mode=None,
-                goal_space=None if g < 0 else g,
-                goal=goal,
-                exploration=None,
-                procedure=None,
-                policy=policy,
-                outcomes=world.execute(policy).outcomes,
-            )
-        )
-    return EpisodeBatch.from_records(records)
 
 
 @pytest.fixture(scope="module")

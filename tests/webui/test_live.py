@@ -2,7 +2,7 @@
 
 A server of its own (a fresh data directory, so its home page is a new user's) and one real
 worker process (``python -m worker.cli worker``) whose run function fails two chosen seeds the
-ways a real run can (``tests/webui/run_fns.py``). Waits have generous timeouts; nothing asserts a
+ways a real run can (``tests/helpers/run_fns.py``). Waits have generous timeouts; nothing asserts a
 duration.
 """
 
@@ -16,8 +16,8 @@ from typing import Any
 import pytest
 
 from bench import loopback
-from tests.webui.conftest import ROOT, Server, screenshot
-from tests.webui.run_fns import CRASH_MESSAGE, CRASH_SEED, SETTINGS_SEED
+from tests.helpers.browser import ROOT, Server, screenshot
+from tests.helpers.run_fns import CRASH_MESSAGE, CRASH_SEED, SETTINGS_SEED
 
 pytestmark = pytest.mark.timeout(300)
 
@@ -54,7 +54,7 @@ def worker(fresh: Server) -> Iterator[subprocess.Popen[bytes]]:
                 "--batch-size",
                 "100",
                 "--run-fn",
-                "tests.webui.run_fns:by_seed",
+                "tests.helpers.run_fns:by_seed",
             ],
             cwd=ROOT,
             stdout=log,

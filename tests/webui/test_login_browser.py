@@ -8,7 +8,7 @@ from typing import Any
 
 import pytest
 
-from tests.webui.conftest import Server, login_link
+from tests.helpers.browser import Server, login_link
 
 pytestmark = pytest.mark.timeout(120)
 

@@ -78,7 +78,7 @@ def _child(name: str, extra: dict[str, str], cache_root: str) -> dict[str, Any]:
     if "NUMBA_CPU_NAME" in extra:
         env["NUMBA_CACHE_DIR"] = str(Path(cache_root) / name.replace(" ", "_"))
     done = subprocess.run(
-        [sys.executable, "-m", "tests.worker.run_digest", "--algorithm", ALGORITHMS]
+        [sys.executable, "-m", "tests.helpers.run_digest", "--algorithm", ALGORITHMS]
         + ["--iterations", str(ITERATIONS), "--probes"],
         cwd=ROOT,
         env=env,

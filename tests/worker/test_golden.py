@@ -1,7 +1,7 @@
 """Golden logs: short runs of the four learners with fixed seeds give exactly the recorded bits.
 
 The digests in ``golden_digests.json`` (the episode log, the curves, the analysis, the interest
-regions: ``tests/worker/run_digest.py``) were recorded once our own CPU-independent numerics
+regions: ``tests/helpers/run_digest.py``) were recorded once our own CPU-independent numerics
 were in place (docs/determinism.md), so they hold on every x86-64 machine. A change meant to
 keep results -- speed work, refactoring, new storage -- must keep this test passing untouched.
 
@@ -19,7 +19,7 @@ from pathlib import Path
 
 import pytest
 
-from tests.worker.run_digest import digests
+from tests.helpers.run_digest import digests
 
 DATA = Path(__file__).with_name("golden_digests.json")
 CASES = [

@@ -23,7 +23,9 @@ RESULT_FILES = ("episodes.npz", "curves.json", "curves.csv", "analysis.json", "r
 
 
 def impb(*args: str, kill_at: int | str | None = None) -> subprocess.CompletedProcess[str]:
-    head = ["-m", "worker.cli"] if kill_at is None else ["-m", "tests.worker.kill_at", str(kill_at)]
+    head = (
+        ["-m", "worker.cli"] if kill_at is None else ["-m", "tests.helpers.kill_at", str(kill_at)]
+    )
     return subprocess.run(
         [sys.executable, *head, *args], capture_output=True, text=True, cwd=ROOT, timeout=300
     )

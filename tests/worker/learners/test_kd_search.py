@@ -8,7 +8,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from tests.worker.learners.scipy_index import GroupedIndex as ScipyIndex
+from tests.helpers.scipy_index import GroupedIndex as ScipyIndex
 from worker.learners import kd_search
 from worker.learners.nn_index import GroupedIndex
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from tests.worker.learners.helpers import add_entry, new_memory, policy_of
+from tests.helpers.memories import add_entry, new_memory, policy_of
 from worker.learners.distance import Metric
 from worker.world.spaces import SPACES
 

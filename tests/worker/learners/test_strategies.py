@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from tests.worker.learners.helpers import add_entry, new_memory, policy_of
+from tests.helpers.memories import add_entry, new_memory, policy_of
 from worker.learners.strategies import (
     ProcedureDraft,
     explores_randomly,

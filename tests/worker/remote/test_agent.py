@@ -7,13 +7,8 @@ tests do not depend on the learners.
 from __future__ import annotations
 
 import socket
-import sys
 import threading
 import time
-from pathlib import Path
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "server"))
-import server_fixtures as fx  # also puts the repository root on the path (bench.synthetic)
 
 from bench.synthetic import records
 from bench.synthetic import run as synthetic_run
@@ -22,14 +17,13 @@ from server import runs as store
 from server.db.session import Database
 from server.failures import summary
 from server.settings import Settings
+from tests.helpers.live_server import LiveServer, start_server
 from worker.protocol import EpisodeBatch
 from worker.remote.agent import Agent, AgentConfig
 from worker.remote.client import WorkerClient
 from worker.settings import RunSettings
 
 # The server tests' fixtures, used here by name.
-admin_token, db, db_url, live_server = fx.admin_token, fx.db, fx.db_url, fx.live_server
-pg_database, settings, LiveServer = fx.pg_database, fx.settings, fx.LiveServer
 
 SETTINGS = RunSettings(algorithm="RandomPolicy", seed=5, iterations=45)
 
@@ -129,7 +123,7 @@ def test_a_refused_upload_fails_the_run_and_the_worker_goes_on(
     big = RunSettings(algorithm="RandomPolicy", seed=1, iterations=200)
     first = store.create_run(db, big, None, 2)
     second = store.create_run(db, SETTINGS, None, 2)
-    live, server, thread = fx.start_server(small, db)
+    live, server, thread = start_server(small, db)
     try:
         with WorkerClient(live.url, admin_token, "refused") as client:
             config = AgentConfig(max_runs=2, batch_size=200)  # ~190 kB for 200 records

@@ -13,8 +13,8 @@ from pathlib import Path
 
 import pytest
 
-from tests.reliability import process_tree as pt
-from tests.reliability.procs import ROOT, wait_for
+from tests.helpers import process_tree as pt
+from tests.helpers.procs import ROOT, wait_for
 
 PARENT = textwrap.dedent(
     """

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from tests.worker.world.scenario import CFG, RESET, path
+from tests.helpers.contact_scenario import CFG, RESET, path
 from worker.world.contacts import EMPTY, JOY1, PEN, simulate_contacts
 
 T = CFG.steps

@@ -1,11 +1,12 @@
 """Run one short learner run and print the digests of what it produced, as one JSON line.
 
-    python -m tests.worker.run_digest --algorithm IM-PB,SAGG-RIAC --seed 0 --iterations 400
+    python -m tests.helpers.run_digest --algorithm IM-PB,SAGG-RIAC --seed 0 --iterations 400
 
 The cross-CPU test starts this under different CPU settings (OpenBLAS kernels, NumPy's and
 glibc's SIMD dispatch, the numba target) and compares the lines; the golden-log test compares
 them with the digests recorded in ``tests/worker/golden_digests.json``. It imports only
-``worker``, so it runs against whichever checkout is first on ``sys.path``.
+``worker``, so it runs against whichever checkout Python finds first (``PYTHONPATH``, the
+working directory).
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""``python -m tests.worker.kill_at N[:SIGNAL] impb-args...``: an ``impb`` command in this
+"""``python -m tests.helpers.kill_at N[:SIGNAL] impb-args...``: an ``impb`` command in this
 process that sends itself a real signal (SIGKILL unless ``:INT`` or ``:TERM``) when its learner
 is about to execute iteration ``N + 1`` (replayed iterations do not count: they never execute).
 A fixed, deterministic point of death (or of Ctrl-C, or of preemption) for the resume tests,

@@ -1,7 +1,7 @@
 """``worker.runner.run`` (the real learners), slowed by a sleep after each episode batch.
 
 For the fault tests that must catch a worker in mid-run: ``impb worker --run-fn
-tests.reliability.slow:run`` with ``$IMPB_TEST_BATCH_DELAY`` seconds per batch. The sleep is in
+tests.helpers.slow_runner:run`` with ``$IMPB_TEST_BATCH_DELAY`` seconds per batch. The sleep is in
 the upload callback only, so the run's records and curves are exactly the runner's.
 """
 

@@ -1,0 +1,64 @@
+"""The browser tests' shared parts: the server they drive, its one-time login links, screenshots
+(the fixtures that start them are in ``tests/webui/conftest.py``)."""
+
+from __future__ import annotations
+
+import os
+import shutil
+from dataclasses import dataclass
+from pathlib import Path
+
+import httpx
+
+ROOT = Path(__file__).resolve().parents[2]
+CHROMIUM = os.environ.get("IMPB_CHROMIUM", "/usr/bin/chromium")
+CHROMIUM_ARGS = [
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--no-first-run",
+]
+SCREENSHOTS = ROOT / "test-artifacts" / "screenshots"
+DOCS_SCREENSHOTS = ROOT / "docs" / "screenshots"
+LEASE_SECONDS = "3"  # workers heartbeat every second: the progress bars move visibly
+WORKERS = 2
+
+
+@dataclass(frozen=True)
+class Server:
+    url: str
+    token: str
+    data_dir: Path
+
+    def api(self) -> httpx.Client:
+        return httpx.Client(
+            base_url=self.url, headers={"Authorization": f"Bearer {self.token}"}, timeout=30
+        )
+
+
+def login_link(server: Server) -> str:
+    """A fresh one-time login link, as ``impb token login`` prints it."""
+    from server.app import open_database
+    from server.auth import create_login_code
+    from server.settings import Settings
+
+    settings = Settings(data_dir=server.data_dir, auto_upgrade=False)
+    db = open_database(settings)
+    try:
+        return f"{server.url}/login?code={create_login_code(db, settings.login_code_seconds)}"
+    finally:
+        db.dispose()
+
+
+def screenshot(page: object, name: str) -> Path:
+    """Save a full-page screenshot under test-artifacts/ (gitignored); with
+    ``IMPB_UPDATE_SCREENSHOTS=1`` also refresh the README's copy in docs/screenshots/."""
+    SCREENSHOTS.mkdir(parents=True, exist_ok=True)
+    path = SCREENSHOTS / f"{name}.png"
+    page.screenshot(path=str(path), full_page=True)  # type: ignore[attr-defined]
+    if os.environ.get("IMPB_UPDATE_SCREENSHOTS") == "1":
+        DOCS_SCREENSHOTS.mkdir(parents=True, exist_ok=True)
+        shutil.copyfile(path, DOCS_SCREENSHOTS / f"{name}.png")
+    return path
