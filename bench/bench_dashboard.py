@@ -60,14 +60,13 @@ def _populate(url: str, token: str, iterations: int, data: Path) -> tuple[int, i
             [
                 sys.executable,
                 "-m",
-                "worker.cli.main",
+                "tests.helpers.worker_with",  # the synthetic runner; the product has no flag for it
+                "bench.synthetic:run",
                 "worker",
                 "--server",
                 url,
                 "--token",
                 token,
-                "--run-fn",
-                "bench.synthetic:run",
                 "--max-runs",
                 "10",
                 "--idle-exit",

@@ -38,6 +38,7 @@ from bench import loopback
 ROOT = Path(__file__).resolve().parents[1]
 ALGORITHMS = ["RandomPolicy", "SAGG-RIAC", "Random-PB", "IM-PB"]
 LOCKED = re.compile(r"database is locked", re.I)
+WORKER_WITH = "tests.helpers.worker_with"  # ``impb`` whose workers run a given function
 SERVER_5XX = re.compile(r"HTTP 5\d\d|unexpected error|Traceback", re.I)
 
 
@@ -103,13 +104,14 @@ def scenario(
         )
         exp.raise_for_status()
         exp_id, n_runs = exp.json()["id"], len(exp.json()["runs"])
-        run_fn = [] if args.runner == "real" else ["--run-fn", "bench.synthetic:run"]
+        # The synthetic runner through the tests' entry point: the product has no flag for it.
+        impb = ["worker.cli"] if args.runner == "real" else [WORKER_WITH, "bench.synthetic:run"]
         for i in range(args.workers):
             out = open(tmp / f"worker{i}.log", "wb")  # noqa: SIM115 - the process owns it
             workers.append(
                 subprocess.Popen(
-                    [sys.executable, "-m", "worker.cli", "worker", "--server", url]
-                    + ["--name", f"load-{i}", "--batch-size", str(args.batch_size), *run_fn],
+                    [sys.executable, "-m", *impb, "worker", "--server", url]
+                    + ["--name", f"load-{i}", "--batch-size", str(args.batch_size)],
                     cwd=ROOT,
                     env={**os.environ, "IMPB_TOKEN": token, "OMP_NUM_THREADS": "1"},
                     stdout=out,

@@ -46,7 +46,12 @@ def register(subparsers: Any) -> None:
         help="times a dead local worker is started again within 10 minutes before giving up "
         f"(default {RestartPolicy.max_restarts})",
     )
-    p.add_argument("--worker-args", default="", help=argparse.SUPPRESS)  # for the tests
+    p.add_argument(
+        "--worker-args",
+        default="",
+        metavar="ARGS",
+        help="more `impb worker` arguments for the local workers (quoted), e.g. '--batch-size 100'",
+    )
     p.set_defaults(func=serve)
 
     db = subparsers.add_parser("db", help="database maintenance")

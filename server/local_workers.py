@@ -34,6 +34,10 @@ from server.settings import RestartPolicy
 
 log = logging.getLogger("impb.server")
 
+IMPB = (sys.executable, "-m", "worker.cli")
+"""The ``impb`` command a local worker runs (``impb worker`` in this Python, as
+``worker.remote.slurm.ArraySpec.impb`` for a Slurm task)."""
+
 
 @dataclass
 class _Slot:
@@ -79,7 +83,7 @@ class LocalWorkers:
         return [s.name for s in self.slots]
 
     def _spawn(self, slot: _Slot) -> None:
-        cmd = [sys.executable, "-m", "worker.cli", "worker", "--server", self.url]
+        cmd = [*IMPB, "worker", "--server", self.url]
         cmd += ["--name", slot.name, "--parent-pid", str(os.getpid()), *self.extra_args]
         slot.proc = subprocess.Popen(
             cmd,

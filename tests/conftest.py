@@ -17,37 +17,12 @@ the helpers the tests import are in ``tests/helpers/``.
 
 from __future__ import annotations
 
-import os
-
 import pytest
-from hypothesis import HealthCheck, settings
+from hypothesis import settings
+
+from tests.helpers.hypothesis_profiles import PROFILE, explore_factor
 
 pytest_plugins = ["tests.fixtures.databases", "tests.fixtures.live_server", "tests.fixtures.procs"]
-
-
-def explore_factor() -> int:
-    return max(1, int(os.environ.get("HYPOTHESIS_EXPLORE_FACTOR", "10")))
-
-
-# hypothesis loads a built-in ``ci`` profile of its own when it detects CI; every profile here is
-# built from hypothesis' plain defaults instead, so that the choice below is the only one.
-BASE = settings.get_profile("default")
-UNTIMED = {"deadline": None, "suppress_health_check": [HealthCheck.too_slow]}
-settings.register_profile("ci", BASE, derandomize=True, database=None, print_blob=True, **UNTIMED)
-settings.register_profile("dev", BASE, derandomize=False, **UNTIMED)
-settings.register_profile(
-    "explore",
-    BASE,
-    derandomize=False,
-    print_blob=True,
-    max_examples=BASE.max_examples * explore_factor(),
-    **UNTIMED,
-)
-
-PROFILE = os.environ.get("HYPOTHESIS_PROFILE") or (
-    "ci" if os.environ.get("CI", "").lower() == "true" else "dev"
-)
-settings.load_profile(PROFILE)
 
 
 def pytest_report_header() -> str:

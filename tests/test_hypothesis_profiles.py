@@ -1,5 +1,6 @@
-"""The suite's hypothesis profiles (``tests/conftest.py``): CI draws the same examples on every
-machine and every run; elsewhere hypothesis explores."""
+"""The suite's hypothesis profiles (``tests/helpers/hypothesis_profiles.py``, loaded by
+``tests/conftest.py``): CI draws the same examples on every machine and every run; elsewhere
+hypothesis explores."""
 
 from __future__ import annotations
 
@@ -10,7 +11,7 @@ from pathlib import Path
 
 from hypothesis import settings
 
-from tests import conftest
+from tests.helpers import hypothesis_profiles
 
 ROOT = Path(__file__).resolve().parents[1]
 PROPERTY = """
@@ -48,7 +49,7 @@ def test_ci_draws_the_same_examples_every_run(tmp_path: Path) -> None:
 
 
 def test_the_profile_follows_the_environment() -> None:
-    assert conftest.PROFILE in ("ci", "dev", "explore")
+    assert hypothesis_profiles.PROFILE in ("ci", "dev", "explore")
     ci, dev = settings.get_profile("ci"), settings.get_profile("dev")
     assert ci.derandomize and ci.database is None and ci.print_blob
     assert not dev.derandomize and dev.database is not None
@@ -56,5 +57,5 @@ def test_the_profile_follows_the_environment() -> None:
     expected = os.environ.get("HYPOTHESIS_PROFILE") or (
         "ci" if os.environ.get("CI") == "true" else "dev"
     )
-    assert expected == conftest.PROFILE
+    assert expected == hypothesis_profiles.PROFILE
     assert settings.default.derandomize == (expected == "ci")

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import ast
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -74,3 +75,90 @@ def test_the_server_never_imports_the_dashboard():
         for p in (ROOT / "server").rglob("*.py")
     }
     assert {k: v for k, v in offenders.items() if v} == {}
+
+
+# The test suite's own layout: fixtures in conftest.py files or the tests/fixtures/ plugins the
+# root conftest registers, helpers in tests/helpers/, and the product without test-only hooks.
+
+TESTS = ROOT / "tests"
+PRODUCT = ("worker", "server", "webui", "migrations")
+# The removed ``--run-fn`` and a comment saying that a thing is there for the tests.
+TEST_HOOK = re.compile(r"--run-fn|\brun_fn\b.*add_argument|#.*\bfor (the )?tests\b")
+
+
+def _imports_with_names(path: Path) -> set[str]:
+    """Every module ``path`` imports, and ``module.name`` for each name of a ``from`` import (a
+    name may be a module: ``from tests.x import test_y``)."""
+    tree = ast.parse(path.read_text())
+    names: set[str] = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            names.update(alias.name for alias in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            base = "." * node.level + (node.module or "")
+            names.add(base)
+            names.update(f"{base}.{alias.name}" for alias in node.names)
+    return names
+
+
+def test_no_test_edits_the_import_path():
+    """The root is importable as it is (pytest's rootdir); a path edit would let a test import
+    a module by a second name, as ``server_fixtures`` once was beside ``tests.server``."""
+    edit = "sys" + ".path"  # spelt so that this file does not find itself
+    offenders = [str(p.relative_to(ROOT)) for p in TESTS.rglob("*.py") if edit in p.read_text()]
+    assert offenders == []
+
+
+def test_no_test_module_imports_another_test_module_a_conftest_or_a_fixture_plugin():
+    """Shared code is in tests/helpers/; fixtures are requested by name, never imported (a
+    fixture imported and rebound by hand is a second copy pytest does not know is the same)."""
+    offenders = {}
+    for p in TESTS.rglob("*.py"):
+        bad = sorted(
+            m
+            for m in _imports_with_names(p)
+            if (last := m.rsplit(".", 1)[-1]).startswith("test_")
+            or last == "conftest"
+            or m.lstrip(".").startswith("tests.fixtures")
+        )
+        if bad:
+            offenders[str(p.relative_to(ROOT))] = bad
+    assert offenders == {}
+
+
+def test_fixtures_are_defined_only_in_conftests_plugins_and_test_modules():
+    """A fixture in a helper module would have to be imported to be seen: not allowed above."""
+    offenders = []
+    for p in (TESTS / "helpers").rglob("*.py"):
+        tree = ast.parse(p.read_text())
+        for node in ast.walk(tree):
+            if isinstance(node, ast.FunctionDef) and any(
+                "fixture" in ast.unparse(d) for d in node.decorator_list
+            ):
+                offenders.append(f"{p.relative_to(ROOT)}:{node.name}")
+    assert offenders == []
+
+
+def _hidden_options(path: Path) -> list[str]:
+    """``add_argument`` calls whose help is ``argparse.SUPPRESS``: options --help never shows."""
+    out = []
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Call) and getattr(node.func, "attr", "") == "add_argument":
+            for kw in node.keywords:
+                if kw.arg == "help" and ast.unparse(kw.value).endswith("SUPPRESS"):
+                    flags = [ast.unparse(a) for a in node.args]
+                    out.append(f"{path.relative_to(ROOT)}: {' '.join(flags)}")
+    return out
+
+
+def test_the_product_has_no_hidden_or_test_only_options():
+    """Every command-line option is documented (--help shows it) and none exists for the tests:
+    a test that needs a worker to run another function starts ``tests.helpers.worker_with``,
+    which hands it to the agent in-process."""
+    hidden, test_hooks = [], []
+    for package in PRODUCT:
+        for p in (ROOT / package).rglob("*.py"):
+            hidden += _hidden_options(p)
+            text = p.read_text()
+            test_hooks += [f"{p.relative_to(ROOT)}: {m.group(0)}" for m in TEST_HOOK.finditer(text)]
+    assert hidden == [] and test_hooks == []

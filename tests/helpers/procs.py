@@ -13,7 +13,6 @@ import os
 import signal
 import sqlite3
 import subprocess
-import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -23,10 +22,10 @@ from typing import Any
 import httpx
 
 from bench import loopback
+from tests.helpers.worker_with import impb_command
 
 ROOT = Path(__file__).resolve().parents[2]
 SMALL_EVAL = {"early": [0, 10, 50, 100], "every": 50, "analysis_goals": 100}
-SYNTH = ("--run-fn", "bench.synthetic:run")
 
 
 def wait_for(cond: Callable[[], Any], timeout: float, what: str, every: float = 0.05) -> Any:
@@ -107,14 +106,20 @@ class Procs:
         return srv.start()
 
     def worker(
-        self, url: str, token: str, name: str, *args: str, env: dict[str, str] | None = None
+        self,
+        url: str,
+        token: str,
+        name: str,
+        *args: str,
+        env: dict[str, str] | None = None,
+        run_fn: str | None = None,
     ) -> subprocess.Popen[bytes]:
+        """An ``impb worker`` process; ``run_fn`` (``MODULE:FUNCTION``): it runs that instead of
+        the runner (``tests.helpers.worker_with``)."""
         out = open(self.tmp / f"{name}.log", "ab")  # noqa: SIM115 - the process owns it
         proc = subprocess.Popen(
             [
-                sys.executable,
-                "-m",
-                "worker.cli.main",
+                *impb_command(run_fn),
                 "worker",
                 "--server",
                 url,

@@ -1,4 +1,4 @@
-"""Run functions for the browser tests' worker (``impb worker --run-fn``), chosen by seed.
+"""Run functions for the browser tests' worker (``tests.helpers.worker_with``), chosen by seed.
 
 The worker process, the server and the browser are real; what differs is only that two seeds
 make the run fail the ways a real run can: an exception part-way through (after some batches are

@@ -1,8 +1,8 @@
 """``worker.runner.run`` (the real learners), slowed by a sleep after each episode batch.
 
-For the fault tests that must catch a worker in mid-run: ``impb worker --run-fn
-tests.helpers.slow_runner:run`` with ``$IMPB_TEST_BATCH_DELAY`` seconds per batch. The sleep is in
-the upload callback only, so the run's records and curves are exactly the runner's.
+For the fault tests that must catch a worker in mid-run: ``python -m tests.helpers.worker_with
+tests.helpers.slow_runner:run worker ...`` with ``$IMPB_TEST_BATCH_DELAY`` seconds per batch. The
+sleep is in the upload callback only, so the run's records and curves are exactly the runner's.
 """
 
 from __future__ import annotations

@@ -17,7 +17,6 @@ import re
 import signal
 import socket
 import subprocess
-import sys
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -31,8 +30,9 @@ from server.errors import Unauthorized
 from server.settings import Settings
 from tests.helpers import process_tree as pt
 from tests.helpers.procs import ROOT, Procs, run_of, wait_for
+from tests.helpers.worker_with import SYNTHETIC, impb_command
 
-SLOW_SYNTH = "--run-fn bench.synthetic:run --batch-size 20"
+SLOW_SYNTH = "--batch-size 20"  # the local workers' arguments, with run_fn=SYNTHETIC
 
 
 @dataclass
@@ -60,12 +60,17 @@ class Serve:
 
 
 def serve(
-    procs: Procs, data_dir: Path, *args: str, port: int | None = None, delay: str = "0"
+    procs: Procs,
+    data_dir: Path,
+    *args: str,
+    port: int | None = None,
+    delay: str = "0",
+    run_fn: str | None = None,
 ) -> Serve:
     port = port or loopback.free_port()
     log = procs.tmp / f"serve-{port}-{len(procs.started)}.log"
     out = open(log, "ab")  # noqa: SIM115 - the process owns it
-    cmd = [sys.executable, "-m", "worker.cli", "serve", "--data-dir", str(data_dir)]
+    cmd = [*impb_command(run_fn), "serve", "--data-dir", str(data_dir)]
     cmd += ["--port", str(port), *args]
     env = {**os.environ, "OMP_NUM_THREADS": "1", "IMPB_SYNTHETIC_DELAY": delay}
     proc = subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=out, stderr=subprocess.STDOUT)
@@ -140,6 +145,7 @@ def test_a_killed_local_worker_is_reaped_its_run_requeued_and_it_is_replaced(
         "--worker-args",
         SLOW_SYNTH,
         delay="0.02",
+        run_fn=SYNTHETIC,
     )
     try:
         api = s.admin()
@@ -193,6 +199,7 @@ def test_local_workers_end_when_the_server_is_sigkilled(procs: Procs, tmp_path: 
         "--worker-args",
         SLOW_SYNTH,
         delay="0.05",
+        run_fn=SYNTHETIC,
     )
     try:
         api = s.admin()

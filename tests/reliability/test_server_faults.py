@@ -21,8 +21,9 @@ import pytest
 
 from bench.synthetic import run as synthetic_run
 from server.settings import DB_FILENAME
-from tests.helpers.procs import SYNTH, Procs, integrity_check, run_of, wait_for
+from tests.helpers.procs import Procs, integrity_check, run_of, wait_for
 from tests.helpers.run_results import expected, stored
+from tests.helpers.worker_with import SYNTHETIC
 from worker.settings import RunSettings
 
 ALGORITHMS = ["RandomPolicy", "SAGG-RIAC", "Random-PB", "IM-PB"]
@@ -52,7 +53,7 @@ def test_server_sigkilled_mid_sweep_and_restarted_loses_nothing(procs: Procs) ->
     }
     slow = {"IMPB_SYNTHETIC_DELAY": "0.01"}  # about 1.5 s a run
     for i in range(2):
-        procs.worker(srv.url, srv.token, f"w{i}", *SYNTH, "--batch-size", "20", env=slow)
+        procs.worker(srv.url, srv.token, f"w{i}", "--batch-size", "20", env=slow, run_fn=SYNTHETIC)
 
     def listing() -> list[dict]:
         got = api.get("/api/runs", params={"experiment_id": exp["id"]}).json()["items"]
@@ -142,7 +143,7 @@ def test_full_disk_answers_507_serves_reads_and_recovers(procs: Procs, small_dis
         for s in (short, long)
     ]
     slow = {"IMPB_SYNTHETIC_DELAY": "0.02"}  # the long run takes about 6 s
-    procs.worker(srv.url, srv.token, "w", *SYNTH, "--batch-size", "20", env=slow)
+    procs.worker(srv.url, srv.token, "w", "--batch-size", "20", env=slow, run_fn=SYNTHETIC)
     wait_for(
         lambda: run_of(api, ids[0])["status"] == "succeeded" and run_of(api, ids[1])["records"],
         60,

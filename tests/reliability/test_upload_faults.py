@@ -16,8 +16,9 @@ import httpx
 import pytest
 
 from bench.synthetic import run as synthetic_run
-from tests.helpers.procs import SYNTH, Procs, run_of, wait_for
+from tests.helpers.procs import Procs, run_of, wait_for
 from tests.helpers.run_results import expected, stored
+from tests.helpers.worker_with import SYNTHETIC
 from worker.settings import RunSettings
 
 UPLOAD = re.compile(r"^/api/worker/runs/(\d+)/episodes/(\d+)$")
@@ -98,12 +99,12 @@ def test_failed_uploads_are_kept_and_delivered_later_in_order(procs: Procs, mode
             proxy.url,
             srv.token,
             "flaky",
-            *SYNTH,
             "--batch-size",
             "20",
             "--max-runs",
             "1",
             env={"IMPB_SYNTHETIC_DELAY": "0.015"},  # 12 batches, one every 0.3 s
+            run_fn=SYNTHETIC,
         )
         wait_for(lambda: proxy.accepted, 30, "the first upload")
         proxy.failing.set()

@@ -12,8 +12,9 @@ from __future__ import annotations
 import signal
 
 from bench.synthetic import run as synthetic_run
-from tests.helpers.procs import SMALL_EVAL, SYNTH, Procs, run_of, wait_for
+from tests.helpers.procs import SMALL_EVAL, Procs, run_of, wait_for
 from tests.helpers.run_results import expected, stored
+from tests.helpers.worker_with import SLOW_RUNNER, SYNTHETIC
 from worker.settings import RunSettings
 
 
@@ -29,11 +30,10 @@ def test_sigkilled_worker_run_is_finished_by_another_identically(procs: Procs) -
         srv.url,
         srv.token,
         "victim",
-        "--run-fn",
-        "tests.helpers.slow_runner:run",
         "--batch-size",
         "25",
         env={"IMPB_TEST_BATCH_DELAY": "0.4"},
+        run_fn=SLOW_RUNNER,
     )
     wait_for(lambda: run_of(api, run_id)["records"] >= 50, 60, "worker A's first uploads")
     a.send_signal(signal.SIGKILL)
@@ -68,12 +68,16 @@ def test_paused_worker_past_its_lease_never_overwrites_the_new_attempt(procs: Pr
         "/api/runs", json={"settings": {"algorithm": "RandomPolicy", "seed": 11, "iterations": 200}}
     ).json()["id"]
     slow = {"IMPB_SYNTHETIC_DELAY": "0.02"}  # 200 iterations: about 4 s of work
-    a = procs.worker(srv.url, srv.token, "sleeper", *SYNTH, "--batch-size", "20", env=slow)
+    a = procs.worker(
+        srv.url, srv.token, "sleeper", "--batch-size", "20", env=slow, run_fn=SYNTHETIC
+    )
     wait_for(lambda: run_of(api, run_id)["records"] >= 40, 30, "worker A's uploads")
     a.send_signal(signal.SIGSTOP)
     wait_for(lambda: run_of(api, run_id)["status"] == "queued", 30, "A's lease to expire")
 
-    b = procs.worker(srv.url, srv.token, "successor", *SYNTH, "--batch-size", "20", env=slow)
+    b = procs.worker(
+        srv.url, srv.token, "successor", "--batch-size", "20", env=slow, run_fn=SYNTHETIC
+    )
     wait_for(
         lambda: (r := run_of(api, run_id))["worker"] == "successor" and r["records"] >= 20,
         30,

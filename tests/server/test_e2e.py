@@ -5,7 +5,6 @@ from __future__ import annotations
 import os
 import signal
 import subprocess
-import sys
 import threading
 import time
 from collections.abc import Callable, Iterator
@@ -17,6 +16,7 @@ import pytest
 from server.db.session import Database
 from server.settings import Settings
 from tests.helpers.live_server import ROOT, LiveServer, start_server
+from tests.helpers.worker_with import SYNTHETIC, impb_command
 from worker.protocol import EpisodeBatch
 from worker.remote.client import WorkerClient
 from worker.settings import RunSettings
@@ -38,10 +38,11 @@ def _worker(
     *extra: str,
     env: dict[str, str] | None = None,
     log: Path | None = None,
+    run_fn: str | None = None,
 ) -> subprocess.Popen[bytes]:
     out = open(log, "wb") if log else subprocess.DEVNULL  # noqa: SIM115 - closed with the process
     return subprocess.Popen(
-        [sys.executable, "-m", "worker.cli", "worker", "--server", live.url, *extra],
+        [*impb_command(run_fn), "worker", "--server", live.url, *extra],
         cwd=ROOT,
         env={**os.environ, "IMPB_TOKEN": token, "OMP_NUM_THREADS": "1", **(env or {})},
         stdout=out,
@@ -156,7 +157,7 @@ def test_workers_racing_for_one_run(live_server: LiveServer, admin_token: str) -
         c.close()
 
 
-SYNTH = ("--run-fn", "bench.synthetic:run", "--batch-size", "20")
+SYNTH = ("--batch-size", "20")  # with run_fn=SYNTHETIC: random policies, optionally slowed
 
 
 def test_lease_expires_when_a_worker_dies(
@@ -170,14 +171,16 @@ def test_lease_expires_when_a_worker_dies(
         run = api.post(
             "/api/runs", json={"settings": {"algorithm": "RandomPolicy", "iterations": 60}}
         ).json()
-        slow = _worker(live, admin_token, *SYNTH, env={"IMPB_SYNTHETIC_DELAY": "0.5"})
+        slow = _worker(
+            live, admin_token, *SYNTH, env={"IMPB_SYNTHETIC_DELAY": "0.5"}, run_fn=SYNTHETIC
+        )
         procs.append(slow)
         _wait(lambda: _run(api, run["id"])["status"] == "running", 20, "the claim")
         slow.send_signal(signal.SIGKILL)
         slow.wait()
         _wait(lambda: _run(api, run["id"])["status"] == "queued", 10, "the lease to expire")
         assert "lost its lease" in _run(api, run["id"])["error"]
-        procs.append(_worker(live, admin_token, *SYNTH, "--max-runs", "1"))
+        procs.append(_worker(live, admin_token, *SYNTH, "--max-runs", "1", run_fn=SYNTHETIC))
         _wait(lambda: _run(api, run["id"])["status"] == "succeeded", 30, "the second attempt")
         final = _run(api, run["id"])
         assert final["attempts"] == 2 and final["records"] == 60 and final["error"] is None
@@ -194,7 +197,9 @@ def test_cancelled_run_stops_its_worker_and_sigterm_gives_runs_back(
         api = _api(live, admin_token)
         body = {"settings": {"algorithm": "RandomPolicy", "iterations": 400}}
         first, second = (api.post("/api/runs", json=body).json() for _ in range(2))
-        worker = _worker(live, admin_token, *SYNTH, env={"IMPB_SYNTHETIC_DELAY": "0.02"})
+        worker = _worker(
+            live, admin_token, *SYNTH, env={"IMPB_SYNTHETIC_DELAY": "0.02"}, run_fn=SYNTHETIC
+        )
         procs.append(worker)
         _wait(lambda: _run(api, first["id"])["records"] > 0, 20, "uploads")
         assert api.post(f"/api/runs/{first['id']}/cancel").json()["status"] == "cancelled"

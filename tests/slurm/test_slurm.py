@@ -10,20 +10,23 @@ import os
 import re
 import stat
 import subprocess
-import sys
 from pathlib import Path
 
 from tests.helpers.procs import ROOT, SMALL_EVAL, Procs, run_of, wait_for
 from tests.helpers.run_results import stored
+from tests.helpers.worker_with import SLOW_RUNNER, impb_command
 from worker import runner
 from worker.protocol import EpisodeBatch
 from worker.remote.slurm import ArraySpec, render_script, status_lines, write_secret
 from worker.settings import ALGORITHMS, RunSettings
 
 
-def impb(*args: str, env: dict[str, str] | None = None) -> subprocess.CompletedProcess[str]:
+def impb(
+    *args: str, env: dict[str, str] | None = None, run_fn: str | None = None
+) -> subprocess.CompletedProcess[str]:
+    """``impb ARGS``; ``run_fn``: its workers run that (``tests.helpers.worker_with``)."""
     return subprocess.run(
-        [sys.executable, "-m", "worker.cli", *args],
+        [*impb_command(run_fn), *args],
         capture_output=True,
         text=True,
         cwd=ROOT,
@@ -175,8 +178,9 @@ def test_a_run_preempted_through_slurm_resumes_on_another_task_bit_for_bit(
             "--state-dir",
             str(state),
             "--worker-args",
-            "--run-fn tests.helpers.slow_runner:run --batch-size 25",
+            "--batch-size 25",
             env={"IMPB_TEST_BATCH_DELAY": "0.25"},
+            run_fn=SLOW_RUNNER,
         )
     )
     try:

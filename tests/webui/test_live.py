@@ -9,7 +9,6 @@ duration.
 from __future__ import annotations
 
 import subprocess
-import sys
 from collections.abc import Iterator
 from typing import Any
 
@@ -18,6 +17,7 @@ import pytest
 from bench import loopback
 from tests.helpers.browser import ROOT, Server, screenshot
 from tests.helpers.run_fns import CRASH_MESSAGE, CRASH_SEED, SETTINGS_SEED
+from tests.helpers.worker_with import BY_SEED, impb_command
 
 pytestmark = pytest.mark.timeout(300)
 
@@ -41,9 +41,7 @@ def worker(fresh: Server) -> Iterator[subprocess.Popen[bytes]]:
     with open(fresh.data_dir / "worker.log", "wb") as log:
         proc = subprocess.Popen(
             [
-                sys.executable,
-                "-m",
-                "worker.cli.main",
+                *impb_command(BY_SEED),
                 "worker",
                 "--server",
                 fresh.url,
@@ -53,8 +51,6 @@ def worker(fresh: Server) -> Iterator[subprocess.Popen[bytes]]:
                 "live-test",
                 "--batch-size",
                 "100",
-                "--run-fn",
-                "tests.helpers.run_fns:by_seed",
             ],
             cwd=ROOT,
             stdout=log,

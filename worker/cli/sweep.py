@@ -214,7 +214,13 @@ def register(sub: argparse._SubParsersAction) -> None:
         metavar="ID",
         help="add FILE's seeds, grid values and algorithms to experiment ID (its missing runs)",
     )
-    p.add_argument("--poll", type=float, default=5.0, help=argparse.SUPPRESS)
+    p.add_argument(
+        "--poll",
+        type=float,
+        default=5.0,
+        metavar="SECONDS",
+        help="seconds between two looks at the experiment's progress (default 5)",
+    )
     p.add_argument("--out", default=None, help="run here, results in this directory")
     p.add_argument("--jobs", type=int, default=os.cpu_count() or 1)
     p.add_argument("--force", action="store_true", help="write into a non-empty --out")

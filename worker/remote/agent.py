@@ -18,7 +18,6 @@ to it) is discarded on the server and the run given back to start over, said in 
 from __future__ import annotations
 
 import argparse
-import importlib
 import inspect
 import logging
 import os
@@ -556,7 +555,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--name", default=None, help="worker name (default host-pid)")
     p.add_argument("--batch-size", type=int, default=500, help="records per upload")
-    p.add_argument("--run-fn", default=None, help=argparse.SUPPRESS)  # module:function, for tests
     p.add_argument(
         "--parent-pid",
         type=int,
@@ -613,10 +611,6 @@ def run_from_args(args: argparse.Namespace) -> int:
         from worker.remote.parent_watch import exit_with_parent
 
         exit_with_parent(args.parent_pid, shutdown)
-    run_fn = None
-    if getattr(args, "run_fn", None):
-        module, _, func = args.run_fn.partition(":")
-        run_fn = getattr(importlib.import_module(module), func)
     config = AgentConfig(
         max_runs=args.max_runs,
         idle_exit=args.idle_exit,
@@ -624,7 +618,7 @@ def run_from_args(args: argparse.Namespace) -> int:
         checkpoint_every=max(0, args.checkpoint_every),
     )
     with WorkerClient(args.server, args.token, name, host=host) as client:
-        return Agent(client, config, run_fn=run_fn, shutdown=shutdown).serve()
+        return Agent(client, config, shutdown=shutdown).serve()
 
 
 def main(argv: list[str] | None = None) -> int:
