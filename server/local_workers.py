@@ -29,9 +29,14 @@ from server import queue
 from server.db.models import Run
 from server.db.session import Database, utcnow
 from server.errors import ServiceError
+from server.run_status import RunStatus
 from server.settings import RestartPolicy
 
 log = logging.getLogger("impb.server")
+
+IMPB = (sys.executable, "-m", "worker.cli")
+"""The ``impb`` command a local worker runs (``impb worker`` in this Python, as
+``worker.remote.slurm.ArraySpec.impb`` for a Slurm task)."""
 
 
 @dataclass
@@ -47,7 +52,7 @@ def end_leases_of(db: Database, names: list[str]) -> int:
     with db.transaction() as s:
         s.execute(
             update(Run)
-            .where(Run.status == "running", Run.worker.in_(names))
+            .where(Run.status == RunStatus.RUNNING, Run.worker.in_(names))
             .values(lease_expires_at=utcnow() - timedelta(seconds=1))
             .execution_options(synchronize_session=False)
         )
@@ -78,7 +83,7 @@ class LocalWorkers:
         return [s.name for s in self.slots]
 
     def _spawn(self, slot: _Slot) -> None:
-        cmd = [sys.executable, "-m", "worker.cli", "worker", "--server", self.url]
+        cmd = [*IMPB, "worker", "--server", self.url]
         cmd += ["--name", slot.name, "--parent-pid", str(os.getpid()), *self.extra_args]
         slot.proc = subprocess.Popen(
             cmd,

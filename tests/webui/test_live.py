@@ -2,22 +2,22 @@
 
 A server of its own (a fresh data directory, so its home page is a new user's) and one real
 worker process (``python -m worker.cli worker``) whose run function fails two chosen seeds the
-ways a real run can (``tests/webui/run_fns.py``). Waits have generous timeouts; nothing asserts a
+ways a real run can (``tests/helpers/run_fns.py``). Waits have generous timeouts; nothing asserts a
 duration.
 """
 
 from __future__ import annotations
 
 import subprocess
-import sys
 from collections.abc import Iterator
 from typing import Any
 
 import pytest
 
 from bench import loopback
-from tests.webui.conftest import ROOT, Server, screenshot
-from tests.webui.run_fns import CRASH_MESSAGE, CRASH_SEED, SETTINGS_SEED
+from tests.helpers.browser import ROOT, Server, screenshot
+from tests.helpers.run_fns import CRASH_MESSAGE, CRASH_SEED, SETTINGS_SEED
+from tests.helpers.worker_with import BY_SEED, impb_command
 
 pytestmark = pytest.mark.timeout(300)
 
@@ -41,9 +41,7 @@ def worker(fresh: Server) -> Iterator[subprocess.Popen[bytes]]:
     with open(fresh.data_dir / "worker.log", "wb") as log:
         proc = subprocess.Popen(
             [
-                sys.executable,
-                "-m",
-                "worker.cli.main",
+                *impb_command(BY_SEED),
                 "worker",
                 "--server",
                 fresh.url,
@@ -53,8 +51,6 @@ def worker(fresh: Server) -> Iterator[subprocess.Popen[bytes]]:
                 "live-test",
                 "--batch-size",
                 "100",
-                "--run-fn",
-                "tests.webui.run_fns:by_seed",
             ],
             cwd=ROOT,
             stdout=log,
