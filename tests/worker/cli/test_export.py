@@ -12,15 +12,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "server"))
-import server_fixtures as fx
-
-from tests.server.live_client import client, finish_next
+from tests.helpers.live_client import client, finish_next
 from worker import Lab
 from worker.cli.export import cell_slug, shares
-
-admin_token, db, db_url, live_server = fx.admin_token, fx.db, fx.db_url, fx.live_server
-pg_database, settings = fx.pg_database, fx.settings
 
 ROOT = Path(__file__).resolve().parents[3]
 SMALL = {"iterations": 30, "evaluation": {"early": [0, 10], "every": 10, "analysis_goals": 5}}
