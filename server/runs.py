@@ -2,17 +2,16 @@
 
 from __future__ import annotations
 
-import json
 from collections.abc import Sequence
 from typing import Any
 
-from sqlalchemy import String, cast, func, select
+from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
+from server import run_query
 from server.db.models import Experiment, Run, RunResult
 from server.db.session import Database, utcnow
 from server.errors import Conflict, InvalidInput, NotFound
-from server.run_query import contains_pattern
 from server.schemas.experiments import ExperimentCreate, ExperimentExtend
 from worker import grid as grids
 from worker.protocol import PACKAGE_VERSION, RunSettings
@@ -180,17 +179,12 @@ def list_experiments(
         if text and "\x00" in text:
             raise InvalidInput(f"{name}: must not contain the NUL character")
     where = []
+    dialect = db.engine.dialect.name
     if q:
-        pattern = contains_pattern(q)
-        where.append(
-            func.lower(Experiment.name).like(pattern, escape="\\")
-            | func.lower(Experiment.description).like(pattern, escape="\\")
-            | func.lower(Experiment.notes).like(pattern, escape="\\")
-            | func.lower(cast(Experiment.tags, String)).like(pattern, escape="\\")
-        )
+        texts = [Experiment.name, Experiment.description, Experiment.notes]
+        where.append(run_query.search(texts, Experiment.tags, dialect, q))
     if tag:
-        tagged = contains_pattern(json.dumps(tag))
-        where.append(func.lower(cast(Experiment.tags, String)).like(tagged, escape="\\"))
+        where.append(run_query.tagged(Experiment.tags, dialect, tag))
     with db.transaction(write=False) as s:
         total = s.scalar(select(func.count()).select_from(Experiment).where(*where)) or 0
         rows = list(

@@ -55,6 +55,10 @@ def create_private(path: Path) -> None:
     os.close(fd)
 
 
+def _lower(text: Any) -> Any:
+    return text.lower() if isinstance(text, str) else text
+
+
 def _tune_sqlite(engine: Engine) -> None:
     @event.listens_for(engine, "connect")
     def _connect(dbapi_connection: Any, _record: Any) -> None:
@@ -65,6 +69,9 @@ def _tune_sqlite(engine: Engine) -> None:
         cur.execute("PRAGMA foreign_keys=ON")
         cur.execute("PRAGMA synchronous=NORMAL")  # safe with WAL; a crash loses no committed data
         cur.close()
+        # Python's lower-casing for case-insensitive search (SQLite's ``lower`` folds ASCII
+        # only, so "LÄRM" would not find "Lärm"): server.run_query.fold.
+        dbapi_connection.create_function("impb_lower", 1, _lower, deterministic=True)
 
     @event.listens_for(engine, "begin")
     def _begin(conn: Any) -> None:

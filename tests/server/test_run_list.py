@@ -88,8 +88,11 @@ def test_filters_sorts_and_search(api: httpx.Client) -> None:
         ({"learner.nope": "1"}, "learner.nope"),
         ({"learner.gamma": "big"}, "learner.gamma"),
         ({"evaluation.early": "a,b"}, "evaluation.early"),
-        ({"world.reset_angles": "0,0,0"}, "world.reset_angles"),
-        ({"sort": "evaluation.early"}, "evaluation.early"),
+        ({"world.reset_angles": "0,a,0"}, "world.reset_angles"),
+        ({"world.reset_angles": "[0,,0]"}, "world.reset_angles"),
+        ({"world.reset_angles": "0,inf"}, "world.reset_angles"),
+        ({"sort": "evaluation.early"}, "cannot be sorted"),
+        ({"sort": "-world.reset_angles"}, "cannot be sorted"),
         ({"world.n_joints": "2.5"}, "world.n_joints"),
         ({"seed": "x"}, "seed"),
         ({"learner.gamma": "NaN"}, "learner.gamma"),
@@ -102,6 +105,68 @@ def test_unknown_or_bad_parameters_answer_422(api: httpx.Client, params: dict, w
     r = api.get("/api/runs", params=params)
     assert r.status_code == 422, r.text
     assert word in str(r.json()["detail"])
+
+
+def test_list_settings_filter_by_the_whole_list(api: httpx.Client) -> None:
+    """A list setting (of floats too) equals the whole list, each item in its place: as JSON
+    or comma-separated, integers matching the stored floats, no prefix or longer list."""
+    launch = lambda name, seeds, **world: api.post(  # noqa: E731
+        "/api/experiments",
+        json={
+            "name": name,
+            "algorithms": ["RandomPolicy"],
+            "seeds": seeds,
+            "settings": {**SMALL, "world": world},
+        },
+    ).json()
+    plain = launch("plain", [0, 1])
+    bent = launch("bent", [0], reset_angles=[0.25, -0.5, 0.1])
+    get = lambda value: api.get("/api/runs", params={"world.reset_angles": value})  # noqa: E731
+    bent_ids = [r["id"] for r in bent["runs"]]
+    assert _ids(get("[0.25, -0.5, 0.1]").json()) == bent_ids
+    assert _ids(get("0.25,-0.5,0.1").json()) == bent_ids
+    assert _ids(get("[0, 0, 0]").json()) == [r["id"] for r in plain["runs"]]
+    assert _ids(get("0.0,0,0.0").json()) == [r["id"] for r in plain["runs"]]
+    assert get("[0.25, -0.5]").json()["total"] == 0  # a prefix is not the list
+    assert get("[0.25, -0.5, 0.1, 0]").json()["total"] == 0
+    assert get("[0.1, -0.5, 0.25]").json()["total"] == 0  # order matters
+    assert get("[]").json()["total"] == 0
+    # With the other filters, and a float list beside an int list.
+    both = {"world.reset_angles": "0.25,-0.5,0.1", "evaluation.early": "[0,10]", "seed": 0}
+    assert _ids(api.get("/api/runs", params=both).json()) == bent_ids
+    assert api.get("/api/runs", params={"world.pen_rest": "[1, 2]"}).json()["total"] == 0
+
+
+def test_search_and_tags_in_any_script(api: httpx.Client) -> None:
+    """Non-ASCII names, tags and notes are found by substring and tag, case aside: the tags'
+    JSON may hold them as \\u escapes."""
+    exp = api.post(
+        "/api/experiments",
+        json={"name": "Straßenlärm", "algorithms": ["RandomPolicy"], "seeds": [0, 1, 2]},
+    ).json()
+    a, b, c = (r["id"] for r in exp["runs"])
+    api.patch(f"/api/runs/{a}", json={"tags": ["Lärm", "δ"]})
+    api.patch(f"/api/runs/{b}", json={"name": "Ärger", "notes": "Σ über alles"})
+    api.patch(f"/api/experiments/{exp['id']}", json={"tags": ["Δ-Studie"], "notes": "Ölfilm"})
+    get = lambda **p: _ids(api.get("/api/runs", params=p).json())  # noqa: E731
+    assert get(q="lärm", tag="Lärm") == [a]
+    assert get(q="Lärm", tag="lärm") == [a]
+    assert get(q="LÄRM") == [a, b, c]  # a's tag, and the experiment's name for all three
+    assert get(q="ärm", tag="LÄRM") == [a]
+    assert get(q="δ") == [a]
+    assert get(q="Δ") == [a]
+    assert get(tag="δ") == [a] and get(tag="Δ") == [a]
+    assert get(q="ärger") == [b] and get(q="ÜBER") == [b]
+    assert get(tag="Lär") == []  # a tag is matched whole
+    assert get(q="\\u00e4") == []  # no match on the escapes themselves
+    listed = lambda **p: [  # noqa: E731
+        e["id"] for e in api.get("/api/experiments", params=p).json()["items"]
+    ]
+    assert listed(q="δ-stud") == [exp["id"]]
+    assert listed(tag="δ-studie") == [exp["id"]]
+    assert listed(q="ÖLFILM") == [exp["id"]]
+    assert listed(q="straßenlärm") == [exp["id"]]
+    assert listed(tag="Δ") == []
 
 
 def test_token_parameter_and_other_routes(api: httpx.Client) -> None:

@@ -57,9 +57,10 @@ def list_runs(
     offset: Annotated[int, Query(ge=0, le=MAX_INT)] = 0,
     limit: Annotated[int, Query(ge=1, le=1000)] = 100,
 ) -> Page[RunPublic]:
-    """Runs, filtered, searched, sorted and paged; the total counts every match. Any number
-    setting filters by its dotted path (``?learner.gamma=1.2&world.grab_radius=0.15``); other
-    unknown parameters answer 422."""
+    """Runs, filtered, searched, sorted and paged; the total counts every match. Any setting
+    filters by its dotted path (``?learner.gamma=1.2&world.grab_radius=0.15``), a list setting
+    by the whole list (``?world.reset_angles=[0,0.5,0]``); any setting but a list sorts; other
+    unknown parameters answer 422 (docs/grids.md, "The run list")."""
     query = run_query.RunQuery(
         experiment_id=experiment_id,
         algorithm=algorithm,

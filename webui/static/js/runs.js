@@ -32,7 +32,8 @@
     input.value = v;
   }
   form.elements.seed.value = params.getAll("seed").join(", ");
-  form.elements.settings.value = [...params.entries()].filter(([k]) => k.includes(".")).map(([k, v]) => `${k}=${v}`).join(", ");
+  form.elements.settings.value = [...params.entries()].filter(([k]) => k.includes("."))
+    .map(([k, v]) => `${k}=${v.includes(",") && !v.trim().startsWith("[") ? `[${v}]` : v}`).join(", ");
   state.sort = params.get("sort") || state.sort;
   state.offset = Number(params.get("offset")) || 0;
   state.limit = Number(params.get("limit")) || 100;
@@ -46,7 +47,8 @@
       if (v) q.set(name, v);
     }
     for (const s of form.elements.seed.value.split(/[\s,;]+/).filter(Boolean)) q.append("seed", s);
-    for (const part of form.elements.settings.value.split(",").map((x) => x.trim()).filter(Boolean)) {
+    // path=value pairs separated by commas; a list value in brackets may hold commas of its own.
+    for (const part of form.elements.settings.value.split(/,(?![^[]*\])/).map((x) => x.trim()).filter(Boolean)) {
       const [k, ...rest] = part.split("=");
       q.append(k.trim(), rest.join("=").trim());
     }
