@@ -5,8 +5,10 @@ iterations) shows its page (the chart by cell and the table drawn) in under 1 s 
 its table endpoint answers with p95 under 100 ms. The runs are synthetic: the experiment is
 created through the API (a 3 x 4 grid over settings both algorithms read), then each run is
 marked succeeded with curves on the real 25,000-iteration schedule (56 points, six spaces and
-global, from a seeded generator) written straight into the server's database; no episode log
-is stored (neither view reads one).
+global, from a seeded generator) and policy-size histograms (three spaces, 1,000 goals) written
+straight into the server's database; no episode log is stored (no view reads one). The page's
+other figures follow the cells shown (one line per (algorithm, cell)): "whole page" waits for
+them too.
 
     .venv/bin/python -m bench.bench_experiment_cells [--seeds 25] [--requests 200] [--loads 5]
 """
@@ -49,6 +51,15 @@ def _curves(rng: np.random.Generator, points: list[int]) -> dict:
     return {"iterations": points, "spaces": spaces, "global": [float(v) for v in glob]}
 
 
+def _analysis(rng: np.random.Generator) -> dict:
+    """Policy sizes of 1,000 goals in each of the three analysed spaces (sizes 1 to 8)."""
+    spaces = {}
+    for name in ("Omega0", "Omega1", "Omega2"):
+        counts = rng.multinomial(1000, rng.dirichlet(np.ones(8)))
+        spaces[name] = {"sizes": list(range(1, 9)), "counts": [int(c) for c in counts]}
+    return {"spaces": spaces}
+
+
 def populate(url: str, token: str, data: Path, seeds: int) -> int:
     api = httpx.Client(base_url=url, headers={"Authorization": f"Bearer {token}"}, timeout=120)
     body = {
@@ -69,7 +80,8 @@ def populate(url: str, token: str, data: Path, seeds: int) -> int:
             for run in exp["runs"]:
                 rng = np.random.default_rng([run["id"], run["seed"]])
                 curves = _curves(rng, points)
-                s.add(RunResult(run_id=run["id"], curves=curves, analysis={}, regions={}))
+                analysis = _analysis(rng)
+                s.add(RunResult(run_id=run["id"], curves=curves, analysis=analysis, regions={}))
                 s.execute(
                     update(Run)
                     .where(Run.id == run["id"])
@@ -93,6 +105,7 @@ def time_endpoints(url: str, token: str, exp_id: int, requests: int) -> None:
     for name, path in (
         ("table", f"/api/experiments/{exp_id}/cells"),
         ("cell curves", f"/api/experiments/{exp_id}/cell-curves"),
+        ("cell histograms", f"/api/experiments/{exp_id}/cell-histograms"),
         ("table CSV", f"/api/experiments/{exp_id}/cells.csv"),
     ):
         t0 = time.perf_counter()
@@ -143,7 +156,10 @@ def time_page(url: str, token: str, exp_id: int, loads: int) -> None:
         "window.impbCharts && window.impbCharts.cells && "
         "document.querySelectorAll('#cell-table tbody tr').length === 24"
     )
-    everything = usable + " && document.getElementById('experiment').dataset.loaded === 'true'"
+    everything = usable + (
+        " && document.getElementById('experiment').dataset.loaded === 'true'"
+        " && window.impbCharts['curve-global'] && window.impbCharts['hist-Omega0']"
+    )
     with sync_playwright() as pw:
         browser = pw.chromium.launch(
             executable_path="/usr/bin/chromium", headless=True, args=CHROMIUM_ARGS
@@ -161,7 +177,7 @@ def time_page(url: str, token: str, exp_id: int, loads: int) -> None:
         browser.close()
     for label, times in (
         ("usable (chart by cell and table drawn)", usable_t),
-        ("whole page (also the per-algorithm figures)", all_t),
+        ("whole page (also the figures per cell shown)", all_t),
     ):
         warm = times[1:]
         print(

@@ -100,25 +100,37 @@ def table_csv(db: Database, experiment_id: int) -> str:
     return tables.to_csv(json.loads(table_json(db, experiment_id)))
 
 
-def _mean_std(matrix: np.ndarray) -> dict[str, list[float | None]]:
+def _stats(matrix: np.ndarray) -> dict[str, list[float | None]]:
+    """Mean, sample std (0 for one run), count, min and max over the runs (rows) at each point
+    (column): what the dashboard's band choice (± std, ± standard error, min-max) needs."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN columns: sent as null
         mean = np.nanmean(matrix, axis=0)
         std = np.nanstd(matrix, axis=0, ddof=1)
-    std = np.where(np.sum(~np.isnan(matrix), axis=0) == 1, 0.0, std)
+        low = np.nanmin(matrix, axis=0)
+        high = np.nanmax(matrix, axis=0)
+    count = np.sum(~np.isnan(matrix), axis=0)
+    std = np.where(count == 1, 0.0, std)
     as_list = lambda a: [None if np.isnan(v) else round(float(v), 6) for v in a]  # noqa: E731
-    return {"mean": as_list(mean), "std": as_list(std)}
+    return {
+        "mean": as_list(mean),
+        "std": as_list(std),
+        "count": [int(n) for n in count],
+        "min": as_list(low),
+        "max": as_list(high),
+    }
 
 
 def curves(db: Database, experiment_id: int) -> dict[str, Any]:
-    """Per (algorithm, cell): the iterations every finished run of it has, and mean and std of
-    the global and per-space errors over its runs."""
+    """Per (algorithm, cell): the iterations every finished run of it has, and mean, std, count,
+    min and max of the global and per-space errors over its runs."""
     with db.transaction(write=False) as s:
         get_experiment(s, experiment_id)
         rows = s.execute(
             select(Run.id, Run.algorithm, Run.cell, RunResult.curves)
             .join(RunResult, RunResult.run_id == Run.id)
-            .where(Run.experiment_id == experiment_id)
+            # Finished runs only: a running run's curves so far may be stored as results too.
+            .where(Run.experiment_id == experiment_id, Run.status == "succeeded")
             .order_by(Run.id)
         ).all()
     groups: dict[str, list[tuple[int, str, dict[str, Any], dict[str, Any]]]] = defaultdict(list)
@@ -135,9 +147,9 @@ def curves(db: Database, experiment_id: int) -> dict[str, Any]:
             "runs": len(members),
             "run_ids": [m[0] for m in members],
             "iterations": points,
-            "global": _mean_std(np.array([series_on(d, None, points) for d in docs])),
+            "global": _stats(np.array([series_on(d, None, points) for d in docs])),
             "spaces": {
-                n: _mean_std(np.array([series_on(d, n, points) for d in docs])) for n in SPACE_NAMES
+                n: _stats(np.array([series_on(d, n, points) for d in docs])) for n in SPACE_NAMES
             },
         }
     return {"experiment_id": experiment_id, "groups": out}
@@ -145,3 +157,50 @@ def curves(db: Database, experiment_id: int) -> dict[str, Any]:
 
 def curves_json(db: Database, experiment_id: int) -> bytes:
     return _cached(db, "cell_curves", experiment_id, lambda: curves(db, experiment_id))
+
+
+def _size_histograms(analyses: list[dict[str, Any]]) -> dict[str, dict[str, list[float]]]:
+    """Policy sizes per space summed over runs' analyses, as fractions of the goals (the same
+    reading as ``server.aggregate``'s per algorithm, here for one (algorithm, cell))."""
+    per_space: dict[str, dict[int, int]] = defaultdict(lambda: defaultdict(int))
+    for a in analyses:
+        for name, h in (a or {}).get("spaces", {}).items():
+            for size, count in zip(h.get("sizes", []), h.get("counts", []), strict=False):
+                per_space[name][int(size)] += int(count)
+    out = {}
+    for name, counts in sorted(per_space.items()):
+        sizes = list(range(1, max(counts) + 1)) if counts else []
+        summed = [counts.get(k, 0) for k in sizes]
+        total = sum(summed) or 1
+        out[name] = {"sizes": sizes, "counts": summed, "fraction": [c / total for c in summed]}
+    return out
+
+
+def histograms(db: Database, experiment_id: int) -> dict[str, Any]:
+    """Per (algorithm, cell): the policy-size histograms of its finished runs, so a grid's
+    settings are never pooled under one algorithm's bars."""
+    with db.transaction(write=False) as s:
+        get_experiment(s, experiment_id)
+        rows = s.execute(
+            select(Run.algorithm, Run.cell, RunResult.analysis)
+            .join(RunResult, RunResult.run_id == Run.id)
+            .where(Run.experiment_id == experiment_id, Run.status == "succeeded")
+            .order_by(Run.id)
+        ).all()
+    groups: dict[str, list[tuple[str, dict[str, Any], dict[str, Any]]]] = defaultdict(list)
+    for algorithm, cell, analysis in rows:
+        groups[tables.row_key(algorithm, cell or {})].append((algorithm, cell or {}, analysis))
+    out = {
+        key: {
+            "algorithm": members[0][0],
+            "cell": members[0][1],
+            "runs": len(members),
+            "spaces": _size_histograms([m[2] for m in members]),
+        }
+        for key, members in groups.items()
+    }
+    return {"experiment_id": experiment_id, "groups": out}
+
+
+def histograms_json(db: Database, experiment_id: int) -> bytes:
+    return _cached(db, "cell_histograms", experiment_id, lambda: histograms(db, experiment_id))

@@ -18,6 +18,7 @@ on httpx like the worker's client; imports nothing from ``server``.
 from __future__ import annotations
 
 import io
+import json
 import os
 import time
 import warnings
@@ -83,14 +84,18 @@ def _detail(resp: httpx.Response) -> str:
 
 def _filters(filters: dict[str, Any]) -> dict[str, Any]:
     """Keyword filters as query parameters: ``learner__gamma=1.2`` is ``learner.gamma=1.2``;
-    ``settings={"learner.gamma": 1.2}`` works too; lists (``seed=[0, 1]``) repeat."""
+    ``settings={"learner.gamma": 1.2}`` works too; lists (``seed=[0, 1]``) repeat, except a
+    setting's, which is the whole list (``world__reset_angles=[0, 0.5, 0]``)."""
     params: dict[str, Any] = {}
     for key, value in filters.items():
         if key == "settings":
             params.update({str(k): v for k, v in dict(value).items()})
         elif value is not None:
             params[key.replace("__", ".")] = value
-    return params
+    return {
+        k: json.dumps(list(v)) if "." in k and isinstance(v, list | tuple) else v
+        for k, v in params.items()
+    }
 
 
 class Experiment:

@@ -69,6 +69,29 @@ def test_table_by_cell_with_best_marked_and_csv(api: httpx.Client) -> None:
     short = next(v for v in g.values() if v["cell"].get("iterations") == 20)
     assert short["iterations"][-1] == 20
     assert len(short["global"]["mean"]) == len(short["iterations"])
+    # Each group's band statistics, recomputed from its runs' own curves.
+    curves = [api.get(f"/api/runs/{i}/curves").json() for i in short["run_ids"]]
+    at = [dict(zip(c["iterations"], c["global"], strict=True)) for c in curves]
+    matrix = np.array([[a[it] for it in short["iterations"]] for a in at])
+    assert short["global"]["count"] == [len(curves)] * len(short["iterations"])
+    assert short["global"]["min"] == pytest.approx(matrix.min(axis=0).tolist(), abs=1e-6)
+    assert short["global"]["max"] == pytest.approx(matrix.max(axis=0).tolist(), abs=1e-6)
+    assert short["global"]["mean"] == pytest.approx(matrix.mean(axis=0).tolist(), abs=1e-6)
+    # Policy sizes per (algorithm, cell): the runs' own counts summed, never pooled across cells.
+    h = api.get(f"/api/experiments/{exp['id']}/cell-histograms").json()["groups"]
+    assert set(h) == set(g)
+    for key, group in h.items():
+        row = next(r for r in rows if r["key"] == key)
+        assert group["cell"] == row["cell"] and group["runs"] == row["done"]
+        analyses = [api.get(f"/api/runs/{i}/analysis").json() for i in g[key]["run_ids"]]
+        for space, hist in group["spaces"].items():
+            counts = np.zeros(len(hist["sizes"]), dtype=int)
+            for a in analyses:
+                h_run = a["spaces"][space]
+                for size, n in zip(h_run["sizes"], h_run["counts"], strict=True):
+                    counts[size - 1] += n
+            assert hist["counts"] == counts.tolist()
+            assert sum(hist["fraction"]) == pytest.approx(1.0)
     # A new finished run shows at once (the cached views follow the runs' changes).
     finish_next(api)
     again = api.get(f"/api/experiments/{exp['id']}/cells").json()

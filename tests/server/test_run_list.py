@@ -135,6 +135,9 @@ def test_list_settings_filter_by_the_whole_list(api: httpx.Client) -> None:
     both = {"world.reset_angles": "0.25,-0.5,0.1", "evaluation.early": "[0,10]", "seed": 0}
     assert _ids(api.get("/api/runs", params=both).json()) == bent_ids
     assert api.get("/api/runs", params={"world.pen_rest": "[1, 2]"}).json()["total"] == 0
+    # A setting given twice is refused, not read as its last value.
+    twice = api.get("/api/runs", params=[("world.reset_angles", "0"), ("world.reset_angles", "1")])
+    assert twice.status_code == 422 and "more than once" in twice.json()["detail"]
 
 
 def test_search_and_tags_in_any_script(api: httpx.Client) -> None:

@@ -127,6 +127,34 @@ def test_launch_a_grid_from_the_form_and_read_it_by_cell(
     # Two factors: the settings-vs-error view draws one chart per factor.
     assert page.locator("#factors-section").is_visible()
     assert page.evaluate("['factor-0', 'factor-1'].every(k => window.impbCharts[k])")
+    # Key settings: every setting the grid varies, with its values.
+    key = lambda path: page.locator(f'#exp-key-settings [data-path="{path}"] dd').inner_text()  # noqa: E731
+    assert key("learner.gamma") == "1.2 | 1.5"
+    assert key("learner.max_random_size") == "3 | 4 | 5"
+    assert key("iterations") == "120"
+    # The paper's figures follow the cells ticked: one line per (algorithm, cell), never one
+    # per algorithm pooling the grid's settings; the same lines as the cells' chart.
+    cell_lines = (
+        "window.impbCharts.cells.series.slice(1).map(s => s.label)"
+        ".filter(l => l && !/ band (high|low)$/.test(l))"
+    )
+    glob_lines = cell_lines.replace("impbCharts.cells", "impbCharts['curve-global']")
+    page.wait_for_function(f"() => {glob_lines}.length === 5")
+    assert page.evaluate(glob_lines) == page.evaluate(cell_lines)
+    assert all(" · gamma=" in label for label in page.evaluate(glob_lines))
+    drawn = page.evaluate("window.impbCharts['curve-global'].data")
+    shown_key = page.evaluate("window.impbCellsShown.keys[0]")
+    group = page.evaluate("(k) => window.impbCells.curves.groups[k]", shown_key)
+    assert len(drawn[0]) == len(group["iterations"])  # the cells share their schedule here
+    assert drawn[1] == pytest.approx(group["global"]["mean"])
+    hist = page.evaluate("window.impbCharts['hist-Omega0'].series.slice(1).map(s => s.label)")
+    assert len(hist) == 5 and all(" · gamma=" in label for label in hist)
+    assert page.locator("#final-table").is_hidden() and page.locator("#final-note").is_visible()
+    page.locator("#cells-none").click()
+    page.wait_for_function("() => !window.impbCharts['curve-global']")
+    assert "No cell chosen" in page.locator("#chart-global").inner_text()
+    page.locator("#cells-best").click()
+    page.wait_for_function(f"() => {glob_lines}.length === 4")
     csv_href = page.locator("#cells-csv").get_attribute("href")
     with server.api() as api:
         text = api.get(csv_href).text
@@ -164,6 +192,17 @@ def test_compare_two_runs_of_the_grid(page: Any, server: Server, state: dict[str
     same = page.locator('#cmp-settings tr[data-path="algorithm"]')
     assert same.get_attribute("class") is None
     screenshot(page, "compare")
+    # A run's page shows the grid's settings among its key settings.
+    with server.api() as api:
+        run = api.get(f"/api/runs/{picked[1]}").json()
+    rpage = page.context.new_page()
+    rpage.goto(f"{server.url}/runs/{picked[1]}")
+    rpage.wait_for_selector('#run-key-settings [data-path="learner.gamma"]')
+    rkey = lambda path: rpage.locator(f'#run-key-settings [data-path="{path}"] dd').inner_text()  # noqa: E731
+    assert rkey("learner.gamma") == str(run["cell"]["learner.gamma"])
+    assert rkey("learner.max_random_size") == str(run["cell"]["learner.max_random_size"])
+    assert rkey("seed") == str(run["seed"]) and rkey("algorithm") == "IM-PB"
+    rpage.close()
     page.locator("#only-diff").check()
     shown = page.locator("#cmp-settings tbody tr").count()
     assert shown == len(differing)
@@ -218,6 +257,18 @@ def test_run_list_sorts_searches_tags_and_deletes(page: Any, server: Server) -> 
     page.wait_for_function("() => document.querySelectorAll('#runs tbody tr').length === 1")
     assert page.locator("#runs tbody tr").first.get_attribute("data-id") == run_id
     page.fill("#f-tag", "")
+    # A list setting filters as the whole list, in brackets beside other settings.
+    page.fill("#f-settings", "world.reset_angles=[0, 0, 0], evaluation.early=[0, 1000]")
+    page.wait_for_function("() => document.querySelector('#runs tbody').dataset.total === '0'")
+    search = page.evaluate("() => decodeURIComponent(location.search.replace(/\\+/g, ' '))")
+    assert "world.reset_angles=[0, 0, 0]&evaluation.early=[0, 1000]" in search, search
+    with server.api() as api:
+        early = api.get(f"/api/runs/{run_id}").json()["settings"]["evaluation"]["early"]
+    page.fill(
+        "#f-settings",
+        f"world.reset_angles=[0, 0, 0], evaluation.early=[{', '.join(map(str, early))}]",
+    )
+    page.wait_for_function("() => document.querySelector('#runs tbody').dataset.total === '130'")
     # A setting filter that is not one answers in the page.
     page.fill("#f-settings", "learner.nope=1")
     page.locator("#filter-error").wait_for(state="visible")

@@ -52,6 +52,10 @@ def test_lab_launch_summary_runs_curves_episodes(live_server, admin_token) -> No
         assert isinstance(runs, pd.DataFrame) and len(runs) == 2
         assert set(runs["algorithm"]) == {"SAGG-RIAC"}
         assert (lab.runs(seed=[1], experiment_id=exp.id)["seed"] == 1).all()
+        # A list setting filters as the whole list.
+        whole = lab.runs(experiment_id=exp.id, world__reset_angles=[0, 0, 0])
+        assert len(whole) == len(lab.runs(experiment_id=exp.id))
+        assert len(lab.runs(experiment_id=exp.id, world__reset_angles=(0, 0, 1))) == 0
         curves = lab.curves(experiment=exp.id)
         assert list(curves.columns[:3]) == ["run_id", "algorithm", "seed"]
         assert set(curves["space"]) == {*(f"Omega{i}" for i in range(6)), "global"}

@@ -174,6 +174,13 @@ def get_cell_curves(experiment_id: ExperimentId, db: DbDep, _: AnyToken) -> Resp
     return Response(cells.curves_json(db, experiment_id), media_type="application/json")
 
 
+@router.get("/{experiment_id}/cell-histograms")
+def get_cell_histograms(experiment_id: ExperimentId, db: DbDep, _: AnyToken) -> Response:
+    """Policy-size histograms per (algorithm, cell) over the cell's finished runs (the same
+    keys as ``/cells`` and ``/cell-curves``)."""
+    return Response(cells.histograms_json(db, experiment_id), media_type="application/json")
+
+
 @router.get("/{experiment_id}/histograms")
 def get_histograms(experiment_id: ExperimentId, db: DbDep, _: AnyToken) -> ExperimentHistograms:
     return aggregate.experiment_histograms(db, experiment_id)

@@ -12,7 +12,7 @@ from server import episodes, failures, labels, queue, run_query
 from server import runs as store
 from server.api.deps import AdminToken, AnyToken, DbDep, SettingsDep
 from server.api.strict_query import reject_unknown_query
-from server.errors import Conflict
+from server.errors import Conflict, InvalidInput
 from server.failures import NOT_REQUEUEABLE
 from server.schemas.common import MAX_INT, Page, RunId
 from server.schemas.runs import (
@@ -61,6 +61,18 @@ def list_runs(
     filters by its dotted path (``?learner.gamma=1.2&world.grab_radius=0.15``), a list setting
     by the whole list (``?world.reset_angles=[0,0.5,0]``); any setting but a list sorts; other
     unknown parameters answer 422 (docs/grids.md, "The run list")."""
+    repeated = sorted(
+        {
+            k
+            for k, _ in request.query_params.multi_items()
+            if "." in k and len(request.query_params.getlist(k)) > 1
+        }
+    )
+    if repeated:
+        raise InvalidInput(
+            f"{repeated[0]}: given more than once; a setting takes one value "
+            "(a list setting the whole list, like world.reset_angles=[0,0.5,0])"
+        )
     query = run_query.RunQuery(
         experiment_id=experiment_id,
         algorithm=algorithm,

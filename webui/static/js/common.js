@@ -173,6 +173,27 @@
       el("tr", {}, el("th", { scope: "row" }, k), el("td", {}, String(v)))));
   }
 
+  // A setting's value as the pages write it (a list in brackets).
+  const valueText = (v) => (Array.isArray(v) ? `[${v.join(", ")}]` : String(v));
+  // The value at a dotted path of a settings dict ("learner.gamma").
+  const valueAt = (settings, path) => path.split(".").reduce((o, k) => (o === null || o === undefined ? undefined : o[k]), settings);
+  // A grid cell in a few words: "gamma=1.2, local_noise=0.05" (the last part of each path).
+  const cellText = (cell) => Object.entries(cell || {}).map(([k, v]) => `${k.split(".").pop()}=${Array.isArray(v) ? v.join(" ") : v}`).join(", ");
+
+  // A run's key settings: its algorithm, seed and iterations, then every setting its
+  // experiment's grid varied, as the run holds it (a setting the algorithm does not read is
+  // marked so: the run holds the grid's first value). Rows of [label, text, note].
+  function keySettings(run, grid) {
+    const rows = [["algorithm", run.algorithm, ""], ["seed", String(run.seed), ""],
+      ["iterations", (run.settings?.iterations ?? run.progress?.iterations ?? 0).toLocaleString("en-US"), ""]];
+    for (const path of Object.keys(grid || {})) {
+      if (path === "iterations") continue;
+      const read = path in (run.cell || {}); // a run's cell holds the grid paths it reads
+      rows.push([path, valueText(read ? run.cell[path] : valueAt(run.settings, path)), read ? "" : `not read by ${run.algorithm}`]);
+    }
+    return rows;
+  }
+
   // Call fn now and every `ms` while it returns true; pauses while the tab is hidden.
   function poll(fn, ms) {
     let timer = null;
@@ -192,6 +213,6 @@
   }
 
   window.impb = { context, api, ApiError, el, fmt, duration, runDuration, when, flatten,
-    fillSettings, poll, showBanner, hideBanner, friendlyMessage, friendlyError, phaseText,
+    fillSettings, valueText, valueAt, cellText, keySettings, poll, showBanner, hideBanner, friendlyMessage, friendlyError, phaseText,
     pollMs: Number(new URLSearchParams(location.search).get("poll_ms")) || 1500 };
 })();

@@ -17,7 +17,7 @@
   let data = null; // {table, curves}
   let sort = { key: null, down: false };
 
-  const cellText = (cell) => Object.entries(cell).map(([k, v]) => `${k.split(".").pop()}=${Array.isArray(v) ? v.join(" ") : v}`).join(", ");
+  const cellText = window.impb.cellText;
   const label = (row) => `${row.algorithm}${Object.keys(row.cell).length ? " · " + cellText(row.cell) : ""}`;
   const colours = new Map();
   const colourOf = (key) => {
@@ -38,7 +38,16 @@
     for (const r of picks) shown.add(r.key);
   }
 
+  // The experiment page's other figures (experiment.js) follow the cells shown here: a grid's
+  // settings are never pooled under one algorithm's curve.
+  function announce() {
+    const keys = data.table.rows.map((r) => r.key).filter((k) => shown.has(k));
+    window.impbCellsShown = { keys, rows: data.table.rows, curves: data.curves, label, colourOf };
+    document.dispatchEvent(new CustomEvent("impb:cells-shown"));
+  }
+
   function drawChart() {
+    announce();
     const groups = data.curves.groups;
     const space = spaceSelect.value;
     const keys = data.table.rows.map((r) => r.key).filter((k) => shown.has(k) && groups[k]);
@@ -56,8 +65,7 @@
       const row = data.table.rows.find((r) => r.key === k);
       return {
         label: `${label(row)} (${g.runs})`, colour: colourOf(k), values: mean,
-        lo: mean.map((m, i) => (m === null || std[i] === null ? null : m - std[i])),
-        hi: mean.map((m, i) => (m === null || std[i] === null ? null : m + std[i])),
+        stats: { std, count: ms.count ? pick(ms.count) : null, min: ms.min ? pick(ms.min) : null, max: ms.max ? pick(ms.max) : null },
       };
     });
     lineChart("cells", chartNode, {

@@ -1,10 +1,12 @@
 // Experiment page: the paper's figures for one sweep (mean and a chosen spread per algorithm over
 // its finished runs), the running runs' curves as they grow (dashed), histograms, final errors.
+// An experiment with a grid draws the same figures per (algorithm, cell), for the cells ticked in
+// the table By cell (experiment-cells.js), never pooling different settings under one curve.
 // Refreshes while runs are still queued or running.
 "use strict";
 
 (function () {
-  const { api, el, fmt, fillSettings, poll, context } = window.impb;
+  const { api, el, fmt, fillSettings, poll, context, cellText, valueText } = window.impb;
   const { lineChart, barChart, empty } = window.impbChart;
   const root = document.getElementById("experiment");
   const id = Number(root.dataset.experimentId);
@@ -26,12 +28,12 @@
     for (const [key, space] of targets) {
       const node = document.getElementById(`chart-${key}`);
       if (!x.length || (!algos.length && !live.length)) {
-        empty(`curve-${key}`, node, "No curve yet: the lines appear as the runs evaluate (the first at iteration 0).");
+        empty(`curve-${key}`, node, curves.emptyText || "No curve yet: the lines appear as the runs evaluate (the first at iteration 0).");
         continue;
       }
       const lines = algos.map((a) => {
         const ms = space ? curves.algorithms[a].spaces[space] : curves.algorithms[a].global;
-        const colour = window.impbChart.colour(a, algos.indexOf(a));
+        const colour = curves.algorithms[a].colour || window.impbChart.colour(a, algos.indexOf(a));
         const label = `${a} (${curves.algorithms[a].runs})`;
         if (!ms) return { label, colour, values: x.map(() => null) };
         const m = (v) => onto(x, curves.iterations, v);
@@ -41,7 +43,8 @@
       for (const r of live) {
         const values = space ? r.curves.spaces[space] : r.curves.global;
         if (!values) continue;
-        lines.push({ label: `${r.algorithm} seed ${r.seed} #${r.id}`, colour: window.impbChart.colour(r.algorithm, 0),
+        const cell = Object.keys(r.cell || {}).length ? ` · ${cellText(r.cell)}` : "";
+        lines.push({ label: `${r.algorithm}${cell} seed ${r.seed} #${r.id}`, colour: window.impbChart.colour(r.algorithm, 0),
           values: onto(x, r.curves.iterations, values), running: true });
       }
       lineChart(`curve-${key}`, node, {
@@ -65,13 +68,13 @@
     for (const s of HIST_SPACES) {
       const node = document.getElementById(`hist-${s}`);
       const withData = algos.filter((a) => hists.algorithms[a].spaces[s]);
-      if (!withData.length) { empty(`hist-${s}`, node, "No analysis yet: it is made at the end of each run."); continue; }
+      if (!withData.length) { empty(`hist-${s}`, node, hists.emptyText || "No analysis yet: it is made at the end of each run."); continue; }
       const maxSize = Math.max(...withData.map((a) => Math.max(0, ...hists.algorithms[a].spaces[s].sizes)));
       const cats = Array.from({ length: maxSize }, (_, i) => i + 1);
       const groups = withData.map((a) => {
         const h = hists.algorithms[a].spaces[s];
         const bySize = Object.fromEntries(h.sizes.map((k, i) => [k, h.fraction[i]]));
-        return { label: a, colour: window.impbChart.colour(a, algos.indexOf(a)), values: cats.map((k) => bySize[k] || 0) };
+        return { label: a, colour: hists.algorithms[a].colour || window.impbChart.colour(a, algos.indexOf(a)), values: cats.map((k) => bySize[k] || 0) };
       });
       barChart(`hist-${s}`, node, { cats, groups, xLabel: "policy size (primitives)", yLabel: "fraction of goals" });
     }
@@ -122,9 +125,83 @@
     return out.filter(Boolean);
   }
 
+  // The cells ticked in the table By cell, shaped as /curves' algorithms: one entry per
+  // (algorithm, cell), labelled with its settings and coloured as in the cells' chart.
+  const NO_CELL = "No cell chosen: tick rows of the table By cell above (one line per algorithm and cell).";
+  function shownCurves() {
+    const sel = window.impbCellsShown;
+    if (!sel) return { iterations: [], algorithms: {}, emptyText: "Loading the cells…" };
+    const groups = sel.curves.groups;
+    const keys = sel.keys.filter((k) => groups[k]);
+    const x = [...new Set(keys.flatMap((k) => groups[k].iterations))].sort((a, b) => a - b);
+    const algorithms = {};
+    for (const k of keys) {
+      const g = groups[k];
+      const m = (v) => (v ? onto(x, g.iterations, v) : null);
+      const ms = (st) => st && { mean: m(st.mean), std: m(st.std), count: m(st.count), min: m(st.min), max: m(st.max) };
+      const row = sel.rows.find((r) => r.key === k);
+      algorithms[sel.label(row)] = { runs: g.runs, colour: sel.colourOf(k), global: ms(g.global),
+        spaces: Object.fromEntries(Object.entries(g.spaces).map(([n, st]) => [n, ms(st)])) };
+    }
+    return { iterations: x, algorithms, emptyText: sel.keys.length ? "No finished run in the cells chosen yet." : NO_CELL };
+  }
+
+  function shownHistograms(cellHists) {
+    const sel = window.impbCellsShown;
+    const algorithms = {};
+    for (const k of sel ? sel.keys : []) {
+      const g = cellHists.groups[k];
+      const row = sel.rows.find((r) => r.key === k);
+      if (g && row) algorithms[sel.label(row)] = { runs: g.runs, spaces: g.spaces, colour: sel.colourOf(k) };
+    }
+    return { algorithms, emptyText: sel && !sel.keys.length ? NO_CELL : undefined };
+  }
+
+  // Algorithms, seeds, iterations and every setting the grid varies, with its values.
+  function drawKeySettings(exp) {
+    const fact = (k, v) => el("div", { dataset: { path: k } }, el("dt", {}, k), el("dd", {}, v));
+    const grid = exp.grid || {};
+    const its = grid.iterations ? grid.iterations.map((v) => v.toLocaleString("en-US")).join(", ") : (exp.settings?.iterations ?? "–").toLocaleString("en-US");
+    document.getElementById("exp-key-settings").replaceChildren(
+      fact("algorithms", exp.algorithms.join(", ")),
+      fact("seeds", exp.seeds.length > 6 ? `${exp.seeds.length} (${exp.seeds[0]}…${exp.seeds[exp.seeds.length - 1]})` : exp.seeds.join(", ")),
+      fact("iterations", its),
+      ...Object.entries(grid).filter(([k]) => k !== "iterations").map(([k, values]) => fact(k, values.map(valueText).join(" | "))));
+  }
+
+  const GRID_TEXT = {
+    "h-global": "Mean error over the six spaces' test goals (raw world units) against iterations; one line per (algorithm, grid cell) ticked in the table By cell, over its finished runs, shaded with the spread chosen (± std, ± standard error or min–max over seeds). A running run is a dashed line of its own, labelled with its cell. The iteration axis starts logarithmic; iteration 0, the empty memory, sits at its left edge.",
+    "h-spaces": "One line per (algorithm, grid cell) ticked in the table By cell.",
+    "h-hist": ["For random goals of each space, the size of the policy of least dn·γ", el("sup", {}, "size"), " in the learner's memory (fraction of goals), per (algorithm, grid cell) ticked in the table By cell."],
+  };
+  function labelForGrid() {
+    for (const [h, text] of Object.entries(GRID_TEXT)) {
+      const section = document.getElementById(h).parentElement;
+      let p = section.querySelector("p.muted");
+      if (!p) { p = el("p", { class: "muted" }); document.getElementById(h).after(p); }
+      p.replaceChildren(...[text].flat());
+      section.dataset.byCell = "true";
+    }
+    document.getElementById("final-table").hidden = true;
+    const note = document.getElementById("final-note");
+    note.hidden = false;
+  }
+
   let shownDone = -1;
   let shownLive = "";
   let data = null;
+  let gridded = false;
+  let lastLive = [];
+  let lastCap;
+  function drawShown() {
+    if (!gridded || !data) return;
+    const curves = shownCurves();
+    drawCurves(curves, lastLive, lastCap);
+    if (data.cellHists) drawHistograms(shownHistograms(data.cellHists));
+    window.impbExperiment = { ...window.impbExperiment, curves, byCell: true };
+  }
+  document.addEventListener("impb:cells-shown", drawShown);
+
   async function refresh() {
     const exp = await api(`/api/experiments/${id}`);
     document.getElementById("exp-name").textContent = exp.name;
@@ -137,23 +214,32 @@
       `${exp.algorithms.join(", ")} × ${exp.seeds.length} seed${exp.seeds.length === 1 ? "" : "s"}: ` +
       `${done} of ${total} runs finished` + ["running", "queued", "failed", "cancelled"].filter((s) => c[s]).map((s) => `, ${c[s]} ${s}`).join("");
     fillSettings(document.querySelector("#settings-table tbody"), exp.settings);
+    drawKeySettings(exp);
+    if (!gridded && Object.keys(exp.grid || {}).length) { gridded = true; labelForGrid(); }
     const live = c.running ? await liveRuns() : [];
     const liveKey = live.map((r) => `${r.id}:${r.curves.iterations.length}`).join(",");
     const cap = (exp.settings && exp.settings.evaluation && exp.settings.evaluation.unreached_error) ?? context.unreached_error;
+    lastLive = live;
+    lastCap = cap;
     if (done !== shownDone) {
-      const [curves, hists] = await Promise.all([
-        api(`/api/experiments/${id}/curves`), api(`/api/experiments/${id}/histograms`)]);
-      data = { curves, hists };
-      drawHistograms(hists);
-      drawFinal(curves);
+      if (gridded) {
+        data = { cellHists: await api(`/api/experiments/${id}/cell-histograms`) };
+      } else {
+        const [curves, hists] = await Promise.all([
+          api(`/api/experiments/${id}/curves`), api(`/api/experiments/${id}/histograms`)]);
+        data = { curves, hists };
+        drawHistograms(hists);
+        drawFinal(curves);
+      }
       shownDone = done;
       shownLive = null;
     }
     if (liveKey !== shownLive) {
-      drawCurves(data.curves, live, cap);
+      if (gridded) drawShown(); else drawCurves(data.curves, live, cap);
       shownLive = liveKey;
     }
-    window.impbExperiment = { curves: data.curves, hists: data.hists, experiment: exp, live };
+    if (!gridded) window.impbExperiment = { curves: data.curves, hists: data.hists, experiment: exp, live };
+    else window.impbExperiment = { ...window.impbExperiment, cellHists: data.cellHists, experiment: exp, live, byCell: true };
     root.dataset.loaded = "true";
     root.dataset.live = String(live.length);
     return Boolean(c.queued || c.running);

@@ -50,6 +50,7 @@
       fact("records stored", r.records.toLocaleString("en-US")),
       fact("global error", el("span", { id: "run-global-error" }, fmt(p.global_error ?? finalGlobal))),
       fact("version", r.worker_version || r.package_version));
+    drawKeySettings(r, exp);
     drawPlatform(r.platform);
     const bar = document.getElementById("run-progress");
     bar.max = p.iterations; bar.value = p.iteration;
@@ -65,6 +66,14 @@
     fillSettings(document.querySelector("#settings-table tbody"), r.settings);
     drawFailure(r);
     drawActions(r);
+  }
+
+  // Its algorithm, seed, iterations and every setting its experiment's grid varied: two cells'
+  // runs are told apart at a glance, without opening "Every setting".
+  function drawKeySettings(r, exp) {
+    const grid = (exp && exp.grid) || Object.fromEntries(Object.keys(r.cell || {}).map((k) => [k, []]));
+    document.getElementById("run-key-settings").replaceChildren(...window.impb.keySettings(r, grid).map(([k, v, note]) =>
+      el("div", { dataset: { path: k }, class: note ? "muted" : null }, el("dt", {}, k), el("dd", {}, v, note ? el("span", { class: "hint" }, ` (${note})`) : ""))));
   }
 
   // What the run ran on (sent by its worker at completion), to trace a difference between runs.
