@@ -139,18 +139,16 @@ def _list(path: str, kind: str, text: str) -> list[float | int]:
         inner = inner[1:-1]
     parts = [p.strip() for p in inner.split(",")] if inner.strip() else []
     item = "int" if kind == "int-list" else "float"
+    refused = InvalidInput(
+        f"{path}: {text!r} is not a list of {'integers' if item == 'int' else 'numbers'} "
+        "(write the whole list, like [0, 0.5, 1] or 0,0.5,1; [] for the empty list)"
+    )
     if len(parts) > MAX_LIST or not all(parts):
-        raise InvalidInput(
-            f"{path}: {text!r} is not a list of {'integers' if item == 'int' else 'numbers'} "
-            "(write the whole list, like [0, 0.5, 1] or 0,0.5,1; [] for the empty list)"
-        )
+        raise refused
     try:
         return [_number(path, item, p) for p in parts]
     except InvalidInput:
-        raise InvalidInput(
-            f"{path}: {text!r} is not a list of {'integers' if item == 'int' else 'numbers'} "
-            "(write the whole list, like [0, 0.5, 1] or 0,0.5,1; [] for the empty list)"
-        ) from None
+        raise refused from None
 
 
 def _setting_condition(path: str, text: str) -> ColumnElement[bool]:
