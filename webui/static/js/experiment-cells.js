@@ -47,7 +47,11 @@
   }
 
   function drawChart() {
-    announce();
+    drawCellChart();
+    announce(); // after: the chart by cell is drawn first, the other figures follow
+  }
+
+  function drawCellChart() {
     const groups = data.curves.groups;
     const space = spaceSelect.value;
     const keys = data.table.rows.map((r) => r.key).filter((k) => shown.has(k) && groups[k]);

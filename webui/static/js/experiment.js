@@ -200,7 +200,11 @@
     if (data.cellHists) drawHistograms(shownHistograms(data.cellHists));
     window.impbExperiment = { ...window.impbExperiment, curves, byCell: true };
   }
-  document.addEventListener("impb:cells-shown", drawShown);
+  // Drawn in the next task, so the chart by cell and its table paint before these seven charts.
+  let pending = null;
+  document.addEventListener("impb:cells-shown", () => {
+    if (pending === null) pending = setTimeout(() => { pending = null; drawShown(); }, 0);
+  });
 
   async function refresh() {
     const exp = await api(`/api/experiments/${id}`);
