@@ -118,7 +118,9 @@ def login_link(server: Server) -> str:
     from server.auth import create_login_code
     from server.settings import Settings
 
-    settings = Settings(data_dir=server.data_dir, auto_upgrade=False)
+    # The server's own database: its data dir's SQLite, or $IMPB_DATABASE_URL's (the browser
+    # tests run on PostgreSQL too with IMPB_DATABASE_URL set to a database `impb db upgrade` made).
+    settings = Settings.from_env(data_dir=server.data_dir, auto_upgrade=False)
     db = open_database(settings)
     try:
         return f"{server.url}/login?code={create_login_code(db, settings.login_code_seconds)}"
