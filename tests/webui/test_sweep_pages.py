@@ -202,6 +202,7 @@ def test_compare_two_runs_of_the_grid(page: Any, server: Server, state: dict[str
     assert rkey("learner.gamma") == str(run["cell"]["learner.gamma"])
     assert rkey("learner.max_random_size") == str(run["cell"]["learner.max_random_size"])
     assert rkey("seed") == str(run["seed"]) and rkey("algorithm") == "IM-PB"
+    screenshot(rpage, "run-key-settings")
     rpage.close()
     page.locator("#only-diff").check()
     shown = page.locator("#cmp-settings tbody tr").count()
