@@ -319,3 +319,44 @@ def test_experiment_edit_cancel_and_delete(page: Any, server: Server) -> None:
     page.wait_for_url(f"{server.url}/")
     with server.api() as api:
         assert api.get(f"/api/experiments/{exp['id']}").status_code == 404
+
+
+def test_extend_a_grid_from_its_page(page: Any, server: Server) -> None:
+    """More seeds and more values from the experiment page: only the missing runs are queued,
+    the key settings and the table by cell follow; a bad value answers in the page."""
+    with server.api() as api:
+        exp = api.post(
+            "/api/experiments",
+            json={
+                "name": "to extend",
+                "algorithms": ["RandomPolicy"],
+                "seeds": [0],
+                "settings": {"iterations": 1_000_000},
+                "grid": {"learner.gamma": [1.2]},
+            },
+        ).json()
+        api.post(f"/api/experiments/{exp['id']}/cancel")  # no worker spends time on these
+    page.goto(f"{server.url}/experiments/{exp['id']}")
+    page.wait_for_selector("#experiment[data-loaded=true]")
+    page.locator("#extend summary").click()
+    page.fill("#x-seeds", "1")
+    page.locator('#x-factors input[data-path="learner.gamma"]').fill("1.5")
+    page.get_by_role("button", name="Queue the missing runs").click()
+    page.wait_for_function(
+        "() => document.getElementById('extend-status').textContent === '3 runs added.'"
+    )
+    with server.api() as api:
+        api.post(f"/api/experiments/{exp['id']}/cancel")
+        got = api.get(f"/api/experiments/{exp['id']}").json()
+        runs = api.get("/api/runs", params={"experiment_id": exp["id"]}).json()
+    assert got["grid"] == {"learner.gamma": [1.2, 1.5]} and got["seeds"] == [0, 1]
+    assert runs["total"] == 4
+    key = '#exp-key-settings [data-path="learner.gamma"] dd'
+    page.wait_for_function(f"() => document.querySelector('{key}').textContent === '1.2 | 1.5'")
+    page.wait_for_function("() => document.querySelectorAll('#cell-table tbody tr').length === 2")
+    page.locator('#x-factors input[data-path="learner.gamma"]').fill("-1")
+    page.get_by_role("button", name="Queue the missing runs").click()
+    page.wait_for_function(
+        "() => document.getElementById('extend-status').textContent.startsWith('Not extended')"
+    )
+    assert "learner.gamma" in page.locator("#extend-status").inner_text()

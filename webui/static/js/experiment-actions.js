@@ -78,6 +78,7 @@
       extendStatus.textContent = `${got.added.length} run${got.added.length === 1 ? "" : "s"} added.`;
       extendForm.reset();
       await refresh();
+      document.dispatchEvent(new CustomEvent("impb:experiment-changed"));
     } catch (e) {
       extendStatus.textContent = `Not extended: ${e.message}`;
     }

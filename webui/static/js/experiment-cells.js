@@ -203,5 +203,8 @@
   document.getElementById("cells-all").addEventListener("click", () => { chosen = true; for (const r of data.table.rows) shown.add(r.key); drawTable(); drawChart(); });
   document.getElementById("cells-none").addEventListener("click", () => { chosen = true; shown.clear(); drawTable(); drawChart(); });
 
-  poll(refresh, 3000);
+  // Polling stops once no run is queued or running; runs added from the page (extend) or
+  // re-queued start it again.
+  let poller = poll(refresh, 3000);
+  document.addEventListener("impb:experiment-changed", () => { poller.stop(); poller = poll(refresh, 3000); });
 })();

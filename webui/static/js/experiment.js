@@ -249,5 +249,8 @@
     return Boolean(c.queued || c.running);
   }
 
-  poll(refresh, 3000);
+  // Polling stops once no run is queued or running; runs added from the page (extend) or
+  // re-queued start it again.
+  let poller = poll(refresh, 3000);
+  document.addEventListener("impb:experiment-changed", () => { poller.stop(); poller = poll(refresh, 3000); });
 })();
