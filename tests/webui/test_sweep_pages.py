@@ -228,6 +228,9 @@ def test_run_list_sorts_searches_tags_and_deletes(page: Any, server: Server) -> 
     page.goto(f"{server.url}/runs?experiment_id={exp['id']}")
     page.wait_for_function("() => document.querySelector('#runs tbody').dataset.total === '130'")
     assert page.locator("#runs tbody tr").count() == 100
+    # Newest first by default (the page's order, not the API's).
+    newest = max(r["id"] for r in exp["runs"])
+    assert page.locator("#runs tbody tr").first.get_attribute("data-id") == str(newest)
     assert "1–100 of 130" in page.locator("#page-info").inner_text()
     page.get_by_role("button", name="Next").click()
     page.wait_for_function("() => document.querySelectorAll('#runs tbody tr').length === 30")

@@ -230,6 +230,7 @@
     if (!loadedExperiments) { await loadExperiments(); loadedExperiments = true; }
     const q = query();
     q.set("limit", String(state.limit));
+    q.set("sort", state.sort); // the page's default (-id, newest first) is not the API's (id)
     let page;
     try {
       page = await api(`/api/runs?${q}`);
