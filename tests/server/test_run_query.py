@@ -10,7 +10,6 @@ from typing import Literal
 
 import pytest
 from sqlalchemy import update
-from worker.learners.config import LearnerConfig
 
 from server import run_query
 from server import runs as store
@@ -18,7 +17,7 @@ from server.db.models import Run
 from server.db.session import Database
 from server.errors import InvalidInput
 from worker import grid as grids
-from worker.protocol import RunSettings
+from worker.settings import LearnerConfig, RunSettings
 
 
 class _WithChoices(LearnerConfig):
