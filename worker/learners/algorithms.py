@@ -1,11 +1,16 @@
 """The four learners of the paper: RandomPolicy, SAGG-RIAC, Random-PB and IM-PB.
 
-A learner is one run: ``step()`` plans a policy (the algorithm's part), executes it in the world,
-stores it (episodic and procedural memory), updates the interest model if it has one, and returns
-the iteration's ``EpisodeRecord``. Following scikit-learn, the constructor only stores the
-settings; ``reset()`` (called by ``make_learner`` and by the first ``step``) builds the state,
-every piece of it named with a trailing underscore, and all randomness comes from ``rng_``, one
-``numpy.random.Generator`` seeded with the run's seed.
+A learner is one run. ``produce()`` plans a policy (the algorithm's part) and returns it as a
+``Plan`` (with the goal, strategy, exploration and procedure it came from); the caller executes
+it in a world (``worker.runner``); ``perceive(plan, execution)`` stores it (episodic and
+procedural memory), updates the interest model if it has one, and returns the iteration's
+``EpisodeRecord`` (explauto's ``produce`` / ``env.update`` / ``perceive``). ``step()`` does the
+three with the learner's own world (tests, benchmarks).
+
+Following scikit-learn, the constructor only stores the settings; ``reset()`` (called by
+``make_learner`` and by the first ``produce``) builds the state, every piece of it named with a
+trailing underscore, and all randomness comes from ``rng_``, one ``numpy.random.Generator``
+seeded with the run's seed.
 
 Choices where the spec is silent:
 - ``EpisodeRecord.iteration`` is 1-based: the number of iterations done once it is executed.
@@ -124,14 +129,25 @@ class Learner:
 
     # -- the loop --------------------------------------------------------------------------------
 
-    def step(self) -> EpisodeRecord:
-        """One iteration: plan, execute, learn. Returns its record."""
+    def produce(self) -> Plan:
+        """The next iteration's plan: the policy to execute and how it was chosen.
+
+        Draws from ``rng_`` and queries the memory but changes neither; the caller executes
+        ``plan.policy`` in a world and hands the execution to ``perceive``.
+        """
         self._ensure()
-        plan = self._plan()
-        execution = self.world_.execute(plan.policy)
+        return self._plan()
+
+    def perceive(self, plan: Plan, execution: Execution) -> EpisodeRecord:
+        """Learn from the execution of ``plan`` (the one ``produce`` returned last); its record."""
         self._learn(plan, execution)
         self.iteration_ += 1
         return plan.record(self.iteration_, execution.outcomes)
+
+    def step(self) -> EpisodeRecord:
+        """One iteration in the learner's own world: produce, execute, perceive."""
+        plan = self.produce()
+        return self.perceive(plan, self.world_.execute(plan.policy))
 
     def replay(self, record: EpisodeRecord) -> EpisodeRecord:
         """Relive the next iteration from its stored record, without executing the world.
@@ -141,8 +157,7 @@ class Learner:
         so after replaying a log the learner is in exactly the state of the run that wrote it.
         Raises ``ValueError`` when the plan is not the record's (another run's log).
         """
-        self._ensure()
-        plan = self._plan()
+        plan = self.produce()
         outcomes = np.asarray(record.outcomes, dtype=float)
         mine = plan.record(self.iteration_ + 1, outcomes)
         if not (
@@ -156,8 +171,7 @@ class Learner:
             raise ValueError(f"replay: record {record.iteration} is not what this run planned")
         # A space's components are all NaN or none (worker.world), so its first one tells.
         reached = ~np.isnan(outcomes[:, [s.offset for s in self.spaces_]])
-        self._learn(plan, Execution(outcomes, reached))
-        self.iteration_ += 1
+        self.perceive(plan, Execution(outcomes, reached))
         return mine
 
     def run(self, n: int) -> list[EpisodeRecord]:
