@@ -31,13 +31,18 @@ from __future__ import annotations
 import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from worker.checkpoint import Checkpoint, LogHash, Resume
 from worker.protocol import EpisodeBatch, EpisodeRecord
 from worker.settings import RunSettings
+
+if TYPE_CHECKING:  # imported when a run starts: importing the runner loads no learner
+    from worker.evaluation.curves import Curves, Evaluator
+    from worker.learners.algorithms import Learner
+    from worker.world import World
 
 
 @dataclass(frozen=True)
@@ -89,137 +94,238 @@ def run(
     The analysis draws its goals from a generator of its own (seeded from the run's seed and a
     fixed tag) so that it never shifts the learner's random stream.
     """
-    from worker.evaluation.analysis import analyse
-    from worker.evaluation.curves import Curves, Evaluator
-    from worker.learners.factory import make_learner
-    from worker.world import World
-
     if batch_size < 1:
         raise ValueError("batch_size must be at least 1")
     if analysis_workers == 0 or analysis_workers < -1:  # checked now, not after the last step
         raise ValueError(f"analysis_workers must be -1 or at least 1, got {analysis_workers}")
-    start = time.perf_counter()
-    world = World(settings.world)
-    learner = make_learner(settings, world)
-    spaces = world.spaces
-    names = [s.name for s in spaces]
-    evaluator = Evaluator(spaces, settings.evaluation)
-    curves = Curves(names)
-    schedule = set(settings.evaluation.schedule(settings.iterations))
-    folded = [0] * len(spaces)  # entries of each space already handed to the evaluator
-    memory = learner.memory_
-    pending: list[EpisodeRecord] = []
+    state = _Run.start(
+        settings,
+        Hooks(on_batch, on_progress, on_checkpoint),
+        batch_size=batch_size,
+        checkpoint_every=checkpoint_every,
+    )
+    replaying = resume_stream(settings, resume)
+    state.evaluate_start()
+    if resume is not None:
+        state.replay(replaying, resume)
+    complete = state.iterate(should_stop)
+    state.finish(complete)
+    analysis = state.analyse(analysis_workers) if complete else {}
+    return RunOutput(
+        complete=complete,
+        iterations_done=state.done,
+        seconds=time.perf_counter() - state.started,
+        curves=state.curves.to_dict(),
+        analysis=analysis,
+        regions=state.learner.regions(),
+    )
+
+
+def step(learner: Learner, world: World) -> EpisodeRecord:
+    """One iteration: the learner produces a plan, the world executes it, the learner perceives.
+
+    (docs/architecture.md, "worker/": the learner never executes the world itself.)
+    """
+    plan = learner.produce()
+    return learner.perceive(plan, world.execute(plan.policy))
+
+
+@dataclass(frozen=True)
+class Hooks:
+    """The caller's callbacks (the module's contract); ``None``: not called."""
+
+    on_batch: Callable[[EpisodeBatch], None] | None = None
+    on_progress: Callable[[Progress], None] | None = None
+    on_checkpoint: Callable[[Checkpoint], None] | None = None
+
+
+@dataclass
+class _Run:
+    """The state of one run between iterations, and the steps ``run`` takes with it.
+
+    ``done`` iterations are done (replayed or executed); ``pending`` holds the records not yet
+    handed to ``on_batch``; ``folded[i]`` counts the entries of space ``i`` already handed to the
+    evaluator; ``latest`` is the last evaluation (one error per space), ``None`` before the first.
+    """
+
+    settings: RunSettings
+    hooks: Hooks
+    batch_size: int
+    checkpoint_every: int
+    started: float
+    world: World
+    learner: Learner
+    evaluator: Evaluator
+    curves: Curves
+    schedule: frozenset[int]
+    folded: list[int]
+    log_hash: LogHash = field(default_factory=LogHash)
+    pending: list[EpisodeRecord] = field(default_factory=list)
     latest: np.ndarray | None = None
+    done: int = 0
 
-    def evaluate(iteration: int) -> None:
-        nonlocal latest
-        for i in range(len(spaces)):
-            outcomes = memory.space_outcomes(i)
-            if len(outcomes) > folded[i]:
-                evaluator.add(i, outcomes[folded[i] :])
-                folded[i] = len(outcomes)
-        latest = evaluator.evaluate()
-        curves.append(iteration, latest)
+    @classmethod
+    def start(
+        cls, settings: RunSettings, hooks: Hooks, *, batch_size: int, checkpoint_every: int
+    ) -> _Run:
+        """The world, the learner and the evaluation of a fresh run (the clock starts now)."""
+        from worker.evaluation.curves import Curves, Evaluator
+        from worker.learners.factory import make_learner
+        from worker.world import World
 
-    def report(done: int, phase: str = "iterating") -> None:
-        if on_progress is None:
-            return
-        elapsed = time.perf_counter() - start
-        errors = None if latest is None else dict(zip(names, map(float, latest), strict=True))
-        on_progress(
-            Progress(
-                iteration=done,
-                iterations=settings.iterations,
-                rate=done / elapsed if elapsed > 0 else 0.0,
-                errors=errors,
-                global_error=None if latest is None else float(latest.mean()),
-                phase=phase,
-                curves=curves.to_dict(),
-            )
+        started = time.perf_counter()
+        world = World(settings.world)
+        learner = make_learner(settings, world)
+        spaces = world.spaces
+        return cls(
+            settings=settings,
+            hooks=hooks,
+            batch_size=batch_size,
+            checkpoint_every=checkpoint_every,
+            started=started,
+            world=world,
+            learner=learner,
+            evaluator=Evaluator(spaces, settings.evaluation),
+            curves=Curves([s.name for s in spaces]),
+            schedule=frozenset(settings.evaluation.schedule(settings.iterations)),
+            folded=[0] * len(spaces),
         )
 
-    log_hash = LogHash()
+    # -- the phases, in order --------------------------------------------------------------------
 
-    def flush() -> None:
-        if pending and (on_batch is not None or on_checkpoint is not None):
-            batch = EpisodeBatch.from_records(pending)
-            log_hash.add(batch.outcomes)  # one call per batch: the same stream as per record
-            if on_batch is not None:
-                on_batch(batch)
-        pending.clear()
+    def evaluate_start(self) -> None:
+        """The evaluation before the first iteration, when the schedule has one."""
+        if 0 in self.schedule:
+            self.evaluate(0)
+            self.report(0)
 
-    replaying = resume_stream(settings, resume)
-    resume_at = resume.checkpoint.iteration if resume is not None else 0
+    def replay(self, records: Iterator[EpisodeRecord], resume: Resume) -> None:
+        """Replay the log up to the checkpoint (no world execution), then check the state."""
+        resume_at = resume.checkpoint.iteration
+        while self.done < resume_at:
+            record = replay_one(self.learner, records)
+            self.log_hash.add(record.outcomes)
+            self.done += 1
+            self.evaluate_if_scheduled()
+        if resume_at > 0:
+            check_resumed(resume, self.learner.rng_, self.log_hash, self.curves)
+            self.report(self.done)
 
-    def save(done: int) -> None:
-        if on_checkpoint is not None and done > 0:
-            flush()
-            on_checkpoint(make_checkpoint(settings, done, learner.rng_, log_hash, curves))
+    def iterate(self, should_stop: Callable[[], bool] | None) -> bool:
+        """Iterate to the run's end; False when ``should_stop`` stopped it first."""
+        every, last = self.checkpoint_every, self.settings.iterations
+        while self.done < last:
+            if should_stop is not None and should_stop():
+                return False
+            self.pending.append(step(self.learner, self.world))
+            self.done += 1
+            done = self.done
+            evaluated = self.evaluate_if_scheduled()
+            if every > 0 and done % every == 0 and done < last:
+                self.save()
+                self.report(done)
+            elif len(self.pending) >= self.batch_size:
+                self.flush()
+                self.report(done)
+            elif evaluated:
+                self.report(done)
+        return True
 
-    if 0 in schedule:
-        evaluate(0)
-        report(0)
-    done = 0
-    complete = True
-    while done < settings.iterations:
-        if done >= resume_at and should_stop is not None and should_stop():
-            complete = False
-            break
-        if done >= resume_at:
-            record = learner.step()
-        else:
-            record = replay_one(learner, replaying)
-            log_hash.add(record.outcomes)
-        done += 1
-        evaluated = done in schedule
-        if evaluated:
-            if done == settings.iterations:
-                report(done, "evaluating")
-            evaluate(done)
-        if done <= resume_at:
-            if done == resume_at:
-                check_resumed(resume, learner.rng_, log_hash, curves)
-                report(done)
-            continue
-        pending.append(record)
-        if checkpoint_every > 0 and done % checkpoint_every == 0 and done < settings.iterations:
-            save(done)
-            report(done)
-        elif len(pending) >= batch_size:
-            flush()
-            report(done)
-        elif evaluated:
-            report(done)
-    if not complete:
-        save(done)  # on SIGTERM (should_stop): where a resumed attempt will start
-    flush()
-    if not complete and (not curves.iterations or curves.iterations[-1] != done):
-        evaluate(done)  # a stopped run still says where it got to
-    report(done)
+    def finish(self, complete: bool) -> None:
+        """The last batch, checkpoint (a stopped run) and evaluation, and the last heartbeat."""
+        if not complete:
+            self.save()  # on SIGTERM (should_stop): where a resumed attempt will start
+        self.flush()
+        iterations = self.curves.iterations
+        if not complete and (not iterations or iterations[-1] != self.done):
+            self.evaluate(self.done)  # a stopped run still says where it got to
+        self.report(self.done)
 
-    analysis: dict[str, Any] = {}
-    ev = settings.evaluation
-    if complete and ev.analysis_goals > 0:
-        report(done, "analysing")
+    def analyse(self, workers: int) -> dict[str, Any]:
+        """The analysis of a complete run ({} when it asks for no goals)."""
+        from worker.evaluation.analysis import analyse
+
+        settings, ev, memory = self.settings, self.settings.evaluation, self.learner.memory_
+        if ev.analysis_goals <= 0:
+            return {}
+        self.report(self.done, "analysing")
         arrays = {i: (memory.space_outcomes(i), memory.space_sizes(i)) for i in ev.analysis_spaces}
-        analysis = analyse(
+        return analyse(
             arrays,
-            spaces,
+            self.world.spaces,
             gamma=settings.learner.gamma,
             n_goals=ev.analysis_goals,
             rng=np.random.default_rng([settings.seed, ANALYSIS_STREAM]),
             space_indices=ev.analysis_spaces,
             max_size=settings.learner.max_policy_size,
-            workers=analysis_workers,
+            workers=workers,
         )
-    return RunOutput(
-        complete=complete,
-        iterations_done=done,
-        seconds=time.perf_counter() - start,
-        curves=curves.to_dict(),
-        analysis=analysis,
-        regions=learner.regions(),
-    )
+
+    # -- the evaluation schedule -----------------------------------------------------------------
+
+    def evaluate_if_scheduled(self) -> bool:
+        """Evaluate after iteration ``done`` when the schedule says so; whether it did."""
+        done = self.done
+        if done not in self.schedule:
+            return False
+        if done == self.settings.iterations:
+            self.report(done, "evaluating")
+        self.evaluate(done)
+        return True
+
+    def evaluate(self, iteration: int) -> None:
+        """Hand the evaluator the memory's new outcomes, evaluate, and append a curve point."""
+        memory = self.learner.memory_
+        for i in range(len(self.folded)):
+            outcomes = memory.space_outcomes(i)
+            if len(outcomes) > self.folded[i]:
+                self.evaluator.add(i, outcomes[self.folded[i] :])
+                self.folded[i] = len(outcomes)
+        self.latest = self.evaluator.evaluate()
+        self.curves.append(iteration, self.latest)
+
+    # -- what the caller gets: heartbeats, batches, checkpoints ----------------------------------
+
+    def report(self, done: int, phase: str = "iterating") -> None:
+        """A heartbeat (``on_progress``)."""
+        on_progress = self.hooks.on_progress
+        if on_progress is None:
+            return
+        elapsed = time.perf_counter() - self.started
+        latest, names = self.latest, self.curves.space_names
+        errors = None if latest is None else dict(zip(names, map(float, latest), strict=True))
+        on_progress(
+            Progress(
+                iteration=done,
+                iterations=self.settings.iterations,
+                rate=done / elapsed if elapsed > 0 else 0.0,
+                errors=errors,
+                global_error=None if latest is None else float(latest.mean()),
+                phase=phase,
+                curves=self.curves.to_dict(),
+            )
+        )
+
+    def flush(self) -> None:
+        """Hand the pending records over as one batch (``on_batch``), hashing them."""
+        hooks = self.hooks
+        if self.pending and (hooks.on_batch is not None or hooks.on_checkpoint is not None):
+            batch = EpisodeBatch.from_records(self.pending)
+            self.log_hash.add(batch.outcomes)  # one call per batch: the same stream as per record
+            if hooks.on_batch is not None:
+                hooks.on_batch(batch)
+        self.pending.clear()
+
+    def save(self) -> None:
+        """Flush, then hand over a checkpoint of iteration ``done`` (``on_checkpoint``)."""
+        on_checkpoint = self.hooks.on_checkpoint
+        if on_checkpoint is not None and self.done > 0:
+            self.flush()
+            on_checkpoint(
+                make_checkpoint(
+                    self.settings, self.done, self.learner.rng_, self.log_hash, self.curves
+                )
+            )
 
 
 ANALYSIS_STREAM = 0x0A11  # tags the analysis' generator apart from the learner's
