@@ -18,12 +18,19 @@ import socket
 import sys
 import threading
 import time
+from dataclasses import dataclass
 from datetime import datetime
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from server.errors import ServiceError
 from server.settings import RestartPolicy, Settings
+
+if TYPE_CHECKING:
+    from fastapi import FastAPI
+
+    from server.db.session import Database
+    from server.local_workers import LocalWorkers
 
 STOP_GRACE = 20.0  # seconds a worker gets to give its run back
 
@@ -233,12 +240,9 @@ def _is_loopback(host: str) -> bool:
 
 
 def serve(args: argparse.Namespace) -> int:
-    import uvicorn
-
-    from server import queue
+    """Open the database, start the HTTP server and the local workers, supervise, then stop."""
     from server.app import create_app, open_database
-    from server.auth import create_login_code, ensure_first_token, issue_token, revoke_token
-    from server.local_workers import LocalWorkers
+    from server.auth import ensure_first_token
 
     settings = _settings(args, auto_upgrade=not args.no_upgrade, lease_seconds=args.lease_seconds)
     try:
@@ -247,39 +251,83 @@ def serve(args: argparse.Namespace) -> int:
     except ServiceError as exc:
         return _fail(exc)
     app = create_app(settings, db)
+    sock = _listen(args.host, args.port)
+    if sock is None:
+        return 2
+    http = _HttpServer.start(app, sock)
+    if http is None:
+        print("impb: the server did not start", file=sys.stderr)
+        return 1
+    shown = "127.0.0.1" if args.host in ("0.0.0.0", "::") else args.host
+    url = f"http://{shown}:{sock.getsockname()[1]}"
+    try:
+        workers, worker_token_id, code = _local_workers(db, settings, args, url)
+    except ServiceError as exc:
+        http.stop()
+        return _fail(exc)
+    workers.start()
+    _announce(args.host, settings, url, code, len(workers.names))
+    _supervise(workers, http.thread)
+    _stop(db, workers, worker_token_id)
+    http.stop()
+    db.dispose()
+    print("impb: stopped", flush=True)
+    return 0
 
-    family = socket.AF_INET6 if ":" in args.host else socket.AF_INET
+
+@dataclass(frozen=True)
+class _HttpServer:
+    """uvicorn serving the app in a thread of its own (the main thread supervises workers)."""
+
+    server: Any  # uvicorn.Server
+    thread: threading.Thread
+
+    @classmethod
+    def start(cls, app: FastAPI, sock: socket.socket) -> _HttpServer | None:
+        """Serve ``app`` on ``sock``; None when the server died before it started."""
+        import uvicorn
+
+        server = uvicorn.Server(uvicorn.Config(app, log_level="warning", lifespan="on"))
+        thread = threading.Thread(target=server.run, kwargs={"sockets": [sock]}, name="uvicorn")
+        thread.start()
+        while not server.started and thread.is_alive():
+            time.sleep(0.05)
+        return cls(server, thread) if thread.is_alive() else None
+
+    def stop(self) -> None:
+        self.server.should_exit = True
+        self.thread.join(timeout=10)
+
+
+def _listen(host: str, port: int) -> socket.socket | None:
+    """A socket bound to ``host:port`` (port 0: any free one); None, said, when it cannot be."""
+    family = socket.AF_INET6 if ":" in host else socket.AF_INET
     sock = socket.socket(family, socket.SOCK_STREAM)
     sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
     try:
-        sock.bind((args.host, args.port))
+        sock.bind((host, port))
     except OSError as exc:
-        print(f"impb: cannot listen on {args.host}:{args.port}: {exc}", file=sys.stderr)
-        return 2
-    port = sock.getsockname()[1]
-    server = uvicorn.Server(uvicorn.Config(app, log_level="warning", lifespan="on"))
-    thread = threading.Thread(target=server.run, kwargs={"sockets": [sock]}, name="uvicorn")
-    thread.start()
-    while not server.started and thread.is_alive():
-        time.sleep(0.05)
-    if not thread.is_alive():
-        print("impb: the server did not start", file=sys.stderr)
-        return 1
+        print(f"impb: cannot listen on {host}:{port}: {exc}", file=sys.stderr)
+        return None
+    return sock
 
-    shown = "127.0.0.1" if args.host in ("0.0.0.0", "::") else args.host
-    url = f"http://{shown}:{port}"
+
+def _local_workers(
+    db: Database, settings: Settings, args: argparse.Namespace, url: str
+) -> tuple[LocalWorkers, int, str]:
+    """The local workers (one per core unless ``--workers``, not started yet) with a worker
+    token of their own; that token's id and the dashboard's login code. Raises
+    ``ServiceError``."""
+    from server.auth import create_login_code, issue_token
+    from server.local_workers import LocalWorkers
+
     n = (os.cpu_count() or 1) if args.workers is None else max(0, args.workers)
     host = socket.gethostname()
     names = [f"{host}-serve{os.getpid()}-{i}" for i in range(n)]
-    try:
-        worker_token, worker_row = issue_token(
-            db, f"local workers of impb serve {host}:{os.getpid()}", "worker"
-        )
-        code = create_login_code(db, settings.login_code_seconds)
-    except ServiceError as exc:
-        server.should_exit = True
-        thread.join(timeout=10)
-        return _fail(exc)
+    worker_token, worker_row = issue_token(
+        db, f"local workers of impb serve {host}:{os.getpid()}", "worker"
+    )
+    code = create_login_code(db, settings.login_code_seconds)
     workers = LocalWorkers(
         db,
         url,
@@ -288,9 +336,12 @@ def serve(args: argparse.Namespace) -> int:
         RestartPolicy(max_restarts=max(0, args.worker_restarts)),
         extra_args=tuple(shlex.split(args.worker_args)),
     )
-    workers.start()
-    if not _is_loopback(args.host):
-        print(f"impb: WARNING: listening on {args.host}, reachable from the network", flush=True)
+    return workers, worker_row.id, code
+
+
+def _announce(host: str, settings: Settings, url: str, code: str, n: int) -> None:
+    if not _is_loopback(host):
+        print(f"impb: WARNING: listening on {host}, reachable from the network", flush=True)
     print(f"impb-lab serving {settings.data_dir.resolve()} with {n} local workers", flush=True)
     print(
         f"    Open the dashboard: {_login_link(url, code, settings.login_code_seconds)}",
@@ -299,13 +350,22 @@ def serve(args: argparse.Namespace) -> int:
     print(f"    Another login link: impb token login --url {url}", flush=True)
     print("    Press Ctrl-C to stop.", flush=True)
 
+
+def _supervise(workers: LocalWorkers, http_thread: threading.Thread) -> None:
+    """Keep the workers going until a signal (Ctrl-C, SIGTERM, SIGHUP) or the server's end."""
     stop = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
         signal.signal(sig, lambda *_: stop.set())
     # The main thread supervises the workers (and is the one that forks them: the kernel's
     # parent-death signal follows the forking thread).
-    while not stop.wait(0.5) and thread.is_alive():
+    while not stop.wait(0.5) and http_thread.is_alive():
         workers.check()
+
+
+def _stop(db: Database, workers: LocalWorkers, worker_token_id: int) -> None:
+    """Stop the workers, put back in the queue what they still held, revoke their token."""
+    from server import queue
+    from server.auth import revoke_token
 
     print("impb: stopping workers...", flush=True)
     workers.stop(STOP_GRACE)
@@ -313,11 +373,6 @@ def serve(args: argparse.Namespace) -> int:
         released = queue.release_worker_runs(db, workers.names)
         if released:
             print(f"impb: {released} runs put back in the queue", flush=True)
-        revoke_token(db, worker_row.id)
+        revoke_token(db, worker_token_id)
     except ServiceError as exc:
         print(f"impb: could not release runs: {exc.message}", file=sys.stderr)
-    server.should_exit = True
-    thread.join(timeout=10)
-    db.dispose()
-    print("impb: stopped", flush=True)
-    return 0
