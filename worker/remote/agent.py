@@ -32,7 +32,7 @@ import traceback
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import TYPE_CHECKING, Any, TypeVar
 
 from pydantic import ValidationError
 
@@ -58,6 +58,9 @@ from worker.remote.client import (
 )
 from worker.remote.run_log import RunLog
 from worker.settings import RunSettings
+
+if TYPE_CHECKING:
+    from worker.runner import RunOutput
 
 log = logging.getLogger("impb.worker")
 T = TypeVar("T")
@@ -97,6 +100,10 @@ def backoff(limit: float, start: float = 0.5, rng: random.Random | None = None) 
 
 class _Abort(Exception):  # noqa: N818 - named as the HTTP condition
     """The run must stop now: its lease is gone or the worker is shutting down."""
+
+
+class _Reported(Exception):  # noqa: N818 - a condition, not an error
+    """The attempt's end is already reported to the server: nothing more to do with it."""
 
 
 class _RunState:
@@ -222,13 +229,8 @@ class Agent:
             self.client.worker,
             self.client.host or "?",
         )
-        try:
-            settings = RunSettings.model_validate(a.settings)
-        except ValidationError as exc:
-            kind, text = failure_text(exc)
-            log.error("run %s: %s", a.run_id, text)
-            self._send_log(a, state)
-            self._report(lambda: self.client.fail(a, text, kind))
+        settings = self._settings(a, state)
+        if settings is None:
             return
         if a.resume_from:
             log.info("run %s: the server keeps iterations 1..%s", a.run_id, a.resume_from)
@@ -238,77 +240,121 @@ class Agent:
         beat.start()
         uploader = _Uploader(self, a, state)
         try:
-            extra: dict[str, Any] = {}
-            if _takes_checkpoints(self.run_fn):
-                extra = {"checkpoint_every": self.config.checkpoint_every}
-                extra["on_checkpoint"] = uploader.checkpoint
-                if a.resume_from > 0:
-                    got = self._resume(a, uploader)
-                    if got is None:
-                        return
-                    extra["resume"] = got
-                    with state.lock:  # heartbeats during the replay: the kept progress
-                        state.progress = {"iteration": a.resume_from}
-            try:
-                out = self.run_fn(
-                    settings,
-                    on_batch=uploader.add,
-                    on_progress=lambda p: self._progress(state, p, a.resume_from),
-                    should_stop=lambda: state.stop.is_set() or self.shutdown.is_set(),
-                    batch_size=self.config.batch_size,
-                    **extra,
-                )
-            except _Abort:
-                out = None
-            except CheckpointMismatch as exc:
-                self._start_over(a, str(exc))
-                return
-            except Exception as exc:
-                if not (state.lost or state.cancelled or self.shutdown.is_set()):
-                    kind, text = failure_text(exc)
-                    log.error("run %s failed: %s", a.run_id, text)
-                    self._send_curves(a, state)  # the points it made are kept with it
-                    self._send_log(a, state)
-                    self._report(lambda: self.client.fail(a, text, kind))
-                    return
-                out = None
-            if state.lost or state.cancelled:
-                log.info("run %s: %s", a.run_id, "cancelled" if state.cancelled else "lease lost")
-                return
-            if self.shutdown.is_set() or out is None or not out.complete:
-                log.info("run %s: stopping, giving it back to the queue", a.run_id)
-                self._report(lambda: self.client.release(a), patient=False)
-                return
-            state.set_phase("uploading")
-            try:
-                uploader.flush(block=True)
-            except _Abort as exc:
-                log.info("run %s: the last uploads stopped (%s)", a.run_id, exc)
-                if self.shutdown.is_set() and not state.lost:
-                    self._report(lambda: self.client.release(a), patient=False)
-                return
-            except RequestRejected as exc:  # the server refused a batch (409, 413, 422, ...)
-                text = f"an upload was refused by the server: {exc}"
-                log.error("run %s failed: %s", a.run_id, text)
-                self._send_log(a, state)
-                self._report(lambda: self.client.fail(a, text))
-                return
-            log.info("run %s: %s records uploaded; reporting", a.run_id, out.iterations_done)
-            self._send_log(a, state)
-            self._report(
-                lambda: self.client.complete(
-                    a,
-                    iterations_done=out.iterations_done,
-                    seconds=out.seconds,
-                    curves=out.curves,
-                    analysis=out.analysis,
-                    regions=out.regions,
-                )
-            )
-            log.info("run %s: complete (%.1fs)", a.run_id, out.seconds)
+            out = self._run(a, settings, state, uploader)
+            self._hand_over(a, state, uploader, out)
+        except _Reported:
+            pass
         finally:
             state.stop.set()
             beat.join(timeout=5)
+
+    def _settings(self, a: Assignment, state: _RunState) -> RunSettings | None:
+        """The assignment's settings; None when they are invalid (the run is then failed)."""
+        try:
+            return RunSettings.model_validate(a.settings)
+        except ValidationError as exc:
+            kind, text = failure_text(exc)
+            log.error("run %s: %s", a.run_id, text)
+            self._send_log(a, state)
+            self._report(lambda: self.client.fail(a, text, kind))
+            return None
+
+    def _run(
+        self, a: Assignment, settings: RunSettings, state: _RunState, uploader: _Uploader
+    ) -> RunOutput | None:
+        """The run function's output; None when it was stopped (shutdown, lease lost, cancel).
+
+        Raises ``_Reported`` when the attempt is already reported: failed, or given back to
+        start over (a checkpoint that cannot be used).
+        """
+        extra = self._checkpoint_options(a, state, uploader)
+        try:
+            out: RunOutput | None = self.run_fn(
+                settings,
+                on_batch=uploader.add,
+                on_progress=lambda p: self._progress(state, p, a.resume_from),
+                should_stop=lambda: state.stop.is_set() or self.shutdown.is_set(),
+                batch_size=self.config.batch_size,
+                **extra,
+            )
+            return out
+        except _Abort:
+            return None
+        except CheckpointMismatch as exc:
+            self._start_over(a, str(exc))
+            raise _Reported from None
+        except Exception as exc:
+            if not (state.lost or state.cancelled or self.shutdown.is_set()):
+                kind, text = failure_text(exc)
+                log.error("run %s failed: %s", a.run_id, text)
+                self._send_curves(a, state)  # the points it made are kept with it
+                self._send_log(a, state)
+                self._report(lambda: self.client.fail(a, text, kind))
+                raise _Reported from None
+            return None
+
+    def _checkpoint_options(
+        self, a: Assignment, state: _RunState, uploader: _Uploader
+    ) -> dict[str, Any]:
+        """The run function's checkpoint arguments, with the resume of a resumed attempt ({}
+        for a run function that takes none). Raises ``_Reported`` when the resume cannot be."""
+        extra: dict[str, Any] = {}
+        if _takes_checkpoints(self.run_fn):
+            extra = {"checkpoint_every": self.config.checkpoint_every}
+            extra["on_checkpoint"] = uploader.checkpoint
+            if a.resume_from > 0:
+                got = self._resume(a, uploader)
+                if got is None:
+                    raise _Reported
+                extra["resume"] = got
+                with state.lock:  # heartbeats during the replay: the kept progress
+                    state.progress = {"iteration": a.resume_from}
+        return extra
+
+    def _hand_over(
+        self, a: Assignment, state: _RunState, uploader: _Uploader, out: RunOutput | None
+    ) -> None:
+        """After the run function: report the run complete, or give it back, or let it go."""
+        if state.lost or state.cancelled:
+            log.info("run %s: %s", a.run_id, "cancelled" if state.cancelled else "lease lost")
+            return
+        if self.shutdown.is_set() or out is None or not out.complete:
+            log.info("run %s: stopping, giving it back to the queue", a.run_id)
+            self._report(lambda: self.client.release(a), patient=False)
+            return
+        state.set_phase("uploading")
+        if not self._upload_rest(a, state, uploader):
+            return
+        log.info("run %s: %s records uploaded; reporting", a.run_id, out.iterations_done)
+        self._send_log(a, state)
+        self._report(
+            lambda: self.client.complete(
+                a,
+                iterations_done=out.iterations_done,
+                seconds=out.seconds,
+                curves=out.curves,
+                analysis=out.analysis,
+                regions=out.regions,
+            )
+        )
+        log.info("run %s: complete (%.1fs)", a.run_id, out.seconds)
+
+    def _upload_rest(self, a: Assignment, state: _RunState, uploader: _Uploader) -> bool:
+        """Wait for the last uploads; False when they stopped (the run then reported or let go)."""
+        try:
+            uploader.flush(block=True)
+        except _Abort as exc:
+            log.info("run %s: the last uploads stopped (%s)", a.run_id, exc)
+            if self.shutdown.is_set() and not state.lost:
+                self._report(lambda: self.client.release(a), patient=False)
+            return False
+        except RequestRejected as exc:  # the server refused a batch (409, 413, 422, ...)
+            text = f"an upload was refused by the server: {exc}"
+            log.error("run %s failed: %s", a.run_id, text)
+            self._send_log(a, state)
+            self._report(lambda: self.client.fail(a, text))
+            return False
+        return True
 
     def _resume(self, a: Assignment, uploader: _Uploader) -> Resume | None:
         """The checkpoint and kept log of a resumed attempt; None when they cannot be used
