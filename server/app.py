@@ -11,8 +11,8 @@ from __future__ import annotations
 
 import logging
 import threading
-from collections.abc import AsyncIterator
-from contextlib import asynccontextmanager
+from collections.abc import AsyncIterator, Callable
+from contextlib import AbstractAsyncContextManager, asynccontextmanager
 from importlib.metadata import entry_points
 
 from fastapi import FastAPI, Request
@@ -68,57 +68,20 @@ def _reaper(db: Database, interval: float, stop: threading.Event) -> None:
 
 
 def create_app(settings: Settings, db: Database | None = None) -> FastAPI:
+    """The service on ``db`` (opened from ``settings`` when not given): its routes, middleware
+    and error handlers, and the front ends of the ``impb.apps`` entry points."""
     db = db or open_database(settings)
-
-    @asynccontextmanager
-    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
-        stop = threading.Event()
-        try:
-            queue.reap(db)  # leases that expired while the server was down
-        except ServiceError as exc:  # a locked database now: the background sweep retries
-            log.warning("lease sweep at start: %s", exc.message)
-        thread = threading.Thread(
-            target=_reaper, args=(db, settings.reap_interval, stop), daemon=True, name="reaper"
-        )
-        thread.start()
-        try:
-            yield
-        finally:
-            stop.set()
-            thread.join(timeout=5)
-
     app = FastAPI(
         title="impb-lab",
         version=PACKAGE_VERSION,
         description="Queue, run and compare IM-PB robot-learning experiments.",
-        lifespan=lifespan,
+        lifespan=_lifespan(settings, db),
         docs_url=None,  # the dashboard serves /docs and /redoc from vendored files (webui)
         redoc_url=None,
     )
     app.state.settings = settings
     app.state.db = db
-
-    @app.exception_handler(ServiceError)
-    async def _service_error(_request: Request, exc: ServiceError) -> JSONResponse:
-        return JSONResponse({"detail": exc.message, "code": exc.code}, status_code=exc.status_code)
-
-    @app.exception_handler(RequestValidationError)
-    async def _invalid(_request: Request, exc: RequestValidationError) -> JSONResponse:
-        # FastAPI's own handler fails on a value JSON cannot encode (NaN, a lone surrogate,
-        # the undecodable bytes of a body sent as text/plain): each is made printable first.
-        detail = printable(jsonable_encoder(printable(exc.errors())))
-        return JSONResponse({"detail": detail, "code": "invalid"}, status_code=422)
-
-    @app.exception_handler(Exception)
-    async def _unexpected(request: Request, exc: Exception) -> JSONResponse:
-        log.exception("unexpected error", exc_info=exc)
-        # Sent from outside every middleware (Starlette's ServerErrorMiddleware): the security
-        # headers are added here.
-        return JSONResponse(
-            {"detail": "internal error", "code": "internal"},
-            status_code=500,
-            headers=security_headers(request.url.path),
-        )
+    _add_error_handlers(app)
 
     for module in (health, runs, experiments, workers, run_logs, tokens, compare, checkpoints):
         app.include_router(module.router, prefix="/api", responses=ERROR_RESPONSES)
@@ -141,6 +104,57 @@ def create_app(settings: Settings, db: Database | None = None) -> FastAPI:
         ep.load()(app)
 
     return app
+
+
+def _lifespan(
+    settings: Settings, db: Database
+) -> Callable[[FastAPI], AbstractAsyncContextManager[None]]:
+    """The app's lifespan: the lease sweep at start, then the background reaper until the end."""
+
+    @asynccontextmanager
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        stop = threading.Event()
+        try:
+            queue.reap(db)  # leases that expired while the server was down
+        except ServiceError as exc:  # a locked database now: the background sweep retries
+            log.warning("lease sweep at start: %s", exc.message)
+        thread = threading.Thread(
+            target=_reaper, args=(db, settings.reap_interval, stop), daemon=True, name="reaper"
+        )
+        thread.start()
+        try:
+            yield
+        finally:
+            stop.set()
+            thread.join(timeout=5)
+
+    return lifespan
+
+
+def _add_error_handlers(app: FastAPI) -> None:
+    """Every error as JSON ``{"detail", "code"}``: service errors, invalid requests, the rest."""
+
+    @app.exception_handler(ServiceError)
+    async def _service_error(_request: Request, exc: ServiceError) -> JSONResponse:
+        return JSONResponse({"detail": exc.message, "code": exc.code}, status_code=exc.status_code)
+
+    @app.exception_handler(RequestValidationError)
+    async def _invalid(_request: Request, exc: RequestValidationError) -> JSONResponse:
+        # FastAPI's own handler fails on a value JSON cannot encode (NaN, a lone surrogate,
+        # the undecodable bytes of a body sent as text/plain): each is made printable first.
+        detail = printable(jsonable_encoder(printable(exc.errors())))
+        return JSONResponse({"detail": detail, "code": "invalid"}, status_code=422)
+
+    @app.exception_handler(Exception)
+    async def _unexpected(request: Request, exc: Exception) -> JSONResponse:
+        log.exception("unexpected error", exc_info=exc)
+        # Sent from outside every middleware (Starlette's ServerErrorMiddleware): the security
+        # headers are added here.
+        return JSONResponse(
+            {"detail": "internal error", "code": "internal"},
+            status_code=500,
+            headers=security_headers(request.url.path),
+        )
 
 
 def app_from_env() -> FastAPI:

@@ -20,10 +20,13 @@ import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from multiprocessing import get_context
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from worker.errors import CliError
 from worker.settings import ALGORITHMS
+
+if TYPE_CHECKING:
+    from worker.grid import PlannedRun
 
 KEYS = {"name", "description", "algorithms", "seeds", "settings", "grid", "tags", "notes"}
 KEYS_SERVER_ONLY = {"max_attempts"}
@@ -107,13 +110,27 @@ def _slug(cell: dict[str, Any]) -> str:
 
 
 def _locally(args: argparse.Namespace, body: dict[str, Any]) -> int:
+    """Run the sweep's runs here (those not done yet), then its table by cell."""
+    planned = _plan(body)
+    out = _output_dir(args)
+    (out / "sweep.json").write_text(json.dumps(body, indent=1))
+    jobs = [(p, _run_dir(out, p)) for p in planned if not _done(_run_dir(out, p))]
+    print(
+        f"sweep: {len(planned)} runs ({len(planned) - len(jobs)} already done) "
+        f"on {args.jobs} processes -> {out}",
+        flush=True,
+    )
+    if jobs:
+        _run_jobs(jobs, args.jobs)
+    _tabulate(body, planned, out)
+    return 0
+
+
+def _plan(body: dict[str, Any]) -> list[PlannedRun]:
+    """The sweep's runs, or a ``CliError`` naming what is wrong in its body."""
     from pydantic import ValidationError
 
-    from worker import cells as tables
     from worker import grid as grids
-    from worker.experiment.reproduce import _job
-    from worker.experiment.results import read_run
-    from worker.world.spaces import SPACES
 
     algorithms = body["algorithms"]
     bad = [a for a in algorithms if a not in ALGORITHMS]
@@ -124,50 +141,64 @@ def _locally(args: argparse.Namespace, body: dict[str, Any]) -> int:
         raise CliError("seeds: a count or a list of whole numbers >= 0")
     settings = body.get("settings") or {}
     try:
-        planned = grids.plan(settings, body.get("grid") or {}, algorithms, seeds)
+        return grids.plan(settings, body.get("grid") or {}, algorithms, seeds)
     except grids.GridError as exc:
         raise CliError(str(exc)) from None
     except ValidationError as exc:
         raise CliError(grids.validation_message(exc)) from None
+
+
+def _output_dir(args: argparse.Namespace) -> Path:
+    """``--out``, made; refused when it is a file, or another directory's content."""
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         raise CliError(f"--out {args.out}: exists and is not a directory")
     if out.is_dir() and any(out.iterdir()) and not (out / "sweep.json").exists() and not args.force:
         raise CliError(f"--out {args.out}: directory is not empty (use --force to overwrite)")
     out.mkdir(parents=True, exist_ok=True)
-    (out / "sweep.json").write_text(json.dumps(body, indent=1))
-    jobs = []
-    for p in planned:
-        d = out / "runs" / p.algorithm / f"{_slug(p.cell)}-seed{p.seed}"
-        status = d / "status.json"
-        if status.exists() and json.loads(status.read_text()).get("complete"):
-            continue
-        jobs.append((p, d))
-    print(
-        f"sweep: {len(planned)} runs ({len(planned) - len(jobs)} already done) "
-        f"on {args.jobs} processes -> {out}",
-        flush=True,
-    )
-    if jobs:
-        with ProcessPoolExecutor(max_workers=args.jobs, mp_context=get_context("spawn")) as pool:
-            futures = {pool.submit(_job, p.settings.model_dump_json(), str(d)): p for p, d in jobs}
-            for n, fut in enumerate(as_completed(futures), start=1):
-                p, r = futures[fut], fut.result()
-                cell = ", ".join(f"{k}={v}" for k, v in p.cell.items())
-                print(
-                    f"[{n}/{len(jobs)}] {p.algorithm} {cell or ''} seed {p.seed}: "
-                    f"{r['seconds']:.1f} s, final global error {r['global']:.4f}",
-                    flush=True,
-                )
+    return out
+
+
+def _run_dir(out: Path, p: PlannedRun) -> Path:
+    return out / "runs" / p.algorithm / f"{_slug(p.cell)}-seed{p.seed}"
+
+
+def _done(d: Path) -> bool:
+    status = d / "status.json"
+    return status.exists() and bool(json.loads(status.read_text()).get("complete"))
+
+
+def _run_jobs(jobs: list[tuple[PlannedRun, Path]], processes: int) -> None:
+    """The runs on ``processes`` processes, a line printed as each ends."""
+    from worker.experiment.reproduce import _job
+
+    with ProcessPoolExecutor(max_workers=processes, mp_context=get_context("spawn")) as pool:
+        futures = {pool.submit(_job, p.settings.model_dump_json(), str(d)): p for p, d in jobs}
+        for n, fut in enumerate(as_completed(futures), start=1):
+            p, r = futures[fut], fut.result()
+            cell = ", ".join(f"{k}={v}" for k, v in p.cell.items())
+            print(
+                f"[{n}/{len(jobs)}] {p.algorithm} {cell or ''} seed {p.seed}: "
+                f"{r['seconds']:.1f} s, final global error {r['global']:.4f}",
+                flush=True,
+            )
+
+
+def _tabulate(body: dict[str, Any], planned: list[PlannedRun], out: Path) -> None:
+    """The runs' final errors summarized by cell: cells.json, cells.csv, and printed."""
+    from worker import cells as tables
+    from worker import grid as grids
+    from worker.experiment.results import read_run
+    from worker.world.spaces import SPACES
+
     finals = []
     for i, p in enumerate(planned):
-        d = out / "runs" / p.algorithm / f"{_slug(p.cell)}-seed{p.seed}"
-        c = read_run(d)["curves"]
+        c = read_run(_run_dir(out, p))["curves"]
         final = {n: v[-1] for n, v in c["spaces"].items() if v}
         final[tables.GLOBAL] = c["global"][-1] if c["global"] else None
         finals.append(tables.RunFinal(i, p.algorithm, p.cell, p.seed, "succeeded", final))
     grid = grids.normalize(body.get("grid") or {})
-    table = tables.summarize(finals, algorithms, list(grid), [s.name for s in SPACES])
+    table = tables.summarize(finals, body["algorithms"], list(grid), [s.name for s in SPACES])
     (out / "cells.json").write_text(json.dumps(table, indent=1))
     (out / "cells.csv").write_text(tables.to_csv(table))
     for row in table["rows"]:
@@ -176,7 +207,6 @@ def _locally(args: argparse.Namespace, body: dict[str, Any]) -> int:
         mark = " (best)" if row["key"] in table["best"].get(tables.GLOBAL, []) else ""
         print(f"{row['algorithm']:>12}  {cell:<40} global {g['mean']:.4f} ± {g['std']:.4f}{mark}")
     print(f"sweep: table by cell in {out / 'cells.csv'}")
-    return 0
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
