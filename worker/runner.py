@@ -1,6 +1,7 @@
-"""Drives one run: learner steps, the evaluation schedule, batches of records, the analysis.
+"""Drives one run: the learner's plans executed in the world, the evaluation schedule, batches
+of records, checkpoints, the analysis (docs/architecture.md, "One run").
 
-This is the one place that glues learners and evaluation together; ``impb run``, ``impb
+This is the one place that glues learners, world and evaluation together; ``impb run``, ``impb
 reproduce`` and ``impb worker`` all call ``run``.
 
 CONTRACT (fixed; the server and the worker loop are written against it):
@@ -124,7 +125,7 @@ def run(
 def step(learner: Learner, world: World) -> EpisodeRecord:
     """One iteration: the learner produces a plan, the world executes it, the learner perceives.
 
-    (docs/architecture.md, "worker/": the learner never executes the world itself.)
+    The learner never executes the world itself (docs/architecture.md, "One run").
     """
     plan = learner.produce()
     return learner.perceive(plan, world.execute(plan.policy))
