@@ -219,25 +219,8 @@ def write_learning_curves(
     width, height = cols * PANEL_W, rows * PANEL_H + LEGEND_H
     body = _legend(names, width)
     for p, (title, series) in enumerate(panels.items()):
-        prepared = {}
-        for name, s in series.items():
-            x = np.asarray(s["iterations"], dtype=float)
-            mean = np.asarray(s["mean"], dtype=float)
-            std = np.asarray(s.get("std", np.zeros_like(mean)), dtype=float)
-            if not (len(x) == len(mean) == len(std)):
-                raise ValueError(f"panel {title!r}, series {name!r}: lengths differ")
-            keep = x > 0 if log_x else np.ones(len(x), dtype=bool)
-            prepared[name] = (x[keep], mean[keep], std[keep])
-        xs = np.concatenate([v[0] for v in prepared.values()] or [np.array([1.0])])
-        lows = np.concatenate([v[1] - v[2] for v in prepared.values()] or [np.array([0.0])])
-        highs = np.concatenate([v[1] + v[2] for v in prepared.values()] or [np.array([1.0])])
-        yticks = _nice_ticks(min(0.0, float(lows.min(initial=0.0))), float(highs.max(initial=1.0)))
-        if log_x:
-            lo_exp = math.floor(math.log10(max(xs.min(initial=1.0), 1e-12)))
-            hi_exp = math.ceil(math.log10(max(xs.max(initial=10.0), 10.0)))
-            xticks = [10.0**e for e in range(lo_exp, max(hi_exp, lo_exp + 1) + 1)]
-        else:
-            xticks = _nice_ticks(min(0.0, float(xs.min(initial=0.0))), float(xs.max(initial=1.0)))
+        prepared = _prepared_series(title, series, log_x)
+        xticks, yticks = _curve_ticks(prepared, log_x)
         axes = _Axes(
             (p % cols) * PANEL_W,
             LEGEND_H + (p // cols) * PANEL_H,
@@ -248,23 +231,69 @@ def write_learning_curves(
         body.extend(axes.frame(title, xlabel, ylabel, xticks, yticks))
         for name, (x, mean, std) in prepared.items():
             color = PALETTE[names.index(name) % len(PALETTE)]
-            body.append(
-                f'<g class="series" data-name={quoteattr(name)} data-panel={quoteattr(title)}>'
-            )
-            if len(x):
-                px, upper, lower = axes.px(x), axes.py(mean + std), axes.py(mean - std)
-                band = [*zip(px, upper, strict=True), *zip(px[::-1], lower[::-1], strict=True)]
-                line = zip(px, axes.py(mean), strict=True)
-                body.append(
-                    f'<polygon class="band" fill="{color}" fill-opacity="0.2" stroke="none" '
-                    f'points="{" ".join(f"{a:.1f},{b:.1f}" for a, b in band)}"/>'
-                )
-                body.append(
-                    f'<polyline class="mean" fill="none" stroke="{color}" stroke-width="1.6" '
-                    f'points="{" ".join(f"{a:.1f},{b:.1f}" for a, b in line)}"/>'
-                )
-            body.append("</g>")
+            body.extend(_series_svg(axes, title, name, color, x, mean, std))
     return _write(path, _document(width, height, body))
+
+
+_Series = tuple[np.ndarray, np.ndarray, np.ndarray]  # iterations, mean, std
+
+
+def _prepared_series(
+    title: str, series: Mapping[str, Mapping[str, Sequence[float]]], log_x: bool
+) -> dict[str, _Series]:
+    """A panel's series as arrays, checked; with ``log_x`` without iterations <= 0."""
+    prepared = {}
+    for name, s in series.items():
+        x = np.asarray(s["iterations"], dtype=float)
+        mean = np.asarray(s["mean"], dtype=float)
+        std = np.asarray(s.get("std", np.zeros_like(mean)), dtype=float)
+        if not (len(x) == len(mean) == len(std)):
+            raise ValueError(f"panel {title!r}, series {name!r}: lengths differ")
+        keep = x > 0 if log_x else np.ones(len(x), dtype=bool)
+        prepared[name] = (x[keep], mean[keep], std[keep])
+    return prepared
+
+
+def _curve_ticks(prepared: Mapping[str, _Series], log_x: bool) -> tuple[list[float], list[float]]:
+    """A panel's x and y ticks: its iterations, and its bands with 0 (powers of 10 on log x)."""
+    xs = np.concatenate([v[0] for v in prepared.values()] or [np.array([1.0])])
+    lows = np.concatenate([v[1] - v[2] for v in prepared.values()] or [np.array([0.0])])
+    highs = np.concatenate([v[1] + v[2] for v in prepared.values()] or [np.array([1.0])])
+    yticks = _nice_ticks(min(0.0, float(lows.min(initial=0.0))), float(highs.max(initial=1.0)))
+    if log_x:
+        lo_exp = math.floor(math.log10(max(xs.min(initial=1.0), 1e-12)))
+        hi_exp = math.ceil(math.log10(max(xs.max(initial=10.0), 10.0)))
+        xticks = [10.0**e for e in range(lo_exp, max(hi_exp, lo_exp + 1) + 1)]
+    else:
+        xticks = _nice_ticks(min(0.0, float(xs.min(initial=0.0))), float(xs.max(initial=1.0)))
+    return xticks, yticks
+
+
+def _series_svg(
+    axes: _Axes,
+    title: str,
+    name: str,
+    color: str,
+    x: np.ndarray,
+    mean: np.ndarray,
+    std: np.ndarray,
+) -> list[str]:
+    """One algorithm's band (mean +/- std) and mean line in a panel, as SVG elements."""
+    body = [f'<g class="series" data-name={quoteattr(name)} data-panel={quoteattr(title)}>']
+    if len(x):
+        px, upper, lower = axes.px(x), axes.py(mean + std), axes.py(mean - std)
+        band = [*zip(px, upper, strict=True), *zip(px[::-1], lower[::-1], strict=True)]
+        line = zip(px, axes.py(mean), strict=True)
+        body.append(
+            f'<polygon class="band" fill="{color}" fill-opacity="0.2" stroke="none" '
+            f'points="{" ".join(f"{a:.1f},{b:.1f}" for a, b in band)}"/>'
+        )
+        body.append(
+            f'<polyline class="mean" fill="none" stroke="{color}" stroke-width="1.6" '
+            f'points="{" ".join(f"{a:.1f},{b:.1f}" for a, b in line)}"/>'
+        )
+    body.append("</g>")
+    return body
 
 
 def write_policy_size_histograms(
