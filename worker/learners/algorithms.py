@@ -132,8 +132,9 @@ class Learner:
     def produce(self) -> Plan:
         """The next iteration's plan: the policy to execute and how it was chosen.
 
-        Draws from ``rng_`` and queries the memory but changes neither; the caller executes
-        ``plan.policy`` in a world and hands the execution to ``perceive``.
+        Draws from ``rng_`` and queries the memories, learning nothing (``iteration_`` and the
+        memories' content stay); the caller executes ``plan.policy`` in a world and hands the
+        execution to ``perceive``.
         """
         self._ensure()
         return self._plan()
