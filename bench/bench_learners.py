@@ -1,7 +1,7 @@
 """Benchmark of the four learners: run time, cost per iteration as the memory grows, max RSS.
 
     .venv/bin/python -m bench.bench_learners [--iterations 25000] [--long 100000] [--seed 0]
-        [--algorithms IM-PB SAGG-RIAC ...] [--profile ALGORITHM]
+        [--algorithms IM-PB SAGG-RIAC ...] [--profile ALGORITHM] [--progress memory]
 
 Each algorithm runs in a process of its own (so that its max RSS is its own), one core, stepping
 as a worker does: records gathered in batches of 500 and dropped once batched (a worker uploads
@@ -38,6 +38,7 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 from worker.learners import ALGORITHMS, make_learner
+from worker.learners.config import PROGRESS_MEASURES, LearnerConfig
 from worker.protocol import EpisodeBatch, RunSettings
 
 WINDOW = 2_000  # iterations over which a cost per iteration is measured
@@ -47,10 +48,17 @@ def _rss_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # Linux: KB
 
 
-def child(algorithm: str, iterations: int, long: int, seed: int) -> dict[str, float]:
+def _settings(algorithm: str, seed: int, iterations: int, progress: str | None) -> RunSettings:
+    learner = LearnerConfig() if progress is None else LearnerConfig(progress=progress)  # type: ignore[arg-type]
+    return RunSettings(algorithm=algorithm, seed=seed, iterations=iterations, learner=learner)  # type: ignore[arg-type]
+
+
+def child(
+    algorithm: str, iterations: int, long: int, seed: int, progress: str | None = None
+) -> dict[str, float]:
     """One algorithm, in this process: CPU time at every 1,000 iterations, RSS at 10k/long."""
     total = max(iterations, long)
-    learner = make_learner(RunSettings(algorithm=algorithm, seed=seed, iterations=total))
+    learner = make_learner(_settings(algorithm, seed, total, progress))
     learner.step()  # compiled kernels loaded, first allocations made
     marks: dict[int, float] = {}
     rss: dict[int, float] = {}
@@ -88,28 +96,34 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--algorithms", nargs="+", default=list(ALGORITHMS), choices=ALGORITHMS)
     parser.add_argument("--profile", choices=ALGORITHMS)
+    parser.add_argument(
+        "--progress", choices=PROGRESS_MEASURES, help="the interest model's (default: its)"
+    )
     parser.add_argument("--child", nargs=3, metavar=("ALGORITHM", "ITERATIONS", "LONG"))
     args = parser.parse_args(argv)
 
     if args.child:
         algorithm, iterations, long = args.child[0], int(args.child[1]), int(args.child[2])
-        print(json.dumps(child(algorithm, iterations, long, args.seed)))
+        print(json.dumps(child(algorithm, iterations, long, args.seed, args.progress)))
         return 0
     if args.profile:
-        learner = make_learner(RunSettings(algorithm=args.profile, seed=args.seed))
+        learner = make_learner(_settings(args.profile, args.seed, 25_000, args.progress))
         learner.step()
         profiler = cProfile.Profile(time.process_time)
         profiler.runcall(learner.run, args.iterations)
         pstats.Stats(profiler).sort_stats("tottime").print_stats(30)
         return 0
 
+    measure = args.progress or LearnerConfig().progress
     print(f"load average: {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores", flush=True)
+    print(f"progress measure: {measure}", flush=True)
     head = f"{'algorithm':<13}{'cpu':>7}{'wall':>7}{'ms/it@10k':>10}{'@long':>7}{'ratio':>6}"
     print(head + f"{'cpu long':>9}{'RSS 10k':>8}{'long':>7}{'KB/it':>7}{'max MB':>7}", flush=True)
     for algorithm in args.algorithms:
         long = args.long if algorithm in args.long_algorithms else 0
         cmd = [sys.executable, "-m", "bench.bench_learners", "--seed", str(args.seed)]
         cmd += ["--child", algorithm, str(args.iterations), str(long)]
+        cmd += ["--progress", measure]
         root = Path(__file__).resolve().parents[1]
         done = subprocess.run(cmd, capture_output=True, text=True, check=True, cwd=root)
         r = json.loads(done.stdout.strip().splitlines()[-1])

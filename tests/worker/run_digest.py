@@ -1,6 +1,7 @@
 """Run one short learner run and print the digests of what it produced, as one JSON line.
 
-    python -m tests.worker.run_digest --algorithm IM-PB,SAGG-RIAC --seed 0 --iterations 400
+    python -m tests.worker.run_digest --algorithm IM-PB,SAGG-RIAC --seed 0 --iterations 400 \
+        [--progress memory]
 
 The cross-CPU test starts this under different CPU settings (OpenBLAS kernels, NumPy's and
 glibc's SIMD dispatch, the numba target) and compares the lines; the golden-log test compares
@@ -17,6 +18,7 @@ import sys
 from typing import Any
 
 from worker.evaluation.config import EvaluationConfig
+from worker.learners.config import LearnerConfig
 from worker.protocol import EpisodeBatch, RunSettings
 from worker.runner import run
 
@@ -51,12 +53,17 @@ def probes() -> dict[str, Any]:
     }
 
 
-def digests(algorithm: str, seed: int, iterations: int) -> dict[str, Any]:
-    """The digests of one run's episode log, curves, analysis and regions."""
+def digests(
+    algorithm: str, seed: int, iterations: int, progress: str | None = None
+) -> dict[str, Any]:
+    """The digests of one run's episode log, curves, analysis and regions (the learner's
+    progress measure ``progress``, or its default)."""
+    learner = LearnerConfig() if progress is None else LearnerConfig(progress=progress)  # type: ignore[arg-type]
     settings = RunSettings(
         algorithm=algorithm,  # type: ignore[arg-type]
         seed=seed,
         iterations=iterations,
+        learner=learner,
         evaluation=EvaluationConfig(analysis_goals=ANALYSIS_GOALS),
     )
     batches: list[EpisodeBatch] = []
@@ -78,11 +85,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--algorithm", required=True, help="comma-separated")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--iterations", type=int, required=True)
+    parser.add_argument("--progress", default=None, help="the progress measure (default: its)")
     parser.add_argument("--probes", action="store_true", help="add what the CPU settings changed")
     args = parser.parse_args(argv)
     result: dict[str, Any] = {"runs": []}
     for algorithm in args.algorithm.split(","):
-        result["runs"].append(digests(algorithm, args.seed, args.iterations))
+        result["runs"].append(digests(algorithm, args.seed, args.iterations, args.progress))
     if args.probes:
         result["probes"] = probes()
     print(json.dumps(result))

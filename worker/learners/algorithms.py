@@ -16,8 +16,9 @@ Choices where the spec is silent:
 - With an empty memory (iteration 1) no procedure can be refined: Random-PB then executes a
   random policy, and IM-PB runs the policy strategy instead (which, with nothing in memory,
   explores randomly) and records and credits that strategy.
-- Progress of a reached outcome uses the *final* record: a space reached by an earlier record
-  only (the pen broken later) adds no point.
+- Novelty of a reached outcome uses the *final* record: a space reached by an earlier record
+  only (the pen broken later) adds no outcome point. A goal's distance ``d_att`` (``sgim-acts``)
+  and ``D_after`` (``memory``) use every record of the episode (docs/progress.md).
 - ``D`` (distance to the nearest outcome) is capped at 1, the value for an empty space; it can
   never exceed 1 for outcomes inside the bounds anyway.
 """
@@ -31,6 +32,7 @@ import numpy as np
 
 from worker.learners.config import LearnerConfig
 from worker.learners.interest_model import InterestModel
+from worker.learners.interest_tree import GOAL, OUTCOME
 from worker.learners.memory import EpisodicMemory
 from worker.learners.procedural_memory import ProceduralMemory
 from worker.learners.strategies import (
@@ -211,14 +213,18 @@ class Learner:
         s = self.strategies.index(plan.strategy)
         metric = memory.metric(g)
         rows = reached[:, g]
-        d_after = d_goal
-        if rows.any():
-            d_after = min(
-                d_goal, float(metric.dn(outcomes[rows, self.spaces_[g].slice], plan.goal).min())
-            )
-        interest.add(g, plan.goal_normalized, d_goal - d_after, s)
+        # d_att: the least dn to the goal over the episode's records reaching its space.
+        d_att = (
+            float(metric.dn(outcomes[rows, self.spaces_[g].slice], plan.goal).min())
+            if rows.any()
+            else 1.0
+        )
+        # memory: D_before - D_after, never negative; sgim-acts: the attempt's competence.
+        memory_measure = self.config_.progress == "memory"
+        value = d_goal - min(d_goal, d_att) if memory_measure else -d_att
+        interest.add(g, plan.goal_normalized, value, s, GOAL)
         for i, d in zip(final_reached, before, strict=True):
-            interest.add(i, memory.metric(i).normalize(final[self.spaces_[i].slice]), d, s)
+            interest.add(i, memory.metric(i).normalize(final[self.spaces_[i].slice]), d, s, OUTCOME)
 
 
 class RandomPolicy(Learner):

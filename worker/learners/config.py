@@ -14,6 +14,14 @@ from worker.settings_types import FINITE, Integer, Real
 Algorithm = Literal["RandomPolicy", "SAGG-RIAC", "Random-PB", "IM-PB"]
 ALGORITHMS: tuple[str, ...] = ("RandomPolicy", "SAGG-RIAC", "Random-PB", "IM-PB")
 
+# The progress measures of the interest model (docs/progress.md). Settings recorded before the
+# setting existed ran ``memory`` (``PROGRESS_BEFORE_THE_SETTING``): the readers of stored
+# settings (worker.protocol.stored_settings, migration 0008) say so, while a new request that
+# leaves it out gets the default.
+Progress = Literal["memory", "sgim-acts"]
+PROGRESS_MEASURES: tuple[str, ...] = ("memory", "sgim-acts")
+PROGRESS_BEFORE_THE_SETTING = "memory"
+
 
 class LearnerConfig(BaseModel):
     """Every setting of the four learners; each algorithm reads the fields it uses."""
@@ -33,6 +41,11 @@ class LearnerConfig(BaseModel):
     explore_base: Real = Field(0.1, ge=0, le=1)
     explore_slope: Real = Field(9.0, ge=0)
     # Interest model.
+    progress: Progress = Field(
+        "sgim-acts",
+        description="value of a goal point: sgim-acts (competence, its progress per region) "
+        "or memory (D_before - D_after, the first version)",
+    )
     cost_policy: Real = Field(1.0, gt=0, description="K(policy strategy)")
     cost_procedure: Real = Field(1.0, gt=0, description="K(procedure strategy)")
     interest_window: Integer = Field(20, ge=1, description="last points of a strategy averaged")
@@ -67,6 +80,7 @@ _POLICY_OPTIMIZATION = frozenset(
 )
 _INTEREST_MODEL = frozenset(
     {
+        "progress",
         "interest_window",
         "split_threshold",
         "min_split_width",

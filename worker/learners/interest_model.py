@@ -1,16 +1,19 @@
-"""The interest model (learners.md; paper: SGIM-ACTS): region trees over every space, progress
-points, and the three modes choosing the next goal and strategy.
+"""The interest model (docs/progress.md; paper: SGIM-ACTS): region trees over every space, the
+points of each episode, and the three modes choosing the next goal and strategy.
 
 Every leaf of every space has a row (its *slot*) in one ``(leaves, strategies)`` table of
 interests, kept up to date as points arrive, so that choosing a ``(leaf, strategy)`` in modes 2
 and 3 is a couple of vectorized operations rather than a walk over all trees. When a leaf splits,
-its left child takes its slot and its right child a new one.
+its left child takes its slot and its right child a new one. What a leaf's interest is, how it is
+cut and where mode 3 aims in it are the progress measure's (``interest_tree``); the choice below
+is the same for both measures.
 
 Choices where the spec is silent:
 - The ``(leaf, strategy)`` pairs are ordered by slot, then strategy; mode 3 takes the first of
   equal maxima in that order.
-- Mode 3 in a leaf holding no point of the chosen strategy (possible only when every interest
-  is 0) draws the goal uniformly in the leaf, as mode 2 would.
+- Mode 3 in a leaf holding no point of the chosen strategy that it could aim at (possible only
+  when every interest is 0 under ``memory``) draws the goal uniformly in the leaf, as mode 2
+  would.
 - Mode 1's "random strategy" is uniform over the model's strategies.
 """
 
@@ -60,6 +63,7 @@ class InterestModel:
                 window=c.interest_window,
                 threshold=c.split_threshold,
                 min_width=c.min_split_width,
+                progress=c.progress,
             )
             for s in self.spaces
         ]
@@ -89,20 +93,23 @@ class InterestModel:
 
     # -- updating --------------------------------------------------------------------------------
 
-    def add(self, space: int, point: np.ndarray, progress: float, strategy: int) -> None:
-        """Add a progress point (normalized coordinates) with ``interest = p / K(strategy)``."""
+    def add(self, space: int, point: np.ndarray, value: float, strategy: int, kind: int) -> None:
+        """Add a point (normalized coordinates) of ``kind`` (``GOAL`` or ``OUTCOME``), storing
+        ``value / K(strategy)``."""
         x = np.minimum(np.maximum(point, 0.0), 1.0)
-        leaf, children = self.trees[space].add(x, progress / self.costs[strategy], strategy)
+        leaf, children = self.trees[space].add(x, value / self.costs[strategy], strategy, kind)
         if children is None:
-            self._table[leaf.slot] = leaf.interest_row()
+            # Only this strategy's interest changed.
+            self._table[leaf.slot, strategy] = leaf.interest(strategy)
             return
         left, right = children
         left.slot = leaf.slot
         self._slots[leaf.slot] = left
         leaf.slot = -1
         self._new_slot(right, space)
-        self._table[left.slot] = left.interest_row()
-        self._table[right.slot] = right.interest_row()
+        n_s = len(self.strategies)
+        self._table[left.slot] = left.interest_row(n_s)
+        self._table[right.slot] = right.interest_row(n_s)
 
     # -- choosing --------------------------------------------------------------------------------
 

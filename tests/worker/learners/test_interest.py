@@ -1,4 +1,5 @@
-"""Region trees (split rule, tiling) and the interest model's choice of goal and strategy."""
+"""Region trees (split rule, tiling) and the interest model's choice of goal and strategy, under
+the ``memory`` measure (the first version's); ``test_progress_measures`` has ``sgim-acts``."""
 
 from __future__ import annotations
 
@@ -7,12 +8,12 @@ import pytest
 
 from worker.learners.config import LearnerConfig
 from worker.learners.interest_model import InterestModel
-from worker.learners.interest_tree import RegionTree, choose_cut
+from worker.learners.interest_tree import GOAL, OUTCOME, RegionTree, choose_cut
 from worker.world.spaces import SPACES
 
 
 def tree_2d() -> RegionTree:
-    return RegionTree(2, 2, window=20, threshold=50, min_width=1e-3)
+    return RegionTree(2, 2, window=20, threshold=50, min_width=1e-3, progress="memory")
 
 
 def test_a_region_splits_past_50_points_along_the_dimension_of_largest_interest_gap():
@@ -21,9 +22,9 @@ def test_a_region_splits_past_50_points_along_the_dimension_of_largest_interest_
     pts = rng.random((51, 2))
     interest = (pts[:, 1] > 0.5).astype(float)  # interest changes along y only
     for k in range(50):
-        _, children = tree.add(pts[k], interest[k], 0)
+        _, children = tree.add(pts[k], interest[k], 0, (GOAL, OUTCOME)[k % 2])
         assert children is None  # 50 points: not more than the threshold yet
-    _, children = tree.add(pts[50], interest[50], 1)
+    _, children = tree.add(pts[50], interest[50], 1, GOAL)
     assert children is not None
     left, right = children
     root = tree.root
@@ -58,24 +59,24 @@ def test_cut_ties_go_to_the_lowest_dimension_and_thin_sides_are_refused():
 
 def test_region_interest_is_the_mean_of_the_last_points_of_each_strategy():
     tree = tree_2d()
-    for v in range(30):
-        tree.add(np.array([0.5, 0.5]), float(v), 0)
-    tree.add(np.array([0.5, 0.5]), 100.0, 1)
+    for v in range(30):  # goals and outcomes alike
+        tree.add(np.array([0.5, 0.5]), float(v), 0, (GOAL, OUTCOME)[v % 3 == 0])
+    tree.add(np.array([0.5, 0.5]), 100.0, 1, OUTCOME)
     leaf = tree.root
     assert leaf.interest(0) == pytest.approx(np.mean(np.arange(10, 30)))
     assert leaf.interest(1) == pytest.approx(100.0)
 
 
-def only_mode(mode: int) -> LearnerConfig:
+def only_mode(mode: int, progress: str = "memory") -> LearnerConfig:
     p = [0.0, 0.0, 0.0]
     p[mode - 1] = 1.0
-    return LearnerConfig(p_mode1=p[0], p_mode2=p[1], p_mode3=p[2])
+    return LearnerConfig(p_mode1=p[0], p_mode2=p[1], p_mode3=p[2], progress=progress)
 
 
 def test_mode_2_picks_leaves_in_proportion_to_interest():
     model = InterestModel(SPACES, ("policy", "procedure"), (1.0, 1.0), only_mode(2))
-    model.add(0, np.array([0.5, 0.5, 0.5]), 3.0, 0)  # Omega0 root, policy: 3
-    model.add(5, np.array([0.2, 0.7]), 1.0, 1)  # Omega5 root, procedure: 1
+    model.add(0, np.array([0.5, 0.5, 0.5]), 3.0, 0, OUTCOME)  # Omega0 root, policy: 3
+    model.add(5, np.array([0.2, 0.7]), 1.0, 1, GOAL)  # Omega5 root, procedure: 1
     rng = np.random.default_rng(123)
     choices = [model.choose(rng) for _ in range(4000)]
     picks = np.array([(c.space, c.strategy) for c in choices])
@@ -95,19 +96,19 @@ def test_mode_2_is_uniform_when_all_interests_are_zero():
 
 def test_mode_3_targets_the_best_point_of_the_best_leaf():
     model = InterestModel(SPACES, ("policy", "procedure"), (1.0, 2.0), only_mode(3))
-    model.add(3, np.array([0.2, 0.2, 0.2]), 1.0, 0)
-    model.add(4, np.array([0.9, 0.1, 0.5]), 4.0, 1)  # interest 4 / K = 2
-    model.add(4, np.array([0.1, 0.1, 0.5]), 1.0, 1)  # leaf mean (2 + 0.5) / 2 = 1.25
+    model.add(3, np.array([0.2, 0.2, 0.2]), 1.0, 0, OUTCOME)
+    model.add(4, np.array([0.9, 0.1, 0.5]), 4.0, 1, GOAL)  # interest 4 / K = 2
+    model.add(4, np.array([0.1, 0.1, 0.5]), 1.0, 1, OUTCOME)  # leaf mean (2 + 0.5) / 2 = 1.25
     choice = model.choose(np.random.default_rng(0))
     assert (choice.mode, choice.space, choice.strategy) == (3, 4, 1)
     np.testing.assert_allclose(choice.goal, [0.9, 0.1, 0.5], atol=0.3)
 
 
 def test_regions_report_raw_bounds_points_and_interest():
-    model = InterestModel(SPACES, ("policy",), (1.0,), LearnerConfig())
+    model = InterestModel(SPACES, ("policy",), (1.0,), LearnerConfig(progress="memory"))
     rng = np.random.default_rng(0)
-    for _ in range(120):
-        model.add(5, rng.random(2), float(rng.random()), 0)
+    for k in range(120):
+        model.add(5, rng.random(2), float(rng.random()), 0, (GOAL, OUTCOME)[k % 2])
     regions = model.regions()
     assert set(regions) == {s.name for s in SPACES}
     leaves = regions["Omega5"]

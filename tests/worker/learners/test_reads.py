@@ -20,6 +20,7 @@ OTHER = {
     "distance_floor": 1e-6,
     "explore_base": 0.5,
     "explore_slope": 2.0,
+    "progress": "memory",
     "cost_policy": 3.0,
     "cost_procedure": 0.5,
     "interest_window": 5,
