@@ -28,6 +28,7 @@ from worker.checkpoint import Checkpoint, CheckpointError, Resume
 from worker.errors import CliError
 from worker.journal import Journal, cut
 from worker.protocol import EpisodeBatch, EpisodeRecord, RunSettings, settings_json
+from worker.results import read_settings
 
 JOURNAL = "episodes.journal"
 CHECKPOINT = "checkpoint.json"
@@ -61,8 +62,7 @@ class LocalRun:
     def reopen(cls, directory: Path) -> LocalRun:
         """The run of ``directory``, with its checkpoint if one verifies (else from scratch)."""
         try:
-            data = json.loads((directory / "settings.json").read_text())
-            settings = RunSettings.model_validate(data)
+            settings = read_settings(directory)  # one from before learner.progress: memory
         except (OSError, ValueError, ValidationError) as exc:
             raise CliError(f"--resume {directory}: no readable settings.json ({exc})") from None
         status = directory / "status.json"

@@ -18,7 +18,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from worker import __version__
 from worker.evaluation.config import EvaluationConfig
-from worker.learners.config import Algorithm, LearnerConfig
+from worker.learners.config import PROGRESS_BEFORE_THE_SETTING, Algorithm, LearnerConfig
 from worker.settings_types import FINITE, Integer
 from worker.world.config import WorldConfig
 from worker.world.spaces import SPACES, TOTAL_DIM
@@ -389,6 +389,19 @@ class PlatformInfo(BaseModel):
 
 def settings_json(settings: RunSettings) -> str:
     return json.dumps(settings.model_dump(mode="json"), sort_keys=True)
+
+
+def stored_settings(data: Any) -> Any:
+    """Settings JSON read back from what a run left (a result directory's ``settings.json``), as
+    the run meant it: a ``learner`` section without ``progress`` was written before the setting
+    existed, by a run of the ``memory`` measure, while a new request without it gets the
+    default (docs/progress.md). The database's rows say it themselves (migration 0008)."""
+    if not isinstance(data, dict):
+        return data
+    learner = data.get("learner", {})
+    if not isinstance(learner, dict) or "progress" in learner:
+        return data
+    return {**data, "learner": {**learner, "progress": PROGRESS_BEFORE_THE_SETTING}}
 
 
 PACKAGE_VERSION = __version__

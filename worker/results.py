@@ -3,6 +3,8 @@
 Every file is an open format, documented here and in the README:
 
 - ``settings.json``  the RunSettings (algorithm, seed, iterations, learner, world, evaluation);
+                     read back, one without ``learner.progress`` (written before the setting
+                     existed) means the ``memory`` measure it ran (``read_settings``);
 - ``status.json``    ``{"complete", "iterations_done", "seconds", "version"}``; ``complete`` is
                      false for a run stopped early (Ctrl-C) and the other files then hold what
                      was done up to that point;
@@ -23,7 +25,7 @@ from pathlib import Path
 from typing import Any
 
 from worker import __version__
-from worker.protocol import EpisodeBatch, RunSettings
+from worker.protocol import EpisodeBatch, RunSettings, stored_settings
 from worker.runner import RunOutput
 
 
@@ -65,12 +67,21 @@ def write_curves_csv(path: Path, curves: dict[str, Any]) -> None:
 
 
 def read_run(directory: Path) -> dict[str, Any]:
-    """The JSON files of a run directory (not the episode log), keyed by file stem."""
+    """The JSON files of a run directory (not the episode log), keyed by file stem; the
+    settings as the run meant them (``worker.protocol.stored_settings``)."""
     out: dict[str, Any] = {}
     for stem in ("settings", "status", "curves", "analysis", "regions"):
         path = directory / f"{stem}.json"
         out[stem] = json.loads(path.read_text()) if path.exists() else None
+    out["settings"] = stored_settings(out["settings"])
     return out
+
+
+def read_settings(directory: Path) -> RunSettings:
+    """The ``RunSettings`` a run directory's ``settings.json`` records, as the run meant them
+    (raises ``OSError``, ``ValueError`` or pydantic's ``ValidationError``)."""
+    data = json.loads((directory / "settings.json").read_text())
+    return RunSettings.model_validate(stored_settings(data))
 
 
 def read_log(directory: Path) -> EpisodeBatch:

@@ -1,20 +1,28 @@
-"""Migrations: upgrade from empty, the models equal the migrated schema, old schemas refused."""
+"""Migrations: upgrade from empty, the models equal the migrated schema, old schemas refused,
+and 0008's rewrite of the settings stored before ``learner.progress``."""
 
 from __future__ import annotations
 
 import threading
+from datetime import UTC, datetime
 
+import httpx
 import pytest
+from alembic import command
 from alembic.autogenerate import compare_metadata
 from alembic.runtime.migration import MigrationContext
-from sqlalchemy import inspect
+from server_fixtures import start_server
+from sqlalchemy import delete, inspect
+from sqlalchemy.orm import Session
 
 from server.app import open_database
+from server.auth import create_token
 from server.db import migrate
 from server.db.engine import make_engine
-from server.db.models import Base
+from server.db.models import Base, Experiment, Run
 from server.errors import SchemaOutOfDate
 from server.settings import Settings
+from worker.protocol import RunSettings
 
 
 def test_upgrade_from_empty_reaches_head_and_matches_models(db_url: str) -> None:
@@ -67,3 +75,123 @@ def test_db_upgrade_command(tmp_path, capsys) -> None:
     assert main(["db", "upgrade", "--data-dir", str(tmp_path)]) == 0
     assert migrate.head_revision() in capsys.readouterr().out
     assert (tmp_path / "impb.sqlite3").exists()
+
+
+# -- 0008: stored settings name their progress measure -------------------------------------------
+
+
+def _old_settings(algorithm: str, seed: int) -> dict:
+    """A run's settings as the code before ``learner.progress`` stored them."""
+    data = RunSettings(algorithm=algorithm, seed=seed, iterations=40).model_dump(mode="json")
+    del data["learner"]["progress"]
+    return data
+
+
+def _make_0007_database(db_url: str) -> tuple[int, int]:
+    """A database at revision 0007 holding an experiment and its run, stored by that code."""
+    engine = make_engine(db_url)
+    try:
+        migrate.upgrade(engine, "0007")
+        settings = _old_settings("IM-PB", 0)
+        shared = {k: v for k, v in settings.items() if k not in ("algorithm", "seed")}
+        now = datetime.now(UTC).replace(tzinfo=None)
+        with Session(engine) as s, s.begin():
+            exp = Experiment(
+                name="old", algorithms=["IM-PB"], seeds=[0], settings=shared, created_at=now
+            )
+            s.add(exp)
+            s.flush()
+            run = Run(
+                experiment_id=exp.id,
+                algorithm="IM-PB",
+                seed=0,
+                iterations=40,
+                settings=settings,
+                status="queued",
+                max_attempts=2,
+                created_at=now,
+                queued_at=now,
+                package_version="0.1.0",
+            )
+            s.add(run)
+            s.flush()
+            return exp.id, run.id
+    finally:
+        engine.dispose()
+
+
+def test_runs_stored_before_0008_read_back_as_memory(db_url: str, tmp_path) -> None:
+    """An old database, upgraded as a server starting on it does: the old run and experiment
+    say ``memory`` through the API, an extension of the old experiment queues ``memory`` runs,
+    and a new request without the key gets the default."""
+    exp_id, run_id = _make_0007_database(db_url)
+    settings = Settings(data_dir=tmp_path / "data", database_url=db_url, auto_upgrade=True)
+    db = open_database(settings)
+    live, server, thread = start_server(settings, db)
+    try:
+        with db.transaction(write=False) as s:
+            assert migrate.current_revision(s.connection()) == "0008"
+        headers = {"Authorization": f"Bearer {create_token(db, 'admin')}"}
+        with httpx.Client(base_url=live.url, headers=headers) as c:
+            run = c.get(f"/api/runs/{run_id}").json()
+            assert run["settings"]["learner"]["progress"] == "memory"
+            old = _old_settings("IM-PB", 0)
+            assert {k: v for k, v in run["settings"]["learner"].items() if k != "progress"} == (
+                old["learner"]
+            )
+            exp = c.get(f"/api/experiments/{exp_id}").json()
+            assert exp["settings"]["learner"]["progress"] == "memory"
+            added = c.post(f"/api/experiments/{exp_id}/extend", json={"seeds": [1]})
+            assert added.status_code == 201, added.text
+            (new_run,) = added.json()["added"]
+            detail = c.get(f"/api/runs/{new_run['id']}").json()
+            assert detail["settings"]["learner"]["progress"] == "memory"
+            fresh = c.post("/api/runs", json={"settings": {"algorithm": "IM-PB"}})
+            assert fresh.status_code == 201, fresh.text
+            assert fresh.json()["settings"]["learner"]["progress"] == "sgim-acts"
+    finally:
+        server.should_exit = True  # type: ignore[attr-defined]
+        thread.join(timeout=10)
+        db.dispose()
+
+
+def _downgrade(engine, revision: str) -> None:
+    with engine.connect() as conn:
+        cfg = migrate.alembic_config()
+        cfg.attributes["connection"] = conn
+        command.downgrade(cfg, revision)
+        conn.commit()
+
+
+def test_0008_downgrade_gives_back_what_0007_stored(db_url: str) -> None:
+    """Downgrading removes the key it added; while a run of ``sgim-acts`` (which 0007's code
+    cannot run) is stored, it refuses and changes nothing."""
+    exp_id, run_id = _make_0007_database(db_url)
+    engine = make_engine(db_url)
+    try:
+        with Session(engine) as s:
+            before = (s.get(Run, run_id).settings, s.get(Experiment, exp_id).settings)
+        migrate.upgrade(engine)
+        with Session(engine) as s, s.begin():
+            new = s.get(Run, run_id)
+            s.add(
+                Run(
+                    **{c: getattr(new, c) for c in ("algorithm", "seed", "iterations", "status")},
+                    settings=RunSettings(algorithm="IM-PB").model_dump(mode="json"),
+                    max_attempts=2,
+                    created_at=new.created_at,
+                    queued_at=new.queued_at,
+                    package_version="0.1.0",
+                )
+            )
+        with pytest.raises(RuntimeError, match="sgim-acts"):
+            _downgrade(engine, "0007")
+        with engine.connect() as conn:
+            assert migrate.current_revision(conn) == "0008"
+        with Session(engine) as s, s.begin():
+            s.execute(delete(Run).where(Run.id != run_id))
+        _downgrade(engine, "0007")
+        with Session(engine) as s:
+            assert (s.get(Run, run_id).settings, s.get(Experiment, exp_id).settings) == before
+    finally:
+        engine.dispose()

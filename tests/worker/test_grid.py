@@ -45,3 +45,17 @@ def test_setting_paths_cover_the_sections() -> None:
     assert "iterations" in paths and "world.grab_radius" in paths and "learner.gamma" in paths
     for p in paths:
         grids.check_path(p)
+
+
+def test_the_progress_measure_is_a_grid_axis_of_the_goal_driven_learners_only() -> None:
+    g = grids.normalize({"learner.progress": ["memory", "sgim-acts"]})
+    planned = grids.plan({}, g, ALL, [0])
+    per = {a: sorted(p.settings.learner.progress for p in planned if p.algorithm == a) for a in ALL}
+    assert per == {
+        "RandomPolicy": ["memory"],  # one run: it reads no measure
+        "Random-PB": ["memory"],
+        "SAGG-RIAC": ["memory", "sgim-acts"],
+        "IM-PB": ["memory", "sgim-acts"],
+    }
+    with pytest.raises(grids.GridError, match=r"learner\.progress"):
+        grids.plan({}, {"learner.progress": ["novelty"]}, ["IM-PB"], [0])
