@@ -193,8 +193,11 @@ class Learner:
             assert g is not None and plan.goal is not None
             final, final_reached = outcomes[-1], np.flatnonzero(reached[-1]).tolist()
             points = [final[self.spaces_[i].slice] for i in final_reached]
-            d = memory.distances([g, *final_reached], [plan.goal, *points])
-            d_goal, before = float(d[0]), d[1:].tolist()
+            if self.config_.progress == "memory":  # the goal's D_before is its alone
+                d = memory.distances([g, *final_reached], [plan.goal, *points])
+                d_goal, before = float(d[0]), d[1:].tolist()
+            else:
+                d_goal, before = 1.0, memory.distances(final_reached, points).tolist()
         memory.add(plan.policy, outcomes, reached)
         r = plan.refined
         if r is not None and r.refined_b.size and plan.draft is not None:
@@ -220,8 +223,7 @@ class Learner:
             else 1.0
         )
         # memory: D_before - D_after, never negative; sgim-acts: the attempt's competence.
-        memory_measure = self.config_.progress == "memory"
-        value = d_goal - min(d_goal, d_att) if memory_measure else -d_att
+        value = d_goal - min(d_goal, d_att) if self.config_.progress == "memory" else -d_att
         interest.add(g, plan.goal_normalized, value, s, GOAL)
         for i, d in zip(final_reached, before, strict=True):
             interest.add(i, memory.metric(i).normalize(final[self.spaces_[i].slice]), d, s, OUTCOME)
