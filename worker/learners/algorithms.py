@@ -193,7 +193,7 @@ class Learner:
             assert g is not None and plan.goal is not None
             final, final_reached = outcomes[-1], np.flatnonzero(reached[-1]).tolist()
             points = [final[self.spaces_[i].slice] for i in final_reached]
-            if self.config_.progress == "memory":  # the goal's D_before is its alone
+            if self.config_.progress == "memory":  # it needs D_before of the goal too
                 d = memory.distances([g, *final_reached], [plan.goal, *points])
                 d_goal, before = float(d[0]), d[1:].tolist()
             else:

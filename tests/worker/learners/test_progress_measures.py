@@ -97,22 +97,36 @@ def test_values_enter_divided_by_the_strategys_cost(progress: str):
     assert m.table()[leaf.slot, 0] == 0.0
 
 
-def test_group_interests_equal_the_scalar_formula():
-    rng = np.random.default_rng(3)
-    n = 90
-    values = rng.normal(size=n)
-    strategies = rng.integers(0, 2, n)
-    kinds = rng.integers(0, 2, n)
-    groups = rng.random((n, 5)) < 0.6
-    got = group_interests(values, strategies, kinds, groups, 2, 20)
-    for g in range(5):
+@settings(max_examples=80, deadline=None)
+@given(
+    rows=st.lists(
+        st.tuples(
+            st.floats(-1, 1),
+            st.integers(0, 1),
+            st.sampled_from((GOAL, OUTCOME)),
+            st.lists(st.booleans(), min_size=3, max_size=3),
+        ),
+        min_size=1,
+        max_size=120,
+    ),
+    window=st.integers(1, 25),
+)
+def test_group_interests_equal_the_scalar_formula(rows, window):
+    """The compiled split's side interests have the bits of ``competence_interest`` on each
+    group's points (the same sums in the same order)."""
+    values = np.array([r[0] for r in rows])
+    strategies = np.array([r[1] for r in rows], dtype=np.int8)
+    kinds = np.array([r[2] for r in rows], dtype=np.int8)
+    groups = np.array([r[3] for r in rows], dtype=bool)
+    got = group_interests(values, strategies, kinds, groups, 2, window)
+    for g in range(groups.shape[1]):
         want = 0.0
         for s in range(2):
             sel = groups[:, g] & (strategies == s)
-            goals = values[sel & (kinds == GOAL)][-20:].tolist()
-            outcomes = values[sel & (kinds == OUTCOME)][-20:].tolist()
+            goals = values[sel & (kinds == GOAL)][-window:].tolist()
+            outcomes = values[sel & (kinds == OUTCOME)][-window:].tolist()
             want += competence_interest(goals, outcomes)
-        assert got[g] == want  # the same sums in the same order
+        assert got[g] == want
 
 
 # -- split -----------------------------------------------------------------------------------------
