@@ -17,7 +17,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from worker import __version__
-from worker.settings import RunSettings
+from worker.settings import PROGRESS_BEFORE_THE_SETTING, RunSettings
 from worker.world.spaces import SPACES, TOTAL_DIM
 
 STRATEGIES: tuple[str, ...] = ("random", "policy", "procedure")
@@ -373,6 +373,19 @@ class PlatformInfo(BaseModel):
 
 def settings_json(settings: RunSettings) -> str:
     return json.dumps(settings.model_dump(mode="json"), sort_keys=True)
+
+
+def stored_settings(data: Any) -> Any:
+    """Settings JSON read back from what a run left (a result directory's ``settings.json``), as
+    the run meant it: a ``learner`` section without ``progress`` was written before the setting
+    existed, by a run of the ``memory`` measure, while a new request without it gets the
+    default (docs/progress.md). The database's rows say it themselves (migration 0008)."""
+    if not isinstance(data, dict):
+        return data
+    learner = data.get("learner", {})
+    if not isinstance(learner, dict) or "progress" in learner:
+        return data
+    return {**data, "learner": {**learner, "progress": PROGRESS_BEFORE_THE_SETTING}}
 
 
 PACKAGE_VERSION = __version__
