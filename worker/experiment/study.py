@@ -1,6 +1,6 @@
 """The sensitivity study's report, from an experiment exported by ``impb export``.
 
-The study (docs/model.md, "The sensitivity study") crosses the settings where the paper is
+The study (docs/model.md, "Sensitivity study") crosses the settings where the paper is
 silent (the progress measure, the local noise, the procedure strategy's cost) over the four
 algorithms; the service runs it as one grid experiment and ``impb export`` writes its runs as
 directories. This module reads those directories and computes what the report shows:
