@@ -39,7 +39,7 @@ def _results(db: Database, experiment_id: int, column: Any) -> list[tuple[int, s
             .where(Run.experiment_id == experiment_id, Run.status == "succeeded")
             .order_by(Run.id)
         ).all()
-    return [tuple(r) for r in rows]  # type: ignore[misc]
+    return [tuple(r) for r in rows]
 
 
 def common_points(curves: list[dict[str, Any]]) -> list[int]:

@@ -25,8 +25,9 @@ import time
 from dataclasses import dataclass
 from datetime import datetime, timedelta
 from pathlib import Path
+from typing import Any, cast
 
-from sqlalchemy import delete, select, update
+from sqlalchemy import CursorResult, delete, select, update
 
 from server.db.models import LoginCode, Token
 from server.db.session import Database, utcnow
@@ -232,13 +233,18 @@ def exchange_login_code(db: Database, code: str, session_seconds: float) -> tupl
     digest = hash_token(code)
     now = utcnow()
     with db.transaction() as s:
-        spent = s.execute(
-            update(LoginCode)
-            .where(
-                LoginCode.hash == digest, LoginCode.used_at.is_(None), LoginCode.expires_at > now
-            )
-            .values(used_at=now)
-            .execution_options(synchronize_session=False)
+        spent = cast(
+            CursorResult[Any],
+            s.execute(
+                update(LoginCode)
+                .where(
+                    LoginCode.hash == digest,
+                    LoginCode.used_at.is_(None),
+                    LoginCode.expires_at > now,
+                )
+                .values(used_at=now)
+                .execution_options(synchronize_session=False)
+            ),
         ).rowcount
         if spent != 1:
             row = s.scalars(select(LoginCode).where(LoginCode.hash == digest)).first()

@@ -54,14 +54,15 @@ def runs(db: Database, ids: list[int]) -> dict[str, Any]:
             r.run_id: r.curves
             for r in s.scalars(select(RunResult).where(RunResult.run_id.in_(ids)))
         }
-        names = dict(
+        # A run outside any experiment (experiment_id None) finds no name.
+        names: dict[int | None, str] = dict(
             s.execute(
                 select(Experiment.id, Experiment.name).where(
                     Experiment.id.in_({r.experiment_id for r in found.values() if r.experiment_id})
                 )
             ).all()
         )
-        items = []
+        items: list[dict[str, Any]] = []
         for i in ids:
             r = found[i]
             cell = ", ".join(f"{k}={v}" for k, v in (r.cell or {}).items())
@@ -88,7 +89,7 @@ def runs(db: Database, ids: list[int]) -> dict[str, Any]:
 
 
 def experiments(db: Database, ids: list[int]) -> dict[str, Any]:
-    items = []
+    items: list[dict[str, Any]] = []
     with db.transaction(write=False) as s:
         found = {e.id: e for e in s.scalars(select(Experiment).where(Experiment.id.in_(ids)))}
     for i in ids:

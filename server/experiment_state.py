@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
-from sqlalchemy import case, func, select, update
+from typing import Any, cast
+
+from sqlalchemy import CursorResult, case, func, select, update
 
 from server import queue
 from server.db.models import Run
@@ -60,11 +62,14 @@ def cancel(db: Database, experiment_id: int) -> int:
     """
     with db.transaction() as s:
         get_experiment(s, experiment_id)
-        n = s.execute(
-            update(Run)
-            .where(Run.experiment_id == experiment_id, Run.status == "queued")
-            .values(status="cancelled", finished_at=utcnow(), lease_expires_at=None)
-            .execution_options(synchronize_session=False)
+        n = cast(
+            CursorResult[Any],
+            s.execute(
+                update(Run)
+                .where(Run.experiment_id == experiment_id, Run.status == "queued")
+                .values(status="cancelled", finished_at=utcnow(), lease_expires_at=None)
+                .execution_options(synchronize_session=False)
+            ),
         ).rowcount
         running = list(
             s.scalars(

@@ -8,7 +8,9 @@ of the DELETE's own condition, so a run claimed in between is never deleted.
 
 from __future__ import annotations
 
-from sqlalchemy import delete, func, select
+from typing import Any, cast
+
+from sqlalchemy import CursorResult, delete, func, select
 
 from server.db.models import EpisodeChunk, Experiment, Run, RunLog, RunResult
 from server.db.session import Database
@@ -52,10 +54,13 @@ def update_experiment(db: Database, experiment_id: int, body: ExperimentUpdate) 
 
 def delete_run(db: Database, run_id: int) -> None:
     with db.transaction() as s:
-        gone = s.execute(
-            delete(Run)
-            .where(Run.id == run_id, Run.status != "running")
-            .execution_options(synchronize_session=False)
+        gone = cast(
+            CursorResult[Any],
+            s.execute(
+                delete(Run)
+                .where(Run.id == run_id, Run.status != "running")
+                .execution_options(synchronize_session=False)
+            ),
         ).rowcount
         if gone != 1:
             run = get_run(s, run_id)  # NotFound if there is none
@@ -74,10 +79,13 @@ def delete_experiment(db: Database, experiment_id: int) -> int:
         s.execute(delete(EpisodeChunk).where(EpisodeChunk.run_id.in_(ids)))
         s.execute(delete(RunResult).where(RunResult.run_id.in_(ids)))
         s.execute(delete(RunLog).where(RunLog.run_id.in_(ids)))
-        gone = s.execute(
-            delete(Run)
-            .where(Run.experiment_id == experiment_id, Run.status != "running")
-            .execution_options(synchronize_session=False)
+        gone = cast(
+            CursorResult[Any],
+            s.execute(
+                delete(Run)
+                .where(Run.experiment_id == experiment_id, Run.status != "running")
+                .execution_options(synchronize_session=False)
+            ),
         ).rowcount
         running = s.scalar(
             select(func.count()).select_from(Run).where(Run.experiment_id == experiment_id)

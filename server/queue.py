@@ -13,9 +13,9 @@ from __future__ import annotations
 import uuid
 from dataclasses import dataclass
 from datetime import datetime, timedelta
-from typing import Any
+from typing import Any, cast
 
-from sqlalchemy import delete, select, update
+from sqlalchemy import CursorResult, delete, select, update
 from sqlalchemy.orm import Session
 
 from server.db.models import EpisodeChunk, Run, RunResult, Worker
@@ -105,21 +105,24 @@ def claim(
                 return None
             now = utcnow()
             lease_id = uuid.uuid4().hex
-            won = s.execute(
-                update(Run)
-                .where(Run.id == row.id, Run.status == "queued")
-                .values(
-                    status="running",
-                    worker=worker,
-                    lease_id=lease_id,
-                    lease_expires_at=now + timedelta(seconds=lease_seconds),
-                    attempts=Run.attempts + 1,
-                    started_at=now,
-                    heartbeat_at=now,
-                    finished_at=None,
-                    **_NO_PROGRESS,
-                )
-                .execution_options(synchronize_session=False)
+            won = cast(
+                CursorResult[Any],
+                s.execute(
+                    update(Run)
+                    .where(Run.id == row.id, Run.status == "queued")
+                    .values(
+                        status="running",
+                        worker=worker,
+                        lease_id=lease_id,
+                        lease_expires_at=now + timedelta(seconds=lease_seconds),
+                        attempts=Run.attempts + 1,
+                        started_at=now,
+                        heartbeat_at=now,
+                        finished_at=None,
+                        **_NO_PROGRESS,
+                    )
+                    .execution_options(synchronize_session=False)
+                ),
             ).rowcount
             if won != 1:
                 continue  # another worker took it between our read and our update
@@ -388,17 +391,20 @@ def fail(db: Database, run_id: int, lease_id: str, error: str, kind: str = "erro
     """A run whose worker reported an error: failed at once (runs are deterministic); ``kind``
     is a ``server.failures.FailureKind``."""
     with db.transaction() as s:
-        done = s.execute(
-            update(Run)
-            .where(Run.id == run_id, Run.lease_id == lease_id, Run.status == "running")
-            .values(
-                status="failed",
-                finished_at=utcnow(),
-                lease_expires_at=None,
-                error=error,
-                failure_kind=kind,
-            )
-            .execution_options(synchronize_session=False)
+        done = cast(
+            CursorResult[Any],
+            s.execute(
+                update(Run)
+                .where(Run.id == run_id, Run.lease_id == lease_id, Run.status == "running")
+                .values(
+                    status="failed",
+                    finished_at=utcnow(),
+                    lease_expires_at=None,
+                    error=error,
+                    failure_kind=kind,
+                )
+                .execution_options(synchronize_session=False)
+            ),
         ).rowcount
         if done != 1:
             _why_not(s, run_id, lease_id)
@@ -469,16 +475,19 @@ def reap(db: Database, now: datetime | None = None) -> int:
                 }
             # The expiry is tested again in the UPDATE: a heartbeat committed since the SELECT
             # (another server process, PostgreSQL's READ COMMITTED) has renewed the lease.
-            done = s.execute(
-                update(Run)
-                .where(
-                    Run.id == row.id,
-                    Run.lease_id == row.lease_id,
-                    Run.status == "running",
-                    Run.lease_expires_at < now,
-                )
-                .values(**values)
-                .execution_options(synchronize_session=False)
+            done = cast(
+                CursorResult[Any],
+                s.execute(
+                    update(Run)
+                    .where(
+                        Run.id == row.id,
+                        Run.lease_id == row.lease_id,
+                        Run.status == "running",
+                        Run.lease_expires_at < now,
+                    )
+                    .values(**values)
+                    .execution_options(synchronize_session=False)
+                ),
             ).rowcount
             if done == 1:
                 _free_worker(s, row.worker)
@@ -518,11 +527,14 @@ def release_worker_runs(db: Database, workers: list[str]) -> int:
 def cancel(db: Database, run_id: int) -> Run:
     """Cancel a queued or running run; a running one's worker learns it at its next heartbeat."""
     with db.transaction() as s:
-        done = s.execute(
-            update(Run)
-            .where(Run.id == run_id, Run.status.in_(("queued", "running")))
-            .values(status="cancelled", finished_at=utcnow(), lease_expires_at=None)
-            .execution_options(synchronize_session=False)
+        done = cast(
+            CursorResult[Any],
+            s.execute(
+                update(Run)
+                .where(Run.id == run_id, Run.status.in_(("queued", "running")))
+                .values(status="cancelled", finished_at=utcnow(), lease_expires_at=None)
+                .execution_options(synchronize_session=False)
+            ),
         ).rowcount
         run = s.get(Run, run_id, populate_existing=True)
         if run is None:
@@ -536,30 +548,33 @@ def cancel(db: Database, run_id: int) -> Run:
 def requeue(db: Database, run_id: int) -> Run:
     """A failed (or cancelled) run queued again from scratch, its attempts reset."""
     with db.transaction() as s:
-        done = s.execute(
-            update(Run)
-            .where(Run.id == run_id, Run.status.in_(("failed", "cancelled")))
-            .values(
-                status="queued",
-                attempts=0,
-                worker=None,
-                lease_id=None,
-                lease_expires_at=None,
-                queued_at=utcnow(),
-                started_at=None,
-                finished_at=None,
-                iteration=0,
-                rate=None,
-                errors=None,
-                global_error=None,
-                records=0,
-                next_seq=0,
-                resume_from=0,
-                live_curves=None,
-                error=None,
-                failure_kind=None,
-            )
-            .execution_options(synchronize_session=False)
+        done = cast(
+            CursorResult[Any],
+            s.execute(
+                update(Run)
+                .where(Run.id == run_id, Run.status.in_(("failed", "cancelled")))
+                .values(
+                    status="queued",
+                    attempts=0,
+                    worker=None,
+                    lease_id=None,
+                    lease_expires_at=None,
+                    queued_at=utcnow(),
+                    started_at=None,
+                    finished_at=None,
+                    iteration=0,
+                    rate=None,
+                    errors=None,
+                    global_error=None,
+                    records=0,
+                    next_seq=0,
+                    resume_from=0,
+                    live_curves=None,
+                    error=None,
+                    failure_kind=None,
+                )
+                .execution_options(synchronize_session=False)
+            ),
         ).rowcount
         run = s.get(Run, run_id, populate_existing=True)
         if run is None:

@@ -6,7 +6,7 @@ import json
 from collections.abc import Sequence
 from typing import Any
 
-from sqlalchemy import String, cast, func, select
+from sqlalchemy import ColumnElement, String, cast, func, select
 from sqlalchemy.orm import Session
 
 from server.db.models import Experiment, Run, RunResult
@@ -170,6 +170,7 @@ def status_counts(s: Session, experiment_ids: Sequence[int]) -> dict[int, dict[s
         .group_by(Run.experiment_id, Run.status)
     )
     for exp_id, status, n in rows:
+        assert exp_id is not None  # the IN clause keeps only the given (non-NULL) ids
         out[exp_id][status] = n
     return out
 
@@ -180,7 +181,7 @@ def list_experiments(
     for name, text in (("q", q), ("tag", tag)):
         if text and "\x00" in text:
             raise InvalidInput(f"{name}: must not contain the NUL character")
-    where = []
+    where: list[ColumnElement[bool]] = []
     if q:
         pattern = contains_pattern(q)
         where.append(

@@ -20,7 +20,7 @@ def _declared(request: Request) -> frozenset[str]:
         return cached
     names = frozenset(_query_names(getattr(route, "dependant", None)))
     if route is not None:
-        route.impb_query_names = names  # type: ignore[attr-defined]
+        route.impb_query_names = names
     return names
 
 
