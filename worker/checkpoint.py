@@ -37,7 +37,7 @@ from __future__ import annotations
 
 import hashlib
 import json
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -71,7 +71,7 @@ def settings_digest(settings: RunSettings) -> str:
     return hashlib.sha256(settings_json(settings).encode()).hexdigest()
 
 
-def rng_state_to_json(state: dict[str, Any]) -> dict[str, Any]:
+def rng_state_to_json(state: Mapping[str, Any]) -> dict[str, Any]:
     """A ``bit_generator.state`` with its big integers as decimal strings."""
     if state.get("bit_generator") != "PCG64":
         raise CheckpointError(f"rng: only PCG64 is supported, not {state.get('bit_generator')}")
@@ -92,7 +92,7 @@ class LogHash:
         self._h = hashlib.sha256()
 
     def add(self, outcomes: np.ndarray) -> None:
-        self._h.update(np.ascontiguousarray(outcomes, dtype=np.float64))
+        self._h.update(np.ascontiguousarray(outcomes, dtype=np.float64).data)  # its bytes
 
     def hexdigest(self) -> str:
         return self._h.hexdigest()

@@ -113,7 +113,7 @@ def cell_key(cell: Mapping[str, Any]) -> str:
 
 def apply(base: Mapping[str, Any], cell: Mapping[str, Any]) -> dict[str, Any]:
     """``base`` (shared settings as JSON) with the cell's values set at their paths."""
-    data = json.loads(json.dumps(dict(base)))
+    data: dict[str, Any] = json.loads(json.dumps(dict(base)))
     for path, value in cell.items():
         if "." in path:
             section, name = path.split(".", 1)
@@ -207,9 +207,11 @@ def _adapter(path: str) -> TypeAdapter[Any]:
     else:
         section, name = path.split(".", 1)
         info = SECTIONS[section].model_fields[name]
+    assert info.annotation is not None  # every settings field is annotated
     if not info.metadata:
         return TypeAdapter(info.annotation)
-    return TypeAdapter(Annotated[info.annotation, *info.metadata])
+    built: Any = Annotated[info.annotation, *info.metadata]  # a type built at run time
+    return TypeAdapter(built)
 
 
 def count_cells(grid: Grid) -> int:

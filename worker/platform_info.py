@@ -8,6 +8,7 @@ with a run's completion and the server keeps it with the run.
 from __future__ import annotations
 
 import functools
+import importlib
 import platform
 import sys
 from pathlib import Path
@@ -71,14 +72,15 @@ def openblas() -> str:
 def numpy_simd() -> str:
     """NumPy's SIMD dispatch targets active in this process (``NPY_DISABLE_CPU_FEATURES``
     removes some), e.g. ``"X86_V3 X86_V4"``."""
-    try:
-        from numpy._core._multiarray_umath import __cpu_dispatch__, __cpu_features__
-    except ImportError:
-        try:  # numpy 1.x
-            from numpy.core._multiarray_umath import __cpu_dispatch__, __cpu_features__
+    # A private module (no type stubs), moved in numpy 2.0: numpy 2.x's path first (the 1.x one
+    # still works there but is deprecated).
+    for name in ("numpy._core._multiarray_umath", "numpy.core._multiarray_umath"):
+        try:
+            umath = importlib.import_module(name)
         except ImportError:
-            return ""
-    return " ".join(f for f in __cpu_dispatch__ if __cpu_features__.get(f))
+            continue
+        return " ".join(f for f in umath.__cpu_dispatch__ if umath.__cpu_features__.get(f))
+    return ""
 
 
 def collect() -> dict[str, str]:
@@ -103,7 +105,8 @@ def _collect() -> dict[str, str]:  # once per process: nothing in it changes whi
         "numpy": np.__version__,
         "numpy_simd": numpy_simd(),
         "numba": numba.__version__,
-        "numba_cpu": numba.config.CPU_NAME or "host",
+        # numba.config sets its options from the environment at run time (invisible to mypy).
+        "numba_cpu": getattr(numba.config, "CPU_NAME", None) or "host",
         "llvmlite": llvmlite.__version__,
         "scipy": scipy.__version__,
         "openblas": openblas(),

@@ -244,13 +244,13 @@ class EpisodeBatch:
             out.append(
                 EpisodeRecord(
                     iteration=int(self.iteration[i]),
-                    strategy=STRATEGIES[self.strategy[i]],  # type: ignore[arg-type]
+                    strategy=STRATEGIES[self.strategy[i]],
                     mode=None if self.mode[i] < 0 else int(self.mode[i]),
                     goal_space=None if self.goal_space[i] < 0 else int(self.goal_space[i]),
                     goal=None if self.goal_space[i] < 0 else _unpad(self.goal[i]),
                     exploration=None
                     if self.exploration[i] < 0
-                    else EXPLORATIONS[self.exploration[i]],  # type: ignore[arg-type]
+                    else EXPLORATIONS[self.exploration[i]],
                     procedure=proc,
                     policy=self.policies[off[i] : off[i + 1]],
                     outcomes=self.outcomes[off[i] : off[i + 1]],

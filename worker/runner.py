@@ -278,7 +278,8 @@ def replay_one(learner: Any, records: Iterator[EpisodeRecord]) -> EpisodeRecord:
     from worker.checkpoint import CheckpointMismatch
 
     try:
-        return learner.replay(next(records))
+        record: EpisodeRecord = learner.replay(next(records))
+        return record
     except CheckpointMismatch:
         raise
     except ValueError as exc:

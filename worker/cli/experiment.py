@@ -185,7 +185,7 @@ def _threads(text: str) -> int:
     return value
 
 
-def register(sub: argparse._SubParsersAction) -> None:
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     r = sub.add_parser("run", help="one run on this machine, results in a directory")
     r.add_argument("--algorithm", choices=ALGORITHMS, help="required unless --resume")
     r.add_argument("--seed", type=_positive_int, default=0)

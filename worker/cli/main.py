@@ -34,7 +34,7 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _register_optional(sub: argparse._SubParsersAction) -> None:
+def _register_optional(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     """Sub-commands defined in their own modules, and those of the server's distribution
     (the ``impb.commands`` entry points): this package never imports the server itself."""
     from worker.cli.experiment import register as register_runs

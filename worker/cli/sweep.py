@@ -196,7 +196,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     return _on_server(args, body)
 
 
-def register(sub: argparse._SubParsersAction) -> None:
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser(
         "sweep",
         help="an experiment over a grid of settings: queued on a server, or run here (--out)",

@@ -122,7 +122,9 @@ def best_sizes(
 
     threads = workers if len(g) >= _THREADED else 1
     dist, _ = cKDTree(x[sizes == levels[0]]).query(g, k=1, workers=threads)
-    best = dist * _power(gamma, int(levels[0]))  # best perf * sqrt(dim), per goal
+    best = np.asarray(dist) * _power(
+        gamma, int(levels[0])
+    )  # dist is an array: g holds rows  # best perf * sqrt(dim), per goal
     chosen = np.full(len(g), levels[0], dtype=np.int64)
     lower = np.zeros(len(g))  # a lower bound on the distance to any entry not yet visited
     active = np.arange(len(g))

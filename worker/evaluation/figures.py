@@ -30,7 +30,9 @@ ITERATIONS_LABEL = "Iterations (complex policies executed)"
 ERROR_LABEL = "Mean distance to benchmark (raw units)"
 
 
-def summarize_runs(runs: Sequence[Mapping[str, Any]], key: str = "global") -> dict[str, list]:
+def summarize_runs(
+    runs: Sequence[Mapping[str, Any]], key: str = "global"
+) -> dict[str, list[float]]:
     """Mean and standard deviation over runs of one curve (``"global"`` or a space name).
 
     ``runs`` are Curves dicts with the same iterations. The std is the sample one (``ddof=1``)
@@ -58,7 +60,7 @@ def summarize_runs(runs: Sequence[Mapping[str, Any]], key: str = "global") -> di
 def curve_panels(
     runs_by_algorithm: Mapping[str, Sequence[Mapping[str, Any]]],
     keys: Sequence[str] = ("global", "Omega0", "Omega1", "Omega2", "Omega3", "Omega4", "Omega5"),
-) -> dict[str, dict[str, dict[str, list]]]:
+) -> dict[str, dict[str, dict[str, list[float]]]]:
     """``{panel: {algorithm: {"iterations", "mean", "std"}}}`` for ``write_learning_curves``."""
     return {
         ("Global" if key == "global" else key): {
@@ -97,7 +99,9 @@ def _fmt(value: float) -> str:
     return f"{value:.3g}"
 
 
-def _text(x: float, y: float, text: str, *, anchor: str = "middle", size: int = 11, **attrs) -> str:
+def _text(
+    x: float, y: float, text: str, *, anchor: str = "middle", size: int = 11, **attrs: object
+) -> str:
     extra = "".join(
         f" {k.rstrip('_').replace('_', '-')}={quoteattr(str(v))}" for k, v in attrs.items()
     )

@@ -208,13 +208,14 @@ class Learner:
         if not track:
             return
         assert interest is not None and g is not None and plan.goal_normalized is not None
+        assert plan.goal is not None
         s = self.strategies.index(plan.strategy)
         metric = memory.metric(g)
         rows = reached[:, g]
         d_after = d_goal
         if rows.any():
             d_after = min(
-                d_goal, float(metric.dn(outcomes[rows, self.spaces_[g].slice], plan.goal).min())
+                d_goal, float(np.min(metric.dn(outcomes[rows, self.spaces_[g].slice], plan.goal)))
             )
         interest.add(g, plan.goal_normalized, d_goal - d_after, s)
         for i, d in zip(final_reached, before, strict=True):

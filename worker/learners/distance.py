@@ -16,6 +16,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numpy.typing import NDArray
 
 from worker.world.spaces import OutcomeSpace
 
@@ -42,7 +43,8 @@ class Metric:
     def denormalize(self, normalized: np.ndarray) -> np.ndarray:
         return self.lo + normalized * self.width
 
-    def dn(self, a: np.ndarray, b: np.ndarray) -> np.ndarray | float:
+    def dn(self, a: np.ndarray, b: np.ndarray) -> NDArray[np.float64] | float:
         """``dn`` between raw outcomes, broadcasting over leading axes."""
         diff = (np.asarray(a, dtype=float) - np.asarray(b, dtype=float)) / self.width
-        return np.sqrt(np.sum(diff * diff, axis=-1)) / self.root
+        squared: NDArray[np.float64] | np.float64 = np.sum(diff * diff, axis=-1)  # a scalar for 1-D
+        return np.sqrt(squared) / self.root

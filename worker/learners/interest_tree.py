@@ -141,7 +141,8 @@ class Region:
         values = np.where(np.isnan(values), -np.inf, values)  # a NaN never wins
         if not (values > -np.inf).any():
             return None
-        return self.store.coords.view[mine[int(np.argmax(values))]].copy()
+        best: np.ndarray = self.store.coords.view[mine[int(np.argmax(values))]].copy()
+        return best
 
 
 class RegionTree:

@@ -30,6 +30,8 @@ do not depend on the CPU (plain IEEE additions, multiplications, comparisons and
 
 from __future__ import annotations
 
+from typing import Any, cast
+
 import numpy as np
 from numba import njit
 from scipy.spatial import cKDTree
@@ -67,7 +69,8 @@ def tree_arrays(tree: cKDTree) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.n
     data's bounds (mins, maxes), from scipy's pickled state (layout of ckdtree_decl.h's
     ``ckdtreenode``; checked here, so a different layout fails loudly rather than searching
     wrongly)."""
-    state = tree.__getstate__()
+    # scipy-stubs leave cKDTree.__getstate__ untyped (object); it is a tuple at run time.
+    state = cast("tuple[Any, ...]", tree.__getstate__())
     raw, n, maxes, mins, order = state[0], state[2], state[5], state[6], state[7]
     if raw.nbytes % _NODE.itemsize:
         raise RuntimeError("scipy's cKDTree node layout is not the one kd_search reads")
@@ -298,7 +301,9 @@ _MARGIN = 1 + 1e-12  # a group tree's bound inflation (rounding never drops the 
 
 
 @njit(cache=True)
-def _brute_nearest(points: np.ndarray, perm: np.ndarray, a: int, b: int, x: np.ndarray):
+def _brute_nearest(
+    points: np.ndarray, perm: np.ndarray, a: int, b: int, x: np.ndarray
+) -> tuple[float, int]:
     """First least ``sq_lanes`` among ``points[perm[a:b]]``: (distance, row)."""
     best = np.inf
     best_i = a
@@ -311,7 +316,19 @@ def _brute_nearest(points: np.ndarray, perm: np.ndarray, a: int, b: int, x: np.n
 
 
 @njit(cache=True)
-def forest_nearest(points, n_indexed, nodes, splits, perm, trees, boxes, levels, x, fscr, iscr):
+def forest_nearest(
+    points: np.ndarray,
+    n_indexed: int,
+    nodes: np.ndarray,
+    splits: np.ndarray,
+    perm: np.ndarray,
+    trees: np.ndarray,
+    boxes: np.ndarray,
+    levels: np.ndarray,
+    x: np.ndarray,
+    fscr: np.ndarray,
+    iscr: np.ndarray,
+) -> tuple[float, int]:
     """``GroupedIndex.nearest``: (distance, row) of the nearest point, (inf, -1) when empty."""
     best_d = np.inf
     best_j = -1
@@ -343,8 +360,19 @@ def forest_nearest(points, n_indexed, nodes, splits, perm, trees, boxes, levels,
 
 @njit(cache=True)
 def forest_nearest_rows(
-    points, n_indexed, nodes, splits, perm, trees, boxes, levels, queries, bound, fscr, iscr
-):
+    points: np.ndarray,
+    n_indexed: int,
+    nodes: np.ndarray,
+    splits: np.ndarray,
+    perm: np.ndarray,
+    trees: np.ndarray,
+    boxes: np.ndarray,
+    levels: np.ndarray,
+    queries: np.ndarray,
+    bound: float,
+    fscr: np.ndarray,
+    iscr: np.ndarray,
+) -> np.ndarray:
     """``GroupedIndex.nearest_rows``: the nearest distance of each query (inf beyond bound
     where a tree says so)."""
     m = queries.shape[0]
@@ -377,23 +405,23 @@ def forest_nearest_rows(
 
 @njit(cache=True)
 def forest_best(
-    points,
-    groups,
-    n_indexed,
-    nodes,
-    splits,
-    perm,
-    trees,
-    boxes,
-    levels,
-    level_groups,
-    x,
-    weights,
-    max_group,
-    probe,
-    fscr,
-    iscr,
-):
+    points: np.ndarray,
+    groups: np.ndarray,
+    n_indexed: int,
+    nodes: np.ndarray,
+    splits: np.ndarray,
+    perm: np.ndarray,
+    trees: np.ndarray,
+    boxes: np.ndarray,
+    levels: np.ndarray,
+    level_groups: np.ndarray,
+    x: np.ndarray,
+    weights: np.ndarray,
+    max_group: int,
+    probe: int,
+    fscr: np.ndarray,
+    iscr: np.ndarray,
+) -> tuple[float, float, int, float]:
     """``GroupedIndex.best``: (perf, distance, row, nearest distance) of the least
     ``distance * weights[group]`` among groups ``<= max_group``."""
     best_p = np.inf
@@ -489,22 +517,22 @@ def forest_best(
 
 @njit(cache=True)
 def forest_knn(
-    points,
-    groups,
-    n_indexed,
-    nodes,
-    splits,
-    perm,
-    trees,
-    boxes,
-    levels,
-    level_groups,
-    x,
-    k,
-    group,
-    fscr,
-    iscr,
-):
+    points: np.ndarray,
+    groups: np.ndarray,
+    n_indexed: int,
+    nodes: np.ndarray,
+    splits: np.ndarray,
+    perm: np.ndarray,
+    trees: np.ndarray,
+    boxes: np.ndarray,
+    levels: np.ndarray,
+    level_groups: np.ndarray,
+    x: np.ndarray,
+    k: int,
+    group: int,
+    fscr: np.ndarray,
+    iscr: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
     """``GroupedIndex.knn``: the ``k`` nearest points of one group, (distances, rows), ascending
     distance, ties in the order: levels (each as its tree or scan lists them), then the tail."""
     n = points.shape[0]
@@ -581,7 +609,19 @@ _LOOSE = 1 + 1e-9  # pruning slack of forest_nearest_mixed: visits a little more
 
 
 @njit(cache=True)
-def _nearest_mixed_tree(nodes, splits, perm, root, box, points, x, boundary, best2, fscr, iscr):
+def _nearest_mixed_tree(
+    nodes: np.ndarray,
+    splits: np.ndarray,
+    perm: np.ndarray,
+    root: int,
+    box: np.ndarray,
+    points: np.ndarray,
+    x: np.ndarray,
+    boundary: int,
+    best2: float,
+    fscr: np.ndarray,
+    iscr: np.ndarray,
+) -> float:
     """Least squared distance below ``best2`` among one tree's points, each summed as a tree
     sums it if its row is below ``boundary``, else as ``einsum`` does (``sq_lanes``)."""
     m = x.shape[0]
@@ -650,8 +690,19 @@ def _nearest_mixed_tree(nodes, splits, perm, root, box, points, x, boundary, bes
 
 @njit(cache=True)
 def forest_nearest_mixed(
-    points, n_indexed, nodes, splits, perm, trees, boxes, levels, x, boundary, fscr, iscr
-):
+    points: np.ndarray,
+    n_indexed: int,
+    nodes: np.ndarray,
+    splits: np.ndarray,
+    perm: np.ndarray,
+    trees: np.ndarray,
+    boxes: np.ndarray,
+    levels: np.ndarray,
+    x: np.ndarray,
+    boundary: int,
+    fscr: np.ndarray,
+    iscr: np.ndarray,
+) -> float:
     """The nearest distance to ``x`` with each point's distance summed as the tree form below
     row ``boundary`` and as the two-lane form from it on (see ``EpisodicMemory.distances``):
     only the value counts, not which point gives it, so any exact search will do."""
@@ -665,4 +716,5 @@ def forest_nearest_mixed(
         d = sq_tree(points, i, x) if i < boundary else sq_lanes(points, i, x)
         if d < best2:
             best2 = d
-    return np.sqrt(best2)
+    nearest: float = np.sqrt(best2)  # a typed local: numpy's stubs give Any, casts do not compile
+    return nearest

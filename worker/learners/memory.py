@@ -28,6 +28,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import overload
 
 import numpy as np
 
@@ -60,7 +61,11 @@ class PolicyView(Sequence[np.ndarray]):
     def __len__(self) -> int:
         return int(self._starts.shape[0])
 
-    def __getitem__(self, j):  # type: ignore[override]
+    @overload
+    def __getitem__(self, j: int) -> np.ndarray: ...
+    @overload
+    def __getitem__(self, j: slice) -> list[np.ndarray]: ...
+    def __getitem__(self, j: int | slice) -> np.ndarray | list[np.ndarray]:
         if isinstance(j, slice):
             return [self[i] for i in range(*j.indices(len(self)))]
         a = int(self._starts[j])
@@ -207,7 +212,7 @@ class EpisodicMemory:
 
     def policies(self, i: int, positions: np.ndarray, size: int) -> np.ndarray:
         """Policies of entries of one size, stacked ``(m, size, P)``."""
-        starts = self._stores[i].starts.view[positions]
+        starts: np.ndarray = self._stores[i].starts.view[positions]
         return self._primitives.view[starts[:, None] + np.arange(size)]
 
     def policy(self, i: int, position: int) -> np.ndarray:
@@ -215,8 +220,9 @@ class EpisodicMemory:
         a = int(store.starts.view[position])
         return self._primitives.view[a : a + int(store.sizes.view[position])]
 
-    def outcomes_at(self, i: int, positions: np.ndarray) -> np.ndarray:
-        return self._stores[i].raw.view[positions]
+    def outcomes_at(self, i: int, positions: np.ndarray | int) -> np.ndarray:
+        rows: np.ndarray = self._stores[i].raw.view[positions]
+        return rows
 
     # -- batched queries for the evaluation (exact) -----------------------------------------------
 

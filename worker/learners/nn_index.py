@@ -80,7 +80,9 @@ class _Forest:
         self.iscr = np.empty((1, 2), dtype=np.int64)
 
     @property
-    def trees_args(self) -> tuple[np.ndarray, ...]:
+    def trees_args(
+        self,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """The arrays every compiled search takes, in its argument order (``kd_search``)."""
         return (self.nodes, self.splits, self.perm, self.trees, self.boxes, self.levels)
 
@@ -100,7 +102,13 @@ class _Forest:
         grown[: a.shape[0]] = a
         return grown
 
-    def _add_tree(self, root_nodes: np.ndarray | None, splits, order: np.ndarray, box) -> int:
+    def _add_tree(
+        self,
+        root_nodes: np.ndarray | None,
+        splits: np.ndarray | None,
+        order: np.ndarray,
+        box: np.ndarray | None,
+    ) -> int:
         """Append one tree (``root_nodes is None``: a brute-force group of rows ``order``)."""
         n_nodes, n_perm, n_trees = self._n
         m = order.shape[0]
@@ -403,7 +411,8 @@ class GroupedIndex:
             ids = order[a:b]
             tree = _tree(pts[ids])
             bound = float(best_p[todo].max()) / w * (1 + 1e-12)  # scipy takes one bound only
-            d, j = tree.query(queries[todo], distance_upper_bound=bound)
+            dists, rows_j = tree.query(queries[todo], distance_upper_bound=bound)
+            d, j = np.asarray(dists), np.asarray(rows_j)  # arrays (the queries are 2-D)
             found = j < tree.n
             p = d[found] * w
             rows = todo[found]

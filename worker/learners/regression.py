@@ -50,7 +50,15 @@ def local_linear_regression(
 
 
 @njit(cache=True)
-def _predict(goal, x, y, distances, ridge, floor, out):
+def _predict(
+    goal: np.ndarray,
+    x: np.ndarray,
+    y: np.ndarray,
+    distances: np.ndarray,
+    ridge: float,
+    floor: float,
+    out: np.ndarray,
+) -> None:
     """The normal equations in index order, then the intercept of their solution."""
     m, d = x.shape
     q = y.shape[1]

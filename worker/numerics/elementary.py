@@ -36,7 +36,7 @@ from numba import njit
 
 
 def _from_bits(bits: int) -> float:
-    return struct.unpack("<d", struct.pack("<Q", bits))[0]
+    return float(struct.unpack("<d", struct.pack("<Q", bits))[0])
 
 
 # exp (e_exp.c)

@@ -128,8 +128,13 @@ class WorkerClient:
         _raise_for(method, path, resp)
         return resp.json() if resp.content else None
 
+    def _call_object(self, method: str, path: str, **kwargs: Any) -> dict[str, Any]:
+        """``_call`` for the routes whose answer is a JSON object (the server's schemas)."""
+        got: dict[str, Any] = self._call(method, path, **kwargs)
+        return got
+
     def health(self) -> dict[str, Any]:
-        return self._call("GET", "/api/health")
+        return self._call_object("GET", "/api/health")
 
     def claim(self) -> Assignment | None:
         body = {
@@ -200,22 +205,22 @@ class WorkerClient:
             "version": __version__,
             "platform": platform_info.collect(),
         }
-        return self._call("POST", f"/api/worker/runs/{a.run_id}/complete", json=body)
+        return self._call_object("POST", f"/api/worker/runs/{a.run_id}/complete", json=body)
 
     def fail(self, a: Assignment, error: str, kind: str = "error") -> dict[str, Any]:
         """``kind``: "settings" when the run's settings were refused (it would fail again)."""
         body = {"lease_id": a.lease_id, "error": error[-100_000:], "kind": kind}
-        return self._call("POST", f"/api/worker/runs/{a.run_id}/fail", json=body)
+        return self._call_object("POST", f"/api/worker/runs/{a.run_id}/fail", json=body)
 
     def put_log(self, a: Assignment, text: str) -> dict[str, Any]:
         """Replace the run's stored worker log with ``text`` (the server keeps its tail)."""
         body = {"lease_id": a.lease_id, "text": text[-2_000_000:]}
-        return self._call("PUT", f"/api/worker/runs/{a.run_id}/log", json=body)
+        return self._call_object("PUT", f"/api/worker/runs/{a.run_id}/log", json=body)
 
     # -- checkpoints (worker.checkpoint; the server's routes in server/api/routes/checkpoints.py)
     def upload_checkpoint(self, a: Assignment, data: bytes) -> dict[str, Any]:
         """Store the run's checkpoint; the server verifies it and keeps its log up to it."""
-        return self._call(
+        return self._call_object(
             "PUT",
             f"/api/worker/runs/{a.run_id}/checkpoint",
             content=data,
@@ -233,7 +238,7 @@ class WorkerClient:
 
     def discard_checkpoint(self, a: Assignment) -> dict[str, Any]:
         """Forget the checkpoint: the run's next attempt starts over from iteration 1."""
-        return self._call(
+        return self._call_object(
             "POST",
             f"/api/worker/runs/{a.run_id}/checkpoint/discard",
             headers={"X-Lease-Id": a.lease_id},
@@ -248,7 +253,7 @@ class WorkerClient:
         return resp.content, resp.headers
 
     def release(self, a: Assignment) -> dict[str, Any]:
-        return self._call(
+        return self._call_object(
             "POST", f"/api/worker/runs/{a.run_id}/release", json={"lease_id": a.lease_id}
         )
 

@@ -104,13 +104,15 @@ class Experiment:
         return f"Experiment({self.id})"
 
     def info(self) -> dict[str, Any]:
-        return self.lab._get(f"/api/experiments/{self.id}")
+        return self.lab._get_object(f"/api/experiments/{self.id}")
 
     def progress(self) -> dict[str, Any]:
         """Runs done, iterations done, and ``eta_seconds``."""
-        return self.lab._get(f"/api/experiments/{self.id}/progress")
+        return self.lab._get_object(f"/api/experiments/{self.id}/progress")
 
-    def wait(self, poll: float = 5.0, timeout: float | None = None, quiet: bool = False) -> dict:
+    def wait(
+        self, poll: float = 5.0, timeout: float | None = None, quiet: bool = False
+    ) -> dict[str, Any]:
         """Block until every run is finished (succeeded, failed or cancelled)."""
         start = time.monotonic()
         while True:
@@ -159,7 +161,7 @@ class Experiment:
         return [r["id"] for r in got["added"]]
 
     def cancel(self) -> int:
-        return self.lab._call("POST", f"/api/experiments/{self.id}/cancel")["cancelled"]
+        return int(self.lab._call("POST", f"/api/experiments/{self.id}/cancel")["cancelled"])
 
 
 class Lab:
@@ -219,6 +221,15 @@ class Lab:
 
     def _get(self, path: str, **params: Any) -> Any:
         return self._call("GET", path, params=params or None)
+
+    def _get_object(self, path: str, **params: Any) -> dict[str, Any]:
+        """``_get`` for the routes whose answer is a JSON object (the server's schemas)."""
+        got: dict[str, Any] = self._get(path, **params)
+        return got
+
+    def _call_object(self, method: str, path: str, **kwargs: Any) -> dict[str, Any]:
+        got: dict[str, Any] = self._call(method, path, **kwargs)
+        return got
 
     # -- the API ------------------------------------------------------------------------------
 
@@ -288,7 +299,7 @@ class Lab:
         return _table(rows)
 
     def run(self, run_id: int) -> dict[str, Any]:
-        return self._get(f"/api/runs/{run_id}")
+        return self._get_object(f"/api/runs/{run_id}")
 
     def curves(self, runs: Iterable[int] | None = None, *, experiment: int | None = None) -> Any:
         """Evaluation curves in long format: one row per (run, iteration, space) with
@@ -324,7 +335,7 @@ class Lab:
 
     def tag(self, run_id: int, *tags: str) -> dict[str, Any]:
         current = self.run(run_id)["tags"]
-        return self._call("PATCH", f"/api/runs/{run_id}", json={"tags": [*current, *tags]})
+        return self._call_object("PATCH", f"/api/runs/{run_id}", json={"tags": [*current, *tags]})
 
     def note(self, run_id: int, notes: str) -> dict[str, Any]:
-        return self._call("PATCH", f"/api/runs/{run_id}", json={"notes": notes})
+        return self._call_object("PATCH", f"/api/runs/{run_id}", json={"notes": notes})

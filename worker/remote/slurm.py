@@ -221,7 +221,9 @@ def status_lines(job: str, tasks: list[dict[str, str]], workers: list[dict[str, 
     """One line per array task: Slurm's state beside the server's view of its worker."""
     prefix = f"{WORKER_PREFIX}-{job}-"
     by_task = {w["name"][len(prefix) :]: w for w in workers if w["name"].startswith(prefix)}
-    rows = [("TASK", "SLURM", "TIME", "WHERE", "WORKER", "RUN", "DONE", "LAST SEEN")]
+    rows: list[tuple[str, ...]] = [
+        ("TASK", "SLURM", "TIME", "WHERE", "WORKER", "RUN", "DONE", "LAST SEEN")
+    ]
     seen: set[str] = set()
     for t in tasks:
         task = t["id"].partition("_")[2]
@@ -235,7 +237,9 @@ def status_lines(job: str, tasks: list[dict[str, str]], workers: list[dict[str, 
     return ["  ".join(c.ljust(n) for c, n in zip(r, widths, strict=True)).rstrip() for r in rows]
 
 
-def _row(jid: str, state: str, elapsed: str, where: str, w: dict[str, Any] | None) -> tuple:
+def _row(
+    jid: str, state: str, elapsed: str, where: str, w: dict[str, Any] | None
+) -> tuple[str, ...]:
     if w is None:
         return (jid, state, elapsed, where, "-", "-", "-", "-")
     run = "-" if w.get("run_id") is None else str(w["run_id"])
@@ -262,7 +266,7 @@ def _positive(text: str) -> int:
     return value
 
 
-def register(sub: argparse._SubParsersAction) -> None:
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser("slurm", help="submit a Slurm job array of workers, or show its status")
     p.add_argument("action", nargs="?", choices=("submit", "status"), default="submit")
     p.add_argument("--server", default=os.environ.get("IMPB_SERVER"), help="($IMPB_SERVER)")

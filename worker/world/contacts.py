@@ -115,40 +115,43 @@ def simulate_contacts(
 
 @njit(cache=True)
 def _in_cube(x: float, y: float, z: float, c: np.ndarray, half: float) -> bool:
-    return abs(x - c[0]) <= half and abs(y - c[1]) <= half and abs(z - c[2]) <= half
+    # Typed locals, not casts: the body is compiled (numpy's stubs type an element as Any).
+    inside: bool = abs(x - c[0]) <= half and abs(y - c[1]) <= half and abs(z - c[2]) <= half
+    return inside
 
 
 @njit(cache=True)
 def _in_ball(x: float, y: float, z: float, p: np.ndarray, r2: float) -> bool:
-    return (x - p[0]) ** 2 + (y - p[1]) ** 2 + (z - p[2]) ** 2 <= r2
+    inside: bool = (x - p[0]) ** 2 + (y - p[1]) ** 2 + (z - p[2]) ** 2 <= r2
+    return inside
 
 
 @njit(cache=True)
 def _walk(
-    tips,
-    press,
-    at_floor,
-    T,
-    reset,
-    pen_rest,
-    centres,
-    half,
-    r2,
-    floor,
-    break_press,
-    offsets,
-    out_hand,
-    out_pen,
-    out_functional,
-    out_held_ever,
-    out_line,
-    out_drawing,
-    out_handles,
-    out_moved,
-    out_character,
-    outcomes,
-    reached,
-):
+    tips: np.ndarray,
+    press: np.ndarray,
+    at_floor: np.ndarray,
+    T: int,
+    reset: np.ndarray,
+    pen_rest: np.ndarray,
+    centres: np.ndarray,
+    half: float,
+    r2: float,
+    floor: float,
+    break_press: float,
+    offsets: np.ndarray,
+    out_hand: np.ndarray,
+    out_pen: np.ndarray,
+    out_functional: np.ndarray,
+    out_held_ever: np.ndarray,
+    out_line: np.ndarray,
+    out_drawing: np.ndarray,
+    out_handles: np.ndarray,
+    out_moved: np.ndarray,
+    out_character: np.ndarray,
+    outcomes: np.ndarray,
+    reached: np.ndarray,
+) -> None:
     """The step loop, literally (docs/model.md, "Contacts" and "Outcome spaces")."""
     S = tips.shape[0]
     n = S // T

@@ -63,7 +63,17 @@ class Kinematics:
 
 
 @njit(cache=True)
-def _rollout(policy, drive_t, from_start, reset, B, L, floor, tips, angles):
+def _rollout(
+    policy: np.ndarray,
+    drive_t: np.ndarray,
+    from_start: np.ndarray,
+    reset: np.ndarray,
+    B: int,
+    L: float,
+    floor: float,
+    tips: np.ndarray,
+    angles: np.ndarray,
+) -> None:
     """The linear DMP map applied primitive after primitive, then planar forward kinematics.
 
     A compiled loop: for one small policy, a dozen numpy calls cost more than all of this.

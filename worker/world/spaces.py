@@ -10,6 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import NDArray
 
 from worker.world.config import WorldConfig
 
@@ -35,18 +36,18 @@ class OutcomeSpace:
         return slice(self.offset, self.offset + self.dim)
 
     @property
-    def lo_array(self) -> np.ndarray:
+    def lo_array(self) -> NDArray[np.float64]:
         return np.asarray(self.lo, dtype=float)
 
     @property
-    def hi_array(self) -> np.ndarray:
+    def hi_array(self) -> NDArray[np.float64]:
         return np.asarray(self.hi, dtype=float)
 
-    def normalize(self, values: np.ndarray) -> np.ndarray:
+    def normalize(self, values: np.ndarray) -> NDArray[np.float64]:
         """Map raw values to ``[0, 1]`` per component (the learners' normalized units)."""
         return (np.asarray(values, dtype=float) - self.lo_array) / (self.hi_array - self.lo_array)
 
-    def denormalize(self, values: np.ndarray) -> np.ndarray:
+    def denormalize(self, values: np.ndarray) -> NDArray[np.float64]:
         return self.lo_array + np.asarray(values, dtype=float) * (self.hi_array - self.lo_array)
 
     def to_dict(self) -> dict[str, object]:
