@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
-from sqlalchemy import func, select
+from sqlalchemy import ColumnElement, func, select
 from sqlalchemy.orm import Session
 
 from server import run_query
@@ -170,6 +170,7 @@ def status_counts(s: Session, experiment_ids: Sequence[int]) -> dict[int, dict[s
         .group_by(Run.experiment_id, Run.status)
     )
     for exp_id, status, n in rows:
+        assert exp_id is not None  # the IN clause keeps only the given (non-NULL) ids
         out[exp_id][status] = n
     return out
 
@@ -180,7 +181,7 @@ def list_experiments(
     for name, text in (("q", q), ("tag", tag)):
         if text and "\x00" in text:
             raise InvalidInput(f"{name}: must not contain the NUL character")
-    where = []
+    where: list[ColumnElement[bool]] = []
     dialect = db.engine.dialect.name
     if q:
         texts = [Experiment.name, Experiment.description, Experiment.notes]

@@ -228,12 +228,13 @@ class Learner:
         if not track:
             return
         assert interest is not None and g is not None and plan.goal_normalized is not None
+        assert plan.goal is not None
         s = self.strategies.index(plan.strategy)
         metric = memory.metric(g)
         rows = reached[:, g]
         # d_att: the least dn to the goal over the episode's records reaching its space.
         d_att = (
-            float(metric.dn(outcomes[rows, self.spaces_[g].slice], plan.goal).min())
+            float(np.min(metric.dn(outcomes[rows, self.spaces_[g].slice], plan.goal)))
             if rows.any()
             else 1.0
         )

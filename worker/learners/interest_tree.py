@@ -302,7 +302,8 @@ class MemoryRegion(Region):
         values = np.where(np.isnan(values), -np.inf, values)  # a NaN never wins
         if not (values > -np.inf).any():
             return None
-        return self.store.coords.view[mine[int(np.argmax(values))]].copy()
+        best: np.ndarray = self.store.coords.view[mine[int(np.argmax(values))]].copy()
+        return best
 
     def become_inner(self) -> None:
         super().become_inner()
