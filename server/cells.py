@@ -160,7 +160,7 @@ def curves_json(db: Database, experiment_id: int) -> bytes:
     return _cached(db, "cell_curves", experiment_id, lambda: curves(db, experiment_id))
 
 
-def _size_histograms(analyses: list[dict[str, Any]]) -> dict[str, dict[str, list[float]]]:
+def _size_histograms(analyses: list[dict[str, Any]]) -> dict[str, dict[str, list[Any]]]:
     """Policy sizes per space summed over runs' analyses, as fractions of the goals (the same
     reading as ``server.aggregate``'s per algorithm, here for one (algorithm, cell))."""
     per_space: dict[str, dict[int, int]] = defaultdict(lambda: defaultdict(int))
@@ -168,7 +168,7 @@ def _size_histograms(analyses: list[dict[str, Any]]) -> dict[str, dict[str, list
         for name, h in (a or {}).get("spaces", {}).items():
             for size, count in zip(h.get("sizes", []), h.get("counts", []), strict=False):
                 per_space[name][int(size)] += int(count)
-    out = {}
+    out: dict[str, dict[str, list[Any]]] = {}
     for name, counts in sorted(per_space.items()):
         sizes = list(range(1, max(counts) + 1)) if counts else []
         summed = [counts.get(k, 0) for k in sizes]

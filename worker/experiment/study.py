@@ -31,6 +31,7 @@ import numpy as np
 from worker.grid import reads
 from worker.world.spaces import SPACE_NAMES
 
+Cell = tuple[tuple[str, Any], ...]
 COLUMNS: tuple[str, ...] = ("global", *SPACE_NAMES)
 OTHERS: tuple[str, ...] = ("SAGG-RIAC", "RandomPolicy", "Random-PB")
 
@@ -42,7 +43,7 @@ class StudyRun:
 
     algorithm: str
     seed: int
-    cell: tuple[tuple[str, Any], ...]
+    cell: Cell
     final: dict[str, float]
     curves: dict[str, Any]
     shares: dict[str, Any] | None
@@ -106,9 +107,9 @@ def _mean_std(values: Sequence[float]) -> dict[str, float]:
     }
 
 
-def groups(runs: Sequence[StudyRun]) -> dict[tuple[str, tuple], list[StudyRun]]:
+def groups(runs: Sequence[StudyRun]) -> dict[tuple[str, Cell], list[StudyRun]]:
     """Runs by (algorithm, cell), in the order of ``ALGORITHM_ORDER`` then of cells."""
-    out: dict[tuple[str, tuple], list[StudyRun]] = defaultdict(list)
+    out: dict[tuple[str, Cell], list[StudyRun]] = defaultdict(list)
     for r in runs:
         out[(r.algorithm, r.cell)].append(r)
     return dict(sorted(out.items(), key=lambda kv: (_order(kv[0][0]), str(kv[0][1]))))
@@ -198,7 +199,7 @@ def main_effects(
     difference ``error(b) - error(a)``, with its std over seeds, for the final error and for
     claim 2's margin, per column."""
     impb = [r for r in runs if r.algorithm == "IM-PB"]
-    by_cell: dict[tuple, dict[int, StudyRun]] = defaultdict(dict)
+    by_cell: dict[Cell, dict[int, StudyRun]] = defaultdict(dict)
     for r in impb:
         by_cell[r.cell][r.seed] = r
     margin_of = {
@@ -210,7 +211,7 @@ def main_effects(
         if len(values) != 2 or not reads("IM-PB", factor):
             continue
         a, b = values
-        diffs: dict[str, list[list[float]]] = {"error": [], "margin": []}
+        diffs: dict[str, list[list[list[float]]]] = {"error": [], "margin": []}
         for cell, seeds in by_cell.items():
             if dict(cell)[factor] != a:
                 continue

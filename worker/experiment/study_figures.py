@@ -22,7 +22,7 @@ from worker.experiment.study import COLUMNS, StudyRun, cell_label, comparators, 
 
 
 def write_study_curves(path: Path, runs: Sequence[StudyRun]) -> Path:
-    panels: dict[str, dict[str, dict[str, list]]] = {}
+    panels: dict[str, dict[str, dict[str, list[float]]]] = {}
     for (algorithm, cell), members in groups(runs).items():
         if algorithm != "IM-PB":
             continue

@@ -365,7 +365,8 @@ class CompetenceRegion(Region):
                 best, best_value = k, v
         if best < 0:
             return None
-        return self.store.coords.view[best].copy()
+        point: np.ndarray = self.store.coords.view[best].copy()
+        return point
 
     def become_inner(self) -> None:
         super().become_inner()
