@@ -59,7 +59,10 @@ class RunOutput:
 
     curves:   {"iterations": [int], "spaces": {"Omega0": [float], ...}, "global": [float]}
     analysis: {"gamma": float, "goals": int,
-               "spaces": {"Omega0": {"sizes": [1..max], "counts": [int]}, ...}}  ({} if none)
+               "spaces": {"Omega0": {"sizes": [1..max], "counts": [int]}, ...},
+               "readings": [{"gamma", "goals", "spaces"}, ...]}  ({} if none)
+              at ``learner.gamma``; ``readings`` (absent if none, and in runs stored before
+              it) holds the same goals read at each ``evaluation.analysis_gammas``
     regions:  {"Omega0": [{"lo": [..], "hi": [..], "points": int,
                "interest": {"policy": float, "procedure": float}}, ...], ...}  ({} if none)
     """
@@ -202,16 +205,24 @@ def run(
     if complete and ev.analysis_goals > 0:
         report(done, "analysing")
         arrays = {i: (memory.space_outcomes(i), memory.space_sizes(i)) for i in ev.analysis_spaces}
-        analysis = analyse(
-            arrays,
-            spaces,
-            gamma=settings.learner.gamma,
-            n_goals=ev.analysis_goals,
-            rng=np.random.default_rng([settings.seed, ANALYSIS_STREAM]),
-            space_indices=ev.analysis_spaces,
-            max_size=settings.learner.max_policy_size,
-            workers=analysis_workers,
-        )
+
+        def reading(gamma: float) -> dict[str, Any]:
+            # Every reading draws the same goals: a generator of its own, seeded the same way.
+            return analyse(
+                arrays,
+                spaces,
+                gamma=gamma,
+                n_goals=ev.analysis_goals,
+                rng=np.random.default_rng([settings.seed, ANALYSIS_STREAM]),
+                space_indices=ev.analysis_spaces,
+                max_size=settings.learner.max_policy_size,
+                workers=analysis_workers,
+            )
+
+        analysis = reading(settings.learner.gamma)
+        further = analysis_readings(settings)
+        if further:
+            analysis["readings"] = [reading(g) for g in further]
     return RunOutput(
         complete=complete,
         iterations_done=done,
@@ -223,6 +234,17 @@ def run(
 
 
 ANALYSIS_STREAM = 0x0A11  # tags the analysis' generator apart from the learner's
+
+
+def analysis_readings(settings: RunSettings) -> list[float]:
+    """The gammas of the analysis' further readings (``evaluation.analysis_gammas``), in order,
+    without the run's own ``learner.gamma`` and without repeats (docs/model.md, "Policy size
+    per task")."""
+    out: list[float] = []
+    for g in settings.evaluation.analysis_gammas:
+        if float(g) != float(settings.learner.gamma) and float(g) not in out:
+            out.append(float(g))
+    return out
 
 
 def make_checkpoint(

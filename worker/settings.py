@@ -102,6 +102,7 @@ LEARNER_READS: dict[str, frozenset[str]] = {
 
 Iteration = Annotated[Integer, Field(ge=0)]
 SpaceIndex = Annotated[Integer, Field(ge=0, le=len(SPACES) - 1)]
+AnalysisGamma = Annotated[Real, Field(gt=0, le=1000)]  # the bounds of learner.gamma
 
 
 class EvaluationConfig(BaseModel):
@@ -114,6 +115,11 @@ class EvaluationConfig(BaseModel):
     unreached_error: Real = Field(5.0, ge=0, description="score of a space never reached")
     analysis_goals: Integer = Field(1_000_000, ge=0, le=10_000_000, description="goals per space")
     analysis_spaces: tuple[SpaceIndex, ...] = Field((0, 1, 2), description="spaces analysed")
+    # docs/model.md, "Policy size per task": the analysis is read at learner.gamma and again at
+    # each of these on the same goals; 1 is the paper's words ("the closest outcome").
+    analysis_gammas: tuple[AnalysisGamma, ...] = Field(
+        (1.0,), max_length=8, description="further readings of the analysis, besides learner.gamma"
+    )
 
     def schedule(self, iterations: int) -> list[int]:
         """Iterations at which to evaluate: the early points, every ``every``, and the last."""

@@ -68,6 +68,11 @@ def digests(algorithm: str, seed: int, iterations: int) -> dict[str, Any]:
         "log": EpisodeBatch.concatenate(batches).digest(),
         "curves": _json_digest(out.curves),
         "analysis": _json_digest(out.analysis),
+        # The reading at learner.gamma alone: the whole analysis of the runs recorded before the
+        # further readings (evaluation.analysis_gammas) were added, so it kept its digest.
+        "analysis_run_gamma": _json_digest(
+            {k: v for k, v in out.analysis.items() if k != "readings"}
+        ),
         "regions": _json_digest(out.regions),
         "global_error": out.curves["global"][-1],
     }
