@@ -277,7 +277,9 @@ def write_policy_size_histograms(
 ) -> Path:
     """One bar chart per space of how many goals choose each policy size (``analyse`` output).
 
-    With ``fraction`` the bars are shares of the goals instead of counts.
+    With ``fraction`` the bars are shares of the goals instead of counts. A histogram pooled
+    over runs may carry ``share_std`` (the std over runs of each size's share): it is drawn as
+    a whisker of +/- that spread, in the bars' units.
     """
     hists = analysis["spaces"]
     names = list(hists) if spaces is None else list(spaces)
@@ -323,8 +325,27 @@ def write_policy_size_histograms(
                 f'x="{x:.1f}" y="{y:.1f}" width="{bar_w:.1f}" '
                 f'height="{axes.y0 + axes.h - y:.1f}" fill="{PALETTE[0]}"/>'
             )
+        spread = hists[name].get("share_std")
+        if spread is not None and len(spread) == len(sizes):
+            scale = 1.0 if fraction else max(counts.sum(), 1.0)
+            body.extend(_whiskers(axes, sizes, values, np.asarray(spread) * scale))
         body.append("</g>")
     return _write(path, _document(width, height, body))
+
+
+def _whiskers(axes: _Axes, sizes: np.ndarray, values: np.ndarray, half: np.ndarray) -> list[str]:
+    """Vertical lines from ``values - half`` to ``values + half`` over each bar."""
+    out = []
+    for size, value, h in zip(sizes, values, half, strict=True):
+        if not h > 0:
+            continue
+        x = float(axes.px(np.array([size]))[0])
+        lo, hi = axes.py(np.array([max(value - h, 0.0), value + h]))
+        out.append(
+            f'<line class="spread" data-size="{int(size)}" x1="{x:.1f}" x2="{x:.1f}" '
+            f'y1="{float(lo):.1f}" y2="{float(hi):.1f}" stroke="#333" stroke-width="1.2"/>'
+        )
+    return out
 
 
 def _write(path: str | Path, text: str) -> Path:

@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from worker.experiment.claims import check_claims
+from worker.evaluation.claims import check_claims, pooled_histogram
 from worker.experiment.figures import write_experiment_figures
 from worker.experiment.results import read_run, run_dir
 from worker.settings import RunSettings
@@ -88,14 +88,12 @@ def reproduce(
     summary["wall_seconds"] = wall
     summary["runs"] = len(runs)
     summary["jobs"] = jobs
+    summary["claims"] = claims_of(out, algorithms, seeds)
     summary["figures"] = write_experiment_figures(out, summary, algorithms, seeds)
-    summary["claims"] = check_claims(summary)
     write_summary(out, summary)
     previous.write_text(json.dumps(summary, indent=1))
     print(format_table(summary), file=stream)
-    for c in summary["claims"]:
-        verdict = "holds" if c["holds"] else "does NOT hold"
-        print(f"- {c['claim']}: {verdict} ({c['detail']})", file=stream)
+    print(format_claims(summary["claims"], bold=False), file=stream, end="")
     took = "?" if wall is None else f"{wall:.1f} s"
     print(f"reproduce: done in {took}; summary in {out / 'summary.md'}", file=stream)
     return summary
@@ -160,22 +158,64 @@ def summarize(out: Path, algorithms: Sequence[str], seeds: Sequence[int]) -> dic
     }
 
 
+def claims_of(out: Path, algorithms: Sequence[str], seeds: Sequence[int]) -> list[dict[str, Any]]:
+    """The claims' verdicts (docs/model.md, "Reading the claims") on the runs' own curves and
+    IM-PB's analyses, both readings of claim 5 among them."""
+    curves = {a: [read_run(run_dir(out, a, s))["curves"] for s in seeds] for a in algorithms}
+    analyses = []
+    if "IM-PB" in algorithms:
+        analyses = [read_run(run_dir(out, "IM-PB", s))["analysis"] for s in seeds]
+    return check_claims(curves, [a for a in analyses if a])
+
+
+def verdict(holds: bool | None) -> str:
+    return {True: "holds", False: "does not hold", None: "not judged"}[holds]
+
+
+def format_claims(claims: Sequence[dict[str, Any]], *, bold: bool = True) -> str:
+    """One line per claim: its verdict, how many comparisons it made, the numbers it rests on."""
+    mark = "**" if bold else ""
+    return "".join(
+        f"{c['claim']}. {c['text']}: {mark}{verdict(c['holds'])}{mark} "
+        f"({c['comparisons']} comparisons). {c['detail']}\n"
+        for c in claims
+    )
+
+
+def format_sizes(claims: Sequence[dict[str, Any]]) -> str:
+    """Claim 5's histograms, per reading and space: each size's share of the pooled goals
+    ± the std over runs of the run's own share, the most chosen size and sizes 3-4 together."""
+    five = next((c for c in claims if c["claim"] == 5), None)
+    if five is None or "readings" not in five:
+        return ""
+    lines = []
+    for r in five["readings"]:
+        if not r["available"]:
+            lines.append(f"gamma = {r['gamma']:g}: not available ({r['why']}).\n")
+            continue
+        first = next(iter(r["spaces"].values()))
+        sizes = first["sizes"][:6]
+        lines.append(f"gamma = {r['gamma']:g} ({first['runs']} runs pooled):\n\n")
+        lines.append("| space | most chosen | sizes 3-4 | " + " | ".join(map(str, sizes)) + " |\n")
+        lines.append("|---|---|---|" + "---|" * len(sizes) + "\n")
+        for name, h in r["spaces"].items():
+            cells = [f"{h['share'][k]:.3f} ± {h['share_std'][k]:.3f}" for k in range(len(sizes))]
+            lines.append(
+                f"| {name} | {h['mode']} | {h['share_3_4']:.3f} | " + " | ".join(cells) + " |\n"
+            )
+        lines.append("\n")
+    return "".join(lines)
+
+
 def _mean_std(values: list[float]) -> dict[str, float]:
     a = np.asarray(values, dtype=float)
     return {"mean": float(a.mean()), "std": float(a.std(ddof=1)) if len(a) > 1 else 0.0}
 
 
 def _sum_histograms(analyses: list[dict[str, Any]]) -> dict[str, Any]:
-    """Histograms of several runs added up, per space (the paper's figure pools its runs)."""
-    out: dict[str, Any] = {}
-    for name in analyses[0]["spaces"]:
-        width = max(len(a["spaces"][name]["counts"]) for a in analyses)
-        total = np.zeros(width, dtype=np.int64)
-        for a in analyses:
-            c = a["spaces"][name]["counts"]
-            total[: len(c)] += c
-        out[name] = {"sizes": list(range(1, width + 1)), "counts": total.tolist()}
-    return out
+    """Histograms of several runs added up, per space (the paper's figure pools its runs), at
+    the runs' own gamma, with each size's share and its spread over runs."""
+    return {name: pooled_histogram(analyses, name) for name in analyses[0]["spaces"]}
 
 
 def format_table(summary: dict[str, Any]) -> str:
@@ -197,16 +237,20 @@ def format_table(summary: dict[str, Any]) -> str:
 
 
 def write_summary(out: Path, summary: dict[str, Any]) -> None:
-    claims = "".join(
-        f"- {c['claim']}: **{'holds' if c['holds'] else 'does not hold'}** ({c['detail']})\n"
-        for c in summary.get("claims", [])
-    )
+    claims = format_claims(summary.get("claims", []))
+    sizes = format_sizes(summary.get("claims", []))
     (out / "summary.md").write_text(
         f"Final evaluation error (mean ± sample std over seeds {summary['seeds']}), "
         "raw units, lower is better.\n\n"
         + format_table(summary)
         + "\n"
-        + (f"\nThe paper's claims, checked:\n\n{claims}" if claims else "")
+        + (
+            "\nThe paper's claims, checked (second version: Welch's two-sided t-test, p < 0.05, "
+            f"no correction for the number of comparisons):\n\n{claims}"
+            if claims
+            else ""
+        )
+        + (f"\nIM-PB's policy sizes, share of goals per size:\n\n{sizes}" if sizes else "")
     )
     with (out / "summary.csv").open("w", newline="") as fh:
         w = csv.writer(fh)

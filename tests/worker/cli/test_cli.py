@@ -142,7 +142,10 @@ def test_reproduce_at_a_tiny_size(tmp_path: Path):
     assert os.path.exists(out / "summary.csv")
     # The paper's five claims are checked (whether they hold at 100 iterations is beside the point).
     assert len(summary["claims"]) == 5
-    assert all(isinstance(c["holds"], bool) and c["detail"] for c in summary["claims"])
+    assert all(isinstance(c["holds"], bool) and c["detail"] for c in summary["claims"][:4])
+    paper, metric = summary["claims"][4]["readings"]  # both readings of claim 5
+    assert (paper["gamma"], metric["gamma"]) == (1.0, 1.2) and paper["available"]
+    assert "gamma=1:" in (out / "summary.md").read_text()
     assert "The paper's claims, checked" in (out / "summary.md").read_text()
     # Summarizing again runs nothing and gives the same table.
     again = impb(

@@ -89,3 +89,23 @@ def test_policy_size_histograms(tmp_path) -> None:
     assert omega0[0] > omega0[1] > omega0[2] > omega0[3] == 0
     shares = write_policy_size_histograms(tmp_path / "shares.svg", analysis, fraction=True)
     assert "Share of goals" in shares.read_text()
+
+
+def test_pooled_histograms_draw_their_per_run_spread(tmp_path) -> None:
+    """A whisker of +/- the std over runs of each size's share, centred on the bar's top, in
+    the bars' units (a share of the pool; counts: that share of the pooled goals)."""
+    hist = {"sizes": [1, 2, 3], "counts": [60, 30, 10], "share_std": [0.1, 0.05, 0.0]}
+    analysis = {"gamma": 1.0, "goals": 100, "spaces": {"Omega0": hist}}
+    for fraction in (False, True):
+        path = write_policy_size_histograms(tmp_path / "s.svg", analysis, fraction=fraction)
+        group = ET.parse(path).getroot().find(f".//{SVG}g[@class='bars']")
+        bars = {int(b.get("data-size")): b for b in group.findall(f"{SVG}rect")}
+        lines = {int(w.get("data-size")): w for w in group.findall(f"{SVG}line")}
+        assert sorted(lines) == [1, 2]  # no whisker where the runs agree
+        per_unit = float(bars[1].get("height")) / (0.6 if fraction else 60)
+        for size, std in ((1, 0.1), (2, 0.05)):
+            w, bar = lines[size], bars[size]
+            length = float(w.get("y1")) - float(w.get("y2"))
+            assert length == pytest.approx(2 * std * (1 if fraction else 100) * per_unit, abs=0.2)
+            middle = (float(w.get("y1")) + float(w.get("y2"))) / 2
+            assert middle == pytest.approx(float(bar.get("y")), abs=0.2)

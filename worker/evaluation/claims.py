@@ -1,0 +1,474 @@
+"""The paper's five claims, second version (docs/model.md, "Reading the claims"): data in,
+verdicts out.
+
+Pure data: the evaluation curves of each algorithm's runs (the ``curves`` format of
+``worker.runner.RunOutput``) and the analyses of IM-PB's runs (its ``analysis`` format); numpy
+and scipy only, so that the server can compute the verdicts of every grid cell without loading
+any learner code, and ``impb reproduce`` prints the very same ones.
+
+One comparison is Welch's two-sided t-test between two algorithms' runs at one evaluation point
+of one space (or global): A **beats** B when A's mean is lower and p < 0.05, **loses** when it
+is higher and p < 0.05, and they are **indistinguishable** otherwise; when both samples have
+zero variance the means are compared exactly (``p`` is then None). With fewer than two runs on a
+side there is no test: the verdict is ``n/a``. Every claim reports its comparisons with their p
+and how many it made (no multiple-comparison correction). A run shorter than the schedule counts
+at the points it has: each point's samples are the runs that reached it, and "the last
+iteration" is the last point that every compared algorithm reached.
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+from scipy import stats
+
+ALPHA = 0.05
+RANDOM_POLICY, SAGG_RIAC, RANDOM_PB, IM_PB = "RandomPolicy", "SAGG-RIAC", "Random-PB", "IM-PB"
+PROCEDURAL = (RANDOM_PB, IM_PB)
+PLAIN = (RANDOM_POLICY, SAGG_RIAC)
+ALGORITHMS = (RANDOM_POLICY, SAGG_RIAC, RANDOM_PB, IM_PB)
+GLOBAL = "global"
+FIRST_SPACE = "Omega0"  # claims 3 and 4 set it apart
+MOST_VISIBLY = ("Omega1", "Omega2", "Omega5")  # the paper's "most visibly" (claim 3)
+SIZE_SPACES = ("Omega0", "Omega1", "Omega2")  # claim 5's histograms
+WITHIN = 0.10  # claim 4: every mean within 10 % of the four's mean
+PAPER_GAMMA = 1.0  # claim 5's first reading: "the known policy that would reach the closest"
+
+Curves = Mapping[str, Any]  # one run's curves: {"iterations", "spaces": {name: [..]}, "global"}
+Analysis = Mapping[str, Any]  # one run's analysis: {"gamma", "goals", "spaces", "readings"?}
+
+
+# --- one comparison ------------------------------------------------------------------------
+
+
+def welch(a: Sequence[float], b: Sequence[float]) -> dict[str, Any]:
+    """A against B by Welch's two-sided t-test and the decision rule above, JSON-ready."""
+    x, y = _finite(a), _finite(b)
+    out: dict[str, Any] = {
+        "mean_a": float(x.mean()) if len(x) else None,
+        "mean_b": float(y.mean()) if len(y) else None,
+        "n_a": len(x),
+        "n_b": len(y),
+        "p": None,
+        "test": "welch",
+    }
+    if len(x) < 2 or len(y) < 2:
+        return {**out, "verdict": "n/a", "test": "too few runs"}
+    if np.ptp(x) == 0 and np.ptp(y) == 0:  # variance 0 exactly (np.var may round to 1e-35)
+        return {**out, "verdict": _order(out["mean_a"], out["mean_b"]), "test": "exact"}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # nearly equal samples: scipy's caution
+        p = float(stats.ttest_ind(x, y, equal_var=False).pvalue)
+    verdict = _order(out["mean_a"], out["mean_b"]) if p < ALPHA else "indistinguishable"
+    return {**out, "p": p, "verdict": verdict}
+
+
+def _order(mean_a: float, mean_b: float) -> str:
+    if mean_a < mean_b:
+        return "beats"
+    return "loses" if mean_a > mean_b else "indistinguishable"
+
+
+def _finite(values: Sequence[float | None]) -> np.ndarray:
+    a = np.array([np.nan if v is None else v for v in values], dtype=float)
+    return a[np.isfinite(a)]
+
+
+# --- reading the curves --------------------------------------------------------------------
+
+
+def values_at(runs: Sequence[Curves], key: str, point: int) -> list[float]:
+    """The runs' errors on ``key`` (a space, or ``global``) at iteration ``point``, from the
+    runs that reached it."""
+    out = []
+    for c in runs:
+        its = list(c.get("iterations", []))
+        series = c.get(GLOBAL, []) if key == GLOBAL else c.get("spaces", {}).get(key, [])
+        if point in its and its.index(point) < len(series) and series[its.index(point)] is not None:
+            out.append(float(series[its.index(point)]))
+    return out
+
+
+def points_of(runs: Sequence[Curves]) -> list[int]:
+    """Every evaluation point some run reached."""
+    return sorted({int(t) for c in runs for t in c.get("iterations", [])})
+
+
+def last_common_point(curves: Mapping[str, Sequence[Curves]], algorithms: Sequence[str]) -> int:
+    """The last point every one of ``algorithms`` reached (with at least one run); -1 if none."""
+    reached = [set(points_of(curves.get(a, []))) for a in algorithms]
+    common = set.intersection(*reached) if reached else set()
+    return max(common) if common else -1
+
+
+def space_names(curves: Mapping[str, Sequence[Curves]]) -> list[str]:
+    names = {n for runs in curves.values() for c in runs for n in c.get("spaces", {})}
+    return sorted(names)
+
+
+def compare_at(
+    curves: Mapping[str, Sequence[Curves]], a: str, b: str, key: str, point: int
+) -> dict[str, Any]:
+    """``a`` against ``b`` on ``key`` at ``point``, named."""
+    got = welch(values_at(curves.get(a, []), key, point), values_at(curves.get(b, []), key, point))
+    return {"a": a, "b": b, "key": key, "iteration": point, **got}
+
+
+def first_from(points: Sequence[int], ok: Sequence[bool]) -> int | None:
+    """The first point from which ``ok`` holds at it and at every later point; None if it
+    does not hold at the last."""
+    start = None
+    for t, good in zip(points, ok, strict=True):
+        if not good:
+            start = None
+        elif start is None:
+            start = t
+    return start
+
+
+def _has(curves: Mapping[str, Sequence[Curves]], algorithms: Sequence[str]) -> bool:
+    return all(curves.get(a) for a in algorithms)
+
+
+def _missing(number: int, text: str, algorithms: Sequence[str]) -> dict[str, Any]:
+    return {
+        "claim": number,
+        "text": text,
+        "holds": None,
+        "comparisons": 0,
+        "detail": "not available: needs runs of " + ", ".join(algorithms),
+    }
+
+
+def _p(c: Mapping[str, Any]) -> str:
+    if c["test"] == "exact":
+        return "exact, zero variance"
+    return "p n/a" if c["p"] is None else f"p={c['p']:.3g}"
+
+
+def _said(c: Mapping[str, Any]) -> str:
+    return f"{c['a']} {c['verdict']} {c['b']} ({_p(c)})"
+
+
+# --- claim 1 -------------------------------------------------------------------------------
+
+CLAIM1 = (
+    "Random-PB and IM-PB have lower global error than RandomPolicy and SAGG-RIAC, from the "
+    "beginning to the end"
+)
+
+
+def claim1(curves: Mapping[str, Sequence[Curves]]) -> dict[str, Any]:
+    """The 4 pairs on the global error at every point after 0."""
+    if not _has(curves, ALGORITHMS):
+        return _missing(1, CLAIM1, ALGORITHMS)
+    points = [t for t in points_of([c for a in ALGORITHMS for c in curves[a]]) if t > 0]
+    rows = []
+    for t in points:
+        pairs = [compare_at(curves, p, q, GLOBAL, t) for p in PROCEDURAL for q in PLAIN]
+        rows.append(
+            {"iteration": t, "holds": all(c["verdict"] == "beats" for c in pairs), "pairs": pairs}
+        )
+    since = first_from(points, [r["holds"] for r in rows])
+    fails = [r["iteration"] for r in rows if not r["holds"]]
+    holds = bool(points) and since == points[0]
+    detail = (
+        f"holds from iteration {since} on" if since is not None else "never holds to the end"
+    ) + (f"; fails at {fails}" if fails else "; holds at every point after 0")
+    return {
+        "claim": 1,
+        "text": CLAIM1,
+        "holds": holds,
+        "comparisons": 4 * len(points),
+        "holds_from": since,
+        "fails_at": fails,
+        "points": rows,
+        "detail": detail,
+    }
+
+
+# --- claim 2 -------------------------------------------------------------------------------
+
+CLAIM2 = "IM-PB has the lowest error on every space"
+
+
+def claim2(curves: Mapping[str, Sequence[Curves]]) -> dict[str, Any]:
+    """IM-PB against each other at the last point, per space and global, and over the curves."""
+    if not _has(curves, ALGORITHMS):
+        return _missing(2, CLAIM2, ALGORITHMS)
+    others = [a for a in ALGORITHMS if a != IM_PB]
+    last = last_common_point(curves, ALGORITHMS)
+    keys = [*space_names(curves), GLOBAL]
+    per_key = {}
+    for key in keys:
+        pairs = [compare_at(curves, IM_PB, o, key, last) for o in others]
+        per_key[key] = {
+            "counts": all(c["verdict"] == "beats" for c in pairs),
+            "pairs": pairs,
+            "never_beaten_from": never_beaten_from(curves, key, others),
+        }
+    spaces = [k for k in keys if k != GLOBAL]
+    counted = [k for k in spaces if per_key[k]["counts"]]
+    detail = (
+        f"at iteration {last}, IM-PB beats all three on {counted or 'no space'}"
+        f"{' and globally' if per_key[GLOBAL]['counts'] else ', not globally'}; "
+        + "; ".join(f"{k}: " + ", ".join(_said(c) for c in per_key[k]["pairs"]) for k in keys)
+    )
+    points = len([t for t in points_of([c for a in ALGORITHMS for c in curves[a]]) if t > 0])
+    return {
+        "claim": 2,
+        "text": CLAIM2,
+        "holds": bool(spaces) and len(counted) == len(spaces),
+        # The curves' comparisons include the last iteration's.
+        "comparisons": len(others) * len(keys) * points,
+        "iteration": last,
+        "spaces_counted": counted,
+        "per_space": per_key,
+        "detail": detail,
+    }
+
+
+def never_beaten_from(
+    curves: Mapping[str, Sequence[Curves]], key: str, others: Sequence[str]
+) -> int | None:
+    """The first point (after 0) from which no other algorithm beats IM-PB on ``key``."""
+    points = [t for t in points_of([c for a in ALGORITHMS for c in curves[a]]) if t > 0]
+    ok = [
+        all(compare_at(curves, IM_PB, o, key, t)["verdict"] != "loses" for o in others)
+        for t in points
+    ]
+    return first_from(points, ok)
+
+
+# --- claim 3 -------------------------------------------------------------------------------
+
+CLAIM3 = (
+    "the learners without procedures learn less on every space but Omega0, most visibly on "
+    "Omega1, Omega2 and Omega5"
+)
+
+
+def claim3(curves: Mapping[str, Sequence[Curves]]) -> dict[str, Any]:
+    """Per space at the last point: the worse procedural learner against the better plain one."""
+    if not _has(curves, ALGORITHMS):
+        return _missing(3, CLAIM3, ALGORITHMS)
+    last = last_common_point(curves, ALGORITHMS)
+    rows = {}
+    for space in space_names(curves):
+        means = {a: _mean(values_at(curves[a], space, last)) for a in ALGORITHMS}
+        plain = min(PLAIN, key=lambda a: means[a])
+        proc = max(PROCEDURAL, key=lambda a: means[a])
+        c = compare_at(curves, proc, plain, space, last)
+        ratio = means[plain] / means[proc] if means[proc] > 0 else None
+        rows[space] = {"better_plain": plain, "worse_procedural": proc, "ratio": ratio, **c}
+    judged = [s for s in rows if s != FIRST_SPACE]
+    ranked = sorted(
+        (s for s in judged if rows[s]["ratio"] is not None), key=lambda s: -rows[s]["ratio"]
+    )
+    top = ranked[:3]
+    holds = bool(judged) and all(rows[s]["verdict"] == "beats" for s in judged)
+    detail = (
+        f"at iteration {last}; "
+        + "; ".join(
+            f"{s}: worse procedural {r['worse_procedural']} {r['verdict']} better plain "
+            f"{r['better_plain']} ({_p(r)}), ratio {_ratio(r['ratio'])}"
+            for s, r in rows.items()
+        )
+        + f"; largest ratios (most visibly): {top}"
+    )
+    return {
+        "claim": 3,
+        "text": CLAIM3,
+        "holds": holds,
+        "comparisons": len(rows),
+        "iteration": last,
+        "per_space": rows,
+        "most_visibly": top,
+        "most_visibly_as_paper": sorted(top) == sorted(MOST_VISIBLY),
+        "detail": detail,
+    }
+
+
+def _mean(values: Sequence[float]) -> float:
+    return float(np.mean(values)) if len(values) else float("nan")
+
+
+def _ratio(r: float | None) -> str:
+    return "n/a" if r is None else f"x{r:.2f}"
+
+
+# --- claim 4 -------------------------------------------------------------------------------
+
+CLAIM4 = "on Omega0 the four are about the same"
+
+
+def claim4(curves: Mapping[str, Sequence[Curves]]) -> dict[str, Any]:
+    """On Omega0 at the last point: the 6 pairs, and every mean within 10 % of the four's."""
+    if not _has(curves, ALGORITHMS):
+        return _missing(4, CLAIM4, ALGORITHMS)
+    last = last_common_point(curves, ALGORITHMS)
+    pairs = [
+        compare_at(curves, a, b, FIRST_SPACE, last)
+        for i, a in enumerate(ALGORITHMS)
+        for b in ALGORITHMS[i + 1 :]
+    ]
+    means = {a: _mean(values_at(curves[a], FIRST_SPACE, last)) for a in ALGORITHMS}
+    centre = float(np.mean(list(means.values())))
+    spread = max(abs(m - centre) for m in means.values()) / centre if centre > 0 else None
+    indistinct = all(c["verdict"] == "indistinguishable" for c in pairs)
+    within = spread is not None and spread <= WITHIN
+    reading = {
+        (True, True): "both",
+        (True, False): "pairwise indistinguishable",
+        (False, True): "within 10 %",
+        (False, False): "neither",
+    }[(indistinct, within)]
+    return {
+        "claim": 4,
+        "text": CLAIM4,
+        "holds": indistinct or within,
+        "comparisons": len(pairs),
+        "iteration": last,
+        "pairwise_indistinguishable": indistinct,
+        "within_10_percent": within,
+        "largest_deviation": spread,
+        "reading": reading,
+        "means": means,
+        "pairs": pairs,
+        "detail": f"at iteration {last}: {reading}; largest deviation from the mean "
+        + ("n/a" if spread is None else f"{spread:.1%}")
+        + "; "
+        + ", ".join(_said(c) for c in pairs),
+    }
+
+
+# --- claim 5 -------------------------------------------------------------------------------
+
+CLAIM5 = (
+    "IM-PB chooses policies of size 1 mostly for Omega0 and longer ones (3 and 4) for Omega1 and "
+    "Omega2, without growing from Omega1 to Omega2"
+)
+
+
+def reading_of(analysis: Analysis, gamma: float) -> Mapping[str, Any] | None:
+    """The reading of one run's analysis at ``gamma``, from either stored format (the run's own
+    ``gamma`` at the top, further ones under ``readings``); None if the run has none."""
+    if not analysis or "spaces" not in analysis:
+        return None
+    for r in [analysis, *analysis.get("readings", [])]:
+        if r.get("gamma") is not None and float(r["gamma"]) == float(gamma):
+            return r
+    return None
+
+
+def pooled_histogram(readings: Sequence[Mapping[str, Any]], space: str) -> dict[str, Any]:
+    """Counts summed over runs, each size's share of the pool, and the std over runs of each
+    run's own share (ddof=1; 0 for one run)."""
+    counts = [list(r["spaces"][space]["counts"]) for r in readings if space in r.get("spaces", {})]
+    width = max((len(c) for c in counts), default=0)
+    table = np.zeros((len(counts), width))
+    for i, c in enumerate(counts):
+        table[i, : len(c)] = c
+    total = table.sum()
+    shares = table / np.maximum(table.sum(1, keepdims=True), 1)
+    spread = shares.std(0, ddof=1) if len(counts) > 1 else np.zeros(width)
+    return {
+        "sizes": list(range(1, width + 1)),
+        "counts": [int(v) for v in table.sum(0)],
+        "share": [float(v / total) if total else 0.0 for v in table.sum(0)],
+        "share_std": [float(v) for v in spread],
+        "runs": len(counts),
+    }
+
+
+def size_reading(analyses: Sequence[Analysis], gamma: float) -> dict[str, Any]:
+    """One reading of claim 5: per space the pooled histogram, its most chosen size, and for
+    Omega1 and Omega2 the share of sizes 3 and 4 together."""
+    readings = [r for a in analyses if (r := reading_of(a, gamma)) is not None]
+    if not readings or len(readings) < len(analyses):
+        missing = len(analyses) - len(readings)
+        return {
+            "gamma": gamma,
+            "available": False,
+            "why": f"{missing} of {len(analyses)} runs have no analysis at gamma={gamma:g}",
+        }
+    spaces = {}
+    for name in SIZE_SPACES:
+        h = pooled_histogram(readings, name)
+        counts = np.asarray(h["counts"])
+        h["mode"] = int(counts.argmax()) + 1 if counts.sum() else None  # ties: the shorter
+        h["share_3_4"] = float(sum(h["share"][2:4]))
+        spaces[name] = h
+    modes = {n: spaces[n]["mode"] for n in SIZE_SPACES}
+    holds = None not in modes.values() and (
+        modes["Omega0"] == 1
+        and modes["Omega1"] in (3, 4)
+        and modes["Omega2"] in (3, 4)
+        and modes["Omega2"] <= modes["Omega1"]
+    )
+    return {
+        "gamma": gamma,
+        "available": True,
+        "holds": bool(holds),
+        "modes": modes,
+        "spaces": spaces,
+    }
+
+
+def claim5(analyses: Sequence[Analysis], run_gamma: float | None = None) -> dict[str, Any]:
+    """Both readings: gamma = 1 (the paper's words) and the run's gamma (the metric, by default
+    the gamma the runs' own analysis was made at)."""
+    analyses = [a for a in analyses if a and "spaces" in a]
+    if not analyses:
+        return {**_missing(5, CLAIM5, [IM_PB]), "detail": "not available: no analysis of IM-PB"}
+    if run_gamma is None:
+        run_gamma = float(analyses[0]["gamma"])
+    gammas = [PAPER_GAMMA] + ([run_gamma] if run_gamma != PAPER_GAMMA else [])
+    readings = [size_reading(analyses, g) for g in gammas]
+    known = [r["holds"] for r in readings if r["available"]]
+    # Fails if a reading fails; holds only when every reading is there and holds.
+    holds = False if False in known else (True if len(known) == len(readings) else None)
+    return {
+        "claim": 5,
+        "text": CLAIM5,
+        "holds": holds,
+        "comparisons": 0,
+        "readings": readings,
+        "detail": "; ".join(_said_reading(r) for r in readings),
+    }
+
+
+def _said_reading(r: Mapping[str, Any]) -> str:
+    if not r["available"]:
+        return f"gamma={r['gamma']:g}: not available ({r['why']})"
+    s = r["spaces"]
+    return (
+        f"gamma={r['gamma']:g}: {'holds' if r['holds'] else 'does not hold'}, most chosen size "
+        + ", ".join(f"{n} {s[n]['mode']}" for n in SIZE_SPACES)
+        + f"; sizes 3-4: Omega1 {s['Omega1']['share_3_4']:.0%}, "
+        f"Omega2 {s['Omega2']['share_3_4']:.0%}"
+    )
+
+
+# --- all of them ---------------------------------------------------------------------------
+
+
+def check_claims(
+    curves: Mapping[str, Sequence[Curves]],
+    analyses: Sequence[Analysis] = (),
+    *,
+    run_gamma: float | None = None,
+) -> list[dict[str, Any]]:
+    """The five claims' verdicts. ``curves``: algorithm -> its runs' curves; ``analyses``:
+    IM-PB's runs' analyses; ``run_gamma``: the runs' ``learner.gamma`` (by default the gamma of
+    their stored analysis)."""
+    return [
+        claim1(curves),
+        claim2(curves),
+        claim3(curves),
+        claim4(curves),
+        claim5(analyses, run_gamma),
+    ]
