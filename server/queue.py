@@ -353,6 +353,9 @@ def complete(
             _only_spaces("regions", regions, spaces)
         if isinstance(analysis.get("spaces"), dict):
             _only_spaces("analysis.spaces", analysis["spaces"], spaces)
+        for k, reading in enumerate(analysis.get("readings") or []):  # further gammas
+            if isinstance(reading, dict) and isinstance(reading.get("spaces"), dict):
+                _only_spaces(f"analysis.readings.{k}.spaces", reading["spaces"], spaces)
         run.status = "succeeded"
         run.finished_at = now
         run.lease_expires_at = None

@@ -1,4 +1,12 @@
-"""The import rules of the design card, checked on the source and in a fresh interpreter."""
+"""The import rules of the design card, checked on the source and in a fresh interpreter.
+
+The server and the dashboard import worker/ data only (settings, wire format, world spaces,
+grid and cell tables, checkpoint and journal formats), never learner code. One computing module
+is allowed: ``worker.evaluation.claims``, the claims check (numpy and scipy only, data in,
+verdicts out), because the server computes the verdicts of every grid cell for its API and must
+give the very verdicts ``impb reproduce`` prints; no other ``worker.evaluation`` module (the
+analysis, the curves, the figures) may be imported by them.
+"""
 
 from __future__ import annotations
 
@@ -42,7 +50,7 @@ def test_server_and_dashboard_import_no_learner_code():
             ]
             assert not bad, f"{p.relative_to(ROOT)} imports {bad}"
     code = (
-        "import sys, server.app, server.cli, webui.install, worker.protocol; "
+        "import sys, server.app, server.cli, server.claims, webui.install, worker.protocol; "
         "print(sorted(m for m in sys.modules if m.startswith('worker.learners')))"
     )
     out = subprocess.run(
@@ -74,3 +82,34 @@ def test_the_server_never_imports_the_dashboard():
         for p in (ROOT / "server").rglob("*.py")
     }
     assert {k: v for k, v in offenders.items() if v} == {}
+
+
+SERVER_EVALUATION = {"worker.evaluation.claims"}  # the one computing module they may import
+
+
+def test_server_and_dashboard_import_only_the_claims_check_of_the_evaluation():
+    for package in ("server", "webui"):
+        for p in (ROOT / package).rglob("*.py"):
+            bad = [
+                m
+                for m in imported_modules(p)
+                if (m == "worker.evaluation" or m.startswith("worker.evaluation."))
+                and m not in SERVER_EVALUATION
+            ]
+            assert not bad, f"{p.relative_to(ROOT)} imports {bad}"
+    code = (
+        "import sys, server.app, server.claims, webui.install; "
+        "print(sorted(m for m in sys.modules if m.startswith(('worker.evaluation', "
+        "'worker.runner', 'worker.learners', 'worker.remote', 'worker.experiment'))))"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=ROOT
+    ).stdout.strip()
+    assert out == "['worker.evaluation', 'worker.evaluation.claims']"
+
+
+def test_the_claims_check_is_pure_data():
+    """numpy, scipy and the standard library only: nothing of the worker's runtime."""
+    path = ROOT / "worker" / "evaluation" / "claims.py"
+    third_party = {m.split(".")[0] for m in imported_modules(path)} - set(sys.stdlib_module_names)
+    assert third_party <= {"numpy", "scipy"}, third_party

@@ -356,12 +356,27 @@ CLAIM5 = (
 def reading_of(analysis: Analysis, gamma: float) -> Mapping[str, Any] | None:
     """The reading of one run's analysis at ``gamma``, from either stored format (the run's own
     ``gamma`` at the top, further ones under ``readings``); None if the run has none."""
-    if not analysis or "spaces" not in analysis:
+    if not isinstance(analysis, Mapping) or not _well_formed(analysis):
         return None
-    for r in [analysis, *analysis.get("readings", [])]:
-        if r.get("gamma") is not None and float(r["gamma"]) == float(gamma):
+    further = analysis.get("readings")
+    for r in [analysis, *(further if isinstance(further, list) else [])]:
+        if _well_formed(r) and float(r["gamma"]) == float(gamma):
             return r
     return None
+
+
+def _well_formed(r: Any) -> bool:
+    """A reading as ``worker.evaluation.analysis.analyse`` writes it (stored data is checked,
+    not trusted: a malformed one counts as absent)."""
+    if not isinstance(r, Mapping) or not isinstance(r.get("gamma"), int | float):
+        return False
+    spaces = r.get("spaces")
+    return isinstance(spaces, Mapping) and all(
+        isinstance(h, Mapping)
+        and isinstance(h.get("counts"), list)
+        and all(isinstance(c, int) and not isinstance(c, bool) and c >= 0 for c in h["counts"])
+        for h in spaces.values()
+    )
 
 
 def pooled_histogram(readings: Sequence[Mapping[str, Any]], space: str) -> dict[str, Any]:
@@ -421,7 +436,7 @@ def size_reading(analyses: Sequence[Analysis], gamma: float) -> dict[str, Any]:
 def claim5(analyses: Sequence[Analysis], run_gamma: float | None = None) -> dict[str, Any]:
     """Both readings: gamma = 1 (the paper's words) and the run's gamma (the metric, by default
     the gamma the runs' own analysis was made at)."""
-    analyses = [a for a in analyses if a and "spaces" in a]
+    analyses = [a for a in analyses if isinstance(a, Mapping) and _well_formed(a)]
     if not analyses:
         return {**_missing(5, CLAIM5, [IM_PB]), "detail": "not available: no analysis of IM-PB"}
     if run_gamma is None:
@@ -465,10 +480,16 @@ def check_claims(
     """The five claims' verdicts. ``curves``: algorithm -> its runs' curves; ``analyses``:
     IM-PB's runs' analyses; ``run_gamma``: the runs' ``learner.gamma`` (by default the gamma of
     their stored analysis)."""
-    return [
-        claim1(curves),
-        claim2(curves),
-        claim3(curves),
-        claim4(curves),
-        claim5(analyses, run_gamma),
-    ]
+    out = [claim1(curves), claim2(curves), claim3(curves), claim4(curves)]
+    return json_safe([*out, claim5(analyses, run_gamma)])
+
+
+def json_safe(value: Any) -> Any:
+    """``value`` with every non-finite float (a mean over no run) as None: strict JSON."""
+    if isinstance(value, dict):
+        return {k: json_safe(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [json_safe(v) for v in value]
+    if isinstance(value, float) and not np.isfinite(value):
+        return None
+    return value

@@ -7,9 +7,11 @@ from typing import Annotated
 from fastapi import APIRouter, Depends, Query, Response
 
 from server import aggregate, cells, experiment_state, labels
+from server import claims as verdicts
 from server import runs as store
 from server.api.deps import AdminToken, AnyToken, DbDep, SettingsDep
 from server.api.strict_query import reject_unknown_query
+from server.schemas.claims import ExperimentClaims
 from server.schemas.common import MAX_INT, ExperimentId, Page
 from server.schemas.experiments import (
     ExperimentCreate,
@@ -172,6 +174,13 @@ def get_cell_curves(experiment_id: ExperimentId, db: DbDep, _: AnyToken) -> Resp
     """Curves per (algorithm, cell): mean and std over the cell's finished runs, on the
     iterations all of them have, global and per space."""
     return Response(cells.curves_json(db, experiment_id), media_type="application/json")
+
+
+@router.get("/{experiment_id}/claims")
+def get_claims(experiment_id: ExperimentId, db: DbDep, _: AnyToken) -> ExperimentClaims:
+    """The paper's claims per IM-PB cell, each against SAGG-RIAC's matching cell and the
+    baselines' (docs/model.md, "Reading the claims"): verdicts with their p, finished runs only."""
+    return verdicts.experiment_claims(db, experiment_id)
 
 
 @router.get("/{experiment_id}/histograms")

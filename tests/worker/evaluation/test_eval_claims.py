@@ -3,6 +3,7 @@ and histograms: cases that beat, tie and lose, zero variance, too few runs and s
 
 from __future__ import annotations
 
+import json
 from typing import Any
 
 import numpy as np
@@ -312,3 +313,29 @@ def test_the_most_chosen_size_ties_to_the_shorter() -> None:
 def test_claim5_fails_when_the_reading_it_has_fails() -> None:
     five = C.claim5([analysis({1.2: (2, 3, 3)}) for _ in range(2)])
     assert five["holds"] is False and not five["readings"][0]["available"]
+
+
+def test_values_missing_at_the_last_point_give_null_not_nan() -> None:
+    data = curves()
+    for c in data["IM-PB"]:
+        c["spaces"]["Omega3"][-1] = None  # a space without a value at the end
+    got = C.check_claims(data)
+    json.dumps(got, allow_nan=False)  # strict JSON: raises on a NaN
+    pairs = got[1]["per_space"]["Omega3"]["pairs"]
+    assert {c["verdict"] for c in pairs} == {"n/a"} and {c["mean_a"] for c in pairs} == {None}
+
+
+@pytest.mark.parametrize(
+    "bad",
+    [
+        {"readings": "x"},
+        {"readings": [{"gamma": 1.0, "spaces": {"Omega0": {"counts": "no"}}}]},
+        {"readings": [{"gamma": "1", "spaces": {}}]},
+        {"readings": [None]},
+    ],
+)
+def test_a_malformed_stored_reading_counts_as_absent(bad: dict[str, Any]) -> None:
+    run = {**analysis({1.2: (1, 3, 3)}), **bad}
+    five = C.claim5([run, run])
+    assert not five["readings"][0]["available"] and five["readings"][1]["holds"]
+    assert C.claim5([{"gamma": 1.2, "spaces": {"Omega0": {"counts": [-1]}}}])["holds"] is None
