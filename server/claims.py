@@ -16,6 +16,7 @@ from typing import Any
 
 from sqlalchemy import select
 
+from server.cells import _cached as cached
 from server.db.models import Run, RunResult
 from server.db.session import Database
 from server.runs import get_experiment
@@ -51,6 +52,14 @@ def _finished(db: Database, experiment_id: int) -> list[tuple[str, dict[str, Any
             .order_by(Run.id)
         ).all()
     return [(a, dict(c or {}), cv, an) for a, c, cv, an in rows]
+
+
+def experiment_claims_json(db: Database, experiment_id: int) -> bytes:
+    """``experiment_claims`` serialized, cached like the table by cell (``server.cells``): until
+    a run of the experiment changes status or gains results. The dashboard polls it."""
+    return cached(
+        db, "claims", experiment_id, lambda: experiment_claims(db, experiment_id).model_dump()
+    )
 
 
 def experiment_claims(db: Database, experiment_id: int) -> ExperimentClaims:

@@ -462,7 +462,7 @@ def _said_reading(r: Mapping[str, Any]) -> str:
     s = r["spaces"]
     return (
         f"gamma={r['gamma']:g}: {'holds' if r['holds'] else 'does not hold'}, most chosen size "
-        + ", ".join(f"{n} {s[n]['mode']}" for n in SIZE_SPACES)
+        + ", ".join(f"{n} {s[n]['mode'] or 'none (no entry)'}" for n in SIZE_SPACES)
         + f"; sizes 3-4: Omega1 {s['Omega1']['share_3_4']:.0%}, "
         f"Omega2 {s['Omega2']['share_3_4']:.0%}"
     )

@@ -176,11 +176,13 @@ def get_cell_curves(experiment_id: ExperimentId, db: DbDep, _: AnyToken) -> Resp
     return Response(cells.curves_json(db, experiment_id), media_type="application/json")
 
 
-@router.get("/{experiment_id}/claims")
-def get_claims(experiment_id: ExperimentId, db: DbDep, _: AnyToken) -> ExperimentClaims:
+@router.get("/{experiment_id}/claims", response_model=ExperimentClaims)
+def get_claims(experiment_id: ExperimentId, db: DbDep, _: AnyToken) -> Response:
     """The paper's claims per IM-PB cell, each against SAGG-RIAC's matching cell and the
     baselines' (docs/model.md, "Reading the claims"): verdicts with their p, finished runs only."""
-    return verdicts.experiment_claims(db, experiment_id)
+    return Response(
+        verdicts.experiment_claims_json(db, experiment_id), media_type="application/json"
+    )
 
 
 @router.get("/{experiment_id}/histograms")

@@ -1,0 +1,92 @@
+"""The experiment page's "Claims" section in Chromium, against a real server and real workers:
+a small grid of the four algorithms runs to its end, and the section shows, per IM-PB cell,
+the verdicts ``/api/experiments/{id}/claims`` gives, with their p values."""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import pytest
+
+from tests.webui.conftest import SCREENSHOTS, Server, screenshot
+
+pytestmark = pytest.mark.timeout(600)
+
+VERDICT = {True: "holds", False: "does not hold", None: "not judged"}
+
+
+def test_the_claims_section_shows_the_verdicts_per_impb_cell(
+    page: Any, server: Server, workers: Any
+) -> None:
+    with server.api() as api:
+        r = api.post(
+            "/api/experiments",
+            json={
+                "name": "claims section",
+                "algorithms": ["RandomPolicy", "SAGG-RIAC", "Random-PB", "IM-PB"],
+                "seeds": [0, 1],
+                "settings": {
+                    "iterations": 60,
+                    "evaluation": {"early": [0, 10], "every": 20, "analysis_goals": 200},
+                },
+                "grid": {"learner.cost_procedure": [1.0, 0.5]},
+            },
+        )
+        assert r.status_code == 201, r.text
+        exp = r.json()
+        total = len(exp["runs"])
+        assert total == 2 * (1 + 1 + 1 + 2)  # only IM-PB reads cost_procedure
+        page.goto(f"{server.url}/experiments/{exp['id']}")
+        deadline = time.monotonic() + 480
+        while (
+            api.get(f"/api/experiments/{exp['id']}").json()["status_counts"].get("succeeded", 0)
+            < total
+        ):
+            assert time.monotonic() < deadline
+            time.sleep(1)
+        want = api.get(f"/api/experiments/{exp['id']}/claims").json()
+    assert len(want["cells"]) == 2
+    # The section polls every 5 s: it catches up with the finished experiment.
+    page.wait_for_function(
+        "() => window.impbClaims && window.impbClaims.cells.length === 2"
+        " && window.impbClaims.cells.every(c => c.runs === 2)",
+        timeout=30000,
+    )
+    assert page.locator("#claims-status").inner_text() == "2 IM-PB cells judged."
+    cells = page.locator("#claims-cells details.claims-cell")
+    assert cells.count() == 2
+    for i, cell in enumerate(want["cells"]):
+        node = cells.nth(i)
+        assert node.get_attribute("data-cell-key") == cell["cell_key"]
+        if node.get_attribute("open") is None:  # the first cell is open, the others folded
+            node.locator("summary").click()
+        summary = node.locator("summary").inner_text()
+        assert f"cost_procedure={cell['cell']['learner.cost_procedure']:g}" in summary
+        assert "(2 runs)" in summary
+        for claim in cell["claims"]:
+            assert f"{claim['claim']} {VERDICT[claim['holds']]}" in summary
+        compared = node.locator("p.compared").inner_text()
+        assert "SAGG-RIAC (its one cell, 2 runs)" in compared
+        rows = node.locator("table.claims tbody tr")
+        assert rows.count() == 5
+        for k, claim in enumerate(cell["claims"]):
+            row = rows.nth(k)
+            assert row.locator("td.verdict").inner_text() == VERDICT[claim["holds"]]
+            assert row.locator("td.num").inner_text() == str(claim["comparisons"])
+            assert row.locator("td.detail").inner_text() == claim["detail"]
+        # Claim 2's matrix: every pair's verdict with its p (or why there is none).
+        two = cell["claims"][1]
+        for space, got in two["per_space"].items():
+            for pair in got["pairs"]:
+                text = node.locator(
+                    f'table.claim2 tr[data-space="{space}"] td[data-b="{pair["b"]}"]'
+                ).inner_text()
+                assert text.startswith(pair["verdict"])
+                if pair["p"] is not None:
+                    assert "p = " in text
+                else:
+                    assert "exact" in text or "p n/a" in text
+        assert "gamma=1:" in node.locator('tr[data-claim="5"] td.detail').inner_text()
+    screenshot(page, "experiment-claims")
+    page.locator("#claims-section").screenshot(path=str(SCREENSHOTS / "claims-section.png"))
