@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import warnings
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -46,7 +47,34 @@ Analysis = Mapping[str, Any]  # one run's analysis: {"gamma", "goals", "spaces",
 
 def welch(a: Sequence[float], b: Sequence[float]) -> dict[str, Any]:
     """A against B by Welch's two-sided t-test and the decision rule above, JSON-ready."""
-    x, y = _finite(a), _finite(b)
+    return welch_many([(a, b)])[0]
+
+
+def welch_many(pairs: Sequence[tuple[Sequence[float], Sequence[float]]]) -> list[dict[str, Any]]:
+    """``welch`` of each pair. The tests of samples of the same sizes are one vectorized
+    ``ttest_ind`` call (a claim makes hundreds: one call each costs most of the check)."""
+    cleaned = [(_finite(a), _finite(b)) for a, b in pairs]
+    out = [_verdict_without_test(x, y) for x, y in cleaned]
+    groups: dict[tuple[int, int], list[int]] = {}
+    for i, r in enumerate(out):
+        if r["test"] == "welch":
+            groups.setdefault((r["n_a"], r["n_b"]), []).append(i)
+    for members in groups.values():
+        xs = np.array([cleaned[i][0] for i in members])
+        ys = np.array([cleaned[i][1] for i in members])
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)  # nearly equal samples: a caution
+            ps = np.atleast_1d(stats.ttest_ind(xs, ys, axis=1, equal_var=False).pvalue)
+        for i, p in zip(members, ps, strict=True):
+            r = out[i]
+            r["p"] = float(p)
+            r["verdict"] = _order(r["mean_a"], r["mean_b"]) if p < ALPHA else "indistinguishable"
+    return out
+
+
+def _verdict_without_test(x: np.ndarray, y: np.ndarray) -> dict[str, Any]:
+    """The verdict where no test is needed (too few runs, zero variance), else a pending
+    ``welch`` entry for ``welch_many`` to fill."""
     out: dict[str, Any] = {
         "mean_a": float(x.mean()) if len(x) else None,
         "mean_b": float(y.mean()) if len(y) else None,
@@ -54,16 +82,13 @@ def welch(a: Sequence[float], b: Sequence[float]) -> dict[str, Any]:
         "n_b": len(y),
         "p": None,
         "test": "welch",
+        "verdict": None,
     }
     if len(x) < 2 or len(y) < 2:
         return {**out, "verdict": "n/a", "test": "too few runs"}
     if np.ptp(x) == 0 and np.ptp(y) == 0:  # variance 0 exactly (np.var may round to 1e-35)
         return {**out, "verdict": _order(out["mean_a"], out["mean_b"]), "test": "exact"}
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)  # nearly equal samples: scipy's caution
-        p = float(stats.ttest_ind(x, y, equal_var=False).pvalue)
-    verdict = _order(out["mean_a"], out["mean_b"]) if p < ALPHA else "indistinguishable"
-    return {**out, "p": p, "verdict": verdict}
+    return out
 
 
 def _order(mean_a: float, mean_b: float) -> str:
@@ -80,41 +105,59 @@ def _finite(values: Sequence[float | None]) -> np.ndarray:
 # --- reading the curves --------------------------------------------------------------------
 
 
-def values_at(runs: Sequence[Curves], key: str, point: int) -> list[float]:
-    """The runs' errors on ``key`` (a space, or ``global``) at iteration ``point``, from the
-    runs that reached it."""
-    out = []
-    for c in runs:
-        its = list(c.get("iterations", []))
-        series = c.get(GLOBAL, []) if key == GLOBAL else c.get("spaces", {}).get(key, [])
-        if point in its and its.index(point) < len(series) and series[its.index(point)] is not None:
-            out.append(float(series[its.index(point)]))
-    return out
+@dataclass(frozen=True)
+class Samples:
+    """The runs' values by algorithm, key (a space or ``global``) and point, read once."""
+
+    values: Mapping[str, Mapping[str, Mapping[int, list[float]]]]
+    points: Mapping[str, frozenset[int]]  # the points some run of an algorithm reached
+    spaces: tuple[str, ...]
+
+    def at(self, algorithm: str, key: str, point: int) -> list[float]:
+        """The errors at ``point`` of the runs that reached it."""
+        return self.values.get(algorithm, {}).get(key, {}).get(point, [])
+
+    def later_points(self, algorithms: Sequence[str]) -> list[int]:
+        """Every point after 0 that some run of ``algorithms`` reached."""
+        return sorted({t for a in algorithms for t in self.points.get(a, ()) if t > 0})
+
+    def last_common_point(self, algorithms: Sequence[str]) -> int:
+        """The last point every one of ``algorithms`` reached (with one run at least)."""
+        common = frozenset.intersection(*(self.points.get(a, frozenset()) for a in algorithms))
+        return max(common, default=-1)
 
 
-def points_of(runs: Sequence[Curves]) -> list[int]:
-    """Every evaluation point some run reached."""
-    return sorted({int(t) for c in runs for t in c.get("iterations", [])})
+def samples(curves: Mapping[str, Sequence[Curves]]) -> Samples:
+    values: dict[str, dict[str, dict[int, list[float]]]] = {}
+    points: dict[str, frozenset[int]] = {}
+    for algorithm, runs in curves.items():
+        per = values.setdefault(algorithm, {})
+        for c in runs:
+            its = [int(t) for t in c.get("iterations", [])]
+            series = {GLOBAL: c.get(GLOBAL, []), **c.get("spaces", {})}
+            for key, ys in series.items():
+                at = per.setdefault(key, {})
+                for t, y in zip(its, ys, strict=False):
+                    if y is not None:
+                        at.setdefault(t, []).append(float(y))
+        points[algorithm] = frozenset(int(t) for c in runs for t in c.get("iterations", []))
+    spaces = sorted({n for runs in curves.values() for c in runs for n in c.get("spaces", {})})
+    return Samples(values, points, tuple(spaces))
 
 
-def last_common_point(curves: Mapping[str, Sequence[Curves]], algorithms: Sequence[str]) -> int:
-    """The last point every one of ``algorithms`` reached (with at least one run); -1 if none."""
-    reached = [set(points_of(curves.get(a, []))) for a in algorithms]
-    common = set.intersection(*reached) if reached else set()
-    return max(common) if common else -1
-
-
-def space_names(curves: Mapping[str, Sequence[Curves]]) -> list[str]:
-    names = {n for runs in curves.values() for c in runs for n in c.get("spaces", {})}
-    return sorted(names)
-
-
-def compare_at(
-    curves: Mapping[str, Sequence[Curves]], a: str, b: str, key: str, point: int
-) -> dict[str, Any]:
+def compare_at(data: Samples, a: str, b: str, key: str, point: int) -> dict[str, Any]:
     """``a`` against ``b`` on ``key`` at ``point``, named."""
-    got = welch(values_at(curves.get(a, []), key, point), values_at(curves.get(b, []), key, point))
-    return {"a": a, "b": b, "key": key, "iteration": point, **got}
+    return compare_over(data, a, b, key, [point])[0]
+
+
+def compare_over(
+    data: Samples, a: str, b: str, key: str, points: Sequence[int]
+) -> list[dict[str, Any]]:
+    """``compare_at`` at each of ``points``, the tests in one go."""
+    got = welch_many([(data.at(a, key, t), data.at(b, key, t)) for t in points])
+    return [
+        {"a": a, "b": b, "key": key, "iteration": t, **g} for t, g in zip(points, got, strict=True)
+    ]
 
 
 def first_from(points: Sequence[int], ok: Sequence[bool]) -> int | None:
@@ -165,10 +208,12 @@ def claim1(curves: Mapping[str, Sequence[Curves]]) -> dict[str, Any]:
     """The 4 pairs on the global error at every point after 0."""
     if not _has(curves, ALGORITHMS):
         return _missing(1, CLAIM1, ALGORITHMS)
-    points = [t for t in points_of([c for a in ALGORITHMS for c in curves[a]]) if t > 0]
+    data = samples(curves)
+    points = data.later_points(ALGORITHMS)
+    by_pair = [compare_over(data, p, q, GLOBAL, points) for p in PROCEDURAL for q in PLAIN]
     rows = []
-    for t in points:
-        pairs = [compare_at(curves, p, q, GLOBAL, t) for p in PROCEDURAL for q in PLAIN]
+    for k, t in enumerate(points):
+        pairs = [over[k] for over in by_pair]
         rows.append(
             {"iteration": t, "holds": all(c["verdict"] == "beats" for c in pairs), "pairs": pairs}
         )
@@ -199,47 +244,45 @@ def claim2(curves: Mapping[str, Sequence[Curves]]) -> dict[str, Any]:
     """IM-PB against each other at the last point, per space and global, and over the curves."""
     if not _has(curves, ALGORITHMS):
         return _missing(2, CLAIM2, ALGORITHMS)
+    data = samples(curves)
     others = [a for a in ALGORITHMS if a != IM_PB]
-    last = last_common_point(curves, ALGORITHMS)
-    keys = [*space_names(curves), GLOBAL]
+    last = data.last_common_point(ALGORITHMS)
+    keys = [*data.spaces, GLOBAL]
     per_key = {}
     for key in keys:
-        pairs = [compare_at(curves, IM_PB, o, key, last) for o in others]
+        pairs = [compare_at(data, IM_PB, o, key, last) for o in others]
         per_key[key] = {
             "counts": all(c["verdict"] == "beats" for c in pairs),
             "pairs": pairs,
-            "never_beaten_from": never_beaten_from(curves, key, others),
+            "never_beaten_from": never_beaten_from(data, key, others),
         }
-    spaces = [k for k in keys if k != GLOBAL]
-    counted = [k for k in spaces if per_key[k]["counts"]]
-    detail = (
-        f"at iteration {last}, IM-PB beats all three on {counted or 'no space'}"
-        f"{' and globally' if per_key[GLOBAL]['counts'] else ', not globally'}; "
-        + "; ".join(f"{k}: " + ", ".join(_said(c) for c in per_key[k]["pairs"]) for k in keys)
-    )
-    points = len([t for t in points_of([c for a in ALGORITHMS for c in curves[a]]) if t > 0])
+    counted = [k for k in data.spaces if per_key[k]["counts"]]
     return {
         "claim": 2,
         "text": CLAIM2,
-        "holds": bool(spaces) and len(counted) == len(spaces),
+        "holds": bool(data.spaces) and len(counted) == len(data.spaces),
         # The curves' comparisons include the last iteration's.
-        "comparisons": len(others) * len(keys) * points,
+        "comparisons": len(others) * len(keys) * len(data.later_points(ALGORITHMS)),
         "iteration": last,
         "spaces_counted": counted,
         "per_space": per_key,
-        "detail": detail,
+        "detail": _claim2_detail(last, counted, per_key),
     }
 
 
-def never_beaten_from(
-    curves: Mapping[str, Sequence[Curves]], key: str, others: Sequence[str]
-) -> int | None:
+def _claim2_detail(last: int, counted: list[str], per_key: Mapping[str, Any]) -> str:
+    glob = " and globally" if per_key[GLOBAL]["counts"] else ", not globally"
+    pairs = "; ".join(
+        f"{k}: " + ", ".join(_said(c) for c in row["pairs"]) for k, row in per_key.items()
+    )
+    return f"at iteration {last}, IM-PB beats all three on {counted or 'no space'}{glob}; {pairs}"
+
+
+def never_beaten_from(data: Samples, key: str, others: Sequence[str]) -> int | None:
     """The first point (after 0) from which no other algorithm beats IM-PB on ``key``."""
-    points = [t for t in points_of([c for a in ALGORITHMS for c in curves[a]]) if t > 0]
-    ok = [
-        all(compare_at(curves, IM_PB, o, key, t)["verdict"] != "loses" for o in others)
-        for t in points
-    ]
+    points = data.later_points(ALGORITHMS)
+    by_other = [compare_over(data, IM_PB, o, key, points) for o in others]
+    ok = [all(over[k]["verdict"] != "loses" for over in by_other) for k in range(len(points))]
     return first_from(points, ok)
 
 
@@ -255,13 +298,14 @@ def claim3(curves: Mapping[str, Sequence[Curves]]) -> dict[str, Any]:
     """Per space at the last point: the worse procedural learner against the better plain one."""
     if not _has(curves, ALGORITHMS):
         return _missing(3, CLAIM3, ALGORITHMS)
-    last = last_common_point(curves, ALGORITHMS)
+    data = samples(curves)
+    last = data.last_common_point(ALGORITHMS)
     rows = {}
-    for space in space_names(curves):
-        means = {a: _mean(values_at(curves[a], space, last)) for a in ALGORITHMS}
+    for space in data.spaces:
+        means = {a: _mean(data.at(a, space, last)) for a in ALGORITHMS}
         plain = min(PLAIN, key=lambda a: means[a])
         proc = max(PROCEDURAL, key=lambda a: means[a])
-        c = compare_at(curves, proc, plain, space, last)
+        c = compare_at(data, proc, plain, space, last)
         ratio = means[plain] / means[proc] if means[proc] > 0 else None
         rows[space] = {"better_plain": plain, "worse_procedural": proc, "ratio": ratio, **c}
     judged = [s for s in rows if s != FIRST_SPACE]
@@ -309,13 +353,14 @@ def claim4(curves: Mapping[str, Sequence[Curves]]) -> dict[str, Any]:
     """On Omega0 at the last point: the 6 pairs, and every mean within 10 % of the four's."""
     if not _has(curves, ALGORITHMS):
         return _missing(4, CLAIM4, ALGORITHMS)
-    last = last_common_point(curves, ALGORITHMS)
+    data = samples(curves)
+    last = data.last_common_point(ALGORITHMS)
     pairs = [
-        compare_at(curves, a, b, FIRST_SPACE, last)
+        compare_at(data, a, b, FIRST_SPACE, last)
         for i, a in enumerate(ALGORITHMS)
         for b in ALGORITHMS[i + 1 :]
     ]
-    means = {a: _mean(values_at(curves[a], FIRST_SPACE, last)) for a in ALGORITHMS}
+    means = {a: _mean(data.at(a, FIRST_SPACE, last)) for a in ALGORITHMS}
     centre = float(np.mean(list(means.values())))
     spread = max(abs(m - centre) for m in means.values()) / centre if centre > 0 else None
     indistinct = all(c["verdict"] == "indistinguishable" for c in pairs)

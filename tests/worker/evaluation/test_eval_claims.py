@@ -339,3 +339,17 @@ def test_a_malformed_stored_reading_counts_as_absent(bad: dict[str, Any]) -> Non
     five = C.claim5([run, run])
     assert not five["readings"][0]["available"] and five["readings"][1]["holds"]
     assert C.claim5([{"gamma": 1.2, "spaces": {"Omega0": {"counts": [-1]}}}])["holds"] is None
+
+
+def test_many_tests_at_once_give_each_ones_scipy_p_and_verdict() -> None:
+    rng = np.random.default_rng(7)
+    pairs = [(rng.normal(1, 0.1, n), rng.normal(1.05, 0.1, m)) for n, m in [(5, 5), (3, 5)] * 4]
+    pairs += [([1.0, 1.0], [2.0, 2.0]), ([1.0], [1.0, 2.0])]
+    got = C.welch_many(pairs)
+    for (a, b), g in zip(pairs, got, strict=True):
+        one = C.welch(a, b)
+        assert g["verdict"] == one["verdict"] and g["test"] == one["test"]
+        if g["test"] == "welch":
+            want = stats.ttest_ind(a, b, equal_var=False).pvalue
+            assert g["p"] == pytest.approx(want, rel=1e-12)
+    assert [g["test"] for g in got[-2:]] == ["exact", "too few runs"]
