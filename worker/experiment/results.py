@@ -11,7 +11,8 @@ Every file is an open format, documented here and in the README:
                      sizes, and the flattened per-primitive ``policies`` and ``outcomes``);
 - ``curves.json``    the evaluation curves ``{"iterations", "spaces": {name: [..]}, "global"}``;
 - ``curves.csv``     the same as a table: iteration, global, Omega0..Omega5;
-- ``analysis.json``  the policy-size histograms (absent keys when no analysis was run);
+- ``analysis.json``  the policy-size histograms at ``learner.gamma``, further readings (gamma 1
+                     by default) under ``readings`` (absent keys when no analysis was run);
 - ``regions.json``   the interest model's final regions per space (empty for random learners).
 """
 
