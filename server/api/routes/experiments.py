@@ -7,10 +7,12 @@ from typing import Annotated
 from fastapi import APIRouter, Depends, Query, Response
 
 from server import aggregate, cells, experiment_state, labels
+from server import claims as verdicts
 from server import runs as store
 from server.api.deps import AdminToken, AnyToken, DbDep, SettingsDep
 from server.api.strict_query import reject_unknown_query
 from server.run_status import RunStatus
+from server.schemas.claims import ExperimentClaims
 from server.schemas.common import MAX_INT, ExperimentId, Page
 from server.schemas.experiments import (
     ExperimentCreate,
@@ -180,6 +182,15 @@ def get_cell_histograms(experiment_id: ExperimentId, db: DbDep, _: AnyToken) -> 
     """Policy-size histograms per (algorithm, cell) over the cell's finished runs (the same
     keys as ``/cells`` and ``/cell-curves``)."""
     return Response(cells.histograms_json(db, experiment_id), media_type="application/json")
+
+
+@router.get("/{experiment_id}/claims", response_model=ExperimentClaims)
+def get_claims(experiment_id: ExperimentId, db: DbDep, _: AnyToken) -> Response:
+    """The paper's claims per IM-PB cell, each against SAGG-RIAC's matching cell and the
+    baselines' (docs/model.md, "Reading the claims"): verdicts with their p, finished runs only."""
+    return Response(
+        verdicts.experiment_claims_json(db, experiment_id), media_type="application/json"
+    )
 
 
 @router.get("/{experiment_id}/histograms")
