@@ -12,7 +12,7 @@ from typing import Any
 
 import httpx
 import pytest
-from tests.server.live_client import client
+from tests.helpers.live_client import client
 
 from bench.synthetic import run as synthetic_run
 from worker.protocol import PROTOCOL_VERSION

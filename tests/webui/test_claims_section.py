@@ -9,7 +9,7 @@ from typing import Any
 
 import pytest
 
-from tests.webui.conftest import SCREENSHOTS, Server, screenshot
+from tests.helpers.browser import SCREENSHOTS, Server, screenshot
 
 pytestmark = pytest.mark.timeout(600)
 
