@@ -379,13 +379,19 @@ def stored_settings(data: Any) -> Any:
     """Settings JSON read back from what a run left (a result directory's ``settings.json``), as
     the run meant it: a ``learner`` section without ``progress`` was written before the setting
     existed, by a run of the ``memory`` measure, while a new request without it gets the
-    default (docs/progress.md). The database's rows say it themselves (migration 0008)."""
+    default (docs/progress.md). Likewise an ``evaluation`` section without ``analysis_gammas``
+    was analysed at ``learner.gamma`` alone: no further reading. The database's rows say both
+    themselves (migration 0008)."""
     if not isinstance(data, dict):
         return data
+    new = dict(data)
     learner = data.get("learner", {})
-    if not isinstance(learner, dict) or "progress" in learner:
-        return data
-    return {**data, "learner": {**learner, "progress": PROGRESS_BEFORE_THE_SETTING}}
+    if isinstance(learner, dict) and "progress" not in learner:
+        new["learner"] = {**learner, "progress": PROGRESS_BEFORE_THE_SETTING}
+    evaluation = data.get("evaluation", {})
+    if isinstance(evaluation, dict) and "analysis_gammas" not in evaluation:
+        new["evaluation"] = {**evaluation, "analysis_gammas": []}
+    return new
 
 
 PACKAGE_VERSION = __version__

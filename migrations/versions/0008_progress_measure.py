@@ -1,4 +1,4 @@
-"""stored settings name their progress measure (learner.progress; helper curiosity)
+"""stored settings name their progress measure (learner.progress) and analysis readings
 
 Revision ID: 0008
 Revises: 0007
@@ -21,10 +21,15 @@ recorded package version:
   then runs ``memory``, as it would have. Its stored checkpoint, if any, was made for the
   settings without the key: the worker refuses it and the run starts over (the same results).
 
+The same release added ``evaluation.analysis_gammas``, the policy-size analysis's readings
+besides ``learner.gamma`` (default: 1.0, claim 5's other reading). A run stored before it was
+analysed at ``learner.gamma`` alone, so its settings get ``analysis_gammas = []`` the same way,
+and a stored run never claims a reading it does not have.
+
 Rows are read and written in batches, in Python, so the same code runs on SQLite and
 PostgreSQL. ``downgrade`` removes the key again where it says ``memory`` (revision 0007's code
 refuses unknown settings) and refuses to run while any stored settings use ``sgim-acts``, which
-that code cannot run.
+that code cannot run; it drops ``analysis_gammas`` (that code makes no further reading).
 """
 
 from __future__ import annotations
@@ -79,25 +84,35 @@ def _write(table: sa.TableClause, changed: list[dict[str, Any]]) -> None:
 
 
 def _with_measure(settings: Any) -> Any | None:
-    """The settings with ``learner.progress = memory`` added, or ``None`` if already named."""
+    """The settings with ``learner.progress = memory`` and ``evaluation.analysis_gammas = []``
+    added where absent, or ``None`` if both are already named."""
     if not isinstance(settings, dict):
         return None
+    new = dict(settings)
     learner = settings.get("learner")
     if learner is None:
-        return {**settings, "learner": {"progress": BEFORE}}
-    if not isinstance(learner, dict) or "progress" in learner:
-        return None
-    return {**settings, "learner": {**learner, "progress": BEFORE}}
+        new["learner"] = {"progress": BEFORE}
+    elif isinstance(learner, dict) and "progress" not in learner:
+        new["learner"] = {**learner, "progress": BEFORE}
+    evaluation = settings.get("evaluation")
+    if evaluation is None:
+        new["evaluation"] = {"analysis_gammas": []}
+    elif isinstance(evaluation, dict) and "analysis_gammas" not in evaluation:
+        new["evaluation"] = {**evaluation, "analysis_gammas": []}
+    return None if new == settings else new
 
 
 def _without_measure(settings: Any) -> Any | None:
-    if not isinstance(settings, dict) or not isinstance(settings.get("learner"), dict):
+    if not isinstance(settings, dict):
         return None
-    learner = dict(settings["learner"])
-    if learner.get("progress") != BEFORE:
-        return None
-    del learner["progress"]
-    return {**settings, "learner": learner}
+    new = dict(settings)
+    learner = settings.get("learner")
+    if isinstance(learner, dict) and learner.get("progress") == BEFORE:
+        new["learner"] = {k: v for k, v in learner.items() if k != "progress"}
+    evaluation = settings.get("evaluation")
+    if isinstance(evaluation, dict) and "analysis_gammas" in evaluation:
+        new["evaluation"] = {k: v for k, v in evaluation.items() if k != "analysis_gammas"}
+    return None if new == settings else new
 
 
 def upgrade() -> None:

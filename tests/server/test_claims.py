@@ -12,9 +12,9 @@ from typing import Any
 
 import httpx
 import pytest
-from tests.helpers.live_client import client
 
 from bench.synthetic import run as synthetic_run
+from tests.helpers.live_client import client
 from worker.protocol import PROTOCOL_VERSION
 from worker.settings import RunSettings
 

@@ -11,7 +11,6 @@ import pytest
 from alembic import command
 from alembic.autogenerate import compare_metadata
 from alembic.runtime.migration import MigrationContext
-from server_fixtures import start_server
 from sqlalchemy import delete, inspect
 from sqlalchemy.orm import Session
 
@@ -22,6 +21,7 @@ from server.db.engine import make_engine
 from server.db.models import Base, Experiment, Run
 from server.errors import SchemaOutOfDate
 from server.settings import Settings
+from tests.helpers.live_server import start_server
 from worker.settings import RunSettings
 
 
@@ -81,9 +81,11 @@ def test_db_upgrade_command(tmp_path, capsys) -> None:
 
 
 def _old_settings(algorithm: str, seed: int) -> dict:
-    """A run's settings as the code before ``learner.progress`` stored them."""
+    """A run's settings as the code before ``learner.progress`` (and ``analysis_gammas``)
+    stored them."""
     data = RunSettings(algorithm=algorithm, seed=seed, iterations=40).model_dump(mode="json")
     del data["learner"]["progress"]
+    del data["evaluation"]["analysis_gammas"]
     return data
 
 
@@ -139,8 +141,10 @@ def test_runs_stored_before_0008_read_back_as_memory(db_url: str, tmp_path) -> N
             assert {k: v for k, v in run["settings"]["learner"].items() if k != "progress"} == (
                 old["learner"]
             )
+            assert run["settings"]["evaluation"]["analysis_gammas"] == []  # its gamma alone
             exp = c.get(f"/api/experiments/{exp_id}").json()
             assert exp["settings"]["learner"]["progress"] == "memory"
+            assert exp["settings"]["evaluation"]["analysis_gammas"] == []
             added = c.post(f"/api/experiments/{exp_id}/extend", json={"seeds": [1]})
             assert added.status_code == 201, added.text
             (new_run,) = added.json()["added"]
@@ -149,6 +153,7 @@ def test_runs_stored_before_0008_read_back_as_memory(db_url: str, tmp_path) -> N
             fresh = c.post("/api/runs", json={"settings": {"algorithm": "IM-PB"}})
             assert fresh.status_code == 201, fresh.text
             assert fresh.json()["settings"]["learner"]["progress"] == "sgim-acts"
+            assert fresh.json()["settings"]["evaluation"]["analysis_gammas"] == [1.0]
     finally:
         server.should_exit = True  # type: ignore[attr-defined]
         thread.join(timeout=10)

@@ -39,7 +39,13 @@ def test_an_old_result_dir_reads_back_as_memory(tmp_path: Path) -> None:
     ]
     settings = read_settings(directory)
     assert settings.learner.progress == "memory"
-    assert settings.model_dump(mode="json", exclude={"learner": {"progress"}}) == written
+    # ... and it was analysed at its gamma alone: no further reading is claimed for it.
+    assert settings.evaluation.analysis_gammas == ()
+    assert read["settings"]["evaluation"]["analysis_gammas"] == []
+    dumped = settings.model_dump(
+        mode="json", exclude={"learner": {"progress"}, "evaluation": {"analysis_gammas"}}
+    )
+    assert dumped == written
 
 
 def test_new_settings_without_the_key_get_the_default(tmp_path: Path) -> None:
