@@ -18,6 +18,7 @@ from sqlalchemy import select
 
 from server.db.models import EpisodeChunk, Run
 from server.db.session import Database
+from server.episode_ndjson import ndjson_bytes
 from server.errors import Conflict, InvalidInput, NotFound
 from server.protocol_checks import check_batch, run_settings
 from server.queue import leased_run
@@ -105,84 +106,14 @@ def load_log(db: Database, run_id: int) -> EpisodeBatch:
 def ndjson_lines(batches: Iterator[EpisodeBatch]) -> Iterator[bytes]:
     """One JSON object a record (``EpisodeRecord.to_json``), one bytes chunk a batch.
 
-    Byte for byte what ``json.dumps(record.to_json())`` gives for each record, built a batch at
-    a time: most of the cost is writing floats, and a log repeats many (a procedure re-executes
-    stored primitives, an object left alone keeps its position across a policy's records), so
-    each distinct float of the batch's policies and outcomes (by bit pattern: ``-0.0`` is not
-    ``0.0``) is written once, by the same ``float.__repr__`` ``json`` uses, and the rows are
-    joined from those texts. A NaN in a policy would have been a bare ``NaN``, which is not
-    JSON; it is ``null`` here, as an unreached outcome is.
+    Byte for byte what ``json.dumps(record.to_json())`` gives for each record, a batch at a
+    time (``server.episode_ndjson``, which says how). A NaN in a policy would have been a bare
+    ``NaN``, which is not JSON; it is ``null`` here, as an unreached outcome is.
     """
     for batch in batches:
         if len(batch) == 0:
             continue
-        yield "".join(_ndjson_records(batch)).encode()
-
-
-def _rows_text(values: np.ndarray) -> list[str]:
-    """``json.dumps(row)`` of every row of a float matrix (NaN as null)."""
-    flat = np.ascontiguousarray(values, dtype=np.float64).reshape(-1)
-    bits, inverse = np.unique(flat.view(np.int64), return_inverse=True)
-    distinct = bits.view(np.float64)
-    texts = np.empty(distinct.shape[0], dtype=object)
-    finite = np.isfinite(distinct)
-    texts[finite] = list(map(float.__repr__, distinct[finite].tolist()))
-    texts[np.isnan(distinct)] = "null"
-    texts[distinct == np.inf] = "Infinity"
-    texts[distinct == -np.inf] = "-Infinity"
-    cells = texts[inverse.reshape(-1)].reshape(values.shape).tolist()
-    return ["[" + ", ".join(row) + "]" for row in cells]
-
-
-_QUOTED = [f'"{name}"' for name in EXPLORATIONS]
-
-
-def _ndjson_records(batch: EpisodeBatch) -> Iterator[str]:
-    off = batch.offsets.tolist()
-    policies = _rows_text(batch.policies)
-    outcomes = _rows_text(batch.outcomes)
-    goals = batch.goal.tolist()
-    subtasks = batch.proc_subtasks.tolist()
-    procs = batch.proc_spaces.tolist()
-    columns = zip(
-        batch.iteration.tolist(),
-        batch.strategy.tolist(),
-        batch.mode.tolist(),
-        batch.goal_space.tolist(),
-        batch.exploration.tolist(),
-        strict=True,
-    )
-    for i, (it, st, mode, gs, ex) in enumerate(columns):
-        sa, sb = procs[i]
-        proc = "null"
-        if sa >= 0:
-            sub = subtasks[i]
-            proc = (
-                f'{{"space_a": {sa}, "space_b": {sb}, "target_a": {_finite(sub[0])}, '
-                f'"target_b": {_finite(sub[1])}, "refined_a": {_finite(sub[2])}, '
-                f'"refined_b": {_finite(sub[3])}}}'
-            )
-        a, b = off[i], off[i + 1]
-        yield (
-            f'{{"iteration": {it}, "strategy": "{STRATEGIES[st]}", '
-            f'"mode": {"null" if mode < 0 else mode}, '
-            f'"goal_space": {"null" if gs < 0 else gs}, '
-            f'"goal": {"null" if gs < 0 else _finite(goals[i])}, '
-            f'"exploration": {"null" if ex < 0 else _QUOTED[ex]}, '
-            f'"procedure": {proc}, '
-            f'"policy": [{", ".join(policies[a:b])}], '
-            f'"outcomes": [{", ".join(outcomes[a:b])}]}}\n'
-        )
-
-
-def _finite(row: list[float]) -> str:
-    """``json.dumps`` of the row without its NaN padding."""
-    texts = [
-        float.__repr__(v) if v - v == 0 else ("Infinity" if v > 0 else "-Infinity")
-        for v in row
-        if v == v
-    ]
-    return "[" + ", ".join(texts) + "]"
+        yield ndjson_bytes(batch)
 
 
 def csv_header() -> list[str]:
