@@ -50,11 +50,16 @@ def _check_memory(
 
 
 def _spatial_order(points01: np.ndarray) -> np.ndarray:
-    """A permutation putting points of the same coarse grid cell next to each other."""
-    cells = np.clip((points01 * _CELLS).astype(np.int64), 0, _CELLS - 1)
-    key = np.zeros(len(points01), dtype=np.int64)
+    """A permutation putting points of the same coarse grid cell next to each other.
+
+    Cell numbers fit 16 bits up to 4 dimensions, where numpy's stable sort is a radix sort
+    (a fifth of the cost of sorting 64-bit keys); wider spaces use 64-bit keys.
+    """
+    dtype = np.uint16 if _CELLS ** points01.shape[1] <= 1 << 16 else np.int64
+    cells = np.clip(points01 * _CELLS, 0, _CELLS - 1).astype(dtype)
+    key = np.zeros(len(points01), dtype=dtype)
     for column in cells.T:
-        key = key * _CELLS + column
+        key = key * dtype(_CELLS) + column
     return np.argsort(key, kind="stable")
 
 
