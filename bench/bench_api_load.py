@@ -4,7 +4,9 @@ Starts ``impb serve --workers 0`` (SQLite, a temporary data directory) on a loop
 an experiment with 20 finished runs (curves on the 25,000-iteration schedule), then four
 uploader processes claim runs and upload 500-record episode batches (built from real world
 executions) as fast as they can while this process times ``GET /api/experiments/{id}/curves``.
-Target: p95 < 100 ms (goal 20 ms).
+Prints p50/p95/p99, the records uploaded meanwhile and the load average before and after (the
+machine may be shared: 4 uploaders, the server and this client already ask for more than 2
+cores). Target (issue 12): p95 <= 20 ms.
 
     .venv/bin/python -m bench.bench_api_load [--requests 300] [--uploaders 4]
 """
@@ -14,6 +16,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import multiprocessing as mp
+import os
 import tempfile
 import time
 from pathlib import Path
@@ -78,6 +81,7 @@ def main() -> None:
         help="each uploader's pace (500-record batches); 0: as fast as it can",
     )
     args = p.parse_args()
+    load = os.getloadavg()[0]
     with tempfile.TemporaryDirectory() as tmp:
         port = loopback.free_port()
         url = f"http://127.0.0.1:{port}"
@@ -169,8 +173,8 @@ def main() -> None:
                 f"over {len(ms)} requests"
             )
             print(f"meanwhile uploaded {uploaded:,} records ({uploaded / elapsed:,.0f} records/s)")
-            verdict = "PASS" if p95 < 100 else "FAIL"
-            print(f"target p95 < 100 ms: {verdict}; goal 20 ms: {'met' if p95 < 20 else 'not met'}")
+            print(f"load average: {load:.2f} before, {os.getloadavg()[0]:.2f} after")
+            print(f"target p95 <= 20 ms: {'met' if p95 <= 20 else 'NOT met'}")
         finally:
             loopback.stop(server, grace=30)
 

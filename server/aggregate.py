@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 from sqlalchemy import func, select
 
-from server.db.models import Run, RunResult
+from server.db.models import Experiment, Run, RunResult
 from server.db.session import Database
 from server.runs import get_experiment
 from server.schemas.experiments import (
@@ -92,17 +92,30 @@ def _list(a: np.ndarray) -> list[float | None]:
     return [None if np.isnan(v) else float(v) for v in a]
 
 
-def _signature(db: Database, experiment_id: int) -> tuple[int, int, int]:
-    """Changes whenever a run of the experiment gains or loses its results."""
+def _signature(db: Database, experiment_id: int) -> tuple[Any, ...]:
+    """Changes whenever a run of the experiment gains or loses its results (a run's results
+    are final once it succeeded: only a failed or cancelled run is re-queued).
+
+    One aggregate query per poll, the experiment's existence included (a row per experiment,
+    none for an unknown id): the dashboard polls while workers upload, and each query is a few
+    database calls, each of which can wait for the interpreter lock behind an upload.
+    """
     with db.transaction(write=False) as s:
-        get_experiment(s, experiment_id)
-        n, total, top = s.execute(
-            select(func.count(), func.coalesce(func.sum(Run.id), 0), func.max(Run.id))
-            .select_from(RunResult)
-            .join(Run, RunResult.run_id == Run.id)
-            .where(Run.experiment_id == experiment_id)
-        ).one()
-    return int(n), int(total), int(top or 0)
+        row = s.execute(
+            select(
+                func.count(RunResult.run_id),
+                func.coalesce(func.sum(RunResult.run_id), 0),
+                func.max(RunResult.run_id),
+            )
+            .select_from(Experiment)
+            .outerjoin(Run, Run.experiment_id == Experiment.id)
+            .outerjoin(RunResult, RunResult.run_id == Run.id)
+            .where(Experiment.id == experiment_id)
+            .group_by(Experiment.id)
+        ).one_or_none()
+        if row is None:
+            get_experiment(s, experiment_id)  # NotFound, with the service's one message
+    return tuple(row)  # type: ignore[arg-type]
 
 
 def experiment_curves_json(db: Database, experiment_id: int) -> bytes:

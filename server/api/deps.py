@@ -15,11 +15,13 @@ from server.settings import Settings
 COOKIE = "impb_token"
 
 
-def get_db(request: Request) -> Database:
+# Async although they do no I/O: FastAPI runs a sync dependency in a worker thread, a hop that
+# costs a route a wait for the interpreter lock whenever uploads keep it busy.
+async def get_db(request: Request) -> Database:
     return request.app.state.db
 
 
-def get_settings(request: Request) -> Settings:
+async def get_settings(request: Request) -> Settings:
     return request.app.state.settings
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 from typing import Annotated
 
 from fastapi import APIRouter, Depends, Query, Response
+from starlette.concurrency import run_in_threadpool
 
 from server import aggregate, cells, experiment_state, labels
 from server import runs as store
@@ -133,11 +134,13 @@ def get_progress(experiment_id: ExperimentId, db: DbDep, _: AnyToken) -> Experim
 
 
 @router.get("/{experiment_id}/curves", response_model=ExperimentCurves)
-def get_curves(experiment_id: ExperimentId, db: DbDep, _: AnyToken) -> Response:
+async def get_curves(experiment_id: ExperimentId, db: DbDep, _: AnyToken) -> Response:
     """Mean and std per algorithm, per space and global, on the common evaluation schedule."""
-    return Response(
-        aggregate.experiment_curves_json(db, experiment_id), media_type="application/json"
-    )
+    # Async with one explicit hop to a thread (the cache's check is a query): a sync route and
+    # its sync dependencies would take a hop each, and under uploads every hop waits for the
+    # interpreter lock.
+    data = await run_in_threadpool(aggregate.experiment_curves_json, db, experiment_id)
+    return Response(data, media_type="application/json")
 
 
 @router.get(
