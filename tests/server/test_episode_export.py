@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import numpy as np
@@ -68,3 +69,30 @@ def test_any_values_export_as_the_per_record_encoding(data, sizes):
     assert got == _reference(batch)
     for line in got.splitlines():
         json.loads(line)  # NaN-free: valid JSON (Infinity aside, which json accepts)
+
+
+def test_every_magnitude_is_spelled_as_python_spells_it():
+    """Where orjson's spelling and Python's part (below 1e-4, from 1e16 on, the infinities) and
+    on both sides of the margins the export keeps: random bit patterns of every exponent, the
+    powers of ten and their neighbours, subnormals, signed zeros."""
+    rng = np.random.default_rng(5)
+    bits = rng.integers(0, 2**63 - 1, 40_000, dtype=np.int64)
+    values = bits.view(np.float64)
+    values = values[np.isfinite(values)] * rng.choice([-1.0, 1.0], values[np.isfinite(values)].size)
+    tens = 10.0 ** np.arange(-30, 31)
+    near = np.concatenate([np.nextafter(tens, 0), tens, np.nextafter(tens, np.inf)])
+    spread = rng.uniform(1, 10, 20_000) * 10.0 ** rng.integers(-8, 20, 20_000)
+    special = np.array([0.0, -0.0, 5e-324, -5e-324, 2.2250738585072014e-308, np.inf, -np.inf])
+    special = np.concatenate([special, [1e15, 1e16, 9999999999999998.0, 1e-4, 1e-3, 0.1, 123.0]])
+    pool = np.concatenate([values, near, -near, spread, -spread, special])
+    learner = make_learner(RunSettings(algorithm="IM-PB", seed=2))
+    template = EpisodeBatch.from_records(learner.run(40))
+    total = len(template.policies)
+    width = template.policies.shape[1] + template.outcomes.shape[1]
+    for start in range(0, len(pool), total * width):
+        cells = np.resize(pool[start : start + total * width], (total, width))
+        cut = template.policies.shape[1]
+        batch = dataclasses.replace(
+            template, policies=cells[:, :cut].copy(), outcomes=cells[:, cut:].copy()
+        )
+        assert b"".join(episodes.ndjson_lines(iter([batch]))) == _reference(batch)
