@@ -6,6 +6,7 @@ Runs IM-PB for ``--iterations`` iterations (the log to export, in batches of ``-
 as a worker uploads them), then times ``server.episodes.ndjson_lines`` and ``csv_lines`` over it
 (the server's export minus the database reads, which ``bench_storage`` measures). Prints wall
 and CPU seconds, the output size and the load average (the machine may be shared).
+Target (issue 12): NDJSON <= 0.5 s.
 """
 
 from __future__ import annotations
@@ -35,6 +36,13 @@ def main(argv: list[str] | None = None) -> int:
         batches.append(
             EpisodeBatch.from_records(learner.run(min(args.batch, args.iterations - start)))
         )
+    # The first NDJSON batch of a process loads the compiled layout loop from numba's cache
+    # (or compiles it, once per machine): a server pays that once, timed apart here.
+    wall = time.perf_counter()
+    b"".join(ndjson_lines(iter(batches[:1])))
+    print(
+        f"first ndjson batch of the process (numba cache load): {time.perf_counter() - wall:.2f} s"
+    )
     print(f"load average: {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
     print(f"{'format':<8}{'records':>9}{'wall (s)':>10}{'cpu (s)':>9}{'MB':>8}")
     for name, lines in (("ndjson", ndjson_lines), ("csv", csv_lines)):
