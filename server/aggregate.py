@@ -9,12 +9,15 @@ from __future__ import annotations
 
 import csv
 import io
+import time
 import warnings
 from collections import defaultdict
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from sqlalchemy import func, select
+from sqlalchemy import event, func, select
+from sqlalchemy.orm import ORMExecuteState, Session
 
 from server.db.models import Experiment, Run, RunResult
 from server.db.session import Database
@@ -118,21 +121,82 @@ def _signature(db: Database, experiment_id: int) -> tuple[Any, ...]:
     return tuple(row)  # type: ignore[arg-type]
 
 
+FRESH_SECONDS = 1.0  # an answer checked against the database this recently is served as is
+_TOUCHED = "impb_results_touched"  # Session.info flag: this transaction changed results
+_epochs: dict[str, object] = {}  # database URL -> a token replaced by every commit that did
+
+
+@dataclass(frozen=True)
+class _Entry:
+    signature: tuple[Any, ...]
+    data: bytes
+    epoch: object  # the token when the signature was read
+    checked: float  # time.monotonic() when it was read
+
+
+@event.listens_for(Session, "after_flush")
+def _flushed(session: Session, _context: Any) -> None:
+    """Objects: a run result added, changed or deleted, a run or an experiment deleted."""
+    results = any(isinstance(o, RunResult) for o in (*session.new, *session.dirty))
+    if results or any(isinstance(o, RunResult | Run | Experiment) for o in session.deleted):
+        session.info[_TOUCHED] = True
+
+
+@event.listens_for(Session, "do_orm_execute")
+def _executed(state: ORMExecuteState) -> None:
+    """Bulk statements: any on run results, a delete of runs or experiments."""
+    if not (state.is_update or state.is_delete):
+        return
+    name = getattr(getattr(state.statement, "table", None), "name", None)
+    deleted = (Run.__tablename__, Experiment.__tablename__)
+    if name == RunResult.__tablename__ or (state.is_delete and name in deleted):
+        state.session.info[_TOUCHED] = True
+
+
+@event.listens_for(Session, "after_commit")
+def _committed(session: Session) -> None:
+    if session.info.pop(_TOUCHED, False):
+        _epochs[str(session.get_bind().url)] = object()
+
+
+@event.listens_for(Session, "after_rollback")
+def _rolled_back(session: Session) -> None:
+    session.info.pop(_TOUCHED, None)
+
+
+def fresh_curves_json(db: Database, experiment_id: int) -> bytes | None:
+    """The cached answer if no commit of this process changed results since it was checked
+    and it was checked against the database less than ``FRESH_SECONDS`` ago; else None.
+
+    No query and no thread: the dashboards' polls while workers upload mostly end here. A
+    completion in this process is seen at once (its commit replaces the epoch); one made by
+    another server process on the same database (``uvicorn --workers N``) within
+    ``FRESH_SECONDS``, when the check runs again.
+    """
+    hit = db.cache.get(("experiment_curves", experiment_id))
+    if not isinstance(hit, _Entry) or hit.epoch is not _epochs.get(str(db.engine.url)):
+        return None
+    return hit.data if time.monotonic() - hit.checked < FRESH_SECONDS else None
+
+
 def experiment_curves_json(db: Database, experiment_id: int) -> bytes:
     """``experiment_curves`` serialized, cached until a run of the experiment finishes.
 
     The dashboard polls this while workers upload; recomputing and re-serializing 20 runs'
     curves on every poll is most of its cost, and they only change when a run completes.
     """
+    epoch = _epochs.setdefault(str(db.engine.url), object())  # before the reads: see above
+    checked = time.monotonic()
     sig = _signature(db, experiment_id)
     key = ("experiment_curves", experiment_id)
     hit = db.cache.get(key)
-    if isinstance(hit, tuple) and hit[0] == sig:
-        return hit[1]
-    data = experiment_curves(db, experiment_id).model_dump_json(by_alias=True).encode()
+    if isinstance(hit, _Entry) and hit.signature == sig:
+        data = hit.data
+    else:
+        data = experiment_curves(db, experiment_id).model_dump_json(by_alias=True).encode()
     if len(db.cache) > 256:
         db.cache.clear()
-    db.cache[key] = (sig, data)
+    db.cache[key] = _Entry(sig, data, epoch, checked)
     return data
 
 

@@ -8,10 +8,13 @@ from typing import Any
 
 import pytest
 from fastapi.testclient import TestClient
+from sqlalchemy import delete
 
 from bench.synthetic import run as synthetic_run
 from server import aggregate
 from server.app import create_app
+from server.db.engine import make_engine
+from server.db.models import RunResult
 from server.db.session import Database
 from server.settings import Settings
 from worker.protocol import PROTOCOL_VERSION, RunSettings
@@ -57,9 +60,13 @@ def _finish(client: TestClient, scale: float) -> dict[str, Any]:
     return curves
 
 
-def test_each_poll_equals_the_aggregate_computed_afresh(client: TestClient) -> None:
+def test_each_poll_equals_the_aggregate_computed_afresh(
+    client: TestClient, monkeypatch: pytest.MonkeyPatch
+) -> None:
     """Polled between completions (each poll caches its answer), the endpoint answers what the
-    aggregate computed from the database at that moment answers."""
+    aggregate computed from the database at that moment answers: this process's commits alone
+    invalidate the cache (no re-check by time here), and deleting runs or the experiment too."""
+    monkeypatch.setattr(aggregate, "FRESH_SECONDS", 1e9)
     body = {
         "name": "cache",
         "algorithms": ["RandomPolicy", "SAGG-RIAC"],
@@ -78,6 +85,38 @@ def test_each_poll_equals_the_aggregate_computed_afresh(client: TestClient) -> N
         assert client.get(url).json() == fresh
         assert client.get(url).json() == fresh  # the cached answer
         assert sum(a["runs"] for a in fresh["algorithms"].values()) == step + 1
+    first = client.get(url).json()["algorithms"]["RandomPolicy"]["run_ids"][0]
+    assert client.delete(f"/api/runs/{first}").status_code == 204
+    fresh = json.loads(aggregate.experiment_curves(db, exp["id"]).model_dump_json(by_alias=True))
+    assert client.get(url).json() == fresh and fresh["algorithms"]["RandomPolicy"]["runs"] == 1
+    assert client.delete(f"/api/experiments/{exp['id']}").status_code == 204
+    assert client.get(url).status_code == 404
+
+
+def test_another_process_change_is_seen_once_the_answer_is_rechecked(
+    client: TestClient, settings: Settings, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A run deleted through another connection to the database (as another server process
+    would) does not go through this process's commits: the cached answer is checked against
+    the database again after ``FRESH_SECONDS`` (0 here: at the next poll)."""
+    body = {"name": "other", "algorithms": ["RandomPolicy"], "seeds": [0, 1], "settings": SMALL}
+    exp = client.post("/api/experiments", json=body).json()
+    url = f"/api/experiments/{exp['id']}/curves"
+    _finish(client, 1.0)
+    _finish(client, 2.0)
+    assert client.get(url).json()["algorithms"]["RandomPolicy"]["runs"] == 2
+    monkeypatch.setattr(aggregate, "FRESH_SECONDS", 0.0)
+    other = Database(make_engine(settings.database_url))
+    try:
+        with other.engine.begin() as conn:  # not a Session: no event of this process fires
+            conn.execute(delete(RunResult).where(RunResult.run_id == min(exp_run_ids(client, url))))
+    finally:
+        other.dispose()
+    assert client.get(url).json()["algorithms"]["RandomPolicy"]["runs"] == 1
+
+
+def exp_run_ids(client: TestClient, url: str) -> list[int]:
+    return client.get(url).json()["algorithms"]["RandomPolicy"]["run_ids"]
 
 
 def test_unknown_experiment_is_404(client: TestClient) -> None:

@@ -136,10 +136,11 @@ def get_progress(experiment_id: ExperimentId, db: DbDep, _: AnyToken) -> Experim
 @router.get("/{experiment_id}/curves", response_model=ExperimentCurves)
 async def get_curves(experiment_id: ExperimentId, db: DbDep, _: AnyToken) -> Response:
     """Mean and std per algorithm, per space and global, on the common evaluation schedule."""
-    # Async with one explicit hop to a thread (the cache's check is a query): a sync route and
-    # its sync dependencies would take a hop each, and under uploads every hop waits for the
-    # interpreter lock.
-    data = await run_in_threadpool(aggregate.experiment_curves_json, db, experiment_id)
+    # Async: an answer fresh in the cache is sent without a query or a thread hop (under uploads
+    # every hop and every database call waits for the interpreter lock); else one hop.
+    data = aggregate.fresh_curves_json(db, experiment_id)
+    if data is None:
+        data = await run_in_threadpool(aggregate.experiment_curves_json, db, experiment_id)
     return Response(data, media_type="application/json")
 
 
