@@ -5,7 +5,14 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from worker.evaluation.analysis import analyse, best_sizes, policy_size_counts
+from tests.worker.evaluation import analysis_reference as reference
+from worker.evaluation.analysis import (
+    analyse,
+    analyse_readings,
+    best_sizes,
+    best_sizes_readings,
+    policy_size_counts,
+)
 from worker.world.spaces import SPACES
 
 
@@ -109,3 +116,46 @@ def test_analyse_missing_space_and_bad_input() -> None:
         best_sizes(np.zeros((2, 3)), np.ones(1, dtype=int), SPACES[0], 1.2, np.zeros((1, 3)))
     with pytest.raises(ValueError, match="goals_raw"):
         best_sizes(np.zeros((1, 3)), np.ones(1, dtype=int), SPACES[0], 1.2, np.zeros((1, 2)))
+
+
+def learner_like_memory(rng: np.random.Generator, space, policies: int):
+    """A learner's memory in miniature: each policy's prefixes as entries (sizes 1..k), clustered
+    along random walks, with exact duplicates across sizes (a procedure re-executing a stored
+    prefix reaches the same outcome)."""
+    lengths = np.where(rng.random(policies) < 0.7, rng.integers(1, 6, policies), 10)
+    sizes = np.concatenate([np.arange(1, k + 1) for k in lengths])
+    start = rng.uniform(0.1, 0.9, (len(sizes), space.dim))
+    walk = start + rng.normal(0, 0.08, (len(sizes), space.dim)) * np.sqrt(sizes)[:, None]
+    outcomes = space.denormalize(np.clip(walk, 0, 1))
+    dup = rng.random(len(sizes)) < 0.2
+    outcomes[dup] = outcomes[rng.integers(0, len(sizes), dup.sum())]
+    return outcomes, sizes
+
+
+@pytest.mark.parametrize("space_index", [0, 2, 5])
+@pytest.mark.parametrize("gamma", [1.2, 1.0, 0.9])
+def test_the_same_answers_as_the_former_per_size_trees(space_index: int, gamma: float) -> None:
+    """Thousands of entries and 20,000 goals (goals on entries included): every goal's size is
+    the one the former implementation (scipy trees per size, kept as the oracle) chose."""
+    space = SPACES[space_index]
+    rng = np.random.default_rng(31 * space_index + int(10 * gamma))
+    outcomes, sizes = learner_like_memory(rng, space, 1500)
+    goals = rng.uniform(space.lo_array, space.hi_array, (20_000, space.dim))
+    goals[:500] = outcomes[rng.integers(0, len(outcomes), 500)]
+    expected = reference.best_sizes(outcomes, sizes, space, gamma, goals, workers=1)
+    np.testing.assert_array_equal(best_sizes(outcomes, sizes, space, gamma, goals), expected)
+    threaded = best_sizes(outcomes, sizes, space, gamma, goals, workers=2)  # split goals
+    np.testing.assert_array_equal(threaded, expected)
+
+
+def test_readings_of_several_gammas_equal_one_analysis_each() -> None:
+    rng = np.random.default_rng(12)
+    arrays = {i: learner_like_memory(rng, SPACES[i], 300) for i in (0, 1, 2)}
+    readings = analyse_readings(arrays, SPACES, (1.2, 1.0), 5000, np.random.default_rng(4))
+    for gamma, reading in zip((1.2, 1.0), readings, strict=True):
+        assert reading == analyse(arrays, SPACES, gamma, 5000, np.random.default_rng(4))
+    assert readings[0]["spaces"] != readings[1]["spaces"]  # two different readings
+    chosen = best_sizes_readings(*arrays[0], SPACES[0], (1.2, 1.0, 1.2), arrays[0][0][:50])
+    np.testing.assert_array_equal(chosen[0], chosen[2])
+    with pytest.raises(ValueError, match="gamma"):
+        analyse_readings(arrays, SPACES, (1.2, -1.0), 10, np.random.default_rng(0))
