@@ -267,3 +267,18 @@ def _write(
                 pos = _phrase(out, pos, ph, P_SHUT)
         pos = _phrase(out, pos, ph, P_END)
     return pos
+
+
+def warm() -> None:
+    """Compile (or load from numba's cache) the layout loop, e.g. at install time, so that a
+    server's first export does not wait for the compiler."""
+    from worker.protocol import BATCH_LAYOUT
+
+    arrays = {
+        name: np.full((1, *(13 if t < 0 else t for t in tail)), -1, dtype=dtype)
+        for name, (dtype, tail) in BATCH_LAYOUT.items()
+    }
+    arrays["iteration"][:] = 1
+    arrays["strategy"][:] = 0
+    arrays["sizes"][:] = 1
+    ndjson_bytes(EpisodeBatch(**arrays))

@@ -199,3 +199,15 @@ def least_weighted(
             top += 2
         for w in range(n_w):
             chosen[w, q] = pick[w]
+
+
+def warm() -> None:
+    """Compile (or load from numba's cache) the tree's build and search, e.g. at install time,
+    so that the first analysis of a machine does not wait for the compiler."""
+    points = np.linspace(0.0, 1.0, 60).reshape(20, 3)
+    weights = np.ones((1, 20))
+    order, start, end, children, lo, hi, least = build_tree(points, weights, LEAF_SIZE)
+    chosen = np.empty((1, 2), dtype=np.int64)
+    sizes = np.ones(20, dtype=np.int64)
+    tree = (points[order], weights[:, order], sizes, start, end, children, lo, hi, least)
+    least_weighted(*tree, points[:2].copy(), chosen)
