@@ -247,7 +247,7 @@ class _Run:
 
     def analyse(self, workers: int) -> dict[str, Any]:
         """The analysis of a complete run ({} when it asks for no goals)."""
-        from worker.evaluation.analysis import analyse
+        from worker.evaluation.analysis import analyse_readings
 
         settings, ev, memory = self.settings, self.settings.evaluation, self.learner.memory_
         if ev.analysis_goals <= 0:
@@ -255,23 +255,23 @@ class _Run:
         self.report(self.done, "analysing")
         arrays = {i: (memory.space_outcomes(i), memory.space_sizes(i)) for i in ev.analysis_spaces}
 
-        def reading(gamma: float) -> dict[str, Any]:
-            # Every reading draws the same goals: a generator of its own, seeded the same way.
-            return analyse(
-                arrays,
-                self.world.spaces,
-                gamma=gamma,
-                n_goals=ev.analysis_goals,
-                rng=np.random.default_rng([settings.seed, ANALYSIS_STREAM]),
-                space_indices=ev.analysis_spaces,
-                max_size=settings.learner.max_policy_size,
-                workers=workers,
-            )
-
-        analysis = reading(settings.learner.gamma)
-        further = analysis_readings(settings)
-        if further:
-            analysis["readings"] = [reading(g) for g in further]
+        # Every reading on the same goals, in one search per space (docs/model.md, "Policy size
+        # per task"): the run's gamma first, at the top of the stored analysis, the others under
+        # "readings".
+        gammas = [settings.learner.gamma, *analysis_readings(settings)]
+        readings = analyse_readings(
+            arrays,
+            self.world.spaces,
+            gammas=gammas,
+            n_goals=ev.analysis_goals,
+            rng=np.random.default_rng([settings.seed, ANALYSIS_STREAM]),
+            space_indices=ev.analysis_spaces,
+            max_size=settings.learner.max_policy_size,
+            workers=workers,
+        )
+        analysis = readings[0]
+        if len(readings) > 1:
+            analysis["readings"] = readings[1:]
         return analysis
 
     # -- the evaluation schedule -----------------------------------------------------------------

@@ -5,6 +5,7 @@ from __future__ import annotations
 from typing import Annotated
 
 from fastapi import APIRouter, Depends, Query, Response
+from starlette.concurrency import run_in_threadpool
 
 from server import aggregate, cells, experiment_state, labels
 from server import claims as verdicts
@@ -136,11 +137,14 @@ def get_progress(experiment_id: ExperimentId, db: DbDep, _: AnyToken) -> Experim
 
 
 @router.get("/{experiment_id}/curves", response_model=ExperimentCurves)
-def get_curves(experiment_id: ExperimentId, db: DbDep, _: AnyToken) -> Response:
+async def get_curves(experiment_id: ExperimentId, db: DbDep, _: AnyToken) -> Response:
     """Mean and std per algorithm, per space and global, on the common evaluation schedule."""
-    return Response(
-        aggregate.experiment_curves_json(db, experiment_id), media_type="application/json"
-    )
+    # Async: an answer fresh in the cache is sent without a query or a thread hop (under uploads
+    # every hop and every database call waits for the interpreter lock); else one hop.
+    data = aggregate.fresh_curves_json(db, experiment_id)
+    if data is None:
+        data = await run_in_threadpool(aggregate.experiment_curves_json, db, experiment_id)
+    return Response(data, media_type="application/json")
 
 
 @router.get(
