@@ -1,6 +1,7 @@
 """The published results are what the kept runs say: ``impb reproduce --summary-only`` on the
-run files under ``docs/results/runs/`` gives back ``docs/results/summary.csv`` byte for byte,
-and the same summary table and figures.
+run files under ``docs/results/runs/`` (the paper's experiment as the service ran it, written by
+``impb export``) gives back ``docs/results/summary.csv`` byte for byte, and the same summary
+table and figures (both readings of the policy sizes).
 
 The runs themselves are CPU-independent (docs/determinism.md), so ``impb reproduce --iterations
 25000 --seeds 5`` on any of our machines remakes these run files; this test checks the other half:
@@ -36,6 +37,5 @@ def test_summary_only_on_the_kept_runs_gives_the_published_summary(tmp_path: Pat
     )
     for name in FILES:
         assert (tmp_path / name).read_bytes() == (PUBLISHED / name).read_bytes(), name
-    assert (tmp_path / "policy_sizes_IM-PB.svg").read_bytes() == (
-        PUBLISHED / "policy_sizes_IM-PB.svg"
-    ).read_bytes()
+    for figure in ("policy_sizes_IM-PB.svg", "policy_sizes_IM-PB_gamma1.svg"):
+        assert (tmp_path / figure).read_bytes() == (PUBLISHED / figure).read_bytes(), figure
