@@ -3,8 +3,8 @@
     .venv/bin/python -m bench.bench_reproduce [--seeds 5] [--iterations 25000] [--jobs 2]
         [--analyse IM-PB|all|none] [--out DIR]
 
-Runs ``worker.reproduce.reproduce`` (4 algorithms x ``--seeds`` runs of ``--iterations``, their
-evaluations, the policy-size analyses of 3 x 1,000,000 goals ``--analyse`` asks for, the summary
+Runs ``worker.experiment.reproduce.reproduce`` (4 algorithms x ``--seeds`` runs of
+``--iterations``, their evaluations, the policy-size analyses of 3 x 1,000,000 goals ``--analyse`` asks for, the summary
 and the figures) on ``--jobs`` processes into a temporary directory (or ``--out``), and prints
 the wall time, the CPU time of this process and its pool's processes together, each run's
 seconds (the run's own clock, its analysis included) by algorithm, and the load average before
@@ -28,9 +28,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
-from worker.reproduce import reproduce
-from worker.results import run_dir
-
+from worker.experiment.reproduce import reproduce
+from worker.experiment.results import run_dir
 from worker.learners import ALGORITHMS
 
 
