@@ -5,10 +5,11 @@
 
 Runs ``worker.experiment.reproduce.reproduce`` (4 algorithms x ``--seeds`` runs of
 ``--iterations``, their evaluations, the policy-size analyses of 3 x 1,000,000 goals
-``--analyse`` asks for, the summary and the figures) on ``--jobs`` processes into a temporary directory (or ``--out``), and prints
-the wall time, the CPU time of this process and its pool's processes together, each run's
-seconds (the run's own clock, its analysis included) by algorithm, and the load average before
-and after (the machine may be shared: CPU time is the steadier figure).
+``--analyse`` asks for, the summary and the figures) on ``--jobs`` processes into a temporary
+directory (or ``--out``), and prints the wall time, the CPU time of this process and its pool's
+processes together, each run's seconds (the run's own clock, its analysis included) by
+algorithm, and the load average before and after (the machine may be shared: CPU time is the
+steadier figure).
 Target (issue 12): 20 runs x 25,000 iterations on 2 processes <= 100 s (goal 60 s).
 """
 
