@@ -4,10 +4,14 @@ An iteration executing ``n`` primitives adds ``n`` entries: entry ``k`` is the p
 ``k + 1`` primitives, of size ``k + 1``, with the outcome of record ``k`` in each space that record
 reached (world.md: record ``k`` is what the first ``k + 1`` primitives alone give).
 
-Entries are stored without copying policies: the primitives of every executed policy go once into
-one growing array, and an entry is an offset and a size into it. Each space keeps, in insertion
-order, the entries reaching it: their raw outcomes, sizes and offsets, and a ``GroupedIndex`` of
-their scaled outcomes grouped by size (for ``dn`` nearest and least-``perf`` queries).
+Entries are stored without copying policies: an executed policy is a row of primitive numbers
+(``_prim_ids``, one ``int32`` a primitive), and an entry is an offset and a size into those rows.
+The primitives themselves (``_primitives``, 13 floats) are stored once each: a new policy's go
+there as it is executed, while a refined procedure, which chains prefixes of two stored entries
+(``chain``), refers to theirs -- a third of the executed primitives, 104 bytes each, were such
+copies. Each space keeps, in insertion order, the entries reaching it: their raw outcomes, sizes
+and offsets, and a ``GroupedIndex`` of their scaled outcomes grouped by size (for ``dn`` nearest
+and least-``perf`` queries).
 
 The interest model's distances ``D`` for the spaces of one iteration are nearest-outcome
 distances in each space (``distances``). They were once answered by one more index holding every
@@ -51,8 +55,11 @@ class BestEntry:
 class PolicyView(Sequence[np.ndarray]):
     """Read access to the policies of one space's entries: item ``j`` is ``(size_j, P)``."""
 
-    def __init__(self, primitives: np.ndarray, starts: np.ndarray, sizes: np.ndarray) -> None:
+    def __init__(
+        self, primitives: np.ndarray, prim_ids: np.ndarray, starts: np.ndarray, sizes: np.ndarray
+    ) -> None:
         self._primitives = primitives
+        self._prim_ids = prim_ids
         self._starts = starts
         self._sizes = sizes
 
@@ -63,7 +70,7 @@ class PolicyView(Sequence[np.ndarray]):
         if isinstance(j, slice):
             return [self[i] for i in range(*j.indices(len(self)))]
         a = int(self._starts[j])
-        return self._primitives[a : a + int(self._sizes[j])]
+        return self._primitives[self._prim_ids[a : a + int(self._sizes[j])]]
 
 
 class _SpaceStore:
@@ -73,7 +80,7 @@ class _SpaceStore:
         self.metric = Metric(space)
         self.raw = RowBuffer((space.dim,))
         self.starts = RowBuffer((), np.int32)  # < 2**31 primitives: 10**8 iterations
-        self.index = GroupedIndex(space.dim)
+        self.index = GroupedIndex(space.dim, group_dtype=np.int16)  # sizes <= 100
         self.min_size = 0  # 0 while empty
 
     @property
@@ -88,7 +95,9 @@ class EpisodicMemory:
         self.spaces = tuple(spaces)
         self.gamma = gamma
         self.primitive_size = primitive_size
-        self._primitives = RowBuffer((primitive_size,))
+        self._primitives = RowBuffer((primitive_size,))  # each primitive once
+        self._prim_ids = RowBuffer((), np.int32)  # the executed policies, primitive by primitive
+        self._chained: tuple[np.ndarray, np.ndarray] | None = None  # (policy, its primitives)
         self._stores = [_SpaceStore(s) for s in self.spaces]
         self._slices = [s.slice for s in self.spaces]
         self._n_entries = 0
@@ -108,8 +117,15 @@ class EpisodicMemory:
     def add(self, policy: np.ndarray, outcomes: np.ndarray, reached: np.ndarray) -> None:
         """Store the ``n`` entries of one executed policy (``(n, P)``, ``(n, 18)``, ``(n, 6)``)."""
         n = policy.shape[0]
-        start = len(self._primitives)
-        self._primitives.extend(policy)
+        start = len(self._prim_ids)
+        chained = self._chained
+        self._chained = None
+        if chained is not None and chained[0] is policy:
+            self._prim_ids.extend(chained[1])
+        else:
+            first = len(self._primitives)
+            self._primitives.extend(policy)
+            self._prim_ids.extend(np.arange(first, first + n, dtype=np.int32))
         self._n_entries += n
         if n >= self._weights.shape[0]:
             self._weights = integer_powers(self.gamma, 2 * n)
@@ -148,7 +164,7 @@ class EpisodicMemory:
     def space_policies(self, i: int) -> PolicyView:
         """Those entries' policies: item ``j`` is ``(size_j, P)``."""
         s = self._stores[i]
-        return PolicyView(self._primitives.view, s.starts.view, s.sizes.view)
+        return PolicyView(self._primitives.view, self._prim_ids.view, s.starts.view, s.sizes.view)
 
     def space_count(self, i: int) -> int:
         return len(self._stores[i].sizes)
@@ -207,12 +223,28 @@ class EpisodicMemory:
     def policies(self, i: int, positions: np.ndarray, size: int) -> np.ndarray:
         """Policies of entries of one size, stacked ``(m, size, P)``."""
         starts = self._stores[i].starts.view[positions]
-        return self._primitives.view[starts[:, None] + np.arange(size)]
+        return self._primitives.view[self._prim_ids.view[starts[:, None] + np.arange(size)]]
 
-    def policy(self, i: int, position: int) -> np.ndarray:
+    def _entry_ids(self, i: int, position: int) -> np.ndarray:
         store = self._stores[i]
         a = int(store.starts.view[position])
-        return self._primitives.view[a : a + int(store.sizes.view[position])]
+        return self._prim_ids.view[a : a + int(store.sizes.view[position])]
+
+    def policy(self, i: int, position: int) -> np.ndarray:
+        """The policy of one entry ``(size, P)`` (a new array)."""
+        return self._primitives.view[self._entry_ids(i, position)]
+
+    def chain(self, parts: Sequence[tuple[int, int]]) -> np.ndarray:
+        """The policies of entries ``(space, position)`` one after the other, ``(n, P)``.
+
+        The next ``add`` of this very array (a refined procedure executed) stores it as
+        references to those entries' primitives, not as copies. The array is read-only so that
+        it stays what it refers to."""
+        ids = np.concatenate([self._entry_ids(i, j) for i, j in parts])
+        policy = self._primitives.view[ids]
+        policy.flags.writeable = False
+        self._chained = (policy, ids)
+        return policy
 
     def outcomes_at(self, i: int, positions: np.ndarray) -> np.ndarray:
         return self._stores[i].raw.view[positions]

@@ -68,7 +68,7 @@ class _Forest:
         self.dim = dim
         self.nodes = np.empty((0, 5), dtype=np.int32)
         self.splits = np.empty(0)
-        self.perm = np.empty(0, dtype=np.int64)
+        self.perm = np.empty(0, dtype=np.int32)  # point rows: < 2**31 points
         self.trees = np.empty((0, 3), dtype=np.int64)
         self.boxes = np.empty((0, 2, dim))
         self.levels = np.empty((0, 3), dtype=np.int64)
@@ -179,8 +179,9 @@ class GroupedIndex:
     """Exact nearest, k-nearest-in-group and least-weighted-distance queries over a growing set.
 
     Point ``j`` (insertion order, from 0) has coordinates ``points[j]`` and integer group
-    ``groups[j] >= 0``. With ``grouped=False`` no per-group trees are built: only ``nearest``
-    and ``nearest_rows`` may be asked.
+    ``groups[j] >= 0``, stored as ``group_dtype`` (the memories' groups fit in 16 bits: 6 bytes
+    a point saved). With ``grouped=False`` no per-group trees are built: only ``nearest`` and
+    ``nearest_rows`` may be asked.
     """
 
     def __init__(
@@ -191,6 +192,7 @@ class GroupedIndex:
         min_tail: int = MIN_TAIL,
         grouped: bool = True,
         brute_group: int = BRUTE_GROUP,
+        group_dtype: type | np.dtype = np.int64,
     ) -> None:
         if not 1 <= dim <= kd_search.MAX_DIM:
             raise ValueError(f"dim must be in 1..{kd_search.MAX_DIM}, got {dim}")
@@ -200,7 +202,7 @@ class GroupedIndex:
         self.big_fraction = big_fraction
         self.min_tail = min_tail
         self._points = RowBuffer((dim,))
-        self._groups = RowBuffer((), np.int64)
+        self._groups = RowBuffer((), group_dtype)
         self._forest = _Forest(dim)
         self._n_indexed = 0
         self._sync_at = min_tail  # index once the tail exceeds this many points

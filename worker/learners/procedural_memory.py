@@ -42,10 +42,10 @@ class BestProcedure:
 class _GoalSpaceStore:
     def __init__(self, space: OutcomeSpace) -> None:
         self.metric = Metric(space)
-        self.ids = RowBuffer((), np.int64)  # procedure ids, in insertion order
+        self.ids = RowBuffer((), np.int32)  # procedure ids, in insertion order
         self.raw = RowBuffer((space.dim,))
-        self.by_size = GroupedIndex(space.dim)
-        self.by_pair = GroupedIndex(space.dim)
+        self.by_size = GroupedIndex(space.dim, group_dtype=np.int16)  # sizes <= 100
+        self.by_pair = GroupedIndex(space.dim, group_dtype=np.int16)  # pairs < 36
 
 
 class ProceduralMemory:

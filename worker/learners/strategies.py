@@ -90,13 +90,13 @@ def refine(memory: EpisodicMemory, config: LearnerConfig, draft: ProcedureDraft)
                 "yet lists the space as reached"
             )
         pos = only.position
-        return Refined(memory.policy(a, pos).copy(), memory.outcomes_at(a, pos).copy(), np.empty(0))
+        return Refined(memory.chain([(a, pos)]), memory.outcomes_at(a, pos).copy(), np.empty(0))
     second = memory.best(b, draft.target_b, max_size=cap - first.size)
     if second is None:  # the cap on the first leaves room for the shortest entry of b
         raise LearnerStateError(
             f"refine: no entry of space {b} fits after {first.size} primitives of space {a}"
         )
-    policy = np.concatenate((memory.policy(a, first.position), memory.policy(b, second.position)))
+    policy = memory.chain([(a, first.position), (b, second.position)])
     return Refined(
         policy,
         memory.outcomes_at(a, first.position).copy(),
