@@ -65,33 +65,46 @@ def tree_arrays(tree: cKDTree) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.n
     """``(nodes (k, 5) int32, splits (k,), order (n,) int64, box (2, dim))`` of a built tree:
     its node table, the order of its points (positions in the data it was built on) and the
     data's bounds (mins, maxes), from scipy's pickled state (layout of ckdtree_decl.h's
-    ``ckdtreenode``; checked here, so a different layout fails loudly rather than searching
-    wrongly)."""
+    ``ckdtreenode``, nine 8-byte words a node; checked here, so a different layout fails loudly
+    rather than searching wrongly). The table is read in place and converted by one compiled
+    pass (``_node_table``): a rebuild converts every tree of a level."""
     state = tree.__getstate__()
     raw, n, maxes, mins, order = state[0], state[2], state[5], state[6], state[7]
-    if raw.nbytes % _NODE.itemsize:
+    if raw.nbytes % _NODE.itemsize or raw.nbytes == 0 or _NODE.itemsize != 72:
         raise RuntimeError("scipy's cKDTree node layout is not the one kd_search reads")
-    table = np.frombuffer(raw.tobytes(), dtype=_NODE)
-    nodes = np.empty((table.shape[0], 5), dtype=np.int32)
-    nodes[:, SPLIT_DIM] = table["split_dim"]
-    nodes[:, START] = table["start_idx"]
-    nodes[:, END] = table["end_idx"]
-    leaf = table["split_dim"] == -1
-    nodes[:, LESS] = np.where(leaf, -1, table["_less"])
-    nodes[:, GREATER] = np.where(leaf, -1, table["_greater"])
-    ok = (
-        table.shape[0] >= 1
-        and table["start_idx"][0] == 0
-        and table["end_idx"][0] == n
-        and (table["split_dim"] >= -1).all()
-        and (table["split_dim"] < tree.m).all()
-        and (nodes[~leaf, LESS] < table.shape[0]).all()
-        and (nodes[~leaf, GREATER] < table.shape[0]).all()
-    )
-    if not ok:
+    words = np.frombuffer(raw, dtype=np.int64).reshape(-1, 9)
+    k = words.shape[0]
+    nodes = np.empty((k, 5), dtype=np.int32)
+    if not _node_table(words, tree.m, n, nodes):
         raise RuntimeError("scipy's cKDTree node layout is not the one kd_search reads")
+    splits = np.frombuffer(raw, dtype=np.float64).reshape(-1, 9)[:, 2].copy()
     box = np.stack((np.asarray(mins, dtype=float), np.asarray(maxes, dtype=float)))
-    return nodes, table["split"].copy(), np.asarray(order, dtype=np.int64), box
+    return nodes, splits, np.asarray(order, dtype=np.int64), box
+
+
+@njit(cache=True)
+def _node_table(words: np.ndarray, m: int, n: int, nodes: np.ndarray) -> bool:
+    """Node table columns from ``ckdtreenode`` words (split_dim, children, split, start_idx,
+    end_idx, less, greater, _less, _greater); False where the table is not a tree of ``n``
+    points in ``m`` dimensions."""
+    k = words.shape[0]
+    ok = words[0, 3] == 0 and words[0, 4] == n
+    for r in range(k):
+        sd = words[r, 0]
+        nodes[r, SPLIT_DIM] = sd
+        nodes[r, START] = words[r, 3]
+        nodes[r, END] = words[r, 4]
+        if sd == -1:
+            nodes[r, LESS] = -1
+            nodes[r, GREATER] = -1
+        else:
+            nodes[r, LESS] = words[r, 7]
+            nodes[r, GREATER] = words[r, 8]
+            if words[r, 7] >= k or words[r, 8] >= k or words[r, 7] < 0 or words[r, 8] < 0:
+                ok = False
+        if sd < -1 or sd >= m:
+            ok = False
+    return ok
 
 
 # -- distances -------------------------------------------------------------------------------------

@@ -232,6 +232,12 @@ class GroupedIndex:
         if self.grouped:
             self._groups.extend(groups)
 
+    def add_one(self, point: np.ndarray, group: int) -> None:
+        """Append one point ``(dim,)`` of group ``group`` (``add`` of one row)."""
+        self._points.append(point)
+        if self.grouped:
+            self._groups.append(group)
+
     # -- the trees -------------------------------------------------------------------------------
 
     def sync(self, force: bool = False) -> None:

@@ -62,6 +62,11 @@ class ProceduralMemory:
         self._stores = [_GoalSpaceStore(s) for s in self.spaces]
         self._slices = [s.slice for s in self.spaces]
         self._weights = integer_powers(gamma, 16)
+        # Packed-vector versions of every space's Metric.scale, for scaling a record at once.
+        self._lo = np.concatenate([s.lo_array for s in self.spaces])
+        self._factor = np.concatenate(
+            [1.0 / ((s.hi_array - s.lo_array) * np.sqrt(s.dim)) for s in self.spaces]
+        )
 
     def __len__(self) -> int:
         return len(self._sizes)
@@ -87,14 +92,15 @@ class ProceduralMemory:
         if size >= self._weights.shape[0]:
             self._weights = integer_powers(self.gamma, 2 * size)
         pair = space_a * self.n_spaces + space_b
+        scaled_all = (final_outcome - self._lo) * self._factor  # each space's Metric.scale
         for i in np.flatnonzero(final_reached).tolist():
             store = self._stores[i]
-            raw = final_outcome[self._slices[i]][None, :]
-            scaled = store.metric.scale(raw)
+            sl = self._slices[i]
             store.ids.append(pid)
-            store.raw.extend(raw)
-            store.by_size.add(scaled, np.array([size]))
-            store.by_pair.add(scaled, np.array([pair]))
+            store.raw.append(final_outcome[sl])
+            scaled = scaled_all[sl]
+            store.by_size.add_one(scaled, size)
+            store.by_pair.add_one(scaled, pair)
 
     def best(self, i: int, goal: np.ndarray) -> BestProcedure | None:
         """The procedure of least ``perf`` for raw ``goal`` in space ``i`` (None if none)."""
