@@ -2,6 +2,7 @@
 
     .venv/bin/python -m bench.bench_learners [--iterations 25000] [--long 100000] [--seed 0]
         [--algorithms IM-PB SAGG-RIAC ...] [--profile ALGORITHM]
+    .venv/bin/python -m bench.bench_learners --million   # IM-PB, 1,000,000 iterations (~10 min)
 
 Each algorithm runs in a process of its own (so that its max RSS is its own), one core, stepping
 as a worker does: records gathered in batches of 500 and dropped once batched (a worker uploads
@@ -12,7 +13,11 @@ them). Printed per algorithm:
 - ``ms/it @10k`` and ``@long``: CPU milliseconds per iteration around iteration 10,000 and over
   the last 2,000 of ``--long`` (``--long 0``: not run), and their ratio;
 - ``RSS``: max RSS (MB) at 10,000 and at ``--long`` iterations, and the growth per iteration
-  between them (KB), the memory a longer run needs per iteration.
+  between them (KB), the memory a longer run needs per iteration; ``now MB`` the resident size at
+  the end (max RSS minus it: the peak of a buffer's or a tree's reallocation).
+
+``--million`` is ``--algorithms IM-PB --long 1000000``, printing CPU time and RSS every 100,000
+iterations on the way (issue 12: max RSS <= 2 GB, goal 1 GB).
 
 Targets (issue 12): IM-PB 25,000 iterations <= 10 s (goal 5 s), SAGG-RIAC <= 8 s (goal 4 s),
 IM-PB 100,000 <= 45 s with the cost per iteration at 100k <= 1.5 x that at 10k, growth <= 1.5 KB
@@ -47,7 +52,18 @@ def _rss_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # Linux: KB
 
 
-def child(algorithm: str, iterations: int, long: int, seed: int) -> dict[str, float]:
+def _rss_now_mb() -> float:
+    """The resident size now (Linux's /proc; the max RSS where there is none)."""
+    try:
+        with open("/proc/self/statm") as f:
+            return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2**20
+    except OSError:
+        return _rss_mb()
+
+
+def child(
+    algorithm: str, iterations: int, long: int, seed: int, verbose: bool = False
+) -> dict[str, float]:
     """One algorithm, in this process: CPU time at every 1,000 iterations, RSS at 10k/long."""
     total = max(iterations, long)
     learner = make_learner(RunSettings(algorithm=algorithm, seed=seed, iterations=total))
@@ -69,6 +85,13 @@ def child(algorithm: str, iterations: int, long: int, seed: int) -> dict[str, fl
             out["cpu"] = time.process_time() - cpu0
         if it in (10_000, long):
             rss[it] = _rss_mb()
+        if verbose and it % 100_000 == 0:
+            print(
+                f"  {it:>9,} iterations: {marks[it]:7.1f} s CPU, max RSS {_rss_mb():6.0f} MB,"
+                f" now {_rss_now_mb():6.0f} MB",
+                file=sys.stderr,
+                flush=True,
+            )
     if total >= 12_000:
         out["ms_10k"] = (marks[11_000] - marks[9_000]) / WINDOW * 1e3
     if long >= 12_000:
@@ -77,6 +100,7 @@ def child(algorithm: str, iterations: int, long: int, seed: int) -> dict[str, fl
         out["rss_10k"], out["rss_long"] = rss[10_000], rss[long]
         out["kb_per_it"] = (rss[long] - rss[10_000]) * 1024 / (long - 10_000)
     out["rss_max"] = _rss_mb()
+    out["rss_now"] = _rss_now_mb()
     return out
 
 
@@ -88,13 +112,16 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--algorithms", nargs="+", default=list(ALGORITHMS), choices=ALGORITHMS)
     parser.add_argument("--profile", choices=ALGORITHMS)
+    parser.add_argument("--million", action="store_true", help="IM-PB, 1,000,000 iterations")
     parser.add_argument("--child", nargs=3, metavar=("ALGORITHM", "ITERATIONS", "LONG"))
     args = parser.parse_args(argv)
 
     if args.child:
         algorithm, iterations, long = args.child[0], int(args.child[1]), int(args.child[2])
-        print(json.dumps(child(algorithm, iterations, long, args.seed)))
+        print(json.dumps(child(algorithm, iterations, long, args.seed, verbose=long >= 200_000)))
         return 0
+    if args.million:
+        args.algorithms, args.long, args.long_algorithms = ["IM-PB"], 1_000_000, ["IM-PB"]
     if args.profile:
         learner = make_learner(RunSettings(algorithm=args.profile, seed=args.seed))
         learner.step()
@@ -105,13 +132,16 @@ def main(argv: list[str] | None = None) -> int:
 
     print(f"load average: {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores", flush=True)
     head = f"{'algorithm':<13}{'cpu':>7}{'wall':>7}{'ms/it@10k':>10}{'@long':>7}{'ratio':>6}"
-    print(head + f"{'cpu long':>9}{'RSS 10k':>8}{'long':>7}{'KB/it':>7}{'max MB':>7}", flush=True)
+    print(
+        head + f"{'cpu long':>9}{'RSS 10k':>8}{'long':>7}{'KB/it':>7}{'max MB':>7}{'now MB':>7}",
+        flush=True,
+    )
     for algorithm in args.algorithms:
         long = args.long if algorithm in args.long_algorithms else 0
         cmd = [sys.executable, "-m", "bench.bench_learners", "--seed", str(args.seed)]
         cmd += ["--child", algorithm, str(args.iterations), str(long)]
         root = Path(__file__).resolve().parents[1]
-        done = subprocess.run(cmd, capture_output=True, text=True, check=True, cwd=root)
+        done = subprocess.run(cmd, stdout=subprocess.PIPE, text=True, check=True, cwd=root)
         r = json.loads(done.stdout.strip().splitlines()[-1])
 
         def f(key: str, fmt: str, r: dict = r) -> str:
@@ -121,7 +151,8 @@ def main(argv: list[str] | None = None) -> int:
         print(
             f"{algorithm:<13}{f('cpu', '.1f'):>7}{f('wall', '.1f'):>7}{f('ms_10k', '.3f'):>10}"
             f"{f('ms_long', '.3f'):>7}{ratio:>6}{f('cpu_long', '.1f'):>9}{f('rss_10k', '.0f'):>8}"
-            f"{f('rss_long', '.0f'):>7}{f('kb_per_it', '.2f'):>7}{f('rss_max', '.0f'):>7}",
+            f"{f('rss_long', '.0f'):>7}{f('kb_per_it', '.2f'):>7}{f('rss_max', '.0f'):>7}"
+            f"{f('rss_now', '.0f'):>7}",
             flush=True,
         )
     print(f"load average: {os.getloadavg()[0]:.2f} (after)")
