@@ -32,6 +32,11 @@ class Metric:
         self.root = math.sqrt(self.dim)
         self._factor = 1.0 / (self.width * self.root)
 
+    @property
+    def factor(self) -> np.ndarray:
+        """``scale(raw) = (raw - lo) * factor``."""
+        return self._factor
+
     def scale(self, raw: np.ndarray) -> np.ndarray:
         """Raw outcome(s) -> scaled units (Euclidean distance there is ``dn``)."""
         return (raw - self.lo) * self._factor

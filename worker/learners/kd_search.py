@@ -152,6 +152,49 @@ def sq_lanes(points: np.ndarray, row: int, x: np.ndarray) -> float:
     return even + odd
 
 
+@njit(cache=True, inline="always")
+def sq_tree_s(points: np.ndarray, lo: np.ndarray, f: np.ndarray, row: int, x: np.ndarray) -> float:
+    """``sq_tree`` of the point ``(points[row] - lo) * f`` (stored raw, scaled here: the
+    same two roundings as numpy's ``(raw - lo) * factor``, so the same bits)."""
+    m = x.shape[0]
+    a0 = 0.0
+    a1 = 0.0
+    a2 = 0.0
+    a3 = 0.0
+    i = 0
+    while i + 4 <= m:
+        d0 = (points[row, i] - lo[i]) * f[i] - x[i]
+        d1 = (points[row, i + 1] - lo[i + 1]) * f[i + 1] - x[i + 1]
+        d2 = (points[row, i + 2] - lo[i + 2]) * f[i + 2] - x[i + 2]
+        d3 = (points[row, i + 3] - lo[i + 3]) * f[i + 3] - x[i + 3]
+        a0 += d0 * d0
+        a1 += d1 * d1
+        a2 += d2 * d2
+        a3 += d3 * d3
+        i += 4
+    s = a0 + a1 + a2 + a3
+    while i < m:
+        d = (points[row, i] - lo[i]) * f[i] - x[i]
+        s += d * d
+        i += 1
+    return s
+
+
+@njit(cache=True, inline="always")
+def sq_lanes_s(points: np.ndarray, lo: np.ndarray, f: np.ndarray, row: int, x: np.ndarray) -> float:
+    """``sq_lanes`` of the point ``(points[row] - lo) * f``."""
+    m = x.shape[0]
+    even = 0.0
+    odd = 0.0
+    for k in range(0, m, 2):
+        d = (points[row, k] - lo[k]) * f[k] - x[k]
+        even += d * d
+    for k in range(1, m, 2):
+        d = (points[row, k] - lo[k]) * f[k] - x[k]
+        odd += d * d
+    return even + odd
+
+
 # -- scipy's heaps -------------------------------------------------------------------------------
 
 
@@ -191,13 +234,38 @@ def _remove(pri: np.ndarray, item: np.ndarray, n: int) -> int:
 
 
 @njit(cache=True)
-def tree_query(
+def tree_query(nodes, splits, perm, root, box, points, x, kmax, bound, fscr, iscr, out_d, out_j):
+    """``tree_query_s`` of unscaled points (``lo = 0``, ``f = 1``: the same bits)."""
+    m = points.shape[1]
+    return tree_query_s(
+        nodes,
+        splits,
+        perm,
+        root,
+        box,
+        points,
+        np.zeros(m),
+        np.ones(m),
+        x,
+        kmax,
+        bound,
+        fscr,
+        iscr,
+        out_d,
+        out_j,
+    )
+
+
+@njit(cache=True)
+def tree_query_s(
     nodes: np.ndarray,
     splits: np.ndarray,
     perm: np.ndarray,
     root: int,
     box: np.ndarray,
     points: np.ndarray,
+    lo: np.ndarray,
+    f: np.ndarray,
     x: np.ndarray,
     kmax: int,
     bound: float,
@@ -209,7 +277,7 @@ def tree_query(
     """``cKDTree.query(x, k=kmax, distance_upper_bound=bound)`` of one tree of a forest.
 
     The tree's nodes are rows of ``nodes``/``splits`` from ``root`` on (children as row
-    numbers), its leaves' points ``points[perm[start:end]]``; ``box`` its data's (mins,
+    numbers), its leaves' points ``(points[perm[start:end]] - lo) * f``; ``box`` its data's (mins,
     maxes). Writes the distances (ascending; inf past the found) and the point rows (-1 past
     the found) to ``out_d[:kmax]``, ``out_j[:kmax]`` and returns how many were found.
     ``fscr (s, dim + 2)`` and ``iscr (s, 2)`` are scratch with ``s`` > the tree's node count.
@@ -246,7 +314,7 @@ def tree_query(
         if nodes[node, SPLIT_DIM] == -1:
             for i in range(nodes[node, START], nodes[node, END]):
                 row = perm[i]
-                d = sq_tree(points, row, x)
+                d = sq_tree_s(points, lo, f, row, x)
                 if d < dub:
                     if nb_n == kmax:
                         nb_n = _remove(nb_pri, nb_idx, nb_n)
@@ -311,12 +379,12 @@ _MARGIN = 1 + 1e-12  # a group tree's bound inflation (rounding never drops the 
 
 
 @njit(cache=True)
-def _brute_nearest(points: np.ndarray, perm: np.ndarray, a: int, b: int, x: np.ndarray):
+def _brute_nearest(points, lo, f, perm, a, b, x):
     """First least ``sq_lanes`` among ``points[perm[a:b]]``: (distance, row)."""
     best = np.inf
     best_i = a
     for i in range(a, b):
-        d2 = sq_lanes(points, perm[i], x)
+        d2 = sq_lanes_s(points, lo, f, perm[i], x)
         if d2 < best:
             best = d2
             best_i = i
@@ -324,7 +392,9 @@ def _brute_nearest(points: np.ndarray, perm: np.ndarray, a: int, b: int, x: np.n
 
 
 @njit(cache=True)
-def forest_nearest(points, n_indexed, nodes, splits, perm, trees, boxes, levels, x, fscr, iscr):
+def forest_nearest(
+    points, lo, f, n_indexed, nodes, splits, perm, trees, boxes, levels, x, fscr, iscr
+):
     """``GroupedIndex.nearest``: (distance, row) of the nearest point, (inf, -1) when empty."""
     best_d = np.inf
     best_j = -1
@@ -332,8 +402,22 @@ def forest_nearest(points, n_indexed, nodes, splits, perm, trees, boxes, levels,
     oj = np.empty(1, dtype=np.int64)
     for lv in range(levels.shape[0]):
         t = levels[lv, 2]
-        tree_query(
-            nodes, splits, perm, trees[t, 0], boxes[t], points, x, 1, np.inf, fscr, iscr, od, oj
+        tree_query_s(
+            nodes,
+            splits,
+            perm,
+            trees[t, 0],
+            boxes[t],
+            points,
+            lo,
+            f,
+            x,
+            1,
+            np.inf,
+            fscr,
+            iscr,
+            od,
+            oj,
         )
         if od[0] < best_d:
             best_d = od[0]
@@ -343,7 +427,7 @@ def forest_nearest(points, n_indexed, nodes, splits, perm, trees, boxes, levels,
         best2 = np.inf
         j = n_indexed
         for i in range(n_indexed, n):
-            d2 = sq_lanes(points, i, x)
+            d2 = sq_lanes_s(points, lo, f, i, x)
             if d2 < best2:
                 best2 = d2
                 j = i
@@ -356,7 +440,7 @@ def forest_nearest(points, n_indexed, nodes, splits, perm, trees, boxes, levels,
 
 @njit(cache=True)
 def forest_nearest_rows(
-    points, n_indexed, nodes, splits, perm, trees, boxes, levels, queries, bound, fscr, iscr
+    points, lo, f, n_indexed, nodes, splits, perm, trees, boxes, levels, queries, bound, fscr, iscr
 ):
     """``GroupedIndex.nearest_rows``: the nearest distance of each query (inf beyond bound
     where a tree says so)."""
@@ -370,15 +454,29 @@ def forest_nearest_rows(
         best = np.inf
         for lv in range(levels.shape[0]):
             t = levels[lv, 2]
-            tree_query(
-                nodes, splits, perm, trees[t, 0], boxes[t], points, x, 1, bound, fscr, iscr, od, oj
+            tree_query_s(
+                nodes,
+                splits,
+                perm,
+                trees[t, 0],
+                boxes[t],
+                points,
+                lo,
+                f,
+                x,
+                1,
+                bound,
+                fscr,
+                iscr,
+                od,
+                oj,
             )
             if od[0] < best:
                 best = od[0]
         if n > n_indexed:
             best2 = np.inf
             for i in range(n_indexed, n):
-                d2 = sq_lanes(points, i, x)
+                d2 = sq_lanes_s(points, lo, f, i, x)
                 if d2 < best2:
                     best2 = d2
             d = np.sqrt(best2)
@@ -391,6 +489,8 @@ def forest_nearest_rows(
 @njit(cache=True)
 def forest_best(
     points,
+    lo,
+    f,
     groups,
     n_indexed,
     nodes,
@@ -419,7 +519,7 @@ def forest_best(
         d_at = np.inf
         j = -1
         for i in range(n_indexed, n):
-            d = np.sqrt(sq_lanes(points, i, x))
+            d = np.sqrt(sq_lanes_s(points, lo, f, i, x))
             if d < near:
                 near = d
             g = groups[i]
@@ -441,8 +541,22 @@ def forest_best(
         t = levels[lv, 2]
         size = trees[t, 2] - trees[t, 1]
         k = min(probe, size)
-        tree_query(
-            nodes, splits, perm, trees[t, 0], boxes[t], points, x, k, np.inf, fscr, iscr, od, oj
+        tree_query_s(
+            nodes,
+            splits,
+            perm,
+            trees[t, 0],
+            boxes[t],
+            points,
+            lo,
+            f,
+            x,
+            k,
+            np.inf,
+            fscr,
+            iscr,
+            od,
+            oj,
         )
         if od[0] < near:
             near = od[0]
@@ -471,15 +585,17 @@ def forest_best(
             if reach * w >= best_p:
                 continue
             if trees[tg, 0] < 0:
-                dg, jg = _brute_nearest(points, perm, trees[tg, 1], trees[tg, 2], x)
+                dg, jg = _brute_nearest(points, lo, f, perm, trees[tg, 1], trees[tg, 2], x)
             else:
-                found = tree_query(
+                found = tree_query_s(
                     nodes,
                     splits,
                     perm,
                     trees[tg, 0],
                     boxes[tg],
                     points,
+                    lo,
+                    f,
                     x,
                     1,
                     best_p / w * _MARGIN,
@@ -503,6 +619,8 @@ def forest_best(
 @njit(cache=True)
 def forest_knn(
     points,
+    lo,
+    f,
     groups,
     n_indexed,
     nodes,
@@ -536,7 +654,7 @@ def forest_knn(
         if trees[tg, 0] < 0:
             d = np.empty(b - a)
             for i in range(a, b):
-                d[i - a] = np.sqrt(sq_lanes(points, perm[i], x))
+                d[i - a] = np.sqrt(sq_lanes_s(points, lo, f, perm[i], x))
             order = np.argsort(d, kind="mergesort")
             for r in range(min(k, b - a)):
                 cand_d[c] = d[order[r]]
@@ -546,13 +664,15 @@ def forest_knn(
             kk = min(k, b - a)
             od = np.empty(kk)
             oj = np.empty(kk, dtype=np.int64)
-            tree_query(
+            tree_query_s(
                 nodes,
                 splits,
                 perm,
                 trees[tg, 0],
                 boxes[tg],
                 points,
+                lo,
+                f,
                 x,
                 kk,
                 np.inf,
@@ -567,7 +687,7 @@ def forest_knn(
                 c += 1
     for i in range(n_indexed, n):
         if groups[i] == group:
-            cand_d[c] = np.sqrt(sq_lanes(points, i, x))
+            cand_d[c] = np.sqrt(sq_lanes_s(points, lo, f, i, x))
             cand_j[c] = i
             c += 1
     order = np.argsort(cand_d[:c], kind="mergesort")[:k]
@@ -594,7 +714,9 @@ _LOOSE = 1 + 1e-9  # pruning slack of forest_nearest_mixed: visits a little more
 
 
 @njit(cache=True)
-def _nearest_mixed_tree(nodes, splits, perm, root, box, points, x, boundary, best2, fscr, iscr):
+def _nearest_mixed_tree(
+    nodes, splits, perm, root, box, points, lo, f, x, boundary, best2, fscr, iscr
+):
     """Least squared distance below ``best2`` among one tree's points, each summed as a tree
     sums it if its row is below ``boundary``, else as ``einsum`` does (``sq_lanes``)."""
     m = x.shape[0]
@@ -622,7 +744,11 @@ def _nearest_mixed_tree(nodes, splits, perm, root, box, points, x, boundary, bes
         if nodes[node, SPLIT_DIM] == -1:
             for i in range(nodes[node, START], nodes[node, END]):
                 row = perm[i]
-                d = sq_tree(points, row, x) if row < boundary else sq_lanes(points, row, x)
+                d = (
+                    sq_tree_s(points, lo, f, row, x)
+                    if row < boundary
+                    else sq_lanes_s(points, lo, f, row, x)
+                )
                 if d < best2:
                     best2 = d
             if q_n == 0:
@@ -663,7 +789,7 @@ def _nearest_mixed_tree(nodes, splits, perm, root, box, points, x, boundary, bes
 
 @njit(cache=True)
 def forest_nearest_mixed(
-    points, n_indexed, nodes, splits, perm, trees, boxes, levels, x, boundary, fscr, iscr
+    points, lo, f, n_indexed, nodes, splits, perm, trees, boxes, levels, x, boundary, fscr, iscr
 ):
     """The nearest distance to ``x`` with each point's distance summed as the tree form below
     row ``boundary`` and as the two-lane form from it on (see ``EpisodicMemory.distances``):
@@ -672,10 +798,22 @@ def forest_nearest_mixed(
     for lv in range(levels.shape[0]):
         t = levels[lv, 2]
         best2 = _nearest_mixed_tree(
-            nodes, splits, perm, trees[t, 0], boxes[t], points, x, boundary, best2, fscr, iscr
+            nodes,
+            splits,
+            perm,
+            trees[t, 0],
+            boxes[t],
+            points,
+            lo,
+            f,
+            x,
+            boundary,
+            best2,
+            fscr,
+            iscr,
         )
     for i in range(n_indexed, points.shape[0]):
-        d = sq_tree(points, i, x) if i < boundary else sq_lanes(points, i, x)
+        d = sq_tree_s(points, lo, f, i, x) if i < boundary else sq_lanes_s(points, lo, f, i, x)
         if d < best2:
             best2 = d
     return np.sqrt(best2)

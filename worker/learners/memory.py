@@ -9,9 +9,9 @@ Entries are stored without copying policies: an executed policy is a row of prim
 The primitives themselves (``_primitives``, 13 floats) are stored once each: a new policy's go
 there as it is executed, while a refined procedure, which chains prefixes of two stored entries
 (``chain``), refers to theirs -- a third of the executed primitives, 104 bytes each, were such
-copies. Each space keeps, in insertion order, the entries reaching it: their raw outcomes, sizes
-and offsets, and a ``GroupedIndex`` of their scaled outcomes grouped by size (for ``dn`` nearest
-and least-``perf`` queries).
+copies. Each space keeps, in insertion order, the entries reaching it: their sizes and offsets,
+and a ``GroupedIndex`` of their outcomes grouped by size (for ``dn`` nearest and least-``perf``
+queries), which stores them raw, once, and scales them where it reads them.
 
 The interest model's distances ``D`` for the spaces of one iteration are nearest-outcome
 distances in each space (``distances``). They were once answered by one more index holding every
@@ -78,9 +78,12 @@ class _SpaceStore:
 
     def __init__(self, space: OutcomeSpace) -> None:
         self.metric = Metric(space)
-        self.raw = RowBuffer((space.dim,))
         self.starts = RowBuffer((), np.int32)  # < 2**31 primitives: 10**8 iterations
-        self.index = GroupedIndex(space.dim, group_dtype=np.int16)  # sizes <= 100
+        # Raw outcomes, searched in scaled units; sizes (<= 100) as the groups.
+        self.index = GroupedIndex(
+            space.dim, group_dtype=np.int16, scale=(self.metric.lo, self.metric.factor)
+        )
+        self.raw = self.index.points_buffer
         self.min_size = 0  # 0 while empty
 
     @property
@@ -102,11 +105,6 @@ class EpisodicMemory:
         self._slices = [s.slice for s in self.spaces]
         self._n_entries = 0
         self._weights = integer_powers(gamma, 16)
-        # Packed-vector versions of every space's Metric.scale, for scaling a record at once.
-        self._lo = np.concatenate([s.lo_array for s in self.spaces])
-        self._factor = np.concatenate(
-            [1.0 / ((s.hi_array - s.lo_array) * np.sqrt(s.dim)) for s in self.spaces]
-        )
         # The schedule of the joint index these distances replay (see the module's docstring).
         self._joint_n = 0
         self._joint_sync_at = MIN_TAIL
@@ -129,7 +127,6 @@ class EpisodicMemory:
         self._n_entries += n
         if n >= self._weights.shape[0]:
             self._weights = integer_powers(self.gamma, 2 * n)
-        scaled_all = (outcomes - self._lo) * self._factor  # every space at once, NaN kept
         space_of, all_rows = np.nonzero(reached.T)  # by space, then record
         bounds = np.searchsorted(space_of, np.arange(len(self._stores) + 1)).tolist()
         self._joint_n += all_rows.shape[0]
@@ -141,9 +138,8 @@ class EpisodicMemory:
             sl = self._slices[i]
             rows = all_rows[at:end]
             sizes = rows + 1
-            store.raw.extend(outcomes[rows, sl])
             store.starts.fill(start, end - at)
-            store.index.add(scaled_all[rows, sl], sizes)
+            store.index.add(outcomes[rows, sl], sizes)  # raw: the index scales them
             first = int(sizes[0])
             if store.min_size == 0 or first < store.min_size:
                 store.min_size = first
@@ -152,6 +148,10 @@ class EpisodicMemory:
 
     def __len__(self) -> int:
         return self._n_entries
+
+    def distinct_primitives(self) -> int:
+        """How many primitives are stored (a chained policy's are its entries', not new)."""
+        return len(self._primitives)
 
     def space_outcomes(self, i: int) -> np.ndarray:
         """Raw outcomes ``(m_i, dim_i)`` of every entry reaching space ``i``, insertion order."""

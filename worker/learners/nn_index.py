@@ -92,26 +92,29 @@ class _Forest:
         self.level_groups = self.level_groups[:n_levels]
 
     @staticmethod
-    def _room(a: np.ndarray, need: int) -> np.ndarray:
+    def _room(a: np.ndarray, need: int, used: int) -> np.ndarray:
+        """``a`` with room for ``need`` rows, its first ``used`` kept. Only those are copied:
+        the rest is spare room or a truncated level, and copying it would make the new array's
+        pages resident for nothing (untouched pages of ``np.empty`` cost no memory)."""
         if need <= a.shape[0]:
             return a
         grown = np.empty((max(need, 2 * a.shape[0]), *a.shape[1:]), dtype=a.dtype)
-        grown[: a.shape[0]] = a
+        grown[:used] = a[:used]
         return grown
 
     def _add_tree(self, root_nodes: np.ndarray | None, splits, order: np.ndarray, box) -> int:
         """Append one tree (``root_nodes is None``: a brute-force group of rows ``order``)."""
         n_nodes, n_perm, n_trees = self._n
         m = order.shape[0]
-        self.perm = self._room(self.perm, n_perm + m)
+        self.perm = self._room(self.perm, n_perm + m, n_perm)
         self.perm[n_perm : n_perm + m] = order
-        self.trees = self._room(self.trees, n_trees + 1)
-        self.boxes = self._room(self.boxes, n_trees + 1)
+        self.trees = self._room(self.trees, n_trees + 1, n_trees)
+        self.boxes = self._room(self.boxes, n_trees + 1, n_trees)
         root = -1
         if root_nodes is not None:
             k = root_nodes.shape[0]
-            self.nodes = self._room(self.nodes, n_nodes + k)
-            self.splits = self._room(self.splits, n_nodes + k)
+            self.nodes = self._room(self.nodes, n_nodes + k, n_nodes)
+            self.splits = self._room(self.splits, n_nodes + k, n_nodes)
             block = self.nodes[n_nodes : n_nodes + k]
             block[:] = root_nodes
             inner = block[:, kd_search.SPLIT_DIM] >= 0
@@ -136,16 +139,16 @@ class _Forest:
 
     def add_level(
         self,
-        points: np.ndarray,
+        pts: np.ndarray,
         groups: np.ndarray,
         start: int,
         stop: int,
         grouped: bool,
         brute_group: int,
     ) -> None:
-        """Index the points ``[start, stop)``: one tree over all, one per group (or a scan)."""
+        """Index the points ``[start, stop)`` (``pts``: their coordinates, as the trees see
+        them): one tree over all, one per group (or a scan)."""
         self._marks.append(tuple(self._n))  # type: ignore[arg-type]
-        pts = points[start:stop]
         rows = np.arange(start, stop, dtype=np.int64)
         by_group: dict[int, int] = {}
         if grouped:
@@ -182,6 +185,15 @@ class GroupedIndex:
     ``groups[j] >= 0``, stored as ``group_dtype`` (the memories' groups fit in 16 bits: 6 bytes
     a point saved). With ``grouped=False`` no per-group trees are built: only ``nearest`` and
     ``nearest_rows`` may be asked.
+
+    ``points``: another index's points buffer, shared (two groupings of the same points: the
+    procedural memory's by size and by pair). That index adds the points, this one only the
+    groups, and both must be added to before either is asked again.
+
+    ``scale = (lo, factor)``: the points are stored as given (the memories' raw outcomes, which
+    they keep anyway) and the index's coordinates are ``(point - lo) * factor``, computed where
+    a search or a build reads them, with numpy's roundings (the same bits as scaling them first:
+    one copy of every outcome instead of two). Queries are in the scaled coordinates.
     """
 
     def __init__(
@@ -193,6 +205,8 @@ class GroupedIndex:
         grouped: bool = True,
         brute_group: int = BRUTE_GROUP,
         group_dtype: type | np.dtype = np.int64,
+        points: RowBuffer | None = None,
+        scale: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> None:
         if not 1 <= dim <= kd_search.MAX_DIM:
             raise ValueError(f"dim must be in 1..{kd_search.MAX_DIM}, got {dim}")
@@ -201,8 +215,13 @@ class GroupedIndex:
         self.brute_group = brute_group
         self.big_fraction = big_fraction
         self.min_tail = min_tail
-        self._points = RowBuffer((dim,))
+        self._owns_points = points is None
+        self._points = RowBuffer((dim,)) if points is None else points
         self._groups = RowBuffer((), group_dtype)
+        self._scaled = scale is not None
+        lo, factor = scale if scale is not None else (np.zeros(dim), np.ones(dim))
+        self._lo = np.array(lo, dtype=float).reshape(dim)
+        self._factor = np.array(factor, dtype=float).reshape(dim)
         self._forest = _Forest(dim)
         self._n_indexed = 0
         self._sync_at = min_tail  # index once the tail exceeds this many points
@@ -213,11 +232,22 @@ class GroupedIndex:
 
     @property
     def points(self) -> np.ndarray:
+        """The points as stored (with ``scale``: unscaled)."""
         return self._points.view
+
+    def coordinates(self, start: int = 0, stop: int | None = None) -> np.ndarray:
+        """The index's coordinates of points ``[start, stop)`` (scaled: a new array)."""
+        pts = self._points.view[start:stop]
+        return (pts - self._lo) * self._factor if self._scaled else pts
 
     @property
     def groups(self) -> np.ndarray:
         return self._groups.view
+
+    @property
+    def points_buffer(self) -> RowBuffer:
+        """The points' buffer itself, for an index sharing them (see the class docstring)."""
+        return self._points
 
     @property
     def group_buffer(self) -> RowBuffer:
@@ -228,13 +258,15 @@ class GroupedIndex:
         """Append points ``(m, dim)`` with their groups ``(m,)``; queries see them at once.
 
         Without groups (``grouped=False``) the groups are not kept: no search reads them."""
-        self._points.extend(points)
+        if self._owns_points:
+            self._points.extend(points)
         if self.grouped:
             self._groups.extend(groups)
 
     def add_one(self, point: np.ndarray, group: int) -> None:
         """Append one point ``(dim,)`` of group ``group`` (``add`` of one row)."""
-        self._points.append(point)
+        if self._owns_points:
+            self._points.append(point)
         if self.grouped:
             self._groups.append(group)
 
@@ -250,13 +282,14 @@ class GroupedIndex:
                 return
         elif n <= self._sync_at:  # the cheap test every query makes
             return
-        pts, groups = self._points.view, self._groups.view
+        groups = self._groups.view
         big = int(forest.levels[0, 1]) if n_levels else 0
         if force or n - big > self.big_fraction * big:
             forest.truncate(0)
-            forest.add_level(pts, groups, 0, n, self.grouped, self.brute_group)
+            forest.add_level(self.coordinates(0, n), groups, 0, n, self.grouped, self.brute_group)
         else:
             forest.truncate(1)
+            pts = self.coordinates(big, n)
             forest.add_level(pts, groups, big, n, self.grouped, self.brute_group)
         self._n_indexed = n
         self._sync_at = n + max(self.min_tail, int(2 * math.sqrt(n)))
@@ -271,6 +304,8 @@ class GroupedIndex:
         f = self._forest
         d, j = kd_search.forest_nearest(
             self._points.view,
+            self._lo,
+            self._factor,
             self._n_indexed,
             *f.trees_args,
             q,
@@ -288,6 +323,8 @@ class GroupedIndex:
         f = self._forest
         return kd_search.forest_nearest_rows(
             self._points.view,
+            self._lo,
+            self._factor,
             self._n_indexed,
             *f.trees_args,
             np.ascontiguousarray(queries, dtype=float),
@@ -306,6 +343,8 @@ class GroupedIndex:
         return float(
             kd_search.forest_nearest_mixed(
                 self._points.view,
+                self._lo,
+                self._factor,
                 self._n_indexed,
                 *f.trees_args,
                 q,
@@ -329,6 +368,8 @@ class GroupedIndex:
         f = self._forest
         p, d, j, near = kd_search.forest_best(
             self._points.view,
+            self._lo,
+            self._factor,
             self._groups.view,
             self._n_indexed,
             *f.trees_args,
@@ -352,6 +393,8 @@ class GroupedIndex:
         f = self._forest
         return kd_search.forest_knn(
             self._points.view,
+            self._lo,
+            self._factor,
             self._groups.view,
             self._n_indexed,
             *f.trees_args,
@@ -370,7 +413,7 @@ class GroupedIndex:
         if len(self) == 0:
             return None
         self.sync(force=True)
-        return self._points.view, self._groups.view
+        return self.coordinates(), self._groups.view
 
     def nearest_many(self, queries: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Nearest distance and index for each row of ``queries`` (inf, -1 when empty)."""

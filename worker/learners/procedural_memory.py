@@ -9,7 +9,8 @@ Choice where the spec is silent: a procedure's ``perf`` for a goal in space ``i`
 executed policy, the unit the procedural space optimizes. Per space, two ``GroupedIndex``es over
 the procedures whose final record reaches it: grouped by size (the least-``perf`` query giving the
 best procedure) and by pair of spaces (the local regression's candidates: "the procedures with the
-best procedure's ``(space_a, space_b)`` that reach the goal's space").
+best procedure's ``(space_a, space_b)`` that reach the goal's space"), both over one buffer of
+the procedures' raw outcomes (scaled where the indexes read them).
 """
 
 from __future__ import annotations
@@ -43,9 +44,13 @@ class _GoalSpaceStore:
     def __init__(self, space: OutcomeSpace) -> None:
         self.metric = Metric(space)
         self.ids = RowBuffer((), np.int32)  # procedure ids, in insertion order
-        self.raw = RowBuffer((space.dim,))
-        self.by_size = GroupedIndex(space.dim, group_dtype=np.int16)  # sizes <= 100
-        self.by_pair = GroupedIndex(space.dim, group_dtype=np.int16)  # pairs < 36
+        scale = (self.metric.lo, self.metric.factor)  # raw outcomes stored, scaled when read
+        self.by_size = GroupedIndex(space.dim, group_dtype=np.int16, scale=scale)  # sizes <= 100
+        # The same points grouped by pair: by_size's points, shared (by_size adds them).
+        self.by_pair = GroupedIndex(
+            space.dim, group_dtype=np.int16, points=self.by_size.points_buffer, scale=scale
+        )  # pairs < 36
+        self.raw = self.by_size.points_buffer
 
 
 class ProceduralMemory:
@@ -62,11 +67,6 @@ class ProceduralMemory:
         self._stores = [_GoalSpaceStore(s) for s in self.spaces]
         self._slices = [s.slice for s in self.spaces]
         self._weights = integer_powers(gamma, 16)
-        # Packed-vector versions of every space's Metric.scale, for scaling a record at once.
-        self._lo = np.concatenate([s.lo_array for s in self.spaces])
-        self._factor = np.concatenate(
-            [1.0 / ((s.hi_array - s.lo_array) * np.sqrt(s.dim)) for s in self.spaces]
-        )
 
     def __len__(self) -> int:
         return len(self._sizes)
@@ -92,15 +92,12 @@ class ProceduralMemory:
         if size >= self._weights.shape[0]:
             self._weights = integer_powers(self.gamma, 2 * size)
         pair = space_a * self.n_spaces + space_b
-        scaled_all = (final_outcome - self._lo) * self._factor  # each space's Metric.scale
         for i in np.flatnonzero(final_reached).tolist():
             store = self._stores[i]
-            sl = self._slices[i]
             store.ids.append(pid)
-            store.raw.append(final_outcome[sl])
-            scaled = scaled_all[sl]
-            store.by_size.add_one(scaled, size)
-            store.by_pair.add_one(scaled, pair)
+            raw = final_outcome[self._slices[i]]
+            store.by_size.add_one(raw, size)  # raw: the indexes scale it
+            store.by_pair.add_one(raw, pair)  # the group only: the point is by_size's
 
     def best(self, i: int, goal: np.ndarray) -> BestProcedure | None:
         """The procedure of least ``perf`` for raw ``goal`` in space ``i`` (None if none)."""
