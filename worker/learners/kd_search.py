@@ -24,6 +24,11 @@ which of equal candidates a search returns decides which policy a learner reuses
   The two roundings differ in the last bit for some points; each search keeps the one its
   predecessor used.
 
+The memories' indexes store their points raw (the outcomes they keep anyway) and the searches
+scale each coordinate as they read it (``sq_tree_s``, ``sq_lanes_s``: ``(p - lo) * f``, the two
+roundings of numpy's scaling, so the same bits as points scaled beforehand); ``tree_query`` and
+the unscaled sums are the same searches with ``lo = 0``, ``f = 1``.
+
 No fast-math, no parallel loop, no reduction whose order the compiler may change: the results
 do not depend on the CPU (plain IEEE additions, multiplications, comparisons and square roots).
 """
