@@ -24,6 +24,11 @@ which of equal candidates a search returns decides which policy a learner reuses
   The two roundings differ in the last bit for some points; each search keeps the one its
   predecessor used.
 
+The memories' indexes store their points raw (the outcomes they keep anyway) and the searches
+scale each coordinate as they read it (``sq_tree_s``, ``sq_lanes_s``: ``(p - lo) * f``, the two
+roundings of numpy's scaling, so the same bits as points scaled beforehand); ``tree_query`` and
+the unscaled sums are the same searches with ``lo = 0``, ``f = 1``.
+
 No fast-math, no parallel loop, no reduction whose order the compiler may change: the results
 do not depend on the CPU (plain IEEE additions, multiplications, comparisons and square roots).
 """
@@ -67,34 +72,48 @@ def tree_arrays(tree: cKDTree) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.n
     """``(nodes (k, 5) int32, splits (k,), order (n,) int64, box (2, dim))`` of a built tree:
     its node table, the order of its points (positions in the data it was built on) and the
     data's bounds (mins, maxes), from scipy's pickled state (layout of ckdtree_decl.h's
-    ``ckdtreenode``; checked here, so a different layout fails loudly rather than searching
-    wrongly)."""
+    ``ckdtreenode``, nine 8-byte words a node; checked here, so a different layout fails loudly
+    rather than searching wrongly). The table is read in place and converted by one compiled
+    pass (``_node_table``): a rebuild converts every tree of a level."""
     # scipy-stubs leave cKDTree.__getstate__ untyped (object); it is a tuple at run time.
     state = cast("tuple[Any, ...]", tree.__getstate__())
     raw, n, maxes, mins, order = state[0], state[2], state[5], state[6], state[7]
-    if raw.nbytes % _NODE.itemsize:
+    if raw.nbytes % _NODE.itemsize or raw.nbytes == 0 or _NODE.itemsize != 72:
         raise RuntimeError("scipy's cKDTree node layout is not the one kd_search reads")
-    table = np.frombuffer(raw.tobytes(), dtype=_NODE)
-    nodes = np.empty((table.shape[0], 5), dtype=np.int32)
-    nodes[:, SPLIT_DIM] = table["split_dim"]
-    nodes[:, START] = table["start_idx"]
-    nodes[:, END] = table["end_idx"]
-    leaf = table["split_dim"] == -1
-    nodes[:, LESS] = np.where(leaf, -1, table["_less"])
-    nodes[:, GREATER] = np.where(leaf, -1, table["_greater"])
-    ok = (
-        table.shape[0] >= 1
-        and table["start_idx"][0] == 0
-        and table["end_idx"][0] == n
-        and (table["split_dim"] >= -1).all()
-        and (table["split_dim"] < tree.m).all()
-        and (nodes[~leaf, LESS] < table.shape[0]).all()
-        and (nodes[~leaf, GREATER] < table.shape[0]).all()
-    )
-    if not ok:
+    words = np.frombuffer(raw, dtype=np.int64).reshape(-1, 9)
+    k = words.shape[0]
+    nodes = np.empty((k, 5), dtype=np.int32)
+    if not _node_table(words, tree.m, n, nodes):
         raise RuntimeError("scipy's cKDTree node layout is not the one kd_search reads")
+    splits = np.frombuffer(raw, dtype=np.float64).reshape(-1, 9)[:, 2].copy()
     box = np.stack((np.asarray(mins, dtype=float), np.asarray(maxes, dtype=float)))
-    return nodes, table["split"].copy(), np.asarray(order, dtype=np.int64), box
+    return nodes, splits, np.asarray(order, dtype=np.int64), box
+
+
+@njit(cache=True)
+def _node_table(words: np.ndarray, m: int, n: int, nodes: np.ndarray) -> bool:
+    """Node table columns from ``ckdtreenode`` words (split_dim, children, split, start_idx,
+    end_idx, less, greater, _less, _greater); False where the table is not a tree of ``n``
+    points in ``m`` dimensions."""
+    k = words.shape[0]
+    ok = words[0, 3] == 0 and words[0, 4] == n
+    for r in range(k):
+        sd = words[r, 0]
+        nodes[r, SPLIT_DIM] = sd
+        nodes[r, START] = words[r, 3]
+        nodes[r, END] = words[r, 4]
+        if sd == -1:
+            nodes[r, LESS] = -1
+            nodes[r, GREATER] = -1
+        else:
+            nodes[r, LESS] = words[r, 7]
+            nodes[r, GREATER] = words[r, 8]
+            if words[r, 7] >= k or words[r, 8] >= k or words[r, 7] < 0 or words[r, 8] < 0:
+                ok = False
+        if sd < -1 or sd >= m:
+            ok = False
+    valid: bool = ok
+    return valid
 
 
 # -- distances -------------------------------------------------------------------------------------
@@ -138,6 +157,49 @@ def sq_lanes(points: np.ndarray, row: int, x: np.ndarray) -> float:
         even += d * d
     for k in range(1, m, 2):
         d = points[row, k] - x[k]
+        odd += d * d
+    return even + odd
+
+
+@njit(cache=True, inline="always")
+def sq_tree_s(points: np.ndarray, lo: np.ndarray, f: np.ndarray, row: int, x: np.ndarray) -> float:
+    """``sq_tree`` of the point ``(points[row] - lo) * f`` (stored raw, scaled here: the
+    same two roundings as numpy's ``(raw - lo) * factor``, so the same bits)."""
+    m = x.shape[0]
+    a0 = 0.0
+    a1 = 0.0
+    a2 = 0.0
+    a3 = 0.0
+    i = 0
+    while i + 4 <= m:
+        d0 = (points[row, i] - lo[i]) * f[i] - x[i]
+        d1 = (points[row, i + 1] - lo[i + 1]) * f[i + 1] - x[i + 1]
+        d2 = (points[row, i + 2] - lo[i + 2]) * f[i + 2] - x[i + 2]
+        d3 = (points[row, i + 3] - lo[i + 3]) * f[i + 3] - x[i + 3]
+        a0 += d0 * d0
+        a1 += d1 * d1
+        a2 += d2 * d2
+        a3 += d3 * d3
+        i += 4
+    s = a0 + a1 + a2 + a3
+    while i < m:
+        d = (points[row, i] - lo[i]) * f[i] - x[i]
+        s += d * d
+        i += 1
+    return s
+
+
+@njit(cache=True, inline="always")
+def sq_lanes_s(points: np.ndarray, lo: np.ndarray, f: np.ndarray, row: int, x: np.ndarray) -> float:
+    """``sq_lanes`` of the point ``(points[row] - lo) * f``."""
+    m = x.shape[0]
+    even = 0.0
+    odd = 0.0
+    for k in range(0, m, 2):
+        d = (points[row, k] - lo[k]) * f[k] - x[k]
+        even += d * d
+    for k in range(1, m, 2):
+        d = (points[row, k] - lo[k]) * f[k] - x[k]
         odd += d * d
     return even + odd
 
@@ -196,10 +258,49 @@ def tree_query(
     out_d: np.ndarray,
     out_j: np.ndarray,
 ) -> int:
+    """``tree_query_s`` of unscaled points (``lo = 0``, ``f = 1``: the same bits)."""
+    m = points.shape[1]
+    return tree_query_s(
+        nodes,
+        splits,
+        perm,
+        root,
+        box,
+        points,
+        np.zeros(m),
+        np.ones(m),
+        x,
+        kmax,
+        bound,
+        fscr,
+        iscr,
+        out_d,
+        out_j,
+    )
+
+
+@njit(cache=True)
+def tree_query_s(
+    nodes: np.ndarray,
+    splits: np.ndarray,
+    perm: np.ndarray,
+    root: int,
+    box: np.ndarray,
+    points: np.ndarray,
+    lo: np.ndarray,
+    f: np.ndarray,
+    x: np.ndarray,
+    kmax: int,
+    bound: float,
+    fscr: np.ndarray,
+    iscr: np.ndarray,
+    out_d: np.ndarray,
+    out_j: np.ndarray,
+) -> int:
     """``cKDTree.query(x, k=kmax, distance_upper_bound=bound)`` of one tree of a forest.
 
     The tree's nodes are rows of ``nodes``/``splits`` from ``root`` on (children as row
-    numbers), its leaves' points ``points[perm[start:end]]``; ``box`` its data's (mins,
+    numbers), its leaves' points ``(points[perm[start:end]] - lo) * f``; ``box`` its data's (mins,
     maxes). Writes the distances (ascending; inf past the found) and the point rows (-1 past
     the found) to ``out_d[:kmax]``, ``out_j[:kmax]`` and returns how many were found.
     ``fscr (s, dim + 2)`` and ``iscr (s, 2)`` are scratch with ``s`` > the tree's node count.
@@ -236,7 +337,7 @@ def tree_query(
         if nodes[node, SPLIT_DIM] == -1:
             for i in range(nodes[node, START], nodes[node, END]):
                 row = perm[i]
-                d = sq_tree(points, row, x)
+                d = sq_tree_s(points, lo, f, row, x)
                 if d < dub:
                     if nb_n == kmax:
                         nb_n = _remove(nb_pri, nb_idx, nb_n)
@@ -302,13 +403,19 @@ _MARGIN = 1 + 1e-12  # a group tree's bound inflation (rounding never drops the 
 
 @njit(cache=True)
 def _brute_nearest(
-    points: np.ndarray, perm: np.ndarray, a: int, b: int, x: np.ndarray
+    points: np.ndarray,
+    lo: np.ndarray,
+    f: np.ndarray,
+    perm: np.ndarray,
+    a: int,
+    b: int,
+    x: np.ndarray,
 ) -> tuple[float, int]:
     """First least ``sq_lanes`` among ``points[perm[a:b]]``: (distance, row)."""
     best = np.inf
     best_i = a
     for i in range(a, b):
-        d2 = sq_lanes(points, perm[i], x)
+        d2 = sq_lanes_s(points, lo, f, perm[i], x)
         if d2 < best:
             best = d2
             best_i = i
@@ -318,6 +425,8 @@ def _brute_nearest(
 @njit(cache=True)
 def forest_nearest(
     points: np.ndarray,
+    lo: np.ndarray,
+    f: np.ndarray,
     n_indexed: int,
     nodes: np.ndarray,
     splits: np.ndarray,
@@ -336,8 +445,22 @@ def forest_nearest(
     oj = np.empty(1, dtype=np.int64)
     for lv in range(levels.shape[0]):
         t = levels[lv, 2]
-        tree_query(
-            nodes, splits, perm, trees[t, 0], boxes[t], points, x, 1, np.inf, fscr, iscr, od, oj
+        tree_query_s(
+            nodes,
+            splits,
+            perm,
+            trees[t, 0],
+            boxes[t],
+            points,
+            lo,
+            f,
+            x,
+            1,
+            np.inf,
+            fscr,
+            iscr,
+            od,
+            oj,
         )
         if od[0] < best_d:
             best_d = od[0]
@@ -347,7 +470,7 @@ def forest_nearest(
         best2 = np.inf
         j = n_indexed
         for i in range(n_indexed, n):
-            d2 = sq_lanes(points, i, x)
+            d2 = sq_lanes_s(points, lo, f, i, x)
             if d2 < best2:
                 best2 = d2
                 j = i
@@ -361,6 +484,8 @@ def forest_nearest(
 @njit(cache=True)
 def forest_nearest_rows(
     points: np.ndarray,
+    lo: np.ndarray,
+    f: np.ndarray,
     n_indexed: int,
     nodes: np.ndarray,
     splits: np.ndarray,
@@ -385,15 +510,29 @@ def forest_nearest_rows(
         best = np.inf
         for lv in range(levels.shape[0]):
             t = levels[lv, 2]
-            tree_query(
-                nodes, splits, perm, trees[t, 0], boxes[t], points, x, 1, bound, fscr, iscr, od, oj
+            tree_query_s(
+                nodes,
+                splits,
+                perm,
+                trees[t, 0],
+                boxes[t],
+                points,
+                lo,
+                f,
+                x,
+                1,
+                bound,
+                fscr,
+                iscr,
+                od,
+                oj,
             )
             if od[0] < best:
                 best = od[0]
         if n > n_indexed:
             best2 = np.inf
             for i in range(n_indexed, n):
-                d2 = sq_lanes(points, i, x)
+                d2 = sq_lanes_s(points, lo, f, i, x)
                 if d2 < best2:
                     best2 = d2
             d = np.sqrt(best2)
@@ -406,6 +545,8 @@ def forest_nearest_rows(
 @njit(cache=True)
 def forest_best(
     points: np.ndarray,
+    lo: np.ndarray,
+    f: np.ndarray,
     groups: np.ndarray,
     n_indexed: int,
     nodes: np.ndarray,
@@ -434,7 +575,7 @@ def forest_best(
         d_at = np.inf
         j = -1
         for i in range(n_indexed, n):
-            d = np.sqrt(sq_lanes(points, i, x))
+            d = np.sqrt(sq_lanes_s(points, lo, f, i, x))
             if d < near:
                 near = d
             g = groups[i]
@@ -456,8 +597,22 @@ def forest_best(
         t = levels[lv, 2]
         size = trees[t, 2] - trees[t, 1]
         k = min(probe, size)
-        tree_query(
-            nodes, splits, perm, trees[t, 0], boxes[t], points, x, k, np.inf, fscr, iscr, od, oj
+        tree_query_s(
+            nodes,
+            splits,
+            perm,
+            trees[t, 0],
+            boxes[t],
+            points,
+            lo,
+            f,
+            x,
+            k,
+            np.inf,
+            fscr,
+            iscr,
+            od,
+            oj,
         )
         if od[0] < near:
             near = od[0]
@@ -486,15 +641,17 @@ def forest_best(
             if reach * w >= best_p:
                 continue
             if trees[tg, 0] < 0:
-                dg, jg = _brute_nearest(points, perm, trees[tg, 1], trees[tg, 2], x)
+                dg, jg = _brute_nearest(points, lo, f, perm, trees[tg, 1], trees[tg, 2], x)
             else:
-                found = tree_query(
+                found = tree_query_s(
                     nodes,
                     splits,
                     perm,
                     trees[tg, 0],
                     boxes[tg],
                     points,
+                    lo,
+                    f,
                     x,
                     1,
                     best_p / w * _MARGIN,
@@ -518,6 +675,8 @@ def forest_best(
 @njit(cache=True)
 def forest_knn(
     points: np.ndarray,
+    lo: np.ndarray,
+    f: np.ndarray,
     groups: np.ndarray,
     n_indexed: int,
     nodes: np.ndarray,
@@ -551,7 +710,7 @@ def forest_knn(
         if trees[tg, 0] < 0:
             d = np.empty(b - a)
             for i in range(a, b):
-                d[i - a] = np.sqrt(sq_lanes(points, perm[i], x))
+                d[i - a] = np.sqrt(sq_lanes_s(points, lo, f, perm[i], x))
             order = np.argsort(d, kind="mergesort")
             for r in range(min(k, b - a)):
                 cand_d[c] = d[order[r]]
@@ -561,13 +720,15 @@ def forest_knn(
             kk = min(k, b - a)
             od = np.empty(kk)
             oj = np.empty(kk, dtype=np.int64)
-            tree_query(
+            tree_query_s(
                 nodes,
                 splits,
                 perm,
                 trees[tg, 0],
                 boxes[tg],
                 points,
+                lo,
+                f,
                 x,
                 kk,
                 np.inf,
@@ -582,7 +743,7 @@ def forest_knn(
                 c += 1
     for i in range(n_indexed, n):
         if groups[i] == group:
-            cand_d[c] = np.sqrt(sq_lanes(points, i, x))
+            cand_d[c] = np.sqrt(sq_lanes_s(points, lo, f, i, x))
             cand_j[c] = i
             c += 1
     order = np.argsort(cand_d[:c], kind="mergesort")[:k]
@@ -616,6 +777,8 @@ def _nearest_mixed_tree(
     root: int,
     box: np.ndarray,
     points: np.ndarray,
+    lo: np.ndarray,
+    f: np.ndarray,
     x: np.ndarray,
     boundary: int,
     best2: float,
@@ -649,7 +812,11 @@ def _nearest_mixed_tree(
         if nodes[node, SPLIT_DIM] == -1:
             for i in range(nodes[node, START], nodes[node, END]):
                 row = perm[i]
-                d = sq_tree(points, row, x) if row < boundary else sq_lanes(points, row, x)
+                d = (
+                    sq_tree_s(points, lo, f, row, x)
+                    if row < boundary
+                    else sq_lanes_s(points, lo, f, row, x)
+                )
                 if d < best2:
                     best2 = d
             if q_n == 0:
@@ -691,6 +858,8 @@ def _nearest_mixed_tree(
 @njit(cache=True)
 def forest_nearest_mixed(
     points: np.ndarray,
+    lo: np.ndarray,
+    f: np.ndarray,
     n_indexed: int,
     nodes: np.ndarray,
     splits: np.ndarray,
@@ -710,10 +879,22 @@ def forest_nearest_mixed(
     for lv in range(levels.shape[0]):
         t = levels[lv, 2]
         best2 = _nearest_mixed_tree(
-            nodes, splits, perm, trees[t, 0], boxes[t], points, x, boundary, best2, fscr, iscr
+            nodes,
+            splits,
+            perm,
+            trees[t, 0],
+            boxes[t],
+            points,
+            lo,
+            f,
+            x,
+            boundary,
+            best2,
+            fscr,
+            iscr,
         )
     for i in range(n_indexed, points.shape[0]):
-        d = sq_tree(points, i, x) if i < boundary else sq_lanes(points, i, x)
+        d = sq_tree_s(points, lo, f, i, x) if i < boundary else sq_lanes_s(points, lo, f, i, x)
         if d < best2:
             best2 = d
     nearest: float = np.sqrt(best2)  # a typed local: numpy's stubs give Any, casts do not compile

@@ -5,10 +5,14 @@ An iteration executing ``n`` primitives adds ``n`` entries: entry ``k`` is the p
 reached (docs/model.md, "Outcome spaces": record ``k`` is what the first ``k + 1`` primitives
 alone give).
 
-Entries are stored without copying policies: the primitives of every executed policy go once into
-one growing array, and an entry is an offset and a size into it. Each space keeps, in insertion
-order, the entries reaching it: their raw outcomes, sizes and offsets, and a ``GroupedIndex`` of
-their scaled outcomes grouped by size (for ``dn`` nearest and least-``perf`` queries).
+Entries are stored without copying policies: an executed policy is a row of primitive numbers
+(``_prim_ids``, one ``int32`` a primitive), and an entry is an offset and a size into those rows.
+The primitives themselves (``_primitives``, 13 floats) are stored once each: a new policy's go
+there as it is executed, while a refined procedure, which chains prefixes of two stored entries
+(``chain``), refers to theirs -- a third of the executed primitives, 104 bytes each, were such
+copies. Each space keeps, in insertion order, the entries reaching it: their sizes and offsets,
+and a ``GroupedIndex`` of their outcomes grouped by size (for ``dn`` nearest and least-``perf``
+queries), which stores them raw, once, and scales them where it reads them.
 
 The interest model's distances ``D`` for the spaces of one iteration are nearest-outcome
 distances in each space (``distances``). They were once answered by one more index holding every
@@ -53,8 +57,11 @@ class BestEntry:
 class PolicyView(Sequence[np.ndarray]):
     """Read access to the policies of one space's entries: item ``j`` is ``(size_j, P)``."""
 
-    def __init__(self, primitives: np.ndarray, starts: np.ndarray, sizes: np.ndarray) -> None:
+    def __init__(
+        self, primitives: np.ndarray, prim_ids: np.ndarray, starts: np.ndarray, sizes: np.ndarray
+    ) -> None:
         self._primitives = primitives
+        self._prim_ids = prim_ids
         self._starts = starts
         self._sizes = sizes
 
@@ -69,7 +76,8 @@ class PolicyView(Sequence[np.ndarray]):
         if isinstance(j, slice):
             return [self[i] for i in range(*j.indices(len(self)))]
         a = int(self._starts[j])
-        return self._primitives[a : a + int(self._sizes[j])]
+        rows: np.ndarray = self._primitives[self._prim_ids[a : a + int(self._sizes[j])]]
+        return rows
 
 
 class _SpaceStore:
@@ -77,9 +85,12 @@ class _SpaceStore:
 
     def __init__(self, space: OutcomeSpace) -> None:
         self.metric = Metric(space)
-        self.raw = RowBuffer((space.dim,))
         self.starts = RowBuffer((), np.int32)  # < 2**31 primitives: 10**8 iterations
-        self.index = GroupedIndex(space.dim)
+        # Raw outcomes, searched in scaled units; sizes (<= 100) as the groups.
+        self.index = GroupedIndex(
+            space.dim, group_dtype=np.int16, scale=(self.metric.lo, self.metric.factor)
+        )
+        self.raw = self.index.points_buffer
         self.min_size = 0  # 0 while empty
 
     @property
@@ -94,16 +105,13 @@ class EpisodicMemory:
         self.spaces = tuple(spaces)
         self.gamma = gamma
         self.primitive_size = primitive_size
-        self._primitives = RowBuffer((primitive_size,))
+        self._primitives = RowBuffer((primitive_size,))  # each primitive once
+        self._prim_ids = RowBuffer((), np.int32)  # the executed policies, primitive by primitive
+        self._chained: tuple[np.ndarray, np.ndarray] | None = None  # (policy, its primitives)
         self._stores = [_SpaceStore(s) for s in self.spaces]
         self._slices = [s.slice for s in self.spaces]
         self._n_entries = 0
         self._weights = integer_powers(gamma, 16)
-        # Packed-vector versions of every space's Metric.scale, for scaling a record at once.
-        self._lo = np.concatenate([s.lo_array for s in self.spaces])
-        self._factor = np.concatenate(
-            [1.0 / ((s.hi_array - s.lo_array) * np.sqrt(s.dim)) for s in self.spaces]
-        )
         # The schedule of the joint index these distances replay (see the module's docstring).
         self._joint_n = 0
         self._joint_sync_at = MIN_TAIL
@@ -114,12 +122,18 @@ class EpisodicMemory:
     def add(self, policy: np.ndarray, outcomes: np.ndarray, reached: np.ndarray) -> None:
         """Store the ``n`` entries of one executed policy (``(n, P)``, ``(n, 18)``, ``(n, 6)``)."""
         n = policy.shape[0]
-        start = len(self._primitives)
-        self._primitives.extend(policy)
+        start = len(self._prim_ids)
+        chained = self._chained
+        self._chained = None
+        if chained is not None and chained[0] is policy:
+            self._prim_ids.extend(chained[1])
+        else:
+            first = len(self._primitives)
+            self._primitives.extend(policy)
+            self._prim_ids.extend(np.arange(first, first + n, dtype=np.int32))
         self._n_entries += n
         if n >= self._weights.shape[0]:
             self._weights = integer_powers(self.gamma, 2 * n)
-        scaled_all = (outcomes - self._lo) * self._factor  # every space at once, NaN kept
         space_of, all_rows = np.nonzero(reached.T)  # by space, then record
         bounds = np.searchsorted(space_of, np.arange(len(self._stores) + 1)).tolist()
         self._joint_n += all_rows.shape[0]
@@ -131,9 +145,8 @@ class EpisodicMemory:
             sl = self._slices[i]
             rows = all_rows[at:end]
             sizes = rows + 1
-            store.raw.extend(outcomes[rows, sl])
             store.starts.fill(start, end - at)
-            store.index.add(scaled_all[rows, sl], sizes)
+            store.index.add(outcomes[rows, sl], sizes)  # raw: the index scales them
             first = int(sizes[0])
             if store.min_size == 0 or first < store.min_size:
                 store.min_size = first
@@ -142,6 +155,10 @@ class EpisodicMemory:
 
     def __len__(self) -> int:
         return self._n_entries
+
+    def distinct_primitives(self) -> int:
+        """How many primitives are stored (a chained policy's are its entries', not new)."""
+        return len(self._primitives)
 
     def space_outcomes(self, i: int) -> np.ndarray:
         """Raw outcomes ``(m_i, dim_i)`` of every entry reaching space ``i``, insertion order."""
@@ -154,7 +171,7 @@ class EpisodicMemory:
     def space_policies(self, i: int) -> PolicyView:
         """Those entries' policies: item ``j`` is ``(size_j, P)``."""
         s = self._stores[i]
-        return PolicyView(self._primitives.view, s.starts.view, s.sizes.view)
+        return PolicyView(self._primitives.view, self._prim_ids.view, s.starts.view, s.sizes.view)
 
     def space_count(self, i: int) -> int:
         return len(self._stores[i].sizes)
@@ -213,12 +230,33 @@ class EpisodicMemory:
     def policies(self, i: int, positions: np.ndarray, size: int) -> np.ndarray:
         """Policies of entries of one size, stacked ``(m, size, P)``."""
         starts: np.ndarray = self._stores[i].starts.view[positions]
-        return self._primitives.view[starts[:, None] + np.arange(size)]
+        rows: np.ndarray = self._primitives.view[
+            self._prim_ids.view[starts[:, None] + np.arange(size)]
+        ]
+        return rows
 
-    def policy(self, i: int, position: int) -> np.ndarray:
+    def _entry_ids(self, i: int, position: int) -> np.ndarray:
         store = self._stores[i]
         a = int(store.starts.view[position])
-        return self._primitives.view[a : a + int(store.sizes.view[position])]
+        ids: np.ndarray = self._prim_ids.view[a : a + int(store.sizes.view[position])]
+        return ids
+
+    def policy(self, i: int, position: int) -> np.ndarray:
+        """The policy of one entry ``(size, P)`` (a new array)."""
+        rows: np.ndarray = self._primitives.view[self._entry_ids(i, position)]
+        return rows
+
+    def chain(self, parts: Sequence[tuple[int, int]]) -> np.ndarray:
+        """The policies of entries ``(space, position)`` one after the other, ``(n, P)``.
+
+        The next ``add`` of this very array (a refined procedure executed) stores it as
+        references to those entries' primitives, not as copies. The array is read-only so that
+        it stays what it refers to."""
+        ids = np.concatenate([self._entry_ids(i, j) for i, j in parts])
+        policy: np.ndarray = self._primitives.view[ids]
+        policy.flags.writeable = False
+        self._chained = (policy, ids)
+        return policy
 
     def outcomes_at(self, i: int, positions: np.ndarray | int) -> np.ndarray:
         rows: np.ndarray = self._stores[i].raw.view[positions]
