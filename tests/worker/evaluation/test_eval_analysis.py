@@ -5,7 +5,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from tests.worker.evaluation import analysis_reference as reference
+from tests.helpers import analysis_reference as reference
 from worker.evaluation.analysis import (
     analyse,
     analyse_readings,

@@ -13,7 +13,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from tests.worker.learners.helpers import add_entry, new_memory, policy_of
+from tests.helpers.memories import add_entry, new_memory, policy_of
 from worker.learners.nn_index import GroupedIndex
 
 
