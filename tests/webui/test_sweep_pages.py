@@ -263,7 +263,13 @@ def test_run_list_sorts_searches_tags_and_deletes(page: Any, server: Server) -> 
     page.fill("#f-tag", "")
     # A list setting filters as the whole list, in brackets beside other settings.
     page.fill("#f-settings", "world.reset_angles=[0, 0, 0], evaluation.early=[0, 1000]")
-    page.wait_for_function("() => document.querySelector('#runs tbody').dataset.total === '0'")
+    # The list answers and the address follows (both debounced: wait for the two together, not
+    # for a total of 0 that an earlier filter may have shown for a moment).
+    page.wait_for_function(
+        "() => document.querySelector('#runs tbody').dataset.total === '0' && "
+        "decodeURIComponent(location.search.replace(/\\+/g, ' '))"
+        ".includes('world.reset_angles=[0, 0, 0]&evaluation.early=[0, 1000]')"
+    )
     search = page.evaluate("() => decodeURIComponent(location.search.replace(/\\+/g, ' '))")
     assert "world.reset_angles=[0, 0, 0]&evaluation.early=[0, 1000]" in search, search
     with server.api() as api:
