@@ -35,7 +35,8 @@ class RunFinal:
     final: Mapping[str, float | None] | None  # space name (and "global") -> final error
 
 
-def _mean_std(values: list[float]) -> dict[str, float | int | None]:
+def mean_std(values: Sequence[float]) -> dict[str, float | int | None]:
+    """Mean and sample std (``ddof=1``; 0 for one value) and the count; None when empty."""
     if not values:
         return {"mean": None, "std": None, "n": 0}
     a = np.asarray(values, dtype=float)
@@ -86,7 +87,7 @@ def summarize(
     best: dict[str, list[str]] = {}
     for g in rows:
         finals = g.pop("_finals")
-        g["final"] = {c: _mean_std(finals[c]) for c in columns}
+        g["final"] = {c: mean_std(finals[c]) for c in columns}
     for c in columns:
         means = [
             (g["final"][c]["mean"], g["key"]) for g in rows if g["final"][c]["mean"] is not None

@@ -28,6 +28,7 @@ from typing import Any
 
 import numpy as np
 
+from worker.cells import mean_std
 from worker.grid import reads
 from worker.world.spaces import SPACE_NAMES
 
@@ -98,15 +99,6 @@ def cell_label(cell: Sequence[tuple[str, Any]]) -> str:
     return ", ".join(f"{path.split('.')[-1]}={value}" for path, value in cell) or "(one cell)"
 
 
-def _mean_std(values: Sequence[float]) -> dict[str, float]:
-    a = np.asarray(values, dtype=float)
-    return {
-        "mean": float(a.mean()),
-        "std": float(a.std(ddof=1)) if len(a) > 1 else 0.0,
-        "n": len(a),
-    }
-
-
 def groups(runs: Sequence[StudyRun]) -> dict[tuple[str, Cell], list[StudyRun]]:
     """Runs by (algorithm, cell), in the order of ``ALGORITHM_ORDER`` then of cells."""
     out: dict[tuple[str, Cell], list[StudyRun]] = defaultdict(list)
@@ -131,7 +123,7 @@ def final_table(runs: Sequence[StudyRun]) -> list[dict[str, Any]]:
             "runs": len(members),
         }
         for c in COLUMNS:
-            row[c] = _mean_std([m.final[c] for m in members])
+            row[c] = mean_std([m.final[c] for m in members])
         rows.append(row)
     return rows
 
@@ -144,11 +136,11 @@ def impb_shares(runs: Sequence[StudyRun]) -> list[dict[str, Any]]:
         if algorithm != "IM-PB" or any(m.shares is None for m in members):
             continue
         strategy = {
-            k: _mean_std([m.shares["strategy"][k] for m in members])  # type: ignore[index]
+            k: mean_std([m.shares["strategy"][k] for m in members])  # type: ignore[index]
             for k in members[0].shares["strategy"]  # type: ignore[index]
         }
         goal_space = {
-            k: _mean_std([m.shares["goal_space"][k] for m in members])  # type: ignore[index]
+            k: mean_std([m.shares["goal_space"][k] for m in members])  # type: ignore[index]
             for k in SPACE_NAMES
         }
         rows.append(
