@@ -3,7 +3,9 @@ environments, and whether a pid is gone (exited and reaped, not a zombie)."""
 
 from __future__ import annotations
 
+import contextlib
 import os
+from collections.abc import Iterator
 from pathlib import Path
 
 PROC = Path("/proc")
@@ -57,3 +59,44 @@ def workers_named(prefix: str) -> dict[int, str]:
         if name.startswith(prefix):
             out[pid] = name
     return out
+
+
+PR_SET_CHILD_SUBREAPER = 36
+
+
+def _subreaper(on: bool) -> None:
+    import ctypes
+    import ctypes.util
+
+    libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
+    if libc.prctl(PR_SET_CHILD_SUBREAPER, int(on), 0, 0, 0) != 0:
+        raise OSError(ctypes.get_errno(), "prctl(PR_SET_CHILD_SUBREAPER)")
+
+
+@contextlib.contextmanager
+def adopting_orphans() -> Iterator[None]:
+    """Make this process the subreaper of its descendants while the block runs.
+
+    A process whose parent dies is handed to the nearest subreaper ancestor, else to PID 1.
+    Whether that one reaps is the machine's business: a CI harness that is a subreaper and
+    waits only for its own child leaves every orphan a zombie (a test of "the workers end"
+    once failed so, where PID 1 reaped them). Adopted here, the orphans are this process's
+    children: :func:`reap` collects them and their exit status, on every machine alike."""
+    _subreaper(True)
+    try:
+        yield
+    finally:
+        _subreaper(False)
+
+
+def reap(pid: int) -> int | None:
+    """The exit status of child ``pid`` if it has ended (reaping it), else None.
+
+    A signal's death is ``-signum``, as :class:`subprocess.Popen` says it."""
+    try:
+        got, status = os.waitpid(pid, os.WNOHANG)
+    except ChildProcessError:
+        raise AssertionError(f"pid {pid} is not a child of this process") from None
+    if got == 0:
+        return None
+    return os.waitstatus_to_exitcode(status)

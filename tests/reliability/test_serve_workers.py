@@ -208,9 +208,27 @@ def test_local_workers_end_when_the_server_is_sigkilled(procs: Procs, tmp_path: 
         wait_for(lambda: run_of(api, run_id)["records"] >= 20, 60, "a worker in mid-run")
         pids = list(s.workers())
         assert len(pids) == 2
-        s.proc.send_signal(signal.SIGKILL)
-        s.proc.wait(timeout=10)
-        wait_for(lambda: all(pt.gone(p) for p in pids), 60, "every local worker to end")
+        ended: dict[int, int] = {}
+
+        def every_worker_ended() -> bool:
+            for pid in pids:
+                if pid not in ended and (code := pt.reap(pid)) is not None:
+                    ended[pid] = code
+            return len(ended) == len(pids)
+
+        with pt.adopting_orphans():  # the orphans become ours to reap, whatever PID 1 does
+            s.proc.send_signal(signal.SIGKILL)
+            s.proc.wait(timeout=10)
+            try:
+                wait_for(every_worker_ended, 60, "every local worker to end")
+            except AssertionError as exc:
+                states = {p: pt.state(p) for p in pids}
+                raise AssertionError(f"{exc}; ended {ended}, states {states}") from None
+        # Each stopped on the parent-death SIGTERM (its run given back or let go), not by the
+        # watchdog's exit (3). The signal can land more than once (the log shows it several
+        # times a worker); one landing after Python restored the default handlers at exit
+        # ends the process by that signal: ended either way, which is the claim.
+        assert set(ended.values()) <= {0, -signal.SIGTERM}, ended
         # The next server on the same port and data directory finishes the run with its own
         # workers; none of the old ones is there to work against it.
         port = int(s.url.rsplit(":", 1)[1])
