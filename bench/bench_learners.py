@@ -3,6 +3,7 @@
     .venv/bin/python -m bench.bench_learners [--iterations 25000] [--long 100000] [--seed 0]
         [--algorithms IM-PB SAGG-RIAC ...] [--profile ALGORITHM] [--progress memory]
     .venv/bin/python -m bench.bench_learners --million   # IM-PB, 1,000,000 iterations (~10 min)
+    .venv/bin/python -m bench.bench_learners --repeat 3  # each run, then the median of each column
 
 Each algorithm runs in a process of its own (so that its max RSS is its own), one core, stepping
 as a worker does: records gathered in batches of 500 and dropped once batched (a worker uploads
@@ -33,6 +34,7 @@ import json
 import os
 import pstats
 import resource
+import statistics
 import subprocess
 import sys
 import time
@@ -115,6 +117,19 @@ def child(
     return out
 
 
+def _row(label: str, r: dict[str, float]) -> None:
+    def f(key: str, fmt: str) -> str:
+        return format(r[key], fmt) if key in r else "-"
+
+    print(
+        f"{label:<15}{f('cpu', '.1f'):>7}{f('wall', '.1f'):>7}{f('ms_10k', '.3f'):>10}"
+        f"{f('ms_long', '.3f'):>7}{f('ratio', '.2f'):>6}{f('cpu_long', '.1f'):>9}"
+        f"{f('rss_10k', '.0f'):>8}{f('rss_long', '.0f'):>7}{f('kb_per_it', '.2f'):>7}"
+        f"{f('rss_max', '.0f'):>7}{f('rss_now', '.0f'):>7}",
+        flush=True,
+    )
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--iterations", type=int, default=25_000)
@@ -127,6 +142,12 @@ def main(argv: list[str] | None = None) -> int:
         "--progress", choices=PROGRESS_MEASURES, help="the interest model's (default: its)"
     )
     parser.add_argument("--million", action="store_true", help="IM-PB, 1,000,000 iterations")
+    parser.add_argument(
+        "--repeat",
+        type=int,
+        default=1,
+        help="runs per algorithm; with more than one, each run's row and then their median",
+    )
     parser.add_argument("--child", nargs=3, metavar=("ALGORITHM", "ITERATIONS", "LONG"))
     args = parser.parse_args(argv)
 
@@ -153,7 +174,7 @@ def main(argv: list[str] | None = None) -> int:
     measure = args.progress or LearnerConfig().progress
     print(f"load average: {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores", flush=True)
     print(f"progress measure: {measure}", flush=True)
-    head = f"{'algorithm':<13}{'cpu':>7}{'wall':>7}{'ms/it@10k':>10}{'@long':>7}{'ratio':>6}"
+    head = f"{'algorithm':<15}{'cpu':>7}{'wall':>7}{'ms/it@10k':>10}{'@long':>7}{'ratio':>6}"
     print(
         head + f"{'cpu long':>9}{'RSS 10k':>8}{'long':>7}{'KB/it':>7}{'max MB':>7}{'now MB':>7}",
         flush=True,
@@ -164,20 +185,18 @@ def main(argv: list[str] | None = None) -> int:
         cmd += ["--child", algorithm, str(args.iterations), str(long)]
         cmd += ["--progress", measure]
         root = Path(__file__).resolve().parents[1]
-        done = subprocess.run(cmd, stdout=subprocess.PIPE, text=True, check=True, cwd=root)
-        r = json.loads(done.stdout.strip().splitlines()[-1])
-
-        def f(key: str, fmt: str, r: dict = r) -> str:
-            return format(r[key], fmt) if key in r else "-"
-
-        ratio = f"{r['ms_long'] / r['ms_10k']:.2f}" if "ms_long" in r else "-"
-        print(
-            f"{algorithm:<13}{f('cpu', '.1f'):>7}{f('wall', '.1f'):>7}{f('ms_10k', '.3f'):>10}"
-            f"{f('ms_long', '.3f'):>7}{ratio:>6}{f('cpu_long', '.1f'):>9}{f('rss_10k', '.0f'):>8}"
-            f"{f('rss_long', '.0f'):>7}{f('kb_per_it', '.2f'):>7}{f('rss_max', '.0f'):>7}"
-            f"{f('rss_now', '.0f'):>7}",
-            flush=True,
-        )
+        runs = []
+        for n in range(max(1, args.repeat)):
+            done = subprocess.run(cmd, stdout=subprocess.PIPE, text=True, check=True, cwd=root)
+            r = json.loads(done.stdout.strip().splitlines()[-1])
+            if "ms_long" in r:
+                r["ratio"] = r["ms_long"] / r["ms_10k"]
+            runs.append(r)
+            _row(algorithm if args.repeat <= 1 else f"{algorithm} #{n + 1}", r)
+        if len(runs) > 1:
+            # The machine's speed varies from run to run (a shared host): the median of each
+            # column is the figure to quote, the rows above its spread.
+            _row(f"{algorithm} med", {k: statistics.median(r[k] for r in runs) for k in runs[0]})
     print(f"load average: {os.getloadavg()[0]:.2f} (after)")
     return 0
 

@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from worker.learners.interest_tree import Region, RegionTree
+from worker.learners.interest_tree import SLOT, RegionTree, pick
 from worker.settings import LearnerConfig
 from worker.world.spaces import OutcomeSpace
 
@@ -68,49 +68,52 @@ class InterestModel:
             )
             for s in self.spaces
         ]
-        self._slots: list[Region] = []
+        self._slot_node: list[int] = []  # a slot's leaf: its node in its space's tree
         self._slot_space: list[int] = []
         self._table = np.zeros((64, n_s))
-        for i, tree in enumerate(self.trees):
-            self._new_slot(tree.root, i)
+        self._sums = np.empty(0)  # mode 2's running sums (scratch)
+        for i in range(len(self.trees)):
+            self._new_slot(0, i)
 
-    def _new_slot(self, leaf: Region, space: int) -> None:
-        slot = len(self._slots)
+    def _new_slot(self, node: int, space: int) -> int:
+        slot = len(self._slot_node)
         if slot >= self._table.shape[0]:
             table = np.zeros((2 * self._table.shape[0], self._table.shape[1]))
             table[:slot] = self._table
             self._table = table
-        leaf.slot = slot
-        self._slots.append(leaf)
+        self.trees[space].set_slot(node, slot)
+        self._slot_node.append(node)
         self._slot_space.append(space)
+        return slot
 
     @property
     def n_leaves(self) -> int:
-        return len(self._slots)
+        return len(self._slot_node)
 
     def table(self) -> np.ndarray:
         """Interest of every ``(leaf slot, strategy)``."""
-        return self._table[: len(self._slots)]
+        return self._table[: len(self._slot_node)]
 
     # -- updating --------------------------------------------------------------------------------
 
     def add(self, space: int, point: np.ndarray, value: float, strategy: int, kind: int) -> None:
         """Add a point (normalized coordinates) of ``kind`` (``GOAL`` or ``OUTCOME``), storing
         ``value / K(strategy)``."""
-        x = np.minimum(np.maximum(point, 0.0), 1.0)
-        leaf, children = self.trees[space].add(x, value / self.costs[strategy], strategy, kind)
+        tree = self.trees[space]
+        # The leaf's new interest for this strategy goes straight to the table.
+        leaf, children = tree.insert(
+            point, value / self.costs[strategy], strategy, kind, self._table
+        )
         if children is None:
-            # Only this strategy's interest changed.
-            self._table[leaf.slot, strategy] = leaf.interest(strategy)
             return
+        slot = int(tree.nodes[leaf, SLOT])
         left, right = children
-        left.slot = leaf.slot
-        self._slots[leaf.slot] = left
-        leaf.slot = -1
-        self._new_slot(right, space)
-        n_s = len(self.strategies)
-        self._table[left.slot] = left.interest_row(n_s)
-        self._table[right.slot] = right.interest_row(n_s)
+        tree.set_slot(leaf, -1)
+        tree.set_slot(left, slot)
+        self._slot_node[slot] = left
+        right_slot = self._new_slot(right, space)
+        self._table[slot] = tree.interest_row(left)
+        self._table[right_slot] = tree.interest_row(right)
 
     # -- choosing --------------------------------------------------------------------------------
 
@@ -127,22 +130,26 @@ class InterestModel:
         if u < c.p_mode1 + c.p_mode2:
             total = float(table.sum())
             if total > 0:
-                k = int(np.searchsorted(np.cumsum(table), rng.random() * total, side="right"))
-                k = min(k, table.size - 1)
+                if self._sums.shape[0] < table.size:
+                    self._sums = np.empty(self._table.size)
+                k = min(pick(table, rng.random() * total, self._sums), table.size - 1)
             else:
                 k = int(rng.integers(table.size))
-            leaf, strategy = self._slots[k // n_s], k % n_s
-            goal = leaf.lo + rng.random(leaf.lo.shape[0]) * (leaf.hi - leaf.lo)
-            return Choice(2, self._slot_space[k // n_s], goal, strategy)
+            space, strategy = self._slot_space[k // n_s], k % n_s
+            tree, node = self.trees[space], self._slot_node[k // n_s]
+            lo, hi = tree.lo(node), tree.hi(node)
+            return Choice(2, space, lo + rng.random(lo.shape[0]) * (hi - lo), strategy)
         k = int(np.argmax(table))
-        leaf, strategy = self._slots[k // n_s], k % n_s
-        best = leaf.best_point(strategy)
+        space, strategy = self._slot_space[k // n_s], k % n_s
+        tree, node = self.trees[space], self._slot_node[k // n_s]
+        lo, hi = tree.lo(node), tree.hi(node)
+        best = tree.best_point(node, strategy)
         if best is None:
-            goal = leaf.lo + rng.random(leaf.lo.shape[0]) * (leaf.hi - leaf.lo)
+            goal = lo + rng.random(lo.shape[0]) * (hi - lo)
         else:
             noise = rng.normal(0.0, c.mode3_noise, best.shape[0])
-            goal = np.clip(best + noise, leaf.lo, leaf.hi)
-        return Choice(3, self._slot_space[k // n_s], goal, strategy)
+            goal = np.clip(best + noise, lo, hi)
+        return Choice(3, space, goal, strategy)
 
     # -- reporting -------------------------------------------------------------------------------
 

@@ -3,22 +3,25 @@ the progress measures: docs/progress.md).
 
 A region is a box in normalized units. A tree keeps every point it was given, in arrival order:
 coordinates, kind (a goal or an outcome), strategy, and value (already divided by the strategy's
-cost). Leaves hold their points' arrival numbers, and what their interest needs of them, kept up
-to date point by point. How a leaf's interest is computed from its points, how a full leaf is cut
-and which point mode 3 aims at depend on the progress measure (``memory`` or ``sgim-acts``): the
-two kinds of leaves below. A leaf holding more than ``threshold`` points is cut in two; where no
-cut is allowed it waits for more points (and is tried again at each new point).
+cost). How a leaf's interest is computed from its points, how a full leaf is cut and which point
+mode 3 aims at depend on the progress measure (``memory`` or ``sgim-acts``). A leaf holding more
+than ``threshold`` points is cut in two; where no cut is allowed it waits for more points (and is
+tried again at each new point).
+
+The definitions are written first as plain functions on a leaf's points (``choose_cut``,
+``competence_interest``, ``group_interests``, ``choose_competence_cut``: the tests' reference);
+the trees below run them as compiled kernels on arrays, with the same sums in the same order,
+so the bits are those of the definitions on every CPU (numba without fast-math, no BLAS).
 """
 
 from __future__ import annotations
 
-from collections import deque
 from collections.abc import Iterator, Sequence
 
 import numpy as np
 from numba import njit
 
-from worker.learners.buffers import RowBuffer
+from worker.learners.buffers import GROWTH
 from worker.settings import Progress
 
 GOAL, OUTCOME = 0, 1
@@ -176,205 +179,494 @@ def choose_competence_cut(
     return _best(np.abs(interest[:d] - interest[d:]), ok, cuts)
 
 
-class _Points:
-    """Every point of one tree, in arrival order: coordinates, value, strategy, kind.
+# -- the compiled trees ---------------------------------------------------------------------------
+#
+# A tree is arrays, not objects (docs/model.md, "Interest model"): a Python leaf with deque
+# windows and a list of its points' numbers cost ~9 KB and ~10 us a point; these arrays cost
+# ~40 bytes a point and ~150 a node, and adding a point is one compiled call.
+#
+# Points (arrival order): ``coords (n, dim)``, ``values (n,)`` and ``meta (n, 4)``: strategy,
+# kind, the previous point of the same leaf and the previous point of the same leaf and series
+# (-1 for none). A series is a strategy and a kind, ``2 * strategy + kind``: a leaf's points are
+# a list linked from its newest point back (its points in arrival order are that walk reversed,
+# for a split), and each of its series too, so a window (a series' last points) is at most
+# ``window`` steps whatever the leaf's size.
+#
+# Nodes: ``lo``, ``hi`` (normalized bounds), ``cuts (m,)`` and ``nodes (m, 7 + 2 * strategies)``:
+# left child, right child (-1 for a leaf), cut dimension, newest point, point count, slot in the
+# interest model's table, whether its floor is kept, then the newest point of each series.
+#
+# The floor of a leaf whose cut was refused: per dimension, its least coordinate and how many of
+# its points have it (``floor``, ``floor_n``), kept exact point by point from then on. A median
+# equal to the least value leaves no point on the left (``_candidates``' ``n_left > 0``): while
+# more than half the points of every dimension sit on the floor, no cut is allowed, and the
+# refusal is known without computing the cut. Leaves of equal points (an outcome space's resting
+# value) grow to thousands of points; trying their cut at every point grew with them.
 
-    A leaf holds only the arrival numbers of its points: a point costs a few dozen bytes
-    (an array object per point cost ~200), and a split or a best-point search reads the
-    leaf's points in one fancy index.
-    """
+STRATEGY, KIND, PREV, SERIES_PREV = 0, 1, 2, 3
+LEFT, RIGHT, DIM, HEAD, COUNT, SLOT, FLOORED, SERIES = 0, 1, 2, 3, 4, 5, 6, 7
+MEMORY, SGIM_ACTS = 0, 1
+MEASURES: dict[str, int] = {"memory": MEMORY, "sgim-acts": SGIM_ACTS}
 
-    def __init__(self, dim: int) -> None:
-        self.coords = RowBuffer((dim,))
-        self.values = RowBuffer(())
-        self.strategies = RowBuffer((), np.int8)
-        self.kinds = RowBuffer((), np.int8)
 
-    def add(self, x: np.ndarray, value: float, strategy: int, kind: int) -> int:
-        k = len(self.values)
-        self.coords.append(x)
-        self.values.append(value)
-        self.strategies.append(strategy)
-        self.kinds.append(kind)
-        return k
+@njit(cache=True)
+def _descend(x: np.ndarray, nodes: np.ndarray, cuts: np.ndarray) -> int:
+    node = 0
+    while nodes[node, LEFT] >= 0:
+        node = nodes[node, LEFT] if x[nodes[node, DIM]] < cuts[node] else nodes[node, RIGHT]
+    return int(node)
+
+
+@njit(cache=True)
+def _sum_oldest_first(newest_first: np.ndarray, start: int, stop: int) -> float:
+    """``sum(v[start:stop])`` of the series ``v`` in arrival order, summed in that order (as
+    Python's ``sum`` of the deque did), from its newest-first copy."""
+    m = newest_first.shape[0]
+    total = 0.0
+    for j in range(start, stop):
+        total += newest_first[m - 1 - j]
+    return total
+
+
+@njit(cache=True)
+def _window(node: int, series: int, nodes: np.ndarray, meta: np.ndarray, out: np.ndarray) -> int:
+    """The last ``len(out)`` point numbers of one series of a leaf, newest first; their count."""
+    m = 0
+    k = nodes[node, SERIES + series]
+    while k >= 0 and m < out.shape[0]:
+        out[m] = k
+        m += 1
+        k = meta[k, SERIES_PREV]
+    return m
+
+
+@njit(cache=True)
+def _strategy_window(
+    node: int, strategy: int, nodes: np.ndarray, meta: np.ndarray, out: np.ndarray
+) -> int:
+    """The last ``len(out)`` point numbers of a strategy in a leaf, goals and outcomes merged
+    (newest first: the larger number first); their count."""
+    m = 0
+    g = nodes[node, SERIES + 2 * strategy + GOAL]
+    o = nodes[node, SERIES + 2 * strategy + OUTCOME]
+    while (g >= 0 or o >= 0) and m < out.shape[0]:
+        if g > o:
+            out[m] = g
+            g = meta[g, SERIES_PREV]
+        else:
+            out[m] = o
+            o = meta[o, SERIES_PREV]
+        m += 1
+    return m
+
+
+@njit(cache=True)
+def _mean_oldest_first(ids: np.ndarray, m: int, values: np.ndarray) -> float:
+    total = 0.0
+    for j in range(m - 1, -1, -1):
+        total += values[ids[j]]
+    return total / m if m else 0.0
+
+
+@njit(cache=True)
+def _interest(
+    node: int,
+    strategy: int,
+    nodes: np.ndarray,
+    values: np.ndarray,
+    meta: np.ndarray,
+    measure: int,
+    window: int,
+) -> float:
+    """A leaf's interest for ``strategy``: ``memory``, the mean of its last ``window`` points of
+    that strategy; ``sgim-acts``, ``competence_interest`` of its last ``window`` goal and
+    outcome points of that strategy. Same sums in the same order as those definitions."""
+    ids = np.empty(window, np.int64)  # newest first
+    if measure == MEMORY:
+        m = _strategy_window(node, strategy, nodes, meta, ids)
+        return _mean_oldest_first(ids, m, values)
+    n = _window(node, 2 * strategy + GOAL, nodes, meta, ids)
+    lp = 0.0
+    if n >= 2:
+        g = np.empty(n)
+        for j in range(n):
+            g[j] = values[ids[j]]
+        h = n // 2
+        new = _sum_oldest_first(g, h, n) / (n - h)
+        lp = abs(new - _sum_oldest_first(g, 0, h) / h)
+    m = _window(node, 2 * strategy + OUTCOME, nodes, meta, ids)
+    return lp + _mean_oldest_first(ids, m, values)
+
+
+@njit(cache=True)
+def _link(k: int, node: int, meta: np.ndarray, nodes: np.ndarray) -> None:
+    """Make point ``k`` the newest of leaf ``node`` and of its series there."""
+    series = SERIES + 2 * meta[k, STRATEGY] + meta[k, KIND]
+    meta[k, PREV] = nodes[node, HEAD]
+    meta[k, SERIES_PREV] = nodes[node, series]
+    nodes[node, HEAD] = k
+    nodes[node, series] = k
+    nodes[node, COUNT] += 1
+
+
+@njit(cache=True)
+def _insert(
+    point: np.ndarray,
+    value: float,
+    strategy: int,
+    kind: int,
+    k: int,
+    coords: np.ndarray,
+    values: np.ndarray,
+    meta: np.ndarray,
+    nodes: np.ndarray,
+    cuts: np.ndarray,
+    floor: np.ndarray,
+    floor_n: np.ndarray,
+    table: np.ndarray,
+    measure: int,
+    window: int,
+) -> tuple[int, bool]:
+    """Store point ``k`` (its row has room; ``point`` clipped to the unit box as
+    ``np.minimum(np.maximum(point, 0.0), 1.0)`` does it: NaN kept, a zero of either sign made
+    ``0.0``) and link it into its leaf, whose interest for
+    ``strategy`` goes to ``table[slot, strategy]``. Returns the leaf and whether its floor shows
+    that no cut is allowed."""
+    x = np.empty(point.shape[0])
+    for j in range(point.shape[0]):
+        p = point[j]
+        p = p if p > 0.0 or np.isnan(p) else 0.0  # np.maximum(-0.0, 0.0) is 0.0
+        x[j] = p if p < 1.0 or np.isnan(p) else 1.0
+    coords[k] = x
+    values[k] = value
+    meta[k, STRATEGY] = strategy
+    meta[k, KIND] = kind
+    leaf = _descend(x, nodes, cuts)
+    _link(k, leaf, meta, nodes)
+    refused = False
+    if nodes[leaf, FLOORED]:
+        n = nodes[leaf, COUNT]
+        refused = True
+        for j in range(x.shape[0]):
+            if x[j] == floor[leaf, j]:
+                floor_n[leaf, j] += 1
+            elif x[j] < floor[leaf, j]:
+                floor[leaf, j] = x[j]
+                floor_n[leaf, j] = 1
+            if 2 * floor_n[leaf, j] <= n:  # the median may be above the floor here
+                refused = False
+    interest = _interest(leaf, strategy, nodes, values, meta, measure, window)
+    if nodes[leaf, SLOT] >= 0:
+        table[nodes[leaf, SLOT], strategy] = interest
+    return leaf, refused
+
+
+@njit(cache=True)
+def pick(table: np.ndarray, target: float, sums: np.ndarray) -> int:
+    """``np.searchsorted(np.cumsum(table), target, side="right")``: the same sequential sums
+    (into ``sums``, scratch at least as long as ``table``) and numpy's binary search (NaN
+    sorts last), whatever the signs; without the two calls' allocations and overhead."""
+    n = table.shape[0]
+    total = 0.0
+    for k in range(n):
+        total += table[k]
+        sums[k] = total
+    lo, hi = 0, n
+    while lo < hi:
+        mid = lo + ((hi - lo) >> 1)
+        v = sums[mid]
+        if target < v or (v != v and target == target):  # numpy's less(target, v)
+            hi = mid
+        else:
+            lo = mid + 1
+    return lo
+
+
+@njit(cache=True)
+def _keep_floor(
+    node: int,
+    ids: np.ndarray,
+    coords: np.ndarray,
+    nodes: np.ndarray,
+    floor: np.ndarray,
+    floor_n: np.ndarray,
+) -> None:
+    """Start keeping a leaf's floor (its cut was just refused)."""
+    for j in range(coords.shape[1]):
+        least = np.inf
+        count = 0
+        for k in ids:
+            if coords[k, j] < least:
+                least, count = coords[k, j], 1
+            elif coords[k, j] == least:
+                count += 1
+        floor[node, j] = least
+        floor_n[node, j] = count
+    nodes[node, FLOORED] = 1
+
+
+@njit(cache=True)
+def _point_ids(node: int, nodes: np.ndarray, meta: np.ndarray) -> np.ndarray:
+    """A leaf's point numbers in arrival order."""
+    n = nodes[node, COUNT]
+    out = np.empty(n, np.int64)
+    k = nodes[node, HEAD]
+    for i in range(n - 1, -1, -1):
+        out[i] = k
+        k = meta[k, PREV]
+    return out
+
+
+@njit(cache=True)
+def _median(column: np.ndarray) -> float:
+    """``np.median`` of a column without NaN: the middle value, or the mean of the two."""
+    s = np.sort(column)
+    n = s.shape[0]
+    if n % 2:
+        return float(s[n // 2])
+    return float((s[n // 2 - 1] + s[n // 2]) / 2.0)
+
+
+@njit(cache=True)
+def _competence_cut(
+    ids: np.ndarray,
+    coords: np.ndarray,
+    values: np.ndarray,
+    meta: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    min_width: float,
+    n_strategies: int,
+    window: int,
+) -> tuple[int, float]:
+    """``choose_competence_cut`` of the leaf holding ``ids``, compiled: ``(dim, cut)``, dim -1
+    when no cut is allowed. Same candidates, same interests (``_series_interests``), same
+    first maximum (``np.argmax``: a NaN wins, else the first of equal maxima)."""
+    n = ids.shape[0]
+    d = coords.shape[1]
+    c = np.empty((n, d))
+    v = np.empty(n)
+    series = np.empty(n, np.int64)
+    for i in range(n):
+        c[i] = coords[ids[i]]
+        v[i] = values[ids[i]]
+        series[i] = 2 * meta[ids[i], STRATEGY] + meta[ids[i], KIND]
+    cut_at = np.empty(d)
+    sides = np.zeros((n, 2 * d), np.bool_)
+    ok = np.zeros(d, np.bool_)
+    any_ok = False
+    for j in range(d):
+        cut_at[j] = _median(c[:, j])
+        n_left = 0
+        for i in range(n):
+            below = c[i, j] < cut_at[j]
+            sides[i, j] = below
+            sides[i, d + j] = not below
+            if below:
+                n_left += 1
+        ok[j] = (
+            n_left > 0
+            and n - n_left > 0
+            and cut_at[j] - lo[j] >= min_width
+            and hi[j] - cut_at[j] >= min_width
+        )
+        any_ok = any_ok or ok[j]
+    if not any_ok:
+        return -1, 0.0
+    interest = _series_interests(v, series, sides, n_strategies, window)
+    best, best_gap = 0, -np.inf
+    for j in range(d):
+        gap = abs(interest[j] - interest[d + j]) if ok[j] else -np.inf
+        if np.isnan(gap):
+            return j, cut_at[j]
+        if j == 0 or gap > best_gap:
+            best, best_gap = j, gap
+    return best, cut_at[best]
+
+
+@njit(cache=True)
+def _hand_down(
+    node: int,
+    ids: np.ndarray,
+    dim: int,
+    cut: float,
+    left: int,
+    right: int,
+    coords: np.ndarray,
+    meta: np.ndarray,
+    nodes: np.ndarray,
+    cuts: np.ndarray,
+) -> None:
+    """Cut ``node`` at ``coords[:, dim] < cut`` (left): its points go to its two (new, empty)
+    children in arrival order, and it becomes an inner node."""
+    for k in ids:
+        _link(k, left if coords[k, dim] < cut else right, meta, nodes)
+    nodes[node, LEFT], nodes[node, RIGHT], nodes[node, DIM] = left, right, dim
+    nodes[node, HEAD], nodes[node, COUNT], nodes[node, FLOORED] = -1, 0, 0
+    nodes[node, SERIES:] = -1
+    cuts[node] = cut
+
+
+@njit(cache=True)
+def _best_point(
+    node: int,
+    strategy: int,
+    nodes: np.ndarray,
+    values: np.ndarray,
+    meta: np.ndarray,
+    measure: int,
+    window: int,
+) -> int:
+    """Mode 3's point number in a leaf for ``strategy``, -1 if none. ``memory``: the highest
+    value among all its points of the strategy (the oldest on ties; none above -inf: -1);
+    ``sgim-acts``: among its last ``window`` outcome points of the strategy (the newest on
+    ties). A NaN never wins."""
+    best, best_value = -1, -np.inf
+    if measure == MEMORY:
+        ids = np.empty(nodes[node, COUNT], np.int64)
+        m = _strategy_window(node, strategy, nodes, meta, ids)
+        for j in range(m):  # newest to oldest, ``>=``: the oldest of ties
+            v = values[ids[j]]
+            if v > -np.inf and v >= best_value:
+                best, best_value = ids[j], v
+        return int(best)
+    ids = np.empty(window, np.int64)
+    m = _window(node, 2 * strategy + OUTCOME, nodes, meta, ids)
+    for j in range(m):  # newest to oldest, ``>``: the newest of ties
+        v = values[ids[j]]
+        if (best < 0 and v >= best_value) or v > best_value:
+            best, best_value = ids[j], v
+    return int(best)
+
+
+def warm() -> None:
+    """Compile (or load from the cache) every kernel above, as a run would call them."""
+    rng = np.random.default_rng(0)
+    progress: Progress
+    for progress in ("sgim-acts", "memory"):
+        t = RegionTree(2, 2, window=3, threshold=4, min_width=0.0, progress=progress)
+        for i in range(24):
+            x = np.array([0.5, 0.5]) if i < 12 else rng.random(2)
+            t.insert(x, float(rng.random()), i % 2, i % 3 % 2)
+        for leaf in t.leaf_nodes():
+            t.best_point(leaf, 0)
+
+
+class _Rows:
+    """Growable rows of several arrays at once (one capacity test for all): the kernels write
+    into the arrays' spare rows, so they are handed whole arrays, not the filled views."""
+
+    __slots__ = ("arrays", "cap", "n")
+
+    def __init__(self, *arrays: np.ndarray) -> None:
+        self.arrays = list(arrays)
+        self.cap = arrays[0].shape[0]
+        self.n = 0
+
+    def reserve(self, extra: int) -> None:
+        need = self.n + extra
+        if need > self.cap:
+            cap = max(need, int(GROWTH * self.cap))
+            for i, a in enumerate(self.arrays):
+                grown = np.empty((cap, *a.shape[1:]), dtype=a.dtype)
+                grown[: self.n] = a[: self.n]
+                self.arrays[i] = grown
+            self.cap = cap
 
 
 class Region:
-    """A box of a space; a leaf (with points) or an inner node (with two children).
+    """A view of one node of a tree (tests and reports read leaves through it)."""
 
-    Subclasses hold what one progress measure's interest needs of a leaf's points."""
+    __slots__ = ("node", "tree")
 
-    __slots__ = ("cut", "dim", "hi", "ids", "left", "lo", "right", "slot", "store")
+    def __init__(self, tree: RegionTree, node: int) -> None:
+        self.tree = tree
+        self.node = node
 
-    def __init__(
-        self, lo: np.ndarray, hi: np.ndarray, n_strategies: int, window: int, store: _Points
-    ) -> None:
-        self.lo = lo
-        self.hi = hi
-        self.dim = -1
-        self.cut = 0.0
-        self.left: Region | None = None
-        self.right: Region | None = None
-        self.store = store
-        self.ids: list[int] = []  # its points' arrival numbers, in order
-        self.slot = -1  # its row in the interest model's table, for a leaf
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, Region) and (other.tree, other.node) == (self.tree, self.node)
+
+    def __hash__(self) -> int:
+        return hash((id(self.tree), self.node))
+
+    def __repr__(self) -> str:
+        return f"Region(node={self.node}, points={self.n_points})"
+
+    def _child(self, column: int) -> Region | None:
+        child = int(self.tree.nodes[self.node, column])
+        return None if child < 0 else Region(self.tree, child)
+
+    @property
+    def left(self) -> Region | None:
+        return self._child(LEFT)
+
+    @property
+    def right(self) -> Region | None:
+        return self._child(RIGHT)
 
     @property
     def is_leaf(self) -> bool:
         return self.left is None
 
     @property
+    def dim(self) -> int:
+        return int(self.tree.nodes[self.node, DIM])
+
+    @property
+    def cut(self) -> float:
+        return float(self.tree.cuts[self.node])
+
+    @property
+    def lo(self) -> np.ndarray:
+        return self.tree.lo(self.node)
+
+    @property
+    def hi(self) -> np.ndarray:
+        return self.tree.hi(self.node)
+
+    @property
+    def slot(self) -> int:
+        return int(self.tree.nodes[self.node, SLOT])
+
+    @property
     def n_points(self) -> int:
-        return len(self.ids)
+        return int(self.tree.nodes[self.node, COUNT])
+
+    @property
+    def ids(self) -> np.ndarray:
+        """Its points' arrival numbers, in order."""
+        return self.tree.point_ids(self.node)
 
     @property
     def coords(self) -> np.ndarray:
-        """Its points' coordinates ``(n, dim)``, in arrival order."""
-        return self.store.coords.view[self.ids]
+        out: np.ndarray = self.tree.coords[self.ids]
+        return out
 
     @property
     def values(self) -> np.ndarray:
-        return self.store.values.view[self.ids]
+        out: np.ndarray = self.tree.values[self.ids]
+        return out
 
     @property
     def strategies(self) -> np.ndarray:
-        return self.store.strategies.view[self.ids]
+        out: np.ndarray = self.tree.meta[self.ids, STRATEGY].astype(np.int8)
+        return out
 
     @property
     def kinds(self) -> np.ndarray:
-        return self.store.kinds.view[self.ids]
+        out: np.ndarray = self.tree.meta[self.ids, KIND].astype(np.int8)
+        return out
 
     def interest(self, strategy: int) -> float:
-        raise NotImplementedError
-
-    def interest_row(self, n_strategies: int) -> list[float]:
-        return [self.interest(s) for s in range(n_strategies)]
-
-    def push(self, k: int, value: float, strategy: int, kind: int) -> None:
-        """Take point ``k`` of the store (the newest of this leaf), interest up to date."""
-        raise NotImplementedError
-
-    def take(self, k: int, value: float, strategy: int, kind: int) -> None:
-        """``push`` without bringing the interest up to date (``refresh`` does, once): a split
-        hands its points to its children this way."""
-        self.push(k, value, strategy, kind)
-
-    def refresh(self) -> None:
-        """Bring the interest up to date after ``take``."""
+        return self.tree.interest(self.node, strategy)
 
     def best_point(self, strategy: int) -> np.ndarray | None:
-        """Mode 3's point for ``strategy`` (normalized coordinates), or ``None``."""
-        raise NotImplementedError
-
-    def become_inner(self) -> None:
-        self.ids = []
-
-
-class MemoryRegion(Region):
-    """A leaf under ``memory``: its interest for a strategy is the mean value of its last
-    ``window`` points of that strategy, goals and outcomes alike (0 if none)."""
-
-    __slots__ = ("recent",)
-
-    def __init__(
-        self, lo: np.ndarray, hi: np.ndarray, n_strategies: int, window: int, store: _Points
-    ) -> None:
-        super().__init__(lo, hi, n_strategies, window, store)
-        self.recent: list[deque[float]] = [deque(maxlen=window) for _ in range(n_strategies)]
-
-    def interest(self, strategy: int) -> float:
-        r = self.recent[strategy]
-        return sum(r) / len(r) if r else 0.0
-
-    def push(self, k: int, value: float, strategy: int, kind: int) -> None:
-        self.ids.append(k)
-        self.recent[strategy].append(value)
-
-    def best_point(self, strategy: int) -> np.ndarray | None:
-        """The point of highest value among all its points of ``strategy`` (first on ties)."""
-        if not self.ids:
-            return None
-        ids = np.asarray(self.ids)
-        mine = ids[self.store.strategies.view[ids] == strategy]
-        if mine.size == 0:
-            return None
-        values = self.store.values.view[mine]
-        values = np.where(np.isnan(values), -np.inf, values)  # a NaN never wins
-        if not (values > -np.inf).any():
-            return None
-        best: np.ndarray = self.store.coords.view[mine[int(np.argmax(values))]].copy()
-        return best
-
-    def become_inner(self) -> None:
-        super().become_inner()
-        self.recent = []
-
-
-class CompetenceRegion(Region):
-    """A leaf under ``sgim-acts``: per strategy, the values of its last ``window`` goal points
-    and the arrival numbers and values of its last ``window`` outcome points; its interest is
-    ``competence_interest`` of those, kept as its two terms (a goal changes only ``lp``, an
-    outcome only ``nov``)."""
-
-    __slots__ = ("goals", "lp", "nov", "outcome_ids", "outcomes")
-
-    def __init__(
-        self, lo: np.ndarray, hi: np.ndarray, n_strategies: int, window: int, store: _Points
-    ) -> None:
-        super().__init__(lo, hi, n_strategies, window, store)
-        self.goals: list[deque[float]] = [deque(maxlen=window) for _ in range(n_strategies)]
-        self.outcomes: list[deque[float]] = [deque(maxlen=window) for _ in range(n_strategies)]
-        self.outcome_ids: list[deque[int]] = [deque(maxlen=window) for _ in range(n_strategies)]
-        self.lp = [0.0] * n_strategies
-        self.nov = [0.0] * n_strategies
-
-    def interest(self, strategy: int) -> float:
-        return self.lp[strategy] + self.nov[strategy]
-
-    def push(self, k: int, value: float, strategy: int, kind: int) -> None:
-        self.ids.append(k)
-        if kind == GOAL:
-            goals = self.goals[strategy]
-            goals.append(value)
-            self.lp[strategy] = competence_interest(goals, ())
-        else:
-            outcomes = self.outcomes[strategy]
-            outcomes.append(value)
-            self.outcome_ids[strategy].append(k)
-            self.nov[strategy] = sum(outcomes) / len(outcomes)
-
-    def take(self, k: int, value: float, strategy: int, kind: int) -> None:
-        self.ids.append(k)
-        if kind == GOAL:
-            self.goals[strategy].append(value)
-        else:
-            self.outcomes[strategy].append(value)
-            self.outcome_ids[strategy].append(k)
-
-    def refresh(self) -> None:
-        for s, (goals, outcomes) in enumerate(zip(self.goals, self.outcomes, strict=True)):
-            self.lp[s] = competence_interest(goals, ())
-            self.nov[s] = sum(outcomes) / len(outcomes) if outcomes else 0.0
-
-    def best_point(self, strategy: int) -> np.ndarray | None:
-        """Among its last ``window`` outcome points of ``strategy``, the one of highest value
-        (the most recent on ties; a NaN never wins)."""
-        best, best_value = -1, -np.inf
-        for k, v in zip(self.outcome_ids[strategy], self.outcomes[strategy], strict=True):
-            if v >= best_value:  # False for a NaN
-                best, best_value = k, v
-        if best < 0:
-            return None
-        point: np.ndarray = self.store.coords.view[best].copy()
-        return point
-
-    def become_inner(self) -> None:
-        super().become_inner()
-        self.goals, self.outcomes, self.outcome_ids = [], [], []
+        return self.tree.best_point(self.node, strategy)
 
 
 class RegionTree:
-    """The regions of one space, from the whole space (normalized ``[0, 1]^dim``) down."""
+    """The regions of one space, from the whole space (normalized ``[0, 1]^dim``) down; node 0
+    is the root."""
 
     def __init__(
         self,
@@ -392,80 +684,191 @@ class RegionTree:
         self.threshold = threshold
         self.min_width = min_width
         self.progress = progress
-        self._leaf_class = MemoryRegion if progress == "memory" else CompetenceRegion
-        self.points = _Points(dim)
-        self.root = self._region(np.zeros(dim), np.ones(dim))
+        self.measure = MEASURES[progress]
+        self._points = _Rows(np.empty((64, dim)), np.empty(64), np.empty((64, 4), np.int32))
+        self._nodes = _Rows(
+            np.empty((16, dim)),  # lo
+            np.empty((16, dim)),  # hi
+            np.empty((16, SERIES + 2 * n_strategies), np.int64),
+            np.empty(16),  # cuts
+            np.empty((16, dim)),  # floor
+            np.empty((16, dim), np.int64),  # floor_n
+        )
+        self._new_node(np.zeros(dim), np.ones(dim))
+        self._no_table = np.zeros((1, n_strategies))  # for a tree without a model's table
 
-    def _region(self, lo: np.ndarray, hi: np.ndarray) -> Region:
-        return self._leaf_class(lo, hi, self.n_strategies, self.window, self.points)
+    # -- the arrays (whole: the rows past the filled ones are spare) ----------------------------
+    @property
+    def coords(self) -> np.ndarray:
+        return self._points.arrays[0]
 
-    def leaf_for(self, x: np.ndarray) -> Region:
-        node = self.root
-        if node.left is None:
-            return node
-        xs = x.tolist()
-        while node.left is not None:
-            node = node.left if xs[node.dim] < node.cut else node.right  # type: ignore[assignment]
+    @property
+    def values(self) -> np.ndarray:
+        return self._points.arrays[1]
+
+    @property
+    def meta(self) -> np.ndarray:
+        return self._points.arrays[2]
+
+    @property
+    def nodes(self) -> np.ndarray:
+        return self._nodes.arrays[2]
+
+    @property
+    def cuts(self) -> np.ndarray:
+        return self._nodes.arrays[3]
+
+    @property
+    def n_points(self) -> int:
+        return self._points.n
+
+    def lo(self, node: int) -> np.ndarray:
+        lo: np.ndarray = self._nodes.arrays[0][node]
+        return lo
+
+    def hi(self, node: int) -> np.ndarray:
+        hi: np.ndarray = self._nodes.arrays[1][node]
+        return hi
+
+    def _new_node(self, lo: np.ndarray, hi: np.ndarray) -> int:
+        rows = self._nodes
+        rows.reserve(1)
+        node = rows.n
+        rows.arrays[0][node] = lo
+        rows.arrays[1][node] = hi
+        rows.arrays[2][node] = -1
+        rows.arrays[2][node, COUNT] = rows.arrays[2][node, FLOORED] = 0
+        rows.arrays[3][node] = 0.0
+        rows.n = node + 1
         return node
+
+    # -- adding ---------------------------------------------------------------------------------
+    def insert(
+        self,
+        x: np.ndarray,
+        value: float,
+        strategy: int,
+        kind: int,
+        table: np.ndarray | None = None,
+    ) -> tuple[int, tuple[int, int] | None]:
+        """Add a point (normalized coordinates, clipped to the unit box). Returns its leaf and,
+        if the leaf split, its two children (the leaf is then inner). The leaf's new interest
+        for ``strategy`` is written to ``table`` at the leaf's slot (``set_slot``)."""
+        if table is None:
+            table = self._no_table
+        points = self._points
+        if points.n == points.cap:
+            points.reserve(1)
+        k = points.n
+        a = self._nodes.arrays
+        leaf, refused = _insert(
+            x,
+            value,
+            strategy,
+            kind,
+            k,
+            points.arrays[0],
+            points.arrays[1],
+            points.arrays[2],
+            a[2],
+            a[3],
+            a[4],
+            a[5],
+            table,
+            self.measure,
+            self.window,
+        )
+        points.n = k + 1
+        if not refused and a[2][leaf, COUNT] > self.threshold:
+            return leaf, self._split(leaf)
+        return leaf, None
 
     def add(
         self, x: np.ndarray, value: float, strategy: int, kind: int
     ) -> tuple[Region, tuple[Region, Region] | None]:
-        """Add a point (normalized coordinates). Returns the leaf it went to and, if that leaf
-        split, its two children (the leaf is then an inner node)."""
-        leaf = self.leaf_for(x)
-        leaf.push(self.points.add(x, value, strategy, kind), value, strategy, kind)
-        children = self._split(leaf) if leaf.n_points > self.threshold else None
-        return leaf, children
+        """``insert``, answered with views: the leaf and its children if it split."""
+        leaf, children = self.insert(x, value, strategy, kind)
+        if children is None:
+            return Region(self, leaf), None
+        return Region(self, leaf), (Region(self, children[0]), Region(self, children[1]))
 
-    def _cut(self, leaf: Region, ids: np.ndarray, coords: np.ndarray) -> tuple[int, float] | None:
-        values = self.points.values.view[ids]
-        if self.progress == "memory":
-            return choose_cut(coords, values, leaf.lo, leaf.hi, self.min_width)
-        return choose_competence_cut(
-            coords,
-            values,
-            self.points.strategies.view[ids],
-            self.points.kinds.view[ids],
-            leaf.lo,
-            leaf.hi,
-            self.min_width,
-            self.n_strategies,
-            self.window,
-        )
+    def _cut(self, leaf: int, ids: np.ndarray) -> tuple[int, float] | None:
+        lo, hi = self.lo(leaf), self.hi(leaf)
+        if self.measure == SGIM_ACTS:
+            dim, cut = _competence_cut(
+                ids,
+                self.coords,
+                self.values,
+                self.meta,
+                lo,
+                hi,
+                self.min_width,
+                self.n_strategies,
+                self.window,
+            )
+            return None if dim < 0 else (int(dim), float(cut))
+        return choose_cut(self.coords[ids], self.values[ids], lo, hi, self.min_width)
 
-    def _split(self, leaf: Region) -> tuple[Region, Region] | None:
-        ids = np.asarray(leaf.ids)
-        coords = self.points.coords.view[ids]
-        cut = self._cut(leaf, ids, coords)
-        if cut is None:
+    def _split(self, leaf: int) -> tuple[int, int] | None:
+        ids = _point_ids(leaf, self.nodes, self.meta)
+        found = self._cut(leaf, ids)
+        if found is None:
+            if not self.nodes[leaf, FLOORED]:
+                a = self._nodes.arrays
+                _keep_floor(leaf, ids, self.coords, a[2], a[4], a[5])
             return None
-        dim, value = cut
-        hi_left = leaf.hi.copy()
+        dim, value = found
+        lo, hi = self.lo(leaf).copy(), self.hi(leaf).copy()
+        hi_left = hi.copy()
         hi_left[dim] = value
-        lo_right = leaf.lo.copy()
+        lo_right = lo.copy()
         lo_right[dim] = value
-        left = self._region(leaf.lo, hi_left)
-        right = self._region(lo_right, leaf.hi)
-        values = self.points.values.view[ids].tolist()
-        strategies = self.points.strategies.view[ids].tolist()
-        kinds = self.points.kinds.view[ids].tolist()
-        below = (coords[:, dim] < value).tolist()
-        for k, v, s, kd, b in zip(ids.tolist(), values, strategies, kinds, below, strict=True):
-            (left if b else right).take(k, v, s, kd)
-        left.refresh()
-        right.refresh()
-        leaf.dim, leaf.cut, leaf.left, leaf.right = dim, value, left, right
-        leaf.become_inner()
+        left = self._new_node(lo, hi_left)
+        right = self._new_node(lo_right, hi)
+        _hand_down(
+            leaf, ids, dim, value, left, right, self.coords, self.meta, self.nodes, self.cuts
+        )
         return left, right
 
-    def leaves(self) -> Iterator[Region]:
+    # -- reading --------------------------------------------------------------------------------
+    def interest(self, node: int, strategy: int) -> float:
+        return float(
+            _interest(node, strategy, self.nodes, self.values, self.meta, self.measure, self.window)
+        )
+
+    def interest_row(self, node: int) -> list[float]:
+        return [self.interest(node, s) for s in range(self.n_strategies)]
+
+    def best_point(self, node: int, strategy: int) -> np.ndarray | None:
+        """Mode 3's point for ``strategy`` (normalized coordinates), or ``None``."""
+        k = _best_point(
+            node, strategy, self.nodes, self.values, self.meta, self.measure, self.window
+        )
+        return None if k < 0 else self.coords[k].copy()
+
+    def point_ids(self, node: int) -> np.ndarray:
+        ids: np.ndarray = _point_ids(node, self.nodes, self.meta)
+        return ids
+
+    def set_slot(self, node: int, slot: int) -> None:
+        self.nodes[node, SLOT] = slot
+
+    @property
+    def root(self) -> Region:
+        return Region(self, 0)
+
+    def leaf_nodes(self) -> Iterator[int]:
         """Leaves in tree order (left before right, depth first)."""
-        stack = [self.root]
+        nodes = self.nodes
+        stack = [0]
         while stack:
             node = stack.pop()
-            if node.left is None:
+            if nodes[node, LEFT] < 0:
                 yield node
             else:
-                stack.append(node.right)  # type: ignore[arg-type]
-                stack.append(node.left)
+                stack.append(int(nodes[node, RIGHT]))
+                stack.append(int(nodes[node, LEFT]))
+
+    def leaves(self) -> Iterator[Region]:
+        for node in self.leaf_nodes():
+            yield Region(self, node)

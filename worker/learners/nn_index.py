@@ -45,7 +45,7 @@ import math
 
 import numpy as np
 
-from worker.learners import kd_search
+from worker.learners import kd_build, kd_search
 from worker.learners.buffers import RowBuffer
 
 BIG_FRACTION = 0.2
@@ -143,7 +143,7 @@ class _Forest:
         return n_trees
 
     def _add_built(self, points: np.ndarray, rows: np.ndarray) -> int:
-        nodes, splits, order, box = kd_search.tree_arrays(_tree(points))
+        nodes, splits, order, box = kd_build.build(np.ascontiguousarray(points, dtype=float))
         return self._add_tree(nodes, splits, rows[order], box)
 
     def add_level(

@@ -285,7 +285,8 @@ def test_the_incremental_table_equals_a_recomputation(progress, window, points):
     table = m.table()
     leaves = list(m.trees[5].leaves())
     assert sum(leaf.n_points for leaf in leaves) == len(points)
-    assert sorted(leaf.slot for leaf in m._slots) == list(range(m.n_leaves))
+    slots = [leaf.slot for tree in m.trees for leaf in tree.leaves()]
+    assert sorted(slots) == list(range(m.n_leaves))
     for leaf in leaves:
         assert np.all((leaf.coords >= leaf.lo) & (leaf.coords <= leaf.hi))
         for s in range(2):

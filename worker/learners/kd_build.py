@@ -1,0 +1,198 @@
+"""The nearest-neighbour index's k-d trees, built as scipy's ``cKDTree`` builds them, compiled.
+
+Why: the searches (``kd_search``) return, among equal candidates, the one a scipy tree's walk
+meets first, so the trees must be scipy's, node for node and point order for point order. They
+were built by ``cKDTree(points, leafsize=16, balanced_tree=False, compact_nodes=False)`` and read
+back from its pickled state (``kd_search.tree_arrays``). At 100,000 iterations the rebuilds of
+the memories' indexes took an eighth of a run, a third of it in the bounds ``cKDTree`` computes
+with ``np.amin``/``np.amax`` along the short axis and in the state's copies. ``build`` makes the
+same arrays in one compiled pass.
+
+What it copies (scipy 1.17, ``spatial/ckdtree/src/build.cxx``, the sequential build): nodes in
+preorder (a node, its ``less`` subtree, its ``greater`` subtree); a node of at most ``leafsize``
+points is a leaf; else the split dimension is the first of largest spread of the node's box
+(strictly larger wins), the split the box's midpoint, and the points are partitioned by
+``std::partition`` with ``point < split`` (libstdc++'s bidirectional algorithm: the first point
+failing the test from the front is swapped with the last passing one from the back). A split
+leaving one side empty slides: to ``nextafter(min, +inf)`` when nothing is below, to the max when
+nothing is above (the first minimum / maximum in the current order, then partitioned again). If
+a side is still empty, every point of the node has the same coordinate there: that dimension's
+extent is set to zero in a copy of the box and the choice is made again; a node whose box has no
+extent left is a leaf. The children's boxes are the node's box (not that copy) cut at the split.
+``tests/worker/learners/test_kd_build.py`` compares the result with ``cKDTree``'s, including data
+full of duplicates, which exercise every branch.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from worker.learners.kd_search import END, GREATER, LESS, SPLIT_DIM, START
+
+LEAF_SIZE = 16
+
+
+@njit(cache=True)
+def _partition(
+    idx: np.ndarray, first: int, last: int, data: np.ndarray, d: int, pivot: float
+) -> int:
+    """libstdc++'s ``std::__partition`` (bidirectional iterators) of ``idx[first:last]`` by
+    ``data[i, d] < pivot``; returns the first index of the second part."""
+    while True:
+        while True:
+            if first == last:
+                return first
+            if data[idx[first], d] < pivot:
+                first += 1
+            else:
+                break
+        last -= 1
+        while True:
+            if first == last:
+                return first
+            if not data[idx[last], d] < pivot:
+                last -= 1
+            else:
+                break
+        idx[first], idx[last] = idx[last], idx[first]
+        first += 1
+
+
+@njit(cache=True)
+def _split(
+    idx: np.ndarray,
+    start: int,
+    end: int,
+    data: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+) -> tuple[int, int, float]:
+    """scipy's ``split_and_partition`` without compaction or median: ``(p, d, split)``, ``p``
+    -1 for a leaf."""
+    mins = lo.copy()
+    maxes = hi.copy()
+    m = data.shape[1]
+    while True:
+        d = 0
+        size = 0.0
+        for i in range(m):
+            if maxes[i] - mins[i] > size:
+                d = i
+                size = maxes[i] - mins[i]
+        maxval = maxes[d]
+        minval = mins[d]
+        if maxval == minval:
+            return -1, -1, 0.0
+        split = (maxval + minval) / 2
+        p = _partition(idx, start, end, data, d, split)
+        if p == start:  # nothing below: slide up to the least value
+            j = idx[start]
+            for r in range(start + 1, end):
+                if data[idx[r], d] < data[j, d]:
+                    j = idx[r]
+            split = np.nextafter(data[j, d], np.inf)
+            p = _partition(idx, start, end, data, d, split)
+        elif p == end:  # nothing above: slide down to the largest value
+            j = idx[start]
+            for r in range(start + 1, end):
+                if data[j, d] < data[idx[r], d]:
+                    j = idx[r]
+            split = data[j, d]
+            p = _partition(idx, start, end, data, d, split)
+        if p in (start, end):  # all equal in d: try again without that dimension
+            fixed = data[idx[start], d]
+            mins[d] = fixed
+            maxes[d] = fixed
+            continue
+        return p, d, split
+
+
+@njit(cache=True)
+def build(
+    data: np.ndarray, leafsize: int = LEAF_SIZE
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``kd_search.tree_arrays(cKDTree(data, leafsize, balanced_tree=False,
+    compact_nodes=False))``: ``(nodes (k, 5) int32, splits (k,), order (n,) int64,
+    box (2, dim))``."""
+    n, m = data.shape
+    box = np.zeros((2, m))
+    if n:
+        for i in range(m):
+            least = data[0, i]
+            most = data[0, i]
+            for r in range(1, n):
+                v = data[r, i]
+                # np.minimum / np.maximum: the accumulator stays only when strictly beyond
+                # (equal zeros of either sign: the later one), no NaN here
+                least = least if least < v else v
+                most = most if most > v else v
+            box[0, i] = least
+            box[1, i] = most
+    idx = np.arange(n)
+    cap = 2 * (n // leafsize) + 16
+    nodes = np.empty((cap, 5), np.int32)
+    splits = np.empty(cap)
+    # The stack of nodes to make: start, end, parent (-1: the root), side (LESS or GREATER).
+    s_cap = 64
+    s_int = np.empty((s_cap, 4), np.int64)
+    s_box = np.empty((s_cap, 2, m))
+    s_int[0, 0], s_int[0, 1], s_int[0, 2], s_int[0, 3] = 0, n, -1, LESS
+    s_box[0] = box
+    top = 1
+    k = 0
+    while top:
+        top -= 1
+        start, end, parent, side = s_int[top, 0], s_int[top, 1], s_int[top, 2], s_int[top, 3]
+        lo = s_box[top, 0].copy()
+        hi = s_box[top, 1].copy()
+        if k == cap:
+            cap *= 2
+            grown = np.empty((cap, 5), np.int32)
+            grown[:k] = nodes[:k]
+            nodes = grown
+            grown_s = np.empty(cap)
+            grown_s[:k] = splits[:k]
+            splits = grown_s
+        node = k
+        k += 1
+        nodes[node, SPLIT_DIM] = -1
+        nodes[node, START] = start
+        nodes[node, END] = end
+        nodes[node, LESS] = -1
+        nodes[node, GREATER] = -1
+        splits[node] = 0.0
+        if parent >= 0:
+            nodes[parent, side] = node
+        if end - start <= leafsize:
+            continue
+        p, d, split = _split(idx, start, end, data, lo, hi)
+        if p < 0:
+            continue
+        nodes[node, SPLIT_DIM] = d
+        splits[node] = split
+        if top + 2 > s_cap:
+            s_cap *= 2
+            grown_i = np.empty((s_cap, 4), np.int64)
+            grown_i[:top] = s_int[:top]
+            s_int = grown_i
+            grown_b = np.empty((s_cap, 2, m))
+            grown_b[:top] = s_box[:top]
+            s_box = grown_b
+        # greater first, so that less (made next, in preorder) is on top
+        s_int[top, 0], s_int[top, 1], s_int[top, 2], s_int[top, 3] = p, end, node, GREATER
+        s_box[top, 0] = lo
+        s_box[top, 1] = hi
+        s_box[top, 0, d] = split
+        t = top + 1
+        s_int[t, 0], s_int[t, 1], s_int[t, 2], s_int[t, 3] = start, p, node, LESS
+        s_box[t, 0] = lo
+        s_box[t, 1] = hi
+        s_box[t, 1, d] = split
+        top += 2
+    return nodes[:k].copy(), splits[:k].copy(), idx, box
+
+
+def warm() -> None:
+    """Compile (or load from the cache) ``build``, as the index calls it."""
+    build(np.random.default_rng(0).random((40, 3)), LEAF_SIZE)
