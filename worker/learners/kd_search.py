@@ -11,8 +11,9 @@ duplicates (a procedure re-executes a stored prefix, whose entries then reappear
 outcomes and sizes, and an object left alone keeps its outcome across a policy's records), so
 which of equal candidates a search returns decides which policy a learner reuses. Hence:
 
-- the trees are still built by ``cKDTree`` (sliding midpoint, leaves of 16: its ``__getstate__``
-  gives the node table and the point order, read once per build by ``tree_arrays``) and queried
+- the trees are scipy's (sliding midpoint, leaves of 16), built by ``kd_build``, a compiled
+  copy of ``cKDTree``'s build (``tree_arrays`` reads a real ``cKDTree``'s node table and point
+  order from its ``__getstate__``: the tests' reference, and the batched queries'), and queried
   here by a line-for-line replica of scipy's ``query_single_point`` (ckdtree/src/query.cxx: the
   same node priority queue, the same neighbour heap and heapsort, the same pruning comparisons),
   for the Euclidean metric, ``eps = 0``, no periodic box;

@@ -5,8 +5,8 @@ times per iteration, for 25,000 iterations. Rebuilding a KD-tree at every query 
 ``O(n log n)`` each time; brute force over the whole memory costs ``O(n)`` numpy work each time.
 Instead the index keeps the points in three consecutive segments:
 
-- a *big* level ``[0, a)`` and a *mid* level ``[a, b)``, each with KD-trees (built by
-  ``scipy.spatial.cKDTree``): one over all its points and one per group (the policy size, or the
+- a *big* level ``[0, a)`` and a *mid* level ``[a, b)``, each with KD-trees (scipy's
+  ``cKDTree``'s, built by its compiled copy ``worker.learners.kd_build``): one over all its points and one per group (the policy size, or the
   procedure's pair of spaces);
 - an unindexed *tail* ``[b, n)``, searched by brute force.
 
@@ -30,8 +30,9 @@ point): by brute force for a group of at most ``BRUTE_GROUP`` points, else with 
 
 The searches themselves are compiled (``worker.learners.kd_search``): one call answers a whole
 question, every level, group and tail, replicating what ``cKDTree.query`` and the numpy scans
-answered, ties and roundings included. The trees are still built by ``cKDTree`` and kept as
-arrays (node tables and point orders, packed level after level in one ``_Forest``); the points
+answered, ties and roundings included. The trees are built as ``cKDTree`` builds them
+(``kd_build``: node for node, point order for point order) and kept as arrays (node tables and
+point orders, packed level after level in one ``_Forest``); the points
 themselves are stored once, in insertion order, and every tree refers to them by row.
 
 Distances are Euclidean in the units of the points given (the learners give scaled units, in
