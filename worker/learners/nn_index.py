@@ -6,8 +6,8 @@ times per iteration, for 25,000 iterations. Rebuilding a KD-tree at every query 
 Instead the index keeps the points in three consecutive segments:
 
 - a *big* level ``[0, a)`` and a *mid* level ``[a, b)``, each with KD-trees (scipy's
-  ``cKDTree``'s, built by its compiled copy ``worker.learners.kd_build``): one over all its points and one per group (the policy size, or the
-  procedure's pair of spaces);
+  ``cKDTree``'s, built by its compiled copy ``worker.learners.kd_build``): one over all its
+  points and one per group (the policy size, or the procedure's pair of spaces);
 - an unindexed *tail* ``[b, n)``, searched by brute force.
 
 On a query, once the tail exceeds ``max(min_tail, 2 sqrt(n))`` points (``n`` at the last
