@@ -4,7 +4,9 @@ windows and lists of point numbers, and a model holding ``Region`` objects per s
 Kept as the oracle of ``test_interest_compiled``: the compiled trees (``worker/learners/
 interest_tree.py``) must give the same table, the same splits and the same choices, bit for bit
 (a run's episode log depends on them). Its design is described in that module and in
-``worker/learners/interest_model.py``.
+``worker/learners/interest_model.py``. Its sums were Python's ``sum``; they are ``plain_sum``
+here, the same bits on Python 3.11 and the order every interpreter's compiled kernels keep
+(3.12's ``sum`` compensates its roundings).
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ from worker.learners.interest_tree import (
     choose_competence_cut,
     choose_cut,
     competence_interest,
+    plain_sum,
 )
 from worker.settings import LearnerConfig, Progress
 from worker.world.spaces import OutcomeSpace
@@ -135,7 +138,7 @@ class MemoryRegion(Region):
 
     def interest(self, strategy: int) -> float:
         r = self.recent[strategy]
-        return sum(r) / len(r) if r else 0.0
+        return plain_sum(r) / len(r) if r else 0.0
 
     def push(self, k: int, value: float, strategy: int, kind: int) -> None:
         self.ids.append(k)
@@ -192,7 +195,7 @@ class CompetenceRegion(Region):
             outcomes = self.outcomes[strategy]
             outcomes.append(value)
             self.outcome_ids[strategy].append(k)
-            self.nov[strategy] = sum(outcomes) / len(outcomes)
+            self.nov[strategy] = plain_sum(outcomes) / len(outcomes)
 
     def take(self, k: int, value: float, strategy: int, kind: int) -> None:
         self.ids.append(k)
@@ -205,7 +208,7 @@ class CompetenceRegion(Region):
     def refresh(self) -> None:
         for s, (goals, outcomes) in enumerate(zip(self.goals, self.outcomes, strict=True)):
             self.lp[s] = competence_interest(goals, ())
-            self.nov[s] = sum(outcomes) / len(outcomes) if outcomes else 0.0
+            self.nov[s] = plain_sum(outcomes) / len(outcomes) if outcomes else 0.0
 
     def best_point(self, strategy: int) -> np.ndarray | None:
         """Among its last ``window`` outcome points of ``strategy``, the one of highest value

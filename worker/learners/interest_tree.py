@@ -16,7 +16,7 @@ so the bits are those of the definitions on every CPU (numba without fast-math, 
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterable, Iterator, Sequence
 
 import numpy as np
 from numba import njit
@@ -72,6 +72,18 @@ def choose_cut(
     return _best(gap, ok, cuts)
 
 
+def plain_sum(values: Iterable[float]) -> float:
+    """Left to right, each addition rounded: the sums every measure is defined with.
+
+    Not the built-in ``sum``: from Python 3.12 it compensates the rounding (Neumaier), so the
+    same points would give other bits on another interpreter; the compiled kernels add in this
+    order on every one."""
+    total = 0.0
+    for v in values:
+        total += v
+    return total
+
+
 def competence_interest(goals: Sequence[float], outcomes: Sequence[float]) -> float:
     """The ``sgim-acts`` interest of one strategy in one region: ``lp + nov``.
 
@@ -85,9 +97,9 @@ def competence_interest(goals: Sequence[float], outcomes: Sequence[float]) -> fl
     if n >= 2:
         v = list(goals)
         h = n // 2
-        lp = abs(sum(v[h:]) / (n - h) - sum(v[:h]) / h)
+        lp = abs(plain_sum(v[h:]) / (n - h) - plain_sum(v[:h]) / h)
     m = len(outcomes)
-    return lp + (sum(outcomes) / m if m else 0.0)
+    return lp + (plain_sum(outcomes) / m if m else 0.0)
 
 
 @njit(cache=True)
@@ -219,8 +231,8 @@ def _descend(x: np.ndarray, nodes: np.ndarray, cuts: np.ndarray) -> int:
 
 @njit(cache=True)
 def _sum_oldest_first(newest_first: np.ndarray, start: int, stop: int) -> float:
-    """``sum(v[start:stop])`` of the series ``v`` in arrival order, summed in that order (as
-    Python's ``sum`` of the deque did), from its newest-first copy."""
+    """``plain_sum(v[start:stop])`` of the series ``v`` in arrival order, from its newest-first
+    copy."""
     m = newest_first.shape[0]
     total = 0.0
     for j in range(start, stop):
@@ -419,9 +431,11 @@ def _point_ids(node: int, nodes: np.ndarray, meta: np.ndarray) -> np.ndarray:
 
 @njit(cache=True)
 def _median(column: np.ndarray) -> float:
-    """``np.median`` of a column without NaN: the middle value, or the mean of the two."""
-    s = np.sort(column)
+    """``np.median`` of a column: the middle value, or the mean of the two; NaN if any is."""
+    s = np.sort(column)  # NaN last
     n = s.shape[0]
+    if np.isnan(s[n - 1]):
+        return np.nan
     if n % 2:
         return float(s[n // 2])
     return float((s[n // 2 - 1] + s[n // 2]) / 2.0)

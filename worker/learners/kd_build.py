@@ -116,6 +116,10 @@ def build(
     compact_nodes=False))``: ``(nodes (k, 5) int32, splits (k,), order (n,) int64,
     box (2, dim))``."""
     n, m = data.shape
+    for r in range(n):
+        for i in range(m):
+            if not np.isfinite(data[r, i]):  # cKDTree refuses them too; a NaN never splits
+                raise ValueError("kd_build: the points must be finite")
     box = np.zeros((2, m))
     if n:
         for i in range(m):

@@ -128,10 +128,11 @@ def test_the_compiled_competence_cut_is_the_definition(rows, window, min_width):
         assert float(cut) == expected[1] and (cut == 0 or float(cut).hex() == expected[1].hex())
 
 
-@given(st.lists(st.floats(0, 1), min_size=1, max_size=40))
+@given(st.lists(st.one_of(st.floats(0, 1), st.just(np.nan)), min_size=1, max_size=40))
 def test_the_compiled_median_is_numpys(column):
     c = np.array(column)
-    assert _median(c).hex() == float(np.median(c)).hex()
+    got, want = _median(c), float(np.median(c))
+    assert got.hex() == want.hex() or (np.isnan(got) and np.isnan(want))
 
 
 def test_a_leaf_of_equal_points_stays_one_leaf_and_keeps_every_point():

@@ -5,6 +5,7 @@ duplicates (hypothesis), since the searches' tie order depends on them."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
@@ -52,3 +53,11 @@ def test_build_is_ckdtree_on_the_shapes_the_memories_have() -> None:
     resting = np.concatenate([np.full((5000, 2), 0.25), rng.random((3000, 2))])
     for points in (rng.random((20_000, 4)), clustered, resting, np.zeros((100, 3))):
         assert_same_tree(points)
+
+
+def test_build_refuses_points_that_are_not_finite() -> None:
+    points = np.full((17, 2), 0.5)
+    for bad in (np.nan, np.inf, -np.inf):
+        points[3, 1] = bad
+        with pytest.raises(ValueError, match="finite"):
+            build(points, LEAF_SIZE)
