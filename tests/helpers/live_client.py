@@ -16,12 +16,9 @@ def client(url: str, token: str) -> httpx.Client:
     return httpx.Client(base_url=url, headers={"Authorization": f"Bearer {token}"}, timeout=60)
 
 
-def finish_next(api: httpx.Client, worker: str = "w") -> dict[str, Any]:
-    """Claim the next queued run and complete it; returns the assignment."""
-    a = api.post("/api/worker/claim", json={"worker": worker, "protocol": PROTOCOL_VERSION}).json()[
-        "assignment"
-    ]
-    assert a is not None
+def upload_synthetic_log(api: httpx.Client, a: dict[str, Any]) -> Any:
+    """Run assignment ``a`` with the synthetic runner and upload its log batch by batch;
+    returns the runner's output (curves, analysis, regions) for the completion report."""
     batches: list = []
     out = synthetic_run(RunSettings.model_validate(a["settings"]), on_batch=batches.append)
     for seq, batch in enumerate(batches):
@@ -31,6 +28,13 @@ def finish_next(api: httpx.Client, worker: str = "w") -> dict[str, Any]:
             headers={"X-Lease-Id": a["lease_id"], "Content-Type": "application/octet-stream"},
         )
         assert up.status_code == 200, up.text
+    return out
+
+
+def finish_next(api: httpx.Client, worker: str = "w") -> dict[str, Any]:
+    """Claim the next queued run and complete it; returns the assignment."""
+    a = claim(api, worker)
+    out = upload_synthetic_log(api, a)
     r = api.post(
         f"/api/worker/runs/{a['run_id']}/complete",
         json={

@@ -13,9 +13,7 @@ from typing import Any
 import httpx
 import pytest
 
-from bench.synthetic import run as synthetic_run
-from tests.helpers.live_client import client
-from worker.protocol import PROTOCOL_VERSION
+from tests.helpers.live_client import claim, client, upload_synthetic_log
 from worker.settings import RunSettings
 
 SMALL = {"iterations": 30, "evaluation": {"early": [0, 10], "every": 10, "analysis_goals": 5}}
@@ -67,18 +65,9 @@ def analysis_of(settings: RunSettings, with_gamma1: bool) -> dict[str, Any]:
 
 def finish(api: httpx.Client, *, old_analysis: bool = False) -> dict[str, Any]:
     """Claim the next run, upload its (synthetic) log, complete it with hand-made results."""
-    a = api.post("/api/worker/claim", json={"worker": "w", "protocol": PROTOCOL_VERSION}).json()
-    a = a["assignment"]
+    a = claim(api)
     settings = RunSettings.model_validate(a["settings"])
-    batches: list = []
-    out = synthetic_run(settings, on_batch=batches.append)
-    for seq, batch in enumerate(batches):
-        up = api.put(
-            f"/api/worker/runs/{a['run_id']}/episodes/{seq}",
-            content=batch.to_bytes(),
-            headers={"X-Lease-Id": a["lease_id"], "Content-Type": "application/octet-stream"},
-        )
-        assert up.status_code == 200, up.text
+    out = upload_synthetic_log(api, a)
     analysis = {}
     if settings.algorithm == "IM-PB":
         # The runs at noise 0.1 were stored before the gamma = 1 reading existed.
