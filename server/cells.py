@@ -51,7 +51,9 @@ def _signature(db: Database, experiment_id: int) -> tuple[Any, ...]:
         return (by_status, tuple(results), json.dumps(exp.grid, sort_keys=True))
 
 
-def _cached(db: Database, kind: str, experiment_id: int, build: Any) -> bytes:
+def cached(db: Database, kind: str, experiment_id: int, build: Any) -> bytes:
+    """``build()`` serialized, kept under ``(kind, experiment_id)`` until a run of the
+    experiment changes status or gains results (the by-cell views and the claims use it)."""
     sig = _signature(db, experiment_id)
     key = (kind, experiment_id)
     hit = db.cache.get(key)
@@ -62,6 +64,22 @@ def _cached(db: Database, kind: str, experiment_id: int, build: Any) -> bytes:
         db.cache.clear()
     db.cache[key] = (sig, data)
     return data
+
+
+def finished_results(db: Database, experiment_id: int, *columns: Any) -> list[Any]:
+    """``columns`` (of ``Run`` first, then ``RunResult``) of the experiment's succeeded runs, in
+    run order; an unknown experiment raises as ``get_experiment`` does. Finished runs only: a
+    running run's curves so far may be stored as results too."""
+    with db.transaction(write=False) as s:
+        get_experiment(s, experiment_id)
+        return list(
+            s.execute(
+                select(*columns)
+                .join(RunResult, RunResult.run_id == Run.id)
+                .where(Run.experiment_id == experiment_id, Run.status == "succeeded")
+                .order_by(Run.id)
+            ).all()
+        )
 
 
 def table(db: Database, experiment_id: int) -> dict[str, Any]:
@@ -94,7 +112,7 @@ def table(db: Database, experiment_id: int) -> dict[str, Any]:
 
 
 def table_json(db: Database, experiment_id: int) -> bytes:
-    return _cached(db, "cell_table", experiment_id, lambda: table(db, experiment_id))
+    return cached(db, "cell_table", experiment_id, lambda: table(db, experiment_id))
 
 
 def table_csv(db: Database, experiment_id: int) -> str:
@@ -125,15 +143,7 @@ def _stats(matrix: np.ndarray) -> dict[str, list[float | None]]:
 def curves(db: Database, experiment_id: int) -> dict[str, Any]:
     """Per (algorithm, cell): the iterations every finished run of it has, and mean, std, count,
     min and max of the global and per-space errors over its runs."""
-    with db.transaction(write=False) as s:
-        get_experiment(s, experiment_id)
-        rows = s.execute(
-            select(Run.id, Run.algorithm, Run.cell, RunResult.curves)
-            .join(RunResult, RunResult.run_id == Run.id)
-            # Finished runs only: a running run's curves so far may be stored as results too.
-            .where(Run.experiment_id == experiment_id, Run.status == "succeeded")
-            .order_by(Run.id)
-        ).all()
+    rows = finished_results(db, experiment_id, Run.id, Run.algorithm, Run.cell, RunResult.curves)
     groups: dict[str, list[tuple[int, str, dict[str, Any], dict[str, Any]]]] = defaultdict(list)
     for run_id, algorithm, cell, c in rows:
         groups[tables.row_key(algorithm, cell or {})].append((run_id, algorithm, cell or {}, c))
@@ -157,7 +167,7 @@ def curves(db: Database, experiment_id: int) -> dict[str, Any]:
 
 
 def curves_json(db: Database, experiment_id: int) -> bytes:
-    return _cached(db, "cell_curves", experiment_id, lambda: curves(db, experiment_id))
+    return cached(db, "cell_curves", experiment_id, lambda: curves(db, experiment_id))
 
 
 def _size_histograms(analyses: list[dict[str, Any]]) -> dict[str, dict[str, list[Any]]]:
@@ -180,14 +190,7 @@ def _size_histograms(analyses: list[dict[str, Any]]) -> dict[str, dict[str, list
 def histograms(db: Database, experiment_id: int) -> dict[str, Any]:
     """Per (algorithm, cell): the policy-size histograms of its finished runs, so a grid's
     settings are never pooled under one algorithm's bars."""
-    with db.transaction(write=False) as s:
-        get_experiment(s, experiment_id)
-        rows = s.execute(
-            select(Run.algorithm, Run.cell, RunResult.analysis)
-            .join(RunResult, RunResult.run_id == Run.id)
-            .where(Run.experiment_id == experiment_id, Run.status == "succeeded")
-            .order_by(Run.id)
-        ).all()
+    rows = finished_results(db, experiment_id, Run.algorithm, Run.cell, RunResult.analysis)
     groups: dict[str, list[tuple[str, dict[str, Any], dict[str, Any]]]] = defaultdict(list)
     for algorithm, cell, analysis in rows:
         groups[tables.row_key(algorithm, cell or {})].append((algorithm, cell or {}, analysis))
@@ -204,4 +207,4 @@ def histograms(db: Database, experiment_id: int) -> dict[str, Any]:
 
 
 def histograms_json(db: Database, experiment_id: int) -> bytes:
-    return _cached(db, "cell_histograms", experiment_id, lambda: histograms(db, experiment_id))
+    return cached(db, "cell_histograms", experiment_id, lambda: histograms(db, experiment_id))

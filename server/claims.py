@@ -14,12 +14,9 @@ from collections import defaultdict
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-from sqlalchemy import select
-
-from server.cells import _cached as cached
+from server.cells import cached, finished_results
 from server.db.models import Run, RunResult
 from server.db.session import Database
-from server.runs import get_experiment
 from server.schemas.claims import CellClaims, ComparedCell, ExperimentClaims
 from worker.evaluation.claims import ALGORITHMS, IM_PB, check_claims
 from worker.grid import cell_key
@@ -43,14 +40,9 @@ def match(cell: Cell, candidates: Sequence[Cell]) -> tuple[Cell | None, str | No
 
 
 def _finished(db: Database, experiment_id: int) -> list[tuple[str, dict[str, Any], Any, Any]]:
-    with db.transaction(write=False) as s:
-        get_experiment(s, experiment_id)
-        rows = s.execute(
-            select(Run.algorithm, Run.cell, RunResult.curves, RunResult.analysis)
-            .join(RunResult, RunResult.run_id == Run.id)
-            .where(Run.experiment_id == experiment_id, Run.status == "succeeded")
-            .order_by(Run.id)
-        ).all()
+    rows = finished_results(
+        db, experiment_id, Run.algorithm, Run.cell, RunResult.curves, RunResult.analysis
+    )
     return [(a, dict(c or {}), cv, an) for a, c, cv, an in rows]
 
 
