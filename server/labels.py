@@ -11,6 +11,7 @@ from __future__ import annotations
 from typing import Any, cast
 
 from sqlalchemy import CursorResult, delete, func, select
+from sqlalchemy.orm import Session
 
 from server.db.models import EpisodeChunk, Experiment, Run, RunLog, RunResult
 from server.db.session import Database
@@ -53,6 +54,13 @@ def update_experiment(db: Database, experiment_id: int, body: ExperimentUpdate) 
         return exp
 
 
+def _delete_run_data(s: Session, run_ids: Any) -> None:
+    """Delete what runs ``run_ids`` (a list or a subquery of ids) stored besides their rows:
+    their episode log, results and worker log, the one list of such tables."""
+    for table in (EpisodeChunk, RunResult, RunLog):
+        s.execute(delete(table).where(table.run_id.in_(run_ids)))
+
+
 def delete_run(db: Database, run_id: int) -> None:
     with db.transaction() as s:
         gone = cast(
@@ -66,9 +74,7 @@ def delete_run(db: Database, run_id: int) -> None:
         if gone != 1:
             run = get_run(s, run_id)  # NotFound if there is none
             raise Conflict(f"run {run_id} is {run.status}: cancel it first, then delete it")
-        s.execute(delete(EpisodeChunk).where(EpisodeChunk.run_id == run_id))
-        s.execute(delete(RunResult).where(RunResult.run_id == run_id))
-        s.execute(delete(RunLog).where(RunLog.run_id == run_id))
+        _delete_run_data(s, [run_id])
 
 
 def delete_experiment(db: Database, experiment_id: int) -> int:
@@ -77,9 +83,7 @@ def delete_experiment(db: Database, experiment_id: int) -> int:
     with db.transaction() as s:
         get_experiment(s, experiment_id)
         ids = select(Run.id).where(Run.experiment_id == experiment_id).scalar_subquery()
-        s.execute(delete(EpisodeChunk).where(EpisodeChunk.run_id.in_(ids)))
-        s.execute(delete(RunResult).where(RunResult.run_id.in_(ids)))
-        s.execute(delete(RunLog).where(RunLog.run_id.in_(ids)))
+        _delete_run_data(s, ids)
         gone = cast(
             CursorResult[Any],
             s.execute(
