@@ -132,11 +132,15 @@ class _Axes:
     def px(self, x: np.ndarray) -> np.ndarray:
         x = np.log10(x) if self.log_x else np.asarray(x, dtype=float)
         span = (self.xr[1] - self.xr[0]) or 1.0
-        return self.x0 + (x - self.xr[0]) / span * self.w
+        out: np.ndarray = self.x0 + (x - self.xr[0]) / span * self.w
+        return out
 
     def py(self, y: np.ndarray) -> np.ndarray:
         span = (self.yr[1] - self.yr[0]) or 1.0
-        return self.y0 + self.h - (np.asarray(y, dtype=float) - self.yr[0]) / span * self.h
+        out: np.ndarray = (
+            self.y0 + self.h - (np.asarray(y, dtype=float) - self.yr[0]) / span * self.h
+        )
+        return out
 
     def frame(
         self, title: str, xlabel: str, ylabel: str, xticks: Sequence[float], yticks: Sequence[float]

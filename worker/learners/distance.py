@@ -40,13 +40,16 @@ class Metric:
 
     def scale(self, raw: np.ndarray) -> np.ndarray:
         """Raw outcome(s) -> scaled units (Euclidean distance there is ``dn``)."""
-        return (raw - self.lo) * self._factor
+        out: np.ndarray = (raw - self.lo) * self._factor
+        return out
 
     def normalize(self, raw: np.ndarray) -> np.ndarray:
-        return (raw - self.lo) / self.width
+        out: np.ndarray = (raw - self.lo) / self.width
+        return out
 
     def denormalize(self, normalized: np.ndarray) -> np.ndarray:
-        return self.lo + normalized * self.width
+        out: np.ndarray = self.lo + normalized * self.width
+        return out
 
     def dn(self, a: np.ndarray, b: np.ndarray) -> NDArray[np.float64] | float:
         """``dn`` between raw outcomes, broadcasting over leading axes."""

@@ -110,4 +110,5 @@ def tip_positions(angles: np.ndarray, link_length: float) -> np.ndarray:
     """Planar forward kinematics for angles ``(..., J)``: tip ``(..., 2)``."""
     phi = np.cumsum(angles, axis=-1)
     sin_phi, cos_phi = sincos_array(phi)
-    return link_length * np.stack((cos_phi.sum(-1), sin_phi.sum(-1)), axis=-1)
+    tips: np.ndarray = link_length * np.stack((cos_phi.sum(-1), sin_phi.sum(-1)), axis=-1)
+    return tips

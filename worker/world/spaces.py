@@ -45,10 +45,16 @@ class OutcomeSpace:
 
     def normalize(self, values: np.ndarray) -> NDArray[np.float64]:
         """Map raw values to ``[0, 1]`` per component (the learners' normalized units)."""
-        return (np.asarray(values, dtype=float) - self.lo_array) / (self.hi_array - self.lo_array)
+        out: NDArray[np.float64] = (np.asarray(values, dtype=float) - self.lo_array) / (
+            self.hi_array - self.lo_array
+        )
+        return out
 
     def denormalize(self, values: np.ndarray) -> NDArray[np.float64]:
-        return self.lo_array + np.asarray(values, dtype=float) * (self.hi_array - self.lo_array)
+        out: NDArray[np.float64] = self.lo_array + np.asarray(values, dtype=float) * (
+            self.hi_array - self.lo_array
+        )
+        return out
 
     def to_dict(self) -> dict[str, object]:
         return {
