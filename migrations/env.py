@@ -6,7 +6,7 @@ from alembic import context
 from sqlalchemy import pool
 from sqlalchemy.engine import Connection
 
-from server.db.engine import make_engine
+from server.db.engine import make_engine, sqlite_foreign_keys_off
 from server.db.models import Base
 
 config = context.config
@@ -23,14 +23,16 @@ def _url() -> str:
 
 
 def _run(connection: Connection) -> None:
-    context.configure(
-        connection=connection,
-        target_metadata=target_metadata,
-        render_as_batch=connection.dialect.name == "sqlite",
-        compare_type=True,
-    )
-    with context.begin_transaction():
-        context.run_migrations()
+    # A rebuilt SQLite table would take its children's rows with it (the helper's docstring).
+    with sqlite_foreign_keys_off(connection):
+        context.configure(
+            connection=connection,
+            target_metadata=target_metadata,
+            render_as_batch=connection.dialect.name == "sqlite",
+            compare_type=True,
+        )
+        with context.begin_transaction():
+            context.run_migrations()
 
 
 def run_migrations_online() -> None:

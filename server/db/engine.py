@@ -10,10 +10,12 @@ another writer got in between, without waiting for the busy timeout.
 from __future__ import annotations
 
 import os
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
-from sqlalchemy import Engine, create_engine, event
+from sqlalchemy import Connection, Engine, create_engine, event
 from sqlalchemy.engine import make_url
 
 SQLITE_BUSY_SECONDS = 30.0
@@ -77,3 +79,33 @@ def _tune_sqlite(engine: Engine) -> None:
     def _begin(conn: Any) -> None:
         mode = conn.get_execution_options().get("sqlite_begin", "DEFERRED")
         conn.exec_driver_sql(f"BEGIN {mode}")
+
+
+@contextmanager
+def sqlite_foreign_keys_off(conn: Connection) -> Iterator[None]:
+    """Schema changes on ``conn`` with SQLite's foreign-key enforcement off; on again after.
+
+    A migration that rebuilds a table (SQLite's "12 steps" of
+    https://www.sqlite.org/lang_altertable.html: create the new table, copy the rows, drop the
+    old one, rename the new one) drops a table other rows refer to; with enforcement on, that
+    drop deletes every row whose ``ON DELETE CASCADE`` points into it. SQLite ignores the pragma
+    inside a transaction, so it is set on the driver's connection before the migrations begin
+    one, and set back once their work is committed (or rolled back): the connection returns to
+    the pool as every connection of the app is, with foreign keys on. A connection already in a
+    transaction is left as it is (a rebuilding migration then refuses to run). Elsewhere (e.g.
+    PostgreSQL, whose DDL keeps the rows) this does nothing.
+    """
+    if conn.dialect.name != "sqlite" or conn.in_transaction():
+        yield
+        return
+    raw = conn.connection.driver_connection
+    assert raw is not None
+    raw.execute("PRAGMA foreign_keys=OFF")
+    try:
+        yield
+        if conn.in_transaction():
+            conn.commit()
+    finally:
+        if conn.in_transaction():
+            conn.rollback()
+        raw.execute("PRAGMA foreign_keys=ON")
