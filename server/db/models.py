@@ -3,6 +3,10 @@
 The episode log of a 25,000-iteration run is millions of numbers: one row per uploaded batch
 (``EpisodeChunk``, the batch's own ``.npz`` bytes) keeps writes and exports to a few dozen rows.
 Results (curves, analysis, regions) live apart from ``runs`` so listing runs stays light.
+
+Runs, experiments and tokens never reuse an id, so a bookmark, a compare link or an export
+naming a deleted one never names another: SQLite's ``AUTOINCREMENT`` (without it SQLite hands
+out the largest id + 1, a deleted newest row's id again); PostgreSQL's sequences never go back.
 """
 
 from __future__ import annotations
@@ -58,6 +62,7 @@ class Base(DeclarativeBase):
 
 class Experiment(Base):
     __tablename__ = "experiments"
+    __table_args__ = ({"sqlite_autoincrement": True},)
 
     id: Mapped[int] = mapped_column(Integer, primary_key=True)
     name: Mapped[str] = mapped_column(String(200))
@@ -77,6 +82,7 @@ class Run(Base):
     __table_args__ = (
         Index("ix_runs_status_queued_at", "status", "queued_at", "id"),
         Index("ix_runs_experiment_id", "experiment_id"),
+        {"sqlite_autoincrement": True},
     )
 
     id: Mapped[int] = mapped_column(Integer, primary_key=True)
@@ -167,6 +173,7 @@ class Token(Base):
     """An API token, kept only as its sha256. Refused once past ``expires_at`` or revoked."""
 
     __tablename__ = "tokens"
+    __table_args__ = ({"sqlite_autoincrement": True},)
 
     id: Mapped[int] = mapped_column(Integer, primary_key=True)
     name: Mapped[str] = mapped_column(String(200))

@@ -5,20 +5,22 @@ from __future__ import annotations
 
 import threading
 from datetime import UTC, datetime
+from typing import Any
 
 import httpx
 import pytest
 from alembic import command
 from alembic.autogenerate import compare_metadata
 from alembic.runtime.migration import MigrationContext
-from sqlalchemy import delete, inspect
+from sqlalchemy import MetaData, delete, inspect, select, text
 from sqlalchemy.orm import Session
 
 from server.app import open_database
-from server.auth import create_token
+from server.auth import create_token, issue_token
 from server.db import migrate
 from server.db.engine import make_engine
 from server.db.models import Base, Experiment, Run
+from server.db.session import Database
 from server.errors import SchemaOutOfDate
 from server.settings import Settings
 from tests.helpers.live_server import start_server
@@ -132,7 +134,7 @@ def test_runs_stored_before_0008_read_back_as_memory(db_url: str, tmp_path) -> N
     live, server, thread = start_server(settings, db)
     try:
         with db.transaction(write=False) as s:
-            assert migrate.current_revision(s.connection()) == "0008"
+            assert migrate.current_revision(s.connection()) == migrate.head_revision()
         headers = {"Authorization": f"Bearer {create_token(db, 'admin')}"}
         with httpx.Client(base_url=live.url, headers=headers) as c:
             run = c.get(f"/api/runs/{run_id}").json()
@@ -176,7 +178,7 @@ def test_0008_downgrade_gives_back_what_0007_stored(db_url: str) -> None:
     try:
         with Session(engine) as s:
             before = (s.get(Run, run_id).settings, s.get(Experiment, exp_id).settings)
-        migrate.upgrade(engine)
+        migrate.upgrade(engine, "0008")
         with Session(engine) as s, s.begin():
             new = s.get(Run, run_id)
             s.add(
@@ -198,5 +200,281 @@ def test_0008_downgrade_gives_back_what_0007_stored(db_url: str) -> None:
         _downgrade(engine, "0007")
         with Session(engine) as s:
             assert (s.get(Run, run_id).settings, s.get(Experiment, exp_id).settings) == before
+    finally:
+        engine.dispose()
+
+
+# -- rebuilt tables keep every row; 0009: ids are never handed out twice ------------------------
+
+NOW = datetime(2026, 1, 2, 3, 4, 5)
+ROW_IDS = {"experiments": (1, 2, 4), "runs": (1, 2, 3, 5, 7), "tokens": (1, 2, 3)}  # with gaps
+# Settings 0008 leaves as they are (they name their progress measure and analysis readings).
+SETTINGS = {"learner": {"progress": "memory"}, "evaluation": {"analysis_gammas": []}}
+
+
+def _stored_rows() -> dict[str, list[dict[str, Any]]]:
+    """A row or more in every table, as revision 0005 and later store them: runs of experiments
+    (and one of none) with their episode chunks, results, logs and checkpoints, tokens, a login
+    code, a worker holding the newest run. Runs, experiments and tokens are numbered 1 to the
+    largest of ``ROW_IDS``; those not in it are deleted before the rest is stored."""
+    exp_of = {1: 1, 2: 1, 3: 2, 7: 4}
+    return {
+        "experiments": [
+            {
+                "id": i,
+                "name": f"e{i}",
+                "description": "",
+                "algorithms": ["IM-PB"],
+                "seeds": [0],
+                "settings": SETTINGS,
+                "created_at": NOW,
+            }
+            for i in range(1, max(ROW_IDS["experiments"]) + 1)
+        ],
+        "runs": [
+            {
+                "id": i,
+                "experiment_id": exp_of.get(i),
+                "algorithm": "IM-PB",
+                "seed": i,
+                "iterations": 40,
+                "settings": SETTINGS,
+                "status": "succeeded",
+                "attempts": 1,
+                "max_attempts": 2,
+                "created_at": NOW,
+                "queued_at": NOW,
+                "iteration": 40,
+                "records": 40,
+                "next_seq": 2,
+                "package_version": "0.1.0",
+            }
+            for i in range(1, max(ROW_IDS["runs"]) + 1)
+        ],
+        "tokens": [
+            {"id": i, "name": f"t{i}", "scope": "admin", "hash": f"{i:064d}", "created_at": NOW}
+            for i in range(1, max(ROW_IDS["tokens"]) + 1)
+        ],
+        "episode_chunks": [
+            {
+                "run_id": r,
+                "seq": q,
+                "first_iteration": 1 + 20 * q,
+                "count": 20,
+                "digest": f"{r}{q}".ljust(64, "0"),
+                "data": bytes([r, q]) * 50,
+            }
+            for r in (1, 2, 3, 7)
+            for q in (0, 1)
+        ],
+        "run_results": [
+            {"run_id": r, "curves": {"global": [1.0, 0.5]}, "analysis": {}, "regions": {}}
+            for r in (1, 3, 7)
+        ],
+        "run_logs": [
+            {"run_id": r, "text": f"log of {r}", "dropped_bytes": 0, "updated_at": NOW}
+            for r in (1, 2, 5, 7)
+        ],
+        "run_checkpoints": [
+            {"run_id": r, "iteration": 20, "sha256": "c" * 64, "data": b"ckpt", "stored_at": NOW}
+            for r in (2, 7)
+        ],
+        "login_codes": [
+            {"id": 1, "hash": "h" * 64, "scope": "admin", "created_at": NOW, "expires_at": NOW}
+        ],
+        "workers": [
+            {
+                "name": "w1",
+                "host": "node1",
+                "version": "0.1.0",
+                "first_seen_at": NOW,
+                "last_seen_at": NOW,
+                "run_id": 7,
+                "runs_done": 3,
+            }
+        ],
+    }
+
+
+def _make_populated_database(db_url: str, revision: str) -> dict[str, int]:
+    """A database at ``revision`` holding ``_stored_rows`` (the tables it has); returns the
+    number of rows stored per table. Runs, experiments and tokens take the ids the database
+    hands out (PostgreSQL's sequences advance), checked to be the rows' own."""
+    engine = make_engine(db_url)
+    try:
+        migrate.upgrade(engine, revision)
+        meta = MetaData()
+        meta.reflect(engine)
+        counts = {}
+        with engine.begin() as conn:
+            for name, rows in _stored_rows().items():
+                if name not in meta.tables:
+                    continue
+                table = meta.tables[name]
+                if name in ROW_IDS:
+                    for row in rows:
+                        values = {k: v for k, v in row.items() if k != "id"}
+                        got = conn.execute(table.insert().values(values).returning(table.c.id))
+                        assert got.scalar_one() == row["id"]
+                    conn.execute(delete(table).where(table.c.id.not_in(ROW_IDS[name])))
+                    counts[name] = len(ROW_IDS[name])
+                else:
+                    conn.execute(table.insert(), rows)
+                    counts[name] = len(rows)
+        return counts
+    finally:
+        engine.dispose()
+
+
+def _snapshot(engine, columns: dict[str, list[str]] | None = None) -> dict[str, list[dict]]:  # type: ignore[no-untyped-def]
+    """Every row of every table but Alembic's, by primary key (of ``columns`` only, if given)."""
+    meta = MetaData()
+    meta.reflect(engine)
+    out = {}
+    with engine.connect() as conn:
+        for name, table in meta.tables.items():
+            if name == "alembic_version" or (columns is not None and name not in columns):
+                continue
+            keep = columns[name] if columns is not None else [c.name for c in table.c]
+            rows = conn.execute(select(table).order_by(*table.primary_key.columns)).mappings()
+            out[name] = [{k: row[k] for k in keep} for row in rows]
+    return out
+
+
+def _columns(snapshot: dict[str, list[dict]]) -> dict[str, list[str]]:
+    return {name: list(rows[0]) for name, rows in snapshot.items() if rows}
+
+
+def _foreign_keys_on(engine) -> bool:  # type: ignore[no-untyped-def]
+    with engine.connect() as conn:
+        return bool(conn.exec_driver_sql("PRAGMA foreign_keys").scalar())
+
+
+def test_upgrading_a_0005_database_keeps_every_run_and_its_data(db_url: str) -> None:
+    """0006 and 0009 rebuild ``experiments`` and ``runs`` on SQLite: every run of an experiment,
+    its episode log, results, log and checkpoint are still there after the upgrade."""
+    counts = _make_populated_database(db_url, "0005")
+    engine = make_engine(db_url)
+    try:
+        before = _snapshot(engine)
+        assert {n: len(rows) for n, rows in before.items()} == counts
+        migrate.upgrade(engine)
+        after = _snapshot(engine, _columns(before))
+        assert {n: len(rows) for n, rows in after.items()} == counts
+        assert after == before
+        if engine.dialect.name == "sqlite":  # the pool's connections: foreign keys on again
+            assert _foreign_keys_on(engine)
+    finally:
+        engine.dispose()
+
+
+def _sqlite_sequence(engine) -> dict[str, int]:  # type: ignore[no-untyped-def]
+    with engine.connect() as conn:
+        rows = conn.execute(text("SELECT name, seq FROM sqlite_sequence")).all()
+    return {name: seq for name, seq in rows}
+
+
+def test_0009_keeps_every_row_and_id_and_hands_no_id_out_twice(db_url: str) -> None:
+    """A populated 0008 database upgraded to head keeps every row of every table with its id;
+    after that, deleting the newest run, experiment and token and creating new ones gives ids
+    above every id stored before (SQLite: its ``sqlite_sequence`` seeded with the largest ids;
+    PostgreSQL: the sequences, which never go back)."""
+    counts = _make_populated_database(db_url, "0008")
+    engine = make_engine(db_url)
+    try:
+        before = _snapshot(engine)
+        migrate.upgrade(engine)
+        after = _snapshot(engine)
+        assert {n: len(rows) for n, rows in after.items()} == counts
+        assert after == before
+        with engine.connect() as conn:
+            assert migrate.current_revision(conn) == migrate.head_revision()
+            ctx = MigrationContext.configure(conn, opts={"compare_type": True})
+            assert compare_metadata(ctx, Base.metadata) == []
+        highest = {name: max(ids) for name, ids in ROW_IDS.items()}
+        with engine.begin() as conn:  # the newest of each, deleted (the run by its experiment)
+            for name in ("experiments", "runs", "tokens"):
+                conn.execute(text(f"DELETE FROM {name} WHERE id = :i"), {"i": highest[name]})
+        with Session(engine) as s, s.begin():
+            exp = Experiment(
+                name="new", algorithms=["IM-PB"], seeds=[0], settings={}, created_at=NOW
+            )
+            s.add(exp)
+            s.flush()
+            run = Run(
+                experiment_id=exp.id,
+                algorithm="IM-PB",
+                seed=0,
+                iterations=40,
+                settings={},
+                status="queued",
+                max_attempts=2,
+                created_at=NOW,
+                queued_at=NOW,
+                package_version="0.1.0",
+            )
+            s.add(run)
+            s.flush()
+            new = {"experiments": exp.id, "runs": run.id}
+        new["tokens"] = issue_token(Database(engine), "new")[1].id
+        for name, new_id in new.items():
+            assert new_id > highest[name], (name, new_id, highest[name])
+        if engine.dialect.name == "sqlite":
+            assert _foreign_keys_on(engine)
+            assert _sqlite_sequence(engine) == new  # the largest id each table handed out
+            with engine.connect() as conn:
+                for name in ROW_IDS:
+                    sql = conn.execute(
+                        text("SELECT sql FROM sqlite_master WHERE name = :n"), {"n": name}
+                    ).scalar_one()
+                    assert "id INTEGER NOT NULL PRIMARY KEY AUTOINCREMENT" in sql, sql
+    finally:
+        engine.dispose()
+
+
+def test_0009_downgrade_keeps_every_row_and_id(db_url: str) -> None:
+    """Down to 0008 (SQLite: the tables rebuilt without AUTOINCREMENT, with the same care) and
+    up again: every row is kept each way."""
+    _make_populated_database(db_url, "0008")
+    engine = make_engine(db_url)
+    try:
+        before = _snapshot(engine)
+        migrate.upgrade(engine)
+        _downgrade(engine, "0008")
+        assert _snapshot(engine) == before
+        if engine.dialect.name == "sqlite":
+            assert _foreign_keys_on(engine)
+            with engine.connect() as conn:
+                for name in ROW_IDS:
+                    sql = conn.execute(
+                        text("SELECT sql FROM sqlite_master WHERE name = :n"), {"n": name}
+                    ).scalar_one()
+                    assert "AUTOINCREMENT" not in sql, sql
+            assert set(_sqlite_sequence(engine)).isdisjoint(ROW_IDS)
+        migrate.upgrade(engine)
+        assert _snapshot(engine) == before
+    finally:
+        engine.dispose()
+
+
+def test_0009_refuses_to_rebuild_with_foreign_keys_on(tmp_path) -> None:
+    """Run on a connection already in a transaction (where SQLite cannot turn foreign keys
+    off, and dropping ``runs`` would delete every run's data), 0009 refuses, naming the way
+    that works, and nothing changes."""
+    db_url = f"sqlite:///{tmp_path / 'impb.sqlite3'}"
+    _make_populated_database(db_url, "0008")
+    engine = make_engine(db_url)
+    try:
+        before = _snapshot(engine)
+        with engine.connect() as conn:
+            conn.exec_driver_sql("SELECT 1")  # begins the transaction
+            cfg = migrate.alembic_config()
+            cfg.attributes["connection"] = conn
+            with pytest.raises(RuntimeError, match="impb db upgrade"):
+                command.upgrade(cfg, "head")
+            conn.rollback()
+        with engine.connect() as conn:
+            assert migrate.current_revision(conn) == "0008"
+        assert _snapshot(engine) == before
     finally:
         engine.dispose()
