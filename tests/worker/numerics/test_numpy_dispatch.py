@@ -65,6 +65,8 @@ def test_kept_numpy_operations_do_not_depend_on_its_simd_loops():
             if not op.startswith("control"):
                 assert digest == base[op], (setting, op)
     if __cpu_features__.get("X86_V4"):  # the controls change only where AVX-512 was in use
+        # np.exp's AVX-512 loop is numpy's own; np.power's is SVML's, which a numpy built
+        # without SVML lacks: a setting took effect when either control moved.
+        controls = ("control_exp", "control_power")
         for setting in SETTINGS[1:]:
-            assert results[setting]["control_exp"] != base["control_exp"], setting
-            assert results[setting]["control_power"] != base["control_power"], setting
+            assert any(results[setting][c] != base[c] for c in controls), setting
