@@ -20,20 +20,28 @@ from server.db.models import EpisodeChunk, Run
 from server.db.session import Database
 from server.episode_ndjson import ndjson_bytes
 from server.errors import Conflict, InvalidInput, NotFound
-from server.protocol_checks import check_batch, run_settings
+from server.protocol_checks import check_batch, read_batch, run_settings
 from server.queue import leased_run
 from worker.protocol import EXPLORATIONS, GOAL_WIDTH, STRATEGIES, EpisodeBatch
+from worker.world.config import WorldConfig
 from worker.world.spaces import SPACES
+
+DEFAULT_POLICY_WIDTH = WorldConfig().primitive_size
 
 
 def store_chunk(
     db: Database, run_id: int, lease_id: str, seq: int, data: bytes
 ) -> tuple[bool, int]:
-    """Store upload ``seq`` of a run; returns (stored, records so far); False: a duplicate."""
-    try:
-        batch = EpisodeBatch.from_bytes(data)
-    except ValueError as exc:
-        raise InvalidInput(f"body: {exc}") from None
+    """Store upload ``seq`` of a run; returns (stored, records so far); False: a duplicate.
+
+    The body is parsed against the run's settings (``read_batch``: headers first) outside the
+    write transaction, so the run's lock is held only to compare and store."""
+    with db.transaction(write=False) as s:
+        run = s.get(Run, run_id)
+        if run is None:
+            raise NotFound(f"run {run_id} not found")
+        settings = run_settings(run.settings)
+    batch = read_batch(data, settings)
     if len(batch) == 0:
         raise InvalidInput("body: episode batch: no records")
     digest = batch.digest()
@@ -46,7 +54,7 @@ def store_chunk(
             raise Conflict(f"seq: upload {seq} of run {run_id} was stored with other content")
         if seq != run.next_seq:
             raise Conflict(f"seq: expected upload {run.next_seq} of run {run_id}, got {seq}")
-        check_batch(batch, run_settings(run.settings), run.records)
+        check_batch(batch, settings, run.records)
         s.add(
             EpisodeChunk(
                 run_id=run_id,
@@ -116,22 +124,42 @@ def ndjson_lines(batches: Iterator[EpisodeBatch]) -> Iterator[bytes]:
         yield ndjson_bytes(batch)
 
 
-def csv_header() -> list[str]:
+def policy_width(db: Database, run_id: int) -> int:
+    """Parameters of one primitive in the run's world: the width of its log's policies."""
+    with db.transaction(write=False) as s:
+        run = s.get(Run, run_id)
+        if run is None:
+            raise NotFound(f"run {run_id} not found")
+        return run_settings(run.settings).world.primitive_size
+
+
+def csv_header(width: int = DEFAULT_POLICY_WIDTH) -> list[str]:
+    """The columns, ``width`` of them for a primitive's parameters (the run's world's)."""
     cols = ["iteration", "strategy", "mode", "goal_space"]
     cols += [f"goal_{i}" for i in range(GOAL_WIDTH)]
     cols += ["exploration", "proc_space_a", "proc_space_b", "size", "primitive"]
-    cols += [f"p{i}" for i in range(13)]
+    cols += [f"p{i}" for i in range(width)]
     cols += [f"{s.name}.{c}" for s in SPACES for c in s.components]
     return cols
 
 
-def csv_lines(batches: Iterator[EpisodeBatch]) -> Iterator[bytes]:
-    """One CSV row per primitive (a record of size n gives n rows); empty cells are NaN/none."""
+def csv_lines(
+    batches: Iterator[EpisodeBatch], width: int = DEFAULT_POLICY_WIDTH
+) -> Iterator[bytes]:
+    """One CSV row per primitive (a record of size n gives n rows); empty cells are NaN/none.
+
+    ``width`` is the run's policy width (``policy_width``): the header is written before the
+    first batch is read, and a batch of another width is refused rather than written under it."""
     buf = io.StringIO()
     writer = csv.writer(buf, lineterminator="\n")
-    writer.writerow(csv_header())
+    writer.writerow(csv_header(width))
     yield buf.getvalue().encode()
     for batch in batches:
+        if batch.policies.shape[1] != width:
+            raise Conflict(
+                f"policies: a stored batch has {batch.policies.shape[1]} parameters a primitive, "
+                f"the run's world {width}"
+            )
         buf.seek(0)
         buf.truncate()
         off = batch.offsets

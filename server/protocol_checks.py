@@ -16,9 +16,11 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
+from pydantic import TypeAdapter, ValidationError
 
-from server.errors import Conflict, InvalidInput
-from worker.protocol import GOAL_WIDTH, EpisodeBatch
+from server.errors import Conflict, InvalidFields, InvalidInput
+from server.schemas.workers import AnalysisIn, CurvesIn, ReadingIn, RegionIn
+from worker.protocol import BATCH_LAYOUT, GOAL_WIDTH, Declared, EpisodeBatch, declared_arrays
 from worker.settings import RunSettings
 from worker.world.spaces import OutcomeSpace, outcome_spaces
 
@@ -28,6 +30,70 @@ MEAN_RTOL = 1e-9  # the global error is the spaces' mean, up to rounding
 def run_settings(settings: Mapping[str, Any]) -> RunSettings:
     """A stored run's settings (validated when the run was created)."""
     return RunSettings.model_validate(settings)
+
+
+def read_batch(data: bytes, settings: RunSettings) -> EpisodeBatch:
+    """An uploaded batch, its headers checked against the run before any array is allocated.
+
+    Every member's declared dtype and shape (``worker.protocol.declared_arrays``) must be what a
+    batch of this run has: the run's policy and outcome widths, at most the run's iterations
+    for records, at most ``max_policy_size`` primitives a record. Only then are the arrays read,
+    so a hostile body costs the server about its own size, never what it claims to hold.
+    """
+    try:
+        declared = declared_arrays(data)
+    except ValueError as exc:
+        raise InvalidInput(f"body: {exc}") from None
+    check_declared(declared, settings)
+    try:
+        return EpisodeBatch.from_bytes(data)
+    except ValueError as exc:
+        raise InvalidInput(f"body: {exc}") from None
+
+
+def check_declared(declared: Mapping[str, Declared], settings: RunSettings) -> None:
+    """Refuse declared arrays no batch of this run has (``InvalidInput`` naming the field)."""
+    spaces = outcome_spaces(settings.world)
+    widths = {"policies": settings.world.primitive_size, "outcomes": sum(s.dim for s in spaces)}
+    for f, (dtype, tail) in BATCH_LAYOUT.items():
+        d = declared[f]
+        if d.dtype != dtype:
+            raise InvalidInput(f"{f}: the batch's array must be {dtype}, not {d.dtype}")
+        want = tuple(widths[f] if t < 0 else t for t in tail)
+        if len(d.shape) != 1 + len(tail) or d.shape[1:] != want:
+            if f == "policies" and len(d.shape) == 2:
+                raise InvalidInput(
+                    f"policies: a primitive of this run's world has {want[0]} parameters, the "
+                    f"batch's have {d.shape[1]}"
+                )
+            if f == "outcomes" and len(d.shape) == 2:
+                raise InvalidInput(
+                    f"outcomes: this run's world has {want[0]} outcome components, the batch's "
+                    f"rows have {d.shape[1]}"
+                )
+            shape = ", ".join(["records", *(str(n) for n in want)])
+            raise InvalidInput(f"{f}: the batch's array has shape {d.shape}, not ({shape})")
+    m = declared["iteration"].shape[0]
+    if m > settings.iterations:
+        raise InvalidInput(
+            f"iteration: the batch declares {m} records, this run has {settings.iterations} "
+            "iterations"
+        )
+    for f in EpisodeBatch.FIELDS[:-2]:
+        if declared[f].shape[0] != m:
+            raise InvalidInput(f"{f}: the batch declares {declared[f].shape[0]} rows, not {m}")
+    rows = declared["policies"].shape[0]
+    cap = m * settings.learner.max_policy_size
+    if rows > cap:
+        raise InvalidInput(
+            f"policies: the batch declares {rows} primitives for its {m} records, and this "
+            f"run's max_policy_size is {settings.learner.max_policy_size}"
+        )
+    if declared["outcomes"].shape[0] != rows:
+        raise InvalidInput(
+            f"outcomes: the batch declares {declared['outcomes'].shape[0]} rows, its policies "
+            f"{rows}"
+        )
 
 
 def check_batch(batch: EpisodeBatch, settings: RunSettings, stored: int) -> None:
@@ -222,3 +288,106 @@ def check_progress(
 def _short(points: Sequence[int]) -> str:
     items = [str(p) for p in points]
     return "[" + (", ".join(items) if len(items) <= 8 else ", ".join(items[:8]) + ", ...") + "]"
+
+
+Loc = tuple[str | int, ...]
+
+
+def _fields(loc: Loc, exc: ValidationError) -> InvalidFields:
+    return InvalidFields(
+        [
+            {"loc": [*loc, *e["loc"]], "msg": e["msg"], "type": e["type"]}
+            for e in exc.errors(include_url=False, include_input=False)
+        ]
+    )
+
+
+def _invalid(loc: Loc, msg: str) -> InvalidFields:
+    return InvalidFields([{"loc": list(loc), "msg": msg, "type": "value_error"}])
+
+
+def check_analysis(analysis: Any, settings: RunSettings, loc: Loc = ("analysis",)) -> None:
+    """A complete run's analysis (``worker.runner.RunOutput.analysis``), or ``{}`` for none:
+    histograms of the world's spaces, sizes within ``1..max_policy_size``, and counts that are
+    the analysis' goals (a space without entries counts none). ``InvalidFields`` otherwise."""
+    if analysis == {}:
+        return
+    try:
+        parsed = AnalysisIn.model_validate(analysis)
+    except ValidationError as exc:
+        raise _fields(loc, exc) from None
+    names = [sp.name for sp in outcome_spaces(settings.world)]
+    cap = settings.learner.max_policy_size
+    readings: list[tuple[Loc, ReadingIn]] = [(loc, parsed)]
+    readings += [((*loc, "readings", k), r) for k, r in enumerate(parsed.readings)]
+    for where, reading in readings:
+        for name, h in reading.spaces.items():
+            at = (*where, "spaces", name)
+            if name not in names:
+                raise _invalid(at, f"not one of this run's spaces ({', '.join(names)})")
+            if h.sizes and h.sizes[-1] > cap:
+                raise _invalid(
+                    (*at, "sizes"),
+                    f"size {h.sizes[-1]} is over this run's max_policy_size ({cap})",
+                )
+            total = sum(h.counts)
+            if total not in (0, reading.goals):
+                raise _invalid(
+                    (*at, "counts"),
+                    f"the counts sum to {total}, not the analysis' {reading.goals} goals (nor 0, "
+                    "a space without entries)",
+                )
+
+
+_REGIONS = TypeAdapter(list[RegionIn])
+
+
+def check_regions(regions: Any, settings: RunSettings, loc: Loc = ("regions",)) -> None:
+    """A complete run's interest regions: per space of the world, its leaves with bounds of the
+    space's dimension (``lo <= hi``), at most one leaf per primitive the run executed."""
+    if not isinstance(regions, dict):
+        raise _invalid(loc, "an object keyed by the run's spaces")
+    spaces = {sp.name: sp for sp in outcome_spaces(settings.world)}
+    bound = settings.iterations * settings.learner.max_policy_size + 1
+    for name, leaves in regions.items():
+        at = (*loc, name)
+        if name not in spaces:
+            raise _invalid(at, f"not one of this run's spaces ({', '.join(spaces)})")
+        if isinstance(leaves, list) and len(leaves) > bound:
+            raise _invalid(at, f"{len(leaves)} regions, more than this run can make ({bound})")
+        try:
+            parsed = _REGIONS.validate_python(leaves)
+        except ValidationError as exc:
+            raise _fields(at, exc) from None
+        dim = spaces[name].dim
+        for k, leaf in enumerate(parsed):
+            if len(leaf.lo) != dim or len(leaf.hi) != dim:
+                raise _invalid((*at, k), f"lo and hi have {dim} components in {name}")
+            if any(a > b for a, b in zip(leaf.lo, leaf.hi, strict=True)):
+                raise _invalid((*at, k), "lo must not exceed hi")
+
+
+def stored_problem(
+    settings: Any, *, curves: Any = None, analysis: Any = None, check: tuple[str, ...] = ()
+) -> str | None:
+    """Why a stored result (a finished run's ``curves`` and/or ``analysis``, named in
+    ``check``) fails what a completion is checked against, or None if it passes.
+
+    The views skip such a result (stored before these checks, or written by hand) and say so,
+    rather than answer 500 for every later reader."""
+    try:
+        rs = run_settings(settings)
+    except ValidationError:
+        return "settings: not valid run settings"
+    try:
+        if "curves" in check:
+            try:
+                parsed = CurvesIn.model_validate(curves)
+            except ValidationError as exc:
+                raise _fields(("curves",), exc) from None
+            check_curves("curves", parsed.model_dump(by_alias=True), rs, None)
+        if "analysis" in check:
+            check_analysis(analysis, rs)
+    except InvalidInput as exc:
+        return exc.message[:300]
+    return None

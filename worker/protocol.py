@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import io
 import json
+import math
+import zipfile
 from dataclasses import dataclass
 from typing import Any, Literal
 
@@ -150,6 +152,80 @@ BATCH_LAYOUT: dict[str, tuple[str, tuple[int, ...]]] = {
     "policies": ("float64", (-1,)),
     "outcomes": ("float64", (TOTAL_DIM,)),
 }
+
+
+NPY_MAX_HEADER = 10_000  # numpy's own bound on an ``.npy`` header (``max_header_size``)
+
+
+@dataclass(frozen=True)
+class Declared:
+    """What a batch's ``.npy`` member says of its array, read from its header alone."""
+
+    dtype: str
+    shape: tuple[int, ...]
+
+
+def declared_arrays(data: bytes) -> dict[str, Declared]:
+    """Each member's dtype and shape, from the ``.npy`` headers only: nothing is allocated.
+
+    ``to_bytes`` writes a plain (stored) ``np.savez``; a compressed member is refused, since its
+    declared size is not bounded by the bytes sent (a 1 MB deflated member can declare 1 GB).
+    A stored member's data must be exactly its declared shape's bytes, so loading the batch
+    afterwards allocates no more than the body holds. Raises ``ValueError`` naming the member.
+    """
+    try:
+        archive = zipfile.ZipFile(io.BytesIO(data))
+        members = archive.infolist()
+    except (zipfile.BadZipFile, OSError, ValueError, EOFError) as exc:
+        raise ValueError(f"episode batch: not a valid batch ({exc})") from None
+    want = {f"{f}.npy": f for f in EpisodeBatch.FIELDS}
+    names = [m.filename for m in members]
+    extra = [n for n in names if n not in want]
+    missing = [n for n in want if n not in names]
+    if extra or missing or len(names) != len(set(names)):
+        raise ValueError(
+            "episode batch: members must be exactly "
+            f"{', '.join(want)} (missing: {', '.join(missing) or 'none'}; other: "
+            f"{', '.join(repr(n)[:40] for n in extra[:5]) or 'none'})"
+        )
+    out: dict[str, Declared] = {}
+    for member in members:
+        field = want[member.filename]
+        if member.compress_type != zipfile.ZIP_STORED:
+            raise ValueError(
+                f"episode batch: member {member.filename} is compressed (zip method "
+                f"{member.compress_type}): a batch is a plain np.savez, its members stored"
+            )
+        if member.file_size != member.compress_size or member.file_size > len(data):
+            raise ValueError(
+                f"episode batch: member {member.filename} declares {member.file_size} bytes, "
+                "more than the batch holds"
+            )
+        try:
+            with archive.open(member) as fp:
+                version = np.lib.format.read_magic(fp)
+                if version == (1, 0):
+                    header = np.lib.format.read_array_header_1_0(fp, NPY_MAX_HEADER)
+                elif version == (2, 0):
+                    header = np.lib.format.read_array_header_2_0(fp, NPY_MAX_HEADER)
+                else:
+                    raise ValueError(f"npy format version {version} is not 1.0 or 2.0")
+                start = fp.tell()
+        except (ValueError, OSError, EOFError, zipfile.BadZipFile) as exc:
+            raise ValueError(
+                f"episode batch: member {member.filename} has no valid .npy header ({exc})"
+            ) from None
+        shape, _fortran, dtype = header
+        if dtype.hasobject:
+            raise ValueError(f"episode batch: field {field} holds Python objects")
+        size = math.prod(shape) * dtype.itemsize
+        if start + size != member.file_size:
+            raise ValueError(
+                f"episode batch: field {field} declares shape {tuple(shape)} of {dtype} "
+                f"({size} bytes) but its member holds {member.file_size - start}"
+            )
+        out[field] = Declared(str(dtype), tuple(int(n) for n in shape))
+    return out
 
 
 @dataclass(frozen=True)

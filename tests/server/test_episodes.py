@@ -6,15 +6,19 @@ import csv
 import dataclasses
 import io
 import json
+import re
+import tracemalloc
+from collections.abc import Callable
 
 import numpy as np
 import pytest
 
 from bench.synthetic import records
-from server import episodes, queue
+from server import episodes, protocol_checks, queue
 from server import runs as store
 from server.db.session import Database
 from server.errors import Conflict, InvalidInput, LeaseLost
+from tests.helpers.npz_bomb import bomb, stored
 from worker.protocol import EpisodeBatch, EpisodeRecord
 from worker.settings import RunSettings
 from worker.world.spaces import TOTAL_DIM
@@ -202,3 +206,95 @@ def test_a_new_attempt_keeps_the_log_up_to_resume_from(db: Database) -> None:
     third = queue.claim(db, "w3", 30)
     assert third is not None and (third.resume_from, third.next_seq) == (0, 0)
     assert episodes.chunk_seqs(db, run_id) == []
+
+
+def _peak(fn: Callable[[], object]) -> tuple[int, BaseException | None]:
+    """The allocation peak (bytes, as tracemalloc sees numpy's and Python's) while ``fn`` runs,
+    and what it raised."""
+    tracemalloc.start()
+    tracemalloc.reset_peak()
+    raised: BaseException | None = None
+    try:
+        fn()
+    except BaseException as exc:
+        raised = exc
+    finally:
+        _, peak = tracemalloc.get_traced_memory()
+        tracemalloc.stop()
+    return peak, raised
+
+
+def test_a_decompression_bomb_is_refused_before_it_is_inflated(db: Database) -> None:
+    """A 1 MB ``savez_compressed`` batch declaring 10,000,000 x 13 policies: refused from its
+    zip headers, the allocation peak far under 3 x the body + 50 MB (it was the 1 GB)."""
+    data = bomb(EpisodeBatch.from_records(records(SETTINGS, 0, 10)))
+    assert len(data) < 2_000_000
+    peak, raised = _peak(lambda: protocol_checks.read_batch(data, SETTINGS))
+    assert isinstance(raised, InvalidInput), raised
+    assert "iteration.npy is compressed" in raised.message
+    assert peak < 3 * len(data) + 50_000_000
+    run_id, lease = _claimed(db)
+    with pytest.raises(InvalidInput, match="compressed"):
+        episodes.store_chunk(db, run_id, lease, 0, data)
+    assert episodes.chunk_seqs(db, run_id) == []
+
+
+def test_declared_shapes_are_checked_before_an_array_is_read(db: Database) -> None:
+    """A plain batch whose headers declare more than its bytes hold, or shapes no batch of the
+    run has, is refused from the headers, naming the field."""
+    batch = EpisodeBatch.from_records(records(SETTINGS, 0, 10))
+    rows = batch.policies.shape[0]
+    cases = [
+        (stored(batch, policies=("float64", (10_000_000, 13))), "field policies declares shape"),
+        (stored(batch, outcomes=("float64", (rows * 3, 6))), "rows have 6"),
+        (stored(batch, sizes=("int8", (20,))), "sizes: the batch's array must be int16"),
+        (stored(batch, goal=("float64", (5, 8))), r"goal: the batch's array has shape \(5, 8\)"),
+        (stored(batch, mode=("int16", (5,))), "mode: the batch's array must be int8"),
+        (stored(batch, iteration=("int32", (20,))), "iteration: the batch's array must be int64"),
+    ]
+    run_id, lease = _claimed(db)
+    for data, match in cases:
+        peak, raised = _peak(lambda data=data: protocol_checks.read_batch(data, SETTINGS))
+        assert isinstance(raised, InvalidInput), (match, raised)
+        assert re.search(match, raised.message), (match, raised.message)
+        assert peak < 3 * len(data) + 50_000_000
+        with pytest.raises(InvalidInput, match=match):
+            episodes.store_chunk(db, run_id, lease, 0, data)
+    longer = EpisodeBatch.from_records(records(SETTINGS, 0, 61))
+    with pytest.raises(InvalidInput, match="declares 61 records, this run has 60 iterations"):
+        episodes.store_chunk(db, run_id, lease, 0, longer.to_bytes())
+    assert episodes.chunk_seqs(db, run_id) == []
+    assert episodes.store_chunk(db, run_id, lease, 0, stored(batch)) == (True, 10)
+
+
+def test_reading_a_large_batch_allocates_under_three_times_its_size() -> None:
+    """The whole check of a genuine 25 MB batch (headers, arrays, the run's checks, the
+    digest) allocates under 3 x the body + 50 MB."""
+    settings = RunSettings(algorithm="RandomPolicy", seed=7, iterations=25_000)
+    m, n = 10_000, 10
+    rows = m * n
+    batch = EpisodeBatch(
+        iteration=np.arange(1, m + 1, dtype=np.int64),
+        strategy=np.zeros(m, dtype=np.int8),
+        mode=np.full(m, -1, dtype=np.int8),
+        goal_space=np.full(m, -1, dtype=np.int8),
+        goal=np.full((m, 4), np.nan),
+        exploration=np.zeros(m, dtype=np.int8),
+        proc_spaces=np.full((m, 2), -1, dtype=np.int8),
+        proc_subtasks=np.full((m, 4, 4), np.nan),
+        sizes=np.full(m, n, dtype=np.int16),
+        policies=np.linspace(-1, 1, rows * 13).reshape(rows, 13),
+        outcomes=np.full((rows, TOTAL_DIM), np.nan),
+    )
+    data = batch.to_bytes()
+    del batch
+    assert len(data) > 25_000_000
+
+    def read() -> None:
+        got = protocol_checks.read_batch(data, settings)
+        protocol_checks.check_batch(got, settings, 0)
+        got.digest()
+
+    peak, raised = _peak(read)
+    assert raised is None, raised
+    assert peak < 3 * len(data) + 50_000_000

@@ -178,5 +178,8 @@ def export_episodes(
         data = episodes.load_log(db, run_id).to_bytes()
         return Response(data, media_type=MEDIA["npz"], headers=headers)
     batches = episodes.iter_batches(db, run_id, seqs)
-    lines = episodes.ndjson_lines(batches) if format == "ndjson" else episodes.csv_lines(batches)
+    if format == "ndjson":
+        lines = episodes.ndjson_lines(batches)
+    else:
+        lines = episodes.csv_lines(batches, episodes.policy_width(db, run_id))
     return StreamingResponse(lines, media_type=MEDIA[format], headers=headers)
