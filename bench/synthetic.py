@@ -102,10 +102,11 @@ def run(
     if complete and settings.iterations in schedule:
         evaluate(settings.iterations)
     sizes = list(range(1, settings.learner.max_random_size + 1))
+    counts = [settings.seed % 3 + k for k in sizes]
     analysis: dict[str, Any] = {
         "gamma": settings.learner.gamma,
-        "goals": 10,
-        "spaces": {"Omega0": {"sizes": sizes, "counts": [settings.seed % 3 + k for k in sizes]}},
+        "goals": sum(counts),  # each goal chooses one size
+        "spaces": {"Omega0": {"sizes": sizes, "counts": counts}},
     }
     return RunOutput(
         complete=complete,

@@ -21,6 +21,7 @@ from sqlalchemy.orm import ORMExecuteState, Session
 
 from server.db.models import Experiment, Run, RunResult
 from server.db.session import Database
+from server.protocol_checks import stored_problem
 from server.run_status import RunStatus
 from server.runs import get_experiment
 from server.schemas.experiments import (
@@ -30,20 +31,33 @@ from server.schemas.experiments import (
     ExperimentHistograms,
     MeanStd,
     SizeHistogram,
+    SkippedResult,
 )
 
 
-def _results(db: Database, experiment_id: int, column: Any) -> list[tuple[int, str, int, Any]]:
+def _results(
+    db: Database, experiment_id: int, column: Any, check: str
+) -> tuple[list[tuple[int, str, int, Any]], list[SkippedResult]]:
+    """The finished runs' ``column`` (``check`` names it: curves or analysis), and the runs
+    left out because what they stored fails the completion's checks (``stored_problem``)."""
     with db.transaction(write=False) as s:
         get_experiment(s, experiment_id)
         rows = s.execute(
-            select(Run.id, Run.algorithm, Run.seed, column)
+            select(Run.id, Run.algorithm, Run.seed, column, Run.settings)
             .join(RunResult, RunResult.run_id == Run.id)
             # Only finished runs: a running run's curves so far are stored as its curves too.
             .where(Run.experiment_id == experiment_id, Run.status == RunStatus.SUCCEEDED)
             .order_by(Run.id)
         ).all()
-    return [tuple(r) for r in rows]
+    kept: list[tuple[int, str, int, Any]] = []
+    skipped: list[SkippedResult] = []
+    for run_id, algorithm, seed, value, settings in rows:
+        why = stored_problem(settings, check=(check,), **{check: value})
+        if why is None:
+            kept.append((run_id, algorithm, seed, value))
+        else:
+            skipped.append(SkippedResult(run_id=run_id, reason=why))
+    return kept, skipped
 
 
 def common_points(curves: list[dict[str, Any]]) -> list[int]:
@@ -203,7 +217,7 @@ def experiment_curves_json(db: Database, experiment_id: int) -> bytes:
 
 
 def experiment_curves(db: Database, experiment_id: int) -> ExperimentCurves:
-    rows = _results(db, experiment_id, RunResult.curves)
+    rows, skipped = _results(db, experiment_id, RunResult.curves, "curves")
     points = common_points([r[3] for r in rows])
     groups: dict[str, list[tuple[int, dict[str, Any]]]] = defaultdict(list)
     for run_id, algorithm, _seed, curves in rows:
@@ -219,11 +233,13 @@ def experiment_curves(db: Database, experiment_id: int) -> ExperimentCurves:
         out[algorithm] = AlgorithmCurves(
             runs=len(members), run_ids=[i for i, _ in members], spaces=spaces, global_=glob
         )
-    return ExperimentCurves(experiment_id=experiment_id, iterations=points, algorithms=out)
+    return ExperimentCurves(
+        experiment_id=experiment_id, iterations=points, algorithms=out, skipped=skipped
+    )
 
 
 def experiment_histograms(db: Database, experiment_id: int) -> ExperimentHistograms:
-    rows = _results(db, experiment_id, RunResult.analysis)
+    rows, skipped = _results(db, experiment_id, RunResult.analysis, "analysis")
     groups: dict[str, list[dict[str, Any]]] = defaultdict(list)
     for _run_id, algorithm, _seed, analysis in rows:
         groups[algorithm].append(analysis or {})
@@ -246,12 +262,13 @@ def experiment_histograms(db: Database, experiment_id: int) -> ExperimentHistogr
                 fraction=[c / total for c in summed],
             )
         out[algorithm] = AlgorithmHistograms(runs=len(analyses), spaces=spaces)
-    return ExperimentHistograms(experiment_id=experiment_id, algorithms=out)
+    return ExperimentHistograms(experiment_id=experiment_id, algorithms=out, skipped=skipped)
 
 
 def curves_csv(db: Database, experiment_id: int) -> str:
-    """Every finished run's curves, one row per (run, evaluation point)."""
-    rows = _results(db, experiment_id, RunResult.curves)
+    """Every finished run's curves, one row per (run, evaluation point); a run whose stored
+    curves fail their checks is left out (the JSON view lists it under ``skipped``)."""
+    rows, _skipped = _results(db, experiment_id, RunResult.curves, "curves")
     names = sorted({k for r in rows for k in r[3].get("spaces", {})})
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")

@@ -20,6 +20,7 @@ from sqlalchemy import func, select
 from server.aggregate import common_points, series_on
 from server.db.models import Run, RunResult
 from server.db.session import Database
+from server.protocol_checks import stored_problem
 from server.run_status import RunStatus
 from server.runs import get_experiment
 from worker import cells as tables
@@ -66,20 +67,36 @@ def cached(db: Database, kind: str, experiment_id: int, build: Any) -> bytes:
     return data
 
 
-def finished_results(db: Database, experiment_id: int, *columns: Any) -> list[Any]:
+def finished_results(
+    db: Database, experiment_id: int, *columns: Any, check: tuple[str, ...] = ()
+) -> tuple[list[Any], list[dict[str, Any]]]:
     """``columns`` (of ``Run`` first, then ``RunResult``) of the experiment's succeeded runs, in
     run order; an unknown experiment raises as ``get_experiment`` does. Finished runs only: a
-    running run's curves so far may be stored as results too."""
+    running run's curves so far may be stored as results too.
+
+    A run whose stored ``check`` parts (curves, analysis) fail the completion's checks
+    (``stored_problem``) is left out, and listed in the second list (``run_id``, ``reason``)
+    for the view to say so."""
     with db.transaction(write=False) as s:
         get_experiment(s, experiment_id)
-        return list(
+        rows = list(
             s.execute(
-                select(*columns)
+                select(*columns, Run.id, Run.settings, RunResult.curves, RunResult.analysis)
                 .join(RunResult, RunResult.run_id == Run.id)
                 .where(Run.experiment_id == experiment_id, Run.status == "succeeded")
                 .order_by(Run.id)
             ).all()
         )
+    kept, skipped = [], []
+    n = len(columns)
+    for row in rows:
+        run_id, settings, curves, analysis = row[n:]
+        why = stored_problem(settings, curves=curves, analysis=analysis, check=check)
+        if why is None:
+            kept.append(tuple(row[:n]))
+        else:
+            skipped.append({"run_id": run_id, "reason": why})
+    return kept, skipped
 
 
 def table(db: Database, experiment_id: int) -> dict[str, Any]:
@@ -143,7 +160,9 @@ def _stats(matrix: np.ndarray) -> dict[str, list[float | None]]:
 def curves(db: Database, experiment_id: int) -> dict[str, Any]:
     """Per (algorithm, cell): the iterations every finished run of it has, and mean, std, count,
     min and max of the global and per-space errors over its runs."""
-    rows = finished_results(db, experiment_id, Run.id, Run.algorithm, Run.cell, RunResult.curves)
+    rows, skipped = finished_results(
+        db, experiment_id, Run.id, Run.algorithm, Run.cell, RunResult.curves, check=("curves",)
+    )
     groups: dict[str, list[tuple[int, str, dict[str, Any], dict[str, Any]]]] = defaultdict(list)
     for run_id, algorithm, cell, c in rows:
         groups[tables.row_key(algorithm, cell or {})].append((run_id, algorithm, cell or {}, c))
@@ -163,7 +182,7 @@ def curves(db: Database, experiment_id: int) -> dict[str, Any]:
                 n: _stats(np.array([series_on(d, n, points) for d in docs])) for n in SPACE_NAMES
             },
         }
-    return {"experiment_id": experiment_id, "groups": out}
+    return {"experiment_id": experiment_id, "groups": out, "skipped": skipped}
 
 
 def curves_json(db: Database, experiment_id: int) -> bytes:
@@ -190,7 +209,9 @@ def _size_histograms(analyses: list[dict[str, Any]]) -> dict[str, dict[str, list
 def histograms(db: Database, experiment_id: int) -> dict[str, Any]:
     """Per (algorithm, cell): the policy-size histograms of its finished runs, so a grid's
     settings are never pooled under one algorithm's bars."""
-    rows = finished_results(db, experiment_id, Run.algorithm, Run.cell, RunResult.analysis)
+    rows, skipped = finished_results(
+        db, experiment_id, Run.algorithm, Run.cell, RunResult.analysis, check=("analysis",)
+    )
     groups: dict[str, list[tuple[str, dict[str, Any], dict[str, Any]]]] = defaultdict(list)
     for algorithm, cell, analysis in rows:
         groups[tables.row_key(algorithm, cell or {})].append((algorithm, cell or {}, analysis))
@@ -203,7 +224,7 @@ def histograms(db: Database, experiment_id: int) -> dict[str, Any]:
         }
         for key, members in groups.items()
     }
-    return {"experiment_id": experiment_id, "groups": out}
+    return {"experiment_id": experiment_id, "groups": out, "skipped": skipped}
 
 
 def histograms_json(db: Database, experiment_id: int) -> bytes:

@@ -18,6 +18,7 @@ from server.cells import cached, finished_results
 from server.db.models import Run, RunResult
 from server.db.session import Database
 from server.schemas.claims import CellClaims, ComparedCell, ExperimentClaims
+from server.schemas.experiments import SkippedResult
 from worker.evaluation.claims import ALGORITHMS, IM_PB, check_claims
 from worker.grid import cell_key
 
@@ -39,11 +40,19 @@ def match(cell: Cell, candidates: Sequence[Cell]) -> tuple[Cell | None, str | No
     return None, f"{len(found)} cells match (the grid varies a setting IM-PB does not read)"
 
 
-def _finished(db: Database, experiment_id: int) -> list[tuple[str, dict[str, Any], Any, Any]]:
-    rows = finished_results(
-        db, experiment_id, Run.algorithm, Run.cell, RunResult.curves, RunResult.analysis
+def _finished(
+    db: Database, experiment_id: int
+) -> tuple[list[tuple[str, dict[str, Any], Any, Any]], list[dict[str, Any]]]:
+    rows, skipped = finished_results(
+        db,
+        experiment_id,
+        Run.algorithm,
+        Run.cell,
+        RunResult.curves,
+        RunResult.analysis,
+        check=("curves", "analysis"),
     )
-    return [(a, dict(c or {}), cv, an) for a, c, cv, an in rows]
+    return [(a, dict(c or {}), cv, an) for a, c, cv, an in rows], skipped
 
 
 def experiment_claims_json(db: Database, experiment_id: int) -> bytes:
@@ -58,14 +67,19 @@ def experiment_claims(db: Database, experiment_id: int) -> ExperimentClaims:
     """The claims' verdicts for each IM-PB cell of the experiment (the one cell without a
     grid); an experiment without finished IM-PB runs has no cell to judge."""
     groups: dict[str, dict[str, dict[str, Any]]] = defaultdict(dict)
-    for algorithm, cell, curves, analysis in _finished(db, experiment_id):
+    finished, skipped = _finished(db, experiment_id)
+    for algorithm, cell, curves, analysis in finished:
         g = groups[algorithm].setdefault(cell_key(cell), {"cell": cell, "curves": [], "an": []})
         g["curves"].append(curves or {})
         g["an"].append(analysis or {})
     cells = []
     for impb in groups.get(IM_PB, {}).values():
         cells.append(_judge(impb, groups))
-    return ExperimentClaims(experiment_id=experiment_id, cells=cells)
+    return ExperimentClaims(
+        experiment_id=experiment_id,
+        cells=cells,
+        skipped=[SkippedResult(**k) for k in skipped],
+    )
 
 
 def _judge(impb: dict[str, Any], groups: Mapping[str, Mapping[str, dict[str, Any]]]) -> CellClaims:

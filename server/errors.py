@@ -28,6 +28,17 @@ class InvalidInput(ServiceError):  # noqa: N818 - named as the HTTP condition
     code = "invalid"
 
 
+class InvalidFields(InvalidInput):
+    """Invalid input found past the request's schema (against the run's settings), as a list of
+    pydantic-style errors (``loc``, ``msg``, ``type``) so that it reads as a schema's 422 does."""
+
+    def __init__(self, errors: list[dict[str, object]]) -> None:
+        first = errors[0]
+        loc = ".".join(str(p) for p in first["loc"])  # type: ignore[attr-defined]
+        super().__init__(f"{loc}: {first['msg']}")
+        self.errors = errors
+
+
 class Conflict(ServiceError):  # noqa: N818 - named as the HTTP condition
     """The request is well formed but the state does not allow it (e.g. cancel a finished run)."""
 

@@ -22,10 +22,15 @@ from server.db.models import EpisodeChunk, Run, RunResult, Worker
 from server.db.session import Database, utcnow
 from server.errors import Conflict, InvalidInput, LeaseLost, NotFound, WorkerBusy
 from server.final_errors import final_values
-from server.protocol_checks import check_curves, check_progress, run_settings
+from server.protocol_checks import (
+    check_analysis,
+    check_curves,
+    check_progress,
+    check_regions,
+    run_settings,
+)
 from server.run_status import LIVE, RETRYABLE, RunStatus
 from worker.protocol import EpisodeBatch
-from worker.world.spaces import outcome_spaces
 
 CLAIM_TRIES = 8
 
@@ -371,14 +376,8 @@ def complete(
                 f"reports {iterations_done} done"
             )
         check_curves("curves", curves, settings, None)
-        spaces = outcome_spaces(settings.world)
-        if regions:
-            _only_spaces("regions", regions, spaces)
-        if isinstance(analysis.get("spaces"), dict):
-            _only_spaces("analysis.spaces", analysis["spaces"], spaces)
-        for k, reading in enumerate(analysis.get("readings") or []):  # further gammas
-            if isinstance(reading, dict) and isinstance(reading.get("spaces"), dict):
-                _only_spaces(f"analysis.readings.{k}.spaces", reading["spaces"], spaces)
+        check_analysis(analysis, settings)
+        check_regions(regions, settings)
         run.status = RunStatus.SUCCEEDED
         run.finished_at = now
         run.lease_expires_at = None
@@ -398,16 +397,6 @@ def complete(
                 w.run_id = None
                 w.last_seen_at = now
         return run
-
-
-def _only_spaces(field: str, values: dict[str, Any], spaces: Any) -> None:
-    names = {sp.name for sp in spaces}
-    extra = [k for k in values if k not in names]
-    if extra:
-        raise InvalidInput(
-            f"{field}: {', '.join(repr(k)[:40] for k in extra[:5])} is not one of this run's "
-            f"spaces ({', '.join(sp.name for sp in spaces)})"
-        )
 
 
 def fail(db: Database, run_id: int, lease_id: str, error: str, kind: str = "error") -> Run:

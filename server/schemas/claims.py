@@ -6,6 +6,8 @@ from typing import Any
 
 from pydantic import BaseModel, Field
 
+from server.schemas.experiments import SkippedResult
+
 
 class ComparedCell(BaseModel):
     """The cell of another algorithm an IM-PB cell is compared with; None and ``why`` when no
@@ -31,3 +33,4 @@ class CellClaims(BaseModel):
 class ExperimentClaims(BaseModel):
     experiment_id: int
     cells: list[CellClaims]
+    skipped: list[SkippedResult] = []

@@ -146,12 +146,21 @@ class AlgorithmCurves(BaseModel):
     model_config = ConfigDict(populate_by_name=True)
 
 
+class SkippedResult(BaseModel):
+    """A finished run whose stored result a view left out: it fails the completion's checks
+    (stored before them, or written by hand), and reading it would break the whole view."""
+
+    run_id: int
+    reason: str
+
+
 class ExperimentCurves(BaseModel):
     """Mean and std over an algorithm's finished runs, on the schedule common to all runs."""
 
     experiment_id: int
     iterations: list[int]
     algorithms: dict[str, AlgorithmCurves]
+    skipped: list[SkippedResult] = []
 
 
 class SizeHistogram(BaseModel):
@@ -169,3 +178,4 @@ class AlgorithmHistograms(BaseModel):
 class ExperimentHistograms(BaseModel):
     experiment_id: int
     algorithms: dict[str, AlgorithmHistograms]
+    skipped: list[SkippedResult] = []

@@ -11,7 +11,7 @@ import itertools
 from typing import Annotated, Any, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, StrictInt, model_validator
 
 from server.schemas.common import MAX_INT, UTCDateTime
 from worker.protocol import PlatformInfo
@@ -21,6 +21,9 @@ Error = Annotated[float, Field(ge=0, allow_inf_nan=False)]
 evaluation's ``unreached_error``, never null)."""
 MAX_SPACES = 64  # more keys than any world has spaces: refused before any per-run check
 MAX_POINTS = 100_000  # more evaluation points than any schedule of 1,000,000 iterations has
+MAX_POLICY_SIZE = 100  # learner.max_policy_size's upper bound
+MAX_GOALS = 10_000_000  # evaluation.analysis_goals' upper bound
+MAX_READINGS = 64  # more further readings than a run asks for
 
 
 class ClaimRequest(BaseModel):
@@ -79,6 +82,63 @@ class CurvesIn(BaseModel):
             if not np.allclose(self.global_, mean, rtol=1e-9, atol=0.0):
                 raise ValueError("global must be the mean of the spaces at each iteration")
         return self
+
+
+Count = Annotated[StrictInt, Field(ge=0, le=MAX_GOALS)]
+Finite = Annotated[float, Field(allow_inf_nan=False)]
+
+
+class SizeHistogramIn(BaseModel):
+    """One space's policy sizes in a run's analysis: how many goals chose each size."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    sizes: list[Annotated[StrictInt, Field(ge=1, le=MAX_POLICY_SIZE)]] = Field(
+        max_length=MAX_POLICY_SIZE
+    )
+    counts: list[Count] = Field(max_length=MAX_POLICY_SIZE)
+
+    @model_validator(mode="after")
+    def _aligned(self) -> SizeHistogramIn:
+        if any(b <= a for a, b in itertools.pairwise(self.sizes)):
+            raise ValueError("sizes must increase strictly")
+        if len(self.counts) != len(self.sizes):
+            raise ValueError(f"{len(self.counts)} counts for {len(self.sizes)} sizes")
+        return self
+
+
+class ReadingIn(BaseModel):
+    """The analysis at one gamma (``worker.runner.RunOutput.analysis``)."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    gamma: Annotated[float, Field(gt=0, le=1000, allow_inf_nan=False)]
+    goals: Count
+    spaces: dict[str, SizeHistogramIn] = Field(max_length=MAX_SPACES)
+
+
+class AnalysisIn(ReadingIn):
+    """A complete run's analysis: the reading at ``learner.gamma`` and the further ones."""
+
+    readings: list[ReadingIn] = Field([], max_length=MAX_READINGS)
+
+
+class InterestIn(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+    policy: Finite = 0.0
+    procedure: Finite = 0.0
+
+
+class RegionIn(BaseModel):
+    """One leaf of a space's interest tree: its raw bounds and points, its interests."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    lo: list[Finite] = Field(max_length=MAX_SPACES)
+    hi: list[Finite] = Field(max_length=MAX_SPACES)
+    points: Annotated[StrictInt, Field(ge=0, le=MAX_INT)]
+    interest: InterestIn
 
 
 Phase = Literal["iterating", "evaluating", "analysing", "uploading"]

@@ -9,13 +9,14 @@ from __future__ import annotations
 from typing import Annotated
 
 from fastapi import APIRouter, Header, Path, Request
+from fastapi.exceptions import RequestValidationError
 from sqlalchemy import select
 from starlette.concurrency import run_in_threadpool
 
 from server import episodes, queue
 from server.api.deps import AnyToken, DbDep, SettingsDep
 from server.db.models import Worker
-from server.errors import ProtocolMismatch
+from server.errors import InvalidFields, ProtocolMismatch
 from server.schemas.common import MAX_INT, RunId
 from server.schemas.runs import RunPublic
 from server.schemas.workers import (
@@ -112,18 +113,26 @@ async def upload(
 
 @router.post("/worker/runs/{run_id}/complete")
 def complete(run_id: RunId, body: CompleteRequest, db: DbDep, _: AnyToken) -> RunPublic:
-    run = queue.complete(
-        db,
-        run_id,
-        body.lease_id,
-        curves=body.curves.model_dump(by_alias=True),
-        analysis=body.analysis,
-        regions=body.regions,
-        iterations_done=body.iterations_done,
-        seconds=body.seconds,
-        version=body.version,
-        platform=None if body.platform is None else body.platform.model_dump(),
-    )
+    """The run succeeded. Its analysis and regions are checked against its settings
+    (``protocol_checks.check_analysis``, ``check_regions``): a 422 names the field, under
+    ``body`` as a schema's error would."""
+    try:
+        run = queue.complete(
+            db,
+            run_id,
+            body.lease_id,
+            curves=body.curves.model_dump(by_alias=True),
+            analysis=body.analysis,
+            regions=body.regions,
+            iterations_done=body.iterations_done,
+            seconds=body.seconds,
+            version=body.version,
+            platform=None if body.platform is None else body.platform.model_dump(),
+        )
+    except InvalidFields as exc:
+        raise RequestValidationError(
+            [{**e, "loc": ["body", *e["loc"]]} for e in exc.errors]  # type: ignore[list-item]
+        ) from None
     return RunPublic.of(run)
 
 
