@@ -85,7 +85,7 @@ class CurvesIn(BaseModel):
 
 
 Count = Annotated[StrictInt, Field(ge=0, le=MAX_GOALS)]
-Finite = Annotated[float, Field(allow_inf_nan=False)]
+Finite = Annotated[float, Field(strict=True, allow_inf_nan=False)]
 
 
 class SizeHistogramIn(BaseModel):
@@ -112,7 +112,7 @@ class ReadingIn(BaseModel):
 
     model_config = ConfigDict(extra="forbid")
 
-    gamma: Annotated[float, Field(gt=0, le=1000, allow_inf_nan=False)]
+    gamma: Annotated[float, Field(gt=0, le=1000, strict=True, allow_inf_nan=False)]
     goals: Count
     spaces: dict[str, SizeHistogramIn] = Field(max_length=MAX_SPACES)
 

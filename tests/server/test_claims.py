@@ -145,7 +145,11 @@ def test_an_experiment_without_a_grid_has_its_one_cell(api: httpx.Client) -> Non
     )  # fmt: skip
     exp = r.json()
     empty = api.get(f"/api/experiments/{exp['id']}/claims").json()
-    assert empty == {"experiment_id": exp["id"], "cells": []}  # no finished IM-PB run yet
+    assert empty == {
+        "experiment_id": exp["id"],
+        "cells": [],
+        "skipped": [],
+    }  # no finished IM-PB run yet
     for _ in exp["runs"]:
         finish(api)
     (cell,) = api.get(f"/api/experiments/{exp['id']}/claims").json()["cells"]

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import csv
 import dataclasses
+import io
 import json
 
 import numpy as np
@@ -11,9 +13,11 @@ from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
 from server import episodes
+from server.protocol_checks import check_batch
 from worker.learners import make_learner
-from worker.protocol import EpisodeBatch
+from worker.protocol import EpisodeBatch, EpisodeRecord
 from worker.settings import RunSettings
+from worker.world.spaces import SPACES, TOTAL_DIM, outcome_spaces
 
 
 def _reference(batch: EpisodeBatch) -> bytes:
@@ -97,3 +101,79 @@ def test_every_magnitude_is_spelled_as_python_spells_it():
             template, policies=cells[:, :cut].copy(), outcomes=cells[:, cut:].copy()
         )
         assert b"".join(episodes.ndjson_lines(iter([batch]))) == _reference(batch)
+
+
+def _world_batch(data: st.DataObject, settings: RunSettings) -> EpisodeBatch:
+    """A batch a run of ``settings`` could store: its policy width, sizes up to its
+    max_policy_size, policies in [-1, 1], each space reached (finite) or not (NaN)."""
+    width = settings.world.primitive_size
+    spaces = outcome_spaces(settings.world)
+    sizes = data.draw(
+        st.lists(st.integers(1, settings.learner.max_policy_size), min_size=1, max_size=4)
+    )
+    m, total = len(sizes), sum(sizes)
+    unit = st.floats(-1, 1, allow_nan=False)
+    policies = data.draw(hnp.arrays(np.float64, (total, width), elements=unit))
+    outcomes = data.draw(hnp.arrays(np.float64, (total, TOTAL_DIM), elements=unit))
+    reached = data.draw(hnp.arrays(np.bool_, (total, len(spaces))))
+    for k, sp in enumerate(spaces):
+        outcomes[~reached[:, k], sp.slice] = np.nan
+    return EpisodeBatch(
+        iteration=np.arange(1, m + 1, dtype=np.int64),
+        strategy=np.zeros(m, dtype=np.int8),
+        mode=np.full(m, -1, dtype=np.int8),
+        goal_space=np.full(m, -1, dtype=np.int8),
+        goal=np.full((m, 4), np.nan),
+        exploration=np.zeros(m, dtype=np.int8),
+        proc_spaces=np.full((m, 2), -1, dtype=np.int8),
+        proc_subtasks=np.full((m, 4, 4), np.nan),
+        sizes=np.asarray(sizes, dtype=np.int16),
+        policies=policies,
+        outcomes=outcomes,
+    )
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    data=st.data(),
+    n_joints=st.integers(1, 12),
+    n_basis=st.integers(2, 50),
+    max_policy_size=st.integers(2, 100),
+)
+def test_exports_are_as_wide_as_their_header_for_every_world(
+    data: st.DataObject, n_joints: int, n_basis: int, max_policy_size: int
+) -> None:
+    """For every policy width WorldConfig allows (``n_joints``, ``n_basis``) and every
+    ``max_policy_size``: each CSV row has exactly the header's columns, and the CSV and the
+    NDJSON give back the stored batch's policies and outcomes."""
+    settings_ = RunSettings.model_validate(
+        {
+            "algorithm": "RandomPolicy",
+            "world": {"n_joints": n_joints, "n_basis": n_basis, "reset_angles": [0.0] * n_joints},
+            "learner": {
+                "max_policy_size": max_policy_size,
+                "max_random_size": min(5, max_policy_size),
+            },
+        }
+    )
+    batch = _world_batch(data, settings_)
+    stored = EpisodeBatch.from_bytes(batch.to_bytes())
+    check_batch(stored, settings_, 0)  # what a run of these settings may store
+    width = settings_.world.primitive_size
+    text = b"".join(episodes.csv_lines(iter([stored]), width)).decode()
+    rows = list(csv.reader(io.StringIO(text)))
+    header = rows[0]
+    assert header == episodes.csv_header(width)
+    assert all(len(r) == len(header) for r in rows[1:])
+    assert len(rows) - 1 == stored.policies.shape[0]
+    p0 = header.index("p0")
+    o0 = header.index(f"{SPACES[0].name}.{SPACES[0].components[0]}")
+    cells = np.array([[np.nan if v == "" else float(v) for v in r[o0:]] for r in rows[1:]])
+    policies = np.array([[float(v) for v in r[p0 : p0 + width]] for r in rows[1:]])
+    np.testing.assert_array_equal(policies, stored.policies)
+    np.testing.assert_array_equal(cells, stored.outcomes)
+    lines = b"".join(episodes.ndjson_lines(iter([stored]))).splitlines()
+    back = EpisodeBatch.from_records([EpisodeRecord.from_json(json.loads(x)) for x in lines])
+    np.testing.assert_array_equal(back.policies, stored.policies)
+    np.testing.assert_array_equal(back.outcomes, stored.outcomes)
+    np.testing.assert_array_equal(back.sizes, stored.sizes)

@@ -13,6 +13,7 @@ import os
 import subprocess
 import sys
 import threading
+from typing import Any
 
 import httpx
 import numpy as np
@@ -23,10 +24,12 @@ from bench.synthetic import records
 from bench.synthetic import run as synthetic_run
 from server import queue
 from server import runs as store
+from server.db.models import RunResult
 from server.db.session import Database
 from server.episodes import csv_header
 from server.schemas.workers import CurvesIn, HeartbeatRequest
 from server.settings import Settings
+from tests.helpers.live_client import finish_next
 from tests.helpers.live_server import ROOT, LiveServer, start_server
 from worker.protocol import PROTOCOL_VERSION, EpisodeBatch
 from worker.remote.agent import Agent, AgentConfig
@@ -311,4 +314,182 @@ def test_an_agent_resumes_after_the_kept_prefix(
     with db.transaction(write=False) as s:
         assert store.get_run(s, run.id).status == "succeeded"
     first.close()
+    client.close()
+
+
+def _complete(api: httpx.Client, a: Assignment, out: Any, **changes: Any) -> httpx.Response:
+    body = {
+        "lease_id": a.lease_id,
+        "iterations_done": out.iterations_done,
+        "seconds": 1.0,
+        "curves": out.curves,
+        "analysis": out.analysis,
+        "regions": out.regions,
+        **changes,
+    }
+    return api.post(f"/api/worker/runs/{a.run_id}/complete", json=body)
+
+
+def _histogram(sizes: list[Any], counts: list[Any], goals: int = 5) -> dict[str, Any]:
+    return {"gamma": 1.2, "goals": goals, "spaces": {"Omega0": {"sizes": sizes, "counts": counts}}}
+
+
+def _leaf(**changes: Any) -> dict[str, Any]:
+    leaf = {"lo": [-1, -1, -0.2], "hi": [1, 1, 1], "points": 3, "interest": {"policy": 0.1}}
+    return {**leaf, **changes}
+
+
+def test_a_completions_analysis_and_regions_are_checked_against_the_run(
+    live_server: LiveServer, admin_token: str
+) -> None:
+    """Each bad analysis or region is a 422 whose pydantic-style detail names the field; the
+    run stays running, and then completes with its real results."""
+    api = _api(live_server, admin_token)
+    run_id = _new_run(api)
+    client = WorkerClient(live_server.url, admin_token, "w")
+    a = client.claim()
+    assert a is not None and a.run_id == run_id
+    assert client.upload(a, 0, EpisodeBatch.from_records(records(SETTINGS, 0, 20))) is True
+    out = synthetic_run(SETTINGS)
+    spaces = ("body", "analysis", "spaces")
+    cases: list[tuple[dict[str, Any], tuple[Any, ...]]] = [
+        ({"analysis": _histogram(["x"], [5])}, (*spaces, "Omega0", "sizes", 0)),
+        ({"analysis": _histogram([3_000_000], [5])}, (*spaces, "Omega0", "sizes", 0)),
+        ({"analysis": _histogram([1, 11], [2, 3])}, (*spaces, "Omega0", "sizes")),
+        ({"analysis": _histogram([2, 1], [2, 3])}, (*spaces, "Omega0")),
+        ({"analysis": _histogram([1, 2], [5])}, (*spaces, "Omega0")),
+        ({"analysis": _histogram([1, 2], [-1, 6])}, (*spaces, "Omega0", "counts", 0)),
+        ({"analysis": _histogram([1, 2], [1.5, 3.5])}, (*spaces, "Omega0", "counts", 0)),
+        ({"analysis": _histogram([1, 2], [1, 3])}, (*spaces, "Omega0", "counts")),
+        (
+            {
+                "analysis": {
+                    "gamma": 1.2,
+                    "goals": 5,
+                    "spaces": {"Omega9": {"sizes": [1], "counts": [5]}},
+                }
+            },
+            (*spaces, "Omega9"),
+        ),
+        ({"analysis": {**_histogram([1], [5]), "gamma": -1}}, ("body", "analysis", "gamma")),
+        ({"analysis": {**_histogram([1], [5]), "more": 1}}, ("body", "analysis", "more")),
+        (
+            {"analysis": {**_histogram([1], [5]), "readings": [_histogram([1], [5])] * 65}},
+            ("body", "analysis", "readings"),
+        ),
+        (
+            {"analysis": {**_histogram([1], [5]), "readings": [_histogram([1], [4])]}},
+            ("body", "analysis", "readings", 0, "spaces", "Omega0", "counts"),
+        ),
+        ({"regions": {"Omega0": "x"}}, ("body", "regions", "Omega0")),
+        ({"regions": {"Omega7": []}}, ("body", "regions", "Omega7")),
+        ({"regions": {"Omega0": [_leaf(lo=[0, 0])]}}, ("body", "regions", "Omega0", 0)),
+        (
+            {"regions": {"Omega0": [_leaf(lo=[1, 1, 1], hi=[0, 0, 0])]}},
+            ("body", "regions", "Omega0", 0),
+        ),
+        ({"regions": {"Omega0": [_leaf(points=-1)]}}, ("body", "regions", "Omega0", 0, "points")),
+        (
+            {"regions": {"Omega0": [_leaf(interest={"policy": "x"})]}},
+            ("body", "regions", "Omega0", 0, "interest", "policy"),
+        ),
+        ({"regions": {"Omega0": [_leaf()] * (20 * 10 + 2)}}, ("body", "regions", "Omega0")),
+    ]
+    for changes, loc in cases:
+        r = _complete(api, a, out, **changes)
+        assert r.status_code == 422, (changes, r.text)
+        detail = r.json()["detail"]
+        assert isinstance(detail, list) and detail, r.text
+        assert tuple(detail[0]["loc"]) == loc, (changes, detail)
+        assert detail[0]["msg"] and detail[0]["type"], detail
+    assert api.get(f"/api/runs/{run_id}").json()["status"] == "running"
+    done = _complete(api, a, out)
+    assert done.status_code == 200, done.text
+    assert api.get(f"/api/runs/{run_id}/analysis").json() == out.analysis
+    assert api.get(f"/api/runs/{run_id}/regions").json() == out.regions
+    client.close()
+
+
+def test_the_views_skip_stored_results_that_fail_the_checks(
+    live_server: LiveServer, admin_token: str, db: Database
+) -> None:
+    """Results stored without the completion's checks (written here straight into the
+    database) are left out of every experiment view and listed under ``skipped``; no view
+    answers 500, and the good runs are summarised as before."""
+    api = _api(live_server, admin_token)
+    small = {"iterations": 20, "evaluation": {"early": [0, 10], "every": 10, "analysis_goals": 5}}
+    exp = api.post(
+        "/api/experiments",
+        json={
+            "name": "stored",
+            "algorithms": ["RandomPolicy", "IM-PB"],
+            "seeds": [0, 1, 2],
+            "settings": small,
+        },
+    ).json()
+    for _ in exp["runs"]:
+        finish_next(api)
+    ids = sorted(r["id"] for r in exp["runs"])
+    bad_analysis = {ids[0]: _histogram(["x"], [1]), ids[1]: _histogram([3_000_000], [5])}
+    bad_analysis[ids[3]] = {"spaces": {"Omega0": {"sizes": [1], "counts": ["many"]}}}
+    bad_curves = {ids[2]: {"iterations": "x"}, ids[4]: {"iterations": [0], "global": [1.0]}}
+    with db.transaction() as s:
+        for run_id, analysis in bad_analysis.items():
+            s.get(RunResult, run_id).analysis = analysis  # type: ignore[union-attr]
+        for run_id, curves in bad_curves.items():
+            s.get(RunResult, run_id).curves = curves  # type: ignore[union-attr]
+    base = f"/api/experiments/{exp['id']}"
+
+    def skipped(path: str) -> list[int]:
+        r = api.get(f"{base}/{path}")
+        assert r.status_code == 200, (path, r.text)
+        body = r.json()
+        assert all(k["reason"] for k in body["skipped"])
+        return sorted(k["run_id"] for k in body["skipped"])
+
+    assert skipped("histograms") == sorted(bad_analysis)
+    assert skipped("cell-histograms") == sorted(bad_analysis)
+    assert skipped("curves") == sorted(bad_curves)
+    assert skipped("cell-curves") == sorted(bad_curves)
+    assert skipped("claims") == sorted({*bad_analysis, *bad_curves})
+    hist = api.get(f"{base}/histograms").json()["algorithms"]
+    assert sum(a["runs"] for a in hist.values()) == len(ids) - len(bad_analysis)
+    assert all(len(h["sizes"]) <= 10 for a in hist.values() for h in a["spaces"].values())
+    curves = api.get(f"{base}/curves").json()
+    assert sorted(i for a in curves["algorithms"].values() for i in a["run_ids"]) == sorted(
+        set(ids) - set(bad_curves)
+    )
+    text = api.get(f"{base}/curves.csv")
+    assert text.status_code == 200
+    listed = {int(row["run_id"]) for row in csv.DictReader(io.StringIO(text.text))}
+    assert listed == set(ids) - set(bad_curves)
+    for run_id in ids:
+        assert api.get(f"/api/runs/{run_id}/analysis").status_code == 200
+
+
+@pytest.mark.parametrize("world", [{"n_basis": 4}, {"n_joints": 4, "reset_angles": [0.0] * 4}])
+def test_a_runs_exports_have_its_worlds_policy_width(
+    live_server: LiveServer, admin_token: str, world: dict[str, Any]
+) -> None:
+    """The CSV export of a run whose world has another policy width than the default: the
+    header has the run's ``p0..`` columns and every row its width; the NDJSON's policies too."""
+    settings = RunSettings.model_validate({**SETTINGS.model_dump(mode="json"), "world": world})
+    width = settings.world.primitive_size
+    assert width != 13
+    api = _api(live_server, admin_token)
+    run_id = _new_run(api, settings)
+    client = WorkerClient(live_server.url, admin_token, "w")
+    a = client.claim()
+    assert a is not None and a.run_id == run_id
+    recs = records(settings, 0, 20)
+    assert client.upload(a, 0, EpisodeBatch.from_records(recs)) is True
+    r = api.get(f"/api/runs/{run_id}/episodes", params={"format": "csv"})
+    rows = list(csv.reader(io.StringIO(r.text)))
+    assert rows[0] == csv_header(width) and len(rows) - 1 == sum(x.size for x in recs)
+    assert all(len(row) == len(rows[0]) for row in rows)
+    p0 = rows[0].index("p0")
+    got = np.array([[float(v) for v in row[p0 : p0 + width]] for row in rows[1:]])
+    np.testing.assert_array_equal(got, np.concatenate([x.policy for x in recs]))
+    lines = api.get(f"/api/runs/{run_id}/episodes").text.splitlines()
+    assert all(len(p) == width for line in lines for p in json.loads(line)["policy"])
     client.close()
