@@ -6,6 +6,8 @@ a route cannot leak a 500 for a condition it knows about.
 
 from __future__ import annotations
 
+from typing import Any
+
 
 class ServiceError(Exception):
     """Base of every error the service raises on purpose."""
@@ -32,9 +34,9 @@ class InvalidFields(InvalidInput):
     """Invalid input found past the request's schema (against the run's settings), as a list of
     pydantic-style errors (``loc``, ``msg``, ``type``) so that it reads as a schema's 422 does."""
 
-    def __init__(self, errors: list[dict[str, object]]) -> None:
+    def __init__(self, errors: list[dict[str, Any]]) -> None:
         first = errors[0]
-        loc = ".".join(str(p) for p in first["loc"])  # type: ignore[attr-defined]
+        loc = ".".join(str(p) for p in first["loc"])
         super().__init__(f"{loc}: {first['msg']}")
         self.errors = errors
 

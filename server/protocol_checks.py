@@ -368,10 +368,15 @@ def check_regions(regions: Any, settings: RunSettings, loc: Loc = ("regions",)) 
 
 
 def stored_problem(
-    settings: Any, *, curves: Any = None, analysis: Any = None, check: tuple[str, ...] = ()
+    settings: Any,
+    *,
+    curves: Any = None,
+    analysis: Any = None,
+    regions: Any = None,
+    check: tuple[str, ...] = (),
 ) -> str | None:
-    """Why a stored result (a finished run's ``curves`` and/or ``analysis``, named in
-    ``check``) fails what a completion is checked against, or None if it passes.
+    """Why a stored result (a finished run's ``curves``, ``analysis`` and/or ``regions``, named
+    in ``check``) fails what a completion is checked against, or None if it passes.
 
     The views skip such a result (stored before these checks, or written by hand) and say so,
     rather than answer 500 for every later reader."""
@@ -388,6 +393,8 @@ def stored_problem(
             check_curves("curves", parsed.model_dump(by_alias=True), rs, None)
         if "analysis" in check:
             check_analysis(analysis, rs)
+        if "regions" in check:
+            check_regions(regions, rs)
     except InvalidInput as exc:
         return exc.message[:300]
     return None

@@ -120,3 +120,8 @@ class CurvesPublic(BaseModel):
     iterations: list[int]
     spaces: dict[str, list[float | None]]
     global_: list[float | None] = Field(alias="global")
+    skipped: str | None = Field(
+        None,
+        description="present only when the stored curves fail the completion's checks (then "
+        "answered empty): why",
+    )

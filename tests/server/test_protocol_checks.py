@@ -463,8 +463,18 @@ def test_the_views_skip_stored_results_that_fail_the_checks(
     assert text.status_code == 200
     listed = {int(row["run_id"]) for row in csv.DictReader(io.StringIO(text.text))}
     assert listed == set(ids) - set(bad_curves)
-    for run_id in ids:
-        assert api.get(f"/api/runs/{run_id}/analysis").status_code == 200
+    for run_id in ids:  # the run page's reads: said skipped, not a 500
+        analysis = api.get(f"/api/runs/{run_id}/analysis")
+        assert analysis.status_code == 200, analysis.text
+        assert ("skipped" in analysis.json()) == (run_id in bad_analysis)
+        curves = api.get(f"/api/runs/{run_id}/curves")
+        assert curves.status_code == 200, curves.text
+        assert ("skipped" in curves.json()) == (run_id in bad_curves)
+        if run_id in bad_curves:
+            assert curves.json()["iterations"] == []
+    with db.transaction() as s:
+        s.get(RunResult, ids[5]).regions = {"Omega0": [{"lo": "x"}]}  # type: ignore[union-attr]
+    assert "regions.Omega0.0.lo" in api.get(f"/api/runs/{ids[5]}/regions").json()["skipped"]
 
 
 @pytest.mark.parametrize("world", [{"n_basis": 4}, {"n_joints": 4, "reset_angles": [0.0] * 4}])

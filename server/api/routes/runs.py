@@ -14,6 +14,7 @@ from server.api.deps import AdminToken, AnyToken, DbDep, SettingsDep
 from server.api.strict_query import reject_unknown_query
 from server.errors import Conflict, InvalidInput
 from server.failures import NOT_REQUEUEABLE
+from server.protocol_checks import stored_problem
 from server.run_status import RunStatus
 from server.schemas.common import MAX_INT, Page, RunId
 from server.schemas.runs import (
@@ -116,24 +117,43 @@ def get_run(run_id: RunId, db: DbDep, _: AnyToken) -> RunDetail:
         )
 
 
-@router.get("/{run_id}/curves")
+def _checked_result(db: Any, run_id: int, part: str) -> tuple[Any, str | None]:
+    """The run's stored ``part`` of its results, and why it fails the completion's checks
+    (None if it passes): a result stored before them is answered as skipped, never a 500."""
+    with db.transaction(write=False) as s:
+        settings = store.get_run(s, run_id).settings
+    value = getattr(store.get_result(db, run_id), part)
+    return value, stored_problem(settings, check=(part,), **{part: value})
+
+
+@router.get("/{run_id}/curves", response_model_exclude_unset=True)
 def get_curves(run_id: RunId, db: DbDep, _: AnyToken) -> CurvesPublic:
-    """A finished run's curves; a running one's so far (its worker's last heartbeat's)."""
+    """A finished run's curves; a running one's so far (its worker's last heartbeat's).
+    Stored curves that fail the completion's checks are answered empty, ``skipped`` saying why."""
     with db.transaction(write=False) as s:
         live = store.get_run(s, run_id).live_curves
     if live is not None:
         return CurvesPublic.model_validate(live)
-    return CurvesPublic.model_validate(store.get_result(db, run_id).curves)
+    curves, why = _checked_result(db, run_id, "curves")
+    if why is not None:
+        return CurvesPublic(iterations=[], spaces={}, global_=[], skipped=why)
+    return CurvesPublic.model_validate(curves)
 
 
 @router.get("/{run_id}/analysis")
 def get_analysis(run_id: RunId, db: DbDep, _: AnyToken) -> dict[str, Any]:
-    return store.get_result(db, run_id).analysis
+    """The run's policy-size analysis; ``{"skipped": reason}`` for a stored one that fails the
+    completion's checks."""
+    analysis, why = _checked_result(db, run_id, "analysis")
+    return {"skipped": why} if why is not None else analysis
 
 
 @router.get("/{run_id}/regions")
 def get_regions(run_id: RunId, db: DbDep, _: AnyToken) -> dict[str, Any]:
-    return store.get_result(db, run_id).regions
+    """The run's interest regions per space; ``{"skipped": reason}`` for stored ones that fail
+    the completion's checks."""
+    regions, why = _checked_result(db, run_id, "regions")
+    return {"skipped": why} if why is not None else regions
 
 
 @router.post("/{run_id}/cancel")

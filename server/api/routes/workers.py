@@ -131,7 +131,7 @@ def complete(run_id: RunId, body: CompleteRequest, db: DbDep, _: AnyToken) -> Ru
         )
     except InvalidFields as exc:
         raise RequestValidationError(
-            [{**e, "loc": ["body", *e["loc"]]} for e in exc.errors]  # type: ignore[list-item]
+            [{**e, "loc": ["body", *e["loc"]]} for e in exc.errors]
         ) from None
     return RunPublic.of(run)
 

@@ -151,6 +151,7 @@
       }
       throw e;
     }
+    if (c.skipped) { empty("run-curves", node, `The stored curves are not shown: ${c.skipped}`); return; }
     if (c.iterations.length === loaded.curvePoints && running === loaded.curvesRunning) return;
     loaded.curvePoints = c.iterations.length;
     loaded.curvesRunning = running;
@@ -299,6 +300,7 @@
       if (e.status === 404) { grid.replaceChildren(later); return; }
       throw e;
     }
+    if (a.skipped) { grid.replaceChildren(el("p", { class: "muted" }, `The stored policy-size analysis is not shown: ${a.skipped}`)); return; }
     const entries = Object.entries(a.spaces || {});
     if (!entries.length) { grid.replaceChildren(el("p", { class: "muted" }, "No policy-size analysis for this run.")); return; }
     grid.replaceChildren();
@@ -313,6 +315,7 @@
 
   async function loadResults() {
     try { regions = await api(`/api/runs/${id}/regions`); } catch (e) { if (e.status !== 404) throw e; regions = {}; }
+    if (regions.skipped) regions = {};
     await Promise.all([drawCurves(), drawHistograms()]);
   }
 
