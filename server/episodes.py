@@ -11,9 +11,11 @@ from __future__ import annotations
 
 import csv
 import io
+import itertools
 from collections.abc import Iterator
 
 import numpy as np
+from pydantic import ValidationError
 from sqlalchemy import select
 
 from server.db.models import EpisodeChunk, Run
@@ -124,13 +126,18 @@ def ndjson_lines(batches: Iterator[EpisodeBatch]) -> Iterator[bytes]:
         yield ndjson_bytes(batch)
 
 
-def policy_width(db: Database, run_id: int) -> int:
-    """Parameters of one primitive in the run's world: the width of its log's policies."""
+def policy_width(db: Database, run_id: int) -> int | None:
+    """Parameters of one primitive in the run's world: the width of its log's policies; None
+    for settings stored before a check they now fail (``csv_lines`` then reads the width off
+    the log itself)."""
     with db.transaction(write=False) as s:
         run = s.get(Run, run_id)
         if run is None:
             raise NotFound(f"run {run_id} not found")
-        return run_settings(run.settings).world.primitive_size
+        try:
+            return run_settings(run.settings).world.primitive_size
+        except ValidationError:
+            return None
 
 
 def csv_header(width: int = DEFAULT_POLICY_WIDTH) -> list[str]:
@@ -144,12 +151,18 @@ def csv_header(width: int = DEFAULT_POLICY_WIDTH) -> list[str]:
 
 
 def csv_lines(
-    batches: Iterator[EpisodeBatch], width: int = DEFAULT_POLICY_WIDTH
+    batches: Iterator[EpisodeBatch], width: int | None = DEFAULT_POLICY_WIDTH
 ) -> Iterator[bytes]:
     """One CSV row per primitive (a record of size n gives n rows); empty cells are NaN/none.
 
-    ``width`` is the run's policy width (``policy_width``): the header is written before the
-    first batch is read, and a batch of another width is refused rather than written under it."""
+    ``width`` is the run's policy width (``policy_width``; None: the first batch's), the
+    header's ``p0..`` columns; a batch of another width is refused rather than written under
+    a header it does not fit."""
+    if width is None:
+        first = next(batches, None)
+        width = DEFAULT_POLICY_WIDTH if first is None else int(first.policies.shape[1])
+        if first is not None:
+            batches = itertools.chain([first], batches)
     buf = io.StringIO()
     writer = csv.writer(buf, lineterminator="\n")
     writer.writerow(csv_header(width))

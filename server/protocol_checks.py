@@ -383,7 +383,12 @@ def stored_problem(
     try:
         rs = run_settings(settings)
     except ValidationError:
-        return "settings: not valid run settings"
+        # Settings stored before a world check existed (e.g. ``world.D = 0``): the results' checks
+        # read the world's spaces only, whose names and dimensions no world setting changes.
+        try:
+            rs = run_settings({**settings, "world": {}})
+        except (ValidationError, TypeError):
+            return "settings: the run's stored settings are not valid run settings"
     try:
         if "curves" in check:
             try:

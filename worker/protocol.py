@@ -176,7 +176,7 @@ def declared_arrays(data: bytes) -> dict[str, Declared]:
     try:
         archive = zipfile.ZipFile(io.BytesIO(data))
         members = archive.infolist()
-    except (zipfile.BadZipFile, OSError, ValueError, EOFError) as exc:
+    except Exception as exc:  # zip and format errors all mean a malformed batch
         raise ValueError(f"episode batch: not a valid batch ({exc})") from None
     want = {f"{f}.npy": f for f in EpisodeBatch.FIELDS}
     names = [m.filename for m in members]
@@ -211,11 +211,13 @@ def declared_arrays(data: bytes) -> dict[str, Declared]:
                 else:
                     raise ValueError(f"npy format version {version} is not 1.0 or 2.0")
                 start = fp.tell()
-        except (ValueError, OSError, EOFError, zipfile.BadZipFile) as exc:
+        except Exception as exc:  # a bad local header, magic or header dict alike
             raise ValueError(
                 f"episode batch: member {member.filename} has no valid .npy header ({exc})"
             ) from None
         shape, _fortran, dtype = header
+        if any(n < 0 for n in shape):
+            raise ValueError(f"episode batch: field {field} declares shape {tuple(shape)}")
         if dtype.hasobject:
             raise ValueError(f"episode batch: field {field} holds Python objects")
         size = math.prod(shape) * dtype.itemsize

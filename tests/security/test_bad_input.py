@@ -26,6 +26,8 @@ from pydantic import ValidationError
 
 from bench.synthetic import records
 from server import episodes as server_episodes
+from server.errors import InvalidInput
+from server.protocol_checks import read_batch
 from server.settings import Settings
 from tests.helpers.live_server import LiveServer
 from worker.protocol import PROTOCOL_VERSION, EpisodeBatch
@@ -78,7 +80,7 @@ def _consume(batch: EpisodeBatch) -> None:
     batch.records()
     for _ in server_episodes.ndjson_lines(iter([batch])):
         pass
-    for _ in server_episodes.csv_lines(iter([batch])):
+    for _ in server_episodes.csv_lines(iter([batch]), batch.policies.shape[1]):
         pass
     EpisodeBatch.concatenate([batch, batch])
 
@@ -91,6 +93,33 @@ def test_episode_batch_from_bytes_is_a_batch_or_a_value_error(data: bytes) -> No
         batch = EpisodeBatch.from_bytes(data)
     except ValueError as exc:
         assert str(exc).startswith("episode batch")
+        return
+    _consume(batch)
+
+
+@st.composite
+def overwritten(draw: st.DrawFn) -> bytes:
+    """The valid plain batch with a few bytes overwritten anywhere: zip and ``.npy`` headers,
+    sizes, compression methods, the data."""
+    data = bytearray(VALID.to_bytes())
+    for _ in range(draw(st.integers(1, 8))):
+        data[draw(st.integers(0, len(data) - 1))] = draw(st.integers(0, 255))
+    return bytes(data)
+
+
+UPLOAD_SETTINGS = RunSettings(algorithm="RandomPolicy", seed=1, iterations=6)
+
+
+@pytest.mark.timeout(180)
+@hsettings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.one_of(batch_bytes(), overwritten()))
+def test_an_upload_is_read_as_a_batch_or_refused_as_invalid_input(data: bytes) -> None:
+    """``protocol_checks.read_batch`` (headers, then arrays) on what any worker token may send:
+    ``InvalidInput`` (a 422) or a batch the server can serve, never another exception."""
+    try:
+        batch = read_batch(data, UPLOAD_SETTINGS)
+    except InvalidInput as exc:
+        event(exc.message.split(":")[0])
         return
     _consume(batch)
 

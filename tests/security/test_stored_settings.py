@@ -36,3 +36,7 @@ def test_a_run_whose_stored_settings_are_now_refused_is_409_not_500(
         assert (
             detail.startswith(f"run {run.id}: its stored settings: world:") and "\n" not in detail
         )
+    # The episode exports read the policy width off the log when the settings are refused.
+    csv_export = api.get(f"/api/runs/{run.id}/episodes", params={"format": "csv"})
+    assert csv_export.status_code == 200, csv_export.text
+    assert csv_export.text.splitlines()[0].count(",p12,") == 1

@@ -31,6 +31,7 @@ from server.schemas.workers import CurvesIn, HeartbeatRequest
 from server.settings import Settings
 from tests.helpers.live_client import finish_next
 from tests.helpers.live_server import ROOT, LiveServer, start_server
+from tests.helpers.npz_bomb import bomb
 from worker.protocol import PROTOCOL_VERSION, EpisodeBatch
 from worker.remote.agent import Agent, AgentConfig
 from worker.remote.client import (
@@ -503,3 +504,24 @@ def test_a_runs_exports_have_its_worlds_policy_width(
     lines = api.get(f"/api/runs/{run_id}/episodes").text.splitlines()
     assert all(len(p) == width for line in lines for p in json.loads(line)["policy"])
     client.close()
+
+
+def test_a_decompression_bomb_upload_is_a_422_naming_the_member(
+    live_server: LiveServer, worker_token: str, admin_token: str
+) -> None:
+    """Over HTTP with a worker token: the 1 MB ``savez_compressed`` batch declaring 1 GB of
+    policies is refused naming its first compressed member, and nothing is stored."""
+    api = _api(live_server, admin_token)
+    run_id = _new_run(api)
+    worker = _api(live_server, worker_token)
+    a = worker.post("/api/worker/claim", json={"worker": "w", "protocol": PROTOCOL_VERSION})
+    lease = a.json()["assignment"]["lease_id"]
+    body = bomb(EpisodeBatch.from_records(records(SETTINGS, 0, 10)))
+    r = worker.put(
+        f"/api/worker/runs/{run_id}/episodes/0",
+        content=body,
+        headers={"X-Lease-Id": lease, "Content-Type": "application/octet-stream"},
+    )
+    assert r.status_code == 422, r.text
+    assert "member iteration.npy is compressed" in r.json()["detail"]
+    assert api.get(f"/api/runs/{run_id}").json()["records"] == 0

@@ -228,7 +228,7 @@ def test_a_run_completes_only_with_iterations_1_to_n_and_its_whole_schedule(
     junk["spaces"]["Omega9"] = junk["spaces"].pop("Omega5")
     with pytest.raises(InvalidInput, match="missing Omega5; unknown 'Omega9'"):
         complete(curves=junk)
-    with pytest.raises(InvalidInput, match="regions.nowhere: not one of this run's spaces"):
+    with pytest.raises(InvalidInput, match=r"regions\.nowhere: not one of this run's spaces"):
         queue.complete(
             db,
             run_id,
