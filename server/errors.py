@@ -6,6 +6,8 @@ a route cannot leak a 500 for a condition it knows about.
 
 from __future__ import annotations
 
+from typing import Any
+
 
 class ServiceError(Exception):
     """Base of every error the service raises on purpose."""
@@ -26,6 +28,17 @@ class NotFound(ServiceError):  # noqa: N818 - named as the HTTP condition
 class InvalidInput(ServiceError):  # noqa: N818 - named as the HTTP condition
     status_code = 422
     code = "invalid"
+
+
+class InvalidFields(InvalidInput):
+    """Invalid input found past the request's schema (against the run's settings), as a list of
+    pydantic-style errors (``loc``, ``msg``, ``type``) so that it reads as a schema's 422 does."""
+
+    def __init__(self, errors: list[dict[str, Any]]) -> None:
+        first = errors[0]
+        loc = ".".join(str(p) for p in first["loc"])
+        super().__init__(f"{loc}: {first['msg']}")
+        self.errors = errors
 
 
 class Conflict(ServiceError):  # noqa: N818 - named as the HTTP condition
