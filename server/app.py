@@ -26,6 +26,7 @@ from server.api.routes import (
     compare,
     experiments,
     health,
+    login_codes,
     run_logs,
     runs,
     tokens,
@@ -83,7 +84,17 @@ def create_app(settings: Settings, db: Database | None = None) -> FastAPI:
     app.state.db = db
     _add_error_handlers(app)
 
-    for module in (health, runs, experiments, workers, run_logs, tokens, compare, checkpoints):
+    for module in (
+        health,
+        runs,
+        experiments,
+        workers,
+        run_logs,
+        tokens,
+        login_codes,
+        compare,
+        checkpoints,
+    ):
         app.include_router(module.router, prefix="/api", responses=ERROR_RESPONSES)
 
     # Outermost last: headers and HEAD, then the token checked, then the body's size, then its

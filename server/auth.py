@@ -11,7 +11,9 @@ second is what the guarantee costs (``bench/bench_auth.py`` measures it).
 
 The dashboard's login link carries a one-time code (``login_codes``), not a token: exchanged once,
 before it expires, for a session token whose value only ever lives in the HttpOnly cookie, so the
-browser's history holds nothing reusable.
+browser's history holds nothing reusable. Logging out revokes that session token (``end_session``),
+so a copy of the cookie stops working too; an API token is never revoked by a logout, since other
+clients may hold it.
 """
 
 from __future__ import annotations
@@ -57,6 +59,11 @@ class Principal:
     @property
     def is_admin(self) -> bool:
         return self.scope == "admin"
+
+    @property
+    def is_session(self) -> bool:
+        """A dashboard session (minted by ``exchange_login_code``), not an API token."""
+        return self.name == SESSION_NAME
 
 
 def hash_token(token: str) -> str:
@@ -208,23 +215,23 @@ def authenticate(db: Database, token: str | None) -> Principal:
 
 
 # -- login codes -------------------------------------------------------------------------------
-def create_login_code(db: Database, seconds: float, scope: str = "admin") -> str:
-    """A one-time login code, exchangeable for ``seconds`` (``Settings.login_code_seconds``)."""
+def issue_login_code(db: Database, seconds: float, scope: str = "admin") -> tuple[str, datetime]:
+    """A one-time login code, exchangeable for ``seconds`` (``Settings.login_code_seconds``),
+    with the moment it expires."""
     _check_scope(scope)
     code = CODE_PREFIX + secrets.token_urlsafe(24)
     now = utcnow()
+    expires_at = now + timedelta(seconds=seconds)
     with db.transaction() as s:
         # Codes a day past their expiry go (until then a reused one is refused by name).
         s.execute(delete(LoginCode).where(LoginCode.expires_at < now - CODES_KEPT))
-        s.add(
-            LoginCode(
-                hash=hash_token(code),
-                scope=scope,
-                created_at=now,
-                expires_at=now + timedelta(seconds=seconds),
-            )
-        )
-    return code
+        s.add(LoginCode(hash=hash_token(code), scope=scope, created_at=now, expires_at=expires_at))
+    return code, expires_at
+
+
+def create_login_code(db: Database, seconds: float, scope: str = "admin") -> str:
+    """A one-time login code, exchangeable for ``seconds`` (``Settings.login_code_seconds``)."""
+    return issue_login_code(db, seconds, scope)[0]
 
 
 def exchange_login_code(db: Database, code: str, session_seconds: float) -> tuple[str, Principal]:
@@ -269,6 +276,30 @@ def exchange_login_code(db: Database, code: str, session_seconds: float) -> tupl
         s.flush()
         principal = Principal(session.id, session.name, session.scope, session.expires_at)
     return token, principal
+
+
+@dataclass(frozen=True)
+class SessionEnd:
+    """What a logout did: the session token it revoked, or the API token it left alone."""
+
+    revoked: Principal | None = None
+    kept: Principal | None = None
+
+
+def end_session(db: Database, token: str | None) -> SessionEnd:
+    """Log out the dashboard cookie's ``token``: a session token is revoked (every server
+    process refuses it within ``CACHE_SECONDS``, this one at once); a valid API token is kept,
+    since other clients may hold it; a missing or already refused token leaves nothing to do."""
+    if not token:
+        return SessionEnd()
+    try:
+        principal = authenticate(db, token)
+    except Unauthorized:
+        return SessionEnd()
+    if not principal.is_session:
+        return SessionEnd(kept=principal)
+    revoke_token(db, principal.token_id)
+    return SessionEnd(revoked=principal)
 
 
 def ensure_first_token(db: Database, token_file: Path) -> str:

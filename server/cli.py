@@ -5,6 +5,10 @@ one local worker process per core (``server/local_workers.py``: a worker-scope t
 when one dies, ended with the server however it ends). It prints a login link carrying a one-time
 code, never a token. Ctrl-C stops the workers first (each gives its run back to the queue), then
 the server, so no run is left ``running``.
+
+``impb token login`` writes a login code into the database it is pointed at, which must exist;
+``impb token login --server URL`` asks a running server for one (``POST /api/login-codes``, an
+admin token), so an admin on another machine can open the dashboard.
 """
 
 from __future__ import annotations
@@ -33,6 +37,7 @@ if TYPE_CHECKING:
     from server.local_workers import LocalWorkers
 
 STOP_GRACE = 20.0  # seconds a worker gets to give its run back
+DEFAULT_URL = "http://127.0.0.1:8000"  # where `impb serve` listens unless told otherwise
 
 
 def register(subparsers: Any) -> None:
@@ -95,10 +100,33 @@ def register(subparsers: Any) -> None:
     rv.add_argument("which", metavar="NAME|ID", help="the token's id, or its name")
     rv.add_argument("--all", action="store_true", help="revoke every token of that name")
     rv.set_defaults(func=token_revoke)
-    lg = toks.add_parser("login", help="print a new dashboard login link (one-time code)")
+    lg = toks.add_parser(
+        "login",
+        help="print a new dashboard login link (one-time code): from the database here, or "
+        "from a running server (--server, with an admin token)",
+    )
     _storage_args(lg)
     lg.add_argument(
-        "--url", default="http://127.0.0.1:8000", help="the server's address as a browser sees it"
+        "--url",
+        default=None,
+        help=f"the server's address as a browser sees it (default: --server, else {DEFAULT_URL})",
+    )
+    lg.add_argument(
+        "--server",
+        default=os.environ.get("IMPB_SERVER"),
+        help="ask this running server for the code over HTTP ($IMPB_SERVER), instead of "
+        "writing it into the database here",
+    )
+    lg.add_argument(
+        "--token",
+        default=os.environ.get("IMPB_TOKEN"),
+        help="with --server: an admin token ($IMPB_TOKEN)",
+    )
+    lg.add_argument(
+        "--token-file",
+        default=os.environ.get("IMPB_TOKEN_FILE"),
+        help="with --server: read the admin token from this file ($IMPB_TOKEN_FILE; default "
+        "the data directory's token file)",
     )
     lg.set_defaults(func=token_login)
 
@@ -219,17 +247,105 @@ def token_revoke(args: argparse.Namespace) -> int:
 
 
 def token_login(args: argparse.Namespace) -> int:
+    """A login link: from a running server over HTTP (``--server``), else written into the
+    database here, which must exist (nothing is created where there is none)."""
+    if args.server:
+        return _remote_login(args)
+    from sqlalchemy.exc import SQLAlchemyError
+
     from server.app import open_database
     from server.auth import create_login_code
 
-    settings = _settings(args)
+    settings = _settings(args, auto_upgrade=False)
+    missing = _missing_database(settings)
+    if missing is not None:
+        print(
+            f"impb: no database at {missing}: run this where `impb serve` keeps its data "
+            "(--data-dir, $IMPB_DATA_DIR, --database-url), or ask the running server with "
+            "--server URL and an admin token",
+            file=sys.stderr,
+        )
+        return 2
     try:
         db = open_database(settings)
         code = create_login_code(db, settings.login_code_seconds)
     except ServiceError as exc:
         return _fail(exc)
+    except SQLAlchemyError as exc:
+        print(f"impb: the database cannot be opened: {_first_line(exc)}", file=sys.stderr)
+        return 2
     db.dispose()
-    print(_login_link(args.url.rstrip("/"), code, settings.login_code_seconds))
+    print(_login_link((args.url or DEFAULT_URL).rstrip("/"), code, settings.login_code_seconds))
+    return 0
+
+
+def _missing_database(settings: Settings) -> Path | None:
+    """The SQLite file ``settings`` names when it does not exist (opening it would create it)."""
+    from sqlalchemy.engine import make_url
+
+    url = make_url(settings.database_url)
+    if url.get_backend_name() != "sqlite" or url.database in (None, "", ":memory:"):
+        return None
+    path = Path(url.database)
+    return None if path.exists() else path
+
+
+def _first_line(exc: BaseException) -> str:
+    return (str(exc).strip().splitlines() or [type(exc).__name__])[0]
+
+
+def _admin_token(args: argparse.Namespace) -> str | None:
+    """The token of ``--token``/``$IMPB_TOKEN``, else of ``--token-file``/``$IMPB_TOKEN_FILE``,
+    else of the data directory's token file (the one ``impb serve`` writes), as the other
+    client commands find theirs. Raises ``CliError`` for a token file that cannot be read."""
+    from worker.errors import CliError
+
+    if args.token and args.token.strip():
+        return str(args.token.strip())
+    path = Path(args.token_file) if args.token_file else _settings(args).token_file
+    if not args.token_file and not path.exists():
+        return None
+    try:
+        return path.read_text().strip() or None
+    except OSError as exc:
+        raise CliError(f"--token-file {path}: {exc.strerror}") from None
+
+
+def _remote_login(args: argparse.Namespace) -> int:
+    import httpx
+
+    server = args.server.rstrip("/")
+    token = _admin_token(args)
+    if token is None:
+        print(
+            "impb: --server needs an admin token: --token, $IMPB_TOKEN, --token-file, "
+            "or the data directory's token file",
+            file=sys.stderr,
+        )
+        return 2
+    try:
+        with httpx.Client(
+            base_url=server, headers={"Authorization": f"Bearer {token}"}, timeout=30.0
+        ) as http:
+            resp = http.post("/api/login-codes")
+    except (httpx.HTTPError, httpx.InvalidURL) as exc:
+        print(f"impb: --server {server}: {exc}", file=sys.stderr)
+        return 2
+    try:
+        body = resp.json()
+    except ValueError:
+        body = None
+    if resp.status_code != 201 or not isinstance(body, dict) or "code" not in body:
+        detail = body.get("detail") if isinstance(body, dict) else None
+        print(
+            f"impb: --server {server}: HTTP {resp.status_code}: "
+            f"{detail or resp.text[:200] or 'no login code in the answer'}",
+            file=sys.stderr,
+        )
+        return 2
+    seconds = float(body["expires_in_seconds"])
+    url = (args.url or server).rstrip("/")
+    print(_login_link(url, str(body["code"]), seconds))
     return 0
 
 

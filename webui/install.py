@@ -7,18 +7,19 @@ from fastapi import FastAPI
 from server.schemas.common import ERROR_RESPONSES
 from webui import assets, not_found
 from webui.api import api_router
-from webui.login import QueryTokenLogin
+from webui.login import QueryTokenRefusal
 from webui.login import router as login_router
 from webui.pages import router
 
 
 def install(app: FastAPI) -> None:
-    """Pages at ``/``, ``/login``, ``/runs``, ``/launch``, ``/experiments/{id}``, ``/runs/{id}``,
-    the API reference at ``/docs`` and ``/redoc``; the dashboard's JSON under ``/api``; static
-    files under ``/static``; 404 pages for unknown pages (JSON under ``/api``)."""
+    """Pages at ``/``, ``/login``, ``/logged-out``, ``/runs``, ``/launch``, ``/experiments/{id}``,
+    ``/runs/{id}``, the API reference at ``/docs`` and ``/redoc``; ``POST /logout``; the
+    dashboard's JSON under ``/api``; static files under ``/static``; 404 pages for unknown pages
+    (JSON under ``/api``)."""
     app.include_router(api_router, prefix="/api", responses=ERROR_RESPONSES)
     app.include_router(router)
     app.include_router(login_router)
-    app.add_middleware(QueryTokenLogin)  # ``?token=`` on any page: checked, then stripped
+    app.add_middleware(QueryTokenRefusal)  # ``?token=`` on any page: refused, never checked
     assets.mount(app)
     not_found.install(app)

@@ -2,7 +2,8 @@
 JSON API (same origin, the login cookie) and draws the data.
 
     /                    experiments
-    /login?code=...      the login link (``webui/login.py``; ``?token=`` works on every page)
+    /login?code=...      the login link (``webui/login.py``; ``?token=`` is refused on every page)
+    /logged-out          where the Log out button (``POST /logout``) lands
     /runs                every run, live
     /launch              the sweep form
     /experiments/{id}    the paper's figures for one sweep

@@ -56,3 +56,13 @@ class TokenPublic(BaseModel):
             expires_at=row.expires_at,
             revoked_at=row.revoked_at,
         )
+
+
+class LoginCodeCreated(BaseModel):
+    """A dashboard login link's one-time code: ``url`` is the link as this request reached the
+    server (``impb token login --url`` prints another address instead)."""
+
+    code: str
+    url: str
+    expires_at: UTCDateTime
+    expires_in_seconds: float

@@ -16,6 +16,7 @@ import httpx
 import pytest
 
 from bench.synthetic import records
+from server import auth
 from tests.helpers.live_server import LiveServer
 from tests.helpers.procs import Procs
 from worker.protocol import PROTOCOL_VERSION, EpisodeBatch
@@ -163,11 +164,9 @@ def test_json_routes_take_a_small_body_the_run_data_routes_a_large_one(
     assert again.status_code == 200, again.text
 
 
-def test_the_dashboard_cookie_still_authenticates_its_json_calls(
-    live_server: LiveServer, admin_token: str
-) -> None:
+def test_the_dashboard_cookie_still_authenticates_its_json_calls(live_server: LiveServer) -> None:
     with httpx.Client(base_url=live_server.url, timeout=30) as browser:
-        browser.get("/", params={"token": admin_token})
+        browser.get("/login", params={"code": auth.create_login_code(live_server.db, 600)})
         assert browser.cookies.get("impb_token")
         for path in ("/api/ui/spaces", "/api/ui/settings-schema", "/api/runs", "/api/workers"):
             assert browser.get(path).status_code == 200, path

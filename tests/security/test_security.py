@@ -7,6 +7,8 @@ Public on purpose (carry no data; everything they show is fetched with the token
   - the dashboard's HTML shells: ``/``, ``/runs``, ``/launch``, ``/experiments/{id}``,
     ``/runs/{id}``, and its static files under ``/static``
   - ``/login``, where a login link's one-time code is exchanged for the cookie
+  - ``POST /logout`` (revokes the cookie's own session, if any) and ``/logged-out``, the page
+    it lands on
   - FastAPI's ``/openapi.json``, ``/docs``, ``/redoc``
 """
 
@@ -31,6 +33,8 @@ PUBLIC = {
     ("GET", "/api/health"),
     ("GET", "/"),
     ("GET", "/login"),
+    ("POST", "/logout"),
+    ("GET", "/logged-out"),
     ("GET", "/runs"),
     ("GET", "/launch"),
     ("GET", "/experiments/{experiment_id}"),
@@ -173,14 +177,15 @@ def test_worker_token_claims_and_reports_but_cannot_reshape_the_queue(
 
 
 def test_session_cookie_is_httponly_samesite_and_needs_the_csrf_header(
-    live_server: LiveServer, admin_token: str
+    live_server: LiveServer,
 ) -> None:
     with httpx.Client(base_url=live_server.url, timeout=30) as browser:
-        login = browser.get("/", params={"token": admin_token}, follow_redirects=False)
+        code = auth.create_login_code(live_server.db, 600)
+        login = browser.get("/login", params={"code": code}, follow_redirects=False)
         assert login.status_code == 303 and login.headers["location"] == "/"
         cookie = login.headers["set-cookie"]
         assert "HttpOnly" in cookie and re.search(r"SameSite=strict", cookie, re.I)
-        assert admin_token not in login.headers["location"]  # dropped from the address bar
+        assert code not in login.headers["location"]  # dropped from the address bar
         assert browser.get("/api/runs").status_code == 200  # the cookie authenticates reads
         body = {"settings": {"algorithm": "IM-PB", "iterations": 5}}
         # A cross-site form (no custom header possible) is refused, in either encoding.

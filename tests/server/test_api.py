@@ -11,6 +11,7 @@ from fastapi.testclient import TestClient
 
 from bench.synthetic import records
 from server.app import create_app
+from server.auth import create_login_code
 from server.db.session import Database
 from server.settings import Settings
 from tests.helpers.live_client import finish_next
@@ -211,8 +212,8 @@ def test_cancel_requeue_and_workers_list(client: TestClient) -> None:
     assert workers[0]["name"] == "wx" and workers[0]["host"] == "h1"
 
 
-def test_login_link_sets_a_cookie(client: TestClient, admin_token: str) -> None:
+def test_login_link_sets_a_cookie(client: TestClient, db: Database) -> None:
     bare = TestClient(client.app)
-    r = bare.get(f"/?token={admin_token}", follow_redirects=False)
+    r = bare.get(f"/login?code={create_login_code(db, 600)}", follow_redirects=False)
     assert r.status_code == 303 and "impb_token" in r.headers["set-cookie"]
     assert bare.get("/api/runs").status_code == 200  # the cookie now authenticates

@@ -12,7 +12,7 @@ import pytest
 from fastapi.testclient import TestClient
 
 from server.app import create_app, open_database
-from server.auth import create_token
+from server.auth import create_login_code, create_token
 from server.settings import Settings
 from tests.helpers.episode_logs import random_log
 from webui.episodes import clear_cache
@@ -113,11 +113,13 @@ def test_launch_form_shows_the_code_defaults(client: TestClient) -> None:
 
 
 def test_login_link_sets_the_cookie(client: TestClient) -> None:
-    token = client.headers.pop("Authorization").split()[1]
+    client.headers.pop("Authorization")
     assert client.get("/api/runs").status_code == 401
-    r = client.get(f"/?token={token}", follow_redirects=False)
+    code = create_login_code(client.app.state.db, 600)  # type: ignore[attr-defined]
+    r = client.get(f"/login?code={code}", follow_redirects=False)
     assert r.status_code == 303 and r.headers["location"] == "/"
     assert "httponly" in r.headers["set-cookie"].lower()
+    assert client.get("/api/runs").status_code == 200
 
 
 def test_dashboard_endpoints_need_a_token(client: TestClient) -> None:

@@ -15,7 +15,7 @@ from typing import Any
 import pytest
 
 from bench import loopback
-from tests.helpers.browser import ROOT, Server, screenshot
+from tests.helpers.browser import ROOT, Server, login_link, screenshot
 from tests.helpers.run_fns import CRASH_MESSAGE, CRASH_SEED, SETTINGS_SEED
 from tests.helpers.worker_with import BY_SEED, impb_command
 
@@ -69,7 +69,7 @@ def lpage(browser: Any, fresh: Server) -> Iterator[Any]:
     pg = context.new_page()
     errors: list[str] = []
     pg.on("pageerror", lambda exc: errors.append(str(exc)))
-    pg.goto(f"{fresh.url}/?token={fresh.token}")
+    pg.goto(login_link(fresh))
     try:
         yield pg
         assert not errors, f"JavaScript errors: {errors}"

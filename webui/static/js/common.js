@@ -41,10 +41,11 @@
     const detail = body && typeof body.detail === "string" ? body.detail : "";
     if (/missing/i.test(detail)) {
       return "Not logged in: open a login link (impb serve prints one at start, impb token " +
-        "login another), or add ?token=… to this address.";
+        "login another; from another machine, impb token login --server URL).";
     }
     return "The token this browser holds was refused (" + (detail || "invalid token") + "): it is wrong, " +
-      "expired or revoked. Open a current login link (impb token login prints one), or add ?token=… to this address.";
+      "expired or revoked. Open a current login link (impb token login prints one; from another machine, " +
+      "impb token login --server URL).";
   }
 
   // Pydantic's messages, in plain words, each naming its field ("gamma: must be more than 0").
@@ -210,6 +211,23 @@
     document.addEventListener("visibilitychange", () => { if (!document.hidden && timer === null && !stopped) tick(); });
     tick();
     return { stop() { stopped = true; if (timer) clearTimeout(timer); } };
+  }
+
+  // The Log out button of every page: the server revokes the session token and clears the
+  // cookie (a POST, with the CSRF header api() sends), then the browser lands on a page that
+  // says so and how to log in again.
+  const logoutButton = document.getElementById("logout");
+  if (logoutButton) {
+    logoutButton.addEventListener("click", async () => {
+      logoutButton.disabled = true;
+      try {
+        const done = await api("/logout", { method: "POST" });
+        location.assign(done && done.kept ? `/logged-out?kept=${encodeURIComponent(done.kept)}` : "/logged-out");
+      } catch (e) {
+        showBanner("Log out failed: " + friendlyError(e), true);
+        logoutButton.disabled = false;
+      }
+    });
   }
 
   window.impb = { context, api, ApiError, el, fmt, duration, runDuration, when, flatten,
