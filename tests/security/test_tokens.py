@@ -1,9 +1,13 @@
 """Tokens: the admin route (make, list, revoke), expiry, revocation, and ``impb token``'s
-commands. Against a real uvicorn on loopback and the CLI in-process, on SQLite and (with
-``$IMPB_TEST_POSTGRES_URL``) PostgreSQL."""
+commands. Against a real uvicorn on loopback and the CLI in-process (``impb token login`` also in
+a subprocess, elsewhere than the server's data), on SQLite and (with ``$IMPB_TEST_POSTGRES_URL``)
+PostgreSQL."""
 
 from __future__ import annotations
 
+import os
+import socket
+import subprocess
 import time
 from datetime import timedelta
 from pathlib import Path
@@ -16,6 +20,7 @@ from server import auth
 from server.db.models import Token
 from server.db.session import utcnow
 from tests.helpers.live_server import LiveServer
+from tests.helpers.worker_with import impb_command
 from worker.cli.main import main
 from worker.protocol import PROTOCOL_VERSION
 
@@ -234,7 +239,7 @@ def test_a_revoked_data_dir_token_is_replaced_at_next_start(db, tmp_path: Path) 
 
 
 def test_impb_token_login_prints_a_fresh_one_time_link(
-    db_url: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+    db_url: str, db, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     where = ["--data-dir", str(tmp_path), "--database-url", db_url]
     code, out, _ = _cli(capsys, "token", "login", *where, "--url", "http://127.0.0.1:8123/")
@@ -252,3 +257,100 @@ def test_impb_token_login_prints_a_fresh_one_time_link(
             auth.exchange_login_code(database, login_code, 60)
     finally:
         database.dispose()
+
+
+def _impb(args: list[str], cwd: Path, **env: str) -> subprocess.CompletedProcess[str]:
+    """``impb ARGS`` in a subprocess, in ``cwd``, with no ``IMPB_*`` setting but ``env``'s."""
+    clean = {k: v for k, v in os.environ.items() if not k.startswith("IMPB_")}
+    return subprocess.run(
+        [*impb_command(), *args],
+        cwd=cwd,
+        env={**clean, **env},
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
+
+
+def test_impb_token_login_server_asks_a_live_server_for_the_link(
+    live_server: LiveServer, admin_token: str, worker_token: str, tmp_path: Path
+) -> None:
+    """From a directory with no database (another machine's view), with the admin token from
+    ``--token``, ``$IMPB_TOKEN`` or the data directory's token file: a link the server accepts,
+    once; nothing is created here."""
+    where = tmp_path / "elsewhere"
+    where.mkdir()
+    data = tmp_path / "copied-data"  # the server's data directory's token file, copied
+    data.mkdir()
+    (data / "token").write_text(admin_token + "\n")
+    ways = [
+        (["--token", admin_token], {}),
+        ([], {"IMPB_TOKEN": admin_token}),
+        (["--data-dir", str(data)], {"IMPB_SERVER": live_server.url}),
+    ]
+    for extra, env in ways:
+        server = [] if "IMPB_SERVER" in env else ["--server", live_server.url + "/"]
+        done = _impb(["token", "login", *server, *extra], where, **env)
+        assert done.returncode == 0, (extra, env, done.stderr)
+        link = done.stdout.strip()
+        assert link.startswith(f"{live_server.url}/login?code={auth.CODE_PREFIX}"), link
+        assert "works once, for 10 minutes" in link
+        with httpx.Client(timeout=30) as browser:
+            assert browser.get(link.split()[0]).status_code == 303
+            assert browser.get(f"{live_server.url}/api/runs").status_code == 200
+            assert browser.get(link.split()[0]).status_code == 401  # once
+    # --url: the address a browser sees, when it is not the one this machine reached.
+    done = _impb(
+        [
+            "token",
+            "login",
+            "--server",
+            live_server.url,
+            "--token",
+            admin_token,
+            "--url",
+            "https://lab.example/",
+        ],
+        where,
+    )
+    assert done.returncode == 0 and done.stdout.startswith("https://lab.example/login?code=")
+    assert list(where.iterdir()) == []
+    # A worker token, a wrong one, none at all, a server that is not there: one line each.
+    free = socket.socket()
+    free.bind(("127.0.0.1", 0))
+    gone = f"http://127.0.0.1:{free.getsockname()[1]}"
+    free.close()
+    for args, says in [
+        (
+            ["--server", live_server.url, "--token", worker_token],
+            "HTTP 403: token 'test-worker' has scope 'worker'",
+        ),
+        (["--server", live_server.url, "--token", "impb_not-a-token"], "HTTP 401: invalid token"),
+        (["--server", live_server.url], "--server needs an admin token"),
+        (["--server", live_server.url, "--token-file", str(data / "no-such")], "no-such: No such"),
+        (["--server", gone, "--token", admin_token], f"--server {gone}:"),
+    ]:
+        done = _impb(["token", "login", *args], where)
+        assert done.returncode == 2, (args, done.stdout, done.stderr)
+        assert done.stdout == "" and says in done.stderr, (args, done.stderr)
+        assert len(done.stderr.strip().splitlines()) == 1 and "Traceback" not in done.stderr
+    assert list(where.iterdir()) == []
+
+
+def test_impb_token_login_where_there_is_no_database_says_so_and_creates_nothing(
+    tmp_path: Path,
+) -> None:
+    for args, env in [
+        ([], {}),  # ./data in an empty directory
+        (["--data-dir", "lab"], {}),
+        ([], {"IMPB_DATA_DIR": str(tmp_path / "nowhere")}),
+        (["--database-url", f"sqlite:///{tmp_path / 'none' / 'impb.sqlite3'}"], {}),
+    ]:
+        done = _impb(["token", "login", *args], tmp_path, **env)
+        assert done.returncode == 2, (args, done.stdout, done.stderr)
+        assert done.stdout == ""
+        (line,) = done.stderr.strip().splitlines()
+        assert line.startswith("impb: no database at ") and "impb.sqlite3" in line, line
+        assert "--server URL" in line and "Traceback" not in done.stderr
+        assert list(tmp_path.iterdir()) == [], (args, list(tmp_path.iterdir()))
