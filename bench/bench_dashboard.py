@@ -169,7 +169,7 @@ def _time_pages(
             executable_path="/usr/bin/chromium", headless=True, args=CHROMIUM_ARGS
         )
         page = browser.new_page(viewport={"width": 1280, "height": 900})
-        page.goto(f"{url}/?token={token}")
+        page.goto(loopback.login_link(url, token))
         for label, (path, ready) in pages.items():
             times = []
             for _ in range(loads + 1):  # the first load warms the server's caches

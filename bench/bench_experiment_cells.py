@@ -165,7 +165,7 @@ def time_page(url: str, token: str, exp_id: int, loads: int) -> None:
             executable_path="/usr/bin/chromium", headless=True, args=CHROMIUM_ARGS
         )
         page = browser.new_page(viewport={"width": 1280, "height": 900})
-        page.goto(f"{url}/?token={token}")
+        page.goto(loopback.login_link(url, token))
         usable_t, all_t = [], []
         for _ in range(loads + 1):  # the first load warms the server's caches
             t0 = time.perf_counter()

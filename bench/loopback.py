@@ -93,3 +93,13 @@ def stop(proc: subprocess.Popen[bytes], grace: float = 10.0) -> None:
         except subprocess.TimeoutExpired:
             proc.kill()
             proc.wait(timeout=5)
+
+
+def login_link(url: str, token: str) -> str:
+    """A one-time dashboard login link from the server (``POST /api/login-codes``, an admin
+    token): the dashboard takes no token in its addresses."""
+    resp = httpx.post(
+        f"{url}/api/login-codes", headers={"Authorization": f"Bearer {token}"}, timeout=30
+    )
+    resp.raise_for_status()
+    return str(resp.json()["url"])

@@ -1,11 +1,15 @@
 """Revocation is seen by every server process on one database within a second, token cache or
-not: two real uvicorn processes share one SQLite file (or one PostgreSQL schema)."""
+not: two real uvicorn processes share one SQLite file (or one PostgreSQL schema). A dashboard
+logout is such a revocation (of the session token)."""
 
 from __future__ import annotations
 
 import time
 from pathlib import Path
 
+import httpx
+
+from server.api.deps import COOKIE
 from tests.helpers.procs import Procs
 
 WITHIN = 1.0  # the guarantee: a revocation is seen everywhere within a second
@@ -45,3 +49,29 @@ def test_impb_token_revoke_reaches_a_running_server_within_a_second(
     assert main(["token", "revoke", *where, "laptop"]) == 0
     time.sleep(WITHIN)
     assert srv.api(made["token"]).get("/api/runs").status_code == 401
+
+
+def test_a_dashboard_logout_on_one_server_is_refused_by_the_other_within_a_second(
+    procs: Procs, db_url: str, tmp_path: Path
+) -> None:
+    env = {"IMPB_DATABASE_URL": db_url}
+    a = procs.server(tmp_path / "data", **env)
+    b = procs.server(tmp_path / "data", **env)
+    made = a.api().post("/api/login-codes")
+    assert made.status_code == 201, made.text
+    with httpx.Client(base_url=a.url, timeout=30) as browser:
+        assert browser.get(made.json()["url"]).status_code == 303
+        session = browser.cookies[COOKIE]
+        copied = httpx.Client(base_url=b.url, headers={"Cookie": f"{COOKIE}={session}"})
+        for _ in range(3):  # trusted, and so in the other process's cache
+            assert copied.get("/api/runs").status_code == 200
+        out = browser.post("/logout", headers={"X-Requested-With": "impb"})
+        assert out.status_code == 200 and out.json()["revoked"] is not None
+        assert (
+            browser.get("/api/runs", headers={"Cookie": f"{COOKIE}={session}"}).status_code == 401
+        )
+    time.sleep(WITHIN)
+    refused = copied.get("/api/runs")
+    assert refused.status_code == 401, refused.text
+    assert "'dashboard login' was revoked at" in refused.json()["detail"]
+    copied.close()
