@@ -147,9 +147,12 @@ def test_worker_token_claims_and_reports_but_cannot_reshape_the_queue(
     body = {"settings": {"algorithm": "RandomPolicy", "iterations": 5}}
     run = admin.post("/api/runs", json=body).json()
     other = admin.post("/api/runs", json=body).json()
-    # Every state-changing route outside the worker API is refused to a worker token.
+    # Every state-changing route outside the worker API is refused to a worker token (but the
+    # public logout, which only ever ends the cookie's own session).
     for method, path in _routes(app):
         if method == "GET" or WORKER_API.match(path) or path in READ_ONLY_POSTS:
+            continue
+        if (method, path) in PUBLIC:
             continue
         r = wk.request(method, _concrete(path).replace("/1/", f"/{other['id']}/"), json=body)
         assert r.status_code == 403, (method, path, r.status_code, r.text)
