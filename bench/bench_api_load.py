@@ -27,10 +27,9 @@ import numpy as np
 from bench import loopback
 from bench.synthetic import records
 from worker.protocol import PROTOCOL_VERSION, EpisodeBatch
-from worker.settings import EvaluationConfig, RunSettings
+from worker.settings import ALGORITHMS, EvaluationConfig, RunSettings
 from worker.world.spaces import SPACES
 
-ALGORITHMS = ["RandomPolicy", "SAGG-RIAC", "Random-PB", "IM-PB"]
 FILLER_EVALUATION = {"early": list(range(0, 495, 9)), "every": 500, "analysis_goals": 0}
 
 
@@ -94,7 +93,7 @@ def main() -> None:
                 "/api/experiments",
                 json={
                     "name": "load",
-                    "algorithms": ALGORITHMS,
+                    "algorithms": list(ALGORITHMS),
                     "seeds": list(range(5)),
                     "settings": {"iterations": 500, "evaluation": FILLER_EVALUATION},
                 },

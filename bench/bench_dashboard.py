@@ -30,9 +30,9 @@ from pathlib import Path
 import httpx
 
 from bench import loopback
+from worker.settings import ALGORITHMS
 
 ROOT = Path(__file__).resolve().parents[1]
-ALGORITHMS = ["RandomPolicy", "SAGG-RIAC", "Random-PB", "IM-PB"]
 CHROMIUM_ARGS = [
     "--no-sandbox",
     "--disable-gpu",
@@ -50,7 +50,7 @@ def _populate(url: str, token: str, iterations: int, data: Path) -> tuple[int, i
         "/api/experiments",
         json={
             "name": "bench: 4 algorithms x 5 seeds",
-            "algorithms": ALGORITHMS,
+            "algorithms": list(ALGORITHMS),
             "seeds": list(range(5)),
             "settings": {"iterations": iterations},
         },
@@ -96,7 +96,7 @@ def _populate(url: str, token: str, iterations: int, data: Path) -> tuple[int, i
         "/api/experiments",
         json={
             "name": "bench: 80 more runs",
-            "algorithms": ALGORITHMS,
+            "algorithms": list(ALGORITHMS),
             "seeds": list(range(20)),
             "settings": {"iterations": iterations},
         },

@@ -34,9 +34,9 @@ import httpx
 import numpy as np
 
 from bench import loopback
+from worker.settings import ALGORITHMS
 
 ROOT = Path(__file__).resolve().parents[1]
-ALGORITHMS = ["RandomPolicy", "SAGG-RIAC", "Random-PB", "IM-PB"]
 LOCKED = re.compile(r"database is locked", re.I)
 WORKER_WITH = "tests.helpers.worker_with"  # ``impb`` whose workers run a given function
 SERVER_5XX = re.compile(r"HTTP 5\d\d|unexpected error|Traceback", re.I)
@@ -94,7 +94,7 @@ def scenario(
             "/api/experiments",
             json={
                 "name": f"load-{name}",
-                "algorithms": ALGORITHMS,
+                "algorithms": list(ALGORITHMS),
                 "seeds": seeds,
                 "settings": {
                     "iterations": args.iterations,

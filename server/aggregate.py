@@ -31,6 +31,7 @@ from server.schemas.experiments import (
     MeanStd,
     SizeHistogram,
 )
+from worker.numerics.sample_std import sample_std
 
 
 def _results(db: Database, experiment_id: int, column: Any) -> list[tuple[int, str, int, Any]]:
@@ -78,11 +79,10 @@ def _mean_std(matrix: np.ndarray) -> MeanStd:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN columns give NaN, sent as null
         mean = np.nanmean(matrix, axis=0)
-        std = np.nanstd(matrix, axis=0, ddof=1)
         lo = np.nanmin(matrix, axis=0)
         hi = np.nanmax(matrix, axis=0)
+    std = sample_std(matrix)
     count = np.sum(~np.isnan(matrix), axis=0)
-    std = np.where(count == 1, 0.0, std)
     return MeanStd(
         mean=_list(mean),
         std=_list(std),

@@ -24,6 +24,7 @@ from server.run_status import RunStatus
 from server.runs import get_experiment
 from worker import cells as tables
 from worker.grid import cell_key
+from worker.numerics.sample_std import sample_std
 from worker.world.spaces import SPACES
 
 SPACE_NAMES = [s.name for s in SPACES]
@@ -125,11 +126,10 @@ def _stats(matrix: np.ndarray) -> dict[str, list[float | None]]:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN columns: sent as null
         mean = np.nanmean(matrix, axis=0)
-        std = np.nanstd(matrix, axis=0, ddof=1)
         low = np.nanmin(matrix, axis=0)
         high = np.nanmax(matrix, axis=0)
+    std = sample_std(matrix)
     count = np.sum(~np.isnan(matrix), axis=0)
-    std = np.where(count == 1, 0.0, std)
     as_list = lambda a: [None if np.isnan(v) else round(float(v), 6) for v in a]  # noqa: E731
     return {
         "mean": as_list(mean),

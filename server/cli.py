@@ -25,6 +25,7 @@ from typing import TYPE_CHECKING, Any
 
 from server.errors import ServiceError
 from server.settings import RestartPolicy, Settings
+from worker.cli.arguments import non_negative_int
 
 if TYPE_CHECKING:
     from fastapi import FastAPI
@@ -40,15 +41,18 @@ def register(subparsers: Any) -> None:
     p = subparsers.add_parser("serve", help="the server plus local workers")
     _storage_args(p)
     p.add_argument("--host", default="127.0.0.1", help="address to bind (default loopback only)")
-    p.add_argument("--port", type=int, default=8000)
+    p.add_argument("--port", type=non_negative_int, default=8000)
     p.add_argument(
-        "--workers", type=int, default=None, help="local workers (default: one per core)"
+        "--workers",
+        type=non_negative_int,
+        default=None,
+        help="local workers (default: one per core)",
     )
     p.add_argument("--no-upgrade", action="store_true", help="refuse an old schema, do not upgrade")
     p.add_argument("--lease-seconds", type=float, default=None)
     p.add_argument(
         "--worker-restarts",
-        type=int,
+        type=non_negative_int,
         default=RestartPolicy.max_restarts,
         help="times a dead local worker is started again within 10 minutes before giving up "
         f"(default {RestartPolicy.max_restarts})",

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import typing
 from typing import Any
 
 import annotated_types as at
@@ -11,7 +10,6 @@ from pydantic.fields import FieldInfo
 
 from server.schemas.experiments import SweepSettings
 from worker.grid import setting_kind
-from worker.settings import RunSettings
 
 GROUPS = (
     ("run", "Run", None),
@@ -59,6 +57,3 @@ def settings_fields() -> list[dict[str, Any]]:
             items = _model_fields(f"settings.{sub}", model)
         groups.append({"key": key, "title": title, "fields": items})
     return groups
-
-
-ALGORITHMS: tuple[str, ...] = typing.get_args(RunSettings.model_fields["algorithm"].annotation)

@@ -26,9 +26,9 @@ from fastapi.templating import Jinja2Templates
 from server.db.models import Experiment, Run
 from server.run_status import RunStatus
 from webui.assets import STATIC_URL
-from webui.forms import ALGORITHMS, settings_fields
+from webui.forms import settings_fields
 from worker.protocol import PACKAGE_VERSION, STRATEGIES
-from worker.settings import LEARNER_READS, EvaluationConfig
+from worker.settings import ALGORITHMS, LEARNER_READS, EvaluationConfig
 from worker.world.spaces import SPACES
 
 TEMPLATES = Jinja2Templates(directory=Path(__file__).parent / "templates")

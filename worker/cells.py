@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from worker.grid import cell_key
+from worker.numerics.sample_std import sample_std
 
 GLOBAL = "global"
 
@@ -40,7 +41,7 @@ def mean_std(values: Sequence[float]) -> dict[str, float | int | None]:
     if not values:
         return {"mean": None, "std": None, "n": 0}
     a = np.asarray(values, dtype=float)
-    std = float(a.std(ddof=1)) if len(a) > 1 else 0.0
+    std = float(sample_std(a))
     return {"mean": float(a.mean()), "std": std, "n": len(a)}
 
 

@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import io
 import json
-from dataclasses import dataclass
-from typing import Any, Literal
+from dataclasses import dataclass, field, fields
+from typing import Any, ClassVar, Literal, get_args
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
@@ -20,9 +20,11 @@ from worker import __version__
 from worker.settings import PROGRESS_BEFORE_THE_SETTING, RunSettings
 from worker.world.spaces import SPACES, TOTAL_DIM
 
-STRATEGIES: tuple[str, ...] = ("random", "policy", "procedure")
+# A record's strategy and exploration; in a batch, each is coded by its index in these tuples.
 Strategy = Literal["random", "policy", "procedure"]
-EXPLORATIONS: tuple[str, ...] = ("random", "local")
+STRATEGIES: tuple[Strategy, ...] = get_args(Strategy)
+Exploration = Literal["random", "local"]
+EXPLORATIONS: tuple[Exploration, ...] = get_args(Exploration)
 TOTAL_SPACES = len(SPACES)
 GOAL_WIDTH = 4  # the widest outcome space; narrower goals are NaN-padded in a batch
 
@@ -62,7 +64,7 @@ class EpisodeRecord:
     mode: int | None
     goal_space: int | None
     goal: tuple[float, ...] | None
-    exploration: Literal["random", "local"] | None
+    exploration: Exploration | None
     procedure: ProcedureRecord | None
     policy: np.ndarray
     outcomes: np.ndarray
@@ -135,21 +137,13 @@ def _unpad(row: np.ndarray) -> tuple[float, ...]:
     return tuple(float(v) for v in row[~np.isnan(row)])
 
 
-# What ``from_records`` makes: (dtype, trailing shape); the first dimension is m (records)
-# for all but policies and outcomes, whose first is the number of primitives.
-BATCH_LAYOUT: dict[str, tuple[str, tuple[int, ...]]] = {
-    "iteration": ("int64", ()),
-    "strategy": ("int8", ()),
-    "mode": ("int8", ()),
-    "goal_space": ("int8", ()),
-    "goal": ("float64", (GOAL_WIDTH,)),
-    "exploration": ("int8", ()),
-    "proc_spaces": ("int8", (2,)),
-    "proc_subtasks": ("float64", (4, GOAL_WIDTH)),
-    "sizes": ("int16", ()),
-    "policies": ("float64", (-1,)),
-    "outcomes": ("float64", (TOTAL_DIM,)),
-}
+def _layout(
+    dtype: str, tail: tuple[int, ...] = (), *, per_primitive: bool = False
+) -> dict[str, Any]:
+    """A batch field's layout, what ``from_records`` makes and ``check`` demands: the first
+    dimension is m (records), or the number of primitives for a ``per_primitive`` field;
+    ``tail`` is the trailing shape (-1: any width)."""
+    return {"dtype": dtype, "tail": tail, "per_primitive": per_primitive}
 
 
 @dataclass(frozen=True)
@@ -161,31 +155,24 @@ class EpisodeBatch:
     ``EXPLORATIONS`` (-1: none); mode, goal_space, space_a/b are -1 where absent.
     """
 
-    iteration: np.ndarray  # (m,) int64
-    strategy: np.ndarray  # (m,) int8
-    mode: np.ndarray  # (m,) int8
-    goal_space: np.ndarray  # (m,) int8
-    goal: np.ndarray  # (m, 4) float64, NaN-padded
-    exploration: np.ndarray  # (m,) int8
-    proc_spaces: np.ndarray  # (m, 2) int8
-    proc_subtasks: np.ndarray  # (m, 4, 4): target_a, target_b, refined_a, refined_b
-    sizes: np.ndarray  # (m,) int16
-    policies: np.ndarray  # (sum sizes, 13) float64
-    outcomes: np.ndarray  # (sum sizes, TOTAL_DIM) float64
+    # The fields in their order: the order of the arrays, and of the digest (which must stay).
+    iteration: np.ndarray = field(metadata=_layout("int64"))
+    strategy: np.ndarray = field(metadata=_layout("int8"))
+    mode: np.ndarray = field(metadata=_layout("int8"))
+    goal_space: np.ndarray = field(metadata=_layout("int8"))
+    goal: np.ndarray = field(metadata=_layout("float64", (GOAL_WIDTH,)))  # NaN-padded
+    exploration: np.ndarray = field(metadata=_layout("int8"))
+    proc_spaces: np.ndarray = field(metadata=_layout("int8", (2,)))
+    # target_a, target_b, refined_a, refined_b
+    proc_subtasks: np.ndarray = field(metadata=_layout("float64", (4, GOAL_WIDTH)))
+    sizes: np.ndarray = field(metadata=_layout("int16"))
+    # (sum sizes, 13) and (sum sizes, TOTAL_DIM)
+    policies: np.ndarray = field(metadata=_layout("float64", (-1,), per_primitive=True))
+    outcomes: np.ndarray = field(metadata=_layout("float64", (TOTAL_DIM,), per_primitive=True))
 
-    FIELDS = (
-        "iteration",
-        "strategy",
-        "mode",
-        "goal_space",
-        "goal",
-        "exploration",
-        "proc_spaces",
-        "proc_subtasks",
-        "sizes",
-        "policies",
-        "outcomes",
-    )
+    FIELDS: ClassVar[tuple[str, ...]]  # every field's name, in order (set below the class)
+    RECORD_FIELDS: ClassVar[tuple[str, ...]]  # those with a row per record
+    PRIMITIVE_FIELDS: ClassVar[tuple[str, ...]]  # those with a row per primitive
 
     def __len__(self) -> int:
         return int(self.iteration.shape[0])
@@ -268,7 +255,7 @@ class EpisodeBatch:
         return type(self)(
             *(
                 getattr(self, f)[lo:hi]
-                if f in ("policies", "outcomes")
+                if f in self.PRIMITIVE_FIELDS
                 else getattr(self, f)[start:stop]
                 for f in self.FIELDS
             )
@@ -311,7 +298,7 @@ class EpisodeBatch:
                 want = ", ".join(["n", *("k" if t < 0 else str(t) for t in tail)])
                 raise ValueError(f"episode batch: field {f} has shape {a.shape}, not ({want})")
         m = len(self)
-        for f in self.FIELDS[:-2]:
+        for f in self.RECORD_FIELDS:
             if getattr(self, f).shape[0] != m:
                 rows = getattr(self, f).shape[0]
                 raise ValueError(f"episode batch: field {f} has {rows} rows, not {m}")
@@ -347,6 +334,19 @@ class EpisodeBatch:
             h.update(str(a.shape).encode())
             h.update(a.tobytes())
         return h.hexdigest()
+
+
+EpisodeBatch.FIELDS = tuple(f.name for f in fields(EpisodeBatch))
+EpisodeBatch.RECORD_FIELDS = tuple(
+    f.name for f in fields(EpisodeBatch) if not f.metadata["per_primitive"]
+)
+EpisodeBatch.PRIMITIVE_FIELDS = tuple(
+    f.name for f in fields(EpisodeBatch) if f.metadata["per_primitive"]
+)
+# Each field's (dtype, trailing shape), in order (the server's export warms itself on it).
+BATCH_LAYOUT: dict[str, tuple[str, tuple[int, ...]]] = {
+    f.name: (f.metadata["dtype"], f.metadata["tail"]) for f in fields(EpisodeBatch)
+}
 
 
 class PlatformInfo(BaseModel):

@@ -9,7 +9,7 @@ imports it (the settings are part of the wire format) without loading any learne
 
 from __future__ import annotations
 
-from typing import Annotated, Literal
+from typing import Annotated, Literal, get_args
 
 from pydantic import BaseModel, Field, model_validator
 
@@ -27,15 +27,17 @@ __all__ = [
     "WorldConfig",
 ]
 
+# The algorithms a run may run, in the order the tables and figures list them; the literal is
+# their one spelling, for the type checker and the settings' validation alike.
 Algorithm = Literal["RandomPolicy", "SAGG-RIAC", "Random-PB", "IM-PB"]
-ALGORITHMS: tuple[str, ...] = ("RandomPolicy", "SAGG-RIAC", "Random-PB", "IM-PB")
+ALGORITHMS: tuple[Algorithm, ...] = get_args(Algorithm)
 
 # The progress measures of the interest model (docs/progress.md). Settings recorded before the
 # setting existed ran ``memory`` (``PROGRESS_BEFORE_THE_SETTING``): the readers of stored
 # settings (worker.protocol.stored_settings, migration 0008) say so, while a new request that
 # leaves it out gets the default.
 Progress = Literal["memory", "sgim-acts"]
-PROGRESS_MEASURES: tuple[str, ...] = ("memory", "sgim-acts")
+PROGRESS_MEASURES: tuple[Progress, ...] = get_args(Progress)
 PROGRESS_BEFORE_THE_SETTING = "memory"
 
 

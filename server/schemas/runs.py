@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Any, Literal
+from typing import Any, Literal, Self
 
 from pydantic import BaseModel, ConfigDict, Field
 
@@ -69,7 +69,7 @@ class RunPublic(BaseModel):
     cell: dict[str, Any] = {}
 
     @classmethod
-    def of(cls, run: Any) -> RunPublic:
+    def of(cls, run: Any) -> Self:
         data = {f: getattr(run, f) for f in cls.model_fields if f not in DERIVED}
         status = RunStatus(run.status)
         running = status == RunStatus.RUNNING

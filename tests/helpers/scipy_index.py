@@ -2,7 +2,7 @@
 
 Kept as the oracle of ``test_kd_search``: the compiled index must answer what this one answers,
 bit for bit and tie for tie (the learners' runs depend on which of equal candidates is returned).
-Its design is described in ``worker/learners/nn_index.py``.
+Its design is described in ``worker/learners/nn/index.py``.
 """
 
 from __future__ import annotations

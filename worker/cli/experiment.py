@@ -13,6 +13,7 @@ from typing import Any
 from pydantic import ValidationError
 
 from worker.checkpoint import DEFAULT_CHECKPOINT_EVERY
+from worker.cli.arguments import non_negative_int, positive_int
 from worker.errors import CliError
 from worker.settings import ALGORITHMS, RunSettings
 
@@ -133,8 +134,6 @@ def cmd_run(args: argparse.Namespace) -> int:
 def cmd_reproduce(args: argparse.Namespace) -> int:
     from worker.experiment.reproduce import reproduce
 
-    if args.seeds < 1 or args.iterations < 1 or args.jobs < 1:
-        raise _error("--seeds, --iterations and --jobs must be at least 1")
     unknown = [a for a in args.algorithms if a not in ALGORITHMS]
     if unknown:
         raise _error(f"--algorithms: unknown {unknown[0]!r} (choose from {', '.join(ALGORITHMS)})")
@@ -165,16 +164,6 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"must not be negative, got {value}")
-    return value
-
-
 def _threads(text: str) -> int:
     try:
         value = int(text)
@@ -188,8 +177,8 @@ def _threads(text: str) -> int:
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     r = sub.add_parser("run", help="one run on this machine, results in a directory")
     r.add_argument("--algorithm", choices=ALGORITHMS, help="required unless --resume")
-    r.add_argument("--seed", type=_positive_int, default=0)
-    r.add_argument("--iterations", type=_positive_int, default=None, help="default 25000")
+    r.add_argument("--seed", type=non_negative_int, default=0)
+    r.add_argument("--iterations", type=positive_int, default=None, help="default 25000")
     r.add_argument("--config", help="JSON file of settings (learner, world, evaluation)")
     r.add_argument("--out", help="result directory (required unless --resume)")
     r.add_argument(
@@ -199,7 +188,7 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     )
     r.add_argument(
         "--checkpoint-every",
-        type=_positive_int,
+        type=non_negative_int,
         default=DEFAULT_CHECKPOINT_EVERY,
         metavar="N",
         help=f"iterations between checkpoints (default {DEFAULT_CHECKPOINT_EVERY}; 0: none)",
@@ -211,11 +200,11 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     r.set_defaults(func=cmd_run)
 
     p = sub.add_parser("reproduce", help="the paper's experiment: 4 algorithms x seeds")
-    p.add_argument("--iterations", type=_positive_int, default=25_000)
-    p.add_argument("--seeds", type=_positive_int, default=5)
-    p.add_argument("--jobs", type=_positive_int, default=os.cpu_count() or 1)
+    p.add_argument("--iterations", type=positive_int, default=25_000)
+    p.add_argument("--seeds", type=positive_int, default=5)
+    p.add_argument("--jobs", type=positive_int, default=os.cpu_count() or 1)
     p.add_argument("--algorithms", nargs="+", default=list(ALGORITHMS), metavar="NAME")
-    p.add_argument("--analysis-goals", type=_positive_int, default=1_000_000)
+    p.add_argument("--analysis-goals", type=non_negative_int, default=1_000_000)
     p.add_argument(
         "--analyse",
         choices=("IM-PB", "all", "none"),

@@ -28,6 +28,7 @@ from typing import Any
 
 import numpy as np
 
+from worker.cli.arguments import positive_int
 from worker.errors import CliError
 from worker.experiment.results import write_curves_csv
 from worker.protocol import STRATEGIES
@@ -141,7 +142,7 @@ def _main(args: argparse.Namespace) -> int:
 
 def register(sub: Any) -> None:
     p = sub.add_parser("export", help="an experiment of a server as result directories and tables")
-    p.add_argument("experiment", type=int, help="the experiment's id")
+    p.add_argument("experiment", type=positive_int, help="the experiment's id")
     p.add_argument("--server", default=None, help="server URL (default $IMPB_SERVER)")
     p.add_argument("--token", default=None, help="API token (default $IMPB_TOKEN)")
     p.add_argument("--out", required=True, help="directory to write")

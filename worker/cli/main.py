@@ -9,6 +9,7 @@ import sys
 from collections.abc import Sequence
 from importlib.metadata import entry_points
 
+from worker.cli.arguments import non_negative_int, positive_int
 from worker.errors import CliError
 
 
@@ -26,9 +27,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     demo = sub.add_parser("demo", help="execute a few random policies and print what they reach")
-    demo.add_argument("--policies", type=int, default=8)
-    demo.add_argument("--seed", type=int, default=0)
-    demo.add_argument("--size", type=int, default=3, help="primitives per policy")
+    demo.add_argument("--policies", type=positive_int, default=8)
+    demo.add_argument("--seed", type=non_negative_int, default=0)
+    demo.add_argument("--size", type=positive_int, default=3, help="primitives per policy")
     demo.set_defaults(func=_demo)
     _register_optional(sub)
     return parser

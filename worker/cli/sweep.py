@@ -22,6 +22,7 @@ from multiprocessing import get_context
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from worker.cli.arguments import positive_int
 from worker.errors import CliError
 from worker.settings import ALGORITHMS
 
@@ -216,8 +217,6 @@ def cmd_sweep(args: argparse.Namespace) -> int:
             "--extend adds to an experiment on a server; a local sweep extends by running again"
         )
     if args.out:
-        if args.jobs < 1:
-            raise CliError("--jobs must be at least 1")
         return _locally(args, body)
     if not (args.server or os.environ.get("IMPB_SERVER")):
         raise CliError(
@@ -239,7 +238,7 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p.add_argument("--follow", action="store_true", help="print progress until every run ends")
     p.add_argument(
         "--extend",
-        type=int,
+        type=positive_int,
         default=None,
         metavar="ID",
         help="add FILE's seeds, grid values and algorithms to experiment ID (its missing runs)",
@@ -252,6 +251,6 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         help="seconds between two looks at the experiment's progress (default 5)",
     )
     p.add_argument("--out", default=None, help="run here, results in this directory")
-    p.add_argument("--jobs", type=int, default=os.cpu_count() or 1)
+    p.add_argument("--jobs", type=positive_int, default=os.cpu_count() or 1)
     p.add_argument("--force", action="store_true", help="write into a non-empty --out")
     p.set_defaults(func=cmd_sweep)

@@ -19,6 +19,8 @@ from xml.sax.saxutils import escape, quoteattr
 
 import numpy as np
 
+from worker.numerics.sample_std import sample_std
+
 # Okabe-Ito, readable by colour-blind readers and in greyscale print.
 PALETTE = ("#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9", "#F0E442", "#000000")
 
@@ -51,9 +53,7 @@ def summarize_runs(
     return {
         "iterations": iterations,
         "mean": values.mean(axis=0).tolist(),
-        "std": (
-            values.std(axis=0, ddof=1) if len(values) > 1 else np.zeros(values.shape[1])
-        ).tolist(),
+        "std": sample_std(values).tolist(),
     }
 
 

@@ -21,6 +21,7 @@ import numpy as np
 from worker.evaluation.claims import check_claims, pooled_histogram
 from worker.experiment.figures import write_experiment_figures
 from worker.experiment.results import read_run, run_dir
+from worker.numerics.sample_std import sample_std
 from worker.settings import RunSettings
 
 COST_ORDER = ("IM-PB", "SAGG-RIAC", "Random-PB", "RandomPolicy")
@@ -138,7 +139,7 @@ def summarize(out: Path, algorithms: Sequence[str], seeds: Sequence[int]) -> dic
             )
             per[key] = {
                 "mean": rows.mean(0).tolist(),
-                "std": (rows.std(0, ddof=1) if len(runs) > 1 else np.zeros(rows.shape[1])).tolist(),
+                "std": sample_std(rows).tolist(),
             }
         curves[algorithm] = {"iterations": iterations, "series": per}
         seconds[algorithm] = [r["status"]["seconds"] for r in runs]
@@ -209,7 +210,7 @@ def format_sizes(claims: Sequence[dict[str, Any]]) -> str:
 
 def _mean_std(values: list[float]) -> dict[str, float]:
     a = np.asarray(values, dtype=float)
-    return {"mean": float(a.mean()), "std": float(a.std(ddof=1)) if len(a) > 1 else 0.0}
+    return {"mean": float(a.mean()), "std": float(sample_std(a))}
 
 
 def _sum_histograms(analyses: list[dict[str, Any]]) -> dict[str, Any]:

@@ -30,6 +30,8 @@ import numpy as np
 
 from worker.cells import mean_std
 from worker.grid import reads
+from worker.numerics.sample_std import sample_std
+from worker.settings import ALGORITHMS
 from worker.world.spaces import SPACE_NAMES
 
 Cell = tuple[tuple[str, Any], ...]
@@ -108,8 +110,7 @@ def groups(runs: Sequence[StudyRun]) -> dict[tuple[str, Cell], list[StudyRun]]:
 
 
 def _order(algorithm: str) -> int:
-    order = ("RandomPolicy", "SAGG-RIAC", "Random-PB", "IM-PB")
-    return order.index(algorithm) if algorithm in order else len(order)
+    return ALGORITHMS.index(algorithm) if algorithm in ALGORITHMS else len(ALGORITHMS)
 
 
 def final_table(runs: Sequence[StudyRun]) -> list[dict[str, Any]]:
@@ -227,7 +228,7 @@ def main_effects(
             row[kind] = {
                 c: {
                     "mean": float(per_seed[:, k].mean()),
-                    "std": float(per_seed[:, k].std(ddof=1)) if len(per_seed) > 1 else 0.0,
+                    "std": float(sample_std(per_seed[:, k])),
                 }
                 for k, c in enumerate(COLUMNS)
             }

@@ -52,8 +52,6 @@ from worker.protocol import EpisodeRecord, ProcedureRecord, Strategy
 from worker.settings import LearnerConfig, RunSettings
 from worker.world import Execution, World
 
-STRATEGIES: tuple[str, str] = ("policy", "procedure")
-
 
 @dataclass(frozen=True)
 class Plan:
@@ -98,7 +96,8 @@ class Learner:
     """One run of one algorithm; subclasses define ``_plan``."""
 
     algorithm: ClassVar[str] = ""
-    strategies: ClassVar[tuple[str, ...]] = ()  # of the interest model; () for none
+    # The strategies its interest model chooses among (a subset of a record's), () for none.
+    strategies: ClassVar[tuple[Strategy, ...]] = ()
 
     def __init__(self, settings: RunSettings, world: World | None = None) -> None:
         self.settings = settings
@@ -302,7 +301,7 @@ class IMPB(_GoalDriven):
     """IM-PB (the paper): the interest model with the policy and procedure strategies."""
 
     algorithm = "IM-PB"
-    strategies = STRATEGIES
+    strategies = ("policy", "procedure")
 
 
 LEARNERS: dict[str, type[Learner]] = {

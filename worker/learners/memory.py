@@ -38,7 +38,7 @@ import numpy as np
 
 from worker.learners.buffers import RowBuffer
 from worker.learners.distance import Metric
-from worker.learners.nn_index import MIN_TAIL, GroupedIndex
+from worker.learners.nn.index import MIN_TAIL, GroupedIndex
 from worker.numerics.elementary import integer_powers
 from worker.world.spaces import OutcomeSpace
 

@@ -93,3 +93,9 @@ def _predict(
             rhs[a, c] = s
     if not cholesky_last_row(gram, rhs, out):
         pseudo_inverse_last_row(gram, rhs, out)
+
+
+def warm() -> None:
+    """Compile (or load from numba's cache) the fit, as the policy optimization calls it."""
+    rng = np.random.default_rng(0)
+    local_linear_regression(rng.random(2), rng.random((5, 2)), rng.random((5, 3)), np.arange(5.0))

@@ -42,6 +42,7 @@ from worker.checkpoint import (
     CheckpointMismatch,
     Resume,
 )
+from worker.cli.arguments import non_negative_int, positive_int
 from worker.errors import one_line, one_line_validation
 from worker.journal import parse_entries
 from worker.protocol import EpisodeBatch, EpisodeRecord
@@ -586,12 +587,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--checkpoint-every",
-        type=int,
+        type=non_negative_int,
         default=DEFAULT_CHECKPOINT_EVERY,
         metavar="N",
         help=f"iterations between checkpoints (default {DEFAULT_CHECKPOINT_EVERY}; 0: none)",
     )
-    p.add_argument("--max-runs", type=int, default=None, help="exit after this many runs")
+    p.add_argument("--max-runs", type=positive_int, default=None, help="exit after this many runs")
     p.add_argument(
         "--idle-exit",
         type=float,
@@ -600,10 +601,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="exit after this long without a run",
     )
     p.add_argument("--name", default=None, help="worker name (default host-pid)")
-    p.add_argument("--batch-size", type=int, default=500, help="records per upload")
+    p.add_argument("--batch-size", type=positive_int, default=500, help="records per upload")
     p.add_argument(
         "--parent-pid",
-        type=int,
+        type=positive_int,
         default=None,
         help="stop when this process ends, however it ends (impb serve sets it)",
     )

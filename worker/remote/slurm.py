@@ -35,6 +35,7 @@ from typing import Any
 
 import httpx
 
+from worker.cli.arguments import positive_int
 from worker.errors import CliError
 
 DEFAULT_STATE_DIR = Path("~/.impb/slurm")
@@ -256,16 +257,6 @@ def _row(
 
 
 # -- command line -----------------------------------------------------------------------------
-def _positive(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
-    return value
-
-
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser("slurm", help="submit a Slurm job array of workers, or show its status")
     p.add_argument("action", nargs="?", choices=("submit", "status"), default="submit")
@@ -273,10 +264,10 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p.add_argument(
         "--token", default=os.environ.get("IMPB_TOKEN"), help="an admin token ($IMPB_TOKEN)"
     )
-    p.add_argument("--workers", type=_positive, default=1, help="array tasks (one worker each)")
+    p.add_argument("--workers", type=positive_int, default=1, help="array tasks (one worker each)")
     p.add_argument("--partition", default=None)
     p.add_argument("--time", default=None, help="time limit per task, Slurm syntax (1-00:00:00)")
-    p.add_argument("--cpus-per-task", type=_positive, default=1)
+    p.add_argument("--cpus-per-task", type=positive_int, default=1)
     p.add_argument(
         "--idle-exit", type=float, default=600.0, metavar="SECONDS", help="a worker exits when idle"
     )
@@ -288,7 +279,7 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         metavar="LINE",
         help="an extra #SBATCH line, e.g. --sbatch=--account=lab (repeatable)",
     )
-    p.add_argument("--checkpoint-every", type=_positive, default=None, metavar="N")
+    p.add_argument("--checkpoint-every", type=positive_int, default=None, metavar="N")
     p.add_argument("--state-dir", default=None, help=f"token, script, logs ({DEFAULT_STATE_DIR})")
     p.add_argument("--dry-run", action="store_true", help="print the script, submit nothing")
     p.add_argument(

@@ -124,3 +124,8 @@ def only_finite_reached(outcomes: np.ndarray, reached: np.ndarray) -> tuple[np.n
         return outcomes, reached
     good = reached & np.logical_and.reduceat(finite, _SPACE_START, axis=1)
     return np.where(np.repeat(good, _SPACE_DIM, axis=1), outcomes, np.nan), good
+
+
+def warm() -> None:
+    """Compile (or load from numba's cache) the world's kernels, as an execution calls them."""
+    World().execute(np.random.default_rng(0).uniform(-1, 1, (3, 13)))

@@ -35,7 +35,7 @@ def create_run(body: RunCreate, db: DbDep, settings: SettingsDep, _: AdminToken)
     run = store.create_run(
         db, body.settings, body.experiment_id, body.max_attempts or settings.max_attempts
     )
-    return RunDetail.model_validate({**RunPublic.of(run).model_dump(), "settings": run.settings})
+    return RunDetail.of(run)
 
 
 @router.get("")
@@ -111,9 +111,7 @@ def delete_run(run_id: RunId, db: DbDep, _: AdminToken) -> Response:
 def get_run(run_id: RunId, db: DbDep, _: AnyToken) -> RunDetail:
     with db.transaction(write=False) as s:
         run = store.get_run(s, run_id)
-        return RunDetail.model_validate(
-            {**RunPublic.of(run).model_dump(), "settings": run.settings}
-        )
+        return RunDetail.of(run)
 
 
 @router.get("/{run_id}/curves")

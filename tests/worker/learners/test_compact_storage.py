@@ -14,7 +14,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from tests.helpers.memories import add_entry, new_memory, policy_of
-from worker.learners.nn_index import GroupedIndex
+from worker.learners.nn.index import GroupedIndex
 
 
 def test_a_chained_policy_is_stored_as_references_to_its_entries():

@@ -10,8 +10,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
-from worker.learners import kd_search
-from worker.learners.kd_build import LEAF_SIZE, build
+from worker.learners.nn import search as kd_search
+from worker.learners.nn.build import LEAF_SIZE, build
 
 
 def assert_same_tree(points: np.ndarray, leafsize: int = LEAF_SIZE) -> None:

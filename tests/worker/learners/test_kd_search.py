@@ -9,8 +9,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from tests.helpers.scipy_index import GroupedIndex as ScipyIndex
-from worker.learners import kd_search
-from worker.learners.nn_index import GroupedIndex
+from worker.learners.nn import search as kd_search
+from worker.learners.nn.index import GroupedIndex
 
 
 def _points(rng: np.random.Generator, kind: int, n: int, dim: int) -> np.ndarray:

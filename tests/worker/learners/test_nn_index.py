@@ -6,7 +6,7 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from worker.learners.nn_index import GroupedIndex
+from worker.learners.nn.index import GroupedIndex
 
 WEIGHTS = 1.2 ** np.arange(8)
 

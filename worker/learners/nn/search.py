@@ -11,7 +11,7 @@ duplicates (a procedure re-executes a stored prefix, whose entries then reappear
 outcomes and sizes, and an object left alone keeps its outcome across a policy's records), so
 which of equal candidates a search returns decides which policy a learner reuses. Hence:
 
-- the trees are scipy's (sliding midpoint, leaves of 16), built by ``kd_build``, a compiled
+- the trees are scipy's (sliding midpoint, leaves of 16), built by ``build``, a compiled
   copy of ``cKDTree``'s build (``tree_arrays`` reads a real ``cKDTree``'s node table and point
   order from its ``__getstate__``: the tests' reference, and the batched queries'), and queried
   here by a line-for-line replica of scipy's ``query_single_point`` (ckdtree/src/query.cxx: the
@@ -80,12 +80,12 @@ def tree_arrays(tree: cKDTree) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.n
     state = cast("tuple[Any, ...]", tree.__getstate__())
     raw, n, maxes, mins, order = state[0], state[2], state[5], state[6], state[7]
     if raw.nbytes % _NODE.itemsize or raw.nbytes == 0 or _NODE.itemsize != 72:
-        raise RuntimeError("scipy's cKDTree node layout is not the one kd_search reads")
+        raise RuntimeError("scipy's cKDTree node layout is not the one nn.search reads")
     words = np.frombuffer(raw, dtype=np.int64).reshape(-1, 9)
     k = words.shape[0]
     nodes = np.empty((k, 5), dtype=np.int32)
     if not _node_table(words, tree.m, n, nodes):
-        raise RuntimeError("scipy's cKDTree node layout is not the one kd_search reads")
+        raise RuntimeError("scipy's cKDTree node layout is not the one nn.search reads")
     splits = np.frombuffer(raw, dtype=np.float64).reshape(-1, 9)[:, 2].copy()
     box = np.stack((np.asarray(mins, dtype=float), np.asarray(maxes, dtype=float)))
     return nodes, splits, np.asarray(order, dtype=np.int64), box
@@ -749,22 +749,6 @@ def forest_knn(
             c += 1
     order = np.argsort(cand_d[:c], kind="mergesort")[:k]
     return cand_d[:c][order], cand_j[:c][order]
-
-
-def warm() -> None:
-    """Compile (or load from the cache) every search once: ``./dev`` calls it, so that the many
-    worker and test processes started next load the kernels instead of each compiling them."""
-    from worker.learners.nn_index import GroupedIndex
-
-    rng = np.random.default_rng(0)
-    for grouped in (True, False):
-        index = GroupedIndex(3, min_tail=4, grouped=grouped, brute_group=8)
-        index.add(rng.random((64, 3)), rng.integers(1, 4, 64))
-        index.nearest(rng.random(3))
-        index.nearest_rows(rng.random((2, 3)), 1.0)
-        if grouped:
-            index.best(rng.random(3), np.ones(8), None)
-            index.knn(rng.random(3), 5, 1)
 
 
 _LOOSE = 1 + 1e-9  # pruning slack of forest_nearest_mixed: visits a little more, never less

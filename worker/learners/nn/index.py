@@ -6,7 +6,7 @@ times per iteration, for 25,000 iterations. Rebuilding a KD-tree at every query 
 Instead the index keeps the points in three consecutive segments:
 
 - a *big* level ``[0, a)`` and a *mid* level ``[a, b)``, each with KD-trees (scipy's
-  ``cKDTree``'s, built by its compiled copy ``worker.learners.kd_build``): one over all its
+  ``cKDTree``'s, built by its compiled copy ``worker.learners.nn.build``): one over all its
   points and one per group (the policy size, or the procedure's pair of spaces);
 - an unindexed *tail* ``[b, n)``, searched by brute force.
 
@@ -28,10 +28,10 @@ query. Otherwise the remaining groups are searched (the best entry of a group is
 point): by brute force for a group of at most ``BRUTE_GROUP`` points, else with its tree and
 ``distance_upper_bound = best / w[g]``.
 
-The searches themselves are compiled (``worker.learners.kd_search``): one call answers a whole
+The searches themselves are compiled (``worker.learners.nn.search``): one call answers a whole
 question, every level, group and tail, replicating what ``cKDTree.query`` and the numpy scans
 answered, ties and roundings included. The trees are built as ``cKDTree`` builds them
-(``kd_build``: node for node, point order for point order) and kept as arrays (node tables and
+(``build``: node for node, point order for point order) and kept as arrays (node tables and
 point orders, packed level after level in one ``_Forest``); the points
 themselves are stored once, in insertion order, and every tree refers to them by row.
 
@@ -46,8 +46,8 @@ import math
 
 import numpy as np
 
-from worker.learners import kd_build, kd_search
 from worker.learners.buffers import RowBuffer
+from worker.learners.nn import build, search
 
 BIG_FRACTION = 0.2
 PROBE = 16  # points examined by the first query of a least-perf search
@@ -56,11 +56,11 @@ MIN_TAIL = 256
 NO_CAP = 2**62  # max_group when there is none
 
 
-_tree = kd_search.build_tree
+_tree = search.build_tree
 
 
 class _Forest:
-    """The trees of every level, packed for the compiled searches (see ``kd_search``).
+    """The trees of every level, packed for the compiled searches (see ``search``).
 
     Levels are appended in order; a rebuild of the mid level truncates to the big level and
     appends anew, so the big level's arrays are never copied again (capacity doubles).
@@ -84,7 +84,7 @@ class _Forest:
     def trees_args(
         self,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """The arrays every compiled search takes, in its argument order (``kd_search``)."""
+        """The arrays every compiled search takes, in its argument order (``search``)."""
         return (self.nodes, self.splits, self.perm, self.trees, self.boxes, self.levels)
 
     def truncate(self, n_levels: int) -> None:
@@ -127,11 +127,11 @@ class _Forest:
             self.splits = self._room(self.splits, n_nodes + k, n_nodes)
             block = self.nodes[n_nodes : n_nodes + k]
             block[:] = root_nodes
-            inner = block[:, kd_search.SPLIT_DIM] >= 0
-            block[inner, kd_search.LESS] += n_nodes
-            block[inner, kd_search.GREATER] += n_nodes
-            block[:, kd_search.START] += n_perm
-            block[:, kd_search.END] += n_perm
+            inner = block[:, search.SPLIT_DIM] >= 0
+            block[inner, search.LESS] += n_nodes
+            block[inner, search.GREATER] += n_nodes
+            block[:, search.START] += n_perm
+            block[:, search.END] += n_perm
             self.splits[n_nodes : n_nodes + k] = splits
             self.boxes[n_trees] = box
             root = n_nodes
@@ -144,7 +144,7 @@ class _Forest:
         return n_trees
 
     def _add_built(self, points: np.ndarray, rows: np.ndarray) -> int:
-        nodes, splits, order, box = kd_build.build(np.ascontiguousarray(points, dtype=float))
+        nodes, splits, order, box = build.build(np.ascontiguousarray(points, dtype=float))
         return self._add_tree(nodes, splits, rows[order], box)
 
     def add_level(
@@ -218,8 +218,8 @@ class GroupedIndex:
         points: RowBuffer | None = None,
         scale: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> None:
-        if not 1 <= dim <= kd_search.MAX_DIM:
-            raise ValueError(f"dim must be in 1..{kd_search.MAX_DIM}, got {dim}")
+        if not 1 <= dim <= search.MAX_DIM:
+            raise ValueError(f"dim must be in 1..{search.MAX_DIM}, got {dim}")
         self.dim = dim
         self.grouped = grouped
         self.brute_group = brute_group
@@ -312,7 +312,7 @@ class GroupedIndex:
         if len(self._points) > self._sync_at:
             self.sync()
         f = self._forest
-        d, j = kd_search.forest_nearest(
+        d, j = search.forest_nearest(
             self._points.view,
             self._lo,
             self._factor,
@@ -331,7 +331,7 @@ class GroupedIndex:
         if len(self._points) > self._sync_at:
             self.sync()
         f = self._forest
-        return kd_search.forest_nearest_rows(
+        return search.forest_nearest_rows(
             self._points.view,
             self._lo,
             self._factor,
@@ -351,7 +351,7 @@ class GroupedIndex:
         among equal ones, and must change only where it did before."""
         f = self._forest
         return float(
-            kd_search.forest_nearest_mixed(
+            search.forest_nearest_mixed(
                 self._points.view,
                 self._lo,
                 self._factor,
@@ -376,7 +376,7 @@ class GroupedIndex:
         if len(self._points) > self._sync_at:
             self.sync()
         f = self._forest
-        p, d, j, near = kd_search.forest_best(
+        p, d, j, near = search.forest_best(
             self._points.view,
             self._lo,
             self._factor,
@@ -401,7 +401,7 @@ class GroupedIndex:
         if len(self._points) > self._sync_at:
             self.sync()
         f = self._forest
-        return kd_search.forest_knn(
+        return search.forest_knn(
             self._points.view,
             self._lo,
             self._factor,
@@ -472,3 +472,18 @@ class GroupedIndex:
             best_p[rows[better]] = p[better]
             best_j[rows[better]] = ids[j[found][better]]
         return best_p, best_j
+
+
+def warm() -> None:
+    """Compile (or load from the cache) every search once, through the index that calls them
+    (``worker.warm`` runs it at install time), so that the many worker and test processes
+    started next load the kernels instead of each compiling them."""
+    rng = np.random.default_rng(0)
+    for grouped in (True, False):
+        index = GroupedIndex(3, min_tail=4, grouped=grouped, brute_group=8)
+        index.add(rng.random((64, 3)), rng.integers(1, 4, 64))
+        index.nearest(rng.random(3))
+        index.nearest_rows(rng.random((2, 3)), 1.0)
+        if grouped:
+            index.best(rng.random(3), np.ones(8), None)
+            index.knn(rng.random(3), 5, 1)

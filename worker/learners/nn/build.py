@@ -1,9 +1,9 @@
 """The nearest-neighbour index's k-d trees, built as scipy's ``cKDTree`` builds them, compiled.
 
-Why: the searches (``kd_search``) return, among equal candidates, the one a scipy tree's walk
+Why: the searches (``search``) return, among equal candidates, the one a scipy tree's walk
 meets first, so the trees must be scipy's, node for node and point order for point order. They
 were built by ``cKDTree(points, leafsize=16, balanced_tree=False, compact_nodes=False)`` and read
-back from its pickled state (``kd_search.tree_arrays``). At 100,000 iterations the rebuilds of
+back from its pickled state (``search.tree_arrays``). At 100,000 iterations the rebuilds of
 the memories' indexes took an eighth of a run, a third of it in the bounds ``cKDTree`` computes
 with ``np.amin``/``np.amax`` along the short axis and in the state's copies. ``build`` makes the
 same arrays in one compiled pass.
@@ -28,7 +28,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from worker.learners.kd_search import END, GREATER, LESS, SPLIT_DIM, START
+from worker.learners.nn.search import END, GREATER, LESS, SPLIT_DIM, START
 
 LEAF_SIZE = 16
 
@@ -112,14 +112,14 @@ def _split(
 def build(
     data: np.ndarray, leafsize: int = LEAF_SIZE
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """``kd_search.tree_arrays(cKDTree(data, leafsize, balanced_tree=False,
+    """``search.tree_arrays(cKDTree(data, leafsize, balanced_tree=False,
     compact_nodes=False))``: ``(nodes (k, 5) int32, splits (k,), order (n,) int64,
     box (2, dim))``."""
     n, m = data.shape
     for r in range(n):
         for i in range(m):
             if not np.isfinite(data[r, i]):  # cKDTree refuses them too; a NaN never splits
-                raise ValueError("kd_build: the points must be finite")
+                raise ValueError("nn.build: the points must be finite")
     box = np.zeros((2, m))
     if n:
         for i in range(m):

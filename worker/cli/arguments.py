@@ -1,0 +1,33 @@
+"""The argparse types of every ``impb`` command's number options, in one place, so that a count
+that must be at least 1 (``--iterations``, ``--seeds``, ``--jobs``) and a value where 0 has a
+meaning (``--seed 0``, ``--analysis-goals 0``, ``--checkpoint-every 0``) are told apart the same
+way everywhere. argparse puts the option's name before the message: ``argument --jobs: must be
+at least 1, got 0``.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+
+def _whole_number(text: str) -> int:
+    try:
+        return int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+
+
+def non_negative_int(text: str) -> int:
+    """A whole number, 0 included (a seed, a count that may be zero)."""
+    value = _whole_number(text)
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must not be negative, got {value}")
+    return value
+
+
+def positive_int(text: str) -> int:
+    """A whole number of at least 1 (iterations, seeds, jobs, workers)."""
+    value = _whole_number(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
+    return value

@@ -1,0 +1,36 @@
+"""The worker's one warm-up: compile (or load from numba's cache) every compiled kernel of the
+worker once, e.g. at install time (``./dev``), so that the many processes started next (workers,
+tests, runs in parallel) load the kernels instead of each compiling them.
+
+Each kernel module keeps its own ``warm`` beside its code (it knows how its kernels are called);
+this module only lists them. The server's own kernel (``server.episode_ndjson.warm``) is warmed
+by the server's side: this package never imports the server.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+from worker.evaluation import weighted_search
+from worker.learners import interest_tree, regression
+from worker.learners.nn import build, index
+from worker.world import world
+
+WARM_UPS: tuple[Callable[[], None], ...] = (
+    world.warm,  # kinematics, contacts and the elementary functions they call
+    build.warm,  # the nearest-neighbour index's k-d tree build
+    index.warm,  # its searches, through the index
+    interest_tree.warm,  # the interest model's region trees
+    regression.warm,  # the local linear regression and its solvers
+    weighted_search.warm,  # the policy-size analysis' search
+)
+
+
+def warm() -> None:
+    """Run every warm-up above."""
+    for warm_up in WARM_UPS:
+        warm_up()
+
+
+if __name__ == "__main__":
+    warm()
