@@ -36,7 +36,7 @@ from worker.world.spaces import SPACES
 
 ITERATIONS = 25_000
 GRID = {"learner.gamma": [1.1, 1.2, 1.3], "learner.local_noise": [0.02, 0.05, 0.1, 0.2]}
-ALGORITHMS = ["SAGG-RIAC", "IM-PB"]
+SWEPT_ALGORITHMS = ["SAGG-RIAC", "IM-PB"]
 CHROMIUM_ARGS = ["--no-sandbox", "--disable-gpu", "--disable-background-networking"]
 
 
@@ -64,7 +64,7 @@ def populate(url: str, token: str, data: Path, seeds: int) -> int:
     api = httpx.Client(base_url=url, headers={"Authorization": f"Bearer {token}"}, timeout=120)
     body = {
         "name": f"bench: 12 cells x 2 algorithms x {seeds} seeds",
-        "algorithms": ALGORITHMS,
+        "algorithms": SWEPT_ALGORITHMS,
         "seeds": list(range(seeds)),
         "settings": {"iterations": ITERATIONS},
         "grid": GRID,

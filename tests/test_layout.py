@@ -201,3 +201,38 @@ def test_the_claims_check_is_pure_data():
     path = ROOT / "worker" / "evaluation" / "claims.py"
     third_party = {m.split(".")[0] for m in imported_modules(path)} - set(sys.stdlib_module_names)
     assert third_party <= {"numpy", "scipy"}, third_party
+
+
+# The nearest-neighbour index (worker/learners/nn/): which of its modules each may import, at
+# module or function level. The searches import none of the others; the build writes the
+# searches' node table (its column numbers come from ``search``); the grouped index builds trees
+# and asks the searches. The package itself imports none of them.
+NN = ROOT / "worker" / "learners" / "nn"
+NN_PACKAGE = "worker.learners.nn"
+NN_MAY_IMPORT: dict[str, set[str]] = {
+    "__init__": set(),
+    "search": set(),
+    "build": {"search"},
+    "index": {"search", "build"},
+}
+
+
+def _nn_modules_imported(path: Path) -> set[str]:
+    """The modules of the index ``path`` imports, wherever the import statement is."""
+    found = set()
+    for name in _imports_with_names(path):
+        assert not name.startswith("."), f"{path.relative_to(ROOT)}: relative import {name}"
+        if name.startswith(NN_PACKAGE + "."):
+            found.add(name[len(NN_PACKAGE) + 1 :].split(".")[0])
+    return found
+
+
+def test_the_nearest_neighbour_index_imports_one_way():
+    modules = {p.stem: p for p in NN.glob("*.py")}
+    assert set(modules) == set(NN_MAY_IMPORT), "a new module of the index needs its place here"
+    offenders = {
+        name: sorted(extra)
+        for name, path in modules.items()
+        if (extra := _nn_modules_imported(path) - NN_MAY_IMPORT[name])
+    }
+    assert offenders == {}
