@@ -9,7 +9,11 @@ import typing
 from collections.abc import Iterator
 from pathlib import Path
 
+import numpy as np
+
+from worker.evaluation import claims
 from worker.learners.algorithms import LEARNERS
+from worker.numerics.sample_std import sample_std
 from worker.protocol import BATCH_LAYOUT, STRATEGIES, EpisodeBatch, Strategy
 from worker.settings import ALGORITHMS, Algorithm
 
@@ -53,6 +57,7 @@ def test_the_algorithms_are_listed_once():
     mapping with an entry per algorithm, such as ``LEARNER_READS``, says something of each.)"""
     assert typing.get_args(Algorithm) == ALGORITHMS
     assert set(LEARNERS) == set(ALGORITHMS)
+    assert claims.ALGORITHMS == ALGORITHMS  # its own copy (see CLAIMS), kept equal
     names = set(ALGORITHMS)
     listings = {}
     for path in product_files():
@@ -123,6 +128,12 @@ def test_the_sample_std_is_computed_in_one_function():
     }
     assert set(found) == {"worker/numerics/sample_std.py", CLAIMS}, found
     assert len(found["worker/numerics/sample_std.py"]) == 1
+    # The claims check's own copy (see CLAIMS) gives the same spread.
+    readings = [{"spaces": {"Omega0": {"counts": c}}} for c in ([1, 3], [2, 2], [4, 0, 1])]
+    shares = np.array([[0.25, 0.75, 0.0], [0.5, 0.5, 0.0], [0.8, 0.0, 0.2]])
+    got = claims.pooled_histogram(readings, "Omega0")["share_std"]
+    assert got == sample_std(shares).tolist()
+    assert claims.pooled_histogram(readings[:1], "Omega0")["share_std"] == [0.0, 0.0]
 
 
 def test_a_run_detail_is_built_by_one_function():
