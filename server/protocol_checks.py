@@ -79,7 +79,7 @@ def check_declared(declared: Mapping[str, Declared], settings: RunSettings) -> N
             f"iteration: the batch declares {m} records, this run has {settings.iterations} "
             "iterations"
         )
-    for f in EpisodeBatch.FIELDS[:-2]:
+    for f in EpisodeBatch.RECORD_FIELDS:
         if declared[f].shape[0] != m:
             raise InvalidInput(f"{f}: the batch declares {declared[f].shape[0]} rows, not {m}")
     rows = declared["policies"].shape[0]
