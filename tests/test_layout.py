@@ -196,11 +196,22 @@ def test_server_and_dashboard_import_only_the_claims_check_of_the_evaluation():
     assert out == "['worker.evaluation', 'worker.evaluation.claims']"
 
 
+# What the claims check (which the server imports) may import of the worker: numpy-only
+# numerics, never the worker's runtime.
+CLAIMS_MAY_IMPORT = {"worker.numerics.sample_std"}
+
+
 def test_the_claims_check_is_pure_data():
-    """numpy, scipy and the standard library only: nothing of the worker's runtime."""
+    """numpy, scipy, the standard library and numpy-only numerics: nothing of the worker's
+    runtime."""
     path = ROOT / "worker" / "evaluation" / "claims.py"
-    third_party = {m.split(".")[0] for m in imported_modules(path)} - set(sys.stdlib_module_names)
+    modules = imported_modules(path) - CLAIMS_MAY_IMPORT
+    third_party = {m.split(".")[0] for m in modules} - set(sys.stdlib_module_names)
     assert third_party <= {"numpy", "scipy"}, third_party
+    for name in CLAIMS_MAY_IMPORT:
+        allowed = ROOT / Path(*name.split(".")).with_suffix(".py")
+        libraries = {m.split(".")[0] for m in imported_modules(allowed)}
+        assert libraries - set(sys.stdlib_module_names) <= {"numpy"}, (name, libraries)
 
 
 # The nearest-neighbour index (worker/learners/nn/): which of its modules each may import, at

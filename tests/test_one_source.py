@@ -46,9 +46,9 @@ def string_collections(tree: ast.AST, dicts: bool = True) -> Iterator[tuple[ast.
         )
 
 
-# The claims check imports numpy, scipy and the standard library only (tests/test_layout.py,
-# ``test_the_claims_check_is_pure_data``): it cannot import the settings, so it names the four
-# algorithms it compares itself, and computes its histograms' spread itself.
+# The claims check imports numpy, scipy, the standard library and numpy-only numerics
+# (tests/test_layout.py, ``test_the_claims_check_is_pure_data``): it cannot import the
+# settings, so it names the four algorithms the paper compares itself.
 CLAIMS = "worker/evaluation/claims.py"
 
 
@@ -126,9 +126,9 @@ def test_the_sample_std_is_computed_in_one_function():
     found = {
         rel(p): lines for p in product_files() if (lines := _std_calls(ast.parse(p.read_text())))
     }
-    assert set(found) == {"worker/numerics/sample_std.py", CLAIMS}, found
+    assert set(found) == {"worker/numerics/sample_std.py"}, found
     assert len(found["worker/numerics/sample_std.py"]) == 1
-    # The claims check's own copy (see CLAIMS) gives the same spread.
+    # The claims check's histograms take their spread from it.
     readings = [{"spaces": {"Omega0": {"counts": c}}} for c in ([1, 3], [2, 2], [4, 0, 1])]
     shares = np.array([[0.25, 0.75, 0.0], [0.5, 0.5, 0.0], [0.8, 0.0, 0.2]])
     got = claims.pooled_histogram(readings, "Omega0")["share_std"]

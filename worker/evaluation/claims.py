@@ -26,6 +26,8 @@ from typing import Any
 import numpy as np
 from scipy import stats
 
+from worker.numerics.sample_std import sample_std
+
 ALPHA = 0.05
 RANDOM_POLICY, SAGG_RIAC, RANDOM_PB, IM_PB = "RandomPolicy", "SAGG-RIAC", "Random-PB", "IM-PB"
 PROCEDURAL = (RANDOM_PB, IM_PB)
@@ -436,7 +438,7 @@ def pooled_histogram(readings: Sequence[Mapping[str, Any]], space: str) -> dict[
         table[i, : len(c)] = c
     total = table.sum()
     shares = table / np.maximum(table.sum(1, keepdims=True), 1)
-    spread = shares.std(0, ddof=1) if len(counts) > 1 else np.zeros(width)
+    spread = sample_std(shares)
     return {
         "sizes": list(range(1, width + 1)),
         "counts": [int(v) for v in table.sum(0)],
