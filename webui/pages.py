@@ -25,7 +25,7 @@ from fastapi.templating import Jinja2Templates
 
 from server.db.models import Experiment, Run
 from server.run_status import RunStatus
-from webui.assets import STATIC_URL
+from webui.assets import static_url
 from webui.forms import ALGORITHMS, settings_fields
 from worker.protocol import PACKAGE_VERSION, STRATEGIES
 from worker.settings import LEARNER_READS, EvaluationConfig
@@ -33,7 +33,7 @@ from worker.world.spaces import SPACES
 
 TEMPLATES = Jinja2Templates(directory=Path(__file__).parent / "templates")
 TEMPLATES.env.globals.update(
-    static=lambda path: f"{STATIC_URL}/{path}?v={PACKAGE_VERSION}",
+    static=static_url,
     version=PACKAGE_VERSION,
 )
 

@@ -140,7 +140,7 @@ def test_experiment_page_draws_the_data(page: Any, server: Server, state: dict[s
         curves = api.get(f"/api/experiments/{exp_id}/curves").json()
         hists = api.get(f"/api/experiments/{exp_id}/histograms").json()
     charts = page.evaluate(
-        """() => Object.fromEntries(Object.entries(window.impbCharts).map(([k, u]) => [k, {
+        """() => Object.fromEntries(Object.entries(window.impbTest.charts).map(([k, u]) => [k, {
             labels: u.series.map(s => s.label), data: u.data, x: u.impbX || u.data[0],
             axes: u.axes.map(a => a.label)}]))"""
     )
@@ -195,7 +195,7 @@ def test_run_page_and_the_arm(page: Any, server: Server, state: dict[str, Any]) 
     page.goto(f"{server.url}/runs/{run_id}")
     page.wait_for_selector("#run[data-loaded=true]")
     info = page.evaluate(
-        """() => { const c = window.impbCharts; return {
+        """() => { const c = window.impbTest.charts; return {
             curves: c['run-curves'].series.length,
             goals: c['run-goals'].impbLayers.map(l => l.values),
             strategies: c['run-strategies'].impbLayers.map(l => l.label),
@@ -222,10 +222,12 @@ def test_run_page_and_the_arm(page: Any, server: Server, state: dict[str, Any]) 
     over = page.locator("#chart-scatter .u-over")
     box = over.bounding_box()
     over.click(position={"x": box["width"] * 0.7, "y": box["height"] * 0.35})
-    page.wait_for_function("() => window.impbArm && window.impbArm.frame > 0", timeout=15000)
-    page.wait_for_function("() => window.impbArm.done", timeout=15000)
+    page.wait_for_function(
+        "() => window.impbTest.arm && window.impbTest.arm.frame > 0", timeout=15000
+    )
+    page.wait_for_function("() => window.impbTest.arm.done", timeout=15000)
     arm = page.evaluate(
-        """() => { const a = window.impbArm, r = a.result; return {
+        """() => { const a = window.impbTest.arm, r = a.result; return {
             steps: a.steps, frame: a.frame, goal: r.goal, reached: r.reached,
             tip: r.trajectory.tip.at(-1), size: r.entry.size }; }"""
     )
@@ -237,12 +239,12 @@ def test_run_page_and_the_arm(page: Any, server: Server, state: dict[str, Any]) 
     assert outcome.startswith("Goal (") and "reached (" in outcome
     # The same, from the keyboard: type a goal for the character and submit.
     page.select_option("#scatter-space", "Omega5")
-    page.wait_for_function("() => window.impbCharts['run-scatter'].impbSpace === 'Omega5'")
+    page.wait_for_function("() => window.impbTest.charts['run-scatter'].impbSpace === 'Omega5'")
     page.fill("input[name=g0]", "0.2")
     page.fill("input[name=g1]", "-0.1")
     page.locator("input[name=g1]").press("Enter")
     page.wait_for_function(
-        "() => window.impbArm.done && window.impbArm.result.space.name === 'Omega5'"
+        "() => window.impbTest.arm.done && window.impbTest.arm.result.space.name === 'Omega5'"
     )
     assert "reached" in page.locator("#reach-outcome").inner_text()
     screenshot(page, "run")

@@ -49,8 +49,8 @@ def test_the_claims_section_shows_the_verdicts_per_impb_cell(
     assert len(want["cells"]) == 2
     # The section polls every 5 s: it catches up with the finished experiment.
     page.wait_for_function(
-        "() => window.impbClaims && window.impbClaims.cells.length === 2"
-        " && window.impbClaims.cells.every(c => c.runs === 2)",
+        "() => window.impbTest.claims && window.impbTest.claims.cells.length === 2"
+        " && window.impbTest.claims.cells.every(c => c.runs === 2)",
         timeout=30000,
     )
     assert page.locator("#claims-status").inner_text() == "2 IM-PB cells judged."

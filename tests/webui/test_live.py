@@ -180,7 +180,7 @@ def test_live_curves_grow_while_the_run_runs(
         timeout=120000,
     )
     drawn = lpage.evaluate(
-        """() => { const u = window.impbCharts['run-curves']; return {
+        """() => { const u = window.impbTest.charts['run-curves']; return {
             labels: u.series.map(s => s.label), dash: u.series[1].dash, n: u.data[0].length }; }"""
     )
     assert drawn["n"] > first
@@ -198,7 +198,7 @@ def test_live_curves_grow_while_the_run_runs(
     # The experiment page draws the running run's own line as it grows.
     lpage.goto(f"{fresh.url}/experiments/{exp['id']}")
     lpage.wait_for_selector("#experiment[data-live='1']")
-    labels = lpage.evaluate("window.impbCharts['curve-global'].series.map(s => s.label)")
+    labels = lpage.evaluate("window.impbTest.charts['curve-global'].series.map(s => s.label)")
     assert f"IM-PB seed 0 #{run_id} (running)" in labels
     screenshot(lpage, "experiment-running")
 
@@ -253,7 +253,7 @@ def test_a_failed_run_says_why_and_shows_its_traceback(
     lpage.fill("#choices-window", "100")
     lpage.locator("#choices-form button[type=submit]").click()
     err.wait_for(state="hidden")
-    xs = lpage.evaluate("window.impbCharts['run-goals'].data[0]")
+    xs = lpage.evaluate("window.impbTest.charts['run-goals'].data[0]")
     assert xs[1] - xs[0] == 100
 
 
@@ -300,7 +300,7 @@ def test_learning_curves_log_x_spread_and_bars(lpage: Any, fresh: Server, worker
         curves = api.get(f"/api/experiments/{exp['id']}/curves").json()
     lpage.goto(f"{fresh.url}/experiments/{exp['id']}")
     lpage.wait_for_selector("#experiment[data-loaded=true]")
-    get = """(key) => { const u = window.impbCharts[key]; return { log: u.impbLogX,
+    get = """(key) => { const u = window.impbTest.charts[key]; return { log: u.impbLogX,
         x: u.data[0], ticks: u.impbTicks, labels: u.series.map(s => s.label), data: u.data,
         spread: u.impbSpread }; }"""
     g = lpage.evaluate(get, "curve-global")
@@ -345,10 +345,10 @@ def test_learning_curves_log_x_spread_and_bars(lpage: Any, fresh: Server, worker
     lpage.mouse.down()
     lpage.mouse.move(box["x"] + box["width"] * 0.5, box["y"] + 40)
     lpage.mouse.up()
-    zoomed = lpage.evaluate("window.impbCharts['curve-global'].scales.x.max")
+    zoomed = lpage.evaluate("window.impbTest.charts['curve-global'].scales.x.max")
     assert zoomed < curves["iterations"][-1]
     lpage.locator("#chart-global .reset-zoom").click()
-    full = lpage.evaluate("window.impbCharts['curve-global'].scales.x.max")
+    full = lpage.evaluate("window.impbTest.charts['curve-global'].scales.x.max")
     assert full == pytest.approx(curves["iterations"][-1])
     assert over.count() == 1
     screenshot(lpage, "experiment-small")

@@ -84,7 +84,7 @@ def test_launch_a_grid_from_the_form_and_read_it_by_cell(
         table = api.get(f"/api/experiments/{exp_id}/cells").json()
     # The page catches up (it polls every 3 s): 24 rows, all done.
     page.wait_for_function(
-        "() => window.impbCells && window.impbCells.table.rows.every(r => r.done === 3)",
+        "() => window.impbTest.cells && window.impbTest.cells.table.rows.every(r => r.done === 3)",
         timeout=20000,
     )
     rows = page.locator("#cell-table tbody tr")
@@ -100,17 +100,17 @@ def test_launch_a_grid_from_the_form_and_read_it_by_cell(
     assert marked >= 1
     # The chart shows the best cell of each algorithm; ticking a row adds its line.
     lines = lambda: page.evaluate(  # noqa: E731
-        "window.impbCharts.cells.series"
+        "window.impbTest.charts.cells.series"
         ".filter(s => s.label && !/ band (high|low)$/.test(s.label)).length - 1"
     )
     assert lines() == 4
-    data = page.evaluate("window.impbCharts.cells.data")
-    group = next(iter(v for k, v in page.evaluate("window.impbCells.curves.groups").items()))
+    data = page.evaluate("window.impbTest.charts.cells.data")
+    group = next(iter(v for k, v in page.evaluate("window.impbTest.cells.curves.groups").items()))
     assert data[0] == sorted(set(data[0])) and group["iterations"][-1] == 120
     unticked = page.locator("#cell-table tbody tr input[type=checkbox]:not(:checked)").first
     unticked.check()
     page.wait_for_function(
-        "() => window.impbCharts.cells.series"
+        "() => window.impbTest.charts.cells.series"
         ".filter(s => s.label && !/ band (high|low)$/.test(s.label))"
         ".length - 1 === 5"
     )
@@ -118,7 +118,8 @@ def test_launch_a_grid_from_the_form_and_read_it_by_cell(
     page.locator('#cell-table th[data-key="c:global"] button').click()
     means = page.evaluate(
         """() => [...document.querySelectorAll('#cell-table tbody tr')].map(tr =>
-            window.impbCells.table.rows.find(r => r.key === tr.dataset.key).final.global.mean)"""
+            window.impbTest.cells.table.rows
+                .find(r => r.key === tr.dataset.key).final.global.mean)"""
     )
     assert means == sorted(means)
     assert page.locator('#cell-table th[data-key="c:global"]').get_attribute("aria-sort") == (
@@ -126,7 +127,7 @@ def test_launch_a_grid_from_the_form_and_read_it_by_cell(
     )
     # Two factors: the settings-vs-error view draws one chart per factor.
     assert page.locator("#factors-section").is_visible()
-    assert page.evaluate("['factor-0', 'factor-1'].every(k => window.impbCharts[k])")
+    assert page.evaluate("['factor-0', 'factor-1'].every(k => window.impbTest.charts[k])")
     # Key settings: every setting the grid varies, with its values.
     key = lambda path: page.locator(f'#exp-key-settings [data-path="{path}"] dd').inner_text()  # noqa: E731
     assert key("learner.gamma") == "1.2 | 1.5"
@@ -135,23 +136,23 @@ def test_launch_a_grid_from_the_form_and_read_it_by_cell(
     # The paper's figures follow the cells ticked: one line per (algorithm, cell), never one
     # per algorithm pooling the grid's settings; the same lines as the cells' chart.
     cell_lines = (
-        "window.impbCharts.cells.series.slice(1).map(s => s.label)"
+        "window.impbTest.charts.cells.series.slice(1).map(s => s.label)"
         ".filter(l => l && !/ band (high|low)$/.test(l))"
     )
-    glob_lines = cell_lines.replace("impbCharts.cells", "impbCharts['curve-global']")
+    glob_lines = cell_lines.replace("impbTest.charts.cells", "impbTest.charts['curve-global']")
     page.wait_for_function(f"() => {glob_lines}.length === 5")
     assert page.evaluate(glob_lines) == page.evaluate(cell_lines)
     assert all(" · gamma=" in label for label in page.evaluate(glob_lines))
-    drawn = page.evaluate("window.impbCharts['curve-global'].data")
-    shown_key = page.evaluate("window.impbCellsShown.keys[0]")
-    group = page.evaluate("(k) => window.impbCells.curves.groups[k]", shown_key)
+    drawn = page.evaluate("window.impbTest.charts['curve-global'].data")
+    shown_key = page.evaluate("window.impbTest.cellsShown.keys[0]")
+    group = page.evaluate("(k) => window.impbTest.cells.curves.groups[k]", shown_key)
     assert len(drawn[0]) == len(group["iterations"])  # the cells share their schedule here
     assert drawn[1] == pytest.approx(group["global"]["mean"])
-    hist = page.evaluate("window.impbCharts['hist-Omega0'].series.slice(1).map(s => s.label)")
+    hist = page.evaluate("window.impbTest.charts['hist-Omega0'].series.slice(1).map(s => s.label)")
     assert len(hist) == 5 and all(" · gamma=" in label for label in hist)
     assert page.locator("#final-table").is_hidden() and page.locator("#final-note").is_visible()
     page.locator("#cells-none").click()
-    page.wait_for_function("() => !window.impbCharts['curve-global']")
+    page.wait_for_function("() => !window.impbTest.charts['curve-global']")
     assert "No cell chosen" in page.locator("#chart-global").inner_text()
     page.locator("#cells-best").click()
     page.wait_for_function(f"() => {glob_lines}.length === 4")
@@ -178,11 +179,11 @@ def test_compare_two_runs_of_the_grid(page: Any, server: Server, state: dict[str
     page.wait_for_url(re.compile(r"/compare\?runs=\d+,\d+$"))
     assert page.url.endswith(f"runs={picked[0]},{picked[1]}")
     page.wait_for_selector("#compare[data-loaded=true]")
-    chart = page.evaluate("window.impbCharts.compare.series.map(s => s.label)")
+    chart = page.evaluate("window.impbTest.charts.compare.series.map(s => s.label)")
     assert len(chart) == 3
     with server.api() as api:
         a, b = (api.get(f"/api/runs/{i}/curves").json() for i in picked)
-    drawn = page.evaluate("window.impbCharts.compare.data")
+    drawn = page.evaluate("window.impbTest.charts.compare.data")
     assert drawn[1] == pytest.approx(a["global"]) and drawn[2] == pytest.approx(b["global"])
     differing = page.evaluate(
         "[...document.querySelectorAll('#cmp-settings tr.differs')].map(tr => tr.dataset.path)"

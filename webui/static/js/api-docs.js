@@ -1,22 +1,28 @@
-// The API reference page: Swagger UI or ReDoc over /openapi.json, from the vendored bundles.
-// Set up here rather than inline, so the page works under `script-src 'self'`.
-"use strict";
+// The API reference page: Swagger UI or ReDoc over /openapi.json, from the vendored bundles
+// (classic scripts the template runs before this module, whose globals these are). Set up here
+// rather than inline, so the page works under `script-src 'self'`.
+import { hook } from "./hooks.js";
 
-(function () {
-  const node = document.getElementById("api-docs");
-  if (!node) return;
+function start(node) {
   const url = node.dataset.specUrl;
+  const loaded = () => {
+    node.dataset.loaded = "true";
+  };
   if (node.dataset.viewer === "swagger") {
-    window.impbDocs = window.SwaggerUIBundle({
+    const { SwaggerUIBundle } = window;
+    hook.docs = SwaggerUIBundle({
       url,
       domNode: node,
       deepLinking: true,
       validatorUrl: null, // never send the spec to swagger.io's validator
-      presets: [window.SwaggerUIBundle.presets.apis],
+      presets: [SwaggerUIBundle.presets.apis],
       layout: "BaseLayout",
-      onComplete: () => { node.dataset.loaded = "true"; },
+      onComplete: loaded,
     });
   } else {
-    window.Redoc.init(url, { hideDownloadButton: false, disableSearch: false }, node, () => { node.dataset.loaded = "true"; });
+    window.Redoc.init(url, { hideDownloadButton: false, disableSearch: false }, node, loaded);
   }
-})();
+}
+
+const node = document.getElementById("api-docs");
+if (node) start(node);

@@ -1,84 +1,172 @@
 // The experiment page's "Claims" section: the verdicts of /api/experiments/{id}/claims per
 // IM-PB cell (docs/model.md, "Reading the claims"), each with its p and comparison count.
-"use strict";
 
-(function () {
-  const { api, el, fmt, poll } = window.impb;
-  const root = document.getElementById("experiment");
-  const id = Number(root.dataset.experimentId);
-  const status = document.getElementById("claims-status");
-  const holder = document.getElementById("claims-cells");
-  let last = null;
+import { api, el, fmt, plural, poll } from "./common.js";
+import { hook } from "./hooks.js";
 
-  const VERDICT = { true: "holds", false: "does not hold", null: "not judged" };
-  const cellText = (cell) => Object.keys(cell).length
-    ? Object.entries(cell).map(([k, v]) => `${k.split(".").pop()}=${Array.isArray(v) ? v.join(" ") : v}`).join(", ")
+const root = document.getElementById("experiment");
+const id = Number(root.dataset.experimentId);
+const status = document.getElementById("claims-status");
+const holder = document.getElementById("claims-cells");
+let last = null;
+
+const VERDICT = { true: "holds", false: "does not hold", null: "not judged" };
+const cellText = (cell) =>
+  Object.keys(cell).length
+    ? Object.entries(cell)
+        .map(([k, v]) => `${k.split(".").pop()}=${Array.isArray(v) ? v.join(" ") : v}`)
+        .join(", ")
     : "the experiment's one cell";
-  const pText = (c) => (c.test === "exact" ? "exact (zero variance)" : c.p === null ? "p n/a" : `p = ${fmt(c.p)}`);
+const pText = (c) =>
+  c.test === "exact" ? "exact (zero variance)" : c.p === null ? "p n/a" : `p = ${fmt(c.p)}`;
 
-  function verdictCell(holds) {
-    const key = String(holds);
-    return el("td", { class: `verdict ${key === "true" ? "good" : key === "false" ? "bad" : "muted"}`, dataset: { holds: key } }, VERDICT[key]);
-  }
+function verdictCell(holds) {
+  const key = String(holds);
+  return el(
+    "td",
+    {
+      class: `verdict ${key === "true" ? "good" : key === "false" ? "bad" : "muted"}`,
+      dataset: { holds: key },
+    },
+    VERDICT[key],
+  );
+}
 
-  function claimsTable(claims) {
-    const body = claims.map((c) => el("tr", { dataset: { claim: c.claim } },
+function claimsTable(claims) {
+  const body = claims.map((c) =>
+    el(
+      "tr",
+      { dataset: { claim: c.claim } },
       el("th", { scope: "row" }, `${c.claim}. ${c.text}`),
       verdictCell(c.holds),
       el("td", { class: "num" }, c.comparisons),
-      el("td", { class: "detail" }, c.detail)));
-    return el("table", { class: "data claims" },
-      el("thead", {}, el("tr", {}, el("th", {}, "Claim"), el("th", {}, "Verdict"), el("th", {}, "Comparisons"), el("th", {}, "Numbers"))),
-      el("tbody", {}, ...body));
-  }
+      el("td", { class: "detail" }, c.detail),
+    ),
+  );
+  return el(
+    "table",
+    { class: "data claims" },
+    el(
+      "thead",
+      {},
+      el(
+        "tr",
+        {},
+        el("th", {}, "Claim"),
+        el("th", {}, "Verdict"),
+        el("th", {}, "Comparisons"),
+        el("th", {}, "Numbers"),
+      ),
+    ),
+    el("tbody", {}, ...body),
+  );
+}
 
-  // Claim 2 as a matrix: IM-PB against each other algorithm, per space, at the last iteration.
-  function claim2Table(two) {
-    if (!two.per_space) return null;
-    const keys = Object.keys(two.per_space);
-    const others = two.per_space[keys[0]].pairs.map((p) => p.b);
-    const rows = keys.map((k) => el("tr", { dataset: { space: k } },
+// Claim 2 as a matrix: IM-PB against each other algorithm, per space, at the last iteration.
+function claim2Table(two) {
+  if (!two.per_space) return null;
+  const keys = Object.keys(two.per_space);
+  const others = two.per_space[keys[0]].pairs.map((p) => p.b);
+  const rows = keys.map((k) =>
+    el(
+      "tr",
+      { dataset: { space: k } },
       el("th", { scope: "row" }, k),
-      ...two.per_space[k].pairs.map((p) => el("td", { class: `pair ${p.verdict === "beats" ? "good" : p.verdict === "loses" ? "bad" : ""}`, dataset: { b: p.b, verdict: p.verdict } }, `${p.verdict} (${pText(p)})`)),
+      ...two.per_space[k].pairs.map((p) =>
+        el(
+          "td",
+          {
+            class: `pair ${p.verdict === "beats" ? "good" : p.verdict === "loses" ? "bad" : ""}`,
+            dataset: { b: p.b, verdict: p.verdict },
+          },
+          `${p.verdict} (${pText(p)})`,
+        ),
+      ),
       el("td", {}, two.per_space[k].counts ? "yes" : "no"),
-      el("td", { class: "num" }, two.per_space[k].never_beaten_from ?? "–")));
-    return el("table", { class: "data compact claim2" },
-      el("caption", { class: "muted" }, `Claim 2 at iteration ${two.iteration}: IM-PB against each other algorithm`),
-      el("thead", {}, el("tr", {}, el("th", {}, "space"), ...others.map((o) => el("th", {}, `vs ${o}`)), el("th", {}, "counts"), el("th", {}, "never beaten from"))),
-      el("tbody", {}, ...rows));
-  }
+      el("td", { class: "num" }, two.per_space[k].never_beaten_from ?? "–"),
+    ),
+  );
+  return el(
+    "table",
+    { class: "data compact claim2" },
+    el(
+      "caption",
+      { class: "muted" },
+      `Claim 2 at iteration ${two.iteration}: IM-PB against each other algorithm`,
+    ),
+    el(
+      "thead",
+      {},
+      el(
+        "tr",
+        {},
+        el("th", {}, "space"),
+        ...others.map((o) => el("th", {}, `vs ${o}`)),
+        el("th", {}, "counts"),
+        el("th", {}, "never beaten from"),
+      ),
+    ),
+    el("tbody", {}, ...rows),
+  );
+}
 
-  function comparedText(compared) {
-    return "Compared with " + Object.entries(compared).map(([a, c]) =>
-      c.cell === null ? `${a}: none (${c.why})`
-        : `${a} (${Object.keys(c.cell).length ? cellText(c.cell) : "its one cell"}, ${c.runs} runs)`).join("; ") + ".";
-  }
+function comparedText(compared) {
+  return (
+    "Compared with " +
+    Object.entries(compared)
+      .map(([a, c]) =>
+        c.cell === null
+          ? `${a}: none (${c.why})`
+          : `${a} (${Object.keys(c.cell).length ? cellText(c.cell) : "its one cell"}, ` +
+            `${c.runs} runs)`,
+      )
+      .join("; ") +
+    "."
+  );
+}
 
-  function render(data) {
-    if (!data.cells.length) {
-      status.textContent = "No finished IM-PB run yet: the claims are judged on IM-PB's cells.";
-      holder.replaceChildren();
-      return;
-    }
-    status.textContent = `${data.cells.length} IM-PB cell${data.cells.length === 1 ? "" : "s"} judged.`;
-    holder.replaceChildren(...data.cells.map((cell, i) => el("details", { class: "claims-cell", open: i === 0, dataset: { cellKey: cell.cell_key } },
-      el("summary", {}, `IM-PB · ${cellText(cell.cell)} (${cell.runs} runs): `,
-        ...cell.claims.flatMap((c) => [" ", el("span", { class: `badge ${c.holds === true ? "good" : c.holds === false ? "bad" : "muted"}` }, `${c.claim} ${VERDICT[String(c.holds)]}`)])),
-      el("p", { class: "muted compared" }, comparedText(cell.compared)),
-      el("div", { class: "table-wrap" }, claimsTable(cell.claims)),
-      el("div", { class: "table-wrap" }, claim2Table(cell.claims[1])))));
+function render(data) {
+  if (!data.cells.length) {
+    status.textContent = "No finished IM-PB run yet: the claims are judged on IM-PB's cells.";
+    holder.replaceChildren();
+    return;
   }
+  status.textContent = `${plural(data.cells.length, "IM-PB cell")} judged.`;
+  holder.replaceChildren(
+    ...data.cells.map((cell, i) =>
+      el(
+        "details",
+        { class: "claims-cell", open: i === 0, dataset: { cellKey: cell.cell_key } },
+        el(
+          "summary",
+          {},
+          `IM-PB · ${cellText(cell.cell)} (${cell.runs} runs): `,
+          ...cell.claims.flatMap((c) => [
+            " ",
+            el(
+              "span",
+              { class: `badge ${c.holds === true ? "good" : c.holds === false ? "bad" : "muted"}` },
+              `${c.claim} ${VERDICT[String(c.holds)]}`,
+            ),
+          ]),
+        ),
+        el("p", { class: "muted compared" }, comparedText(cell.compared)),
+        el("div", { class: "table-wrap" }, claimsTable(cell.claims)),
+        el("div", { class: "table-wrap" }, claim2Table(cell.claims[1])),
+      ),
+    ),
+  );
+}
 
-  async function refresh() {
-    const data = await api(`/api/experiments/${id}/claims`);
-    const text = JSON.stringify(data);
-    if (text !== last) {
-      last = text;
-      render(data);
-      window.impbClaims = data;
-    }
-    return true;
+async function refresh() {
+  const data = await api(`/api/experiments/${id}/claims`);
+  const text = JSON.stringify(data);
+  if (text !== last) {
+    last = text;
+    render(data);
+    hook.claims = data;
   }
+  return true;
+}
 
-  poll(refresh, 5000);
-})();
+poll(refresh, 5000);

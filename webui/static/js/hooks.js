@@ -1,0 +1,13 @@
+// The dashboard's one global, window.impbTest: the state the browser tests (tests/webui) read
+// to check what a page drew, kept in one object so that no other global is needed. The page
+// scripts write to it and never read it back.
+//   charts      every uPlot chart on the page by its key (charts.js)
+//   arm         the arm animation's state: {steps, frame, done, result} (arm.js)
+//   cells       the experiment's cell table and curves (experiment-cells.js)
+//   cellsShown  the cells ticked in the table By cell (cell-selection.js)
+//   claims      the experiment's claims as last drawn (experiment-claims.js)
+//   experiment  the experiment page's data as last drawn (experiment.js)
+//   compare     the comparison page's data (compare.js)
+//   docs        the Swagger UI instance of /docs (api-docs.js)
+export const hook = { charts: {} };
+window.impbTest = hook;
