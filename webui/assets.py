@@ -1,10 +1,11 @@
 """Static files (page scripts, CSS, the vendored uPlot) served under ``/static``.
 
-The pages link them under a path that holds the package's version (``static_url``): the page
-scripts are ES modules whose imports are relative (``./common.js``), so each module a page
-loads resolves under its page's version, and a browser never pairs a new page's script with an
-older version's module from its cache (a query string marks only the scripts a page names, not
-the modules they import). ``/static/<path>`` without the version serves the same files.
+The pages' ES modules are linked under a path that holds the package's version
+(``module_url``): their imports are relative (``./common.js``), so every module a page loads
+resolves under its page's version, and a browser never pairs a new page's script with an older
+version's module from its cache (a ``?v=`` query marks only the files a page names, which is
+enough for its styles and the vendored classic scripts). ``/static/<path>`` serves the same
+files without the version.
 """
 
 from __future__ import annotations
@@ -22,7 +23,12 @@ VERSIONED_URL = f"{STATIC_URL}/v{PACKAGE_VERSION}"
 
 
 def static_url(path: str) -> str:
-    """The address the pages give a static file: under this version's path."""
+    """A style or classic script, its version in the query."""
+    return f"{STATIC_URL}/{path}?v={PACKAGE_VERSION}"
+
+
+def module_url(path: str) -> str:
+    """A page's ES module: under this version's path, where its imports resolve too."""
     return f"{VERSIONED_URL}/{path}"
 
 

@@ -25,7 +25,7 @@ from fastapi.templating import Jinja2Templates
 
 from server.db.models import Experiment, Run
 from server.run_status import RunStatus
-from webui.assets import static_url
+from webui.assets import module_url, static_url
 from webui.forms import ALGORITHMS, settings_fields
 from worker.protocol import PACKAGE_VERSION, STRATEGIES
 from worker.settings import LEARNER_READS, EvaluationConfig
@@ -34,6 +34,7 @@ from worker.world.spaces import SPACES
 TEMPLATES = Jinja2Templates(directory=Path(__file__).parent / "templates")
 TEMPLATES.env.globals.update(
     static=static_url,
+    module=module_url,
     version=PACKAGE_VERSION,
 )
 

@@ -23,6 +23,7 @@ from server.failures import FailureKind
 from tests.helpers.browser import ROOT, Server
 from webui.assets import VERSIONED_URL
 from webui.forms import ALGORITHMS
+from worker.protocol import PACKAGE_VERSION
 
 pytestmark = pytest.mark.timeout(240)
 
@@ -95,21 +96,24 @@ def test_every_page_script_is_a_module_and_leaves_one_global(
 def test_a_pages_modules_load_once_under_its_versions_path(
     page: Any, server: Server, grid_experiment: dict[str, Any]
 ) -> None:
-    """Every script and style a page loads (its modules' relative imports included) is under
-    the version's static path, so a browser's cache never mixes two versions' modules; a module
-    shared by a page's scripts (common.js) is loaded once."""
+    """Every module a page loads (its scripts' relative imports included) is under the
+    version's static path, so a browser's cache never mixes two versions' modules; a module
+    shared by a page's scripts (common.js) is loaded once. Its other files carry the version
+    in their query."""
     page.goto(f"{server.url}/experiments/{grid_experiment['id']}")
     page.wait_for_selector("#experiment[data-loaded=true]")
     loaded = page.evaluate(
         """() => performance.getEntriesByType('resource').map(e => new URL(e.name))
             .filter(u => u.pathname.startsWith('/static/')).map(u => u.pathname + u.search)"""
     )
-    modules = [p for p in loaded if p.endswith(".js") and "/js/" in p]
+    modules = [p for p in loaded if "/js/" in p]
+    others = [p for p in loaded if "/js/" not in p]
     assert {"common.js", "charts.js", "experiment-cells.js", "hooks.js"} <= {
         m.rsplit("/", 1)[1] for m in modules
     }
-    assert all(p.startswith(f"{VERSIONED_URL}/") for p in loaded), loaded
+    assert all(m.startswith(f"{VERSIONED_URL}/js/") for m in modules), modules
     assert sum(m.endswith("/js/common.js") for m in modules) == 1, modules
+    assert others and all(p.endswith(f"?v={PACKAGE_VERSION}") for p in others), others
     response = page.request.get(f"{server.url}{VERSIONED_URL}/js/common.js")
     assert response.status == 200
     assert "javascript" in response.headers["content-type"]
