@@ -26,7 +26,7 @@ from fastapi.templating import Jinja2Templates
 
 from server.db.models import Experiment, Run
 from server.run_status import RunStatus
-from webui.assets import STATIC_URL
+from webui.assets import module_url, static_url
 from webui.forms import settings_fields
 from worker.protocol import PACKAGE_VERSION, STRATEGIES
 from worker.settings import ALGORITHMS, LEARNER_READS, EvaluationConfig
@@ -34,7 +34,8 @@ from worker.world.spaces import SPACES
 
 TEMPLATES = Jinja2Templates(directory=Path(__file__).parent / "templates")
 TEMPLATES.env.globals.update(
-    static=lambda path: f"{STATIC_URL}/{path}?v={PACKAGE_VERSION}",
+    static=static_url,
+    module=module_url,
     version=PACKAGE_VERSION,
 )
 
