@@ -40,7 +40,8 @@ from server.headers import SecurityHeaders, security_headers
 from server.limits import BodyLimit
 from server.schemas.common import ERROR_RESPONSES
 from server.settings import Settings
-from server.strict_json import StrictJson, printable
+from server.strict_json import StrictJson, echo, printable
+from server.strict_text import StrictText
 from worker.protocol import PACKAGE_VERSION
 
 log = logging.getLogger("impb.server")
@@ -86,14 +87,16 @@ def create_app(settings: Settings, db: Database | None = None) -> FastAPI:
     for module in (health, runs, experiments, workers, run_logs, tokens, compare, checkpoints):
         app.include_router(module.router, prefix="/api", responses=ERROR_RESPONSES)
 
-    # Outermost last: headers and HEAD, then the token checked, then the body's size, then its
-    # JSON; only then does a route read it (server.headers, .gate, .limits, .strict_json).
+    # Outermost last: headers and HEAD, then the token checked, then the text of the path, query
+    # and headers, then the body's size, then its JSON; only then does a route read it
+    # (server.headers, .gate, .strict_text, .limits, .strict_json).
     app.add_middleware(StrictJson)
     app.add_middleware(
         BodyLimit,
         max_bytes=settings.max_body_bytes,
         max_small_bytes=settings.max_small_body_bytes,
     )
+    app.add_middleware(StrictText)
     app.add_middleware(AuthGate, db=db)
     app.add_middleware(SecurityHeaders)
 
@@ -141,8 +144,11 @@ def _add_error_handlers(app: FastAPI) -> None:
     @app.exception_handler(RequestValidationError)
     async def _invalid(_request: Request, exc: RequestValidationError) -> JSONResponse:
         # FastAPI's own handler fails on a value JSON cannot encode (NaN, a lone surrogate,
-        # the undecodable bytes of a body sent as text/plain): each is made printable first.
-        detail = printable(jsonable_encoder(printable(exc.errors())))
+        # the undecodable bytes of a body sent as text/plain): each is made printable first,
+        # and the input shown back is cut to a few levels and items (``echo``), so that its
+        # encoding never recurses as deep as the body nests nor grows with its size.
+        errors = [{**e, "input": echo(e["input"])} if "input" in e else e for e in exc.errors()]
+        detail = printable(jsonable_encoder(printable(errors)))
         return JSONResponse({"detail": detail, "code": "invalid"}, status_code=422)
 
     @app.exception_handler(Exception)

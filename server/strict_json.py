@@ -1,4 +1,5 @@
-"""JSON bodies hold finite numbers and valid unicode, or get a 422 naming the field.
+"""JSON bodies hold finite numbers, valid unicode without NUL, and nest at most ``MAX_DEPTH``
+levels, or get a 422 naming the field.
 
 Python's ``json`` (which FastAPI parses with) takes the non-JSON literals ``NaN``, ``Infinity``
 and ``-Infinity`` and keeps a lone surrogate escape (``"\\ud800"``) as a string no UTF-8 encoder
@@ -11,7 +12,15 @@ makes any error detail encodable, for the validation handler (``server.app``).
 A pure ASGI middleware behind authentication and the body limit (``server.gate``,
 ``server.limits``): it buffers a body the route would buffer anyway (a JSON body is parsed whole)
 and replays it. The check costs one extra parse; the walk for the field's path runs only when
-the parse met a non-finite literal or the raw body holds a surrogate escape.
+the parse met a non-finite literal or the raw body holds a surrogate or NUL escape.
+
+Nesting is bounded before any parse (``nesting_depth``: one linear scan of the raw body, strings
+skipped): Python's parser takes a few hundred levels, but every recursive step after it (the
+validation handler's encoding of the echoed input, ``jsonable_encoder``) has its own recursion
+limit, and a body 500 to 980 levels deep got through the parser and then failed there (a 500,
+or a reset connection). No body the service takes nests more than a few levels (a completion
+report's regions: 5), so ``MAX_DEPTH`` leaves ample room. PostgreSQL text cannot hold NUL, and
+a NUL in a stored name is a trap for every later reader: both refuse it here, alike on SQLite.
 """
 
 from __future__ import annotations
@@ -21,11 +30,20 @@ import math
 import re
 from typing import Any
 
+import numpy as np
+
 from server.asgi import Message, Receive, Scope, Send, send_json
 
-SURROGATE_ESCAPE = re.compile(rb"\\u[dD][89a-fA-F]", re.ASCII)
+SURROGATE_ESCAPE = re.compile(rb"\\u(?:[dD][89a-fA-F]|0000)", re.ASCII)  # or a NUL escape
 BIG_EXPONENT = re.compile(rb"[eE][+]?0*[0-9]{3,}")  # a number that may overflow to inf
 JSON_TYPES = ("application/json",)
+MAX_DEPTH = 64
+"""The deepest nesting of arrays and objects a JSON body may have (``[[1]]`` is 2): deeper is a
+422 ``json_depth`` before the body is parsed."""
+# A JSON string, escapes included; an unterminated one runs to the end (so that every match
+# attempt succeeds: no rescan from each later quote, the pass stays linear).
+STRING = re.compile(rb'"[^"\\]*(?:\\.[^"\\]*)*(?:"|\\?\Z)', re.DOTALL)
+NOT_BRACKETS = bytes(b for b in range(256) if b not in b"[]{}")
 
 
 class _NonFinite:
@@ -55,6 +73,8 @@ def _problem(value: Any) -> tuple[list[Any], str, str, str] | None:
                     "Input should be valid unicode (a lone surrogate)",
                     printable(v),
                 )
+            if "\x00" in v:
+                return (path, "string_nul", "Input should not contain the NUL character", v)
         elif isinstance(v, dict):
             for k, item in reversed(list(v.items())):
                 if not _encodable(k):
@@ -63,6 +83,13 @@ def _problem(value: Any) -> tuple[list[Any], str, str, str] | None:
                         "string_unicode",
                         "Keys should be valid unicode (a lone surrogate)",
                         printable(k),
+                    )
+                if "\x00" in k:
+                    return (
+                        [*path, k],
+                        "string_nul",
+                        "Keys should not contain the NUL character",
+                        k,
                     )
                 stack.append(([*path, k], item))
         elif isinstance(v, list):
@@ -78,9 +105,24 @@ def _encodable(s: str) -> bool:
     return True
 
 
+def nesting_depth(body: bytes) -> int:
+    """The deepest nesting of brackets in ``body`` outside its JSON strings, in one linear pass
+    (a regex drops the strings, escapes included; the brackets left are counted as +1 and -1).
+    A body that is not JSON gets some number: the parser refuses it anyway."""
+    if body.count(b"[") + body.count(b"{") <= MAX_DEPTH:
+        return 0  # the common case: too few brackets to nest too deeply
+    brackets = STRING.sub(b"", body).translate(None, NOT_BRACKETS)
+    if not brackets:
+        return 0
+    codes = np.frombuffer(brackets, dtype=np.uint8)
+    steps = np.where((codes == ord("[")) | (codes == ord("{")), 1, -1)
+    return int(np.cumsum(steps).max())
+
+
 def check_body(body: bytes) -> dict[str, Any] | None:
-    """The 422 error for a JSON ``body`` holding a non-finite number, a lone surrogate or bytes
-    that are not UTF-8; None when it has none (or is not JSON at all: the app says so)."""
+    """The 422 error for a JSON ``body`` nested more than ``MAX_DEPTH`` levels deep, holding a
+    non-finite number, a lone surrogate, a NUL character or bytes that are not UTF-8; None when
+    it has none (or is not JSON at all: the app says so)."""
     found_constant = False
 
     def constant(literal: str) -> _NonFinite:
@@ -92,6 +134,14 @@ def check_body(body: bytes) -> dict[str, Any] | None:
         text = body.decode("utf-8")
     except UnicodeDecodeError as exc:
         return _error(["body"], "utf8", f"The body is not UTF-8 (byte {exc.start})", None)
+    depth = nesting_depth(body)
+    if depth > MAX_DEPTH:
+        return _error(
+            ["body"],
+            "json_depth",
+            f"The body nests {depth} levels deep; at most {MAX_DEPTH} are accepted",
+            None,
+        )
 
     def number(literal: str) -> float | _NonFinite:
         value = float(literal)
@@ -134,6 +184,36 @@ def printable(value: Any) -> Any:
     if isinstance(value, list | tuple):
         return [printable(v) for v in value]
     return value
+
+
+ECHO_DEPTH = 4  # levels of a refused input a validation error shows back
+ECHO_ITEMS = 20  # items of each list or object shown
+ECHO_CHARS = 200  # characters of each string shown
+CUT = "..."
+
+
+def echo(value: Any, depth: int = ECHO_DEPTH) -> Any:
+    """``value`` made ``printable`` and cut to ``depth`` levels, ``ECHO_ITEMS`` items per level
+    and ``ECHO_CHARS`` characters per string (the rest replaced by ``CUT``): what a validation
+    error shows of the input it refuses. The input may nest as deeply as ``MAX_DEPTH`` and be
+    megabytes long; the error only has to show where it went wrong, and its encoding
+    (``jsonable_encoder``, recursive) stays a few levels deep whatever was sent."""
+    if isinstance(value, bytes | bytearray | str):
+        text = printable(value)
+        return text if len(text) <= ECHO_CHARS else text[:ECHO_CHARS] + CUT
+    if isinstance(value, dict | list | tuple):
+        if depth <= 0:
+            return CUT
+        items = list(value.items()) if isinstance(value, dict) else list(enumerate(value))
+        shown = items[:ECHO_ITEMS]
+        if isinstance(value, dict):
+            out: dict[Any, Any] = {echo(str(k), 0): echo(v, depth - 1) for k, v in shown}
+            if len(items) > ECHO_ITEMS:
+                out[CUT] = f"{len(items) - ECHO_ITEMS} more"
+            return out
+        listed = [echo(v, depth - 1) for _, v in shown]
+        return listed + [CUT] if len(items) > ECHO_ITEMS else listed
+    return printable(value)
 
 
 def _json_kind(scope: Scope) -> str | None:
