@@ -28,6 +28,7 @@ from webui.forms import settings_fields
 from worker.errors import one_line_validation
 from worker.protocol import EpisodeBatch
 from worker.settings import RunSettings
+from worker.settings_types import Integer
 from worker.world import World
 from worker.world.config import WorldConfig
 from worker.world.spaces import OutcomeSpace, outcome_spaces
@@ -77,7 +78,7 @@ async def choices(
     run_id: RunId,
     db: DbDep,
     _: AnyToken,
-    window: Annotated[int | None, Query(ge=1, le=1_000_000)] = None,
+    window: Annotated[Integer | None, Query(ge=1, le=1_000_000)] = None,
 ) -> dict[str, Any]:
     """Shares per window; the default window makes about 25 windows."""
 
@@ -96,9 +97,9 @@ async def scatter(
     db: DbDep,
     _: AnyToken,
     space: str = "Omega0",
-    x: Annotated[int, Query(ge=0, le=3)] = 0,
-    y: Annotated[int, Query(ge=0, le=3)] = 1,
-    max_points: Annotated[int, Query(ge=10, le=50_000)] = 5000,
+    x: Annotated[Integer, Query(ge=0, le=3)] = 0,
+    y: Annotated[Integer, Query(ge=0, le=3)] = 1,
+    max_points: Annotated[Integer, Query(ge=10, le=50_000)] = 5000,
 ) -> dict[str, Any]:
     def work() -> dict[str, Any]:
         settings, batch = _log(db, run_id)

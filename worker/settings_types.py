@@ -1,9 +1,14 @@
-"""The number types of every settings model (run, learner, world, evaluation).
+"""The number types of every settings model (run, learner, world, evaluation), and of the
+server's request schemas.
 
 pydantic's lax mode takes ``true`` for 1 and ``false`` for 0 in an integer or float field, so
 ``"iterations": true`` would quietly run one iteration: a boolean in a numeric field is a mistake
-to report, not a number. Non-finite floats (NaN, Infinity) are refused by each model's
-``allow_inf_nan=False`` (``FINITE``); numeric strings ("25") stay accepted, as a form sends them.
+to report, not a number. It also takes ``5.0`` (and the string ``"5.0"``) for 5 in an integer
+field, while ``5.9`` is refused: a number with a decimal point where a count or an id belongs is
+a mistake of the sender too, so ``Integer`` refuses every float (and every numeric string with a
+decimal point), whole or not; a JSON integer is written without one. Non-finite floats (NaN,
+Infinity) are refused by each model's ``allow_inf_nan=False`` (``FINITE``); numeric strings
+("25") stay accepted, as a form sends them.
 """
 
 from __future__ import annotations
@@ -19,7 +24,16 @@ def _not_a_boolean(value: object) -> object:
     return value
 
 
-Integer = Annotated[int, BeforeValidator(_not_a_boolean)]
+def _whole_number(value: object) -> object:
+    """Booleans and numbers with a decimal point are refused; integers and integer strings are
+    left to pydantic."""
+    _not_a_boolean(value)
+    if isinstance(value, float) or (isinstance(value, str) and "." in value):
+        raise ValueError(f"an integer is required here, with no decimal point (not {value!r:.40})")
+    return value
+
+
+Integer = Annotated[int, BeforeValidator(_whole_number)]
 Real = Annotated[float, BeforeValidator(_not_a_boolean)]
 
 # Every settings model's configuration: frozen (hashable: worlds are cached per configuration),

@@ -8,6 +8,8 @@ from typing import Annotated, Any, Generic, TypeVar
 from fastapi import Path
 from pydantic import BaseModel, PlainSerializer
 
+from worker.settings_types import Integer
+
 T = TypeVar("T")
 
 
@@ -26,8 +28,8 @@ UTCDateTime = Annotated[datetime, PlainSerializer(_utc, return_type=str)]
 MAX_INT = 2**31 - 1
 """The largest integer the database columns hold (PostgreSQL ``integer``): ids, offsets, counters
 above it are refused with 422 at the edge instead of failing in the driver."""
-RunId = Annotated[int, Path(ge=1, le=MAX_INT)]
-ExperimentId = Annotated[int, Path(ge=1, le=MAX_INT)]
+RunId = Annotated[Integer, Path(ge=1, le=MAX_INT)]
+ExperimentId = Annotated[Integer, Path(ge=1, le=MAX_INT)]
 
 
 class Page(BaseModel, Generic[T]):

@@ -20,7 +20,7 @@ class RunCreate(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
     settings: RunSettings
-    experiment_id: int | None = Field(None, ge=1, le=MAX_INT)
+    experiment_id: Integer | None = Field(None, ge=1, le=MAX_INT)
     max_attempts: Integer | None = Field(None, ge=1, le=100)
 
 

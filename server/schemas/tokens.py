@@ -11,8 +11,9 @@ from pydantic import BaseModel, ConfigDict, Field, StrictInt
 from server.auth import MAX_LIFETIME_SECONDS, token_state
 from server.db.models import Token
 from server.schemas.common import MAX_INT, UTCDateTime
+from worker.settings_types import Integer
 
-TokenId = Annotated[int, Path(ge=1, le=MAX_INT)]
+TokenId = Annotated[Integer, Path(ge=1, le=MAX_INT)]
 Scope = Literal["worker", "admin"]
 
 

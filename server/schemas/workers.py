@@ -15,6 +15,7 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from server.schemas.common import MAX_INT, UTCDateTime
 from worker.protocol import PlatformInfo
+from worker.settings_types import Integer
 
 Error = Annotated[float, Field(ge=0, allow_inf_nan=False)]
 """An evaluation error: a distance, finite and non-negative (an unreached space scores the
@@ -29,7 +30,7 @@ class ClaimRequest(BaseModel):
     worker: str = Field(min_length=1, max_length=200, description="a name unique per process")
     host: str = Field("", max_length=200)
     version: str = Field("", max_length=32)
-    protocol: int | None = Field(
+    protocol: Integer | None = Field(
         None,
         ge=0,
         le=MAX_INT,
@@ -61,7 +62,7 @@ class CurvesIn(BaseModel):
 
     model_config = ConfigDict(populate_by_name=True, extra="forbid")
 
-    iterations: list[Annotated[int, Field(ge=0, le=MAX_INT)]] = Field(max_length=MAX_POINTS)
+    iterations: list[Annotated[Integer, Field(ge=0, le=MAX_INT)]] = Field(max_length=MAX_POINTS)
     spaces: dict[str, list[Error]] = Field(max_length=MAX_SPACES)
     global_: list[Error] = Field(alias="global")
 
@@ -88,7 +89,7 @@ class HeartbeatRequest(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
     lease_id: str = Field(min_length=1, max_length=64)
-    iteration: int | None = Field(
+    iteration: Integer | None = Field(
         None, ge=0, le=MAX_INT, description="iterations done; null: no progress yet"
     )
     rate: float | None = Field(None, ge=0, allow_inf_nan=False)
@@ -119,7 +120,7 @@ class CompleteRequest(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
     lease_id: str = Field(min_length=1, max_length=64)
-    iterations_done: int = Field(ge=0, le=MAX_INT)
+    iterations_done: Integer = Field(ge=0, le=MAX_INT)
     seconds: float = Field(ge=0, allow_inf_nan=False)
     curves: CurvesIn
     analysis: dict[str, Any] = {}

@@ -25,6 +25,7 @@ from server.schemas.experiments import (
     ExperimentUpdate,
 )
 from server.schemas.runs import RunPublic
+from worker.settings_types import Integer
 
 router = APIRouter(
     prefix="/experiments", tags=["experiments"], dependencies=[Depends(reject_unknown_query)]
@@ -63,8 +64,8 @@ def list_experiments(
     _: AnyToken,
     q: Annotated[str | None, Query(max_length=200, description="in names, tags, notes")] = None,
     tag: Annotated[str | None, Query(min_length=1, max_length=64)] = None,
-    offset: Annotated[int, Query(ge=0, le=MAX_INT)] = 0,
-    limit: Annotated[int, Query(ge=1, le=1000)] = 100,
+    offset: Annotated[Integer, Query(ge=0, le=MAX_INT)] = 0,
+    limit: Annotated[Integer, Query(ge=1, le=1000)] = 100,
 ) -> Page[ExperimentPublic]:
     rows, total, counts = store.list_experiments(db, offset, limit, q=q, tag=tag)
     items = [

@@ -24,8 +24,9 @@ from server.schemas.runs import (
     RunUpdate,
 )
 from worker.settings import Algorithm
+from worker.settings_types import Integer
 
-Seed = Annotated[int, Field(ge=0, le=2**32 - 1)]
+Seed = Annotated[Integer, Field(ge=0, le=2**32 - 1)]
 
 router = APIRouter(prefix="/runs", tags=["runs"], dependencies=[Depends(reject_unknown_query)])
 
@@ -43,19 +44,19 @@ def list_runs(
     request: Request,
     db: DbDep,
     _: AnyToken,
-    experiment_id: Annotated[int | None, Query(ge=1, le=MAX_INT)] = None,
+    experiment_id: Annotated[Integer | None, Query(ge=1, le=MAX_INT)] = None,
     algorithm: Algorithm | None = None,
     status: RunStatus | None = None,
     seed: Annotated[list[Seed] | None, Query(description="one or more seeds")] = None,
-    iterations: Annotated[int | None, Query(ge=1, le=1_000_000)] = None,
+    iterations: Annotated[Integer | None, Query(ge=1, le=1_000_000)] = None,
     tag: Annotated[str | None, Query(min_length=1, max_length=64)] = None,
     q: Annotated[str | None, Query(max_length=200, description="in names, tags, notes")] = None,
     sort: Annotated[
         str,
         Query(max_length=100, description="a column or setting path; a leading - sorts down"),
     ] = "id",
-    offset: Annotated[int, Query(ge=0, le=MAX_INT)] = 0,
-    limit: Annotated[int, Query(ge=1, le=1000)] = 100,
+    offset: Annotated[Integer, Query(ge=0, le=MAX_INT)] = 0,
+    limit: Annotated[Integer, Query(ge=1, le=1000)] = 100,
 ) -> Page[RunPublic]:
     """Runs, filtered, searched, sorted and paged; the total counts every match. Any setting
     filters by its dotted path (``?learner.gamma=1.2&world.grab_radius=0.15``), a list setting

@@ -31,6 +31,7 @@ from server.schemas.workers import (
     WorkerPublic,
 )
 from worker.protocol import PROTOCOL_VERSION
+from worker.settings_types import Integer
 
 router = APIRouter(tags=["workers"])
 
@@ -95,7 +96,7 @@ def heartbeat(
 )
 async def upload(
     run_id: RunId,
-    seq: Annotated[int, Path(ge=0, le=MAX_INT)],
+    seq: Annotated[Integer, Path(ge=0, le=MAX_INT)],
     request: Request,
     _: AnyToken,
     x_lease_id: Annotated[str, Header(min_length=1, max_length=64)],
