@@ -28,19 +28,22 @@ from server import queue
 from server.db.models import EpisodeChunk, RunCheckpoint
 from server.db.session import Database, utcnow
 from server.errors import Conflict, InvalidInput, NotFound
+from server.queue import LeaseOwner
 from worker.checkpoint import Checkpoint, CheckpointError, settings_digest
 from worker.journal import frame
 from worker.settings import RunSettings
 
 
-def store(db: Database, run_id: int, lease_id: str, data: bytes) -> int:
+def store(
+    db: Database, run_id: int, lease_id: str, data: bytes, owner: LeaseOwner | None = None
+) -> int:
     """Verify and keep the run's checkpoint; returns its iteration."""
     try:
         cp = Checkpoint.from_bytes(data)
     except CheckpointError as exc:
         raise InvalidInput(f"body: {exc}") from None
     with db.transaction() as s:
-        run = queue.leased_run(s, run_id, lease_id)
+        run = queue.leased_run(s, run_id, lease_id, owner)
         if cp.settings_sha256 != settings_digest(RunSettings.model_validate(run.settings)):
             raise InvalidInput(f"body: checkpoint: not a checkpoint of run {run_id}'s settings")
         if cp.iteration > run.records:
@@ -68,7 +71,7 @@ def store(db: Database, run_id: int, lease_id: str, data: bytes) -> int:
                 utcnow(),
             )
     try:
-        queue.set_resume_from(db, run_id, lease_id, cp.iteration)
+        queue.set_resume_from(db, run_id, lease_id, cp.iteration, owner)
     except Exception:
         with db.transaction() as s:  # not resumable from it after all: do not keep it
             s.execute(delete(RunCheckpoint).where(RunCheckpoint.run_id == run_id))
@@ -76,21 +79,23 @@ def store(db: Database, run_id: int, lease_id: str, data: bytes) -> int:
     return cp.iteration
 
 
-def load(db: Database, run_id: int, lease_id: str) -> bytes:
+def load(db: Database, run_id: int, lease_id: str, owner: LeaseOwner | None = None) -> bytes:
     """The checkpoint the lease holder's attempt resumes from (404 when there is none)."""
     with db.transaction() as s:
-        run = queue.leased_run(s, run_id, lease_id)
+        run = queue.leased_run(s, run_id, lease_id, owner)
         row = s.get(RunCheckpoint, run_id)
         if row is None or run.resume_from <= 0 or row.iteration != run.resume_from:
             raise NotFound(f"run {run_id}: no checkpoint to resume from")
         return bytes(row.data)
 
 
-def kept_log(db: Database, run_id: int, lease_id: str) -> tuple[Iterator[bytes], int]:
+def kept_log(
+    db: Database, run_id: int, lease_id: str, owner: LeaseOwner | None = None
+) -> tuple[Iterator[bytes], int]:
     """The stored batches a resumed attempt keeps (iterations <= ``resume_from``), framed, and
     the sequence number of the attempt's next upload."""
     with db.transaction() as s:
-        run = queue.leased_run(s, run_id, lease_id)
+        run = queue.leased_run(s, run_id, lease_id, owner)
         upto = run.resume_from
         seqs = list(
             s.scalars(
@@ -107,7 +112,7 @@ def kept_log(db: Database, run_id: int, lease_id: str) -> tuple[Iterator[bytes],
     def chunks() -> Iterator[bytes]:
         for seq in seqs:  # one batch in memory at a time
             with db.transaction() as s:
-                queue.leased_run(s, run_id, lease_id)
+                queue.leased_run(s, run_id, lease_id, owner)
                 data = s.scalar(
                     select(EpisodeChunk.data).where(
                         EpisodeChunk.run_id == run_id, EpisodeChunk.seq == seq
@@ -120,12 +125,12 @@ def kept_log(db: Database, run_id: int, lease_id: str) -> tuple[Iterator[bytes],
     return chunks(), next_seq
 
 
-def discard(db: Database, run_id: int, lease_id: str) -> None:
+def discard(db: Database, run_id: int, lease_id: str, owner: LeaseOwner | None = None) -> None:
     """Forget the run's checkpoint: its next attempt starts over from iteration 1."""
     with db.transaction() as s:
-        queue.leased_run(s, run_id, lease_id)
+        queue.leased_run(s, run_id, lease_id, owner)
         s.execute(delete(RunCheckpoint).where(RunCheckpoint.run_id == run_id))
-    queue.set_resume_from(db, run_id, lease_id, 0)
+    queue.set_resume_from(db, run_id, lease_id, 0, owner)
 
 
 def _digest(data: bytes) -> str:

@@ -21,13 +21,18 @@ from server.db.session import Database
 from server.episode_ndjson import ndjson_bytes
 from server.errors import Conflict, InvalidInput, NotFound
 from server.protocol_checks import check_batch, run_settings
-from server.queue import leased_run
+from server.queue import LeaseOwner, leased_run
 from worker.protocol import EXPLORATIONS, GOAL_WIDTH, STRATEGIES, EpisodeBatch
 from worker.world.spaces import SPACES
 
 
 def store_chunk(
-    db: Database, run_id: int, lease_id: str, seq: int, data: bytes
+    db: Database,
+    run_id: int,
+    lease_id: str,
+    seq: int,
+    data: bytes,
+    owner: LeaseOwner | None = None,
 ) -> tuple[bool, int]:
     """Store upload ``seq`` of a run; returns (stored, records so far); False: a duplicate."""
     try:
@@ -38,7 +43,7 @@ def store_chunk(
         raise InvalidInput("body: episode batch: no records")
     digest = batch.digest()
     with db.transaction() as s:
-        run = leased_run(s, run_id, lease_id)
+        run = leased_run(s, run_id, lease_id, owner)
         existing = s.get(EpisodeChunk, (run_id, seq))
         if existing is not None:
             if existing.digest == digest:

@@ -6,6 +6,14 @@ Optuna's and MLflow's job stores), made by ``transition``: a claim sets ``status
 lease id it was given and change the run only ``WHERE lease_id = :lease``, so a worker whose lease
 expired cannot overwrite the run's next attempt. On PostgreSQL the candidate row is read ``FOR
 UPDATE SKIP LOCKED`` so racing workers pick different runs instead of queueing behind one lock.
+
+A lease is bound to who claimed it as well (``LeaseOwner``): the claiming token's id is kept on
+the run (``lease_token_id``) and its worker name is the run's ``worker``, and a call quoting the
+lease from another token, or naming another worker, finds it lost. The lease id never leaves its
+worker, so this is defence in depth: a worker holding another's lease id by mistake (the tasks of
+one ``impb slurm`` array share a token, each under its own worker name) cannot report into
+another's run. The worker name is the caller's word (a header), so it separates workers that
+share a token, not a token's holders from one another: the token is what authenticates.
 """
 
 from __future__ import annotations
@@ -15,7 +23,7 @@ from dataclasses import dataclass
 from datetime import datetime, timedelta
 from typing import Any, cast
 
-from sqlalchemy import ColumnElement, CursorResult, delete, select, update
+from sqlalchemy import ColumnElement, CursorResult, delete, or_, select, update
 from sqlalchemy.orm import Session
 
 from server.db.models import EpisodeChunk, Run, RunResult, Worker
@@ -52,6 +60,34 @@ def transition(
         .execution_options(synchronize_session=False)
     )
     return cast("CursorResult[Any]", s.execute(stmt)).rowcount
+
+
+@dataclass(frozen=True)
+class LeaseOwner:
+    """Who quotes a lease: the calling token's id and the worker name it says it is (None when
+    it says none: the token alone is then checked)."""
+
+    token_id: int
+    worker: str | None = None
+
+
+def owns(run: Run, owner: LeaseOwner | None) -> bool:
+    """Whether ``owner`` is who claimed the run's current attempt (None: not checked). A run
+    claimed without a token recorded (by the queue directly, or before the column existed) is
+    bound to its worker name alone."""
+    if owner is None:
+        return True
+    if run.lease_token_id is not None and run.lease_token_id != owner.token_id:
+        return False
+    return owner.worker is None or owner.worker == run.worker
+
+
+def _owned_by(owner: LeaseOwner | None) -> tuple[ColumnElement[bool], ...]:
+    """``owns`` as conditions of a conditional UPDATE."""
+    if owner is None:
+        return ()
+    token = or_(Run.lease_token_id.is_(None), Run.lease_token_id == owner.token_id)
+    return (token,) if owner.worker is None else (token, Run.worker == owner.worker)
 
 
 @dataclass(frozen=True)
@@ -92,8 +128,10 @@ def claim(
     version: str = "",
     *,
     max_runs: int | None = None,
+    token_id: int | None = None,
 ) -> Claimed | None:
-    """The oldest queued run, now leased to ``worker``; None when the queue is empty.
+    """The oldest queued run, now leased to ``worker`` (and the token ``token_id``: the lease's
+    later calls must come from them, ``LeaseOwner``); None when the queue is empty.
 
     ``max_runs``: a worker name holding that many running runs is refused (``WorkerBusy``); its
     worker row is locked first, so two claims under one name cannot both pass the count. The new
@@ -137,6 +175,7 @@ def claim(
                 to=RunStatus.RUNNING,
                 worker=worker,
                 lease_id=lease_id,
+                lease_token_id=token_id,
                 lease_expires_at=now + timedelta(seconds=lease_seconds),
                 attempts=Run.attempts + 1,
                 started_at=now,
@@ -239,13 +278,15 @@ def _cut_log(s: Session, run: Run) -> None:
     run.next_seq = kept_seqs
 
 
-def set_resume_from(db: Database, run_id: int, lease_id: str, iteration: int) -> Run:
+def set_resume_from(
+    db: Database, run_id: int, lease_id: str, iteration: int, owner: LeaseOwner | None = None
+) -> Run:
     """The run's next attempt keeps the stored log up to ``iteration`` (a stored checkpoint's).
 
     Only the lease holder may set it, and only to an iteration the stored log holds
     contiguously from 1; 0 makes the next attempt start from scratch."""
     with db.transaction() as s:
-        run = leased_run(s, run_id, lease_id)
+        run = leased_run(s, run_id, lease_id, owner)
         prefix = _prefix(_chunks(s, run_id))
         if not 0 <= iteration <= prefix:
             raise InvalidInput(
@@ -256,13 +297,18 @@ def set_resume_from(db: Database, run_id: int, lease_id: str, iteration: int) ->
         return run
 
 
-def _why_not(s: Session, run_id: int, lease_id: str) -> Run:
+def _why_not(s: Session, run_id: int, lease_id: str, owner: LeaseOwner | None = None) -> Run:
     """The run behind a failed conditional update, raising the error that explains it."""
     run = s.get(Run, run_id)
     if run is None:
         raise NotFound(f"run {run_id} not found")
     if run.lease_id != lease_id:
         raise LeaseLost(f"run {run_id}: lease_id is not the run's current lease (expired?)")
+    if not owns(run, owner):
+        raise LeaseLost(
+            f"run {run_id}: the lease was claimed by another worker (another token or worker "
+            "name): only the claiming worker may use it"
+        )
     if run.status != RunStatus.RUNNING:
         raise LeaseLost(f"run {run_id} is {run.status}")
     return run
@@ -281,6 +327,7 @@ def heartbeat(
     curves: dict[str, Any] | None = None,
     phase: str | None = None,
     eta_seconds: float | None = None,
+    owner: LeaseOwner | None = None,
 ) -> tuple[bool, str, datetime | None]:
     """Renew the lease and record progress; returns (cancelled, status, new expiry).
 
@@ -294,10 +341,11 @@ def heartbeat(
         run = s.get(Run, run_id, with_for_update=True)
         if run is None:
             raise NotFound(f"run {run_id} not found")
-        if run.lease_id == lease_id and run.status == RunStatus.CANCELLED:
+        mine = run.lease_id == lease_id and owns(run, owner)
+        if mine and run.status == RunStatus.CANCELLED:
             return True, RunStatus.CANCELLED, None
-        if run.lease_id != lease_id or run.status != RunStatus.RUNNING:
-            _why_not(s, run_id, lease_id)
+        if not mine or run.status != RunStatus.RUNNING:
+            _why_not(s, run_id, lease_id, owner)
         check_progress(
             run_settings(run.settings),
             run.iteration,
@@ -322,8 +370,9 @@ def heartbeat(
         return False, RunStatus.RUNNING, expires
 
 
-def leased_run(s: Session, run_id: int, lease_id: str) -> Run:
-    """The run if ``lease_id`` is its live lease, else the error that says why not.
+def leased_run(s: Session, run_id: int, lease_id: str, owner: LeaseOwner | None = None) -> Run:
+    """The run if ``lease_id`` is its live lease (and ``owner`` who claimed it), else the error
+    that says why not.
 
     The row is locked (``FOR UPDATE`` on PostgreSQL; SQLite's write transactions are serial
     already) so a claim of the run's next attempt cannot slip in between this check and the
@@ -331,8 +380,8 @@ def leased_run(s: Session, run_id: int, lease_id: str) -> Run:
     run = s.get(Run, run_id, with_for_update=True)
     if run is None:
         raise NotFound(f"run {run_id} not found")
-    if run.lease_id != lease_id or run.status != RunStatus.RUNNING:
-        _why_not(s, run_id, lease_id)
+    if run.lease_id != lease_id or run.status != RunStatus.RUNNING or not owns(run, owner):
+        _why_not(s, run_id, lease_id, owner)
     return run
 
 
@@ -348,12 +397,13 @@ def complete(
     seconds: float,
     version: str,
     platform: dict[str, str] | None = None,
+    owner: LeaseOwner | None = None,
 ) -> Run:
     """The run succeeded: only with its stored log exactly its iterations 1..N, and curves on
     its whole evaluation schedule (the worker's own count is not trusted)."""
     with db.transaction() as s:
         now = utcnow()
-        run = leased_run(s, run_id, lease_id)
+        run = leased_run(s, run_id, lease_id, owner)
         settings = run_settings(run.settings)
         chunks = _chunks(s, run_id)
         prefix, total = _prefix(chunks), sum(c.count for c in chunks)
@@ -410,7 +460,14 @@ def _only_spaces(field: str, values: dict[str, Any], spaces: Any) -> None:
         )
 
 
-def fail(db: Database, run_id: int, lease_id: str, error: str, kind: str = "error") -> Run:
+def fail(
+    db: Database,
+    run_id: int,
+    lease_id: str,
+    error: str,
+    kind: str = "error",
+    owner: LeaseOwner | None = None,
+) -> Run:
     """A run whose worker reported an error: failed at once (runs are deterministic); ``kind``
     is a ``server.failures.FailureKind``."""
     with db.transaction() as s:
@@ -418,6 +475,7 @@ def fail(db: Database, run_id: int, lease_id: str, error: str, kind: str = "erro
             s,
             Run.id == run_id,
             Run.lease_id == lease_id,
+            *_owned_by(owner),
             start=RunStatus.RUNNING,
             to=RunStatus.FAILED,
             finished_at=utcnow(),
@@ -426,7 +484,7 @@ def fail(db: Database, run_id: int, lease_id: str, error: str, kind: str = "erro
             failure_kind=kind,
         )
         if done != 1:
-            _why_not(s, run_id, lease_id)
+            _why_not(s, run_id, lease_id, owner)
         run = s.get(Run, run_id, populate_existing=True)
         assert run is not None
         _free_worker(s, run.worker)
@@ -444,10 +502,10 @@ def _back_to_queue(s: Session, run: Run) -> None:
     _cut_log(s, run)
 
 
-def release(db: Database, run_id: int, lease_id: str) -> Run:
+def release(db: Database, run_id: int, lease_id: str, owner: LeaseOwner | None = None) -> Run:
     """A worker shutting down gives its run back: queued again, the attempt not counted."""
     with db.transaction() as s:
-        run = leased_run(s, run_id, lease_id)
+        run = leased_run(s, run_id, lease_id, owner)
         holder = run.worker
         _back_to_queue(s, run)
         run.attempts = run.attempts - 1

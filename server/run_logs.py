@@ -14,7 +14,7 @@ from datetime import datetime
 from server.db.models import RunLog
 from server.db.session import Database, utcnow
 from server.errors import NotFound
-from server.queue import leased_run
+from server.queue import LeaseOwner, leased_run
 from server.runs import get_run
 
 
@@ -39,11 +39,18 @@ def tail(text: str, max_bytes: int) -> tuple[str, int]:
     return kept, len(data) - len(kept.encode("utf-8"))
 
 
-def store(db: Database, run_id: int, lease_id: str, text: str, max_bytes: int) -> LogTail:
+def store(
+    db: Database,
+    run_id: int,
+    lease_id: str,
+    text: str,
+    max_bytes: int,
+    owner: LeaseOwner | None = None,
+) -> LogTail:
     """Replace the run's log with (the tail of) ``text``; only the lease holder may."""
     kept, dropped = tail(text, max_bytes)
     with db.transaction() as s:
-        leased_run(s, run_id, lease_id)
+        leased_run(s, run_id, lease_id, owner)
         now = utcnow()
         s.merge(RunLog(run_id=run_id, text=kept, dropped_bytes=dropped, updated_at=now))
         return LogTail(kept, dropped, now)

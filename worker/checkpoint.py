@@ -147,10 +147,13 @@ class Checkpoint:
             raise CheckpointError("checkpoint: body is not canonical JSON") from None
         if not isinstance(body, dict) or doc.get("sha256") != digest:
             raise CheckpointError("checkpoint: digest does not verify (corrupted or altered)")
+        iteration = body.get("iteration")
+        if type(iteration) is not int:  # 5.9 (or "5", true) is no count of records: not int()'d
+            raise CheckpointError(f"checkpoint: iteration {iteration!r:.40} is not an integer")
         try:
             cp = cls(
                 settings_sha256=str(body["settings_sha256"]),
-                iteration=int(body["iteration"]),
+                iteration=iteration,
                 rng=dict(body["rng"]),
                 log_sha256=str(body["log_sha256"]),
                 curves=dict(body["curves"]),

@@ -3,13 +3,16 @@
 from __future__ import annotations
 
 from typing import Annotated
+from urllib.parse import unquote
 
-from fastapi import Depends, Request
+from fastapi import Depends, Header, Request
+from fastapi.exceptions import RequestValidationError
 from starlette.concurrency import run_in_threadpool
 
 from server.auth import Principal, authenticate, cached
 from server.db.session import Database
 from server.errors import Forbidden
+from server.queue import LeaseOwner
 from server.settings import Settings
 
 COOKIE = "impb_token"
@@ -67,7 +70,46 @@ async def require_admin(principal: Annotated[Principal, Depends(get_principal)])
     return principal
 
 
+WORKER_HEADER = "X-Worker-Name"
+MAX_WORKER_HEADER = 200 * 4 * 3  # a 200-character name, percent-encoded UTF-8
+
+
+async def lease_owner(
+    principal: Annotated[Principal, Depends(get_principal)],
+    x_worker_name: Annotated[
+        str | None,
+        Header(
+            max_length=MAX_WORKER_HEADER,
+            description="the worker name that claimed the run, percent-encoded UTF-8 "
+            "(worker.remote.client sends it): a lease is honoured only from the token and "
+            "worker name that claimed it (409 lease_lost otherwise)",
+        ),
+    ] = None,
+) -> LeaseOwner:
+    """Who quotes a lease (``queue.LeaseOwner``): the caller's token and the worker name its
+    ``X-Worker-Name`` header says."""
+    if x_worker_name is None:
+        return LeaseOwner(principal.token_id)
+    try:
+        worker = unquote(x_worker_name, errors="strict")
+    except UnicodeDecodeError:
+        worker = None
+    if worker is None or "\x00" in worker:
+        raise RequestValidationError(
+            [
+                {
+                    "type": "string_unicode" if worker is None else "string_nul",
+                    "loc": ("header", WORKER_HEADER.lower()),
+                    "msg": "Input should be a worker name, percent-encoded UTF-8 without NUL",
+                    "input": x_worker_name[:200],
+                }
+            ]
+        )
+    return LeaseOwner(principal.token_id, worker)
+
+
 DbDep = Annotated[Database, Depends(get_db)]
 SettingsDep = Annotated[Settings, Depends(get_settings)]
 AnyToken = Annotated[Principal, Depends(get_principal)]
 AdminToken = Annotated[Principal, Depends(require_admin)]
+LeaseUser = Annotated[LeaseOwner, Depends(lease_owner)]

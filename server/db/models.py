@@ -92,6 +92,10 @@ class Run(Base):
     max_attempts: Mapped[int] = mapped_column(Integer)
     worker: Mapped[str | None] = mapped_column(String(200))
     lease_id: Mapped[str | None] = mapped_column(String(64))
+    # The token that claimed the latest attempt (``tokens.id``, without a foreign key: the
+    # column is one plain ADD COLUMN on SQLite): its lease is honoured only from that token and
+    # the run's ``worker`` name (``queue.LeaseOwner``).
+    lease_token_id: Mapped[int | None] = mapped_column(Integer)
     lease_expires_at: Mapped[datetime | None] = mapped_column(DateTime)
     created_at: Mapped[datetime] = mapped_column(DateTime)
     queued_at: Mapped[datetime] = mapped_column(DateTime)

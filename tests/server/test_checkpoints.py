@@ -4,6 +4,7 @@ resumable; the next attempt gets it and the kept log; a discarded one means star
 
 from __future__ import annotations
 
+import hashlib
 import json
 
 import httpx
@@ -11,7 +12,7 @@ import pytest
 
 from tests.helpers.live_server import LiveServer
 from worker import runner
-from worker.checkpoint import Checkpoint
+from worker.checkpoint import Checkpoint, canonical
 from worker.journal import parse_entries
 from worker.protocol import EpisodeBatch
 from worker.remote.client import LeaseLost, RequestRejected, WorkerClient
@@ -74,7 +75,9 @@ def test_a_verified_checkpoint_makes_the_next_attempt_resume_from_it(claimed) ->
     assert api.get(f"/api/runs/{c.run_id}").json()["records"] == 0
 
 
-@pytest.mark.parametrize("damage", ["digest", "version", "other run", "not json"])
+@pytest.mark.parametrize(
+    "damage", ["digest", "version", "other run", "not json", "iteration 20.9", "iteration 20.0"]
+)
 def test_a_checkpoint_that_does_not_verify_is_refused(claimed, damage: str) -> None:  # type: ignore[no-untyped-def]
     _, client, a = claimed
     batches, cps = checkpoints_of(SETTINGS)
@@ -88,6 +91,9 @@ def test_a_checkpoint_that_does_not_verify_is_refused(claimed, damage: str) -> N
         doc = json.loads(cps[0].to_bytes())
         if damage == "digest":
             doc["body"]["log_sha256"] = "0" * 64
+        elif damage.startswith("iteration"):  # digest recomputed: only the number is wrong
+            doc["body"]["iteration"] = float(damage.split()[1])
+            doc["sha256"] = hashlib.sha256(canonical(doc["body"])).hexdigest()
         else:
             doc["version"] = 2
         data = json.dumps(doc).encode()

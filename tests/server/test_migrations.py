@@ -11,7 +11,7 @@ import pytest
 from alembic import command
 from alembic.autogenerate import compare_metadata
 from alembic.runtime.migration import MigrationContext
-from sqlalchemy import delete, inspect
+from sqlalchemy import delete, insert, inspect, select
 from sqlalchemy.orm import Session
 
 from server.app import open_database
@@ -103,21 +103,25 @@ def _make_0007_database(db_url: str) -> tuple[int, int]:
             )
             s.add(exp)
             s.flush()
-            run = Run(
-                experiment_id=exp.id,
-                algorithm="IM-PB",
-                seed=0,
-                iterations=40,
-                settings=settings,
-                status="queued",
-                max_attempts=2,
-                created_at=now,
-                queued_at=now,
-                package_version="0.1.0",
-            )
-            s.add(run)
-            s.flush()
-            return exp.id, run.id
+            # Only the columns 0007 has (the model's later ones are not written).
+            run_id = s.execute(
+                insert(Run.__table__)
+                .values(
+                    experiment_id=exp.id,
+                    algorithm="IM-PB",
+                    seed=0,
+                    iterations=40,
+                    settings=settings,
+                    status="queued",
+                    attempts=0,
+                    max_attempts=2,
+                    created_at=now,
+                    queued_at=now,
+                    package_version="0.1.0",
+                )
+                .returning(Run.__table__.c.id)
+            ).scalar_one()
+            return exp.id, run_id
     finally:
         engine.dispose()
 
@@ -132,7 +136,7 @@ def test_runs_stored_before_0008_read_back_as_memory(db_url: str, tmp_path) -> N
     live, server, thread = start_server(settings, db)
     try:
         with db.transaction(write=False) as s:
-            assert migrate.current_revision(s.connection()) == "0008"
+            assert migrate.current_revision(s.connection()) == migrate.head_revision()
         headers = {"Authorization": f"Bearer {create_token(db, 'admin')}"}
         with httpx.Client(base_url=live.url, headers=headers) as c:
             run = c.get(f"/api/runs/{run_id}").json()
@@ -160,6 +164,11 @@ def test_runs_stored_before_0008_read_back_as_memory(db_url: str, tmp_path) -> N
         db.dispose()
 
 
+def _run_settings(s: Session, run_id: int) -> dict:
+    """A run's stored settings, read with the columns every revision has."""
+    return s.execute(select(Run.settings).where(Run.id == run_id)).scalar_one()
+
+
 def _downgrade(engine, revision: str) -> None:
     with engine.connect() as conn:
         cfg = migrate.alembic_config()
@@ -175,7 +184,7 @@ def test_0008_downgrade_gives_back_what_0007_stored(db_url: str) -> None:
     engine = make_engine(db_url)
     try:
         with Session(engine) as s:
-            before = (s.get(Run, run_id).settings, s.get(Experiment, exp_id).settings)
+            before = (_run_settings(s, run_id), s.get(Experiment, exp_id).settings)
         migrate.upgrade(engine)
         with Session(engine) as s, s.begin():
             new = s.get(Run, run_id)
@@ -192,11 +201,11 @@ def test_0008_downgrade_gives_back_what_0007_stored(db_url: str) -> None:
         with pytest.raises(RuntimeError, match="sgim-acts"):
             _downgrade(engine, "0007")
         with engine.connect() as conn:
-            assert migrate.current_revision(conn) == "0008"
+            assert migrate.current_revision(conn) in ("0008", migrate.head_revision())
         with Session(engine) as s, s.begin():
             s.execute(delete(Run).where(Run.id != run_id))
         _downgrade(engine, "0007")
         with Session(engine) as s:
-            assert (s.get(Run, run_id).settings, s.get(Experiment, exp_id).settings) == before
+            assert (_run_settings(s, run_id), s.get(Experiment, exp_id).settings) == before
     finally:
         engine.dispose()

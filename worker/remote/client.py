@@ -13,6 +13,7 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass
 from typing import Any
+from urllib.parse import quote
 
 import httpx
 
@@ -106,6 +107,8 @@ class WorkerClient:
             headers={
                 "Authorization": f"Bearer {token}",
                 "User-Agent": f"impb-worker/{__version__}",
+                # The server honours a lease only from the token and worker name that claimed it.
+                "X-Worker-Name": quote(worker, safe=""),
             },
             timeout=timeout,
             transport=transport,
@@ -209,12 +212,12 @@ class WorkerClient:
 
     def fail(self, a: Assignment, error: str, kind: str = "error") -> dict[str, Any]:
         """``kind``: "settings" when the run's settings were refused (it would fail again)."""
-        body = {"lease_id": a.lease_id, "error": error[-100_000:], "kind": kind}
+        body = {"lease_id": a.lease_id, "error": storable(error[-100_000:]), "kind": kind}
         return self._call_object("POST", f"/api/worker/runs/{a.run_id}/fail", json=body)
 
     def put_log(self, a: Assignment, text: str) -> dict[str, Any]:
         """Replace the run's stored worker log with ``text`` (the server keeps its tail)."""
-        body = {"lease_id": a.lease_id, "text": text[-2_000_000:]}
+        body = {"lease_id": a.lease_id, "text": storable(text[-2_000_000:])}
         return self._call_object("PUT", f"/api/worker/runs/{a.run_id}/log", json=body)
 
     # -- checkpoints (worker.checkpoint; the server's routes in server/api/routes/checkpoints.py)
@@ -256,6 +259,18 @@ class WorkerClient:
         return self._call_object(
             "POST", f"/api/worker/runs/{a.run_id}/release", json={"lease_id": a.lease_id}
         )
+
+
+def storable(text: str) -> str:
+    """``text`` with what the server refuses in a string written out as escapes: NUL (``\\x00``)
+    and lone surrogates (``\\udc80``, as ``surrogateescape`` decodes a stray byte). A run's log
+    and error carry a subprocess's output as it came: refused, they would be lost."""
+    text = text.replace("\x00", "\\x00")
+    try:
+        text.encode("utf-8")
+    except UnicodeEncodeError:
+        text = text.encode("utf-8", "backslashreplace").decode("utf-8")
+    return text
 
 
 def _raise_for(method: str, path: str, resp: httpx.Response) -> None:

@@ -11,7 +11,7 @@ from pydantic import BaseModel
 from starlette.concurrency import run_in_threadpool
 
 from server import checkpoints
-from server.api.deps import AnyToken, DbDep
+from server.api.deps import DbDep, LeaseUser
 from server.errors import InvalidInput
 from server.schemas.common import RunId
 from worker.checkpoint import MAX_CHECKPOINT_BYTES
@@ -27,31 +27,32 @@ class CheckpointStored(BaseModel):
 
 @router.put("/worker/runs/{run_id}/checkpoint", status_code=200)
 async def put_checkpoint(
-    run_id: RunId, request: Request, _: AnyToken, x_lease_id: LeaseHeader
+    run_id: RunId, request: Request, owner: LeaseUser, x_lease_id: LeaseHeader
 ) -> CheckpointStored:
     """Store the run's checkpoint (``worker.checkpoint`` format; its digest is verified)."""
     if int(request.headers.get("content-length") or 0) > MAX_CHECKPOINT_BYTES:
         raise InvalidInput(f"body: a checkpoint is at most {MAX_CHECKPOINT_BYTES} bytes")
     data = await request.body()
     iteration = await run_in_threadpool(
-        checkpoints.store, request.app.state.db, run_id, x_lease_id, data
+        checkpoints.store, request.app.state.db, run_id, x_lease_id, data, owner
     )
     return CheckpointStored(run_id=run_id, iteration=iteration)
 
 
 @router.get("/worker/runs/{run_id}/checkpoint", response_class=Response)
-def get_checkpoint(run_id: RunId, db: DbDep, _: AnyToken, x_lease_id: LeaseHeader) -> Response:
+def get_checkpoint(run_id: RunId, db: DbDep, owner: LeaseUser, x_lease_id: LeaseHeader) -> Response:
     """The checkpoint this attempt resumes from, as stored."""
-    return Response(checkpoints.load(db, run_id, x_lease_id), media_type="application/json")
+    data = checkpoints.load(db, run_id, x_lease_id, owner)
+    return Response(data, media_type="application/json")
 
 
 @router.get("/worker/runs/{run_id}/checkpoint/log", response_class=StreamingResponse)
 def get_kept_log(
-    run_id: RunId, db: DbDep, _: AnyToken, x_lease_id: LeaseHeader
+    run_id: RunId, db: DbDep, owner: LeaseUser, x_lease_id: LeaseHeader
 ) -> StreamingResponse:
     """The stored batches this attempt keeps, each as an 8-byte length and the batch's bytes;
     ``X-Next-Seq`` is the sequence number of the attempt's next upload."""
-    chunks, next_seq = checkpoints.kept_log(db, run_id, x_lease_id)
+    chunks, next_seq = checkpoints.kept_log(db, run_id, x_lease_id, owner)
     return StreamingResponse(
         chunks, media_type="application/octet-stream", headers={"X-Next-Seq": str(next_seq)}
     )
@@ -59,8 +60,8 @@ def get_kept_log(
 
 @router.post("/worker/runs/{run_id}/checkpoint/discard")
 def discard_checkpoint(
-    run_id: RunId, db: DbDep, _: AnyToken, x_lease_id: LeaseHeader
+    run_id: RunId, db: DbDep, owner: LeaseUser, x_lease_id: LeaseHeader
 ) -> CheckpointStored:
     """Discard the checkpoint (it could not be used): the next attempt starts over."""
-    checkpoints.discard(db, run_id, x_lease_id)
+    checkpoints.discard(db, run_id, x_lease_id, owner)
     return CheckpointStored(run_id=run_id, iteration=0)

@@ -6,7 +6,7 @@ from fastapi import APIRouter
 from pydantic import BaseModel, ConfigDict, Field
 
 from server import run_logs
-from server.api.deps import AnyToken, DbDep, SettingsDep
+from server.api.deps import AnyToken, DbDep, LeaseUser, SettingsDep
 from server.schemas.common import RunId, UTCDateTime
 
 router = APIRouter(tags=["runs"])
@@ -27,8 +27,10 @@ class LogPublic(BaseModel):
 
 
 @router.put("/worker/runs/{run_id}/log")
-def put_log(run_id: RunId, body: LogIn, db: DbDep, settings: SettingsDep, _: AnyToken) -> LogPublic:
-    got = run_logs.store(db, run_id, body.lease_id, body.text, settings.run_log_bytes)
+def put_log(
+    run_id: RunId, body: LogIn, db: DbDep, settings: SettingsDep, owner: LeaseUser
+) -> LogPublic:
+    got = run_logs.store(db, run_id, body.lease_id, body.text, settings.run_log_bytes, owner)
     return LogPublic(text="", dropped_bytes=got.dropped_bytes, updated_at=got.updated_at)
 
 

@@ -13,7 +13,7 @@ from sqlalchemy import select
 from starlette.concurrency import run_in_threadpool
 
 from server import episodes, queue
-from server.api.deps import AnyToken, DbDep, SettingsDep
+from server.api.deps import AnyToken, DbDep, LeaseUser, SettingsDep
 from server.db.models import Worker
 from server.errors import ProtocolMismatch
 from server.schemas.common import MAX_INT, RunId
@@ -37,7 +37,9 @@ router = APIRouter(tags=["workers"])
 
 
 @router.post("/worker/claim")
-def claim(body: ClaimRequest, db: DbDep, settings: SettingsDep, _: AnyToken) -> ClaimResponse:
+def claim(
+    body: ClaimRequest, db: DbDep, settings: SettingsDep, principal: AnyToken
+) -> ClaimResponse:
     """The oldest queued run for this worker, or none; refused (409) to a worker of another
     protocol version (``protocol_mismatch``) or one holding its bound of runs (``worker_busy``)."""
     if body.protocol != PROTOCOL_VERSION:
@@ -57,6 +59,7 @@ def claim(body: ClaimRequest, db: DbDep, settings: SettingsDep, _: AnyToken) -> 
         body.host,
         body.version,
         max_runs=settings.max_runs_per_worker,
+        token_id=principal.token_id,
     )
     if got is None:
         return ClaimResponse(assignment=None)
@@ -65,7 +68,7 @@ def claim(body: ClaimRequest, db: DbDep, settings: SettingsDep, _: AnyToken) -> 
 
 @router.post("/worker/runs/{run_id}/heartbeat")
 def heartbeat(
-    run_id: RunId, body: HeartbeatRequest, db: DbDep, settings: SettingsDep, _: AnyToken
+    run_id: RunId, body: HeartbeatRequest, db: DbDep, settings: SettingsDep, owner: LeaseUser
 ) -> HeartbeatResponse:
     cancelled, status, expires = queue.heartbeat(
         db,
@@ -79,6 +82,7 @@ def heartbeat(
         curves=None if body.curves is None else body.curves.model_dump(by_alias=True),
         phase=body.phase,
         eta_seconds=body.eta_seconds,
+        owner=owner,
     )
     return HeartbeatResponse(cancelled=cancelled, status=status, lease_expires_at=expires)
 
@@ -98,7 +102,7 @@ async def upload(
     run_id: RunId,
     seq: Annotated[Integer, Path(ge=0, le=MAX_INT)],
     request: Request,
-    _: AnyToken,
+    owner: LeaseUser,
     x_lease_id: Annotated[str, Header(min_length=1, max_length=64)],
 ) -> UploadResponse:
     """Batch ``seq`` of the run's episode log (``EpisodeBatch.to_bytes``); re-sending it is safe.
@@ -106,13 +110,13 @@ async def upload(
     A body over ``max_body_bytes`` is refused with 413 before it is read (``server.limits``)."""
     data = await request.body()
     stored, records = await run_in_threadpool(
-        episodes.store_chunk, request.app.state.db, run_id, x_lease_id, seq, data
+        episodes.store_chunk, request.app.state.db, run_id, x_lease_id, seq, data, owner
     )
     return UploadResponse(seq=seq, stored=stored, records=records)
 
 
 @router.post("/worker/runs/{run_id}/complete")
-def complete(run_id: RunId, body: CompleteRequest, db: DbDep, _: AnyToken) -> RunPublic:
+def complete(run_id: RunId, body: CompleteRequest, db: DbDep, owner: LeaseUser) -> RunPublic:
     run = queue.complete(
         db,
         run_id,
@@ -124,19 +128,20 @@ def complete(run_id: RunId, body: CompleteRequest, db: DbDep, _: AnyToken) -> Ru
         seconds=body.seconds,
         version=body.version,
         platform=None if body.platform is None else body.platform.model_dump(),
+        owner=owner,
     )
     return RunPublic.of(run)
 
 
 @router.post("/worker/runs/{run_id}/fail")
-def fail(run_id: RunId, body: FailRequest, db: DbDep, _: AnyToken) -> RunPublic:
-    return RunPublic.of(queue.fail(db, run_id, body.lease_id, body.error, body.kind))
+def fail(run_id: RunId, body: FailRequest, db: DbDep, owner: LeaseUser) -> RunPublic:
+    return RunPublic.of(queue.fail(db, run_id, body.lease_id, body.error, body.kind, owner))
 
 
 @router.post("/worker/runs/{run_id}/release")
-def release(run_id: RunId, body: ReleaseRequest, db: DbDep, _: AnyToken) -> RunPublic:
+def release(run_id: RunId, body: ReleaseRequest, db: DbDep, owner: LeaseUser) -> RunPublic:
     """A worker stopping (Ctrl-C, end of its Slurm slot) gives its run back to the queue."""
-    return RunPublic.of(queue.release(db, run_id, body.lease_id))
+    return RunPublic.of(queue.release(db, run_id, body.lease_id, owner))
 
 
 @router.get("/workers")
