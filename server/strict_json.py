@@ -109,8 +109,6 @@ def nesting_depth(body: bytes) -> int:
     """The deepest nesting of brackets in ``body`` outside its JSON strings, in one linear pass
     (a regex drops the strings, escapes included; the brackets left are counted as +1 and -1).
     A body that is not JSON gets some number: the parser refuses it anyway."""
-    if body.count(b"[") + body.count(b"{") <= MAX_DEPTH:
-        return 0  # the common case: too few brackets to nest too deeply
     brackets = STRING.sub(b"", body).translate(None, NOT_BRACKETS)
     if not brackets:
         return 0
@@ -134,7 +132,9 @@ def check_body(body: bytes) -> dict[str, Any] | None:
         text = body.decode("utf-8")
     except UnicodeDecodeError as exc:
         return _error(["body"], "utf8", f"The body is not UTF-8 (byte {exc.start})", None)
-    depth = nesting_depth(body)
+    # The common case first: too few brackets to nest too deeply.
+    opening = body.count(b"[") + body.count(b"{")
+    depth = nesting_depth(body) if opening > MAX_DEPTH else 0
     if depth > MAX_DEPTH:
         return _error(
             ["body"],

@@ -12,7 +12,14 @@ from typing import Any
 import httpx
 import pytest
 
-from server.strict_json import check_body, printable
+from server.strict_json import (
+    ECHO_CHARS,
+    ECHO_DEPTH,
+    MAX_DEPTH,
+    check_body,
+    nesting_depth,
+    printable,
+)
 from tests.helpers.live_server import LiveServer
 
 
@@ -45,6 +52,9 @@ def _cases(prop: str) -> list[tuple[str, str, list[Any]]]:
         ("lone surrogate", f'{{{p}: "x\\ud800y"}}', ["body", prop]),
         ("low surrogate in a list", f'{{{p}: ["ok", "\\uDC00"]}}', ["body", prop, 1]),
         ("surrogate key", f'{{{p}: {{"\\ud83d": 1}}}}', ["body", prop, "\\ud83d"]),
+        ("NUL", f'{{{p}: "a\\u0000b"}}', ["body", prop]),
+        ("NUL in a nested value", f'{{{p}: {{"a": ["ok", "\\u0000"]}}}}', ["body", prop, "a", 1]),
+        ("NUL in a nested key", f'{{{p}: [{{"k\\u0000": 1}}]}}', ["body", prop, 0, "k\x00"]),
     ]
 
 
@@ -136,3 +146,96 @@ def test_odd_query_values_are_422_not_500(
     api = httpx.Client(base_url=live_server.url, headers={"Authorization": f"Bearer {admin_token}"})
     r = api.get(f"/api/runs?{query}")
     assert r.status_code == 422, (query, r.status_code, r.text)
+
+
+# -- nesting: bounded by a scan of the raw body, a 422 at any depth ------------------------------
+
+DEPTHS = [MAX_DEPTH - 1, MAX_DEPTH, MAX_DEPTH + 1, 500, 900, 5_000, 100_000]
+
+
+def _nested(kind: str, depth: int) -> str:
+    """A JSON text nesting ``depth`` arrays or objects (``[[]]`` is 2)."""
+    if kind == "array":
+        return "[" * depth + "]" * depth
+    return '{"a": ' * (depth - 1) + "{}" + "}" * (depth - 1)
+
+
+def _depth(value: object) -> int:
+    level, todo = 0, [(1, value)]
+    while todo:
+        d, v = todo.pop()
+        if isinstance(v, dict | list):
+            level = max(level, d)
+            todo.extend((d + 1, x) for x in (v.values() if isinstance(v, dict) else v))
+    return level
+
+
+@pytest.mark.parametrize("scope", ["admin", "worker"])
+def test_nesting_past_the_bound_is_422_at_any_depth(
+    live_server: LiveServer, admin_token: str, worker_token: str, scope: str
+) -> None:
+    """Every JSON route, nested 63, 64, 65, 500, 900, 5,000 and 100,000 levels deep: past
+    ``MAX_DEPTH`` a 422 ``json_depth`` before the body is parsed (500 to 980 levels answered 500
+    or reset the connection: the echo of the input recursed); up to it the route's own 422 (or
+    403 for a route the worker token may not call), whose echo of the input is a few levels
+    deep. The connection stays up throughout."""
+    token = admin_token if scope == "admin" else worker_token
+    with httpx.Client(
+        base_url=live_server.url, headers={"Authorization": f"Bearer {token}"}, timeout=60
+    ) as api:
+        routes = _json_routes(api.get("/openapi.json").json())
+        assert len(routes) >= 8, routes
+        for method, path, _ in routes:
+            for kind in ("array", "object"):
+                for depth in DEPTHS:
+                    text = _nested(kind, depth)
+                    assert nesting_depth(text.encode()) == depth
+                    r = api.request(
+                        method, path, content=text, headers={"Content-Type": "application/json"}
+                    )
+                    where = (scope, method, path, kind, depth)
+                    assert r.status_code in (403, 422), (*where, r.status_code, r.text[:300])
+                    if depth > MAX_DEPTH:
+                        assert r.status_code == 422, where
+                        (error,) = r.json()["detail"]
+                        assert error["type"] == "json_depth" and error["loc"] == ["body"], where
+                        assert str(depth) in error["msg"], where
+                    elif r.status_code == 422:
+                        for error in r.json()["detail"]:
+                            assert error["type"] != "json_depth", where
+                            assert _depth(error.get("input")) <= ECHO_DEPTH, where
+            assert api.get("/api/health").status_code == 200
+
+
+def test_the_depth_scan_skips_strings_and_escapes() -> None:
+    """Brackets inside strings do not count, whatever their escapes; an unterminated string
+    runs to the end; ``[[]]`` nests 2."""
+    assert nesting_depth(b"[[]]") == 2 and nesting_depth(b"{}") == 1
+    assert nesting_depth(b'"[[["') == nesting_depth(b"17") == 0
+    assert nesting_depth(b'["' + b"[{" * 100 + b'"]') == 1
+    backslash = b'"\\\\"'  # a string holding one backslash: it ends at its second quote
+    assert nesting_depth(b"[" + backslash + b"[" * 100 + b'"' + b"]" * 100 + b'"]') == 101
+    quote = b'"\\\\\\"'  # a backslash, then an escaped quote: the string goes on
+    assert nesting_depth(b"[" + quote + b"[" * 100 + b'"]') == 1
+    assert nesting_depth(b"[" * 70 + b'"' + b"]" * 70) == 70  # unterminated: the rest is text
+    deep = check_body(b"[" * (MAX_DEPTH + 1) + b"]" * (MAX_DEPTH + 1))
+    assert deep is not None and deep["detail"][0]["type"] == "json_depth"
+    assert check_body(b"[" * MAX_DEPTH + b"]" * MAX_DEPTH) is None
+
+
+def test_a_validation_error_echoes_a_bounded_input(
+    live_server: LiveServer, admin_token: str
+) -> None:
+    """A refused value is shown back cut to ``ECHO_CHARS`` characters and a few items: a
+    900 kB name is not sent back whole (it was, in full, in the 422)."""
+    api = httpx.Client(base_url=live_server.url, headers={"Authorization": f"Bearer {admin_token}"})
+    r = api.post(
+        "/api/experiments",
+        json={"name": "n" * 900_000, "algorithms": ["IM-PB"], "seeds": list(range(5_000))},
+    )
+    assert r.status_code == 422, r.text[:300]
+    assert len(r.content) < 10_000, len(r.content)
+    (error,) = [e for e in r.json()["detail"] if e["loc"] == ["body", "name"]]
+    assert error["input"].startswith("n" * ECHO_CHARS) and len(error["input"]) < ECHO_CHARS + 10
+    r = api.post("/api/runs", json=[list(range(300))] * 300)
+    assert r.status_code == 422 and len(r.content) < 10_000, len(r.content)
