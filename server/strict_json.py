@@ -15,11 +15,11 @@ and replays it. The check costs one extra parse; the walk for the field's path r
 the parse met a non-finite literal or the raw body holds a surrogate or NUL escape.
 
 Nesting is bounded before any parse (``nesting_depth``: one linear scan of the raw body, strings
-skipped): Python's parser takes a few hundred levels, but every recursive step after it (the
-validation handler's encoding of the echoed input, ``jsonable_encoder``) has its own recursion
-limit, and a body 500 to 980 levels deep got through the parser and then failed there (a 500,
-or a reset connection). No body the service takes nests more than a few levels (a completion
-report's regions: 5), so ``MAX_DEPTH`` leaves ample room. PostgreSQL text cannot hold NUL, and
+skipped): Python's parser takes nearly a thousand levels, but every recursive step after it (the
+validation handler's encoding of the echoed input, ``jsonable_encoder``) meets the recursion
+limit far sooner, and a ``RecursionError`` there is a 500 (or a reset connection). No body the
+service takes nests more than a few levels (a completion report's regions: 5), so ``MAX_DEPTH``
+leaves ample room. PostgreSQL text cannot hold NUL, and
 a NUL in a stored name is a trap for every later reader: both refuse it here, alike on SQLite.
 """
 

@@ -148,7 +148,7 @@ class Checkpoint:
         if not isinstance(body, dict) or doc.get("sha256") != digest:
             raise CheckpointError("checkpoint: digest does not verify (corrupted or altered)")
         iteration = body.get("iteration")
-        if type(iteration) is not int:  # 5.9 (or "5", true) is no count of records: not int()'d
+        if type(iteration) is not int:  # a count: 5.9, "5" or true is refused, never truncated
             raise CheckpointError(f"checkpoint: iteration {iteration!r:.40} is not an integer")
         try:
             cp = cls(

@@ -175,10 +175,10 @@ def test_nesting_past_the_bound_is_422_at_any_depth(
     live_server: LiveServer, admin_token: str, worker_token: str, scope: str
 ) -> None:
     """Every JSON route, nested 63, 64, 65, 500, 900, 5,000 and 100,000 levels deep: past
-    ``MAX_DEPTH`` a 422 ``json_depth`` before the body is parsed (500 to 980 levels answered 500
-    or reset the connection: the echo of the input recursed); up to it the route's own 422 (or
-    403 for a route the worker token may not call), whose echo of the input is a few levels
-    deep. The connection stays up throughout."""
+    ``MAX_DEPTH`` a 422 ``json_depth`` before the body is parsed (from some hundreds of levels a
+    recursive echo of the input fails: a 500, or a reset connection); up to it the route's own
+    422 (or 403 for a route the worker token may not call), whose echo of the input is a few
+    levels deep. The connection stays up throughout."""
     token = admin_token if scope == "admin" else worker_token
     with httpx.Client(
         base_url=live_server.url, headers={"Authorization": f"Bearer {token}"}, timeout=60
@@ -227,7 +227,7 @@ def test_a_validation_error_echoes_a_bounded_input(
     live_server: LiveServer, admin_token: str
 ) -> None:
     """A refused value is shown back cut to ``ECHO_CHARS`` characters and a few items: a
-    900 kB name is not sent back whole (it was, in full, in the 422)."""
+    900 kB name is not sent back whole, nor a list of 300 lists of 300 numbers."""
     api = httpx.Client(base_url=live_server.url, headers={"Authorization": f"Bearer {admin_token}"})
     r = api.post(
         "/api/experiments",

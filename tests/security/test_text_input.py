@@ -1,7 +1,8 @@
 """NUL and text that is not UTF-8, anywhere in a request: a 422 naming the field, the same on
-SQLite and PostgreSQL, and nothing stored. A NUL in a worker's name was stored on SQLite and
-answered 503 "database unavailable" on PostgreSQL (a false outage signal a worker retries). A
-real uvicorn on loopback, over both backends.
+SQLite and PostgreSQL, and nothing stored. Unrefused, a NUL in a worker's name is stored by
+SQLite and refused by PostgreSQL's driver, which the database layer answers 503 "database
+unavailable" (a false outage signal a worker retries). A real uvicorn on loopback, over both
+backends.
 """
 
 from __future__ import annotations
@@ -91,8 +92,8 @@ def test_a_nul_in_a_name_is_422_on_both_backends(
 def test_nul_or_bad_unicode_in_the_query_is_422_naming_the_parameter(
     live_server: LiveServer, admin_token: str, query: str, loc: list, kind: str
 ) -> None:
-    """On every route, before the route reads it (a lone surrogate was taken as three
-    replacement characters and searched for)."""
+    """On every route, before the route reads it (Starlette decodes a lone surrogate to three
+    replacement characters, which a route would search for)."""
     api = client(live_server.url, admin_token)
     for path in ("/api/runs", "/api/experiments", "/api/workers", "/runs"):
         _refused(api.get(f"{path}?{query}"), loc, kind)

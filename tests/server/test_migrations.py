@@ -1,5 +1,5 @@
 """Migrations: upgrade from empty, the models equal the migrated schema, old schemas refused,
-and 0008's rewrite of the settings stored before ``learner.progress``."""
+0008's rewrite of the settings stored before ``learner.progress``, and 0009's lease owner."""
 
 from __future__ import annotations
 
@@ -19,7 +19,7 @@ from server.auth import create_token
 from server.db import migrate
 from server.db.engine import make_engine
 from server.db.models import Base, Experiment, Run
-from server.errors import SchemaOutOfDate
+from server.errors import LeaseLost, SchemaOutOfDate
 from server.settings import Settings
 from tests.helpers.live_server import start_server
 from worker.settings import RunSettings
@@ -207,5 +207,59 @@ def test_0008_downgrade_gives_back_what_0007_stored(db_url: str) -> None:
         _downgrade(engine, "0007")
         with Session(engine) as s:
             assert (_run_settings(s, run_id), s.get(Experiment, exp_id).settings) == before
+    finally:
+        engine.dispose()
+
+
+# -- 0009: a lease is bound to the token that claimed it -----------------------------------------
+
+
+def test_0009_adds_the_lease_owner_in_place_and_keeps_running_leases(db_url: str) -> None:
+    """Upgrading a database holding a running run (claimed before the column existed) keeps
+    the run and its lease usable by its worker, whichever token it now calls with; a new claim
+    records its token; downgrading drops the column and keeps the rows."""
+    from server import queue
+    from server.db.session import Database
+
+    _, run_id = _make_0007_database(db_url)
+    engine = make_engine(db_url)
+    try:
+        migrate.upgrade(engine, "0008")
+        now = datetime.now(UTC).replace(tzinfo=None)
+        with engine.begin() as conn:
+            conn.execute(
+                Run.__table__.update()
+                .where(Run.__table__.c.id == run_id)
+                .values(status="running", worker="w", lease_id="L", lease_expires_at=now)
+            )
+        migrate.upgrade(engine)
+        with engine.connect() as conn:
+            assert "lease_token_id" in {c["name"] for c in inspect(conn).get_columns("runs")}
+        db = Database(engine)
+        queue.heartbeat(
+            db,
+            run_id,
+            "L",
+            60,
+            iteration=None,
+            rate=None,
+            errors=None,
+            global_error=None,
+            owner=queue.LeaseOwner(token_id=12345, worker="w"),
+        )
+        with pytest.raises(LeaseLost):  # its worker name is still checked
+            queue.release(db, run_id, "L", queue.LeaseOwner(token_id=12345, worker="other"))
+        queue.release(db, run_id, "L", queue.LeaseOwner(token_id=12345, worker="w"))
+        got = queue.claim(db, "w2", 60, token_id=7)
+        assert got is not None and got.run_id == run_id
+        with Session(engine) as s:
+            assert s.get(Run, run_id).lease_token_id == 7
+        _downgrade(engine, "0008")
+        with engine.connect() as conn:
+            assert migrate.current_revision(conn) == "0008"
+            assert "lease_token_id" not in {c["name"] for c in inspect(conn).get_columns("runs")}
+        with Session(engine) as s:
+            status = s.execute(select(Run.status, Run.lease_id).where(Run.id == run_id)).one()
+            assert status == ("running", got.lease_id)
     finally:
         engine.dispose()

@@ -1,8 +1,8 @@
 """Every integer the API takes refuses a number with a decimal point (``5.9``, and ``5.0``
 alike: JSON writes an integer without one): each integer field of each request model, found by
 walking the models of the app's routes (a new model or field is covered by itself), and over a
-real server the path and query integers, a heartbeat's iteration and a checkpoint's iteration
-(``5.9`` was stored as 5)."""
+real server the path and query integers and a heartbeat's iteration (a checkpoint's iteration:
+``tests/server/test_checkpoints.py``)."""
 
 from __future__ import annotations
 
