@@ -18,13 +18,14 @@ Nesting is bounded before any parse (``nesting_depth``: one linear scan of the r
 skipped): Python's parser takes nearly a thousand levels, but every recursive step after it (the
 validation handler's encoding of the echoed input, ``jsonable_encoder``) meets the recursion
 limit far sooner, and a ``RecursionError`` there is a 500 (or a reset connection). No body the
-service takes nests more than a few levels (a completion report's regions: 5), so ``MAX_DEPTH``
-leaves ample room. PostgreSQL text cannot hold NUL, and
-a NUL in a stored name is a trap for every later reader: both refuse it here, alike on SQLite.
+service takes nests more than a few levels (a completion report: 7), so ``MAX_DEPTH`` leaves
+ample room. A NUL is refused in every string and key: PostgreSQL text cannot hold one, and
+SQLite would store what PostgreSQL refuses, so both backends answer the same 422.
 """
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 import re
@@ -204,15 +205,15 @@ def echo(value: Any, depth: int = ECHO_DEPTH) -> Any:
     if isinstance(value, dict | list | tuple):
         if depth <= 0:
             return CUT
-        items = list(value.items()) if isinstance(value, dict) else list(enumerate(value))
-        shown = items[:ECHO_ITEMS]
+        more = len(value) - ECHO_ITEMS
         if isinstance(value, dict):
+            shown = itertools.islice(value.items(), ECHO_ITEMS)
             out: dict[Any, Any] = {echo(str(k), 0): echo(v, depth - 1) for k, v in shown}
-            if len(items) > ECHO_ITEMS:
-                out[CUT] = f"{len(items) - ECHO_ITEMS} more"
+            if more > 0:
+                out[CUT] = f"{more} more"
             return out
-        listed = [echo(v, depth - 1) for _, v in shown]
-        return listed + [CUT] if len(items) > ECHO_ITEMS else listed
+        listed = [echo(v, depth - 1) for v in itertools.islice(value, ECHO_ITEMS)]
+        return [*listed, CUT] if more > 0 else listed
     return printable(value)
 
 
