@@ -41,10 +41,11 @@ JSON_TYPES = ("application/json",)
 MAX_DEPTH = 64
 """The deepest nesting of arrays and objects a JSON body may have (``[[1]]`` is 2): deeper is a
 422 ``json_depth`` before the body is parsed."""
-# A JSON string, escapes included; an unterminated one runs to the end (so that every match
-# attempt succeeds: no rescan from each later quote, the pass stays linear).
-STRING = re.compile(rb'"[^"\\]*(?:\\.[^"\\]*)*(?:"|\\?\Z)', re.DOTALL)
-NOT_BRACKETS = bytes(b for b in range(256) if b not in b"[]{}")
+ESCAPE = re.compile(rb"\\.", re.DOTALL)  # a backslash and the character it escapes
+NOT_STRUCTURE = bytes(b for b in range(256) if b not in b'"[]{}')
+# A string once only quotes and brackets are left; an unterminated one runs to the end (every
+# match attempt succeeds: no rescan from each later quote, the pass stays linear).
+STRING = re.compile(rb'"[^"]*(?:"|\Z)')
 
 
 class _NonFinite:
@@ -107,10 +108,12 @@ def _encodable(s: str) -> bool:
 
 
 def nesting_depth(body: bytes) -> int:
-    """The deepest nesting of brackets in ``body`` outside its JSON strings, in one linear pass
-    (a regex drops the strings, escapes included; the brackets left are counted as +1 and -1).
-    A body that is not JSON gets some number: the parser refuses it anyway."""
-    brackets = STRING.sub(b"", body).translate(None, NOT_BRACKETS)
+    """The deepest nesting of brackets in ``body`` outside its JSON strings, in linear passes:
+    escapes dropped (so that no escaped quote ends a string), then everything but quotes and
+    brackets, then the strings; the brackets left count +1 and -1. A body that is not JSON
+    gets some number: the parser refuses it anyway."""
+    structure = ESCAPE.sub(b"", body).translate(None, NOT_STRUCTURE)
+    brackets = STRING.sub(b"", structure)
     if not brackets:
         return 0
     codes = np.frombuffer(brackets, dtype=np.uint8)
