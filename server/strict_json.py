@@ -1,4 +1,5 @@
-"""JSON bodies hold finite numbers and valid unicode, or get a 422 naming the field.
+"""JSON bodies hold finite numbers, valid unicode without NUL, and nest at most ``MAX_DEPTH``
+levels, or get a 422 naming the field.
 
 Python's ``json`` (which FastAPI parses with) takes the non-JSON literals ``NaN``, ``Infinity``
 and ``-Infinity`` and keeps a lone surrogate escape (``"\\ud800"``) as a string no UTF-8 encoder
@@ -11,21 +12,40 @@ makes any error detail encodable, for the validation handler (``server.app``).
 A pure ASGI middleware behind authentication and the body limit (``server.gate``,
 ``server.limits``): it buffers a body the route would buffer anyway (a JSON body is parsed whole)
 and replays it. The check costs one extra parse; the walk for the field's path runs only when
-the parse met a non-finite literal or the raw body holds a surrogate escape.
+the parse met a non-finite literal or the raw body holds a surrogate or NUL escape.
+
+Nesting is bounded before any parse (``nesting_depth``: one linear scan of the raw body, strings
+skipped): Python's parser takes nearly a thousand levels, but every recursive step after it (the
+validation handler's encoding of the echoed input, ``jsonable_encoder``) meets the recursion
+limit far sooner, and a ``RecursionError`` there is a 500 (or a reset connection). No body the
+service takes nests more than a few levels (a completion report: 7), so ``MAX_DEPTH`` leaves
+ample room. A NUL is refused in every string and key: PostgreSQL text cannot hold one, and
+SQLite would store what PostgreSQL refuses, so both backends answer the same 422.
 """
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 import re
 from typing import Any
 
+import numpy as np
+
 from server.asgi import Message, Receive, Scope, Send, send_json
 
-SURROGATE_ESCAPE = re.compile(rb"\\u[dD][89a-fA-F]", re.ASCII)
+SURROGATE_ESCAPE = re.compile(rb"\\u(?:[dD][89a-fA-F]|0000)", re.ASCII)  # or a NUL escape
 BIG_EXPONENT = re.compile(rb"[eE][+]?0*[0-9]{3,}")  # a number that may overflow to inf
 JSON_TYPES = ("application/json",)
+MAX_DEPTH = 64
+"""The deepest nesting of arrays and objects a JSON body may have (``[[1]]`` is 2): deeper is a
+422 ``json_depth`` before the body is parsed."""
+ESCAPE = re.compile(rb"\\.", re.DOTALL)  # a backslash and the character it escapes
+NOT_STRUCTURE = bytes(b for b in range(256) if b not in b'"[]{}')
+# A string once only quotes and brackets are left; an unterminated one runs to the end (every
+# match attempt succeeds: no rescan from each later quote, the pass stays linear).
+STRING = re.compile(rb'"[^"]*(?:"|\Z)')
 
 
 class _NonFinite:
@@ -55,6 +75,8 @@ def _problem(value: Any) -> tuple[list[Any], str, str, str] | None:
                     "Input should be valid unicode (a lone surrogate)",
                     printable(v),
                 )
+            if "\x00" in v:
+                return (path, "string_nul", "Input should not contain the NUL character", v)
         elif isinstance(v, dict):
             for k, item in reversed(list(v.items())):
                 if not _encodable(k):
@@ -63,6 +85,13 @@ def _problem(value: Any) -> tuple[list[Any], str, str, str] | None:
                         "string_unicode",
                         "Keys should be valid unicode (a lone surrogate)",
                         printable(k),
+                    )
+                if "\x00" in k:
+                    return (
+                        [*path, k],
+                        "string_nul",
+                        "Keys should not contain the NUL character",
+                        k,
                     )
                 stack.append(([*path, k], item))
         elif isinstance(v, list):
@@ -78,9 +107,24 @@ def _encodable(s: str) -> bool:
     return True
 
 
+def nesting_depth(body: bytes) -> int:
+    """The deepest nesting of brackets in ``body`` outside its JSON strings, in linear passes:
+    escapes dropped (so that no escaped quote ends a string), then everything but quotes and
+    brackets, then the strings; the brackets left count +1 and -1. A body that is not JSON
+    gets some number: the parser refuses it anyway."""
+    structure = ESCAPE.sub(b"", body).translate(None, NOT_STRUCTURE)
+    brackets = STRING.sub(b"", structure)
+    if not brackets:
+        return 0
+    codes = np.frombuffer(brackets, dtype=np.uint8)
+    steps = np.where((codes == ord("[")) | (codes == ord("{")), 1, -1)
+    return int(np.cumsum(steps).max())
+
+
 def check_body(body: bytes) -> dict[str, Any] | None:
-    """The 422 error for a JSON ``body`` holding a non-finite number, a lone surrogate or bytes
-    that are not UTF-8; None when it has none (or is not JSON at all: the app says so)."""
+    """The 422 error for a JSON ``body`` nested more than ``MAX_DEPTH`` levels deep, holding a
+    non-finite number, a lone surrogate, a NUL character or bytes that are not UTF-8; None when
+    it has none (or is not JSON at all: the app says so)."""
     found_constant = False
 
     def constant(literal: str) -> _NonFinite:
@@ -92,6 +136,16 @@ def check_body(body: bytes) -> dict[str, Any] | None:
         text = body.decode("utf-8")
     except UnicodeDecodeError as exc:
         return _error(["body"], "utf8", f"The body is not UTF-8 (byte {exc.start})", None)
+    # The common case first: too few brackets to nest too deeply.
+    opening = body.count(b"[") + body.count(b"{")
+    depth = nesting_depth(body) if opening > MAX_DEPTH else 0
+    if depth > MAX_DEPTH:
+        return _error(
+            ["body"],
+            "json_depth",
+            f"The body nests {depth} levels deep; at most {MAX_DEPTH} are accepted",
+            None,
+        )
 
     def number(literal: str) -> float | _NonFinite:
         value = float(literal)
@@ -134,6 +188,36 @@ def printable(value: Any) -> Any:
     if isinstance(value, list | tuple):
         return [printable(v) for v in value]
     return value
+
+
+ECHO_DEPTH = 4  # levels of a refused input a validation error shows back
+ECHO_ITEMS = 20  # items of each list or object shown
+ECHO_CHARS = 200  # characters of each string shown
+CUT = "..."
+
+
+def echo(value: Any, depth: int = ECHO_DEPTH) -> Any:
+    """``value`` made ``printable`` and cut to ``depth`` levels, ``ECHO_ITEMS`` items per level
+    and ``ECHO_CHARS`` characters per string (the rest replaced by ``CUT``): what a validation
+    error shows of the input it refuses. The input may nest as deeply as ``MAX_DEPTH`` and be
+    megabytes long; the error only has to show where it went wrong, and its encoding
+    (``jsonable_encoder``, recursive) stays a few levels deep whatever was sent."""
+    if isinstance(value, bytes | bytearray | str):
+        text = printable(value)
+        return text if len(text) <= ECHO_CHARS else text[:ECHO_CHARS] + CUT
+    if isinstance(value, dict | list | tuple):
+        if depth <= 0:
+            return CUT
+        more = len(value) - ECHO_ITEMS
+        if isinstance(value, dict):
+            shown = itertools.islice(value.items(), ECHO_ITEMS)
+            out: dict[Any, Any] = {echo(str(k), 0): echo(v, depth - 1) for k, v in shown}
+            if more > 0:
+                out[CUT] = f"{more} more"
+            return out
+        listed = [echo(v, depth - 1) for v in itertools.islice(value, ECHO_ITEMS)]
+        return [*listed, CUT] if more > 0 else listed
+    return printable(value)
 
 
 def _json_kind(scope: Scope) -> str | None:

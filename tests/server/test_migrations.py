@@ -1,5 +1,5 @@
 """Migrations: upgrade from empty, the models equal the migrated schema, old schemas refused,
-and 0008's rewrite of the settings stored before ``learner.progress``."""
+0008's rewrite of the settings stored before ``learner.progress``, and 0009's lease owner."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ import pytest
 from alembic import command
 from alembic.autogenerate import compare_metadata
 from alembic.runtime.migration import MigrationContext
-from sqlalchemy import MetaData, delete, inspect, select, text
+from sqlalchemy import MetaData, delete, insert, inspect, select, text
 from sqlalchemy.orm import Session
 
 from server.app import open_database
@@ -21,7 +21,7 @@ from server.db import migrate
 from server.db.engine import make_engine
 from server.db.models import Base, Experiment, Run
 from server.db.session import Database
-from server.errors import SchemaOutOfDate
+from server.errors import LeaseLost, SchemaOutOfDate
 from server.settings import Settings
 from tests.helpers.live_server import start_server
 from worker.settings import RunSettings
@@ -105,21 +105,25 @@ def _make_0007_database(db_url: str) -> tuple[int, int]:
             )
             s.add(exp)
             s.flush()
-            run = Run(
-                experiment_id=exp.id,
-                algorithm="IM-PB",
-                seed=0,
-                iterations=40,
-                settings=settings,
-                status="queued",
-                max_attempts=2,
-                created_at=now,
-                queued_at=now,
-                package_version="0.1.0",
-            )
-            s.add(run)
-            s.flush()
-            return exp.id, run.id
+            # Only the columns 0007 has (the model's later ones are not written).
+            run_id = s.execute(
+                insert(Run.__table__)
+                .values(
+                    experiment_id=exp.id,
+                    algorithm="IM-PB",
+                    seed=0,
+                    iterations=40,
+                    settings=settings,
+                    status="queued",
+                    attempts=0,
+                    max_attempts=2,
+                    created_at=now,
+                    queued_at=now,
+                    package_version="0.1.0",
+                )
+                .returning(Run.__table__.c.id)
+            ).scalar_one()
+            return exp.id, run_id
     finally:
         engine.dispose()
 
@@ -162,6 +166,11 @@ def test_runs_stored_before_0008_read_back_as_memory(db_url: str, tmp_path) -> N
         db.dispose()
 
 
+def _run_settings(s: Session, run_id: int) -> dict:
+    """A run's stored settings, read with the columns every revision has."""
+    return s.execute(select(Run.settings).where(Run.id == run_id)).scalar_one()
+
+
 def _downgrade(engine, revision: str) -> None:
     with engine.connect() as conn:
         cfg = migrate.alembic_config()
@@ -177,7 +186,7 @@ def test_0008_downgrade_gives_back_what_0007_stored(db_url: str) -> None:
     engine = make_engine(db_url)
     try:
         with Session(engine) as s:
-            before = (s.get(Run, run_id).settings, s.get(Experiment, exp_id).settings)
+            before = (_run_settings(s, run_id), s.get(Experiment, exp_id).settings)
         migrate.upgrade(engine, "0008")
         with Session(engine) as s, s.begin():
             new = s.get(Run, run_id)
@@ -194,12 +203,66 @@ def test_0008_downgrade_gives_back_what_0007_stored(db_url: str) -> None:
         with pytest.raises(RuntimeError, match="sgim-acts"):
             _downgrade(engine, "0007")
         with engine.connect() as conn:
-            assert migrate.current_revision(conn) == "0008"
+            assert migrate.current_revision(conn) in ("0008", migrate.head_revision())
         with Session(engine) as s, s.begin():
             s.execute(delete(Run).where(Run.id != run_id))
         _downgrade(engine, "0007")
         with Session(engine) as s:
-            assert (s.get(Run, run_id).settings, s.get(Experiment, exp_id).settings) == before
+            assert (_run_settings(s, run_id), s.get(Experiment, exp_id).settings) == before
+    finally:
+        engine.dispose()
+
+
+# -- 0010: a lease is bound to the token that claimed it -----------------------------------------
+
+
+def test_0010_adds_the_lease_owner_in_place_and_keeps_running_leases(db_url: str) -> None:
+    """Upgrading a database holding a running run (claimed before the column existed) keeps
+    the run and its lease usable by its worker, whichever token it now calls with; a new claim
+    records its token; downgrading drops the column and keeps the rows."""
+    from server import queue
+    from server.db.session import Database
+
+    _, run_id = _make_0007_database(db_url)
+    engine = make_engine(db_url)
+    try:
+        migrate.upgrade(engine, "0009")
+        now = datetime.now(UTC).replace(tzinfo=None)
+        with engine.begin() as conn:
+            conn.execute(
+                Run.__table__.update()
+                .where(Run.__table__.c.id == run_id)
+                .values(status="running", worker="w", lease_id="L", lease_expires_at=now)
+            )
+        migrate.upgrade(engine)
+        with engine.connect() as conn:
+            assert "lease_token_id" in {c["name"] for c in inspect(conn).get_columns("runs")}
+        db = Database(engine)
+        queue.heartbeat(
+            db,
+            run_id,
+            "L",
+            60,
+            iteration=None,
+            rate=None,
+            errors=None,
+            global_error=None,
+            owner=queue.LeaseOwner(token_id=12345, worker="w"),
+        )
+        with pytest.raises(LeaseLost):  # its worker name is still checked
+            queue.release(db, run_id, "L", queue.LeaseOwner(token_id=12345, worker="other"))
+        queue.release(db, run_id, "L", queue.LeaseOwner(token_id=12345, worker="w"))
+        got = queue.claim(db, "w2", 60, token_id=7)
+        assert got is not None and got.run_id == run_id
+        with Session(engine) as s:
+            assert s.get(Run, run_id).lease_token_id == 7
+        _downgrade(engine, "0009")
+        with engine.connect() as conn:
+            assert migrate.current_revision(conn) == "0009"
+            assert "lease_token_id" not in {c["name"] for c in inspect(conn).get_columns("runs")}
+        with Session(engine) as s:
+            status = s.execute(select(Run.status, Run.lease_id).where(Run.id == run_id)).one()
+            assert status == ("running", got.lease_id)
     finally:
         engine.dispose()
 
