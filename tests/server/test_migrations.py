@@ -187,7 +187,7 @@ def test_0008_downgrade_gives_back_what_0007_stored(db_url: str) -> None:
     try:
         with Session(engine) as s:
             before = (_run_settings(s, run_id), s.get(Experiment, exp_id).settings)
-        migrate.upgrade(engine, "0008")
+        migrate.upgrade(engine)
         with Session(engine) as s, s.begin():
             new = s.get(Run, run_id)
             s.add(
@@ -447,7 +447,7 @@ def test_0009_keeps_every_row_and_id_and_hands_no_id_out_twice(db_url: str) -> N
     try:
         before = _snapshot(engine)
         migrate.upgrade(engine)
-        after = _snapshot(engine)
+        after = _snapshot(engine, _columns(before))  # later revisions add columns
         assert {n: len(rows) for n, rows in after.items()} == counts
         assert after == before
         with engine.connect() as conn:
@@ -515,7 +515,7 @@ def test_0009_downgrade_keeps_every_row_and_id(db_url: str) -> None:
                     assert "AUTOINCREMENT" not in sql, sql
             assert set(_sqlite_sequence(engine)).isdisjoint(ROW_IDS)
         migrate.upgrade(engine)
-        assert _snapshot(engine) == before
+        assert _snapshot(engine, _columns(before)) == before
     finally:
         engine.dispose()
 
