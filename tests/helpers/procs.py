@@ -26,6 +26,12 @@ from tests.helpers.worker_with import impb_command
 
 ROOT = Path(__file__).resolve().parents[2]
 SMALL_EVAL = {"early": [0, 10, 50, 100], "every": 50, "analysis_goals": 100}
+# Bounds of the waits whose length depends on the machine's load, not on the code's behaviour:
+# a process's start (imports, a fresh database's migrations: 10-11 s seen at a load of 17 on 2
+# cores) and a healthy worker's lease (heartbeats every lease / 3: a 6 s lease leaves a worker
+# 4 s of stall before it loses a run it holds). Both only cost time when something hangs.
+STARTUP_S = 120.0
+HEALTHY_LEASE_S = 6.0
 
 
 def wait_for(cond: Callable[[], Any], timeout: float, what: str, every: float = 0.05) -> Any:
@@ -65,7 +71,7 @@ class ServerProc:
     def url(self) -> str:
         return f"http://127.0.0.1:{self.port}"
 
-    def start(self, timeout: float = 30.0) -> ServerProc:
+    def start(self, timeout: float = STARTUP_S) -> ServerProc:
         self.proc = loopback.start_server(self.port, self.data_dir, self.log, env=self.env)
         self.starts += 1
         self.token = loopback.wait_serving(self.url, self.proc, self.data_dir, self.log, timeout)

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import os
 import threading
+import time
 import uuid
 from collections.abc import Iterator
 from datetime import datetime, timedelta
@@ -47,7 +48,8 @@ pytestmark = pytest.mark.skipif(
 
 LEASE = 0.05
 RUNS = 4
-ROUNDS = 120  # claim attempts per worker thread
+ROUNDS = 120  # claim attempts per worker thread, at least
+MIN_SECONDS = 2.0  # and for at least 40 leases, so leases expire however fast the rounds go
 BEATS = 3
 
 
@@ -95,7 +97,9 @@ def test_two_servers_reaping_and_claiming_never_double_lease_or_lose_a_run(pg_ur
 
     def worker(db: Database, name: str) -> None:
         try:
-            for _ in range(ROUNDS):
+            rounds, until = 0, time.monotonic() + MIN_SECONDS
+            while rounds < ROUNDS or time.monotonic() < until:
+                rounds += 1
                 before = utcnow()
                 try:
                     c = queue.claim(db, name, LEASE, max_runs=1)

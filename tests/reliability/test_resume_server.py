@@ -17,7 +17,7 @@ import sys
 import pytest
 
 from server.settings import DB_FILENAME
-from tests.helpers.procs import ROOT, SMALL_EVAL, Procs, run_of, wait_for
+from tests.helpers.procs import HEALTHY_LEASE_S, ROOT, SMALL_EVAL, Procs, run_of, wait_for
 from tests.helpers.run_results import stored
 from worker import runner
 from worker.protocol import EpisodeBatch
@@ -55,7 +55,9 @@ def test_killed_three_times_and_resumed_by_other_workers_is_the_uninterrupted_ru
     want_digest = EpisodeBatch.concatenate(batches).digest()
 
     # Each death is a lost lease, which counts as an attempt: allow more than the default.
-    srv = procs.server(IMPB_LEASE_SECONDS=2, IMPB_REAP_INTERVAL=0.2, IMPB_MAX_ATTEMPTS=10)
+    srv = procs.server(
+        IMPB_LEASE_SECONDS=HEALTHY_LEASE_S, IMPB_REAP_INTERVAL=0.2, IMPB_MAX_ATTEMPTS=10
+    )
     api = srv.api()
     run_id = api.post("/api/runs", json={"settings": settings.model_dump(mode="json")}).json()["id"]
     for k, at in enumerate(KILLS):
@@ -86,7 +88,9 @@ def test_a_stored_checkpoint_that_no_longer_verifies_means_starting_over(procs: 
     settings = RunSettings(algorithm="Random-PB", seed=7, iterations=100, evaluation=SMALL_EVAL)
     batches: list[EpisodeBatch] = []
     want = runner.run(settings, on_batch=batches.append)
-    srv = procs.server(IMPB_LEASE_SECONDS=2, IMPB_REAP_INTERVAL=0.2, IMPB_MAX_ATTEMPTS=10)
+    srv = procs.server(
+        IMPB_LEASE_SECONDS=HEALTHY_LEASE_S, IMPB_REAP_INTERVAL=0.2, IMPB_MAX_ATTEMPTS=10
+    )
     api = srv.api()
     run_id = api.post("/api/runs", json={"settings": settings.model_dump(mode="json")}).json()["id"]
     w = killing_worker(procs, srv.url, srv.token, "w0", 60)

@@ -142,7 +142,9 @@ def test_full_disk_answers_507_serves_reads_and_recovers(procs: Procs, small_dis
         api.post("/api/runs", json={"settings": s.model_dump(mode="json")}).json()["id"]
         for s in (short, long)
     ]
-    slow = {"IMPB_SYNTHETIC_DELAY": "0.02"}  # the long run takes about 6 s
+    # The long run takes about 30 s: it is still running after the disk is filled and the
+    # loop below has met its refusal, however slowly that goes.
+    slow = {"IMPB_SYNTHETIC_DELAY": "0.1"}
     procs.worker(srv.url, srv.token, "w", "--batch-size", "20", env=slow, run_fn=SYNTHETIC)
     wait_for(
         lambda: run_of(api, ids[0])["status"] == "succeeded" and run_of(api, ids[1])["records"],

@@ -12,7 +12,7 @@ from __future__ import annotations
 import signal
 
 from bench.synthetic import run as synthetic_run
-from tests.helpers.procs import SMALL_EVAL, Procs, run_of, wait_for
+from tests.helpers.procs import HEALTHY_LEASE_S, SMALL_EVAL, Procs, run_of, wait_for
 from tests.helpers.run_results import expected, stored
 from tests.helpers.worker_with import SLOW_RUNNER, SYNTHETIC
 from worker.settings import RunSettings
@@ -21,7 +21,7 @@ from worker.settings import RunSettings
 def test_sigkilled_worker_run_is_finished_by_another_identically(procs: Procs) -> None:
     settings = RunSettings(algorithm="IM-PB", seed=3, iterations=300, evaluation=SMALL_EVAL)
     want_curves, want_digest = expected(settings)
-    srv = procs.server(IMPB_LEASE_SECONDS=2, IMPB_REAP_INTERVAL=0.2)
+    srv = procs.server(IMPB_LEASE_SECONDS=HEALTHY_LEASE_S, IMPB_REAP_INTERVAL=0.2)
     api = srv.api()
     run_id = api.post("/api/runs", json={"settings": settings.model_dump(mode="json")}).json()["id"]
 
@@ -62,7 +62,7 @@ def test_sigkilled_worker_run_is_finished_by_another_identically(procs: Procs) -
 def test_paused_worker_past_its_lease_never_overwrites_the_new_attempt(procs: Procs) -> None:
     settings = RunSettings(algorithm="RandomPolicy", seed=11, iterations=200)
     want_curves, want_digest = expected(settings, synthetic_run)
-    srv = procs.server(IMPB_LEASE_SECONDS=1.5, IMPB_REAP_INTERVAL=0.2)
+    srv = procs.server(IMPB_LEASE_SECONDS=HEALTHY_LEASE_S, IMPB_REAP_INTERVAL=0.2)
     api = srv.api()
     run_id = api.post(
         "/api/runs", json={"settings": {"algorithm": "RandomPolicy", "seed": 11, "iterations": 200}}

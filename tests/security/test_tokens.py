@@ -179,8 +179,11 @@ def test_impb_token_create_list_revoke(
     code, out, _ = _cli(capsys, "token", "list", *where)
     assert code == 0 and "expires (UTC)" in out and "revoked (UTC)" in out
     ci = next(line for line in out.splitlines() if line.endswith("  ci"))
-    expected = utcnow() + timedelta(days=30)
-    assert "active" in ci and f"{expected:%Y-%m-%d}" in ci
+    # The expiry is 30 days from its creation, which this test brackets (midnight may fall
+    # between the command and this line).
+    days = {f"{utcnow() - timedelta(minutes=5) + timedelta(days=30):%Y-%m-%d}",
+            f"{utcnow() + timedelta(days=30):%Y-%m-%d}"}  # fmt: skip
+    assert "active" in ci and any(day in ci for day in days)
     # By name; a name several tokens share needs an id or --all; unknown names are refused.
     code, out, _ = _cli(capsys, "token", "revoke", *where, "ci")
     assert code == 0 and "revoked token 1 (ci, worker)" in out

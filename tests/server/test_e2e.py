@@ -16,6 +16,7 @@ import pytest
 from server.db.session import Database
 from server.settings import Settings
 from tests.helpers.live_server import ROOT, LiveServer, start_server
+from tests.helpers.procs import HEALTHY_LEASE_S, STARTUP_S
 from tests.helpers.worker_with import SYNTHETIC, impb_command
 from worker.protocol import EpisodeBatch
 from worker.remote.client import WorkerClient
@@ -164,7 +165,7 @@ def test_lease_expires_when_a_worker_dies(
     settings: Settings, db: Database, admin_token: str, procs: list
 ) -> None:
     live, server, thread = start_server(
-        settings.model_copy(update={"lease_seconds": 1.5, "reap_interval": 0.2}), db
+        settings.model_copy(update={"lease_seconds": HEALTHY_LEASE_S, "reap_interval": 0.2}), db
     )
     try:
         api = _api(live, admin_token)
@@ -175,10 +176,10 @@ def test_lease_expires_when_a_worker_dies(
             live, admin_token, *SYNTH, env={"IMPB_SYNTHETIC_DELAY": "0.5"}, run_fn=SYNTHETIC
         )
         procs.append(slow)
-        _wait(lambda: _run(api, run["id"])["status"] == "running", 20, "the claim")
+        _wait(lambda: _run(api, run["id"])["status"] == "running", STARTUP_S, "the claim")
         slow.send_signal(signal.SIGKILL)
         slow.wait()
-        _wait(lambda: _run(api, run["id"])["status"] == "queued", 10, "the lease to expire")
+        _wait(lambda: _run(api, run["id"])["status"] == "queued", 60, "the lease to expire")
         assert "lost its lease" in _run(api, run["id"])["error"]
         procs.append(_worker(live, admin_token, *SYNTH, "--max-runs", "1", run_fn=SYNTHETIC))
         _wait(lambda: _run(api, run["id"])["status"] == "succeeded", 30, "the second attempt")
@@ -192,7 +193,9 @@ def test_lease_expires_when_a_worker_dies(
 def test_cancelled_run_stops_its_worker_and_sigterm_gives_runs_back(
     settings: Settings, db: Database, admin_token: str, procs: list
 ) -> None:
-    live, server, thread = start_server(settings.model_copy(update={"lease_seconds": 1.5}), db)
+    live, server, thread = start_server(
+        settings.model_copy(update={"lease_seconds": HEALTHY_LEASE_S}), db
+    )
     try:
         api = _api(live, admin_token)
         body = {"settings": {"algorithm": "RandomPolicy", "iterations": 400}}
@@ -201,10 +204,10 @@ def test_cancelled_run_stops_its_worker_and_sigterm_gives_runs_back(
             live, admin_token, *SYNTH, env={"IMPB_SYNTHETIC_DELAY": "0.02"}, run_fn=SYNTHETIC
         )
         procs.append(worker)
-        _wait(lambda: _run(api, first["id"])["records"] > 0, 20, "uploads")
+        _wait(lambda: _run(api, first["id"])["records"] > 0, STARTUP_S, "uploads")
         assert api.post(f"/api/runs/{first['id']}/cancel").json()["status"] == "cancelled"
         # The worker learns it at its next heartbeat, drops the run and claims the next one.
-        _wait(lambda: _run(api, second["id"])["status"] == "running", 20, "the next claim")
+        _wait(lambda: _run(api, second["id"])["status"] == "running", 60, "the next claim")
         assert _run(api, first["id"])["status"] == "cancelled"
         worker.send_signal(signal.SIGTERM)
         assert worker.wait(timeout=20) == 0

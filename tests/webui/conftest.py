@@ -25,6 +25,7 @@ from tests.helpers.browser import (
     Server,
     login_link,
 )
+from tests.helpers.procs import STARTUP_S
 
 
 @pytest.fixture(scope="session")
@@ -35,7 +36,7 @@ def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Server]:
     proc = loopback.start_server(port, data_dir, log, env={"IMPB_LEASE_SECONDS": LEASE_SECONDS})
     url = f"http://127.0.0.1:{port}"
     try:
-        token = loopback.wait_serving(url, proc, data_dir, log, timeout=30)
+        token = loopback.wait_serving(url, proc, data_dir, log, timeout=STARTUP_S)
         yield Server(url, token, data_dir)
     finally:
         loopback.stop(proc)

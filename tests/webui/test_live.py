@@ -16,6 +16,7 @@ import pytest
 
 from bench import loopback
 from tests.helpers.browser import ROOT, Server, login_link, screenshot
+from tests.helpers.procs import STARTUP_S
 from tests.helpers.run_fns import CRASH_MESSAGE, CRASH_SEED, SETTINGS_SEED
 from tests.helpers.worker_with import BY_SEED, impb_command
 
@@ -30,7 +31,7 @@ def fresh(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Server]:
     proc = loopback.start_server(port, data_dir, log, env={"IMPB_LEASE_SECONDS": "3"})
     url = f"http://127.0.0.1:{port}"
     try:
-        token = loopback.wait_serving(url, proc, data_dir, log, timeout=30)
+        token = loopback.wait_serving(url, proc, data_dir, log, timeout=STARTUP_S)
         yield Server(url, token, data_dir)
     finally:
         loopback.stop(proc)

@@ -7,12 +7,12 @@ import os
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from tests.helpers.procs import STARTUP_S, wait_for
 from worker.protocol import EpisodeBatch
 from worker.runner import run
 from worker.settings import RunSettings
@@ -96,9 +96,11 @@ def test_ctrl_c_leaves_an_incomplete_directory(tmp_path: Path):
         stderr=subprocess.PIPE,
         text=True,
     )
-    time.sleep(4)
+    # SIGINT once the run is iterating (its journal holds records), not while it imports.
+    journal = out / "episodes.journal"
+    wait_for(lambda: journal.exists() and journal.stat().st_size > 0, STARTUP_S, "records")
     proc.send_signal(signal.SIGINT)
-    stdout, stderr = proc.communicate(timeout=60)
+    stdout, stderr = proc.communicate(timeout=STARTUP_S)
     assert proc.returncode == 130, stderr
     assert "INCOMPLETE" in stdout
     status = json.loads((out / "status.json").read_text())
