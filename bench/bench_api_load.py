@@ -6,7 +6,7 @@ uploader processes claim runs and upload 500-record episode batches (built from 
 executions) as fast as they can while this process times ``GET /api/experiments/{id}/curves``.
 Prints p50/p95/p99, the records uploaded meanwhile and the load average before and after (the
 machine may be shared: 4 uploaders, the server and this client already ask for more than 2
-cores). Target (issue 12): p95 <= 20 ms.
+cores). Target: p95 <= 20 ms.
 
     .venv/bin/python -m bench.bench_api_load [--requests 300] [--uploaders 4]
 """

@@ -1,10 +1,10 @@
 """What the one-second revocation bound costs: a token check from the cache vs from the database.
 
-The token cache (``server.auth.CACHE_SECONDS``, 1 s since revocation exists; it was 10 s) means a
-busy token costs at most one indexed query per second per server process; every other request
-is answered from memory. This prints both per-check costs, then the requests a single client
-gets through ``GET /api/runs?limit=1`` on a loopback server with the 1 s cache and with the old
-10 s one (so the difference, if any, shows at the HTTP level too).
+The token cache (``server.auth.CACHE_SECONDS``, 1 s: the revocation bound) means a busy token
+costs at most one indexed query per second per server process; every other request is answered
+from memory. This prints both per-check costs, then the requests a single client gets through
+``GET /api/runs?limit=1`` on a loopback server with the 1 s cache and with a 10 s one (so the
+difference, if any, shows at the HTTP level too).
 
     .venv/bin/python -m bench.bench_auth [--database-url postgresql+psycopg://...] [--seconds 5]
 """

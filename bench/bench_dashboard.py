@@ -1,6 +1,6 @@
 """How long the dashboard's pages take to load in a real browser, on loopback.
 
-Issue 6's target: a page with 100 runs, and an experiment of 20 runs x 25,000 iterations, each
+Target: a page with 100 runs, and an experiment of 20 runs x 25,000 iterations, each
 load in under a second. The bench starts a real server (uvicorn) with a fresh SQLite data
 directory and two real ``impb worker`` processes, which execute 20 runs of 25,000 iterations
 with the synthetic stand-in of the runner (real world executions, so the stored episode logs

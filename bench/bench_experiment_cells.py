@@ -1,6 +1,6 @@
 """The experiment page by cell and its table for a 600-run grid, on loopback.
 
-Issue 13's target: an experiment of 12 cells x 2 algorithms x 25 seeds (600 runs of 25,000
+Target: an experiment of 12 cells x 2 algorithms x 25 seeds (600 runs of 25,000
 iterations) shows its page (the chart by cell and the table drawn) in under 1 s in Chromium, and
 its table endpoint answers with p95 under 100 ms. The runs are synthetic: the experiment is
 created through the API (a 3 x 4 grid over settings both algorithms read), then each run is

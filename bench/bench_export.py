@@ -6,7 +6,7 @@ Runs IM-PB for ``--iterations`` iterations (the log to export, in batches of ``-
 as a worker uploads them), then times ``server.episodes.ndjson_lines`` and ``csv_lines`` over it
 (the server's export minus the database reads, which ``bench_storage`` measures). Prints wall
 and CPU seconds, the output size and the load average (the machine may be shared).
-Target (issue 12): NDJSON <= 0.5 s.
+Target: NDJSON <= 0.5 s.
 """
 
 from __future__ import annotations

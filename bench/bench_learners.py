@@ -18,9 +18,9 @@ them). Printed per algorithm:
   the end (max RSS minus it: the peak of a buffer's or a tree's reallocation).
 
 ``--million`` is ``--algorithms IM-PB --long 1000000``, printing CPU time and RSS every 100,000
-iterations on the way (issue 12: max RSS <= 2 GB, goal 1 GB).
+iterations on the way (target: max RSS <= 2 GB, goal 1 GB).
 
-Targets (issue 12): IM-PB 25,000 iterations <= 10 s (goal 5 s), SAGG-RIAC <= 8 s (goal 4 s),
+Targets: IM-PB 25,000 iterations <= 10 s (goal 5 s), SAGG-RIAC <= 8 s (goal 4 s),
 IM-PB 100,000 <= 45 s with the cost per iteration at 100k <= 1.5 x that at 10k, growth <= 1.5 KB
 an iteration (goal 0.8). ``--profile`` runs one algorithm for ``--iterations`` under cProfile
 (CPU-time clock) and prints the top functions instead.

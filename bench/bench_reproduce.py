@@ -10,7 +10,7 @@ directory (or ``--out``), and prints the wall time, the CPU time of this process
 processes together, each run's seconds (the run's own clock, its analysis included) by
 algorithm, and the load average before and after (the machine may be shared: CPU time is the
 steadier figure).
-Target (issue 12): 20 runs x 25,000 iterations on 2 processes <= 100 s (goal 60 s).
+Target: 20 runs x 25,000 iterations on 2 processes <= 100 s (goal 60 s).
 """
 
 from __future__ import annotations

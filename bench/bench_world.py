@@ -1,7 +1,7 @@
 """Primitives per second of the arm world, executing random complex policies one at a time.
 
 This is how a learner uses the world (one policy per iteration), so per-call overhead counts.
-Issue 2's target: at least 10,000 primitives/s on one core (goal 30,000).
+Target: at least 10,000 primitives/s on one core (goal 30,000).
 
     .venv/bin/python -m bench.bench_world [--policies N] [--seed S]
 """

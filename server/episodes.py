@@ -133,7 +133,7 @@ def ndjson_lines(batches: Iterator[EpisodeBatch]) -> Iterator[bytes]:
 
 def policy_width(db: Database, run_id: int) -> int | None:
     """Parameters of one primitive in the run's world: the width of its log's policies; None
-    for settings stored before a check they now fail (``csv_lines`` then reads the width off
+    for stored settings that ``RunSettings`` refuses (``csv_lines`` then reads the width off
     the log itself)."""
     with db.transaction(write=False) as s:
         run = s.get(Run, run_id)

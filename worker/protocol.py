@@ -34,9 +34,10 @@ PROTOCOL_VERSION = 2
 """The worker API's version, sent by a worker when it claims (``ClaimRequest.protocol``).
 
 The server hands runs only to a worker of its own version: a worker of another version would
-reject the run's settings or send what the server refuses. 1 was the first release's protocol
-(which sent no version); 2 checks every stored iteration, width and number, bounds the runs per
-worker name, and lets a new attempt resume from a kept prefix of the log (``resume_from``).
+reject the run's settings or send what the server refuses. A claim without a version is
+protocol 1's, whose workers sent none; 2 checks every stored iteration, width and number, bounds
+the runs per worker name, and lets a new attempt resume from a kept prefix of the log
+(``resume_from``).
 """
 
 

@@ -62,7 +62,7 @@ class LearnerConfig(BaseModel):
     progress: Progress = Field(
         "sgim-acts",
         description="value of a goal point: sgim-acts (competence, its progress per region) "
-        "or memory (D_before - D_after, the first version)",
+        "or memory (D_before - D_after: how much closer the memory came to the goal)",
     )
     cost_policy: Real = Field(1.0, gt=0, description="K(policy strategy)")
     cost_procedure: Real = Field(1.0, gt=0, description="K(procedure strategy)")

@@ -1,4 +1,4 @@
-"""live progress (phase, ETA), failure kinds and run logs (issue 15)
+"""live progress (phase, ETA), failure kinds and run logs
 
 Revision ID: 0005
 Revises: 0004

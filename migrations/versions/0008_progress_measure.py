@@ -3,26 +3,26 @@
 Revision ID: 0008
 Revises: 0007
 
-The learner setting ``progress`` (docs/progress.md) arrived with a new default, ``sgim-acts``;
-every run stored before it ran the first measure, ``memory``. This migration writes that into
-the stored settings JSON of every run and every experiment (whose shared settings seed the runs
-an extension adds) whose ``learner`` section lacks the key, instead of a rule keyed on the
-recorded package version:
+The learner setting ``progress`` (docs/progress.md) defaults to ``sgim-acts``; a run whose
+stored settings lack the key ran ``memory``, the one measure revision 0007's code has. This
+migration writes that into the stored settings JSON of every run and every experiment (whose
+shared settings seed the runs an extension adds) whose ``learner`` section lacks the key,
+instead of a rule keyed on the recorded package version:
 
 - every reader then sees what the run ran -- the run list's filters (``learner.progress`` is a
   JSON path of ``runs.settings``), the run and experiment pages, the comparisons, the workers
   that claim a queued old run, an extension of an old experiment -- with no reader having to
   know the rule, and a new reader cannot forget it;
-- a version rule has nothing to key on: ``package_version`` (the server's at creation) has been
-  0.1.0 before and after the change, as it is not bumped with every change of results, and the
-  rule would have to be applied at every read for ever;
+- a version rule has nothing to key on: ``package_version`` (the server's at creation) is not
+  bumped with every change of results, so runs with and without the key carry the same one, and
+  the rule would have to be applied at every read for ever;
 - rewriting is safe: the JSON held a ``RunSettings`` (or a sweep's shared part) dumped in full,
   and adding the measure it ran leaves its meaning unchanged; a queued or interrupted old run
   then runs ``memory``, as it would have. Its stored checkpoint, if any, was made for the
   settings without the key: the worker refuses it and the run starts over (the same results).
 
-The same release added ``evaluation.analysis_gammas``, the policy-size analysis's readings
-besides ``learner.gamma`` (default: 1.0, claim 5's other reading). A run stored before it was
+The same goes for ``evaluation.analysis_gammas``, the policy-size analysis's readings besides
+``learner.gamma`` (default: 1.0, claim 5's other reading). A run whose settings lack it was
 analysed at ``learner.gamma`` alone, so its settings get ``analysis_gammas = []`` the same way,
 and a stored run never claims a reading it does not have.
 

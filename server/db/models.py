@@ -120,7 +120,7 @@ class Run(Base):
     live_curves: Mapped[dict[str, Any] | None] = mapped_column(JSON)  # while running
     seconds: Mapped[float | None] = mapped_column(Float)
     error: Mapped[str | None] = mapped_column(Text)
-    # Live progress and failures (issue 15): what the worker is doing now, its estimate of the
+    # Live progress and failures: what the worker is doing now, its estimate of the
     # seconds left, and what kind of failure ended the run (``server.failures``).
     phase: Mapped[str | None] = mapped_column(String(16))
     eta_seconds: Mapped[float | None] = mapped_column(Float)

@@ -9,22 +9,21 @@ Entries are stored without copying policies: an executed policy is a row of prim
 (``_prim_ids``, one ``int32`` a primitive), and an entry is an offset and a size into those rows.
 The primitives themselves (``_primitives``, 13 floats) are stored once each: a new policy's go
 there as it is executed, while a refined procedure, which chains prefixes of two stored entries
-(``chain``), refers to theirs -- a third of the executed primitives, 104 bytes each, were such
+(``chain``), refers to theirs -- a third of the executed primitives, 104 bytes each, are such
 copies. Each space keeps, in insertion order, the entries reaching it: their sizes and offsets,
 and a ``GroupedIndex`` of their outcomes grouped by size (for ``dn`` nearest and least-``perf``
 queries), which stores them raw, once, and scales them where it reads them.
 
 The interest model's distances ``D`` for the spaces of one iteration are nearest-outcome
-distances in each space (``distances``). They were once answered by one more index holding every
-space's scaled outcomes side by side (zero-padded to the widest space, plus a coordinate
-``10 * space`` keeping each search in its own space) and are now answered by the
-spaces' own indexes, saving that copy of every entry (~1 KB an iteration). The values are the
-same to the last bit: a padded zero or an equal separation adds an exact zero to a squared
-distance, and the one thing the joint index decided, whether an entry's distance was summed as
-its trees sum it (in order) or as its tail scan did (``einsum``'s two lanes), is replayed: the
-memory keeps the joint index's schedule (at a ``distances`` call, it indexed everything once
-more than ``max(256, 2 sqrt(n))`` entries had arrived since it last did) and, per space, how
-many entries it had indexed.
+distances in each space (``distances``), answered by the spaces' own indexes with the values a
+joint index holding every space's scaled outcomes side by side (zero-padded to the widest space,
+plus a coordinate ``10 * space`` keeping each search in its own space) gives, without that copy
+of every entry (~1 KB an iteration). The values are the same to the last bit: a padded zero or
+an equal separation adds an exact zero to a squared distance, and the one thing the joint index decides, whether an entry's distance is summed as
+its trees sum it (in order) or as its tail scan does (``einsum``'s two lanes), is replayed: the
+memory keeps the joint index's schedule (at a ``distances`` call, it indexes everything once
+more than ``max(256, 2 sqrt(n))`` entries have arrived since it last did) and, per space, how
+many entries it has indexed.
 """
 
 from __future__ import annotations

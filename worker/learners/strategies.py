@@ -6,8 +6,8 @@ order, so a run is replayed exactly from its seed.
 
 Choices where the spec is silent or would fail:
 - Random-or-local in the procedural space uses ``d*`` of the best *entry* of the episodic
-  memory, as the model says for both strategies (an earlier version used the best procedure's;
-  docs/results.md reports the effect); with no procedure reaching the goal's space it is random.
+  memory, as the model says for both strategies, not that of the best procedure (docs/results.md
+  reports the difference); with no procedure reaching the goal's space it is random.
 - The random draw deciding random-or-local is made even when the probability is 1, so the
   stream of draws does not depend on ``d*``.
 - Refinement searches ``pi1`` among entries of size ``<= max_policy_size - s_b``, ``s_b`` the

@@ -2,9 +2,9 @@
 
 The rules are a state machine over the hand (empty, pen, joystick 1, joystick 2) that must be
 walked step by step, in order, exactly as the model states them. We write that loop literally and
-compile it with numba: a first version walked "segments" of constant hand state with whole-array
-numpy tests, but a policy that touches objects (most of IM-PB's, late in a run) then cost about
-90 numpy calls, ~400 us; the compiled loop costs a few microseconds and reads like the spec
+compile it with numba: walking "segments" of constant hand state with whole-array numpy tests
+instead, a policy that touches objects (most of IM-PB's, late in a run) costs about 90 numpy
+calls, ~400 us; the compiled loop costs a few microseconds and reads like the spec
 (measured: bench/bench_world.py; the README says why numba is a dependency).
 
 The kernel also writes each primitive's outcome record, so the world reads no per-step array

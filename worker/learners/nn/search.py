@@ -3,8 +3,8 @@
 Why this module: the learners ask the episodic memory a few exact nearest-neighbour questions per
 iteration, each of a handful of small k-d tree queries and brute-force scans. Through
 ``scipy.spatial.cKDTree.query`` and numpy, each such call costs a fixed 5-20 us of Python and
-array overhead, more than the search itself; a whole question (every level, every group, the
-tail) now costs one compiled call.
+array overhead, more than the search itself; here a whole question (every level, every group,
+the tail) costs one compiled call.
 
 The answers must stay the same bit for bit, *ties included*: the memory holds many exact
 duplicates (a procedure re-executes a stored prefix, whose entries then reappear with the same
