@@ -266,7 +266,7 @@ def test_a_worker_of_another_protocol_is_refused_and_exits(
         "import functools, sys\n"
         "import worker.remote.client as c\n"
         "c.WorkerClient.__init__ = functools.partialmethod(c.WorkerClient.__init__, protocol=1)\n"
-        "from worker.remote.agent import main\n"
+        "from worker.cli.worker import main\n"
         f"sys.exit(main(['--server', {live_server.url!r}, '--name', 'old-proc']))\n"
     )
     proc = subprocess.run(

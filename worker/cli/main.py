@@ -40,10 +40,10 @@ def _register_optional(sub: argparse._SubParsersAction[argparse.ArgumentParser])
     (the ``impb.commands`` entry points): this package never imports the server itself."""
     from worker.cli.experiment import register as register_runs
     from worker.cli.export import register as register_export
+    from worker.cli.slurm import register as register_slurm
     from worker.cli.study import register as register_study
     from worker.cli.sweep import register as register_sweep
-    from worker.remote.agent import register as register_agent
-    from worker.remote.slurm import register as register_slurm
+    from worker.cli.worker import register as register_agent
 
     register_runs(sub)
     register_sweep(sub)

@@ -14,16 +14,16 @@ copies. Each space keeps, in insertion order, the entries reaching it: their siz
 and a ``GroupedIndex`` of their outcomes grouped by size (for ``dn`` nearest and least-``perf``
 queries), which stores them raw, once, and scales them where it reads them.
 
-The interest model's distances ``D`` for the spaces of one iteration are nearest-outcome
-distances in each space (``distances``), answered by the spaces' own indexes with the values a
-joint index holding every space's scaled outcomes side by side (zero-padded to the widest space,
-plus a coordinate ``10 * space`` keeping each search in its own space) gives, without that copy
-of every entry (~1 KB an iteration). The values are the same to the last bit: a padded zero or
-an equal separation adds an exact zero to a squared distance, and the one thing the joint index decides, whether an entry's distance is summed as
-its trees sum it (in order) or as its tail scan does (``einsum``'s two lanes), is replayed: the
-memory keeps the joint index's schedule (at a ``distances`` call, it indexes everything once
-more than ``max(256, 2 sqrt(n))`` entries have arrived since it last did) and, per space, how
-many entries it has indexed.
+The interest model's distances ``D`` for the spaces of one iteration are nearest-outcome distances
+in each space (``distances``), answered by the spaces' own indexes with the values a joint index
+holding every space's scaled outcomes side by side (zero-padded to the widest space, plus a
+coordinate ``10 * space`` keeping each search in its own space) gives, without that copy of every
+entry (~1 KB an iteration). The values are the same to the last bit: a padded zero or an equal
+separation adds an exact zero to a squared distance, and the one thing the joint index decides,
+whether an entry's distance is summed as its trees sum it (in order) or as its tail scan does
+(``einsum``'s two lanes), is replayed: the memory keeps the joint index's schedule (at a
+``distances`` call, it indexes everything once more than ``max(256, 2 sqrt(n))`` entries have
+arrived since it last did) and, per space, how many entries it has indexed.
 """
 
 from __future__ import annotations

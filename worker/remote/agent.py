@@ -42,7 +42,6 @@ from worker.checkpoint import (
     CheckpointMismatch,
     Resume,
 )
-from worker.cli.arguments import non_negative_int, positive_int
 from worker.errors import one_line, one_line_validation
 from worker.journal import parse_entries
 from worker.protocol import EpisodeBatch, EpisodeRecord
@@ -574,49 +573,7 @@ class _Uploader:
             self.pending.pop(0)
 
 
-# -- command line -----------------------------------------------------------------------------
-def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument(
-        "--server", default=os.environ.get("IMPB_SERVER"), help="server URL ($IMPB_SERVER)"
-    )
-    p.add_argument("--token", default=os.environ.get("IMPB_TOKEN"), help="API token ($IMPB_TOKEN)")
-    p.add_argument(
-        "--token-file",
-        default=os.environ.get("IMPB_TOKEN_FILE"),
-        help="read the token from this file instead ($IMPB_TOKEN_FILE; `impb slurm` uses it)",
-    )
-    p.add_argument(
-        "--checkpoint-every",
-        type=non_negative_int,
-        default=DEFAULT_CHECKPOINT_EVERY,
-        metavar="N",
-        help=f"iterations between checkpoints (default {DEFAULT_CHECKPOINT_EVERY}; 0: none)",
-    )
-    p.add_argument("--max-runs", type=positive_int, default=None, help="exit after this many runs")
-    p.add_argument(
-        "--idle-exit",
-        type=float,
-        default=None,
-        metavar="SECONDS",
-        help="exit after this long without a run",
-    )
-    p.add_argument("--name", default=None, help="worker name (default host-pid)")
-    p.add_argument("--batch-size", type=positive_int, default=500, help="records per upload")
-    p.add_argument(
-        "--parent-pid",
-        type=positive_int,
-        default=None,
-        help="stop when this process ends, however it ends (impb serve sets it)",
-    )
-
-
-def register(subparsers: Any) -> None:
-    """Add ``impb worker`` to the ``impb`` command."""
-    p = subparsers.add_parser("worker", help="claim and execute runs from a server")
-    add_arguments(p)
-    p.set_defaults(func=run_from_args)
-
-
+# -- command line (its options: worker/cli/worker.py) -----------------------------------------
 def _takes_checkpoints(fn: RunFn) -> bool:
     """Whether a run function takes the checkpoint arguments (test doubles may not)."""
     try:
@@ -666,13 +623,3 @@ def run_from_args(args: argparse.Namespace) -> int:
     )
     with WorkerClient(args.server, args.token, name, host=host) as client:
         return Agent(client, config, shutdown=shutdown).serve()
-
-
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="impb worker", description=__doc__.splitlines()[0])
-    add_arguments(parser)
-    return run_from_args(parser.parse_args(argv))
-
-
-if __name__ == "__main__":
-    sys.exit(main())
