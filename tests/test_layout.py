@@ -1,11 +1,14 @@
-"""The import rules of the design card, checked on the source and in a fresh interpreter.
+"""The import rules of docs/architecture.md, checked on the source and in a fresh interpreter.
 
-The server and the dashboard import worker/ data only (settings, wire format, world spaces,
-grid and cell tables, checkpoint and journal formats), never learner code. One computing module
-is allowed: ``worker.evaluation.claims``, the claims check (numpy and scipy only, data in,
-verdicts out), because the server computes the verdicts of every grid cell for its API and must
-give the very verdicts ``impb reproduce`` prints; no other ``worker.evaluation`` module (the
-analysis, the curves, the figures) may be imported by them.
+The server and the dashboard import worker/ data (settings, wire format, world spaces and
+config, grid and cell tables, checkpoint and journal formats, errors), never learner code. Two
+computing modules are allowed: ``worker.evaluation.claims``, the claims check (numpy and scipy
+only, data in, verdicts out), because the server computes the verdicts of every grid cell for
+its API and must give the very verdicts ``impb reproduce`` prints, and
+``worker.numerics.sample_std``; no other ``worker.evaluation`` module (the analysis, the curves,
+the figures) may be imported by them. The server's commands take ``worker.cli.arguments``'s
+number types, and the dashboard's "Reach it" route executes the world (``SERVER_MAY_IMPORT``,
+``ONLY_HERE``). Inside worker/, imports go down ``WORKER_LAYERS``.
 """
 
 from __future__ import annotations
@@ -247,3 +250,159 @@ def test_the_nearest_neighbour_index_imports_one_way():
         if (extra := _nn_modules_imported(path) - NN_MAY_IMPORT[name])
     }
     assert offenders == {}
+
+
+# Inside worker/, its packages and top-level modules in layers, top to bottom
+# (docs/architecture.md, "Packages and imports"): a module imports only from the layers below its
+# own, never up, never sideways into another unit of its layer (remote/ and experiment/ never
+# import each other, nor do learners/ and evaluation/).
+WORKER_LAYERS: tuple[frozenset[str], ...] = (
+    frozenset({"cli", "warm"}),
+    frozenset({"remote", "experiment"}),
+    frozenset({"runner"}),
+    frozenset({"learners", "evaluation"}),
+    frozenset({"checkpoint", "journal", "cells"}),
+    frozenset({"protocol", "grid"}),
+    frozenset({"settings"}),
+    frozenset({"world"}),
+    frozenset({"numerics", "settings_types", "errors", "platform_info"}),
+    frozenset({"__init__"}),
+)
+# The one import that goes up: ``from worker import Lab`` (the notebook client's public name),
+# loaded by the package's ``__getattr__`` on first use.
+WORKER_UPWARD = {("worker/__init__.py", "remote")}
+
+
+def _modules_imported(path: Path) -> set[str]:
+    """The modules ``path`` imports, at any level: ``from a import b`` is ``a.b`` where ``b`` is a
+    module of the repository, else ``a``."""
+    found = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            found.update(alias.name for alias in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            for alias in node.names:
+                sub = ROOT / Path(*node.module.split("."), alias.name)
+                is_module = sub.with_suffix(".py").is_file() or (sub / "__init__.py").is_file()
+                found.add(f"{node.module}.{alias.name}" if is_module else node.module)
+    return found
+
+
+def _worker_unit(module: str) -> str | None:
+    """The top-level package or module of worker/ that ``module`` is in (``__init__``: the
+    package itself, its ``__version__``); None outside worker/."""
+    parts = module.split(".")
+    if parts[0] != "worker":
+        return None
+    return parts[1] if len(parts) > 1 else "__init__"
+
+
+def test_inside_the_worker_imports_go_down_the_layers():
+    layer = {unit: i for i, units in enumerate(WORKER_LAYERS) for unit in units}
+    units = {p.stem for p in (ROOT / "worker").glob("*.py")} | {
+        p.parent.name for p in (ROOT / "worker").glob("*/__init__.py")
+    }
+    assert units == set(layer), "a new module of worker/ needs its layer here"
+    offenders = []
+    for path in (ROOT / "worker").rglob("*.py"):
+        rel = path.relative_to(ROOT)
+        source = _worker_unit(".".join(rel.with_suffix("").parts))
+        assert source is not None
+        for module in _modules_imported(path):
+            target = _worker_unit(module)
+            if target is None or target == source or (str(rel), target) in WORKER_UPWARD:
+                continue
+            if layer[target] <= layer[source]:
+                offenders.append(f"{rel}: {module}")
+    assert sorted(offenders) == []
+
+
+# What server/ and webui/ may import of worker/: its data, two numpy-only computations (the
+# claims check and the sample standard deviation), the exceptions the command line and the
+# forms report with; and, for each package, what only it may import.
+SERVER_MAY_IMPORT = {
+    "worker",
+    "worker.settings",
+    "worker.settings_types",
+    "worker.protocol",
+    "worker.grid",
+    "worker.cells",
+    "worker.checkpoint",
+    "worker.journal",
+    "worker.errors",
+    "worker.world.spaces",
+    "worker.world.config",
+    "worker.evaluation.claims",
+    "worker.numerics.sample_std",
+}
+ONLY_HERE = {
+    # the argparse number types every ``impb`` command shares (``serve``, ``token``, ``db``)
+    "server": {"worker.cli.arguments"},
+    # the one exception: the "Reach it" route (webui/api.py: reach) executes the world
+    "webui/api.py": {"worker.world"},
+}
+
+
+def test_server_and_dashboard_import_of_the_worker_only_what_the_architecture_lists():
+    offenders = []
+    for package in ("server", "webui"):
+        for path in (ROOT / package).rglob("*.py"):
+            rel = path.relative_to(ROOT)
+            allowed = (
+                SERVER_MAY_IMPORT | ONLY_HERE.get(package, set()) | ONLY_HERE.get(str(rel), set())
+            )
+            offenders += [
+                f"{rel}: {m}"
+                for m in _modules_imported(path)
+                if _worker_unit(m) is not None and m not in allowed
+            ]
+    assert sorted(offenders) == []
+
+
+PARSER_CALLS = {
+    "ArgumentParser",
+    "add_argument",
+    "add_parser",
+    "add_subparsers",
+    "add_argument_group",
+    "add_mutually_exclusive_group",
+}
+
+
+def _parser_calls(path: Path) -> list[str]:
+    out = []
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Call):
+            name = getattr(node.func, "attr", None) or getattr(node.func, "id", None)
+            if name in PARSER_CALLS:
+                out.append(f"{path.relative_to(ROOT)}:{node.lineno}: {name}")
+    return out
+
+
+def test_command_line_parsers_live_in_the_command_packages():
+    """worker/'s parsers are in worker/cli/ (its modules read the parsed options, never build
+    them); the server's sub-commands in its ``cli`` module; webui/ and migrations/ have none."""
+    offenders = []
+    for package in PRODUCT:
+        for path in (ROOT / package).rglob("*.py"):
+            rel = path.relative_to(ROOT)
+            if rel.parts[:2] == ("worker", "cli") or (package == "server" and path.stem == "cli"):
+                continue
+            offenders += _parser_calls(path)
+    assert offenders == []
+    assert _parser_calls(ROOT / "worker" / "cli" / "worker.py")  # the scan sees a parser
+
+
+def test_the_product_never_imports_the_benchmarks_or_the_tests():
+    """bench/ and tests/ import the product; nothing of the product imports them, and the
+    benchmarks import no test code."""
+    offenders = []
+    for package in (*PRODUCT, "bench"):
+        banned = {"tests"} if package == "bench" else {"tests", "bench"}
+        for path in (ROOT / package).rglob("*.py"):
+            offenders += [
+                f"{path.relative_to(ROOT)}: {m}"
+                for m in _modules_imported(path)
+                if m.split(".")[0] in banned
+            ]
+    assert offenders == []

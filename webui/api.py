@@ -7,7 +7,9 @@
     POST /api/runs/{id}/reach {space, goal}   the entry the learner would execute, re-executed in
                                         the world with its whole trajectory (for the arm view)
 
-Read-only over the server's storage; imports ``worker.world`` and ``worker.protocol`` only.
+Read-only over the server's storage. Of the worker it imports data (the settings, the wire
+format, the world's config and spaces) and, for ``reach`` alone, the world itself: the one route
+that executes ``worker.world.World`` inside a request (docs/architecture.md).
 """
 
 from __future__ import annotations
