@@ -1,18 +1,30 @@
 """The server's settings: one validated object, built from the environment and the command line.
 
-Built by ``Settings.from_env`` at start, never at import, so tests (and ``impb serve --data-dir``)
-can point the server anywhere.
+Each setting is a field of ``Settings``, documented there once; its variable is ``IMPB_`` and
+the field's name in capitals (pydantic-settings reads them), and docs/configuration.md holds
+the table generated from the model (``python -m server.settings_doc``). ``Settings.from_env``
+builds them at start, never at import, so tests (and ``impb serve --data-dir``) can point the
+server anywhere; a bad value is a ``SettingsError`` naming its variable.
 """
 
 from __future__ import annotations
 
 import os
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import Field, ValidationError, ValidationInfo, field_validator
+from pydantic_settings import (
+    BaseSettings,
+    EnvSettingsSource,
+    PydanticBaseSettingsSource,
+    SettingsConfigDict,
+)
+from pydantic_settings.sources.utils import parse_env_vars
+
+from worker.errors import CliError
 
 DB_FILENAME = "impb.sqlite3"
 TOKEN_FILENAME = "token"
@@ -32,15 +44,53 @@ class RestartPolicy:
 MAX_SMALL_BODY_BYTES = 1024 * 1024
 
 
-class Settings(BaseModel):
-    """Where the data lives and how the queue behaves."""
+class SettingsError(CliError):
+    """Settings that do not validate, each error naming the variable that gave the value (or
+    the field, for a value given in code). A ``CliError``, so ``impb`` prints it as one line."""
 
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    def __init__(self, errors: list[str]) -> None:
+        super().__init__("; ".join(errors))
+        self.errors = errors
 
-    data_dir: Path = Path("data")
-    database_url: str = ""  # empty: the SQLite file in data_dir
-    lease_seconds: float = Field(60.0, gt=0, description="a claimed run's lease")
-    max_attempts: int = Field(3, ge=1, le=100, description="claims before an expiring run fails")
+
+class Settings(BaseSettings):
+    """Where the data lives and how the queue behaves.
+
+    Built with values, ``Settings(...)`` reads no environment (a test or tool building settings
+    for a directory of its own never picks up an ``IMPB_DATABASE_URL`` exported for the lab's
+    server); ``from_env`` adds the ``IMPB_*`` variables.
+    """
+
+    model_config = SettingsConfigDict(
+        env_prefix="IMPB_", frozen=True, extra="forbid", env_ignore_empty=True
+    )
+
+    data_dir: Path = Field(
+        Path("data"),
+        description="where the server keeps its SQLite database (`impb.sqlite3`) and the "
+        "first admin token's file (`token`), relative to the working directory; `--data-dir` "
+        "overrides it",
+    )
+    database_url: str = Field(
+        "",
+        description="SQLAlchemy URL of the database, e.g. `postgresql+psycopg://user:password@"
+        "host:5432/impb` for a lab's shared server; empty: the SQLite file `impb.sqlite3` in "
+        "the data directory; `--database-url` overrides it",
+    )
+    lease_seconds: float = Field(
+        60.0,
+        gt=0,
+        description="seconds a claimed run's lease lasts, renewed by the worker's heartbeats: a "
+        "run whose lease ends is queued again (or fails, past its attempts); `impb serve "
+        "--lease-seconds` overrides it",
+    )
+    max_attempts: int = Field(
+        3,
+        ge=1,
+        le=100,
+        description="claims before an expiring run fails, for runs and experiments created "
+        "without their own `max_attempts` (raise it where jobs are killed without notice)",
+    )
     reap_interval: float = Field(5.0, gt=0, description="seconds between lease-expiry sweeps")
     max_runs_per_worker: int = Field(
         1,
@@ -48,12 +98,18 @@ class Settings(BaseModel):
         le=1000,
         description="runs one worker name may hold at once (a claim over it gets 409)",
     )
-    auto_upgrade: bool = Field(True, description="upgrade the schema at start")
+    auto_upgrade: bool = Field(
+        True,
+        description="upgrade the database schema to this version's at start (false: an older "
+        "schema is refused); `impb serve` follows its `--no-upgrade` instead, `impb token "
+        "login` never upgrades",
+    )
     max_body_bytes: int = Field(
         MAX_BODY_BYTES,
         gt=0,
-        description="largest request body accepted (413 above); an episode batch of 500 "
-        "records is about 0.5 MB, a run's complete report a few MB",
+        description="largest body of the episode upload and the completion report (413 "
+        "above); an episode batch of 500 records is about 0.5 MB, a run's complete report a "
+        "few MB",
     )
     max_small_body_bytes: int = Field(
         MAX_SMALL_BODY_BYTES,
@@ -82,11 +138,25 @@ class Settings(BaseModel):
         description="bytes of a run's worker log kept (its tail: where a failure is)",
     )
 
-    @model_validator(mode="after")
-    def _default_url(self) -> Settings:
-        if not self.database_url:
-            object.__setattr__(self, "database_url", sqlite_url(self.data_dir / DB_FILENAME))
-        return self
+    @field_validator("database_url")
+    @classmethod
+    def _default_url(cls, url: str, info: ValidationInfo) -> str:
+        """Empty means the SQLite file in the data directory (validated before this field)."""
+        if url or "data_dir" not in info.data:
+            return url
+        return sqlite_url(info.data["data_dir"] / DB_FILENAME)
+
+    @classmethod
+    def settings_customise_sources(
+        cls,
+        settings_cls: type[BaseSettings],
+        init_settings: PydanticBaseSettingsSource,
+        env_settings: PydanticBaseSettingsSource,
+        dotenv_settings: PydanticBaseSettingsSource,
+        file_secret_settings: PydanticBaseSettingsSource,
+    ) -> tuple[PydanticBaseSettingsSource, ...]:
+        """The values given, only: ``from_env`` reads the environment."""
+        return (init_settings,)
 
     @property
     def is_sqlite(self) -> bool:
@@ -97,28 +167,46 @@ class Settings(BaseModel):
         return self.data_dir / TOKEN_FILENAME
 
     @classmethod
+    def variable(cls, field: str) -> str:
+        """The environment variable of ``field``."""
+        return f"{cls.model_config.get('env_prefix', '')}{field.upper()}"
+
+    @classmethod
     def from_env(cls, env: Mapping[str, str] | None = None, **overrides: Any) -> Settings:
-        """Settings from ``IMPB_*`` variables, then ``overrides`` (None values are ignored)."""
-        env = os.environ if env is None else env
-        values: dict[str, Any] = {}
-        names = {
-            "IMPB_DATA_DIR": "data_dir",
-            "IMPB_DATABASE_URL": "database_url",
-            "IMPB_LEASE_SECONDS": "lease_seconds",
-            "IMPB_MAX_ATTEMPTS": "max_attempts",
-            "IMPB_REAP_INTERVAL": "reap_interval",
-            "IMPB_MAX_BODY_BYTES": "max_body_bytes",
-            "IMPB_MAX_RUNS_PER_WORKER": "max_runs_per_worker",
-            "IMPB_LOGIN_CODE_SECONDS": "login_code_seconds",
-            "IMPB_LOGIN_SESSION_SECONDS": "login_session_seconds",
-            "IMPB_RUN_LOG_BYTES": "run_log_bytes",
-            "IMPB_MAX_SMALL_BODY_BYTES": "max_small_body_bytes",
-        }
-        for var, field in names.items():
-            if env.get(var):
-                values[field] = env[var]
-        values.update({k: v for k, v in overrides.items() if v is not None})
-        return cls.model_validate(values)
+        """Settings from ``IMPB_*`` variables (``os.environ`` unless ``env``; an empty one is
+        unset), then ``overrides`` (None values are ignored). Raises ``SettingsError``."""
+        read = _Variables(cls, os.environ if env is None else env)()
+        given = {k: v for k, v in overrides.items() if v is not None}
+        try:
+            return cls(**{**read, **given})
+        except ValidationError as exc:
+            raise SettingsError(_named(exc, read.keys() - given.keys())) from None
+
+
+class _Variables(EnvSettingsSource):
+    """The settings' variables in ``environ``, by pydantic-settings' rules (the prefix, case,
+    empty values) but from the mapping given rather than ``os.environ`` alone."""
+
+    def __init__(self, settings_cls: type[BaseSettings], environ: Mapping[str, str]) -> None:
+        self.environ = environ
+        super().__init__(settings_cls)
+
+    def _load_env_vars(self) -> Mapping[str, str | None]:
+        return parse_env_vars(
+            self.environ, self.case_sensitive, self.env_ignore_empty, self.env_parse_none_str
+        )
+
+
+def _named(exc: ValidationError, from_variables: Iterable[str]) -> list[str]:
+    """``NAME: message`` per error, NAME the variable a value came from (else the field). The
+    value itself is left out: a database URL holds a password."""
+    variables = set(from_variables)
+    out = []
+    for e in exc.errors():
+        field = str(e["loc"][0]) if e["loc"] else ""
+        name = Settings.variable(field) if field in variables else field or "settings"
+        out.append(f"{name}: {e['msg']}")
+    return out
 
 
 def sqlite_url(path: Path) -> str:
