@@ -16,6 +16,7 @@ from __future__ import annotations
 from typing import Annotated
 
 from pydantic import BeforeValidator, ConfigDict
+from pydantic_core import PydanticCustomError
 
 
 def _not_a_boolean(value: object) -> object:
@@ -26,10 +27,16 @@ def _not_a_boolean(value: object) -> object:
 
 def _whole_number(value: object) -> object:
     """Booleans and numbers with a decimal point are refused; integers and integer strings are
-    left to pydantic."""
+    left to pydantic. The refusal is pydantic's own kind of integer error (type and message), so
+    every reader of a 422 (the dashboard's forms among them) reads it as the integer error it is."""
     _not_a_boolean(value)
     if isinstance(value, float) or (isinstance(value, str) and "." in value):
-        raise ValueError(f"an integer is required here, with no decimal point (not {value!r:.40})")
+        kind = "int_from_float" if isinstance(value, float) else "int_parsing"
+        raise PydanticCustomError(
+            kind,
+            "Input should be a valid integer, written without a decimal point (not {value})",
+            {"value": f"{value!r:.40}"},
+        )
     return value
 
 
