@@ -1,8 +1,8 @@
 """What the one-second revocation bound costs: a token check from the cache vs from the database.
 
-The token cache (``server.auth.CACHE_SECONDS``, 1 s since revocation exists; it was 10 s) means a
-busy token costs at most one indexed query per second per server process; every other request
-is answered from memory. This prints both per-check costs, then the requests a single client
+The token cache (``server.stores.auth.CACHE_SECONDS``, 1 s since revocation exists; it was 10 s)
+means a busy token costs at most one indexed query per second per server process; every other
+request is answered from memory. This prints both per-check costs, then the requests a single client
 gets through ``GET /api/runs?limit=1`` on a loopback server with the 1 s cache and with the old
 10 s one (so the difference, if any, shows at the HTTP level too).
 
@@ -22,9 +22,9 @@ from pathlib import Path
 import httpx
 
 from bench import loopback
-from server import auth
 from server.app import open_database
 from server.settings import Settings
+from server.stores import auth
 
 
 def per_check(db, token: str, fresh: bool, n: int) -> float:  # type: ignore[no-untyped-def]
@@ -37,7 +37,7 @@ def per_check(db, token: str, fresh: bool, n: int) -> float:  # type: ignore[no-
 
 
 SERVER = (
-    "import sys, server.auth as a; a.CACHE_SECONDS = float(sys.argv[1]); "
+    "import sys, server.stores.auth as a; a.CACHE_SECONDS = float(sys.argv[1]); "
     "import uvicorn; uvicorn.main(sys.argv[2:])"
 )
 

@@ -29,8 +29,8 @@ from bench import loopback
 from server.app import open_database
 from server.db.models import Run, RunResult
 from server.db.session import utcnow
-from server.final_errors import final_values
 from server.settings import Settings
+from server.stores.final_errors import final_values
 from worker.settings import EvaluationConfig
 from worker.world.spaces import SPACES
 
@@ -129,7 +129,7 @@ def time_endpoints(url: str, token: str, exp_id: int, requests: int) -> None:
 def time_table_uncached(data: Path, exp_id: int, repeats: int) -> None:
     """The table computed afresh (no cache), in-process: what a request costs right after a run
     of the experiment changes."""
-    from server import cells
+    from server.views import cells
 
     db = open_database(Settings(data_dir=data))
     try:

@@ -3,8 +3,8 @@
     .venv/bin/python -m bench.bench_export [--iterations 25000] [--batch 500]
 
 Runs IM-PB for ``--iterations`` iterations (the log to export, in batches of ``--batch`` records
-as a worker uploads them), then times ``server.episodes.ndjson_lines`` and ``csv_lines`` over it
-(the server's export minus the database reads, which ``bench_storage`` measures). Prints wall
+as a worker uploads them), then times ``server.stores.episodes.ndjson_lines`` and ``csv_lines`` over
+it (the server's export minus the database reads, which ``bench_storage`` measures). Prints wall
 and CPU seconds, the output size and the load average (the machine may be shared).
 Target (issue 12): NDJSON <= 0.5 s.
 """
@@ -20,7 +20,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
-from server.episodes import csv_lines, ndjson_lines
+from server.stores.episodes import csv_lines, ndjson_lines
 from worker.learners import make_learner
 from worker.protocol import EpisodeBatch
 from worker.settings import RunSettings

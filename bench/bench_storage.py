@@ -1,8 +1,9 @@
 """Storing a 25,000-iteration episode log into SQLite, and reading it back (records per second).
 
 The log is genuine: seeded random policies executed by the world (``bench.synthetic``), in
-batches of 500 as a worker uploads them; storing goes through ``server.episodes.store_chunk``,
-the upload endpoint's code (parse, check, digest, insert), without HTTP. Target: >= 20,000/s.
+batches of 500 as a worker uploads them; storing goes through
+``server.stores.episodes.store_chunk``, the upload endpoint's code (parse, check, digest, insert),
+without HTTP. Target: >= 20,000/s.
 
     .venv/bin/python -m bench.bench_storage [--iterations 25000] [--batch 500]
 """
@@ -15,10 +16,10 @@ import time
 from pathlib import Path
 
 from bench.synthetic import records
-from server import episodes, queue
-from server import runs as store
 from server.app import open_database
 from server.settings import Settings
+from server.stores import episodes, queue
+from server.stores import runs as store
 from worker.protocol import EpisodeBatch
 from worker.settings import RunSettings
 

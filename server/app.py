@@ -20,7 +20,7 @@ from fastapi.encoders import jsonable_encoder
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 
-from server import queue
+from server.api.deps import get_principal
 from server.api.routes import (
     checkpoints,
     compare,
@@ -36,13 +36,14 @@ from server.db import migrate
 from server.db.engine import make_engine
 from server.db.session import Database
 from server.errors import ServiceError
-from server.gate import AuthGate
-from server.headers import SecurityHeaders, security_headers
-from server.limits import BodyLimit
+from server.http.gate import AuthGate
+from server.http.headers import SecurityHeaders, security_headers
+from server.http.limits import BodyLimit
+from server.http.strict_json import StrictJson, echo, printable
+from server.http.strict_text import StrictText
 from server.schemas.common import ERROR_RESPONSES
 from server.settings import Settings
-from server.strict_json import StrictJson, echo, printable
-from server.strict_text import StrictText
+from server.stores import queue
 from worker.protocol import PACKAGE_VERSION
 
 log = logging.getLogger("impb.server")
@@ -100,7 +101,7 @@ def create_app(settings: Settings, db: Database | None = None) -> FastAPI:
 
     # Outermost last: headers and HEAD, then the token checked, then the text of the path, query
     # and headers, then the body's size, then its JSON; only then does a route read it
-    # (server.headers, .gate, .strict_text, .limits, .strict_json).
+    # (server.http.headers, .gate, .strict_text, .limits, .strict_json).
     app.add_middleware(StrictJson)
     app.add_middleware(
         BodyLimit,
@@ -108,7 +109,7 @@ def create_app(settings: Settings, db: Database | None = None) -> FastAPI:
         max_small_bytes=settings.max_small_body_bytes,
     )
     app.add_middleware(StrictText)
-    app.add_middleware(AuthGate, db=db)
+    app.add_middleware(AuthGate, check=get_principal)
     app.add_middleware(SecurityHeaders)
 
     # The dashboard (``webui``: pages, ``/login``, its JSON, static files) and any other front end
@@ -177,7 +178,7 @@ def _add_error_handlers(app: FastAPI) -> None:
 def app_from_env() -> FastAPI:
     """For ``uvicorn --factory server.app:app_from_env`` (e.g. ``--workers 2`` on PostgreSQL):
     settings from the ``IMPB_*`` environment, the data directory's first token made."""
-    from server.auth import ensure_first_token
+    from server.stores.auth import ensure_first_token
 
     settings = Settings.from_env()
     db = open_database(settings)

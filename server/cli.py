@@ -186,7 +186,7 @@ def db_upgrade(args: argparse.Namespace) -> int:
 
 def token_create(args: argparse.Namespace) -> int:
     from server.app import open_database
-    from server.auth import create_token
+    from server.stores.auth import create_token
 
     try:
         db = open_database(_settings(args))
@@ -199,7 +199,7 @@ def token_create(args: argparse.Namespace) -> int:
 
 def token_list(args: argparse.Namespace) -> int:
     from server.app import open_database
-    from server.auth import list_tokens, token_state
+    from server.stores.auth import list_tokens, token_state
 
     try:
         db = open_database(_settings(args))
@@ -225,7 +225,7 @@ def _at(t: datetime | None) -> str:
 
 def token_revoke(args: argparse.Namespace) -> int:
     from server.app import open_database
-    from server.auth import find_tokens, revoke_token
+    from server.stores.auth import find_tokens, revoke_token
 
     try:
         db = open_database(_settings(args))
@@ -258,7 +258,7 @@ def token_login(args: argparse.Namespace) -> int:
     from sqlalchemy.exc import SQLAlchemyError
 
     from server.app import open_database
-    from server.auth import create_login_code
+    from server.stores.auth import create_login_code
 
     settings = _settings(args, auto_upgrade=False)
     missing = _missing_database(settings)
@@ -367,7 +367,7 @@ def _is_loopback(host: str) -> bool:
 def serve(args: argparse.Namespace) -> int:
     """Open the database, start the HTTP server and the local workers, supervise, then stop."""
     from server.app import create_app, open_database
-    from server.auth import ensure_first_token
+    from server.stores.auth import ensure_first_token
 
     settings = _settings(args, auto_upgrade=not args.no_upgrade, lease_seconds=args.lease_seconds)
     try:
@@ -443,8 +443,8 @@ def _local_workers(
     """The local workers (one per core unless ``--workers``, not started yet) with a worker
     token of their own; that token's id and the dashboard's login code. Raises
     ``ServiceError``."""
-    from server.auth import create_login_code, issue_token
     from server.local_workers import LocalWorkers
+    from server.stores.auth import create_login_code, issue_token
 
     n = (os.cpu_count() or 1) if args.workers is None else max(0, args.workers)
     host = socket.gethostname()
@@ -489,8 +489,8 @@ def _supervise(workers: LocalWorkers, http_thread: threading.Thread) -> None:
 
 def _stop(db: Database, workers: LocalWorkers, worker_token_id: int) -> None:
     """Stop the workers, put back in the queue what they still held, revoke their token."""
-    from server import queue
-    from server.auth import revoke_token
+    from server.stores import queue
+    from server.stores.auth import revoke_token
 
     print("impb: stopping workers...", flush=True)
     workers.stop(STOP_GRACE)

@@ -25,12 +25,12 @@ from datetime import timedelta
 
 from sqlalchemy import update
 
-from server import queue
 from server.db.models import Run
 from server.db.session import Database, utcnow
 from server.errors import ServiceError
-from server.run_status import RunStatus
 from server.settings import RestartPolicy
+from server.stores import queue
+from server.stores.run_status import RunStatus
 
 log = logging.getLogger("impb.server")
 

@@ -51,7 +51,7 @@ def test_server_and_dashboard_import_no_learner_code():
             ]
             assert not bad, f"{p.relative_to(ROOT)} imports {bad}"
     code = (
-        "import sys, server.app, server.cli, server.claims, webui.install, worker.protocol; "
+        "import sys, server.app, server.cli, server.views.claims, webui.install, worker.protocol; "
         "print(sorted(m for m in sys.modules if m.startswith('worker.learners')))"
     )
     out = subprocess.run(
@@ -186,7 +186,7 @@ def test_server_and_dashboard_import_only_the_claims_check_of_the_evaluation():
             ]
             assert not bad, f"{p.relative_to(ROOT)} imports {bad}"
     code = (
-        "import sys, server.app, server.claims, webui.install; "
+        "import sys, server.app, server.views.claims, webui.install; "
         "print(sorted(m for m in sys.modules if m.startswith(('worker.evaluation', "
         "'worker.runner', 'worker.learners', 'worker.remote', 'worker.experiment'))))"
     )

@@ -18,11 +18,11 @@ from fastapi import APIRouter, Query
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 from starlette.concurrency import run_in_threadpool
 
-from server import runs as store
 from server.api.deps import AnyToken, DbDep
 from server.db.session import Database
 from server.errors import Conflict, InvalidInput, NotFound
 from server.schemas.common import RunId
+from server.stores import runs as store
 from webui import episodes
 from webui.forms import settings_fields
 from worker.errors import one_line_validation
@@ -37,9 +37,8 @@ api_router = APIRouter(tags=["dashboard"])
 
 
 def _run_context(db: Database, run_id: int) -> tuple[RunSettings, int]:
-    with db.transaction(write=False) as s:
-        run = store.get_run(s, run_id)
-        stored, records = run.settings, run.records
+    run = store.read_run(db, run_id)
+    stored, records = run.settings, run.records
     try:
         return RunSettings.model_validate(stored), records
     except ValidationError as exc:  # stored before a check was added (e.g. an unstable DMP)

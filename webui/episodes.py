@@ -5,8 +5,8 @@
 - ``best_entry``: the stored entry of least ``dn * gamma ** size`` for a goal (the learner's
   choice of what to execute), every record's first ``k`` primitives being an entry.
 
-The log is read through ``server.episodes`` and kept in a small cache keyed by the run and its
-record count, so the pages of a finished run do not parse its log once per chart.
+The log is read through ``server.stores.episodes`` and kept in a small cache keyed by the run and
+its record count, so the pages of a finished run do not parse its log once per chart.
 """
 
 from __future__ import annotations
@@ -18,8 +18,8 @@ from typing import Any
 
 import numpy as np
 
-from server import episodes as store
 from server.db.session import Database
+from server.stores import episodes as store
 from worker.protocol import STRATEGIES, EpisodeBatch
 from worker.world.spaces import OutcomeSpace
 

@@ -11,7 +11,7 @@ looked up: an address stays whole in the browser's history (a redirect only clea
 bar), so a credential must never be accepted from one.
 
 ``POST /logout`` (the button on every page; ``X-Requested-With: impb``, which a cross-site form
-cannot send) revokes the cookie's session token (``server.auth.end_session``: a copied cookie
+cannot send) revokes the cookie's session token (``server.stores.auth.end_session``: a copied cookie
 stops working too), clears the cookie, and the browser goes to ``/logged-out``, which says how to
 log in again.
 """
@@ -27,9 +27,9 @@ from starlette.datastructures import QueryParams
 from starlette.types import ASGIApp, Receive, Scope, Send
 
 from server.api.deps import COOKIE, CSRF_HEADER, CSRF_VALUE
-from server.auth import Principal, end_session, exchange_login_code
 from server.db.session import utcnow
 from server.errors import Unauthorized
+from server.stores.auth import Principal, end_session, exchange_login_code
 from webui.pages import _page
 
 router = APIRouter(include_in_schema=False)

@@ -17,6 +17,7 @@ where to go; under ``/api`` a 404 stays JSON (``webui.not_found``).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -24,8 +25,9 @@ from fastapi import APIRouter, Request
 from fastapi.responses import HTMLResponse, Response
 from fastapi.templating import Jinja2Templates
 
-from server.db.models import Experiment, Run
-from server.run_status import RunStatus
+from server.db.session import Database
+from server.stores import runs
+from server.stores.run_status import RunStatus
 from webui.assets import module_url, static_url
 from webui.forms import settings_fields
 from worker.protocol import PACKAGE_VERSION, STRATEGIES
@@ -88,20 +90,19 @@ def not_found_page(request: Request, what: str, back: str = "/", back_label: str
     return resp
 
 
-def _existing_id(request: Request, model: type[Run] | type[Experiment], raw: str) -> int | None:
+def _existing_id(request: Request, exists: Callable[[Database, int], bool], raw: str) -> int | None:
     """``raw`` as the id of a stored row, else None (not a number, or no such row).
 
     The page shell reads no data (its script does, with the login cookie); only whether the id
     exists is checked here, so an unknown one gets a 404 page instead of an empty shell."""
     if not raw.isdigit() or len(raw) > 12:
         return None
-    with request.app.state.db.transaction(write=False) as s:
-        return int(raw) if s.get(model, int(raw)) is not None else None
+    return int(raw) if exists(request.app.state.db, int(raw)) else None
 
 
 @router.get("/experiments/{experiment_id}", response_model=None)
 def experiment_page(request: Request, experiment_id: str) -> Response:
-    found = _existing_id(request, Experiment, experiment_id)
+    found = _existing_id(request, runs.experiment_exists, experiment_id)
     if found is None:
         return not_found_page(request, f"experiment {experiment_id}", "/", "the experiments")
     return _page(request, "experiment.html", "home", experiment_id=found)
@@ -109,7 +110,7 @@ def experiment_page(request: Request, experiment_id: str) -> Response:
 
 @router.get("/runs/{run_id}", response_model=None)
 def run_page(request: Request, run_id: str) -> Response:
-    found = _existing_id(request, Run, run_id)
+    found = _existing_id(request, runs.run_exists, run_id)
     if found is None:
         return not_found_page(request, f"run {run_id}", "/runs", "the runs")
     return _page(request, "run.html", "runs", run_id=found)

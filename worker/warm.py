@@ -3,8 +3,8 @@ worker once, e.g. at install time (``./dev``), so that the many processes starte
 tests, runs in parallel) load the kernels instead of each compiling them.
 
 Each kernel module keeps its own ``warm`` beside its code (it knows how its kernels are called);
-this module only lists them. The server's own kernel (``server.episode_ndjson.warm``) is warmed
-by the server's side: this package never imports the server.
+this module only lists them. The server's own kernel (``server.stores.episode_ndjson.warm``) is
+warmed by the server's side: this package never imports the server.
 """
 
 from __future__ import annotations

@@ -9,11 +9,11 @@ from fastapi import Depends, Header, Request
 from fastapi.exceptions import RequestValidationError
 from starlette.concurrency import run_in_threadpool
 
-from server.auth import Principal, authenticate, cached
 from server.db.session import Database
 from server.errors import Forbidden
-from server.queue import LeaseOwner
 from server.settings import Settings
+from server.stores.auth import Principal, authenticate, cached
+from server.stores.queue import LeaseOwner
 
 COOKIE = "impb_token"
 

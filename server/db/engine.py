@@ -72,7 +72,7 @@ def _tune_sqlite(engine: Engine) -> None:
         cur.execute("PRAGMA synchronous=NORMAL")  # safe with WAL; a crash loses no committed data
         cur.close()
         # Python's lower-casing for case-insensitive search (SQLite's ``lower`` folds ASCII
-        # only, so "LÄRM" would not find "Lärm"): server.run_query.fold.
+        # only, so "LÄRM" would not find "Lärm"): server.stores.run_query.fold.
         dbapi_connection.create_function("impb_lower", 1, _lower, deterministic=True)
 
     @event.listens_for(engine, "begin")

@@ -31,7 +31,7 @@ from sqlalchemy import (
 from sqlalchemy.engine import Dialect
 from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column
 
-from server.run_status import RunStatus
+from server.stores.run_status import RunStatus
 
 NAMING = {
     "ix": "ix_%(column_0_label)s",
@@ -121,7 +121,7 @@ class Run(Base):
     seconds: Mapped[float | None] = mapped_column(Float)
     error: Mapped[str | None] = mapped_column(Text)
     # Live progress and failures (issue 15): what the worker is doing now, its estimate of the
-    # seconds left, and what kind of failure ended the run (``server.failures``).
+    # seconds left, and what kind of failure ended the run (``server.stores.failures``).
     phase: Mapped[str | None] = mapped_column(String(16))
     eta_seconds: Mapped[float | None] = mapped_column(Float)
     failure_kind: Mapped[str | None] = mapped_column(String(16))
@@ -219,7 +219,7 @@ class Worker(Base):
 
 class RunCheckpoint(Base):
     """The last verified checkpoint of a run's current attempt (``worker.checkpoint`` format,
-    stored as uploaded); a resumed attempt starts from it (``server.checkpoints``)."""
+    stored as uploaded); a resumed attempt starts from it (``server.stores.checkpoints``)."""
 
     __tablename__ = "run_checkpoints"
 

@@ -6,10 +6,10 @@ from typing import Any, Literal, Self
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from server.failures import FailureKind, summary
-from server.run_status import RunStatus
 from server.schemas.common import MAX_INT, UTCDateTime
 from server.schemas.labels import Name, Notes, Tags
+from server.stores.failures import FailureKind, summary
+from server.stores.run_status import RunStatus
 from worker.settings import RunSettings
 from worker.settings_types import Integer
 

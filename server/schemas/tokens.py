@@ -8,9 +8,9 @@ from typing import Annotated, Literal
 from fastapi import Path
 from pydantic import BaseModel, ConfigDict, Field, StrictInt
 
-from server.auth import MAX_LIFETIME_SECONDS, token_state
 from server.db.models import Token
 from server.schemas.common import MAX_INT, UTCDateTime
+from server.stores.auth import MAX_LIFETIME_SECONDS, token_state
 from worker.settings_types import Integer
 
 TokenId = Annotated[Integer, Path(ge=1, le=MAX_INT)]

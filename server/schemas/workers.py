@@ -2,7 +2,7 @@
 these).
 
 What needs no run is checked here (finite numbers, lists of matching lengths); what depends on
-the run's settings (its spaces, schedule, length) in ``server.protocol_checks``.
+the run's settings (its spaces, schedule, length) in ``server.stores.protocol_checks``.
 """
 
 from __future__ import annotations

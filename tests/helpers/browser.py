@@ -41,8 +41,8 @@ class Server:
 def login_link(server: Server) -> str:
     """A fresh one-time login link, as ``impb token login`` prints it."""
     from server.app import open_database
-    from server.auth import create_login_code
     from server.settings import Settings
+    from server.stores.auth import create_login_code
 
     # The server's own database: its data dir's SQLite, or $IMPB_DATABASE_URL's (the browser
     # tests run on PostgreSQL too with IMPB_DATABASE_URL set to a database `impb db upgrade` made).

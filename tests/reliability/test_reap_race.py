@@ -30,13 +30,13 @@ import pytest
 from sqlalchemy import create_engine, text
 from sqlalchemy.engine import make_url
 
-from server import queue
-from server import runs as store
 from server.app import open_database
 from server.db.engine import make_engine
 from server.db.session import Database, utcnow
 from server.errors import LeaseLost, StorageError, WorkerBusy
 from server.settings import Settings
+from server.stores import queue
+from server.stores import runs as store
 from tests.helpers.databases import PG_ENV
 from worker.settings import RunSettings
 

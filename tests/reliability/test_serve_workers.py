@@ -25,9 +25,9 @@ import pytest
 
 from bench import loopback
 from server.app import open_database
-from server.auth import authenticate, list_tokens, token_state
 from server.errors import Unauthorized
 from server.settings import Settings
+from server.stores.auth import authenticate, list_tokens, token_state
 from tests.helpers import process_tree as pt
 from tests.helpers.procs import ROOT, Procs, run_of, wait_for
 from tests.helpers.worker_with import SYNTHETIC, impb_command

@@ -1,5 +1,5 @@
-"""Authentication before the body (``server.gate``) and the per-route body limits
-(``server.limits``), against real uvicorn servers on loopback.
+"""Authentication before the body (``server.http.gate``) and the per-route body limits
+(``server.http.limits``), against real uvicorn servers on loopback.
 
 Without a valid token nothing of the body is read: shown without any clock by a client that asks
 ``Expect: 100-continue`` (the server answers 401 instead of inviting the body), and by the server
@@ -16,7 +16,7 @@ import httpx
 import pytest
 
 from bench.synthetic import records
-from server import auth
+from server.stores import auth
 from tests.helpers.live_server import LiveServer
 from tests.helpers.procs import Procs
 from worker.protocol import PROTOCOL_VERSION, EpisodeBatch

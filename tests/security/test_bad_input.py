@@ -25,10 +25,10 @@ from hypothesis.extra import numpy as hnp
 from pydantic import ValidationError
 
 from bench.synthetic import records
-from server import episodes as server_episodes
 from server.errors import InvalidInput
-from server.protocol_checks import read_batch
 from server.settings import Settings
+from server.stores import episodes as server_episodes
+from server.stores.protocol_checks import read_batch
 from tests.helpers.live_server import LiveServer
 from worker.protocol import PROTOCOL_VERSION, EpisodeBatch
 from worker.settings import RunSettings

@@ -12,8 +12,8 @@ from pathlib import Path
 import pytest
 
 from server.app import open_database
-from server.auth import create_token, ensure_first_token
 from server.settings import Settings
+from server.stores.auth import create_token, ensure_first_token
 
 
 def _mode(path: Path) -> int:

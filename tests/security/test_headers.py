@@ -1,4 +1,4 @@
-"""Security headers on every response and HEAD wherever GET is (``server.headers``), against a
+"""Security headers on every response and HEAD wherever GET is (``server.http.headers``), against a
 real uvicorn on loopback: every GET route of the app (pages, API, documentation, static files)
 and the service's error answers (401, 403, 404, 405, 413, 422)."""
 

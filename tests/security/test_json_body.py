@@ -12,7 +12,7 @@ from typing import Any
 import httpx
 import pytest
 
-from server.strict_json import (
+from server.http.strict_json import (
     ECHO_CHARS,
     ECHO_DEPTH,
     MAX_DEPTH,

@@ -13,7 +13,7 @@ from typing import Any
 import httpx
 import pytest
 
-from server.auth import create_token
+from server.stores.auth import create_token
 from tests.helpers.live_client import client
 from tests.helpers.live_server import LiveServer
 from worker import runner

@@ -14,10 +14,10 @@ import httpx
 import pytest
 from sqlalchemy import select, update
 
-from server import auth
 from server.api.deps import COOKIE
 from server.db.models import LoginCode, Token
 from server.db.session import utcnow
+from server.stores import auth
 from tests.helpers.live_server import LiveServer
 
 PAGES = ["/", "/runs", "/launch", "/experiments/1", "/runs/1"]

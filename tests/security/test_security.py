@@ -23,9 +23,9 @@ from fastapi.routing import APIRoute
 from sqlalchemy import select
 from starlette.routing import Mount, Route
 
-from server import auth
 from server.app import create_app
 from server.db.models import Token
+from server.stores import auth
 from tests.helpers.live_server import LiveServer
 from worker.protocol import PROTOCOL_VERSION
 

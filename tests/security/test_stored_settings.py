@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import httpx
 
-from server import runs as store
+from server.stores import runs as store
 from tests.helpers.live_server import LiveServer
 from worker.settings import EvaluationConfig, LearnerConfig, RunSettings
 from worker.world.config import WorldConfig

@@ -16,9 +16,9 @@ import httpx
 import pytest
 from sqlalchemy import update
 
-from server import auth
 from server.db.models import Token
 from server.db.session import utcnow
+from server.stores import auth
 from tests.helpers.live_server import LiveServer
 from tests.helpers.worker_with import impb_command
 from worker.cli.main import main

@@ -11,12 +11,12 @@ from fastapi.testclient import TestClient
 from sqlalchemy import delete
 
 from bench.synthetic import run as synthetic_run
-from server import aggregate
 from server.app import create_app
 from server.db.engine import make_engine
 from server.db.models import RunResult
 from server.db.session import Database
 from server.settings import Settings
+from server.views import aggregate
 from worker.protocol import PROTOCOL_VERSION, RunSettings
 
 SMALL = {"iterations": 30, "evaluation": {"early": [0, 10], "every": 10, "analysis_goals": 5}}

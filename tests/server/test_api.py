@@ -11,9 +11,9 @@ from fastapi.testclient import TestClient
 
 from bench.synthetic import records
 from server.app import create_app
-from server.auth import create_login_code
 from server.db.session import Database
 from server.settings import Settings
+from server.stores.auth import create_login_code
 from tests.helpers.live_client import finish_next
 from worker.protocol import PROTOCOL_VERSION, EpisodeBatch
 from worker.settings import RunSettings

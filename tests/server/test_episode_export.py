@@ -12,8 +12,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
-from server import episodes
-from server.protocol_checks import check_batch
+from server.stores import episodes
+from server.stores.protocol_checks import check_batch
 from worker.learners import make_learner
 from worker.protocol import EpisodeBatch, EpisodeRecord
 from worker.settings import RunSettings

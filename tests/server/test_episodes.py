@@ -14,10 +14,10 @@ import numpy as np
 import pytest
 
 from bench.synthetic import records
-from server import episodes, protocol_checks, queue
-from server import runs as store
 from server.db.session import Database
 from server.errors import Conflict, InvalidInput, LeaseLost
+from server.stores import episodes, protocol_checks, queue
+from server.stores import runs as store
 from tests.helpers.npz_bomb import bomb, stored
 from worker.protocol import EpisodeBatch, EpisodeRecord
 from worker.settings import RunSettings

@@ -9,8 +9,8 @@ import httpx
 import pytest
 
 from server.app import open_database
-from server.auth import create_token
 from server.settings import Settings
+from server.stores.auth import create_token
 from tests.helpers.live_client import client
 from tests.helpers.live_server import start_server
 

@@ -16,13 +16,13 @@ from sqlalchemy import MetaData, delete, insert, inspect, select, text
 from sqlalchemy.orm import Session
 
 from server.app import open_database
-from server.auth import create_token, issue_token
 from server.db import migrate
 from server.db.engine import make_engine
 from server.db.models import Base, Experiment, Run
 from server.db.session import Database
 from server.errors import LeaseLost, SchemaOutOfDate
 from server.settings import Settings
+from server.stores.auth import create_token, issue_token
 from tests.helpers.live_server import start_server
 from worker.settings import RunSettings
 
@@ -220,8 +220,8 @@ def test_0010_adds_the_lease_owner_in_place_and_keeps_running_leases(db_url: str
     """Upgrading a database holding a running run (claimed before the column existed) keeps
     the run and its lease usable by its worker, whichever token it now calls with; a new claim
     records its token; downgrading drops the column and keeps the rows."""
-    from server import queue
     from server.db.session import Database
+    from server.stores import queue
 
     _, run_id = _make_0007_database(db_url)
     engine = make_engine(db_url)

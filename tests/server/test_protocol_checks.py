@@ -22,13 +22,13 @@ from pydantic import ValidationError
 
 from bench.synthetic import records
 from bench.synthetic import run as synthetic_run
-from server import queue
-from server import runs as store
 from server.db.models import RunResult
 from server.db.session import Database
-from server.episodes import csv_header
 from server.schemas.workers import CurvesIn, HeartbeatRequest
 from server.settings import Settings
+from server.stores import queue
+from server.stores import runs as store
+from server.stores.episodes import csv_header
 from tests.helpers.live_client import finish_next
 from tests.helpers.live_server import ROOT, LiveServer, start_server
 from tests.helpers.npz_bomb import bomb
@@ -308,7 +308,7 @@ def test_an_agent_resumes_after_the_kept_prefix(
     agent = Agent(client, AgentConfig(max_runs=1, batch_size=20), run_fn=synthetic_run)
     assert agent.serve() == 0
     assert (seen[0].resume_from, seen[0].next_seq) == (25, 2)
-    from server import episodes
+    from server.stores import episodes
 
     assert episodes.chunk_seqs(db, run.id) == [0, 1, 2, 3]  # 1-20, 21-25, 26-40, 41-60
     assert episodes.load_log(db, run.id).digest() == EpisodeBatch.from_records(recs).digest()

@@ -8,12 +8,12 @@ from datetime import timedelta
 import pytest
 from sqlalchemy import select
 
-from server import queue
-from server import runs as store
 from server.db.engine import make_engine
 from server.db.models import Run
 from server.db.session import Database, utcnow
 from server.errors import Conflict, InvalidInput, LeaseLost, WorkerBusy
+from server.stores import queue
+from server.stores import runs as store
 from worker.settings import RunSettings
 
 
@@ -186,7 +186,7 @@ def test_a_run_completes_only_with_its_whole_log(db: Database) -> None:
 
 def _store_log(db: Database, run_id: int, lease_id: str, iterations: int = 5) -> None:
     from bench.synthetic import records
-    from server import episodes
+    from server.stores import episodes
     from worker.protocol import EpisodeBatch
 
     settings = RunSettings(algorithm="RandomPolicy", seed=0, iterations=iterations)

@@ -9,9 +9,9 @@ from fastapi.testclient import TestClient
 
 from server.app import create_app
 from server.db.session import Database
-from server.failures import summary
-from server.run_logs import tail
 from server.settings import Settings
+from server.stores.failures import summary
+from server.stores.run_logs import tail
 from worker.protocol import PROTOCOL_VERSION
 
 SPACES = [f"Omega{i}" for i in range(6)]

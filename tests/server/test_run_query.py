@@ -11,11 +11,11 @@ from typing import Literal
 import pytest
 from sqlalchemy import update
 
-from server import run_query
-from server import runs as store
 from server.db.models import Run
 from server.db.session import Database
 from server.errors import InvalidInput
+from server.stores import run_query
+from server.stores import runs as store
 from worker import grid as grids
 from worker.settings import LearnerConfig, RunSettings
 

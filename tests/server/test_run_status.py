@@ -5,12 +5,12 @@ from __future__ import annotations
 import pytest
 from sqlalchemy import text, update
 
-from server import queue
-from server import runs as store
 from server.db.models import Run
 from server.db.session import Database
 from server.errors import Conflict
-from server.run_status import RunStatus
+from server.stores import queue
+from server.stores import runs as store
+from server.stores.run_status import RunStatus
 from worker.settings import RunSettings
 
 

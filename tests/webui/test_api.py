@@ -12,8 +12,8 @@ import pytest
 from fastapi.testclient import TestClient
 
 from server.app import create_app, open_database
-from server.auth import create_login_code, create_token
 from server.settings import Settings
+from server.stores.auth import create_login_code, create_token
 from tests.helpers.episode_logs import random_log
 from webui.episodes import clear_cache
 from worker.protocol import PROTOCOL_VERSION

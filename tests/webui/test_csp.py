@@ -1,6 +1,6 @@
 """The dashboard and the API documentation work under the Content-Security-Policy
-(``server.headers``): in headless Chromium, no page reports a CSP violation, and the dashboard's
-scripts still draw (its own tests in ``test_browser.py`` run under the same policy).
+(``server.http.headers``): in headless Chromium, no page reports a CSP violation, and the
+dashboard's scripts still draw (its own tests in ``test_browser.py`` run under the same policy).
 
 Playwright's ``wait_for_function`` evaluates a bare expression string with ``eval`` in the page,
 which the policy forbids (no ``'unsafe-eval'``): the tests pass arrow functions (``"() => ..."``),

@@ -9,8 +9,8 @@ from typing import Any
 import httpx
 import pytest
 
-from server import auth
 from server.api.deps import COOKIE
+from server.stores import auth
 from tests.helpers.browser import Server, login_link
 from tests.helpers.live_server import LiveServer
 

@@ -19,7 +19,7 @@ from typing import Any
 
 import pytest
 
-from server.failures import FailureKind
+from server.stores.failures import FailureKind
 from tests.helpers.browser import ROOT, Server
 from webui.assets import VERSIONED_URL
 from worker.protocol import PACKAGE_VERSION

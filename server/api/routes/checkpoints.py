@@ -1,4 +1,4 @@
-"""Checkpoint routes of the worker API (``server.checkpoints``): the lease holder stores its
+"""Checkpoint routes of the worker API (``server.stores.checkpoints``): the lease holder stores its
 run's checkpoint, and the attempt that resumes the run fetches it and the kept log."""
 
 from __future__ import annotations
@@ -10,10 +10,10 @@ from fastapi.responses import Response, StreamingResponse
 from pydantic import BaseModel
 from starlette.concurrency import run_in_threadpool
 
-from server import checkpoints
 from server.api.deps import DbDep, LeaseUser
 from server.errors import InvalidInput
 from server.schemas.common import RunId
+from server.stores import checkpoints
 from worker.checkpoint import MAX_CHECKPOINT_BYTES
 
 router = APIRouter(tags=["workers"])

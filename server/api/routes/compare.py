@@ -6,11 +6,11 @@ from typing import Annotated, Any
 
 from fastapi import APIRouter, Depends, Query
 
-from server import compare
 from server.api.deps import AnyToken, DbDep
-from server.api.strict_query import reject_unknown_query
 from server.errors import InvalidInput
+from server.http.strict_query import reject_unknown_query
 from server.schemas.common import MAX_INT
+from server.views import compare
 
 router = APIRouter(tags=["compare"], dependencies=[Depends(reject_unknown_query)])
 IDS = r"^\d{1,10}(,\d{1,10})*$"

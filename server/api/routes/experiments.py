@@ -7,12 +7,8 @@ from typing import Annotated
 from fastapi import APIRouter, Depends, Query, Response
 from starlette.concurrency import run_in_threadpool
 
-from server import aggregate, cells, experiment_state, labels
-from server import claims as verdicts
-from server import runs as store
 from server.api.deps import AdminToken, AnyToken, DbDep, SettingsDep
-from server.api.strict_query import reject_unknown_query
-from server.run_status import RunStatus
+from server.http.strict_query import reject_unknown_query
 from server.schemas.claims import ExperimentClaims
 from server.schemas.common import MAX_INT, ExperimentId, Page
 from server.schemas.experiments import (
@@ -25,6 +21,11 @@ from server.schemas.experiments import (
     ExperimentUpdate,
 )
 from server.schemas.runs import RunPublic
+from server.stores import experiment_state, labels
+from server.stores import runs as store
+from server.stores.run_status import RunStatus
+from server.views import aggregate, cells
+from server.views import claims as verdicts
 from worker.settings_types import Integer
 
 router = APIRouter(
@@ -77,10 +78,8 @@ def list_experiments(
 
 @router.get("/{experiment_id}")
 def get_experiment(experiment_id: ExperimentId, db: DbDep, _: AnyToken) -> ExperimentPublic:
-    with db.transaction(write=False) as s:
-        exp = store.get_experiment(s, experiment_id)
-        counts = store.status_counts(s, [experiment_id])[experiment_id]
-        return ExperimentPublic.model_validate(exp).model_copy(update={"status_counts": counts})
+    exp, counts = store.read_experiment(db, experiment_id)
+    return ExperimentPublic.model_validate(exp).model_copy(update={"status_counts": counts})
 
 
 @router.patch("/{experiment_id}")
@@ -89,8 +88,7 @@ def update_experiment(
 ) -> ExperimentPublic:
     """Rename, describe, tag or annotate an experiment."""
     exp = labels.update_experiment(db, experiment_id, body)
-    with db.transaction(write=False) as s:
-        counts = store.status_counts(s, [experiment_id])[experiment_id]
+    counts = store.experiment_counts(db, experiment_id)
     return ExperimentPublic.model_validate(exp).model_copy(update={"status_counts": counts})
 
 
@@ -112,8 +110,7 @@ def extend_experiment(
     """More seeds, more values of the grid's paths, more algorithms: the runs the experiment
     lacks are queued (``added``), after the whole extended grid is validated."""
     exp, runs = store.extend_experiment(db, experiment_id, body, settings.max_attempts)
-    with db.transaction(write=False) as s:
-        counts = store.status_counts(s, [experiment_id])[experiment_id]
+    counts = store.experiment_counts(db, experiment_id)
     return ExperimentExtended.model_validate(
         {
             **ExperimentPublic.model_validate(exp).model_dump(),

@@ -6,9 +6,9 @@ from __future__ import annotations
 
 from fastapi import APIRouter, Request
 
-from server import auth
 from server.api.deps import AdminToken, DbDep, SettingsDep
 from server.schemas.tokens import LoginCodeCreated
+from server.stores import auth
 
 router = APIRouter(prefix="/login-codes", tags=["tokens"])
 

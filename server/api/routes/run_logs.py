@@ -5,9 +5,9 @@ from __future__ import annotations
 from fastapi import APIRouter
 from pydantic import BaseModel, ConfigDict, Field
 
-from server import run_logs
 from server.api.deps import AnyToken, DbDep, LeaseUser, SettingsDep
 from server.schemas.common import RunId, UTCDateTime
+from server.stores import run_logs
 
 router = APIRouter(tags=["runs"])
 MAX_LOG_CHARS = 2_000_000  # one upload; the stored tail is ``Settings.run_log_bytes``

@@ -8,14 +8,9 @@ from fastapi import APIRouter, Depends, Query, Request, Response
 from fastapi.responses import StreamingResponse
 from pydantic import Field
 
-from server import episodes, failures, labels, queue, run_query
-from server import runs as store
 from server.api.deps import AdminToken, AnyToken, DbDep, SettingsDep
-from server.api.strict_query import reject_unknown_query
 from server.errors import Conflict, InvalidInput
-from server.failures import NOT_REQUEUEABLE
-from server.protocol_checks import stored_problem
-from server.run_status import RunStatus
+from server.http.strict_query import reject_unknown_query
 from server.schemas.common import MAX_INT, Page, RunId
 from server.schemas.runs import (
     CurvesPublic,
@@ -24,6 +19,11 @@ from server.schemas.runs import (
     RunPublic,
     RunUpdate,
 )
+from server.stores import episodes, failures, labels, queue, run_query
+from server.stores import runs as store
+from server.stores.failures import NOT_REQUEUEABLE
+from server.stores.protocol_checks import stored_problem
+from server.stores.run_status import RunStatus
 from worker.settings import Algorithm
 from worker.settings_types import Integer
 
@@ -86,9 +86,8 @@ def list_runs(
         sort=sort,
         settings={k: v for k, v in request.query_params.items() if "." in k},
     )
-    with db.transaction(write=False) as s:
-        rows, total = run_query.page(s, query, offset, limit)
-        items = [RunPublic.of(r) for r in rows]
+    rows, total = store.list_runs(db, query, offset, limit)
+    items = [RunPublic.of(r) for r in rows]
     return Page[RunPublic](items=items, total=total, offset=offset, limit=limit)
 
 
@@ -111,16 +110,13 @@ def delete_run(run_id: RunId, db: DbDep, _: AdminToken) -> Response:
 
 @router.get("/{run_id}")
 def get_run(run_id: RunId, db: DbDep, _: AnyToken) -> RunDetail:
-    with db.transaction(write=False) as s:
-        run = store.get_run(s, run_id)
-        return RunDetail.of(run)
+    return RunDetail.of(store.read_run(db, run_id))
 
 
 def _checked_result(db: Any, run_id: int, part: str) -> tuple[Any, str | None]:
     """The run's stored ``part`` of its results, and why it fails the completion's checks
     (None if it passes): a result stored before them is answered as skipped, never a 500."""
-    with db.transaction(write=False) as s:
-        settings = store.get_run(s, run_id).settings
+    settings = store.read_run(db, run_id).settings
     value = getattr(store.get_result(db, run_id), part)
     return value, stored_problem(settings, check=(part,), **{part: value})
 
@@ -129,8 +125,7 @@ def _checked_result(db: Any, run_id: int, part: str) -> tuple[Any, str | None]:
 def get_curves(run_id: RunId, db: DbDep, _: AnyToken) -> CurvesPublic:
     """A finished run's curves; a running one's so far (its worker's last heartbeat's).
     Stored curves that fail the completion's checks are answered empty, ``skipped`` saying why."""
-    with db.transaction(write=False) as s:
-        live = store.get_run(s, run_id).live_curves
+    live = store.read_run(db, run_id).live_curves
     if live is not None:
         return CurvesPublic.model_validate(live)
     curves, why = _checked_result(db, run_id, "curves")
@@ -164,13 +159,12 @@ def cancel_run(run_id: RunId, db: DbDep, _: AdminToken) -> RunPublic:
 def requeue_run(run_id: RunId, db: DbDep, _: AdminToken) -> RunPublic:
     """A failed or cancelled run, queued again; not one that failed on its settings (409): a
     run is deterministic, so it would fail the same way."""
-    with db.transaction(write=False) as s:
-        run = store.get_run(s, run_id)
-        if run.failure_kind in NOT_REQUEUEABLE:
-            raise Conflict(
-                f"run {run_id} failed on its settings ({failures.summary(run.error)}): "
-                "re-queueing it would fail again; launch a run with corrected settings"
-            )
+    run = store.read_run(db, run_id)
+    if run.failure_kind in NOT_REQUEUEABLE:
+        raise Conflict(
+            f"run {run_id} failed on its settings ({failures.summary(run.error)}): "
+            "re-queueing it would fail again; launch a run with corrected settings"
+        )
     return RunPublic.of(queue.requeue(db, run_id))
 
 

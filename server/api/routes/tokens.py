@@ -5,10 +5,10 @@ from __future__ import annotations
 
 from fastapi import APIRouter
 
-from server import auth
 from server.api.deps import AdminToken, DbDep
 from server.errors import Conflict
 from server.schemas.tokens import TokenCreate, TokenCreated, TokenId, TokenPublic
+from server.stores import auth
 
 router = APIRouter(prefix="/tokens", tags=["tokens"])
 

@@ -10,12 +10,9 @@ from typing import Annotated
 
 from fastapi import APIRouter, Header, Path, Request
 from fastapi.exceptions import RequestValidationError
-from sqlalchemy import select
 from starlette.concurrency import run_in_threadpool
 
-from server import episodes, queue
 from server.api.deps import AnyToken, DbDep, LeaseUser, SettingsDep
-from server.db.models import Worker
 from server.errors import InvalidFields, ProtocolMismatch
 from server.schemas.common import MAX_INT, RunId
 from server.schemas.runs import RunPublic
@@ -31,6 +28,7 @@ from server.schemas.workers import (
     UploadResponse,
     WorkerPublic,
 )
+from server.stores import episodes, queue
 from worker.protocol import PROTOCOL_VERSION
 from worker.settings_types import Integer
 
@@ -108,7 +106,8 @@ async def upload(
 ) -> UploadResponse:
     """Batch ``seq`` of the run's episode log (``EpisodeBatch.to_bytes``); re-sending it is safe.
 
-    A body over ``max_body_bytes`` is refused with 413 before it is read (``server.limits``)."""
+    A body over ``max_body_bytes`` is refused with 413 before it is read
+    (``server.http.limits``)."""
     data = await request.body()
     stored, records = await run_in_threadpool(
         episodes.store_chunk, request.app.state.db, run_id, x_lease_id, seq, data, owner
@@ -155,6 +154,4 @@ def release(run_id: RunId, body: ReleaseRequest, db: DbDep, owner: LeaseUser) ->
 
 @router.get("/workers")
 def list_workers(db: DbDep, _: AnyToken) -> list[WorkerPublic]:
-    with db.transaction(write=False) as s:
-        rows = s.scalars(select(Worker).order_by(Worker.last_seen_at.desc()))
-        return [WorkerPublic.model_validate(w) for w in rows]
+    return [WorkerPublic.model_validate(w) for w in queue.list_workers(db)]

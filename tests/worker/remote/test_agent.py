@@ -12,11 +12,11 @@ import time
 
 from bench.synthetic import records
 from bench.synthetic import run as synthetic_run
-from server import episodes
-from server import runs as store
 from server.db.session import Database
-from server.failures import summary
 from server.settings import Settings
+from server.stores import episodes
+from server.stores import runs as store
+from server.stores.failures import summary
 from tests.helpers.live_server import LiveServer, start_server
 from worker.protocol import EpisodeBatch
 from worker.remote.agent import Agent, AgentConfig

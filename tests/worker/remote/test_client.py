@@ -5,8 +5,8 @@ those characters written out, not refused and lost."""
 
 from __future__ import annotations
 
-from server import runs as store
 from server.db.session import Database
+from server.stores import runs as store
 from tests.helpers.live_client import client
 from tests.helpers.live_server import LiveServer
 from worker.remote.client import WorkerClient, storable

@@ -11,7 +11,7 @@ matched on the path before routing):
   the run (one entry per leaf of the interest tree: a 25,000-iteration run with
   ``split_threshold = 2`` holds tens of thousands of leaves, several MB).
 
-A pure ASGI middleware behind authentication (``server.gate``: nobody is read for before their
+A pure ASGI middleware behind authentication (``server.http.gate``: nobody is read for before their
 token is checked). A body declaring a ``Content-Length`` over the limit is refused without being
 buffered (read and dropped, so the client gets the answer, not a reset); a chunked one is counted
 as it arrives and cut off at the limit. Nothing over the limit is ever kept.
@@ -22,7 +22,7 @@ from __future__ import annotations
 import re
 from typing import Any
 
-from server.asgi import (
+from server.http.asgi import (
     DRAIN_BYTES,
     Message,
     Receive,

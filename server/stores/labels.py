@@ -16,10 +16,10 @@ from sqlalchemy.orm import Session
 from server.db.models import EpisodeChunk, Experiment, Run, RunLog, RunResult
 from server.db.session import Database
 from server.errors import Conflict, InvalidInput
-from server.run_status import RunStatus
-from server.runs import get_experiment, get_run
 from server.schemas.experiments import ExperimentUpdate
 from server.schemas.runs import RunUpdate
+from server.stores.run_status import RunStatus
+from server.stores.runs import get_experiment, get_run
 
 
 def update_run(db: Database, run_id: int, body: RunUpdate) -> Run:

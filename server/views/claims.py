@@ -14,11 +14,11 @@ from collections import defaultdict
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-from server.cells import cached, finished_results
 from server.db.models import Run, RunResult
 from server.db.session import Database
 from server.schemas.claims import CellClaims, ComparedCell, ExperimentClaims
 from server.schemas.experiments import SkippedResult
+from server.views.cells import cached, finished_results
 from worker.evaluation.claims import ALGORITHMS, IM_PB, check_claims
 from worker.grid import cell_key
 
@@ -56,8 +56,8 @@ def _finished(
 
 
 def experiment_claims_json(db: Database, experiment_id: int) -> bytes:
-    """``experiment_claims`` serialized, cached like the table by cell (``server.cells``): until
-    a run of the experiment changes status or gains results. The dashboard polls it."""
+    """``experiment_claims`` serialized, cached like the table by cell (``server.views.cells``):
+    until a run of the experiment changes status or gains results. The dashboard polls it."""
     return cached(
         db, "claims", experiment_id, lambda: experiment_claims(db, experiment_id).model_dump()
     )

@@ -14,8 +14,8 @@ from datetime import datetime
 from server.db.models import RunLog
 from server.db.session import Database, utcnow
 from server.errors import NotFound
-from server.queue import LeaseOwner, leased_run
-from server.runs import get_run
+from server.stores.queue import LeaseOwner, leased_run
+from server.stores.runs import get_run
 
 
 @dataclass(frozen=True)

@@ -2,7 +2,7 @@
 the same way (mean and spread over seeds).
 
 The table reads only run rows: a finished run keeps its final evaluation on its row
-(``server.final_errors``), so 600 runs cost one light query, not 600 curve documents. Both
+(``server.stores.final_errors``), so 600 runs cost one light query, not 600 curve documents. Both
 views are cached, serialized, until a run of the experiment changes status or gains results
 (the signature is two aggregate queries), because the dashboard polls them while a grid runs.
 """
@@ -17,12 +17,12 @@ from typing import Any
 import numpy as np
 from sqlalchemy import func, select
 
-from server.aggregate import common_points, series_on
 from server.db.models import Run, RunResult
 from server.db.session import Database
-from server.protocol_checks import stored_problem
-from server.run_status import RunStatus
-from server.runs import get_experiment
+from server.stores.protocol_checks import stored_problem
+from server.stores.run_status import RunStatus
+from server.stores.runs import get_experiment
+from server.views.aggregate import common_points, series_on
 from worker import cells as tables
 from worker.grid import cell_key
 from worker.numerics.sample_std import sample_std
@@ -191,7 +191,7 @@ def curves_json(db: Database, experiment_id: int) -> bytes:
 
 def _size_histograms(analyses: list[dict[str, Any]]) -> dict[str, dict[str, list[Any]]]:
     """Policy sizes per space summed over runs' analyses, as fractions of the goals (the same
-    reading as ``server.aggregate``'s per algorithm, here for one (algorithm, cell))."""
+    reading as ``server.views.aggregate``'s per algorithm, here for one (algorithm, cell))."""
     per_space: dict[str, dict[int, int]] = defaultdict(lambda: defaultdict(int))
     for a in analyses:
         for name, h in (a or {}).get("spaces", {}).items():

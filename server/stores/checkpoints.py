@@ -24,11 +24,11 @@ from collections.abc import Iterator
 
 from sqlalchemy import delete, select
 
-from server import queue
 from server.db.models import EpisodeChunk, RunCheckpoint
 from server.db.session import Database, utcnow
 from server.errors import Conflict, InvalidInput, NotFound
-from server.queue import LeaseOwner
+from server.stores import queue
+from server.stores.queue import LeaseOwner
 from worker.checkpoint import Checkpoint, CheckpointError, settings_digest
 from worker.journal import frame
 from worker.settings import RunSettings

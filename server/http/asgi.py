@@ -1,8 +1,8 @@
 """What the service's pure ASGI middlewares share: the types, a JSON answer, draining a body.
 
-The middlewares (``server.headers``, ``server.gate``, ``server.limits``, ``server.strict_json``)
-work on the raw ASGI messages, below FastAPI's routing, so that each acts before any body is read
-and covers every route, including those added later.
+The middlewares (``server.http.headers``, ``server.http.gate``, ``server.http.limits``,
+``server.http.strict_json``) work on the raw ASGI messages, below FastAPI's routing, so that each
+acts before any body is read and covers every route, including those added later.
 """
 
 from __future__ import annotations

@@ -3,7 +3,7 @@
 A worker sends batch ``seq`` (0, 1, 2, ...) in order; a batch sent twice (the answer was lost,
 the worker retried) is recognised by its sequence number and content digest and stored once.
 Any other batch must hold the run's next iterations, with its world's widths and finite numbers
-(``server.protocol_checks.check_batch``): the stored log is always iterations 1..records.
+(``server.stores.protocol_checks.check_batch``): the stored log is always iterations 1..records.
 Exports stream one batch at a time, so a 25,000-iteration log is never all in memory as JSON.
 """
 
@@ -20,10 +20,10 @@ from sqlalchemy import select
 
 from server.db.models import EpisodeChunk, Run
 from server.db.session import Database
-from server.episode_ndjson import ndjson_bytes
 from server.errors import Conflict, InvalidInput, NotFound
-from server.protocol_checks import check_batch, read_batch, run_settings
-from server.queue import LeaseOwner, leased_run
+from server.stores.episode_ndjson import ndjson_bytes
+from server.stores.protocol_checks import check_batch, read_batch, run_settings
+from server.stores.queue import LeaseOwner, leased_run
 from worker.protocol import EXPLORATIONS, GOAL_WIDTH, STRATEGIES, EpisodeBatch
 from worker.world.config import WorldConfig
 from worker.world.spaces import SPACES
@@ -122,8 +122,8 @@ def ndjson_lines(batches: Iterator[EpisodeBatch]) -> Iterator[bytes]:
     """One JSON object a record (``EpisodeRecord.to_json``), one bytes chunk a batch.
 
     Byte for byte what ``json.dumps(record.to_json())`` gives for each record, a batch at a
-    time (``server.episode_ndjson``, which says how). A NaN in a policy would have been a bare
-    ``NaN``, which is not JSON; it is ``null`` here, as an unreached outcome is.
+    time (``server.stores.episode_ndjson``, which says how). A NaN in a policy would have been a
+    bare ``NaN``, which is not JSON; it is ``null`` here, as an unreached outcome is.
     """
     for batch in batches:
         if len(batch) == 0:

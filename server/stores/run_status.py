@@ -3,7 +3,7 @@
 The values are the strings the database stores and the API answers (the enum is a ``str``, so
 ``RunStatus.QUEUED == "queued"`` and a schema dumps the plain string). The predicates say what a
 status allows, as Optuna's ``TrialState`` does, so that callers ask ``status.is_finished()``
-instead of spelling the list of statuses again. The lifecycle (``server.queue`` makes every
+instead of spelling the list of statuses again. The lifecycle (``server.stores.queue`` makes every
 step): queued -> running -> succeeded | failed, a running run -> queued again (lease lost or
 given back), a live run -> cancelled, a failed or cancelled run -> queued again (re-queue).
 

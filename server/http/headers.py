@@ -23,7 +23,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from server.asgi import Message, Receive, Scope, Send
+from server.http.asgi import Message, Receive, Scope, Send
 
 CSP = (
     "default-src 'self'; script-src 'self'; style-src 'self'; img-src 'self' data:; "

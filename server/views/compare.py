@@ -7,10 +7,10 @@ from typing import Any
 
 from sqlalchemy import select
 
-from server import aggregate
 from server.db.models import Experiment, Run, RunResult
 from server.db.session import Database
 from server.errors import NotFound
+from server.views import aggregate
 
 MAX_RUNS = 20
 MAX_EXPERIMENTS = 10

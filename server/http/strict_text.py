@@ -7,13 +7,13 @@ that a worker's retry-on-5xx logic keeps retrying, and the answer differs betwee
 percent-encoded lone surrogate (``%ED%A0%80``) or stray byte is not UTF-8 either: Starlette
 decodes it to replacement characters, so the route sees other text than was sent. Both are bad
 input, refused here before any route (or the database) sees them, the same on every backend;
-the body's strings get the same check in ``server.strict_json``.
+the body's strings get the same check in ``server.http.strict_json``.
 
-A pure ASGI middleware behind authentication (``server.gate``): its answer is FastAPI's error
+A pure ASGI middleware behind authentication (``server.http.gate``): its answer is FastAPI's error
 shape (``detail`` a list of ``{type, loc, msg, input}``), ``loc`` ``["query", name]``,
 ``["header", name]`` or ``["path"]`` (the path is checked before routing, so before its
 parameters have names). A refused request's body is read and dropped, never buffered
-(``server.asgi.drain``), so the client reads the answer instead of a reset.
+(``server.http.asgi.drain``), so the client reads the answer instead of a reset.
 """
 
 from __future__ import annotations
@@ -21,8 +21,8 @@ from __future__ import annotations
 from typing import Any
 from urllib.parse import unquote_to_bytes
 
-from server.asgi import Receive, Scope, Send, drain, send_json
-from server.strict_json import echo
+from server.http.asgi import Receive, Scope, Send, drain, send_json
+from server.http.strict_json import echo
 
 NUL = "\x00"
 OPAQUE_HEADERS = frozenset({b"cookie"})

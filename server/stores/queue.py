@@ -29,15 +29,15 @@ from sqlalchemy.orm import Session
 from server.db.models import EpisodeChunk, Run, RunResult, Worker
 from server.db.session import Database, utcnow
 from server.errors import Conflict, InvalidInput, LeaseLost, NotFound, WorkerBusy
-from server.final_errors import final_values
-from server.protocol_checks import (
+from server.stores.final_errors import final_values
+from server.stores.protocol_checks import (
     check_analysis,
     check_curves,
     check_progress,
     check_regions,
     run_settings,
 )
-from server.run_status import LIVE, RETRYABLE, RunStatus
+from server.stores.run_status import LIVE, RETRYABLE, RunStatus
 from worker.protocol import EpisodeBatch
 
 CLAIM_TRIES = 8
@@ -458,7 +458,7 @@ def fail(
     owner: LeaseOwner | None = None,
 ) -> Run:
     """A run whose worker reported an error: failed at once (runs are deterministic); ``kind``
-    is a ``server.failures.FailureKind``."""
+    is a ``server.stores.failures.FailureKind``."""
     with db.transaction() as s:
         done = transition(
             s,
@@ -639,3 +639,9 @@ def requeue(db: Database, run_id: int) -> Run:
         s.execute(delete(EpisodeChunk).where(EpisodeChunk.run_id == run_id))
         s.execute(delete(RunResult).where(RunResult.run_id == run_id))
         return run
+
+
+def list_workers(db: Database) -> list[Worker]:
+    """The workers the queue has seen, the most recently seen first."""
+    with db.transaction(write=False) as s:
+        return list(s.scalars(select(Worker).order_by(Worker.last_seen_at.desc())))

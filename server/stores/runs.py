@@ -8,12 +8,12 @@ from typing import Any
 from sqlalchemy import ColumnElement, func, select
 from sqlalchemy.orm import Session
 
-from server import run_query
 from server.db.models import Experiment, Run, RunResult
 from server.db.session import Database, utcnow
 from server.errors import Conflict, InvalidInput, NotFound
-from server.run_status import RunStatus
 from server.schemas.experiments import ExperimentCreate, ExperimentExtend
+from server.stores import run_query
+from server.stores.run_status import RunStatus
 from worker import grid as grids
 from worker.protocol import PACKAGE_VERSION
 from worker.settings import RunSettings
@@ -144,6 +144,43 @@ def extend_experiment(
         s.add_all(runs)
         s.flush()
         return exp, runs
+
+
+def read_run(db: Database, run_id: int) -> Run:
+    """The run's row, read in a transaction of its own (``NotFound`` if there is none)."""
+    with db.transaction(write=False) as s:
+        return get_run(s, run_id)
+
+
+def run_exists(db: Database, run_id: int) -> bool:
+    with db.transaction(write=False) as s:
+        return s.get(Run, run_id) is not None
+
+
+def experiment_exists(db: Database, experiment_id: int) -> bool:
+    with db.transaction(write=False) as s:
+        return s.get(Experiment, experiment_id) is not None
+
+
+def read_experiment(db: Database, experiment_id: int) -> tuple[Experiment, dict[str, int]]:
+    """The experiment's row and its runs' count per status, read in one transaction."""
+    with db.transaction(write=False) as s:
+        exp = get_experiment(s, experiment_id)
+        return exp, status_counts(s, [experiment_id])[experiment_id]
+
+
+def experiment_counts(db: Database, experiment_id: int) -> dict[str, int]:
+    """The experiment's runs' count per status (an unknown id has none)."""
+    with db.transaction(write=False) as s:
+        return status_counts(s, [experiment_id])[experiment_id]
+
+
+def list_runs(
+    db: Database, query: run_query.RunQuery, offset: int, limit: int
+) -> tuple[list[Run], int]:
+    """One page of the runs ``query`` selects, and the total it matches."""
+    with db.transaction(write=False) as s:
+        return run_query.page(s, query, offset, limit)
 
 
 def get_run(s: Session, run_id: int) -> Run:

@@ -4,13 +4,13 @@ from __future__ import annotations
 
 from sqlalchemy import case, func, select
 
-from server import queue
 from server.db.models import Run
 from server.db.session import Database, utcnow
 from server.errors import Conflict
-from server.run_status import FINISHED, RETRYABLE, RunStatus
-from server.runs import get_experiment, status_counts
 from server.schemas.experiments import ExperimentProgress
+from server.stores import queue
+from server.stores.run_status import FINISHED, RETRYABLE, RunStatus
+from server.stores.runs import get_experiment, status_counts
 
 
 def progress(db: Database, experiment_id: int) -> ExperimentProgress:

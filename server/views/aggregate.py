@@ -21,9 +21,6 @@ from sqlalchemy.orm import ORMExecuteState, Session
 
 from server.db.models import Experiment, Run, RunResult
 from server.db.session import Database
-from server.protocol_checks import stored_problem
-from server.run_status import RunStatus
-from server.runs import get_experiment
 from server.schemas.experiments import (
     AlgorithmCurves,
     AlgorithmHistograms,
@@ -33,6 +30,9 @@ from server.schemas.experiments import (
     SizeHistogram,
     SkippedResult,
 )
+from server.stores.protocol_checks import stored_problem
+from server.stores.run_status import RunStatus
+from server.stores.runs import get_experiment
 from worker.numerics.sample_std import sample_std
 
 

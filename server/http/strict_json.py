@@ -9,9 +9,9 @@ checks each JSON body before the app sees it and answers 422 with FastAPI's erro
 (``detail`` a list of ``{type, loc, msg, input}``), the field's path in ``loc``; ``printable``
 makes any error detail encodable, for the validation handler (``server.app``).
 
-A pure ASGI middleware behind authentication and the body limit (``server.gate``,
-``server.limits``): it buffers a body the route would buffer anyway (a JSON body is parsed whole)
-and replays it. The check costs one extra parse; the walk for the field's path runs only when
+A pure ASGI middleware behind authentication and the body limit (``server.http.gate``,
+``server.http.limits``): it buffers a body the route would buffer anyway (a JSON body is parsed
+whole) and replays it. The check costs one extra parse; the walk for the field's path runs only when
 the parse met a non-finite literal or the raw body holds a surrogate or NUL escape.
 
 Nesting is bounded before any parse (``nesting_depth``: one linear scan of the raw body, strings
@@ -33,7 +33,7 @@ from typing import Any
 
 import numpy as np
 
-from server.asgi import Message, Receive, Scope, Send, send_json
+from server.http.asgi import Message, Receive, Scope, Send, send_json
 
 SURROGATE_ESCAPE = re.compile(rb"\\u(?:[dD][89a-fA-F]|0000)", re.ASCII)  # or a NUL escape
 BIG_EXPONENT = re.compile(rb"[eE][+]?0*[0-9]{3,}")  # a number that may overflow to inf
