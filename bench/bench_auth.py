@@ -31,7 +31,7 @@ def per_check(db, token: str, fresh: bool, n: int) -> float:  # type: ignore[no-
     t0 = time.perf_counter()
     for _ in range(n):
         if fresh:
-            db.cache.clear()
+            db.cache_of(auth.TOKENS).clear()
         auth.authenticate(db, token)
     return (time.perf_counter() - t0) / n
 

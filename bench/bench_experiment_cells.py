@@ -138,7 +138,7 @@ def time_table_uncached(data: Path, exp_id: int, repeats: int) -> None:
             t0 = time.perf_counter()
             cells.table_json(db, exp_id)
             times.append(time.perf_counter() - t0)
-            db.cache.clear()
+            db.cache_of(cells.CELL_VIEWS).clear()
         times.sort()
         print(
             f"cells: table computed afresh: p50 {statistics.median(times) * 1000:.1f} ms, "

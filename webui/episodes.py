@@ -11,13 +11,12 @@ its record count, so the pages of a finished run do not parse its log once per c
 
 from __future__ import annotations
 
-import threading
-from collections import OrderedDict
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
+from server.db.cache import CacheUse
 from server.db.session import Database
 from server.stores import episodes as store
 from worker.protocol import STRATEGIES, EpisodeBatch
@@ -25,30 +24,20 @@ from worker.world.spaces import OutcomeSpace
 
 CACHE_RUNS = 4
 
-_cache: OrderedDict[tuple[int, int], EpisodeBatch] = OrderedDict()
-_lock = threading.Lock()
+# Parsed episode logs by run id, each with the record count it was read at (a log only grows:
+# another count is another log). The cache is the app's Database's, never module-global.
+LOGS: CacheUse[int, tuple[int, EpisodeBatch]] = CacheUse("episode logs", max_size=CACHE_RUNS)
 
 
 def load_log(db: Database, run_id: int, records: int) -> EpisodeBatch:
     """The run's episode log, cached while its record count stays the same."""
-    key = (run_id, records)
-    with _lock:
-        if key in _cache:
-            _cache.move_to_end(key)
-            return _cache[key]
+    cache = db.cache_of(LOGS)
+    hit = cache.get(run_id)
+    if hit is not None and hit[0] == records:
+        return hit[1]
     batch = store.load_log(db, run_id)
-    with _lock:
-        for old in [k for k in _cache if k[0] == run_id]:
-            del _cache[old]
-        _cache[key] = batch
-        while len(_cache) > CACHE_RUNS:
-            _cache.popitem(last=False)
+    cache.put(run_id, (records, batch))
     return batch
-
-
-def clear_cache() -> None:
-    with _lock:
-        _cache.clear()
 
 
 def choices(batch: EpisodeBatch, space_names: list[str], window: int) -> dict[str, Any]:

@@ -6,14 +6,17 @@ integrity error becomes ``Conflict`` and a locked or lost database becomes ``Sto
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
 from datetime import UTC, datetime
+from typing import Any, TypeVar, cast
 
 from sqlalchemy import Engine
 from sqlalchemy.exc import DBAPIError, IntegrityError, OperationalError, SQLAlchemyError
 from sqlalchemy.orm import Session, sessionmaker
 
+from server.db.cache import BoundedCache, CacheUse
 from server.db.engine import WRITE
 from server.errors import Conflict, StorageError, StorageFull
 
@@ -23,6 +26,10 @@ def utcnow() -> datetime:
     return datetime.now(UTC).replace(tzinfo=None)
 
 
+K = TypeVar("K")
+V = TypeVar("V")
+
+
 class Database:
     """An engine and two session makers: reads (deferred) and writes (SQLite: BEGIN IMMEDIATE)."""
 
@@ -30,7 +37,17 @@ class Database:
         self.engine = engine
         self._read = sessionmaker(engine, expire_on_commit=False)
         self._write = sessionmaker(engine.execution_options(**WRITE), expire_on_commit=False)
-        self.cache: dict[object, object] = {}  # derived views, keyed and validated by their users
+        self._caches: dict[CacheUse[Any, Any], BoundedCache[Any, Any]] = {}
+        self._caches_lock = threading.Lock()
+
+    def cache_of(self, use: CacheUse[K, V]) -> BoundedCache[K, V]:
+        """This database's cache for ``use`` (made on first use): one per use, so no use's
+        entries are evicted or cleared by another's."""
+        with self._caches_lock:
+            cache = self._caches.get(use)
+            if cache is None:
+                cache = self._caches[use] = BoundedCache(use)
+            return cast(BoundedCache[K, V], cache)
 
     @contextmanager
     def transaction(self, write: bool = True) -> Iterator[Session]:

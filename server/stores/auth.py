@@ -31,6 +31,7 @@ from typing import Any, cast
 
 from sqlalchemy import CursorResult, delete, select, update
 
+from server.db.cache import CacheUse
 from server.db.models import LoginCode, Token
 from server.db.session import Database, utcnow
 from server.errors import InvalidInput, NotFound, StorageError, Unauthorized
@@ -64,6 +65,11 @@ class Principal:
     def is_session(self) -> bool:
         """A dashboard session (minted by ``exchange_login_code``), not an API token."""
         return self.name == SESSION_NAME
+
+
+# Checked tokens by their sha256, each trusted until its deadline (``CACHE_SECONDS`` after its
+# check, never past its expiry); a revocation in this process drops its entries at once.
+TOKENS: CacheUse[str, Principal] = CacheUse("tokens", max_size=10_000)
 
 
 def hash_token(token: str) -> str:
@@ -141,9 +147,7 @@ def revoke_token(db: Database, token_id: int) -> Token:
         row = s.get(Token, token_id, populate_existing=True)
         if row is None:
             raise NotFound(f"token {token_id} not found")
-    for key, hit in list(db.cache.items()):
-        if isinstance(key, tuple) and key[0] == "token" and hit[0].token_id == token_id:  # type: ignore[index]
-            db.cache.pop(key, None)
+    db.cache_of(TOKENS).drop(lambda _digest, principal: principal.token_id == token_id)
     return row
 
 
@@ -163,10 +167,7 @@ def _when(t: datetime) -> str:
 
 def cached(db: Database, token: str) -> Principal | None:
     """The principal of a token checked less than ``CACHE_SECONDS`` ago (no query), else None."""
-    hit = db.cache.get(("token", hash_token(token)))
-    if isinstance(hit, tuple) and hit[1] > time.monotonic():
-        return hit[0]
-    return None
+    return db.cache_of(TOKENS).get(hash_token(token))
 
 
 def authenticate(db: Database, token: str | None) -> Principal:
@@ -198,7 +199,7 @@ def authenticate(db: Database, token: str | None) -> Principal:
     until = checked + CACHE_SECONDS
     if principal.expires_at is not None:
         until = min(until, checked + (principal.expires_at - now).total_seconds())
-    db.cache[("token", digest)] = (principal, until)
+    db.cache_of(TOKENS).put(digest, principal, until)
     if stale:
         # Best effort: a request must not fail because its bookkeeping cannot be written (a
         # full disk, a long write lock): reads keep being served; the next call retries.

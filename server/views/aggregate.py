@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import csv
 import io
+import json
 import time
 import warnings
 from collections import defaultdict
@@ -19,6 +20,7 @@ import numpy as np
 from sqlalchemy import event, func, select
 from sqlalchemy.orm import ORMExecuteState, Session
 
+from server.db.cache import CacheUse
 from server.db.models import Experiment, Run, RunResult
 from server.db.session import Database
 from server.schemas.experiments import (
@@ -110,30 +112,56 @@ def _list(a: np.ndarray) -> list[float | None]:
     return [None if np.isnan(v) else float(v) for v in a]
 
 
-def _signature(db: Database, experiment_id: int) -> tuple[Any, ...]:
-    """Changes whenever a run of the experiment gains or loses its results (a run's results
-    are final once it succeeded: only a failed or cancelled run is re-queued).
+@dataclass(frozen=True)
+class Signature:
+    """What an experiment's derived answers depend on, read in one aggregate query.
 
-    One aggregate query per poll, the experiment's existence included (a row per experiment,
-    none for an unknown id): the dashboard polls while workers upload, and each query is a few
-    database calls, each of which can wait for the interpreter lock behind an upload.
+    ``results`` changes whenever a run of the experiment gains or loses its results (a run's
+    results are final once it succeeded: only a failed or cancelled run is re-queued): the
+    curves and histograms read nothing else. ``runs`` (count and sum of ids per status) and
+    ``grid`` change with any run's status and with the grid: the by-cell views and the claims
+    count runs per cell as well. One query per poll, the experiment's existence included (a
+    row per status, none for an unknown id): the dashboard polls while workers upload, and each
+    query is a few database calls, each of which can wait for the interpreter lock behind an
+    upload.
     """
+
+    results: tuple[int, int, int | None]  # runs with results: count, sum of ids, largest id
+    runs: tuple[tuple[str, int, int], ...]  # per status: runs, sum of their ids
+    grid: str  # the experiment's grid, as canonical JSON
+
+
+def signature(db: Database, experiment_id: int) -> Signature:
+    """The experiment's ``Signature``; ``NotFound`` for an unknown id."""
     with db.transaction(write=False) as s:
-        row = s.execute(
+        rows = s.execute(
             select(
+                Run.status,
+                func.count(Run.id),
+                func.coalesce(func.sum(Run.id), 0),
                 func.count(RunResult.run_id),
                 func.coalesce(func.sum(RunResult.run_id), 0),
                 func.max(RunResult.run_id),
+                Experiment.grid,
             )
             .select_from(Experiment)
             .outerjoin(Run, Run.experiment_id == Experiment.id)
             .outerjoin(RunResult, RunResult.run_id == Run.id)
             .where(Experiment.id == experiment_id)
-            .group_by(Experiment.id)
-        ).one_or_none()
-        if row is None:
+            .group_by(Experiment.id, Run.status)
+        ).all()
+        if not rows:
             get_experiment(s, experiment_id)  # NotFound, with the service's one message
-    return tuple(row)  # type: ignore[arg-type]
+    largest = [r[5] for r in rows if r[5] is not None]
+    return Signature(
+        results=(
+            sum(int(r[3]) for r in rows),
+            sum(int(r[4]) for r in rows),
+            max(largest) if largest else None,
+        ),
+        runs=tuple(sorted((r[0], int(r[1]), int(r[2])) for r in rows if r[0] is not None)),
+        grid=json.dumps(rows[0][6], sort_keys=True),
+    )
 
 
 FRESH_SECONDS = 1.0  # an answer checked against the database this recently is served as is
@@ -143,10 +171,14 @@ _epochs: dict[str, object] = {}  # database URL -> a token replaced by every com
 
 @dataclass(frozen=True)
 class _Entry:
-    signature: tuple[Any, ...]
+    results: tuple[int, int, int | None]  # the signature's ``results`` when it was read
     data: bytes
     epoch: object  # the token when the signature was read
     checked: float  # time.monotonic() when it was read
+
+
+# Each experiment's serialized curves, by experiment id, with what they were computed from.
+CURVES: CacheUse[int, _Entry] = CacheUse("experiment curves", max_size=256)
 
 
 @event.listens_for(Session, "after_flush")
@@ -189,8 +221,8 @@ def fresh_curves_json(db: Database, experiment_id: int) -> bytes | None:
     another server process on the same database (``uvicorn --workers N``) within
     ``FRESH_SECONDS``, when the check runs again.
     """
-    hit = db.cache.get(("experiment_curves", experiment_id))
-    if not isinstance(hit, _Entry) or hit.epoch is not _epochs.get(str(db.engine.url)):
+    hit = db.cache_of(CURVES).get(experiment_id)
+    if hit is None or hit.epoch is not _epochs.get(str(db.engine.url)):
         return None
     return hit.data if time.monotonic() - hit.checked < FRESH_SECONDS else None
 
@@ -203,16 +235,14 @@ def experiment_curves_json(db: Database, experiment_id: int) -> bytes:
     """
     epoch = _epochs.setdefault(str(db.engine.url), object())  # before the reads: see above
     checked = time.monotonic()
-    sig = _signature(db, experiment_id)
-    key = ("experiment_curves", experiment_id)
-    hit = db.cache.get(key)
-    if isinstance(hit, _Entry) and hit.signature == sig:
+    results = signature(db, experiment_id).results
+    cache = db.cache_of(CURVES)
+    hit = cache.get(experiment_id)
+    if hit is not None and hit.results == results:
         data = hit.data
     else:
         data = experiment_curves(db, experiment_id).model_dump_json(by_alias=True).encode()
-    if len(db.cache) > 256:
-        db.cache.clear()
-    db.cache[key] = _Entry(sig, data, epoch, checked)
+    cache.put(experiment_id, _Entry(results, data, epoch, checked))
     return data
 
 

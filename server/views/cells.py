@@ -4,7 +4,8 @@ the same way (mean and spread over seeds).
 The table reads only run rows: a finished run keeps its final evaluation on its row
 (``server.stores.final_errors``), so 600 runs cost one light query, not 600 curve documents. Both
 views are cached, serialized, until a run of the experiment changes status or gains results
-(the signature is two aggregate queries), because the dashboard polls them while a grid runs.
+(the signature, ``aggregate.signature``, is one aggregate query), because the dashboard polls them
+while a grid runs.
 """
 
 from __future__ import annotations
@@ -15,14 +16,15 @@ from collections import defaultdict
 from typing import Any
 
 import numpy as np
-from sqlalchemy import func, select
+from sqlalchemy import select
 
+from server.db.cache import CacheUse
 from server.db.models import Run, RunResult
 from server.db.session import Database
 from server.stores.protocol_checks import stored_problem
 from server.stores.run_status import RunStatus
 from server.stores.runs import get_experiment
-from server.views.aggregate import common_points, series_on
+from server.views.aggregate import Signature, common_points, series_on, signature
 from worker import cells as tables
 from worker.grid import cell_key
 from worker.numerics.sample_std import sample_std
@@ -32,39 +34,23 @@ SPACE_NAMES = [s.name for s in SPACES]
 CACHE_LIMIT = 256
 
 
-def _signature(db: Database, experiment_id: int) -> tuple[Any, ...]:
-    with db.transaction(write=False) as s:
-        exp = get_experiment(s, experiment_id)
-        by_status = tuple(
-            sorted(
-                s.execute(
-                    select(Run.status, func.count(), func.coalesce(func.sum(Run.id), 0))
-                    .where(Run.experiment_id == experiment_id)
-                    .group_by(Run.status)
-                ).all()
-            )
-        )
-        results = s.execute(
-            select(func.count(), func.coalesce(func.sum(Run.id), 0))
-            .select_from(RunResult)
-            .join(Run, RunResult.run_id == Run.id)
-            .where(Run.experiment_id == experiment_id)
-        ).one()
-        return (by_status, tuple(results), json.dumps(exp.grid, sort_keys=True))
+# The by-cell views' and the claims' serialized answers, by (view, experiment id), each with the
+# signature it was computed at.
+CELL_VIEWS: CacheUse[tuple[str, int], tuple[Signature, bytes]] = CacheUse(
+    "by-cell answers", max_size=CACHE_LIMIT
+)
 
 
 def cached(db: Database, kind: str, experiment_id: int, build: Any) -> bytes:
     """``build()`` serialized, kept under ``(kind, experiment_id)`` until a run of the
     experiment changes status or gains results (the by-cell views and the claims use it)."""
-    sig = _signature(db, experiment_id)
-    key = (kind, experiment_id)
-    hit = db.cache.get(key)
-    if isinstance(hit, tuple) and hit[0] == sig:
+    sig = signature(db, experiment_id)
+    cache = db.cache_of(CELL_VIEWS)
+    hit = cache.get((kind, experiment_id))
+    if hit is not None and hit[0] == sig:
         return hit[1]
     data = json.dumps(build(), separators=(",", ":"), allow_nan=False).encode()
-    if len(db.cache) > CACHE_LIMIT:
-        db.cache.clear()
-    db.cache[key] = (sig, data)
+    cache.put((kind, experiment_id), (sig, data))
     return data
 
 

@@ -215,7 +215,7 @@ def test_logout_clears_an_api_token_cookie_without_revoking_the_token(
         page = b.get("/logged-out", params={"kept": who.token_id})
         assert f"impb token revoke {who.token_id}" in page.text
         assert "<script>" not in b.get("/logged-out", params={"kept": "<script>"}).text
-    db.cache.clear()
+    db.cache_of(auth.TOKENS).clear()
     assert auth.authenticate(db, admin_token).token_id == who.token_id
 
 

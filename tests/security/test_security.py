@@ -128,7 +128,7 @@ def test_tokens_are_stored_hashed_and_compared_in_constant_time(
         return real(a, b)
 
     monkeypatch.setattr(auth.hmac, "compare_digest", spy)
-    db.cache.clear()
+    db.cache_of(auth.TOKENS).clear()
     assert auth.authenticate(db, token).name == "t"
     assert compared == [(auth.hash_token(token),) * 2]
     with pytest.raises(auth.Unauthorized):

@@ -133,7 +133,9 @@ def test_an_expired_token_is_refused_with_a_clear_401(
             .where(Token.id == token_id)
             .values(expires_at=utcnow() - timedelta(seconds=1))
         )
-    db.cache.clear()  # the cache bound is tested across processes (tests/reliability)
+    db.cache_of(
+        auth.TOKENS
+    ).clear()  # the cache bound is tested across processes (tests/reliability)
     r = client(live_server, token).get("/api/runs")
     assert r.status_code == 401 and "'short' expired at" in r.json()["detail"]
     listed = {t["id"]: t for t in client(live_server, admin_token).get("/api/tokens").json()}
@@ -146,7 +148,7 @@ def test_the_cache_never_trusts_a_token_past_its_expiry(db) -> None:
         auth.authenticate(db, token)
     except auth.Unauthorized:
         pytest.skip("the machine took over half a second between two statements")
-    _, until = db.cache[("token", auth.hash_token(token))]
+    until = db.cache_of(auth.TOKENS).deadline(auth.hash_token(token))
     remaining = (row.expires_at - utcnow()).total_seconds()
     assert until - time.monotonic() <= remaining + 1e-3
 

@@ -15,7 +15,6 @@ from server.app import create_app, open_database
 from server.settings import Settings
 from server.stores.auth import create_login_code, create_token
 from tests.helpers.episode_logs import random_log
-from webui.episodes import clear_cache
 from worker.protocol import PROTOCOL_VERSION
 from worker.settings import EvaluationConfig
 from worker.world.spaces import SPACE_NAMES
@@ -28,7 +27,6 @@ def client(tmp_path: Path) -> Iterator[TestClient]:
     settings = Settings(data_dir=tmp_path)
     db = open_database(settings)
     token = create_token(db, "test", "admin")
-    clear_cache()
     with TestClient(create_app(settings, db)) as c:
         c.headers["Authorization"] = f"Bearer {token}"
         yield c
@@ -183,7 +181,7 @@ def test_endpoints_answer_on_a_long_log(client: TestClient) -> None:
     # Tile the 2,000 records into 26,000 (the server's parsing is tested elsewhere).
     reps = 13
     tiled = type(big)(*(np.concatenate([getattr(big, f)] * reps) for f in big.FIELDS))
-    episodes._cache[(run["id"], 200)] = tiled  # seeding the cache
+    client.app.state.db.cache_of(episodes.LOGS).put(run["id"], (200, tiled))  # seeding it
     r = client.get(f"/api/runs/{run['id']}/scatter", params={"space": "Omega0"})
     assert r.status_code == 200
     assert 0 < r.json()["shown"] == len(r.json()["points"]["x"]) <= 5000 < r.json()["total"]
