@@ -247,3 +247,156 @@ def test_the_nearest_neighbour_index_imports_one_way():
         if (extra := _nn_modules_imported(path) - NN_MAY_IMPORT[name])
     }
     assert offenders == {}
+
+
+# The server's rooms (server/http, server/stores, server/views; their docstrings and
+# docs/architecture.md, "The server's rooms"): which of the server's packages each may import,
+# at module or function level. ``server.errors`` and ``server.settings`` are shared by all.
+SERVER = ROOT / "server"
+ROOM_MAY_IMPORT: dict[str, set[str]] = {
+    "http": {"server.errors", "server.settings", "server.http"},
+    "stores": {"server.errors", "server.settings", "server.db", "server.schemas", "server.stores"},
+    "views": {
+        "server.errors",
+        "server.settings",
+        "server.db",
+        "server.schemas",
+        "server.stores",
+        "server.views",
+    },
+}
+# The modules that answer HTTP requests: they call stores and views, never the ORM.
+ROUTE_MODULES = [*sorted((SERVER / "api" / "routes").glob("*.py")), ROOT / "webui" / "api.py"]
+ROUTE_MODULES.append(ROOT / "webui" / "pages.py")
+ORM_NAMES = {"select", "Session", "sessionmaker", "transaction", "session", "scalars", "scalar"}
+
+
+def _server_modules(path: Path) -> set[str]:
+    """The ``server`` (and ``webui``) modules ``path`` imports, anywhere in it."""
+    found = set()
+    for name in _imports_with_names(path):
+        assert not name.startswith("."), f"{path.relative_to(ROOT)}: relative import {name}"
+        if name.split(".")[0] in {"server", "webui"}:
+            found.add(name)
+    return found
+
+
+def _allowed(name: str, allowed: set[str]) -> bool:
+    return any(name == a or name.startswith(a + ".") for a in allowed) or name == "server"
+
+
+def test_each_room_imports_only_what_its_docstring_allows():
+    offenders = {}
+    for room, allowed in ROOM_MAY_IMPORT.items():
+        package = SERVER / room
+        doc = ast.get_docstring(ast.parse((package / "__init__.py").read_text())) or ""
+        assert "import" in doc, f"server/{room}/__init__.py must say what the room may import"
+        for p in package.rglob("*.py"):
+            bad = sorted(m for m in _server_modules(p) if not _allowed(m, allowed))
+            if bad:
+                offenders[str(p.relative_to(ROOT))] = bad
+    assert offenders == {}
+
+
+def test_no_loose_store_view_or_plumbing_module_beside_the_rooms():
+    """What is left at the top of server/: the factory, the commands, the settings, the errors
+    every room raises, and ``impb serve``'s local workers."""
+    top = {p.stem for p in SERVER.glob("*.py")}
+    assert top == {"__init__", "app", "cli", "errors", "local_workers", "settings"}
+
+
+def _orm_uses(path: Path) -> list[str]:
+    found = []
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Name) and node.id in ORM_NAMES:
+            found.append(node.id)
+        elif isinstance(node, ast.Attribute) and node.attr in ORM_NAMES:
+            found.append(f".{node.attr}")
+    for name in _imports_with_names(path):
+        if name.split(".")[0] == "sqlalchemy" or name.startswith("server.db.models"):
+            found.append(name)
+    return found
+
+
+def test_routes_call_stores_and_views_never_the_orm():
+    """No query, session or transaction in a route: the store or view it calls owns that."""
+    offenders = {str(p.relative_to(ROOT)): uses for p in ROUTE_MODULES if (uses := _orm_uses(p))}
+    assert offenders == {}
+
+
+def test_views_only_read():
+    """Every transaction a read model opens is a read (``write=False``)."""
+    offenders = []
+    for p in (SERVER / "views").rglob("*.py"):
+        for node in ast.walk(ast.parse(p.read_text())):
+            if (
+                isinstance(node, ast.Call)
+                and isinstance(node.func, ast.Attribute)
+                and node.func.attr == "transaction"
+                and not any(
+                    k.arg == "write" and ast.unparse(k.value) == "False" for k in node.keywords
+                )
+            ):
+                offenders.append(f"{p.relative_to(ROOT)}:{node.lineno}")
+    assert offenders == []
+
+
+CACHE_METHODS = {"clear", "drop", "pop", "put"}
+
+
+def _cache_uses(tree: ast.Module) -> set[str]:
+    """The names bound at module level to a ``CacheUse(...)``: the caches this module owns."""
+    owned = set()
+    for node in tree.body:
+        target, value = None, None
+        if isinstance(node, ast.AnnAssign) and isinstance(node.target, ast.Name):
+            target, value = node.target.id, node.value
+        elif (
+            isinstance(node, ast.Assign)
+            and len(node.targets) == 1
+            and isinstance(node.targets[0], ast.Name)
+        ):
+            target, value = node.targets[0].id, node.value
+        if target and isinstance(value, ast.Call) and ast.unparse(value.func) == "CacheUse":
+            owned.add(target)
+    return owned
+
+
+def test_each_cache_is_changed_only_by_the_module_that_owns_it():
+    """A module fills, evicts or clears only the caches it declares: ``db.cache_of(X).clear()``
+    with ``X`` its own module-level ``CacheUse``. Nothing clears every cache at once."""
+    offenders, names = [], []
+    for package in ("server", "webui"):
+        for p in (ROOT / package).rglob("*.py"):
+            tree = ast.parse(p.read_text())
+            owned = _cache_uses(tree)
+            names += [
+                ast.literal_eval(n.args[0])
+                for n in ast.walk(tree)
+                if isinstance(n, ast.Call) and ast.unparse(n.func) == "CacheUse"
+            ]
+            for node in ast.walk(tree):
+                if not (isinstance(node, ast.Attribute) and node.attr in CACHE_METHODS):
+                    continue
+                base = node.value
+                # ``cache = db.cache_of(X)`` then ``cache.clear()``: follow the local name.
+                if isinstance(base, ast.Name):
+                    base = _bound_to(tree, base.id) or base
+                if isinstance(base, ast.Call) and ast.unparse(base.func).endswith("cache_of"):
+                    use = base.args[0]
+                    if not (isinstance(use, ast.Name) and use.id in owned):
+                        offenders.append(f"{p.relative_to(ROOT)}:{node.lineno} {ast.unparse(use)}")
+                elif isinstance(base, ast.Attribute) and base.attr == "cache":
+                    offenders.append(f"{p.relative_to(ROOT)}:{node.lineno} a shared cache")
+    assert offenders == []
+    assert len(names) >= 4 and len(names) == len(set(names)), names  # one name per use
+
+
+def _bound_to(tree: ast.Module, name: str) -> ast.expr | None:
+    """The value ``name`` is assigned anywhere in ``tree`` (the first such assignment)."""
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Assign) and any(
+            isinstance(t, ast.Name) and t.id == name for t in node.targets
+        ):
+            return node.value
+    return None
