@@ -400,3 +400,32 @@ def _bound_to(tree: ast.Module, name: str) -> ast.expr | None:
         ):
             return node.value
     return None
+
+
+# The stores' public helpers that take a ``Session`` rather than the ``Database``: lookups that
+# compose inside a caller's transaction (another store's, a view's). Every other public store
+# function opens its own.
+SESSION_HELPERS = {
+    "runs.get_run",
+    "runs.get_experiment",
+    "runs.status_counts",
+    "run_query.page",
+    "queue.leased_run",
+    "queue.transition",
+    "queue.touch_worker",
+}
+
+
+def test_public_store_functions_own_their_transaction():
+    found = set()
+    for p in (SERVER / "stores").glob("*.py"):
+        for node in ast.parse(p.read_text()).body:
+            if (
+                isinstance(node, ast.FunctionDef)
+                and not node.name.startswith("_")
+                and node.args.args
+            ):
+                first = node.args.args[0].annotation
+                if first is not None and ast.unparse(first) == "Session":
+                    found.add(f"{p.stem}.{node.name}")
+    assert found == SESSION_HELPERS, "a public function takes the Database, a helper a Session"
