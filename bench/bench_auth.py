@@ -1,6 +1,6 @@
 """What the one-second revocation bound costs: a token check from the cache vs from the database.
 
-The token cache (``server.auth.CACHE_SECONDS``, 1 s: the revocation bound) means a busy token
+The token cache (``server.stores.auth.CACHE_SECONDS``, 1 s: the revocation bound) means a busy token
 costs at most one indexed query per second per server process; every other request is answered
 from memory. This prints both per-check costs, then the requests a single client gets through
 ``GET /api/runs?limit=1`` on a loopback server with the 1 s cache and with a 10 s one (so the
@@ -22,22 +22,22 @@ from pathlib import Path
 import httpx
 
 from bench import loopback
-from server import auth
 from server.app import open_database
 from server.settings import Settings
+from server.stores import auth
 
 
 def per_check(db, token: str, fresh: bool, n: int) -> float:  # type: ignore[no-untyped-def]
     t0 = time.perf_counter()
     for _ in range(n):
         if fresh:
-            db.cache.clear()
+            db.cache_of(auth.TOKENS).clear()
         auth.authenticate(db, token)
     return (time.perf_counter() - t0) / n
 
 
 SERVER = (
-    "import sys, server.auth as a; a.CACHE_SECONDS = float(sys.argv[1]); "
+    "import sys, server.stores.auth as a; a.CACHE_SECONDS = float(sys.argv[1]); "
     "import uvicorn; uvicorn.main(sys.argv[2:])"
 )
 

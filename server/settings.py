@@ -115,7 +115,7 @@ class Settings(BaseSettings):
         MAX_SMALL_BODY_BYTES,
         gt=0,
         description="largest body of every other request (413 above): JSON settings, "
-        "heartbeats, commands (server.limits lists the routes that take max_body_bytes)",
+        "heartbeats, commands (server.http.limits lists the routes that take max_body_bytes)",
     )
 
     login_code_seconds: float = Field(

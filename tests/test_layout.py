@@ -54,7 +54,7 @@ def test_server_and_dashboard_import_no_learner_code():
             ]
             assert not bad, f"{p.relative_to(ROOT)} imports {bad}"
     code = (
-        "import sys, server.app, server.cli, server.claims, webui.install, worker.protocol; "
+        "import sys, server.app, server.cli, server.views.claims, webui.install, worker.protocol; "
         "print(sorted(m for m in sys.modules if m.startswith('worker.learners')))"
     )
     out = subprocess.run(
@@ -189,7 +189,7 @@ def test_server_and_dashboard_import_only_the_claims_check_of_the_evaluation():
             ]
             assert not bad, f"{p.relative_to(ROOT)} imports {bad}"
     code = (
-        "import sys, server.app, server.claims, webui.install; "
+        "import sys, server.app, server.views.claims, webui.install; "
         "print(sorted(m for m in sys.modules if m.startswith(('worker.evaluation', "
         "'worker.runner', 'worker.learners', 'worker.remote', 'worker.experiment'))))"
     )
@@ -406,3 +406,185 @@ def test_the_product_never_imports_the_benchmarks_or_the_tests():
                 if m.split(".")[0] in banned
             ]
     assert offenders == []
+
+
+# The server's rooms (server/http, server/stores, server/views; their docstrings and
+# docs/architecture.md, "The server's rooms"): which of the server's packages each may import,
+# at module or function level. ``server.errors`` and ``server.settings`` are shared by all.
+SERVER = ROOT / "server"
+ROOM_MAY_IMPORT: dict[str, set[str]] = {
+    "http": {"server.errors", "server.settings", "server.http"},
+    "stores": {"server.errors", "server.settings", "server.db", "server.schemas", "server.stores"},
+    "views": {
+        "server.errors",
+        "server.settings",
+        "server.db",
+        "server.schemas",
+        "server.stores",
+        "server.views",
+    },
+}
+# The modules that answer HTTP requests: they call stores and views, never the ORM.
+ROUTE_MODULES = [*sorted((SERVER / "api" / "routes").glob("*.py")), ROOT / "webui" / "api.py"]
+ROUTE_MODULES.append(ROOT / "webui" / "pages.py")
+ORM_NAMES = {"select", "Session", "sessionmaker", "transaction", "session", "scalars", "scalar"}
+
+
+def _server_modules(path: Path) -> set[str]:
+    """The ``server`` (and ``webui``) modules ``path`` imports, anywhere in it."""
+    found = set()
+    for name in _imports_with_names(path):
+        assert not name.startswith("."), f"{path.relative_to(ROOT)}: relative import {name}"
+        if name.split(".")[0] in {"server", "webui"}:
+            found.add(name)
+    return found
+
+
+def _allowed(name: str, allowed: set[str]) -> bool:
+    return any(name == a or name.startswith(a + ".") for a in allowed) or name == "server"
+
+
+def test_each_room_imports_only_what_its_docstring_allows():
+    offenders = {}
+    for room, allowed in ROOM_MAY_IMPORT.items():
+        package = SERVER / room
+        doc = ast.get_docstring(ast.parse((package / "__init__.py").read_text())) or ""
+        assert "import" in doc, f"server/{room}/__init__.py must say what the room may import"
+        for p in package.rglob("*.py"):
+            bad = sorted(m for m in _server_modules(p) if not _allowed(m, allowed))
+            if bad:
+                offenders[str(p.relative_to(ROOT))] = bad
+    assert offenders == {}
+
+
+def test_no_loose_store_view_or_plumbing_module_beside_the_rooms():
+    """What is left at the top of server/: the factory, the commands, the settings, the errors
+    every room raises, and ``impb serve``'s local workers."""
+    top = {p.stem for p in SERVER.glob("*.py")}
+    assert top == {"__init__", "app", "cli", "errors", "local_workers", "settings"}
+
+
+def _orm_uses(path: Path) -> list[str]:
+    found = []
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Name) and node.id in ORM_NAMES:
+            found.append(node.id)
+        elif isinstance(node, ast.Attribute) and node.attr in ORM_NAMES:
+            found.append(f".{node.attr}")
+    for name in _imports_with_names(path):
+        if name.split(".")[0] == "sqlalchemy" or name.startswith("server.db.models"):
+            found.append(name)
+    return found
+
+
+def test_routes_call_stores_and_views_never_the_orm():
+    """No query, session or transaction in a route: the store or view it calls owns that."""
+    offenders = {str(p.relative_to(ROOT)): uses for p in ROUTE_MODULES if (uses := _orm_uses(p))}
+    assert offenders == {}
+
+
+def test_views_only_read():
+    """Every transaction a read model opens is a read (``write=False``)."""
+    offenders = []
+    for p in (SERVER / "views").rglob("*.py"):
+        for node in ast.walk(ast.parse(p.read_text())):
+            if (
+                isinstance(node, ast.Call)
+                and isinstance(node.func, ast.Attribute)
+                and node.func.attr == "transaction"
+                and not any(
+                    k.arg == "write" and ast.unparse(k.value) == "False" for k in node.keywords
+                )
+            ):
+                offenders.append(f"{p.relative_to(ROOT)}:{node.lineno}")
+    assert offenders == []
+
+
+CACHE_METHODS = {"clear", "drop", "pop", "put"}
+
+
+def _cache_uses(tree: ast.Module) -> set[str]:
+    """The names bound at module level to a ``CacheUse(...)``: the caches this module owns."""
+    owned = set()
+    for node in tree.body:
+        target, value = None, None
+        if isinstance(node, ast.AnnAssign) and isinstance(node.target, ast.Name):
+            target, value = node.target.id, node.value
+        elif (
+            isinstance(node, ast.Assign)
+            and len(node.targets) == 1
+            and isinstance(node.targets[0], ast.Name)
+        ):
+            target, value = node.targets[0].id, node.value
+        if target and isinstance(value, ast.Call) and ast.unparse(value.func) == "CacheUse":
+            owned.add(target)
+    return owned
+
+
+def test_each_cache_is_changed_only_by_the_module_that_owns_it():
+    """A module fills, evicts or clears only the caches it declares: ``db.cache_of(X).clear()``
+    with ``X`` its own module-level ``CacheUse``. Nothing clears every cache at once."""
+    offenders, names = [], []
+    for package in ("server", "webui"):
+        for p in (ROOT / package).rglob("*.py"):
+            tree = ast.parse(p.read_text())
+            owned = _cache_uses(tree)
+            names += [
+                ast.literal_eval(n.args[0])
+                for n in ast.walk(tree)
+                if isinstance(n, ast.Call) and ast.unparse(n.func) == "CacheUse"
+            ]
+            for node in ast.walk(tree):
+                if not (isinstance(node, ast.Attribute) and node.attr in CACHE_METHODS):
+                    continue
+                base = node.value
+                # ``cache = db.cache_of(X)`` then ``cache.clear()``: follow the local name.
+                if isinstance(base, ast.Name):
+                    base = _bound_to(tree, base.id) or base
+                if isinstance(base, ast.Call) and ast.unparse(base.func).endswith("cache_of"):
+                    use = base.args[0]
+                    if not (isinstance(use, ast.Name) and use.id in owned):
+                        offenders.append(f"{p.relative_to(ROOT)}:{node.lineno} {ast.unparse(use)}")
+                elif isinstance(base, ast.Attribute) and base.attr == "cache":
+                    offenders.append(f"{p.relative_to(ROOT)}:{node.lineno} a shared cache")
+    assert offenders == []
+    assert len(names) >= 4 and len(names) == len(set(names)), names  # one name per use
+
+
+def _bound_to(tree: ast.Module, name: str) -> ast.expr | None:
+    """The value ``name`` is assigned anywhere in ``tree`` (the first such assignment)."""
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Assign) and any(
+            isinstance(t, ast.Name) and t.id == name for t in node.targets
+        ):
+            return node.value
+    return None
+
+
+# The stores' public helpers that take a ``Session`` rather than the ``Database``: lookups that
+# compose inside a caller's transaction (another store's, a view's). Every other public store
+# function opens its own.
+SESSION_HELPERS = {
+    "runs.get_run",
+    "runs.get_experiment",
+    "runs.status_counts",
+    "run_query.page",
+    "queue.leased_run",
+    "queue.transition",
+    "queue.touch_worker",
+}
+
+
+def test_public_store_functions_own_their_transaction():
+    found = set()
+    for p in (SERVER / "stores").glob("*.py"):
+        for node in ast.parse(p.read_text()).body:
+            if (
+                isinstance(node, ast.FunctionDef)
+                and not node.name.startswith("_")
+                and node.args.args
+            ):
+                first = node.args.args[0].annotation
+                if first is not None and ast.unparse(first) == "Session":
+                    found.add(f"{p.stem}.{node.name}")
+    assert found == SESSION_HELPERS, "a public function takes the Database, a helper a Session"
