@@ -2,7 +2,7 @@
 
 Each setting is a field of ``Settings``, documented there once; its variable is ``IMPB_`` and
 the field's name in capitals (pydantic-settings reads them), and docs/configuration.md holds
-the table generated from the model (``python -m server.settings_doc``). ``Settings.from_env``
+the table generated from the model (``./dev docs``). ``Settings.from_env``
 builds them at start, never at import, so tests (and ``impb serve --data-dir``) can point the
 server anywhere; a bad value is a ``SettingsError`` naming its variable.
 """

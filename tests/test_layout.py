@@ -461,7 +461,7 @@ def test_no_loose_store_view_or_plumbing_module_beside_the_rooms():
     """What is left at the top of server/: the factory, the commands, the settings, the errors
     every room raises, and ``impb serve``'s local workers."""
     top = {p.stem for p in SERVER.glob("*.py")}
-    assert top == {"__init__", "app", "cli", "errors", "local_workers", "settings"}
+    assert top == {"__init__", "app", "cli", "errors", "local_workers", "settings", "settings_doc"}
 
 
 def _orm_uses(path: Path) -> list[str]:

@@ -13,7 +13,7 @@ ROOT = Path(__file__).resolve().parents[2]
 
 def test_the_configuration_page_holds_the_models_table() -> None:
     assert settings_doc.current() == settings_doc.table(), (
-        "docs/configuration.md is out of date: run `python -m server.settings_doc`"
+        "docs/configuration.md is out of date: run `./dev docs`"
     )
     assert settings_doc.main(["--check"]) == 0
 
