@@ -15,7 +15,7 @@ def test_the_configuration_page_holds_the_models_table() -> None:
     assert settings_doc.current() == settings_doc.table(), (
         "docs/configuration.md is out of date: run `./dev docs`"
     )
-    assert settings_doc.main(["--check"]) == 0
+    assert settings_doc.write() is False  # what ./dev docs runs: nothing to rewrite
 
 
 def test_the_table_has_a_row_per_field_each_described() -> None:
