@@ -22,7 +22,12 @@ from hypothesis import settings
 
 from tests.helpers.hypothesis_profiles import PROFILE, explore_factor
 
-pytest_plugins = ["tests.fixtures.databases", "tests.fixtures.live_server", "tests.fixtures.procs"]
+pytest_plugins = [
+    "tests.fixtures.databases",
+    "tests.fixtures.live_server",
+    "tests.fixtures.markers",
+    "tests.fixtures.procs",
+]
 
 
 def pytest_report_header() -> str:
