@@ -48,6 +48,58 @@ def test_ci_draws_the_same_examples_every_run(tmp_path: Path) -> None:
     assert not (tmp_path / "db" / "examples").exists()  # no example database written
 
 
+PROPERTIES = """
+import os
+from pathlib import Path
+from hypothesis import given, strategies as st
+
+def _record(name, x, s):
+    worker = os.environ.get("PYTEST_XDIST_WORKER", "main")
+    with open(Path(os.environ["DRAWS"]) / f"{name}.{worker}", "a") as fh:
+        fh.write(f"{x!r} {s!r}\\n")
+""" + "".join(
+    f"""
+@given(st.integers(), st.text(max_size=5))
+def test_draw_{i}(x, s):
+    _record("test_draw_{i}", x, s)
+"""
+    for i in range(6)
+)
+
+
+def _draws_by_test(tmp_path: Path, name: str, *args: str) -> dict[str, tuple[str, list[str]]]:
+    """Each test's draws and the xdist worker that ran it, under ``CI=true``."""
+    test = tmp_path / "test_properties.py"
+    test.write_text(PROPERTIES)
+    out = tmp_path / name
+    out.mkdir()
+    base = {k: v for k, v in os.environ.items() if k not in ("CI", "HYPOTHESIS_PROFILE")}
+    subprocess.run(
+        [sys.executable, "-m", "pytest", "-q", "-p", "tests.conftest", *args, str(test)],
+        cwd=ROOT,
+        env={**base, "DRAWS": str(out), "CI": "true"},
+        check=True,
+        capture_output=True,
+    )
+    by_test = {}
+    for f in out.iterdir():
+        test_name, worker = f.name.split(".")
+        by_test[test_name] = (worker, f.read_text().splitlines())
+    return by_test
+
+
+def test_ci_draws_the_same_examples_in_every_xdist_worker(tmp_path: Path) -> None:
+    """``./dev test`` runs the suite in xdist workers: each loads the ``ci`` profile, and a test
+    draws what it draws in one process, whichever worker runs it."""
+    serial = _draws_by_test(tmp_path, "serial", "-n", "0")
+    spread = _draws_by_test(tmp_path, "spread", "-n", "2", "--dist", "load")
+    assert {w for w, _ in serial.values()} == {"main"}
+    assert {w for w, _ in spread.values()} == {"gw0", "gw1"}  # both workers drew
+    assert sorted(serial) == sorted(spread) == [f"test_draw_{i}" for i in range(6)]
+    for name, (_, draws) in serial.items():
+        assert len(draws) >= 50 and spread[name][1] == draws, name
+
+
 def test_the_profile_follows_the_environment() -> None:
     assert hypothesis_profiles.PROFILE in ("ci", "dev", "explore")
     ci, dev = settings.get_profile("ci"), settings.get_profile("dev")
