@@ -54,9 +54,14 @@ SLOW_BY_FILE: dict[str, dict[str, float]] = {
     },
     "tests/test_hypothesis_profiles.py": {
         "test_ci_draws_the_same_examples_every_run": 29,
+        "test_ci_draws_the_same_examples_in_every_xdist_worker": 45,
     },
     "tests/test_layout.py": {
         "test_server_and_dashboard_import_no_learner_code": 11,
+    },
+    "tests/test_markers.py": {
+        "test_the_marks_follow_from_the_place_and_the_fixtures": 20,
+        "test_the_quick_selection_leaves_out_all_four_marks": 21,
     },
     "tests/webui/test_browser.py": {
         "test_bad_values_show_their_errors": 19,
