@@ -73,7 +73,12 @@ def _draws_by_test(tmp_path: Path, name: str, *args: str) -> dict[str, tuple[str
     test.write_text(PROPERTIES)
     out = tmp_path / name
     out.mkdir()
-    base = {k: v for k, v in os.environ.items() if k not in ("CI", "HYPOTHESIS_PROFILE")}
+    # Not this process' own xdist worker name (when the suite itself runs under xdist).
+    base = {
+        k: v
+        for k, v in os.environ.items()
+        if k not in ("CI", "HYPOTHESIS_PROFILE") and not k.startswith("PYTEST_XDIST_")
+    }
     subprocess.run(
         [sys.executable, "-m", "pytest", "-q", "-p", "tests.conftest", *args, str(test)],
         cwd=ROOT,
