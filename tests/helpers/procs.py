@@ -26,6 +26,9 @@ from tests.helpers.worker_with import impb_command
 
 ROOT = Path(__file__).resolve().parents[2]
 SMALL_EVAL = {"early": [0, 10, 50, 100], "every": 50, "analysis_goals": 100}
+# How long a server may take to answer after its start before the test gives up: a bound, not a
+# verdict on speed; generous because the suite's xdist processes start servers side by side.
+START_TIMEOUT = 120.0
 
 
 def wait_for(cond: Callable[[], Any], timeout: float, what: str, every: float = 0.05) -> Any:
@@ -65,7 +68,7 @@ class ServerProc:
     def url(self) -> str:
         return f"http://127.0.0.1:{self.port}"
 
-    def start(self, timeout: float = 30.0) -> ServerProc:
+    def start(self, timeout: float = START_TIMEOUT) -> ServerProc:
         self.proc = loopback.start_server(self.port, self.data_dir, self.log, env=self.env)
         self.starts += 1
         self.token = loopback.wait_serving(self.url, self.proc, self.data_dir, self.log, timeout)
