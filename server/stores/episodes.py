@@ -24,6 +24,7 @@ from server.errors import Conflict, InvalidInput, NotFound
 from server.stores.episode_ndjson import ndjson_bytes
 from server.stores.protocol_checks import check_batch, read_batch, run_settings
 from server.stores.queue import LeaseOwner, leased_run
+from server.stores.runs import get_run
 from worker.protocol import EXPLORATIONS, GOAL_WIDTH, STRATEGIES, EpisodeBatch
 from worker.world.config import WorldConfig
 from worker.world.spaces import SPACES
@@ -44,10 +45,7 @@ def store_chunk(
     The body is parsed against the run's settings (``read_batch``: headers first) outside the
     write transaction, so the run's lock is held only to compare and store."""
     with db.transaction(write=False) as s:
-        run = s.get(Run, run_id)
-        if run is None:
-            raise NotFound(f"run {run_id} not found")
-        settings = run_settings(run.settings)
+        settings = run_settings(get_run(s, run_id).settings)
     batch = read_batch(data, settings)
     if len(batch) == 0:
         raise InvalidInput("body: episode batch: no records")
@@ -136,9 +134,7 @@ def policy_width(db: Database, run_id: int) -> int | None:
     for stored settings that ``RunSettings`` refuses (``csv_lines`` then reads the width off
     the log itself)."""
     with db.transaction(write=False) as s:
-        run = s.get(Run, run_id)
-        if run is None:
-            raise NotFound(f"run {run_id} not found")
+        run = get_run(s, run_id)
         try:
             return run_settings(run.settings).world.primitive_size
         except ValidationError:
