@@ -7,8 +7,8 @@ only, data in, verdicts out), because the server computes the verdicts of every 
 its API and must give the very verdicts ``impb reproduce`` prints, and
 ``worker.numerics.sample_std``; no other ``worker.evaluation`` module (the analysis, the curves,
 the figures) may be imported by them. The server's commands take ``worker.cli.arguments``'s
-number types, and the dashboard's "Reach it" route executes the world (``SERVER_MAY_IMPORT``,
-``ONLY_HERE``). Inside worker/, imports go down ``WORKER_LAYERS``.
+number types (``SERVER_MAY_IMPORT``, ``ONLY_HERE``); no module of either executes a world.
+Inside worker/, imports go down ``WORKER_LAYERS``.
 """
 
 from __future__ import annotations
@@ -338,8 +338,6 @@ SERVER_MAY_IMPORT = {
 ONLY_HERE = {
     # the argparse number types every ``impb`` command shares (``serve``, ``token``, ``db``)
     "server": {"worker.cli.arguments"},
-    # the one exception: the "Reach it" route (webui/api.py: reach) executes the world
-    "webui/api.py": {"worker.world"},
 }
 
 

@@ -4,12 +4,13 @@
     GET  /api/ui/spaces                 the six outcome spaces (names, labels, bounds)
     GET  /api/runs/{id}/choices?window=  goals per space and strategies per window of iterations
     GET  /api/runs/{id}/scatter?space=&x=&y=&max_points=   reached outcomes, thinned server-side
-    POST /api/runs/{id}/reach {space, goal}   the entry the learner would execute, re-executed in
-                                        the world with its whole trajectory (for the arm view)
+    POST /api/runs/{id}/reach {space, goal}   the entry the learner would execute: its policy and
+                                        stored outcomes, with the run's world settings (the
+                                        world's dashboard view replays it in the browser)
 
-Read-only over the server's storage. Of the worker it imports data (the settings, the wire
-format, the world's config and spaces) and, for ``reach`` alone, the world itself: the one route
-that executes ``worker.world.World`` inside a request (docs/architecture.md).
+Read-only over the server's storage. Of the worker it imports data only (the settings, the wire
+format, the world's config and spaces): no route executes a world, every answer is computed from
+stored data (docs/architecture.md; the replay is the world's view, docs/world-views.md).
 """
 
 from __future__ import annotations
@@ -31,7 +32,6 @@ from worker.errors import one_line_validation
 from worker.protocol import EpisodeBatch
 from worker.settings import RunSettings
 from worker.settings_types import Integer
-from worker.world import World
 from worker.world.config import WorldConfig
 from worker.world.spaces import OutcomeSpace, outcome_spaces
 
@@ -54,6 +54,11 @@ def _space(settings: RunSettings, name: str) -> OutcomeSpace:
             return sp
     names = ", ".join(s.name for s in spaces)
     raise InvalidInput(f"space: {name!r} is not one of {names}")
+
+
+def _world_name(settings: RunSettings) -> str:
+    """The world the run acted in (its settings name it; the arm when they do not)."""
+    return str(getattr(settings, "world_name", "arm"))
 
 
 def _log(db: Database, run_id: int) -> tuple[RunSettings, EpisodeBatch]:
@@ -122,7 +127,8 @@ class ReachRequest(BaseModel):
 
 @api_router.post("/runs/{run_id}/reach")
 async def reach(run_id: RunId, body: ReachRequest, db: DbDep, _: AnyToken) -> dict[str, Any]:
-    """The stored entry of least ``dn * gamma ** size`` for the goal, and the world executing it."""
+    """The stored entry of least ``dn * gamma ** size`` for the goal, as stored, with what the
+    world's view needs to replay it: the run's world (its name and settings)."""
 
     def work() -> dict[str, Any]:
         settings, batch = _log(db, run_id)
@@ -133,27 +139,16 @@ async def reach(run_id: RunId, body: ReachRequest, db: DbDep, _: AnyToken) -> di
             raise InvalidInput(str(exc)) from None
         if best is None:
             raise NotFound(f"run {run_id} never reached {sp.name}")
-        policy = best.pop("policy")
-        execution = World(settings.world).execute(policy, trajectory=True)
-        assert execution.trajectory is not None
-        reached = execution.outcomes[-1, sp.slice]
+        policy, outcomes = best.pop("policy"), best.pop("outcomes")
         return {
             "space": sp.to_dict(),
             "goal": body.goal,
             "entry": best,
             "policy": policy.tolist(),
-            "reached": [None if v != v else float(v) for v in reached],  # NaN: not reached
-            "world": {
-                "link_length": settings.world.link_length,
-                "floor": settings.world.floor,
-                "pen_rest": list(settings.world.pen_rest),
-                "joystick_centres": [
-                    list(settings.world.joystick1_centre),
-                    list(settings.world.joystick2_centre),
-                ],
-                "joystick_half_side": settings.world.joystick_half_side,
-            },
-            "trajectory": execution.trajectory.to_dict(),
+            "outcomes": [[None if v != v else float(v) for v in row] for row in outcomes],
+            "reached": best["outcome"],  # the entry's stored outcome in the space
+            "world_name": _world_name(settings),
+            "world": settings.world.model_dump(),
         }
 
     return await run_in_threadpool(work)

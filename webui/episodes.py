@@ -3,7 +3,8 @@
 - ``choices``: the share of goals per space and of each strategy per window of iterations.
 - ``scatter``: the outcomes reached in one space, two components at a time, thinned on a grid.
 - ``best_entry``: the stored entry of least ``dn * gamma ** size`` for a goal (the learner's
-  choice of what to execute), every record's first ``k`` primitives being an entry.
+  choice of what to execute), every record's first ``k`` primitives being an entry, with its
+  policy and the outcome records stored for its primitives.
 
 The log is read through ``server.stores.episodes`` and kept in a small cache keyed by the run and
 its record count, so the pages of a finished run do not parse its log once per chart.
@@ -150,4 +151,5 @@ def best_entry(
         "perf": float(perf[i]),
         "outcome": sr.values[i].tolist(),
         "policy": batch.policies[start : row + 1],
+        "outcomes": batch.outcomes[start : row + 1],
     }

@@ -12,7 +12,7 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from webui.pages import not_found_page
 
-JSON_PREFIXES = ("/api/", "/openapi.json", "/static/")
+JSON_PREFIXES = ("/api/", "/openapi.json", "/static/", "/plugins/")
 
 
 def wants_page(request: Request) -> bool:

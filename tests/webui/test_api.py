@@ -17,6 +17,8 @@ from server.stores.auth import create_login_code, create_token
 from tests.helpers.episode_logs import random_log
 from worker.protocol import PROTOCOL_VERSION
 from worker.settings import EvaluationConfig
+from worker.world import World
+from worker.world.config import WorldConfig
 from worker.world.spaces import SPACE_NAMES
 
 HTML_NAME = '<script>alert("x")</script><b>bold</b>'
@@ -144,7 +146,9 @@ def test_choices_and_scatter(client: TestClient) -> None:
     assert r.status_code == 422 and "component" in r.json()["detail"]
 
 
-def test_reach_returns_the_policy_and_its_trajectory(client: TestClient) -> None:
+def test_reach_returns_the_policy_its_stored_outcomes_and_the_world(client: TestClient) -> None:
+    """Stored data only: the entry's policy and outcomes, and the world settings its view
+    replays it with (here, the world itself, executing that policy in the test process)."""
     run = stored_run(client)
     r = client.post(
         f"/api/runs/{run['id']}/reach", json={"space": "Omega0", "goal": [0.3, 0.3, None]}
@@ -153,7 +157,13 @@ def test_reach_returns_the_policy_and_its_trajectory(client: TestClient) -> None
     body = r.json()
     size = body["entry"]["size"]
     assert len(body["policy"]) == size
-    traj = body["trajectory"]
+    assert "trajectory" not in body and body["world_name"] == "arm"
+    assert body["world"] == WorldConfig().model_dump(mode="json")
+    execution = World(WorldConfig(**body["world"])).execute(body["policy"], trajectory=True)
+    stored = np.array([[np.nan if v is None else v for v in row] for row in body["outcomes"]])
+    np.testing.assert_array_equal(stored, execution.outcomes)  # the records, as stored
+    assert execution.trajectory is not None
+    traj = execution.trajectory.to_dict()
     assert len(traj["tip"]) == size * traj["steps_per_primitive"]
     assert body["reached"] == pytest.approx(traj["tip"][-1])
     assert body["reached"] == pytest.approx(body["entry"]["outcome"])

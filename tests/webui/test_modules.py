@@ -28,6 +28,7 @@ from worker.settings import ALGORITHMS
 pytestmark = pytest.mark.timeout(240)
 
 JS = ROOT / "webui" / "static" / "js"
+WORLD_VIEWS = ROOT / "worker" / "world" / "view"  # the arm's dashboard view, in its package
 BIOME = ROOT / "node_modules" / ".bin" / "biome"
 
 
@@ -165,7 +166,7 @@ def test_no_script_line_is_longer_than_biomes_width() -> None:
     assert width == ruff
     long = [
         f"{path.name}:{n}"
-        for path in sorted(JS.glob("*.js"))
+        for path in sorted([*JS.glob("*.js"), *WORLD_VIEWS.glob("*.js")])
         for n, line in enumerate(path.read_text().splitlines(), 1)
         if len(line) > width
     ]
@@ -174,7 +175,8 @@ def test_no_script_line_is_longer_than_biomes_width() -> None:
 
 def test_biome_is_pinned_and_passes_the_scripts() -> None:
     """package.json pins Biome exactly, the lockfile holds that version, and ``biome ci`` passes
-    webui/static/js (``./dev lint`` and ``./dev test`` install it with ``npm ci``)."""
+    webui/static/js and the arm's view (``./dev lint`` and ``./dev test`` install it with
+    ``npm ci``)."""
     package = json.loads((ROOT / "package.json").read_text())
     pinned = package["devDependencies"]["@biomejs/biome"]
     assert re.fullmatch(r"\d+\.\d+\.\d+", pinned), pinned
@@ -186,7 +188,7 @@ def test_biome_is_pinned_and_passes_the_scripts() -> None:
         pytest.skip("Biome is not installed here: ./dev lint installs it (npm ci)")
     assert shutil.which("node"), "Biome's wrapper needs node"
     out = subprocess.run(
-        [str(BIOME), "ci", "--colors=off", "webui/static/js"],
+        [str(BIOME), "ci", "--colors=off", "webui/static/js", "worker/world/view"],
         cwd=ROOT,
         capture_output=True,
         text=True,

@@ -2,7 +2,8 @@
 // to check what a page drew, kept in one object so that no other global is needed. The page
 // scripts write to it and never read it back.
 //   charts      every uPlot chart on the page by its key (charts.js)
-//   arm         the arm animation's state: {steps, frame, done, result} (arm.js)
+//   arm         the world view's state: {steps, frame, done, trajectory, result} (run.js,
+//               from the world's view module: docs/world-views.md)
 //   cells       the experiment's cell table and curves (experiment-cells.js)
 //   cellsShown  the cells ticked in the table By cell (cell-selection.js)
 //   claims      the experiment's claims as last drawn (experiment-claims.js)

@@ -1,7 +1,7 @@
 // Run page: its curves, its choices over time, its outcomes with the interest regions, its
-// policy sizes, and the arm reaching a clicked goal.
+// policy sizes, and the world reaching a clicked goal: the world's own view (a module served
+// from its package, docs/world-views.md) replays the chosen entry's policy in the browser.
 
-import { play } from "./arm.js";
 import { barChart, empty, lineChart, scatterChart, stackedChart } from "./charts.js";
 import { GLOBAL_COLOUR, NO_GOAL_COLOUR, PALETTE, STRATEGY_COLOURS } from "./colours.js";
 import {
@@ -33,12 +33,13 @@ const reachForm = document.getElementById("reach-form");
 const reachInputs = document.getElementById("reach-inputs");
 const reachError = document.getElementById("reach-error");
 const reachResult = document.getElementById("reach-result");
-const canvas = document.getElementById("arm-canvas");
+const worldView = document.getElementById("world-view");
 const replay = document.getElementById("replay");
 let run = null;
 let regions = {};
 let lastReach = null;
 let player = null;
+const views = {};
 let loaded = { records: -1, finished: false, curvePoints: -1, curvesRunning: null };
 let finalGlobal = null;
 const FINISHED = ["succeeded", "failed", "cancelled"];
@@ -431,26 +432,44 @@ async function reach(ev) {
   animate(r);
 }
 
-function animate(r) {
+// The world's view module, imported once per world: GET /plugins/worlds/{name}/view.js.
+function worldModule(name) {
+  if (!views[name]) views[name] = import(`/plugins/worlds/${encodeURIComponent(name)}/view.js`);
+  return views[name];
+}
+
+async function animate(r) {
   if (player) player.stop();
   const fmtVec = (v) => `(${v.map((c) => (c === null ? "any" : fmt(c))).join(", ")})`;
   const size = plural(r.entry.size, "primitive");
   const perf = `dn·γ^size = ${fmt(r.entry.perf)}`;
+  const done = () => {
+    const reached = r.reached.some((v) => v === null) ? "not reached" : fmtVec(r.reached);
+    reachResult.replaceChildren(
+      el("span", { id: "reach-outcome" }, `Goal ${fmtVec(r.goal)} → reached ${reached}`),
+      el("br"),
+      `normalized distance dn = ${fmt(r.entry.dn)} with ${size}; ${perf}`,
+    );
+  };
   reachResult.replaceChildren(
     `Executing a policy of ${size} (${r.entry.strategy}, ` +
       `stored at iteration ${r.entry.iteration}, ${perf})…`,
   );
   replay.disabled = false;
-  player = play(canvas, r, {
-    onDone: () => {
-      const reached = r.reached.some((v) => v === null) ? "not reached" : fmtVec(r.reached);
-      reachResult.replaceChildren(
-        el("span", { id: "reach-outcome" }, `Goal ${fmtVec(r.goal)} → reached ${reached}`),
-        el("br"),
-        `normalized distance dn = ${fmt(r.entry.dn)} with ${size}; ${perf}`,
-      );
-    },
-  });
+  const name = run?.settings?.world_name ?? r.world_name ?? "arm";
+  let view;
+  try {
+    view = await worldModule(name);
+  } catch {
+    delete views[name];
+    worldView.replaceChildren(el("p", { class: "muted" }, `The world ${name} has no view here.`));
+    done();
+    return;
+  }
+  if (r !== lastReach) return; // another goal was asked for meanwhile
+  if (player) player.stop();
+  player = view.mount(worldView, r, { onDone: done });
+  hook.arm = player.state;
 }
 
 async function drawHistograms() {
