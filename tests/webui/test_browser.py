@@ -229,7 +229,7 @@ def test_run_page_and_the_arm(page: Any, server: Server, state: dict[str, Any]) 
     arm = page.evaluate(
         """() => { const a = window.impbTest.arm, r = a.result; return {
             steps: a.steps, frame: a.frame, goal: r.goal, reached: r.reached,
-            tip: r.trajectory.tip.at(-1), size: r.entry.size }; }"""
+            tip: a.trajectory.tip.at(-1), size: r.entry.size }; }"""
     )
     assert arm["steps"] == 50 * arm["size"]
     assert arm["frame"] == arm["steps"] - 1
