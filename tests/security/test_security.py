@@ -43,8 +43,10 @@ PUBLIC = {
     ("GET", "/openapi.json"),
     ("GET", "/docs"),
     ("GET", "/redoc"),
+    # a world's dashboard view: code from the world's package, like /static, never a run's data
+    ("GET", "/plugins/worlds/{name}/view.js"),
 }
-# Not state-changing though not GET: the arm view's "how would it reach this?" (a computation).
+# Not state-changing though not GET: the run page's "how would it reach this?" (a lookup).
 READ_ONLY_POSTS = {"/api/runs/{run_id}/reach"}
 WORKER_API = re.compile(r"^/api/worker/")
 
@@ -106,6 +108,7 @@ def test_every_route_but_health_and_data_free_pages_needs_a_token(
             f"/experiments/{exp['id']}",
             f"/runs/{run_id}",
             f"/compare?runs={run_id}",
+            "/plugins/worlds/arm/view.js",
         )
         for path in pages:
             page = anon.get(path)
