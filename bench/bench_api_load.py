@@ -26,8 +26,9 @@ import numpy as np
 
 from bench import loopback
 from bench.synthetic import records
+from worker.learners.declarations import ALGORITHMS
 from worker.protocol import PROTOCOL_VERSION, EpisodeBatch
-from worker.settings import ALGORITHMS, EvaluationConfig, RunSettings
+from worker.settings import EvaluationConfig, RunSettings
 from worker.world.spaces import SPACES
 
 FILLER_EVALUATION = {"early": list(range(0, 495, 9)), "every": 500, "analysis_goals": 0}

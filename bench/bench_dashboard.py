@@ -30,7 +30,7 @@ from pathlib import Path
 import httpx
 
 from bench import loopback
-from worker.settings import ALGORITHMS
+from worker.learners.declarations import ALGORITHMS
 
 ROOT = Path(__file__).resolve().parents[1]
 CHROMIUM_ARGS = [

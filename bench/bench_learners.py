@@ -44,9 +44,11 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
-from worker.learners import ALGORITHMS, make_learner
+from worker.learners import make_learner
+from worker.learners.config import PROGRESS_MEASURES, LearnerConfig
+from worker.learners.declarations import ALGORITHMS
 from worker.protocol import EpisodeBatch
-from worker.settings import PROGRESS_MEASURES, LearnerConfig, RunSettings
+from worker.settings import RunSettings
 
 WINDOW = 2_000  # iterations over which a cost per iteration is measured
 

@@ -34,7 +34,7 @@ import httpx
 import numpy as np
 
 from bench import loopback
-from worker.settings import ALGORITHMS
+from worker.learners.declarations import ALGORITHMS
 
 ROOT = Path(__file__).resolve().parents[1]
 LOCKED = re.compile(r"database is locked", re.I)

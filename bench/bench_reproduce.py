@@ -31,7 +31,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 from worker.experiment.reproduce import reproduce
 from worker.experiment.results import run_dir
-from worker.learners import ALGORITHMS
+from worker.learners.declarations import ALGORITHMS
 
 
 def _cpu() -> float:

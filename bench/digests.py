@@ -29,7 +29,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import numpy as np
 
-from worker.learners import ALGORITHMS
+from worker.learners.declarations import ALGORITHMS
 from worker.learners.memory import EpisodicMemory
 from worker.protocol import EpisodeBatch
 from worker.settings import EvaluationConfig, RunSettings

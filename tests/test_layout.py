@@ -43,6 +43,11 @@ def test_worker_never_imports_server_or_webui():
     assert {k: v for k, v in offenders.items() if v} == {}
 
 
+# The paper's learners' light halves: their package (whose ``__init__`` loads nothing), their
+# declarations (the entry points) and their settings model.
+LIGHT_HALVES = ["worker.learners", "worker.learners.config", "worker.learners.declarations"]
+
+
 def test_server_and_dashboard_import_no_learner_code():
     """The server may import the world, the spaces and the wire format, never the learners."""
     for package in ("server", "webui"):
@@ -55,13 +60,15 @@ def test_server_and_dashboard_import_no_learner_code():
             assert not bad, f"{p.relative_to(ROOT)} imports {bad}"
     code = (
         "import sys, server.app, server.cli, server.views.claims, webui.install, worker.protocol; "
+        "import worker.plugins.registry as r; r.learners(), r.worlds(); "
         "print(sorted(m for m in sys.modules if m.startswith('worker.learners')))"
     )
     out = subprocess.run(
         [sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=ROOT
     ).stdout.strip()
-    # The settings (part of the wire format) live in worker.settings: no learner module loads.
-    assert out == "[]"
+    # The settings (part of the wire format) live in worker.settings; of the learners, only their
+    # plugins' declarations load (through the registry's entry points), never an algorithm.
+    assert out == str(LIGHT_HALVES)
 
 
 def test_a_compute_node_loads_no_web_or_database_code():
@@ -189,14 +196,16 @@ def test_server_and_dashboard_import_only_the_claims_check_of_the_evaluation():
             ]
             assert not bad, f"{p.relative_to(ROOT)} imports {bad}"
     code = (
-        "import sys, server.app, server.views.claims, webui.install; "
+        "import sys, server.app, server.views.claims, webui.install, worker.plugins.registry as r; "
+        "r.learners(), r.worlds(); "
         "print(sorted(m for m in sys.modules if m.startswith(('worker.evaluation', "
         "'worker.runner', 'worker.learners', 'worker.remote', 'worker.experiment'))))"
     )
     out = subprocess.run(
         [sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=ROOT
     ).stdout.strip()
-    assert out == "['worker.evaluation', 'worker.evaluation.claims']"
+    # The learners' light halves, which the registry loads (LIGHT_HALVES), and the claims check.
+    assert out == str(["worker.evaluation", "worker.evaluation.claims", *LIGHT_HALVES])
 
 
 # What the claims check (which the server imports) may import of the worker: numpy-only
@@ -265,6 +274,7 @@ WORKER_LAYERS: tuple[frozenset[str], ...] = (
     frozenset({"protocol", "grid"}),
     frozenset({"settings"}),
     frozenset({"world"}),
+    frozenset({"plugins"}),
     frozenset({"numerics", "settings_types", "errors", "platform_info"}),
     frozenset({"__init__"}),
 )
@@ -332,6 +342,10 @@ SERVER_MAY_IMPORT = {
     "worker.errors",
     "worker.world.spaces",
     "worker.world.config",
+    "worker.plugins",
+    "worker.plugins.registry",
+    "worker.plugins.declarations",
+    "worker.plugins.spaces",
     "worker.evaluation.claims",
     "worker.numerics.sample_std",
 }

@@ -13,9 +13,10 @@ import numpy as np
 
 from worker.evaluation import claims
 from worker.learners.algorithms import LEARNERS
+from worker.learners.declarations import ALGORITHMS
 from worker.numerics.sample_std import sample_std
+from worker.plugins import registry
 from worker.protocol import BATCH_LAYOUT, STRATEGIES, EpisodeBatch, Strategy
-from worker.settings import ALGORITHMS, Algorithm
 
 ROOT = Path(__file__).resolve().parents[1]
 SOURCES = ("worker", "server", "webui", "bench", "migrations")
@@ -53,9 +54,10 @@ CLAIMS = "worker/evaluation/claims.py"
 
 
 def test_the_algorithms_are_listed_once():
-    """The ``Algorithm`` literal of worker/settings.py; ``ALGORITHMS`` is derived from it. (A
-    mapping with an entry per algorithm, such as ``LEARNER_READS``, says something of each.)"""
-    assert typing.get_args(Algorithm) == ALGORITHMS
+    """The paper's learners' declarations (worker/learners/declarations.py), registered as
+    plugins; ``ALGORITHMS`` is derived from them. (A mapping with an entry per algorithm, such
+    as ``LEARNER_READS``, says something of each.)"""
+    assert set(ALGORITHMS) <= set(registry.learners())
     assert set(LEARNERS) == set(ALGORITHMS)
     assert claims.ALGORITHMS == ALGORITHMS  # its own copy (see CLAIMS), kept equal
     names = set(ALGORITHMS)
@@ -70,7 +72,7 @@ def test_the_algorithms_are_listed_once():
             listings[rel(path)] = found
     # The literal itself, the claims check's names, and an order of its own: that of the cost
     # table of ``impb reproduce``.
-    allowed = {"worker/settings.py": 1, CLAIMS: 1, "worker/experiment/reproduce.py": 1}
+    allowed = {CLAIMS: 1, "worker/experiment/reproduce.py": 1}
     assert {k: len(v) for k, v in listings.items()} == allowed, listings
 
 
@@ -88,7 +90,7 @@ def test_the_record_strategies_and_explorations_are_their_literals():
     assert assigned == {
         "STRATEGIES": ["worker/protocol.py"],
         "EXPLORATIONS": ["worker/protocol.py"],
-        "ALGORITHMS": [CLAIMS, "worker/settings.py"],
+        "ALGORITHMS": [CLAIMS, "worker/learners/declarations.py"],
     }
 
 

@@ -9,7 +9,7 @@ from pydantic import BaseModel
 from pydantic.fields import FieldInfo
 
 from server.schemas.experiments import SweepSettings
-from worker.grid import setting_kind
+from worker.grid import section_models, setting_kind
 
 GROUPS = (
     ("run", "Run", None),
@@ -39,8 +39,14 @@ def _field(path: str, name: str, info: FieldInfo) -> dict[str, Any]:
     }
 
 
-def _model_fields(path: str, model: type[BaseModel]) -> list[dict[str, Any]]:
-    return [_field(path, n, f) for n, f in model.model_fields.items()]
+def _section_fields(path: str, models: list[type[BaseModel]]) -> list[dict[str, Any]]:
+    """Every field of a section's installed models (plugins'), the first model's where two
+    share a name (the paper's four learners share one model)."""
+    seen: dict[str, FieldInfo] = {}
+    for model in models:
+        for n, f in model.model_fields.items():
+            seen.setdefault(n, f)
+    return [_field(path, n, f) for n, f in seen.items()]
 
 
 def settings_fields() -> list[dict[str, Any]]:
@@ -52,8 +58,6 @@ def settings_fields() -> list[dict[str, Any]]:
         if sub is None:
             items = [_field("settings", "iterations", fields["iterations"])]
         else:
-            model = fields[sub].annotation
-            assert isinstance(model, type) and issubclass(model, BaseModel)
-            items = _model_fields(f"settings.{sub}", model)
+            items = _section_fields(f"settings.{sub}", section_models(sub))
         groups.append({"key": key, "title": title, "fields": items})
     return groups

@@ -30,8 +30,9 @@ from server.stores import runs
 from server.stores.run_status import RunStatus
 from webui.assets import module_url, static_url
 from webui.forms import settings_fields
+from worker.plugins import registry
 from worker.protocol import PACKAGE_VERSION, STRATEGIES
-from worker.settings import ALGORITHMS, LEARNER_READS, EvaluationConfig
+from worker.settings import EvaluationConfig, algorithms
 from worker.world.spaces import SPACES
 
 TEMPLATES = Jinja2Templates(directory=Path(__file__).parent / "templates")
@@ -50,7 +51,7 @@ def _page(request: Request, template: str, active: str, **context: Any) -> HTMLR
         template,
         {
             "active": active,
-            "algorithms": ALGORITHMS,
+            "algorithms": algorithms(),
             "spaces": [s.to_dict() for s in SPACES],
             "strategies": STRATEGIES,
             "unreached_error": EvaluationConfig().unreached_error,
@@ -72,7 +73,7 @@ def runs_page(request: Request) -> HTMLResponse:
 
 @router.get("/launch")
 def launch_page(request: Request) -> HTMLResponse:
-    reads = {a: sorted(f) for a, f in LEARNER_READS.items()}
+    reads = {a: sorted(d.reads) for a, d in registry.learners().items()}
     return _page(request, "launch.html", "launch", groups=settings_fields(), reads=reads)
 
 

@@ -24,10 +24,10 @@ from dataclasses import dataclass
 from typing import Annotated, Any
 
 from pydantic import BaseModel, TypeAdapter, ValidationError
+from pydantic.fields import FieldInfo
 
-from worker.settings import LEARNER_READS, EvaluationConfig, LearnerConfig, RunSettings
-from worker.world.config import WorldConfig
-from worker.world.spaces import outcome_spaces
+from worker.plugins import registry
+from worker.settings import EvaluationConfig, RunSettings
 
 MAX_RUNS = 10_000
 """Runs an experiment may hold (after removing the cells an algorithm does not tell apart)."""
@@ -36,12 +36,34 @@ MAX_CELLS = 10_000
 MAX_VALUES = 1_000
 """Values one path may take."""
 
-SECTIONS: dict[str, type[BaseModel]] = {
-    "learner": LearnerConfig,
-    "world": WorldConfig,
-    "evaluation": EvaluationConfig,
-}
+SECTION_NAMES = ("learner", "world", "evaluation")
 TOP_LEVEL = ("iterations",)
+
+
+def section_models(section: str) -> list[type[BaseModel]]:
+    """The settings models a section's paths may belong to: every installed learner's (or
+    world's) own, in the registry's order, without repeats (the paper's four share one)."""
+    if section == "evaluation":
+        return [EvaluationConfig]
+    if section == "learner":
+        models = [d.settings for d in registry.learners().values()]
+    elif section == "world":
+        models = [d.settings for d in registry.worlds().values()]
+    else:
+        return []
+    return list(dict.fromkeys(models))
+
+
+def field_info(path: str) -> FieldInfo | None:
+    """The field a path names (the first installed plugin's model that has it), else None."""
+    if path in TOP_LEVEL:
+        return RunSettings.model_fields[path]
+    section, _, name = path.partition(".")
+    for model in section_models(section):
+        if name in model.model_fields:
+            return model.model_fields[name]
+    return None
+
 
 Grid = dict[str, list[Any]]
 Cell = dict[str, Any]
@@ -59,8 +81,9 @@ class GridError(ValueError):
 def setting_paths() -> list[str]:
     """Every path a grid (or a run-list filter) may name."""
     out = list(TOP_LEVEL)
-    for section, model in SECTIONS.items():
-        out.extend(f"{section}.{name}" for name in model.model_fields)
+    for section in SECTION_NAMES:
+        names = dict.fromkeys(n for m in section_models(section) for n in m.model_fields)
+        out.extend(f"{section}.{name}" for name in names)
     return out
 
 
@@ -87,9 +110,7 @@ def setting_kind(annotation: Any) -> str:
 def check_path(path: str) -> None:
     if path in TOP_LEVEL:
         return
-    section, _, name = path.partition(".")
-    model = SECTIONS.get(section)
-    if model is None or name not in model.model_fields:
+    if field_info(path) is None:
         raise GridError(
             f"grid.{path}",
             "not a setting (paths look like learner.gamma, world.grab_radius, "
@@ -103,7 +124,7 @@ def reads(algorithm: str, path: str) -> bool:
     section, _, name = path.partition(".")
     if section != "learner":
         return True
-    return name in LEARNER_READS[algorithm]
+    return name in registry.learner(algorithm).reads
 
 
 def cell_key(cell: Mapping[str, Any]) -> str:
@@ -123,9 +144,37 @@ def apply(base: Mapping[str, Any], cell: Mapping[str, Any]) -> dict[str, Any]:
     return data
 
 
+def for_algorithm(data: Mapping[str, Any], algorithm: str) -> dict[str, Any]:
+    """A run's settings JSON for ``algorithm``: the shared learner section restricted to the
+    fields of the algorithm's own settings model (a sweep of learners of other plugins shares
+    one section; ``check_learner_section`` refuses a field none of them has)."""
+    out = {**data, "algorithm": algorithm}
+    section = data.get("learner")
+    if isinstance(section, Mapping):
+        own = registry.learner(algorithm).settings.model_fields
+        out["learner"] = {k: v for k, v in section.items() if k in own}
+    return out
+
+
+def check_learner_section(data: Mapping[str, Any], algorithms: Sequence[str]) -> None:
+    """Refuse a shared learner setting that none of the sweep's algorithms has."""
+    section = data.get("learner")
+    if not isinstance(section, Mapping):
+        return
+    known: set[str] = set()
+    for a in algorithms:
+        known.update(registry.learner(a).settings.model_fields)
+    for name in section:
+        if name not in known:
+            raise GridError(
+                f"settings.learner.{name}",
+                f"not a setting of {', '.join(algorithms)}",
+            )
+
+
 def cross_check(settings: RunSettings) -> None:
     """Rules across fields that the models alone do not see; raises ``GridError``."""
-    n = len(outcome_spaces(settings.world))
+    n = len(settings.world_plugin().shape(settings.world).spaces)
     spaces = settings.evaluation.analysis_spaces
     bad = [i for i in spaces if not 0 <= i < n]
     if bad:
@@ -202,12 +251,8 @@ def normalize(grid: Mapping[str, Sequence[Any]] | None) -> Grid:
 def _adapter(path: str) -> TypeAdapter[Any]:
     """The field's own type and bounds, to check and coerce one value alone (the model-level
     rules across fields are checked on whole cells)."""
-    if path in TOP_LEVEL:
-        info = RunSettings.model_fields[path]
-    else:
-        section, name = path.split(".", 1)
-        info = SECTIONS[section].model_fields[name]
-    assert info.annotation is not None  # every settings field is annotated
+    info = field_info(path)
+    assert info is not None and info.annotation is not None  # every settings field is annotated
     if not info.metadata:
         return TypeAdapter(info.annotation)
     built: Any = Annotated[info.annotation, *info.metadata]  # a type built at run time
@@ -235,6 +280,11 @@ def cells(grid: Grid) -> Iterator[Cell]:
 def validate(base: Mapping[str, Any], grid: Grid, algorithms: Sequence[str], seeds: int) -> None:
     """Raise ``GridError`` unless every cell is a valid ``RunSettings`` that passes
     ``cross_check`` and the experiment's runs are at most ``MAX_RUNS``."""
+    for name in algorithms:  # an unknown algorithm is the error to report first
+        try:
+            registry.learner(name)
+        except registry.UnknownPluginError as exc:
+            raise GridError("algorithms", str(exc)) from None
     n_cells = count_cells(grid)
     if n_cells > MAX_CELLS:
         sizes = " x ".join(str(len(v)) for v in grid.values())
@@ -246,21 +296,29 @@ def validate(base: Mapping[str, Any], grid: Grid, algorithms: Sequence[str], see
             f"{runs:,} runs (algorithms x cells x seeds, without duplicates), "
             f"at most {MAX_RUNS:,} an experiment: fewer seeds, values or algorithms",
         )
+    check_learner_section(base, algorithms)
+    # One algorithm per distinct settings model validates every cell (the paper's four share one).
+    by_model = {registry.learner(a).settings: a for a in reversed(algorithms)}
     for cell in cells(grid):
         data = apply(base, cell)
-        try:
-            settings = RunSettings.model_validate({**data, "algorithm": algorithms[0], "seed": 0})
-        except ValidationError as exc:
-            where = _error_path(cell, exc)
-            values = ", ".join(f"{p}={json.dumps(v)}" for p, v in cell.items())
-            raise GridError(
-                where, f"{validation_message(exc)} (in the cell {values or 'of no factor'})"
-            ) from None
-        try:
-            cross_check(settings)
-        except GridError as exc:
-            path = f"grid.{exc.path}" if exc.path in cell else f"settings.{exc.path}"
-            raise GridError(path, exc.message) from None
+        for algorithm in by_model.values():
+            _validate_cell(data, cell, algorithm)
+
+
+def _validate_cell(data: dict[str, Any], cell: Cell, algorithm: str) -> None:
+    try:
+        settings = RunSettings.model_validate({**for_algorithm(data, algorithm), "seed": 0})
+    except ValidationError as exc:
+        where = _error_path(cell, exc)
+        values = ", ".join(f"{p}={json.dumps(v)}" for p, v in cell.items())
+        raise GridError(
+            where, f"{validation_message(exc)} (in the cell {values or 'of no factor'})"
+        ) from None
+    try:
+        cross_check(settings)
+    except GridError as exc:
+        path = f"grid.{exc.path}" if exc.path in cell else f"settings.{exc.path}"
+        raise GridError(path, exc.message) from None
 
 
 def plan(
@@ -280,7 +338,7 @@ def plan(
             data = apply(base, {**fixed, **cell})
             for seed in seeds:
                 settings = RunSettings.model_validate(
-                    {**data, "algorithm": algorithm, "seed": seed}
+                    {**for_algorithm(data, algorithm), "seed": seed}
                 )
                 out.append(PlannedRun(algorithm, seed, cell, settings))
     return out

@@ -19,7 +19,8 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from worker import __version__
-from worker.settings import PROGRESS_BEFORE_THE_SETTING, RunSettings
+from worker.plugins import registry
+from worker.settings import RunSettings
 from worker.world.spaces import SPACES, TOTAL_DIM
 
 # A record's strategy and exploration; in a batch, each is coded by its index in these tuples.
@@ -456,17 +457,19 @@ def settings_json(settings: RunSettings) -> str:
 
 def stored_settings(data: Any) -> Any:
     """Settings JSON read back from what a run left (a result directory's ``settings.json``), as
-    the run meant it: a ``learner`` section without ``progress`` was written before the setting
-    existed, by a run of the ``memory`` measure, while a new request without it gets the
-    default (docs/progress.md). Likewise an ``evaluation`` section without ``analysis_gammas``
-    was analysed at ``learner.gamma`` alone: no further reading. The database's rows say both
-    themselves (migration 0008)."""
+    the run meant it: its learner's declaration reads a section that predates a setting (the
+    paper's learners: without ``progress``, a run of the ``memory`` measure, while a new request
+    without it gets the default; docs/progress.md). Likewise an ``evaluation`` section without
+    ``analysis_gammas`` was analysed at ``learner.gamma`` alone: no further reading. The
+    database's rows say both themselves (migration 0008)."""
     if not isinstance(data, dict):
         return data
     new = dict(data)
     learner = data.get("learner", {})
-    if isinstance(learner, dict) and "progress" not in learner:
-        new["learner"] = {**learner, "progress": PROGRESS_BEFORE_THE_SETTING}
+    name = data.get("algorithm")
+    decl = registry.learners().get(name) if isinstance(name, str) else None
+    if isinstance(learner, dict) and decl is not None and decl.stored is not None:
+        new["learner"] = decl.stored(learner)
     evaluation = data.get("evaluation", {})
     if isinstance(evaluation, dict) and "analysis_gammas" not in evaluation:
         new["evaluation"] = {**evaluation, "analysis_gammas": []}

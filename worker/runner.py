@@ -174,13 +174,13 @@ class _Run:
     ) -> _Run:
         """The world, the learner and the evaluation of a fresh run (the clock starts now)."""
         from worker.evaluation.curves import Curves, Evaluator
-        from worker.learners.factory import make_learner
-        from worker.world import World
+        from worker.learners.factory import make_learner, make_world
+        from worker.settings import run_shape
 
         started = time.perf_counter()
-        world = World(settings.world)
+        world = make_world(settings)
         learner = make_learner(settings, world)
-        spaces = world.spaces
+        spaces = run_shape(settings).spaces
         return cls(
             settings=settings,
             hooks=hooks,
@@ -248,6 +248,7 @@ class _Run:
     def analyse(self, workers: int) -> dict[str, Any]:
         """The analysis of a complete run ({} when it asks for no goals)."""
         from worker.evaluation.analysis import analyse_readings
+        from worker.settings import run_shape
 
         settings, ev, memory = self.settings, self.settings.evaluation, self.learner.memory_
         if ev.analysis_goals <= 0:
@@ -261,7 +262,7 @@ class _Run:
         gammas = [settings.learner.gamma, *analysis_readings(settings)]
         readings = analyse_readings(
             arrays,
-            self.world.spaces,
+            run_shape(settings).spaces,
             gammas=gammas,
             n_goals=ev.analysis_goals,
             rng=np.random.default_rng([settings.seed, ANALYSIS_STREAM]),

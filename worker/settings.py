@@ -1,123 +1,124 @@
-"""Everything that determines a run, in one module: the run's settings (``RunSettings``) and the
-learner and evaluation configs it holds, with their defaults (where each comes from, the paper or
-our choice: docs/model.md, "Defaults at a glance"). The world's own config (``WorldConfig``) stays
-with the world, whose outcome spaces are derived from it, and is re-exported here.
+"""Everything that determines a run: its settings (``RunSettings``), with the evaluation's config
+and defaults (docs/model.md, "Defaults at a glance").
 
-This module imports only pydantic, the number types and the world's config and spaces: the server
-imports it (the settings are part of the wire format) without loading any learner code.
+A run names its learner (``algorithm``) and its world (``world_name``), both installed plugins
+(docs/plugins.md); its ``learner`` and ``world`` sections are validated by those plugins' own
+settings models, so a bad setting is refused naming its field (``learner.gamma``) and a plugin's
+settings need no edit here. The paper's learners' settings are ``worker.learners.config``'s
+``LearnerConfig``; the arm's (``WorldConfig``) is re-exported here.
+
+This module imports only pydantic, the number types and the plugins' declarations: the server
+imports it (the settings are part of the wire format) without loading any learner or engine code.
 """
 
 from __future__ import annotations
 
-from typing import Annotated, Literal, get_args
+from typing import Annotated, Any
 
-from pydantic import BaseModel, Field, model_validator
+from pydantic import (
+    AfterValidator,
+    BaseModel,
+    Field,
+    GetJsonSchemaHandler,
+    SerializerFunctionWrapHandler,
+    ValidationError,
+    ValidationInfo,
+    field_validator,
+    model_serializer,
+    model_validator,
+)
+from pydantic.json_schema import JsonSchemaValue
+from pydantic_core import CoreSchema
 
+from worker.plugins import registry
+from worker.plugins.declarations import LearnerDeclaration, WorldDeclaration, WorldShape
 from worker.settings_types import FINITE, Integer, Real
 from worker.world.config import WorldConfig
-from worker.world.spaces import SPACES
 
 __all__ = [
-    "ALGORITHMS",
-    "LEARNER_READS",
     "Algorithm",
     "EvaluationConfig",
-    "LearnerConfig",
+    "LearnerSection",
+    "PluginSection",
     "RunSettings",
+    "SharedLearner",
     "WorldConfig",
+    "WorldName",
+    "WorldSection",
+    "algorithms",
+    "run_shape",
+    "shared_learner_section",
+    "world_section",
 ]
 
-# The algorithms a run may run, in the order the tables and figures list them; the literal is
-# their one spelling, for the type checker and the settings' validation alike.
-Algorithm = Literal["RandomPolicy", "SAGG-RIAC", "Random-PB", "IM-PB"]
-ALGORITHMS: tuple[Algorithm, ...] = get_args(Algorithm)
-
-# The progress measures of the interest model (docs/progress.md). Settings recorded before the
-# setting existed ran ``memory`` (``PROGRESS_BEFORE_THE_SETTING``): the readers of stored
-# settings (worker.protocol.stored_settings, migration 0008) say so, while a new request that
-# leaves it out gets the default.
-Progress = Literal["memory", "sgim-acts"]
-PROGRESS_MEASURES: tuple[Progress, ...] = get_args(Progress)
-PROGRESS_BEFORE_THE_SETTING = "memory"
+DEFAULT_WORLD = "arm"
+MAX_SPACES = 64  # the most outcome spaces a world may declare (space codes are int8 in a batch)
 
 
-class LearnerConfig(BaseModel):
-    """Every setting of the four learners; each algorithm reads the fields it uses."""
-
-    model_config = FINITE
-
-    # At most 1000: gamma ** max_policy_size (<= 100) must stay finite, or every perf is inf.
-    gamma: Real = Field(1.2, gt=0, le=1000, description="perf = dn * gamma ** size (paper)")
-    max_random_size: Integer = Field(5, ge=1, le=50, description="random policies: size in 1..this")
-    max_policy_size: Integer = Field(10, ge=2, le=100, description="refined procedures: size cap")
-    # Local linear regression.
-    neighbours: Integer = Field(10, ge=1, le=1000, description="k nearest neighbours")
-    ridge: Real = Field(1e-3, ge=0)
-    local_noise: Real = Field(0.05, ge=0, description="Gaussian noise, normalized units")
-    distance_floor: Real = Field(1e-12, gt=0, description="floor of d_k in the weights")
-    # Random or local: explore randomly with probability min(1, explore_base + explore_slope*d*).
-    explore_base: Real = Field(0.1, ge=0, le=1)
-    explore_slope: Real = Field(9.0, ge=0)
-    # Interest model.
-    progress: Progress = Field(
-        "sgim-acts",
-        description="value of a goal point: sgim-acts (competence, its progress per region) "
-        "or memory (D_before - D_after: how much closer the memory came to the goal)",
-    )
-    cost_policy: Real = Field(1.0, gt=0, description="K(policy strategy)")
-    cost_procedure: Real = Field(1.0, gt=0, description="K(procedure strategy)")
-    interest_window: Integer = Field(20, ge=1, description="last points of a strategy averaged")
-    split_threshold: Integer = Field(50, ge=2, description="a leaf with more points is split")
-    min_split_width: Real = Field(1e-3, ge=0, description="normalized width of a side")
-    p_mode1: Real = Field(0.25, ge=0, le=1, description="random goal (paper's source)")
-    p_mode2: Real = Field(0.60, ge=0, le=1, description="leaf by interest")
-    p_mode3: Real = Field(0.15, ge=0, le=1, description="best leaf, best point")
-    mode3_noise: Real = Field(0.05, ge=0, description="normalized")
-    # Random-PB.
-    p_random_procedure: Real = Field(0.5, ge=0, le=1)
-
-    @model_validator(mode="after")
-    def _check(self) -> LearnerConfig:
-        total = self.p_mode1 + self.p_mode2 + self.p_mode3
-        if abs(total - 1.0) > 1e-9:
-            raise ValueError(f"p_mode1 + p_mode2 + p_mode3 must sum to 1, not {total:g}")
-        if self.max_random_size > self.max_policy_size:
-            raise ValueError("max_random_size must not exceed max_policy_size")
-        return self
+def algorithms() -> tuple[str, ...]:
+    """The installed learners' names, in the order the tables and figures list them."""
+    return tuple(registry.learners())
 
 
-# The learner settings each algorithm reads, as data the server may import (it never imports
-# the learners). Every algorithm keeps an episodic memory ranked by ``dn * gamma ** size``, draws
-# random policies of up to ``max_random_size`` primitives and has its memory analysed up to
-# ``max_policy_size``; the rest is what its strategies and interest model read
-# (``worker/learners/algorithms.py``, ``strategies.py``, ``interest_model.py``). A grid's cells
-# that differ only in settings an algorithm does not read are one run for that algorithm.
-_COMMON = frozenset({"gamma", "max_random_size", "max_policy_size"})
-_POLICY_OPTIMIZATION = frozenset(
-    {"neighbours", "ridge", "local_noise", "distance_floor", "explore_base", "explore_slope"}
-)
-_INTEREST_MODEL = frozenset(
-    {
-        "progress",
-        "interest_window",
-        "split_threshold",
-        "min_split_width",
-        "p_mode1",
-        "p_mode2",
-        "p_mode3",
-        "mode3_noise",
-    }
-)
-LEARNER_READS: dict[str, frozenset[str]] = {
-    "RandomPolicy": _COMMON,
-    "Random-PB": _COMMON | {"p_random_procedure"},
-    "SAGG-RIAC": _COMMON | _POLICY_OPTIMIZATION | _INTEREST_MODEL | {"cost_policy"},
-    "IM-PB": _COMMON | _POLICY_OPTIMIZATION | _INTEREST_MODEL | {"cost_policy", "cost_procedure"},
-}
+class _Installed:
+    """A name of an installed plugin: validated against the registry, listed as an enum in the
+    JSON schema (the API's and the launch form's), both read when used, not at import."""
 
+    def __init__(self, kind: str) -> None:
+        self.kind = kind
+
+    def names(self) -> list[str]:
+        return list(registry.learners() if self.kind == "learner" else registry.worlds())
+
+    def __call__(self, value: str) -> str:
+        lookup = registry.learner if self.kind == "learner" else registry.world
+        lookup(value)  # UnknownPluginError is a ValueError: pydantic reports it at the field
+        return value
+
+    def __get_pydantic_json_schema__(
+        self, core_schema: CoreSchema, handler: GetJsonSchemaHandler
+    ) -> JsonSchemaValue:
+        schema = handler(core_schema)
+        schema["enum"] = self.names()
+        return schema
+
+
+class PluginSection:
+    """The ``learner`` or ``world`` section of a run's settings: validated by the run's plugin's
+    own settings model; its JSON schema lists every installed plugin's model (the API's page)."""
+
+    def __init__(self, kind: str) -> None:
+        self.kind = kind
+
+    def models(self) -> list[type[BaseModel]]:
+        """The installed plugins' settings models, each once (the paper's four share one)."""
+        found = registry.learners() if self.kind == "learner" else registry.worlds()
+        return list(dict.fromkeys(d.settings for d in found.values()))
+
+    def __get_pydantic_json_schema__(
+        self, core_schema: CoreSchema, handler: GetJsonSchemaHandler
+    ) -> JsonSchemaValue:
+        schema = handler(core_schema)
+        schema["anyOf"] = [
+            {"title": m.__name__, **m.model_json_schema(mode=handler.mode)} for m in self.models()
+        ]
+        return schema
+
+
+LearnerSection = Annotated[Any, PluginSection("learner")]
+"""A learner's settings: those of the plugin the run's ``algorithm`` names."""
+WorldSection = Annotated[Any, PluginSection("world")]
+"""A world's settings: those of the plugin the run's ``world_name`` names."""
+
+_LEARNER = _Installed("learner")
+_WORLD = _Installed("world")
+Algorithm = Annotated[str, AfterValidator(_LEARNER), _LEARNER]
+"""An installed learner's name (``impb.learners``)."""
+WorldName = Annotated[str, AfterValidator(_WORLD), _WORLD]
+"""An installed world's name (``impb.worlds``)."""
 
 Iteration = Annotated[Integer, Field(ge=0)]
-SpaceIndex = Annotated[Integer, Field(ge=0, le=len(SPACES) - 1)]
+SpaceIndex = Annotated[Integer, Field(ge=0, le=MAX_SPACES - 1)]  # and below the world's count
 AnalysisGamma = Annotated[Real, Field(gt=0, le=1000)]  # the bounds of learner.gamma
 
 
@@ -151,8 +152,134 @@ class RunSettings(BaseModel):
     model_config = FINITE
 
     algorithm: Algorithm
+    world_name: WorldName = Field(DEFAULT_WORLD, description="the world the learner acts in")
     seed: Integer = Field(0, ge=0, le=2**32 - 1)
     iterations: Integer = Field(25_000, ge=1, le=1_000_000)
-    learner: LearnerConfig = LearnerConfig()
-    world: WorldConfig = WorldConfig()
-    evaluation: EvaluationConfig = EvaluationConfig()
+    # Each validated by its plugin's settings model (``learner_plugin().settings`` and
+    # ``world_plugin().settings``); absent, that model's defaults.
+    learner: LearnerSection = Field(
+        None, validate_default=True, description="the learner's settings"
+    )
+    world: WorldSection = Field(None, validate_default=True, description="the world's settings")
+    evaluation: EvaluationConfig = Field(EvaluationConfig(), validate_default=True)
+
+    @field_validator("learner", mode="before")
+    @classmethod
+    def _learner_settings(cls, value: Any, info: ValidationInfo) -> Any:
+        name = info.data.get("algorithm")
+        if name is None:  # the algorithm was refused: the section is checked by every learner
+            return shared_learner_section(value, list(algorithms()))
+        return _section(registry.learner(name).settings, value)
+
+    @field_validator("world", mode="before")
+    @classmethod
+    def _world_settings(cls, value: Any, info: ValidationInfo) -> Any:
+        name = info.data.get("world_name")
+        if name is None:
+            return value
+        return _section(registry.world(name).settings, value)
+
+    @field_validator("evaluation", mode="after")
+    @classmethod
+    def _evaluation_in_the_world(
+        cls, ev: EvaluationConfig, info: ValidationInfo
+    ) -> EvaluationConfig:
+        """The analysed spaces default to the world's choice and must be among its spaces."""
+        name, settings = info.data.get("world_name"), info.data.get("world")
+        if name is None or settings is None:
+            return ev
+        world = registry.world(name)
+        own = world.analysis_spaces
+        if "analysis_spaces" not in ev.model_fields_set and own and own != ev.analysis_spaces:
+            ev = ev.model_copy(update={"analysis_spaces": own})
+        n = len(world.shape(settings).spaces)
+        bad = [i for i in ev.analysis_spaces if i >= n]
+        if bad:
+            raise ValueError(
+                f"analysis_spaces: space {bad[0]} does not exist: the world has spaces 0..{n - 1}"
+            )
+        return ev
+
+    @model_validator(mode="after")
+    def _fits_the_world(self) -> RunSettings:
+        learner, world = self.learner_plugin(), self.world_plugin()
+        missing = sorted(learner.needs - world.features)
+        if missing:
+            raise ValueError(
+                f"algorithm: {learner.name} needs what world {world.name!r} does not offer: "
+                f"{', '.join(missing)}"
+            )
+        return self
+
+    @model_serializer(mode="wrap")
+    def _dump(self, handler: SerializerFunctionWrapHandler) -> dict[str, Any]:
+        """A run of the default world does not name it, as the runs stored before worlds were
+        plugins do not: their settings, and the digests of them, read the same."""
+        data: dict[str, Any] = handler(self)
+        if data.get("world_name") == DEFAULT_WORLD:
+            del data["world_name"]
+        return data
+
+    def learner_plugin(self) -> LearnerDeclaration:
+        return registry.learner(self.algorithm)
+
+    def world_plugin(self) -> WorldDeclaration:
+        return registry.world(self.world_name)
+
+
+def world_section(name: str, value: Any) -> BaseModel:
+    """A ``world`` section validated by the named world's settings model."""
+    return _section(registry.world(name).settings, value)
+
+
+def _section(model: type[BaseModel], value: Any) -> BaseModel:
+    if isinstance(value, model):
+        return value
+    return model.model_validate({} if value is None else value)
+
+
+def shared_learner_section(section: Any, algorithms: list[str]) -> Any:
+    """The ``learner`` section a sweep's algorithms share, checked by each one's settings model
+    on the fields it has; a field none has is refused. Errors are located inside the section
+    (``neighbours``; ``SharedLearner`` puts them under ``learner``). One model for all (the
+    paper's four): an instance of it."""
+    if isinstance(section, BaseModel):
+        section = section.model_dump()
+    if not isinstance(section, dict):
+        section = {}
+    models = list(dict.fromkeys(registry.learner(a).settings for a in algorithms))
+    known = {n for m in models for n in m.model_fields}
+    extra = [n for n in section if n not in known]
+    if extra:
+        raise ValidationError.from_exception_data(
+            "learner",
+            [{"type": "extra_forbidden", "loc": (n,), "input": section[n]} for n in extra],
+        )
+    validated = []
+    for model in models:
+        own = {k: v for k, v in section.items() if k in model.model_fields}
+        validated.append(model.model_validate(own))
+    if len(validated) == 1:
+        return validated[0]
+    merged: dict[str, Any] = {}
+    for v in validated:
+        merged.update({k: x for k, x in v.model_dump(mode="json").items() if k in section})
+    return merged
+
+
+class SharedLearner(BaseModel):
+    """A sweep's ``learner`` section checked for the algorithms in the validation context
+    (``{"algorithms": [...]}``; all installed ones without it), its errors under ``learner``."""
+
+    learner: LearnerSection = None
+
+    @field_validator("learner")
+    @classmethod
+    def _shared(cls, value: Any, info: ValidationInfo) -> Any:
+        names = (info.context or {}).get("algorithms") or list(algorithms())
+        return shared_learner_section(value, names)
+
+
+def run_shape(settings: RunSettings) -> WorldShape:
+    """The run's policy and outcome spaces: the widths of everything it sends and stores."""
+    return settings.world_plugin().shape(settings.world)

@@ -4,14 +4,24 @@ from __future__ import annotations
 
 from typing import Annotated, Any
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator
 
 from server.schemas.common import UTCDateTime
 from server.schemas.labels import Name, Notes, Tags, Text
 from worker.grid import MAX_RUNS
-from worker.settings import Algorithm, EvaluationConfig, LearnerConfig
+from worker.settings import (
+    DEFAULT_WORLD,
+    Algorithm,
+    EvaluationConfig,
+    LearnerSection,
+    SharedLearner,
+    WorldName,
+    WorldSection,
+    algorithms,
+    shared_learner_section,
+    world_section,
+)
 from worker.settings_types import Integer
-from worker.world.config import WorldConfig
 
 MAX_SWEEP = MAX_RUNS
 
@@ -20,14 +30,31 @@ GridIn = dict[str, list[Any]]
 
 
 class SweepSettings(BaseModel):
-    """What the runs of a sweep share: ``RunSettings`` without algorithm and seed."""
+    """What the runs of a sweep share: ``RunSettings`` without algorithm and seed.
+
+    ``learner`` and ``world`` are checked per run by its plugins' settings models
+    (``worker.grid.plan``): each algorithm takes the learner settings its own model has, and a
+    setting that none of the sweep's algorithms has is refused naming it."""
 
     model_config = ConfigDict(frozen=True, extra="forbid")
 
     iterations: Integer = Field(25_000, ge=1, le=1_000_000)
-    learner: LearnerConfig = LearnerConfig()
-    world: WorldConfig = WorldConfig()
+    world_name: WorldName = DEFAULT_WORLD
+    learner: LearnerSection = Field(default_factory=dict, description="the learners' settings")
+    world: WorldSection = Field(default_factory=dict, description="the world's settings")
     evaluation: EvaluationConfig = EvaluationConfig()
+
+    @field_validator("learner", mode="before")
+    @classmethod
+    def _learner(cls, v: Any) -> Any:
+        # Checked again against the sweep's own algorithms by ``ExperimentCreate``.
+        return shared_learner_section(v, list(algorithms()))
+
+    @field_validator("world", mode="before")
+    @classmethod
+    def _world(cls, v: Any, info: ValidationInfo) -> Any:
+        name = info.data.get("world_name")
+        return v if name is None else world_section(name, v)
 
 
 def _check_seeds(v: list[int]) -> list[int]:
@@ -66,6 +93,17 @@ class ExperimentCreate(BaseModel):
     @classmethod
     def _valid_seeds(cls, v: list[int]) -> list[int]:
         return _check_seeds(v)
+
+    @field_validator("settings")
+    @classmethod
+    def _learner_settings(cls, v: SweepSettings, info: ValidationInfo) -> SweepSettings:
+        algorithms = info.data.get("algorithms")
+        if not algorithms:  # refused already: that is the error to read
+            return v
+        shared = SharedLearner.model_validate(
+            {"learner": v.learner}, context={"algorithms": algorithms}
+        )
+        return v.model_copy(update={"learner": shared.learner})
 
     def size(self) -> int:
         return len(self.algorithms) * len(self.seeds)

@@ -24,7 +24,6 @@ from sqlalchemy.sql.elements import ColumnElement
 from server.db.models import Experiment, Run
 from server.errors import InvalidInput
 from worker import grid as grids
-from worker.settings import RunSettings
 
 SORTABLE: dict[str, Any] = {
     "id": Run.id,
@@ -63,10 +62,8 @@ class RunQuery:
 
 
 def _annotation(path: str) -> Any:
-    if path in grids.TOP_LEVEL:
-        return RunSettings.model_fields[path].annotation
-    section, name = path.split(".", 1)
-    return grids.SECTIONS[section].model_fields[name].annotation
+    info = grids.field_info(path)
+    return None if info is None else info.annotation
 
 
 def _checked(path: str) -> str:

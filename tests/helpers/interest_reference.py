@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from worker.learners.buffers import RowBuffer
+from worker.learners.config import LearnerConfig, Progress
 from worker.learners.interest_tree import (
     GOAL,
     choose_competence_cut,
@@ -26,7 +27,6 @@ from worker.learners.interest_tree import (
     competence_interest,
     plain_sum,
 )
-from worker.settings import LearnerConfig, Progress
 from worker.world.spaces import OutcomeSpace
 
 

@@ -18,9 +18,10 @@ import json
 import sys
 from typing import Any
 
+from worker.learners.config import LearnerConfig
 from worker.protocol import EpisodeBatch
 from worker.runner import run
-from worker.settings import EvaluationConfig, LearnerConfig, RunSettings
+from worker.settings import EvaluationConfig, RunSettings
 
 ANALYSIS_GOALS = 2_000  # enough to exercise the analysis, small enough for a test
 

@@ -20,8 +20,9 @@ from server.settings import DB_FILENAME
 from tests.helpers.procs import HEALTHY_LEASE_S, ROOT, SMALL_EVAL, Procs, run_of, wait_for
 from tests.helpers.run_results import stored
 from worker import runner
+from worker.learners.declarations import ALGORITHMS
 from worker.protocol import EpisodeBatch
-from worker.settings import ALGORITHMS, RunSettings
+from worker.settings import RunSettings
 
 ITERATIONS = 150
 EVERY = 25

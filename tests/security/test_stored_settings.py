@@ -8,7 +8,8 @@ import httpx
 
 from server.stores import runs as store
 from tests.helpers.live_server import LiveServer
-from worker.settings import EvaluationConfig, LearnerConfig, RunSettings
+from worker.learners.config import LearnerConfig
+from worker.settings import EvaluationConfig, RunSettings
 from worker.world.config import WorldConfig
 
 

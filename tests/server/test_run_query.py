@@ -17,7 +17,8 @@ from server.errors import InvalidInput
 from server.stores import run_query
 from server.stores import runs as store
 from worker import grid as grids
-from worker.settings import LearnerConfig, RunSettings
+from worker.learners.config import LearnerConfig
+from worker.settings import RunSettings
 
 
 class _WithChoices(LearnerConfig):
@@ -37,7 +38,12 @@ def runs(db: Database, monkeypatch: pytest.MonkeyPatch) -> list[int]:
             stored["learner"] = {**stored["learner"], "measure": measure, "greedy": greedy}
             s.execute(update(Run).where(Run.id == run.id).values(settings=stored))
         ids.append(run.id)
-    monkeypatch.setitem(grids.SECTIONS, "learner", _WithChoices)
+    installed = grids.section_models
+    monkeypatch.setattr(
+        grids,
+        "section_models",
+        lambda section: [_WithChoices] if section == "learner" else installed(section),
+    )
     return ids
 
 

@@ -18,6 +18,7 @@ from server.app import create_app
 from server.settings import Settings
 from tests.helpers.live_client import claim, client
 from tests.helpers.live_server import LiveServer
+from worker.settings import PluginSection
 
 
 def _request_models() -> list[type[pydantic.BaseModel]]:
@@ -63,7 +64,11 @@ def _int_paths(tp: Any, seen: frozenset[type] = frozenset()) -> Iterator[tuple[A
     elif isinstance(tp, type) and issubclass(tp, pydantic.BaseModel) and tp not in seen:
         for name, info in tp.model_fields.items():
             key = info.alias or name
-            yield from ((key, *p) for p in _int_paths(info.annotation, seen | {tp}))
+            # A plugin's section (``learner``, ``world``): every installed plugin's own model.
+            sections = [m for m in info.metadata if isinstance(m, PluginSection)]
+            inner = [m for s in sections for m in s.models()] or [info.annotation]
+            for annotation in inner:
+                yield from ((key, *p) for p in _int_paths(annotation, seen | {tp}))
     elif tp is int:
         yield ()
 

@@ -16,9 +16,10 @@ from tests.helpers.procs import ROOT, SMALL_EVAL, Procs, run_of, wait_for
 from tests.helpers.run_results import stored
 from tests.helpers.worker_with import SLOW_RUNNER, impb_command
 from worker import runner
+from worker.learners.declarations import ALGORITHMS
 from worker.protocol import EpisodeBatch
 from worker.remote.slurm import ArraySpec, render_script, status_lines, write_secret
-from worker.settings import ALGORITHMS, RunSettings
+from worker.settings import RunSettings
 
 
 def impb(

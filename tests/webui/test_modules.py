@@ -22,8 +22,8 @@ import pytest
 from server.stores.failures import FailureKind
 from tests.helpers.browser import ROOT, Server
 from webui.assets import VERSIONED_URL
+from worker.learners.declarations import ALGORITHMS
 from worker.protocol import PACKAGE_VERSION
-from worker.settings import ALGORITHMS
 
 pytestmark = pytest.mark.timeout(240)
 

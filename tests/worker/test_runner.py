@@ -10,7 +10,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from worker.learners import ALGORITHMS, make_learner
+from worker.learners import make_learner
+from worker.learners.declarations import ALGORITHMS
 from worker.protocol import EpisodeRecord
 from worker.runner import step
 from worker.settings import RunSettings

@@ -11,8 +11,9 @@ import pytest
 from pydantic import BaseModel, ValidationError
 
 from worker import runner
+from worker.learners.config import LearnerConfig
 from worker.protocol import EpisodeBatch
-from worker.settings import EvaluationConfig, LearnerConfig, RunSettings
+from worker.settings import EvaluationConfig, RunSettings
 from worker.world import World
 from worker.world.config import WorldConfig
 from worker.world.spaces import SPACES

@@ -15,7 +15,7 @@ from pydantic import ValidationError
 from worker.checkpoint import DEFAULT_CHECKPOINT_EVERY
 from worker.cli.arguments import non_negative_int, positive_int
 from worker.errors import CliError
-from worker.settings import ALGORITHMS, RunSettings
+from worker.settings import RunSettings, algorithms
 
 
 def _error(message: str) -> CliError:
@@ -134,9 +134,11 @@ def cmd_run(args: argparse.Namespace) -> int:
 def cmd_reproduce(args: argparse.Namespace) -> int:
     from worker.experiment.reproduce import reproduce
 
-    unknown = [a for a in args.algorithms if a not in ALGORITHMS]
+    unknown = [a for a in args.algorithms if a not in algorithms()]
     if unknown:
-        raise _error(f"--algorithms: unknown {unknown[0]!r} (choose from {', '.join(ALGORITHMS)})")
+        raise _error(
+            f"--algorithms: unknown {unknown[0]!r} (choose from {', '.join(algorithms())})"
+        )
     base = read_config(args.config)
     base["iterations"] = args.iterations
     evaluation = dict(base.get("evaluation", {}))
@@ -176,7 +178,7 @@ def _threads(text: str) -> int:
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     r = sub.add_parser("run", help="one run on this machine, results in a directory")
-    r.add_argument("--algorithm", choices=ALGORITHMS, help="required unless --resume")
+    r.add_argument("--algorithm", choices=algorithms(), help="required unless --resume")
     r.add_argument("--seed", type=non_negative_int, default=0)
     r.add_argument("--iterations", type=positive_int, default=None, help="default 25000")
     r.add_argument("--config", help="JSON file of settings (learner, world, evaluation)")
@@ -203,7 +205,7 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p.add_argument("--iterations", type=positive_int, default=25_000)
     p.add_argument("--seeds", type=positive_int, default=5)
     p.add_argument("--jobs", type=positive_int, default=os.cpu_count() or 1)
-    p.add_argument("--algorithms", nargs="+", default=list(ALGORITHMS), metavar="NAME")
+    p.add_argument("--algorithms", nargs="+", default=list(algorithms()), metavar="NAME")
     p.add_argument("--analysis-goals", type=non_negative_int, default=1_000_000)
     p.add_argument(
         "--analyse",

@@ -24,7 +24,7 @@ from typing import TYPE_CHECKING, Any
 
 from worker.cli.arguments import positive_int
 from worker.errors import CliError
-from worker.settings import ALGORITHMS
+from worker.settings import algorithms
 
 if TYPE_CHECKING:
     from worker.grid import PlannedRun
@@ -52,7 +52,7 @@ def read_sweep(path: str, defaults: bool = True) -> dict[str, Any]:
         data["seeds"] = list(range(seeds))
     if defaults:
         data.setdefault("name", Path(path).stem)
-        data.setdefault("algorithms", list(ALGORITHMS))
+        data.setdefault("algorithms", list(algorithms()))
     return data
 
 
@@ -134,9 +134,9 @@ def _plan(body: dict[str, Any]) -> list[PlannedRun]:
     from worker import grid as grids
 
     algorithms = body["algorithms"]
-    bad = [a for a in algorithms if a not in ALGORITHMS]
+    bad = [a for a in algorithms if a not in algorithms()]
     if bad:
-        raise CliError(f"algorithms: unknown {bad[0]!r} (choose from {', '.join(ALGORITHMS)})")
+        raise CliError(f"algorithms: unknown {bad[0]!r} (choose from {', '.join(algorithms())})")
     seeds = body["seeds"]
     if not isinstance(seeds, list) or not all(isinstance(s, int) and s >= 0 for s in seeds):
         raise CliError("seeds: a count or a list of whole numbers >= 0")

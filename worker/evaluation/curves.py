@@ -17,8 +17,8 @@ from typing import Any
 import numpy as np
 from scipy.spatial import cKDTree
 
-from worker.evaluation.benchmark import benchmark_points
 from worker.settings import EvaluationConfig
+from worker.world.benchmark import benchmark_points
 from worker.world.spaces import SPACES, OutcomeSpace
 
 

@@ -31,7 +31,7 @@ import numpy as np
 from worker.cells import mean_std
 from worker.grid import reads
 from worker.numerics.sample_std import sample_std
-from worker.settings import ALGORITHMS
+from worker.settings import algorithms
 from worker.world.spaces import SPACE_NAMES
 
 Cell = tuple[tuple[str, Any], ...]
@@ -110,7 +110,8 @@ def groups(runs: Sequence[StudyRun]) -> dict[tuple[str, Cell], list[StudyRun]]:
 
 
 def _order(algorithm: str) -> int:
-    return ALGORITHMS.index(algorithm) if algorithm in ALGORITHMS else len(ALGORITHMS)
+    known = algorithms()
+    return known.index(algorithm) if algorithm in known else len(known)
 
 
 def final_table(runs: Sequence[StudyRun]) -> list[dict[str, Any]]:

@@ -9,35 +9,56 @@
     records = learner.run(n)       # n more steps
     learner.iteration_, learner.memory_, learner.regions()
 
-The learners' settings live in ``worker.settings`` (with the run's), so that the wire format and
-the server never import this package.
+Importing this package loads nothing of the algorithms: their declarations
+(``worker.learners.declarations``) and settings (``worker.learners.config``) are what the
+server reads; the names below are loaded on first use, by workers.
 """
 
 from __future__ import annotations
 
-from worker.learners.algorithms import (
-    IMPB,
-    LEARNERS,
-    Learner,
-    Plan,
-    RandomPB,
-    RandomPolicy,
-    SaggRiac,
-)
-from worker.learners.factory import make_learner
-from worker.learners.memory import EpisodicMemory
-from worker.settings import ALGORITHMS, LearnerConfig
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from worker.learners.algorithms import (
+        IMPB,
+        LEARNERS,
+        Learner,
+        Plan,
+        RandomPB,
+        RandomPolicy,
+        SaggRiac,
+    )
+    from worker.learners.factory import make_learner
+    from worker.learners.memory import EpisodicMemory
 
 __all__ = [
-    "ALGORITHMS",
     "IMPB",
     "LEARNERS",
     "EpisodicMemory",
     "Learner",
-    "LearnerConfig",
     "Plan",
     "RandomPB",
     "RandomPolicy",
     "SaggRiac",
     "make_learner",
 ]
+
+_WHERE = {
+    "IMPB": "algorithms",
+    "LEARNERS": "algorithms",
+    "Learner": "algorithms",
+    "Plan": "algorithms",
+    "RandomPB": "algorithms",
+    "RandomPolicy": "algorithms",
+    "SaggRiac": "algorithms",
+    "make_learner": "factory",
+    "EpisodicMemory": "memory",
+}
+
+
+def __getattr__(name: str) -> Any:
+    if name in _WHERE:
+        import importlib
+
+        return getattr(importlib.import_module(f"worker.learners.{_WHERE[name]}"), name)
+    raise AttributeError(f"module 'worker.learners' has no attribute {name!r}")

@@ -35,6 +35,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from worker.learners.config import LearnerConfig
 from worker.learners.interest_model import InterestModel
 from worker.learners.interest_tree import GOAL, OUTCOME
 from worker.learners.memory import EpisodicMemory
@@ -49,7 +50,7 @@ from worker.learners.strategies import (
     refine,
 )
 from worker.protocol import EpisodeRecord, ProcedureRecord, Strategy
-from worker.settings import LearnerConfig, RunSettings
+from worker.settings import RunSettings
 from worker.world import Execution, World
 
 

@@ -1,22 +1,30 @@
-"""``make_learner``: the one entry point the runner uses."""
+"""``make_learner``: the one entry point the runner uses, for any installed learner plugin."""
 
 from __future__ import annotations
 
-from worker.learners.algorithms import LEARNERS, Learner
+from typing import Any
+
 from worker.learners.buffers import return_freed_memory
-from worker.settings import ALGORITHMS, RunSettings
-from worker.world import World
+from worker.plugins import registry
+from worker.settings import RunSettings
 
 
-def make_learner(settings: RunSettings, world: World | None = None) -> Learner:
-    """The learner of ``settings.algorithm``, reset and ready to step.
+def make_learner(settings: RunSettings, world: Any = None) -> Any:
+    """The learner of ``settings.algorithm`` (its plugin's implementation), reset and ready.
 
+    ``world`` is the run's world engine (``make_world``); None lets the learner build its own.
     Raises ``ValueError`` naming ``algorithm`` for an unknown one.
     """
     return_freed_memory()  # a long run's memory stays what its data need (buffers.py)
-    cls = LEARNERS.get(settings.algorithm)
-    if cls is None:
-        raise ValueError(
-            f"algorithm: unknown {settings.algorithm!r}; expected one of {', '.join(ALGORITHMS)}"
-        )
+    try:
+        decl = registry.learner(settings.algorithm)
+    except registry.UnknownPluginError as exc:
+        raise ValueError(f"algorithm: {exc}") from None
+    cls = registry.implementation(decl)
     return cls(settings, world).reset()
+
+
+def make_world(settings: RunSettings) -> Any:
+    """The engine of the run's world (its plugin's implementation) for the run's world settings."""
+    factory = registry.implementation(settings.world_plugin())
+    return factory(settings.world)

@@ -26,8 +26,8 @@ from typing import Any
 
 import numpy as np
 
+from worker.learners.config import LearnerConfig
 from worker.learners.interest_tree import SLOT, RegionTree, pick
-from worker.settings import LearnerConfig
 from worker.world.spaces import OutcomeSpace
 
 

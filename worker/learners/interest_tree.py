@@ -22,7 +22,7 @@ import numpy as np
 from numba import njit
 
 from worker.learners.buffers import GROWTH
-from worker.settings import Progress
+from worker.learners.config import Progress
 
 GOAL, OUTCOME = 0, 1
 """A point's kind: the goal of an episode, or an outcome it reached."""

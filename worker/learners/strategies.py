@@ -26,10 +26,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from worker.errors import LearnerStateError
+from worker.learners.config import LearnerConfig
 from worker.learners.memory import EpisodicMemory
 from worker.learners.procedural_memory import ProceduralMemory
 from worker.learners.regression import local_linear_regression
-from worker.settings import LearnerConfig
 
 
 @dataclass(frozen=True)

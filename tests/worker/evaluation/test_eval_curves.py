@@ -7,9 +7,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from worker.evaluation.benchmark import benchmark_points
 from worker.evaluation.curves import Curves, Evaluator
 from worker.settings import EvaluationConfig
+from worker.world.benchmark import benchmark_points
 from worker.world.spaces import SPACES
 
 

@@ -14,7 +14,8 @@ from pathlib import Path
 from tests.helpers.golden import recorded as _recorded
 from worker.cli.main import main
 from worker.experiment.results import read_log, read_run, read_settings
-from worker.settings import LearnerConfig, RunSettings
+from worker.learners.config import LearnerConfig
+from worker.settings import RunSettings
 
 OLD = Path(__file__).with_name("settings_before_progress.json")
 

@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 from worker.checkpoint import Checkpoint, CheckpointError
-from worker.settings import ALGORITHMS
+from worker.learners.declarations import ALGORITHMS
 
 ROOT = Path(__file__).resolve().parents[3]
 TINY = {"evaluation": {"analysis_goals": 2000, "every": 25}}

@@ -6,9 +6,11 @@ import numpy as np
 import pytest
 from pydantic import ValidationError
 
-from worker.learners import ALGORITHMS, make_learner
+from worker.learners import make_learner
+from worker.learners.config import LearnerConfig
+from worker.learners.declarations import ALGORITHMS
 from worker.protocol import EpisodeBatch, EpisodeRecord
-from worker.settings import LearnerConfig, RunSettings
+from worker.settings import RunSettings
 from worker.world.spaces import N_SPACES, TOTAL_DIM
 
 ITERATIONS = 2_000

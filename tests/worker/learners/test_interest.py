@@ -6,9 +6,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from worker.learners.config import LearnerConfig
 from worker.learners.interest_model import InterestModel
 from worker.learners.interest_tree import GOAL, OUTCOME, RegionTree, choose_cut
-from worker.settings import LearnerConfig
 from worker.world.spaces import SPACES
 
 

@@ -10,6 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from tests.helpers import interest_reference as reference
+from worker.learners.config import LearnerConfig
 from worker.learners.interest_model import InterestModel
 from worker.learners.interest_tree import (
     FLOORED,
@@ -20,7 +21,6 @@ from worker.learners.interest_tree import (
     _median,
     choose_competence_cut,
 )
-from worker.settings import LearnerConfig
 from worker.world.spaces import SPACES
 
 # Coordinates on a coarse grid (ties, repeated medians, cuts refused for thin sides) or free;

@@ -15,9 +15,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from worker.learners.config import LearnerConfig
 from worker.learners.factory import make_learner
 from worker.learners.interest_tree import GOAL, OUTCOME
-from worker.settings import LearnerConfig, RunSettings
+from worker.settings import RunSettings
 
 
 def nearest_dn(space, point: np.ndarray, outcomes: np.ndarray) -> float:

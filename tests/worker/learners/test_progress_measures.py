@@ -9,6 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from worker.learners.config import LearnerConfig
 from worker.learners.interest_model import InterestModel
 from worker.learners.interest_tree import (
     GOAL,
@@ -18,7 +19,6 @@ from worker.learners.interest_tree import (
     competence_interest,
     group_interests,
 )
-from worker.settings import LearnerConfig
 from worker.world.spaces import SPACES
 
 MIDDLE = np.array([0.5, 0.5])

@@ -6,9 +6,11 @@ from __future__ import annotations
 
 import pytest
 
+from worker.learners.config import LearnerConfig
+from worker.learners.declarations import ALGORITHMS, LEARNER_READS
 from worker.protocol import EpisodeBatch
 from worker.runner import run
-from worker.settings import ALGORITHMS, LEARNER_READS, LearnerConfig, RunSettings
+from worker.settings import RunSettings
 
 OTHER = {
     "gamma": 1.5,

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from tests.helpers.memories import add_entry, new_memory, policy_of
+from worker.learners.config import LearnerConfig
 from worker.learners.strategies import (
     ProcedureDraft,
     explores_randomly,
@@ -12,7 +13,6 @@ from worker.learners.strategies import (
     random_procedure,
     refine,
 )
-from worker.settings import LearnerConfig
 
 T1 = np.array([0.5, 0.5, 0.5])  # in Omega3
 T2 = np.array([-0.5, 0.0, 0.5])  # in Omega4

@@ -4,7 +4,7 @@ bounds, shapes."""
 import numpy as np
 import pytest
 
-from worker.evaluation.benchmark import GRID_SHAPES, benchmark_points, grid
+from worker.world.benchmark import GRID_SHAPES, benchmark_points, grid
 from worker.world.spaces import SPACES
 
 EXPECTED = {
