@@ -56,11 +56,6 @@ def _space(settings: RunSettings, name: str) -> OutcomeSpace:
     raise InvalidInput(f"space: {name!r} is not one of {names}")
 
 
-def _world_name(settings: RunSettings) -> str:
-    """The world the run acted in (its settings name it; the arm when they do not)."""
-    return str(getattr(settings, "world_name", "arm"))
-
-
 def _log(db: Database, run_id: int) -> tuple[RunSettings, EpisodeBatch]:
     settings, records = _run_context(db, run_id)
     if records == 0:
@@ -147,7 +142,7 @@ async def reach(run_id: RunId, body: ReachRequest, db: DbDep, _: AnyToken) -> di
             "policy": policy.tolist(),
             "outcomes": [[None if v != v else float(v) for v in row] for row in outcomes],
             "reached": best["outcome"],  # the entry's stored outcome in the space
-            "world_name": _world_name(settings),
+            "world_name": settings.world_name,
             "world": settings.world.model_dump(),
         }
 

@@ -24,17 +24,20 @@ from fastapi import APIRouter, Request
 from fastapi.responses import Response
 
 from server.errors import NotFound
+from worker.plugins import registry
 
 router = APIRouter(include_in_schema=False)
 
 CACHE_CONTROL = "no-cache"
-# The installed worlds' views by name, until the plugin registry answers it.
-VIEWS = {"arm": "worker.world:view/arm-view.js"}
 
 
 def world_view(name: str) -> str | None:
-    """The ``view`` of the installed world ``name``; None when it has none or is unknown."""
-    return VIEWS.get(name)
+    """The ``view`` of the installed world ``name`` (``worker.plugins.registry``); None when it
+    declares none or no installed world has that name."""
+    try:
+        return registry.world(name).view
+    except registry.UnknownPluginError:
+        return None
 
 
 @cache

@@ -3,6 +3,7 @@ served as JavaScript under the CSP (the app in-process, a SQLite file)."""
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Iterator
 from importlib import resources
 from pathlib import Path
@@ -13,7 +14,8 @@ from fastapi.testclient import TestClient
 from server.app import create_app, open_database
 from server.http.headers import CSP
 from server.settings import Settings
-from webui import plugin_views
+from worker.plugins import WorldDeclaration, registry
+from worker.world.declaration import ARM
 
 ARM_VIEW = resources.files("worker.world").joinpath("view/arm-view.js").read_bytes()
 
@@ -50,8 +52,19 @@ def test_an_unknown_world_or_one_without_a_view_is_404(
     for path in ("/plugins/worlds/nope/view.js", "/plugins/worlds/%2e%2e/view.js"):
         r = client.get(path)
         assert r.status_code == 404 and r.headers["content-type"].startswith("application/json")
-    views = {"arm": "worker.world:view/arm-view.js", "bare": None, "lost": "worker.world:no.js"}
-    monkeypatch.setattr(plugin_views, "world_view", views.get)
+    # Two more installed worlds: one declaring no view, one naming a file its package lacks.
+    declared = {
+        "arm": ARM,
+        "bare": dataclasses.replace(ARM, name="bare", view=None),
+        "lost": dataclasses.replace(ARM, name="lost", view="worker.world:view/lost.js"),
+    }
+
+    def world(name: str) -> WorldDeclaration:
+        if name not in declared:
+            raise registry.UnknownPluginError(name)
+        return declared[name]
+
+    monkeypatch.setattr(registry, "world", world)
     assert client.get("/plugins/worlds/bare/view.js").status_code == 404
     lost = client.get("/plugins/worlds/lost/view.js")
     assert lost.status_code == 404 and "cannot be read" in lost.json()["detail"]
