@@ -116,11 +116,11 @@ class Learner:
         self.primitive_size_ = self.world_.config.primitive_size
         self.memory_ = EpisodicMemory(self.spaces_, cfg.gamma, self.primitive_size_)
         self.procedures_ = ProceduralMemory(self.spaces_, cfg.gamma)
-        costs = {"policy": cfg.cost_policy, "procedure": cfg.cost_procedure}
+        # K(strategy) is the setting ``cost_<strategy>``, read for the strategies it chooses
+        # among only: a learner without an interest model needs no cost in its settings.
+        costs = [getattr(cfg, f"cost_{s}") for s in self.strategies]
         self.interest_: InterestModel | None = (
-            InterestModel(self.spaces_, self.strategies, [costs[s] for s in self.strategies], cfg)
-            if self.strategies
-            else None
+            InterestModel(self.spaces_, self.strategies, costs, cfg) if self.strategies else None
         )
         self.iteration_ = 0
         return self
