@@ -266,7 +266,7 @@ def test_the_nearest_neighbour_index_imports_one_way():
 # own, never up, never sideways into another unit of its layer (remote/ and experiment/ never
 # import each other, nor do learners/ and evaluation/).
 WORKER_LAYERS: tuple[frozenset[str], ...] = (
-    frozenset({"cli", "warm"}),
+    frozenset({"cli", "warm", "testing"}),
     frozenset({"remote", "experiment"}),
     frozenset({"runner"}),
     frozenset({"learners", "evaluation"}),
