@@ -24,7 +24,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-SCANNED = ("worker", "server", "webui", "migrations", "bench")
+SCANNED = ("worker", "server", "webui", "migrations", "bench", "examples")
 SKIPPED = (ROOT / "webui" / "static" / "vendor",)
 SUFFIXES = {".py", ".html", ".js", ".css", ".md", ".toml", ".txt"}
 
