@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import random
+import re
 from dataclasses import dataclass
 from typing import Any
 
@@ -13,6 +14,7 @@ import numpy as np
 from pydantic import BaseModel
 
 from worker.plugins import LearnerDeclaration, RecordField, WorldDeclaration, WorldShape, registry
+from worker.plugins.registry import NAME
 from worker.protocol import EXPLORATIONS, STRATEGIES, EpisodeBatch
 from worker.settings import DEFAULT_WORLD, RunSettings
 from worker.testing.errors import ConformanceError
@@ -22,6 +24,7 @@ from worker.testing.settings_checks import check_settings
 
 ITERATIONS = 80  # each run of the checks; enough for the memories to answer goal-directed plans
 REPLAYED = 50  # the replay check replays this many records, then runs on
+COLOUR = re.compile(r"^#[0-9a-fA-F]{6}$")
 
 
 def check_learner(
@@ -75,8 +78,10 @@ def check_declaration(declaration: LearnerDeclaration) -> str:
     """The declaration's fields; the learner's name as the messages say it."""
     raw = getattr(declaration, "name", None)
     name = f"learner {raw!r}"
-    if not isinstance(raw, str) or not raw.strip():
-        raise ConformanceError(name, "name", "a learner's name is a non-empty string")
+    if not isinstance(raw, str) or not NAME.match(raw):
+        raise ConformanceError(
+            name, "name", "a name is 1-64 letters, digits or _.+- (a letter first)"
+        )
     for field in ("version", "label", "implementation"):
         value = getattr(declaration, field, None)
         if not isinstance(value, str) or not value.strip():
@@ -102,6 +107,9 @@ def check_declaration(declaration: LearnerDeclaration) -> str:
         )
     if not all(isinstance(f, RecordField) for f in declaration.record_fields):
         raise ConformanceError(name, "record_fields", "must be a tuple of RecordField")
+    colour = declaration.colour
+    if colour is not None and not COLOUR.match(colour):
+        raise ConformanceError(name, "colour", f"{colour!r} is not None or '#rrggbb'")
     return name
 
 
@@ -251,6 +259,9 @@ def record_problem(bench: Bench, iteration: int, step: Step) -> str | None:
         return f"iteration {r.iteration}, expected {iteration} (1-based, one per perceive)"
     if not isinstance(r.policy, np.ndarray) or not same_value(r.policy, step.executed):
         return "its policy is not the one the world executed"
+    n = step.executed.shape[0]
+    if np.shape(r.outcomes) != (n, shape.total_dim):
+        return f"outcomes of shape {np.shape(r.outcomes)}, expected ({n}, {shape.total_dim})"
     if not same_value(r.outcomes, step.outcomes):
         return (
             f"outcomes of shape {np.shape(r.outcomes)} are not the world's "

@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 
 from worker.plugins import OutcomeSpace, PolicySpace, WorldDeclaration, WorldShape
+from worker.plugins.registry import NAME
 from worker.testing.errors import ConformanceError
 from worker.testing.loading import load
 from worker.testing.settings_checks import check_settings
@@ -32,6 +33,13 @@ def check_world(declaration: WorldDeclaration, *, seed: int = 0, sizes: int = SI
     name = _world_name(declaration)
     settings = check_settings(name, declaration.settings)
     shape = check_shape(name, declaration.shape(settings))
+    bad = [i for i in declaration.analysis_spaces if not 0 <= i < shape.n_spaces]
+    if bad:
+        raise ConformanceError(
+            name, "analysis_spaces", f"{bad[0]!r} is not a space (0..{shape.n_spaces - 1})"
+        )
+    if declaration.claims is not None:
+        load(name, declaration.claims, "claims")
     check_benchmark(name, shape, declaration.benchmark(settings))
     make = load(name, declaration.implementation)
     if not callable(make):
@@ -54,8 +62,10 @@ def check_world(declaration: WorldDeclaration, *, seed: int = 0, sizes: int = SI
 def _world_name(declaration: WorldDeclaration) -> str:
     raw = getattr(declaration, "name", None)
     name = f"world {raw!r}"
-    if not isinstance(raw, str) or not raw.strip():
-        raise ConformanceError(name, "name", "a world's name is a non-empty string")
+    if not isinstance(raw, str) or not NAME.match(raw):
+        raise ConformanceError(
+            name, "name", "a name is 1-64 letters, digits or _.+- (a letter first)"
+        )
     for field in ("version", "label", "implementation"):
         value = getattr(declaration, field, None)
         if not isinstance(value, str) or not value.strip():
@@ -64,6 +74,8 @@ def _world_name(declaration: WorldDeclaration) -> str:
         isinstance(f, str) for f in declaration.features
     ):
         raise ConformanceError(name, "features", "must be a frozenset of strings")
+    if not isinstance(declaration.cpu_independent, bool):
+        raise ConformanceError(name, "cpu_independent", "must be True or False")
     return name
 
 

@@ -149,6 +149,7 @@ def test_a_broken_learner_fails_naming_the_check(cls: str, message: str) -> None
             r"learner 'Uniform': reads: 'temperature' is not a setting of LearnerConfig",
         ),
         ({"label": ""}, r"learner 'Uniform': label: must be a non-empty string"),
+        ({"colour": "blue"}, r"learner 'Uniform': colour: 'blue' is not None or '#rrggbb'"),
         (
             {"strategies": ("random", "dreaming")},
             r"learner 'Uniform': strategies: \('random', 'dreaming'\) must be some of",

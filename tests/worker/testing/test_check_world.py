@@ -172,6 +172,9 @@ def _bent(shape: WorldShape, **policy: Any) -> WorldShape:
     ("changes", "message"),
     [
         ({"version": ""}, r"world 'line': version: must be a non-empty string"),
+        ({"name": "a line"}, r"world 'a line': name: a name is 1-64 letters"),
+        ({"analysis_spaces": (0, 2)}, r"world 'line': analysis_spaces: 2 is not a space \(0..1\)"),
+        ({"claims": f"{HERE}:no_claims"}, r"world 'line': claims: '.*:no_claims' does not load"),
         ({"settings": Loose}, r"world 'line': settings: Loose.step accepts"),
         (
             {"settings": BadDefault},
