@@ -80,21 +80,38 @@ def _serve(tmp: Path) -> tuple[subprocess.Popen[bytes], str, str, Path, Path]:
     return proc, url, token, modules, log
 
 
-def _play(api: httpx.Client) -> tuple[int, EpisodeBatch]:
-    """Claim the next run, run it here with its learner and world, upload, complete."""
-    a = claim(api)
-    settings = RunSettings.model_validate(a["settings"])
+@dataclass(frozen=True)
+class Played:
+    """A run played in this process: its settings, the batches it sent and its output."""
+
+    settings: RunSettings
+    batches: list[EpisodeBatch]
+    out: runner.RunOutput
+
+
+def _play(api: httpx.Client, run_id: int) -> Played:
+    """Run ``run_id``'s settings here with its real learner and world (before any claim, so no
+    lease runs out while this process compiles the kernels)."""
+    settings = RunSettings.model_validate(api.get(f"/api/runs/{run_id}").json()["settings"])
     batches: list[EpisodeBatch] = []
     out = runner.run(settings, on_batch=batches.append, batch_size=25)
+    return Played(settings, batches, out)
+
+
+def _hand_in(api: httpx.Client, played: dict[int, Played]) -> None:
+    """Claim the next run as a worker would and send its log, its worker log and completion."""
+    a = claim(api)
+    run = played[int(a["run_id"])]
+    assert RunSettings.model_validate(a["settings"]) == run.settings
     lease = {"X-Lease-Id": a["lease_id"], "Content-Type": "application/octet-stream"}
-    for seq, batch in enumerate(batches):
+    for seq, batch in enumerate(run.batches):
         up = api.put(
             f"/api/worker/runs/{a['run_id']}/episodes/{seq}",
             content=batch.to_bytes(),
             headers=lease,
         )
         assert up.status_code == 200, up.text
-    text = f"run {a['run_id']}: {out.iterations_done} iterations\n"
+    text = f"run {a['run_id']}: {run.out.iterations_done} iterations\n"
     put = api.put(
         f"/api/worker/runs/{a['run_id']}/log", json={"lease_id": a["lease_id"], "text": text}
     )
@@ -103,15 +120,14 @@ def _play(api: httpx.Client) -> tuple[int, EpisodeBatch]:
         f"/api/worker/runs/{a['run_id']}/complete",
         json={
             "lease_id": a["lease_id"],
-            "iterations_done": out.iterations_done,
-            "seconds": out.seconds,
-            "curves": out.curves,
-            "analysis": out.analysis,
-            "regions": out.regions,
+            "iterations_done": run.out.iterations_done,
+            "seconds": run.out.seconds,
+            "curves": run.out.curves,
+            "analysis": run.out.analysis,
+            "regions": run.out.regions,
         },
     )
     assert done.status_code == 200, done.text
-    return int(a["run_id"]), EpisodeBatch.concatenate(batches)
 
 
 def _views(api: httpx.Client) -> list[str]:
@@ -195,7 +211,12 @@ def served(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Served]:
                     },
                 )
                 assert exp.status_code == 201, exp.text
-                runs = dict(_play(api) for _ in algorithms)
+                listed = api.get("/api/runs", params={"experiment_id": exp.json()["id"]}).json()
+                played = {r["id"]: _play(api, r["id"]) for r in listed["items"]}
+                assert len(played) == len(algorithms)
+                for _ in played:
+                    _hand_in(api, played)
+                runs = {i: EpisodeBatch.concatenate(p.batches) for i, p in played.items()}
                 got.runs += len(runs)
                 first = world.shape(world.settings()).spaces[0].name
                 for request in _requests(views, exp.json()["id"], runs, first):
