@@ -246,11 +246,6 @@ def test_every_page_and_view_of_every_worlds_runs_answers(served: Served) -> Non
     assert {"server.app", "webui.pages", "worker.plugins.registry"} <= served.modules
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="the Reach it route (webui/api.py) imports worker.world.World, and the world views' "
-    "route is not served: both change with the armview branch (the world's view in the browser)",
-)
 def test_serving_every_worlds_runs_loads_no_engine_or_learner_module(served: Served) -> None:
     loaded = {m: whose for m, whose in forbidden().items() if m in served.modules}
     unserved = {v: status for v, status in served.views.items() if status != 200}
