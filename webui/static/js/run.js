@@ -468,7 +468,15 @@ async function animate(r) {
   }
   if (r !== lastReach) return; // another goal was asked for meanwhile
   if (player) player.stop();
-  player = view.mount(worldView, r, { onDone: done });
+  try {
+    player = view.mount(worldView, r, { onDone: done });
+  } catch (e) {
+    player = null;
+    reachResult.textContent = "";
+    reachError.textContent = `The world's view could not replay this policy: ${e.message}`;
+    reachError.hidden = false;
+    return;
+  }
   hook.arm = player.state;
 }
 
