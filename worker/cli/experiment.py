@@ -15,6 +15,7 @@ from pydantic import ValidationError
 from worker.checkpoint import DEFAULT_CHECKPOINT_EVERY
 from worker.cli.arguments import non_negative_int, positive_int
 from worker.errors import CliError
+from worker.learners.declarations import ALGORITHMS as PAPER_ALGORITHMS
 from worker.settings import RunSettings, algorithms
 
 
@@ -205,7 +206,15 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p.add_argument("--iterations", type=positive_int, default=25_000)
     p.add_argument("--seeds", type=positive_int, default=5)
     p.add_argument("--jobs", type=positive_int, default=os.cpu_count() or 1)
-    p.add_argument("--algorithms", nargs="+", default=list(algorithms()), metavar="NAME")
+    # The paper's four by default, whatever other learners are installed (any installed one
+    # may be named).
+    p.add_argument(
+        "--algorithms",
+        nargs="+",
+        default=list(PAPER_ALGORITHMS),
+        metavar="NAME",
+        help=f"default: the paper's {' '.join(PAPER_ALGORITHMS)}",
+    )
     p.add_argument("--analysis-goals", type=non_negative_int, default=1_000_000)
     p.add_argument(
         "--analyse",
