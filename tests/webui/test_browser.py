@@ -80,6 +80,9 @@ def test_launch_sweep_and_follow_it(
     page.goto(f"{server.url}/launch")
     screenshot(page, "launch")
     _fill(page, "name", NAME)
+    # The paper's four: other installed learners (the example plugin) are offered too.
+    for box in page.locator('input[name="algorithms"]').all():
+        box.set_checked(box.get_attribute("value") in ALGORITHMS)
     _fill(page, "seeds", str(SEEDS))
     _fill(page, "settings.iterations", str(ITERATIONS))
     _fill(page, "settings.evaluation.every", "250")
