@@ -3,6 +3,9 @@ then what makes this learner random goal exploration."""
 
 from __future__ import annotations
 
+import subprocess
+import sys
+
 import numpy as np
 from impb_random_goal import RANDOM_GOAL, RandomGoalSettings
 
@@ -15,6 +18,19 @@ ITERATIONS = 600
 
 def test_the_installed_learner_is_this_declaration() -> None:
     assert registry.learner("Random-Goal") is RANDOM_GOAL
+
+
+def test_the_declaration_loads_no_algorithm_code() -> None:
+    """The server imports the declaration (settings, names); only workers import the learner."""
+    code = (
+        "import sys, impb_random_goal; "
+        "print(sorted(m for m in sys.modules if m == 'impb_random_goal.learner' "
+        "or m.startswith(('worker.learners.algorithms', 'worker.learners.memory', 'numba'))))"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True
+    ).stdout.strip()
+    assert out == "[]"
 
 
 def test_it_conforms() -> None:
