@@ -16,7 +16,7 @@ from pydantic import BaseModel
 from worker.plugins import LearnerDeclaration, RecordField, WorldDeclaration, WorldShape, registry
 from worker.plugins.registry import NAME
 from worker.protocol import EXPLORATIONS, STRATEGIES, EpisodeBatch
-from worker.settings import DEFAULT_WORLD, RunSettings
+from worker.settings import DEFAULT_WORLD, EvaluationConfig, RunSettings
 from worker.testing.errors import ConformanceError
 from worker.testing.loading import load
 from worker.testing.records import first_difference, same_value
@@ -185,8 +185,6 @@ class Bench:
         }
         if self.installed:
             return RunSettings.model_validate(data)
-        from worker.settings import EvaluationConfig
-
         # Not installed (a plugin under test before its entry point exists): the plugin's own
         # models validated its sections; the registry cannot be asked about it.
         data["evaluation"] = EvaluationConfig.model_validate(data["evaluation"])
