@@ -1,7 +1,8 @@
 """The dashboard's own JSON endpoints (mounted under ``/api`` next to the server's routes).
 
     GET  /api/ui/settings-schema        the launch form's fields with their defaults
-    GET  /api/ui/spaces                 the six outcome spaces (names, labels, bounds)
+    GET  /api/ui/spaces?world=          a world's outcome spaces at its default settings (names,
+                                        labels, bounds; default world: the arm)
     GET  /api/runs/{id}/choices?window=  goals per space and strategies per window of iterations
     GET  /api/runs/{id}/scatter?space=&x=&y=&max_points=   reached outcomes, thinned server-side
     POST /api/runs/{id}/reach {space, goal}   the entry the learner would execute, re-executed in
@@ -28,14 +29,15 @@ from server.stores import runs as store
 from webui import episodes
 from webui.forms import settings_fields
 from worker.errors import one_line_validation
+from worker.plugins import registry
+from worker.plugins.spaces import OutcomeSpace
 from worker.protocol import EpisodeBatch
-from worker.settings import RunSettings
+from worker.settings import DEFAULT_WORLD, RunSettings, run_shape
 from worker.settings_types import Integer
 from worker.world import World
-from worker.world.config import WorldConfig
-from worker.world.spaces import OutcomeSpace, outcome_spaces
 
 api_router = APIRouter(tags=["dashboard"])
+MAX_COMPONENT = 63  # a component's index in a space (the space's own dimension bounds it too)
 
 
 def _run_context(db: Database, run_id: int) -> tuple[RunSettings, int]:
@@ -48,7 +50,7 @@ def _run_context(db: Database, run_id: int) -> tuple[RunSettings, int]:
 
 
 def _space(settings: RunSettings, name: str) -> OutcomeSpace:
-    spaces = outcome_spaces(settings.world)
+    spaces = run_shape(settings).spaces
     for sp in spaces:
         if sp.name == name or str(sp.index) == name:
             return sp
@@ -70,8 +72,16 @@ def settings_schema(_: AnyToken) -> dict[str, Any]:
 
 
 @api_router.get("/ui/spaces")
-def spaces(_: AnyToken) -> list[dict[str, Any]]:
-    return [s.to_dict() for s in outcome_spaces(WorldConfig())]
+def spaces(
+    _: AnyToken, world: Annotated[str, Query(min_length=1, max_length=64)] = DEFAULT_WORLD
+) -> list[dict[str, Any]]:
+    """The world's spaces at its default settings; a run's own are in its data (its world's
+    settings may move a bound, e.g. the arm's floor)."""
+    try:
+        decl = registry.world(world)
+    except registry.UnknownPluginError as exc:
+        raise InvalidInput(f"world: {exc}") from None
+    return [s.to_dict() for s in decl.shape(decl.settings()).spaces]
 
 
 @api_router.get("/runs/{run_id}/choices")
@@ -86,7 +96,7 @@ async def choices(
     def work() -> dict[str, Any]:
         settings, batch = _log(db, run_id)
         w = window or max(1, -(-settings.iterations // 25))
-        names = [s.name for s in outcome_spaces(settings.world)]
+        names = [s.name for s in run_shape(settings).spaces]
         return episodes.choices(batch, names, w)
 
     return await run_in_threadpool(work)
@@ -98,8 +108,8 @@ async def scatter(
     db: DbDep,
     _: AnyToken,
     space: str = "Omega0",
-    x: Annotated[Integer, Query(ge=0, le=3)] = 0,
-    y: Annotated[Integer, Query(ge=0, le=3)] = 1,
+    x: Annotated[Integer, Query(ge=0, le=MAX_COMPONENT)] = 0,
+    y: Annotated[Integer, Query(ge=0, le=MAX_COMPONENT)] = 1,
     max_points: Annotated[Integer, Query(ge=10, le=50_000)] = 5000,
 ) -> dict[str, Any]:
     def work() -> dict[str, Any]:

@@ -19,8 +19,8 @@ import numpy as np
 from server.db.cache import CacheUse
 from server.db.session import Database
 from server.stores import episodes as store
+from worker.plugins.spaces import OutcomeSpace
 from worker.protocol import STRATEGIES, EpisodeBatch
-from worker.world.spaces import OutcomeSpace
 
 CACHE_RUNS = 4
 

@@ -28,12 +28,13 @@ from fastapi.templating import Jinja2Templates
 from server.db.session import Database
 from server.stores import runs
 from server.stores.run_status import RunStatus
+from server.views.world_spaces import experiment_spaces, run_spaces, world_spaces
 from webui.assets import module_url, static_url
 from webui.forms import settings_fields
 from worker.plugins import registry
+from worker.plugins.spaces import OutcomeSpace
 from worker.protocol import PACKAGE_VERSION, STRATEGIES
 from worker.settings import EvaluationConfig, algorithms
-from worker.world.spaces import SPACES
 
 TEMPLATES = Jinja2Templates(directory=Path(__file__).parent / "templates")
 TEMPLATES.env.globals.update(
@@ -45,14 +46,22 @@ TEMPLATES.env.globals.update(
 router = APIRouter(include_in_schema=False)
 
 
-def _page(request: Request, template: str, active: str, **context: Any) -> HTMLResponse:
+def _page(
+    request: Request,
+    template: str,
+    active: str,
+    spaces: tuple[OutcomeSpace, ...] | None = None,
+    **context: Any,
+) -> HTMLResponse:
+    """A page; ``spaces`` are the ones it renders (a run's or an experiment's world's; None:
+    the default world's at its default settings)."""
     return TEMPLATES.TemplateResponse(
         request,
         template,
         {
             "active": active,
             "algorithms": algorithms(),
-            "spaces": [s.to_dict() for s in SPACES],
+            "spaces": [s.to_dict() for s in (world_spaces() if spaces is None else spaces)],
             "strategies": STRATEGIES,
             "unreached_error": EvaluationConfig().unreached_error,
             **context,
@@ -106,7 +115,8 @@ def experiment_page(request: Request, experiment_id: str) -> Response:
     found = _existing_id(request, runs.experiment_exists, experiment_id)
     if found is None:
         return not_found_page(request, f"experiment {experiment_id}", "/", "the experiments")
-    return _page(request, "experiment.html", "home", experiment_id=found)
+    spaces = experiment_spaces(request.app.state.db, found)
+    return _page(request, "experiment.html", "home", spaces, experiment_id=found)
 
 
 @router.get("/runs/{run_id}", response_model=None)
@@ -114,7 +124,8 @@ def run_page(request: Request, run_id: str) -> Response:
     found = _existing_id(request, runs.run_exists, run_id)
     if found is None:
         return not_found_page(request, f"run {run_id}", "/runs", "the runs")
-    return _page(request, "run.html", "runs", run_id=found)
+    spaces = run_spaces(request.app.state.db, found)
+    return _page(request, "run.html", "runs", spaces, run_id=found)
 
 
 @router.get("/docs")

@@ -37,8 +37,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from worker.checkpoint import Checkpoint, LogHash, Resume
-from worker.protocol import EpisodeBatch, EpisodeRecord
-from worker.settings import RunSettings
+from worker.protocol import BatchLayout, EpisodeBatch, EpisodeRecord, layout_of
+from worker.settings import RunSettings, learner_gamma, max_policy_size
 
 if TYPE_CHECKING:  # imported when a run starts: importing the runner loads no learner
     from worker.evaluation.curves import Curves, Evaluator
@@ -163,6 +163,7 @@ class _Run:
     curves: Curves
     schedule: frozenset[int]
     folded: list[int]
+    layout: BatchLayout  # the run's batches' widths and record fields (its world, its learner)
     log_hash: LogHash = field(default_factory=LogHash)
     pending: list[EpisodeRecord] = field(default_factory=list)
     latest: np.ndarray | None = None
@@ -193,6 +194,7 @@ class _Run:
             curves=Curves([s.name for s in spaces]),
             schedule=frozenset(settings.evaluation.schedule(settings.iterations)),
             folded=[0] * len(spaces),
+            layout=layout_of(settings),
         )
 
     # -- the phases, in order --------------------------------------------------------------------
@@ -246,12 +248,25 @@ class _Run:
         self.report(self.done)
 
     def analyse(self, workers: int) -> dict[str, Any]:
-        """The analysis of a complete run ({} when it asks for no goals)."""
+        """The analysis of a complete run ({} when it asks for no goals, or its learner keeps
+        no memory).
+
+        What it reads of the learner is its ``memory_``, the contract every learner that wants
+        an evaluation and an analysis keeps (the core's, a plugin's alike):
+        ``memory_.space_outcomes(i)`` is an ``(k, dim_i)`` array of the outcomes reached in the
+        world's space ``i`` (raw units, as the world packs them; in the order reached, only
+        growing), and
+        ``memory_.space_sizes(i)`` the ``(k,)`` sizes of the policies that reached them. A
+        learner without ``memory_`` is neither evaluated nor analysed. The shape and spaces are
+        the run's world's (``run_shape``); a learner without a ``gamma`` or
+        ``max_policy_size`` setting is analysed at gamma 1 and its world's ``policy.max_size``
+        (``learner_gamma``, ``max_policy_size``)."""
         from worker.evaluation.analysis import analyse_readings
         from worker.settings import run_shape
 
-        settings, ev, memory = self.settings, self.settings.evaluation, self.learner.memory_
-        if ev.analysis_goals <= 0:
+        settings, ev = self.settings, self.settings.evaluation
+        memory = getattr(self.learner, "memory_", None)
+        if ev.analysis_goals <= 0 or memory is None:
             return {}
         self.report(self.done, "analysing")
         arrays = {i: (memory.space_outcomes(i), memory.space_sizes(i)) for i in ev.analysis_spaces}
@@ -259,7 +274,7 @@ class _Run:
         # Every reading on the same goals, in one search per space (docs/model.md, "Policy size
         # per task"): the run's gamma first, at the top of the stored analysis, the others under
         # "readings".
-        gammas = [settings.learner.gamma, *analysis_readings(settings)]
+        gammas = [learner_gamma(settings), *analysis_readings(settings)]
         readings = analyse_readings(
             arrays,
             run_shape(settings).spaces,
@@ -267,7 +282,7 @@ class _Run:
             n_goals=ev.analysis_goals,
             rng=np.random.default_rng([settings.seed, ANALYSIS_STREAM]),
             space_indices=ev.analysis_spaces,
-            max_size=settings.learner.max_policy_size,
+            max_size=max_policy_size(settings),
             workers=workers,
         )
         analysis = readings[0]
@@ -288,9 +303,12 @@ class _Run:
         return True
 
     def evaluate(self, iteration: int) -> None:
-        """Hand the evaluator the memory's new outcomes, evaluate, and append a curve point."""
-        memory = self.learner.memory_
+        """Hand the evaluator the memory's new outcomes (none from a learner without
+        ``memory_``: see ``analyse``), evaluate, and append a curve point."""
+        memory = getattr(self.learner, "memory_", None)
         for i in range(len(self.folded)):
+            if memory is None:
+                break
             outcomes = memory.space_outcomes(i)
             if len(outcomes) > self.folded[i]:
                 self.evaluator.add(i, outcomes[self.folded[i] :])
@@ -324,7 +342,7 @@ class _Run:
         """Hand the pending records over as one batch (``on_batch``), hashing them."""
         hooks = self.hooks
         if self.pending and (hooks.on_batch is not None or hooks.on_checkpoint is not None):
-            batch = EpisodeBatch.from_records(self.pending)
+            batch = EpisodeBatch.from_records(self.pending, self.layout)
             self.log_hash.add(batch.outcomes)  # one call per batch: the same stream as per record
             if hooks.on_batch is not None:
                 hooks.on_batch(batch)
@@ -350,8 +368,9 @@ def analysis_readings(settings: RunSettings) -> list[float]:
     without the run's own ``learner.gamma`` and without repeats (docs/model.md, "Policy size
     per task")."""
     out: list[float] = []
+    own = learner_gamma(settings)
     for g in settings.evaluation.analysis_gammas:
-        if float(g) != float(settings.learner.gamma) and float(g) not in out:
+        if float(g) != own and float(g) not in out:
             out.append(float(g))
     return out
 

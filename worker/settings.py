@@ -46,6 +46,8 @@ __all__ = [
     "WorldName",
     "WorldSection",
     "algorithms",
+    "learner_gamma",
+    "max_policy_size",
     "run_shape",
     "shared_learner_section",
     "world_section",
@@ -283,3 +285,17 @@ class SharedLearner(BaseModel):
 def run_shape(settings: RunSettings) -> WorldShape:
     """The run's policy and outcome spaces: the widths of everything it sends and stores."""
     return settings.world_plugin().shape(settings.world)
+
+
+def max_policy_size(settings: RunSettings) -> int:
+    """The most primitives a record of the run may hold: its learner's ``max_policy_size``, or,
+    for a learner without that setting, its world's ``policy.max_size``."""
+    own = getattr(settings.learner, "max_policy_size", None)
+    return int(own) if own is not None else run_shape(settings).policy.max_size
+
+
+def learner_gamma(settings: RunSettings) -> float:
+    """The run's size penalty ``gamma`` (docs/model.md, "Policy size per task"): its learner's,
+    or 1 (the closest outcome, whatever its size) for a learner without that setting."""
+    own = getattr(settings.learner, "gamma", None)
+    return float(own) if own is not None else 1.0

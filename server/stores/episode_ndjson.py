@@ -20,11 +20,14 @@ infinities, NaN).
 
 from __future__ import annotations
 
+import json
+from typing import Any
+
 import numpy as np
 import orjson
 from numba import njit
 
-from worker.protocol import EXPLORATIONS, STRATEGIES, EpisodeBatch
+from worker.protocol import EXPLORATIONS, STRATEGIES, EpisodeBatch, field_json
 
 _SAFE_LO = 1e-3  # orjson's spelling is Python's from 1e-4 on: a margin of one decade
 _SAFE_HI = 1e15  # ... and below 1e16
@@ -84,7 +87,22 @@ PHRASE_OFFSETS = np.cumsum([0] + [len(p.encode()) for p in _ALL]).astype(np.int6
 
 
 def ndjson_bytes(batch: EpisodeBatch) -> bytes:
-    """The batch's records, one JSON object a line."""
+    """The batch's records, one JSON object a line; a learner's record fields, if it declares
+    any, close each line as an object ``"fields": {name: value}`` (``EpisodeRecord.to_json``)."""
+    core = _core_bytes(batch)
+    if not batch.extra or not core:
+        return core
+    lines = core.split(b"\n")[:-1]  # JSON text holds no raw newline: one line a record
+    names = list(batch.extra)
+    out = []
+    for i, line in enumerate(lines):
+        values = {n: field_json(batch.extra[n][i]) for n in names}
+        out.append(line[:-1] + b', "fields": ' + json.dumps(values).encode() + b"}\n")
+    return b"".join(out)
+
+
+def _core_bytes(batch: EpisodeBatch) -> bytes:
+    """The records' core fields, one JSON object a line, by the compiled loop."""
     if len(batch) == 0:
         return b""
     parts = (batch.policies, batch.outcomes, batch.goal, batch.proc_subtasks)
@@ -272,11 +290,11 @@ def _write(
 def warm() -> None:
     """Compile (or load from numba's cache) the layout loop, e.g. at install time, so that a
     server's first export does not wait for the compiler."""
-    from worker.protocol import BATCH_LAYOUT
+    from worker.protocol import default_layout
 
-    arrays = {
-        name: np.full((1, *(13 if t < 0 else t for t in tail)), -1, dtype=dtype)
-        for name, (dtype, tail) in BATCH_LAYOUT.items()
+    arrays: dict[str, Any] = {
+        name: np.full((1, *tail), -1, dtype=dtype)
+        for name, (dtype, tail) in default_layout().members().items()
     }
     arrays["iteration"][:] = 1
     arrays["strategy"][:] = 0

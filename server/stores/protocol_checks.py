@@ -20,9 +20,16 @@ from pydantic import TypeAdapter, ValidationError
 
 from server.errors import Conflict, InvalidFields, InvalidInput
 from server.schemas.workers import AnalysisIn, CurvesIn, ReadingIn, RegionIn
-from worker.protocol import BATCH_LAYOUT, GOAL_WIDTH, Declared, EpisodeBatch, declared_arrays
-from worker.settings import RunSettings
-from worker.world.spaces import OutcomeSpace, outcome_spaces
+from worker.plugins.spaces import OutcomeSpace
+from worker.protocol import (
+    EXTRA_PREFIX,
+    BatchLayout,
+    Declared,
+    EpisodeBatch,
+    declared_arrays,
+    layout_of,
+)
+from worker.settings import RunSettings, max_policy_size, run_shape
 
 MEAN_RTOL = 1e-9  # the global error is the spaces' mean, up to rounding
 
@@ -36,31 +43,33 @@ def read_batch(data: bytes, settings: RunSettings) -> EpisodeBatch:
     """An uploaded batch, its headers checked against the run before any array is allocated.
 
     Every member's declared dtype and shape (``worker.protocol.declared_arrays``) must be what a
-    batch of this run has: the run's policy and outcome widths, at most the run's iterations
-    for records, at most ``max_policy_size`` primitives a record. Only then are the arrays read,
-    so a hostile body costs the server about its own size, never what it claims to hold.
+    batch of this run has (``layout_of``: its world's widths, its learner's record fields), at
+    most the run's iterations for records, at most ``max_policy_size`` primitives a record.
+    Only then are the arrays read, so a hostile body costs the server about its own size, never
+    what it claims to hold.
     """
+    layout = layout_of(settings)
     try:
-        declared = declared_arrays(data)
+        declared = declared_arrays(data, layout)
     except ValueError as exc:
         raise InvalidInput(f"body: {exc}") from None
-    check_declared(declared, settings)
+    check_declared(declared, settings, layout)
     try:
-        return EpisodeBatch.from_bytes(data)
+        return EpisodeBatch.from_bytes(data, layout)
     except ValueError as exc:
         raise InvalidInput(f"body: {exc}") from None
 
 
-def check_declared(declared: Mapping[str, Declared], settings: RunSettings) -> None:
+def check_declared(
+    declared: Mapping[str, Declared], settings: RunSettings, layout: BatchLayout | None = None
+) -> None:
     """Refuse declared arrays no batch of this run has (``InvalidInput`` naming the field)."""
-    spaces = outcome_spaces(settings.world)
-    widths = {"policies": settings.world.primitive_size, "outcomes": sum(s.dim for s in spaces)}
-    for f, (dtype, tail) in BATCH_LAYOUT.items():
+    layout = layout_of(settings) if layout is None else layout
+    for f, (dtype, want) in layout.members().items():
         d = declared[f]
         if d.dtype != dtype:
             raise InvalidInput(f"{f}: the batch's array must be {dtype}, not {d.dtype}")
-        want = tuple(widths[f] if t < 0 else t for t in tail)
-        if len(d.shape) != 1 + len(tail) or d.shape[1:] != want:
+        if len(d.shape) != 1 + len(want) or d.shape[1:] != want:
             if f == "policies" and len(d.shape) == 2:
                 raise InvalidInput(
                     f"policies: a primitive of this run's world has {want[0]} parameters, the "
@@ -79,15 +88,16 @@ def check_declared(declared: Mapping[str, Declared], settings: RunSettings) -> N
             f"iteration: the batch declares {m} records, this run has {settings.iterations} "
             "iterations"
         )
-    for f in EpisodeBatch.RECORD_FIELDS:
+    per_record = [*EpisodeBatch.RECORD_FIELDS, *(EXTRA_PREFIX + n for n in layout.field_names)]
+    for f in per_record:
         if declared[f].shape[0] != m:
             raise InvalidInput(f"{f}: the batch declares {declared[f].shape[0]} rows, not {m}")
     rows = declared["policies"].shape[0]
-    cap = m * settings.learner.max_policy_size
-    if rows > cap:
+    most = max_policy_size(settings)
+    if rows > m * most:
         raise InvalidInput(
             f"policies: the batch declares {rows} primitives for its {m} records, and this "
-            f"run's max_policy_size is {settings.learner.max_policy_size}"
+            f"run's max_policy_size is {most}"
         )
     if declared["outcomes"].shape[0] != rows:
         raise InvalidInput(
@@ -103,8 +113,9 @@ def check_batch(batch: EpisodeBatch, settings: RunSettings, stored: int) -> None
     that overlap the stored log or leave a gap after it (each iteration is stored exactly once).
     """
     _check_iterations(batch, settings.iterations, stored)
-    spaces = outcome_spaces(settings.world)
-    width = settings.world.primitive_size
+    shape = run_shape(settings)
+    spaces = shape.spaces
+    width = shape.policy.size
     if batch.policies.shape[1] != width:
         raise InvalidInput(
             f"policies: a primitive of this run's world has {width} parameters, the batch's "
@@ -116,20 +127,27 @@ def check_batch(batch: EpisodeBatch, settings: RunSettings, stored: int) -> None
             f"outcomes: this run's world has {total} outcome components, the batch's rows "
             f"have {batch.outcomes.shape[1]}"
         )
-    cap = settings.learner.max_policy_size
+    cap = max_policy_size(settings)
     if int(batch.sizes.max()) > cap:
         raise InvalidInput(
             f"sizes: iteration {_iteration_of_record(batch, batch.sizes > cap)} has a policy of "
             f"{int(batch.sizes.max())} primitives, this run's max_policy_size is {cap}"
         )
-    if not (np.abs(batch.policies) <= 1.0).all():  # False for NaN too
-        row = int(np.argmax(~(np.abs(batch.policies) <= 1.0).all(axis=1)))
+    lo, hi = np.asarray(shape.policy.lo, float), np.asarray(shape.policy.hi, float)
+    inside = (batch.policies >= lo) & (batch.policies <= hi)  # False for NaN too
+    if not inside.all():
+        row = int(np.argmax(~inside.all(axis=1)))
+        bounds = (
+            "[-1, 1]"
+            if (lo == -1).all() and (hi == 1).all()
+            else "the bounds of the world's policy space"
+        )
         raise InvalidInput(
             f"policies: iteration {_iteration_of_row(batch, row)} has a parameter that is not a "
-            "finite number in [-1, 1]"
+            f"finite number in {bounds}"
         )
     _check_outcomes(batch, spaces)
-    _check_goals(batch, spaces)
+    _check_goals(batch, spaces, shape.goal_width)
     if np.isinf(batch.proc_subtasks).any():
         raise InvalidInput(
             f"proc_subtasks: iteration "
@@ -187,9 +205,9 @@ def _check_outcomes(batch: EpisodeBatch, spaces: Sequence[OutcomeSpace]) -> None
             )
 
 
-def _check_goals(batch: EpisodeBatch, spaces: Sequence[OutcomeSpace]) -> None:
+def _check_goals(batch: EpisodeBatch, spaces: Sequence[OutcomeSpace], width: int) -> None:
     dims = np.array([s.dim for s in spaces] + [0])  # index -1 (no goal): no component
-    want = np.arange(GOAL_WIDTH)[None, :] < dims[batch.goal_space.astype(np.int64)][:, None]
+    want = np.arange(width)[None, :] < dims[batch.goal_space.astype(np.int64)][:, None]
     goal = batch.goal
     bad = (want & ~np.isfinite(goal)) | (~want & ~np.isnan(goal))
     if bad.any():
@@ -233,7 +251,7 @@ def check_curves(field: str, curves: Mapping[str, Any], settings: RunSettings, u
     ``upto`` None: a complete run's, the whole schedule. Otherwise a running run's: the schedule
     points up to iteration ``upto``, the point at ``upto`` itself being optional (a worker may
     report the iteration before it has evaluated it)."""
-    check_space_keys(f"{field}.spaces", list(curves["spaces"]), outcome_spaces(settings.world))
+    check_space_keys(f"{field}.spaces", list(curves["spaces"]), run_shape(settings).spaces)
     schedule = settings.evaluation.schedule(settings.iterations)
     got = list(curves["iterations"])
     if upto is None:
@@ -270,7 +288,7 @@ def check_progress(
             raise Conflict(
                 f"iteration: {iteration} goes backwards (this attempt reported {current} already)"
             )
-    spaces = outcome_spaces(settings.world)
+    spaces = run_shape(settings).spaces
     if errors is not None:
         check_space_keys("errors", list(errors), spaces)
         if global_error is not None:
@@ -316,8 +334,8 @@ def check_analysis(analysis: Any, settings: RunSettings, loc: Loc = ("analysis",
         parsed = AnalysisIn.model_validate(analysis)
     except ValidationError as exc:
         raise _fields(loc, exc) from None
-    names = [sp.name for sp in outcome_spaces(settings.world)]
-    cap = settings.learner.max_policy_size
+    names = [sp.name for sp in run_shape(settings).spaces]
+    cap = max_policy_size(settings)
     readings: list[tuple[Loc, ReadingIn]] = [(loc, parsed)]
     readings += [((*loc, "readings", k), r) for k, r in enumerate(parsed.readings)]
     for where, reading in readings:
@@ -347,8 +365,8 @@ def check_regions(regions: Any, settings: RunSettings, loc: Loc = ("regions",)) 
     space's dimension (``lo <= hi``), at most one leaf per primitive the run executed."""
     if not isinstance(regions, dict):
         raise _invalid(loc, "an object keyed by the run's spaces")
-    spaces = {sp.name: sp for sp in outcome_spaces(settings.world)}
-    bound = settings.iterations * settings.learner.max_policy_size + 1
+    spaces = {sp.name: sp for sp in run_shape(settings).spaces}
+    bound = settings.iterations * max_policy_size(settings) + 1
     for name, leaves in regions.items():
         at = (*loc, name)
         if name not in spaces:

@@ -25,12 +25,11 @@ from server.stores.protocol_checks import stored_problem
 from server.stores.run_status import RunStatus
 from server.stores.runs import get_experiment
 from server.views.aggregate import Signature, common_points, series_on, signature
+from server.views.world_spaces import experiment_spaces
 from worker import cells as tables
 from worker.grid import cell_key
 from worker.numerics.sample_std import sample_std
-from worker.world.spaces import SPACES
 
-SPACE_NAMES = [s.name for s in SPACES]
 CACHE_LIMIT = 256
 
 
@@ -109,7 +108,8 @@ def table(db: Database, experiment_id: int) -> dict[str, Any]:
         if status == RunStatus.SUCCEEDED:
             final = {**(errors or {}), tables.GLOBAL: glob}
         finals.append(tables.RunFinal(run_id, algorithm, cell or {}, seed, status, final))
-    out = tables.summarize(finals, algorithms, list(grid), SPACE_NAMES)
+    names = [sp.name for sp in experiment_spaces(db, experiment_id)]
+    out = tables.summarize(finals, algorithms, list(grid), names)
     out["experiment_id"] = experiment_id
     out["grid"] = grid
     return out
@@ -149,6 +149,7 @@ def curves(db: Database, experiment_id: int) -> dict[str, Any]:
     rows, skipped = finished_results(
         db, experiment_id, Run.id, Run.algorithm, Run.cell, RunResult.curves, check=("curves",)
     )
+    names = [sp.name for sp in experiment_spaces(db, experiment_id)]
     groups: dict[str, list[tuple[int, str, dict[str, Any], dict[str, Any]]]] = defaultdict(list)
     for run_id, algorithm, cell, c in rows:
         groups[tables.row_key(algorithm, cell or {})].append((run_id, algorithm, cell or {}, c))
@@ -164,9 +165,7 @@ def curves(db: Database, experiment_id: int) -> dict[str, Any]:
             "run_ids": [m[0] for m in members],
             "iterations": points,
             "global": _stats(np.array([series_on(d, None, points) for d in docs])),
-            "spaces": {
-                n: _stats(np.array([series_on(d, n, points) for d in docs])) for n in SPACE_NAMES
-            },
+            "spaces": {n: _stats(np.array([series_on(d, n, points) for d in docs])) for n in names},
         }
     return {"experiment_id": experiment_id, "groups": out, "skipped": skipped}
 

@@ -32,7 +32,7 @@ from worker.cli.arguments import positive_int
 from worker.errors import CliError
 from worker.experiment.results import write_curves_csv
 from worker.protocol import STRATEGIES
-from worker.world.spaces import SPACE_NAMES
+from worker.settings import RunSettings, algorithms, run_shape
 
 
 def cell_slug(cell: dict[str, Any]) -> str:
@@ -52,8 +52,16 @@ def run_name(algorithm: str, cell: dict[str, Any], seed: int | None = None) -> s
     return name if seed is None else f"{name}-seed{seed}"
 
 
-def shares(log: dict[str, np.ndarray]) -> dict[str, Any]:
-    """Shares of a run's iterations by executed strategy, and of its goals by space."""
+def space_names(settings: Any) -> list[str]:
+    """The names of the spaces of a run's world, from its stored settings."""
+    return [s.name for s in run_shape(RunSettings.model_validate(settings)).spaces]
+
+
+def shares(log: dict[str, np.ndarray], names: list[str] | None = None) -> dict[str, Any]:
+    """Shares of a run's iterations by executed strategy, and of its goals by space (``names``:
+    its world's spaces; None: the default world's)."""
+    if names is None:
+        names = space_names({"algorithm": next(iter(algorithms()))})
     n = len(log["iteration"])
     strategy = log["strategy"].astype(np.int64)
     by_strategy = {
@@ -64,7 +72,7 @@ def shares(log: dict[str, np.ndarray]) -> dict[str, Any]:
     goals = int(np.count_nonzero(goal_space >= 0))
     by_space = {
         name: float(np.count_nonzero(goal_space == k)) / goals if goals else 0.0
-        for k, name in enumerate(SPACE_NAMES)
+        for k, name in enumerate(names)
     }
     return {"iterations": n, "strategy": by_strategy, "goals": goals, "goal_space": by_space}
 
@@ -102,7 +110,7 @@ def _export_run(lab: Any, row: dict[str, Any], runs_dir: Path) -> None:
         "settings.json": detail["settings"],
         "curves.json": curves,
         "analysis.json": analysis,
-        "shares.json": shares(log),
+        "shares.json": shares(log, space_names(detail["settings"])),
         "status.json": {
             "complete": True,
             "iterations_done": detail["iterations"],

@@ -190,7 +190,7 @@ def _tabulate(body: dict[str, Any], planned: list[PlannedRun], out: Path) -> Non
     from worker import cells as tables
     from worker import grid as grids
     from worker.experiment.results import read_run
-    from worker.world.spaces import SPACES
+    from worker.settings import run_shape
 
     finals = []
     for i, p in enumerate(planned):
@@ -199,7 +199,8 @@ def _tabulate(body: dict[str, Any], planned: list[PlannedRun], out: Path) -> Non
         final[tables.GLOBAL] = c["global"][-1] if c["global"] else None
         finals.append(tables.RunFinal(i, p.algorithm, p.cell, p.seed, "succeeded", final))
     grid = grids.normalize(body.get("grid") or {})
-    table = tables.summarize(finals, body["algorithms"], list(grid), [s.name for s in SPACES])
+    names = [s.name for s in run_shape(planned[0].settings).spaces] if planned else []
+    table = tables.summarize(finals, body["algorithms"], list(grid), names)
     (out / "cells.json").write_text(json.dumps(table, indent=1))
     (out / "cells.csv").write_text(tables.to_csv(table))
     for row in table["rows"]:

@@ -194,5 +194,5 @@ def export_episodes(
     if format == "ndjson":
         lines = episodes.ndjson_lines(batches)
     else:
-        lines = episodes.csv_lines(batches, episodes.policy_width(db, run_id))
+        lines = episodes.csv_export(db, run_id, batches)
     return StreamingResponse(lines, media_type=MEDIA[format], headers=headers)
