@@ -28,7 +28,7 @@ from worker.checkpoint import Checkpoint, CheckpointError, Resume
 from worker.errors import CliError
 from worker.experiment.results import read_settings
 from worker.journal import Journal, cut
-from worker.protocol import EpisodeBatch, EpisodeRecord, settings_json
+from worker.protocol import EpisodeBatch, EpisodeRecord, layout_of, settings_json
 from worker.settings import RunSettings
 
 JOURNAL = "episodes.journal"
@@ -125,7 +125,8 @@ class LocalRun:
             (self.directory / CHECKPOINT).unlink(missing_ok=True)
         else:
             kept = list(self.resume.records)
-        batches = [EpisodeBatch.from_records(kept)] if kept else []
+        layout = layout_of(self.settings)
+        batches = [EpisodeBatch.from_records(kept, layout)] if kept else []
         journal = Journal(journal_path)
 
         def on_batch(batch: EpisodeBatch) -> None:
@@ -149,7 +150,7 @@ class LocalRun:
             )
         finally:
             journal.close()
-        return output, EpisodeBatch.concatenate(batches)
+        return output, EpisodeBatch.concatenate(batches, layout)
 
     def finish(self) -> None:
         (self.directory / JOURNAL).unlink(missing_ok=True)

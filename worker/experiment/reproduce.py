@@ -30,13 +30,15 @@ COST_ORDER = ("IM-PB", "SAGG-RIAC", "Random-PB", "RandomPolicy")
 def _job(settings_json: str, directory: str) -> dict[str, Any]:
     """One run in a worker process; returns what the parent prints."""
     from worker.experiment.results import write_run
-    from worker.protocol import EpisodeBatch
+    from worker.protocol import EpisodeBatch, layout_of
     from worker.runner import run
 
     settings = RunSettings.model_validate_json(settings_json)
     batches: list[EpisodeBatch] = []
     output = run(settings, on_batch=batches.append)
-    write_run(Path(directory), settings, output, EpisodeBatch.concatenate(batches))
+    write_run(
+        Path(directory), settings, output, EpisodeBatch.concatenate(batches, layout_of(settings))
+    )
     return {
         "algorithm": settings.algorithm,
         "seed": settings.seed,
