@@ -127,7 +127,9 @@ class ReachRequest(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
     space: str = Field(min_length=1, max_length=32)
-    goal: list[float | None] = Field(min_length=1, max_length=4)
+    goal: list[float | None] = Field(
+        min_length=1, max_length=MAX_COMPONENT + 1
+    )  # and the space's own dimension
 
 
 @api_router.post("/runs/{run_id}/reach")
