@@ -190,7 +190,11 @@ class _Run:
             started=started,
             world=world,
             learner=learner,
-            evaluator=Evaluator(spaces, settings.evaluation),
+            evaluator=Evaluator(
+                spaces,
+                settings.evaluation,
+                points=settings.world_plugin().benchmark(settings.world),
+            ),
             curves=Curves([s.name for s in spaces]),
             schedule=frozenset(settings.evaluation.schedule(settings.iterations)),
             folded=[0] * len(spaces),

@@ -38,11 +38,18 @@ class Evaluator:
         config: EvaluationConfig | None = None,
         *,
         workers: int = 1,
+        points: Sequence[np.ndarray] | None = None,
     ) -> None:
         self.spaces = tuple(spaces)
         self.config = config if config is not None else EvaluationConfig()
         self.workers = workers
-        self.benchmark_ = benchmark_points(self.spaces)
+        self.points = points
+        # The run's world's benchmark (``WorldDeclaration.benchmark``); the arm's grid without one.
+        self.benchmark_ = (
+            tuple(np.asarray(p, dtype=float) for p in points)
+            if points is not None
+            else benchmark_points(self.spaces)
+        )
         self.best_ = [np.full(len(points), np.inf) for points in self.benchmark_]
         self.n_outcomes_ = np.zeros(len(self.spaces), dtype=np.int64)
         self._pending: list[list[np.ndarray]] = [[] for _ in self.spaces]

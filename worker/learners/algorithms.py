@@ -36,6 +36,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from worker.learners.config import LearnerConfig
+from worker.learners.factory import make_world
 from worker.learners.interest_model import InterestModel
 from worker.learners.interest_tree import GOAL, OUTCOME
 from worker.learners.memory import EpisodicMemory
@@ -50,7 +51,7 @@ from worker.learners.strategies import (
     refine,
 )
 from worker.protocol import EpisodeRecord, ProcedureRecord, Strategy
-from worker.settings import RunSettings
+from worker.settings import RunSettings, run_shape
 from worker.world import Execution, World
 
 
@@ -110,10 +111,11 @@ class Learner:
         """Build (or rebuild) the run's state from the settings: the same settings, the same run."""
         cfg = self.settings.learner
         self.config_: LearnerConfig = cfg
-        self.world_ = self.world if self.world is not None else World(self.settings.world)
-        self.spaces_ = self.world_.spaces
+        self.world_ = self.world if self.world is not None else make_world(self.settings)
+        shape = run_shape(self.settings)  # the run's world's, whatever its engine
+        self.spaces_ = shape.spaces
         self.rng_ = np.random.default_rng(self.settings.seed)
-        self.primitive_size_ = self.world_.config.primitive_size
+        self.primitive_size_ = shape.policy.size
         self.memory_ = EpisodicMemory(self.spaces_, cfg.gamma, self.primitive_size_)
         self.procedures_ = ProceduralMemory(self.spaces_, cfg.gamma)
         # K(strategy) is the setting ``cost_<strategy>``, read for the strategies it chooses
