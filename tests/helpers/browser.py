@@ -7,6 +7,7 @@ import os
 import shutil
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import httpx
 
@@ -64,3 +65,10 @@ def screenshot(page: object, name: str) -> Path:
         DOCS_SCREENSHOTS.mkdir(parents=True, exist_ok=True)
         shutil.copyfile(path, DOCS_SCREENSHOTS / f"{name}.png")
     return path
+
+
+def tick_algorithms(page: Any, names: list[str]) -> None:
+    """On the launch form, tick exactly ``names``: every installed learner is offered (the
+    example plugin too), and a test launching the paper's experiment asks for its four."""
+    for box in page.locator('input[name="algorithms"]').all():
+        box.set_checked(box.get_attribute("value") in names)

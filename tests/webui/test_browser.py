@@ -12,7 +12,7 @@ from typing import Any
 
 import pytest
 
-from tests.helpers.browser import Server, screenshot
+from tests.helpers.browser import Server, screenshot, tick_algorithms
 
 pytestmark = pytest.mark.timeout(240)
 
@@ -80,9 +80,7 @@ def test_launch_sweep_and_follow_it(
     page.goto(f"{server.url}/launch")
     screenshot(page, "launch")
     _fill(page, "name", NAME)
-    # The paper's four: other installed learners (the example plugin) are offered too.
-    for box in page.locator('input[name="algorithms"]').all():
-        box.set_checked(box.get_attribute("value") in ALGORITHMS)
+    tick_algorithms(page, ALGORITHMS)
     _fill(page, "seeds", str(SEEDS))
     _fill(page, "settings.iterations", str(ITERATIONS))
     _fill(page, "settings.evaluation.every", "250")

@@ -14,7 +14,7 @@ from typing import Any
 
 import pytest
 
-from tests.helpers.browser import Server, screenshot
+from tests.helpers.browser import Server, screenshot, tick_algorithms
 
 pytestmark = pytest.mark.timeout(600)
 
@@ -53,6 +53,7 @@ def test_launch_a_grid_from_the_form_and_read_it_by_cell(
 ) -> None:
     page.goto(f"{server.url}/launch")
     _fill(page, "name", "gamma x random sizes")
+    tick_algorithms(page, ALGORITHMS)
     _fill(page, "seeds", "3")
     _fill(page, "settings.iterations", "120")
     _fill(page, "settings.evaluation.early", "0, 30")
