@@ -31,14 +31,16 @@ EXPLORATIONS: tuple[Exploration, ...] = get_args(Exploration)
 TOTAL_SPACES = len(SPACES)
 GOAL_WIDTH = 4  # the widest outcome space; narrower goals are NaN-padded in a batch
 
-PROTOCOL_VERSION = 2
+PROTOCOL_VERSION = 3
 """The worker API's version, sent by a worker when it claims (``ClaimRequest.protocol``).
 
 The server hands runs only to a worker of its own version: a worker of another version would
 reject the run's settings or send what the server refuses. A claim without a version is
 protocol 1's, whose workers sent none; 2 checks every stored iteration, width and number, bounds
 the runs per worker name, and lets a new attempt resume from a kept prefix of the log
-(``resume_from``).
+(``resume_from``); 3's claim says what the worker can run (its plugins and their versions, its
+CPU model), and the server hands it only runs of a world and learner it has at the runs'
+versions.
 """
 
 

@@ -75,6 +75,10 @@ class Experiment(Base):
     grid: Mapped[dict[str, Any]] = mapped_column(JSON, server_default=text("'{}'"))
     tags: Mapped[list[str]] = mapped_column(JSON, server_default=text("'[]'"))
     notes: Mapped[str] = mapped_column(Text, server_default="")
+    # The plugins its runs run, at the versions it started with (``server.stores.plugin_versions``):
+    # {"worlds": {name: version}, "learners": {name: version}}; its later runs run the same.
+    # (NULL only for a row written by code older than this column: migration 0011 fills them.)
+    plugins: Mapped[dict[str, dict[str, str]] | None] = mapped_column(JSON)
 
 
 class Run(Base):
@@ -89,7 +93,13 @@ class Run(Base):
     experiment_id: Mapped[int | None] = mapped_column(
         ForeignKey("experiments.id", ondelete="CASCADE")
     )
-    algorithm: Mapped[str] = mapped_column(String(32))
+    algorithm: Mapped[str] = mapped_column(String(32))  # its learner's name
+    # The world it runs in and the versions of its world and learner: only a worker that has
+    # both at these versions claims it (``queue.claim``). The defaults name what every run
+    # stored before plugins ran (migration 0011).
+    world: Mapped[str] = mapped_column(String(64), server_default="arm")
+    world_version: Mapped[str] = mapped_column(String(32), server_default="1.0")
+    learner_version: Mapped[str] = mapped_column(String(32), server_default="1.0")
     seed: Mapped[int] = mapped_column(Integer)
     iterations: Mapped[int] = mapped_column(Integer)
     settings: Mapped[dict[str, Any]] = mapped_column(JSON)
@@ -129,6 +139,10 @@ class Run(Base):
     worker_version: Mapped[str | None] = mapped_column(String(32))  # the worker's that ran it
     # What it ran on (worker.protocol.PlatformInfo): CPU, numpy/numba/OpenBLAS versions, ...
     platform: Mapped[dict[str, str] | None] = mapped_column(JSON)
+    # The CPU model of the latest attempt's worker (its claim's), the one a kept log was made
+    # on; and why that attempt started from scratch instead of resuming, if it did.
+    cpu: Mapped[str | None] = mapped_column(String(200))
+    resume_note: Mapped[str | None] = mapped_column(Text)
     # The grid cell the run stands for: the grid paths its algorithm reads -> their values.
     cell: Mapped[dict[str, Any]] = mapped_column(JSON, server_default=text("'{}'"))
     name: Mapped[str | None] = mapped_column(String(200))
@@ -215,6 +229,10 @@ class Worker(Base):
     last_seen_at: Mapped[datetime] = mapped_column(DateTime)
     run_id: Mapped[int | None] = mapped_column(Integer)  # the run it holds, if any
     runs_done: Mapped[int] = mapped_column(Integer, default=0)
+    # What its last claim said it can run ({"worlds": {name: version}, "learners": {...}}) and
+    # its CPU model: what a queued run's waiting reason is read against.
+    plugins: Mapped[dict[str, dict[str, str]] | None] = mapped_column(JSON)
+    cpu: Mapped[str | None] = mapped_column(String(200))
 
 
 class RunCheckpoint(Base):

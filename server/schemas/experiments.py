@@ -164,6 +164,11 @@ class ExperimentPublic(BaseModel):
     notes: str = ""
     created_at: UTCDateTime
     status_counts: dict[str, int] = {}
+    plugins: dict[str, dict[str, str]] | None = Field(
+        None,
+        description="the worlds and learners it started with, at their versions ({'worlds': "
+        "{name: version}, 'learners': {...}}): every run of it, later ones too, runs these",
+    )
 
 
 class MeanStd(BaseModel):

@@ -24,6 +24,11 @@ class RunCreate(BaseModel):
     max_attempts: Integer | None = Field(None, ge=1, le=100)
 
 
+class PluginRef(BaseModel):
+    name: str
+    version: str
+
+
 class ProgressPublic(BaseModel):
     iteration: int
     iterations: int
@@ -67,9 +72,24 @@ class RunPublic(BaseModel):
     tags: list[str] = []
     notes: str = ""
     cell: dict[str, Any] = {}
+    world: str = Field("arm", description="the world it runs in (an installed plugin's name)")
+    plugins: dict[str, PluginRef] = Field(
+        {},
+        description="its world and learner with the versions it runs: {'world': {'name', "
+        "'version'}, 'learner': {...}}; only a worker with both at these versions claims it",
+    )
+    cpu: str | None = Field(None, description="the CPU model of its latest attempt's worker")
+    resume_note: str | None = Field(
+        None, description="why its latest attempt started from scratch instead of resuming"
+    )
+    waiting_reason: str | None = Field(
+        None,
+        description="a queued run no connected worker can take: why (its world or learner at "
+        "its version is on none of them); null otherwise",
+    )
 
     @classmethod
-    def of(cls, run: Any) -> Self:
+    def of(cls, run: Any, waiting_reason: str | None = None) -> Self:
         data = {f: getattr(run, f) for f in cls.model_fields if f not in DERIVED}
         status = RunStatus(run.status)
         running = status == RunStatus.RUNNING
@@ -90,12 +110,17 @@ class RunPublic(BaseModel):
             else None,
             eta_seconds=run.eta_seconds if running else None,
         )
+        data["plugins"] = {
+            "world": PluginRef(name=run.world, version=run.world_version),
+            "learner": PluginRef(name=run.algorithm, version=run.learner_version),
+        }
+        data["waiting_reason"] = waiting_reason
         data["error_summary"] = summary(run.error)
         data["failure_kind"] = run.failure_kind if status == RunStatus.FAILED else None
         return cls.model_validate(data)
 
 
-DERIVED = frozenset({"progress", "error_summary", "failure_kind"})
+DERIVED = frozenset({"progress", "error_summary", "failure_kind", "plugins", "waiting_reason"})
 
 
 class RunUpdate(BaseModel):

@@ -27,6 +27,21 @@ MAX_GOALS = 10_000_000  # evaluation.analysis_goals' upper bound
 MAX_READINGS = 64  # more further readings than a run asks for
 
 
+PluginName = Annotated[str, Field(pattern=r"^[A-Za-z][A-Za-z0-9_.+-]{0,63}$")]
+PluginVersion = Annotated[str, Field(min_length=1, max_length=32)]
+MAX_PLUGINS = 256  # of each kind in one claim
+
+
+class PluginsIn(BaseModel):
+    """What a worker can run: each kind's installed plugins and their versions
+    (``worker.plugins.registry.installed()``)."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    worlds: dict[PluginName, PluginVersion] = Field(max_length=MAX_PLUGINS)
+    learners: dict[PluginName, PluginVersion] = Field(max_length=MAX_PLUGINS)
+
+
 class ClaimRequest(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
@@ -39,6 +54,18 @@ class ClaimRequest(BaseModel):
         le=MAX_INT,
         description="the worker's protocol version (worker.protocol.PROTOCOL_VERSION); a claim "
         "without one, or with another than the server's, is refused with 409",
+    )
+    plugins: PluginsIn | None = Field(
+        None,
+        description="the worlds and learners the worker has, with their versions: it is handed "
+        "only a run whose world and learner it has at the versions the run recorded; omitted, "
+        "the worker is taken to have the server's own (a client of the server's installation)",
+    )
+    cpu: str = Field(
+        "",
+        max_length=200,
+        description="the worker's CPU model (worker.platform_info.cpu_model), recorded on the "
+        "run: a run of a world whose results differ by CPU resumes only on the same model",
     )
 
 
@@ -215,3 +242,7 @@ class WorkerPublic(BaseModel):
     last_seen_at: UTCDateTime
     run_id: int | None
     runs_done: int
+    plugins: dict[str, dict[str, str]] | None = Field(
+        None, description="what its last claim said it can run"
+    )
+    cpu: str | None = None

@@ -29,7 +29,9 @@ from sqlalchemy.orm import Session
 from server.db.models import EpisodeChunk, Run, RunResult, Worker
 from server.db.session import Database, utcnow
 from server.errors import Conflict, InvalidInput, LeaseLost, NotFound, WorkerBusy
+from server.stores import cpu_resume, plugin_versions
 from server.stores.final_errors import final_values
+from server.stores.plugin_versions import Installed
 from server.stores.protocol_checks import (
     check_analysis,
     check_curves,
@@ -134,9 +136,17 @@ def claim(
     *,
     max_runs: int | None = None,
     token_id: int | None = None,
+    plugins: Installed | None = None,
+    cpu: str = "",
 ) -> Claimed | None:
-    """The oldest queued run, now leased to ``worker`` (and the token ``token_id``: the lease's
-    later calls must come from them, ``LeaseOwner``); None when the queue is empty.
+    """The oldest queued run ``worker`` can run, now leased to it (and the token ``token_id``:
+    the lease's later calls must come from them, ``LeaseOwner``); None when there is none.
+
+    ``plugins``: what the worker has (``registry.installed()``'s shape); only a run whose world
+    and learner it has at the run's recorded versions is handed to it (None: no such test, for
+    callers that vouch for the worker). ``cpu``: the worker's CPU model, recorded on the run; a
+    run of a world that differs by CPU resumes its kept log only on the same model
+    (``cpu_resume``).
 
     ``max_runs``: a worker name holding that many running runs is refused (``WorkerBusy``); its
     worker row is locked first, so two claims under one name cannot both pass the count. The new
@@ -161,15 +171,17 @@ def claim(
                         f"{max_runs} at once (IMPB_MAX_RUNS_PER_WORKER): complete, fail or "
                         "release it first"
                     )
+            can_run = () if plugins is None else plugin_versions.runnable(plugins)
             row = s.execute(
                 select(Run.id, Run.settings, Run.attempts)
-                .where(Run.status == RunStatus.QUEUED)
+                .where(Run.status == RunStatus.QUEUED, *can_run)
                 .order_by(Run.queued_at, Run.id)
                 .limit(1)
                 .with_for_update(skip_locked=True)
             ).first()
+            seen = {} if plugins is None else {"plugins": plugins, "cpu": cpu or None}
             if row is None:
-                touch_worker(s, worker, host=host, version=version, run_id=None)
+                touch_worker(s, worker, host=host, version=version, run_id=None, **seen)
                 return None
             now = utcnow()
             lease_id = uuid.uuid4().hex
@@ -192,9 +204,13 @@ def claim(
                 continue  # another worker took it between our read and our update
             run = s.get(Run, row.id, populate_existing=True)
             assert run is not None
+            run.resume_note = cpu_resume.refusal(run, cpu)
+            if run.resume_note is not None:
+                run.resume_from = 0
+            run.cpu = cpu or None
             # A new attempt starts after the kept prefix: the previous attempt's rest goes.
             _cut_log(s, run)
-            touch_worker(s, worker, host=host, version=version, run_id=row.id)
+            touch_worker(s, worker, host=host, version=version, run_id=row.id, **seen)
             return Claimed(
                 row.id,
                 lease_id,
@@ -630,6 +646,7 @@ def requeue(db: Database, run_id: int) -> Run:
             live_curves=None,
             error=None,
             failure_kind=None,
+            resume_note=None,
         )
         run = s.get(Run, run_id, populate_existing=True)
         if run is None:

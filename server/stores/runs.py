@@ -12,22 +12,32 @@ from server.db.models import Experiment, Run, RunResult
 from server.db.session import Database, utcnow
 from server.errors import Conflict, InvalidInput, NotFound
 from server.schemas.experiments import ExperimentCreate, ExperimentExtend
-from server.stores import run_query
+from server.stores import plugin_versions, run_query
+from server.stores.plugin_versions import Installed
 from server.stores.run_status import RunStatus
 from worker import grid as grids
 from worker.protocol import PACKAGE_VERSION
-from worker.settings import RunSettings
+from worker.settings import DEFAULT_WORLD, RunSettings
 
 
 def _new_run(
     settings: RunSettings,
     experiment_id: int | None,
     max_attempts: int,
+    plugins: Installed,
     cell: dict[str, Any] | None = None,
 ) -> Run:
+    """A queued run of ``settings``, recording its world and the versions ``plugins`` give its
+    world and learner (its experiment's, or the registry's)."""
     now = utcnow()
+    world_version, learner_version = plugin_versions.run_versions(
+        plugins, settings.world_name, settings.algorithm
+    )
     return Run(
         experiment_id=experiment_id,
+        world=settings.world_name,
+        world_version=world_version,
+        learner_version=learner_version,
         cell=cell or {},
         tags=[],
         notes="",
@@ -65,9 +75,16 @@ def create_run(
     except grids.GridError as exc:
         raise InvalidInput(f"settings.{exc}") from None
     with db.transaction() as s:
-        if experiment_id is not None and s.get(Experiment, experiment_id) is None:
-            raise NotFound(f"experiment {experiment_id} not found")
-        run = _new_run(settings, experiment_id, max_attempts)
+        if experiment_id is None:
+            plugins = plugin_versions.started_with(settings.world_name, [settings.algorithm])
+        else:
+            exp = get_experiment(s, experiment_id)
+            plugins = plugin_versions.extended(
+                exp.plugins, settings.world_name, [settings.algorithm]
+            )
+            if plugins != exp.plugins:
+                exp.plugins = plugins
+        run = _new_run(settings, experiment_id, max_attempts, plugins)
         s.add(run)
         s.flush()
         return run
@@ -81,8 +98,10 @@ def create_experiment(
     shared = body.settings.model_dump(mode="json")
     grid = _normalized(body.grid)
     planned = _plan(shared, grid, body.algorithms, body.seeds)
+    plugins = plugin_versions.started_with(body.settings.world_name, body.algorithms)
     with db.transaction() as s:
         exp = Experiment(
+            plugins=plugins,
             name=body.name,
             description=body.description,
             algorithms=list(body.algorithms),
@@ -96,7 +115,7 @@ def create_experiment(
         s.add(exp)
         s.flush()
         attempts = body.max_attempts or max_attempts
-        runs = [_new_run(p.settings, exp.id, attempts, p.cell) for p in planned]
+        runs = [_new_run(p.settings, exp.id, attempts, plugins, p.cell) for p in planned]
         s.add_all(runs)
         s.flush()
         return exp, runs
@@ -139,8 +158,14 @@ def extend_experiment(
             select(func.max(Run.max_attempts)).where(Run.experiment_id == experiment_id)
         )
         exp.grid, exp.algorithms, exp.seeds = grid, algorithms, seeds
+        world = shared.get("world_name", DEFAULT_WORLD)
+        plugins = plugin_versions.extended(exp.plugins, world, algorithms)
+        if plugins != exp.plugins:
+            exp.plugins = plugins
         new = [p for p in planned if p.key not in have]
-        runs = [_new_run(p.settings, exp.id, attempts or max_attempts, p.cell) for p in new]
+        runs = [
+            _new_run(p.settings, exp.id, attempts or max_attempts, plugins, p.cell) for p in new
+        ]
         s.add_all(runs)
         s.flush()
         return exp, runs

@@ -18,6 +18,8 @@ from urllib.parse import quote
 import httpx
 
 from worker import __version__, platform_info
+from worker.platform_info import cpu_model
+from worker.plugins import registry
 from worker.protocol import PROTOCOL_VERSION, EpisodeBatch
 
 
@@ -98,10 +100,16 @@ class WorkerClient:
         timeout: float = 30.0,
         transport: httpx.BaseTransport | None = None,
         protocol: int = PROTOCOL_VERSION,
+        plugins: dict[str, dict[str, str]] | None = None,
+        cpu: str | None = None,
     ) -> None:
         self.worker = worker
         self.host = host
         self.protocol = protocol  # another value only to test the server's refusal
+        # What this worker says it can run and its CPU model, sent with every claim: the
+        # installed plugins and this machine's CPU unless given (tests give others).
+        self.plugins = registry.installed() if plugins is None else plugins
+        self.cpu = cpu_model() if cpu is None else cpu
         self._http = httpx.Client(
             base_url=base_url.rstrip("/"),
             headers={
@@ -145,6 +153,8 @@ class WorkerClient:
             "host": self.host,
             "version": __version__,
             "protocol": self.protocol,
+            "plugins": self.plugins,
+            "cpu": self.cpu[:200],
         }
         got = self._call("POST", "/api/worker/claim", json=body)["assignment"]
         return None if got is None else Assignment.from_json(got)

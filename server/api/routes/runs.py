@@ -19,7 +19,7 @@ from server.schemas.runs import (
     RunPublic,
     RunUpdate,
 )
-from server.stores import episodes, failures, labels, queue, run_query
+from server.stores import episodes, failures, labels, queue, run_query, run_waiting
 from server.stores import runs as store
 from server.stores.failures import NOT_REQUEUEABLE
 from server.stores.protocol_checks import stored_problem
@@ -44,6 +44,7 @@ def create_run(body: RunCreate, db: DbDep, settings: SettingsDep, _: AdminToken)
 def list_runs(
     request: Request,
     db: DbDep,
+    settings: SettingsDep,
     _: AnyToken,
     experiment_id: Annotated[Integer | None, Query(ge=1, le=MAX_INT)] = None,
     algorithm: Algorithm | None = None,
@@ -87,7 +88,8 @@ def list_runs(
         settings={k: v for k, v in request.query_params.items() if "." in k},
     )
     rows, total = store.list_runs(db, query, offset, limit)
-    items = [RunPublic.of(r) for r in rows]
+    waiting = run_waiting.reasons(db, rows, settings.lease_seconds)
+    items = [RunPublic.of(r, waiting[r.id]) for r in rows]
     return Page[RunPublic](items=items, total=total, offset=offset, limit=limit)
 
 
@@ -109,8 +111,11 @@ def delete_run(run_id: RunId, db: DbDep, _: AdminToken) -> Response:
 
 
 @router.get("/{run_id}")
-def get_run(run_id: RunId, db: DbDep, _: AnyToken) -> RunDetail:
-    return RunDetail.of(store.read_run(db, run_id))
+def get_run(run_id: RunId, db: DbDep, settings: SettingsDep, _: AnyToken) -> RunDetail:
+    """The run with its settings; a queued one that no connected worker can take says why
+    (``waiting_reason``)."""
+    run = store.read_run(db, run_id)
+    return RunDetail.of(run, run_waiting.reasons(db, [run], settings.lease_seconds)[run.id])
 
 
 def _checked_result(db: Any, run_id: int, part: str) -> tuple[Any, str | None]:
@@ -186,7 +191,13 @@ def export_episodes(
     or the ``EpisodeBatch`` ``.npz`` of all records."""
     seqs = episodes.chunk_seqs(db, run_id)
     name = f"run-{run_id}-episodes.{format}"
-    headers = {"Content-Disposition": f'attachment; filename="{name}"'}
+    run = store.read_run(db, run_id)
+    headers = {
+        "Content-Disposition": f'attachment; filename="{name}"',
+        # What made the log: a file kept without its run still names its world and learner.
+        "X-Impb-World": f"{run.world} {run.world_version}",
+        "X-Impb-Learner": f"{run.algorithm} {run.learner_version}",
+    }
     if format == "npz":
         data = episodes.load_log(db, run_id).to_bytes()
         return Response(data, media_type=MEDIA["npz"], headers=headers)

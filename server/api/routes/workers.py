@@ -29,6 +29,7 @@ from server.schemas.workers import (
     WorkerPublic,
 )
 from server.stores import episodes, queue
+from worker.plugins import registry
 from worker.protocol import PROTOCOL_VERSION
 from worker.settings_types import Integer
 
@@ -59,6 +60,8 @@ def claim(
         body.version,
         max_runs=settings.max_runs_per_worker,
         token_id=principal.token_id,
+        plugins=registry.installed() if body.plugins is None else body.plugins.model_dump(),
+        cpu=body.cpu,
     )
     if got is None:
         return ClaimResponse(assignment=None)
