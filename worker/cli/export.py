@@ -10,7 +10,9 @@ What a researcher keeps beside a paper, in the result-directory format of ``impb
 - ``cells.csv``: the experiment's table by cell (``GET /api/experiments/{id}/cells.csv``);
 - ``cells/<algorithm>[-<cell>].csv``: one file per (algorithm, cell), its curves' mean and std
   over seeds (``iteration, global_mean, global_std, Omega0_mean, ...``);
-- ``experiment.json``: the experiment's record (algorithms, seeds, settings, grid).
+- ``experiment.json``: the experiment's record (algorithms, seeds, settings, grid, and the
+  plugins it started with at their versions); each run's ``status.json`` names its world and
+  learner with their versions (``plugins``).
 
 The episode log comes through the NPZ export (``GET /api/runs/{id}/episodes?format=npz``), one
 run at a time, so the memory used is one run's log.
@@ -109,6 +111,7 @@ def _export_run(lab: Any, row: dict[str, Any], runs_dir: Path) -> None:
             "seconds": detail.get("seconds"),
             "version": detail.get("package_version"),
             "server_run_id": detail["id"],
+            "plugins": detail.get("plugins"),
         },
     }
     for name, data in files.items():

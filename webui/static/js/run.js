@@ -70,6 +70,7 @@ function drawFacts(r, exp) {
         el("span", { id: "run-global-error" }, fmt(p.global_error ?? finalGlobal)),
       ),
       fact("version", r.worker_version || r.package_version),
+      fact("plugins", pluginsText(r.plugins)),
     );
   drawKeySettings(r, exp);
   drawPlatform(r.platform);
@@ -88,9 +89,25 @@ function drawFacts(r, exp) {
   text.textContent = parts.join(" · ");
   root.dataset.status = r.status;
   root.dataset.phase = p.phase || "";
+  drawNote("run-waiting", r.waiting_reason ? `Waiting: ${r.waiting_reason}.` : "");
+  drawNote("run-resume-note", r.resume_note ? `Not resumed: ${r.resume_note}.` : "");
   fillSettings(document.querySelector("#settings-table tbody"), r.settings);
   drawFailure(r);
   drawActions(r);
+}
+
+// Its world and learner with the versions it runs (only a worker with both claims it).
+function pluginsText(plugins) {
+  if (!plugins?.world || !plugins?.learner) return "–";
+  return `world ${plugins.world.name} ${plugins.world.version} · learner ${plugins.learner.name} ${plugins.learner.version}`;
+}
+
+// A one-line note under the progress bar (why a queued run waits, why an attempt did not
+// resume); hidden when there is nothing to say.
+function drawNote(id, text) {
+  const note = document.getElementById(id);
+  note.textContent = text;
+  note.hidden = !text;
 }
 
 // Its algorithm, seed, iterations and every setting its experiment's grid varied: two cells'
