@@ -171,6 +171,11 @@ def _run_settings(s: Session, run_id: int) -> dict:
     return s.execute(select(Run.settings).where(Run.id == run_id)).scalar_one()
 
 
+def _experiment_settings(s: Session, exp_id: int) -> dict:
+    """Read with the columns every revision has (the model's later ones are not read)."""
+    return s.execute(select(Experiment.settings).where(Experiment.id == exp_id)).scalar_one()
+
+
 def _downgrade(engine, revision: str) -> None:
     with engine.connect() as conn:
         cfg = migrate.alembic_config()
@@ -186,7 +191,7 @@ def test_0008_downgrade_gives_back_what_0007_stored(db_url: str) -> None:
     engine = make_engine(db_url)
     try:
         with Session(engine) as s:
-            before = (_run_settings(s, run_id), s.get(Experiment, exp_id).settings)
+            before = (_run_settings(s, run_id), _experiment_settings(s, exp_id))
         migrate.upgrade(engine)
         with Session(engine) as s, s.begin():
             new = s.get(Run, run_id)
@@ -208,7 +213,7 @@ def test_0008_downgrade_gives_back_what_0007_stored(db_url: str) -> None:
             s.execute(delete(Run).where(Run.id != run_id))
         _downgrade(engine, "0007")
         with Session(engine) as s:
-            assert (_run_settings(s, run_id), s.get(Experiment, exp_id).settings) == before
+            assert (_run_settings(s, run_id), _experiment_settings(s, exp_id)) == before
     finally:
         engine.dispose()
 
