@@ -22,7 +22,7 @@ from server.stores.run_status import RunStatus
 MAX_WORKERS = 10_000  # the connected workers read for one answer, the most recently seen first
 
 
-def connected(s: Session, window: float, now: datetime | None = None) -> list[Installed]:
+def _connected(s: Session, window: float, now: datetime | None = None) -> list[Installed]:
     """What each connected worker can run (workers whose claims said nothing are left out)."""
     since = (now or utcnow()) - timedelta(seconds=window)
     rows = s.scalars(
@@ -71,5 +71,5 @@ def reasons(db: Database, runs: list[Run], window: float) -> dict[int, str | Non
     if not any(RunStatus(r.status) == RunStatus.QUEUED for r in runs):
         return {r.id: None for r in runs}
     with db.transaction(write=False) as s:
-        workers = connected(s, window)
+        workers = _connected(s, window)
     return {r.id: reason(r, workers, window) for r in runs}
