@@ -99,7 +99,8 @@ function drawFacts(r, exp) {
 // Its world and learner with the versions it runs (only a worker with both claims it).
 function pluginsText(plugins) {
   if (!plugins?.world || !plugins?.learner) return "–";
-  return `world ${plugins.world.name} ${plugins.world.version} · learner ${plugins.learner.name} ${plugins.learner.version}`;
+  const { world, learner } = plugins;
+  return `world ${world.name} ${world.version} · learner ${learner.name} ${learner.version}`;
 }
 
 // A one-line note under the progress bar (why a queued run waits, why an attempt did not
