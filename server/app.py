@@ -27,6 +27,7 @@ from server.api.routes import (
     experiments,
     health,
     login_codes,
+    plugins,
     run_logs,
     runs,
     tokens,
@@ -96,6 +97,7 @@ def create_app(settings: Settings, db: Database | None = None) -> FastAPI:
         login_codes,
         compare,
         checkpoints,
+        plugins,
     ):
         app.include_router(module.router, prefix="/api", responses=ERROR_RESPONSES)
 

@@ -196,15 +196,16 @@ def test_server_and_dashboard_import_only_the_claims_check_of_the_evaluation():
             ]
             assert not bad, f"{p.relative_to(ROOT)} imports {bad}"
     code = (
-        "import sys, server.app, server.views.claims, webui.install, worker.plugins.registry as r; "
-        "r.learners(), r.worlds(); "
+        "import sys, server.app, server.views.claims as c, webui.install, "
+        "worker.plugins.registry as r; r.learners(); c.claims_check(r.world('arm')); "
         "print(sorted(m for m in sys.modules if m.startswith(('worker.evaluation', "
         "'worker.runner', 'worker.learners', 'worker.remote', 'worker.experiment'))))"
     )
     out = subprocess.run(
         [sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=ROOT
     ).stdout.strip()
-    # The learners' light halves, which the registry loads (LIGHT_HALVES), and the claims check.
+    # The learners' light halves, which the registry loads (LIGHT_HALVES), and the claims check
+    # (imported through the arm's declaration, ``WorldDeclaration.claims``, when first used).
     assert out == str(["worker.evaluation", "worker.evaluation.claims", *LIGHT_HALVES])
 
 

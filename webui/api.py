@@ -26,7 +26,7 @@ from server.errors import Conflict, InvalidInput, NotFound
 from server.schemas.common import RunId
 from server.stores import runs as store
 from webui import episodes
-from webui.forms import settings_fields
+from webui.forms import launch_choices, settings_fields
 from worker.errors import one_line_validation
 from worker.protocol import EpisodeBatch
 from worker.settings import RunSettings
@@ -65,8 +65,15 @@ def _log(db: Database, run_id: int) -> tuple[RunSettings, EpisodeBatch]:
 
 @api_router.get("/ui/settings-schema")
 def settings_schema(_: AnyToken) -> dict[str, Any]:
-    """The launch form's fields, grouped, each with its default, bounds and description."""
-    return {"groups": settings_fields()}
+    """The launch form's fields, grouped, each with its default, bounds and description (a
+    learner field with the learners that have it and read it, a world field with its worlds),
+    and the installed learners (what each reads, what it needs of a world) and worlds."""
+    choices = launch_choices()
+    return {
+        "groups": settings_fields(),
+        "learners": choices["learners"],
+        "worlds": choices["worlds"],
+    }
 
 
 @api_router.get("/ui/spaces")

@@ -29,7 +29,7 @@ from server.db.session import Database
 from server.stores import runs
 from server.stores.run_status import RunStatus
 from webui.assets import module_url, static_url
-from webui.forms import settings_fields
+from webui.forms import launch_choices, settings_fields
 from worker.plugins import registry
 from worker.protocol import PACKAGE_VERSION, STRATEGIES
 from worker.settings import EvaluationConfig, algorithms
@@ -45,6 +45,22 @@ TEMPLATES.env.globals.update(
 router = APIRouter(include_in_schema=False)
 
 
+def _installed() -> dict[str, Any]:
+    """What the pages' scripts know of the installed plugins (the page context, no run's data):
+    each learner's label and declared colour (colours.js fills the rest from its palette), each
+    world's label and whether its experiments have the paper's claims."""
+    return {
+        "learners": [
+            {"name": d.name, "label": d.label, "colour": d.colour}
+            for d in registry.learners().values()
+        ],
+        "worlds": [
+            {"name": d.name, "label": d.label, "claims": d.claims is not None}
+            for d in registry.worlds().values()
+        ],
+    }
+
+
 def _page(request: Request, template: str, active: str, **context: Any) -> HTMLResponse:
     return TEMPLATES.TemplateResponse(
         request,
@@ -52,6 +68,7 @@ def _page(request: Request, template: str, active: str, **context: Any) -> HTMLR
         {
             "active": active,
             "algorithms": algorithms(),
+            "installed": _installed(),
             "spaces": [s.to_dict() for s in SPACES],
             "strategies": STRATEGIES,
             "unreached_error": EvaluationConfig().unreached_error,
@@ -73,8 +90,7 @@ def runs_page(request: Request) -> HTMLResponse:
 
 @router.get("/launch")
 def launch_page(request: Request) -> HTMLResponse:
-    reads = {a: sorted(d.reads) for a, d in registry.learners().items()}
-    return _page(request, "launch.html", "launch", groups=settings_fields(), reads=reads)
+    return _page(request, "launch.html", "launch", groups=settings_fields(), **launch_choices())
 
 
 def not_found_page(request: Request, what: str, back: str = "/", back_label: str = "") -> Response:

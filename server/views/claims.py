@@ -4,25 +4,82 @@ Each IM-PB cell is judged against, for each other algorithm, the one cell of it 
 the IM-PB cell on every grid path both read: SAGG-RIAC at the same ``progress`` and
 ``local_noise`` (whatever paths the grid varies), and the baselines' single cells. The match is
 generic over the grid's paths, so it needs no knowledge of which settings exist. Only finished
-runs count. The verdicts themselves come from ``worker.evaluation.claims`` (data in, verdicts
-out), the same code ``impb reproduce`` prints, so the server loads no learner.
+runs count.
+
+The claims are the paper's, so they belong to the arm's experiments alone: the check is the one
+the experiment's world declares (``WorldDeclaration.claims``, "module:attr", light: data in,
+verdicts out, the same code ``impb reproduce`` prints), and the algorithms it compares are that
+module's own ``ALGORITHMS`` (the paper's four) with the judged one its ``IM_PB``. An experiment of
+a world that declares no claims has none: its claims answer 404 (``NotApplicable``).
 """
 
 from __future__ import annotations
 
+import importlib
 from collections import defaultdict
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from functools import cache
 from typing import Any
 
 from server.db.models import Run, RunResult
 from server.db.session import Database
+from server.errors import NotFound
 from server.schemas.claims import CellClaims, ComparedCell, ExperimentClaims
 from server.schemas.experiments import SkippedResult
+from server.stores.runs import read_experiment
 from server.views.cells import cached, finished_results
-from worker.evaluation.claims import ALGORITHMS, IM_PB, check_claims
 from worker.grid import cell_key
+from worker.plugins import registry
+from worker.plugins.declarations import WorldDeclaration
+from worker.settings import DEFAULT_WORLD
 
 Cell = Mapping[str, Any]
+
+
+class NotApplicable(NotFound):
+    """The experiment's world declares no claims check: there are no claims to judge."""
+
+
+@dataclass(frozen=True)
+class ClaimsCheck:
+    """A world's claims check: ``check(curves, analyses)``, the algorithms it compares and the
+    one whose cells it judges."""
+
+    check: Callable[..., list[dict[str, Any]]]
+    algorithms: tuple[str, ...]
+    judged: str
+
+
+@cache
+def _load(target: str) -> ClaimsCheck:
+    module_name, _, attr = target.partition(":")
+    if not module_name or not attr:
+        raise ValueError(f"claims must be 'module:attr', not {target!r}")
+    module = importlib.import_module(module_name)
+    return ClaimsCheck(getattr(module, attr), tuple(module.ALGORITHMS), str(module.IM_PB))
+
+
+def claims_check(world: WorldDeclaration) -> ClaimsCheck | None:
+    """The claims check ``world`` declares, imported once; None for a world without claims."""
+    return None if world.claims is None else _load(world.claims)
+
+
+def experiment_check(db: Database, experiment_id: int) -> ClaimsCheck:
+    """The claims check of the experiment's world; ``NotFound`` for an unknown experiment,
+    ``NotApplicable`` for a world without claims (or one no longer installed)."""
+    exp, _ = read_experiment(db, experiment_id)
+    name = (exp.settings or {}).get("world_name", DEFAULT_WORLD)
+    try:
+        found = claims_check(registry.world(name))
+    except registry.UnknownPluginError as exc:
+        raise NotApplicable(f"experiment {experiment_id}: {exc}") from None
+    if found is None:
+        raise NotApplicable(
+            f"experiment {experiment_id} has no claims: its world {name!r} declares none "
+            "(the claims are the arm's paper's)"
+        )
+    return found
 
 
 def agrees(cell: Cell, other: Cell) -> bool:
@@ -66,6 +123,7 @@ def experiment_claims_json(db: Database, experiment_id: int) -> bytes:
 def experiment_claims(db: Database, experiment_id: int) -> ExperimentClaims:
     """The claims' verdicts for each IM-PB cell of the experiment (the one cell without a
     grid); an experiment without finished IM-PB runs has no cell to judge."""
+    check = experiment_check(db, experiment_id)
     groups: dict[str, dict[str, dict[str, Any]]] = defaultdict(dict)
     finished, skipped = _finished(db, experiment_id)
     for algorithm, cell, curves, analysis in finished:
@@ -73,8 +131,8 @@ def experiment_claims(db: Database, experiment_id: int) -> ExperimentClaims:
         g["curves"].append(curves or {})
         g["an"].append(analysis or {})
     cells = []
-    for impb in groups.get(IM_PB, {}).values():
-        cells.append(_judge(impb, groups))
+    for impb in groups.get(check.judged, {}).values():
+        cells.append(_judge(check, impb, groups))
     return ExperimentClaims(
         experiment_id=experiment_id,
         cells=cells,
@@ -82,11 +140,15 @@ def experiment_claims(db: Database, experiment_id: int) -> ExperimentClaims:
     )
 
 
-def _judge(impb: dict[str, Any], groups: Mapping[str, Mapping[str, dict[str, Any]]]) -> CellClaims:
-    curves = {IM_PB: impb["curves"]}
+def _judge(
+    check: ClaimsCheck,
+    impb: dict[str, Any],
+    groups: Mapping[str, Mapping[str, dict[str, Any]]],
+) -> CellClaims:
+    curves = {check.judged: impb["curves"]}
     compared: dict[str, ComparedCell] = {}
-    for algorithm in ALGORITHMS:
-        if algorithm == IM_PB:
+    for algorithm in check.algorithms:
+        if algorithm == check.judged:
             continue
         members = list(groups.get(algorithm, {}).values())
         found, why = match(impb["cell"], [m["cell"] for m in members])
@@ -101,5 +163,5 @@ def _judge(impb: dict[str, Any], groups: Mapping[str, Mapping[str, dict[str, Any
         cell_key=cell_key(impb["cell"]),
         runs=len(impb["curves"]),
         compared=compared,
-        claims=check_claims(curves, impb["an"]),
+        claims=check.check(curves, impb["an"]),
     )

@@ -15,7 +15,8 @@ from pydantic import ValidationError
 from worker.checkpoint import DEFAULT_CHECKPOINT_EVERY
 from worker.cli.arguments import non_negative_int, positive_int
 from worker.errors import CliError
-from worker.settings import RunSettings, algorithms
+from worker.plugins import registry
+from worker.settings import DEFAULT_WORLD, RunSettings, algorithms
 
 
 def _error(message: str) -> CliError:
@@ -33,10 +34,15 @@ def validation_message(exc: ValidationError) -> str:
 def settings_from(args: argparse.Namespace, base: dict[str, Any] | None = None) -> RunSettings:
     """RunSettings from a config file's data and the command line (flags win)."""
     data = dict(base or {})
-    for key in ("algorithm", "seed", "iterations"):
+    for key, field in (
+        ("algorithm", "algorithm"),
+        ("seed", "seed"),
+        ("iterations", "iterations"),
+        ("world", "world_name"),
+    ):
         value = getattr(args, key, None)
         if value is not None:
-            data[key] = value
+            data[field] = value
     try:
         return RunSettings.model_validate(data)
     except ValidationError as exc:
@@ -178,7 +184,17 @@ def _threads(text: str) -> int:
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     r = sub.add_parser("run", help="one run on this machine, results in a directory")
-    r.add_argument("--algorithm", choices=algorithms(), help="required unless --resume")
+    r.add_argument(
+        "--algorithm",
+        choices=algorithms(),
+        help="an installed learner (impb plugins lists them); required unless --resume",
+    )
+    r.add_argument(
+        "--world",
+        choices=list(registry.worlds()),
+        metavar="NAME",
+        help=f"an installed world: {', '.join(registry.worlds())} (default {DEFAULT_WORLD})",
+    )
     r.add_argument("--seed", type=non_negative_int, default=0)
     r.add_argument("--iterations", type=positive_int, default=None, help="default 25000")
     r.add_argument("--config", help="JSON file of settings (learner, world, evaluation)")

@@ -40,6 +40,7 @@ def _register_optional(sub: argparse._SubParsersAction[argparse.ArgumentParser])
     (the ``impb.commands`` entry points): this package never imports the server itself."""
     from worker.cli.experiment import register as register_runs
     from worker.cli.export import register as register_export
+    from worker.cli.plugins import register as register_plugins
     from worker.cli.slurm import register as register_slurm
     from worker.cli.study import register as register_study
     from worker.cli.sweep import register as register_sweep
@@ -51,6 +52,7 @@ def _register_optional(sub: argparse._SubParsersAction[argparse.ArgumentParser])
     register_study(sub)
     register_agent(sub)
     register_slurm(sub)
+    register_plugins(sub)
     for ep in entry_points(group="impb.commands"):
         ep.load()(sub)
 

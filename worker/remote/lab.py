@@ -9,6 +9,7 @@
     lab.curves(experiment=exp.id)                # long format: run, iteration, space, error
     lab.runs(experiment_id=exp.id, learner__local_noise=0.05, sort="global_error")
     lab.episodes(run_id)                         # the episode log as numpy arrays
+    lab.plugins()                                # the worlds and learners the server runs
 
 Tables are pandas DataFrames when pandas is installed (``pip install impb-lab[notebook]``);
 without it they are lists of dicts, and the first such answer says how to get DataFrames. Built
@@ -250,14 +251,22 @@ class Lab:
         tags: Sequence[str] = (),
         notes: str = "",
         max_attempts: int | None = None,
+        world: str | None = None,
     ) -> Experiment:
-        """Queue an experiment: algorithms x grid cells x seeds (``seeds=3``: seeds 0, 1, 2)."""
+        """Queue an experiment: algorithms x grid cells x seeds (``seeds=3``: seeds 0, 1, 2).
+
+        ``algorithms`` are any learners installed on the server and ``world`` one of its worlds
+        (``plugins()`` lists both; the server's default world, the arm, when None); an unknown
+        name is refused by the server, naming the installed ones."""
+        shared = dict(settings or {})
+        if world is not None:
+            shared["world_name"] = world
         body: dict[str, Any] = {
             "name": name,
             "description": description,
             "algorithms": list(algorithms),
             "seeds": list(range(seeds)) if isinstance(seeds, int) else list(seeds),
-            "settings": settings or {},
+            "settings": shared,
             "grid": grid or {},
             "tags": list(tags),
             "notes": notes,
@@ -266,6 +275,12 @@ class Lab:
             body["max_attempts"] = max_attempts
         got = self._call("POST", "/api/experiments", json=body)
         return Experiment(self, got["id"])
+
+    def plugins(self) -> dict[str, Any]:
+        """The worlds and learners the server runs (``GET /api/plugins``), as data: ``worlds``
+        and ``learners`` (name, version, label, settings' JSON schema, what each declares) in
+        the server's order, and ``broken``, the entry points that failed to load there."""
+        return self._get_object("/api/plugins")
 
     def experiment(self, experiment_id: int) -> Experiment:
         exp = Experiment(self, experiment_id)

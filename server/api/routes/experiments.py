@@ -189,7 +189,8 @@ def get_cell_histograms(experiment_id: ExperimentId, db: DbDep, _: AnyToken) -> 
 @router.get("/{experiment_id}/claims", response_model=ExperimentClaims)
 def get_claims(experiment_id: ExperimentId, db: DbDep, _: AnyToken) -> Response:
     """The paper's claims per IM-PB cell, each against SAGG-RIAC's matching cell and the
-    baselines' (docs/model.md, "Reading the claims"): verdicts with their p, finished runs only."""
+    baselines' (docs/model.md, "Reading the claims"): verdicts with their p, finished runs only.
+    404 for an experiment whose world declares no claims (only the arm's experiments have any)."""
     return Response(
         verdicts.experiment_claims_json(db, experiment_id), media_type="application/json"
     )

@@ -1,5 +1,7 @@
 // The dashboard's chart colours, in one place: the palette lines take in order, each
 // algorithm's own colour (the same on every page), and the strategies' colours.
+import { context } from "./common.js";
+
 export const PALETTE = [
   "#1f5fbf",
   "#d9480f",
@@ -11,12 +13,24 @@ export const PALETTE = [
   "#495057",
 ];
 
-export const ALGORITHM_COLOURS = {
-  RandomPolicy: "#495057",
-  "SAGG-RIAC": "#2b8a3e",
-  "Random-PB": "#d9480f",
-  "IM-PB": "#1f5fbf",
-};
+// Each installed learner's colour: the one its declaration gives (the page context, from the
+// registry), else the palette's next colour no learner has taken, in the registry's order.
+function learnerColours(learners) {
+  const out = {};
+  const taken = new Set(learners.map((l) => l.colour).filter(Boolean));
+  const free = PALETTE.filter((c) => !taken.has(c));
+  let next = 0;
+  for (const l of learners) {
+    if (l.colour) out[l.name] = l.colour;
+    else {
+      out[l.name] = free.length ? free[next % free.length] : PALETTE[next % PALETTE.length];
+      next++;
+    }
+  }
+  return out;
+}
+
+export const ALGORITHM_COLOURS = learnerColours(context.learners || []);
 
 // The run page's "Strategy chosen" layers, in the order /choices lists them.
 export const STRATEGY_COLOURS = ["#495057", "#1f5fbf", "#d9480f"];

@@ -1,8 +1,11 @@
 // Shared helpers of every page: the API client, DOM building (textContent only), formatting.
 
 const ctxNode = document.getElementById("impb-context");
-// What the server renders into every page (base.html): the spaces, algorithms, strategies.
-export const context = ctxNode ? JSON.parse(ctxNode.textContent) : { spaces: [], algorithms: [] };
+// What the server renders into every page (base.html): the spaces, algorithms, strategies, and
+// the installed learners (label, declared colour) and worlds (label, whether they have claims).
+export const context = ctxNode
+  ? JSON.parse(ctxNode.textContent)
+  : { spaces: [], algorithms: [], learners: [], worlds: [] };
 // The polling interval of the live pages; ?poll_ms= shortens it (the browser tests do).
 export const pollMs = Number(new URLSearchParams(location.search).get("poll_ms")) || 1500;
 

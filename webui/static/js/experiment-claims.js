@@ -1,11 +1,14 @@
 // The experiment page's "Claims" section: the verdicts of /api/experiments/{id}/claims per
-// IM-PB cell (docs/model.md, "Reading the claims"), each with its p and comparison count.
+// IM-PB cell (docs/model.md, "Reading the claims"), each with its p and comparison count. The
+// claims are the paper's: the section is shown only when the experiment's world declares them
+// (the arm; the page context's worlds), and removed for any other world.
 
-import { api, el, fmt, plural, poll } from "./common.js";
+import { api, context, el, fmt, plural, poll } from "./common.js";
 import { hook } from "./hooks.js";
 
 const root = document.getElementById("experiment");
 const id = Number(root.dataset.experimentId);
+const section = document.getElementById("claims-section");
 const status = document.getElementById("claims-status");
 const holder = document.getElementById("claims-cells");
 let last = null;
@@ -169,4 +172,19 @@ async function refresh() {
   return true;
 }
 
-poll(refresh, 5000);
+// A stored experiment that names no world is of the default one, the arm (worker/settings.py).
+const worldOf = (exp) => exp.settings?.world_name || "arm";
+
+async function start() {
+  const exp = await api(`/api/experiments/${id}`);
+  const world = (context.worlds || []).find((w) => w.name === worldOf(exp));
+  if (!world?.claims) {
+    section.remove();
+    hook.claims = null;
+    return;
+  }
+  section.hidden = false;
+  poll(refresh, 5000);
+}
+
+start().catch((e) => console.error(e));

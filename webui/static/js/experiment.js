@@ -283,8 +283,11 @@ function drawKeySettings(exp) {
   const its = grid.iterations
     ? grid.iterations.map((v) => v.toLocaleString("en-US")).join(", ")
     : (exp.settings?.iterations ?? "–").toLocaleString("en-US");
+  const worldName = exp.settings?.world_name || "arm";
+  const world = (context.worlds || []).find((w) => w.name === worldName);
   document.getElementById("exp-key-settings").replaceChildren(
     fact("algorithms", exp.algorithms.join(", ")),
+    fact("world", world ? `${world.label} (${worldName})` : worldName),
     fact(
       "seeds",
       exp.seeds.length > 6

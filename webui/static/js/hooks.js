@@ -5,7 +5,8 @@
 //   arm         the arm animation's state: {steps, frame, done, result} (arm.js)
 //   cells       the experiment's cell table and curves (experiment-cells.js)
 //   cellsShown  the cells ticked in the table By cell (cell-selection.js)
-//   claims      the experiment's claims as last drawn (experiment-claims.js)
+//   claims      the experiment's claims as last drawn, null when its world has none
+//               (experiment-claims.js)
 //   experiment  the experiment page's data as last drawn (experiment.js)
 //   compare     the comparison page's data (compare.js)
 //   docs        the Swagger UI instance of /docs (api-docs.js)

@@ -34,7 +34,7 @@ function readBy(reads, algorithm, path) {
 function update(form, reads, preview) {
   const grid = {};
   for (const input of form.querySelectorAll("[data-kind]")) {
-    const v = values(input, (x) => x);
+    const v = input.disabled ? null : values(input, (x) => x);
     const field = input.closest(".field");
     if (field) field.classList.toggle("factor", !!v);
     if (v) grid[input.dataset.path.replace(/^settings\./, "")] = v;

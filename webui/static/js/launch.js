@@ -1,6 +1,7 @@
 // Launch page: build ExperimentCreate from the form; show the API's 422 errors at their fields.
 
 import { api, friendlyMessage } from "./common.js";
+import { chosenAlgorithms } from "./launch-choices.js";
 import { values as gridValues } from "./launch-grid.js";
 
 const form = document.getElementById("launch");
@@ -103,7 +104,7 @@ function body() {
   const out = {
     name: form.elements.name.value.trim(),
     description: form.elements.description.value,
-    algorithms: [...form.querySelectorAll('input[name="algorithms"]:checked')].map((i) => i.value),
+    algorithms: chosenAlgorithms(form),
     settings: {},
     grid: {},
   };
@@ -113,6 +114,8 @@ function body() {
     errors.push(["seeds", e.message]);
   }
   for (const input of form.querySelectorAll("[data-kind]")) {
+    // Not a setting of the chosen algorithms or world (launch-choices.js): not sent.
+    if (input.disabled) continue;
     // A list of values makes the field a factor of the grid: "1.2, 1.5" for a number,
     // "0, 1 | 0, 1, 2" for a list setting (launch-grid.js).
     const values = gridValues(input, parseNumber);
