@@ -120,13 +120,18 @@ def test_a_pages_modules_load_once_under_its_versions_path(
 
 
 def test_every_algorithm_has_its_colour_from_colours_js(page: Any, server: Server) -> None:
-    """colours.js holds one distinct colour for each algorithm the server runs, and the charts
-    take theirs from it (charts.js names no colour of its own for an algorithm)."""
+    """colours.js holds one distinct colour for each algorithm the server runs (its installed
+    learners, ``/api/plugins``: a declared colour or the palette's next), and the charts take
+    theirs from it (charts.js names no colour of its own for an algorithm)."""
     page.goto(server.url + "/")
     colours = page.evaluate(
         f"""async () => (await import('{VERSIONED_URL}/js/colours.js')).ALGORITHM_COLOURS"""
     )
-    assert sorted(colours) == sorted(ALGORITHMS)
+    with server.api() as api:
+        learners = api.get("/api/plugins").json()["learners"]
+    assert sorted(colours) == sorted(lr["name"] for lr in learners)
+    assert set(ALGORITHMS) <= set(colours)
+    assert all(colours[lr["name"]] == lr["colour"] for lr in learners if lr["colour"])
     assert len(set(colours.values())) == len(colours)
     for path in JS.glob("*.js"):
         if path.name != "colours.js":
