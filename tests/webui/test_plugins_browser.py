@@ -168,4 +168,3 @@ def test_the_launch_form_has_no_world_choice_with_one_world(page: Any, server: S
     page.goto(f"{server.url}/launch")
     choice = page.locator('[data-path="settings.world_name"]')
     assert choice.count() == (1 if len(worlds) > 1 else 0)
-
