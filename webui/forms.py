@@ -125,7 +125,12 @@ def launch_choices() -> dict[str, Any]:
             for d in learners.values()
         ],
         "worlds": [
-            {"name": d.name, "label": d.label, "features": sorted(d.features)}
+            {
+                "name": d.name,
+                "label": d.label,
+                "features": sorted(d.features),
+                "analysis_spaces": list(d.analysis_spaces),
+            }
             for d in registry.worlds().values()
         ],
     }

@@ -124,6 +124,8 @@ def test_a_plugin_learner_and_world_in_the_form_and_the_experiment_page(
     page.locator("details:has(#world-label) summary").click()
     assert page.locator('[data-field="settings.world.width"]').is_visible()
     assert page.locator("#world-label").inner_text() == "A plane (test world)"
+    # The analysed spaces follow the world's own (the plane has one space).
+    assert page.locator('[data-path="settings.evaluation.analysis_spaces"]').input_value() == "0"
     for name in ("IM-PB", "Random-PB"):
         box = page.locator(f'input[name="algorithms"][value="{name}"]')
         assert box.is_disabled() and not box.is_checked()
@@ -131,7 +133,6 @@ def test_a_plugin_learner_and_world_in_the_form_and_the_experiment_page(
     page.locator('[data-path="name"]').fill("plane sweep")
     page.locator('[data-path="seeds"]').fill("1")
     page.locator('[data-path="settings.iterations"]').fill("20")
-    page.locator('[data-path="settings.evaluation.analysis_spaces"]').fill("0")
     page.locator('[data-path="settings.world.width"]').fill("3")
     page.locator('[data-path="settings.learner.temperature"]').fill("0.9")
     page.locator(f'input[name="algorithms"][value="{test_plugins.LEARNER_NAME}"]').uncheck()
@@ -149,6 +150,7 @@ def test_a_plugin_learner_and_world_in_the_form_and_the_experiment_page(
     assert exp["settings"]["world_name"] == test_plugins.WORLD_NAME
     assert exp["settings"]["world"] == {"width": 3.0}
     assert "temperature" not in exp["settings"]["learner"]
+    assert exp["settings"]["evaluation"]["analysis_spaces"] == [0]
     # The claims are the arm's: an experiment of the plane has no panel, the arm's has one.
     page.goto(f"{plugin_server.url}/experiments/{exp_id}")
     page.wait_for_selector("#experiment[data-loaded=true]")

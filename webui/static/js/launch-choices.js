@@ -3,7 +3,8 @@
 // learner field is sent only when one of the chosen algorithms has it (its data-learners), a
 // world field only when the chosen world has it (data-worlds): the server refuses the others.
 // A field that is not a setting of the choice is disabled, which the form's body and the grid
-// preview skip; a learner needing what the chosen world does not offer cannot be chosen.
+// preview skip; a learner needing what the chosen world does not offer cannot be chosen; the
+// analysed spaces become the chosen world's.
 import { ALGORITHM_COLOURS } from "./colours.js";
 import { context } from "./common.js";
 
@@ -18,9 +19,19 @@ function chosenWorld(form) {
   return select ? select.value : (context.worlds || [])[0]?.name;
 }
 
+// The analysed spaces follow the chosen world's own (the form's default is the first world's).
+function analysedSpaces(form, decl) {
+  const input = form.querySelector('[data-path="settings.evaluation.analysis_spaces"]');
+  if (input && decl?.analysis_spaces?.length) input.value = decl.analysis_spaces.join(", ");
+}
+
+let shownWorld = null;
 export function update(form, worlds) {
   const world = chosenWorld(form);
-  const offers = new Set(worlds.find((w) => w.name === world)?.features || []);
+  const chosen = worlds.find((w) => w.name === world);
+  if (shownWorld !== null && shownWorld !== world) analysedSpaces(form, chosen);
+  shownWorld = world;
+  const offers = new Set(chosen?.features || []);
   for (const box of form.querySelectorAll('input[name="algorithms"]')) {
     const missing = JSON.parse(box.dataset.needs || "[]").filter((f) => !offers.has(f));
     const label = box.closest("label");
@@ -60,6 +71,11 @@ if (form) {
   const worlds = JSON.parse(form.dataset.worlds || "[]");
   const refresh = () => update(form, worlds);
   form.addEventListener("change", refresh);
-  form.addEventListener("reset", () => setTimeout(refresh, 0));
+  form.addEventListener("reset", () =>
+    setTimeout(() => {
+      shownWorld = null;
+      refresh();
+    }, 0),
+  );
   refresh();
 }
