@@ -190,17 +190,7 @@ class RunSettings(BaseModel):
         name, settings = info.data.get("world_name"), info.data.get("world")
         if name is None or settings is None:
             return ev
-        world = registry.world(name)
-        own = world.analysis_spaces
-        if "analysis_spaces" not in ev.model_fields_set and own and own != ev.analysis_spaces:
-            ev = ev.model_copy(update={"analysis_spaces": own})
-        n = len(world.shape(settings).spaces)
-        bad = [i for i in ev.analysis_spaces if i >= n]
-        if bad:
-            raise ValueError(
-                f"analysis_spaces: space {bad[0]} does not exist: the world has spaces 0..{n - 1}"
-            )
-        return ev
+        return evaluation_in_world(ev, name, settings)
 
     @model_validator(mode="after")
     def _fits_the_world(self) -> RunSettings:
@@ -227,6 +217,22 @@ class RunSettings(BaseModel):
 
     def world_plugin(self) -> WorldDeclaration:
         return registry.world(self.world_name)
+
+
+def evaluation_in_world(ev: EvaluationConfig, name: str, settings: Any) -> EvaluationConfig:
+    """``ev`` with the world's own analysed spaces where it does not name them, checked to be
+    among the world's spaces (a sweep's shared settings and a run's alike)."""
+    world = registry.world(name)
+    own = world.analysis_spaces
+    if "analysis_spaces" not in ev.model_fields_set and own and own != ev.analysis_spaces:
+        ev = ev.model_copy(update={"analysis_spaces": own})
+    n = len(world.shape(settings).spaces)
+    bad = [i for i in ev.analysis_spaces if i >= n]
+    if bad:
+        raise ValueError(
+            f"analysis_spaces: space {bad[0]} does not exist: the world has spaces 0..{n - 1}"
+        )
+    return ev
 
 
 def world_section(name: str, value: Any) -> BaseModel:

@@ -18,6 +18,7 @@ from worker.settings import (
     WorldName,
     WorldSection,
     algorithms,
+    evaluation_in_world,
     shared_learner_section,
     world_section,
 )
@@ -41,8 +42,10 @@ class SweepSettings(BaseModel):
     iterations: Integer = Field(25_000, ge=1, le=1_000_000)
     world_name: WorldName = DEFAULT_WORLD
     learner: LearnerSection = Field(default_factory=dict, description="the learners' settings")
-    world: WorldSection = Field(default_factory=dict, description="the world's settings")
-    evaluation: EvaluationConfig = EvaluationConfig()
+    world: WorldSection = Field(
+        default_factory=dict, validate_default=True, description="the world's settings"
+    )
+    evaluation: EvaluationConfig = Field(EvaluationConfig(), validate_default=True)
 
     @field_validator("learner", mode="before")
     @classmethod
@@ -55,6 +58,12 @@ class SweepSettings(BaseModel):
     def _world(cls, v: Any, info: ValidationInfo) -> Any:
         name = info.data.get("world_name")
         return v if name is None else world_section(name, v)
+
+    @field_validator("evaluation", mode="after")
+    @classmethod
+    def _evaluation(cls, v: EvaluationConfig, info: ValidationInfo) -> EvaluationConfig:
+        name, world = info.data.get("world_name"), info.data.get("world")
+        return v if name is None or world is None else evaluation_in_world(v, name, world)
 
 
 def _check_seeds(v: list[int]) -> list[int]:

@@ -13,6 +13,7 @@ import pytest
 from tests.helpers import registered_plugins as test_plugins
 from tests.helpers.live_server import LiveServer
 from worker.learners.declarations import ALGORITHMS
+from worker.plugins import registry
 from worker.remote.lab import Lab, LabError
 from worker.world.config import WorldConfig
 from worker.world.declaration import arm_shape
@@ -38,7 +39,10 @@ def test_the_plugins_route_lists_every_installed_world_and_learner(
     worlds = {w["name"]: w for w in got["worlds"]}
     learners = {lr["name"]: lr for lr in got["learners"]}
     assert list(worlds) == ["arm", test_plugins.WORLD_NAME]  # the declared order
-    assert list(learners) == [*ALGORITHMS, test_plugins.LEARNER_NAME]
+    # The paper's four first (their declared order), then every other installed one (the
+    # example plugin where ./dev installed it) and the test's, in the registry's order.
+    assert list(learners) == list(registry.learners())
+    assert list(learners)[:4] == list(ALGORITHMS) and test_plugins.LEARNER_NAME in learners
     arm, plane = worlds["arm"], worlds[test_plugins.WORLD_NAME]
     assert arm["has_claims"] and arm["has_view"] and not plane["has_claims"]
     assert not plane["has_view"]
@@ -81,16 +85,15 @@ def test_the_form_schema_holds_every_learners_fields_with_who_reads_them(
     assert temperature["learners"] == [test_plugins.LEARNER_NAME]
     assert temperature["read_by"] == [test_plugins.LEARNER_NAME]
     assert fields["settings.learner.cost_procedure"]["read_by"] == ["IM-PB"]
-    assert set(fields["settings.learner.gamma"]["learners"]) == {
-        *ALGORITHMS,
-        test_plugins.LEARNER_NAME,
-    }
+    having_gamma = {n for n, d in registry.learners().items() if "gamma" in d.settings.model_fields}
+    assert {*ALGORITHMS, test_plugins.LEARNER_NAME} <= having_gamma
+    assert set(fields["settings.learner.gamma"]["learners"]) == having_gamma
     assert fields["settings.world.width"]["worlds"] == [test_plugins.WORLD_NAME]
     assert fields["settings.world.floor"]["worlds"] == ["arm"]
     world = fields["settings.world_name"]  # two worlds installed: a choice
     assert world["kind"] == "choice" and world["default"] == "arm"
     assert [o["value"] for o in world["options"]] == ["arm", test_plugins.WORLD_NAME]
-    assert [lr["name"] for lr in schema["learners"]] == [*ALGORITHMS, test_plugins.LEARNER_NAME]
+    assert [lr["name"] for lr in schema["learners"]] == list(registry.learners())
     # Why the form sends a learner field only for the algorithms having it: the server refuses
     # a setting none of the sweep's algorithms has.
     r = api.post(

@@ -3,6 +3,7 @@ spaces, policy width and benchmark from its declaration (docs/plugins.md), never
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -112,3 +113,27 @@ def test_the_papers_learners_run_in_another_world(
     again: list[EpisodeBatch] = []
     run(_settings(algorithm, 3), on_batch=again.append)
     assert EpisodeBatch.concatenate(again).digest() == log.digest()
+
+
+def test_a_sweep_of_another_world_analyses_that_worlds_spaces(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """A sweep that names no analysed spaces takes its world's (``analysis_spaces``), so a world
+    with fewer spaces than the arm's default needs no evaluation section at all."""
+    from server.schemas.experiments import ExperimentCreate
+
+    one_space = dataclasses.replace(
+        SLIDE,
+        name="slide1",
+        shape=lambda s: dataclasses.replace(_shape(s), spaces=_shape(s).spaces[:1]),
+        benchmark=lambda s: _benchmark(s)[:1],
+        analysis_spaces=(0,),
+    )
+    install(monkeypatch, SLIDE, one_space)
+    body = {"name": "x", "algorithms": ["IM-PB", "RandomPolicy"], "seeds": [0]}
+    got = ExperimentCreate.model_validate({**body, "settings": {"world_name": "slide1"}})
+    assert got.settings.evaluation.analysis_spaces == (0,)
+    run = RunSettings.model_validate({**got.settings.model_dump(mode="json"), "algorithm": "IM-PB"})
+    assert run.evaluation.analysis_spaces == (0,)
+    got = ExperimentCreate.model_validate({**body, "settings": {"world_name": "slide"}})
+    assert got.settings.evaluation.analysis_spaces == (0, 1)

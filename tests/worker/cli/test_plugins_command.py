@@ -13,6 +13,7 @@ from pathlib import Path
 
 from tests.helpers import registered_plugins as test_plugins
 from worker.learners.declarations import ALGORITHMS
+from worker.plugins import registry
 
 ROOT = Path(__file__).resolve().parents[3]
 IMPB = shutil.which("impb", path=str(Path(sys.executable).parent)) or "impb"
@@ -35,8 +36,10 @@ def test_impb_plugins_lists_the_installed_worlds_and_learners_with_their_version
     lines = out.stdout.splitlines()
     assert lines[0] == "worlds:" and lines[1].startswith("  arm 1.0: ")
     learners = lines[lines.index("learners:") + 1 :]
-    assert [line.split()[0] for line in learners] == list(ALGORITHMS)
-    assert all(line.split()[1] == "1.0:" for line in learners)
+    # The paper's four at 1.0, then any other installed learner (the example plugin, ./dev).
+    assert [line.split()[0] for line in learners] == list(registry.learners())
+    assert [line.split()[0] for line in learners][:4] == list(ALGORITHMS)
+    assert all(line.split()[1] == "1.0:" for line in learners[:4])
     assert "broken" not in out.stdout
 
 
