@@ -17,6 +17,8 @@ from tests.helpers import registered_plugins as test_plugins
 from tests.helpers.browser import ROOT, Server, login_link
 from tests.helpers.procs import STARTUP_S
 from webui.assets import VERSIONED_URL
+from worker.learners.declarations import ALGORITHMS
+from worker.plugins import registry
 
 pytestmark = pytest.mark.timeout(240)
 
@@ -137,6 +139,10 @@ def test_a_plugin_learner_and_world_in_the_form_and_the_experiment_page(
     page.locator('[data-path="settings.learner.temperature"]').fill("0.9")
     page.locator(f'input[name="algorithms"][value="{test_plugins.LEARNER_NAME}"]').uncheck()
     assert page.locator('[data-path="settings.learner.temperature"]').is_disabled()
+    for name in registry.learners():  # other installed learners (the example plugin): unticked
+        box = page.locator(f'input[name="algorithms"][value="{name}"]')
+        if name not in ALGORITHMS and box.count() and box.is_enabled():
+            box.uncheck()
     page.get_by_role("button", name="Launch").click()
     page.wait_for_url("**/runs?experiment_id=*")
     exp_id = int(page.url.rsplit("=", 1)[1])

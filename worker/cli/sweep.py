@@ -133,16 +133,17 @@ def _plan(body: dict[str, Any]) -> list[PlannedRun]:
 
     from worker import grid as grids
 
-    algorithms = body["algorithms"]
-    bad = [a for a in algorithms if a not in algorithms()]
+    chosen = body["algorithms"]
+    installed = algorithms()
+    bad = [a for a in chosen if a not in installed]
     if bad:
-        raise CliError(f"algorithms: unknown {bad[0]!r} (choose from {', '.join(algorithms())})")
+        raise CliError(f"algorithms: unknown {bad[0]!r} (choose from {', '.join(installed)})")
     seeds = body["seeds"]
     if not isinstance(seeds, list) or not all(isinstance(s, int) and s >= 0 for s in seeds):
         raise CliError("seeds: a count or a list of whole numbers >= 0")
     settings = body.get("settings") or {}
     try:
-        return grids.plan(settings, body.get("grid") or {}, algorithms, seeds)
+        return grids.plan(settings, body.get("grid") or {}, chosen, seeds)
     except grids.GridError as exc:
         raise CliError(str(exc)) from None
     except ValidationError as exc:
