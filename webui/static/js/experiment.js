@@ -12,7 +12,6 @@ import { hook } from "./hooks.js";
 
 const root = document.getElementById("experiment");
 const id = Number(root.dataset.experimentId);
-const HIST_SPACES = ["Omega0", "Omega1", "Omega2"];
 const spaceLabel = Object.fromEntries(context.spaces.map((s) => [s.name, s.label]));
 
 // Values of `its` mapped onto the sorted union `x` (null where a series has no point).
@@ -81,10 +80,22 @@ function drawCurves(curves, live, cap) {
   }
 }
 
+// The spaces the policy-size analysis read (the world's analysis_spaces), in the world's order;
+// before any run is analysed, the world's first three.
+function histSpaces(hists) {
+  const algos = Object.values(hists.algorithms);
+  const names = context.spaces.map((s) => s.name);
+  const analysed = names.filter((n) => algos.some((a) => a.spaces[n]));
+  return analysed.length ? analysed : names.slice(0, 3);
+}
+
 function drawHistograms(hists) {
   const grid = document.getElementById("hist-grid");
-  if (!grid.children.length) {
-    for (const s of HIST_SPACES) {
+  const spaces = histSpaces(hists);
+  if (grid.dataset.spaces !== spaces.join("\n")) {
+    grid.replaceChildren();
+    grid.dataset.spaces = spaces.join("\n");
+    for (const s of spaces) {
       grid.append(
         el(
           "figure",
@@ -101,7 +112,7 @@ function drawHistograms(hists) {
     }
   }
   const algos = Object.keys(hists.algorithms);
-  for (const s of HIST_SPACES) {
+  for (const s of spaces) {
     const node = document.getElementById(`hist-${s}`);
     const withData = algos.filter((a) => hists.algorithms[a].spaces[s]);
     if (!withData.length) {
