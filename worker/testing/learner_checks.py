@@ -14,9 +14,9 @@ import numpy as np
 from pydantic import BaseModel
 
 from worker.plugins import LearnerDeclaration, RecordField, WorldDeclaration, WorldShape, registry
-from worker.plugins.registry import NAME
 from worker.protocol import EXPLORATIONS, STRATEGIES, EpisodeBatch
 from worker.settings import DEFAULT_WORLD, EvaluationConfig, RunSettings
+from worker.testing.declaration_checks import check_identity
 from worker.testing.errors import ConformanceError
 from worker.testing.loading import load
 from worker.testing.records import first_difference, same_value
@@ -76,16 +76,7 @@ def check_learner(
 
 def check_declaration(declaration: LearnerDeclaration) -> str:
     """The declaration's fields; the learner's name as the messages say it."""
-    raw = getattr(declaration, "name", None)
-    name = f"learner {raw!r}"
-    if not isinstance(raw, str) or not NAME.match(raw):
-        raise ConformanceError(
-            name, "name", "a name is 1-64 letters, digits or _.+- (a letter first)"
-        )
-    for field in ("version", "label", "implementation"):
-        value = getattr(declaration, field, None)
-        if not isinstance(value, str) or not value.strip():
-            raise ConformanceError(name, field, f"must be a non-empty string, not {value!r}")
+    name = check_identity("learner", declaration)
     model = declaration.settings
     check_settings(name, model)
     for field in ("reads", "needs"):

@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 
 from worker.plugins import OutcomeSpace, PolicySpace, WorldDeclaration, WorldShape
-from worker.plugins.registry import NAME
+from worker.testing.declaration_checks import check_identity
 from worker.testing.errors import ConformanceError
 from worker.testing.loading import load
 from worker.testing.settings_checks import check_settings
@@ -60,16 +60,7 @@ def check_world(declaration: WorldDeclaration, *, seed: int = 0, sizes: int = SI
 
 
 def _world_name(declaration: WorldDeclaration) -> str:
-    raw = getattr(declaration, "name", None)
-    name = f"world {raw!r}"
-    if not isinstance(raw, str) or not NAME.match(raw):
-        raise ConformanceError(
-            name, "name", "a name is 1-64 letters, digits or _.+- (a letter first)"
-        )
-    for field in ("version", "label", "implementation"):
-        value = getattr(declaration, field, None)
-        if not isinstance(value, str) or not value.strip():
-            raise ConformanceError(name, field, f"must be a non-empty string, not {value!r}")
+    name = check_identity("world", declaration)
     if not isinstance(declaration.features, frozenset) or not all(
         isinstance(f, str) for f in declaration.features
     ):
