@@ -24,6 +24,7 @@ from worker.plugins.declarations import LearnerDeclaration, WorldDeclaration
 __all__ = [
     "LEARNERS_GROUP",
     "WORLDS_GROUP",
+    "TargetError",
     "UnknownPluginError",
     "broken",
     "implementation",
@@ -31,6 +32,7 @@ __all__ = [
     "learner",
     "learners",
     "reload",
+    "resolve",
     "world",
     "worlds",
 ]
@@ -116,17 +118,30 @@ def installed() -> dict[str, dict[str, str]]:
     }
 
 
-def implementation(decl: WorldDeclaration | LearnerDeclaration) -> Any:
-    """The object ``decl.implementation`` names (``"module:attr"``), imported now: workers only."""
-    module, _, attr = decl.implementation.partition(":")
-    if not module or not attr:
-        raise ValueError(
-            f"{decl.name}: implementation must be 'module:attr', not {decl.implementation!r}"
-        )
+class TargetError(ValueError):
+    """A ``"module:attr"`` string that is not of that form."""
+
+
+def resolve(target: str) -> Any:
+    """The object ``target`` (``"module:attr"``, the attribute possibly dotted) names, imported
+    now; ``TargetError`` for a string not of that form, the import's own error otherwise."""
+    module, sep, attr = target.partition(":")
+    if not sep or not module or not attr:
+        raise TargetError(f"{target!r} is not 'module:attr'")
     obj: Any = importlib.import_module(module)
     for part in attr.split("."):
         obj = getattr(obj, part)
     return obj
+
+
+def implementation(decl: WorldDeclaration | LearnerDeclaration) -> Any:
+    """The object ``decl.implementation`` names (``"module:attr"``), imported now: workers only."""
+    try:
+        return resolve(decl.implementation)
+    except TargetError:
+        raise ValueError(
+            f"{decl.name}: implementation must be 'module:attr', not {decl.implementation!r}"
+        ) from None
 
 
 def reload() -> None:
