@@ -45,7 +45,12 @@ def test_worker_never_imports_server_or_webui():
 
 # The paper's learners' light halves: their package (whose ``__init__`` loads nothing), their
 # declarations (the entry points) and their settings model.
-LIGHT_HALVES = ["worker.learners", "worker.learners.config", "worker.learners.declarations"]
+LIGHT_HALVES = [
+    "worker.learners",
+    "worker.learners.config",
+    "worker.learners.declarations",
+    "worker.learners.procedure_fields",
+]
 
 
 def test_server_and_dashboard_import_no_learner_code():

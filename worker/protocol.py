@@ -278,7 +278,8 @@ def default_layout() -> BatchLayout:
 
 def layout_of(settings: RunSettings) -> BatchLayout:
     """A run's layout: its world's shape (``run_shape``) and its learner's record fields."""
-    return BatchLayout.of(run_shape(settings), settings.learner_plugin().record_fields)
+    shape = run_shape(settings)
+    return BatchLayout.of(shape, settings.learner_plugin().fields_for(settings.learner, shape))
 
 
 LayoutLike = BatchLayout | WorldShape | None

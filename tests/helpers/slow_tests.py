@@ -9,6 +9,9 @@ from __future__ import annotations
 # 8-20 (shared; idle, about half). 10 s or more is slow: ``./dev test --quick`` leaves them out.
 # The figures also order the collection (longest first); a test not listed counts 1 s.
 SLOW_BY_FILE: dict[str, dict[str, float]] = {
+    "tests/examples/test_random_goal_live.py": {
+        "test_an_experiment_of_the_example_and_a_core_learner_runs_on_a_real_worker": 12,
+    },
     "tests/reliability/test_reap_race.py": {
         "test_two_servers_reaping_and_claiming_never_double_lease_or_lose_a_run": 24,
     },
@@ -47,6 +50,12 @@ SLOW_BY_FILE: dict[str, dict[str, float]] = {
         "test_cancelled_run_stops_its_worker_and_sigterm_gives_runs_back": 10,
         "test_lease_expires_when_a_worker_dies": 15,
         "test_sweep_runs_to_completion_and_matches_direct_runs": 28,
+    },
+    "tests/server/test_no_engine_in_server.py": {
+        "test_every_page_and_view_of_every_worlds_runs_answers": 21,
+    },
+    "tests/server/test_plugin_workers.py": {
+        "test_workers_claim_only_what_they_have_and_the_run_left_says_why": 10,
     },
     "tests/slurm/test_slurm.py": {
         "test_a_4x2_experiment_runs_to_completion_on_the_cluster": 27,

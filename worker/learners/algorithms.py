@@ -21,9 +21,14 @@ Choices where the spec is silent:
 - With an empty memory (iteration 1) no procedure can be refined: Random-PB then executes a
   random policy, and IM-PB runs the policy strategy instead (which, with nothing in memory,
   explores randomly) and records and credits that strategy.
-- Novelty of a reached outcome uses the *final* record: a space reached by an earlier record
-  only (the pen broken later) adds no outcome point. A goal's distance ``d_att`` (``sgim-acts``)
-  and ``D_after`` (``memory``) use every record of the episode (docs/progress.md).
+- Novelty of a reached outcome uses the *final* record by default (``credit = "final"``): a
+  space reached by an earlier record only (the pen broken later) adds no outcome point; with
+  ``"every"`` each distinct outcome of the episode does (``worker.learners.credit``). A goal's
+  distance ``d_att`` (``sgim-acts``) and ``D_after`` (``memory``) use every record of the
+  episode either way (docs/progress.md).
+- Procedures of ``procedure_arity`` subtasks and nested down to ``procedure_depth`` levels
+  (docs/model.md, "Procedures of any depth and arity, and credit") record what the core
+  procedure fields cannot hold as record fields (``worker.learners.procedure_fields``).
 - ``D`` (distance to the nearest outcome) is capped at 1, the value for an empty space; it can
   never exceed 1 for outcomes inside the bounds anyway.
 """
@@ -36,11 +41,13 @@ from typing import Any, ClassVar
 import numpy as np
 
 from worker.learners.config import LearnerConfig
+from worker.learners.credit import credited
 from worker.learners.factory import make_world
 from worker.learners.interest_model import InterestModel
 from worker.learners.interest_tree import GOAL, OUTCOME
 from worker.learners.memory import EpisodicMemory
 from worker.learners.procedural_memory import ProceduralMemory
+from worker.learners.procedure_fields import procedure_field_values, procedure_record_fields
 from worker.learners.strategies import (
     ProcedureDraft,
     Refined,
@@ -50,6 +57,7 @@ from worker.learners.strategies import (
     random_procedure,
     refine,
 )
+from worker.plugins.declarations import RecordField
 from worker.protocol import EpisodeRecord, ProcedureRecord, Strategy
 from worker.settings import RunSettings, run_shape
 from worker.world import Execution, World
@@ -69,7 +77,13 @@ class Plan:
     draft: ProcedureDraft | None = None
     refined: Refined | None = None
 
-    def record(self, iteration: int, outcomes: np.ndarray) -> EpisodeRecord:
+    def record(
+        self,
+        iteration: int,
+        outcomes: np.ndarray,
+        fields: tuple[RecordField, ...] = (),
+    ) -> EpisodeRecord:
+        """The iteration's record; ``fields``: the learner's procedure record fields."""
         procedure = None
         if self.draft is not None and self.refined is not None:
             d, r = self.draft, self.refined
@@ -91,7 +105,14 @@ class Plan:
             procedure=procedure,
             policy=self.policy,
             outcomes=outcomes,
+            fields=self._field_values(fields) if fields else {},
         )
+
+    def _field_values(self, fields: tuple[RecordField, ...]) -> dict[str, np.ndarray]:
+        d, r = self.draft, self.refined
+        if d is None or r is None:
+            return procedure_field_values(fields, None, None, None, None, 0)
+        return procedure_field_values(fields, d.spaces, d.targets, r.refined, r.via, r.depth)
 
 
 class Learner:
@@ -100,6 +121,8 @@ class Learner:
     algorithm: ClassVar[str] = ""
     # The strategies its interest model chooses among (a subset of a record's), () for none.
     strategies: ClassVar[tuple[Strategy, ...]] = ()
+    # Whether it executes procedures (then it reads their depth and arity).
+    procedural: ClassVar[bool] = False
 
     def __init__(self, settings: RunSettings, world: World | None = None) -> None:
         self.settings = settings
@@ -116,8 +139,17 @@ class Learner:
         self.spaces_ = shape.spaces
         self.rng_ = np.random.default_rng(self.settings.seed)
         self.primitive_size_ = shape.policy.size
-        self.memory_ = EpisodicMemory(self.spaces_, cfg.gamma, self.primitive_size_)
-        self.procedures_ = ProceduralMemory(self.spaces_, cfg.gamma)
+        nested = self.procedural and cfg.procedure_depth > 1
+        self.arity_ = cfg.procedure_arity if self.procedural else 2
+        self.memory_ = EpisodicMemory(
+            self.spaces_, cfg.gamma, self.primitive_size_, track_origins=nested
+        )
+        self.procedures_ = ProceduralMemory(
+            self.spaces_, cfg.gamma, arity=self.arity_, keep_targets=nested
+        )
+        self.fields_: tuple[RecordField, ...] = (
+            procedure_record_fields(cfg, shape) if self.procedural else ()
+        )
         # K(strategy) is the setting ``cost_<strategy>``, read for the strategies it chooses
         # among only: a learner without an interest model needs no cost in its settings.
         costs = [getattr(cfg, f"cost_{s}") for s in self.strategies]
@@ -147,7 +179,7 @@ class Learner:
         """Learn from the execution of ``plan`` (the one ``produce`` returned last); its record."""
         self._learn(plan, execution)
         self.iteration_ += 1
-        return plan.record(self.iteration_, execution.outcomes)
+        return plan.record(self.iteration_, execution.outcomes, self.fields_)
 
     def step(self) -> EpisodeRecord:
         """One iteration in the learner's own world: produce, execute, perceive."""
@@ -164,7 +196,7 @@ class Learner:
         """
         plan = self.produce()
         outcomes = np.asarray(record.outcomes, dtype=float)
-        mine = plan.record(self.iteration_ + 1, outcomes)
+        mine = plan.record(self.iteration_ + 1, outcomes, self.fields_)
         if not (
             mine.iteration == record.iteration
             and mine.policy.shape == record.policy.shape
@@ -172,6 +204,7 @@ class Learner:
             and (mine.strategy, mine.mode, mine.goal_space, mine.goal, mine.exploration)
             == (record.strategy, record.mode, record.goal_space, record.goal, record.exploration)
             and mine.procedure == record.procedure
+            and _same_fields(mine.fields, record.fields)
         ):
             raise ValueError(f"replay: record {record.iteration} is not what this run planned")
         # A space's components are all NaN or none (worker.world), so its first one tells.
@@ -197,7 +230,7 @@ class Learner:
         return Plan(random_policy(self.rng_, self.config_, self.primitive_size_), "random")
 
     def _procedure_plan(self, draft: ProcedureDraft, **fields: Any) -> Plan:
-        refined = refine(self.memory_, self.config_, draft)
+        refined = refine(self.memory_, self.config_, draft, self.procedures_)
         return Plan(refined.policy, "procedure", draft=draft, refined=refined, **fields)
 
     def _learn(self, plan: Plan, execution: Execution) -> None:
@@ -205,27 +238,28 @@ class Learner:
         outcomes, reached = execution.outcomes, execution.reached
         interest = self.interest_
         track = interest is not None and plan.goal_space is not None
+        r, draft = plan.refined, plan.draft
+        stored = r is not None and r.complete and draft is not None
+        points = (
+            credited(outcomes, reached, self.spaces_, self.config_.credit)
+            if track or stored
+            else []
+        )
         if track:
             g = plan.goal_space
             assert g is not None and plan.goal is not None
-            final, final_reached = outcomes[-1], np.flatnonzero(reached[-1]).tolist()
-            points = [final[self.spaces_[i].slice] for i in final_reached]
+            spaces = [i for i, _ in points]
+            values = [v for _, v in points]
             if self.config_.progress == "memory":  # it needs D_before of the goal too
-                d = memory.distances([g, *final_reached], [plan.goal, *points])
+                d = memory.distances([g, *spaces], [plan.goal, *values])
                 d_goal, before = float(d[0]), d[1:].tolist()
             else:
-                d_goal, before = 1.0, memory.distances(final_reached, points).tolist()
-        memory.add(plan.policy, outcomes, reached)
-        r = plan.refined
-        if r is not None and r.refined_b.size and plan.draft is not None:
+                d_goal, before = 1.0, memory.distances(spaces, values).tolist()
+        memory.add(plan.policy, outcomes, reached, len(self.procedures_) if stored else -1)
+        if stored:
+            assert r is not None and draft is not None
             self.procedures_.add(
-                plan.draft.space_a,
-                r.refined_a,
-                plan.draft.space_b,
-                r.refined_b,
-                outcomes[-1],
-                reached[-1],
-                plan.policy.shape[0],
+                draft.spaces, r.refined, points, plan.policy.shape[0], targets=draft.targets
             )
         if not track:
             return
@@ -243,8 +277,8 @@ class Learner:
         # memory: D_before - D_after, never negative; sgim-acts: the attempt's competence.
         value = d_goal - min(d_goal, d_att) if self.config_.progress == "memory" else -d_att
         interest.add(g, plan.goal_normalized, value, s, GOAL)
-        for i, d in zip(final_reached, before, strict=True):
-            interest.add(i, memory.metric(i).normalize(final[self.spaces_[i].slice]), d, s, OUTCOME)
+        for (i, v), d in zip(points, before, strict=True):
+            interest.add(i, memory.metric(i).normalize(v), d, s, OUTCOME)
 
 
 class RandomPolicy(Learner):
@@ -260,11 +294,12 @@ class RandomPB(Learner):
     """Random Procedure Babbling: a random policy or a random procedure, refined, half and half."""
 
     algorithm = "Random-PB"
+    procedural = True
 
     def _plan(self) -> Plan:
         procedure = self.rng_.random() < self.config_.p_random_procedure
         if procedure and self.memory_.reached_spaces():
-            draft = random_procedure(self.rng_, self.memory_)
+            draft = random_procedure(self.rng_, self.memory_, self.arity_)
             return self._procedure_plan(draft, exploration="random")
         return self._random_policy_plan()
 
@@ -305,6 +340,14 @@ class IMPB(_GoalDriven):
 
     algorithm = "IM-PB"
     strategies = ("policy", "procedure")
+    procedural = True
+
+
+def _same_fields(a: Any, b: Any) -> bool:
+    """Two records' field values alike (NaN equal to NaN, as stored)."""
+    if sorted(a) != sorted(b):
+        return False
+    return all(np.array_equal(np.asarray(a[k]), np.asarray(b[k]), equal_nan=True) for k in a)
 
 
 LEARNERS: dict[str, type[Learner]] = {

@@ -9,13 +9,21 @@ from __future__ import annotations
 
 from typing import Any, Literal, get_args
 
-from pydantic import BaseModel, Field, model_validator
+from pydantic import (
+    BaseModel,
+    Field,
+    SerializerFunctionWrapHandler,
+    model_serializer,
+    model_validator,
+)
 
 from worker.settings_types import FINITE, Integer, Real
 
 __all__ = [
+    "CREDITS",
     "PROGRESS_BEFORE_THE_SETTING",
     "PROGRESS_MEASURES",
+    "Credit",
     "LearnerConfig",
     "Progress",
     "stored_section",
@@ -28,6 +36,16 @@ __all__ = [
 Progress = Literal["memory", "sgim-acts"]
 PROGRESS_MEASURES: tuple[Progress, ...] = get_args(Progress)
 PROGRESS_BEFORE_THE_SETTING = "memory"
+
+# Which records of an episode credit the interest model's outcome points and the procedural
+# memory (docs/model.md, "Procedures of any depth and arity, and credit").
+Credit = Literal["final", "every"]
+CREDITS: tuple[Credit, ...] = get_args(Credit)
+
+# Settings a dump leaves out at their default, the paper's behaviour: the settings every run
+# had before these existed, so a default run's stored settings (and anything keyed on them)
+# read the same as they always did.
+OMITTED_AT_DEFAULT = ("procedure_depth", "procedure_arity", "credit")
 
 
 class LearnerConfig(BaseModel):
@@ -64,6 +82,35 @@ class LearnerConfig(BaseModel):
     mode3_noise: Real = Field(0.05, ge=0, description="normalized")
     # Random-PB.
     p_random_procedure: Real = Field(0.5, ge=0, le=1)
+    # Procedures (docs/model.md, "Procedures of any depth and arity, and credit"); the
+    # defaults are the paper's procedures: two subtasks, each reached by a policy.
+    procedure_depth: Integer = Field(
+        1,
+        ge=1,
+        le=4,
+        description="levels of procedures a refinement may nest: 1, every subtask is reached by "
+        "a policy (paper); 2, a subtask best reached by a stored procedure is reached by that "
+        "procedure, refined in turn",
+    )
+    procedure_arity: Integer = Field(
+        2, ge=2, le=4, description="subtasks a procedure chains (paper: 2)"
+    )
+    credit: Credit = Field(
+        "final",
+        description="records of an episode that credit the interest model's outcome points and "
+        "the procedural memory: final (the last record, paper's reading) or every (each "
+        "distinct outcome a record reached)",
+    )
+
+    # No return annotation: pydantic then keeps the model's own schema for dumps (an annotated
+    # ``dict`` would make the serialization schema a bare object).
+    @model_serializer(mode="wrap")
+    def _dump(self, handler: SerializerFunctionWrapHandler):  # type: ignore[no-untyped-def]
+        data: dict[str, Any] = handler(self)
+        for name in OMITTED_AT_DEFAULT:
+            if name in data and getattr(self, name) == type(self).model_fields[name].default:
+                del data[name]
+        return data
 
     @model_validator(mode="after")
     def _check(self) -> LearnerConfig:
@@ -72,6 +119,8 @@ class LearnerConfig(BaseModel):
             raise ValueError(f"p_mode1 + p_mode2 + p_mode3 must sum to 1, not {total:g}")
         if self.max_random_size > self.max_policy_size:
             raise ValueError("max_random_size must not exceed max_policy_size")
+        if self.procedure_arity > self.max_policy_size:
+            raise ValueError("procedure_arity must not exceed max_policy_size")
         return self
 
 

@@ -9,6 +9,7 @@ and loaded by workers.
 from __future__ import annotations
 
 from worker.learners.config import LearnerConfig, stored_section
+from worker.learners.procedure_fields import procedure_record_fields
 from worker.plugins.declarations import LearnerDeclaration
 
 __all__ = ["ALGORITHMS", "IM_PB", "LEARNER_READS", "RANDOM_PB", "RANDOM_POLICY", "SAGG_RIAC"]
@@ -35,11 +36,18 @@ _INTEREST_MODEL = frozenset(
         "mode3_noise",
     }
 )
+# The procedures' shape (depth, arity) is read by both procedural learners; ``credit`` by the
+# two with an interest model (its outcome points; IM-PB's procedural memory too).
+_PROCEDURES = frozenset({"procedure_depth", "procedure_arity"})
 LEARNER_READS: dict[str, frozenset[str]] = {
     "RandomPolicy": _COMMON,
-    "Random-PB": _COMMON | {"p_random_procedure"},
-    "SAGG-RIAC": _COMMON | _POLICY_OPTIMIZATION | _INTEREST_MODEL | {"cost_policy"},
-    "IM-PB": _COMMON | _POLICY_OPTIMIZATION | _INTEREST_MODEL | {"cost_policy", "cost_procedure"},
+    "Random-PB": _COMMON | _PROCEDURES | {"p_random_procedure"},
+    "SAGG-RIAC": _COMMON | _POLICY_OPTIMIZATION | _INTEREST_MODEL | {"cost_policy", "credit"},
+    "IM-PB": _COMMON
+    | _POLICY_OPTIMIZATION
+    | _INTEREST_MODEL
+    | _PROCEDURES
+    | {"cost_policy", "cost_procedure", "credit"},
 }
 
 
@@ -55,6 +63,7 @@ def _declare(
         reads=LEARNER_READS[name],
         needs=frozenset({"sequences", "procedures"}) if "procedure" in strategies else frozenset(),
         strategies=strategies,
+        record_fields_for=procedure_record_fields if "procedure" in strategies else None,
         colour=colour,
         stored=stored_section,
         order=order,

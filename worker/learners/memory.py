@@ -24,6 +24,11 @@ whether an entry's distance is summed as its trees sum it (in order) or as its t
 (``einsum``'s two lanes), is replayed: the memory keeps the joint index's schedule (at a
 ``distances`` call, it indexes everything once more than ``max(256, 2 sqrt(n))`` entries have
 arrived since it last did) and, per space, how many entries it has indexed.
+
+A learner that nests procedures (``procedure_depth > 1``) asks the memory to keep each entry's
+*origin*: the id of the stored procedure whose whole execution the entry is (its last record),
+-1 for any other entry; the refinement then knows when the best entry for a subtask is a
+procedure's (docs/model.md, "Procedures of any depth and arity, and credit").
 """
 
 from __future__ import annotations
@@ -82,7 +87,7 @@ class PolicyView(Sequence[np.ndarray]):
 class _SpaceStore:
     """The entries reaching one space (their sizes are the groups of ``index``)."""
 
-    def __init__(self, space: OutcomeSpace) -> None:
+    def __init__(self, space: OutcomeSpace, track_origins: bool) -> None:
         self.metric = Metric(space)
         self.starts = RowBuffer((), np.int32)  # < 2**31 primitives: 10**8 iterations
         # Raw outcomes, searched in scaled units; sizes (<= 100) as the groups.
@@ -91,6 +96,7 @@ class _SpaceStore:
         )
         self.raw = self.index.points_buffer
         self.min_size = 0  # 0 while empty
+        self.origins = RowBuffer((), np.int32) if track_origins else None
 
     @property
     def sizes(self) -> RowBuffer:
@@ -100,14 +106,20 @@ class _SpaceStore:
 class EpisodicMemory:
     """Every entry of every executed policy, queryable per outcome space."""
 
-    def __init__(self, spaces: Sequence[OutcomeSpace], gamma: float, primitive_size: int) -> None:
+    def __init__(
+        self,
+        spaces: Sequence[OutcomeSpace],
+        gamma: float,
+        primitive_size: int,
+        track_origins: bool = False,
+    ) -> None:
         self.spaces = tuple(spaces)
         self.gamma = gamma
         self.primitive_size = primitive_size
         self._primitives = RowBuffer((primitive_size,))  # each primitive once
         self._prim_ids = RowBuffer((), np.int32)  # the executed policies, primitive by primitive
         self._chained: tuple[np.ndarray, np.ndarray] | None = None  # (policy, its primitives)
-        self._stores = [_SpaceStore(s) for s in self.spaces]
+        self._stores = [_SpaceStore(s, track_origins) for s in self.spaces]
         self._slices = [s.slice for s in self.spaces]
         self._n_entries = 0
         self._weights = integer_powers(gamma, 16)
@@ -118,8 +130,12 @@ class EpisodicMemory:
 
     # -- writing ---------------------------------------------------------------------------------
 
-    def add(self, policy: np.ndarray, outcomes: np.ndarray, reached: np.ndarray) -> None:
-        """Store the ``n`` entries of one executed policy (``(n, P)``, ``(n, 18)``, ``(n, 6)``)."""
+    def add(
+        self, policy: np.ndarray, outcomes: np.ndarray, reached: np.ndarray, origin: int = -1
+    ) -> None:
+        """Store the ``n`` entries of one executed policy (``(n, P)``, ``(n, 18)``, ``(n, 6)``);
+        ``origin``: the id of the procedure it executes (-1 if none), for a memory keeping
+        origins."""
         n = policy.shape[0]
         start = len(self._prim_ids)
         chained = self._chained
@@ -146,6 +162,8 @@ class EpisodicMemory:
             sizes = rows + 1
             store.starts.fill(start, end - at)
             store.index.add(outcomes[rows, sl], sizes)  # raw: the index scales them
+            if store.origins is not None:
+                store.origins.extend(np.where(rows == n - 1, origin, -1).astype(np.int32))
             first = int(sizes[0])
             if store.min_size == 0 or first < store.min_size:
                 store.min_size = first
@@ -185,6 +203,13 @@ class EpisodicMemory:
 
     def metric(self, i: int) -> Metric:
         return self._stores[i].metric
+
+    def origin(self, i: int, position: int) -> int:
+        """The procedure whose whole execution entry ``position`` of space ``i`` is, -1 if
+        none (a memory keeping origins)."""
+        origins = self._stores[i].origins
+        assert origins is not None, "this memory does not keep origins"
+        return int(origins.view[position])
 
     def weights(self) -> np.ndarray:
         """``gamma ** size``, indexed by size."""

@@ -1,14 +1,18 @@
 """The procedural memory (docs/model.md, "Memory"): every executed procedure, as refined.
 
-A procedure is stored as ``(space_a, t1', space_b, t2')`` where ``t1', t2'`` are the refined
-subtasks (the outcomes of the two entries actually chained), with the size of the executed policy
-and its outcome in each space its *final* record reached.
+A procedure of ``k`` subtasks (``procedure_arity``; the paper's are pairs) is stored as its spaces
+and refined subtasks ``(space_1, t1', ..., space_k, tk')`` (the outcomes of the entries actually
+chained), with the size of the executed policy and the outcomes it is credited with: per space,
+the *final* record's outcome (``credit = "final"``, the paper's reading) or each distinct outcome
+any of its records reached (``"every"``; the caller picks them, ``worker.learners.credit``).
+A learner that nests procedures (``procedure_depth > 1``) also keeps each procedure's subtasks as
+drafted (``targets``), the decomposition it re-refines when it reuses the procedure.
 
 Choice where the spec is silent: a procedure's ``perf`` for a goal in space ``i`` is
-``dn(final outcome in i, goal) * gamma ** size`` -- the same measure as an entry's, on the whole
+``dn(credited outcome in i, goal) * gamma ** size`` -- the same measure as an entry's, on the whole
 executed policy, the unit the procedural space optimizes. Per space, two ``GroupedIndex``es over
-the procedures whose final record reaches it: grouped by size (the least-``perf`` query giving the
-best procedure) and by pair of spaces (the local regression's candidates: "the procedures with the
+the procedures credited there: grouped by size (the least-``perf`` query giving the best
+procedure) and by tuple of spaces (the local regression's candidates: "the procedures with the
 best procedure's ``(space_a, space_b)`` that reach the goal's space"), both over one buffer of
 the procedures' raw outcomes (scaled where the indexes read them).
 """
@@ -26,8 +30,6 @@ from worker.learners.nn.index import GroupedIndex
 from worker.numerics.elementary import integer_powers
 from worker.world.spaces import OutcomeSpace
 
-WIDTH = 4  # the widest space; subtasks are NaN-padded to it
-
 
 @dataclass(frozen=True)
 class BestProcedure:
@@ -36,36 +38,54 @@ class BestProcedure:
     procedure: int
     perf: float
     dn: float
-    space_a: int
-    space_b: int
+    spaces: tuple[int, ...]
+
+
+def tuple_code(spaces: Sequence[int], n_spaces: int) -> int:
+    """A tuple of spaces as one group number: ``a * n + b`` for a pair, and so on."""
+    code = 0
+    for s in spaces:
+        code = code * n_spaces + int(s)
+    return code
 
 
 class _GoalSpaceStore:
-    def __init__(self, space: OutcomeSpace) -> None:
+    def __init__(self, space: OutcomeSpace, tuple_dtype: type[np.signedinteger]) -> None:
         self.metric = Metric(space)
         self.ids = RowBuffer((), np.int32)  # procedure ids, in insertion order
         scale = (self.metric.lo, self.metric.factor)  # raw outcomes stored, scaled when read
         self.by_size = GroupedIndex(space.dim, group_dtype=np.int16, scale=scale)  # sizes <= 100
-        # The same points grouped by pair: by_size's points, shared (by_size adds them).
-        self.by_pair = GroupedIndex(
-            space.dim, group_dtype=np.int16, points=self.by_size.points_buffer, scale=scale
-        )  # pairs < 36
+        # The same points grouped by tuple of spaces: by_size's points, shared (by_size adds them).
+        self.by_tuple = GroupedIndex(
+            space.dim, group_dtype=tuple_dtype, points=self.by_size.points_buffer, scale=scale
+        )
         self.raw = self.by_size.points_buffer
 
 
 class ProceduralMemory:
-    """Every executed procedure; least-``perf`` and same-pair k-nearest queries per space."""
+    """Every executed procedure; least-``perf`` and same-tuple k-nearest queries per space."""
 
-    def __init__(self, spaces: Sequence[OutcomeSpace], gamma: float) -> None:
+    def __init__(
+        self,
+        spaces: Sequence[OutcomeSpace],
+        gamma: float,
+        arity: int = 2,
+        keep_targets: bool = False,
+    ) -> None:
         self.spaces = tuple(spaces)
         self.gamma = gamma
+        self.arity = arity
         self.n_spaces = len(self.spaces)
+        self.width = max(s.dim for s in self.spaces)  # subtasks are NaN-padded to the widest
         self._metrics = [Metric(s) for s in self.spaces]
-        self._pairs = RowBuffer((2,), np.int64)
-        self._subtasks = RowBuffer((2, WIDTH))  # normalized t1', t2', NaN-padded
+        self._tuples = RowBuffer((arity,), np.int64)
+        self._subtasks = RowBuffer((arity, self.width))  # normalized t1'..tk', NaN-padded
+        self._targets = RowBuffer((arity, self.width)) if keep_targets else None  # raw, padded
         self._sizes = RowBuffer((), np.int64)
-        self._stores = [_GoalSpaceStore(s) for s in self.spaces]
-        self._slices = [s.slice for s in self.spaces]
+        # Pairs of the arm's six spaces are < 36; wider tuples of more spaces need more bits.
+        codes = self.n_spaces**arity
+        tuple_dtype = np.int16 if codes <= np.iinfo(np.int16).max else np.int64
+        self._stores = [_GoalSpaceStore(s, tuple_dtype) for s in self.spaces]
         self._weights = integer_powers(gamma, 16)
 
     def __len__(self) -> int:
@@ -73,31 +93,37 @@ class ProceduralMemory:
 
     def add(
         self,
-        space_a: int,
-        refined_a: np.ndarray,
-        space_b: int,
-        refined_b: np.ndarray,
-        final_outcome: np.ndarray,
-        final_reached: np.ndarray,
+        spaces: Sequence[int],
+        refined: Sequence[np.ndarray],
+        credited: Sequence[tuple[int, np.ndarray]],
         size: int,
-    ) -> None:
-        """Store one executed procedure (raw refined subtasks, the final record, its size)."""
+        targets: Sequence[np.ndarray] | None = None,
+    ) -> int:
+        """Store one executed procedure: its spaces, raw refined subtasks, the ``(space, raw
+        outcome)`` points it is credited with, its size (and, when kept, its drafted raw
+        subtasks); its id."""
         pid = len(self._sizes)
-        sub = np.full((2, WIDTH), np.nan)
-        sub[0, : refined_a.shape[0]] = self._metrics[space_a].normalize(refined_a)
-        sub[1, : refined_b.shape[0]] = self._metrics[space_b].normalize(refined_b)
-        self._pairs.append((space_a, space_b))
+        sub = np.full((self.arity, self.width), np.nan)
+        for j, (space, t) in enumerate(zip(spaces, refined, strict=True)):
+            sub[j, : t.shape[0]] = self._metrics[space].normalize(t)
+        self._tuples.append(tuple(spaces))
         self._subtasks.append(sub)
+        if self._targets is not None:
+            drafted = np.full((self.arity, self.width), np.nan)
+            assert targets is not None, "this memory keeps the drafted subtasks"
+            for j, t in enumerate(targets):
+                drafted[j, : t.shape[0]] = t
+            self._targets.append(drafted)
         self._sizes.append(size)
         if size >= self._weights.shape[0]:
             self._weights = integer_powers(self.gamma, 2 * size)
-        pair = space_a * self.n_spaces + space_b
-        for i in np.flatnonzero(final_reached).tolist():
+        code = tuple_code(spaces, self.n_spaces)
+        for i, raw in credited:
             store = self._stores[i]
             store.ids.append(pid)
-            raw = final_outcome[self._slices[i]]
             store.by_size.add_one(raw, size)  # raw: the indexes scale it
-            store.by_pair.add_one(raw, pair)  # the group only: the point is by_size's
+            store.by_tuple.add_one(raw, code)  # the group only: the point is by_size's
+        return pid
 
     def best(self, i: int, goal: np.ndarray) -> BestProcedure | None:
         """The procedure of least ``perf`` for raw ``goal`` in space ``i`` (None if none)."""
@@ -106,27 +132,40 @@ class ProceduralMemory:
         if j < 0:
             return None
         pid = int(store.ids.view[j])
-        a, b = self._pairs.view[pid].tolist()
-        return BestProcedure(pid, perf, d, a, b)
+        return BestProcedure(pid, perf, d, self.spaces_of(pid))
 
     def knn(
-        self, i: int, goal: np.ndarray, k: int, space_a: int, space_b: int
+        self, i: int, goal: np.ndarray, k: int, spaces: Sequence[int]
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The ``k`` procedures of pair ``(space_a, space_b)`` reaching space ``i`` nearest to
+        """The ``k`` procedures of the tuple ``spaces`` credited in space ``i`` nearest to
         ``goal``: ``(dn ascending, their normalized outcomes in i, their procedure ids)``."""
         store = self._stores[i]
         metric = store.metric
-        d, pos = store.by_pair.knn(metric.scale(goal), k, space_a * self.n_spaces + space_b)
+        d, pos = store.by_tuple.knn(metric.scale(goal), k, tuple_code(spaces, self.n_spaces))
         return d, metric.normalize(store.raw.view[pos]), store.ids.view[pos]
 
-    def subtasks(self, ids: np.ndarray, space_a: int, space_b: int) -> np.ndarray:
-        """Normalized ``(t1', t2')`` of procedures of one pair, side by side ``(m, da + db)``."""
+    def subtasks(self, ids: np.ndarray, spaces: Sequence[int]) -> np.ndarray:
+        """Normalized ``(t1', ..., tk')`` of procedures of one tuple, side by side
+        ``(m, d1 + ... + dk)``."""
         sub = self._subtasks.view[ids]
-        da, db = self.spaces[space_a].dim, self.spaces[space_b].dim
-        return np.concatenate((sub[:, 0, :da], sub[:, 1, :db]), axis=1)
+        return np.concatenate(
+            [sub[:, j, : self.spaces[s].dim] for j, s in enumerate(spaces)], axis=1
+        )
 
-    def pairs(self) -> np.ndarray:
-        return self._pairs.readonly()
+    def spaces_of(self, pid: int) -> tuple[int, ...]:
+        return tuple(self._tuples.view[pid].tolist())
+
+    def targets_of(self, pid: int) -> tuple[np.ndarray, ...]:
+        """The raw subtasks procedure ``pid`` was drafted with (a memory keeping them)."""
+        assert self._targets is not None, "this memory does not keep the drafted subtasks"
+        row = self._targets.view[pid]
+        return tuple(row[j, : self.spaces[s].dim].copy() for j, s in enumerate(self.spaces_of(pid)))
+
+    def size_of(self, pid: int) -> int:
+        return int(self._sizes.view[pid])
+
+    def tuples(self) -> np.ndarray:
+        return self._tuples.readonly()
 
     def sizes(self) -> np.ndarray:
         return self._sizes.readonly()

@@ -11,7 +11,8 @@ Choices where the spec is silent or would fail:
 - The random draw deciding random-or-local is made even when the probability is 1, so the
   stream of draws does not depend on ``d*``.
 - Refinement searches ``pi1`` among entries of size ``<= max_policy_size - s_b``, ``s_b`` the
-  smallest size reaching space ``b``, so that a ``pi2`` always fits. If even that is impossible
+  smallest size reaching space ``b``, so that a ``pi2`` always fits (with ``k`` subtasks, each
+  leaves room for the shortest entry of every later one). If even that is impossible
   (a configuration with a tiny ``max_policy_size``), ``pi1`` alone is executed (size
   ``<= max_policy_size``) and ``refined_b`` is empty; such an episode is not a procedure and is not
   stored in the procedural memory.
@@ -33,22 +34,51 @@ from worker.learners.regression import local_linear_regression
 
 
 @dataclass(frozen=True)
-class Refined:
-    """A procedure after refinement: the policy to execute and the chosen entries' outcomes."""
+class ProcedureDraft:
+    """Subtasks (raw units) in spaces, before refinement: the paper's pair, or
+    ``procedure_arity`` of them."""
 
-    policy: np.ndarray
-    refined_a: np.ndarray
-    refined_b: np.ndarray  # empty when pi2 could not fit (see the module's docstring)
+    spaces: tuple[int, ...]
+    targets: tuple[np.ndarray, ...]
+
+    @property
+    def space_a(self) -> int:
+        return self.spaces[0]
+
+    @property
+    def space_b(self) -> int:
+        return self.spaces[1]
+
+    @property
+    def target_a(self) -> np.ndarray:
+        return self.targets[0]
+
+    @property
+    def target_b(self) -> np.ndarray:
+        return self.targets[1]
 
 
 @dataclass(frozen=True)
-class ProcedureDraft:
-    """Two subtasks (raw units) in two spaces, before refinement."""
+class Refined:
+    """A procedure after refinement: the policy to execute and, per subtask reached, the chosen
+    entry's outcome (``refined``) and the stored procedure that reached it (``via``, -1 for a
+    policy). ``complete`` is False when the first subtask left no room for the others: then
+    its entry alone is executed (see the module's docstring). ``depth``: the executed tree's
+    levels, 1 for policies only."""
 
-    space_a: int
-    target_a: np.ndarray
-    space_b: int
-    target_b: np.ndarray
+    policy: np.ndarray
+    refined: tuple[np.ndarray, ...]
+    via: tuple[int, ...]
+    depth: int
+    complete: bool
+
+    @property
+    def refined_a(self) -> np.ndarray:
+        return self.refined[0]
+
+    @property
+    def refined_b(self) -> np.ndarray:
+        return self.refined[1] if len(self.refined) > 1 else np.empty(0)
 
 
 def random_policy(
@@ -59,16 +89,20 @@ def random_policy(
     return rng.uniform(-1.0, 1.0, (size, primitive_size))
 
 
-def random_procedure(rng: np.random.Generator, memory: EpisodicMemory) -> ProcedureDraft:
-    """Two spaces uniform with replacement among those reached; subtasks uniform in bounds.
+def random_procedure(
+    rng: np.random.Generator, memory: EpisodicMemory, arity: int = 2
+) -> ProcedureDraft:
+    """``arity`` spaces uniform with replacement among those reached; subtasks uniform in
+    bounds, drawn in the spaces' order.
 
-    Before anything but Omega0 is reached, both subtasks are therefore in Omega0."""
+    Before anything but Omega0 is reached, every subtask is therefore in Omega0."""
     reached = memory.reached_spaces()
-    a, b = (reached[k] for k in rng.integers(len(reached), size=2).tolist())
-    ma, mb = memory.metric(a), memory.metric(b)
-    t1 = ma.denormalize(rng.random(ma.dim))
-    t2 = mb.denormalize(rng.random(mb.dim))
-    return ProcedureDraft(a, t1, b, t2)
+    spaces = tuple(reached[k] for k in rng.integers(len(reached), size=arity).tolist())
+    targets = []
+    for space in spaces:
+        metric = memory.metric(space)
+        targets.append(metric.denormalize(rng.random(metric.dim)))
+    return ProcedureDraft(spaces, tuple(targets))
 
 
 def explores_randomly(rng: np.random.Generator, config: LearnerConfig, dstar: float) -> bool:
@@ -77,31 +111,92 @@ def explores_randomly(rng: np.random.Generator, config: LearnerConfig, dstar: fl
     return bool(rng.random() < p)
 
 
-def refine(memory: EpisodicMemory, config: LearnerConfig, draft: ProcedureDraft) -> Refined:
-    """Algo. 1: the best entry for each subtask, the second short enough to fit; chained."""
+@dataclass(frozen=True)
+class _Tree:
+    """A refined procedure before it is chained: its entries, in execution order."""
+
+    parts: list[tuple[int, int]]  # (space, position) of each entry chained
+    size: int
+    refined: tuple[np.ndarray, ...]
+    via: tuple[int, ...]
+    depth: int
+
+
+def refine(
+    memory: EpisodicMemory,
+    config: LearnerConfig,
+    draft: ProcedureDraft,
+    procedures: ProceduralMemory | None = None,
+) -> Refined:
+    """Algo. 1: for each subtask in turn the best entry that leaves room for the shortest entry
+    of each later subtask; chained. With ``procedure_depth > 1`` (and the procedural memory), a
+    subtask whose best entry is a stored procedure's whole execution is reached by that
+    procedure, its drafted subtasks refined the same way, one level down (docs/model.md,
+    "Procedures of any depth and arity, and credit")."""
     cap = config.max_policy_size
-    a, b = draft.space_a, draft.space_b
-    first = memory.best(a, draft.target_a, max_size=cap - memory.min_size(b))
-    if first is None:
-        only = memory.best(a, draft.target_a, max_size=cap)
-        if only is None:
-            raise LearnerStateError(
-                f"refine: the memory holds no entry of space {a} of at most {cap} primitives, "
-                "yet lists the space as reached"
-            )
-        pos = only.position
-        return Refined(memory.chain([(a, pos)]), memory.outcomes_at(a, pos).copy(), np.empty(0))
-    second = memory.best(b, draft.target_b, max_size=cap - first.size)
-    if second is None:  # the cap on the first leaves room for the shortest entry of b
+    depth = config.procedure_depth if procedures is not None else 1
+    tree = _refine(memory, procedures, draft.spaces, draft.targets, cap, depth)
+    if tree is not None:
+        policy = memory.chain(tree.parts)
+        return Refined(policy, tree.refined, tree.via, tree.depth, True)
+    a, target = draft.spaces[0], draft.targets[0]
+    only = memory.best(a, target, max_size=cap)
+    if only is None:
         raise LearnerStateError(
-            f"refine: no entry of space {b} fits after {first.size} primitives of space {a}"
+            f"refine: the memory holds no entry of space {a} of at most {cap} primitives, "
+            "yet lists the space as reached"
         )
-    policy = memory.chain([(a, first.position), (b, second.position)])
-    return Refined(
-        policy,
-        memory.outcomes_at(a, first.position).copy(),
-        memory.outcomes_at(b, second.position).copy(),
-    )
+    pos = only.position
+    policy = memory.chain([(a, pos)])
+    return Refined(policy, (memory.outcomes_at(a, pos).copy(),), (-1,), 1, False)
+
+
+def _refine(
+    memory: EpisodicMemory,
+    procedures: ProceduralMemory | None,
+    spaces: tuple[int, ...],
+    targets: tuple[np.ndarray, ...],
+    cap: int,
+    depth: int,
+) -> _Tree | None:
+    """The subtasks refined within ``cap`` primitives; None when the first leaves no room for
+    the others (a later one always fits: each earlier one left room for it)."""
+    mins = [memory.min_size(s) for s in spaces]
+    parts: list[tuple[int, int]] = []
+    refined: list[np.ndarray] = []
+    via: list[int] = []
+    used, levels = 0, 1
+    for j, (space, target) in enumerate(zip(spaces, targets, strict=True)):
+        budget = cap - used - sum(mins[j + 1 :])
+        best = memory.best(space, target, max_size=budget)
+        if best is None:
+            if j == 0:
+                return None
+            raise LearnerStateError(
+                f"refine: no entry of space {space} fits after {used} primitives of spaces "
+                f"{list(spaces[:j])}"
+            )
+        piece, size, by = [(space, best.position)], best.size, -1
+        if depth > 1:
+            assert procedures is not None
+            pid = memory.origin(space, best.position)
+            if pid >= 0:
+                sub = _refine(
+                    memory,
+                    procedures,
+                    procedures.spaces_of(pid),
+                    procedures.targets_of(pid),
+                    budget,
+                    depth - 1,
+                )
+                if sub is not None:
+                    piece, size, by = sub.parts, sub.size, pid
+                    levels = max(levels, sub.depth + 1)
+        parts += piece
+        used += size
+        refined.append(memory.outcomes_at(space, best.position).copy())
+        via.append(by)
+    return _Tree(parts, used, tuple(refined), tuple(via), levels)
 
 
 def optimize_policy(
@@ -151,9 +246,9 @@ def optimize_procedure(
 ) -> tuple[ProcedureDraft, str]:
     """Goal-directed procedure optimization: ``(draft to refine, exploration)``.
 
-    Local: the candidates are the procedures with the best procedure's ``(space_a, space_b)``
-    reaching the goal's space; ``x`` = their normalized outcome, ``y`` = their normalized
-    refined ``(t1', t2')``.
+    Local: the candidates are the procedures with the best procedure's spaces
+    ``(space_a, space_b, ...)`` credited in the goal's space; ``x`` = their normalized outcome,
+    ``y`` = their normalized refined ``(t1', t2', ...)``.
 
     Random or local follows docs/model.md, "Building blocks", for both strategies: ``d*`` is the
     ``dn`` of the best
@@ -164,23 +259,26 @@ def optimize_procedure(
     dstar = 1.0 if best_entry is None else best_entry.dn
     best = procedures.best(space, goal)
     if explores_randomly(rng, config, dstar) or best is None:
-        return random_procedure(rng, memory), "random"
-    a, b = best.space_a, best.space_b
+        return random_procedure(rng, memory, config.procedure_arity), "random"
+    spaces = best.spaces
     metric = memory.metric(space)
-    dists, x, ids = procedures.knn(space, goal, config.neighbours, a, b)
+    dists, x, ids = procedures.knn(space, goal, config.neighbours, spaces)
     if ids.shape[0] < metric.dim + 1:
-        y = procedures.subtasks(np.array([best.procedure]), a, b)[0]
+        y = procedures.subtasks(np.array([best.procedure]), spaces)[0]
     else:
         y = local_linear_regression(
             metric.normalize(goal),
             x,
-            procedures.subtasks(ids, a, b),
+            procedures.subtasks(ids, spaces),
             dists,
             ridge=config.ridge,
             floor=config.distance_floor,
         )
     y = np.clip(y + rng.normal(0.0, config.local_noise, y.shape[0]), 0.0, 1.0)
-    da = memory.metric(a).dim
-    t1 = memory.metric(a).denormalize(y[:da])
-    t2 = memory.metric(b).denormalize(y[da:])
-    return ProcedureDraft(a, t1, b, t2), "local"
+    targets = []
+    at = 0
+    for s in spaces:
+        m = memory.metric(s)
+        targets.append(m.denormalize(y[at : at + m.dim]))
+        at += m.dim
+    return ProcedureDraft(spaces, tuple(targets)), "local"

@@ -158,9 +158,18 @@ class LearnerDeclaration:
     # The strategies its records may hold (``worker.protocol.STRATEGIES``), for the views.
     strategies: tuple[str, ...] = ("random",)
     record_fields: tuple[RecordField, ...] = field(default=())
+    # Record fields that depend on the run's settings: (learner section, world shape) -> fields,
+    # in place of ``record_fields`` (the paper's IM-PB adds some for longer or nested procedures).
+    record_fields_for: Callable[[Any, WorldShape], tuple[RecordField, ...]] | None = None
     # A colour for the charts ("#rrggbb"); None lets the dashboard pick from its palette.
     colour: str | None = None
     # Reads a ``learner`` section whose runs predate one of its settings: that setting
     # gets the value those runs ran with, not today's default (docs/plugins.md).
     stored: Callable[[dict[str, Any]], dict[str, Any]] | None = None
     order: int = 100
+
+    def fields_for(self, section: Any, shape: WorldShape) -> tuple[RecordField, ...]:
+        """The record fields of a run with this learner section in a world of this shape."""
+        if self.record_fields_for is None:
+            return self.record_fields
+        return tuple(self.record_fields_for(section, shape))

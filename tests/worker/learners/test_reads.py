@@ -30,6 +30,9 @@ OTHER = {
     "min_split_width": 0.1,
     "mode3_noise": 0.3,
     "p_random_procedure": 0.9,
+    "procedure_depth": 2,
+    "procedure_arity": 3,
+    "credit": "every",
 }
 MODES = {"p_mode1": 0.5, "p_mode2": 0.3, "p_mode3": 0.2}
 BASE = {"iterations": 120, "evaluation": {"early": [0, 50], "every": 60, "analysis_goals": 200}}

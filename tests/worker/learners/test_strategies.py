@@ -24,7 +24,7 @@ def test_refinement_chains_the_two_best_entries():
     add_entry(memory, policy_of(0.2, 2), 3, T1 + 0.5)
     add_entry(memory, policy_of(0.3, 1), 4, T2 + 0.02)  # best for t2
     add_entry(memory, policy_of(0.4, 1), 4, T2 - 0.6)
-    out = refine(memory, LearnerConfig(), ProcedureDraft(3, T1, 4, T2))
+    out = refine(memory, LearnerConfig(), ProcedureDraft((3, 4), (T1, T2)))
     np.testing.assert_array_equal(out.policy, np.vstack((policy_of(0.1, 2), policy_of(0.3, 1))))
     np.testing.assert_allclose(out.refined_a, T1 + 0.01)
     np.testing.assert_allclose(out.refined_b, T2 + 0.02)
@@ -36,12 +36,14 @@ def test_refinement_respects_max_policy_size():
     add_entry(memory, policy_of(0.2, 3), 4, T2)  # exact for t2 but 3 + 3 > 5
     add_entry(memory, policy_of(0.3, 2), 4, T2 + 0.3)  # fits: 3 + 2 = 5
     out = refine(
-        memory, LearnerConfig(max_policy_size=5, max_random_size=3), ProcedureDraft(3, T1, 4, T2)
+        memory,
+        LearnerConfig(max_policy_size=5, max_random_size=3),
+        ProcedureDraft((3, 4), (T1, T2)),
     )
     assert out.policy.shape[0] == 5
     np.testing.assert_array_equal(out.policy, np.vstack((policy_of(0.1, 3), policy_of(0.3, 2))))
     # With room for both, the exact one is taken.
-    out = refine(memory, LearnerConfig(max_policy_size=6), ProcedureDraft(3, T1, 4, T2))
+    out = refine(memory, LearnerConfig(max_policy_size=6), ProcedureDraft((3, 4), (T1, T2)))
     np.testing.assert_array_equal(out.policy[3:], policy_of(0.2, 3))
 
 
@@ -51,7 +53,9 @@ def test_first_subtask_leaves_room_for_the_second():
     add_entry(memory, policy_of(0.2, 2), 3, T1 + 0.4)
     add_entry(memory, policy_of(0.3, 2), 4, T2)  # smallest size reaching Omega4: 2
     out = refine(
-        memory, LearnerConfig(max_policy_size=4, max_random_size=2), ProcedureDraft(3, T1, 4, T2)
+        memory,
+        LearnerConfig(max_policy_size=4, max_random_size=2),
+        ProcedureDraft((3, 4), (T1, T2)),
     )
     np.testing.assert_array_equal(out.policy, np.vstack((policy_of(0.2, 2), policy_of(0.3, 2))))
 
@@ -101,16 +105,12 @@ def test_procedure_random_or_local_reads_the_best_entry_not_the_best_procedure()
     goal's space is far from it (its dn alone would make every choice random)."""
     from worker.learners.procedural_memory import ProceduralMemory
     from worker.learners.strategies import optimize_procedure
-    from worker.world.spaces import SPACES, TOTAL_DIM
+    from worker.world.spaces import SPACES
 
     memory = new_memory()
     add_entry(memory, policy_of(0.1, 1), 3, T1)
     procedures = ProceduralMemory(SPACES, 1.2)
-    far = np.full(TOTAL_DIM, np.nan)
-    far[SPACES[3].slice] = -T1
-    reached = np.zeros(len(SPACES), dtype=bool)
-    reached[3] = True
-    procedures.add(0, np.zeros(3), 3, T1, far, reached, 2)
+    procedures.add((0, 3), (np.zeros(3), T1), [(3, -T1)], 2)
     config = LearnerConfig()
     rng = np.random.default_rng(0)
     kinds = [optimize_procedure(rng, config, memory, procedures, 3, T1)[1] for _ in range(400)]

@@ -1,0 +1,39 @@
+"""Which outcomes of an episode the learner credits (``credit``; docs/model.md, "Procedures of
+any depth and arity, and credit").
+
+The episodic memory keeps every record of an episode whatever this setting; the interest model's
+outcome points and the procedural memory's entries take either the final record's outcome in
+each space it reached (``"final"``, the paper's reading of "the outcomes reached") or each
+distinct outcome any record reached (``"every"``): a pen grabbed by a procedure's first half and
+dropped by its second is then credited to that procedure, where the pen was when it held it.
+"Distinct" drops a record whose outcome in a space repeats the previous credited one exactly (a
+pen lying still), so that a resting object does not count once per later primitive.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from worker.learners.config import Credit
+from worker.world.spaces import OutcomeSpace
+
+
+def credited(
+    outcomes: np.ndarray,
+    reached: np.ndarray,
+    spaces: Sequence[OutcomeSpace],
+    credit: Credit,
+) -> list[tuple[int, np.ndarray]]:
+    """The ``(space, raw outcome)`` points an episode is credited with, by space then record."""
+    if credit == "final":
+        final = outcomes[-1]
+        return [(i, final[spaces[i].slice]) for i in np.flatnonzero(reached[-1]).tolist()]
+    out: list[tuple[int, np.ndarray]] = []
+    for i in np.flatnonzero(reached.any(axis=0)).tolist():
+        values = outcomes[reached[:, i], spaces[i].slice]
+        keep = np.ones(values.shape[0], dtype=bool)
+        keep[1:] = np.any(values[1:] != values[:-1], axis=1)
+        out.extend((i, v) for v in values[keep])
+    return out
