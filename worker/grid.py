@@ -5,7 +5,11 @@ the values it takes; its cells are the product of those lists. Each algorithm re
 the learner's settings (``worker.settings.LEARNER_READS``): cells that differ only in
 settings an algorithm does not read are one run for that algorithm, not duplicates. So an
 algorithm's *cell* holds only the grid's paths it reads, and the number of runs is, summed over
-algorithms, the product of the value counts of the paths it reads, times the seeds.
+algorithms, the number of cells of the paths it reads, times the seeds.
+
+An experiment's *design* says which cells its grid has (docs/grids.md): ``"grid"``, the product
+of the value lists, or ``"one-at-a-time"``, the *base* cell (every path at its first value) and,
+for each path, each of its other values with every other path at its first value.
 
 The whole grid is validated before anything is queued: every cell must be a valid ``RunSettings``
 and pass the cross-field checks a run would otherwise fail at its end (``cross_check``). Both the
@@ -21,7 +25,7 @@ import math
 import typing
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Annotated, Any
+from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, TypeAdapter, ValidationError
 from pydantic.fields import FieldInfo
@@ -67,6 +71,12 @@ def field_info(path: str) -> FieldInfo | None:
 
 Grid = dict[str, list[Any]]
 Cell = dict[str, Any]
+
+Design = Literal["grid", "one-at-a-time"]
+"""Which cells a grid has: every combination of its values, or each value varied alone from
+the first values."""
+DESIGNS: tuple[Design, ...] = typing.get_args(Design)
+DEFAULT_DESIGN: Design = "grid"
 
 
 class GridError(ValueError):
@@ -259,37 +269,70 @@ def _adapter(path: str) -> TypeAdapter[Any]:
     return TypeAdapter(built)
 
 
-def count_cells(grid: Grid) -> int:
+def count_cells(grid: Grid, design: Design = DEFAULT_DESIGN) -> int:
+    """The grid's cells under ``design``, without enumerating them."""
+    if design == "one-at-a-time":
+        return 1 + sum(len(v) - 1 for v in grid.values())
     return math.prod(len(v) for v in grid.values())
 
 
-def count_runs(grid: Grid, algorithms: Sequence[str], seeds: int) -> int:
+def count_runs(
+    grid: Grid, algorithms: Sequence[str], seeds: int, design: Design = DEFAULT_DESIGN
+) -> int:
     """Runs after de-duplication, computed without expanding the grid."""
     return seeds * sum(
-        math.prod(len(v) for p, v in grid.items() if reads(a, p)) for a in algorithms
+        count_cells({p: v for p, v in grid.items() if reads(a, p)}, design) for a in algorithms
     )
 
 
-def cells(grid: Grid) -> Iterator[Cell]:
-    """Every cell of the grid, in order (the first path varies slowest)."""
+def cells(grid: Grid, design: Design = DEFAULT_DESIGN) -> Iterator[Cell]:
+    """Every cell of the grid under ``design``, in order: for ``"grid"`` the product (the first
+    path varies slowest); for ``"one-at-a-time"`` the base cell (every path at its first value),
+    then each path's other values in turn, in the grid's order, the other paths at their first."""
     paths = list(grid)
+    if design == "one-at-a-time":
+        base = {p: grid[p][0] for p in paths}
+        yield dict(base)
+        for p in paths:
+            for value in grid[p][1:]:
+                yield {**base, p: value}
+        return
     for values in itertools.product(*(grid[p] for p in paths)):
         yield dict(zip(paths, values, strict=True))
 
 
-def validate(base: Mapping[str, Any], grid: Grid, algorithms: Sequence[str], seeds: int) -> None:
-    """Raise ``GridError`` unless every cell is a valid ``RunSettings`` that passes
-    ``cross_check`` and the experiment's runs are at most ``MAX_RUNS``."""
+def check_design(design: object) -> Design:
+    """``design`` if it is one of ``DESIGNS``; raises ``GridError`` naming ``design``."""
+    for known in DESIGNS:
+        if design == known:
+            return known
+    raise GridError("design", f"{design!r} is not a design (one of {', '.join(DESIGNS)})")
+
+
+def validate(
+    base: Mapping[str, Any],
+    grid: Grid,
+    algorithms: Sequence[str],
+    seeds: int,
+    design: Design = DEFAULT_DESIGN,
+) -> None:
+    """Raise ``GridError`` unless every cell of ``design`` is a valid ``RunSettings`` that
+    passes ``cross_check`` and the experiment's runs are at most ``MAX_RUNS`` (the cells one
+    at a time leaves out are not run, so not checked)."""
+    design = check_design(design)
     for name in algorithms:  # an unknown algorithm is the error to report first
         try:
             registry.learner(name)
         except registry.UnknownPluginError as exc:
             raise GridError("algorithms", str(exc)) from None
-    n_cells = count_cells(grid)
+    n_cells = count_cells(grid, design)
     if n_cells > MAX_CELLS:
-        sizes = " x ".join(str(len(v)) for v in grid.values())
+        if design == "one-at-a-time":
+            sizes = "1 + " + " + ".join(str(len(v) - 1) for v in grid.values())
+        else:
+            sizes = " x ".join(str(len(v)) for v in grid.values())
         raise GridError("grid", f"{sizes} = {n_cells:,} cells, at most {MAX_CELLS:,}")
-    runs = count_runs(grid, algorithms, seeds)
+    runs = count_runs(grid, algorithms, seeds, design)
     if runs > MAX_RUNS:
         raise GridError(
             "grid",
@@ -299,7 +342,7 @@ def validate(base: Mapping[str, Any], grid: Grid, algorithms: Sequence[str], see
     check_learner_section(base, algorithms)
     # One algorithm per distinct settings model validates every cell (the paper's four share one).
     by_model = {registry.learner(a).settings: a for a in reversed(algorithms)}
-    for cell in cells(grid):
+    for cell in cells(grid, design):
         data = apply(base, cell)
         for algorithm in by_model.values():
             _validate_cell(data, cell, algorithm)
@@ -322,19 +365,25 @@ def _validate_cell(data: dict[str, Any], cell: Cell, algorithm: str) -> None:
 
 
 def plan(
-    base: Mapping[str, Any], grid: Grid, algorithms: Sequence[str], seeds: Sequence[int]
+    base: Mapping[str, Any],
+    grid: Grid,
+    algorithms: Sequence[str],
+    seeds: Sequence[int],
+    design: Design = DEFAULT_DESIGN,
 ) -> list[PlannedRun]:
     """The experiment's runs, algorithm-major, then cell, then seed; validated first.
 
     A run's settings take, for a path its algorithm does not read, the path's first value (so
-    they are those of the first cell it stands for)."""
+    they are those of the first cell it stands for). One at a time, an algorithm's cells are
+    the base and the variations of the paths it reads: a variation of a path it does not read
+    is its base cell again."""
     grid = normalize(grid)
-    validate(base, grid, algorithms, len(seeds))
+    validate(base, grid, algorithms, len(seeds), design)
     out = []
     for algorithm in algorithms:
         read = {p: v for p, v in grid.items() if reads(algorithm, p)}
         fixed = {p: v[0] for p, v in grid.items() if p not in read}
-        for cell in cells(read):
+        for cell in cells(read, design):
             data = apply(base, {**fixed, **cell})
             for seed in seeds:
                 settings = RunSettings.model_validate(
@@ -345,7 +394,10 @@ def plan(
 
 
 def merge(old: Grid, more: Mapping[str, Sequence[Any]]) -> Grid:
-    """An experiment's grid extended by more values of its paths (new values appended)."""
+    """An experiment's grid extended by more values of its paths (new values appended, so
+    every path's first value, and the base cell of one at a time, stays). The design is the
+    experiment's: planned again with it, a new value adds its combinations with the other
+    paths' values in a grid, and its variation alone one at a time."""
     out = {p: list(v) for p, v in old.items()}
     for path, values in more.items():
         if path not in out:
