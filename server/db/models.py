@@ -73,6 +73,8 @@ class Experiment(Base):
     created_at: Mapped[datetime] = mapped_column(DateTime)
     # A grid: setting path -> values (``worker.grid``); {} for algorithms x seeds alone.
     grid: Mapped[dict[str, Any]] = mapped_column(JSON, server_default=text("'{}'"))
+    # Which cells the grid has (``worker.grid.Design``): "grid" or "one-at-a-time".
+    design: Mapped[str] = mapped_column(String(32), server_default="grid")
     tags: Mapped[list[str]] = mapped_column(JSON, server_default=text("'[]'"))
     notes: Mapped[str] = mapped_column(Text, server_default="")
     # The plugins its runs run, at the versions it started with (``server.stores.plugin_versions``):

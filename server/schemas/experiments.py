@@ -8,7 +8,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validat
 
 from server.schemas.common import UTCDateTime
 from server.schemas.labels import Name, Notes, Tags, Text
-from worker.grid import MAX_RUNS
+from worker.grid import DEFAULT_DESIGN, MAX_RUNS, Design
 from worker.settings import (
     DEFAULT_WORLD,
     Algorithm,
@@ -77,7 +77,8 @@ def _check_seeds(v: list[int]) -> list[int]:
 class ExperimentCreate(BaseModel):
     """A sweep: one run per (algorithm, grid cell, seed), all with the shared ``settings`` and
     the cell's values (``grid``: setting path -> values; cells an algorithm cannot tell apart
-    are one run for it)."""
+    are one run for it). ``design`` says which cells the grid has: every combination
+    (``grid``) or each value varied alone from the first values (``one-at-a-time``)."""
 
     model_config = ConfigDict(extra="forbid")
 
@@ -87,6 +88,11 @@ class ExperimentCreate(BaseModel):
     seeds: list[Integer] = Field(min_length=1, max_length=10_000)
     settings: SweepSettings = SweepSettings()
     grid: GridIn = Field(default_factory=dict, max_length=50)
+    design: Design = Field(
+        DEFAULT_DESIGN,
+        description="the grid's cells: 'grid', every combination of the values; "
+        "'one-at-a-time', the first values, and each other value varied alone from them",
+    )
     tags: Tags = []
     notes: Notes = ""
     max_attempts: Integer | None = Field(None, ge=1, le=100)
@@ -169,6 +175,7 @@ class ExperimentPublic(BaseModel):
     seeds: list[int]
     settings: dict[str, Any]
     grid: dict[str, list[Any]] = {}
+    design: Design = DEFAULT_DESIGN
     tags: list[str] = []
     notes: str = ""
     created_at: UTCDateTime

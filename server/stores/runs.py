@@ -58,11 +58,15 @@ def _new_run(
 
 
 def _plan(
-    base: dict[str, Any], grid: dict[str, list[Any]], algorithms: Sequence[str], seeds: list[int]
+    base: dict[str, Any],
+    grid: dict[str, list[Any]],
+    algorithms: Sequence[str],
+    seeds: list[int],
+    design: str,
 ) -> list[grids.PlannedRun]:
     """The runs of a whole grid, validated before anything is written (422 naming the path)."""
     try:
-        return grids.plan(base, grid, algorithms, seeds)
+        return grids.plan(base, grid, algorithms, seeds, grids.check_design(design))
     except grids.GridError as exc:
         raise InvalidInput(str(exc)) from None
 
@@ -97,7 +101,7 @@ def create_experiment(
     validated first: nothing is written unless every run can be queued."""
     shared = body.settings.model_dump(mode="json")
     grid = _normalized(body.grid)
-    planned = _plan(shared, grid, body.algorithms, body.seeds)
+    planned = _plan(shared, grid, body.algorithms, body.seeds, body.design)
     plugins = plugin_versions.started_with(body.settings.world_name, body.algorithms)
     with db.transaction() as s:
         exp = Experiment(
@@ -108,6 +112,7 @@ def create_experiment(
             seeds=list(body.seeds),
             settings=shared,
             grid=grid,
+            design=body.design,
             tags=list(body.tags),
             notes=body.notes,
             created_at=utcnow(),
@@ -131,11 +136,12 @@ def _normalized(grid: dict[str, list[Any]]) -> dict[str, list[Any]]:
 def extend_experiment(
     db: Database, experiment_id: int, body: ExperimentExtend, max_attempts: int
 ) -> tuple[Experiment, list[Run]]:
-    """Queue the runs an extended grid (more seeds, values, algorithms) adds; the runs already
-    there are kept as they are. Validated as a whole, like a new experiment."""
+    """Queue the runs an extended grid (more seeds, values, algorithms) adds, in the
+    experiment's own design; the runs already there are kept as they are. Validated as a
+    whole, like a new experiment."""
     with db.transaction(write=False) as s:
         exp = get_experiment(s, experiment_id)
-        old_grid, shared = dict(exp.grid or {}), dict(exp.settings)
+        old_grid, shared, design = dict(exp.grid or {}), dict(exp.settings), exp.design
         algorithms, seeds = list(exp.algorithms), list(exp.seeds)
     try:
         grid = grids.merge(old_grid, _normalized(body.grid))
@@ -143,7 +149,7 @@ def extend_experiment(
         raise InvalidInput(str(exc)) from None
     algorithms += [a for a in body.algorithms if a not in algorithms]
     seeds += [x for x in body.seeds if x not in seeds]
-    planned = _plan(shared, grid, algorithms, seeds)
+    planned = _plan(shared, grid, algorithms, seeds, design)
     with db.transaction() as s:
         exp = get_experiment(s, experiment_id)
         if (exp.grid or {}) != old_grid or list(exp.seeds) != seeds[: len(exp.seeds)]:

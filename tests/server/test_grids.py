@@ -152,3 +152,69 @@ def test_extend_cancel_and_progress(api: httpx.Client) -> None:
     )
     assert hb.status_code != 200 or hb.json()["cancelled"] is True
     assert api.post(f"/api/experiments/{eid}/cancel").json()["cancelled"] == 0
+
+
+def test_one_at_a_time_queues_the_base_and_each_variation_and_keeps_its_design(
+    api: httpx.Client, db
+) -> None:
+    from server.stores import runs as store
+
+    grid = {"learner.cost_procedure": [1.0, 2.0, 3.0], "learner.local_noise": [0.02, 0.1]}
+    r = _create(api, algorithms=ALL, seeds=[0, 1], grid=grid, design="one-at-a-time")
+    assert r.status_code == 201, r.text
+    exp = r.json()
+    assert exp["design"] == "one-at-a-time" and exp["grid"] == grid
+    cells = Counter((run["algorithm"], tuple(sorted(run["cell"].items()))) for run in exp["runs"])
+    # RandomPolicy and Random-PB read neither path: the base alone; SAGG-RIAC reads
+    # local_noise: 2 cells; IM-PB both: the base, 2 more cost_procedure, 1 more local_noise.
+    noise, cost = "learner.local_noise", "learner.cost_procedure"
+    assert cells == {
+        ("RandomPolicy", ()): 2,
+        ("Random-PB", ()): 2,
+        ("SAGG-RIAC", ((noise, 0.02),)): 2,
+        ("SAGG-RIAC", ((noise, 0.1),)): 2,
+        ("IM-PB", ((cost, 1.0), (noise, 0.02))): 2,
+        ("IM-PB", ((cost, 2.0), (noise, 0.02))): 2,
+        ("IM-PB", ((cost, 3.0), (noise, 0.02))): 2,
+        ("IM-PB", ((cost, 1.0), (noise, 0.1))): 2,
+    }
+    for run in exp["runs"]:
+        full = api.get(f"/api/runs/{run['id']}").json()["settings"]
+        for path, value in run["cell"].items():
+            assert full["learner"][path.split(".")[1]] == value
+    assert api.get("/api/runs", params={"experiment_id": exp["id"]}).json()["total"] == 16
+    # Stored, and read back by every view of the experiment.
+    stored, _ = store.read_experiment(db, exp["id"])
+    assert stored.design == "one-at-a-time"
+    assert api.get(f"/api/experiments/{exp['id']}").json()["design"] == "one-at-a-time"
+    listed = api.get("/api/experiments").json()["items"]
+    assert [e["design"] for e in listed if e["id"] == exp["id"]] == ["one-at-a-time"]
+    # Extended in its own design: a new value is its variation alone (IM-PB and SAGG-RIAC read
+    # it; the base keeps its first values), a new seed every cell once more.
+    r = api.post(
+        f"/api/experiments/{exp['id']}/extend",
+        json={"seeds": [2], "grid": {noise: [0.05]}},
+    )
+    assert r.status_code == 201, r.text
+    ext = r.json()
+    assert ext["design"] == "one-at-a-time" and ext["grid"][noise] == [0.02, 0.1, 0.05]
+    added = Counter((x["algorithm"], x["seed"], x["cell"].get(noise)) for x in ext["added"])
+    # Cells now: 1 + 1 + 3 + 5, each over 3 seeds; the 16 runs there are kept.
+    assert len(ext["added"]) == (1 + 1 + 3 + 5) * 3 - 16
+    assert api.get("/api/runs", params={"experiment_id": exp["id"]}).json()["total"] == 30
+    assert added[("SAGG-RIAC", 0, 0.05)] == added[("IM-PB", 1, 0.05)] == 1
+    assert {x["cell"].get(cost) for x in ext["added"] if x["cell"].get(noise) == 0.05} == {
+        None,
+        1.0,
+    }
+
+
+def test_a_grid_experiment_says_so_and_a_bad_design_is_refused_naming_it(
+    api: httpx.Client,
+) -> None:
+    r = _create(api, algorithms=["IM-PB"], seeds=[0], grid={"learner.cost_procedure": [1, 2]})
+    assert r.status_code == 201 and r.json()["design"] == "grid"
+    bad = _create(api, algorithms=["IM-PB"], seeds=[0], design="latin-square")
+    assert bad.status_code == 422
+    assert [e["loc"] for e in bad.json()["detail"]] == [["body", "design"]]
+    assert api.get("/api/runs").json()["total"] == 2

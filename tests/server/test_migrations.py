@@ -100,16 +100,23 @@ def _make_0007_database(db_url: str) -> tuple[int, int]:
         shared = {k: v for k, v in settings.items() if k not in ("algorithm", "seed")}
         now = datetime.now(UTC).replace(tzinfo=None)
         with Session(engine) as s, s.begin():
-            exp = Experiment(
-                name="old", algorithms=["IM-PB"], seeds=[0], settings=shared, created_at=now
-            )
-            s.add(exp)
-            s.flush()
-            # Only the columns 0007 has (the model's later ones are not written).
+            # Only the columns 0007 has (the model's later ones are neither written nor read).
+            exp_id = s.execute(
+                insert(Experiment.__table__)
+                .values(
+                    name="old",
+                    description="",
+                    algorithms=["IM-PB"],
+                    seeds=[0],
+                    settings=shared,
+                    created_at=now,
+                )
+                .returning(Experiment.__table__.c.id)
+            ).scalar_one()
             run_id = s.execute(
                 insert(Run.__table__)
                 .values(
-                    experiment_id=exp.id,
+                    experiment_id=exp_id,
                     algorithm="IM-PB",
                     seed=0,
                     iterations=40,
@@ -123,7 +130,7 @@ def _make_0007_database(db_url: str) -> tuple[int, int]:
                 )
                 .returning(Run.__table__.c.id)
             ).scalar_one()
-            return exp.id, run_id
+            return exp_id, run_id
     finally:
         engine.dispose()
 

@@ -123,3 +123,53 @@ def _downgrade(engine, revision: str) -> None:  # type: ignore[no-untyped-def]
         cfg.attributes["connection"] = conn
         command.downgrade(cfg, revision)
         conn.commit()
+
+
+def test_0012_names_every_stored_experiment_a_grid_and_downgrades_while_all_are(
+    db_url: str,
+) -> None:
+    """Experiments stored before designs read as product grids (and extend as ones); the
+    downgrade refuses while a one-at-a-time experiment is stored, then gives back 0011's table."""
+    from server.db.models import Experiment
+    from server.schemas.experiments import ExperimentCreate, ExperimentExtend
+
+    ids = _make_0010_database(db_url)
+    engine = make_engine(db_url)
+    try:
+        migrate.upgrade(engine, "0011")
+        migrate.upgrade(engine)
+        db = Database(engine)
+        exp, _ = store.read_experiment(db, ids["exp-a"])
+        assert exp.design == "grid"
+        _, added = store.extend_experiment(db, ids["exp-a"], ExperimentExtend(seeds=[1]), 2)
+        assert sorted(r.algorithm for r in added) == ["IM-PB", "SAGG-RIAC"]
+        body = ExperimentCreate(
+            name="oat",
+            algorithms=["IM-PB"],
+            seeds=[0],
+            settings={"iterations": 5},
+            grid={"learner.cost_procedure": [1, 2, 3], "learner.gamma": [1.2, 1.5]},
+            design="one-at-a-time",
+        )
+        oat, runs = store.create_experiment(db, body, 2)
+        assert len(runs) == 4
+        try:
+            _downgrade(engine, "0011")
+        except RuntimeError as exc:
+            assert f"experiment {oat.id}" in str(exc)
+        else:
+            raise AssertionError("downgraded with a one-at-a-time experiment stored")
+        with engine.connect() as conn:
+            assert migrate.current_revision(conn) == migrate.head_revision()
+        with db.transaction() as s:
+            s.delete(s.get(Experiment, oat.id))
+        _downgrade(engine, "0011")
+        with engine.connect() as conn:
+            assert migrate.current_revision(conn) == "0011"
+            assert "design" not in {c["name"] for c in inspect(conn).get_columns("experiments")}
+            meta = MetaData()
+            meta.reflect(conn)
+            names = conn.execute(select(meta.tables["experiments"].c.name)).scalars()
+            assert sorted(names) == ["a", "b"]
+    finally:
+        engine.dispose()
