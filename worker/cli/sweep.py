@@ -1,13 +1,15 @@
 """``impb sweep FILE.json``: an experiment over a grid, queued on a server or run here.
 
 FILE.json is the body of ``POST /api/experiments``: ``name``, ``algorithms``, ``seeds`` (a list,
-or a count), ``settings`` (shared), ``grid`` (setting path -> values), optional ``description``,
-``tags``, ``notes``. With ``--server URL`` (or ``$IMPB_SERVER``) it is queued there (``--follow``
-then prints progress until it ends; ``--extend ID`` adds the file's seeds, values and
-algorithms to experiment ID instead, queuing only its missing runs); with ``--out DIR`` it runs on
-this machine in parallel processes, like ``impb reproduce``, and writes the table by cell
-(``cells.csv``, ``cells.json``). A local sweep run again into the same DIR runs only what is
-missing, so a grid file with more seeds or values extends it.
+or a count), ``settings`` (shared), ``grid`` (setting path -> values), optional ``design``
+(``grid``, every combination of the values, the default; ``one-at-a-time``, the first values
+and each other value varied alone from them), ``description``, ``tags``, ``notes``. With
+``--server URL`` (or ``$IMPB_SERVER``) it is queued there (``--follow`` then prints progress
+until it ends; ``--extend ID`` adds the file's seeds, values and algorithms to experiment ID
+instead, in that experiment's design, queuing only its missing runs); with ``--out DIR`` it
+runs on this machine in parallel processes, like ``impb reproduce``, and writes the table by
+cell (``cells.csv``, ``cells.json``). A local sweep run again into the same DIR runs only what
+is missing, so a grid file with more seeds or values extends it.
 """
 
 from __future__ import annotations
@@ -29,7 +31,17 @@ from worker.settings import algorithms
 if TYPE_CHECKING:
     from worker.grid import PlannedRun
 
-KEYS = {"name", "description", "algorithms", "seeds", "settings", "grid", "tags", "notes"}
+KEYS = {
+    "name",
+    "description",
+    "algorithms",
+    "seeds",
+    "settings",
+    "grid",
+    "design",
+    "tags",
+    "notes",
+}
 KEYS_SERVER_ONLY = {"max_attempts"}
 
 
@@ -67,6 +79,7 @@ def _on_server(args: argparse.Namespace, body: dict[str, Any]) -> int:
         with lab:
             if args.extend is not None:
                 eid = args.extend
+                _same_design(lab.experiment(eid).info(), body)
                 more = {k: body[k] for k in ("seeds", "grid", "algorithms") if k in body}
                 got = lab._call("POST", f"/api/experiments/{eid}/extend", json=more)
                 print(
@@ -95,6 +108,16 @@ def _on_server(args: argparse.Namespace, body: dict[str, Any]) -> int:
     except LabError as exc:
         raise CliError(str(exc)) from None
     return 0
+
+
+def _same_design(experiment: dict[str, Any], body: dict[str, Any]) -> None:
+    """An extension is planned in the experiment's own design: refuse a file naming another."""
+    have = experiment.get("design", "grid")
+    if "design" in body and body["design"] != have:
+        raise CliError(
+            f"design: experiment {experiment['id']} is {have!r}, the file says "
+            f"{body['design']!r}; an extension keeps the experiment's design"
+        )
 
 
 # -- on this machine -----------------------------------------------------------------------------
@@ -143,7 +166,8 @@ def _plan(body: dict[str, Any]) -> list[PlannedRun]:
         raise CliError("seeds: a count or a list of whole numbers >= 0")
     settings = body.get("settings") or {}
     try:
-        return grids.plan(settings, body.get("grid") or {}, chosen, seeds)
+        design = grids.check_design(body.get("design", grids.DEFAULT_DESIGN))
+        return grids.plan(settings, body.get("grid") or {}, chosen, seeds, design)
     except grids.GridError as exc:
         raise CliError(str(exc)) from None
     except ValidationError as exc:

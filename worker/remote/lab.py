@@ -247,6 +247,7 @@ class Lab:
         *,
         settings: dict[str, Any] | None = None,
         grid: dict[str, list[Any]] | None = None,
+        design: str = "grid",
         description: str = "",
         tags: Sequence[str] = (),
         notes: str = "",
@@ -254,6 +255,9 @@ class Lab:
         world: str | None = None,
     ) -> Experiment:
         """Queue an experiment: algorithms x grid cells x seeds (``seeds=3``: seeds 0, 1, 2).
+
+        ``design`` says which cells ``grid`` has: ``"grid"``, every combination of its values;
+        ``"one-at-a-time"``, the first values and each other value varied alone from them.
 
         ``algorithms`` are any learners installed on the server and ``world`` one of its worlds
         (``plugins()`` lists both; the server's default world, the arm, when None); an unknown
@@ -268,6 +272,7 @@ class Lab:
             "seeds": list(range(seeds)) if isinstance(seeds, int) else list(seeds),
             "settings": shared,
             "grid": grid or {},
+            "design": design,
             "tags": list(tags),
             "notes": notes,
         }

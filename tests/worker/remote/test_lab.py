@@ -188,3 +188,63 @@ def test_sweep_command_here(tmp_path) -> None:
     r = _impb("sweep", str(f), "--out", str(out), "--jobs", "2")
     assert r.returncode == 0 and "9 runs (6 already done)" in r.stdout
     assert all(x["runs"] == "3" for x in csv.DictReader((out / "cells.csv").open()))
+
+
+def test_lab_launches_one_at_a_time_and_an_extension_keeps_the_design(
+    tmp_path, live_server, admin_token
+) -> None:
+    with Lab(live_server.url, admin_token) as lab:
+        exp = lab.launch(
+            "oat",
+            ["Random-PB"],
+            seeds=1,
+            settings=SMALL,
+            grid={"learner.p_random_procedure": [0.2, 0.5, 0.8], "iterations": [30, 20]},
+            design="one-at-a-time",
+        )
+        info = exp.info()
+        assert info["design"] == "one-at-a-time"
+        assert exp.progress()["runs"] == 4  # the base, 2 more p_random_procedure, 1 iterations
+    f = tmp_path / "more.json"
+    f.write_text(json.dumps({"seeds": [1], "design": "grid"}))
+    args = ("sweep", str(f), "--server", live_server.url, "--token", admin_token)
+    r = _impb(*args, "--extend", str(exp.id))
+    assert r.returncode == 2 and "design" in r.stderr and "one-at-a-time" in r.stderr
+    assert "Traceback" not in r.stderr
+    f.write_text(json.dumps({"seeds": [1], "design": "one-at-a-time"}))
+    r = _impb(*args, "--extend", str(exp.id))
+    assert r.returncode == 0, r.stderr
+    assert f"experiment {exp.id}: 4 runs added" in r.stdout
+
+
+def test_sweep_command_here_one_at_a_time(tmp_path) -> None:
+    f = tmp_path / "oat.json"
+    body = {
+        "name": "oat",
+        "algorithms": ["RandomPolicy", "Random-PB"],
+        "seeds": [0],
+        "settings": {**SMALL, "evaluation": {**SMALL["evaluation"], "analysis_goals": 0}},
+        "grid": {"learner.p_random_procedure": [0.2, 0.5, 0.8], "iterations": [30, 20]},
+        "design": "one-at-a-time",
+    }
+    f.write_text(json.dumps({**body, "design": "latin-square"}))
+    out = tmp_path / "out"
+    r = _impb("sweep", str(f), "--out", str(out))
+    assert r.returncode == 2 and "design: 'latin-square' is not a design" in r.stderr
+    assert "Traceback" not in r.stderr
+    f.write_text(json.dumps(body))
+    r = _impb("sweep", str(f), "--out", str(out), "--jobs", "2")
+    assert r.returncode == 0, r.stderr
+    # RandomPolicy reads iterations only: the base and iterations=20; Random-PB both paths:
+    # the base, p_random_procedure 0.5 and 0.8, iterations 20 (6 cells in the product).
+    assert "sweep: 6 runs (0 already done)" in r.stdout
+    rows = list(csv.DictReader((out / "cells.csv").open()))
+    assert [(x["algorithm"], x["learner.p_random_procedure"], x["iterations"]) for x in rows] == [
+        ("RandomPolicy", "(not read)", "30"),
+        ("RandomPolicy", "(not read)", "20"),
+        ("Random-PB", "0.2", "30"),
+        ("Random-PB", "0.5", "30"),
+        ("Random-PB", "0.8", "30"),
+        ("Random-PB", "0.2", "20"),
+    ]
+    assert json.loads((out / "sweep.json").read_text())["design"] == "one-at-a-time"
