@@ -111,6 +111,7 @@ SLOW_BY_FILE: dict[str, dict[str, float]] = {
     },
     "tests/worker/remote/test_lab.py": {
         "test_sweep_command_here": 31,
+        "test_sweep_command_here_one_at_a_time": 15,
         "test_sweep_command_on_a_server": 28,
     },
     "tests/worker/test_cross_cpu.py": {

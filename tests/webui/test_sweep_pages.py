@@ -134,6 +134,7 @@ def test_launch_a_grid_from_the_form_and_read_it_by_cell(
     assert key("learner.gamma") == "1.2 | 1.5"
     assert key("learner.max_random_size") == "3 | 4 | 5"
     assert key("iterations") == "120"
+    assert key("design") == "every combination of the values"
     # The paper's figures follow the cells ticked: one line per (algorithm, cell), never one
     # per algorithm pooling the grid's settings; the same lines as the cells' chart.
     cell_lines = (
@@ -371,3 +372,25 @@ def test_extend_a_grid_from_its_page(page: Any, server: Server) -> None:
         "() => document.getElementById('extend-status').textContent.startsWith('Not extended')"
     )
     assert "learner.gamma" in page.locator("#extend-status").inner_text()
+
+
+def test_a_one_at_a_time_experiment_says_so_on_its_page(page: Any, server: Server) -> None:
+    with server.api() as api:
+        exp = api.post(
+            "/api/experiments",
+            json={
+                "name": "one at a time",
+                "algorithms": ["IM-PB"],
+                "seeds": [0],
+                "settings": {"iterations": 1_000_000},
+                "grid": {"learner.gamma": [1.2, 1.5, 2.0], "learner.cost_procedure": [1, 2]},
+                "design": "one-at-a-time",
+            },
+        ).json()
+        api.post(f"/api/experiments/{exp['id']}/cancel")  # no worker spends time on these
+        assert api.get("/api/runs", params={"experiment_id": exp["id"]}).json()["total"] == 4
+    page.goto(f"{server.url}/experiments/{exp['id']}")
+    page.wait_for_selector("#experiment[data-loaded=true]")
+    key = lambda path: page.locator(f'#exp-key-settings [data-path="{path}"] dd').inner_text()  # noqa: E731
+    assert key("design") == "one at a time from the first values"
+    assert key("learner.gamma") == "1.2 | 1.5 | 2"

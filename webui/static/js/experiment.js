@@ -287,7 +287,13 @@ function shownHistograms(cellHists) {
   return { algorithms, emptyText: sel && !sel.keys.length ? NO_CELL : undefined };
 }
 
-// Algorithms, seeds, iterations and every setting the grid varies, with its values.
+// Which cells a grid's design has, in words (docs/grids.md).
+const DESIGNS = {
+  grid: "every combination of the values",
+  "one-at-a-time": "one at a time from the first values",
+};
+
+// Algorithms, seeds, iterations, the grid's design and every setting it varies, with its values.
 function drawKeySettings(exp) {
   const fact = (k, v) => el("div", { dataset: { path: k } }, el("dt", {}, k), el("dd", {}, v));
   const grid = exp.grid || {};
@@ -306,6 +312,7 @@ function drawKeySettings(exp) {
         : exp.seeds.join(", "),
     ),
     fact("iterations", its),
+    ...(Object.keys(grid).length ? [fact("design", DESIGNS[exp.design] || exp.design)] : []),
     ...Object.entries(grid)
       .filter(([k]) => k !== "iterations")
       .map(([k, values]) => fact(k, values.map(valueText).join(" | "))),
