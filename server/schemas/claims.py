@@ -26,7 +26,9 @@ class CellClaims(BaseModel):
     claims: list[dict[str, Any]] = Field(
         description="the five claims (worker.evaluation.claims.check_claims): claim, text, "
         "holds (true, false or null when not judged), comparisons, detail, and the verdicts "
-        "with their p"
+        "with their p; claim 2 adds readings: [{name: 'strict' | 'without <first space>', "
+        "spaces, holds, fails_on, globally, p: {space or 'global': {algorithm: p}}}], the "
+        "strict one its holds"
     )
 
 

@@ -126,6 +126,19 @@ def test_claims_per_impb_cell_against_the_matching_cells(api: httpx.Client) -> N
     assert pairs["SAGG-RIAC"]["verdict"] == "loses" and pairs["SAGG-RIAC"]["p"] < 0.05
     assert pairs["Random-PB"]["verdict"] == "beats"
     assert all(p["n_a"] == 3 and p["n_b"] == 3 for p in pairs.values())
+    # Claim 2's two readings: at noise 0.1 strict fails on Omega0 alone, and the reading
+    # without it holds; both carry each pair's p, the per-space verdicts' own.
+    for noise, holds_strictly in ((0.02, True), (0.1, False)):
+        strict, without = two[noise]["readings"]
+        assert (strict["name"], strict["spaces"]) == ("strict", SPACES)
+        assert strict["holds"] is holds_strictly is two[noise]["holds"]
+        assert (without["name"], without["spaces"]) == ("without Omega0", SPACES[1:])
+        assert without["holds"] is True and without["globally"] is True
+        assert without["p"]["Omega1"] == {
+            c["b"]: c["p"] for c in two[noise]["per_space"]["Omega1"]["pairs"]
+        }
+    assert two[0.1]["readings"][0]["fails_on"] == ["Omega0"]
+    assert two[0.1]["readings"][0]["p"]["Omega0"]["SAGG-RIAC"] == pairs["SAGG-RIAC"]["p"]
     # Claim 5: both readings where the runs have them; the old runs' gamma = 1 is not available.
     five = {n: cells[n]["claims"][4] for n in cells}
     paper, metric = five[0.02]["readings"]

@@ -87,6 +87,21 @@ def test_the_claims_section_shows_the_verdicts_per_impb_cell(
                     assert "p = " in text
                 else:
                     assert "exact" in text or "p n/a" in text
+        # Claim 2's two readings, each with its verdict, its spaces and every pair's p.
+        readings = node.locator("table.claim2-readings tbody tr")
+        assert readings.count() == 2
+        for k, reading in enumerate(two["readings"]):
+            row = readings.nth(k)
+            assert row.get_attribute("data-reading") == reading["name"]
+            assert row.locator("td.verdict").inner_text() == VERDICT[reading["holds"]]
+            assert row.locator("td").nth(1).inner_text() == ", ".join(reading["spaces"])
+            shown = row.locator("td.p-values").inner_text()
+            for key, ps in reading["p"].items():
+                assert f"{key}: " in shown
+                for b, p in ps.items():
+                    assert (f"{b} p = " if p is not None else f"{b} p n/a") in shown
+        assert [r["name"] for r in two["readings"]] == ["strict", "without Omega0"]
+        assert "Omega0" not in two["readings"][1]["spaces"]
         assert "gamma=1:" in node.locator('tr[data-claim="5"] td.detail').inner_text()
     screenshot(page, "experiment-claims")
     page.locator("#claims-section").screenshot(path=str(SCREENSHOTS / "claims-section.png"))

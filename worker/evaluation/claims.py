@@ -260,25 +260,73 @@ def claim2(curves: Mapping[str, Sequence[Curves]]) -> dict[str, Any]:
             "never_beaten_from": never_beaten_from(data, key, others),
         }
     counted = [k for k in data.spaces if per_key[k]["counts"]]
+    first = first_space(curves)
+    readings = [
+        claim2_reading("strict", list(data.spaces), per_key),
+        claim2_reading(f"without {first}", [s for s in data.spaces if s != first], per_key),
+    ]
     return {
         "claim": 2,
         "text": CLAIM2,
-        "holds": bool(data.spaces) and len(counted) == len(data.spaces),
+        "holds": readings[0]["holds"] is True,
         # The curves' comparisons include the last iteration's.
         "comparisons": len(others) * len(keys) * len(data.later_points(ALGORITHMS)),
         "iteration": last,
         "spaces_counted": counted,
         "per_space": per_key,
-        "detail": _claim2_detail(last, counted, per_key),
+        "readings": readings,
+        "detail": _claim2_detail(last, counted, per_key, readings),
     }
 
 
-def _claim2_detail(last: int, counted: list[str], per_key: Mapping[str, Any]) -> str:
+def first_space(curves: Mapping[str, Sequence[Curves]]) -> str | None:
+    """The world's first space (the arm's own, Omega0 for the arm), which the paper's figure
+    shows with "all evaluations superposed": the first one the runs' curves list (the runner
+    writes them in the world's order)."""
+    for runs in curves.values():
+        for c in runs:
+            for name in c.get("spaces", {}):
+                return str(name)
+    return None
+
+
+def claim2_reading(name: str, spaces: Sequence[str], per_key: Mapping[str, Any]) -> dict[str, Any]:
+    """Claim 2 on ``spaces``: holds when IM-PB beats all three on each of them (None when there
+    is none to judge, as for a world of one space without it); the global verdict is given
+    beside, not counted, as in the strict reading. ``p``: each pair's p per space and global
+    (None for an exact or absent test)."""
+    keys = [*spaces, GLOBAL]
+    failing = [s for s in spaces if not per_key[s]["counts"]]
+    return {
+        "name": name,
+        "spaces": list(spaces),
+        "holds": (not failing) if spaces else None,
+        "fails_on": failing,
+        "globally": bool(per_key[GLOBAL]["counts"]),
+        "p": {k: {c["b"]: c["p"] for c in per_key[k]["pairs"]} for k in keys},
+    }
+
+
+def _claim2_detail(
+    last: int, counted: list[str], per_key: Mapping[str, Any], readings: Sequence[Mapping[str, Any]]
+) -> str:
     glob = " and globally" if per_key[GLOBAL]["counts"] else ", not globally"
     pairs = "; ".join(
         f"{k}: " + ", ".join(_said(c) for c in row["pairs"]) for k, row in per_key.items()
     )
-    return f"at iteration {last}, IM-PB beats all three on {counted or 'no space'}{glob}; {pairs}"
+    said = "; ".join(_said_claim2_reading(r) for r in readings)
+    return (
+        f"at iteration {last}, IM-PB beats all three on {counted or 'no space'}{glob}; "
+        f"{said}; {pairs}"
+    )
+
+
+def _said_claim2_reading(r: Mapping[str, Any]) -> str:
+    if r["holds"] is None:
+        return f"{r['name']}: not judged (no space)"
+    if r["holds"]:
+        return f"{r['name']}: holds"
+    return f"{r['name']}: does not hold (fails on {', '.join(r['fails_on'])})"
 
 
 def never_beaten_from(data: Samples, key: str, others: Sequence[str]) -> int | None:

@@ -183,6 +183,78 @@ def test_claim2_loses_and_never_beaten_from() -> None:
     assert "IM-PB loses Random-PB" in two["detail"]
 
 
+def test_claim2_fails_strictly_on_omega0_alone_and_holds_without_it() -> None:
+    table = dict(PAPER)
+    table["IM-PB"] = (PAPER["IM-PB"][0], [0.09, 0.08, 0.36, 0.07, 0.065, 0.010])
+    two = C.claim2(curves(table))
+    strict, without = two["readings"]
+    assert not two["holds"] and strict["holds"] is False and strict["fails_on"] == ["Omega0"]
+    assert strict["spaces"] == SPACES and strict["holds"] == two["holds"]
+    assert (without["name"], without["spaces"]) == ("without Omega0", SPACES[1:])
+    assert without["holds"] is True and without["fails_on"] == []
+    assert without["globally"] is True
+    # Each reading carries each pair's p, the very ones of the per-space verdicts.
+    for reading in (strict, without):
+        assert set(reading["p"]) == {*reading["spaces"], "global"}
+        for key, ps in reading["p"].items():
+            assert ps == {c["b"]: c["p"] for c in two["per_space"][key]["pairs"]}
+    assert two["per_space"]["Omega0"]["pairs"][0]["verdict"] == "loses"
+    assert without["p"]["Omega1"]["Random-PB"] < 0.05
+    assert "strict: does not hold (fails on Omega0); without Omega0: holds" in two["detail"]
+
+
+def test_claim2_fails_both_readings_when_it_fails_beyond_omega0() -> None:
+    table = dict(PAPER)
+    table["IM-PB"] = (PAPER["IM-PB"][0], [0.09, 0.08, 0.36, 0.07, 0.065, 0.010])
+    table["Random-PB"] = (PAPER["Random-PB"][0], [0.07, 0.11, 0.30, 0.08, 0.075, 0.015])
+    strict, without = C.claim2(curves(table))["readings"]
+    assert strict["fails_on"] == ["Omega0", "Omega2"]
+    assert without["holds"] is False and without["fails_on"] == ["Omega2"]
+    assert without["p"]["Omega2"]["Random-PB"] < 0.05
+
+
+def test_claim2_leaves_out_the_first_space_the_curves_list_not_a_name() -> None:
+    order = ["tip", "pen"]  # the world's order, not the alphabet's
+    made = {
+        a: [
+            {
+                "iterations": [0, 10],
+                "spaces": {
+                    "tip": [5.0, 1.0 * (1 + j)],
+                    "pen": [5.0, (0.5 if a == C.IM_PB else 1.0) * (1 + j)],
+                },
+                "global": [5.0, 1.0 * (1 + j)],
+            }
+            for j in JITTER
+        ]
+        for a in ALGS
+    }
+    strict, without = C.claim2(made)["readings"]
+    assert C.first_space(made) == order[0]
+    assert strict["fails_on"] == ["tip"]
+    assert (without["name"], without["spaces"], without["holds"]) == ("without tip", ["pen"], True)
+
+
+def test_claim2_in_a_world_of_one_space_does_not_judge_the_reading_without_it() -> None:
+    made = {
+        a: [
+            {
+                "iterations": [0, 10],
+                "spaces": {"only": [5.0, (0.5 if a == C.IM_PB else 1.0) * (1 + j)]},
+                "global": [5.0, (0.5 if a == C.IM_PB else 1.0) * (1 + j)],
+            }
+            for j in JITTER
+        ]
+        for a in ALGS
+    }
+    two = C.claim2(made)
+    strict, without = two["readings"]
+    assert two["holds"] and strict["holds"] is True
+    assert without["spaces"] == [] and without["holds"] is None and without["globally"] is True
+    assert set(without["p"]) == {"global"}
+    assert "without only: not judged (no space)" in two["detail"]
+
+
 def test_claim3_fails_where_a_plain_learner_keeps_up() -> None:
     table = dict(PAPER)
     table["SAGG-RIAC"] = (PAPER["SAGG-RIAC"][0], [0.07, 0.15, 0.56, 0.07, 0.09, 0.040])

@@ -113,6 +113,58 @@ function claim2Table(two) {
   );
 }
 
+// Claim 2's two readings (strict, and without the world's first space), each with its verdict,
+// the spaces it judges, where it fails, and every pair's p per space and global.
+const pOnly = (p) => (p === null ? "p n/a" : `p = ${fmt(p)}`);
+
+function claim2Readings(two) {
+  if (!two.readings) return null;
+  const rows = two.readings.map((r) =>
+    el(
+      "tr",
+      { dataset: { reading: r.name } },
+      el("th", { scope: "row" }, r.name),
+      verdictCell(r.holds),
+      el("td", {}, r.spaces.join(", ") || "none"),
+      el("td", {}, r.fails_on.join(", ") || "–"),
+      el("td", {}, r.globally ? "yes" : "no"),
+      el(
+        "td",
+        { class: "detail p-values" },
+        Object.entries(r.p)
+          .map(
+            ([k, ps]) =>
+              `${k}: ` +
+              Object.entries(ps)
+                .map(([b, p]) => `${b} ${pOnly(p)}`)
+                .join(", "),
+          )
+          .join("; "),
+      ),
+    ),
+  );
+  return el(
+    "table",
+    { class: "data compact claim2-readings" },
+    el("caption", { class: "muted" }, "Claim 2, two readings: every space, and all but the first"),
+    el(
+      "thead",
+      {},
+      el(
+        "tr",
+        {},
+        el("th", {}, "reading"),
+        el("th", {}, "verdict"),
+        el("th", {}, "spaces judged"),
+        el("th", {}, "fails on"),
+        el("th", {}, "beats all three globally"),
+        el("th", {}, "p of IM-PB against each"),
+      ),
+    ),
+    el("tbody", {}, ...rows),
+  );
+}
+
 function comparedText(compared) {
   return (
     "Compared with " +
@@ -156,6 +208,7 @@ function render(data) {
         el("p", { class: "muted compared" }, comparedText(cell.compared)),
         el("div", { class: "table-wrap" }, claimsTable(cell.claims)),
         el("div", { class: "table-wrap" }, claim2Table(cell.claims[1])),
+        el("div", { class: "table-wrap" }, claim2Readings(cell.claims[1])),
       ),
     ),
   );
