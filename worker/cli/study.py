@@ -12,12 +12,16 @@ from worker.errors import CliError
 
 def _main(args: argparse.Namespace) -> int:
     from worker.experiment.study import grid_of, load, report, to_markdown
+    from worker.experiment.study_design import DesignError
     from worker.experiment.study_figures import write_final_error_map, write_study_curves
 
     directory = Path(args.directory)
     if not (directory / "experiment.json").exists() or not (directory / "runs").is_dir():
         raise CliError(f"{directory}: not an exported experiment (impb export writes one)")
-    rep = report(directory)
+    try:
+        rep = report(directory)
+    except DesignError as exc:
+        raise CliError(f"{directory}: {exc}") from None
     (directory / "study.json").write_text(json.dumps(rep, indent=1, default=str))
     (directory / "study.md").write_text(to_markdown(rep))
     runs = load(directory, list(grid_of(directory)))

@@ -1,4 +1,5 @@
-"""The sensitivity study's report, from an experiment exported by ``impb export``.
+"""The sensitivity study's report, from an experiment exported by ``impb export``; a factorial
+one here, a one-at-a-time one in ``worker.experiment.study_one_at_a_time`` (by the design).
 
 The study (docs/model.md, "Sensitivity study") crosses the settings where the paper is
 silent (the progress measure, the local noise, the procedure strategy's cost) over the four
@@ -29,6 +30,9 @@ from typing import Any
 import numpy as np
 
 from worker.cells import mean_std
+from worker.experiment import study_one_at_a_time as one_at_a_time
+from worker.experiment import study_one_at_a_time_markdown as one_at_a_time_markdown
+from worker.experiment.study_design import ONE_AT_A_TIME, DesignError, base_values, design_of
 from worker.grid import reads
 from worker.numerics.sample_std import sample_std
 from worker.settings import algorithms
@@ -238,8 +242,19 @@ def main_effects(
 
 
 def report(directory: Path) -> dict[str, Any]:
+    """The study's report, of its design (``worker.experiment.study_design``): the factorial
+    one below, or the one-at-a-time one (``worker.experiment.study_one_at_a_time``)."""
     grid = grid_of(directory)
     runs = load(directory, list(grid))
+    info = json.loads((directory / "experiment.json").read_text())
+    try:
+        base: dict[str, Any] | None = base_values(info, list(grid))
+    except DesignError:
+        base = None
+    if design_of(info, runs, base) == ONE_AT_A_TIME:
+        if base is None:
+            base_values(info, list(grid))  # raises, naming the path without a default
+        return one_at_a_time.report(runs, base or {})
     return {
         "factors": list(grid),
         "runs": len(runs),
@@ -266,7 +281,10 @@ def _section(title: str, header: Sequence[str], rows: Sequence[Sequence[Any]]) -
 
 
 def to_markdown(rep: Mapping[str, Any]) -> str:
-    """The report's tables as Markdown (``study.md``): final errors, IM-PB's shares, effects."""
+    """The report's tables as Markdown (``study.md``): final errors, IM-PB's shares, effects
+    (a one-at-a-time report: ``worker.experiment.study_one_at_a_time_markdown``)."""
+    if rep.get("design") == ONE_AT_A_TIME:
+        return one_at_a_time_markdown.to_markdown(rep)
     strategies = ("random", "policy", "procedure")
     effects = [
         [row["factor"], f"{row['a']} -> {row['b']}", label, *(_ms(row[kind][c]) for c in COLUMNS)]

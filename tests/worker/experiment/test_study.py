@@ -4,6 +4,7 @@ and ``impb study`` writing them."""
 from __future__ import annotations
 
 import json
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -109,3 +110,14 @@ def test_impb_study_writes_the_report_and_figures(exported: Path) -> None:
 def test_impb_study_refuses_a_directory_that_is_no_export(tmp_path: Path) -> None:
     proc = impb_study(tmp_path)
     assert proc.returncode == 2 and "not an exported experiment" in proc.stderr
+
+
+def test_impb_study_gives_back_the_kept_study_md_byte_for_byte(tmp_path: Path) -> None:
+    """The factorial report is unchanged: the kept export of docs/results/study gives back its
+    study.md (the one-at-a-time report sits beside it, chosen by the design)."""
+    kept = ROOT / "docs" / "results" / "study"
+    copy = tmp_path / "study"
+    shutil.copytree(kept, copy, ignore=shutil.ignore_patterns("study.md", "study.json"))
+    proc = impb_study(copy)
+    assert proc.returncode == 0, proc.stderr
+    assert (copy / "study.md").read_bytes() == (kept / "study.md").read_bytes()
