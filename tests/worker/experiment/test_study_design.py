@@ -59,5 +59,5 @@ def test_cells_of_neither_shape_are_refused() -> None:
 def test_the_defaults_are_the_shared_settings_values() -> None:
     info = {"settings": {"learner": {"a": 1, "b": "x", "c": 0}}}
     assert base_values(info, ["learner.a", "learner.b"]) == BASE
-    with pytest.raises(DesignError, match="no value at 'learner.d'"):
+    with pytest.raises(DesignError, match=r"no value at 'learner\.d'"):
         base_values(info, ["learner.d"])
