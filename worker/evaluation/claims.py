@@ -244,7 +244,8 @@ CLAIM2 = "IM-PB has the lowest error on every space"
 
 
 def claim2(curves: Mapping[str, Sequence[Curves]]) -> dict[str, Any]:
-    """IM-PB against each other at the last point, per space and global, and over the curves."""
+    """IM-PB against each other at the last point, per space and global, and over the curves;
+    read strictly (every space: the verdict) and without the world's first space."""
     if not _has(curves, ALGORITHMS):
         return _missing(2, CLAIM2, ALGORITHMS)
     data = samples(curves)
@@ -263,7 +264,11 @@ def claim2(curves: Mapping[str, Sequence[Curves]]) -> dict[str, Any]:
     first = first_space(curves)
     readings = [
         claim2_reading("strict", list(data.spaces), per_key),
-        claim2_reading(f"without {first}", [s for s in data.spaces if s != first], per_key),
+        claim2_reading(
+            f"without {first or 'the first space'}",
+            [s for s in data.spaces if s != first],
+            per_key,
+        ),
     ]
     return {
         "claim": 2,
