@@ -32,7 +32,13 @@ import numpy as np
 from worker.cells import mean_std
 from worker.experiment import study_one_at_a_time as one_at_a_time
 from worker.experiment import study_one_at_a_time_markdown as one_at_a_time_markdown
-from worker.experiment.study_design import ONE_AT_A_TIME, DesignError, base_values, design_of
+from worker.experiment.study_design import (
+    ONE_AT_A_TIME,
+    DesignError,
+    base_values,
+    design_of,
+    setting_at,
+)
 from worker.grid import reads
 from worker.numerics.sample_std import sample_std
 from worker.settings import algorithms
@@ -55,13 +61,6 @@ class StudyRun:
     curves: dict[str, Any]
     shares: dict[str, Any] | None
     analysis: dict[str, Any] | None
-
-
-def setting_at(settings: Mapping[str, Any], path: str) -> Any:
-    node: Any = settings
-    for part in path.split("."):
-        node = node[part]
-    return node
 
 
 def final_errors(curves: Mapping[str, Any]) -> dict[str, float]:

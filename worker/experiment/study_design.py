@@ -16,6 +16,8 @@ from collections import defaultdict
 from collections.abc import Mapping, Sequence
 from typing import Any, Protocol
 
+from worker.grid import field_info
+
 FACTORIAL = "factorial"
 ONE_AT_A_TIME = "one-at-a-time"
 DESIGNS = (FACTORIAL, ONE_AT_A_TIME)
@@ -35,16 +37,29 @@ class DesignError(ValueError):
     """The export's design is unknown, or its cells follow neither design."""
 
 
+def setting_at(settings: Mapping[str, Any], path: str) -> Any:
+    """The value at ``path`` of stored settings; a setting a dump leaves out at its default
+    (``worker.learners.config.OMITTED_AT_DEFAULT``) reads as that default."""
+    node: Any = settings
+    for part in path.split("."):
+        if not isinstance(node, Mapping) or part not in node:
+            info = field_info(path)
+            if info is None or info.is_required():
+                raise KeyError(path)
+            return info.get_default(call_default_factory=True)
+        node = node[part]
+    return node
+
+
 def base_values(info: Mapping[str, Any], paths: Sequence[str]) -> dict[str, Any]:
-    """Each grid path's default: the experiment's shared settings' value there."""
+    """Each grid path's default: the experiment's shared settings' value there (a setting a
+    dump leaves out at its default reads as that default)."""
     out = {}
     for path in paths:
-        node: Any = info.get("settings") or {}
-        for part in path.split("."):
-            if not isinstance(node, Mapping) or part not in node:
-                raise DesignError(f"experiment.json: settings have no value at {path!r}")
-            node = node[part]
-        out[path] = node
+        try:
+            out[path] = setting_at(info.get("settings") or {}, path)
+        except KeyError:
+            raise DesignError(f"experiment.json: settings have no value at {path!r}") from None
     return out
 
 
