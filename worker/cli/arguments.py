@@ -31,3 +31,9 @@ def positive_int(text: str) -> int:
     if value < 1:
         raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
     return value
+
+
+def plain_text(doc: str | None) -> str:
+    """A module's docstring as a command's ``--help`` description: without the reST literal
+    marks (double backquotes), which a terminal shows as they are."""
+    return (doc or "").replace("``", "")

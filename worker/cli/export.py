@@ -140,10 +140,11 @@ def _write_cell_curves(payload: dict[str, Any], directory: Path) -> None:
 
 
 def _main(args: argparse.Namespace) -> int:
-    from worker.remote.lab import Lab, LabError
+    from worker.cli.lab_connection import open_lab
+    from worker.remote.lab import LabError
 
     try:
-        with Lab(args.server, args.token) as lab:
+        with open_lab(args) as lab:
             counts = export(lab, args.experiment, Path(args.out))
     except LabError as exc:
         raise CliError(str(exc)) from exc

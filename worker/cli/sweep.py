@@ -24,7 +24,7 @@ from multiprocessing import get_context
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from worker.cli.arguments import positive_int
+from worker.cli.arguments import plain_text, positive_int
 from worker.errors import CliError
 from worker.settings import algorithms
 
@@ -72,10 +72,11 @@ def read_sweep(path: str, defaults: bool = True) -> dict[str, Any]:
 
 
 def _on_server(args: argparse.Namespace, body: dict[str, Any]) -> int:
-    from worker.remote.lab import Lab, LabError
+    from worker.cli.lab_connection import open_lab
+    from worker.remote.lab import LabError
 
+    lab = open_lab(args)
     try:
-        lab = Lab(args.server, args.token)
         with lab:
             if args.extend is not None:
                 eid = args.extend
@@ -255,7 +256,7 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser(
         "sweep",
         help="an experiment over a grid of settings: queued on a server, or run here (--out)",
-        description=__doc__,
+        description=plain_text(__doc__),
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("file", metavar="FILE.json")
