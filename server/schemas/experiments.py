@@ -4,7 +4,15 @@ from __future__ import annotations
 
 from typing import Annotated, Any
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator
+from pydantic import (
+    BaseModel,
+    BeforeValidator,
+    ConfigDict,
+    Field,
+    ValidationInfo,
+    WithJsonSchema,
+    field_validator,
+)
 
 from server.schemas.common import UTCDateTime
 from server.schemas.labels import Name, Notes, Tags, Text
@@ -66,6 +74,38 @@ class SweepSettings(BaseModel):
         return v if name is None or world is None else evaluation_in_world(v, name, world)
 
 
+MAX_SEEDS = 10_000
+
+
+def _seed_count(v: Any) -> Any:
+    """A count ``n`` of seeds is the seeds 0..n-1, as in a sweep file and ``Lab.launch``."""
+    if isinstance(v, int) and not isinstance(v, bool):
+        if not 1 <= v <= MAX_SEEDS:
+            raise ValueError(f"a count of seeds must lie in [1, {MAX_SEEDS}]")
+        return list(range(v))
+    return v
+
+
+Seeds = Annotated[
+    list[Integer],
+    BeforeValidator(_seed_count),
+    WithJsonSchema(
+        {
+            "anyOf": [
+                {
+                    "type": "array",
+                    "items": {"type": "integer"},
+                    "minItems": 1,
+                    "maxItems": MAX_SEEDS,
+                },
+                {"type": "integer", "minimum": 1, "maximum": MAX_SEEDS},
+            ],
+            "description": "the seeds, or their count n (the seeds 0..n-1)",
+        }
+    ),
+]
+
+
 def _check_seeds(v: list[int]) -> list[int]:
     if len(set(v)) != len(v):
         raise ValueError("seeds must not repeat")
@@ -85,7 +125,7 @@ class ExperimentCreate(BaseModel):
     name: str = Field(min_length=1, max_length=200)
     description: str = Field("", max_length=10_000)
     algorithms: list[Algorithm] = Field(min_length=1)
-    seeds: list[Integer] = Field(min_length=1, max_length=10_000)
+    seeds: Seeds = Field(min_length=1, max_length=MAX_SEEDS)
     settings: SweepSettings = SweepSettings()
     grid: GridIn = Field(default_factory=dict, max_length=50)
     design: Design = Field(

@@ -218,3 +218,34 @@ def test_a_grid_experiment_says_so_and_a_bad_design_is_refused_naming_it(
     assert bad.status_code == 422
     assert [e["loc"] for e in bad.json()["detail"]] == [["body", "design"]]
     assert api.get("/api/runs").json()["total"] == 2
+
+
+def test_seeds_may_be_a_count_as_in_a_sweep_file(api: httpx.Client) -> None:
+    """``"seeds": 2`` is seeds 0 and 1, as ``impb sweep``'s file (the same body) and
+    ``Lab.launch`` say; a count out of range or a boolean is refused naming ``seeds``."""
+    from worker.cli.sweep import read_sweep
+
+    r = _create(api, algorithms=["IM-PB"], seeds=2)
+    assert r.status_code == 201, r.text
+    assert r.json()["seeds"] == [0, 1] and len(r.json()["runs"]) == 2
+    as_file = read_sweep_body({"algorithms": ["IM-PB"], "seeds": 2}, read_sweep)
+    assert as_file["seeds"] == r.json()["seeds"]
+    for bad in (0, -1, 10_001, True):
+        got = _create(api, algorithms=["IM-PB"], seeds=bad)
+        assert got.status_code == 422, bad
+        assert ["body", "seeds"] in [e["loc"][:2] for e in got.json()["detail"]], got.text
+    seeds = api.get("/openapi.json").json()["components"]["schemas"]["ExperimentCreate"][
+        "properties"
+    ]["seeds"]
+    assert {s["type"] for s in seeds["anyOf"]} == {"array", "integer"}
+
+
+def read_sweep_body(body: dict, read_sweep) -> dict:
+    import json
+    import tempfile
+    from pathlib import Path
+
+    with tempfile.TemporaryDirectory() as d:
+        path = Path(d) / "grid.json"
+        path.write_text(json.dumps(body))
+        return read_sweep(str(path))
