@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -16,14 +16,17 @@ from worker.experiment.results import read_run, run_dir
 
 
 def write_experiment_figures(
-    out: Path, summary: dict[str, Any], algorithms: Sequence[str], seeds: Sequence[int]
+    out: Path,
+    summary: dict[str, Any],
+    algorithms: Sequence[str],
+    seeds: Mapping[str, Sequence[int]],
 ) -> list[str]:
     """Global and per-space learning curves (mean, std band) and the pooled size histograms
     (with their per-run spread; at gamma = 1 too when the claims have that reading).
 
     Returns the file names written, relative to ``out``.
     """
-    runs = {a: [read_run(run_dir(out, a, s))["curves"] for s in seeds] for a in algorithms}
+    runs = {a: [read_run(run_dir(out, a, s))["curves"] for s in seeds[a]] for a in algorithms}
     names = list(next(iter(runs.values()))[0]["spaces"])
     written = []
     write_learning_curves(out / "curves_global.svg", curve_panels(runs, ["global"]), log_x=True)
@@ -33,16 +36,16 @@ def write_experiment_figures(
     )
     written.append("curves_spaces.svg")
     for algorithm, hist in summary.get("analysis", {}).items():
-        one = read_run(run_dir(out, algorithm, seeds[0]))["analysis"] or {}
+        one = read_run(run_dir(out, algorithm, seeds[algorithm][0]))["analysis"] or {}
         pooled = {
             "gamma": one.get("gamma"),
-            "goals": len(seeds) * int(one.get("goals", 0)),  # histograms pool the seeds
+            "goals": len(seeds[algorithm]) * int(one.get("goals", 0)),  # histograms pool the seeds
             "spaces": hist,
         }
         name = f"policy_sizes_{algorithm}.svg"
         write_policy_size_histograms(out / name, pooled)
         written.append(name)
-    written.extend(_paper_reading(out, summary, seeds))
+    written.extend(_paper_reading(out, summary, seeds.get(IM_PB, [])))
     return written
 
 

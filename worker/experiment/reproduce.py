@@ -10,7 +10,7 @@ import csv
 import json
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from multiprocessing import get_context
 from pathlib import Path
@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from worker.errors import CliError
 from worker.evaluation.claims import check_claims, pooled_histogram
 from worker.experiment.figures import write_experiment_figures
 from worker.experiment.results import read_run, run_dir
@@ -25,6 +26,10 @@ from worker.numerics.sample_std import sample_std
 from worker.settings import RunSettings
 
 COST_ORDER = ("IM-PB", "SAGG-RIAC", "Random-PB", "RandomPolicy")
+
+SeedsOf = Mapping[str, Sequence[int]]
+"""The seeds summarized for each algorithm: all of the experiment's, but for a run that is not
+in the directory (deleted on the server before ``impb export``, or never finished)."""
 
 
 def _job(settings_json: str, directory: str) -> dict[str, Any]:
@@ -87,12 +92,13 @@ def reproduce(
         start = time.perf_counter()
         _run_all(out, runs, jobs, stream)
         wall = time.perf_counter() - start
-    summary = summarize(out, algorithms, seeds)
+    seeds_of = present_seeds(out, algorithms, seeds, stream)
+    summary = summarize(out, algorithms, seeds_of)
     summary["wall_seconds"] = wall
-    summary["runs"] = len(runs)
+    summary["runs"] = sum(len(v) for v in seeds_of.values())
     summary["jobs"] = jobs
-    summary["claims"] = claims_of(out, algorithms, seeds)
-    summary["figures"] = write_experiment_figures(out, summary, algorithms, seeds)
+    summary["claims"] = claims_of(out, algorithms, seeds_of)
+    summary["figures"] = write_experiment_figures(out, summary, algorithms, seeds_of)
     write_summary(out, summary)
     previous.write_text(json.dumps(summary, indent=1))
     print(format_table(summary), file=stream)
@@ -100,6 +106,37 @@ def reproduce(
     took = "?" if wall is None else f"{wall:.1f} s"
     print(f"reproduce: done in {took}; summary in {out / 'summary.md'}", file=stream)
     return summary
+
+
+def _complete(directory: Path) -> bool:
+    status = directory / "status.json"
+    return (
+        (directory / "curves.json").exists()
+        and status.exists()
+        and bool(json.loads(status.read_text()).get("complete"))
+    )
+
+
+def present_seeds(
+    out: Path, algorithms: Sequence[str], seeds: Sequence[int], stream: Any
+) -> dict[str, list[int]]:
+    """Each algorithm's seeds whose run directory is complete; the others are named on
+    ``stream`` and left out. Raises ``CliError`` when an algorithm has no run at all."""
+    seeds_of: dict[str, list[int]] = {}
+    for algorithm in algorithms:
+        seeds_of[algorithm] = [s for s in seeds if _complete(run_dir(out, algorithm, s))]
+        missing = [s for s in seeds if s not in seeds_of[algorithm]]
+        if not seeds_of[algorithm]:
+            raise CliError(
+                f"{out / 'runs'}: no complete run of {algorithm} (seeds {list(seeds)} looked for)"
+            )
+        for s in missing:
+            print(
+                f"reproduce: {algorithm} seed {s}: no complete run in "
+                f"{run_dir(out, algorithm, s)}, summarized without it",
+                file=stream,
+            )
+    return seeds_of
 
 
 def _run_all(out: Path, runs: list[RunSettings], jobs: int, stream: Any) -> None:
@@ -119,13 +156,14 @@ def _run_all(out: Path, runs: list[RunSettings], jobs: int, stream: Any) -> None
             )
 
 
-def summarize(out: Path, algorithms: Sequence[str], seeds: Sequence[int]) -> dict[str, Any]:
-    """Final error per algorithm and space over seeds (mean, sample std), plus the curves."""
+def summarize(out: Path, algorithms: Sequence[str], seeds: SeedsOf) -> dict[str, Any]:
+    """Final error per algorithm and space over its seeds (mean, sample std), plus the
+    curves."""
     table: dict[str, Any] = {}
     curves: dict[str, Any] = {}
     seconds: dict[str, list[float]] = {}
     for algorithm in algorithms:
-        runs = [read_run(run_dir(out, algorithm, s)) for s in seeds]
+        runs = [read_run(run_dir(out, algorithm, s)) for s in seeds[algorithm]]
         names = list(runs[0]["curves"]["spaces"])
         finals = {name: [r["curves"]["spaces"][name][-1] for r in runs] for name in names}
         finals["global"] = [r["curves"]["global"][-1] for r in runs]
@@ -147,13 +185,14 @@ def summarize(out: Path, algorithms: Sequence[str], seeds: Sequence[int]) -> dic
         seconds[algorithm] = [r["status"]["seconds"] for r in runs]
     analysis = {}
     for algorithm in algorithms:
-        counts = [read_run(run_dir(out, algorithm, s))["analysis"] for s in seeds]
+        counts = [read_run(run_dir(out, algorithm, s))["analysis"] for s in seeds[algorithm]]
         counts = [c for c in counts if c]
         if counts:
             analysis[algorithm] = _sum_histograms(counts)
     return {
         "algorithms": list(algorithms),
-        "seeds": list(seeds),
+        "seeds": sorted({s for a in algorithms for s in seeds[a]}),
+        "seeds_of": {a: list(seeds[a]) for a in algorithms},
         "final": table,
         "curves": curves,
         "analysis": analysis,
@@ -161,13 +200,13 @@ def summarize(out: Path, algorithms: Sequence[str], seeds: Sequence[int]) -> dic
     }
 
 
-def claims_of(out: Path, algorithms: Sequence[str], seeds: Sequence[int]) -> list[dict[str, Any]]:
+def claims_of(out: Path, algorithms: Sequence[str], seeds: SeedsOf) -> list[dict[str, Any]]:
     """The claims' verdicts (docs/model.md, "Reading the claims") on the runs' own curves and
     IM-PB's analyses, both readings of claim 5 among them."""
-    curves = {a: [read_run(run_dir(out, a, s))["curves"] for s in seeds] for a in algorithms}
+    curves = {a: [read_run(run_dir(out, a, s))["curves"] for s in seeds[a]] for a in algorithms}
     analyses = []
     if "IM-PB" in algorithms:
-        analyses = [read_run(run_dir(out, "IM-PB", s))["analysis"] for s in seeds]
+        analyses = [read_run(run_dir(out, "IM-PB", s))["analysis"] for s in seeds["IM-PB"]]
     return check_claims(curves, [a for a in analyses if a])
 
 
@@ -239,6 +278,17 @@ def format_table(summary: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+def _left_out(summary: dict[str, Any]) -> str:
+    """A line naming the runs the summary lacks (none: the empty string)."""
+    seeds_of = summary.get("seeds_of", {})
+    missing = [
+        f"{a} seed {s}" for a, mine in seeds_of.items() for s in summary["seeds"] if s not in mine
+    ]
+    if not missing:
+        return ""
+    return f"\nNot in the directory, so left out: {', '.join(missing)}.\n"
+
+
 def write_summary(out: Path, summary: dict[str, Any]) -> None:
     claims = format_claims(summary.get("claims", []))
     sizes = format_sizes(summary.get("claims", []))
@@ -254,6 +304,7 @@ def write_summary(out: Path, summary: dict[str, Any]) -> None:
             else ""
         )
         + (f"\nIM-PB's policy sizes, share of goals per size:\n\n{sizes}" if sizes else "")
+        + _left_out(summary)
     )
     with (out / "summary.csv").open("w", newline="") as fh:
         w = csv.writer(fh)

@@ -156,3 +156,36 @@ def test_reproduce_at_a_tiny_size(tmp_path: Path):
     assert again.returncode == 0, again.stderr
     assert "[1/8]" not in again.stdout
     assert json.loads((out / "summary.json").read_text())["final"] == summary["final"]
+
+
+def test_summary_only_on_an_export_with_a_deleted_run(tmp_path: Path):
+    """An export (``impb export``: experiment.json and runs/) whose run was deleted on the
+    server: ``--summary-only`` summarizes the runs it has over the seeds experiment.json
+    records, names the one it lacks, and does not crash."""
+    import shutil
+
+    published = Path(__file__).resolve().parents[3] / "docs" / "results"
+    out = tmp_path / "export"
+    shutil.copytree(published / "runs", out / "runs")
+    record = json.loads((published / "experiment.json").read_text())
+    (out / "experiment.json").write_text(json.dumps({**record, "seeds": [1, 2, 3]}))
+    shutil.rmtree(out / "runs" / "IM-PB-seed2")
+    res = impb("reproduce", "--summary-only", "--out", str(out))
+    assert res.returncode == 0, res.stderr
+    assert "Traceback" not in res.stderr
+    assert "IM-PB seed 2: no complete run" in res.stdout
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["seeds"] == [1, 2, 3]
+    assert summary["seeds_of"]["IM-PB"] == [1, 3]
+    assert summary["seeds_of"]["SAGG-RIAC"] == [1, 2, 3]
+    finals = [
+        json.loads((out / "runs" / f"IM-PB-seed{s}" / "curves.json").read_text())["global"][-1]
+        for s in (1, 3)
+    ]
+    assert summary["final"]["IM-PB"]["global"]["mean"] == pytest.approx(np.mean(finals))
+    assert "left out: IM-PB seed 2" in (out / "summary.md").read_text()
+    for seed in (1, 3):  # no run of an algorithm at all: said, no crash
+        shutil.rmtree(out / "runs" / f"IM-PB-seed{seed}")
+    res = impb("reproduce", "--summary-only", "--out", str(out))
+    assert res.returncode == 2 and "Traceback" not in res.stderr
+    assert "no complete run of IM-PB" in res.stderr
