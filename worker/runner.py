@@ -14,7 +14,9 @@ CONTRACT (fixed; the server and the worker loop are written against it):
 - ``on_progress(progress: Progress)`` is called after every evaluation and at least every
   ``batch_size`` iterations, and when the phase changes (``evaluating`` the last point,
   ``analysing``); ``progress.curves`` is the curve points so far (the ``RunOutput.curves``
-  format), so a worker can send the curves as they grow.
+  format), so a worker can send the curves as they grow. A resumed run reports its replay too,
+  every ``batch_size`` records, phase ``replaying``. ``progress.rate`` counts from the first
+  executed iteration on (``worker.rate_clock``): compile time and replay are not in it.
 - ``should_stop()`` is polled between iterations; when it returns True the run stops early and
   ``RunOutput.complete`` is False.
 - ``RunOutput.curves``, ``.analysis`` and ``.regions`` are JSON-ready dicts (formats below).
@@ -38,6 +40,7 @@ import numpy as np
 
 from worker.checkpoint import Checkpoint, LogHash, Resume
 from worker.protocol import BatchLayout, EpisodeBatch, EpisodeRecord, layout_of
+from worker.rate_clock import RateClock
 from worker.settings import RunSettings, learner_gamma, max_policy_size
 
 if TYPE_CHECKING:  # imported when a run starts: importing the runner loads no learner
@@ -52,10 +55,12 @@ class Progress:
 
     iteration: int  # iterations done
     iterations: int  # iterations asked for
-    rate: float  # iterations per second so far
+    rate: float  # iterations per second since the warm-up (worker.rate_clock); 0.0: unknown
     errors: dict[str, float] | None  # latest evaluation per space name, or None
     global_error: float | None  # latest global evaluation
-    phase: str = "iterating"  # "iterating", "evaluating" (the last point), "analysing"
+    # "iterating", "evaluating" (the last point), "analysing"; "replaying" while a resumed run
+    # replays its log up to its checkpoint (``iteration`` below the checkpoint's)
+    phase: str = "iterating"
     curves: dict[str, Any] | None = None  # the curve points so far (RunOutput.curves' format)
 
 
@@ -165,6 +170,7 @@ class _Run:
     folded: list[int]
     layout: BatchLayout  # the run's batches' widths and record fields (its world, its learner)
     log_hash: LogHash = field(default_factory=LogHash)
+    rate_clock: RateClock = field(default_factory=RateClock)
     pending: list[EpisodeRecord] = field(default_factory=list)
     latest: np.ndarray | None = None
     done: int = 0
@@ -217,6 +223,8 @@ class _Run:
             self.log_hash.add(record.outcomes)
             self.done += 1
             self.evaluate_if_scheduled()
+            if self.done % self.batch_size == 0 and self.done < resume_at:
+                self.report(self.done, "replaying")
         if resume_at > 0:
             check_resumed(resume, self.learner.rng_, self.log_hash, self.curves)
             self.report(self.done)
@@ -230,6 +238,8 @@ class _Run:
             self.pending.append(step(self.learner, self.world))
             self.done += 1
             done = self.done
+            if not self.rate_clock.marked:  # the first step compiled the kernels: warm now
+                self.rate_clock.mark(done)
             evaluated = self.evaluate_if_scheduled()
             if every > 0 and done % every == 0 and done < last:
                 self.save()
@@ -327,14 +337,13 @@ class _Run:
         on_progress = self.hooks.on_progress
         if on_progress is None:
             return
-        elapsed = time.perf_counter() - self.started
         latest, names = self.latest, self.curves.space_names
         errors = None if latest is None else dict(zip(names, map(float, latest), strict=True))
         on_progress(
             Progress(
                 iteration=done,
                 iterations=self.settings.iterations,
-                rate=done / elapsed if elapsed > 0 else 0.0,
+                rate=self.rate_clock.rate(done),
                 errors=errors,
                 global_error=None if latest is None else float(latest.mean()),
                 phase=phase,

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import shlex
 import signal
 import sys
 from pathlib import Path
@@ -18,6 +19,8 @@ from worker.errors import CliError
 from worker.learners.declarations import ALGORITHMS as PAPER_ALGORITHMS
 from worker.plugins import registry
 from worker.settings import DEFAULT_WORLD, RunSettings, algorithms
+
+PAPER_SEEDS = 5  # the paper's runs per algorithm
 
 
 def _error(message: str) -> CliError:
@@ -103,6 +106,10 @@ class StopFlag:
         return self.stop
 
 
+def _resume_command(out: Path) -> str:
+    return f"impb run --resume {shlex.quote(str(out))}"
+
+
 def cmd_run(args: argparse.Namespace) -> int:
     from worker.cli.progress import ProgressBar
     from worker.experiment.local_resume import LocalRun
@@ -118,13 +125,18 @@ def cmd_run(args: argparse.Namespace) -> int:
         local = LocalRun.create(_fresh_dir(args.out, args.force), settings)
     out = local.directory
     bar = ProgressBar(f"{settings.algorithm} seed {settings.seed}")
-    with StopFlag() as stop:
-        output, log = local.execute(
-            on_progress=bar,
-            should_stop=stop,
-            analysis_workers=args.workers,
-            checkpoint_every=args.checkpoint_every,
-        )
+    try:
+        with StopFlag() as stop:
+            output, log = local.execute(
+                on_progress=bar,
+                should_stop=stop,
+                analysis_workers=args.workers,
+                checkpoint_every=args.checkpoint_every,
+            )
+    except KeyboardInterrupt:  # the second Ctrl-C: its last checkpoint is where it resumes
+        bar.close()
+        print(f"to continue it: {_resume_command(out)}", file=sys.stderr)
+        raise
     bar.close()
     write_run(out, settings, output, log)
     if output.complete:
@@ -135,6 +147,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         f"{state}: {output.iterations_done} iterations in {output.seconds:.1f} s, "
         f"final global error {final:.4f}; results in {out}"
     )
+    if not output.complete:
+        print(f"to continue it: {_resume_command(out)}")
     return 0 if output.complete else 130
 
 
@@ -165,12 +179,30 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         out,
         base=base,
         algorithms=args.algorithms,
-        seeds=list(range(args.seeds)),
+        seeds=_seeds(args, out),
         jobs=args.jobs,
         analyse=args.analyse,
         summary_only=args.summary_only,
     )
     return 0
+
+
+def _seeds(args: argparse.Namespace, out: Path) -> list[int]:
+    """``--seeds N`` as seeds 0..N-1; without it, for ``--summary-only``, the seeds the
+    directory's ``experiment.json`` (``impb export``) or earlier ``summary.json`` records, else
+    the paper's five."""
+    if args.seeds is not None:
+        return list(range(args.seeds))
+    if args.summary_only:
+        for name in ("experiment.json", "summary.json"):
+            path = out / name
+            try:
+                seeds = json.loads(path.read_text()).get("seeds") if path.exists() else None
+            except (OSError, ValueError, AttributeError):
+                raise _error(f"{path}: not a JSON object with the experiment's seeds") from None
+            if isinstance(seeds, list) and seeds and all(isinstance(s, int) for s in seeds):
+                return seeds
+    return list(range(PAPER_SEEDS))
 
 
 def _threads(text: str) -> int:
@@ -220,7 +252,13 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
 
     p = sub.add_parser("reproduce", help="the paper's experiment: 4 algorithms x seeds")
     p.add_argument("--iterations", type=positive_int, default=25_000)
-    p.add_argument("--seeds", type=positive_int, default=5)
+    p.add_argument(
+        "--seeds",
+        type=positive_int,
+        default=None,
+        help=f"seeds 0..N-1 (default {PAPER_SEEDS}; with --summary-only, the seeds of the "
+        "directory's experiment.json or summary.json)",
+    )
     p.add_argument("--jobs", type=positive_int, default=os.cpu_count() or 1)
     # The paper's four by default, whatever other learners are installed (any installed one
     # may be named).

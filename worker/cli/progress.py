@@ -6,6 +6,7 @@ import sys
 import time
 from typing import TextIO
 
+from worker.rate_clock import eta_seconds, format_seconds
 from worker.runner import Progress
 
 
@@ -32,11 +33,14 @@ class ProgressBar:
     def render(self, p: Progress, width: int = 30) -> str:
         frac = p.iteration / p.iterations if p.iterations else 1.0
         filled = round(frac * width)
+        bar = f"{self.label} [{'#' * filled}{'.' * (width - filled)}] {p.iteration}/{p.iterations}"
+        if p.phase == "replaying":
+            return f"{bar} replaying the log to the checkpoint (no world executed)"
         err = "-" if p.global_error is None else f"{p.global_error:.4f}"
-        return (
-            f"{self.label} [{'#' * filled}{'.' * (width - filled)}] "
-            f"{p.iteration}/{p.iterations} {p.rate:,.0f} it/s global error {err}"
-        )
+        eta = eta_seconds(p.iteration, p.iterations, p.rate)
+        left = "" if eta is None else f", about {format_seconds(eta)} left"
+        speed = "warming up" if p.rate <= 0 else f"{p.rate:,.0f} it/s"
+        return f"{bar} {speed}{left} global error {err}"
 
     def close(self) -> None:
         if self._tty:

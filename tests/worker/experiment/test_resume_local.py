@@ -108,6 +108,7 @@ def test_ctrl_c_or_sigterm_checkpoints_where_the_run_stops(sig: str, tmp_path: P
     stopped = impb(*start_args("SAGG-RIAC", cfg, out, 40), kill_at=f"50:{sig}")
     assert stopped.returncode == 130, stopped.stderr
     assert json.loads((out / "status.json").read_text())["complete"] is False
+    assert f"to continue it: impb run --resume {out}" in stopped.stdout
     assert Checkpoint.from_bytes((out / "checkpoint.json").read_bytes()).iteration == 51
     done = impb("run", "--resume", str(out))
     assert done.returncode == 0, done.stderr
