@@ -7,6 +7,7 @@ from urllib.parse import unquote
 
 from fastapi import Depends, Header, Request
 from fastapi.exceptions import RequestValidationError
+from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 from starlette.concurrency import run_in_threadpool
 
 from server.db.session import Database
@@ -54,7 +55,20 @@ def request_token(request: Request) -> str | None:
     return cookie
 
 
-async def get_principal(request: Request) -> Principal:
+BEARER = HTTPBearer(
+    bearerFormat="impb token",
+    description="an API token (`impb token create`; the admin token `impb serve` keeps in its "
+    "data directory's `token` file); from the dashboard, its login cookie",
+    auto_error=False,
+)
+"""The security scheme ``openapi.json`` declares (Swagger UI's "Authorize"); the token is read
+by ``request_token``, which also takes the dashboard's cookie."""
+
+
+async def get_principal(
+    request: Request,
+    _bearer: Annotated[HTTPAuthorizationCredentials | None, Depends(BEARER)] = None,
+) -> Principal:
     """The caller, from ``Authorization: Bearer`` (or the dashboard's login cookie)."""
     token = request_token(request)
     if token:  # a token seen in the last seconds: no thread hop, no query

@@ -143,6 +143,45 @@ def test_api_docs_render_from_vendored_files(lpage: Any, fresh: Server) -> None:
     assert all(src.startswith(f"{fresh.url}/static/") for src in scripts if src)
 
 
+def _try_it_out(page: Any, method: str, path: str, body: str | None = None) -> str:
+    """Swagger UI's "Try it out" of one operation, as a user clicks it; the status it got."""
+    op = page.locator(f".opblock-{method}", has=page.locator(f'[data-path="{path}"]')).first
+    op.locator(".opblock-summary").first.click()
+    op.locator(".try-out__btn").click()
+    if body is not None:
+        op.locator("textarea.body-param__text").fill(body)
+    op.locator(".execute").click()
+    status = op.locator(".live-responses-table tr.response .response-col_status").first
+    status.wait_for()
+    return status.inner_text().strip()
+
+
+def test_swagger_authorizes_and_its_writes_work(lpage: Any, fresh: Server) -> None:
+    """openapi.json declares the bearer scheme (Swagger UI's Authorize button), and a write
+    tried out from the page with the login cookie carries X-Requested-With, so it is done."""
+    spec = lpage.request.get(f"{fresh.url}/openapi.json").json()
+    schemes = spec["components"]["securitySchemes"]
+    assert [s["scheme"].lower() for s in schemes.values()] == ["bearer"]
+    assert spec["paths"]["/api/tokens"]["post"]["security"]
+    lpage.goto(f"{fresh.url}/docs")
+    lpage.wait_for_selector("#api-docs[data-loaded=true]")
+    lpage.locator(".swagger-ui .opblock").first.wait_for()
+    body = '{"name": "from swagger", "scope": "worker"}'
+    assert _try_it_out(lpage, "post", "/api/tokens", body) == "201"
+    with fresh.api() as api:
+        assert "from swagger" in [t["name"] for t in api.get("/api/tokens").json()]
+    lpage.locator(".swagger-ui .btn.authorize").first.click()
+    modal = lpage.locator(".swagger-ui .modal-ux")
+    modal.locator("input").first.fill(fresh.token)
+    modal.locator("button.authorize").click()
+    modal.locator("button.close-modal").click()
+    lpage.locator(".swagger-ui .btn.authorize.locked").first.wait_for()  # authorized
+    # A read tried out now sends the token (the curl line Swagger UI shows says so).
+    assert _try_it_out(lpage, "get", "/api/tokens") == "200"
+    curl = lpage.locator(".opblock-get", has=lpage.locator('[data-path="/api/tokens"]')).first
+    assert f"Bearer {fresh.token}" in curl.locator(".curl-command").inner_text()
+
+
 def test_a_wrong_token_says_so(browser: Any, fresh: Server) -> None:
     context = browser.new_context()
     try:

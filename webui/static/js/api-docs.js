@@ -18,6 +18,12 @@ function start(node) {
       presets: [SwaggerUIBundle.presets.apis],
       layout: "BaseLayout",
       onComplete: loaded,
+      // "Try it out" from this page: a write authenticated by the login cookie must say it comes
+      // from the dashboard (server/api/deps.py, request_token), as the dashboard's own calls do.
+      requestInterceptor: (request) => {
+        request.headers["X-Requested-With"] = "impb";
+        return request;
+      },
     });
   } else {
     window.Redoc.init(url, { hideDownloadButton: false, disableSearch: false }, node, loaded);
