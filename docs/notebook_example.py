@@ -2,7 +2,7 @@
 
 Needs a running server (``impb serve``) and its token:
 
-    pip install 'impb-lab[notebook]'       # pandas, for DataFrames
+    pip install -e '.[notebook]'           # from a checkout: pandas and matplotlib
     export IMPB_SERVER=http://127.0.0.1:8000 IMPB_TOKEN=$(cat data/token)
     python docs/notebook_example.py
 """
@@ -27,20 +27,25 @@ exp.wait(poll=10)
 
 # %% The table by cell: final errors, mean and std over seeds, one row per (algorithm, cell).
 summary = exp.summary()
-print(summary[["algorithm", "learner.gamma", "learner.local_noise", "done", "global_mean"]])
+print(summary[["algorithm", "learner.gamma", "learner.local_noise", "done", "error_global_mean"]])
 
 # %% Curves in long format: pivot, group, plot as you like.
 curves = lab.curves(experiment=exp.id)
-final = curves[curves.space == "global"].groupby(["algorithm", "cell.learner.local_noise"])
+final = curves[curves.space == "global"].groupby(["algorithm", "learner.local_noise"])
 print(final["error"].last())
+arm_tip = curves[curves.space_label == "arm tip"]  # a space by its label (or "Omega0")
+arm_tip.pivot_table(index="iteration", columns="algorithm", values="error").plot(logx=True)
 
 # %% Runs filtered by any setting, sorted by their final global error.
 best = lab.runs(experiment_id=exp.id, learner__gamma=1.5, sort="global_error")
-print(best[["id", "algorithm", "seed", "global_error"]].head())
+print(best[["id", "algorithm", "seed", "learner.local_noise", "error_global"]].head())
+every = exp.runs(all_settings=True)  # every setting of each run, a column each
+print(every[["id", "iterations", "learner.gamma", "world.reset_angles"]].head())
 
 # %% One run's episode log as numpy arrays (the NPZ export's columns).
 log = lab.episodes(int(best.iloc[0]["id"]))
 print({k: v.shape for k, v in log.items()})
+print(log["strategy_label"][:5], log["goal_space_label"][:5])  # the codes, labelled
 
 # %% More seeds for the whole grid: only the missing runs are queued.
 added = exp.extend(seeds=[3, 4])

@@ -8,12 +8,20 @@
     exp.summary()                                # one row per (algorithm, cell)
     lab.curves(experiment=exp.id)                # long format: run, iteration, space, error
     lab.runs(experiment_id=exp.id, learner__local_noise=0.05, sort="global_error")
+    lab.runs(experiment_id=exp.id, all_settings=True)  # every setting, a column each
     lab.episodes(run_id)                         # the episode log as numpy arrays
     lab.plugins()                                # the worlds and learners the server runs
 
-Tables are pandas DataFrames when pandas is installed (``pip install impb-lab[notebook]``);
-without it they are lists of dicts, and the first such answer says how to get DataFrames. Built
-on httpx like the worker's client; imports nothing from ``server``.
+Column names are one scheme in every table (docs/grids.md, "The notebook client"): a setting is
+its path (``learner.gamma``, ``iterations``), an error is ``error_<space>`` with ``<space>``
+``global`` or a space's name (``error_global``, ``error_Omega0``), ``_mean`` / ``_std`` after it
+over seeds (``error_global_mean``); a code has its label beside it (``space_label``,
+``strategy_label``, ``goal_space_label``: "arm tip", "pen", ...).
+
+Tables are pandas DataFrames when pandas is installed (from a checkout, ``pip install -e
+'.[notebook]'``, which brings matplotlib for ``DataFrame.plot`` too); without it they are lists
+of dicts, and the first such answer says how to get DataFrames. Built on httpx like the worker's
+client; imports nothing from ``server``.
 """
 
 from __future__ import annotations
@@ -30,8 +38,27 @@ import httpx
 import numpy as np
 
 from worker import __version__
+from worker.protocol import STRATEGIES
 
 PAGE = 1000
+GLOBAL = "global"  # the space name of the global error (the mean over the spaces)
+
+
+def error_column(space: str) -> str:
+    """The column of a space's error (``global`` included): ``error_Omega0``."""
+    return f"error_{space}"
+
+
+def flat_settings(settings: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    """Stored settings as one column per setting path: ``{"learner.gamma": 1.2, ...}``."""
+    out: dict[str, Any] = {}
+    for key, value in settings.items():
+        path = f"{prefix}{key}"
+        if isinstance(value, dict):
+            out.update(flat_settings(value, f"{path}."))
+        else:
+            out[path] = value
+    return out
 
 
 class LabError(Exception):
@@ -60,8 +87,8 @@ def _table(rows: list[dict[str, Any]], columns: Sequence[str] | None = None) -> 
     if pd is None:
         if not _warned:
             warnings.warn(
-                "pandas is not installed: returning lists of dicts; "
-                "pip install 'impb-lab[notebook]' (or pandas) for DataFrames",
+                "pandas is not installed: returning lists of dicts; from a checkout, "
+                "pip install -e '.[notebook]' (or pip install pandas) for DataFrames",
                 stacklevel=3,
             )
             _warned = True
@@ -99,6 +126,13 @@ def _filters(filters: dict[str, Any]) -> dict[str, Any]:
     }
 
 
+def _world_of(run: dict[str, Any]) -> str | None:
+    """The world a run record names (its settings' ``world_name``; None: not said)."""
+    settings = run.get("settings") or {}
+    name = settings.get("world_name") if isinstance(settings, dict) else None
+    return name if isinstance(name, str) else None
+
+
 class Experiment:
     """One experiment on the server: its record, progress, table by cell, runs and curves."""
 
@@ -110,6 +144,7 @@ class Experiment:
         return f"Experiment({self.id})"
 
     def info(self) -> dict[str, Any]:
+        """Its record: name, algorithms, seeds, settings, grid, design, tags, status counts."""
         return self.lab._get_object(f"/api/experiments/{self.id}")
 
     def progress(self) -> dict[str, Any]:
@@ -135,7 +170,8 @@ class Experiment:
 
     def summary(self) -> Any:
         """One row per (algorithm, cell): the cell's values (absent for settings the algorithm
-        does not read), runs, done, and final errors ``<space>_mean`` / ``<space>_std``."""
+        does not read), runs, done, and the final errors' mean and std over seeds,
+        ``error_<space>_mean`` / ``error_<space>_std`` (``error_global_mean``)."""
         t = self.lab._get(f"/api/experiments/{self.id}/cells")
         rows = []
         for r in t["rows"]:
@@ -144,15 +180,17 @@ class Experiment:
                 row[f] = r["cell"].get(f)
             row["runs"], row["done"] = r["runs"], r["done"]
             for c in t["columns"]:
-                row[f"{c}_mean"] = r["final"][c]["mean"]
-                row[f"{c}_std"] = r["final"][c]["std"]
+                row[f"{error_column(c)}_mean"] = r["final"][c]["mean"]
+                row[f"{error_column(c)}_std"] = r["final"][c]["std"]
             rows.append(row)
         return _table(rows)
 
-    def runs(self, **filters: Any) -> Any:
-        return self.lab.runs(experiment_id=self.id, **filters)
+    def runs(self, *, all_settings: bool = False, **filters: Any) -> Any:
+        """``Lab.runs`` of this experiment."""
+        return self.lab.runs(experiment_id=self.id, all_settings=all_settings, **filters)
 
     def curves(self) -> Any:
+        """``Lab.curves`` of this experiment's finished runs."""
         return self.lab.curves(experiment=self.id)
 
     def extend(
@@ -167,6 +205,7 @@ class Experiment:
         return [r["id"] for r in got["added"]]
 
     def cancel(self) -> int:
+        """Cancel its queued and running runs; returns how many."""
         return int(self.lab._call("POST", f"/api/experiments/{self.id}/cancel")["cancelled"])
 
 
@@ -189,6 +228,7 @@ class Lab:
         if not token:
             raise LabError("no token: pass Lab(url, token) or set IMPB_TOKEN")
         self.url = url.rstrip("/")
+        self._labels: dict[str, dict[str, str]] = {}  # world name -> space name -> label
         self._http = httpx.Client(
             base_url=self.url,
             headers={"Authorization": f"Bearer {token}", "User-Agent": f"impb-lab/{__version__}"},
@@ -288,11 +328,14 @@ class Lab:
         return self._get_object("/api/plugins")
 
     def experiment(self, experiment_id: int) -> Experiment:
+        """The ``Experiment`` of an id (an unknown one raises ``LabError`` here, 404)."""
         exp = Experiment(self, experiment_id)
         exp.info()  # an unknown id fails here, not later
         return exp
 
     def experiments(self, **filters: Any) -> Any:
+        """Every experiment (all pages), one row each, without its settings; filters as the
+        server's experiment list takes them (``tag``, ``q``, ...)."""
         rows = self._pages("/api/experiments", _filters(filters))
         return _table([{k: v for k, v in e.items() if k != "settings"} for e in rows])
 
@@ -306,24 +349,31 @@ class Lab:
             if not page["items"] or offset >= page["total"]:
                 return out
 
-    def runs(self, **filters: Any) -> Any:
+    def runs(self, *, all_settings: bool = False, **filters: Any) -> Any:
         """Every run matching the filters (all pages): ``experiment_id``, ``algorithm``,
-        ``status``, ``seed`` (one or a list), ``tag``, ``q`` (search), ``sort``, and any
-        number setting as ``learner__gamma=1.2``. One row per run, progress flattened."""
+        ``status``, ``seed`` (one or a list), ``tag``, ``q`` (search), ``sort`` (a column of
+        the server's run list: ``global_error``, ``created_at``, ...), and any setting as
+        ``learner__gamma=1.2``. One row per run, progress flattened (``iteration``, ``rate``,
+        ``error_global``, ``error_<space>``), its cell's settings by path
+        (``learner.gamma``); with ``all_settings`` every setting of the run, by path (one
+        more request per run). ``error`` is a failed run's message."""
         rows = []
         for r in self._pages("/api/runs", _filters(filters)):
             p = r.pop("progress")
             cell = r.pop("cell")
             row = {**r, "iteration": p["iteration"], "rate": p["rate"]}
-            row["global_error"] = p["global_error"]
+            row[error_column(GLOBAL)] = p["global_error"]
             for name, v in (p["errors"] or {}).items():
-                row[f"error_{name}"] = v
-            for k, v in cell.items():
-                row[f"cell.{k}"] = v
+                row[error_column(name)] = v
+            if all_settings:
+                stored = flat_settings(self.run(r["id"])["settings"])
+                row.update({k: v for k, v in stored.items() if k not in ("algorithm", "seed")})
+            row.update(cell)
             rows.append(row)
         return _table(rows)
 
     def run(self, run_id: int) -> dict[str, Any]:
+        """One run's record (``GET /api/runs/{id}``), its ``settings`` included."""
         return self._get_object(f"/api/runs/{run_id}")
 
     def curves(self, runs: Iterable[int] | None = None, *, experiment: int | None = None) -> Any:
@@ -342,25 +392,51 @@ class Lab:
             c = self._get(f"/api/runs/{i}/curves")
             m = meta[i]
             base = {"run_id": i, "algorithm": m["algorithm"], "seed": m["seed"]}
-            base.update({f"cell.{k}": v for k, v in (m.get("cell") or {}).items()})
-            series = {**c["spaces"], "global": c["global"]}
+            base.update(m.get("cell") or {})
+            labels = self.space_labels(_world_of(m))
+            series = {**c["spaces"], GLOBAL: c["global"]}
             for j, it in enumerate(c["iterations"]):
                 for space, values in series.items():
                     v = values[j] if j < len(values) else None
-                    rows.append({**base, "iteration": it, "space": space, "error": v})
-        return _table(rows, ["run_id", "algorithm", "seed", "iteration", "space", "error"])
+                    label = labels.get(space, space)
+                    rows.append(
+                        {**base, "iteration": it, "space": space, "space_label": label, "error": v}
+                    )
+        columns = ["run_id", "algorithm", "seed", "iteration", "space", "space_label", "error"]
+        return _table(rows, columns)
+
+    def space_labels(self, world: str | None = None) -> dict[str, str]:
+        """A world's space names -> their labels (``{"Omega0": "arm tip", ...}``, and
+        ``global``), from ``plugins()``; None: the server's first world."""
+        key = world or ""
+        if key not in self._labels:
+            worlds = self.plugins()["worlds"]
+            chosen = next((w for w in worlds if w["name"] == world), worlds[0] if worlds else None)
+            spaces = chosen["shape"]["spaces"] if chosen else []
+            self._labels[key] = {s["name"]: s["label"] for s in spaces} | {GLOBAL: GLOBAL}
+        return self._labels[key]
 
     def episodes(self, run_id: int) -> dict[str, np.ndarray]:
         """The run's whole episode log as numpy arrays (the ``EpisodeBatch`` columns of the NPZ
         export: iteration, strategy, mode, goal_space, goal, exploration, proc_spaces,
-        proc_subtasks, sizes, policies, outcomes)."""
+        proc_subtasks, sizes, policies, outcomes), and the codes' labels: ``strategy_label``
+        (``random``, ``policy``, ``procedure``) and ``goal_space_label`` (its world's label of
+        the goal's space, "" where there was no goal)."""
         resp = self._request("GET", f"/api/runs/{run_id}/episodes", params={"format": "npz"})
         with np.load(io.BytesIO(resp.content), allow_pickle=False) as z:
-            return {k: z[k] for k in z.files}
+            log = {k: z[k] for k in z.files}
+        names = list(self.space_labels(_world_of(self.run(run_id))).values())[:-1]
+        log["strategy_label"] = np.array(STRATEGIES)[log["strategy"].astype(np.int64)]
+        goal = log["goal_space"].astype(np.int64)
+        labels = np.array([*names, ""])  # -1 (no goal: a random policy) reads ""
+        log["goal_space_label"] = labels[np.where(goal >= 0, goal, len(names))]
+        return log
 
     def tag(self, run_id: int, *tags: str) -> dict[str, Any]:
+        """Add tags to a run (its others kept); returns the run."""
         current = self.run(run_id)["tags"]
         return self._call_object("PATCH", f"/api/runs/{run_id}", json={"tags": [*current, *tags]})
 
     def note(self, run_id: int, notes: str) -> dict[str, Any]:
+        """Replace a run's notes; returns the run."""
         return self._call_object("PATCH", f"/api/runs/{run_id}", json={"notes": notes})

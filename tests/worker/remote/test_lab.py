@@ -16,7 +16,7 @@ import pytest
 from bench.synthetic import records
 from tests.helpers.live_client import client, finish_next
 from worker import Lab
-from worker.protocol import EpisodeBatch
+from worker.protocol import STRATEGIES, EpisodeBatch
 from worker.remote import lab as lab_module
 from worker.remote.lab import LabError
 from worker.settings import RunSettings
@@ -42,7 +42,7 @@ def test_lab_launch_summary_runs_curves_episodes(live_server, admin_token) -> No
         s = exp.summary()
         assert isinstance(s, pd.DataFrame) and len(s) == 3
         assert list(s.columns[:4]) == ["algorithm", "learner.local_noise", "runs", "done"]
-        assert s["global_mean"].notna().all() and (s["done"] == 2).all()
+        assert s["error_global_mean"].notna().all() and (s["done"] == 2).all()
         runs = lab.runs(experiment_id=exp.id, learner__local_noise=0.1)
         assert isinstance(runs, pd.DataFrame) and len(runs) == 2
         assert set(runs["algorithm"]) == {"SAGG-RIAC"}
@@ -79,7 +79,7 @@ def test_lab_without_pandas_returns_lists_and_says_how(live_server, admin_token,
             warnings.simplefilter("always")
             rows = lab.runs()
         assert isinstance(rows, list) and rows[0]["seed"] == 4
-        assert any("impb-lab[notebook]" in str(w.message) for w in caught)
+        assert any("pip install -e '.[notebook]'" in str(w.message) for w in caught)
 
 
 def test_lab_reads_the_environment(monkeypatch, live_server, admin_token) -> None:
@@ -248,3 +248,69 @@ def test_sweep_command_here_one_at_a_time(tmp_path) -> None:
         ("Random-PB", "0.2", "20"),
     ]
     assert json.loads((out / "sweep.json").read_text())["design"] == "one-at-a-time"
+
+
+def test_one_naming_scheme_all_settings_and_labelled_codes(live_server, admin_token) -> None:
+    """The runs, the table by cell and the curves name a setting and an error alike; every
+    setting on request; spaces and strategies labelled; and the DataFrames plot."""
+    pytest.importorskip("matplotlib")
+    import matplotlib
+
+    matplotlib.use("Agg")  # no display: the figure is drawn, not shown
+    with Lab(live_server.url, admin_token) as lab:
+        exp = lab.launch(
+            "names", ["SAGG-RIAC"], seeds=1, settings=SMALL, grid={"learner.gamma": [1.2, 1.5]}
+        )
+        with client(live_server.url, admin_token) as api:
+            done = [finish_next(api)["run_id"] for _ in range(2)]
+        exp.wait(poll=0.1, quiet=True)
+        summary, runs, curves = exp.summary(), exp.runs(), exp.curves()
+        for table in (summary, runs, curves):
+            assert "learner.gamma" in table.columns
+            assert not [c for c in table.columns if c.startswith("cell.")]
+        assert {"error_global_mean", "error_Omega0_mean", "error_Omega0_std"} <= set(summary)
+        assert {"error_global", "error_Omega0"} <= set(runs.columns)
+        assert "global_error" not in runs.columns and "global_mean" not in summary.columns
+        assert "learner.local_noise" not in runs.columns  # only the cell's, unless asked
+        every = exp.runs(all_settings=True)
+        stored = lab.run(done[0])["settings"]
+        row = every[every.id == done[0]].iloc[0]
+        assert row["learner.local_noise"] == stored["learner"]["local_noise"]
+        assert row["iterations"] == 30 and list(row["world.reset_angles"]) == [0, 0, 0]
+        labels = dict(zip(curves.space, curves.space_label, strict=True))
+        assert labels["Omega0"] == "arm tip" and labels["Omega1"] == "pen"
+        assert labels["global"] == "global"
+        log = lab.episodes(done[0])
+        assert set(log["strategy_label"]) <= set(STRATEGIES)
+        assert [STRATEGIES[k] for k in log["strategy"]] == log["strategy_label"].tolist()
+        goals = log["goal_space"] >= 0
+        spaces = lab.space_labels()
+        want = [spaces[f"Omega{k}"] for k in log["goal_space"][goals]]
+        assert log["goal_space_label"][goals].tolist() == want
+        assert (log["goal_space_label"][~goals] == "").all()
+        ax = (
+            curves[curves.space == "global"]
+            .pivot_table(index="iteration", columns="run_id", values="error")
+            .plot()
+        )
+        assert len(ax.get_lines()) == 2
+
+
+def test_every_method_and_the_install_line_are_in_docs_grids() -> None:
+    """docs/grids.md names every public method of ``Lab`` and ``Experiment``, and the install
+    line from a checkout; no page says the package is on an index."""
+    from worker.remote.lab import Experiment
+
+    text = (ROOT / "docs" / "grids.md").read_text()
+    for cls, prefix in ((Lab, "lab."), (Experiment, ".")):
+        for name in [n for n in vars(cls) if not n.startswith("_")]:
+            assert f"{prefix}{name}(" in text, f"{cls.__name__}.{name} undocumented"
+    assert "pip install -e '.[notebook]'" in text
+    for page in (
+        ROOT / "README.md",
+        ROOT / "docs" / "grids.md",
+        ROOT / "docs" / "notebook_example.py",
+    ):
+        assert "impb-lab[notebook]" not in page.read_text(), page
+    extra = (ROOT / "pyproject.toml").read_text().split("notebook = [", 1)[1].split("]", 1)[0]
+    assert "pandas" in extra and "matplotlib" in extra
