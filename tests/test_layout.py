@@ -281,7 +281,7 @@ WORKER_LAYERS: tuple[frozenset[str], ...] = (
     frozenset({"settings"}),
     frozenset({"world"}),
     frozenset({"plugins"}),
-    frozenset({"numerics", "settings_types", "errors", "platform_info"}),
+    frozenset({"numerics", "settings_types", "errors", "platform_info", "rate_clock"}),
     frozenset({"__init__"}),
 )
 # The one import that goes up: ``from worker import Lab`` (the notebook client's public name),
