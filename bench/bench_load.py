@@ -3,7 +3,7 @@
 Two set-ups, each a real server process and real ``impb worker`` processes:
 - SQLite (the embedded default): ``uvicorn --factory server.app:app_from_env``, one process;
 - PostgreSQL with two server processes behind one port (``--workers 2``), the shared-server
-  set-up the README recommends for a lab (needs ``$IMPB_BENCH_POSTGRES_URL`` or
+  set-up docs/service.md recommends for a lab (needs ``$IMPB_BENCH_POSTGRES_URL`` or
   ``$IMPB_TEST_POSTGRES_URL``; a fresh database is made and dropped).
 
 The runs are ``bench.synthetic.run`` (real world executions through the runner's callbacks:

@@ -6,7 +6,8 @@
 - ``dev`` (the default elsewhere): random exploration, as hypothesis does by default, with the
   example database in ``.hypothesis/`` replaying earlier failures first.
 - ``explore``: ``dev`` with every test's example budget multiplied by
-  ``HYPOTHESIS_EXPLORE_FACTOR`` (default 10), to shake out rare crashes (README, "Tests").
+  ``HYPOTHESIS_EXPLORE_FACTOR`` (default 10), to shake out rare crashes (docs/development.md,
+  "Tests").
 
 ``HYPOTHESIS_PROFILE`` (or ``--hypothesis-profile``) picks one explicitly. No profile has a
 deadline or the too-slow health check: both are timed verdicts, and the machines are shared.

@@ -50,7 +50,7 @@ FORMAT = "impb-checkpoint"
 FORMAT_VERSION = 1
 DEFAULT_CHECKPOINT_EVERY = 2500
 """Iterations between checkpoints: a checkpoint costs one upload (or fsync) of a few kilobytes
-plus a flush of the pending records; README "Checkpoints" gives the measured overhead."""
+plus a flush of the pending records; docs/service.md ("Checkpoints") gives the measured overhead."""
 MAX_CHECKPOINT_BYTES = 1 << 20  # a checkpoint is a few kB; anything near this is not one
 
 

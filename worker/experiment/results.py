@@ -1,6 +1,6 @@
 """A run's result directory: what ``impb run`` writes and ``impb reproduce`` reads back.
 
-Every file is an open format, documented here and in the README:
+Every file is an open format, documented here and in docs/service.md:
 
 - ``settings.json``  the RunSettings (algorithm, seed, iterations, learner, world, evaluation);
                      read back, one without ``learner.progress`` (written before the setting

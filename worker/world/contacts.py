@@ -5,7 +5,8 @@ walked step by step, in order, exactly as the model states them. We write that l
 compile it with numba: walking "segments" of constant hand state with whole-array numpy tests
 instead, a policy that touches objects (most of IM-PB's, late in a run) costs about 90 numpy
 calls, ~400 us; the compiled loop costs a few microseconds and reads like the spec
-(measured: bench/bench_world.py; the README says why numba is a dependency).
+(measured: bench/bench_world.py; docs/development.md, "Dependencies, and why", says why numba
+is one).
 
 The kernel also writes each primitive's outcome record, so the world reads no per-step array
 unless a trajectory is asked for; every step's state is written out all the same, for drawing.
