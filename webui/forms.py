@@ -11,6 +11,8 @@ from __future__ import annotations
 
 from typing import Any
 
+import typing
+
 import annotated_types as at
 from pydantic import BaseModel
 from pydantic.fields import FieldInfo
@@ -38,7 +40,7 @@ def _field(path: str, name: str, info: FieldInfo) -> dict[str, Any]:
         for cls, key in BOUNDS.items():
             if isinstance(meta, cls):
                 bounds[key] = getattr(meta, key)
-    return {
+    field = {
         "name": f"{path}.{name}",
         "label": name,
         "kind": setting_kind(info.annotation),
@@ -46,6 +48,13 @@ def _field(path: str, name: str, info: FieldInfo) -> dict[str, Any]:
         "description": info.description or "",
         **bounds,
     }
+    # A setting of a few named values (a Literal, like learner.progress) is a choice among
+    # them, not free text that only the server's 422 would correct.
+    if typing.get_origin(info.annotation) is typing.Literal:
+        values = typing.get_args(info.annotation)
+        field["kind"] = "choice"
+        field["options"] = [{"value": v, "label": str(v)} for v in values]
+    return field
 
 
 def _owned_fields(
