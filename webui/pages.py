@@ -94,7 +94,19 @@ def home(request: Request) -> HTMLResponse:
 
 @router.get("/runs")
 def runs_page(request: Request) -> HTMLResponse:
-    return _page(request, "runs.html", "runs", statuses=[s.value for s in RunStatus])
+    # Every setting's path, for the column chooser (a list setting shows, but does not sort).
+    paths = [
+        {"path": f["name"].removeprefix("settings."), "kind": f["kind"]}
+        for g in settings_fields()
+        for f in g["fields"]
+    ]
+    return _page(
+        request,
+        "runs.html",
+        "runs",
+        statuses=[s.value for s in RunStatus],
+        setting_paths=paths,
+    )
 
 
 @router.get("/launch")

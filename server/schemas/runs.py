@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any, Literal, Self
 
 from pydantic import BaseModel, ConfigDict, Field
@@ -9,6 +10,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from server.schemas.common import MAX_INT, UTCDateTime
 from server.schemas.labels import Name, Notes, Tags
 from server.stores.failures import FailureKind, summary
+from server.stores.run_columns import setting_value
 from server.stores.run_status import RunStatus
 from worker.settings import RunSettings
 from worker.settings_types import Integer
@@ -87,9 +89,16 @@ class RunPublic(BaseModel):
         description="a queued run no connected worker can take: why (its world or learner at "
         "its version is on none of them); null otherwise",
     )
+    columns: dict[str, Any] = Field(
+        {},
+        description="the settings the run list's ?columns= names, by dotted path, as the run "
+        "holds them (null where its learner or world has no such setting); empty without it",
+    )
 
     @classmethod
-    def of(cls, run: Any, waiting_reason: str | None = None) -> Self:
+    def of(
+        cls, run: Any, waiting_reason: str | None = None, columns: Sequence[str] = ()
+    ) -> Self:
         data = {f: getattr(run, f) for f in cls.model_fields if f not in DERIVED}
         status = RunStatus(run.status)
         running = status == RunStatus.RUNNING
@@ -115,12 +124,15 @@ class RunPublic(BaseModel):
             "learner": PluginRef(name=run.algorithm, version=run.learner_version),
         }
         data["waiting_reason"] = waiting_reason
+        data["columns"] = {p: setting_value(run.settings, p) for p in columns}
         data["error_summary"] = summary(run.error)
         data["failure_kind"] = run.failure_kind if status == RunStatus.FAILED else None
         return cls.model_validate(data)
 
 
-DERIVED = frozenset({"progress", "error_summary", "failure_kind", "plugins", "waiting_reason"})
+DERIVED = frozenset(
+    {"progress", "error_summary", "failure_kind", "plugins", "waiting_reason", "columns"}
+)
 
 
 class RunUpdate(BaseModel):

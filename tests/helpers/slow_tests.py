@@ -89,6 +89,9 @@ SLOW_BY_FILE: dict[str, dict[str, float]] = {
         "test_live_curves_grow_while_the_run_runs": 21,
         "test_the_pages_work_under_a_strict_script_policy": 27,
     },
+    "tests/webui/test_run_list_browser.py": {
+        "test_columns_names_bulk_actions_views_and_a_phone": 45,
+    },
     "tests/webui/test_sweep_pages.py": {
         "test_compare_two_runs_of_the_grid": 17,
         "test_launch_a_grid_from_the_form_and_read_it_by_cell": 69,

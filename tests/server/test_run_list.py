@@ -196,3 +196,35 @@ def test_pages_past_a_thousand_runs_with_the_total(api: httpx.Client) -> None:
         if offset >= page["total"]:
             break
     assert seen == list(range(1499, -1, -1))
+
+
+def test_chosen_columns_carry_each_runs_settings(api: httpx.Client) -> None:
+    """``columns`` adds the named settings' values to each run (null where its learner has no
+    such setting); without it a run carries none; an unknown path is a 422 naming it."""
+    exp = api.post(
+        "/api/experiments",
+        json={
+            "name": "columns",
+            "algorithms": ["SAGG-RIAC", "RandomPolicy"],
+            "seeds": [0],
+            "settings": SMALL,
+            "grid": {"learner.local_noise": [0.02, 0.1]},
+        },
+    ).json()
+    params = {
+        "experiment_id": exp["id"],
+        "columns": "learner.local_noise, iterations,evaluation.early,learner.local_noise",
+    }
+    page = api.get("/api/runs", params=params).json()
+    for run in page["items"]:
+        assert list(run["columns"]) == ["learner.local_noise", "iterations", "evaluation.early"]
+        assert run["columns"]["iterations"] == 30
+        assert run["columns"]["evaluation.early"] == [0, 10]
+    noise = sorted(
+        r["columns"]["learner.local_noise"] for r in page["items"] if r["algorithm"] == "SAGG-RIAC"
+    )
+    assert noise == [0.02, 0.1]
+    plain = api.get("/api/runs", params={"experiment_id": exp["id"]}).json()
+    assert all(r["columns"] == {} for r in plain["items"])
+    bad = api.get("/api/runs", params={"columns": "learner.gama"})
+    assert bad.status_code == 422 and "learner.gama" in bad.text, bad.text

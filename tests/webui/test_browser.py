@@ -122,7 +122,7 @@ def test_launch_sweep_and_follow_it(
         tr[0]: tr[1]
         for tr in page.evaluate(
             """() => [...document.querySelectorAll('#runs tbody tr')].map(tr => [
-                tr.children[2].textContent, Number(tr.dataset.id)])"""
+                tr.querySelector('td[data-col=algorithm]').textContent, Number(tr.dataset.id)])"""
         )
     }
     page.goto(f"{server.url}/")
@@ -173,10 +173,12 @@ def test_experiment_page_draws_the_data(page: Any, server: Server, state: dict[s
             assert sum(drawn) == pytest.approx(1.0)
     rows = page.locator("#final-table tbody tr")
     assert rows.count() == len(ALGORITHMS)
-    # One format (3 decimals) and the lowest final mean of each column marked.
+    # The one number format (numbers.js: 3 significant digits, an exponent below 0.001) and the
+    # lowest final mean of each column marked.
     assert page.locator("#final-table td.best").count() == 7
+    value = r"(\d+(\.\d+)?|\d\.\d\de-\d+)"
     for text in page.locator("#final-table tbody td.num:not(:first-of-type)").all_inner_texts():
-        assert re.fullmatch(r"\d+\.\d{3} ± \d+\.\d{3}(\s*\(best\))?", text.strip()), text
+        assert re.fullmatch(rf"{value} ± {value}(\s*\(best\))?", text.strip()), text
     last = len(curves["iterations"]) - 1
     glob_means = {a: curves["algorithms"][a]["global"]["mean"][last] for a in ALGORITHMS}
     best = min(glob_means, key=glob_means.get)
@@ -264,7 +266,7 @@ def test_hostile_names_are_text_never_markup(page: Any, server: Server) -> None:
         ).json()
         api.post(f"/api/runs/{exp['runs'][0]['id']}/cancel")
     page.goto(f"{server.url}/runs?experiment_id={exp['id']}")
-    cell = page.locator("#runs tbody tr td.name a").first
+    cell = page.locator("#runs tbody tr td[data-col=experiment] a").first
     cell.wait_for()
     assert cell.inner_text() == HOSTILE
     assert cell.locator("img, b, script").count() == 0

@@ -241,11 +241,11 @@ def test_run_list_sorts_searches_tags_and_deletes(page: Any, server: Server) -> 
     # Sort by seed, then down.
     page.locator('#runs th[data-sort="seed"] button').click()
     page.wait_for_function(
-        "() => document.querySelector('#runs tbody tr td:nth-child(4)').textContent === '0'"
+        "() => document.querySelector('#runs tbody tr td[data-col=seed]').textContent === '0'"
     )
     page.locator('#runs th[data-sort="seed"] button').click()
     page.wait_for_function(
-        "() => document.querySelector('#runs tbody tr td:nth-child(4)').textContent === '129'"
+        "() => document.querySelector('#runs tbody tr td[data-col=seed]').textContent === '129'"
     )
     assert "sort=-seed" in page.url
     # Tag and annotate a run from its Edit dialog; then find it by search and by tag.

@@ -19,7 +19,7 @@ from server.schemas.runs import (
     RunPublic,
     RunUpdate,
 )
-from server.stores import episodes, failures, labels, queue, run_query, run_waiting
+from server.stores import episodes, failures, labels, queue, run_columns, run_query, run_waiting
 from server.stores import runs as store
 from server.stores.failures import NOT_REQUEUEABLE
 from server.stores.protocol_checks import stored_problem
@@ -59,11 +59,21 @@ def list_runs(
     ] = "id",
     offset: Annotated[Integer, Query(ge=0, le=MAX_INT)] = 0,
     limit: Annotated[Integer, Query(ge=1, le=1000)] = 100,
+    columns: Annotated[
+        str | None,
+        Query(
+            max_length=2000,
+            description="setting paths, comma-separated (learner.gamma,world.grab_radius): "
+            "each run's values of them, in its `columns`",
+        ),
+    ] = None,
 ) -> Page[RunPublic]:
     """Runs, filtered, searched, sorted and paged; the total counts every match. Any setting
     filters by its dotted path (``?learner.gamma=1.2&world.grab_radius=0.15``), a list setting
     by the whole list (``?world.reset_angles=[0,0.5,0]``); any setting but a list sorts; other
-    unknown parameters answer 422 (docs/grids.md, "The run list")."""
+    unknown parameters answer 422; ``columns`` adds chosen settings' values to each run
+    (docs/grids.md, "The run list")."""
+    shown = run_columns.column_paths(columns)
     repeated = sorted(
         {
             k
@@ -89,7 +99,7 @@ def list_runs(
     )
     rows, total = store.list_runs(db, query, offset, limit)
     waiting = run_waiting.reasons(db, rows, settings.lease_seconds)
-    items = [RunPublic.of(r, waiting[r.id]) for r in rows]
+    items = [RunPublic.of(r, waiting[r.id], shown) for r in rows]
     return Page[RunPublic](items=items, total=total, offset=offset, limit=limit)
 
 

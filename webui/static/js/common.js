@@ -1,4 +1,8 @@
-// Shared helpers of every page: the API client, DOM building (textContent only), formatting.
+// Shared helpers of every page: the API client, DOM building (textContent only), formatting
+// (numbers through numbers.js, the one number format, re-exported here for the pages' imports).
+import { count } from "./numbers.js";
+
+export { count, fmt, percent } from "./numbers.js";
 
 const ctxNode = document.getElementById("impb-context");
 // What the server renders into every page (base.html): the spaces, algorithms, strategies, and
@@ -153,13 +157,6 @@ export function el(tag, attrs, ...children) {
   return node;
 }
 
-export function fmt(v, digits = 3) {
-  if (v === null || v === undefined || Number.isNaN(v)) return "–";
-  if (typeof v !== "number") return String(v);
-  if (v !== 0 && (Math.abs(v) < 1e-3 || Math.abs(v) >= 1e5)) return v.toExponential(2);
-  return Number(v.toPrecision(digits)).toString();
-}
-
 export function duration(seconds) {
   if (seconds === null || seconds === undefined || !Number.isFinite(seconds)) return "–";
   const s = Math.max(0, Math.round(seconds));
@@ -220,11 +217,7 @@ export function keySettings(run, grid) {
   const rows = [
     ["algorithm", run.algorithm, ""],
     ["seed", String(run.seed), ""],
-    [
-      "iterations",
-      (run.settings?.iterations ?? run.progress?.iterations ?? 0).toLocaleString("en-US"),
-      "",
-    ],
+    ["iterations", count(run.settings?.iterations ?? run.progress?.iterations ?? 0), ""],
   ];
   for (const path of Object.keys(grid || {})) {
     if (path === "iterations") continue;

@@ -1,7 +1,7 @@
 // The experiment page's management: progress with its estimate, rename/tag/annotate, cancel
 // every run, delete (after confirmation), and extend the grid (more seeds, more values).
 
-import { api, duration, el, poll, showBanner } from "./common.js";
+import { api, count, duration, el, poll, showBanner } from "./common.js";
 import { edit, remove, tagList } from "./labels.js";
 
 const root = document.getElementById("experiment");
@@ -53,7 +53,7 @@ async function refresh() {
         ? ", time left unknown (none running)"
         : `, about ${duration(p.eta_seconds)} left`
       : "";
-  const [itDone, itTotal] = [p.iterations_done, p.iterations_total].map((n) => n.toLocaleString());
+  const [itDone, itTotal] = [p.iterations_done, p.iterations_total].map(count);
   const iterations = `${itDone} of ${itTotal}`;
   progressLine.textContent = `${p.done} of ${p.runs} runs done · ${iterations} iterations${eta}`;
   progressLine.dataset.done = String(p.done);

@@ -9,6 +9,7 @@ import { barChart, empty, lineChart } from "./charts.js";
 import { colour as algorithmColour } from "./colours.js";
 import { api, cellText, context, el, fillSettings, plural, poll, valueText } from "./common.js";
 import { hook } from "./hooks.js";
+import { count, fmt } from "./numbers.js";
 
 const root = document.getElementById("experiment");
 const id = Number(root.dataset.experimentId);
@@ -162,7 +163,6 @@ function drawFinal(curves) {
     ),
   );
   const last = curves.iterations.length - 1;
-  const f3 = (v) => (v === null || v === undefined ? "–" : v.toFixed(3));
   const pick = (a, n) =>
     n === "global" ? curves.algorithms[a].global : curves.algorithms[a].spaces[n];
   const best = {};
@@ -177,7 +177,7 @@ function drawFinal(curves) {
   const cell = (a, n) => {
     const ms = pick(a, n);
     if (!ms || last < 0 || ms.mean[last] === null) return el("td", { class: "num" }, "–");
-    const text = `${f3(ms.mean[last])} ± ${f3(ms.std[last])}`;
+    const text = `${fmt(ms.mean[last])} ± ${fmt(ms.std[last])}`;
     const isBest = best[n] !== null && ms.mean[last] === best[n];
     return el(
       "td",
@@ -217,7 +217,7 @@ function drawFinal(curves) {
       el(
         "caption",
         { class: "muted" },
-        `at iteration ${curves.iterations[last].toLocaleString("en-US")}; ` +
+        `at iteration ${count(curves.iterations[last])}; ` +
           "mean ± std over seeds (raw units); bold: the lowest",
       ),
     );
@@ -298,8 +298,8 @@ function drawKeySettings(exp) {
   const fact = (k, v) => el("div", { dataset: { path: k } }, el("dt", {}, k), el("dd", {}, v));
   const grid = exp.grid || {};
   const its = grid.iterations
-    ? grid.iterations.map((v) => v.toLocaleString("en-US")).join(", ")
-    : (exp.settings?.iterations ?? "–").toLocaleString("en-US");
+    ? grid.iterations.map(count).join(", ")
+    : count(exp.settings?.iterations);
   const worldName = exp.settings?.world_name || "arm";
   const world = (context.worlds || []).find((w) => w.name === worldName);
   document.getElementById("exp-key-settings").replaceChildren(

@@ -7,6 +7,7 @@ import { GLOBAL_COLOUR, NO_GOAL_COLOUR, PALETTE, STRATEGY_COLOURS } from "./colo
 import {
   api,
   context,
+  count,
   duration,
   el,
   fillSettings,
@@ -65,7 +66,7 @@ function drawFacts(r, exp) {
       fact("worker", r.worker || "–"),
       fact("duration", duration(r.seconds ?? runDuration(r))),
       fact("attempts", `${r.attempts} of ${r.max_attempts}`),
-      fact("records stored", r.records.toLocaleString("en-US")),
+      fact("records stored", count(r.records)),
       fact(
         "global error",
         el("span", { id: "run-global-error" }, fmt(p.global_error ?? finalGlobal)),
@@ -78,9 +79,7 @@ function drawFacts(r, exp) {
   const bar = document.getElementById("run-progress");
   bar.max = p.iterations;
   bar.value = p.iteration;
-  const parts = [
-    `${p.iteration.toLocaleString("en-US")} / ${p.iterations.toLocaleString("en-US")} iterations`,
-  ];
+  const parts = [`${count(p.iteration)} / ${count(p.iterations)} iterations`];
   if (p.phase) parts.push(phaseText(p.phase));
   if (r.status === "running" && p.rate) parts.push(`${fmt(p.rate)} it/s`);
   if (r.status === "running" && p.eta_seconds !== null && p.eta_seconds !== undefined)
@@ -215,8 +214,7 @@ async function drawLog(force) {
   info.textContent =
     `(${plural(lines, "line")}` +
     (g.dropped_bytes
-      ? `; the first ${g.dropped_bytes.toLocaleString("en-US")} bytes were dropped ` +
-        "to keep the size bound)"
+      ? `; the first ${count(g.dropped_bytes)} bytes were dropped to keep the size bound)`
       : ")");
 }
 
@@ -398,8 +396,8 @@ async function drawScatter() {
     rects,
     onPick: (gx, gy) => {
       for (const inp of reachInputs.querySelectorAll("input")) inp.value = "";
-      reachForm.elements[`g${x}`].value = gx.toFixed(3);
-      reachForm.elements[`g${y}`].value = gy.toFixed(3);
+      reachForm.elements[`g${x}`].value = String(Math.round(gx * 1000) / 1000);
+      reachForm.elements[`g${y}`].value = String(Math.round(gy * 1000) / 1000);
       reachForm.requestSubmit();
     },
   });
