@@ -9,9 +9,8 @@ learner setting that none of a sweep's algorithms has (``worker.settings.shared_
 
 from __future__ import annotations
 
-from typing import Any
-
 import typing
+from typing import Any
 
 import annotated_types as at
 from pydantic import BaseModel

@@ -96,9 +96,7 @@ class RunPublic(BaseModel):
     )
 
     @classmethod
-    def of(
-        cls, run: Any, waiting_reason: str | None = None, columns: Sequence[str] = ()
-    ) -> Self:
+    def of(cls, run: Any, waiting_reason: str | None = None, columns: Sequence[str] = ()) -> Self:
         data = {f: getattr(run, f) for f in cls.model_fields if f not in DERIVED}
         status = RunStatus(run.status)
         running = status == RunStatus.RUNNING

@@ -131,7 +131,9 @@ def test_columns_names_bulk_actions_views_and_a_phone(
         long = [
             api.post(
                 "/api/runs",
-                json={"settings": {"algorithm": "RandomPolicy", "iterations": 1_000_000, "seed": s}},
+                json={
+                    "settings": {"algorithm": "RandomPolicy", "iterations": 1_000_000, "seed": s}
+                },
             ).json()
             for s in (1, 2)
         ]

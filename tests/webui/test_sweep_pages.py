@@ -255,7 +255,7 @@ def test_run_list_sorts_searches_tags_and_deletes(page: Any, server: Server) -> 
     page.fill("#ed-name", "the keeper")
     page.fill("#ed-tags", "keep, paper")
     page.fill("#ed-notes", "look at seed 129 again")
-    page.get_by_role("button", name="Save").click()
+    page.get_by_role("button", name="Save", exact=True).click()  # not "Save view"
     page.wait_for_selector(f'#runs tbody tr[data-id="{run_id}"] .tag')
     page.fill("#f-q", "look at seed")
     page.wait_for_function("() => document.querySelectorAll('#runs tbody tr').length === 1")
