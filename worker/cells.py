@@ -99,8 +99,15 @@ def summarize(
     return {"factors": list(factors), "columns": columns, "rows": rows, "best": best}
 
 
-def to_csv(table: Mapping[str, Any]) -> str:
-    """The table as CSV: algorithm, the factors, runs, done, then mean and std per column."""
+STATS = ("mean", "std")
+
+
+def to_csv(table: Mapping[str, Any], labels: Mapping[str, str] | None = None) -> str:
+    """The table as CSV: algorithm, the factors, runs, done, then ``<column>_mean`` and
+    ``<column>_std`` per column. ``labels`` (the server's download) names a space for its reader
+    and keeps its code for a program (``arm tip (Omega0)_mean``); ``global_mean`` and the files
+    ``impb sweep`` writes (``Omega0_mean``) keep the names programs already read."""
+    named = labels or {}
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     factors, columns = table["factors"], table["columns"]
@@ -110,7 +117,7 @@ def to_csv(table: Mapping[str, Any]) -> str:
             *factors,
             "runs",
             "done",
-            *[f"{c}_{s}" for c in columns for s in ("mean", "std")],
+            *[f"{named.get(c, c)}_{s}" for c in columns for s in STATS],
         ]
     )
     for g in table["rows"]:

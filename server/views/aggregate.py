@@ -35,6 +35,7 @@ from server.schemas.experiments import (
 from server.stores.protocol_checks import stored_problem
 from server.stores.run_status import RunStatus
 from server.stores.runs import get_experiment
+from server.views.world_spaces import column_names, experiment_spaces
 from worker.numerics.sample_std import sample_std
 
 
@@ -300,9 +301,12 @@ def curves_csv(db: Database, experiment_id: int) -> str:
     curves fail their checks is left out (the JSON view lists it under ``skipped``)."""
     rows, _skipped = _results(db, experiment_id, RunResult.curves, "curves")
     names = sorted({k for r in rows for k in r[3].get("spaces", {})})
+    header = column_names(experiment_spaces(db, experiment_id))
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
-    w.writerow(["run_id", "algorithm", "seed", "iteration", *names, "global"])
+    w.writerow(
+        ["run_id", "algorithm", "seed", "iteration", *[header.get(n, n) for n in names], "global"]
+    )
     for run_id, algorithm, seed, curves in rows:
         its = curves.get("iterations", [])
         series = [curves.get("spaces", {}).get(n, []) for n in names] + [curves.get("global", [])]

@@ -25,7 +25,7 @@ from server.stores.protocol_checks import stored_problem
 from server.stores.run_status import RunStatus
 from server.stores.runs import get_experiment
 from server.views.aggregate import Signature, common_points, series_on, signature
-from server.views.world_spaces import experiment_spaces
+from server.views.world_spaces import column_names, experiment_spaces
 from worker import cells as tables
 from worker.grid import cell_key
 from worker.numerics.sample_std import sample_std
@@ -120,7 +120,8 @@ def table_json(db: Database, experiment_id: int) -> bytes:
 
 
 def table_csv(db: Database, experiment_id: int) -> str:
-    return tables.to_csv(json.loads(table_json(db, experiment_id)))
+    labels = column_names(experiment_spaces(db, experiment_id))
+    return tables.to_csv(json.loads(table_json(db, experiment_id)), labels)
 
 
 def _stats(matrix: np.ndarray) -> dict[str, list[float | None]]:

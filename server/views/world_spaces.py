@@ -62,3 +62,9 @@ def experiment_spaces(db: Database, experiment_id: int) -> tuple[OutcomeSpace, .
     with db.transaction(write=False) as s:
         stored = get_experiment(s, experiment_id).settings
     return shared_spaces(stored or {})
+
+
+def column_names(spaces: tuple[OutcomeSpace, ...]) -> dict[str, str]:
+    """A CSV's column for each space: its label for the reader, its code in brackets for the
+    program that maps it back (``arm tip (Omega0)``); the code alone where it has no label."""
+    return {sp.name: f"{sp.label} ({sp.name})" if sp.label else sp.name for sp in spaces}

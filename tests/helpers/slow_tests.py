@@ -92,6 +92,10 @@ SLOW_BY_FILE: dict[str, dict[str, float]] = {
     "tests/webui/test_run_list_browser.py": {
         "test_columns_names_bulk_actions_views_and_a_phone": 45,
     },
+    "tests/webui/test_theme_browser.py": {
+        "test_dark_mode_follows_the_system_and_the_switch_charts_included": 25,
+        "test_the_grid_tables_global_column_in_view_with_the_spaces_labels": 25,
+    },
     "tests/webui/test_sweep_pages.py": {
         "test_compare_two_runs_of_the_grid": 17,
         "test_launch_a_grid_from_the_form_and_read_it_by_cell": 69,

@@ -157,7 +157,7 @@ def test_experiment_curves_histograms_and_csv(client: TestClient) -> None:
     h = hist["algorithms"]["RandomPolicy"]["spaces"]["Omega0"]
     assert h["sizes"] == [1, 2, 3, 4, 5] and sum(h["fraction"]) == pytest.approx(1)
     text = client.get(f"/api/experiments/{exp['id']}/curves.csv").text.splitlines()
-    assert text[0].startswith("run_id,algorithm,seed,iteration,Omega0")
+    assert text[0].startswith("run_id,algorithm,seed,iteration,arm tip (Omega0),pen (Omega1)")
     assert len(text) == 1 + 3 * 4
     assert client.get(f"/api/runs/{done[0]}/regions").json()["Omega0"][0]["points"] == 30
     assert client.get(f"/api/runs/{done[0]}/analysis").json()["gamma"] == 1.2

@@ -63,6 +63,9 @@ def test_table_by_cell_with_best_marked_and_csv(api: httpx.Client) -> None:
     table = list(csv.DictReader(io.StringIO(text)))
     assert len(table) == 6 and table[-1]["learner.local_noise"] == "(not read)"
     assert float(table[0]["global_mean"]) == pytest.approx(row["final"]["global"]["mean"])
+    # A space's columns say its label for the reader and keep its code for a program.
+    assert "arm tip (Omega0)_mean" in table[0] and "pen (Omega1)_std" in table[0]
+    assert not any(k.startswith("Omega") for k in table[0])
     # Grouped curves: one group per (algorithm, cell) with finished runs, on its own schedule.
     g = api.get(f"/api/experiments/{exp['id']}/cell-curves").json()["groups"]
     assert set(g) <= {r["key"] for r in rows} and len(g) == 6

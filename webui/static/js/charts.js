@@ -1,13 +1,29 @@
 // Chart builders over uPlot. Every chart is kept on the test hook's charts[key] (hooks.js: the
 // tests read its series and data), has axis labels with units, and follows its container's width.
-import { colour, PALETTE } from "./colours.js";
-import { el, fmt } from "./common.js";
+import { colour, GLOBAL_COLOUR, ink, PALETTE } from "./colours.js";
+import { el } from "./common.js";
 import { hook } from "./hooks.js";
+import { count, fmt, percent } from "./numbers.js";
 
 // The vendored uPlot is a classic script that base.html runs before the modules: its global.
 const { uPlot } = window;
 
 const charts = hook.charts;
+
+// The theme's ink, read at each draw (uPlot takes functions), so a switch only redraws.
+const axisInk = {
+  stroke: () => ink().axis,
+  grid: { stroke: () => ink().grid },
+  ticks: { stroke: () => ink().grid },
+};
+// The global error's line follows the theme; an algorithm's colour is the same in both.
+const strokeOf = (c) => (c === GLOBAL_COLOUR ? () => ink().global : c);
+// Tick labels in the one number format (numbers.js): counts on an iteration axis, else values.
+const countTicks = (_u, splits) => splits.map((v) => (Number.isInteger(v) ? count(v) : fmt(v)));
+const valueTicks = (_u, splits) => splits.map((v) => fmt(v));
+window.addEventListener("impb-theme", () => {
+  for (const u of Object.values(charts)) u.redraw(false);
+});
 
 export function alpha(hex, a) {
   const n = parseInt(hex.slice(1), 16);
@@ -59,8 +75,11 @@ export function empty(key, node, text) {
 
 function axes(xLabel, yLabel, extraY) {
   return [
-    { label: xLabel, labelSize: 20, size: 40 },
-    Object.assign({ label: yLabel, labelSize: 20, size: 56 }, extraY || {}),
+    { ...axisInk, label: xLabel, labelSize: 20, size: 40, values: countTicks },
+    Object.assign(
+      { ...axisInk, label: yLabel, labelSize: 20, size: 56, values: valueTicks },
+      extraY || {},
+    ),
   ];
 }
 
@@ -105,7 +124,7 @@ function logAxis(x, plotWidth) {
       if (v >= first * 0.999 && v <= last * 1.001) ticks.push(Math.log10(v));
     }
   }
-  const label = (t) => (t === zero ? zeroLabel : fmt(Math.round(10 ** t)));
+  const label = (t) => (t === zero ? zeroLabel : count(Math.round(10 ** t)));
   return { fwd, zero, ticks, label };
 }
 
@@ -215,7 +234,7 @@ export function lineChart(key, node, opts) {
     const label = ln.running ? `${ln.label} (running)` : ln.label;
     series.push({
       label,
-      stroke: c,
+      stroke: strokeOf(c),
       width: ln.running ? 1.5 : 2,
       dash: ln.running ? [6, 4] : undefined,
       spanGaps: true,
@@ -259,7 +278,13 @@ export function lineChart(key, node, opts) {
   const logLabel = opts.compact
     ? `iteration (log scale${zeroNote})`
     : `${xLabel}, log scale${zeroNote}`;
-  const xAxis = { label: log ? logLabel : xLabel, labelSize: 20, size: 40 };
+  const xAxis = {
+    ...axisInk,
+    label: log ? logLabel : xLabel,
+    labelSize: 20,
+    size: 40,
+    values: countTicks,
+  };
   if (log) {
     xAxis.splits = () => log.ticks;
     xAxis.values = (_u, splits) => splits.map(log.label);
@@ -273,7 +298,7 @@ export function lineChart(key, node, opts) {
       x: Object.assign({ time: false }, log ? { range: (_u, _a, b) => [log.zero, b] } : {}),
       y: Object.assign(logY ? { distr: 3 } : {}, yRange ? { range: yRange } : {}),
     },
-    axes: [xAxis, { label: yLabel, labelSize: 20, size: 60 }],
+    axes: [xAxis, { ...axisInk, label: yLabel, labelSize: 20, size: 60, values: valueTicks }],
     legend: { live: true },
     cursor: { drag: { x: true, y: false } },
   };
@@ -376,8 +401,7 @@ export function barChart(key, node, { cats, groups, xLabel, yLabel, height = 240
       width: 1,
       paths: uPlot.paths.bars({ size: [0.92, Infinity], align: 0 }),
       points: { show: false },
-      value: (_u, _v, _si, idx) =>
-        catOf(idx) === null ? "–" : `${fmt(100 * (g.values[catOf(idx)] ?? 0), 3)} %`,
+      value: (_u, _v, _si, idx) => (catOf(idx) === null ? "–" : percent(g.values[catOf(idx)] ?? 0)),
     });
   });
   const lo = cats.length ? Math.min(...cats) - 0.5 : 0;
@@ -392,13 +416,14 @@ export function barChart(key, node, { cats, groups, xLabel, yLabel, height = 240
     },
     axes: [
       {
+        ...axisInk,
         label: xLabel,
         labelSize: 20,
         size: 40,
         splits: () => cats,
         values: (_u, v) => v.map(String),
       },
-      { label: yLabel, labelSize: 20, size: 56 },
+      { ...axisInk, label: yLabel, labelSize: 20, size: 56, values: valueTicks },
     ],
     legend: { live: true },
     cursor: { points: { show: false }, drag: { x: false, y: false } },
@@ -455,7 +480,7 @@ export function scatterChart(
             const y0 = u.valToPos(r.y0, "y", true),
               y1 = u.valToPos(r.y1, "y", true);
             const a = 0.04 + (0.5 * Math.max(0, r.interest)) / maxInterest;
-            ctx.fillStyle = `rgba(240,140,0,${a.toFixed(3)})`;
+            ctx.fillStyle = `rgba(240,140,0,${a})`;
             ctx.fillRect(Math.min(x0, x1), Math.min(y0, y1), Math.abs(x1 - x0), Math.abs(y1 - y0));
             ctx.strokeStyle = "rgba(160,90,0,0.35)";
             ctx.lineWidth = 1;

@@ -10,6 +10,12 @@ const ctxNode = document.getElementById("impb-context");
 export const context = ctxNode
   ? JSON.parse(ctxNode.textContent)
   : { spaces: [], algorithms: [], learners: [], worlds: [] };
+// A space's name for a reader: its world's label ("arm tip"), else its code ("Omega0"); the code
+// stays where a program reads it (the API, the address, a chart's key, a tooltip).
+export function spaceLabel(name) {
+  const space = (context.spaces || []).find((s) => s.name === name);
+  return space?.label || name;
+}
 // The polling interval of the live pages; ?poll_ms= shortens it (the browser tests do).
 export const pollMs = Number(new URLSearchParams(location.search).get("poll_ms")) || 1500;
 

@@ -4,7 +4,7 @@
 import { announce as announceCells } from "./cell-selection.js";
 import { empty, lineChart } from "./charts.js";
 import { PALETTE } from "./colours.js";
-import { api, cellText, el, fmt, poll } from "./common.js";
+import { api, cellText, el, fmt, poll, spaceLabel } from "./common.js";
 import { hook } from "./hooks.js";
 
 const root = document.getElementById("experiment");
@@ -93,7 +93,9 @@ function drawCellChart() {
     xLabel: "iteration (episodes)",
     height: 340,
     yLabel:
-      space === "global" ? "mean error over spaces (world units)" : `${space} error (world units)`,
+      space === "global"
+        ? "mean error over spaces (world units)"
+        : `${spaceLabel(space)} error (world units)`,
   });
 }
 
@@ -109,13 +111,17 @@ function columns() {
       value: (r) => (f in r.cell ? r.cell[f] : null),
     })),
     { key: "done", title: "runs done", num: true, value: (r) => r.done },
-    ...t.columns.map((c) => ({
-      key: `c:${c}`,
-      title: c,
-      num: true,
-      column: c,
-      value: (r) => r.final[c].mean,
-    })),
+    // The global column first, so that it stays in view beside the cell at a laptop's width.
+    ...[...t.columns.filter((c) => c === "global"), ...t.columns.filter((c) => c !== "global")].map(
+      (c) => ({
+        key: `c:${c}`,
+        title: c === "global" ? c : spaceLabel(c),
+        hint: c === "global" ? "mean over spaces" : c,
+        num: true,
+        column: c,
+        value: (r) => r.final[c].mean,
+      }),
+    ),
   ];
 }
 
@@ -136,7 +142,12 @@ function drawTable() {
       if (c.sortable === false) return el("th", { scope: "col" }, c.title);
       const th = el(
         "th",
-        { scope: "col", class: `sortable${c.num ? " num" : ""}`, dataset: { key: c.key } },
+        {
+          scope: "col",
+          class: `sortable${c.num ? " num" : ""}`,
+          title: c.hint,
+          dataset: { key: c.key },
+        },
         el("button", { type: "button", class: "sort" }, c.title),
       );
       if (sort.key === c.key) th.setAttribute("aria-sort", sort.down ? "descending" : "ascending");

@@ -158,7 +158,7 @@ function drawFinal(curves) {
       {},
       el("th", { scope: "col" }, "Algorithm"),
       el("th", { scope: "col", class: "num" }, "runs"),
-      ...names.map((n) => el("th", { scope: "col", class: "num", title: spaceLabel[n] }, n)),
+      ...names.map((n) => el("th", { scope: "col", class: "num", title: n }, spaceLabel[n] || n)),
       el("th", { scope: "col", class: "num" }, "global"),
     ),
   );

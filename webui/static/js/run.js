@@ -20,6 +20,7 @@ import {
   pollMs,
   runDuration,
   showBanner,
+  spaceLabel,
 } from "./common.js";
 import { hook } from "./hooks.js";
 import { RUN_QUESTIONS } from "./labels.js";
@@ -250,7 +251,7 @@ async function drawCurves() {
   const ge = document.getElementById("run-global-error");
   if (ge && finalGlobal !== null) ge.textContent = fmt(finalGlobal);
   const lines = Object.entries(c.spaces).map(([name, values], i) => ({
-    label: name,
+    label: spaceLabel(name),
     values,
     colour: PALETTE[i % PALETTE.length],
     running,
@@ -312,7 +313,7 @@ async function drawChoices() {
   if (!w) document.getElementById("choices-window").value = c.window;
   const xLabel = `iteration (window start; ${c.window} per window)`;
   const gl = Object.entries(c.spaces).map(([n, v], i) => ({
-    label: n === "none" ? "no goal" : n,
+    label: n === "none" ? "no goal" : spaceLabel(n),
     values: v,
     colour: n === "none" ? NO_GOAL_COLOUR : PALETTE[i % PALETTE.length],
   }));
