@@ -7,6 +7,7 @@ import { GLOBAL_COLOUR, NO_GOAL_COLOUR, PALETTE, STRATEGY_COLOURS } from "./colo
 import {
   api,
   context,
+  count,
   duration,
   el,
   fillSettings,
@@ -19,6 +20,7 @@ import {
   pollMs,
   runDuration,
   showBanner,
+  spaceLabel,
 } from "./common.js";
 import { hook } from "./hooks.js";
 import { RUN_QUESTIONS } from "./labels.js";
@@ -65,7 +67,7 @@ function drawFacts(r, exp) {
       fact("worker", r.worker || "–"),
       fact("duration", duration(r.seconds ?? runDuration(r))),
       fact("attempts", `${r.attempts} of ${r.max_attempts}`),
-      fact("records stored", r.records.toLocaleString("en-US")),
+      fact("records stored", count(r.records)),
       fact(
         "global error",
         el("span", { id: "run-global-error" }, fmt(p.global_error ?? finalGlobal)),
@@ -78,9 +80,7 @@ function drawFacts(r, exp) {
   const bar = document.getElementById("run-progress");
   bar.max = p.iterations;
   bar.value = p.iteration;
-  const parts = [
-    `${p.iteration.toLocaleString("en-US")} / ${p.iterations.toLocaleString("en-US")} iterations`,
-  ];
+  const parts = [`${count(p.iteration)} / ${count(p.iterations)} iterations`];
   if (p.phase) parts.push(phaseText(p.phase));
   if (r.status === "running" && p.rate) parts.push(`${fmt(p.rate)} it/s`);
   if (r.status === "running" && p.eta_seconds !== null && p.eta_seconds !== undefined)
@@ -215,8 +215,7 @@ async function drawLog(force) {
   info.textContent =
     `(${plural(lines, "line")}` +
     (g.dropped_bytes
-      ? `; the first ${g.dropped_bytes.toLocaleString("en-US")} bytes were dropped ` +
-        "to keep the size bound)"
+      ? `; the first ${count(g.dropped_bytes)} bytes were dropped to keep the size bound)`
       : ")");
 }
 
@@ -252,7 +251,7 @@ async function drawCurves() {
   const ge = document.getElementById("run-global-error");
   if (ge && finalGlobal !== null) ge.textContent = fmt(finalGlobal);
   const lines = Object.entries(c.spaces).map(([name, values], i) => ({
-    label: name,
+    label: spaceLabel(name),
     values,
     colour: PALETTE[i % PALETTE.length],
     running,
@@ -314,7 +313,7 @@ async function drawChoices() {
   if (!w) document.getElementById("choices-window").value = c.window;
   const xLabel = `iteration (window start; ${c.window} per window)`;
   const gl = Object.entries(c.spaces).map(([n, v], i) => ({
-    label: n === "none" ? "no goal" : n,
+    label: n === "none" ? "no goal" : spaceLabel(n),
     values: v,
     colour: n === "none" ? NO_GOAL_COLOUR : PALETTE[i % PALETTE.length],
   }));
@@ -398,8 +397,8 @@ async function drawScatter() {
     rects,
     onPick: (gx, gy) => {
       for (const inp of reachInputs.querySelectorAll("input")) inp.value = "";
-      reachForm.elements[`g${x}`].value = gx.toFixed(3);
-      reachForm.elements[`g${y}`].value = gy.toFixed(3);
+      reachForm.elements[`g${x}`].value = String(Math.round(gx * 1000) / 1000);
+      reachForm.elements[`g${y}`].value = String(Math.round(gy * 1000) / 1000);
       reachForm.requestSubmit();
     },
   });
