@@ -32,7 +32,24 @@ class CellClaims(BaseModel):
     )
 
 
+class ClaimsContext(BaseModel):
+    """The experiment's size against the paper's, and what its seeds let the test see: a
+    verdict from 2 seeds is not one from the paper's 5 (worker.evaluation.claims_power)."""
+
+    iterations: list[int] = Field(description="the runs' lengths (several when the grid varies it)")
+    seeds: int = Field(description="seeds per (algorithm, cell)")
+    paper_iterations: int
+    paper_seeds: int
+    smallest_detectable: float | None = Field(
+        description="the least difference of means, in standard deviations, that Welch's test "
+        "of this many seeds a side can find at p < 0.05 (None below 2 seeds)"
+    )
+    paper_smallest_detectable: float
+    smaller_than_paper: bool = Field(description="fewer iterations or fewer seeds than the paper")
+
+
 class ExperimentClaims(BaseModel):
     experiment_id: int
+    context: ClaimsContext
     cells: list[CellClaims]
     skipped: list[SkippedResult] = []

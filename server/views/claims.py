@@ -25,14 +25,15 @@ from typing import Any
 from server.db.models import Run, RunResult
 from server.db.session import Database
 from server.errors import NotFound
-from server.schemas.claims import CellClaims, ComparedCell, ExperimentClaims
+from server.schemas.claims import CellClaims, ClaimsContext, ComparedCell, ExperimentClaims
 from server.schemas.experiments import SkippedResult
 from server.stores.runs import read_experiment
 from server.views.cells import cached, finished_results
+from worker.evaluation.claims_power import PAPER_ITERATIONS, PAPER_SEEDS, smallest_detectable
 from worker.grid import cell_key
 from worker.plugins import registry
 from worker.plugins.declarations import WorldDeclaration
-from worker.settings import DEFAULT_WORLD
+from worker.settings import DEFAULT_WORLD, RunSettings
 
 Cell = Mapping[str, Any]
 
@@ -135,8 +136,29 @@ def experiment_claims(db: Database, experiment_id: int) -> ExperimentClaims:
         cells.append(_judge(check, impb, groups))
     return ExperimentClaims(
         experiment_id=experiment_id,
+        context=claims_context(db, experiment_id),
         cells=cells,
         skipped=[SkippedResult(**k) for k in skipped],
+    )
+
+
+def claims_context(db: Database, experiment_id: int) -> ClaimsContext:
+    """The experiment's iterations and seeds against the paper's 25,000 x 5, and the smallest
+    difference its seeds let Welch's test find (the claims section says it beside the verdicts)."""
+    exp, _ = read_experiment(db, experiment_id)
+    grid = exp.grid or {}
+    default = RunSettings.model_fields["iterations"].default  # a setting left out reads so
+    lengths = grid.get("iterations") or [(exp.settings or {}).get("iterations", default)]
+    iterations = sorted({int(n) for n in lengths})
+    seeds = len(exp.seeds)
+    return ClaimsContext(
+        iterations=iterations,
+        seeds=seeds,
+        paper_iterations=PAPER_ITERATIONS,
+        paper_seeds=PAPER_SEEDS,
+        smallest_detectable=smallest_detectable(seeds),
+        paper_smallest_detectable=smallest_detectable(PAPER_SEEDS) or 0.0,
+        smaller_than_paper=seeds < PAPER_SEEDS or min(iterations) < PAPER_ITERATIONS,
     )
 
 

@@ -12,6 +12,7 @@ from typing import Any
 
 import httpx
 import pytest
+from scipy import stats
 
 from tests.helpers.live_client import claim, client, upload_synthetic_log
 from worker.settings import RunSettings
@@ -111,6 +112,13 @@ def test_claims_per_impb_cell_against_the_matching_cells(api: httpx.Client) -> N
     assert got.status_code == 200, got.text
     cells = _by_noise(got.json())
     assert sorted(cells) == [0.02, 0.1]
+    # The experiment's size against the paper's, and what 3 seeds let Welch's test see.
+    context = got.json()["context"]
+    assert context["iterations"] == [SMALL["iterations"]] and context["seeds"] == 3
+    assert (context["paper_iterations"], context["paper_seeds"]) == (25_000, 5)
+    assert context["smallest_detectable"] == pytest.approx(stats.t.ppf(0.975, 4) * (2 / 3) ** 0.5)
+    assert context["paper_smallest_detectable"] < context["smallest_detectable"]
+    assert context["smaller_than_paper"] is True
     for noise, c in cells.items():
         assert c["runs"] == 3
         assert c["compared"]["SAGG-RIAC"]["cell"] == {"learner.local_noise": noise}
@@ -158,11 +166,12 @@ def test_an_experiment_without_a_grid_has_its_one_cell(api: httpx.Client) -> Non
     )  # fmt: skip
     exp = r.json()
     empty = api.get(f"/api/experiments/{exp['id']}/claims").json()
-    assert empty == {
+    assert {k: v for k, v in empty.items() if k != "context"} == {
         "experiment_id": exp["id"],
         "cells": [],
         "skipped": [],
     }  # no finished IM-PB run yet
+    assert empty["context"]["seeds"] == 2 and empty["context"]["smaller_than_paper"] is True
     for _ in exp["runs"]:
         finish(api)
     (cell,) = api.get(f"/api/experiments/{exp['id']}/claims").json()["cells"]

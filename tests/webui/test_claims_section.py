@@ -54,6 +54,15 @@ def test_the_claims_section_shows_the_verdicts_per_impb_cell(
         timeout=30000,
     )
     assert page.locator("#claims-status").inner_text() == "2 IM-PB cells judged."
+    # Claims in context: this experiment's size against the paper's, and a word on power.
+    context = page.locator("#claims-context")
+    text = context.inner_text()
+    assert "This experiment: 60 iterations × 2 seeds; the paper's: 25,000 × 5." in text
+    two_seeds = f"{want['context']['smallest_detectable']:.2g}"
+    assert "With 2 seeds a side, Welch's test can reach p < 0.05 only for a" in text
+    assert f"at least {two_seeds} standard deviations" in text
+    assert f"the paper's 5: {want['context']['paper_smallest_detectable']:.2g})" in text
+    assert "too small to tell" in text and "warn" in (context.get_attribute("class") or "")
     cells = page.locator("#claims-cells details.claims-cell")
     assert cells.count() == 2
     for i, cell in enumerate(want["cells"]):

@@ -180,7 +180,30 @@ function comparedText(compared) {
   );
 }
 
+// The experiment's size against the paper's, and what its seeds let Welch's test see: a verdict
+// from 2 seeds and 2,000 iterations is not the paper's from 5 and 25,000.
+function contextText(c) {
+  const its = c.iterations.map((n) => n.toLocaleString("en")).join(" | ");
+  const size =
+    `This experiment: ${its} iterations × ${plural(c.seeds, "seed")}; ` +
+    `the paper's: ${c.paper_iterations.toLocaleString("en")} × ${c.paper_seeds}.`;
+  const power =
+    c.smallest_detectable === null
+      ? " With one seed a side there is no test: every verdict is n/a."
+      : ` With ${c.seeds} seeds a side, Welch's test can reach p < 0.05 only for a difference` +
+        ` of at least ${fmt(c.smallest_detectable, 2)} standard deviations of the runs` +
+        ` (with the paper's ${c.paper_seeds}: ${fmt(c.paper_smallest_detectable, 2)}).`;
+  const reading = c.smaller_than_paper
+    ? " A claim that does not hold here may only mean the experiment is too small to tell;" +
+      " it does not contradict the paper."
+    : "";
+  return size + power + reading;
+}
+
 function render(data) {
+  const ctx = document.getElementById("claims-context");
+  ctx.textContent = contextText(data.context);
+  ctx.classList.toggle("warn", data.context.smaller_than_paper);
   if (!data.cells.length) {
     status.textContent = "No finished IM-PB run yet: the claims are judged on IM-PB's cells.";
     holder.replaceChildren();
