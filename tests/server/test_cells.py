@@ -9,6 +9,7 @@ from collections.abc import Iterator
 import httpx
 import numpy as np
 import pytest
+from scipy import stats
 
 from tests.helpers.live_client import client, finish_next
 
@@ -119,8 +120,66 @@ def test_compare_runs_and_experiments(api: httpx.Client) -> None:
     for bad in (
         {},
         {"runs": "1,x"},
-        {"runs": "1", "experiments": "1"},
         {"runs": ",".join(map(str, range(1, 30)))},
     ):
         assert api.get("/api/compare", params=bad).status_code == 422, bad
     assert api.get("/api/compare", params={"runs": "999999"}).status_code == 404
+
+
+def test_compare_draws_one_line_per_cell_with_final_errors_and_welch(api: httpx.Client) -> None:
+    exp = _grid_experiment(api)
+    for _ in exp["runs"]:
+        finish_next(api)
+    other = api.post(
+        "/api/experiments",
+        json={"name": "one cell", "algorithms": ["SAGG-RIAC"], "seeds": [5, 6], "settings": SMALL},
+    ).json()
+    for _ in other["runs"]:
+        finish_next(api)
+    single = other["runs"][0]["id"]
+    ids = {"runs": str(single), "experiments": f"{exp['id']},{other['id']}"}
+    c = api.get("/api/compare", params=ids).json()
+    cells = api.get(f"/api/experiments/{exp['id']}/cells").json()["rows"]
+    # One line per run, then per (experiment, algorithm, cell): the grid's 6 cells, never pooled.
+    keys = [ln["key"] for ln in c["lines"]]
+    assert keys == [
+        f"run {single}",
+        *[f"experiment {exp['id']} {r['key']}" for r in cells],
+        f"experiment {other['id']} SAGG-RIAC {{}}",
+    ]
+    assert [x["id"] for x in c["runs"]] == [single]
+    assert [x["id"] for x in c["experiments"]] == [exp["id"], other["id"]]
+    assert len(c["settings"][0]["values"]) == 3  # the run, then the two experiments
+    assert c["columns"][-1] == "global" and len(c["columns"]) > 1
+    by_key = {ln["key"]: ln for ln in c["lines"]}
+    for r in cells:
+        line = by_key[f"experiment {exp['id']} {r['key']}"]
+        assert line["cell"] == r["cell"] and sorted(line["run_ids"]) == sorted(r["run_ids"])
+        assert set(line["spaces"]) | {"global"} == set(c["columns"])
+        for col in c["columns"]:
+            # The final errors are each run's last evaluation, as the table by cell reads them.
+            finals = [
+                (lambda cv: cv["global"][-1] if col == "global" else cv["spaces"][col][-1])(
+                    api.get(f"/api/runs/{i}/curves").json()
+                )
+                for i in line["run_ids"]
+            ]
+            got = line["final"][col]
+            assert got["values"] == pytest.approx(finals)
+            assert got["mean"] == pytest.approx(r["final"][col]["mean"])
+            assert got["std"] == pytest.approx(np.std(finals, ddof=1))
+    # Differences and Welch's p, from the first line by default, then from a chosen one.
+    assert c["reference"] == keys[0]
+    assert keys[0] not in c["differences"]
+    one = c["differences"][keys[1]]["global"]
+    assert one["p"] is None and one["test"] == "too few runs"  # a single run: no test
+    ref = keys[-1]
+    d = api.get("/api/compare", params={**ids, "reference": ref}).json()
+    assert d["reference"] == ref and set(d["differences"]) == set(keys) - {ref}
+    a, b = by_key[keys[1]]["final"]["global"], by_key[ref]["final"]["global"]
+    got = d["differences"][keys[1]]["global"]
+    assert got["difference"] == pytest.approx(a["mean"] - b["mean"])
+    want = stats.ttest_ind(a["values"], b["values"], equal_var=False).pvalue
+    assert got["p"] == pytest.approx(want, rel=1e-9)
+    bad = api.get("/api/compare", params={**ids, "reference": "run 999"})
+    assert bad.status_code == 422 and "reference" in bad.text

@@ -13,6 +13,7 @@ import time
 from typing import Any
 
 import pytest
+from scipy import stats
 
 from tests.helpers.browser import Server, screenshot, tick_algorithms
 
@@ -214,6 +215,106 @@ def test_compare_two_runs_of_the_grid(page: Any, server: Server, state: dict[str
     page.goto(page.url)
     page.wait_for_selector("#compare[data-loaded=true]")
     assert page.locator("#cmp-items li").count() == 2
+
+
+def test_compare_experiments_by_cell_every_space_and_welch(
+    page: Any, server: Server, workers: Any, state: dict[str, Any]
+) -> None:
+    if "experiment_id" not in state:
+        pytest.skip("the grid was not launched")
+    grid_id = state["experiment_id"]
+    with server.api() as api:
+        other = api.post(
+            "/api/experiments",
+            json={
+                "name": "IM-PB alone",
+                "algorithms": ["IM-PB"],
+                "seeds": [0, 1, 2],
+                "settings": {
+                    "iterations": 120,
+                    "evaluation": {"early": [0, 30], "every": 60, "analysis_goals": 500},
+                },
+            },
+        ).json()
+        deadline = time.monotonic() + 300
+        while api.get(f"/api/experiments/{other['id']}").json()["status_counts"].get(
+            "succeeded", 0
+        ) < len(other["runs"]):
+            assert time.monotonic() < deadline
+            time.sleep(1)
+        want = api.get("/api/compare", params={"experiments": f"{grid_id},{other['id']}"}).json()
+        cell_curves = api.get(f"/api/experiments/{grid_id}/cell-curves").json()["groups"]
+    page.goto(f"{server.url}/compare?experiments={grid_id},{other['id']}")
+    page.wait_for_selector("#compare[data-loaded=true]")
+    # One line per (experiment, algorithm, cell): the grid's 24 cells and the other's one.
+    lines = page.evaluate("window.impbTest.compare.lines")
+    assert len(lines) == 24 + 1 and page.locator("#cmp-final tbody tr").count() == 25
+    grid_lines = [ln for ln in lines if ln["experiment_id"] == grid_id]
+    assert all(" · gamma=" in ln["label"] for ln in grid_lines)  # never pooled
+    # Every space at once: a chart per space and global, each drawing the lines ticked.
+    columns = want["columns"]
+    assert len(columns) > 2 and columns[-1] == "global"
+    drawn_lines = (
+        "(k) => window.impbTest.charts[k].series.slice(1).map(s => s.label)"
+        ".filter(l => l && !/ band (high|low)$/.test(l))"
+    )
+    ticked = page.locator("#cmp-final tbody tr input[type=checkbox]:checked").count()
+    assert 5 <= ticked < 25  # many lines: the best cell per (experiment, algorithm) at first
+    keys = ["compare", *[f"compare-{c}" for c in columns[:-1]]]
+    first = page.evaluate(drawn_lines, "compare")
+    assert len(first) == ticked
+    for key in keys:
+        assert page.evaluate(drawn_lines, key) == first
+    assert page.locator("#cmp-charts figure").count() == len(columns)
+    # A grid line's curve is its cell's mean over seeds, as the experiment page draws it.
+    shown = next(ln for ln in grid_lines if f"{ln['label']} ({ln['runs']})" in first)
+    group = cell_curves[shown["key"].split(" ", 2)[2]]
+    data = page.evaluate("window.impbTest.charts.compare.data")
+    x = page.evaluate("window.impbTest.charts.compare.impbX")  # data[0] may be on a log scale
+    series = page.evaluate("window.impbTest.charts.compare.series.map(s => s.label)")
+    at = series.index(f"{shown['label']} ({shown['runs']})")
+    assert x == group["iterations"] and data[at] == pytest.approx(group["global"]["mean"])
+    # The table of final errors: mean ± std, Δ from the reference (the first line) and p.
+    ref = want["reference"]
+    assert ref == lines[0]["key"]
+    rows = page.locator("#cmp-final tbody tr")  # in the lines' order (keys hold quotes)
+    assert rows.nth(1).get_attribute("data-key") == lines[1]["key"]
+    row = rows.nth(1).locator('td[data-column="global"]')
+    d = want["differences"][lines[1]["key"]]["global"]
+    text = row.inner_text()
+    a, b = lines[1]["final"]["global"], lines[0]["final"]["global"]
+    assert d["difference"] == pytest.approx(a["mean"] - b["mean"])
+    p = stats.ttest_ind(a["values"], b["values"], equal_var=False).pvalue
+    assert d["p"] == pytest.approx(p, rel=1e-9)
+    assert "Δ " in text and "p = " in text
+    assert rows.nth(0).get_attribute("class") == "reference"
+    # Another reference: the address keeps it, the differences are taken from it.
+    other_key = lines[-1]["key"]
+    page.locator("#cmp-reference").select_option(other_key)
+    page.wait_for_function(
+        "(k) => window.impbTest.compare.reference === k && "
+        "document.querySelector('#compare').dataset.loaded === 'true'",
+        arg=other_key,
+    )
+    assert "reference=" in page.url
+    got = page.evaluate("window.impbTest.compare.differences")
+    assert set(got) == {ln["key"] for ln in lines} - {other_key}
+    a, b = lines[1]["final"]["global"], lines[-1]["final"]["global"]
+    p = stats.ttest_ind(a["values"], b["values"], equal_var=False).pvalue
+    assert got[lines[1]["key"]]["global"]["p"] == pytest.approx(p, rel=1e-9)
+    assert rows.nth(24).get_attribute("class") == "reference"
+    assert rows.nth(0).get_attribute("class") is None
+    # Ticking a line draws it on every chart.
+    boxes = page.locator("#cmp-final tbody tr input[type=checkbox]")
+    off = next(i for i in range(25) if not boxes.nth(i).is_checked())
+    boxes.nth(off).click()  # the table is drawn anew: the row's new box is ticked
+    assert boxes.nth(off).is_checked()
+    for key in keys:
+        assert len(page.evaluate(drawn_lines, key)) == ticked + 1
+    screenshot(page, "compare-cells")
+    page.goto(page.url)
+    page.wait_for_selector("#compare[data-loaded=true]")
+    assert page.evaluate("window.impbTest.compare.reference") == other_key
 
 
 def test_run_list_sorts_searches_tags_and_deletes(page: Any, server: Server) -> None:

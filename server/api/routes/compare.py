@@ -1,4 +1,4 @@
-"""Comparison: ``GET /api/compare?runs=3,8,21`` or ``?experiments=1,2``."""
+"""Comparison: ``GET /api/compare?runs=3,8,21``, ``?experiments=1,2``, or both at once."""
 
 from __future__ import annotations
 
@@ -33,13 +33,26 @@ def compare_items(
     experiments: Annotated[
         str | None, Query(pattern=IDS, description="experiment ids, comma-separated")
     ] = None,
+    reference: Annotated[
+        str | None,
+        Query(
+            max_length=2000,
+            description="the line the differences are taken from (a line's key: 'run 3', "
+            "'experiment 1 IM-PB {\"learner.gamma\":1.2}'); default the first line",
+        ),
+    ] = None,
 ) -> dict[str, Any]:
-    """The items' curves (a run's own; an experiment's mean and std per algorithm) and their
-    settings side by side, one row per setting path, ``differs`` where values are not all equal.
-    """
-    if (runs is None) == (experiments is None):
-        raise InvalidInput("runs: give either runs=1,2,... or experiments=1,2,...")
-    if runs is not None:
-        return compare.runs(db, _ids(runs, "runs", compare.MAX_RUNS))
-    assert experiments is not None
-    return compare.experiments(db, _ids(experiments, "experiments", compare.MAX_EXPERIMENTS))
+    """The items side by side: one line per run and per (experiment, algorithm, grid cell),
+    never pooling a grid's cells; each line's curves for every space and global (an
+    experiment's: mean, std, count, min and max over the cell's finished runs); its final errors
+    (mean, std, n and the runs' values); each line's difference from the reference line with
+    Welch's two-sided p; and the items' settings, one row per path, ``differs`` where values are
+    not all equal."""
+    if runs is None and experiments is None:
+        raise InvalidInput("runs: give runs=1,2,..., experiments=1,2,... or both")
+    return compare.compare(
+        db,
+        _ids(runs, "runs", compare.MAX_RUNS) if runs is not None else [],
+        _ids(experiments, "experiments", compare.MAX_EXPERIMENTS) if experiments else [],
+        reference,
+    )
