@@ -187,7 +187,8 @@ def test_the_product_has_no_hidden_or_test_only_options():
     assert hidden == [] and test_hooks == []
 
 
-SERVER_EVALUATION = {"worker.evaluation.claims"}  # the one computing module they may import
+# The computing modules they may import: the claims check and its power (both pure data).
+SERVER_EVALUATION = {"worker.evaluation.claims", "worker.evaluation.claims_power"}
 
 
 def test_server_and_dashboard_import_only_the_claims_check_of_the_evaluation():
@@ -209,9 +210,15 @@ def test_server_and_dashboard_import_only_the_claims_check_of_the_evaluation():
     out = subprocess.run(
         [sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=ROOT
     ).stdout.strip()
-    # The learners' light halves, which the registry loads (LIGHT_HALVES), and the claims check
-    # (imported through the arm's declaration, ``WorldDeclaration.claims``, when first used).
-    assert out == str(["worker.evaluation", "worker.evaluation.claims", *LIGHT_HALVES])
+    # The learners' light halves, which the registry loads (LIGHT_HALVES), the claims check
+    # (imported through the arm's declaration, ``WorldDeclaration.claims``, when first used) and
+    # its power (the claims view sets an experiment's size against the paper's).
+    assert out == str(
+        sorted(
+            ["worker.evaluation", "worker.evaluation.claims", "worker.evaluation.claims_power"]
+            + LIGHT_HALVES
+        )
+    )
 
 
 # What the claims check (which the server imports) may import of the worker: numpy-only
@@ -333,8 +340,8 @@ def test_inside_the_worker_imports_go_down_the_layers():
     assert sorted(offenders) == []
 
 
-# What server/ and webui/ may import of worker/: its data, two numpy-only computations (the
-# claims check and the sample standard deviation), the exceptions the command line and the
+# What server/ and webui/ may import of worker/: its data, three numpy-only computations (the
+# claims check, its power and the sample standard deviation), the exceptions the command line and the
 # forms report with; and, for each package, what only it may import.
 SERVER_MAY_IMPORT = {
     "worker",
@@ -353,6 +360,7 @@ SERVER_MAY_IMPORT = {
     "worker.plugins.declarations",
     "worker.plugins.spaces",
     "worker.evaluation.claims",
+    "worker.evaluation.claims_power",
     "worker.numerics.sample_std",
 }
 ONLY_HERE = {
