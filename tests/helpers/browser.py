@@ -55,12 +55,16 @@ def login_link(server: Server) -> str:
         db.dispose()
 
 
-def screenshot(page: object, name: str) -> Path:
-    """Save a full-page screenshot under test-artifacts/ (gitignored); with
-    ``IMPB_UPDATE_SCREENSHOTS=1`` also refresh the README's copy in docs/screenshots/."""
+def screenshot(page: object, name: str, of: object | None = None) -> Path:
+    """Save a full-page screenshot (or of the locator ``of`` alone) under test-artifacts/
+    (gitignored); with ``IMPB_UPDATE_SCREENSHOTS=1`` also refresh the README's copy in
+    docs/screenshots/."""
     SCREENSHOTS.mkdir(parents=True, exist_ok=True)
     path = SCREENSHOTS / f"{name}.png"
-    page.screenshot(path=str(path), full_page=True)  # type: ignore[attr-defined]
+    if of is not None:
+        of.screenshot(path=str(path))  # type: ignore[attr-defined]
+    else:
+        page.screenshot(path=str(path), full_page=True)  # type: ignore[attr-defined]
     if os.environ.get("IMPB_UPDATE_SCREENSHOTS") == "1":
         DOCS_SCREENSHOTS.mkdir(parents=True, exist_ok=True)
         shutil.copyfile(path, DOCS_SCREENSHOTS / f"{name}.png")

@@ -54,6 +54,10 @@ def test_the_claims_section_shows_the_verdicts_per_impb_cell(
         timeout=30000,
     )
     assert page.locator("#claims-status").inner_text() == "2 IM-PB cells judged."
+    # The parallel coordinates: only IM-PB reads cost_procedure, the others sit in "not read".
+    axis = page.locator('#parallel g.axis[data-axis="f:learner.cost_procedure"]')
+    assert "not read" in (axis.text_content() or "")
+    assert page.locator("#parallel polyline").count() == 3 + 2
     # Claims in context: this experiment's size against the paper's, and a word on power.
     context = page.locator("#claims-context")
     text = context.inner_text()

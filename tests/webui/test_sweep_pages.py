@@ -217,6 +217,86 @@ def test_compare_two_runs_of_the_grid(page: Any, server: Server, state: dict[str
     assert page.locator("#cmp-items li").count() == 2
 
 
+def test_parallel_coordinates_of_the_grid_brush_the_table(
+    page: Any, server: Server, state: dict[str, Any]
+) -> None:
+    if "experiment_id" not in state:
+        pytest.skip("the grid was not launched")
+    exp_id = state["experiment_id"]
+    with server.api() as api:
+        table = api.get(f"/api/experiments/{exp_id}/cells").json()
+    page.goto(f"{server.url}/experiments/{exp_id}")
+    page.wait_for_selector("#parallel svg.parallel")
+    link = page.locator("#compare-cells-link").get_attribute("href")
+    assert link == f"/compare?experiments={exp_id}"  # its cells side by side
+    # An axis per setting the grid varies and per final error; a line per (algorithm, cell).
+    axes = page.evaluate(
+        "[...document.querySelectorAll('#parallel g.axis')].map(g => g.dataset.axis)"
+    )
+    assert axes == [*(f"f:{f}" for f in GRID), *(f"c:{c}" for c in table["columns"])]
+    lines = page.locator("#parallel polyline")
+    assert lines.count() == len(table["rows"]) == 24
+    assert {lines.nth(i).get_attribute("data-key") for i in range(24)} == {
+        r["key"] for r in table["rows"]
+    }
+    # A setting's axis has a tick per value of the grid, in order from the bottom.
+    for path, values in GRID.items():
+        ticks = page.evaluate(
+            "(k) => [...document.querySelector(`#parallel g.axis[data-axis='${k}']`)"
+            ".querySelectorAll('text.tick-label')].map(t => [t.textContent, +t.getAttribute('y')])",
+            f"f:{path}",
+        )
+        assert [t for t, _ in sorted(ticks, key=lambda t: -t[1])] == [f"{v:g}" for v in values]
+    # Drag along the global error's axis, from its top (the largest errors) to its middle.
+    page.locator("#parallel-figure").scroll_into_view_if_needed()
+    hit = page.locator('#parallel rect.hit[data-axis="c:global"]').bounding_box()
+    x = hit["x"] + hit["width"] / 2
+    page.mouse.move(x, hit["y"] + 6)
+    page.mouse.down()
+    page.mouse.move(x, hit["y"] + hit["height"] * 0.45, steps=6)
+    page.mouse.up()
+    page.wait_for_function("() => window.impbTest.parallel && window.impbTest.parallel.keys")
+    brush = page.evaluate("window.impbTest.parallel.ranges['c:global']")
+    assert brush["lo"] < brush["hi"]
+    lo, hi = brush["lo"], brush["hi"]
+    want = {r["key"] for r in table["rows"] if lo <= r["final"]["global"]["mean"] <= hi}
+    assert 0 < len(want) < 24
+    shown = lambda: {  # noqa: E731
+        k
+        for k in page.evaluate(
+            "[...document.querySelectorAll('#cell-table tbody tr')].map(tr => tr.dataset.key)"
+        )
+    }
+    assert shown() == want
+    assert page.locator("#parallel polyline.dimmed").count() == 24 - len(want)
+    assert f"{len(want)} of 24 rows" in page.locator("#parallel-status").inner_text()
+    # A second range, on gamma, keeps the rows inside both.
+    hit = page.locator('#parallel rect.hit[data-axis="f:learner.gamma"]').bounding_box()
+    x = hit["x"] + hit["width"] / 2
+    page.mouse.move(x, hit["y"] + 1)
+    page.mouse.down()
+    page.mouse.move(x, hit["y"] + 14, steps=4)  # around the top value only
+    page.mouse.up()
+    page.wait_for_function("() => 'f:learner.gamma' in window.impbTest.parallel.ranges")
+    top_gamma = page.evaluate("window.impbTest.parallel.ranges['f:learner.gamma'].values")
+    assert top_gamma == [max(GRID["learner.gamma"])]
+    both = {
+        r["key"]
+        for r in table["rows"]
+        if r["key"] in want and r["cell"].get("learner.gamma") == top_gamma[0]
+    }
+    assert shown() == both
+    screenshot(page, "parallel-coordinates", of=page.locator("#cells-section"))
+    # A click on an axis clears its range; the button clears them all.
+    page.locator('#parallel rect.hit[data-axis="f:learner.gamma"]').click()
+    page.wait_for_function("() => !('f:learner.gamma' in window.impbTest.parallel.ranges)")
+    assert shown() == want
+    page.locator("#parallel-clear").click()
+    page.wait_for_function("() => window.impbTest.parallel.keys === null")
+    assert len(shown()) == 24 and page.locator("#parallel polyline.dimmed").count() == 0
+    assert page.locator("#parallel-clear").is_hidden()
+
+
 def test_compare_experiments_by_cell_every_space_and_welch(
     page: Any, server: Server, workers: Any, state: dict[str, Any]
 ) -> None:
@@ -311,7 +391,7 @@ def test_compare_experiments_by_cell_every_space_and_welch(
     assert boxes.nth(off).is_checked()
     for key in keys:
         assert len(page.evaluate(drawn_lines, key)) == ticked + 1
-    screenshot(page, "compare-cells")
+    screenshot(page, "compare-cells", of=page.locator("section[aria-labelledby=h-cmp-final]"))
     page.goto(page.url)
     page.wait_for_selector("#compare[data-loaded=true]")
     assert page.evaluate("window.impbTest.compare.reference") == other_key

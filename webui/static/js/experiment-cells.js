@@ -1,11 +1,13 @@
 // The experiment by cell: curves per (algorithm, grid cell) with their spread over seeds, the
-// sortable table of final errors (best per column marked), and the settings-vs-error view.
+// sortable table of final errors (best per column marked), its parallel coordinates (brushing
+// an axis filters the table), and the settings-vs-error view.
 
 import { announce as announceCells } from "./cell-selection.js";
 import { empty, lineChart } from "./charts.js";
-import { PALETTE } from "./colours.js";
+import { colour as algorithmColour, PALETTE } from "./colours.js";
 import { api, cellText, el, fmt, poll } from "./common.js";
 import { hook } from "./hooks.js";
+import { parallelCoordinates } from "./parallel.js";
 
 const root = document.getElementById("experiment");
 const id = Number(root.dataset.experimentId);
@@ -18,6 +20,8 @@ const shown = new Set();
 let chosen = false; // the reader picked cells: keep the choice across refreshes
 let data = null; // {table, curves}
 let sort = { key: null, down: false };
+let brushed = null; // the rows inside every range brushed on the parallel coordinates, or null
+const brushState = { brushes: {} }; // kept across redraws: the reader's ranges stay
 
 const label = (row) =>
   `${row.algorithm}${Object.keys(row.cell).length ? ` · ${cellText(row.cell)}` : ""}`;
@@ -148,7 +152,7 @@ function drawTable() {
     }),
   );
   table.tHead.replaceChildren(head);
-  const rows = t.rows.slice();
+  const rows = t.rows.filter((r) => !brushed || brushed.has(r.key));
   if (sort.key) {
     const col = cols.find((c) => c.key === sort.key);
     rows.sort((a, b) => {
@@ -160,8 +164,9 @@ function drawTable() {
     });
   }
   if (!rows.length) {
+    const text = t.rows.length ? "No row in the ranges brushed." : "No run yet.";
     table.tBodies[0].replaceChildren(
-      el("tr", {}, el("td", { colspan: String(cols.length) }, "No run yet.")),
+      el("tr", {}, el("td", { colspan: String(cols.length) }, text)),
     );
     return;
   }
@@ -209,6 +214,66 @@ function drawTable() {
     }),
   );
   for (const sw of table.querySelectorAll(".swatch")) sw.style.background = sw.dataset.colour;
+}
+
+// The grid's varied settings (categories in the grid's order, numbers sorted) and the final
+// errors, one axis each; a row that does not read a setting sits in its axis's "not read" slot.
+function drawParallel() {
+  const t = data.table;
+  const grid = t.grid || {};
+  const factors = t.factors.filter((f) => (grid[f] || []).length > 1);
+  const figure = document.getElementById("parallel-figure");
+  figure.hidden = !factors.length || !t.rows.length;
+  if (figure.hidden) {
+    brushed = null;
+    drawTable();
+    return;
+  }
+  const ordered = (values) =>
+    values.every((v) => typeof v === "number") ? values.slice().sort((a, b) => a - b) : values;
+  const axes = [
+    ...factors.map((f) => ({
+      key: `f:${f}`,
+      title: f.split(".").pop(),
+      full: f,
+      values: ordered(grid[f]),
+      noneText: "not read",
+      value: (r) => (f in r.cell ? r.cell[f] : null),
+    })),
+    ...t.columns.map((c) => ({
+      key: `c:${c}`,
+      title: c,
+      full: `final ${c} error (mean over seeds)`,
+      noneText: "not finished",
+      value: (r) => r.final[c].mean,
+    })),
+  ];
+  const algorithms = [...new Set(t.rows.map((r) => r.algorithm))];
+  const rows = t.rows.map((r) => ({
+    key: r.key,
+    colour: algorithmColour(r.algorithm, algorithms.indexOf(r.algorithm)),
+    label: label(r),
+  }));
+  const byKey = new Map(t.rows.map((r) => [r.key, r]));
+  const wrapped = axes.map((a) => ({ ...a, value: (row) => a.value(byKey.get(row.key)) }));
+  const status = document.getElementById("parallel-status");
+  const clear = document.getElementById("parallel-clear");
+  const chart = parallelCoordinates(document.getElementById("parallel"), {
+    axes: wrapped,
+    rows,
+    fmt,
+    state: brushState,
+    onBrush: (keys, ranges) => {
+      brushed = keys ? new Set(keys) : null;
+      status.textContent = keys
+        ? `${keys.length} of ${t.rows.length} rows in the ranges brushed: the table shows those.`
+        : "";
+      clear.hidden = !keys;
+      hook.parallel = { axes: axes.map((a) => a.key), ranges, keys };
+      drawTable();
+    },
+  });
+  clear.onclick = () => chart.clear();
 }
 
 function drawFactors() {
@@ -282,7 +347,7 @@ async function refresh() {
     signature = sig;
     data = { table: cellTable, curves };
     if (!chosen) defaultSelection(cellTable.rows);
-    drawTable();
+    drawParallel(); // draws the table too, filtered by the ranges brushed
     drawChart();
     drawFactors();
     hook.cells = data;

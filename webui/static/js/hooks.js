@@ -6,6 +6,8 @@
 //               from the world's view module: docs/world-views.md)
 //   cells       the experiment's cell table and curves (experiment-cells.js)
 //   cellsShown  the cells ticked in the table By cell (cell-selection.js)
+//   parallel    the parallel coordinates' axes, ranges brushed and rows inside them
+//               (experiment-cells.js)
 //   claims      the experiment's claims as last drawn, null when its world has none
 //               (experiment-claims.js)
 //   experiment  the experiment page's data as last drawn (experiment.js)
