@@ -341,8 +341,8 @@ def test_inside_the_worker_imports_go_down_the_layers():
 
 
 # What server/ and webui/ may import of worker/: its data, three numpy-only computations (the
-# claims check, its power and the sample standard deviation), the exceptions the command line and the
-# forms report with; and, for each package, what only it may import.
+# claims check, its power and the sample standard deviation), the exceptions the command line
+# and the forms report with; and, for each package, what only it may import.
 SERVER_MAY_IMPORT = {
     "worker",
     "worker.settings",
