@@ -21,7 +21,7 @@ let chosen = false; // the reader picked cells: keep the choice across refreshes
 let data = null; // {table, curves}
 let sort = { key: null, down: false };
 let brushed = null; // the rows inside every range brushed on the parallel coordinates, or null
-const brushState = { brushes: {} }; // kept across redraws: the reader's ranges stay
+const brushState = { ranges: {} }; // kept across redraws: the reader's ranges stay
 
 const label = (row) =>
   `${row.algorithm}${Object.keys(row.cell).length ? ` · ${cellText(row.cell)}` : ""}`;

@@ -6,6 +6,9 @@
 // axes: [{key, title, values?: [...] (a category axis: its values in order), value: (row) =>
 // a number, one of the values, or null (the row's "none" slot below the axis)}]
 // rows: [{key, colour, label}]
+// state: {ranges} to keep the ranges brushed from one drawing to the next (the same object
+// each time); onBrush(keys, ranges): ranges per axis key, {lo, hi, none} on a number axis,
+// {values, none} on a category one (none: the range holds the "none" slot).
 
 const NS = "http://www.w3.org/2000/svg";
 const TOP = 34; // room for the axes' titles
@@ -67,6 +70,17 @@ function scaleOf(axis, rows, top, bottom, fmt) {
   };
 }
 
+// A range in values (as `onBrush` reports it) back in pixels on a scale: a number range
+// between its ends, a category range around its values, either down to the "none" slot if it
+// held it.
+function pixelsOf(range, scale) {
+  const ys = range.values
+    ? range.values.map((v) => scale.y(v)).flatMap((y) => [y - 2, y + 2])
+    : [scale.y(range.lo), scale.y(range.hi)];
+  if (range.none) ys.push(scale.none - 2, scale.none + 2);
+  return ys.length ? [Math.min(...ys), Math.max(...ys)] : [scale.none, scale.none];
+}
+
 export function parallelCoordinates(node, { axes, rows, fmt, height = 300, onBrush, state }) {
   const width = Math.max(560, Math.floor(node.getBoundingClientRect().width || 900));
   const top = TOP;
@@ -74,7 +88,13 @@ export function parallelCoordinates(node, { axes, rows, fmt, height = 300, onBru
   const step = axes.length > 1 ? (width - 2 * SIDE) / (axes.length - 1) : 0;
   const xOf = (i) => (axes.length > 1 ? SIDE + i * step : width / 2);
   const scales = axes.map((a) => scaleOf(a, rows, top, bottom, fmt));
-  const brushes = state?.brushes || {}; // axis key -> [y0, y1] in pixels, y0 < y1
+  // axis key -> [y0, y1] in pixels, y0 < y1; `state.ranges` keeps them in values across
+  // redraws, so that a range stays on the same values when new runs move an axis's scale.
+  const brushes = {};
+  for (const [i, a] of axes.entries()) {
+    const r = state?.ranges?.[a.key];
+    if (r) brushes[a.key] = pixelsOf(r, scales[i]);
+  }
   const root = svg("svg", {
     width,
     height,
@@ -121,14 +141,17 @@ export function parallelCoordinates(node, { axes, rows, fmt, height = 300, onBru
     axes.forEach((a, i) => {
       const b = brushes[a.key];
       if (!b) return;
+      const none = b[0] <= scales[i].none && scales[i].none <= b[1];
       ranges[a.key] = scales[i].value
-        ? { lo: scales[i].value(b[1]), hi: scales[i].value(b[0]) }
+        ? { lo: scales[i].value(b[1]), hi: scales[i].value(b[0]), none }
         : {
             values: (a.values || []).filter(
               (v) => scales[i].y(v) >= b[0] && scales[i].y(v) <= b[1],
             ),
+            none,
           };
     });
+    if (state) state.ranges = ranges;
     onBrush?.(keys, ranges);
   };
 
