@@ -90,8 +90,10 @@ SLOW_BY_FILE: dict[str, dict[str, float]] = {
         "test_the_pages_work_under_a_strict_script_policy": 27,
     },
     "tests/webui/test_sweep_pages.py": {
+        "test_compare_experiments_by_cell_every_space_and_welch": 20,
         "test_compare_two_runs_of_the_grid": 17,
         "test_launch_a_grid_from_the_form_and_read_it_by_cell": 69,
+        "test_parallel_coordinates_of_the_grid_brush_the_table": 21,
         "test_run_list_sorts_searches_tags_and_deletes": 21,
     },
     "tests/worker/cli/test_cli.py": {
