@@ -242,7 +242,8 @@ def main_effects(
 
 def report(directory: Path) -> dict[str, Any]:
     """The study's report, of its design (``worker.experiment.study_design``): the factorial
-    one below, or the one-at-a-time one (``worker.experiment.study_one_at_a_time``)."""
+    one below, or the one-at-a-time one (``worker.experiment.study_one_at_a_time``), which is
+    also that of an experiment without a grid (a confirmation at chosen settings)."""
     grid = grid_of(directory)
     runs = load(directory, list(grid))
     info = json.loads((directory / "experiment.json").read_text())
@@ -250,7 +251,9 @@ def report(directory: Path) -> dict[str, Any]:
         base: dict[str, Any] | None = base_values(info, list(grid))
     except DesignError:
         base = None
-    if design_of(info, runs, base) == ONE_AT_A_TIME:
+    # Without a grid every cell is its algorithm's default: the one-at-a-time report (claims,
+    # shares, policy sizes; no effects) is the one that says something about it.
+    if not grid or design_of(info, runs, base) == ONE_AT_A_TIME:
         if base is None:
             base_values(info, list(grid))  # raises, naming the path without a default
         return one_at_a_time.report(runs, base or {})

@@ -21,6 +21,13 @@ from worker.grid import field_info
 FACTORIAL = "factorial"
 ONE_AT_A_TIME = "one-at-a-time"
 DESIGNS = (FACTORIAL, ONE_AT_A_TIME)
+EXPERIMENT_DESIGNS: dict[str, str] = {
+    "grid": FACTORIAL,
+    FACTORIAL: FACTORIAL,
+    ONE_AT_A_TIME: ONE_AT_A_TIME,
+}
+"""An experiment's ``design`` (``worker.grid.DESIGNS``: a grid is every combination of its
+values, a factorial design) and the study's name for it."""
 
 Cell = tuple[tuple[str, Any], ...]
 
@@ -94,9 +101,12 @@ def design_of(
     defaults, None when the settings lack one, which only the one-at-a-time shape needs)."""
     declared = info.get("design")
     if declared is not None:
-        if declared not in DESIGNS:
-            raise DesignError(f"experiment.json: design {declared!r} is not one of {DESIGNS}")
-        return str(declared)
+        design = EXPERIMENT_DESIGNS.get(declared)
+        if design is None:
+            raise DesignError(
+                f"experiment.json: design {declared!r} is not one of {tuple(EXPERIMENT_DESIGNS)}"
+            )
+        return design
     by_algorithm = cells_by_algorithm(runs)
     if all(is_full_product(cells) for cells in by_algorithm.values()):
         return FACTORIAL

@@ -100,10 +100,22 @@ def to_markdown(rep: Mapping[str, Any]) -> str:
     strategies = list(shares[0].get("strategy", {})) if shares else []
     goal_spaces = list(shares[0].get("goals", {})) if shares else []
     size_spaces = list(shares[0].get("policy_size", {})) if shares else []
+    if rep["defaults"]:
+        head = [
+            f"# One-at-a-time study: {rep['runs']} runs, each setting varied alone from the "
+            "default",
+            "",
+            f"Defaults: {defaults}.",
+        ]
+    else:
+        head = [
+            f"# Study without a grid: {rep['runs']} runs, one cell per algorithm",
+            "",
+            "Settings: the experiment's shared ones (`experiment.json`); each algorithm's one "
+            "cell is called its default below.",
+        ]
     lines = [
-        f"# One-at-a-time study: {rep['runs']} runs, each setting varied alone from the default",
-        "",
-        f"Defaults: {defaults}.",
+        *head,
         *_table(
             "Final errors (mean ± std over seeds; lower is better)",
             ["algorithm", "cell", "runs", *columns],
@@ -132,7 +144,9 @@ def to_markdown(rep: Mapping[str, Any]) -> str:
                 for r in shares
             ],
         ),
-        *_table(
+    ]
+    if rep["effects"]:
+        lines += _table(
             "Effects against the default cell (paired by seed: cell minus default; mean "
             "[95 % confidence interval, t with n - 1 dof])",
             ["algorithm", "cell", "seeds", *columns],
@@ -140,6 +154,5 @@ def to_markdown(rep: Mapping[str, Any]) -> str:
                 [e["algorithm"], e["label"], len(e["seeds"]), *(_effect(e[c]) for c in columns)]
                 for e in rep["effects"]
             ],
-        ),
-    ]
+        )
     return "\n".join(lines) + "\n"

@@ -112,12 +112,32 @@ def test_impb_study_refuses_a_directory_that_is_no_export(tmp_path: Path) -> Non
     assert proc.returncode == 2 and "not an exported experiment" in proc.stderr
 
 
-def test_impb_study_gives_back_the_kept_study_md_byte_for_byte(tmp_path: Path) -> None:
-    """The factorial report is unchanged: the kept export of docs/results/study gives back its
-    study.md (the one-at-a-time report sits beside it, chosen by the design)."""
-    kept = ROOT / "docs" / "results" / "study"
+@pytest.mark.parametrize("kept", ["study", "open", "open-confirm"])
+def test_impb_study_gives_back_the_kept_study_md_byte_for_byte(tmp_path: Path, kept: str) -> None:
+    """Each kept study's export gives back its study.md: the factorial sensitivity study, the
+    one-at-a-time study of the open questions and its confirmation (the report chosen by the
+    experiment's design)."""
+    source = ROOT / "docs" / "results" / kept
     copy = tmp_path / "study"
-    shutil.copytree(kept, copy, ignore=shutil.ignore_patterns("study.md", "study.json"))
+    shutil.copytree(source, copy, ignore=shutil.ignore_patterns("study.md", "study.json"))
     proc = impb_study(copy)
     assert proc.returncode == 0, proc.stderr
-    assert (copy / "study.md").read_bytes() == (kept / "study.md").read_bytes()
+    assert (copy / "study.md").read_bytes() == (source / "study.md").read_bytes()
+
+
+def test_an_experiment_without_a_grid_gets_the_claims_report(tmp_path: Path) -> None:
+    """A confirmation at chosen settings has one cell per algorithm: its report is the
+    one-at-a-time one (claims per IM-PB cell, shares), titled so, with no effects table."""
+    out = tmp_path / "confirm"
+    out.mkdir()
+    (out / "experiment.json").write_text(json.dumps({"design": "grid", "grid": {}}))
+    for seed in range(3):
+        for algorithm, final in (("RandomPolicy", 3.0), ("SAGG-RIAC", 2.0), ("Random-PB", 1.5)):
+            _run(out, algorithm, seed, {}, final + seed / 100)
+        _run(out, "IM-PB", seed, {}, 1.0 + seed / 100)
+    proc = impb_study(out)
+    assert proc.returncode == 0, proc.stderr
+    md = (out / "study.md").read_text()
+    assert md.startswith("# Study without a grid: 12 runs, one cell per algorithm")
+    assert "## Claims per IM-PB cell" in md and "## Effects" not in md
+    assert "| IM-PB | default | 3 | 1.010 ± 0.010" in md

@@ -15,6 +15,7 @@ from worker.experiment.study_design import (
     design_of,
     varied,
 )
+from worker.grid import DESIGNS
 
 BASE = {"learner.a": 1, "learner.b": "x"}
 
@@ -61,3 +62,11 @@ def test_the_defaults_are_the_shared_settings_values() -> None:
     assert base_values(info, ["learner.a", "learner.b"]) == BASE
     with pytest.raises(DesignError, match=r"no value at 'learner\.d'"):
         base_values(info, ["learner.d"])
+
+
+def test_every_design_an_experiment_may_declare_is_read() -> None:
+    """An experiment's grid design (``worker.grid``) is the study's factorial one."""
+    runs = cells((1, "x"), (2, "x"))
+    for declared in DESIGNS:
+        assert design_of({"design": declared}, runs, BASE) in ("factorial", "one-at-a-time")
+    assert design_of({"design": "grid"}, runs, BASE) == "factorial"
