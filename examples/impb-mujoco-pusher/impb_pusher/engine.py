@@ -95,7 +95,9 @@ class Pusher:
         xml = files("impb_pusher").joinpath(MODEL_FILE).read_text()
         m = mujoco.MjModel.from_xml_string(xml)
         joint = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, f"r_{j}_joint") for j in JOINTS]
-        slides = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n) for n in ("obj_slidex", "obj_slidey")]
+        slides = [
+            mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n) for n in ("obj_slidex", "obj_slidey")
+        ]
         return {
             "arm_qpos": m.jnt_qposadr[joint].copy(),
             "range": m.jnt_range[joint].copy(),

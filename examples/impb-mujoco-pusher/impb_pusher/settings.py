@@ -33,4 +33,3 @@ class PusherSettings(BaseModel):
     moved: Real = Field(
         0.005, gt=0, le=0.1, description="displacement (m) from which the object counts as moved"
     )
-

@@ -9,7 +9,7 @@ import sys
 
 import numpy as np
 import pytest
-from impb_pusher import PUSHER, PusherSettings
+from impb_pusher import PUSHER
 from impb_pusher.engine import Pusher, minimum_jerk
 
 from worker.plugins import registry
@@ -100,7 +100,7 @@ def test_a_policy_of_the_wrong_shape_is_refused_naming_it() -> None:
 
 
 def test_a_bad_setting_is_refused_naming_the_field() -> None:
-    with pytest.raises(ValueError, match="world.kp"):
+    with pytest.raises(ValueError, match=r"world\.kp"):
         RunSettings.model_validate({"world_name": "pusher", "world": {"kp": -1}})
 
 
