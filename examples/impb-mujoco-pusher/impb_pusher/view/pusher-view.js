@@ -122,7 +122,14 @@ export function mount(element, data, { stepsPerSecond = 2, onDone } = {}) {
   element.replaceChildren(canvas);
   const ctx = canvas.getContext("2d");
   const S = p.tip.length;
-  const state = { steps: S, frame: 0, done: false, trajectory: p, outcomes: data.outcomes, result: data };
+  const state = {
+    steps: S,
+    frame: 0,
+    done: false,
+    trajectory: p,
+    outcomes: data.outcomes,
+    result: data,
+  };
   const reduce = window.matchMedia?.("(prefers-reduced-motion: reduce)").matches;
   let start = null;
   let raf = null;
