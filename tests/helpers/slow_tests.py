@@ -9,6 +9,13 @@ from __future__ import annotations
 # 8-20 (shared; idle, about half). 10 s or more is slow: ``./dev test --quick`` leaves them out.
 # The figures also order the collection (longest first); a test not listed counts 1 s.
 SLOW_BY_FILE: dict[str, dict[str, float]] = {
+    "examples/impb-mujoco-pusher/tests/test_pusher.py": {
+        "test_the_paper_s_learners_conform_in_it": 27,
+    },
+    "examples/impb-mujoco-pusher/tests/test_pusher_live.py": {
+        "test_a_short_experiment_in_the_pusher_runs_on_a_real_worker": 23,
+        "test_impb_run_runs_the_world_from_the_command_line": 11,
+    },
     "tests/examples/test_random_goal_live.py": {
         "test_an_experiment_of_the_example_and_a_core_learner_runs_on_a_real_worker": 12,
     },
