@@ -16,6 +16,9 @@ SLOW_BY_FILE: dict[str, dict[str, float]] = {
         "test_a_short_experiment_in_the_pusher_runs_on_a_real_worker": 23,
         "test_impb_run_runs_the_world_from_the_command_line": 11,
     },
+    "examples/impb-mujoco-pusher/tests/test_pusher_view.py": {
+        "test_the_view_draws_the_records_paths_to_the_end": 19,
+    },
     "tests/examples/test_random_goal_live.py": {
         "test_an_experiment_of_the_example_and_a_core_learner_runs_on_a_real_worker": 12,
     },
