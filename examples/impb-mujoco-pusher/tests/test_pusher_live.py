@@ -50,6 +50,9 @@ def _finite(values: list[Any]) -> bool:
     return bool(values) and all(v is not None and math.isfinite(v) for v in values)
 
 
+# The world never meets the database (the lab's own suite runs both backends), so its one long
+# experiment runs on SQLite alone: it is the plugin's share of the suite's time.
+@pytest.mark.parametrize("db_url", ["sqlite"], indirect=True)
 def test_a_short_experiment_in_the_pusher_runs_on_a_real_worker(
     live_server: LiveServer, admin_token: str, workers: list, tmp_path: Path
 ) -> None:
