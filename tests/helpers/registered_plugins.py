@@ -121,3 +121,9 @@ def write_distribution(directory: Path, broken: bool = False) -> Path:
     text = "".join(f"[{g}]\n" + "\n".join(lines) + "\n\n" for g, lines in groups.items())
     (info / "entry_points.txt").write_text(text)
     return directory
+
+
+def worlds_with_the_tests() -> list[str]:
+    """The worlds a server with the tests' plugins lists, in the registry's order: every
+    installed one (the arm first, then any plugin ./dev installed) and the tests' plane last."""
+    return [*(n for n in registry.worlds() if n != WORLD_NAME), WORLD_NAME]

@@ -45,6 +45,7 @@ class Served:
     """What the server answered, and the modules its process held afterwards."""
 
     answers: dict[str, int] = field(default_factory=dict)  # request -> status
+    expected: dict[str, int] = field(default_factory=dict)  # request -> its right status
     views: dict[str, int] = field(default_factory=dict)  # the worlds' view modules -> status
     modules: set[str] = field(default_factory=set)
     runs: int = 0
@@ -220,7 +221,11 @@ def served(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Served]:
                 got.runs += len(runs)
                 first = world.shape(world.settings()).spaces[0].name
                 for request in _requests(views, exp.json()["id"], runs, first):
+                    # A world that declares no claims check has none to serve: 404, as the
+                    # route says (and it must still not load an engine to say so).
+                    none = request.endswith("/claims") and world.claims is None
                     got.answers[request] = api.get(request).status_code
+                    got.expected[request] = 404 if none else 200
                 for run, batch in runs.items():
                     what, status = _reach(api, run, batch, name)
                     got.answers[what] = status
@@ -242,7 +247,7 @@ def test_every_page_and_view_of_every_worlds_runs_answers(served: Served) -> Non
     and the list read from the server process must be that process's (its app and registry)."""
     assert served.runs >= len(registry.worlds())
     assert len(served.answers) > 20
-    assert {k: v for k, v in served.answers.items() if v != 200} == {}
+    assert {k: v for k, v in served.answers.items() if v != served.expected.get(k, 200)} == {}
     assert {"server.app", "webui.pages", "worker.plugins.registry"} <= served.modules
 
 

@@ -38,7 +38,7 @@ def test_the_plugins_route_lists_every_installed_world_and_learner(
     got = api.get("/api/plugins").json()
     worlds = {w["name"]: w for w in got["worlds"]}
     learners = {lr["name"]: lr for lr in got["learners"]}
-    assert list(worlds) == ["arm", test_plugins.WORLD_NAME]  # the declared order
+    assert list(worlds) == test_plugins.worlds_with_the_tests()  # the declared order
     # The paper's four first (their declared order), then every other installed one (the
     # example plugin where ./dev installed it) and the test's, in the registry's order.
     assert list(learners) == list(registry.learners())
@@ -90,9 +90,9 @@ def test_the_form_schema_holds_every_learners_fields_with_who_reads_them(
     assert set(fields["settings.learner.gamma"]["learners"]) == having_gamma
     assert fields["settings.world.width"]["worlds"] == [test_plugins.WORLD_NAME]
     assert fields["settings.world.floor"]["worlds"] == ["arm"]
-    world = fields["settings.world_name"]  # two worlds installed: a choice
+    world = fields["settings.world_name"]  # more than one world installed: a choice
     assert world["kind"] == "choice" and world["default"] == "arm"
-    assert [o["value"] for o in world["options"]] == ["arm", test_plugins.WORLD_NAME]
+    assert [o["value"] for o in world["options"]] == test_plugins.worlds_with_the_tests()
     assert [lr["name"] for lr in schema["learners"]] == list(registry.learners())
     # Why the form sends a learner field only for the algorithms having it: the server refuses
     # a setting none of the sweep's algorithms has.

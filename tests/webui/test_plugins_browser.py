@@ -113,13 +113,11 @@ def test_a_plugin_learner_and_world_in_the_form_and_the_experiment_page(
     assert mine["colour"] is None  # its colour is the palette's next free one
     temperature = page.locator('[data-field="settings.learner.temperature"] .read-by')
     assert temperature.inner_text() == f" · read by {test_plugins.LEARNER_NAME}"
-    # Two worlds: a choice; the other world's settings hide, the learners needing what the
+    # Several worlds: a choice; the other worlds's settings hide, the learners needing what the
     # plane does not offer cannot be chosen.
     world = page.locator('[data-path="settings.world_name"]')
-    assert world.evaluate("s => [...s.options].map(o => o.value)") == [
-        "arm",
-        test_plugins.WORLD_NAME,
-    ]
+    options = world.evaluate("s => [...s.options].map(o => o.value)")
+    assert options == test_plugins.worlds_with_the_tests()
     assert page.locator('[data-field="settings.world.width"]').is_hidden()
     world.select_option(test_plugins.WORLD_NAME)
     assert page.locator('[data-field="settings.world.floor"]').is_hidden()

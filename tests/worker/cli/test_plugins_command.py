@@ -52,7 +52,8 @@ def test_impb_plugins_shows_a_new_plugin_and_a_broken_entry_point(tmp_path: Path
     broken = out.stdout.split("broken (not loaded):\n", 1)[1]
     assert "Missing" in broken and "no_such_module_x" in broken
     data = json.loads(_impb("plugins", "--json", plugins=plugins).stdout)
-    assert data["worlds"] == {"arm": "1.0", test_plugins.WORLD_NAME: "0.3"}
+    assert list(data["worlds"]) == test_plugins.worlds_with_the_tests()
+    assert data["worlds"]["arm"] == "1.0" and data["worlds"][test_plugins.WORLD_NAME] == "0.3"
     assert data["learners"][test_plugins.LEARNER_NAME] == "0.7"
     assert len(data["broken"]) == 1
 
@@ -61,7 +62,7 @@ def test_impb_run_takes_any_installed_learner_and_world(tmp_path: Path) -> None:
     plugins = test_plugins.write_distribution(tmp_path)
     usage = _impb("run", "--help", plugins=plugins).stdout
     assert test_plugins.LEARNER_NAME in usage and "--world NAME" in usage
-    assert f"arm, {test_plugins.WORLD_NAME}" in usage
+    assert ", ".join(test_plugins.worlds_with_the_tests()) in usage
     refused = _impb("run", "--algorithm", "Nope", "--out", str(tmp_path / "o"), plugins=plugins)
     assert refused.returncode == 2
     assert all(name in refused.stderr for name in (*ALGORITHMS, test_plugins.LEARNER_NAME))

@@ -5,6 +5,7 @@
 
 import { api, context, el, fmt, plural, poll } from "./common.js";
 import { hook } from "./hooks.js";
+import { count } from "./numbers.js";
 
 const root = document.getElementById("experiment");
 const id = Number(root.dataset.experimentId);
@@ -183,10 +184,10 @@ function comparedText(compared) {
 // The experiment's size against the paper's, and what its seeds let Welch's test see: a verdict
 // from 2 seeds and 2,000 iterations is not the paper's from 5 and 25,000.
 function contextText(c) {
-  const its = c.iterations.map((n) => n.toLocaleString("en")).join(" | ");
+  const its = c.iterations.map(count).join(" | ");
   const size =
     `This experiment: ${its} iterations × ${plural(c.seeds, "seed")}; ` +
-    `the paper's: ${c.paper_iterations.toLocaleString("en")} × ${c.paper_seeds}.`;
+    `the paper's: ${count(c.paper_iterations)} × ${c.paper_seeds}.`;
   const power =
     c.smallest_detectable === null
       ? " With one seed a side there is no test: every verdict is n/a."

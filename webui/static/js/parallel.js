@@ -11,6 +11,8 @@
 // {values, none} on a category one (none: the range holds the "none" slot).
 
 const NS = "http://www.w3.org/2000/svg";
+// An SVG coordinate to a tenth of a pixel: short path data, not a number for a reader.
+const tenth = (v) => Math.round(v * 10) / 10;
 const TOP = 34; // room for the axes' titles
 const BOTTOM = 30; // room for the "none" slot
 const SIDE = 46;
@@ -106,7 +108,7 @@ export function parallelCoordinates(node, { axes, rows, fmt, height = 300, onBru
   const lineLayer = svg("g", { class: "lines" });
   const lines = new Map();
   for (const r of rows) {
-    const points = axes.map((a, i) => `${xOf(i).toFixed(1)},${scales[i].y(a.value(r)).toFixed(1)}`);
+    const points = axes.map((a, i) => `${tenth(xOf(i))},${tenth(scales[i].y(a.value(r)))}`);
     const line = svg("polyline", {
       points: points.join(" "),
       stroke: r.colour,
