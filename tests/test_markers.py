@@ -47,7 +47,7 @@ def test_the_marks_follow_from_the_place_and_the_fixtures(collected):
     by_mark: dict[str, set[str]] = {"browser": set(), "postgres": set(), "slurm": set()}
     for row in collected:
         marks, path = set(row["marks"]), _path(row)
-        browser = path.startswith("tests/webui/") and "browser" in row["fixtures"]
+        browser = path.startswith(("tests/webui/", "examples/")) and "browser" in row["fixtures"]
         assert ("browser" in marks) == browser, row["nodeid"]
         assert ("slurm" in marks) == path.startswith("tests/slurm/"), row["nodeid"]
         if row["db_url"] is not None:
@@ -57,6 +57,9 @@ def test_the_marks_follow_from_the_place_and_the_fixtures(collected):
                 by_mark[name].add(row["nodeid"])
     # Each mark is on tests of the kind it names (the suite has them all).
     assert "tests/webui/test_browser.py::test_launch_sweep_and_follow_it" in by_mark["browser"]
+    # A plugin's view test under examples/ is one too: it shares the dashboard's Chromium session
+    # and is left out of the quick selection with the others.
+    assert any(n.startswith("examples/") for n in by_mark["browser"])
     assert any(
         row["db_url"] == "postgresql" and row["nodeid"] in by_mark["postgres"] for row in collected
     )
