@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import os
 import shutil
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -76,3 +78,35 @@ def tick_algorithms(page: Any, names: list[str]) -> None:
     example plugin too), and a test launching the paper's experiment asks for its four."""
     for box in page.locator('input[name="algorithms"]').all():
         box.set_checked(box.get_attribute("value") in names)
+
+
+class _SharedChromium:
+    """One Playwright and one Chromium per test process, counted in and out: a plugin's tests
+    register the dashboard's session fixtures again from their own conftest (a second fixture
+    definition), and a second ``sync_playwright()`` in a process whose first one is running
+    refuses to start ("Sync API inside the asyncio loop")."""
+
+    def __init__(self) -> None:
+        self.users = 0
+        self.playwright: Any = None
+        self.browser: Any = None
+
+    @contextmanager
+    def __call__(self, sync_api: Any) -> Iterator[Any]:
+        if self.users == 0:
+            self.playwright = sync_api.sync_playwright().start()
+            self.browser = self.playwright.chromium.launch(
+                executable_path=CHROMIUM, headless=True, args=CHROMIUM_ARGS
+            )
+        self.users += 1
+        try:
+            yield self.browser
+        finally:
+            self.users -= 1
+            if self.users == 0:
+                self.browser.close()
+                self.playwright.stop()
+                self.browser = self.playwright = None
+
+
+shared_chromium = _SharedChromium()

@@ -18,12 +18,12 @@ import pytest
 from bench import loopback
 from tests.helpers.browser import (
     CHROMIUM,
-    CHROMIUM_ARGS,
     LEASE_SECONDS,
     ROOT,
     WORKERS,
     Server,
     login_link,
+    shared_chromium,
 )
 from tests.helpers.procs import STARTUP_S
 
@@ -84,12 +84,8 @@ def browser() -> Iterator[object]:
     sync_api = pytest.importorskip("playwright.sync_api", reason="pip install playwright")
     if not Path(CHROMIUM).exists():
         pytest.skip(f"{CHROMIUM} missing: apt-get install chromium")
-    with sync_api.sync_playwright() as pw:
-        b = pw.chromium.launch(executable_path=CHROMIUM, headless=True, args=CHROMIUM_ARGS)
-        try:
-            yield b
-        finally:
-            b.close()
+    with shared_chromium(sync_api) as b:
+        yield b
 
 
 @pytest.fixture
