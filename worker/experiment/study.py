@@ -270,18 +270,6 @@ def _ms(v: Mapping[str, float], digits: int = 3) -> str:
     return f"{v['mean']:.{digits}f} ± {v['std']:.{digits}f}"
 
 
-def _section(title: str, header: Sequence[str], rows: Sequence[Sequence[Any]]) -> list[str]:
-    """A titled Markdown table."""
-    return [
-        "",
-        f"## {title}",
-        "",
-        "| " + " | ".join(header) + " |",
-        "|" + "---|" * len(header),
-        *("| " + " | ".join(str(v) for v in row) + " |" for row in rows),
-    ]
-
-
 def to_markdown(rep: Mapping[str, Any]) -> str:
     """The report's tables as Markdown (``study.md``): final errors, IM-PB's shares, effects
     (a one-at-a-time report: ``worker.experiment.study_one_at_a_time_markdown``)."""
@@ -296,7 +284,7 @@ def to_markdown(rep: Mapping[str, Any]) -> str:
     ]
     lines = [
         f"# Sensitivity study: {rep['runs']} runs, factors {', '.join(rep['factors'])}",
-        *_section(
+        *one_at_a_time_markdown.section(
             "Final errors (mean ± std over seeds; lower is better)",
             ["algorithm", "cell", "runs", *COLUMNS],
             [
@@ -304,7 +292,7 @@ def to_markdown(rep: Mapping[str, Any]) -> str:
                 for r in rep["final"]
             ],
         ),
-        *_section(
+        *one_at_a_time_markdown.section(
             "IM-PB: share of iterations by executed strategy, and of goals per space",
             ["cell", *strategies, *SPACE_NAMES],
             [
@@ -316,7 +304,7 @@ def to_markdown(rep: Mapping[str, Any]) -> str:
                 for r in rep["shares"]
             ],
         ),
-        *_section(
+        *one_at_a_time_markdown.section(
             "Main effects on IM-PB (paired by seed: b minus a; mean ± std over seeds)",
             ["factor", "a -> b", "kind", *COLUMNS],
             effects,

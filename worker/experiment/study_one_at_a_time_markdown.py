@@ -22,7 +22,8 @@ def _p(p: float | None) -> str:
     return "p < 1e-4" if p < 1e-4 else f"p = {p:.2g}"
 
 
-def _table(title: str, header: Sequence[str], rows: Sequence[Sequence[Any]]) -> list[str]:
+def section(title: str, header: Sequence[str], rows: Sequence[Sequence[Any]]) -> list[str]:
+    """A titled Markdown table: every study report's (the factorial one's too)."""
     return [
         "",
         f"## {title}",
@@ -116,7 +117,7 @@ def to_markdown(rep: Mapping[str, Any]) -> str:
         ]
     lines = [
         *head,
-        *_table(
+        *section(
             "Final errors (mean ± std over seeds; lower is better)",
             ["algorithm", "cell", "runs", *columns],
             [
@@ -124,13 +125,13 @@ def to_markdown(rep: Mapping[str, Any]) -> str:
                 for r in rep["final"]
             ],
         ),
-        *_table(
+        *section(
             "Claims per IM-PB cell (claim 2 strictly and without the first space; "
             "b beats, L loses, = indistinguishable, Welch's p)",
             ["IM-PB cell", "compared with", "1: from", *names, "3", "4", "5 (most chosen sizes)"],
             claims_rows,
         ),
-        *_table(
+        *section(
             "IM-PB: share of iterations by executed strategy, of goals per space, and mean "
             "size of the chosen policy per space (at the run's gamma; mean over seeds)",
             ["cell", *strategies, *goal_spaces, *(f"size {s}" for s in size_spaces)],
@@ -146,7 +147,7 @@ def to_markdown(rep: Mapping[str, Any]) -> str:
         ),
     ]
     if rep["effects"]:
-        lines += _table(
+        lines += section(
             "Effects against the default cell (paired by seed: cell minus default; mean "
             "[95 % confidence interval, t with n - 1 dof])",
             ["algorithm", "cell", "seeds", *columns],
