@@ -5,12 +5,11 @@ from __future__ import annotations
 
 import json
 import shutil
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 
+from tests.helpers.impb_study import impb_study
 from worker.experiment.study import load, main_effects, report, to_markdown
 
 ROOT = Path(__file__).resolve().parents[3]
@@ -85,16 +84,6 @@ def test_final_table_and_shares(exported: Path) -> None:
     assert rep["shares"][0]["strategy"]["procedure"]["mean"] == pytest.approx(0.3)
     md = to_markdown(rep)
     assert "| IM-PB | cost_procedure=1.0, local_noise=0.05 | 3 | 1.010 ± 0.010" in md
-
-
-def impb_study(directory: Path) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, "-m", "worker.cli", "study", str(directory)],
-        capture_output=True,
-        text=True,
-        cwd=ROOT,
-        timeout=120,
-    )
 
 
 def test_impb_study_writes_the_report_and_figures(exported: Path) -> None:

@@ -6,8 +6,6 @@ intervals, checked by hand; and ``impb study`` choosing it by the design."""
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 from pathlib import Path
 from typing import Any
 
@@ -15,10 +13,10 @@ import numpy as np
 import pytest
 from scipy import stats
 
+from tests.helpers.impb_study import impb_study
 from worker.experiment.study import report, to_markdown
 from worker.experiment.study_one_at_a_time import matching_cell
 
-ROOT = Path(__file__).resolve().parents[3]
 SPACES = [f"Omega{i}" for i in range(6)]
 DEFAULTS = {"cost_procedure": 1.0, "local_noise": 0.05, "max_policy_size": 10}
 # Each setting varied alone: cost_procedure read by IM-PB only, local_noise by IM-PB and
@@ -236,22 +234,12 @@ def test_a_design_that_is_neither_is_refused(tmp_path: Path) -> None:
     out = export(tmp_path / "study", design="one-at-a-time")
     info = json.loads((out / "experiment.json").read_text())
     (out / "experiment.json").write_text(json.dumps({**info, "design": "latin square"}))
-    proc = _impb_study(out)
+    proc = impb_study(out)
     assert proc.returncode == 2 and "design 'latin square'" in proc.stderr
 
 
-def _impb_study(directory: Path) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, "-m", "worker.cli", "study", str(directory)],
-        capture_output=True,
-        text=True,
-        cwd=ROOT,
-        timeout=120,
-    )
-
-
 def test_impb_study_writes_the_one_at_a_time_report(exported: Path) -> None:
-    proc = _impb_study(exported)
+    proc = impb_study(exported)
     assert proc.returncode == 0, proc.stderr
     md = (exported / "study.md").read_text()
     assert md.startswith("# One-at-a-time study: 33 runs")
