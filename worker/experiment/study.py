@@ -251,9 +251,7 @@ def report(directory: Path) -> dict[str, Any]:
         base: dict[str, Any] | None = base_values(info, list(grid))
     except DesignError:
         base = None
-    # Without a grid every cell is its algorithm's default: the one-at-a-time report (claims,
-    # shares, policy sizes; no effects) is the one that says something about it.
-    if not grid or design_of(info, runs, base) == ONE_AT_A_TIME:
+    if design_of(info, runs, base) == ONE_AT_A_TIME:
         if base is None:
             base_values(info, list(grid))  # raises, naming the path without a default
         return one_at_a_time.report(runs, base or {})

@@ -98,7 +98,11 @@ def design_of(
     info: Mapping[str, Any], runs: Sequence[HasCell], base: Mapping[str, Any] | None
 ) -> str:
     """The experiment's declared design, else the one its cells' shape shows (``base``: the
-    defaults, None when the settings lack one, which only the one-at-a-time shape needs)."""
+    defaults, None when the settings lack one, which only the one-at-a-time shape needs).
+    Without a grid (every cell empty) each algorithm's one cell is its default: one-at-a-time,
+    whatever the experiment declares (a confirmation at chosen settings)."""
+    if runs and all(not run.cell for run in runs):
+        return ONE_AT_A_TIME
     declared = info.get("design")
     if declared is not None:
         design = EXPERIMENT_DESIGNS.get(declared)

@@ -70,3 +70,8 @@ def test_every_design_an_experiment_may_declare_is_read() -> None:
     for declared in DESIGNS:
         assert design_of({"design": declared}, runs, BASE) in ("factorial", "one-at-a-time")
     assert design_of({"design": "grid"}, runs, BASE) == "factorial"
+
+
+def test_without_a_grid_the_one_cell_per_algorithm_is_one_at_a_time() -> None:
+    runs = [R("IM-PB", ()), R("Random-PB", ())]
+    assert design_of({"design": "grid"}, runs, {}) == "one-at-a-time"
