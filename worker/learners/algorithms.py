@@ -163,6 +163,23 @@ class Learner:
         if not hasattr(self, "rng_"):
             self.reset()
 
+    def state(self) -> dict[str, Any]:
+        """Everything this learner is after its iterations so far, as a versioned dict of plain
+        arrays and numbers (``worker.learners.learner_state``), for a checkpoint. Raises
+        ``StateUnsupported`` for a subclass keeping attributes of its own."""
+        from worker.learners.learner_state import learner_state
+
+        return learner_state(self)
+
+    def restore(self, state: dict[str, Any]) -> Learner:
+        """Become the learner ``state()`` was taken of (this one's settings must be that run's):
+        it then continues bit for bit as that one did. Raises ``StateRefused`` (and is left as
+        after ``reset()``) for a state of another format, version, algorithm or run."""
+        from worker.learners.learner_state import restore_learner
+
+        restore_learner(self, state)
+        return self
+
     # -- the loop --------------------------------------------------------------------------------
 
     def produce(self) -> Plan:

@@ -92,3 +92,26 @@ class RowBuffer:
         v = self._data[: self._n].view()
         v.flags.writeable = False
         return v
+
+    # -- state (worker.learners.learner_state) ----------------------------------------------------
+
+    def state(self) -> np.ndarray:
+        """The filled rows, a copy: what a restored buffer holds (its capacity is no state:
+        spare rows are never read)."""
+        return self._data[: self._n].copy()
+
+    def restore(self, rows: np.ndarray) -> None:
+        """Hold exactly ``rows`` (of this buffer's row shape and dtype), in place: an index
+        sharing this buffer sees them too."""
+        data = self._data
+        if rows.shape[1:] != data.shape[1:] or rows.dtype != data.dtype:
+            raise ValueError(
+                f"buffer state: rows {rows.dtype}{list(rows.shape)} for a buffer of "
+                f"{data.dtype}{list(data.shape[1:])}"
+            )
+        n = rows.shape[0]
+        cap = max(64, n)
+        self._data = np.empty((cap, *data.shape[1:]), dtype=data.dtype)
+        self._data[:n] = rows
+        self._cap = cap
+        self._n = n
