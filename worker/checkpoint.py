@@ -38,7 +38,7 @@ from __future__ import annotations
 import hashlib
 import json
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -51,6 +51,9 @@ FORMAT_VERSION = 1
 DEFAULT_CHECKPOINT_EVERY = 2500
 """Iterations between checkpoints: a checkpoint costs one upload (or fsync) of a few kilobytes
 plus a flush of the pending records; docs/service.md ("Checkpoints") gives the measured overhead."""
+CHECKPOINT_COST_FACTOR = 40.0
+"""A periodic checkpoint comes no sooner than this many times the last one's cost (its state
+taken, written or uploaded) after it: checkpointing then costs under 1/41 of a run."""
 MAX_CHECKPOINT_BYTES = 1 << 20  # a checkpoint is a few kB; anything near this is not one
 
 
@@ -100,22 +103,32 @@ class LogHash:
 
 @dataclass(frozen=True)
 class Checkpoint:
-    """Where a run got to; see the module docstring for each field."""
+    """Where a run got to; see the module docstring for each field.
+
+    ``state``: the run's state container itself (``worker.state_container.Encoded``), handed
+    to ``on_checkpoint`` beside the checkpoint and never part of its JSON, which names it by
+    ``state_sha256`` and ``state_bytes`` (both ``None``: a checkpoint without a state)."""
 
     settings_sha256: str
     iteration: int
     rng: dict[str, Any]
     log_sha256: str
     curves: dict[str, Any]
+    state_sha256: str | None = None
+    state_bytes: int | None = None
+    state: Any = field(default=None, compare=False, repr=False)
 
     def body(self) -> dict[str, Any]:
-        return {
+        body: dict[str, Any] = {
             "settings_sha256": self.settings_sha256,
             "iteration": self.iteration,
             "rng": self.rng,
             "log_sha256": self.log_sha256,
             "curves": self.curves,
         }
+        if self.state_sha256 is not None:
+            body["state"] = {"sha256": self.state_sha256, "bytes": self.state_bytes}
+        return body
 
     def to_bytes(self) -> bytes:
         body = self.body()
@@ -151,12 +164,20 @@ class Checkpoint:
         if type(iteration) is not int:  # a count: 5.9, "5" or true is refused, never truncated
             raise CheckpointError(f"checkpoint: iteration {iteration!r:.40} is not an integer")
         try:
+            state = body.get("state")
+            sha, size = (None, None) if state is None else (state["sha256"], state["bytes"])
+            if state is not None and not (
+                isinstance(sha, str) and len(sha) == 64 and type(size) is int and size > 0
+            ):
+                raise ValueError(f"state {state!r:.80}")
             cp = cls(
                 settings_sha256=str(body["settings_sha256"]),
                 iteration=iteration,
                 rng=dict(body["rng"]),
                 log_sha256=str(body["log_sha256"]),
                 curves=dict(body["curves"]),
+                state_sha256=sha,
+                state_bytes=size,
             )
         except (KeyError, TypeError, ValueError) as exc:
             raise CheckpointError(f"checkpoint: field missing or malformed ({exc})") from None
@@ -172,6 +193,7 @@ class Resume:
 
     checkpoint: Checkpoint
     records: Iterable[EpisodeRecord]
+    state: bytes | memoryview | None = None  # the state container the checkpoint names, if had
 
 
 def verify_resume(

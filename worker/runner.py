@@ -31,6 +31,7 @@ otherwise) and continues: ``on_batch`` then gets the records after the checkpoin
 
 from __future__ import annotations
 
+import logging
 import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
@@ -38,7 +39,14 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from worker.checkpoint import Checkpoint, LogHash, Resume
+from worker.checkpoint import (
+    CHECKPOINT_COST_FACTOR,
+    Checkpoint,
+    CheckpointError,
+    CheckpointMismatch,
+    LogHash,
+    Resume,
+)
 from worker.protocol import BatchLayout, EpisodeBatch, EpisodeRecord, layout_of
 from worker.rate_clock import RateClock
 from worker.settings import RunSettings, learner_gamma, max_policy_size
@@ -47,6 +55,8 @@ if TYPE_CHECKING:  # imported when a run starts: importing the runner loads no l
     from worker.evaluation.curves import Curves, Evaluator
     from worker.learners.algorithms import Learner
     from worker.world import World
+
+log = logging.getLogger("worker.runner")
 
 
 @dataclass(frozen=True)
@@ -97,6 +107,7 @@ def run(
     checkpoint_every: int = 0,
     on_checkpoint: Callable[[Checkpoint], None] | None = None,
     resume: Resume | None = None,
+    checkpoint_cost_factor: float = CHECKPOINT_COST_FACTOR,
 ) -> RunOutput:
     """Execute one run to its end (or until ``should_stop``), see the module's contract.
 
@@ -107,16 +118,29 @@ def run(
         raise ValueError("batch_size must be at least 1")
     if analysis_workers == 0 or analysis_workers < -1:  # checked now, not after the last step
         raise ValueError(f"analysis_workers must be -1 or at least 1, got {analysis_workers}")
-    state = _Run.start(
-        settings,
-        Hooks(on_batch, on_progress, on_checkpoint),
-        batch_size=batch_size,
-        checkpoint_every=checkpoint_every,
-    )
+    if checkpoint_cost_factor < 0:
+        raise ValueError(f"checkpoint_cost_factor must be >= 0, got {checkpoint_cost_factor}")
+
+    def start() -> _Run:
+        return _Run.start(
+            settings,
+            Hooks(on_batch, on_progress, on_checkpoint),
+            batch_size=batch_size,
+            checkpoint_every=checkpoint_every,
+            cost_factor=checkpoint_cost_factor,
+        )
+
+    state = start()
     replaying = resume_stream(settings, resume)
-    state.evaluate_start()
+    restored = False
     if resume is not None:
-        state.replay(replaying, resume)
+        restored = state.restore(resume, replaying)
+        if not restored:
+            state = start()  # a refused state may have been restored in part
+    if not restored:
+        state.evaluate_start()
+        if resume is not None:
+            state.replay(replaying, resume)
     complete = state.iterate(should_stop)
     state.finish(complete)
     analysis = state.analyse(analysis_workers) if complete else {}
@@ -169,6 +193,10 @@ class _Run:
     schedule: frozenset[int]
     folded: list[int]
     layout: BatchLayout  # the run's batches' widths and record fields (its world, its learner)
+    cost_factor: float = CHECKPOINT_COST_FACTOR
+    clock: Callable[[], float] = time.perf_counter
+    not_before: float = 0.0  # no periodic checkpoint before this ``clock()`` (the schedule)
+    stateless: str | None = None  # why checkpoints carry no state (None: they do)
     log_hash: LogHash = field(default_factory=LogHash)
     rate_clock: RateClock = field(default_factory=RateClock)
     pending: list[EpisodeRecord] = field(default_factory=list)
@@ -177,7 +205,13 @@ class _Run:
 
     @classmethod
     def start(
-        cls, settings: RunSettings, hooks: Hooks, *, batch_size: int, checkpoint_every: int
+        cls,
+        settings: RunSettings,
+        hooks: Hooks,
+        *,
+        batch_size: int,
+        checkpoint_every: int,
+        cost_factor: float = CHECKPOINT_COST_FACTOR,
     ) -> _Run:
         """The world, the learner and the evaluation of a fresh run (the clock starts now)."""
         from worker.evaluation.curves import Curves, Evaluator
@@ -205,6 +239,7 @@ class _Run:
             schedule=frozenset(settings.evaluation.schedule(settings.iterations)),
             folded=[0] * len(spaces),
             layout=layout_of(settings),
+            cost_factor=cost_factor,
         )
 
     # -- the phases, in order --------------------------------------------------------------------
@@ -214,6 +249,59 @@ class _Run:
         if 0 in self.schedule:
             self.evaluate(0)
             self.report(0)
+
+    def restore(self, resume: Resume, records: Iterator[EpisodeRecord]) -> bool:
+        """Restore the checkpoint's state (``worker.run_state``) and prove the place: the
+        generator is the checkpoint's, and the kept log's hash too (``CheckpointMismatch``
+        otherwise, as a replay would find). False, logged, when the state cannot be used (none,
+        refused, not the checkpoint's, a learner without one): then the log is replayed."""
+        cp = resume.checkpoint
+        why = self._restore_state(resume)
+        if why is not None:
+            log.warning("state not used (%s): replaying the log to iteration %s", why, cp.iteration)
+            return False
+        for _ in range(cp.iteration):  # the kept log, checked for order and length as read
+            self.log_hash.add(next(records).outcomes)
+        if self.log_hash.hexdigest() != cp.log_sha256:
+            raise CheckpointMismatch(
+                f"checkpoint at iteration {cp.iteration}: the stored log is not the checkpointed one"
+            )
+        from worker.evaluation.curves import Curves
+
+        self.curves = Curves.from_dict(cp.curves)
+        names = self.curves.space_names
+        self.latest = np.array([self.curves.spaces[n][-1] for n in names]) if self.curves else None
+        self.done = cp.iteration
+        log.info("resumed at iteration %s by restoring its state", cp.iteration)
+        self.report(self.done)
+        return True
+
+    def _restore_state(self, resume: Resume) -> str | None:
+        """Restore the learner and the evaluator from the resume's state; why not, or None."""
+        from worker import run_state
+        from worker.checkpoint import rng_state_to_json
+
+        cp, data = resume.checkpoint, resume.state
+        if not run_state.has_state(self.learner):
+            return "the learner has no state()/restore()"
+        if cp.state_sha256 is None:
+            return "the checkpoint names none"
+        if data is None:
+            return "none was found"
+        if len(data) != cp.state_bytes:
+            return f"{len(data)} bytes where the checkpoint names {cp.state_bytes}"
+        try:
+            folded = run_state.restore(data, cp.state_sha256, self.learner, self.evaluator)
+        except CheckpointError as exc:
+            return str(exc)
+        if rng_state_to_json(self.learner.rng_.bit_generator.state) != cp.rng:
+            return "its generator is not the checkpoint's"
+        if getattr(self.learner, "iteration_", cp.iteration) != cp.iteration:
+            return f"it is of iteration {self.learner.iteration_}, not {cp.iteration}"
+        if len(folded) != len(self.folded):
+            return "its evaluation has another number of spaces"
+        self.folded = folded
+        return None
 
     def replay(self, records: Iterator[EpisodeRecord], resume: Resume) -> None:
         """Replay the log up to the checkpoint (no world execution), then check the state."""
@@ -241,7 +329,7 @@ class _Run:
             if not self.rate_clock.marked:  # the first step compiled the kernels: warm now
                 self.rate_clock.mark(done)
             evaluated = self.evaluate_if_scheduled()
-            if every > 0 and done % every == 0 and done < last:
+            if every > 0 and done % every == 0 and done < last and self.clock() >= self.not_before:
                 self.save()
                 self.report(done)
             elif len(self.pending) >= self.batch_size:
@@ -362,15 +450,42 @@ class _Run:
         self.pending.clear()
 
     def save(self) -> None:
-        """Flush, then hand over a checkpoint of iteration ``done`` (``on_checkpoint``)."""
+        """Flush, then hand over a checkpoint of iteration ``done`` with the run's state
+        (``on_checkpoint``); the next periodic one comes no sooner than ``cost_factor`` times
+        this one's cost after it (a checkpoint of megabytes then costs under 1/(1 + factor) of
+        the run, whatever its length)."""
         on_checkpoint = self.hooks.on_checkpoint
-        if on_checkpoint is not None and self.done > 0:
-            self.flush()
-            on_checkpoint(
-                make_checkpoint(
-                    self.settings, self.done, self.learner.rng_, self.log_hash, self.curves
-                )
-            )
+        if on_checkpoint is None or self.done == 0:
+            return
+        began = self.clock()
+        self.flush()
+        cp = make_checkpoint(
+            self.settings,
+            self.done,
+            self.learner.rng_,
+            self.log_hash,
+            self.curves,
+            self.take_state(),
+        )
+        on_checkpoint(cp)
+        ended = self.clock()
+        self.not_before = ended + self.cost_factor * (ended - began)
+
+    def take_state(self) -> Any:
+        """The run's state (``worker.run_state``), or None for a learner without one (said
+        once in the log: its run resumes by replaying)."""
+        from worker import run_state
+
+        if self.stateless is None and not run_state.has_state(self.learner):
+            self.stateless = "the learner has no state()/restore()"
+        if self.stateless is not None:
+            return None
+        try:
+            return run_state.take(self.learner, self.evaluator, self.folded)
+        except (NotImplementedError, TypeError, ValueError) as exc:  # StateUnsupported, ...
+            self.stateless = f"{type(exc).__name__}: {exc}"
+            log.warning("checkpoints without the learner's state (%s): a resume replays", exc)
+            return None
 
 
 ANALYSIS_STREAM = 0x0A11  # tags the analysis' generator apart from the learner's
@@ -389,8 +504,14 @@ def analysis_readings(settings: RunSettings) -> list[float]:
 
 
 def make_checkpoint(
-    settings: RunSettings, done: int, rng: np.random.Generator, log_hash: LogHash, curves: Any
+    settings: RunSettings,
+    done: int,
+    rng: np.random.Generator,
+    log_hash: LogHash,
+    curves: Any,
+    state: Any = None,
 ) -> Checkpoint:
+    """The checkpoint of iteration ``done``; ``state``: the run's ``Encoded`` state, or None."""
     from worker.checkpoint import rng_state_to_json, settings_digest
 
     return Checkpoint(
@@ -399,6 +520,9 @@ def make_checkpoint(
         rng=rng_state_to_json(rng.bit_generator.state),
         log_sha256=log_hash.hexdigest(),
         curves=curves.to_dict(),
+        state_sha256=None if state is None else state.sha256,
+        state_bytes=None if state is None else state.size,
+        state=state,
     )
 
 

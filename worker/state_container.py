@@ -198,7 +198,7 @@ def _array(entry: dict[str, Any], data: memoryview) -> np.ndarray:
 
 def _raw(a: np.ndarray) -> memoryview:
     """An array's bytes without a copy (a flat byte view: an empty array has none)."""
-    return memoryview(a.reshape(-1).view(np.uint8))
+    return a.reshape(-1).view(np.uint8).data
 
 
 def _aligned(n: int) -> int:

@@ -86,6 +86,27 @@ class Evaluator:
         )
         np.minimum(best, dist, out=best)
 
+    def state(self) -> dict[str, Any]:
+        """What it has folded: per space the benchmark points' best distances and the outcome
+        count (plain arrays, for a run's state: ``worker.run_state``). Taken after an
+        ``evaluate`` (nothing queued), so that a restored evaluator goes on with the same bits
+        that refolding the memory could only promise."""
+        if any(self._pending):
+            raise ValueError("evaluator state: outcomes queued and not yet folded")
+        return {"best": [b.copy() for b in self.best_], "n_outcomes": self.n_outcomes_.copy()}
+
+    def restore(self, state: dict[str, Any]) -> None:
+        """Become the evaluator ``state`` was taken of (same spaces and benchmark)."""
+        best = [np.asarray(b, dtype=float) for b in state["best"]]
+        n = np.asarray(state["n_outcomes"], dtype=np.int64)
+        if [b.shape for b in best] != [b.shape for b in self.best_] or n.shape != (
+            len(self.spaces),
+        ):
+            raise ValueError("evaluator state: not of this run's benchmark")
+        self.best_ = [b.copy() for b in best]
+        self.n_outcomes_ = n.copy()
+        self._pending = [[] for _ in self.spaces]
+
     def evaluate(self) -> np.ndarray:
         """Per-space errors ``(len(spaces),)`` of the memory added so far."""
         errors = np.empty(len(self.spaces))
