@@ -264,7 +264,8 @@ class _Run:
             self.log_hash.add(next(records).outcomes)
         if self.log_hash.hexdigest() != cp.log_sha256:
             raise CheckpointMismatch(
-                f"checkpoint at iteration {cp.iteration}: the stored log is not the checkpointed one"
+                f"checkpoint at iteration {cp.iteration}: "
+                "the stored log is not the checkpointed one"
             )
         from worker.evaluation.curves import Curves
 
