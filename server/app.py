@@ -109,6 +109,7 @@ def create_app(settings: Settings, db: Database | None = None) -> FastAPI:
         BodyLimit,
         max_bytes=settings.max_body_bytes,
         max_small_bytes=settings.max_small_body_bytes,
+        max_state_bytes=settings.max_state_bytes,
     )
     app.add_middleware(StrictText)
     app.add_middleware(AuthGate, check=get_principal)

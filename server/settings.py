@@ -29,6 +29,7 @@ from worker.errors import CliError
 DB_FILENAME = "impb.sqlite3"
 TOKEN_FILENAME = "token"
 MAX_BODY_BYTES = 64 * 1024 * 1024
+MAX_STATE_BYTES = 4 * 1024**3
 LOGIN_CODE_SECONDS = 600.0  # a login link's one-time code: 10 minutes
 LOGIN_SESSION_SECONDS = 30 * 24 * 3600.0  # the dashboard session it opens: 30 days
 
@@ -110,6 +111,13 @@ class Settings(BaseSettings):
         description="largest body of the episode upload and the completion report (413 "
         "above); an episode batch of 500 records is about 0.5 MB, a run's complete report a "
         "few MB",
+    )
+    max_state_bytes: int = Field(
+        MAX_STATE_BYTES,
+        gt=0,
+        description="largest run state a worker may upload with its checkpoint (413 above); a "
+        "state is ~1 KB an iteration (25 MB at 25,000 iterations, 1 GB at 1,000,000), stored "
+        "in the database in 1 MiB pieces as it arrives",
     )
     max_small_body_bytes: int = Field(
         MAX_SMALL_BODY_BYTES,

@@ -248,3 +248,18 @@ class RunCheckpoint(Base):
     sha256: Mapped[str] = mapped_column(String(64))
     data: Mapped[bytes] = mapped_column(LargeBinary)
     stored_at: Mapped[datetime] = mapped_column(DateTime)
+
+
+class RunStateChunk(Base):
+    """A run's state (``worker.state_container``, megabytes: ~1 KB an iteration) in pieces of
+    at most ``server.stores.run_states.CHUNK_BYTES``, so that it is written as it arrives and
+    served one piece in memory at a time; keyed by its digest, which its checkpoint names
+    (``server.stores.run_states``). A run keeps the state of its checkpoint, and at most one
+    uploaded since."""
+
+    __tablename__ = "run_state_chunks"
+
+    run_id: Mapped[int] = mapped_column(ForeignKey("runs.id", ondelete="CASCADE"), primary_key=True)
+    sha256: Mapped[str] = mapped_column(String(64), primary_key=True)
+    seq: Mapped[int] = mapped_column(Integer, primary_key=True)
+    data: Mapped[bytes] = mapped_column(LargeBinary)

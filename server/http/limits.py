@@ -11,6 +11,10 @@ matched on the path before routing):
   the run (one entry per leaf of the interest tree: a 25,000-iteration run with
   ``split_threshold = 2`` holds tens of thousands of leaves, several MB).
 
+A run's state ``PUT /api/worker/runs/{id}/checkpoint/state`` has a limit of its own,
+``max_state_bytes`` (4 GiB: ~1 KB an iteration, 1 GB at 1,000,000 iterations), and its route
+stores it as it arrives (``server.stores.run_states``), never buffering it whole.
+
 A pure ASGI middleware behind authentication (``server.http.gate``: nobody is read for before their
 token is checked). A body declaring a ``Content-Length`` over the limit is refused without being
 buffered (read and dropped, so the client gets the answer, not a reset); a chunked one is counted
@@ -39,18 +43,30 @@ LARGE_BODY = (
 )
 
 
+STATE_BODY = re.compile(r"^/api/worker/runs/[^/]+/checkpoint/state/?$")
+
+
 def is_large_route(path: str) -> bool:
     return any(p.match(path) for p in LARGE_BODY)
 
 
 class BodyLimit:
-    def __init__(self, app: Any, max_bytes: int, max_small_bytes: int | None = None) -> None:
+    def __init__(
+        self,
+        app: Any,
+        max_bytes: int,
+        max_small_bytes: int | None = None,
+        max_state_bytes: int | None = None,
+    ) -> None:
         self.app = app
         self.max_bytes = max_bytes
         self.max_small_bytes = max_bytes if max_small_bytes is None else max_small_bytes
+        self.max_state_bytes = max_bytes if max_state_bytes is None else max_state_bytes
 
     def limit_for(self, path: str) -> tuple[int, str]:
         """The limit of ``path`` and the setting that fixes it."""
+        if STATE_BODY.match(path):
+            return self.max_state_bytes, "IMPB_MAX_STATE_BYTES"
         if is_large_route(path):
             return self.max_bytes, "IMPB_MAX_BODY_BYTES"
         return min(self.max_small_bytes, self.max_bytes), "IMPB_MAX_SMALL_BODY_BYTES"

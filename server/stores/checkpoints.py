@@ -7,14 +7,16 @@ version, that it belongs to the run (settings digest) and that the stored log ho
 iterations it covers; then it keeps it (one per run, the latest) and marks the run resumable
 from there (``queue.set_resume_from``: a later attempt keeps the stored log up to that iteration
 and the claim cuts the rest). The attempt that resumes downloads the checkpoint and the kept log
-(the stored batches, streamed one at a time in ``worker.journal`` framing) and replays it; if it
-cannot use them it discards the checkpoint, and the run's next attempt starts over.
+(the stored batches, streamed one at a time in ``worker.journal`` framing) and, when the
+checkpoint names one, the run's state (``server.stores.run_states``): it restores the state, or
+replays the log when it has none or cannot use it; if it cannot use the checkpoint at all it
+discards it (and its states), and the run's next attempt starts over.
 
 Why the worker downloads the kept log rather than keeping its own copy: a resumed attempt runs
 on whichever node claims it, usually not the one that was preempted, and the server holds that
 log anyway (it is the run's result); downloading it costs one streamed GET of the stored batches
 (23 MB for 25,000 records, 2.6 s on a loaded machine: ``bench/bench_resume_download.py``), small
-beside replaying them (about 20 s of CPU for IM-PB).
+beside replaying them (about 20 s of CPU for IM-PB), which restoring the state avoids.
 """
 
 from __future__ import annotations
@@ -27,7 +29,7 @@ from sqlalchemy import delete, select
 from server.db.models import EpisodeChunk, RunCheckpoint
 from server.db.session import Database, utcnow
 from server.errors import Conflict, InvalidInput, NotFound
-from server.stores import queue
+from server.stores import queue, run_states
 from server.stores.queue import LeaseOwner
 from worker.checkpoint import Checkpoint, CheckpointError, settings_digest
 from worker.journal import frame
@@ -52,6 +54,7 @@ def store(
                 f"{run.records} records stored (upload the batches first)"
             )
         digest = _digest(data)
+        run_states.keep_only(s, run_id, cp.state_sha256)
         row = s.get(RunCheckpoint, run_id)
         if row is None:
             s.add(
@@ -75,6 +78,7 @@ def store(
     except Exception:
         with db.transaction() as s:  # not resumable from it after all: do not keep it
             s.execute(delete(RunCheckpoint).where(RunCheckpoint.run_id == run_id))
+            run_states.drop(s, run_id)
         raise
     return cp.iteration
 
@@ -130,6 +134,7 @@ def discard(db: Database, run_id: int, lease_id: str, owner: LeaseOwner | None =
     with db.transaction() as s:
         queue.leased_run(s, run_id, lease_id, owner)
         s.execute(delete(RunCheckpoint).where(RunCheckpoint.run_id == run_id))
+        run_states.drop(s, run_id)
     queue.set_resume_from(db, run_id, lease_id, 0, owner)
 
 

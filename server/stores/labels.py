@@ -13,7 +13,7 @@ from typing import Any, cast
 from sqlalchemy import CursorResult, delete, func, select
 from sqlalchemy.orm import Session
 
-from server.db.models import EpisodeChunk, Experiment, Run, RunLog, RunResult
+from server.db.models import EpisodeChunk, Experiment, Run, RunLog, RunResult, RunStateChunk
 from server.db.session import Database
 from server.errors import Conflict, InvalidInput
 from server.schemas.experiments import ExperimentUpdate
@@ -56,8 +56,8 @@ def update_experiment(db: Database, experiment_id: int, body: ExperimentUpdate) 
 
 def _delete_run_data(s: Session, run_ids: Any) -> None:
     """Delete what runs ``run_ids`` (a list or a subquery of ids) stored besides their rows:
-    their episode log, results and worker log, the one list of such tables."""
-    for table in (EpisodeChunk, RunResult, RunLog):
+    their episode log, results, worker log and states, the one list of such tables."""
+    for table in (EpisodeChunk, RunResult, RunLog, RunStateChunk):
         s.execute(delete(table).where(table.run_id.in_(run_ids)))
 
 

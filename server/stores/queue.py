@@ -26,7 +26,7 @@ from typing import Any, cast
 from sqlalchemy import ColumnElement, CursorResult, delete, or_, select, update
 from sqlalchemy.orm import Session
 
-from server.db.models import EpisodeChunk, Run, RunResult, Worker
+from server.db.models import EpisodeChunk, Run, RunResult, RunStateChunk, Worker
 from server.db.session import Database, utcnow
 from server.errors import Conflict, InvalidInput, LeaseLost, NotFound, WorkerBusy
 from server.stores import cpu_resume, plugin_versions
@@ -456,6 +456,8 @@ def complete(
         for name, value in final_values(curves).items():  # the final evaluation, for the run list
             setattr(run, name, value)
         s.merge(RunResult(run_id=run_id, curves=curves, analysis=analysis, regions=regions))
+        # A finished run resumes no more: its states (megabytes) go, its checkpoint row stays.
+        s.execute(delete(RunStateChunk).where(RunStateChunk.run_id == run_id))
         if run.worker:
             w = s.get(Worker, run.worker)
             if w is not None:

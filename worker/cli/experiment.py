@@ -13,8 +13,8 @@ from typing import Any
 
 from pydantic import ValidationError
 
-from worker.checkpoint import DEFAULT_CHECKPOINT_EVERY
-from worker.cli.arguments import non_negative_int, positive_int
+from worker.checkpoint import CHECKPOINT_COST_FACTOR, DEFAULT_CHECKPOINT_EVERY
+from worker.cli.arguments import non_negative_float, non_negative_int, positive_int
 from worker.errors import CliError
 from worker.learners.declarations import ALGORITHMS as PAPER_ALGORITHMS
 from worker.plugins import registry
@@ -132,6 +132,7 @@ def cmd_run(args: argparse.Namespace) -> int:
                 should_stop=stop,
                 analysis_workers=args.workers,
                 checkpoint_every=args.checkpoint_every,
+                checkpoint_cost_factor=args.checkpoint_cost_factor,
             )
     except KeyboardInterrupt:  # the second Ctrl-C: its last checkpoint is where it resumes
         bar.close()
@@ -243,6 +244,14 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         default=DEFAULT_CHECKPOINT_EVERY,
         metavar="N",
         help=f"iterations between checkpoints (default {DEFAULT_CHECKPOINT_EVERY}; 0: none)",
+    )
+    r.add_argument(
+        "--checkpoint-cost-factor",
+        type=non_negative_float,
+        default=CHECKPOINT_COST_FACTOR,
+        metavar="F",
+        help="a periodic checkpoint no sooner than F times the last one's cost after it "
+        f"(default {CHECKPOINT_COST_FACTOR:g}; 0: at every --checkpoint-every)",
     )
     r.add_argument("--force", action="store_true", help="write into a non-empty --out")
     r.add_argument(

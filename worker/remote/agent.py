@@ -36,6 +36,7 @@ from typing import TYPE_CHECKING, Any, TypeVar
 from pydantic import ValidationError
 
 from worker.checkpoint import (
+    CHECKPOINT_COST_FACTOR,
     DEFAULT_CHECKPOINT_EVERY,
     Checkpoint,
     CheckpointError,
@@ -82,6 +83,7 @@ class AgentConfig:
     retry_for: float = 900.0  # give up a call (and the run's lease) after this long
     backoff_max: float = 30.0
     checkpoint_every: int = DEFAULT_CHECKPOINT_EVERY  # iterations between checkpoints; 0: none
+    checkpoint_cost_factor: float = CHECKPOINT_COST_FACTOR  # worker.runner.run's
 
 
 def backoff(limit: float, start: float = 0.5, rng: random.Random | None = None) -> Iterator[float]:
@@ -299,7 +301,10 @@ class Agent:
         for a run function that takes none). Raises ``_Reported`` when the resume cannot be."""
         extra: dict[str, Any] = {}
         if _takes_checkpoints(self.run_fn):
-            extra = {"checkpoint_every": self.config.checkpoint_every}
+            extra = {
+                "checkpoint_every": self.config.checkpoint_every,
+                "checkpoint_cost_factor": self.config.checkpoint_cost_factor,
+            }
             extra["on_checkpoint"] = uploader.checkpoint
             if a.resume_from > 0:
                 got = self._resume(a, uploader)
@@ -382,7 +387,19 @@ class Agent:
             return None
         log.info("run %s: resuming from the checkpoint at iteration %s", a.run_id, cp.iteration)
         uploader.seq = next_seq if next_seq > 0 else len(batches)
-        return Resume(cp, records)
+        return Resume(cp, records, self._download_state(a, cp))
+
+    def _download_state(self, a: Assignment, cp: Checkpoint) -> bytes | None:
+        """The state the checkpoint names, or None (none, or it could not be fetched: logged,
+        and the run replays its log instead)."""
+        if cp.state_sha256 is None:
+            return None
+        try:
+            data: bytes = self._retry(lambda: self.client.download_state(a))
+        except (RequestRejected, ServerUnavailable) as exc:  # a lost lease shows at the next call
+            log.warning("run %s: its state could not be fetched (%s)", a.run_id, exc)
+            return None
+        return data
 
     def _start_over(self, a: Assignment, why: str) -> None:
         log.warning(
@@ -531,6 +548,8 @@ class _Uploader:
         the run goes on, and a later checkpoint may be stored)."""
         self.flush(block=True)
         try:
+            if cp.state is not None:
+                self._upload_state(cp)
             self.agent._retry(lambda: self.agent.client.upload_checkpoint(self.a, cp.to_bytes()))
         except LeaseLost as exc:
             self.state.lost = True
@@ -538,6 +557,18 @@ class _Uploader:
             raise _Abort(str(exc)) from exc
         except (RequestRejected, ServerUnavailable) as exc:
             log.warning("run %s: checkpoint %s not stored: %s", self.a.run_id, cp.iteration, exc)
+
+    def _upload_state(self, cp: Checkpoint) -> None:
+        """The state the checkpoint names, before it; one that is not stored is only logged
+        (the checkpoint still is: a resume then replays the log)."""
+        try:
+            self.agent._retry(lambda: self.agent.client.upload_state(self.a, cp.state))
+        except LeaseLost:
+            raise
+        except (RequestRejected, ServerUnavailable) as exc:
+            log.warning(
+                "run %s: state of checkpoint %s not stored: %s", self.a.run_id, cp.iteration, exc
+            )
 
     def add(self, batch: EpisodeBatch) -> None:
         if len(batch) and int(batch.iteration[0]) <= self.a.resume_from:
@@ -620,6 +651,7 @@ def run_from_args(args: argparse.Namespace) -> int:
         idle_exit=args.idle_exit,
         batch_size=args.batch_size,
         checkpoint_every=max(0, args.checkpoint_every),
+        checkpoint_cost_factor=getattr(args, "checkpoint_cost_factor", CHECKPOINT_COST_FACTOR),
     )
     with WorkerClient(args.server, args.token, name, host=host) as client:
         return Agent(client, config, shutdown=shutdown).serve()

@@ -11,6 +11,7 @@ upgraded), ``WorkerBusy`` (409: this worker name holds its bound of runs), and
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any
 from urllib.parse import quote
@@ -21,6 +22,7 @@ from worker import __version__, platform_info
 from worker.platform_info import cpu_model
 from worker.plugins import registry
 from worker.protocol import PROTOCOL_VERSION, EpisodeBatch
+from worker.state_container import Encoded
 
 
 class ClientError(Exception):
@@ -249,6 +251,25 @@ class WorkerClient:
         data, headers = self._raw("GET", f"/api/worker/runs/{a.run_id}/checkpoint/log", a)
         return data, int(headers.get("x-next-seq", "0"))
 
+    def upload_state(self, a: Assignment, state: Encoded) -> dict[str, Any]:
+        """Store the run's state (``worker.state_container``), streamed: sent before the
+        checkpoint that names it."""
+        return self._call_object(
+            "PUT",
+            f"/api/worker/runs/{a.run_id}/checkpoint/state",
+            content=_pieces(state),
+            headers={
+                "Content-Type": "application/octet-stream",
+                "Content-Length": str(state.size),
+                "X-Lease-Id": a.lease_id,
+                "X-State-Sha256": state.sha256,
+            },
+        )
+
+    def download_state(self, a: Assignment) -> bytes:
+        """The state the resumed attempt's checkpoint names (``RequestRejected``, 404: none)."""
+        return self._raw("GET", f"/api/worker/runs/{a.run_id}/checkpoint/state", a)[0]
+
     def discard_checkpoint(self, a: Assignment) -> dict[str, Any]:
         """Forget the checkpoint: the run's next attempt starts over from iteration 1."""
         return self._call_object(
@@ -269,6 +290,14 @@ class WorkerClient:
         return self._call_object(
             "POST", f"/api/worker/runs/{a.run_id}/release", json={"lease_id": a.lease_id}
         )
+
+
+def _pieces(state: Encoded, size: int = 1 << 20) -> Iterator[bytes]:
+    """The container's bytes in pieces of at most ``size``: never a second copy of it whole."""
+    for chunk in state.chunks():
+        view = memoryview(chunk)
+        for at in range(0, len(view), size):
+            yield bytes(view[at : at + size])
 
 
 def storable(text: str) -> str:

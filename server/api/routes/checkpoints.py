@@ -1,5 +1,6 @@
-"""Checkpoint routes of the worker API (``server.stores.checkpoints``): the lease holder stores its
-run's checkpoint, and the attempt that resumes the run fetches it and the kept log."""
+"""Checkpoint routes of the worker API (``server.stores.checkpoints``, ``.run_states``): the lease
+holder stores its run's state and checkpoint, and the attempt that resumes the run fetches them
+and the kept log."""
 
 from __future__ import annotations
 
@@ -13,7 +14,7 @@ from starlette.concurrency import run_in_threadpool
 from server.api.deps import DbDep, LeaseUser
 from server.errors import InvalidInput
 from server.schemas.common import RunId
-from server.stores import checkpoints
+from server.stores import checkpoints, run_states
 from worker.checkpoint import MAX_CHECKPOINT_BYTES
 
 router = APIRouter(tags=["workers"])
@@ -65,3 +66,54 @@ def discard_checkpoint(
     """Discard the checkpoint (it could not be used): the next attempt starts over."""
     checkpoints.discard(db, run_id, x_lease_id, owner)
     return CheckpointStored(run_id=run_id, iteration=0)
+
+
+class StateStored(BaseModel):
+    run_id: int
+    sha256: str
+    bytes: int
+
+
+@router.put("/worker/runs/{run_id}/checkpoint/state", status_code=200)
+async def put_state(
+    run_id: RunId,
+    request: Request,
+    owner: LeaseUser,
+    x_lease_id: LeaseHeader,
+    x_state_sha256: Annotated[str, Header(min_length=64, max_length=64)],
+) -> StateStored:
+    """Store the run's state (``worker.state_container``) as it arrives, before the checkpoint
+    that names it; its digest (the body's last 32 bytes) must verify and be ``X-State-Sha256``.
+    The body needs a ``Content-Length`` (at most ``max_state_bytes``)."""
+    size = int(request.headers.get("content-length") or 0)
+    if size <= 0:
+        raise InvalidInput("body: a state upload needs its Content-Length")
+    db = request.app.state.db
+    upload = await run_in_threadpool(
+        run_states.Upload, db, run_id, x_lease_id, x_state_sha256, size, owner
+    )
+    piece = bytearray()
+    try:
+        async for data in request.stream():
+            piece += data
+            if len(piece) >= run_states.CHUNK_BYTES:
+                await run_in_threadpool(upload.add, bytes(piece))
+                piece.clear()
+        await run_in_threadpool(upload.add, bytes(piece))
+        stored = await run_in_threadpool(upload.finish)
+    except BaseException:
+        await run_in_threadpool(upload.abort)
+        raise
+    return StateStored(run_id=run_id, sha256=x_state_sha256, bytes=stored)
+
+
+@router.get("/worker/runs/{run_id}/checkpoint/state", response_class=StreamingResponse)
+def get_state(
+    run_id: RunId, db: DbDep, owner: LeaseUser, x_lease_id: LeaseHeader
+) -> StreamingResponse:
+    """The state the checkpoint this attempt resumes from names, streamed as stored (404 when
+    it names none or it is not stored)."""
+    chunks, size = run_states.load(db, run_id, x_lease_id, owner)
+    return StreamingResponse(
+        chunks, media_type="application/octet-stream", headers={"Content-Length": str(size)}
+    )

@@ -19,6 +19,7 @@ TINY = {"evaluation": {"analysis_goals": 2000, "every": 25}}
 ITERATIONS = 120
 EVERY = 20
 KILLS = (33, 71, 98)  # resumed from the checkpoints at 20, 60 and 80
+EXACT = ("--checkpoint-cost-factor", "0")  # a checkpoint at every --checkpoint-every
 RESULT_FILES = ("episodes.npz", "curves.json", "curves.csv", "analysis.json", "regions.json")
 
 
@@ -34,7 +35,7 @@ def impb(*args: str, kill_at: int | str | None = None) -> subprocess.CompletedPr
 def start_args(algorithm: str, cfg: Path, out: Path, every: int) -> list[str]:
     return [
         "run", "--algorithm", algorithm, "--seed", "4", "--iterations", str(ITERATIONS),
-        "--config", str(cfg), "--out", str(out), "--checkpoint-every", str(every),
+        "--config", str(cfg), "--out", str(out), "--checkpoint-every", str(every), *EXACT,
     ]  # fmt: skip
 
 
@@ -48,16 +49,23 @@ def test_killed_three_times_and_resumed_is_the_uninterrupted_run(algorithm: str,
     killed = impb(*start_args(algorithm, cfg, out, EVERY), kill_at=KILLS[0])
     assert killed.returncode == -9, killed.stderr
     for at in KILLS[1:]:
-        killed = impb("run", "--resume", str(out), "--checkpoint-every", str(EVERY), kill_at=at)
+        killed = impb(
+            "run", "--resume", str(out), "--checkpoint-every", str(EVERY), *EXACT, kill_at=at
+        )
         assert killed.returncode == -9, killed.stderr
-    done = impb("run", "--resume", str(out), "--checkpoint-every", str(EVERY))
+    done = impb("run", "--resume", str(out), "--checkpoint-every", str(EVERY), *EXACT)
     assert done.returncode == 0, done.stderr
 
     for name in RESULT_FILES:
         assert (out / name).read_bytes() == (ref / name).read_bytes(), name
     log = (out / "run.log").read_text().splitlines()
     assert [line.split(" ", 1)[1] for line in log] == [
-        f"resuming from the checkpoint at iteration {k}" for k in (20, 60, 80)
+        line
+        for k in (20, 60, 80)
+        for line in (
+            f"resuming from the checkpoint at iteration {k}",
+            f"resumed at iteration {k} by restoring its state",
+        )
     ]
     assert not (out / "checkpoint.json").exists() and not (out / "episodes.journal").exists()
     assert json.loads((out / "status.json").read_text())["complete"] is True
