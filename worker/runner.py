@@ -57,6 +57,7 @@ if TYPE_CHECKING:  # imported when a run starts: importing the runner loads no l
     from worker.world import World
 
 log = logging.getLogger("worker.runner")
+clock = time.perf_counter  # what the checkpoint schedule measures costs with (tests set another)
 
 
 @dataclass(frozen=True)
@@ -194,7 +195,7 @@ class _Run:
     folded: list[int]
     layout: BatchLayout  # the run's batches' widths and record fields (its world, its learner)
     cost_factor: float = CHECKPOINT_COST_FACTOR
-    clock: Callable[[], float] = time.perf_counter
+    clock: Callable[[], float] = field(default_factory=lambda: clock)
     not_before: float = 0.0  # no periodic checkpoint before this ``clock()`` (the schedule)
     stateless: str | None = None  # why checkpoints carry no state (None: they do)
     log_hash: LogHash = field(default_factory=LogHash)

@@ -57,10 +57,13 @@ class Upload:
         with db.transaction() as s:
             queue.leased_run(s, run_id, lease_id, owner)
             keep = _checkpoint_state(s, run_id)
+            # The checkpoint's state sent again, and whole here: verified, not stored twice.
+            self._skip = sha256 == keep and _stored_bytes(s, run_id, sha256) == size
             s.execute(  # this digest's earlier try, and states neither checkpointed nor this
                 delete(RunStateChunk).where(
                     RunStateChunk.run_id == run_id,
-                    RunStateChunk.sha256 != (keep or ""),
+                    RunStateChunk.sha256
+                    != ("" if sha256 == keep and not self._skip else keep or ""),
                 )
             )
 
@@ -97,6 +100,8 @@ class Upload:
 
     def abort(self) -> None:
         """Forget what was stored of it."""
+        if self._skip:
+            return
         with self.db.transaction() as s:
             s.execute(
                 delete(RunStateChunk).where(
@@ -105,6 +110,8 @@ class Upload:
             )
 
     def _store(self, data: bytes) -> None:
+        if self._skip:
+            return
         with self.db.transaction() as s:
             queue.leased_run(s, self.run_id, self.lease_id, self.owner)
             s.add(RunStateChunk(run_id=self.run_id, sha256=self.sha256, seq=self._seq, data=data))
@@ -165,6 +172,15 @@ def load(
             yield bytes(data)
 
     return chunks(), size
+
+
+def _stored_bytes(s: Session, run_id: int, sha256: str) -> int:
+    total = s.scalar(
+        select(func.sum(func.length(RunStateChunk.data))).where(
+            RunStateChunk.run_id == run_id, RunStateChunk.sha256 == sha256
+        )
+    )
+    return int(total or 0)
 
 
 def _checkpoint_state(s: Session, run_id: int) -> str | None:

@@ -29,7 +29,13 @@ SETTINGS = RunSettings(
 def checkpoints_of(settings: RunSettings) -> tuple[list[EpisodeBatch], list[Checkpoint]]:
     batches: list[EpisodeBatch] = []
     cps: list[Checkpoint] = []
-    runner.run(settings, on_batch=batches.append, checkpoint_every=20, on_checkpoint=cps.append)
+    runner.run(
+        settings,
+        on_batch=batches.append,
+        checkpoint_every=20,
+        on_checkpoint=cps.append,
+        checkpoint_cost_factor=0,
+    )
     return batches, cps
 
 
