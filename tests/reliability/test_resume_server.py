@@ -2,7 +2,7 @@
 
 A run is executed by a worker process that kills itself (real SIGKILL) at a fixed iteration; its
 lease expires, another worker process claims it, downloads the checkpoint and the log the server
-kept, replays it and goes on, until it too is killed; after three such deaths a last worker
+kept and the run's state, restores the state and goes on, until it too is killed; after three such deaths a last worker
 finishes the run. What the server then holds (episode log, curves, analysis, regions) equals an
 uninterrupted run of the same settings, bit for bit, for each of the four algorithms.
 """
@@ -27,13 +27,14 @@ from worker.settings import RunSettings
 ITERATIONS = 150
 EVERY = 25
 KILLS = (40, 80, 110)  # resumed from 25, 75 and 100
+EXACT = ("--checkpoint-cost-factor", "0")  # a checkpoint at every --checkpoint-every
 
 
 def killing_worker(procs: Procs, url: str, token: str, name: str, at: int) -> subprocess.Popen:
     out = open(procs.tmp / f"{name}.log", "ab")  # noqa: SIM115 - the process owns it
     proc = subprocess.Popen(
         [sys.executable, "-m", "tests.helpers.kill_at", str(at), "worker", "--server", url,
-         "--name", name, "--checkpoint-every", str(EVERY), "--batch-size", "10"],
+         "--name", name, "--checkpoint-every", str(EVERY), *EXACT, "--batch-size", "10"],
         cwd=ROOT,
         env={"PATH": "/usr/bin:/bin", "IMPB_TOKEN": token, "OMP_NUM_THREADS": "1"},
         stdout=out,
@@ -66,7 +67,7 @@ def test_killed_three_times_and_resumed_by_other_workers_is_the_uninterrupted_ru
         assert w.wait(timeout=120) == -9, procs.worker_log(f"w{k}")
         wait_for(lambda: run_of(api, run_id)["status"] == "queued", 60, "the lease to expire")
     last = procs.worker(
-        srv.url, srv.token, "finisher", "--checkpoint-every", str(EVERY), "--max-runs", "1"
+        srv.url, srv.token, "finisher", "--checkpoint-every", str(EVERY), *EXACT, "--max-runs", "1"
     )
     wait_for(lambda: run_of(api, run_id)["status"] == "succeeded", 120, "the last worker")
     assert last.wait(timeout=30) == 0
@@ -79,7 +80,9 @@ def test_killed_three_times_and_resumed_by_other_workers_is_the_uninterrupted_ru
     assert iterations == list(range(1, ITERATIONS + 1))
     for k, frm in enumerate((25, 75, 100)):
         name = ("w1", "w2", "finisher")[k]
-        assert f"resuming from the checkpoint at iteration {frm}" in procs.worker_log(name)
+        log = procs.worker_log(name)
+        assert f"resuming from the checkpoint at iteration {frm}" in log, log
+        assert f"resumed at iteration {frm} by restoring its state" in log, log
 
 
 def test_a_stored_checkpoint_that_no_longer_verifies_means_starting_over(procs: Procs) -> None:
@@ -111,6 +114,44 @@ def test_a_stored_checkpoint_that_no_longer_verifies_means_starting_over(procs: 
     last.terminate()
     log = procs.worker_log("finisher")
     assert "format version 99" in log and "starting over from iteration 1" in log, log
+    curves, digest, iterations = stored(api, run_id)
+    assert digest == EpisodeBatch.concatenate(batches).digest() and curves == want.curves
+    assert iterations == list(range(1, settings.iterations + 1))
+
+
+def test_a_stored_state_that_does_not_verify_means_replaying_the_kept_log(procs: Procs) -> None:
+    """A state altered in storage (one byte of it): the worker that resumes refuses it, says so,
+    replays the kept log to the checkpoint instead and still ends as the uninterrupted run."""
+    settings = RunSettings(algorithm="IM-PB", seed=7, iterations=100, evaluation=SMALL_EVAL)
+    batches: list[EpisodeBatch] = []
+    want = runner.run(settings, on_batch=batches.append)
+    srv = procs.server(
+        IMPB_LEASE_SECONDS=HEALTHY_LEASE_S, IMPB_REAP_INTERVAL=0.2, IMPB_MAX_ATTEMPTS=10
+    )
+    api = srv.api()
+    run_id = api.post("/api/runs", json={"settings": settings.model_dump(mode="json")}).json()["id"]
+    w = killing_worker(procs, srv.url, srv.token, "w0", 60)
+    assert w.wait(timeout=120) == -9, procs.worker_log("w0")
+    wait_for(lambda: run_of(api, run_id)["status"] == "queued", 60, "the lease to expire")
+    con = sqlite3.connect(srv.data_dir / DB_FILENAME)
+    with con:
+        sha, seq, data = con.execute(
+            "SELECT sha256, seq, data FROM run_state_chunks WHERE run_id = ? ORDER BY seq",
+            (run_id,),
+        ).fetchone()
+        damaged = bytearray(data)
+        damaged[len(damaged) // 2] ^= 0x10
+        con.execute(
+            "UPDATE run_state_chunks SET data = ? WHERE run_id = ? AND sha256 = ? AND seq = ?",
+            (bytes(damaged), run_id, sha, seq),
+        )
+    con.close()
+    last = procs.worker(srv.url, srv.token, "finisher", "--checkpoint-every", str(EVERY), *EXACT)
+    wait_for(lambda: run_of(api, run_id)["status"] == "succeeded", 120, "the run to finish")
+    last.terminate()
+    log = procs.worker_log("finisher")
+    assert "resuming from the checkpoint at iteration 50" in log, log
+    assert "digest does not verify" in log and "replaying the log to iteration 50" in log, log
     curves, digest, iterations = stored(api, run_id)
     assert digest == EpisodeBatch.concatenate(batches).digest() and curves == want.curves
     assert iterations == list(range(1, settings.iterations + 1))

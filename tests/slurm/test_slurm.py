@@ -1,6 +1,6 @@
 """``impb slurm`` on a real single-node Slurm (``tests/slurm/conftest.py``): a 4 x 2 experiment
 run to completion by a job array of two workers, and a run preempted through Slurm (``scancel
---signal=TERM``, then the job's end) resumed from its checkpoint by another array task, bit for
+--signal=TERM``, then the job's end) resumed from its checkpoint (restoring its state) by another array task, bit for
 bit equal to an uninterrupted run. The script and the token's hand-over are checked without a
 cluster."""
 
@@ -206,5 +206,6 @@ def test_a_run_preempted_through_slurm_resumes_on_another_task_bit_for_bit(
         assert "giving it back to the queue" in preempted, preempted
         m = re.search(r"resuming from the checkpoint at iteration (\d+)", resumed)
         assert m and 150 <= int(m.group(1)) < settings.iterations, resumed
+        assert f"resumed at iteration {m.group(1)} by restoring its state" in resumed, resumed
     finally:
         end_jobs(job)
