@@ -148,7 +148,7 @@ def _flatten(value: Any, arrays: list[np.ndarray]) -> Any:
     if isinstance(value, np.ndarray):
         if value.dtype.kind not in KINDS:
             raise TypeError(f"state: an array of dtype {value.dtype} (plain numbers only)")
-        arrays.append(np.ascontiguousarray(value, dtype=value.dtype.newbyteorder("<")))
+        arrays.append(np.asarray(value, dtype=value.dtype.newbyteorder("<"), order="C"))
         return {"__array__": len(arrays) - 1}
     if isinstance(value, dict):
         if not all(isinstance(k, str) for k in value):

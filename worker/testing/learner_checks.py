@@ -364,23 +364,45 @@ def check_replay(bench: Bench, seed: int, first: list[Step]) -> None:
 
 
 def check_state(bench: Bench, seed: int, first: list[Step]) -> None:
-    """``restore(state())`` on a fresh learner gives the run's next records."""
+    """``restore(state())`` on a fresh learner gives the run's next records, both with the
+    dict itself and through the bytes a checkpoint stores it as (``worker.state_container``:
+    plain arrays and numbers only); the same run gives the same bytes."""
+    from worker.learners.learner_state import StateUnsupported
+    from worker.state_container import decode, encode
+
     probe = bench.learner(seed)
     if not (callable(getattr(probe, "state", None)) and callable(getattr(probe, "restore", None))):
         return
     records = [s.record for s in first]
     k = min(REPLAYED, len(records) - 1)
     bench.steps(probe, k)
-    fresh = bench.learner(seed)
-    fresh.restore(probe.state())
-    rest = [s.record for s in bench.steps(fresh, len(records) - k)]
-    where = first_difference(records[k:], rest)
-    if where is not None:
+    try:
+        state = probe.state()
+    except StateUnsupported:  # a subclass with state of its own: its runs resume by replay
+        return
+    try:
+        data = encode(state).to_bytes()
+    except TypeError as exc:
         raise ConformanceError(
-            bench.name,
-            "state",
-            f"a learner restored at iteration {k} runs on differently ({where})",
+            bench.name, "state", f"state() holds what a checkpoint cannot store ({exc})"
+        ) from exc
+    twin = bench.learner(seed)
+    bench.steps(twin, k)
+    if encode(twin.state()).to_bytes() != data:
+        raise ConformanceError(
+            bench.name, "state", "two runs of one seed give states of different bytes"
         )
+    for how, given in (("state()", state), ("its bytes", decode(data))):
+        fresh = bench.learner(seed)
+        fresh.restore(given)
+        rest = [s.record for s in bench.steps(fresh, len(records) - k)]
+        where = first_difference(records[k:], rest)
+        if where is not None:
+            raise ConformanceError(
+                bench.name,
+                "state",
+                f"a learner restored from {how} at iteration {k} runs on differently ({where})",
+            )
 
 
 def check_runner(bench: Bench, seed: int, first: list[Step]) -> None:

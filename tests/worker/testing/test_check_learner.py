@@ -75,6 +75,21 @@ class ForgetfulReplay(RandomPolicy):
         return record
 
 
+class ForgetfulRestore(RandomPolicy):
+    """Its ``restore`` forgets the state's generator."""
+
+    def restore(self, state: dict[str, Any]) -> ForgetfulRestore:
+        self.reset()
+        return self
+
+
+class LiveState(RandomPolicy):
+    """A state holding a live object, which no checkpoint can store."""
+
+    def state(self) -> dict[str, Any]:
+        return {**super().state(), "rng": self.rng_}
+
+
 class WrongStrategy(RandomPolicy):
     """Records a strategy its declaration does not list."""
 
@@ -122,6 +137,15 @@ def test_a_conforming_learner_outside_the_registry_passes() -> None:
             "ForgetfulReplay",
             r"learner 'Uniform': replay: after replaying 50 records the learner runs on "
             r"differently",
+        ),
+        (
+            "ForgetfulRestore",
+            r"learner 'Uniform': state: a learner restored from state\(\) at iteration 50 runs "
+            r"on differently",
+        ),
+        (
+            "LiveState",
+            r"learner 'Uniform': state: state\(\) holds what a checkpoint cannot store",
         ),
         (
             "WrongStrategy",
