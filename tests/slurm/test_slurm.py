@@ -1,8 +1,8 @@
 """``impb slurm`` on a real single-node Slurm (``tests/slurm/conftest.py``): a 4 x 2 experiment
 run to completion by a job array of two workers, and a run preempted through Slurm (``scancel
 --signal=TERM``, then the job's end) resumed from its checkpoint (restoring its state) by
-another array task, bit for bit equal to an uninterrupted run. The script and the token's hand-over are checked without a
-cluster."""
+another array task, bit for bit equal to an uninterrupted run. The script and the token's
+hand-over are checked without a cluster."""
 
 from __future__ import annotations
 
