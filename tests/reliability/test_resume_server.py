@@ -4,7 +4,8 @@ A run is executed by a worker process that kills itself (real SIGKILL) at a fixe
 lease expires, another worker process claims it, downloads the checkpoint, the log the server
 kept and the run's state, restores the state and goes on, until it too is killed; after three
 such deaths a last worker finishes the run. What the server then holds (episode log, curves,
-analysis, regions) equals an uninterrupted run of the same settings, bit for bit, for each of the four algorithms.
+analysis, regions) equals an uninterrupted run of the same settings, bit for bit, for each of
+the four algorithms.
 """
 
 from __future__ import annotations
