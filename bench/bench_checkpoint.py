@@ -1,124 +1,255 @@
-"""Benchmark of checkpoints: their overhead on a run, and the replay rate of a resume.
+"""Benchmark of checkpoints and resumes: what checkpointing costs a run, and what a resume
+costs by restoring the run's state against replaying its log.
 
-    .venv/bin/python bench/bench_checkpoint.py [--algorithm IM-PB] [--iterations 25000]
-        [--every 2500] [--seed 0]
+    .venv/bin/python -m bench.bench_checkpoint [--algorithms IM-PB ...] [--iterations 25000]
+        [--every 2500] [--repeats 3] [--seed 0]
+    .venv/bin/python -m bench.bench_checkpoint --state-size [--iterations 1000000]
+        [--every 50000]
 
-Runs the algorithm once with checkpoints every ``--every`` iterations, each written to a file
-and fsynced as ``impb run`` does, and accounts for what checkpointing adds: the running hash of
-the log (every iteration) and the making and writing of each checkpoint, against the run's CPU
-time. Then resumes the run from its last checkpoint, replaying the log (no world execution),
-and prints the replay rate beside the run's rate. The machine may be shared: CPU times are
-printed beside wall times.
+Per algorithm, in processes of their own, interleaved, ``--repeats`` times: a run of
+``--iterations`` with a checkpoint at every ``--every`` iterations (the adaptive schedule's
+default factor; each checkpoint's state and JSON written to files, fsynced and renamed, as
+``impb run`` does), then a resume from its last checkpoint by restoring the state, and one by
+replaying the log, each stopped once back at the checkpoint. Printed: the run's CPU time to
+that checkpoint, the two resumes' CPU times and their ratios to it, checkpointing's share of the
+run's CPU (the log's running hash and every checkpoint's state, encoding and writing), the
+state's bytes and bytes per iteration; medians, with the load average beside them. Times are
+CPU seconds (``time.process_time``) of the process measured: the machine may be shared.
+
+``--state-size`` (not run by ``./dev bench``: ~5 min) runs IM-PB to ``--iterations`` and prints
+its state's size per iteration at every ``--every`` iterations.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
+import statistics
+import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
-import numpy as np
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
-from worker import checkpoint, runner
-from worker.checkpoint import Checkpoint, Resume
-from worker.experiment.local_resume import write_atomic
-from worker.protocol import EpisodeBatch
-from worker.settings import RunSettings
+from worker import checkpoint, runner  # noqa: E402
+from worker.checkpoint import Checkpoint, Resume  # noqa: E402
+from worker.experiment.local_resume import write_atomic  # noqa: E402
+from worker.journal import Journal, read_entries  # noqa: E402
+from worker.learners.declarations import ALGORITHMS  # noqa: E402
+from worker.settings import RunSettings  # noqa: E402
+
+
+def settings_of(algorithm: str, iterations: int, seed: int) -> RunSettings:
+    return RunSettings(
+        algorithm=algorithm,
+        seed=seed,
+        iterations=iterations,
+        evaluation={"analysis_goals": 0},
+    )
+
+
+# -- the measured sides, each in a process of its own -------------------------------------------
+
+
+def side_run(settings: RunSettings, every: int, directory: Path) -> dict[str, Any]:
+    """The run with checkpoints, its files in ``directory``; CPU seconds and what it spent."""
+    spent = {"checkpoints": 0.0, "hash": 0.0}
+    saving = [False]
+    save, add = runner._Run.save, checkpoint.LogHash.add
+
+    def timed_save(self: runner._Run) -> None:
+        t = time.process_time()
+        saving[0] = True
+        try:
+            save(self)
+        finally:
+            saving[0] = False
+        spent["checkpoints"] += time.process_time() - t
+
+    def timed_add(self: checkpoint.LogHash, outcomes: Any) -> None:
+        t = time.process_time()
+        add(self, outcomes)
+        if not saving[0]:  # inside a checkpoint: counted with it
+            spent["hash"] += time.process_time() - t
+
+    runner._Run.save = timed_save  # type: ignore[method-assign]
+    checkpoint.LogHash.add = timed_add  # type: ignore[method-assign]
+    journal = Journal(directory / "episodes.journal")
+    at: dict[str, Any] = {}
+    began = time.process_time()
+
+    def on_checkpoint(cp: Checkpoint) -> None:
+        journal.sync()
+        write_atomic(directory / "state.bin", cp.state)
+        write_atomic(directory / "checkpoint.json", cp.to_bytes())
+        at.update(iteration=cp.iteration, cpu=time.process_time() - began, state=cp.state_bytes)
+        at["count"] = at.get("count", 0) + 1
+
+    out = runner.run(
+        settings, on_batch=journal.append, checkpoint_every=every, on_checkpoint=on_checkpoint
+    )
+    cpu = time.process_time() - began
+    journal.close()
+    assert out.complete
+    return {
+        "cpu": cpu,
+        "cpu_to_checkpoint": at["cpu"],
+        "iteration": at["iteration"],
+        "checkpoints": at["count"],
+        "state_bytes": at["state"],
+        "checkpointing": spent["checkpoints"] + spent["hash"],
+    }
+
+
+def side_resume(settings: RunSettings, directory: Path, restore: bool) -> dict[str, Any]:
+    """A resume from the files' checkpoint, stopped once back there: its CPU seconds."""
+    began = time.process_time()
+    cp = Checkpoint.from_bytes((directory / "checkpoint.json").read_bytes())
+    records = []
+    for _, batch in read_entries(directory / "episodes.journal"):
+        records.extend(batch.records())
+        if len(records) >= cp.iteration:
+            break
+    state = (directory / "state.bin").read_bytes() if restore else None
+    back = {"now": False}
+
+    def on_progress(p: runner.Progress) -> None:
+        back["now"] = back["now"] or p.iteration >= cp.iteration
+
+    out = runner.run(
+        settings,
+        resume=Resume(cp, records[: cp.iteration], state),
+        on_progress=on_progress,
+        should_stop=lambda: back["now"],
+    )
+    assert out.iterations_done == cp.iteration, out.iterations_done
+    return {"cpu": time.process_time() - began}
+
+
+def side(argv: list[str]) -> int:
+    """``--side run|restore|replay ALGORITHM ITERATIONS SEED EVERY DIR``: one measured side."""
+    role, algorithm, iterations, seed, every, directory = argv
+    settings = settings_of(algorithm, int(iterations), int(seed))
+    if role == "run":
+        got = side_run(settings, int(every), Path(directory))
+    else:
+        got = side_resume(settings, Path(directory), restore=role == "restore")
+    print(json.dumps(got))
+    return 0
+
+
+def measure(role: str, algorithm: str, args: argparse.Namespace, directory: Path) -> dict[str, Any]:
+    cmd = [sys.executable, "-m", "bench.bench_checkpoint", "--side", role, algorithm]
+    cmd += [str(args.iterations), str(args.seed), str(args.every), str(directory)]
+    done = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, check=False)
+    if done.returncode != 0:
+        raise SystemExit(f"{role} {algorithm} failed:\n{done.stderr[-3000:]}")
+    got: dict[str, Any] = json.loads(done.stdout.strip().splitlines()[-1])
+    return got
+
+
+# -- the figures --------------------------------------------------------------------------------
+
+
+def resumes(args: argparse.Namespace) -> None:
+    load = os.getloadavg()
+    print(
+        f"checkpoints and resumes: {args.iterations} iterations, a checkpoint every "
+        f"{args.every} (factor {checkpoint.CHECKPOINT_COST_FACTOR:g}), medians of {args.repeats}; "
+        f"load {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}"
+    )
+    print(
+        f"{'algorithm':<13}{'run s':>8}{'to cp s':>9}{'cps':>5}{'ckpt %':>8}{'restore s':>11}"
+        f"{'ratio':>8}{'replay s':>10}{'ratio':>8}{'state MB':>10}{'B/it':>7}"
+    )
+    for algorithm in args.algorithms:
+        rows: dict[str, list[float]] = {}
+        for _ in range(args.repeats):
+            with tempfile.TemporaryDirectory() as tmp:
+                d = Path(tmp)
+                r = measure("run", algorithm, args, d)
+                restored = measure("restore", algorithm, args, d)
+                replayed = measure("replay", algorithm, args, d)
+            for key, value in (
+                ("run", r["cpu"]),
+                ("to", r["cpu_to_checkpoint"]),
+                ("cps", r["checkpoints"]),
+                ("share", 100 * r["checkpointing"] / r["cpu"]),
+                ("restore", restored["cpu"]),
+                ("restore_ratio", 100 * restored["cpu"] / r["cpu_to_checkpoint"]),
+                ("replay", replayed["cpu"]),
+                ("replay_ratio", 100 * replayed["cpu"] / r["cpu_to_checkpoint"]),
+                ("state", r["state_bytes"]),
+                ("per_it", r["state_bytes"] / r["iteration"]),
+            ):
+                rows.setdefault(key, []).append(float(value))
+        m = {k: statistics.median(v) for k, v in rows.items()}
+        print(
+            f"{algorithm:<13}{m['run']:>8.1f}{m['to']:>9.1f}{m['cps']:>5.0f}{m['share']:>7.2f}%"
+            f"{m['restore']:>11.2f}{m['restore_ratio']:>7.1f}%{m['replay']:>10.1f}"
+            f"{m['replay_ratio']:>7.0f}%{m['state'] / 1e6:>10.1f}{m['per_it']:>7.0f}",
+            flush=True,
+        )
+    load = os.getloadavg()
+    print(f"load after: {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}")
+
+
+def state_size(args: argparse.Namespace) -> None:
+    """IM-PB's state size per iteration as it runs (one process; no world is spared)."""
+    from worker.learners.factory import make_learner, make_world
+    from worker.state_container import encode
+
+    settings = settings_of("IM-PB", args.iterations, args.seed)
+    learner = make_learner(settings, make_world(settings))
+    load = os.getloadavg()
+    print(
+        f"IM-PB state size, {args.iterations} iterations, every {args.every}; "
+        f"load {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}"
+    )
+    print(f"{'iteration':>10}{'state MB':>10}{'B/it':>7}{'encode s':>10}{'run CPU s':>11}")
+    began = time.process_time()
+    done = 0
+    while done < args.iterations:
+        n = min(args.every, args.iterations - done)
+        learner.run(n)
+        done += n
+        t = time.process_time()
+        size = encode(learner.state()).size
+        took = time.process_time() - t
+        print(
+            f"{done:>10}{size / 1e6:>10.1f}{size / done:>7.0f}{took:>10.2f}"
+            f"{time.process_time() - began:>11.0f}",
+            flush=True,
+        )
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--algorithm", default="IM-PB")
-    parser.add_argument("--iterations", type=int, default=25_000)
-    parser.add_argument("--every", type=int, default=checkpoint.DEFAULT_CHECKPOINT_EVERY)
+    argv = sys.argv[1:] if argv is None else argv
+    if argv[:1] == ["--side"]:
+        return side(argv[1:])
+    parser = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
+    parser.add_argument("--algorithms", nargs="+", default=list(ALGORITHMS))
+    parser.add_argument("--iterations", type=int, default=None)
+    parser.add_argument("--every", type=int, default=None)
+    parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--state-size", action="store_true", help="IM-PB's state size per it.")
     args = parser.parse_args(argv)
-    settings = RunSettings(
-        algorithm=args.algorithm,
-        seed=args.seed,
-        iterations=args.iterations,
-        evaluation={"analysis_goals": 0},
-    )
-    spent = {"hash": 0.0, "checkpoint": 0.0}
-    add = checkpoint.LogHash.add
-
-    def timed_add(self: checkpoint.LogHash, outcomes: np.ndarray) -> None:
-        t = time.process_time()
-        add(self, outcomes)
-        spent["hash"] += time.process_time() - t
-
-    checkpoint.LogHash.add = timed_add  # type: ignore[method-assign]
-    make = runner.make_checkpoint
-
-    def timed_make(*a, **k):  # type: ignore[no-untyped-def]
-        t = time.process_time()
-        cp = make(*a, **k)
-        spent["checkpoint"] += time.process_time() - t
-        return cp
-
-    runner.make_checkpoint = timed_make  # type: ignore[assignment]
-    saved: list[Checkpoint] = []
-    batches: list[EpisodeBatch] = []
-    with tempfile.TemporaryDirectory() as tmp:
-        path = Path(tmp) / "checkpoint.json"
-        sizes: list[int] = []
-
-        def on_checkpoint(cp: Checkpoint) -> None:
-            t = time.process_time()
-            data = cp.to_bytes()
-            write_atomic(path, data)
-            sizes.append(len(data))
-            spent["checkpoint"] += time.process_time() - t
-            saved.append(cp)
-
-        wall, cpu = time.perf_counter(), time.process_time()
-        out = runner.run(
-            settings,
-            on_batch=batches.append,
-            checkpoint_every=args.every,
-            on_checkpoint=on_checkpoint,
-        )
-        wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
-    checkpoint.LogHash.add = add  # type: ignore[method-assign]
-    assert out.complete
-    added = spent["hash"] + spent["checkpoint"]
-    print(
-        f"{args.algorithm} {args.iterations} iterations: {wall:.1f} s wall, {cpu:.1f} s CPU "
-        f"({args.iterations / cpu:.0f} it/s CPU); {len(saved)} checkpoints of "
-        f"{max(sizes) / 1024:.1f} kB at most"
-    )
-    print(
-        f"checkpointing added {added:.3f} s CPU = {100 * added / cpu:.2f} % "
-        f"(log hash {spent['hash']:.3f} s, {len(saved)} checkpoints {spent['checkpoint']:.3f} s)"
-    )
-
-    last = saved[-1]
-    records = EpisodeBatch.concatenate(batches).records()[: last.iteration]
-    stop = {"now": False}
-
-    def on_progress(p: runner.Progress) -> None:
-        stop["now"] = p.iteration >= last.iteration
-
-    wall, cpu = time.perf_counter(), time.process_time()
-    runner.run(
-        settings,
-        resume=Resume(last, records),
-        on_progress=on_progress,
-        should_stop=lambda: stop["now"],
-    )
-    wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
-    print(
-        f"replay of {last.iteration} records: {wall:.1f} s wall, {cpu:.1f} s CPU = "
-        f"{last.iteration / cpu:.0f} it/s CPU, {cpu and (args.iterations / out.seconds):.0f} "
-        "it/s wall for the run itself"
-    )
+    if args.state_size:
+        args.iterations = args.iterations or 1_000_000
+        args.every = args.every or 50_000
+        state_size(args)
+    else:
+        args.iterations = args.iterations or 25_000
+        args.every = args.every or checkpoint.DEFAULT_CHECKPOINT_EVERY
+        resumes(args)
     return 0
 
 
