@@ -10,11 +10,14 @@ Per algorithm, in processes of their own, interleaved, ``--repeats`` times: a ru
 ``--iterations`` with a checkpoint at every ``--every`` iterations (the adaptive schedule's
 default factor; each checkpoint's state and JSON written to files, fsynced and renamed, as
 ``impb run`` does), then a resume from its last checkpoint by restoring the state, and one by
-replaying the log, each stopped once back at the checkpoint. Printed: the run's CPU time to
-that checkpoint, the two resumes' CPU times and their ratios to it, checkpointing's share of the
-run's CPU (the log's running hash and every checkpoint's state, encoding and writing), the
-state's bytes and bytes per iteration; medians, with the load average beside them. Times are
-CPU seconds (``time.process_time``) of the process measured: the machine may be shared.
+replaying the log, each stopped once back at the checkpoint (reading the checkpoint, the journal
+cut back to it and the state, as ``impb run --resume`` does). Each process first loads the
+compiled kernels (numba's cache, as any run does first): that warm-up is printed apart and kept
+out of the run's and the resumes' figures. Printed: the run's CPU time to that checkpoint, the
+two resumes' CPU times and their ratios to it, checkpointing's share of the run's CPU (the log's
+running hash and every checkpoint's state, encoding and writing), the state's bytes and bytes
+per iteration; medians, with the load average beside them. Times are CPU seconds
+(``time.process_time``) of the process measured: the machine may be shared.
 
 ``--state-size`` (not run by ``./dev bench``: ~5 min) runs IM-PB to ``--iterations`` and prints
 its state's size per iteration at every ``--every`` iterations.
@@ -41,7 +44,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 from worker import checkpoint, runner  # noqa: E402
 from worker.checkpoint import Checkpoint, Resume  # noqa: E402
 from worker.experiment.local_resume import write_atomic  # noqa: E402
-from worker.journal import Journal, read_entries  # noqa: E402
+from worker.journal import Journal, cut_batches  # noqa: E402
 from worker.learners.declarations import ALGORITHMS  # noqa: E402
 from worker.settings import RunSettings  # noqa: E402
 
@@ -83,6 +86,7 @@ def side_run(settings: RunSettings, every: int, directory: Path) -> dict[str, An
     checkpoint.LogHash.add = timed_add  # type: ignore[method-assign]
     journal = Journal(directory / "episodes.journal")
     at: dict[str, Any] = {}
+    warm_up = warmed()
     began = time.process_time()
 
     def on_checkpoint(cp: Checkpoint) -> None:
@@ -105,32 +109,41 @@ def side_run(settings: RunSettings, every: int, directory: Path) -> dict[str, An
         "checkpoints": at["count"],
         "state_bytes": at["state"],
         "checkpointing": spent["checkpoints"] + spent["hash"],
+        "warm_up": warm_up,
     }
 
 
 def side_resume(settings: RunSettings, directory: Path, restore: bool) -> dict[str, Any]:
     """A resume from the files' checkpoint, stopped once back there: its CPU seconds."""
+    warm_up = warmed()
     began = time.process_time()
     cp = Checkpoint.from_bytes((directory / "checkpoint.json").read_bytes())
-    records = []
-    for _, batch in read_entries(directory / "episodes.journal"):
-        records.extend(batch.records())
-        if len(records) >= cp.iteration:
-            break
+    kept = cut_batches(directory / "episodes.journal", cp.iteration)  # as ``impb run --resume``
     state = (directory / "state.bin").read_bytes() if restore else None
-    back = {"now": False}
+    back: dict[str, float] = {}
 
-    def on_progress(p: runner.Progress) -> None:
-        back["now"] = back["now"] or p.iteration >= cp.iteration
+    def on_progress(p: runner.Progress) -> None:  # the first heartbeat back at the checkpoint
+        if p.iteration >= cp.iteration and "at" not in back:
+            back["at"] = time.process_time() - began
 
     out = runner.run(
         settings,
-        resume=Resume(cp, records[: cp.iteration], state),
+        resume=Resume.of_batches(cp, kept, state),
         on_progress=on_progress,
-        should_stop=lambda: back["now"],
+        should_stop=lambda: "at" in back,
     )
     assert out.iterations_done == cp.iteration, out.iterations_done
-    return {"cpu": time.process_time() - began}
+    return {"cpu": back["at"], "warm_up": warm_up}
+
+
+def warmed() -> float:
+    """Load the compiled kernels (numba's cache) as any process running a learner does first:
+    its CPU seconds, kept out of both the run's and the resumes' figures."""
+    from worker.warm import warm
+
+    t = time.process_time()
+    warm()
+    return time.process_time() - t
 
 
 def side(argv: list[str]) -> int:
@@ -167,7 +180,7 @@ def resumes(args: argparse.Namespace) -> None:
     )
     print(
         f"{'algorithm':<13}{'run s':>8}{'to cp s':>9}{'cps':>5}{'ckpt %':>8}{'restore s':>11}"
-        f"{'ratio':>8}{'replay s':>10}{'ratio':>8}{'state MB':>10}{'B/it':>7}"
+        f"{'ratio':>8}{'replay s':>10}{'ratio':>8}{'state MB':>10}{'B/it':>7}{'warm s':>8}"
     )
     for algorithm in args.algorithms:
         rows: dict[str, list[float]] = {}
@@ -188,13 +201,15 @@ def resumes(args: argparse.Namespace) -> None:
                 ("replay_ratio", 100 * replayed["cpu"] / r["cpu_to_checkpoint"]),
                 ("state", r["state_bytes"]),
                 ("per_it", r["state_bytes"] / r["iteration"]),
+                ("warm", restored["warm_up"]),
             ):
                 rows.setdefault(key, []).append(float(value))
         m = {k: statistics.median(v) for k, v in rows.items()}
         print(
             f"{algorithm:<13}{m['run']:>8.1f}{m['to']:>9.1f}{m['cps']:>5.0f}{m['share']:>7.2f}%"
             f"{m['restore']:>11.2f}{m['restore_ratio']:>7.1f}%{m['replay']:>10.1f}"
-            f"{m['replay_ratio']:>7.0f}%{m['state'] / 1e6:>10.1f}{m['per_it']:>7.0f}",
+            f"{m['replay_ratio']:>7.0f}%{m['state'] / 1e6:>10.1f}{m['per_it']:>7.0f}"
+            f"{m['warm']:>8.2f}",
             flush=True,
         )
     load = os.getloadavg()

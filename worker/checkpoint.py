@@ -1,34 +1,46 @@
-"""A run's checkpoint: the little that its stored episode log cannot give back, in an explicit,
-versioned, digest-verified format (JSON), never a pickle of live objects.
+"""A run's checkpoint: where the run got to, in an explicit, versioned, digest-verified format
+(JSON), with the run's state beside it (``worker.run_state``, a binary container:
+``worker.state_container``), never a pickle of live objects.
 
-Why so little. Everything a learner holds (episodic and procedural memory, nearest-neighbour
-indexes, interest trees with their splits, caches) is a function of the run's settings and its
-episode log, so a resumed run rebuilds it by *replaying* the stored log through the learner
-(``Learner.replay``: the same planning, hence the same random draws and the same queries and
-index rebuilds, with the recorded outcomes instead of an execution of the world). The checkpoint
-then only has to say where the run got to and let the resume prove it got back to exactly the
-same place:
+A resumed run gets its learner back by *restoring* that state: its episodic and procedural
+memory with their nearest-neighbour indexes (the levels rebuilt from their schedule), its
+interest model and trees, its generator and iteration (``Learner.state()``,
+``worker.learners.learner_state``), and the evaluator's folded distances. The state is
+megabytes (~1 KB an iteration), restored in a fraction of a second where replaying the log
+cost as long as the run took to get there. Replaying stays the fallback: for a learner without
+``state()``/``restore()`` (a plugin's may have none), or a state that is missing, does not
+verify or is not the one the checkpoint names (logged, and the log is replayed: the run is never
+lost). Replay (``Learner.replay``) makes the same plans again, hence the same random draws,
+queries and index rebuilds, with the recorded outcomes instead of an execution of the world.
+
+The checkpoint says where the run got to and lets the resume prove it got back to exactly the
+same place, whichever way:
 
 - ``iteration``: the number of leading records of the log the checkpoint covers;
 - ``rng``: the learner's ``numpy`` bit generator state after that iteration (PCG64: its 128-bit
   ``state`` and ``inc`` as decimal strings, so any JSON reader keeps them exact);
 - ``log_sha256``: a running SHA-256 over those records' outcomes (``LogHash``; their policies
-  and choices need no hash: the replay makes each plan again and compares it with the record);
-- ``curves``: the evaluations up to that iteration (the evaluator's state is cheaper to recompute
-  during the replay than to store: it is folded again at the same schedule points);
-- ``settings_sha256``: which run it belongs to.
+  and choices need no hash: a replay makes each plan again and compares it with the record,
+  and a restored state is the one the run had when it wrote them);
+- ``curves``: the evaluations up to that iteration (a restored run takes them from here; a
+  replay folds the evaluation again at the same schedule points and must find them);
+- ``settings_sha256``: which run it belongs to;
+- ``state`` (absent for a learner without one): ``{"sha256", "bytes"}`` of the run's state
+  container, so that a state that is not this checkpoint's is refused.
 
-After the replay the learner's generator state, the log's hash and the recomputed curves must all
-equal the checkpoint's, bit for bit, or the resume is refused (``CheckpointMismatch``) and the run
-starts over. The file is ``{"format", "version", "sha256", "body"}`` where ``sha256`` is the
-digest of the body's canonical JSON (sorted keys, no spaces); a file that does not parse, is of
-another format version or whose digest does not verify raises ``CheckpointError``.
+After a restore the learner's generator state must equal the checkpoint's and the kept log's
+hash the checkpoint's ``log_sha256`` (the records the server or the journal kept); after a
+replay the generator, the hash and the recomputed curves, bit for bit; or the resume is refused
+(``CheckpointMismatch``) and the run starts over. The file is ``{"format", "version", "sha256",
+"body"}`` where ``sha256`` is the digest of the body's canonical JSON (sorted keys, no spaces);
+a file that does not parse, is of another format version or whose digest does not verify raises
+``CheckpointError``. The ``state`` field is optional within version 1: a checkpoint written
+before it resumes by replay, and a worker that does not know it ignores it and replays.
 
-Replay re-plans rather than only re-learning because the state is not a function of the log's
-records alone: the nearest-neighbour indexes rebuild lazily when queried (so their layout, and
-the last bits of the distances they return, follow the run's queries), and the interest model
-files goals in normalized units that the log records only in raw units. A faster, learn-only
-replay would need the log to carry both (a normalized-goal column, the indexes' rebuild points).
+Cost: a checkpoint with its state costs a few milliseconds per megabyte to take, encode and
+write or upload, so the periodic ones come no sooner than ``CHECKPOINT_COST_FACTOR`` times the
+last one's cost after it (``worker.runner``): checkpointing stays under 1/51 of a run however
+large the state grows. A stop (SIGTERM, Ctrl-C) always checkpoints where it stops.
 
 The server imports this module (it verifies uploaded checkpoints), so it holds no learner code.
 """
@@ -43,7 +55,7 @@ from typing import Any
 
 import numpy as np
 
-from worker.protocol import EpisodeRecord, settings_json
+from worker.protocol import EpisodeBatch, EpisodeRecord, settings_json
 from worker.settings import RunSettings
 
 FORMAT = "impb-checkpoint"
@@ -51,9 +63,9 @@ FORMAT_VERSION = 1
 DEFAULT_CHECKPOINT_EVERY = 2500
 """Iterations between checkpoints: a checkpoint costs one upload (or fsync) of a few kilobytes
 plus a flush of the pending records; docs/service.md ("Checkpoints") gives the measured overhead."""
-CHECKPOINT_COST_FACTOR = 40.0
+CHECKPOINT_COST_FACTOR = 50.0
 """A periodic checkpoint comes no sooner than this many times the last one's cost (its state
-taken, written or uploaded) after it: checkpointing then costs under 1/41 of a run."""
+taken, written or uploaded) after it: checkpointing then costs under 1/51 of a run."""
 MAX_CHECKPOINT_BYTES = 1 << 20  # a checkpoint is a few kB; anything near this is not one
 
 
@@ -189,11 +201,29 @@ class Checkpoint:
 @dataclass(frozen=True)
 class Resume:
     """What a resumed run starts from: a verified checkpoint and the stored log up to it
-    (at least ``checkpoint.iteration`` records, in order; later ones are ignored)."""
+    (at least ``checkpoint.iteration`` records, in order; later ones are ignored), and the
+    run's state container the checkpoint names, when it was had (``None``: the log is replayed).
+
+    ``batches``: the same log as the batches it was stored in (``of_batches``), when the caller
+    has them: a restore then hashes their outcomes without making a record of each (a 25,000
+    record log is ~0.4 s of records, more than the restore itself); ``records`` are then made
+    from them only if the log is replayed."""
 
     checkpoint: Checkpoint
     records: Iterable[EpisodeRecord]
-    state: bytes | memoryview | None = None  # the state container the checkpoint names, if had
+    state: bytes | memoryview | None = None
+    batches: tuple[EpisodeBatch, ...] | None = None
+
+    @classmethod
+    def of_batches(
+        cls,
+        checkpoint: Checkpoint,
+        batches: Iterable[EpisodeBatch],
+        state: bytes | memoryview | None = None,
+    ) -> Resume:
+        kept = tuple(batches)
+        records = (record for batch in kept for record in batch.records())  # made when read
+        return cls(checkpoint, records, state, kept)
 
 
 def verify_resume(

@@ -74,17 +74,23 @@ def _entries(data: bytes) -> list[tuple[int, EpisodeBatch]]:
 def cut(path: Path, iterations: int) -> list[EpisodeRecord]:
     """Keep the journal's first ``iterations`` records (whole batches: a checkpoint ends one)
     and return them; raises ``ValueError`` when the journal holds fewer."""
-    records: list[EpisodeRecord] = []
-    keep = 0
+    return [record for batch in cut_batches(path, iterations) for record in batch.records()]
+
+
+def cut_batches(path: Path, iterations: int) -> list[EpisodeBatch]:
+    """``cut``, returning the kept records as the batches they were appended in."""
+    batches: list[EpisodeBatch] = []
+    n = keep = 0
     for end, batch in read_entries(path):
-        if len(records) >= iterations:
+        if n >= iterations:
             break
-        records.extend(batch.records())
+        batches.append(batch)
+        n += len(batch)
         keep = end
-    if len(records) != iterations:
-        raise ValueError(f"journal: {len(records)} records where the checkpoint needs {iterations}")
+    if n != iterations:
+        raise ValueError(f"journal: {n} records where the checkpoint needs {iterations}")
     with path.open("r+b") as fh:
         fh.truncate(keep)
         fh.flush()
         os.fsync(fh.fileno())
-    return records
+    return batches

@@ -22,11 +22,15 @@ CONTRACT (fixed; the server and the worker loop are written against it):
 - ``RunOutput.curves``, ``.analysis`` and ``.regions`` are JSON-ready dicts (formats below).
 
 Checkpoints (``worker.checkpoint``): with ``checkpoint_every=k`` and ``on_checkpoint``, the run
-flushes its pending records (``on_batch``) and then hands over a ``Checkpoint`` every ``k``
-iterations and when ``should_stop`` stops it; the records it covers have all been passed to
-``on_batch`` before. ``resume=Resume(checkpoint, records)`` replays those records through the
-learner (no world execution), checks that it is back at the checkpoint (``CheckpointMismatch``
-otherwise) and continues: ``on_batch`` then gets the records after the checkpoint only.
+flushes its pending records (``on_batch``) and then hands over a ``Checkpoint`` (with the run's
+state, ``Checkpoint.state``, when its learner has one) at multiples of ``k`` iterations, no
+sooner than ``checkpoint_cost_factor`` times the last checkpoint's cost after it, and when
+``should_stop`` stops it; the records it covers have all been passed to ``on_batch`` before.
+``resume=Resume(checkpoint, records, state)`` restores the state (``worker.run_state``) or, when
+there is none or it cannot be used (said in the ``worker.runner`` log), replays those records
+through the learner (no world execution); either way it checks that it is back at the
+checkpoint (``CheckpointMismatch`` otherwise) and continues: ``on_batch`` then gets the records
+after the checkpoint only.
 """
 
 from __future__ import annotations
@@ -261,8 +265,11 @@ class _Run:
         if why is not None:
             log.warning("state not used (%s): replaying the log to iteration %s", why, cp.iteration)
             return False
-        for _ in range(cp.iteration):  # the kept log, checked for order and length as read
-            self.log_hash.add(next(records).outcomes)
+        if resume.batches is not None:
+            self.hash_batches(resume.batches, cp.iteration)
+        else:
+            for _ in range(cp.iteration):  # the kept log, checked for order and length as read
+                self.log_hash.add(next(records).outcomes)
         if self.log_hash.hexdigest() != cp.log_sha256:
             raise CheckpointMismatch(
                 f"checkpoint at iteration {cp.iteration}: "
@@ -277,6 +284,22 @@ class _Run:
         log.info("resumed at iteration %s by restoring its state", cp.iteration)
         self.report(self.done)
         return True
+
+    def hash_batches(self, batches: tuple[EpisodeBatch, ...], upto: int) -> None:
+        """Hash the first ``upto`` records of the kept log's batches (the byte stream the
+        records' would give), checking that they are iterations 1..upto in order."""
+        n = 0
+        for batch in batches:
+            if n == upto:
+                break
+            k = min(len(batch), upto - n)
+            part = batch if k == len(batch) else batch.part(0, k)
+            if not np.array_equal(part.iteration, np.arange(n + 1, n + k + 1)):
+                raise CheckpointMismatch(f"stored log: records {n + 1}..{n + k} out of order")
+            self.log_hash.add(part.outcomes)
+            n += k
+        if n < upto:
+            raise CheckpointMismatch(f"stored log: {n} records, the checkpoint needs {upto}")
 
     def _restore_state(self, resume: Resume) -> str | None:
         """Restore the learner and the evaluator from the resume's state; why not, or None."""

@@ -147,6 +147,7 @@ def test_the_periodic_schedule_waits_for_forty_times_the_last_checkpoints_cost(
         on_checkpoint=cps.append,
         should_stop=stop,
         batch_size=1000,
+        checkpoint_cost_factor=40,
     )
     its = [cp.iteration for cp in cps]
     assert its[0] == 10 and all(b - a >= 80 for a, b in itertools.pairwise(its)), its

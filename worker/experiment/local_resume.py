@@ -31,8 +31,8 @@ from pydantic import ValidationError
 from worker.checkpoint import CHECKPOINT_COST_FACTOR, Checkpoint, CheckpointError, Resume
 from worker.errors import CliError
 from worker.experiment.results import read_settings
-from worker.journal import Journal, cut
-from worker.protocol import EpisodeBatch, EpisodeRecord, layout_of, settings_json
+from worker.journal import Journal, cut_batches
+from worker.protocol import EpisodeBatch, layout_of, settings_json
 from worker.settings import RunSettings
 from worker.state_container import Encoded
 
@@ -98,14 +98,14 @@ class LocalRun:
             return run
         try:
             cp = Checkpoint.from_bytes(path.read_bytes())
-            records = cut(directory / JOURNAL, cp.iteration)
+            kept = cut_batches(directory / JOURNAL, cp.iteration)
         except (CheckpointError, ValueError) as exc:
             run.log(f"checkpoint refused ({exc}): starting over from iteration 1")
             return run
         run.log(f"resuming from the checkpoint at iteration {cp.iteration}")
         state = directory / STATE
         data = state.read_bytes() if cp.state_sha256 is not None and state.exists() else None
-        run.resume = Resume(cp, records, data)  # the runner verifies the state, or replays
+        run.resume = Resume.of_batches(cp, kept, data)  # the runner verifies the state, or replays
         return run
 
     def log(self, message: str) -> None:
@@ -146,15 +146,16 @@ class LocalRun:
         checkpoint_cost_factor: float,
     ) -> tuple[Any, EpisodeBatch]:
         journal_path = self.directory / JOURNAL
-        kept: list[EpisodeRecord] = []
+        kept: tuple[EpisodeBatch, ...] = ()
         if self.resume is None:
             journal_path.unlink(missing_ok=True)
             (self.directory / CHECKPOINT).unlink(missing_ok=True)
             (self.directory / STATE).unlink(missing_ok=True)
         else:
-            kept = list(self.resume.records)
+            assert self.resume.batches is not None
+            kept = self.resume.batches
         layout = layout_of(self.settings)
-        batches = [EpisodeBatch.from_records(kept, layout)] if kept else []
+        batches = list(kept)
         journal = Journal(journal_path)
 
         def on_batch(batch: EpisodeBatch) -> None:
@@ -183,7 +184,7 @@ class LocalRun:
                 on_checkpoint=on_checkpoint,
                 resume=None
                 if self.resume is None
-                else Resume(self.resume.checkpoint, kept, self.resume.state),
+                else Resume.of_batches(self.resume.checkpoint, kept, self.resume.state),
                 checkpoint_cost_factor=checkpoint_cost_factor,
             )
         finally:

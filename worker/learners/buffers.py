@@ -96,9 +96,9 @@ class RowBuffer:
     # -- state (worker.learners.learner_state) ----------------------------------------------------
 
     def state(self) -> np.ndarray:
-        """The filled rows, a copy: what a restored buffer holds (its capacity is no state:
-        spare rows are never read)."""
-        return self._data[: self._n].copy()
+        """The filled rows (read-only; a view, not a copy: written rows never change), what a
+        restored buffer holds (its capacity is no state: spare rows are never read)."""
+        return self.readonly()
 
     def restore(self, rows: np.ndarray) -> None:
         """Hold exactly ``rows`` (of this buffer's row shape and dtype), in place: an index

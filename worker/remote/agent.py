@@ -7,12 +7,15 @@ numbers, buffered while the server is away and re-sent (the server stores a re-s
 Every call that fails because the server is away is retried with exponential backoff. SIGINT or
 SIGTERM stops the current run and gives it back to the queue, so nothing is left ``running``.
 
-Checkpoints: every ``checkpoint_every`` iterations and when stopped (SIGTERM: a batch system's
-preemption or time limit), the worker uploads its pending batches and then the run's checkpoint;
-the server keeps the stored log up to it. A later attempt (``Assignment.resume_from > 0``)
-downloads the checkpoint and the kept log, replays it (no world execution) and continues; one
-that cannot be used (it does not verify, another format version, or the log does not lead back
-to it) is discarded on the server and the run given back to start over, said in the log.
+Checkpoints: every ``checkpoint_every`` iterations (the runner's adaptive schedule) and when
+stopped (SIGTERM: a batch system's preemption or time limit), the worker uploads its pending
+batches, then the run's state (streamed) and then the checkpoint naming it; the server keeps the
+stored log up to it. A later attempt (``Assignment.resume_from > 0``) downloads the checkpoint,
+the kept log and the state, restores the state (or replays the log, no world execution, when
+the state is missing or does not verify) and continues; a checkpoint that cannot be used (it
+does not verify, another format version, or the log does not lead back to it) is discarded on
+the server and the run given back to start over, said in the log. A state that is not stored
+costs only the replay: the checkpoint is still uploaded.
 """
 
 from __future__ import annotations
@@ -45,7 +48,7 @@ from worker.checkpoint import (
 )
 from worker.errors import one_line, one_line_validation
 from worker.journal import parse_entries
-from worker.protocol import EpisodeBatch, EpisodeRecord
+from worker.protocol import EpisodeBatch
 from worker.remote.client import (
     Assignment,
     AuthError,
@@ -367,9 +370,7 @@ class Agent:
             cp = Checkpoint.from_bytes(self._retry(lambda: self.client.download_checkpoint(a)))
             data, next_seq = self._retry(lambda: self.client.download_kept_log(a))
             batches = parse_entries(data)
-            records: list[EpisodeRecord] = []
-            for batch in batches:
-                records.extend(batch.records())
+            kept = sum(len(batch) for batch in batches)
         except (CheckpointError, ValueError) as exc:
             self._start_over(a, str(exc))
             return None
@@ -378,16 +379,15 @@ class Agent:
             if not isinstance(exc, LeaseLost):
                 self._start_over(a, str(exc))
             return None
-        if cp.iteration != a.resume_from or len(records) != a.resume_from:
+        if cp.iteration != a.resume_from or kept != a.resume_from:
             self._start_over(
                 a,
-                f"checkpoint at {cp.iteration}, {len(records)} kept records, "
-                f"resume_from {a.resume_from}",
+                f"checkpoint at {cp.iteration}, {kept} kept records, resume_from {a.resume_from}",
             )
             return None
         log.info("run %s: resuming from the checkpoint at iteration %s", a.run_id, cp.iteration)
         uploader.seq = next_seq if next_seq > 0 else len(batches)
-        return Resume(cp, records, self._download_state(a, cp))
+        return Resume.of_batches(cp, batches, self._download_state(a, cp))
 
     def _download_state(self, a: Assignment, cp: Checkpoint) -> bytes | None:
         """The state the checkpoint names, or None (none, or it could not be fetched: logged,
