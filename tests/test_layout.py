@@ -250,6 +250,7 @@ NN_MAY_IMPORT: dict[str, set[str]] = {
     "search": set(),
     "build": {"search"},
     "index": {"search", "build"},
+    "index_state": {"index"},  # a GroupedIndex's state (its levels rebuilt through index)
 }
 
 
@@ -282,7 +283,9 @@ WORKER_LAYERS: tuple[frozenset[str], ...] = (
     frozenset({"cli", "warm", "testing"}),
     frozenset({"remote", "experiment"}),
     frozenset({"runner"}),
+    frozenset({"run_state"}),
     frozenset({"learners", "evaluation"}),
+    frozenset({"state_container"}),
     frozenset({"checkpoint", "journal", "cells"}),
     frozenset({"protocol", "grid"}),
     frozenset({"settings"}),
@@ -351,6 +354,7 @@ SERVER_MAY_IMPORT = {
     "worker.grid",
     "worker.cells",
     "worker.checkpoint",
+    "worker.state_container",
     "worker.journal",
     "worker.errors",
     "worker.world.spaces",
@@ -598,6 +602,8 @@ SESSION_HELPERS = {
     "queue.leased_run",
     "queue.transition",
     "queue.touch_worker",
+    "run_states.keep_only",
+    "run_states.drop",
 }
 
 

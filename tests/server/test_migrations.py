@@ -553,3 +553,37 @@ def test_0009_refuses_to_rebuild_with_foreign_keys_on(tmp_path) -> None:
         assert _snapshot(engine) == before
     finally:
         engine.dispose()
+
+
+def test_0013_adds_the_state_table_beside_the_checkpoints_and_downgrades_to_0012(
+    db_url: str,
+) -> None:
+    """0013 only adds ``run_state_chunks`` (a run's state in pieces, deleted with its run),
+    leaving the other tables as they were; the downgrade drops it and nothing else."""
+    engine = make_engine(db_url)
+    try:
+        migrate.upgrade(engine, "0012")
+        with engine.begin() as conn:
+            assert "run_state_chunks" not in inspect(conn).get_table_names()
+            before = {t: _count(conn, t) for t in inspect(conn).get_table_names()}
+        migrate.upgrade(engine)
+        with engine.connect() as conn:
+            tables = inspect(conn).get_table_names()
+            assert "run_state_chunks" in tables
+            columns = {c["name"] for c in inspect(conn).get_columns("run_state_chunks")}
+            assert columns == {"run_id", "sha256", "seq", "data"}
+            fks = inspect(conn).get_foreign_keys("run_state_chunks")
+            assert [(f["referred_table"], f["options"].get("ondelete")) for f in fks] == [
+                ("runs", "CASCADE")
+            ]
+            assert {t: _count(conn, t) for t in before} == before
+        _downgrade(engine, "0012")
+        with engine.connect() as conn:
+            assert migrate.current_revision(conn) == "0012"
+            assert set(inspect(conn).get_table_names()) == set(before)
+    finally:
+        engine.dispose()
+
+
+def _count(conn: Any, table: str) -> int:
+    return int(conn.execute(text(f'SELECT COUNT(*) FROM "{table}"')).scalar_one())

@@ -26,6 +26,7 @@ VARIABLES: dict[str, tuple[str, str, Any]] = {
     "IMPB_AUTO_UPGRADE": ("false", "auto_upgrade", False),
     "IMPB_MAX_BODY_BYTES": ("1000000", "max_body_bytes", 1_000_000),
     "IMPB_MAX_SMALL_BODY_BYTES": ("2048", "max_small_body_bytes", 2048),
+    "IMPB_MAX_STATE_BYTES": ("4096", "max_state_bytes", 4096),
     "IMPB_LOGIN_CODE_SECONDS": ("60", "login_code_seconds", 60.0),
     "IMPB_LOGIN_SESSION_SECONDS": ("3600", "login_session_seconds", 3600.0),
     "IMPB_RUN_LOG_BYTES": ("4096", "run_log_bytes", 4096),

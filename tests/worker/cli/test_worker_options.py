@@ -11,7 +11,7 @@ from typing import Any
 
 import pytest
 
-from worker.checkpoint import DEFAULT_CHECKPOINT_EVERY
+from worker.checkpoint import CHECKPOINT_COST_FACTOR, DEFAULT_CHECKPOINT_EVERY
 from worker.cli import worker as worker_cli
 from worker.cli.main import build_parser
 from worker.remote import agent, slurm
@@ -33,6 +33,13 @@ WORKER_OPTIONS: dict[str, tuple[Any, str | None, str | None, str | None]] = {
         "non_negative_int",
         "N",
         f"iterations between checkpoints (default {DEFAULT_CHECKPOINT_EVERY}; 0: none)",
+    ),
+    "--checkpoint-cost-factor": (
+        CHECKPOINT_COST_FACTOR,
+        "non_negative_float",
+        "F",
+        "a periodic checkpoint no sooner than F times the last one's cost after it "
+        f"(default {CHECKPOINT_COST_FACTOR:g}; 0: at every --checkpoint-every)",
     ),
     "--max-runs": (None, "positive_int", None, "exit after this many runs"),
     "--idle-exit": (None, "float", "SECONDS", "exit after this long without a run"),
