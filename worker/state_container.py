@@ -111,7 +111,8 @@ def digest_of(data: bytes | memoryview) -> str:
 
 
 def decode(data: bytes | memoryview, expect_sha256: str | None = None) -> Any:
-    """The state in ``data``, verified (and, with ``expect_sha256``, that it is that one)."""
+    """The state in ``data``, verified (and, with ``expect_sha256``, that it is that one); its
+    arrays are read-only views of ``data`` (no second copy of megabytes)."""
     view = memoryview(data)
     if len(view) < _FIXED + DIGEST_BYTES:
         raise CheckpointError(f"state: {len(view)} bytes, shorter than any state (truncated)")
@@ -192,8 +193,10 @@ def _array(entry: dict[str, Any], data: memoryview) -> np.ndarray:
         raise ValueError(f"shape {list(shape)} of {nbytes} bytes")
     if offset < 0 or offset % ALIGN or offset + nbytes > len(data):
         raise ValueError(f"an array at {offset} of {nbytes} bytes")
-    out = np.frombuffer(data, dtype=dtype, count=math.prod(shape), offset=offset)
-    return out.reshape(shape).astype(dtype.newbyteorder("="), copy=True)
+    out = np.frombuffer(data, dtype=dtype, count=math.prod(shape), offset=offset).reshape(shape)
+    if dtype.byteorder == "<" and not np.little_endian:  # pragma: no cover - a big-endian host
+        return out.astype(dtype.newbyteorder("="))
+    return out  # a read-only view of ``data``: a restore copies what it keeps
 
 
 def _raw(a: np.ndarray) -> memoryview:
