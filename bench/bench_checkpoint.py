@@ -14,7 +14,9 @@ replaying the log, each stopped once back at the checkpoint (reading the checkpo
 cut back to it and the state, as ``impb run --resume`` does). Each process first loads the
 compiled kernels (numba's cache, as any run does first): that warm-up is printed apart and kept
 out of the run's and the resumes' figures. Printed: the run's CPU time to that checkpoint, the
-two resumes' CPU times and their ratios to it, checkpointing's share of the run's CPU (the log's
+resume's reading of its files (checkpoint, kept log, state: what a worker downloads and parses
+instead), the two resumes' CPU times from there and their ratios to it (the restore's also with
+the reading), checkpointing's share of the run's CPU (the log's
 running hash and every checkpoint's state, encoding and writing), the state's bytes and bytes
 per iteration; medians, with the load average beside them. Times are CPU seconds
 (``time.process_time``) of the process measured: the machine may be shared.
@@ -120,6 +122,7 @@ def side_resume(settings: RunSettings, directory: Path, restore: bool) -> dict[s
     cp = Checkpoint.from_bytes((directory / "checkpoint.json").read_bytes())
     kept = cut_batches(directory / "episodes.journal", cp.iteration)  # as ``impb run --resume``
     state = (directory / "state.bin").read_bytes() if restore else None
+    loaded = time.process_time() - began
     back: dict[str, float] = {}
 
     def on_progress(p: runner.Progress) -> None:  # the first heartbeat back at the checkpoint
@@ -133,7 +136,7 @@ def side_resume(settings: RunSettings, directory: Path, restore: bool) -> dict[s
         should_stop=lambda: "at" in back,
     )
     assert out.iterations_done == cp.iteration, out.iterations_done
-    return {"cpu": back["at"], "warm_up": warm_up}
+    return {"cpu": back["at"], "load": loaded, "warm_up": warm_up}
 
 
 def warmed() -> float:
@@ -179,8 +182,9 @@ def resumes(args: argparse.Namespace) -> None:
         f"load {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}"
     )
     print(
-        f"{'algorithm':<13}{'run s':>8}{'to cp s':>9}{'cps':>5}{'ckpt %':>8}{'restore s':>11}"
-        f"{'ratio':>8}{'replay s':>10}{'ratio':>8}{'state MB':>10}{'B/it':>7}{'warm s':>8}"
+        f"{'algorithm':<13}{'run s':>7}{'to cp s':>8}{'cps':>4}{'ckpt %':>7}{'read s':>7}"
+        f"{'restore s':>10}{'ratio':>7}{'+read':>7}{'replay s':>9}{'ratio':>6}{'state MB':>9}"
+        f"{'B/it':>6}{'warm s':>7}"
     )
     for algorithm in args.algorithms:
         rows: dict[str, list[float]] = {}
@@ -190,26 +194,35 @@ def resumes(args: argparse.Namespace) -> None:
                 r = measure("run", algorithm, args, d)
                 restored = measure("restore", algorithm, args, d)
                 replayed = measure("replay", algorithm, args, d)
+            to = r["cpu_to_checkpoint"]
             for key, value in (
                 ("run", r["cpu"]),
                 ("to", r["cpu_to_checkpoint"]),
                 ("cps", r["checkpoints"]),
                 ("share", 100 * r["checkpointing"] / r["cpu"]),
-                ("restore", restored["cpu"]),
-                ("restore_ratio", 100 * restored["cpu"] / r["cpu_to_checkpoint"]),
-                ("replay", replayed["cpu"]),
-                ("replay_ratio", 100 * replayed["cpu"] / r["cpu_to_checkpoint"]),
+                ("read", restored["load"]),
+                ("restore", restored["cpu"] - restored["load"]),
+                (
+                    "restore_ratio",
+                    100 * (restored["cpu"] - restored["load"]) / r["cpu_to_checkpoint"],
+                ),
+                ("total_ratio", 100 * restored["cpu"] / to),
+                ("replay", replayed["cpu"] - replayed["load"]),
+                (
+                    "replay_ratio",
+                    100 * (replayed["cpu"] - replayed["load"]) / r["cpu_to_checkpoint"],
+                ),
                 ("state", r["state_bytes"]),
                 ("per_it", r["state_bytes"] / r["iteration"]),
                 ("warm", restored["warm_up"]),
             ):
                 rows.setdefault(key, []).append(float(value))
-        m = {k: statistics.median(v) for k, v in rows.items()}
+        m = {k: statistics.median(v) for k, v in rows.items()}  # each column's own median
         print(
-            f"{algorithm:<13}{m['run']:>8.1f}{m['to']:>9.1f}{m['cps']:>5.0f}{m['share']:>7.2f}%"
-            f"{m['restore']:>11.2f}{m['restore_ratio']:>7.1f}%{m['replay']:>10.1f}"
-            f"{m['replay_ratio']:>7.0f}%{m['state'] / 1e6:>10.1f}{m['per_it']:>7.0f}"
-            f"{m['warm']:>8.2f}",
+            f"{algorithm:<13}{m['run']:>7.1f}{m['to']:>8.1f}{m['cps']:>4.0f}{m['share']:>6.2f}%"
+            f"{m['read']:>7.2f}{m['restore']:>10.2f}{m['restore_ratio']:>6.1f}%"
+            f"{m['total_ratio']:>6.1f}%{m['replay']:>9.1f}{m['replay_ratio']:>5.0f}%"
+            f"{m['state'] / 1e6:>9.1f}{m['per_it']:>6.0f}{m['warm']:>7.2f}",
             flush=True,
         )
     load = os.getloadavg()
