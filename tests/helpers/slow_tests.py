@@ -27,6 +27,7 @@ SLOW_BY_FILE: dict[str, dict[str, float]] = {
     },
     "tests/reliability/test_resume_server.py": {
         "test_a_stored_checkpoint_that_no_longer_verifies_means_starting_over": 31,
+        "test_a_stored_state_that_does_not_verify_means_replaying_the_kept_log": 31,
         "test_killed_three_times_and_resumed_by_other_workers_is_the_uninterrupted_run": 100,
     },
     "tests/reliability/test_serve_workers.py": {
