@@ -6,7 +6,7 @@ A resumed run gets its learner back by *restoring* that state: its episodic and 
 memory with their nearest-neighbour indexes (the levels rebuilt from their schedule), its
 interest model and trees, its generator and iteration (``Learner.state()``,
 ``worker.learners.learner_state``), and the evaluator's folded distances. The state is
-megabytes (~1 KB an iteration), restored in a fraction of a second where replaying the log
+megabytes (470-750 bytes an iteration), restored in a fraction of a second where replaying the log
 cost as long as the run took to get there. Replaying stays the fallback: for a learner without
 ``state()``/``restore()`` (a plugin's may have none), or a state that is missing, does not
 verify or is not the one the checkpoint names (logged, and the log is replayed: the run is never

@@ -1,7 +1,7 @@
 """The binary container of a learner's state (``Learner.state()``): versioned, digest-verified,
 no pickle, readable by any language.
 
-Why not JSON: a state is megabytes of arrays (~1 KB an iteration); their raw bytes are written
+Why not JSON: a state is megabytes of arrays (under 1 KB an iteration); their raw bytes are written
 and read at memory speed, and sizes and dtypes stay exact. Why not ``np.savez``: its ``.npy``
 members allow pickled objects and its zip layout has no digest over the whole.
 

@@ -251,7 +251,7 @@ class RunCheckpoint(Base):
 
 
 class RunStateChunk(Base):
-    """A run's state (``worker.state_container``, megabytes: ~1 KB an iteration) in pieces of
+    """A run's state (``worker.state_container``, megabytes: under 1 KB an iteration) in pieces of
     at most ``server.stores.run_states.CHUNK_BYTES``, so that it is written as it arrives and
     served one piece in memory at a time; keyed by its digest, which its checkpoint names
     (``server.stores.run_states``). A run keeps the state of its checkpoint, and at most one

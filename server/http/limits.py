@@ -12,7 +12,7 @@ matched on the path before routing):
   ``split_threshold = 2`` holds tens of thousands of leaves, several MB).
 
 A run's state ``PUT /api/worker/runs/{id}/checkpoint/state`` has a limit of its own,
-``max_state_bytes`` (4 GiB: ~1 KB an iteration, 1 GB at 1,000,000 iterations), and its route
+``max_state_bytes`` (4 GiB; IM-PB's is ~750 MB at 1,000,000 iterations), and its route
 stores it as it arrives (``server.stores.run_states``), never buffering it whole.
 
 A pure ASGI middleware behind authentication (``server.http.gate``: nobody is read for before their

@@ -3,8 +3,8 @@ state before the checkpoint that names it, and the attempt that resumes the run 
 (``server.stores.checkpoints``; docs/service.md, "Checkpoints").
 
 Where: in the database, in pieces of at most ``CHUNK_BYTES`` (``RunStateChunk``), keyed by the
-run and the state's digest. A state is megabytes (~1 KB an iteration: 25 MB at 25,000
-iterations, 1 GB at 1,000,000); in pieces it is written as the upload arrives and served one
+run and the state's digest. A state is megabytes (under 1 KB an iteration: ~19 MB at
+25,000 iterations, ~750 MB at 1,000,000 for IM-PB); in pieces it is written as the upload arrives and served one
 piece in memory at a time, each in a transaction of its own, and it lives and goes with its run
 as the episode log does (deleted with it, backed up with it, on SQLite and PostgreSQL alike).
 
