@@ -116,8 +116,8 @@ class Settings(BaseSettings):
         MAX_STATE_BYTES,
         gt=0,
         description="largest run state a worker may upload with its checkpoint (413 above); a "
-        "state is under 1 KB an iteration (~19 MB at 25,000 iterations, ~750 MB at 1,000,000), stored "
-        "in the database in 1 MiB pieces as it arrives",
+        "state is under 1 KB an iteration (~19 MB at 25,000 iterations, ~750 MB at "
+        "1,000,000), stored in the database in 1 MiB pieces as it arrives",
     )
     max_small_body_bytes: int = Field(
         MAX_SMALL_BODY_BYTES,

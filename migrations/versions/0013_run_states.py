@@ -5,10 +5,9 @@ Revises: 0012
 
 A checkpoint (``run_checkpoints``) names the run's state by digest and size; the state itself
 (``worker.state_container``, under 1 KB an iteration: ~19 MB at 25,000 iterations, ~750 MB at
-1,000,000)
-is stored in pieces in ``run_state_chunks``, written as the upload arrives and read back one
-piece at a time (``server.stores.run_states``). A new table only: nothing stored before is
-touched, and a checkpoint stored before names no state (its resume replays the log).
+1,000,000) is stored in pieces in ``run_state_chunks``, written as the upload arrives and read
+back one piece at a time (``server.stores.run_states``). A new table only: nothing stored before
+is touched, and a checkpoint stored before names no state (its resume replays the log).
 
 ``downgrade`` drops the table: revision 0012's schema, whose checkpoints still resume (by
 replay).

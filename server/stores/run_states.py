@@ -3,10 +3,11 @@ state before the checkpoint that names it, and the attempt that resumes the run 
 (``server.stores.checkpoints``; docs/service.md, "Checkpoints").
 
 Where: in the database, in pieces of at most ``CHUNK_BYTES`` (``RunStateChunk``), keyed by the
-run and the state's digest. A state is megabytes (under 1 KB an iteration: ~19 MB at
-25,000 iterations, ~750 MB at 1,000,000 for IM-PB); in pieces it is written as the upload arrives and served one
-piece in memory at a time, each in a transaction of its own, and it lives and goes with its run
-as the episode log does (deleted with it, backed up with it, on SQLite and PostgreSQL alike).
+run and the state's digest. A state is megabytes (under 1 KB an iteration: ~19 MB at 25,000
+iterations, ~750 MB at 1,000,000 for IM-PB); in pieces it is written as the upload arrives and
+served one piece in memory at a time, each in a transaction of its own, and it lives and goes
+with its run as the episode log does (deleted with it, backed up with it, on SQLite and
+PostgreSQL alike).
 
 What is kept: the state that the run's checkpoint names, and at most one uploaded since (the
 next checkpoint's, until it arrives). Storing a checkpoint drops every other; discarding it, or
