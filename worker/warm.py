@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
-from worker.evaluation import weighted_search
+from worker.evaluation import cell_search, weighted_search
 from worker.learners import interest_tree, regression
 from worker.learners.nn import build, index
 from worker.world import world
@@ -22,7 +22,8 @@ WARM_UPS: tuple[Callable[[], None], ...] = (
     index.warm,  # its searches, through the index
     interest_tree.warm,  # the interest model's region trees
     regression.warm,  # the local linear regression and its solvers
-    weighted_search.warm,  # the policy-size analysis' search
+    weighted_search.warm,  # the policy-size analysis' tree
+    cell_search.warm,  # and its search, a grid cell of goals at a time
 )
 
 

@@ -3,10 +3,11 @@
 For every goal, the entry the learner would choose is the one of least
 ``perf = dn(outcome, goal) * gamma ** size`` (docs/model.md, "Distance and performance").
 Brute force costs goals x entries (10^6 x 10^5 in Omega0); instead one k-d tree holds every
-entry of the space and a compiled branch-and-bound search per goal finds the least
-``dist * gamma ** size`` (``worker.evaluation.weighted_search``, which says why its answers are
-exact). Several values of
-gamma can be read in the same traversal (``best_sizes_readings``, ``analyse_readings``): a second
+distinct outcome of the space (``worker.evaluation.weighted_search``), the goals are grouped
+into the cells of a grid, and for each cell one compiled descent of the tree finds the few
+entries that can win in it, which the cell's goals alone then compare
+(``worker.evaluation.cell_search``, which says why its answers are exact). Several values of
+gamma are read in the same traversal (``best_sizes_readings``, ``analyse_readings``): a second
 reading costs a fraction of the first.
 
 Ties (equal perf between sizes, e.g. the same outcome reached by a policy and its extension with
@@ -23,11 +24,11 @@ from typing import Any
 
 import numpy as np
 
-from worker.evaluation.weighted_search import LEAF_SIZE, build_tree, least_weighted
+from worker.evaluation.cell_search import cells_per_side, least_weighted_cells, sort_into_cells
+from worker.evaluation.weighted_search import LEAF_SIZE, build_tree
 from worker.numerics.elementary import integer_powers
 from worker.world.spaces import SPACES, OutcomeSpace
 
-_CELLS = 16  # cells per dimension of the spatial order of the goals
 _THREADED = 20_000  # fewer goals than this run in one thread: spawning costs more than it saves
 
 
@@ -50,22 +51,6 @@ def _check_memory(
     return outcomes, sizes.astype(np.int64)
 
 
-def _spatial_order(points01: np.ndarray) -> np.ndarray:
-    """A permutation putting points of the same coarse grid cell next to each other.
-
-    Cell numbers fit 16 bits up to 4 dimensions, where numpy's stable sort is a radix sort
-    (a fifth of the cost of sorting 64-bit keys); wider spaces use 64-bit keys.
-    """
-    dtype = np.uint16 if _CELLS ** points01.shape[1] <= 1 << 16 else np.int64
-    cells = np.clip(points01 * _CELLS, 0, _CELLS - 1).astype(dtype)
-    key: np.ndarray = np.zeros(len(points01), dtype=dtype)
-    scale: Any = dtype(_CELLS)
-    for column in cells.T:
-        key = key * scale + column
-    permutation: np.ndarray = np.argsort(key, kind="stable")
-    return permutation
-
-
 def _weights(gammas: Sequence[float], sizes: np.ndarray) -> np.ndarray:
     """``gamma ** size`` per gamma and entry ``(len(gammas), m)``, as the memories compute it
     (repeated multiplication: libm's ``pow`` differs by CPU)."""
@@ -79,6 +64,25 @@ def _weights(gammas: Sequence[float], sizes: np.ndarray) -> np.ndarray:
             raise ValueError(f"gamma ** {top} overflows (gamma {gamma})")
         weights[w] = powers[sizes]
     return weights
+
+
+def _shortest_of_each_outcome(x: np.ndarray, sizes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """One entry per distinct outcome, of its smallest size (outcomes in a stable order).
+
+    A memory repeats outcomes (a policy and its extensions that leave an object where it was:
+    a fifth of Omega2's entries are distinct in an IM-PB run). Entries at the same point have
+    the same distance to any goal; with every ``gamma >= 1`` the smallest size has the least
+    weight under every reading, so its perf is never above the others' and a tie goes to it:
+    the others can never be chosen, and leaving them out changes no answer.
+    """
+    if len(x) < 2:
+        return x, sizes
+    by_point = np.lexsort((sizes, *x.T[::-1]))  # by coordinates, then size: the first is least
+    xs = x[by_point]
+    first = np.ones(len(xs), dtype=bool)
+    first[1:] = (xs[1:] != xs[:-1]).any(axis=1)
+    keep = np.sort(by_point[first])  # the memory's own order, as if the others were absent
+    return np.ascontiguousarray(x[keep]), sizes[keep]
 
 
 def best_sizes_readings(
@@ -101,6 +105,8 @@ def best_sizes_readings(
         return chosen
     # Normalized units; the common 1/sqrt(dim) of dn does not change the argmin and is dropped.
     x = space.normalize(outcomes)
+    if min(gammas) >= 1:
+        x, sizes = _shortest_of_each_outcome(x, sizes)
     weights = _weights(gammas, sizes)
     order, start, end, children, lo, hi, least = build_tree(x, weights, LEAF_SIZE)
     tree: Tree = (
@@ -114,19 +120,26 @@ def best_sizes_readings(
         hi,
         least,
     )
-    g01 = space.normalize(goals)
-    permutation = _spatial_order(g01)  # consecutive goals walk the same part of the tree
-    g = np.ascontiguousarray(g01[permutation])
-    found = np.empty((len(gammas), len(g)), dtype=np.int64)
-    threads = 1 if len(g) < _THREADED else (os.cpu_count() or 1) if workers == -1 else workers
+    g01 = np.ascontiguousarray(space.normalize(goals))
+    # Goals grouped by grid cell: one descent of the tree per cell finds the entries that can
+    # win in it, which the cell's goals alone then compare (``cell_search``).
+    by_cell, offsets = sort_into_cells(g01, cells_per_side(len(g01), space.dim))
+    cells = len(offsets) - 1
+    threads = 1 if len(g01) < _THREADED else (os.cpu_count() or 1) if workers == -1 else workers
     if threads == 1:
-        least_weighted(*tree, g, found)
+        least_weighted_cells(*tree, g01, by_cell, offsets, 0, cells, chosen)
     else:
-        cuts = np.linspace(0, len(g), threads + 1).astype(np.int64)
-        parts = [(g[a:b], found[:, a:b]) for a, b in pairwise(cuts)]
+        # Each thread its own cells, hence its own goals' columns: no two write the same one.
+        cuts = np.linspace(0, cells, threads + 1).astype(np.int64)
         with ThreadPoolExecutor(threads) as pool:
-            list(pool.map(lambda part: _search_into(tree, *part), parts))
-    chosen[:, permutation] = found
+            list(
+                pool.map(
+                    lambda cut: least_weighted_cells(
+                        *tree, g01, by_cell, offsets, int(cut[0]), int(cut[1]), chosen
+                    ),
+                    pairwise(cuts),
+                )
+            )
     return chosen
 
 
@@ -140,14 +153,7 @@ Tree = tuple[
     np.ndarray,
     np.ndarray,
     np.ndarray,
-]  # the arguments of ``least_weighted`` before the goals: points, weights, sizes, the nodes
-
-
-def _search_into(tree: Tree, goals: np.ndarray, out: np.ndarray) -> None:
-    """One thread's share of the goals, into its columns of the answer (a view)."""
-    part = np.empty(out.shape, dtype=np.int64)
-    least_weighted(*tree, np.ascontiguousarray(goals), part)
-    out[:] = part
+]  # the tree's arguments of the searches, before the goals: points, weights, sizes, the nodes
 
 
 def best_sizes(

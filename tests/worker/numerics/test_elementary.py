@@ -96,14 +96,16 @@ x = rng.random((10, 2)); goal = rng.random(2); d = np.sort(np.linalg.norm(x - go
 local_linear_regression(goal, x, rng.random((10, 5)), d)
 symmetric_solve.pseudo_inverse_last_row(np.eye(3), np.ones((3, 2)), np.empty(2))
 elementary.exp_array(np.ones(3)); elementary.sincos_array(np.ones(3))
-from worker.evaluation import analysis, weighted_search
+from worker.evaluation import analysis, cell_search, weighted_search
 from worker.world.spaces import SPACES
 analysis.best_sizes(rng.random((40, 3)), rng.integers(1, 5, 40), SPACES[0], 1.2, rng.random((9, 3)))
 fma = re.compile(r"\bv?f(n)?m(add|sub)(\d+)?[sp]d\b")
 kernels = [_predict, kinematics._rollout, elementary._exp_into, elementary._sincos_into,
            symmetric_solve.cholesky_last_row, symmetric_solve.pseudo_inverse_last_row]
-kernels += [v for v in vars(contacts).values() if isinstance(v, numba.core.registry.CPUDispatcher)]
-kernels += [weighted_search.build_tree, weighted_search.least_weighted]
+CPUDispatcher = numba.core.registry.CPUDispatcher
+kernels += [v for v in vars(contacts).values() if isinstance(v, CPUDispatcher)]
+kernels += [weighted_search.build_tree]
+kernels += [v for v in vars(cell_search).values() if isinstance(v, CPUDispatcher)]
 found = {k.py_func.__name__: sum(len(fma.findall(a)) for a in k.inspect_asm().values())
          for k in kernels}
 
