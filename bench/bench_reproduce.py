@@ -1,43 +1,81 @@
-"""Benchmark of the paper's experiment as ``impb reproduce`` runs it: wall and CPU seconds.
+"""Benchmark of the paper's experiment as ``impb reproduce`` runs it: CPU and wall seconds.
 
     .venv/bin/python -m bench.bench_reproduce [--seeds 5] [--iterations 25000] [--jobs 2]
-        [--analyse IM-PB|all|none] [--out DIR]
+        [--analyse IM-PB|all|none] [--repeat 1] [--reference [COMMIT]] [--no-split]
 
 Runs ``worker.experiment.reproduce.reproduce`` (4 algorithms x ``--seeds`` runs of
 ``--iterations``, their evaluations, the policy-size analyses of 3 x 1,000,000 goals
-``--analyse`` asks for, the summary and the figures) on ``--jobs`` processes into a temporary
-directory (or ``--out``), and prints the wall time, the CPU time of this process and its pool's
-processes together, each run's seconds (the run's own clock, its analysis included) by
-algorithm, and the load average before and after (the machine may be shared: CPU time is the
-steadier figure).
-Target: 20 runs x 25,000 iterations on 2 processes <= 100 s (goal 60 s).
+``--analyse`` asks for, the summary, the claims and the figures) on ``--jobs`` processes into a
+temporary directory, in a process of its own (``bench/reproduce_driver.py``), and prints its CPU
+seconds (that process and its pool's, start-up included) and wall seconds. With ``--reference``
+the same experiment at ``COMMIT`` (47337ee, issue 27's "today", by default: a worktree under
+``.bench/``, ``bench.reference_tree``) runs too, interleaved with this tree's, ``--repeat``
+times each; printed then: the medians, the ratio new/old and whether both sides' results (final
+errors, curves, histograms, the claims' verdicts) are the same, bit for bit (a digest of each).
+
+The split (unless ``--no-split``): one run of each algorithm in a process of its own
+(``bench/reproduce_split.py``), its CPU seconds in start-up, learning (the learner and the
+world), evaluation, analysis and batches, and those times the experiment's runs, so that what
+remains besides the learners shows. The load average is printed before and after (the machine
+may be shared: CPU time is the steadier figure; a loaded machine inflates it too).
+Target (issue 27, item 6): <= 75 s of CPU (147.3 s at 47337ee on the developers' machine).
 """
 
 from __future__ import annotations
 
 import argparse
-import io
 import json
 import os
-import resource
+import statistics
+import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-os.environ.setdefault("OMP_NUM_THREADS", "1")
-os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
-from worker.experiment.reproduce import reproduce
-from worker.experiment.results import run_dir
-from worker.learners.declarations import ALGORITHMS
+from bench.reference_tree import REFERENCE, ROOT, checkout
+
+HERE = Path(__file__).resolve().parent
+ALGORITHMS = ("IM-PB", "SAGG-RIAC", "Random-PB", "RandomPolicy")
+PARTS = ("startup", "learning", "evaluation", "analysis", "batches")
+ENV = {**os.environ, "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
 
 
-def _cpu() -> float:
-    own = resource.getrusage(resource.RUSAGE_SELF)
-    children = resource.getrusage(resource.RUSAGE_CHILDREN)  # the pool, once it has shut down
-    return own.ru_utime + own.ru_stime + children.ru_utime + children.ru_stime
+def _json(cmd: list[str], cwd: Path) -> dict[str, float | str]:
+    done = subprocess.run(cmd, stdout=subprocess.PIPE, text=True, check=True, env=ENV, cwd=cwd)
+    result: dict[str, float | str] = json.loads(done.stdout.strip().splitlines()[-1])
+    return result
+
+
+def _experiment(root: Path, args: argparse.Namespace) -> dict[str, float | str]:
+    with tempfile.TemporaryDirectory() as out:
+        cmd = [sys.executable, str(HERE / "reproduce_driver.py"), str(root), out]
+        cmd += ["--seeds", str(args.seeds), "--iterations", str(args.iterations)]
+        cmd += ["--jobs", str(args.jobs), "--analyse", args.analyse]
+        result = _json(cmd, root)
+    if not Path(str(result["worker"])).is_relative_to(root.resolve()):
+        raise RuntimeError(f"worker came from {result['worker']}, not {root}")
+    return result
+
+
+def _split(args: argparse.Namespace) -> None:
+    print(f"split (one run of each, x {args.seeds} seeds), CPU seconds:")
+    print(f"{'algorithm':<14}" + "".join(f"{p:>11}" for p in PARTS) + f"{'x seeds':>10}")
+    totals = dict.fromkeys(PARTS, 0.0)
+    for algorithm in ALGORITHMS:
+        analysed = args.analyse == "all" or (args.analyse == "IM-PB" and algorithm == "IM-PB")
+        cmd = [sys.executable, str(HERE / "reproduce_split.py"), algorithm]
+        cmd += ["--iterations", str(args.iterations), "--goals", "1000000" if analysed else "0"]
+        r = {k: float(v) for k, v in _json(cmd, ROOT).items()}
+        for part in PARTS:
+            # start-up is paid once per pool process, the rest once per run
+            totals[part] += r[part] * (1 if part == "startup" else args.seeds)
+        cells = "".join(f"{r[p]:>11.2f}" for p in PARTS)
+        print(f"{algorithm:<14}{cells}{(r['run']) * args.seeds:>10.1f}", flush=True)
+    totals["startup"] *= args.jobs / len(ALGORITHMS)  # one per pool process, not per algorithm
+    cells = "".join(f"{totals[p]:>11.1f}" for p in PARTS)
+    print(f"{'experiment':<14}{cells}{sum(totals.values()):>10.1f}  (estimate)")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -46,38 +84,42 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--iterations", type=int, default=25_000)
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--analyse", choices=("IM-PB", "all", "none"), default="IM-PB")
-    parser.add_argument("--out", help="keep the results here (default: a temporary directory)")
+    parser.add_argument("--repeat", type=int, default=1)
+    parser.add_argument("--reference", nargs="?", const=REFERENCE, help="also time this commit")
+    parser.add_argument("--no-split", action="store_true", help="skip the split")
     args = parser.parse_args(argv)
+    sides = {"new": ROOT}
+    if args.reference:
+        sides = {"old": checkout(args.reference), "new": ROOT}
     load = os.getloadavg()[0]
-    with tempfile.TemporaryDirectory() as tmp:
-        out = Path(args.out) if args.out else Path(tmp)
-        base = {"iterations": args.iterations, "evaluation": {"analysis_goals": 1_000_000}}
-        seeds = list(range(args.seeds))
-        wall, cpu = time.perf_counter(), _cpu()
-        reproduce(
-            out,
-            base=base,
-            algorithms=list(ALGORITHMS),
-            seeds=seeds,
-            jobs=args.jobs,
-            analyse=args.analyse,
-            stream=io.StringIO(),
-        )
-        wall, cpu = time.perf_counter() - wall, _cpu() - cpu
-        print(
-            f"reproduce: {len(ALGORITHMS) * args.seeds} runs x {args.iterations} iterations, "
-            f"analyses: {args.analyse}, {args.jobs} processes ({os.cpu_count()} cores)"
-        )
-        for algorithm in ALGORITHMS:
-            seconds = [
-                json.loads((run_dir(out, algorithm, s) / "status.json").read_text())["seconds"]
-                for s in seeds
-            ]
-            listed = ", ".join(f"{x:.1f}" for x in seconds)
-            print(f"  {algorithm:<13} run seconds (wall, each): {listed}")
-    print(f"wall {wall:.1f} s, cpu {cpu:.1f} s (all processes)")
+    print(f"load average: {load:.2f} on {os.cpu_count()} cores")
+    print(
+        f"reproduce: {len(ALGORITHMS) * args.seeds} runs x {args.iterations:,} iterations, "
+        f"analyses: {args.analyse}, {args.jobs} processes"
+        + (f"; old = {args.reference}, new = this tree" if args.reference else "")
+    )
+    runs: dict[str, list[dict[str, float | str]]] = {side: [] for side in sides}
+    for n in range(max(1, args.repeat)):
+        for side in list(sides) if n % 2 == 0 else list(reversed(sides)):
+            r = _experiment(sides[side], args)
+            runs[side].append(r)
+            print(
+                f"  #{n + 1} {side} cpu {float(r['cpu']):6.1f} s, wall {float(r['wall']):6.1f} s"
+                f" (load {os.getloadavg()[0]:.2f})",
+                flush=True,
+            )
+    medians = {side: statistics.median(float(r["cpu"]) for r in runs[side]) for side in sides}
+    walls = {side: statistics.median(float(r["wall"]) for r in runs[side]) for side in sides}
+    for side in sides:
+        print(f"{side}: median cpu {medians[side]:.1f} s, wall {walls[side]:.1f} s")
+    if "old" in sides:
+        same = len({r["digest"] for side in sides for r in runs[side]}) == 1
+        print(f"new/old cpu {medians['new'] / medians['old']:.2f}")
+        print(f"results: {'the same' if same else 'DIFFERENT'} on both sides (digest)")
+    if not args.no_split:
+        _split(args)
     print(f"load average: {load:.2f} before, {os.getloadavg()[0]:.2f} after")
-    print(f"target <= 100 s wall: {'met' if wall <= 100 else 'NOT met'}")
+    print(f"target <= 75 s of CPU: {'met' if medians['new'] <= 75 else 'NOT met'}")
     return 0
 
 
