@@ -2,8 +2,8 @@
 
     .venv/bin/python bench/reproduce_split.py ALGORITHM [--iterations 25000] [--goals 1000000]
 
-Runs one run as ``impb reproduce``'s pool does (``worker.experiment.reproduce._job``: the run, its
-evaluations, its analysis when ``--goals``, its result directory) and splits its CPU seconds:
+Runs one run as ``impb reproduce``'s pool does (``worker.experiment.pool_run.run_into``: the run,
+its evaluations, its analysis when ``--goals``, its result directory) and splits its CPU seconds:
 ``startup`` (the interpreter and the imports a pool process makes before its first run),
 ``evaluation`` (``Evaluator.evaluate``), ``analysis`` (``analyse_readings``), ``batches``
 (records batched, ``EpisodeBatch.from_records``, and ``write_run``), and ``learning`` the rest
@@ -52,7 +52,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args(argv)
     from worker.evaluation import analysis, curves
-    from worker.experiment import reproduce, results
+    from worker.experiment import pool_run, results
     from worker.protocol import EpisodeBatch
     from worker.settings import RunSettings
 
@@ -72,7 +72,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     with tempfile.TemporaryDirectory() as directory:
         start = time.process_time()
-        reproduce._job(settings.model_dump_json(), directory)
+        pool_run.run_into(settings.model_dump_json(), directory)
         run = time.process_time() - start
     out = {"startup": startup, **SPENT, "learning": run - sum(SPENT.values()), "run": run}
     print(json.dumps(out))

@@ -197,10 +197,10 @@ def _done(d: Path) -> bool:
 
 def _run_jobs(jobs: list[tuple[PlannedRun, Path]], processes: int) -> None:
     """The runs on ``processes`` processes, a line printed as each ends."""
-    from worker.experiment.reproduce import _job
+    from worker.experiment.pool_run import run_into
 
     with ProcessPoolExecutor(max_workers=processes, mp_context=get_context("spawn")) as pool:
-        futures = {pool.submit(_job, p.settings.model_dump_json(), str(d)): p for p, d in jobs}
+        futures = {pool.submit(run_into, p.settings.model_dump_json(), str(d)): p for p, d in jobs}
         for n, fut in enumerate(as_completed(futures), start=1):
             p, r = futures[fut], fut.result()
             cell = ", ".join(f"{k}={v}" for k, v in p.cell.items())

@@ -21,6 +21,7 @@ import numpy as np
 from worker.errors import CliError
 from worker.evaluation.claims import check_claims, pooled_histogram
 from worker.experiment.figures import write_experiment_figures
+from worker.experiment.pool_run import run_into
 from worker.experiment.results import read_run, run_dir
 from worker.numerics.sample_std import sample_std
 from worker.settings import RunSettings
@@ -30,26 +31,6 @@ COST_ORDER = ("IM-PB", "SAGG-RIAC", "Random-PB", "RandomPolicy")
 SeedsOf = Mapping[str, Sequence[int]]
 """The seeds summarized for each algorithm: all of the experiment's, but for a run that is not
 in the directory (deleted on the server before ``impb export``, or never finished)."""
-
-
-def _job(settings_json: str, directory: str) -> dict[str, Any]:
-    """One run in a worker process; returns what the parent prints."""
-    from worker.experiment.results import write_run
-    from worker.protocol import EpisodeBatch, layout_of
-    from worker.runner import run
-
-    settings = RunSettings.model_validate_json(settings_json)
-    batches: list[EpisodeBatch] = []
-    output = run(settings, on_batch=batches.append)
-    write_run(
-        Path(directory), settings, output, EpisodeBatch.concatenate(batches, layout_of(settings))
-    )
-    return {
-        "algorithm": settings.algorithm,
-        "seed": settings.seed,
-        "seconds": output.seconds,
-        "global": output.curves["global"][-1],
-    }
 
 
 def plan(
@@ -143,7 +124,7 @@ def _run_all(out: Path, runs: list[RunSettings], jobs: int, stream: Any) -> None
     print(f"reproduce: {len(runs)} runs on {jobs} processes -> {out}", file=stream, flush=True)
     with ProcessPoolExecutor(max_workers=jobs, mp_context=get_context("spawn")) as pool:
         futures = {
-            pool.submit(_job, s.model_dump_json(), str(run_dir(out, s.algorithm, s.seed))): s
+            pool.submit(run_into, s.model_dump_json(), str(run_dir(out, s.algorithm, s.seed))): s
             for s in runs
         }
         for done, fut in enumerate(as_completed(futures), start=1):
