@@ -46,7 +46,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--quick", action="store_true", help="one repeat")
     args = parser.parse_args(argv)
     repeat = 1 if args.quick else max(1, args.repeat)
-    peer = str(explauto_env.python())
+    try:
+        peer = str(explauto_env.python())
+    except (OSError, subprocess.CalledProcessError) as error:
+        # A peer that cannot be installed here (no PyPI, no compiler) is reported, and the
+        # other benchmarks of `./dev bench` still run.
+        print(f"explauto not measured: its venv could not be made ({error})")
+        return 0
     sides = {
         # explauto's modules warn of Python 3.8's literal comparisons: not ours to fix
         "explauto": [peer, "-W", "ignore::SyntaxWarning", str(HERE / "explauto_driver.py")],

@@ -30,9 +30,10 @@ def checkout(commit: str = REFERENCE) -> Path:
     ).stdout.strip()
     if not (tree / ".git").exists():
         tree.parent.mkdir(exist_ok=True)
-        subprocess.run([*git, "worktree", "prune"], check=True)
+        # --force: also when a deleted copy is still registered (no prune: the repository's
+        # other worktrees are not this benchmark's to tidy)
         subprocess.run(
-            [*git, "worktree", "add", "--detach", str(tree), want],
+            [*git, "worktree", "add", "--force", "--detach", str(tree), want],
             check=True,
             capture_output=True,
         )
