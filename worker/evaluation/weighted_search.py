@@ -2,12 +2,12 @@
 
 Why this module: the policy-size analysis asks, for each of 10^6 goals per space, which entry of
 the memory minimises ``dn(outcome, goal) * gamma ** size``: a nearest-neighbour question under a
-weight per entry. It was answered with one scipy k-d tree per size and bounded queries in chunks
-(about 10 s of CPU per IM-PB run at the paper's scale); here one k-d tree holds every entry and
-each node knows the least weight below it (one row per weighting: the analysis under several
-values of gamma shares one tree), so that a search can skip a node when even its least weight
-times its box distance cannot beat the best so far (``worker.evaluation.cell_search``, which
-says why its answers are exact: the same as scipy's per-size answers, bit for bit).
+weight per entry. Rather than a tree per size queried size after size, one k-d tree holds
+every entry and each node knows the least weight below it (one row per weighting: the analysis
+under several values of gamma shares one tree), so that a search can skip a node when even its
+least weight times its box distance cannot beat the best so far
+(``worker.evaluation.cell_search``, which says why its answers are exact: the same as scipy's
+per-size answers, bit for bit).
 
 The boxes are tight (the nodes' own points' coordinates), so a bound computed from a box's faces
 uses the coordinates a point inside could have; the build only compares and sorts, so the tree
