@@ -22,7 +22,10 @@ from pathlib import Path
 
 os.environ["OMP_NUM_THREADS"] = "1"
 os.environ["OPENBLAS_NUM_THREADS"] = "1"
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+# Appended, not first: the tree under test is put first by import_worker, and a spawned pool
+# process, which runs this module again as its main, must keep finding that tree's ``worker``.
+if str(Path(__file__).resolve().parents[1]) not in sys.path:
+    sys.path.append(str(Path(__file__).resolve().parents[1]))
 
 import numpy as np
 

@@ -1,4 +1,4 @@
-"""The policy-size analysis (3 x 1,000,000 goals) beside issue 27's reference commit, in one run.
+"""The policy-size analysis (3 x 1,000,000 goals) beside the reference commit's, in one run.
 
     .venv/bin/python -m bench.bench_analysis [--repeat 3] [--quick] [--commit 47337ee]
         [--goals 1000000] [--seed 0] [--iterations 25000]
@@ -12,7 +12,7 @@ one thread, interleaved, ``--repeat`` times. Prints every run, the medians in CP
 ratio new/old and whether both sides' histograms are the same (a digest of each side's output),
 with the load average. ``--quick``: one repeat.
 
-Target (issue 27, item 4): new/old <= 1/3, the same histograms.
+Target: new/old <= 1/3, the same histograms.
 """
 
 from __future__ import annotations

@@ -12,7 +12,7 @@ a process of its own on one core (``OMP_NUM_THREADS=1``), the two interleaved (t
 first alternating), ``--repeat`` runs each; printed: every run, the medians, the ratio
 explauto / ours, and the load average. ``--quick``: one repeat.
 
-Target (issue 27, item 3): explauto / ours >= 6 (3.4-3.9 at 47337ee).
+Target: explauto / ours >= 6 (3.4-3.9 at 47337ee).
 """
 
 from __future__ import annotations

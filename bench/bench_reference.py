@@ -1,4 +1,4 @@
-"""The four learners timed side by side with issue 27's reference commit, in one run.
+"""The four learners timed side by side with a reference commit's, in one run.
 
     .venv/bin/python -m bench.bench_reference [--repeat 3] [--quick] [--commit 47337ee]
         [--iterations 25000] [--long 100000] [--algorithms IM-PB SAGG-RIAC ...]
@@ -14,7 +14,7 @@ algorithm, the ratio new/old, IM-PB / RandomPolicy on each side, and IM-PB's gro
 per iteration from 10,000 to ``--long`` iterations; the load average before and after.
 ``--quick``: one repeat (a look, not a figure to quote). Default: about 3 x 70 s of CPU.
 
-Targets (issue 27): IM-PB new/old <= 0.5 at 25,000 and at 100,000; SAGG-RIAC and Random-PB
+Targets: IM-PB new/old <= 0.5 at 25,000 and at 100,000; SAGG-RIAC and Random-PB
 <= 0.6; IM-PB / RandomPolicy 2 (3.7 at the reference); growth <= 0.8 KB an iteration.
 """
 
@@ -31,8 +31,8 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from bench.reference_tree import REFERENCE, ROOT, checkout
+from worker.learners.declarations import ALGORITHMS  # the same names at 47337ee
 
-ALGORITHMS = ("RandomPolicy", "SAGG-RIAC", "Random-PB", "IM-PB")  # names at both commits
 DRIVER = Path(__file__).resolve().parent / "learner_driver.py"
 PRIME = 2_000  # iterations of an untimed first run per side: numba compiles into its cache
 

@@ -7,18 +7,19 @@ Runs ``worker.experiment.reproduce.reproduce`` (4 algorithms x ``--seeds`` runs 
 ``--iterations``, their evaluations, the policy-size analyses of 3 x 1,000,000 goals
 ``--analyse`` asks for, the summary, the claims and the figures) on ``--jobs`` processes into a
 temporary directory, in a process of its own (``bench/reproduce_driver.py``), and prints its CPU
-seconds (that process and its pool's, start-up included) and wall seconds. With ``--reference``
-the same experiment at ``COMMIT`` (47337ee, issue 27's "today", by default: a worktree under
-``.bench/``, ``bench.reference_tree``) runs too, interleaved with this tree's, ``--repeat``
-times each; printed then: the medians, the ratio new/old and whether both sides' results (final
-errors, curves, histograms, the claims' verdicts) are the same, bit for bit (a digest of each).
+seconds (that process and its pool's, start-up included) and wall seconds. With
+``--reference`` the same experiment at ``COMMIT`` (47337ee by default, the speed targets'
+reference: a worktree under ``.bench/``, ``bench.reference_tree``) runs too, interleaved with
+this tree's, ``--repeat`` times each; printed then: the medians, the ratio new/old and whether
+both sides' results (final errors, curves, histograms, the claims' verdicts) are the same, bit
+for bit (a digest of each).
 
 The split (unless ``--no-split``): one run of each algorithm in a process of its own
 (``bench/reproduce_split.py``), its CPU seconds in start-up, learning (the learner and the
 world), evaluation, analysis and batches, and those times the experiment's runs, so that what
 remains besides the learners shows. The load average is printed before and after (the machine
 may be shared: CPU time is the steadier figure; a loaded machine inflates it too).
-Target (issue 27, item 6): <= 75 s of CPU (147.3 s at 47337ee on the developers' machine).
+Target: <= 75 s of CPU (147.3 s at 47337ee on the developers' machine).
 """
 
 from __future__ import annotations
@@ -35,15 +36,18 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from bench.reference_tree import REFERENCE, ROOT, checkout
+from worker.learners.declarations import ALGORITHMS  # the same names at 47337ee
 
 HERE = Path(__file__).resolve().parent
-ALGORITHMS = ("IM-PB", "SAGG-RIAC", "Random-PB", "RandomPolicy")
 PARTS = ("startup", "learning", "evaluation", "analysis", "batches")
 ENV = {**os.environ, "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
 
 
-def _json(cmd: list[str], cwd: Path) -> dict[str, float | str]:
-    done = subprocess.run(cmd, stdout=subprocess.PIPE, text=True, check=True, env=ENV, cwd=cwd)
+def _json(cmd: list[str], cwd: Path, env: dict[str, str] | None = None) -> dict[str, float | str]:
+    environment = {**ENV, **(env or {})}
+    done = subprocess.run(
+        cmd, stdout=subprocess.PIPE, text=True, check=True, env=environment, cwd=cwd
+    )
     result: dict[str, float | str] = json.loads(done.stdout.strip().splitlines()[-1])
     return result
 
@@ -52,8 +56,9 @@ def _experiment(root: Path, args: argparse.Namespace) -> dict[str, float | str]:
     with tempfile.TemporaryDirectory() as out:
         cmd = [sys.executable, str(HERE / "reproduce_driver.py"), str(root), out]
         cmd += ["--seeds", str(args.seeds), "--iterations", str(args.iterations)]
-        cmd += ["--jobs", str(args.jobs), "--analyse", args.analyse]
-        result = _json(cmd, root)
+        cmd += ["--jobs", str(args.jobs), "--analyse", args.analyse, "--algorithms", *ALGORITHMS]
+        # PYTHONPATH too: the pool's spawned processes import ``worker`` from the tree under test
+        result = _json(cmd, root, {"PYTHONPATH": str(root)})
     if not Path(str(result["worker"])).is_relative_to(root.resolve()):
         raise RuntimeError(f"worker came from {result['worker']}, not {root}")
     return result

@@ -15,7 +15,7 @@ from pathlib import Path
 from types import ModuleType
 
 ROOT = Path(__file__).resolve().parents[1]
-REFERENCE = "47337ee"  # issue 27's "today": the figures its targets are ratios to
+REFERENCE = "47337ee"  # the commit the speed targets are ratios to
 
 
 def checkout(commit: str = REFERENCE) -> Path:

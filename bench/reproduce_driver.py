@@ -2,7 +2,7 @@
 command line.
 
     python bench/reproduce_driver.py ROOT OUT [--seeds 5] [--iterations 25000] [--jobs 2]
-        [--analyse IM-PB]
+        [--analyse IM-PB] --algorithms IM-PB SAGG-RIAC ...
 
 Imports ``worker`` from ``ROOT`` (this worktree or a reference commit's:
 ``bench.reference_tree``; the pool's spawned processes inherit that ``sys.path``) and runs its
@@ -27,11 +27,12 @@ from pathlib import Path
 
 os.environ["OMP_NUM_THREADS"] = "1"
 os.environ["OPENBLAS_NUM_THREADS"] = "1"
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+# Appended, not first: the tree under test is put first by import_worker, and a spawned pool
+# process, which runs this module again as its main, must keep finding that tree's ``worker``.
+if str(Path(__file__).resolve().parents[1]) not in sys.path:
+    sys.path.append(str(Path(__file__).resolve().parents[1]))
 
-from bench.reference_tree import import_worker
 
-ALGORITHMS = ["IM-PB", "SAGG-RIAC", "Random-PB", "RandomPolicy"]  # at every commit since 47337ee
 RESULTS = ("final", "curves", "analysis")  # the summary's results (not its timings)
 
 
@@ -58,15 +59,20 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--iterations", type=int, default=25_000)
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--analyse", choices=("IM-PB", "all", "none"), default="IM-PB")
+    parser.add_argument("--algorithms", nargs="+", required=True)
     args = parser.parse_args(argv)
     wall = time.perf_counter()
+    # Imported here, not at the top: a spawned pool process runs this module's top again, with
+    # the tree under test first on its path, whose ``bench`` may have no such module.
+    from bench.reference_tree import import_worker
+
     worker = import_worker(args.root)
     from worker.experiment.reproduce import reproduce
 
     summary = reproduce(
         args.out,
         base={"iterations": args.iterations, "evaluation": {"analysis_goals": 1_000_000}},
-        algorithms=ALGORITHMS,
+        algorithms=args.algorithms,
         seeds=list(range(args.seeds)),
         jobs=args.jobs,
         analyse=args.analyse,
