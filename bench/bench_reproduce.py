@@ -43,11 +43,8 @@ PARTS = ("startup", "learning", "evaluation", "analysis", "batches")
 ENV = {**os.environ, "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
 
 
-def _json(cmd: list[str], cwd: Path, env: dict[str, str] | None = None) -> dict[str, float | str]:
-    environment = {**ENV, **(env or {})}
-    done = subprocess.run(
-        cmd, stdout=subprocess.PIPE, text=True, check=True, env=environment, cwd=cwd
-    )
+def _json(cmd: list[str], cwd: Path) -> dict[str, float | str]:
+    done = subprocess.run(cmd, stdout=subprocess.PIPE, text=True, check=True, env=ENV, cwd=cwd)
     result: dict[str, float | str] = json.loads(done.stdout.strip().splitlines()[-1])
     return result
 
@@ -57,8 +54,7 @@ def _experiment(root: Path, args: argparse.Namespace) -> dict[str, float | str]:
         cmd = [sys.executable, str(HERE / "reproduce_driver.py"), str(root), out]
         cmd += ["--seeds", str(args.seeds), "--iterations", str(args.iterations)]
         cmd += ["--jobs", str(args.jobs), "--analyse", args.analyse, "--algorithms", *ALGORITHMS]
-        # PYTHONPATH too: the pool's spawned processes import ``worker`` from the tree under test
-        result = _json(cmd, root, {"PYTHONPATH": str(root)})
+        result = _json(cmd, root)
     if not Path(str(result["worker"])).is_relative_to(root.resolve()):
         raise RuntimeError(f"worker came from {result['worker']}, not {root}")
     return result
