@@ -65,13 +65,11 @@ def _split(
     start: int,
     end: int,
     data: np.ndarray,
-    lo: np.ndarray,
-    hi: np.ndarray,
+    mins: np.ndarray,
+    maxes: np.ndarray,
 ) -> tuple[int, int, float]:
     """scipy's ``split_and_partition`` without compaction or median: ``(p, d, split)``, ``p``
-    -1 for a leaf."""
-    mins = lo.copy()
-    maxes = hi.copy()
+    -1 for a leaf. ``mins``/``maxes``: the node's box, a copy this may change."""
     m = data.shape[1]
     while True:
         d = 0
@@ -145,11 +143,16 @@ def build(
     s_box[0] = box
     top = 1
     k = 0
+    lo = np.empty(m)  # the node's box, read off the stack before children overwrite it
+    hi = np.empty(m)
+    mins = np.empty(m)  # the copy _split may narrow
+    maxes = np.empty(m)
     while top:
         top -= 1
         start, end, parent, side = s_int[top, 0], s_int[top, 1], s_int[top, 2], s_int[top, 3]
-        lo = s_box[top, 0].copy()
-        hi = s_box[top, 1].copy()
+        for i in range(m):
+            lo[i] = s_box[top, 0, i]
+            hi[i] = s_box[top, 1, i]
         if k == cap:
             cap *= 2
             grown = np.empty((cap, 5), np.int32)
@@ -170,7 +173,10 @@ def build(
             nodes[parent, side] = node
         if end - start <= leafsize:
             continue
-        p, d, split = _split(idx, start, end, data, lo, hi)
+        for i in range(m):
+            mins[i] = lo[i]
+            maxes[i] = hi[i]
+        p, d, split = _split(idx, start, end, data, mins, maxes)
         if p < 0:
             continue
         nodes[node, SPLIT_DIM] = d
