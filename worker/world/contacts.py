@@ -9,7 +9,9 @@ calls, ~400 us; the compiled loop costs a few microseconds and reads like the sp
 is one).
 
 The kernel also writes each primitive's outcome record, so the world reads no per-step array
-unless a trajectory is asked for; every step's state is written out all the same, for drawing.
+unless a trajectory is asked for: ``walk_records``, which ``World.execute`` calls from one
+compiled call with the kinematics, keeps the steps' states in scratch arrays and returns the
+records alone; ``Contacts.simulate`` returns every step's state, for drawing.
 """
 
 from __future__ import annotations
@@ -52,6 +54,16 @@ class Contacts:
         self.reset_tip = np.ascontiguousarray(reset_tip, dtype=float)
         self.pen_rest = np.asarray(config.pen_rest, dtype=float)
         self.centres = np.array([config.joystick1_centre, config.joystick2_centre], dtype=float)
+        # The rules' constants in ``walk_records``' argument order (after ``T``).
+        self.kernel_args: tuple[np.ndarray, np.ndarray, np.ndarray, float, float, float, float] = (
+            self.reset_tip,
+            self.pen_rest,
+            self.centres,
+            float(config.joystick_half_side),
+            float(config.grab_radius) ** 2,
+            float(config.floor),
+            float(config.break_press),
+        )
 
     def simulate(self, tips: np.ndarray, press: np.ndarray, at_floor: np.ndarray) -> ContactTrace:
         """Run the rules over ``tips`` (``(S, 3)``, every step of every primitive).
@@ -112,6 +124,54 @@ def simulate_contacts(
 ) -> ContactTrace:
     """World.md's contact rules over a tip path (``(S, 3)``), e.g. one built by hand in a test."""
     return Contacts(config, reset_tip).simulate(tips, press, at_floor)
+
+
+@njit(cache=True)
+def walk_records(
+    tips: np.ndarray,
+    press: np.ndarray,
+    at_floor: np.ndarray,
+    T: int,
+    reset: np.ndarray,
+    pen_rest: np.ndarray,
+    centres: np.ndarray,
+    half: float,
+    r2: float,
+    floor: float,
+    break_press: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """``Contacts.simulate``'s records only, ``(outcomes, reached)``: the step arrays are the
+    walk's scratch here, allocated as ``simulate`` allocates them (a learner reads no step)."""
+    S = tips.shape[0]
+    n = S // T
+    outcomes = np.full((n, TOTAL_DIM), np.nan)
+    reached = np.zeros((n, N_SPACES), dtype=np.bool_)
+    _walk(
+        tips,
+        press,
+        at_floor,
+        T,
+        reset,
+        pen_rest,
+        centres,
+        half,
+        r2,
+        floor,
+        break_press,
+        _OFFSETS,
+        np.zeros(S, dtype=np.int8),
+        np.empty((S, 3)),
+        np.empty(S, dtype=np.bool_),
+        np.empty(S, dtype=np.bool_),
+        np.full((S, 4), np.nan),
+        np.zeros(S, dtype=np.bool_),
+        np.empty((2, S, 3)),
+        np.zeros((2, n), dtype=np.bool_),
+        np.empty((n, 2)),
+        outcomes,
+        reached,
+    )
+    return outcomes, reached
 
 
 @njit(cache=True)

@@ -34,6 +34,15 @@ class Kinematics:
         self._drive_t = np.ascontiguousarray(drive.T)  # (B + 1, T)
         self._from_start = M[:, 0].copy()  # (T,)
         self._reset = np.asarray(config.reset_angles, dtype=float)
+        # The map's constants in ``rollout_tips``' argument order (after the policy).
+        self.kernel_args: tuple[np.ndarray, np.ndarray, np.ndarray, int, float, float] = (
+            self._drive_t,
+            self._from_start,
+            self._reset,
+            B,
+            float(config.link_length),
+            float(config.floor),
+        )
 
     def joint_angles(self, policy: np.ndarray) -> np.ndarray:
         """Joint angles after every step, ``(n, J, T)``."""
@@ -104,6 +113,25 @@ def _rollout(
             tips[s, 0] = L * xs
             tips[s, 1] = L * ys
             tips[s, 2] = z
+
+
+@njit(cache=True)
+def rollout_tips(
+    policy: np.ndarray,
+    drive_t: np.ndarray,
+    from_start: np.ndarray,
+    reset: np.ndarray,
+    B: int,
+    L: float,
+    floor: float,
+) -> np.ndarray:
+    """``Kinematics.tips``' tips alone, for a compiled caller (``worker.world.world``)."""
+    n = policy.shape[0]
+    T = from_start.shape[0]
+    tips = np.empty((n * T, 3))
+    angles = np.empty((n, reset.shape[0], T))
+    _rollout(policy, drive_t, from_start, reset, B, L, floor, tips, angles)
+    return tips
 
 
 def tip_positions(angles: np.ndarray, link_length: float) -> np.ndarray:

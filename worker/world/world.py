@@ -10,10 +10,11 @@ from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
+from numba import njit
 
 from worker.world.config import WorldConfig
-from worker.world.contacts import Contacts, ContactTrace
-from worker.world.kinematics import Kinematics, tip_positions
+from worker.world.contacts import Contacts, ContactTrace, walk_records
+from worker.world.kinematics import Kinematics, rollout_tips, tip_positions
 from worker.world.policy import as_policy
 from worker.world.spaces import SPACES, OutcomeSpace, outcome_spaces
 
@@ -94,18 +95,27 @@ class World:
         """
         cfg = self.config
         pol = as_policy(policy, cfg)
+        if not trajectory:
+            outcomes, reached, clean = _records(
+                np.ascontiguousarray(pol),
+                self._kinematics.kernel_args,
+                cfg.steps,
+                self._contacts.kernel_args,
+                _SPACE_DIM,
+            )
+            if not clean:
+                outcomes, reached = only_finite_reached(outcomes, reached)
+            return Execution(outcomes, reached)
         n, T = pol.shape[0], cfg.steps
         tips, angles = self._kinematics.tips(pol)
         z_cmd = pol[:, -1]
         trace = self._contacts.simulate(
             tips, np.maximum(0.0, cfg.floor - z_cmd), z_cmd <= cfg.floor
         )
-        traj = None
-        if trajectory:
-            step_char = np.repeat(np.vstack(([[0.0, 0.0]], trace.character[:-1])), T, axis=0)
-            step_char[T - 1 :: T] = trace.character
-            flat_angles = angles.transpose(0, 2, 1).reshape(n * T, -1)
-            traj = Trajectory(flat_angles, tips, trace, step_char, T)
+        step_char = np.repeat(np.vstack(([[0.0, 0.0]], trace.character[:-1])), T, axis=0)
+        step_char[T - 1 :: T] = trace.character
+        flat_angles = angles.transpose(0, 2, 1).reshape(n * T, -1)
+        traj = Trajectory(flat_angles, tips, trace, step_char, T)
         outcomes, reached = only_finite_reached(trace.outcomes, trace.reached)
         return Execution(outcomes, reached, traj)
 
@@ -124,6 +134,47 @@ def only_finite_reached(outcomes: np.ndarray, reached: np.ndarray) -> tuple[np.n
         return outcomes, reached
     good = reached & np.logical_and.reduceat(finite, _SPACE_START, axis=1)
     return np.where(np.repeat(good, _SPACE_DIM, axis=1), outcomes, np.nan), good
+
+
+@njit(cache=True)
+def _records(
+    policy: np.ndarray,
+    kinematics: tuple[np.ndarray, np.ndarray, np.ndarray, int, float, float],
+    T: int,
+    contacts: tuple[np.ndarray, np.ndarray, np.ndarray, float, float, float, float],
+    space_dim: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, bool]:
+    """``execute``'s records in one compiled call (a learner's every execution: the three calls
+    and the dozen arrays of the step-by-step path cost more than the arithmetic): the tips
+    (``kinematics``: ``Kinematics.kernel_args``), the contacts' records (``contacts``:
+    ``Contacts.kernel_args``) and ``only_finite_reached``'s test, True when it holds (every
+    outcome of a reached space finite, none other); the same values as that path's."""
+    drive_t, from_start, reset_angles, B, L, floor = kinematics
+    reset_tip, pen_rest, centres, half, r2, contact_floor, break_press = contacts
+    tips = rollout_tips(policy, drive_t, from_start, reset_angles, B, L, floor)
+    n = policy.shape[0]
+    last = policy.shape[1] - 1
+    press = np.empty(n)
+    at_floor = np.empty(n, dtype=np.bool_)
+    for k in range(n):
+        z = policy[k, last]
+        v = contact_floor - z
+        press[k] = 0.0 if v <= 0.0 else v  # np.maximum(0.0, v), NaN as numpy gives it
+        at_floor[k] = z <= contact_floor
+    outcomes, reached = walk_records(
+        tips, press, at_floor, T, reset_tip, pen_rest, centres, half, r2, contact_floor, break_press
+    )
+    finite = 0
+    for k in range(n):
+        for c in range(outcomes.shape[1]):
+            if np.isfinite(outcomes[k, c]):
+                finite += 1
+    width = 0
+    for k in range(n):
+        for i in range(reached.shape[1]):
+            if reached[k, i]:
+                width += space_dim[i]
+    return outcomes, reached, finite == width
 
 
 def warm() -> None:

@@ -89,6 +89,7 @@ from worker.world.world import World
 from worker.learners.regression import local_linear_regression, _predict
 from worker.numerics import elementary, symmetric_solve
 from worker.world import contacts, kinematics
+from worker.world import world as world_module
 
 rng = np.random.default_rng(0)
 World().execute(rng.uniform(-1, 1, (3, 13)))
@@ -102,7 +103,8 @@ analysis.best_sizes(rng.random((40, 3)), rng.integers(1, 5, 40), SPACES[0], 1.2,
 fma = re.compile(r"\bv?f(n)?m(add|sub)(\d+)?[sp]d\b")
 kernels = [_predict, kinematics._rollout, elementary._exp_into, elementary._sincos_into,
            symmetric_solve.cholesky_last_row, symmetric_solve.pseudo_inverse_last_row]
-kernels += [v for v in vars(contacts).values() if isinstance(v, numba.core.registry.CPUDispatcher)]
+kernels += [v for m in (contacts, kinematics, world_module) for v in vars(m).values()
+            if isinstance(v, numba.core.registry.CPUDispatcher) and v.signatures]
 kernels += [weighted_search.build_tree, weighted_search.least_weighted]
 found = {k.py_func.__name__: sum(len(fma.findall(a)) for a in k.inspect_asm().values())
          for k in kernels}
