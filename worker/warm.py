@@ -12,7 +12,7 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from worker.evaluation import weighted_search
-from worker.learners import interest_tree, regression
+from worker.learners import interest_tree, memory_append, regression
 from worker.learners.nn import build, index
 from worker.world import world
 
@@ -20,6 +20,7 @@ WARM_UPS: tuple[Callable[[], None], ...] = (
     world.warm,  # kinematics, contacts and the elementary functions they call
     build.warm,  # the nearest-neighbour index's k-d tree build
     index.warm,  # its searches, through the index
+    memory_append.warm,  # the episodic memory's writes
     interest_tree.warm,  # the interest model's region trees
     regression.warm,  # the local linear regression and its solvers
     weighted_search.warm,  # the policy-size analysis' search

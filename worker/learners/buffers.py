@@ -50,7 +50,8 @@ class RowBuffer:
     def __len__(self) -> int:
         return self._n
 
-    def _reserve(self, extra: int) -> None:
+    def reserve(self, extra: int) -> None:
+        """Room for ``extra`` more rows (a reallocation, if any, now)."""
         need = self._n + extra
         if need > self._cap:
             capacity = max(need, int(GROWTH * self._cap))
@@ -64,7 +65,7 @@ class RowBuffer:
         n = self._n
         end = n + rows.shape[0]
         if end > self._cap:
-            self._reserve(end - n)
+            self.reserve(end - n)
         self._data[n:end] = rows
         self._n = end
 
@@ -72,16 +73,31 @@ class RowBuffer:
         """Append ``m`` rows equal to ``value``."""
         n = self._n
         if n + m > self._cap:
-            self._reserve(m)
+            self.reserve(m)
         self._data[n : n + m] = value
         self._n = n + m
 
     def append(self, row: object) -> None:
         n = self._n
         if n == self._cap:
-            self._reserve(1)
+            self.reserve(1)
         self._data[n] = row
         self._n = n + 1
+
+    @property
+    def room(self) -> int:
+        """How many more rows fit before the next reallocation."""
+        return self._cap - self._n
+
+    @property
+    def data(self) -> np.ndarray:
+        """The whole array, filled rows and room: for a compiled writer, which writes rows
+        ``[len, len + m)`` and then calls ``grew(m)``. Valid until the next reallocation."""
+        return self._data
+
+    def grew(self, m: int) -> None:
+        """``m`` rows were written past the filled ones (into ``data``, within ``room``)."""
+        self._n += m
 
     @property
     def view(self) -> np.ndarray:

@@ -12,7 +12,10 @@ there as it is executed, while a refined procedure, which chains prefixes of two
 (``chain``), refers to theirs -- a third of the executed primitives, 104 bytes each, are such
 copies. Each space keeps, in insertion order, the entries reaching it: their sizes and offsets,
 and a ``GroupedIndex`` of their outcomes grouped by size (for ``dn`` nearest and least-``perf``
-queries), which stores them raw, once, and scales them where it reads them.
+queries), which stores them raw, once, and scales them where it reads them. An iteration's
+entries are written to every space's buffers by one compiled call
+(``worker.learners.memory_append``): the memory makes room in all of them first, so that the
+call writes into arrays bound once per reallocation, and it alone writes to those buffers.
 
 The interest model's distances ``D`` for the spaces of one iteration are nearest-outcome distances
 in each space (``distances``), answered by the spaces' own indexes with the values a joint index
@@ -42,9 +45,12 @@ import numpy as np
 
 from worker.learners.buffers import RowBuffer
 from worker.learners.distance import Metric
+from worker.learners.memory_append import append_entries
 from worker.learners.nn.index import MIN_TAIL, GroupedIndex
 from worker.numerics.elementary import integer_powers
 from worker.world.spaces import OutcomeSpace
+
+_ROOM = 256  # rows made at least when the stores need room (a rebinding every few hundred adds)
 
 
 @dataclass(frozen=True)
@@ -95,12 +101,24 @@ class _SpaceStore:
             space.dim, group_dtype=np.int16, scale=(self.metric.lo, self.metric.factor)
         )
         self.raw = self.index.points_buffer
-        self.min_size = 0  # 0 while empty
         self.origins = RowBuffer((), np.int32) if track_origins else None
 
     @property
     def sizes(self) -> RowBuffer:
         return self.index.group_buffer
+
+    def buffers(self) -> tuple[RowBuffer, ...]:
+        """Every buffer of one row per entry (written together by ``append_entries``)."""
+        rows = (self.raw, self.sizes, self.starts)
+        return rows if self.origins is None else (*rows, self.origins)
+
+    def grew(self, m: int) -> None:
+        """``m`` entries were written past the filled rows of ``buffers()``."""
+        self.raw.grew(m)
+        self.sizes.grew(m)
+        self.starts.grew(m)
+        if self.origins is not None:
+            self.origins.grew(m)
 
 
 class EpisodicMemory:
@@ -127,6 +145,15 @@ class EpisodicMemory:
         self._joint_n = 0
         self._joint_sync_at = MIN_TAIL
         self._joint_indexed = [0] * len(self.spaces)
+        # append_entries' view of the stores: their buffers' arrays, bound by _make_room (the
+        # buffers are written by add only), their lengths, their entries' least size, and the
+        # rows left before any of them reallocates (0: bind again before the next add).
+        self._offsets = np.array([s.offset for s in self.spaces], dtype=np.int64)
+        self._lengths = np.zeros(len(self.spaces), dtype=np.int64)
+        self._min_sizes = np.zeros(len(self.spaces), dtype=np.int64)  # 0 while empty
+        self._added = np.zeros(len(self.spaces), dtype=np.int64)
+        self._room = 0
+        self._bound: tuple[tuple[np.ndarray, ...], ...] = ()
 
     # -- writing ---------------------------------------------------------------------------------
 
@@ -149,24 +176,45 @@ class EpisodicMemory:
         self._n_entries += n
         if n >= self._weights.shape[0]:
             self._weights = integer_powers(self.gamma, 2 * n)
-        space_of, all_rows = np.nonzero(reached.T)  # by space, then record
-        bounds = np.searchsorted(space_of, np.arange(len(self._stores) + 1)).tolist()
-        self._joint_n += all_rows.shape[0]
-        for i in range(len(self._stores)):
-            at, end = bounds[i], bounds[i + 1]
-            if at == end:
-                continue
-            store = self._stores[i]
-            sl = self._slices[i]
-            rows = all_rows[at:end]
-            sizes = rows + 1
-            store.starts.fill(start, end - at)
-            store.index.add(outcomes[rows, sl], sizes)  # raw: the index scales them
-            if store.origins is not None:
-                store.origins.extend(np.where(rows == n - 1, origin, -1).astype(np.int32))
-            first = int(sizes[0])
-            if store.min_size == 0 or first < store.min_size:
-                store.min_size = first
+        if n > self._room:
+            self._make_room(n)
+        points, sizes, starts, origins = self._bound
+        self._joint_n += append_entries(
+            outcomes,
+            reached,
+            self._offsets,
+            start,
+            origin,
+            points,
+            sizes,
+            starts,
+            origins,
+            self._stores[0].origins is not None,
+            self._lengths,
+            self._min_sizes,
+            self._added,
+        )
+        self._room -= n
+        for store, m in zip(self._stores, self._added.tolist(), strict=True):
+            if m:
+                store.grew(m)
+
+    def _make_room(self, n: int) -> None:
+        """Room for ``n`` more entries in every store, and ``append_entries`` bound to the
+        buffers' arrays as they now are."""
+        for store in self._stores:
+            for buffer in store.buffers():
+                buffer.reserve(max(n, _ROOM))
+        self._room = min(b.room for store in self._stores for b in store.buffers())
+        self._lengths[:] = [len(store.starts) for store in self._stores]
+        points = tuple(store.raw.data for store in self._stores)
+        sizes = tuple(store.sizes.data for store in self._stores)
+        starts = tuple(store.starts.data for store in self._stores)
+        origins = tuple(
+            starts[i] if store.origins is None else store.origins.data
+            for i, store in enumerate(self._stores)
+        )
+        self._bound = (points, sizes, starts, origins)
 
     # -- the required read API -------------------------------------------------------------------
 
@@ -199,7 +247,7 @@ class EpisodicMemory:
 
     def min_size(self, i: int) -> int:
         """The smallest size of an entry reaching space ``i`` (0 if none)."""
-        return self._stores[i].min_size
+        return int(self._min_sizes[i])
 
     def metric(self, i: int) -> Metric:
         return self._stores[i].metric
