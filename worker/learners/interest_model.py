@@ -21,8 +21,7 @@ Choices where the spec is silent:
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -31,9 +30,9 @@ from worker.learners.interest_tree import SLOT, RegionTree, pick
 from worker.world.spaces import OutcomeSpace
 
 
-@dataclass(frozen=True)
-class Choice:
-    """A goal (normalized units) in a space, a strategy (index) and the mode that chose them."""
+class Choice(NamedTuple):
+    """A goal (normalized units) in a space, a strategy (index) and the mode that chose them
+    (a named tuple: made every iteration, a third of a frozen dataclass's cost)."""
 
     mode: int
     space: int

@@ -38,8 +38,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
-from typing import overload
+from typing import NamedTuple, overload
 
 import numpy as np
 
@@ -53,9 +52,9 @@ from worker.world.spaces import OutcomeSpace
 _ROOM = 256  # rows made at least when the stores need room (a rebinding every few hundred adds)
 
 
-@dataclass(frozen=True)
-class BestEntry:
-    """The entry of least ``perf`` for a goal: its position among the space's entries."""
+class BestEntry(NamedTuple):
+    """The entry of least ``perf`` for a goal: its position among the space's entries (a named
+    tuple: made several times an iteration, a third of a frozen dataclass's cost)."""
 
     position: int
     perf: float

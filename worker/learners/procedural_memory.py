@@ -20,7 +20,7 @@ the procedures' raw outcomes (scaled where the indexes read them).
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -31,9 +31,9 @@ from worker.numerics.elementary import integer_powers
 from worker.world.spaces import OutcomeSpace
 
 
-@dataclass(frozen=True)
-class BestProcedure:
-    """The procedure of least ``perf`` for a goal; ``procedure`` indexes the whole memory."""
+class BestProcedure(NamedTuple):
+    """The procedure of least ``perf`` for a goal; ``procedure`` indexes the whole memory (a
+    named tuple, as ``memory.BestEntry``)."""
 
     procedure: int
     perf: float
