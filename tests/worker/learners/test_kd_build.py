@@ -61,3 +61,50 @@ def test_build_refuses_points_that_are_not_finite() -> None:
         points[3, 1] = bad
         with pytest.raises(ValueError, match="finite"):
             build(points, LEAF_SIZE)
+
+
+def _std_partition(idx: list[int], first: int, last: int, column: np.ndarray, pivot: float) -> int:
+    """libstdc++'s ``std::__partition`` for bidirectional iterators, literally."""
+    while True:
+        while True:
+            if first == last:
+                return first
+            if column[idx[first]] < pivot:
+                first += 1
+            else:
+                break
+        last -= 1
+        while True:
+            if first == last:
+                return first
+            if not column[idx[last]] < pivot:
+                last -= 1
+            else:
+                break
+        idx[first], idx[last] = idx[last], idx[first]
+        first += 1
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    st.lists(st.sampled_from([0.0, 1.0, 2.0, 2.5, -0.0, 3.0]), min_size=0, max_size=60),
+    st.sampled_from([0.0, 1.0, 2.0, 2.25, 4.0, -1.0]),
+    st.data(),
+)
+def test_the_branchless_partition_orders_as_std_partition(values, pivot, data) -> None:
+    """``_partition`` (count, then swap the misplaced pairwise) leaves every sub-range in
+    the order of the literal algorithm, with the same split point."""
+    from worker.learners.nn.build import _partition
+
+    n = len(values)
+    first = data.draw(st.integers(0, n))
+    last = data.draw(st.integers(first, n))
+    column = np.array(values, dtype=float).reshape(n, 1)
+    order = np.random.default_rng(n).permutation(n)
+    want = order.tolist()
+    p_want = _std_partition(want, first, last, column[:, 0], pivot)
+    got = order.astype(np.int64)
+    scratch = np.empty(n // 2 + 1, np.int64), np.empty(n // 2 + 1, np.int64)
+    p = _partition(got, first, last, column, 0, pivot, *scratch)
+    assert p == p_want
+    assert got.tolist() == want

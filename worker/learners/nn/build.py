@@ -35,28 +35,39 @@ LEAF_SIZE = 16
 
 @njit(cache=True)
 def _partition(
-    idx: np.ndarray, first: int, last: int, data: np.ndarray, d: int, pivot: float
+    idx: np.ndarray,
+    first: int,
+    last: int,
+    data: np.ndarray,
+    d: int,
+    pivot: float,
+    a: np.ndarray,
+    b: np.ndarray,
 ) -> int:
     """libstdc++'s ``std::__partition`` (bidirectional iterators) of ``idx[first:last]`` by
-    ``data[i, d] < pivot``; returns the first index of the second part."""
-    while True:
-        while True:
-            if first == last:
-                return first
-            if data[idx[first], d] < pivot:
-                first += 1
-            else:
-                break
-        last -= 1
-        while True:
-            if first == last:
-                return first
-            if not data[idx[last], d] < pivot:
-                last -= 1
-            else:
-                break
-        idx[first], idx[last] = idx[last], idx[first]
-        first += 1
+    ``data[i, d] < pivot``; returns the first index of the second part.
+
+    Its result, computed without its data-dependent branches (mispredicted half the time: most
+    of a build's time): it swaps the ``k``-th point failing the test from the front with the
+    ``k``-th point passing it from the back until the two meet, which is at the count of points
+    passing it. So: count them, list the misplaced points on each side of the count (``a``,
+    ``b``: scratch of ``(last - first) // 2 + 1`` rows), swap them pairwise -- the same order."""
+    p = first
+    for i in range(first, last):
+        p += data[idx[i], d] < pivot
+    na = 0
+    for i in range(first, p):
+        a[na] = i
+        na += not data[idx[i], d] < pivot
+    nb = 0
+    for i in range(last - 1, p - 1, -1):
+        b[nb] = i
+        nb += data[idx[i], d] < pivot
+    for k in range(na):
+        x = a[k]
+        y = b[k]
+        idx[x], idx[y] = idx[y], idx[x]
+    return p
 
 
 @njit(cache=True)
@@ -67,6 +78,8 @@ def _split(
     data: np.ndarray,
     mins: np.ndarray,
     maxes: np.ndarray,
+    a: np.ndarray,
+    b: np.ndarray,
 ) -> tuple[int, int, float]:
     """scipy's ``split_and_partition`` without compaction or median: ``(p, d, split)``, ``p``
     -1 for a leaf. ``mins``/``maxes``: the node's box, a copy this may change."""
@@ -83,21 +96,21 @@ def _split(
         if maxval == minval:
             return -1, -1, 0.0
         split = (maxval + minval) / 2
-        p = _partition(idx, start, end, data, d, split)
+        p = _partition(idx, start, end, data, d, split, a, b)
         if p == start:  # nothing below: slide up to the least value
             j = idx[start]
             for r in range(start + 1, end):
                 if data[idx[r], d] < data[j, d]:
                     j = idx[r]
             split = np.nextafter(data[j, d], np.inf)
-            p = _partition(idx, start, end, data, d, split)
+            p = _partition(idx, start, end, data, d, split, a, b)
         elif p == end:  # nothing above: slide down to the largest value
             j = idx[start]
             for r in range(start + 1, end):
                 if data[j, d] < data[idx[r], d]:
                     j = idx[r]
             split = data[j, d]
-            p = _partition(idx, start, end, data, d, split)
+            p = _partition(idx, start, end, data, d, split, a, b)
         if p in (start, end):  # all equal in d: try again without that dimension
             fixed = data[idx[start], d]
             mins[d] = fixed
@@ -132,6 +145,8 @@ def build(
             box[0, i] = least
             box[1, i] = most
     idx = np.arange(n)
+    scr_a = np.empty(n // 2 + 1, np.int64)
+    scr_b = np.empty(n // 2 + 1, np.int64)
     cap = 2 * (n // leafsize) + 16
     nodes = np.empty((cap, 5), np.int32)
     splits = np.empty(cap)
@@ -176,7 +191,7 @@ def build(
         for i in range(m):
             mins[i] = lo[i]
             maxes[i] = hi[i]
-        p, d, split = _split(idx, start, end, data, mins, maxes)
+        p, d, split = _split(idx, start, end, data, mins, maxes, scr_a, scr_b)
         if p < 0:
             continue
         nodes[node, SPLIT_DIM] = d
