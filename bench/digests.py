@@ -53,7 +53,7 @@ def query_digest(memory: EpisodicMemory, seed: int) -> str:
         for goal in goals:
             for cap in (None, 2, 5):
                 b = memory.best(i, goal, max_size=cap)
-                h.update(repr(None if b is None else b.__dict__).encode())
+                h.update(repr(None if b is None else b._asdict()).encode())
             h.update(repr(memory.nearest_distance(i, goal)).encode())
             for size in (1, 2, 3):
                 d, pos = memory.knn(i, goal, 10, size)
