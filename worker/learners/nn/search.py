@@ -859,9 +859,15 @@ def forest_nearest_mixed(
 ) -> float:
     """The nearest distance to ``x`` with each point's distance summed as the tree form below
     row ``boundary`` and as the two-lane form from it on (see ``EpisodicMemory.distances``):
-    only the value counts, not which point gives it, so any exact search will do."""
+    only the value counts, not which point gives it, so any exact search will do: the newest
+    points first (the tail, then the mid level, then the big one), which are mostly the nearest
+    to an iteration's outcomes, so that the trees' descents start with a small bound."""
     best2 = np.inf
-    for lv in range(levels.shape[0]):
+    for i in range(n_indexed, points.shape[0]):
+        d = sq_tree_s(points, lo, f, i, x) if i < boundary else sq_lanes_s(points, lo, f, i, x)
+        if d < best2:
+            best2 = d
+    for lv in range(levels.shape[0] - 1, -1, -1):
         t = levels[lv, 2]
         best2 = _nearest_mixed_tree(
             nodes,
@@ -878,9 +884,5 @@ def forest_nearest_mixed(
             fscr,
             iscr,
         )
-    for i in range(n_indexed, points.shape[0]):
-        d = sq_tree_s(points, lo, f, i, x) if i < boundary else sq_lanes_s(points, lo, f, i, x)
-        if d < best2:
-            best2 = d
     nearest: float = np.sqrt(best2)  # a typed local: numpy's stubs give Any, casts do not compile
     return nearest
