@@ -17,6 +17,9 @@ them). Printed per algorithm:
   between them (KB), the memory a longer run needs per iteration; ``now MB`` the resident size at
   the end (max RSS minus it: the peak of a buffer's or a tree's reallocation).
 
+Then, with both among the algorithms, IM-PB's CPU time over RandomPolicy's (the median's with
+``--repeat``): what the learner costs beside executing and storing policies.
+
 ``--million`` is ``--algorithms IM-PB --long 1000000``, printing CPU time and RSS every 100,000
 iterations on the way (target: max RSS <= 2 GB, goal 1 GB).
 
@@ -181,6 +184,7 @@ def main(argv: list[str] | None = None) -> int:
         head + f"{'cpu long':>9}{'RSS 10k':>8}{'long':>7}{'KB/it':>7}{'max MB':>7}{'now MB':>7}",
         flush=True,
     )
+    medians: dict[str, float] = {}  # CPU s of the first --iterations, per algorithm
     for algorithm in args.algorithms:
         long = args.long if algorithm in args.long_algorithms else 0
         cmd = [sys.executable, "-m", "bench.bench_learners", "--seed", str(args.seed)]
@@ -199,6 +203,10 @@ def main(argv: list[str] | None = None) -> int:
             # The machine's speed varies from run to run (a shared host): the median of each
             # column is the figure to quote, the rows above its spread.
             _row(f"{algorithm} med", {k: statistics.median(r[k] for r in runs) for k in runs[0]})
+        medians[algorithm] = statistics.median(r["cpu"] for r in runs)
+    if "IM-PB" in medians and "RandomPolicy" in medians:
+        # What the learner adds to executing policies and storing them (issue 27: aim for 2).
+        print(f"IM-PB / RandomPolicy CPU: {medians['IM-PB'] / medians['RandomPolicy']:.2f}")
     print(f"load average: {os.getloadavg()[0]:.2f} (after)")
     return 0
 
