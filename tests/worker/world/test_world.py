@@ -134,3 +134,21 @@ def test_the_reachability_table_of_the_spec():
         measured[size] = counts / 10
     for size, expected in SPEC_TABLE.items():
         np.testing.assert_allclose(measured[size], expected, atol=0.05, err_msg=f"size {size}")
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    arrays(float, st.tuples(st.integers(1, 8), st.just(13)), elements=st.floats(-1, 1)),
+    st.lists(st.sampled_from([-1.0, -0.5, 0.0, 0.3, 1.0]), min_size=8, max_size=8),
+)
+def test_the_compiled_records_are_the_step_by_step_path_s(policy, heights):
+    """``execute`` without a trajectory (one compiled call: tips, contacts' records, the
+    finiteness test) gives the records of the step-by-step path a trajectory takes, bit for
+    bit, heights at and around the floor included (pressing, breaking, drawing)."""
+    policy = policy.copy()
+    policy[:, -1] = heights[: policy.shape[0]]
+    world = World()
+    fast, full = world.execute(policy), world.execute(policy, trajectory=True)
+    assert fast.outcomes.tobytes() == full.outcomes.tobytes()
+    assert fast.reached.dtype == full.reached.dtype and np.array_equal(fast.reached, full.reached)
+    assert fast.trajectory is None
