@@ -205,7 +205,7 @@ def main(argv: list[str] | None = None) -> int:
             _row(f"{algorithm} med", {k: statistics.median(r[k] for r in runs) for k in runs[0]})
         medians[algorithm] = statistics.median(r["cpu"] for r in runs)
     if "IM-PB" in medians and "RandomPolicy" in medians:
-        # What the learner adds to executing policies and storing them (issue 27: aim for 2).
+        # What the learner adds to executing policies and storing them (the aim: 2).
         print(f"IM-PB / RandomPolicy CPU: {medians['IM-PB'] / medians['RandomPolicy']:.2f}")
     print(f"load average: {os.getloadavg()[0]:.2f} (after)")
     return 0
