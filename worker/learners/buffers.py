@@ -6,13 +6,6 @@ append would copy the whole history every time. A buffer grows its capacity by h
 both arrays) and hands out views of its filled part. Rows once written are never modified, so a
 view taken earlier (or a KD-tree built on one) stays valid after the buffer reallocates.
 
-A large buffer (``IN_PLACE_BYTES`` on) is resized in place when nothing else refers to its array
-(numpy's ``resize`` with its reference check: never while a view lives, which would dangle):
-glibc moves a large block's pages with ``mremap`` rather than copying them, so the old and the
-new array are never resident together (a copy's moment held both: the learners' max RSS peaked
-there). numpy zero-fills the new rows, making them resident at once, so such a buffer grows by
-an eighth (``IN_PLACE_GROWTH``), not by half; where a view lives it is copied as before.
-
 ``return_freed_memory``: glibc's allocator raises its mmap threshold each time a large block is
 freed, after which a growing buffer's replaced arrays stay in the process's heap as holes no later
 (larger) array fits: the resident memory of a long run grew by ~4 KB an iteration for ~2.5 of
@@ -27,8 +20,6 @@ import ctypes.util
 import numpy as np
 
 GROWTH = 1.5
-IN_PLACE_GROWTH = 1.125  # a large buffer's growth where it is resized in place
-IN_PLACE_BYTES = 1 << 20  # from this size on, a buffer is resized in place when it can be
 _M_MMAP_THRESHOLD = -3  # glibc's mallopt parameter
 _MMAP_THRESHOLD = 1 << 17  # glibc's initial value, kept fixed
 
@@ -63,15 +54,6 @@ class RowBuffer:
         """Room for ``extra`` more rows (a reallocation, if any, now)."""
         need = self._n + extra
         if need > self._cap:
-            if self._data.nbytes >= IN_PLACE_BYTES:
-                capacity = max(need, int(IN_PLACE_GROWTH * self._cap))
-                try:
-                    # refcheck: refused while any view of the array lives (it would dangle)
-                    self._data.resize((capacity, *self._data.shape[1:]), refcheck=True)
-                    self._cap = capacity
-                    return
-                except ValueError:
-                    pass
             capacity = max(need, int(GROWTH * self._cap))
             data = np.empty((capacity, *self._data.shape[1:]), dtype=self._data.dtype)
             data[: self._n] = self._data[: self._n]

@@ -201,7 +201,6 @@ class EpisodicMemory:
     def _make_room(self, n: int) -> None:
         """Room for ``n`` more entries in every store, and ``append_entries`` bound to the
         buffers' arrays as they now are."""
-        self._bound = ()  # no reference of ours keeps a buffer from being resized in place
         for store in self._stores:
             for buffer in store.buffers():
                 buffer.reserve(max(n, _ROOM))
