@@ -16,11 +16,11 @@ def memory_state(memory: EpisodicMemory) -> dict[str, Any]:
     if memory._chained is not None:  # between produce and perceive: a plan is in flight
         raise ValueError("memory state: taken between an iteration's plan and its execution")
     stores = []
-    for store in memory._stores:
+    for i, store in enumerate(memory._stores):
         s: dict[str, Any] = {
             "starts": store.starts.state(),
             "index": index_state(store.index),
-            "min_size": int(store.min_size),
+            "min_size": memory.min_size(i),
         }
         if store.origins is not None:
             s["origins"] = store.origins.state()
@@ -50,11 +50,12 @@ def restore_memory(memory: EpisodicMemory, state: dict[str, Any]) -> None:
     memory._joint_n = int(state["joint_n"])
     memory._joint_sync_at = int(state["joint_sync_at"])
     memory._joint_indexed = [int(v) for v in state["joint_indexed"].tolist()]
-    for store, s in zip(memory._stores, stores, strict=True):
+    for i, (store, s) in enumerate(zip(memory._stores, stores, strict=True)):
         store.starts.restore(s["starts"])
         restore_index(store.index, s["index"])  # the entries' outcomes and sizes
-        store.min_size = int(s["min_size"])
+        memory._min_sizes[i] = int(s["min_size"])
         if (store.origins is None) != ("origins" not in s):
             raise ValueError("memory state: origins kept by one memory and not the other")
         if store.origins is not None:
             store.origins.restore(s["origins"])
+    memory._room = 0  # the next add binds the restored buffers afresh (EpisodicMemory._make_room)
