@@ -241,6 +241,68 @@ def _remove(pri: np.ndarray, item: np.ndarray, n: int) -> int:
 
 
 # -- one tree ------------------------------------------------------------------------------------
+#
+# Every tree search walks a tree as scipy's query_single_point does: node records (scipy's
+# nodeinfo pool) hold a node (iscr[r, 0]), the squared distance from the query to the node's
+# cell (fscr[r, 0]) and each dimension's share of it (fscr[r, 2:]); the open records wait in a
+# priority queue (fscr[:, 1], iscr[:, 1]). ``_root_record`` and ``_split`` are that walk, written
+# once; the searches differ only in what they do at a leaf and when they prune.
+
+
+@njit(cache=True, inline="always")
+def _root_record(
+    box: np.ndarray, x: np.ndarray, root: int, fscr: np.ndarray, iscr: np.ndarray
+) -> None:
+    """Record 0: the root, at the squared distance from ``x`` to the data's box."""
+    iscr[0, 0] = root
+    fscr[0, 0] = 0.0
+    for i in range(x.shape[0]):
+        s = 0.0
+        t = x[i] - box[1, i]
+        if t > s:
+            s = t
+        else:
+            t = box[0, i] - x[i]
+            if t > s:
+                s = t
+        s = s * s
+        fscr[0, 2 + i] = s
+        fscr[0, 0] += s
+
+
+@njit(cache=True, inline="always")
+def _split(
+    nodes: np.ndarray,
+    splits: np.ndarray,
+    x: np.ndarray,
+    node: int,
+    ni1: int,
+    ni2: int,
+    fscr: np.ndarray,
+    iscr: np.ndarray,
+) -> tuple[int, int]:
+    """Record ``ni1`` (inner node ``node``) becomes the child on ``x``'s side of the split and the
+    new record ``ni2`` the other child, its distance grown by the split's; returns the two
+    records, the nearer first."""
+    for i in range(x.shape[0]):
+        fscr[ni2, 2 + i] = fscr[ni1, 2 + i]
+    fscr[ni2, 0] = fscr[ni1, 0]
+    sd = nodes[node, SPLIT_DIM]
+    split = splits[node]
+    if x[sd] < split:
+        iscr[ni1, 0] = nodes[node, LESS]
+        iscr[ni2, 0] = nodes[node, GREATER]
+        side = split - x[sd]
+    else:
+        iscr[ni1, 0] = nodes[node, GREATER]
+        iscr[ni2, 0] = nodes[node, LESS]
+        side = x[sd] - split
+    side = side * side
+    fscr[ni2, 0] += side - fscr[ni2, 2 + sd]
+    fscr[ni2, 2 + sd] = side
+    if fscr[ni1, 0] > fscr[ni2, 0]:
+        return ni2, ni1
+    return ni1, ni2
 
 
 @njit(cache=True)
@@ -306,26 +368,9 @@ def tree_query_s(
     the found) to ``out_d[:kmax]``, ``out_j[:kmax]`` and returns how many were found.
     ``fscr (s, dim + 2)`` and ``iscr (s, 2)`` are scratch with ``s`` > the tree's node count.
     """
-    m = x.shape[0]
-    # Node records (scipy's nodeinfo pool): fscr[r, 0] min distance, fscr[r, 2:] side
-    # distances, iscr[r, 0] node. The node queue: fscr[r, 1] priority, iscr[r, 1] record.
     n_rec = 1
     ni1 = 0
-    iscr[0, 0] = root
-    fscr[0, 0] = 0.0
-    for i in range(m):
-        s = 0.0
-        t = x[i] - box[1, i]
-        if t > s:
-            s = t
-        else:
-            t = box[0, i] - x[i]
-            if t > s:
-                s = t
-        s = s * s
-        fscr[0, 2 + i] = 0.0
-        fscr[0, 0] += s - fscr[0, 2 + i]
-        fscr[0, 2 + i] = s
+    _root_record(box, x, root, fscr, iscr)
     qpri = fscr[:, 1]
     qitem = iscr[:, 1]
     q_n = 0
@@ -352,26 +397,8 @@ def tree_query_s(
         else:
             if fscr[ni1, 0] > dub:
                 break
-            ni2 = n_rec
+            ni1, ni2 = _split(nodes, splits, x, node, ni1, n_rec, fscr, iscr)
             n_rec += 1
-            for i in range(m):
-                fscr[ni2, 2 + i] = fscr[ni1, 2 + i]
-            fscr[ni2, 0] = fscr[ni1, 0]
-            sd = nodes[node, SPLIT_DIM]
-            split = splits[node]
-            if x[sd] < split:
-                iscr[ni1, 0] = nodes[node, LESS]
-                iscr[ni2, 0] = nodes[node, GREATER]
-                side = split - x[sd]
-            else:
-                iscr[ni1, 0] = nodes[node, GREATER]
-                iscr[ni2, 0] = nodes[node, LESS]
-                side = x[sd] - split
-            side = side * side
-            fscr[ni2, 0] += side - fscr[ni2, 2 + sd]
-            fscr[ni2, 2 + sd] = side
-            if fscr[ni1, 0] > fscr[ni2, 0]:
-                ni1, ni2 = ni2, ni1
             if fscr[ni2, 0] <= dub:
                 q_n = _push(qpri, qitem, q_n, fscr[ni2, 0], ni2)
     found = nb_n
@@ -772,23 +799,9 @@ def _nearest_mixed_tree(
 ) -> float:
     """Least squared distance below ``best2`` among one tree's points, each summed as a tree
     sums it if its row is below ``boundary``, else as ``einsum`` does (``sq_lanes``)."""
-    m = x.shape[0]
     ni1 = 0
     n_rec = 1
-    iscr[0, 0] = root
-    fscr[0, 0] = 0.0
-    for i in range(m):
-        s = 0.0
-        t = x[i] - box[1, i]
-        if t > s:
-            s = t
-        else:
-            t = box[0, i] - x[i]
-            if t > s:
-                s = t
-        s = s * s
-        fscr[0, 2 + i] = s
-        fscr[0, 0] += s
+    _root_record(box, x, root, fscr, iscr)
     qpri = fscr[:, 1]
     qitem = iscr[:, 1]
     q_n = 0
@@ -815,26 +828,8 @@ def _nearest_mixed_tree(
                 ni1 = qitem[0]
                 q_n = _remove(qpri, qitem, q_n)
                 continue
-            ni2 = n_rec
+            ni1, ni2 = _split(nodes, splits, x, node, ni1, n_rec, fscr, iscr)
             n_rec += 1
-            for i in range(m):
-                fscr[ni2, 2 + i] = fscr[ni1, 2 + i]
-            fscr[ni2, 0] = fscr[ni1, 0]
-            sd = nodes[node, SPLIT_DIM]
-            split = splits[node]
-            if x[sd] < split:
-                iscr[ni1, 0] = nodes[node, LESS]
-                iscr[ni2, 0] = nodes[node, GREATER]
-                side = split - x[sd]
-            else:
-                iscr[ni1, 0] = nodes[node, GREATER]
-                iscr[ni2, 0] = nodes[node, LESS]
-                side = x[sd] - split
-            side = side * side
-            fscr[ni2, 0] += side - fscr[ni2, 2 + sd]
-            fscr[ni2, 2 + sd] = side
-            if fscr[ni1, 0] > fscr[ni2, 0]:
-                ni1, ni2 = ni2, ni1
             if fscr[ni2, 0] <= best2 * _LOOSE:
                 q_n = _push(qpri, qitem, q_n, fscr[ni2, 0], ni2)
     return best2
