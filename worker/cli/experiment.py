@@ -13,8 +13,7 @@ from typing import Any
 
 from pydantic import ValidationError
 
-from worker.checkpoint import CHECKPOINT_COST_FACTOR, DEFAULT_CHECKPOINT_EVERY
-from worker.cli.arguments import non_negative_float, non_negative_int, positive_int
+from worker.cli.arguments import add_checkpoint_options, non_negative_int, positive_int
 from worker.errors import CliError
 from worker.learners.declarations import ALGORITHMS as PAPER_ALGORITHMS
 from worker.plugins import registry
@@ -238,21 +237,7 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         metavar="DIR",
         help="continue the stopped or killed run in DIR from its last checkpoint",
     )
-    r.add_argument(
-        "--checkpoint-every",
-        type=non_negative_int,
-        default=DEFAULT_CHECKPOINT_EVERY,
-        metavar="N",
-        help=f"iterations between checkpoints (default {DEFAULT_CHECKPOINT_EVERY}; 0: none)",
-    )
-    r.add_argument(
-        "--checkpoint-cost-factor",
-        type=non_negative_float,
-        default=CHECKPOINT_COST_FACTOR,
-        metavar="F",
-        help="a periodic checkpoint no sooner than F times the last one's cost after it "
-        f"(default {CHECKPOINT_COST_FACTOR:g}; 0: at every --checkpoint-every)",
-    )
+    add_checkpoint_options(r)
     r.add_argument("--force", action="store_true", help="write into a non-empty --out")
     r.add_argument(
         "--workers", type=_threads, default=1, help="threads for the analysis (-1: all cores)"

@@ -8,8 +8,7 @@ import os
 import sys
 from typing import Any
 
-from worker.checkpoint import CHECKPOINT_COST_FACTOR, DEFAULT_CHECKPOINT_EVERY
-from worker.cli.arguments import non_negative_float, non_negative_int, positive_int
+from worker.cli.arguments import add_checkpoint_options, positive_int
 from worker.remote import agent
 
 
@@ -23,21 +22,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         default=os.environ.get("IMPB_TOKEN_FILE"),
         help="read the token from this file instead ($IMPB_TOKEN_FILE; `impb slurm` uses it)",
     )
-    p.add_argument(
-        "--checkpoint-every",
-        type=non_negative_int,
-        default=DEFAULT_CHECKPOINT_EVERY,
-        metavar="N",
-        help=f"iterations between checkpoints (default {DEFAULT_CHECKPOINT_EVERY}; 0: none)",
-    )
-    p.add_argument(
-        "--checkpoint-cost-factor",
-        type=non_negative_float,
-        default=CHECKPOINT_COST_FACTOR,
-        metavar="F",
-        help="a periodic checkpoint no sooner than F times the last one's cost after it "
-        f"(default {CHECKPOINT_COST_FACTOR:g}; 0: at every --checkpoint-every)",
-    )
+    add_checkpoint_options(p)
     p.add_argument("--max-runs", type=positive_int, default=None, help="exit after this many runs")
     p.add_argument(
         "--idle-exit",
