@@ -10,8 +10,8 @@ import json
 import httpx
 import pytest
 
+from tests.helpers.checkpointed_run import checkpointed_run
 from tests.helpers.live_server import LiveServer
-from worker import runner
 from worker.checkpoint import Checkpoint, canonical
 from worker.journal import parse_entries
 from worker.protocol import EpisodeBatch
@@ -27,15 +27,7 @@ SETTINGS = RunSettings(
 
 
 def checkpoints_of(settings: RunSettings) -> tuple[list[EpisodeBatch], list[Checkpoint]]:
-    batches: list[EpisodeBatch] = []
-    cps: list[Checkpoint] = []
-    runner.run(
-        settings,
-        on_batch=batches.append,
-        checkpoint_every=20,
-        on_checkpoint=cps.append,
-        checkpoint_cost_factor=0,
-    )
+    _, batches, cps = checkpointed_run(settings, 20)
     return batches, cps
 
 

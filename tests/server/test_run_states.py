@@ -17,8 +17,8 @@ from server.db.models import RunStateChunk
 from server.db.session import Database
 from server.settings import Settings
 from server.stores import run_states
+from tests.helpers.checkpointed_run import checkpointed_run
 from tests.helpers.live_server import LiveServer
-from worker import runner
 from worker.checkpoint import Checkpoint
 from worker.protocol import EpisodeBatch
 from worker.remote.client import LeaseLost, RequestRejected, WorkerClient
@@ -34,15 +34,7 @@ SETTINGS = RunSettings(
 
 
 def checkpoints() -> tuple[list[EpisodeBatch], list[Checkpoint]]:
-    batches: list[EpisodeBatch] = []
-    cps: list[Checkpoint] = []
-    runner.run(
-        SETTINGS,
-        on_batch=batches.append,
-        checkpoint_every=20,
-        on_checkpoint=cps.append,
-        checkpoint_cost_factor=0,
-    )
+    _, batches, cps = checkpointed_run(SETTINGS, 20)
     return batches, cps
 
 

@@ -12,6 +12,7 @@ import logging
 import numpy as np
 import pytest
 
+from tests.helpers.checkpointed_run import checkpointed_run
 from worker import runner
 from worker.checkpoint import (
     FORMAT_VERSION,
@@ -32,15 +33,7 @@ SETTINGS = RunSettings(
 
 
 def run_with_checkpoints(settings: RunSettings = SETTINGS, every: int = 30):
-    batches: list[EpisodeBatch] = []
-    cps: list[Checkpoint] = []
-    out = runner.run(
-        settings,
-        on_batch=batches.append,
-        checkpoint_every=every,
-        on_checkpoint=cps.append,
-        checkpoint_cost_factor=0,
-    )
+    out, batches, cps = checkpointed_run(settings, every)
     return out, EpisodeBatch.concatenate(batches), cps
 
 
