@@ -6,8 +6,6 @@ discarded, the run completes or is deleted."""
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import httpx
 import numpy as np
 import pytest
@@ -53,16 +51,10 @@ LIMIT = 1 << 20
 
 
 @pytest.fixture
-def settings(db_url: str, tmp_path: Path) -> Settings:
-    """The suite's, with a state limit small enough to pass in a test."""
-    return Settings(
-        data_dir=tmp_path / "data",
-        database_url=db_url,
-        lease_seconds=30,
-        max_attempts=2,
-        reap_interval=0.2,
-        max_state_bytes=LIMIT,
-    )
+def settings(settings: Settings) -> Settings:
+    """The suite's (tests/fixtures/databases.py), with a state limit small enough to pass in a
+    test."""
+    return settings.model_copy(update={"max_state_bytes": LIMIT})
 
 
 @pytest.fixture
