@@ -15,10 +15,19 @@ import sqlite3
 import subprocess
 import sys
 
+import httpx
 import pytest
 
 from server.settings import DB_FILENAME
-from tests.helpers.procs import HEALTHY_LEASE_S, ROOT, SMALL_EVAL, Procs, run_of, wait_for
+from tests.helpers.procs import (
+    HEALTHY_LEASE_S,
+    ROOT,
+    SMALL_EVAL,
+    Procs,
+    ServerProc,
+    run_of,
+    wait_for,
+)
 from tests.helpers.run_results import stored
 from worker import runner
 from worker.learners.declarations import ALGORITHMS
@@ -44,6 +53,22 @@ def killing_worker(procs: Procs, url: str, token: str, name: str, at: int) -> su
     out.close()
     procs.started.append(proc)
     return proc
+
+
+def killed_past_its_checkpoint(
+    procs: Procs, settings: RunSettings
+) -> tuple[ServerProc, httpx.Client, int]:
+    """A server and its API, and a run of ``settings`` on it whose worker was killed at
+    iteration 60, after its checkpoint at 50: the run is queued again, to be resumed."""
+    srv = procs.server(
+        IMPB_LEASE_SECONDS=HEALTHY_LEASE_S, IMPB_REAP_INTERVAL=0.2, IMPB_MAX_ATTEMPTS=10
+    )
+    api = srv.api()
+    run_id = api.post("/api/runs", json={"settings": settings.model_dump(mode="json")}).json()["id"]
+    w = killing_worker(procs, srv.url, srv.token, "w0", 60)
+    assert w.wait(timeout=120) == -9, procs.worker_log("w0")
+    wait_for(lambda: run_of(api, run_id)["status"] == "queued", 60, "the lease to expire")
+    return srv, api, int(run_id)
 
 
 @pytest.mark.parametrize("algorithm", ALGORITHMS)
@@ -93,14 +118,7 @@ def test_a_stored_checkpoint_that_no_longer_verifies_means_starting_over(procs: 
     settings = RunSettings(algorithm="Random-PB", seed=7, iterations=100, evaluation=SMALL_EVAL)
     batches: list[EpisodeBatch] = []
     want = runner.run(settings, on_batch=batches.append)
-    srv = procs.server(
-        IMPB_LEASE_SECONDS=HEALTHY_LEASE_S, IMPB_REAP_INTERVAL=0.2, IMPB_MAX_ATTEMPTS=10
-    )
-    api = srv.api()
-    run_id = api.post("/api/runs", json={"settings": settings.model_dump(mode="json")}).json()["id"]
-    w = killing_worker(procs, srv.url, srv.token, "w0", 60)
-    assert w.wait(timeout=120) == -9, procs.worker_log("w0")
-    wait_for(lambda: run_of(api, run_id)["status"] == "queued", 60, "the lease to expire")
+    srv, api, run_id = killed_past_its_checkpoint(procs, settings)
     con = sqlite3.connect(srv.data_dir / DB_FILENAME)
     with con:
         (data,) = con.execute(
@@ -126,14 +144,7 @@ def test_a_stored_state_that_does_not_verify_means_replaying_the_kept_log(procs:
     settings = RunSettings(algorithm="IM-PB", seed=7, iterations=100, evaluation=SMALL_EVAL)
     batches: list[EpisodeBatch] = []
     want = runner.run(settings, on_batch=batches.append)
-    srv = procs.server(
-        IMPB_LEASE_SECONDS=HEALTHY_LEASE_S, IMPB_REAP_INTERVAL=0.2, IMPB_MAX_ATTEMPTS=10
-    )
-    api = srv.api()
-    run_id = api.post("/api/runs", json={"settings": settings.model_dump(mode="json")}).json()["id"]
-    w = killing_worker(procs, srv.url, srv.token, "w0", 60)
-    assert w.wait(timeout=120) == -9, procs.worker_log("w0")
-    wait_for(lambda: run_of(api, run_id)["status"] == "queued", 60, "the lease to expire")
+    srv, api, run_id = killed_past_its_checkpoint(procs, settings)
     con = sqlite3.connect(srv.data_dir / DB_FILENAME)
     with con:
         sha, seq, data = con.execute(
