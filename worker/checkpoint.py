@@ -99,6 +99,17 @@ def rng_state_to_json(state: Mapping[str, Any]) -> dict[str, Any]:
     }
 
 
+def rng_state_from_json(data: Mapping[str, Any]) -> dict[str, Any]:
+    """The ``bit_generator.state`` that ``rng_state_to_json`` wrote (its integers again)."""
+    inner = data["state"]
+    return {
+        "bit_generator": data["bit_generator"],
+        "state": {"state": int(inner["state"]), "inc": int(inner["inc"])},
+        "has_uint32": int(data["has_uint32"]),
+        "uinteger": int(data["uinteger"]),
+    }
+
+
 class LogHash:
     """A running SHA-256 over the records' outcomes (float64, row-major), in order: fed a batch
     at a time while running and a record at a time while replaying, the same byte stream."""

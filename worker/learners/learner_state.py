@@ -17,7 +17,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Any
 
-from worker.checkpoint import rng_state_to_json, settings_digest
+from worker.checkpoint import rng_state_from_json, rng_state_to_json, settings_digest
 from worker.learners.interest_model_state import interest_model_state, restore_interest_model
 from worker.learners.memory_state import memory_state, restore_memory
 from worker.learners.procedural_memory_state import (
@@ -109,14 +109,7 @@ def _restore(learner: Learner, state: dict[str, Any]) -> None:
         raise StateRefused("learner state: of a run with other settings")
     if (state["interest"] is None) != (learner.interest_ is None):
         raise StateRefused("learner state: an interest model where the learner has none")
-    rng = state["rng"]
-    bit = learner.rng_.bit_generator
-    bit.state = {
-        "bit_generator": rng["bit_generator"],
-        "state": {"state": int(rng["state"]["state"]), "inc": int(rng["state"]["inc"])},
-        "has_uint32": int(rng["has_uint32"]),
-        "uinteger": int(rng["uinteger"]),
-    }
+    learner.rng_.bit_generator.state = rng_state_from_json(state["rng"])
     restore_memory(learner.memory_, state["memory"])
     restore_procedural_memory(learner.procedures_, state["procedures"])
     if learner.interest_ is not None:
