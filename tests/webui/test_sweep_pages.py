@@ -158,7 +158,10 @@ def test_launch_a_grid_from_the_form_and_read_it_by_cell(
     page.wait_for_function("() => !window.impbTest.charts['curve-global']")
     assert "No cell chosen" in page.locator("#chart-global").inner_text()
     page.locator("#cells-best").click()
-    page.wait_for_function(f"() => {glob_lines}.length === 4")
+    # The chart is drawn again after the click: until then it is absent, not yet of 4 lines.
+    page.wait_for_function(
+        f"() => window.impbTest.charts['curve-global'] && {glob_lines}.length === 4"
+    )
     csv_href = page.locator("#cells-csv").get_attribute("href")
     with server.api() as api:
         text = api.get(csv_href).text
