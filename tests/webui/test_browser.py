@@ -242,7 +242,7 @@ def test_run_page_and_the_arm(page: Any, server: Server, state: dict[str, Any]) 
     assert outcome.startswith("Goal (") and "reached (" in outcome
     # The same, from the keyboard: type a goal for the character and submit.
     page.select_option("#scatter-space", "Omega5")
-    page.wait_for_function("() => window.impbTest.charts['run-scatter'].impbSpace === 'Omega5'")
+    page.wait_for_function("() => window.impbTest.charts['run-scatter']?.impbSpace === 'Omega5'")
     page.fill("input[name=g0]", "0.2")
     page.fill("input[name=g1]", "-0.1")
     page.locator("input[name=g1]").press("Enter")

@@ -112,7 +112,7 @@ def test_launch_a_grid_from_the_form_and_read_it_by_cell(
     unticked = page.locator("#cell-table tbody tr input[type=checkbox]:not(:checked)").first
     unticked.check()
     page.wait_for_function(
-        "() => window.impbTest.charts.cells.series"
+        "() => (window.impbTest.charts.cells?.series ?? [])"
         ".filter(s => s.label && !/ band (high|low)$/.test(s.label))"
         ".length - 1 === 5"
     )
@@ -143,7 +143,9 @@ def test_launch_a_grid_from_the_form_and_read_it_by_cell(
         ".filter(l => l && !/ band (high|low)$/.test(l))"
     )
     glob_lines = cell_lines.replace("impbTest.charts.cells", "impbTest.charts['curve-global']")
-    page.wait_for_function(f"() => {glob_lines}.length === 5")
+    # Either chart may still be absent (drawn after the page's data): wait for both as well.
+    both_drawn = "window.impbTest.charts.cells && window.impbTest.charts['curve-global']"
+    page.wait_for_function(f"() => {both_drawn} && {glob_lines}.length === 5")
     assert page.evaluate(glob_lines) == page.evaluate(cell_lines)
     assert all(" · gamma=" in label for label in page.evaluate(glob_lines))
     drawn = page.evaluate("window.impbTest.charts['curve-global'].data")
