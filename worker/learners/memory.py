@@ -267,11 +267,10 @@ class EpisodicMemory:
     def best(self, i: int, goal: np.ndarray, max_size: int | None = None) -> BestEntry | None:
         """The entry of least ``perf = dn * gamma ** size`` for raw ``goal`` in space ``i``,
         among entries of size ``<= max_size``; ``None`` when there is none."""
-        store = self._stores[i]
-        perf, d, j, near = store.index.best(store.metric.scale(goal), self._weights, max_size)
+        perf, d, j, near, size = self._stores[i].index.best_raw(goal, self._weights, max_size)
         if j < 0:
             return None
-        return BestEntry(j, perf, d, int(store.sizes.view[j]), near)
+        return BestEntry(j, perf, d, size, near)
 
     def nearest_distance(self, i: int, point: np.ndarray) -> float:
         """``dn`` from raw ``point`` to the nearest outcome of space ``i`` (inf if none)."""
@@ -286,17 +285,17 @@ class EpisodicMemory:
             self._joint_sync_at = n + max(MIN_TAIL, int(2 * math.sqrt(n)))
             self._joint_indexed = [len(store.raw) for store in self._stores]
         out = np.empty(len(spaces))
+        stores = self._stores
+        indexed = self._joint_indexed
         for row, (i, p) in enumerate(zip(spaces, points, strict=True)):
-            store = self._stores[i]
-            d = store.index.nearest_mixed(store.metric.scale(p), self._joint_indexed[i])
+            d = stores[i].index.nearest_mixed_raw(p, indexed[i])
             out[row] = d if d < 1.0 else 1.0
         return out
 
     def knn(self, i: int, goal: np.ndarray, k: int, size: int) -> tuple[np.ndarray, np.ndarray]:
         """The ``k`` entries of size ``size`` reaching space ``i`` nearest to ``goal`` by ``dn``:
         ``(dn ascending, positions)``."""
-        store = self._stores[i]
-        return store.index.knn(store.metric.scale(goal), k, size)
+        return self._stores[i].index.knn_raw(goal, k, size)
 
     def policies(self, i: int, positions: np.ndarray, size: int) -> np.ndarray:
         """Policies of entries of one size, stacked ``(m, size, P)``."""

@@ -100,3 +100,41 @@ def test_empty_index_answers_nothing():
     assert index.best(np.zeros(2), WEIGHTS)[2] == -1
     d, j = index.knn(np.zeros(2), 3, 1)
     assert d.size == 0 and j.size == 0
+
+
+@settings(max_examples=60, deadline=None)
+@given(scenarios())
+def test_raw_queries_equal_the_queries_of_numpy_scaled_points(scenario):
+    """``best_raw``, ``nearest_mixed_raw`` and ``knn_raw`` scale the query in the compiled call:
+    the same bits and the same entries as ``(raw - lo) * factor`` by numpy, then the query."""
+    dim, seed, batches, min_tail, fraction, brute_group = scenario
+    rng = np.random.default_rng(seed)
+    lo = rng.normal(0.0, 3.0, dim)
+    factor = 1.0 / (rng.random(dim) * 5.0 + 0.1) / np.sqrt(dim)
+    index = GroupedIndex(
+        dim,
+        big_fraction=fraction,
+        min_tail=min_tail,
+        brute_group=brute_group,
+        group_dtype=np.int16,
+        scale=(lo, factor),
+    )
+    for m in batches:
+        # duplicates included: ties decide which entry is returned
+        pts = lo + rng.random((m, dim)) * 4.0
+        pts[rng.random(m) < 0.3] = pts[0]
+        index.add(pts, rng.integers(1, 6, m))
+        raw = lo + rng.random(dim) * 4.0
+        q = (raw - lo) * factor
+        cap = None if rng.random() < 0.5 else int(rng.integers(1, 7))
+        expected = index.best(q, WEIGHTS, cap)
+        got = index.best_raw(raw, WEIGHTS, cap)
+        assert got[:4] == expected
+        assert got[4] == (-1 if expected[2] < 0 else int(index.groups[expected[2]]))
+        boundary = int(rng.integers(0, len(index) + 1))
+        assert index.nearest_mixed_raw(raw, boundary) == index.nearest_mixed(q, boundary)
+        group = int(rng.integers(1, 6))
+        d, j = index.knn_raw(raw, 4, group)
+        d_ref, j_ref = index.knn(q, 4, group)
+        assert d.tolist() == d_ref.tolist()
+        assert j.tolist() == j_ref.tolist()

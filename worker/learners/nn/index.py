@@ -236,6 +236,7 @@ class GroupedIndex:
         self._n_indexed = 0
         self._sync_at = min_tail  # index once the tail exceeds this many points
         self.rebuilds = 0
+        self._bound: tuple[np.ndarray, np.ndarray, tuple[object, ...]] | None = None
 
     def __len__(self) -> int:
         return len(self._points)
@@ -304,6 +305,25 @@ class GroupedIndex:
         self._n_indexed = n
         self._sync_at = n + max(self.min_tail, int(2 * math.sqrt(n)))
         self.rebuilds += 1
+        self._bound = None
+
+    def _searched(self) -> tuple[object, ...]:
+        """The leading arguments of the raw searches (``search.forest_best_raw``'s order, the
+        others take a subsequence): bound again only after a rebuild or a reallocation of the
+        points or groups, so that a query packs no ~15 arrays anew."""
+        data = self._points.data
+        gdata = self._groups.data
+        bound = self._bound
+        if bound is None or bound[0] is not data or bound[1] is not gdata:
+            f = self._forest
+            args = (data, self._lo, self._factor, gdata, self._n_indexed, *f.trees_args)
+            bound = (data, gdata, (*args, f.level_groups, PROBE, f.fscr, f.iscr))
+            self._bound = bound
+        return bound[2]
+
+    def rebind(self) -> None:
+        """Forget the bound arrays (after the forest was replaced, by a restore)."""
+        self._bound = None
 
     # -- single queries (the learners' inner loop) ------------------------------------------------
 
@@ -392,6 +412,42 @@ class GroupedIndex:
             f.iscr,
         )
         return float(p), float(d), int(j), float(near)
+
+    # -- raw queries (the episodic memory's: see ``search``'s entry points) -------------------
+
+    def best_raw(
+        self, raw: np.ndarray, weights: np.ndarray, max_group: int | None = None
+    ) -> tuple[float, float, int, float, int]:
+        """``best`` of the raw query ``raw`` (a 1-D float array, unscaled like the stored
+        points), and the chosen point's group (-1 when none): ``(perf, distance, index,
+        nearest, group)``."""
+        points = self._points
+        if len(points) > self._sync_at:
+            self.sync()
+        return search.forest_best_raw(  # type: ignore[no-any-return]
+            *self._searched(),
+            len(points),
+            weights,
+            raw,
+            NO_CAP if max_group is None else max_group,
+        )
+
+    def nearest_mixed_raw(self, raw: np.ndarray, boundary: int) -> float:
+        """``nearest_mixed`` of the raw query ``raw`` (never re-indexes either)."""
+        a = self._searched()
+        return search.forest_nearest_mixed_raw(  # type: ignore[no-any-return]
+            a[0], a[1], a[2], *a[4:11], a[13], a[14], len(self._points), raw, boundary
+        )
+
+    def knn_raw(self, raw: np.ndarray, k: int, group: int) -> tuple[np.ndarray, np.ndarray]:
+        """``knn`` of the raw query ``raw``."""
+        points = self._points
+        if len(points) > self._sync_at:
+            self.sync()
+        a = self._searched()
+        return search.forest_knn_raw(  # type: ignore[no-any-return]
+            *a[:12], a[13], a[14], len(points), raw, k, group
+        )
 
     def knn(self, q: np.ndarray, k: int, group: int) -> tuple[np.ndarray, np.ndarray]:
         """The ``k`` nearest points of one group: ``(distances, indices)``, ascending distance.
@@ -487,3 +543,12 @@ def warm() -> None:
         if grouped:
             index.best(rng.random(3), np.ones(8), None)
             index.knn(rng.random(3), 5, 1)
+    # the memories' raw queries, on an index of raw points with int16 groups (theirs)
+    index = GroupedIndex(
+        3, min_tail=4, brute_group=8, group_dtype=np.int16, scale=(np.zeros(3), np.ones(3))
+    )
+    index.add(rng.random((64, 3)), rng.integers(1, 4, 64))
+    index.best_raw(rng.random(3), np.ones(8), None)
+    index.best_raw(rng.random(3), np.ones(8), 2)
+    index.nearest_mixed_raw(rng.random(3), 10)
+    index.knn_raw(rng.random(3), 5, 1)

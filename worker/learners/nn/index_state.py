@@ -57,6 +57,7 @@ def restore_index(index: GroupedIndex, state: dict[str, Any]) -> None:
     if n_indexed != previous:
         raise ValueError(f"index state: {n_indexed} indexed, levels end at {previous}")
     index._forest = forest
+    index.rebind()
     index._n_indexed = n_indexed
     index._sync_at = int(state["sync_at"])
     index.rebuilds = int(state["rebuilds"])

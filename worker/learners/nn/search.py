@@ -881,3 +881,149 @@ def forest_nearest_mixed(
         )
     nearest: float = np.sqrt(best2)  # a typed local: numpy's stubs give Any, casts do not compile
     return nearest
+
+
+# -- the memories' entry points: raw queries, the stored rows bound once ---------------------------
+#
+# The episodic memory asks these several times an iteration. Each takes the whole points buffer
+# and its filled length (the buffer is rebound only when it reallocates, not at every add) and
+# the query as stored points are (raw), scaled here as numpy's ``(raw - lo) * factor`` scales
+# it: the same two roundings per component, so the same bits as a query scaled beforehand. One
+# compiled call per question: the numpy scaling and the argument packing were a third of one.
+
+
+@njit(cache=True, inline="always")
+def _scaled(raw: np.ndarray, lo: np.ndarray, f: np.ndarray) -> np.ndarray:
+    """``(raw - lo) * f``, component by component as numpy computes it."""
+    x = np.empty(lo.shape[0])
+    for i in range(lo.shape[0]):
+        x[i] = (raw[i] - lo[i]) * f[i]
+    return x
+
+
+@njit(cache=True)
+def forest_best_raw(
+    data: np.ndarray,
+    lo: np.ndarray,
+    f: np.ndarray,
+    groups: np.ndarray,
+    n_indexed: int,
+    nodes: np.ndarray,
+    splits: np.ndarray,
+    perm: np.ndarray,
+    trees: np.ndarray,
+    boxes: np.ndarray,
+    levels: np.ndarray,
+    level_groups: np.ndarray,
+    probe: int,
+    fscr: np.ndarray,
+    iscr: np.ndarray,
+    n: int,
+    weights: np.ndarray,
+    raw: np.ndarray,
+    max_group: int,
+) -> tuple[float, float, int, float, int]:
+    """``forest_best`` of the first ``n`` rows of ``data`` for the raw query ``raw``, and the
+    chosen point's group (-1 with no point): ``(perf, distance, row, nearest, group)``."""
+    p, d, j, near = forest_best(
+        data[:n],
+        lo,
+        f,
+        groups,
+        n_indexed,
+        nodes,
+        splits,
+        perm,
+        trees,
+        boxes,
+        levels,
+        level_groups,
+        _scaled(raw, lo, f),
+        weights,
+        max_group,
+        probe,
+        fscr,
+        iscr,
+    )
+    g = -1 if j < 0 else int(groups[j])
+    return p, d, j, near, g
+
+
+@njit(cache=True)
+def forest_nearest_mixed_raw(
+    data: np.ndarray,
+    lo: np.ndarray,
+    f: np.ndarray,
+    n_indexed: int,
+    nodes: np.ndarray,
+    splits: np.ndarray,
+    perm: np.ndarray,
+    trees: np.ndarray,
+    boxes: np.ndarray,
+    levels: np.ndarray,
+    fscr: np.ndarray,
+    iscr: np.ndarray,
+    n: int,
+    raw: np.ndarray,
+    boundary: int,
+) -> float:
+    """``forest_nearest_mixed`` of the first ``n`` rows of ``data`` for the raw query ``raw``."""
+    return forest_nearest_mixed(
+        data[:n],
+        lo,
+        f,
+        n_indexed,
+        nodes,
+        splits,
+        perm,
+        trees,
+        boxes,
+        levels,
+        _scaled(raw, lo, f),
+        boundary,
+        fscr,
+        iscr,
+    )
+
+
+@njit(cache=True)
+def forest_knn_raw(
+    data: np.ndarray,
+    lo: np.ndarray,
+    f: np.ndarray,
+    groups: np.ndarray,
+    n_indexed: int,
+    nodes: np.ndarray,
+    splits: np.ndarray,
+    perm: np.ndarray,
+    trees: np.ndarray,
+    boxes: np.ndarray,
+    levels: np.ndarray,
+    level_groups: np.ndarray,
+    fscr: np.ndarray,
+    iscr: np.ndarray,
+    n: int,
+    raw: np.ndarray,
+    k: int,
+    group: int,
+) -> tuple[np.ndarray, np.ndarray]:
+    """``forest_knn`` of the first ``n`` rows of ``data`` for the raw query ``raw``."""
+    return forest_knn(
+        data[:n],
+        lo,
+        f,
+        groups,
+        n_indexed,
+        nodes,
+        splits,
+        perm,
+        trees,
+        boxes,
+        levels,
+        level_groups,
+        _scaled(raw, lo, f),
+        k,
+        group,
+        fscr,
+        iscr,
+    )
