@@ -55,6 +55,30 @@ def test_build_is_ckdtree_on_the_shapes_the_memories_have() -> None:
         assert_same_tree(points)
 
 
+@settings(max_examples=100, deadline=None)
+@given(
+    st.integers(2, 4).flatmap(
+        lambda m: hnp.arrays(
+            float, st.tuples(st.integers(1, 300), st.just(m)), elements=st.one_of(coarse, free)
+        )
+    ),
+    st.data(),
+)
+def test_build_scaled_is_build_of_the_numpy_scaled_rows(points: np.ndarray, data) -> None:
+    """``build_scaled`` gathers and scales the rows as numpy's ``(points[rows] - lo) * f``
+    does: the same tree, bit for bit, without that copy."""
+    from worker.learners.nn.build import build_scaled
+
+    n, m = points.shape
+    rows = np.array(data.draw(st.lists(st.integers(0, n - 1), min_size=1, max_size=n)))
+    lo = np.array(data.draw(st.lists(free, min_size=m, max_size=m)))
+    f = np.array(data.draw(st.lists(st.floats(0.01, 10), min_size=m, max_size=m)))
+    want = build((points[rows] - lo) * f, LEAF_SIZE)
+    got = build_scaled(points, rows.astype(np.int64), lo, f, LEAF_SIZE)
+    for a, b in zip(got, want, strict=True):
+        assert a.dtype == b.dtype and a.tobytes() == b.tobytes()
+
+
 def test_build_refuses_points_that_are_not_finite() -> None:
     points = np.full((17, 2), 0.5)
     for bad in (np.nan, np.inf, -np.inf):
@@ -93,7 +117,8 @@ def _std_partition(idx: list[int], first: int, last: int, column: np.ndarray, pi
 )
 def test_the_branchless_partition_orders_as_std_partition(values, pivot, data) -> None:
     """``_partition`` (count, then swap the misplaced pairwise) leaves every sub-range in
-    the order of the literal algorithm, with the same split point."""
+    the order of the literal algorithm, with the same split point, and the data's rows (in
+    the order's order) moved with it."""
     from worker.learners.nn.build import _partition
 
     n = len(values)
@@ -104,7 +129,9 @@ def test_the_branchless_partition_orders_as_std_partition(values, pivot, data) -
     want = order.tolist()
     p_want = _std_partition(want, first, last, column[:, 0], pivot)
     got = order.astype(np.int64)
+    rows = column[got]
     scratch = np.empty(n // 2 + 1, np.int64), np.empty(n // 2 + 1, np.int64)
-    p = _partition(got, first, last, column, 0, pivot, *scratch)
+    p = _partition(got, first, last, rows, 0, pivot, *scratch)
     assert p == p_want
     assert got.tolist() == want
+    assert rows.tobytes() == column[got].tobytes()

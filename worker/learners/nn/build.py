@@ -45,7 +45,10 @@ def _partition(
     b: np.ndarray,
 ) -> int:
     """libstdc++'s ``std::__partition`` (bidirectional iterators) of ``idx[first:last]`` by
-    ``data[i, d] < pivot``; returns the first index of the second part.
+    ``data[i, d] < pivot``; returns the first index of the second part. ``data`` is in the
+    order of ``idx`` (row ``i`` is point ``idx[i]``) and its rows move with ``idx``: the
+    scans read it in sequence, not gathered through ``idx`` (a cache miss a point on a big
+    level).
 
     Its result, computed without its data-dependent branches (mispredicted half the time: most
     of a build's time): it swaps the ``k``-th point failing the test from the front with the
@@ -54,19 +57,22 @@ def _partition(
     ``b``: scratch of ``(last - first) // 2 + 1`` rows), swap them pairwise -- the same order."""
     p = first
     for i in range(first, last):
-        p += data[idx[i], d] < pivot
+        p += data[i, d] < pivot
     na = 0
     for i in range(first, p):
         a[na] = i
-        na += not data[idx[i], d] < pivot
+        na += not data[i, d] < pivot
     nb = 0
     for i in range(last - 1, p - 1, -1):
         b[nb] = i
-        nb += data[idx[i], d] < pivot
+        nb += data[i, d] < pivot
+    m = data.shape[1]
     for k in range(na):
         x = a[k]
         y = b[k]
         idx[x], idx[y] = idx[y], idx[x]
+        for c in range(m):
+            data[x, c], data[y, c] = data[y, c], data[x, c]
     return p
 
 
@@ -82,7 +88,8 @@ def _split(
     b: np.ndarray,
 ) -> tuple[int, int, float]:
     """scipy's ``split_and_partition`` without compaction or median: ``(p, d, split)``, ``p``
-    -1 for a leaf. ``mins``/``maxes``: the node's box, a copy this may change."""
+    -1 for a leaf. ``mins``/``maxes``: the node's box, a copy this may change. ``data``: in
+    the order of ``idx``, as ``_partition`` keeps it."""
     m = data.shape[1]
     while True:
         d = 0
@@ -98,21 +105,21 @@ def _split(
         split = (maxval + minval) / 2
         p = _partition(idx, start, end, data, d, split, a, b)
         if p == start:  # nothing below: slide up to the least value
-            j = idx[start]
+            j = start
             for r in range(start + 1, end):
-                if data[idx[r], d] < data[j, d]:
-                    j = idx[r]
+                if data[r, d] < data[j, d]:
+                    j = r
             split = np.nextafter(data[j, d], np.inf)
             p = _partition(idx, start, end, data, d, split, a, b)
         elif p == end:  # nothing above: slide down to the largest value
-            j = idx[start]
+            j = start
             for r in range(start + 1, end):
-                if data[j, d] < data[idx[r], d]:
-                    j = idx[r]
+                if data[j, d] < data[r, d]:
+                    j = r
             split = data[j, d]
             p = _partition(idx, start, end, data, d, split, a, b)
         if p in (start, end):  # all equal in d: try again without that dimension
-            fixed = data[idx[start], d]
+            fixed = data[start, d]
             mins[d] = fixed
             maxes[d] = fixed
             continue
@@ -126,6 +133,35 @@ def build(
     """``search.tree_arrays(cKDTree(data, leafsize, balanced_tree=False,
     compact_nodes=False))``: ``(nodes (k, 5) int32, splits (k,), order (n,) int64,
     box (2, dim))``."""
+    return _build(data.copy(), leafsize)
+
+
+@njit(cache=True)
+def build_scaled(
+    points: np.ndarray,
+    rows: np.ndarray,
+    lo: np.ndarray,
+    f: np.ndarray,
+    leafsize: int = LEAF_SIZE,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``build((points[rows] - lo) * f)``, the coordinates gathered and scaled (numpy's two
+    roundings, so the same bits) into the one copy the build permutes: an index storing raw
+    points builds its trees without a scaled copy of the level and a gathered copy per group
+    beside it. ``order``: positions in ``rows``."""
+    m = points.shape[1]
+    data = np.empty((rows.shape[0], m))
+    for r in range(rows.shape[0]):
+        row = rows[r]
+        for i in range(m):
+            data[r, i] = (points[row, i] - lo[i]) * f[i]
+    return _build(data, leafsize)
+
+
+@njit(cache=True)
+def _build(
+    data: np.ndarray, leafsize: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``build`` of ``data``, a copy it permutes (row ``i`` follows ``idx[i]``)."""
     n, m = data.shape
     for r in range(n):
         for i in range(m):
@@ -219,5 +255,8 @@ def build(
 
 
 def warm() -> None:
-    """Compile (or load from the cache) ``build``, as the index calls it."""
-    build(np.random.default_rng(0).random((40, 3)), LEAF_SIZE)
+    """Compile (or load from the cache) ``build`` and ``build_scaled``, as the index calls
+    them (rows of a level, ``int64``; of a group, ``int64`` too)."""
+    rng = np.random.default_rng(0)
+    build(rng.random((40, 3)), LEAF_SIZE)
+    build_scaled(rng.random((40, 3)), np.arange(5, 40), np.zeros(3), np.ones(3), LEAF_SIZE)

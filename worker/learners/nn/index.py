@@ -143,21 +143,26 @@ class _Forest:
         self._n = [n_nodes, n_perm + m, n_trees + 1]
         return n_trees
 
-    def _add_built(self, points: np.ndarray, rows: np.ndarray) -> int:
-        nodes, splits, order, box = build.build(np.ascontiguousarray(points, dtype=float))
+    def _add_built(
+        self, points: np.ndarray, rows: np.ndarray, lo: np.ndarray, f: np.ndarray
+    ) -> int:
+        nodes, splits, order, box = build.build_scaled(points, rows, lo, f)
         return self._add_tree(nodes, splits, rows[order], box)
 
     def add_level(
         self,
-        pts: np.ndarray,
+        points: np.ndarray,
+        scale: tuple[np.ndarray, np.ndarray],
         groups: np.ndarray,
         start: int,
         stop: int,
         grouped: bool,
         brute_group: int,
     ) -> None:
-        """Index the points ``[start, stop)`` (``pts``: their coordinates, as the trees see
-        them): one tree over all, one per group (or a scan)."""
+        """Index the points ``[start, stop)`` of ``points`` (as stored; the trees see
+        ``(point - lo) * factor``, ``scale = (lo, factor)``): one tree over all, one per group
+        (or a scan)."""
+        lo, f = scale
         self._marks.append(tuple(self._n))  # type: ignore[arg-type]
         rows = np.arange(start, stop, dtype=np.int64)
         by_group: dict[int, int] = {}
@@ -167,12 +172,12 @@ class _Forest:
             keys, starts = np.unique(grp[order], return_index=True)
             ends = [*starts[1:].tolist(), stop - start]
             for g, a, b in zip(keys.tolist(), starts.tolist(), ends, strict=True):
-                ids = order[a:b]
+                ids = order[a:b] + start
                 if b - a > brute_group:
-                    by_group[g] = self._add_built(pts[ids], ids + start)
+                    by_group[g] = self._add_built(points, ids, lo, f)
                 else:
-                    by_group[g] = self._add_tree(None, None, ids + start, None)
-        everything = self._add_built(pts, rows)
+                    by_group[g] = self._add_tree(None, None, ids, None)
+        everything = self._add_built(points, rows, lo, f)
         self.levels = np.concatenate(
             (self.levels, np.array([[start, stop, everything]], dtype=np.int64))
         )
@@ -252,6 +257,12 @@ class GroupedIndex:
         return (pts - self._lo) * self._factor if self._scaled else pts
 
     @property
+    def scale(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(lo, factor)``: the index's coordinates are ``(point - lo) * factor`` (zeros and
+        ones without ``scale``: the same bits as the points)."""
+        return self._lo, self._factor
+
+    @property
     def groups(self) -> np.ndarray:
         return self._groups.view
 
@@ -295,13 +306,11 @@ class GroupedIndex:
             return
         groups = self._groups.view
         big = int(forest.levels[0, 1]) if n_levels else 0
-        if force or n - big > self.big_fraction * big:
-            forest.truncate(0)
-            forest.add_level(self.coordinates(0, n), groups, 0, n, self.grouped, self.brute_group)
-        else:
-            forest.truncate(1)
-            pts = self.coordinates(big, n)
-            forest.add_level(pts, groups, big, n, self.grouped, self.brute_group)
+        start = 0 if force or n - big > self.big_fraction * big else big
+        forest.truncate(0 if start == 0 else 1)
+        forest.add_level(
+            self._points.view, self.scale, groups, start, n, self.grouped, self.brute_group
+        )
         self._n_indexed = n
         self._sync_at = n + max(self.min_tail, int(2 * math.sqrt(n)))
         self.rebuilds += 1

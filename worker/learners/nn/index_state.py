@@ -50,8 +50,9 @@ def restore_index(index: GroupedIndex, state: dict[str, Any]) -> None:
     for start, stop in levels.tolist():
         if start != previous or not start < stop <= n:
             raise ValueError(f"index state: level [{start}, {stop}) after {previous} of {n}")
-        pts = index.coordinates(start, stop)
-        forest.add_level(pts, groups, start, stop, index.grouped, index.brute_group)
+        forest.add_level(
+            index.points, index.scale, groups, start, stop, index.grouped, index.brute_group
+        )
         previous = stop
     n_indexed = int(state["n_indexed"])
     if n_indexed != previous:
