@@ -402,19 +402,13 @@ def tree_query_s(
             if fscr[ni2, 0] <= dub:
                 q_n = _push(qpri, qitem, q_n, fscr[ni2, 0], ni2)
     found = nb_n
-    sorted_pri = np.empty(kmax)
-    sorted_idx = np.empty(kmax, dtype=np.int64)
-    for i in range(found - 1, -1, -1):
-        sorted_pri[i] = nb_pri[0]
-        sorted_idx[i] = nb_idx[0]
+    for i in range(found - 1, -1, -1):  # scipy's heapsort, the largest first
+        out_d[i] = np.sqrt(-nb_pri[0])
+        out_j[i] = nb_idx[0]
         nb_n = _remove(nb_pri, nb_idx, nb_n)
-    for i in range(kmax):
-        if i < found:
-            out_d[i] = np.sqrt(-sorted_pri[i])
-            out_j[i] = sorted_idx[i]
-        else:
-            out_d[i] = np.inf
-            out_j[i] = -1
+    for i in range(found, kmax):
+        out_d[i] = np.inf
+        out_j[i] = -1
     return found
 
 
@@ -599,19 +593,33 @@ def forest_best(
     near = np.inf
     n = points.shape[0]
     if n > n_indexed:
+        # The first least ``sqrt(d2) * weights[g]`` of the tail. A point no nearer than an
+        # earlier one of its group cannot be less (the square root and the product round
+        # monotonically) and is skipped without its square root; the nearest distance is the
+        # root of the least ``d2`` (the same monotonicity).
         p_min = np.inf
         d_at = np.inf
         j = -1
+        near2 = np.inf
+        group_d2 = np.full(weights.shape[0], np.inf)  # least d2 so far of each group
         for i in range(n_indexed, n):
-            d = np.sqrt(sq_lanes_s(points, lo, f, i, x))
-            if d < near:
-                near = d
+            d2 = sq_lanes_s(points, lo, f, i, x)
+            if d2 < near2:
+                near2 = d2
             g = groups[i]
-            p = np.inf if g > max_group else d * weights[g]
-            if j < 0 or p < p_min:
-                p_min = p
-                d_at = d
-                j = i
+            if g > max_group:
+                if j < 0:  # p = inf, the first point's
+                    d_at = np.sqrt(d2)
+                    j = i
+            elif d2 < group_d2[g]:
+                group_d2[g] = d2
+                d = np.sqrt(d2)
+                p = d * weights[g]
+                if j < 0 or p < p_min:
+                    p_min = p
+                    d_at = d
+                    j = i
+        near = np.sqrt(near2)
         if p_min < np.inf:
             best_p = p_min
             best_d = d_at
