@@ -138,3 +138,30 @@ def test_raw_queries_equal_the_queries_of_numpy_scaled_points(scenario):
         d_ref, j_ref = index.knn(q, 4, group)
         assert d.tolist() == d_ref.tolist()
         assert j.tolist() == j_ref.tolist()
+
+
+@settings(max_examples=80, deadline=None)
+@given(
+    st.integers(1, 4),
+    st.integers(0, 2**32 - 1),
+    st.integers(1, 120),
+    st.one_of(st.none(), st.integers(0, 6)),
+)
+def test_the_tail_scan_is_the_first_least_perf_of_numpy(dim, seed, n, cap):
+    """An unindexed tail is scanned for the first least ``sqrt(einsum) * w[group]``, ties
+    (duplicates, equal products) included, whichever square roots it skips."""
+    rng = np.random.default_rng(seed)
+    points = rng.integers(0, 3, (n, dim)) / 2.0  # coarse: many equal distances
+    groups = rng.integers(1, 6, n)
+    index = GroupedIndex(dim, min_tail=10**6)
+    index.add(points, groups)
+    q = rng.integers(0, 3, dim) / 2.0
+    diff = points - q
+    d = np.sqrt(np.einsum("ij,ij->i", diff, diff))
+    perf = np.where(groups <= (cap if cap is not None else 99), d * WEIGHTS[groups], np.inf)
+    j = int(np.argmin(perf))
+    got = index.best(q, WEIGHTS, cap)
+    if np.isinf(perf[j]):
+        assert got == (np.inf, np.inf, -1, d.min())
+    else:
+        assert got == (perf[j], d[j], j, d.min())
