@@ -58,6 +58,11 @@ NO_CAP = 2**62  # max_group when there is none
 
 _tree = search.build_tree
 
+_A = np.ndarray
+# The leading arguments of ``search.forest_best_raw`` (points and groups buffers with their
+# scaling, the level count, the forest's arrays, the probe and the scratch), bound once.
+_Searched = tuple[_A, _A, _A, _A, int, _A, _A, _A, _A, _A, _A, _A, int, _A, _A]
+
 
 class _Forest:
     """The trees of every level, packed for the compiled searches (see ``search``).
@@ -241,7 +246,7 @@ class GroupedIndex:
         self._n_indexed = 0
         self._sync_at = min_tail  # index once the tail exceeds this many points
         self.rebuilds = 0
-        self._bound: tuple[np.ndarray, np.ndarray, tuple[object, ...]] | None = None
+        self._bound: tuple[np.ndarray, np.ndarray, _Searched] | None = None
 
     def __len__(self) -> int:
         return len(self._points)
@@ -316,7 +321,7 @@ class GroupedIndex:
         self.rebuilds += 1
         self._bound = None
 
-    def _searched(self) -> tuple[object, ...]:
+    def _searched(self) -> _Searched:
         """The leading arguments of the raw searches (``search.forest_best_raw``'s order, the
         others take a subsequence): bound again only after a rebuild or a reallocation of the
         points or groups, so that a query packs no ~15 arrays anew."""
@@ -433,7 +438,7 @@ class GroupedIndex:
         points = self._points
         if len(points) > self._sync_at:
             self.sync()
-        return search.forest_best_raw(  # type: ignore[no-any-return]
+        return search.forest_best_raw(
             *self._searched(),
             len(points),
             weights,
@@ -444,7 +449,7 @@ class GroupedIndex:
     def nearest_mixed_raw(self, raw: np.ndarray, boundary: int) -> float:
         """``nearest_mixed`` of the raw query ``raw`` (never re-indexes either)."""
         a = self._searched()
-        return search.forest_nearest_mixed_raw(  # type: ignore[no-any-return]
+        return search.forest_nearest_mixed_raw(
             a[0], a[1], a[2], *a[4:11], a[13], a[14], len(self._points), raw, boundary
         )
 
@@ -454,9 +459,7 @@ class GroupedIndex:
         if len(points) > self._sync_at:
             self.sync()
         a = self._searched()
-        return search.forest_knn_raw(  # type: ignore[no-any-return]
-            *a[:12], a[13], a[14], len(points), raw, k, group
-        )
+        return search.forest_knn_raw(*a[:12], a[13], a[14], len(points), raw, k, group)
 
     def knn(self, q: np.ndarray, k: int, group: int) -> tuple[np.ndarray, np.ndarray]:
         """The ``k`` nearest points of one group: ``(distances, indices)``, ascending distance.
