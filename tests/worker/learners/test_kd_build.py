@@ -65,9 +65,10 @@ def test_build_is_ckdtree_on_the_shapes_the_memories_have() -> None:
     st.data(),
 )
 def test_build_scaled_is_build_of_the_numpy_scaled_rows(points: np.ndarray, data) -> None:
-    """``build_scaled`` gathers and scales the rows as numpy's ``(points[rows] - lo) * f``
-    does: the same tree, bit for bit, without that copy."""
-    from worker.learners.nn.build import build_scaled
+    """``build_scaled`` (and ``build_range``, of a range of rows) gathers and scales the rows
+    as numpy's ``(points[rows] - lo) * f`` does: the same tree, bit for bit, without that
+    copy."""
+    from worker.learners.nn.build import build_range, build_scaled
 
     n, m = points.shape
     rows = np.array(data.draw(st.lists(st.integers(0, n - 1), min_size=1, max_size=n)))
@@ -75,7 +76,14 @@ def test_build_scaled_is_build_of_the_numpy_scaled_rows(points: np.ndarray, data
     f = np.array(data.draw(st.lists(st.floats(0.01, 10), min_size=m, max_size=m)))
     want = build((points[rows] - lo) * f, LEAF_SIZE)
     got = build_scaled(points, rows.astype(np.int64), lo, f, LEAF_SIZE)
-    for a, b in zip(got, want, strict=True):
+    assert got[2].dtype == np.int32  # the order: half the memory of a rebuild's peak
+    for a, b in zip(got, (*want[:2], want[2].astype(np.int32), want[3]), strict=True):
+        assert a.dtype == b.dtype and a.tobytes() == b.tobytes()
+    start = data.draw(st.integers(0, n - 1))
+    stop = data.draw(st.integers(start + 1, n))
+    want = build((points[start:stop] - lo) * f, LEAF_SIZE)
+    got = build_range(points, start, stop, lo, f, LEAF_SIZE)
+    for a, b in zip(got, (*want[:2], want[2].astype(np.int32), want[3]), strict=True):
         assert a.dtype == b.dtype and a.tobytes() == b.tobytes()
 
 

@@ -133,7 +133,7 @@ def build(
     """``search.tree_arrays(cKDTree(data, leafsize, balanced_tree=False,
     compact_nodes=False))``: ``(nodes (k, 5) int32, splits (k,), order (n,) int64,
     box (2, dim))``."""
-    return _build(data.copy(), leafsize)
+    return _build(data.copy(), leafsize, np.int64)
 
 
 @njit(cache=True)
@@ -147,21 +147,41 @@ def build_scaled(
     """``build((points[rows] - lo) * f)``, the coordinates gathered and scaled (numpy's two
     roundings, so the same bits) into the one copy the build permutes: an index storing raw
     points builds its trees without a scaled copy of the level and a gathered copy per group
-    beside it. ``order``: positions in ``rows``."""
+    beside it. ``order``: positions in ``rows``, ``int32`` (a level's rebuild is the peak of
+    a run's memory: the order and the scratch at half of ``int64``'s size)."""
     m = points.shape[1]
     data = np.empty((rows.shape[0], m))
     for r in range(rows.shape[0]):
         row = rows[r]
         for i in range(m):
             data[r, i] = (points[row, i] - lo[i]) * f[i]
-    return _build(data, leafsize)
+    return _build(data, leafsize, np.int32)
+
+
+@njit(cache=True)
+def build_range(
+    points: np.ndarray,
+    start: int,
+    stop: int,
+    lo: np.ndarray,
+    f: np.ndarray,
+    leafsize: int = LEAF_SIZE,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``build_scaled`` of the rows ``[start, stop)``, without an array listing them."""
+    m = points.shape[1]
+    data = np.empty((stop - start, m))
+    for r in range(stop - start):
+        for i in range(m):
+            data[r, i] = (points[start + r, i] - lo[i]) * f[i]
+    return _build(data, leafsize, np.int32)
 
 
 @njit(cache=True)
 def _build(
-    data: np.ndarray, leafsize: int
+    data: np.ndarray, leafsize: int, index_dtype: type
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """``build`` of ``data``, a copy it permutes (row ``i`` follows ``idx[i]``)."""
+    """``build`` of ``data``, a copy it permutes (row ``i`` follows ``idx[i]``), the order
+    as ``index_dtype``."""
     n, m = data.shape
     for r in range(n):
         for i in range(m):
@@ -180,9 +200,11 @@ def _build(
                 most = most if most > v else v
             box[0, i] = least
             box[1, i] = most
-    idx = np.arange(n)
-    scr_a = np.empty(n // 2 + 1, np.int64)
-    scr_b = np.empty(n // 2 + 1, np.int64)
+    idx = np.empty(n, index_dtype)
+    for i in range(n):
+        idx[i] = i
+    scr_a = np.empty(n // 2 + 1, np.int32)  # positions in the node: < 2**31 points
+    scr_b = np.empty(n // 2 + 1, np.int32)
     cap = 2 * (n // leafsize) + 16
     nodes = np.empty((cap, 5), np.int32)
     splits = np.empty(cap)
@@ -259,4 +281,6 @@ def warm() -> None:
     them (rows of a level, ``int64``; of a group, ``int64`` too)."""
     rng = np.random.default_rng(0)
     build(rng.random((40, 3)), LEAF_SIZE)
-    build_scaled(rng.random((40, 3)), np.arange(5, 40), np.zeros(3), np.ones(3), LEAF_SIZE)
+    points = rng.random((40, 3))
+    build_scaled(points, np.arange(5, 40), np.zeros(3), np.ones(3), LEAF_SIZE)
+    build_range(points, 5, 40, np.zeros(3), np.ones(3), LEAF_SIZE)

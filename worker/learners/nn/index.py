@@ -117,12 +117,16 @@ class _Forest:
         splits: np.ndarray | None,
         order: np.ndarray,
         box: np.ndarray | None,
+        offset: int = 0,
     ) -> int:
-        """Append one tree (``root_nodes is None``: a brute-force group of rows ``order``)."""
+        """Append one tree of rows ``order + offset`` (``root_nodes is None``: a brute-force
+        group)."""
         n_nodes, n_perm, n_trees = self._n
         m = order.shape[0]
         self.perm = self._room(self.perm, n_perm + m, n_perm)
         self.perm[n_perm : n_perm + m] = order
+        if offset:
+            self.perm[n_perm : n_perm + m] += offset
         self.trees = self._room(self.trees, n_trees + 1, n_trees)
         self.boxes = self._room(self.boxes, n_trees + 1, n_trees)
         root = -1
@@ -154,6 +158,12 @@ class _Forest:
         nodes, splits, order, box = build.build_scaled(points, rows, lo, f)
         return self._add_tree(nodes, splits, rows[order], box)
 
+    def _add_built_range(
+        self, points: np.ndarray, start: int, stop: int, lo: np.ndarray, f: np.ndarray
+    ) -> int:
+        nodes, splits, order, box = build.build_range(points, start, stop, lo, f)
+        return self._add_tree(nodes, splits, order, box, start)
+
     def add_level(
         self,
         points: np.ndarray,
@@ -166,10 +176,14 @@ class _Forest:
     ) -> None:
         """Index the points ``[start, stop)`` of ``points`` (as stored; the trees see
         ``(point - lo) * factor``, ``scale = (lo, factor)``): one tree over all, one per group
-        (or a scan)."""
+        (or a scan).
+
+        The tree over all first: its build, the largest, is a run's peak of memory, and
+        nothing else of the rebuild (the groups' order) is held meanwhile. Where a tree sits
+        in the packed arrays changes no answer."""
         lo, f = scale
         self._marks.append(tuple(self._n))  # type: ignore[arg-type]
-        rows = np.arange(start, stop, dtype=np.int64)
+        everything = self._add_built_range(points, start, stop, lo, f)
         by_group: dict[int, int] = {}
         if grouped:
             grp = groups[start:stop]
@@ -182,7 +196,6 @@ class _Forest:
                     by_group[g] = self._add_built(points, ids, lo, f)
                 else:
                     by_group[g] = self._add_tree(None, None, ids, None)
-        everything = self._add_built(points, rows, lo, f)
         self.levels = np.concatenate(
             (self.levels, np.array([[start, stop, everything]], dtype=np.int64))
         )
