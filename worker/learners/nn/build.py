@@ -200,7 +200,7 @@ def _build(
                 most = most if most > v else v
             box[0, i] = least
             box[1, i] = most
-    idx = np.empty(n, index_dtype)
+    idx: np.ndarray = np.empty(n, index_dtype)
     for i in range(n):
         idx[i] = i
     scr_a = np.empty(n // 2 + 1, np.int32)  # positions in the node: < 2**31 points
