@@ -58,6 +58,11 @@ NO_CAP = 2**62  # max_group when there is none
 
 _tree = search.build_tree
 
+_A = np.ndarray
+# The leading arguments of ``search.forest_best_raw`` (points and groups buffers with their
+# scaling, the level count, the forest's arrays, the probe and the scratch), bound once.
+_Searched = tuple[_A, _A, _A, _A, int, _A, _A, _A, _A, _A, _A, _A, int, _A, _A]
+
 
 class _Forest:
     """The trees of every level, packed for the compiled searches (see ``search``).
@@ -112,12 +117,16 @@ class _Forest:
         splits: np.ndarray | None,
         order: np.ndarray,
         box: np.ndarray | None,
+        offset: int = 0,
     ) -> int:
-        """Append one tree (``root_nodes is None``: a brute-force group of rows ``order``)."""
+        """Append one tree of rows ``order + offset`` (``root_nodes is None``: a brute-force
+        group)."""
         n_nodes, n_perm, n_trees = self._n
         m = order.shape[0]
         self.perm = self._room(self.perm, n_perm + m, n_perm)
         self.perm[n_perm : n_perm + m] = order
+        if offset:
+            self.perm[n_perm : n_perm + m] += offset
         self.trees = self._room(self.trees, n_trees + 1, n_trees)
         self.boxes = self._room(self.boxes, n_trees + 1, n_trees)
         root = -1
@@ -143,23 +152,38 @@ class _Forest:
         self._n = [n_nodes, n_perm + m, n_trees + 1]
         return n_trees
 
-    def _add_built(self, points: np.ndarray, rows: np.ndarray) -> int:
-        nodes, splits, order, box = build.build(np.ascontiguousarray(points, dtype=float))
+    def _add_built(
+        self, points: np.ndarray, rows: np.ndarray, lo: np.ndarray, f: np.ndarray
+    ) -> int:
+        nodes, splits, order, box = build.build_scaled(points, rows, lo, f)
         return self._add_tree(nodes, splits, rows[order], box)
+
+    def _add_built_range(
+        self, points: np.ndarray, start: int, stop: int, lo: np.ndarray, f: np.ndarray
+    ) -> int:
+        nodes, splits, order, box = build.build_range(points, start, stop, lo, f)
+        return self._add_tree(nodes, splits, order, box, start)
 
     def add_level(
         self,
-        pts: np.ndarray,
+        points: np.ndarray,
+        scale: tuple[np.ndarray, np.ndarray],
         groups: np.ndarray,
         start: int,
         stop: int,
         grouped: bool,
         brute_group: int,
     ) -> None:
-        """Index the points ``[start, stop)`` (``pts``: their coordinates, as the trees see
-        them): one tree over all, one per group (or a scan)."""
+        """Index the points ``[start, stop)`` of ``points`` (as stored; the trees see
+        ``(point - lo) * factor``, ``scale = (lo, factor)``): one tree over all, one per group
+        (or a scan).
+
+        The tree over all first: its build, the largest, is a run's peak of memory, and
+        nothing else of the rebuild (the groups' order) is held meanwhile. Where a tree sits
+        in the packed arrays changes no answer."""
+        lo, f = scale
         self._marks.append(tuple(self._n))  # type: ignore[arg-type]
-        rows = np.arange(start, stop, dtype=np.int64)
+        everything = self._add_built_range(points, start, stop, lo, f)
         by_group: dict[int, int] = {}
         if grouped:
             grp = groups[start:stop]
@@ -167,12 +191,11 @@ class _Forest:
             keys, starts = np.unique(grp[order], return_index=True)
             ends = [*starts[1:].tolist(), stop - start]
             for g, a, b in zip(keys.tolist(), starts.tolist(), ends, strict=True):
-                ids = order[a:b]
+                ids = order[a:b] + start
                 if b - a > brute_group:
-                    by_group[g] = self._add_built(pts[ids], ids + start)
+                    by_group[g] = self._add_built(points, ids, lo, f)
                 else:
-                    by_group[g] = self._add_tree(None, None, ids + start, None)
-        everything = self._add_built(pts, rows)
+                    by_group[g] = self._add_tree(None, None, ids, None)
         self.levels = np.concatenate(
             (self.levels, np.array([[start, stop, everything]], dtype=np.int64))
         )
@@ -236,6 +259,7 @@ class GroupedIndex:
         self._n_indexed = 0
         self._sync_at = min_tail  # index once the tail exceeds this many points
         self.rebuilds = 0
+        self._bound: tuple[np.ndarray, np.ndarray, _Searched] | None = None
 
     def __len__(self) -> int:
         return len(self._points)
@@ -249,6 +273,12 @@ class GroupedIndex:
         """The index's coordinates of points ``[start, stop)`` (scaled: a new array)."""
         pts = self._points.view[start:stop]
         return (pts - self._lo) * self._factor if self._scaled else pts
+
+    @property
+    def scale(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(lo, factor)``: the index's coordinates are ``(point - lo) * factor`` (zeros and
+        ones without ``scale``: the same bits as the points)."""
+        return self._lo, self._factor
 
     @property
     def groups(self) -> np.ndarray:
@@ -294,16 +324,33 @@ class GroupedIndex:
             return
         groups = self._groups.view
         big = int(forest.levels[0, 1]) if n_levels else 0
-        if force or n - big > self.big_fraction * big:
-            forest.truncate(0)
-            forest.add_level(self.coordinates(0, n), groups, 0, n, self.grouped, self.brute_group)
-        else:
-            forest.truncate(1)
-            pts = self.coordinates(big, n)
-            forest.add_level(pts, groups, big, n, self.grouped, self.brute_group)
+        start = 0 if force or n - big > self.big_fraction * big else big
+        forest.truncate(0 if start == 0 else 1)
+        forest.add_level(
+            self._points.view, self.scale, groups, start, n, self.grouped, self.brute_group
+        )
         self._n_indexed = n
         self._sync_at = n + max(self.min_tail, int(2 * math.sqrt(n)))
         self.rebuilds += 1
+        self._bound = None
+
+    def _searched(self) -> _Searched:
+        """The leading arguments of the raw searches (``search.forest_best_raw``'s order, the
+        others take a subsequence): bound again only after a rebuild or a reallocation of the
+        points or groups, so that a query packs no ~15 arrays anew."""
+        data = self._points.data
+        gdata = self._groups.data
+        bound = self._bound
+        if bound is None or bound[0] is not data or bound[1] is not gdata:
+            f = self._forest
+            args = (data, self._lo, self._factor, gdata, self._n_indexed, *f.trees_args)
+            bound = (data, gdata, (*args, f.level_groups, PROBE, f.fscr, f.iscr))
+            self._bound = bound
+        return bound[2]
+
+    def rebind(self) -> None:
+        """Forget the bound arrays (after the forest was replaced, by a restore)."""
+        self._bound = None
 
     # -- single queries (the learners' inner loop) ------------------------------------------------
 
@@ -392,6 +439,40 @@ class GroupedIndex:
             f.iscr,
         )
         return float(p), float(d), int(j), float(near)
+
+    # -- raw queries (the episodic memory's: see ``search``'s entry points) -------------------
+
+    def best_raw(
+        self, raw: np.ndarray, weights: np.ndarray, max_group: int | None = None
+    ) -> tuple[float, float, int, float, int]:
+        """``best`` of the raw query ``raw`` (a 1-D float array, unscaled like the stored
+        points), and the chosen point's group (-1 when none): ``(perf, distance, index,
+        nearest, group)``."""
+        points = self._points
+        if len(points) > self._sync_at:
+            self.sync()
+        return search.forest_best_raw(
+            *self._searched(),
+            len(points),
+            weights,
+            raw,
+            NO_CAP if max_group is None else max_group,
+        )
+
+    def nearest_mixed_raw(self, raw: np.ndarray, boundary: int) -> float:
+        """``nearest_mixed`` of the raw query ``raw`` (never re-indexes either)."""
+        a = self._searched()
+        return search.forest_nearest_mixed_raw(
+            a[0], a[1], a[2], *a[4:11], a[13], a[14], len(self._points), raw, boundary
+        )
+
+    def knn_raw(self, raw: np.ndarray, k: int, group: int) -> tuple[np.ndarray, np.ndarray]:
+        """``knn`` of the raw query ``raw``."""
+        points = self._points
+        if len(points) > self._sync_at:
+            self.sync()
+        a = self._searched()
+        return search.forest_knn_raw(*a[:12], a[13], a[14], len(points), raw, k, group)
 
     def knn(self, q: np.ndarray, k: int, group: int) -> tuple[np.ndarray, np.ndarray]:
         """The ``k`` nearest points of one group: ``(distances, indices)``, ascending distance.
@@ -487,3 +568,12 @@ def warm() -> None:
         if grouped:
             index.best(rng.random(3), np.ones(8), None)
             index.knn(rng.random(3), 5, 1)
+    # the memories' raw queries, on an index of raw points with int16 groups (theirs)
+    index = GroupedIndex(
+        3, min_tail=4, brute_group=8, group_dtype=np.int16, scale=(np.zeros(3), np.ones(3))
+    )
+    index.add(rng.random((64, 3)), rng.integers(1, 4, 64))
+    index.best_raw(rng.random(3), np.ones(8), None)
+    index.best_raw(rng.random(3), np.ones(8), 2)
+    index.nearest_mixed_raw(rng.random(3), 10)
+    index.knn_raw(rng.random(3), 5, 1)

@@ -402,19 +402,13 @@ def tree_query_s(
             if fscr[ni2, 0] <= dub:
                 q_n = _push(qpri, qitem, q_n, fscr[ni2, 0], ni2)
     found = nb_n
-    sorted_pri = np.empty(kmax)
-    sorted_idx = np.empty(kmax, dtype=np.int64)
-    for i in range(found - 1, -1, -1):
-        sorted_pri[i] = nb_pri[0]
-        sorted_idx[i] = nb_idx[0]
+    for i in range(found - 1, -1, -1):  # scipy's heapsort, the largest first
+        out_d[i] = np.sqrt(-nb_pri[0])
+        out_j[i] = nb_idx[0]
         nb_n = _remove(nb_pri, nb_idx, nb_n)
-    for i in range(kmax):
-        if i < found:
-            out_d[i] = np.sqrt(-sorted_pri[i])
-            out_j[i] = sorted_idx[i]
-        else:
-            out_d[i] = np.inf
-            out_j[i] = -1
+    for i in range(found, kmax):
+        out_d[i] = np.inf
+        out_j[i] = -1
     return found
 
 
@@ -599,19 +593,33 @@ def forest_best(
     near = np.inf
     n = points.shape[0]
     if n > n_indexed:
+        # The first least ``sqrt(d2) * weights[g]`` of the tail. A point no nearer than an
+        # earlier one of its group cannot be less (the square root and the product round
+        # monotonically) and is skipped without its square root; the nearest distance is the
+        # root of the least ``d2`` (the same monotonicity).
         p_min = np.inf
         d_at = np.inf
         j = -1
+        near2 = np.inf
+        group_d2 = np.full(weights.shape[0], np.inf)  # least d2 so far of each group
         for i in range(n_indexed, n):
-            d = np.sqrt(sq_lanes_s(points, lo, f, i, x))
-            if d < near:
-                near = d
+            d2 = sq_lanes_s(points, lo, f, i, x)
+            if d2 < near2:
+                near2 = d2
             g = groups[i]
-            p = np.inf if g > max_group else d * weights[g]
-            if j < 0 or p < p_min:
-                p_min = p
-                d_at = d
-                j = i
+            if g > max_group:
+                if j < 0:  # p = inf, the first point's
+                    d_at = np.sqrt(d2)
+                    j = i
+            elif d2 < group_d2[g]:
+                group_d2[g] = d2
+                d = np.sqrt(d2)
+                p = d * weights[g]
+                if j < 0 or p < p_min:
+                    p_min = p
+                    d_at = d
+                    j = i
+        near = np.sqrt(near2)
         if p_min < np.inf:
             best_p = p_min
             best_d = d_at
@@ -881,3 +889,149 @@ def forest_nearest_mixed(
         )
     nearest: float = np.sqrt(best2)  # a typed local: numpy's stubs give Any, casts do not compile
     return nearest
+
+
+# -- the memories' entry points: raw queries, the stored rows bound once ---------------------------
+#
+# The episodic memory asks these several times an iteration. Each takes the whole points buffer
+# and its filled length (the buffer is rebound only when it reallocates, not at every add) and
+# the query as stored points are (raw), scaled here as numpy's ``(raw - lo) * factor`` scales
+# it: the same two roundings per component, so the same bits as a query scaled beforehand. One
+# compiled call per question: the numpy scaling and the argument packing were a third of one.
+
+
+@njit(cache=True, inline="always")
+def _scaled(raw: np.ndarray, lo: np.ndarray, f: np.ndarray) -> np.ndarray:
+    """``(raw - lo) * f``, component by component as numpy computes it."""
+    x = np.empty(lo.shape[0])
+    for i in range(lo.shape[0]):
+        x[i] = (raw[i] - lo[i]) * f[i]
+    return x
+
+
+@njit(cache=True)
+def forest_best_raw(
+    data: np.ndarray,
+    lo: np.ndarray,
+    f: np.ndarray,
+    groups: np.ndarray,
+    n_indexed: int,
+    nodes: np.ndarray,
+    splits: np.ndarray,
+    perm: np.ndarray,
+    trees: np.ndarray,
+    boxes: np.ndarray,
+    levels: np.ndarray,
+    level_groups: np.ndarray,
+    probe: int,
+    fscr: np.ndarray,
+    iscr: np.ndarray,
+    n: int,
+    weights: np.ndarray,
+    raw: np.ndarray,
+    max_group: int,
+) -> tuple[float, float, int, float, int]:
+    """``forest_best`` of the first ``n`` rows of ``data`` for the raw query ``raw``, and the
+    chosen point's group (-1 with no point): ``(perf, distance, row, nearest, group)``."""
+    p, d, j, near = forest_best(
+        data[:n],
+        lo,
+        f,
+        groups,
+        n_indexed,
+        nodes,
+        splits,
+        perm,
+        trees,
+        boxes,
+        levels,
+        level_groups,
+        _scaled(raw, lo, f),
+        weights,
+        max_group,
+        probe,
+        fscr,
+        iscr,
+    )
+    g = -1 if j < 0 else int(groups[j])
+    return p, d, j, near, g
+
+
+@njit(cache=True)
+def forest_nearest_mixed_raw(
+    data: np.ndarray,
+    lo: np.ndarray,
+    f: np.ndarray,
+    n_indexed: int,
+    nodes: np.ndarray,
+    splits: np.ndarray,
+    perm: np.ndarray,
+    trees: np.ndarray,
+    boxes: np.ndarray,
+    levels: np.ndarray,
+    fscr: np.ndarray,
+    iscr: np.ndarray,
+    n: int,
+    raw: np.ndarray,
+    boundary: int,
+) -> float:
+    """``forest_nearest_mixed`` of the first ``n`` rows of ``data`` for the raw query ``raw``."""
+    return forest_nearest_mixed(
+        data[:n],
+        lo,
+        f,
+        n_indexed,
+        nodes,
+        splits,
+        perm,
+        trees,
+        boxes,
+        levels,
+        _scaled(raw, lo, f),
+        boundary,
+        fscr,
+        iscr,
+    )
+
+
+@njit(cache=True)
+def forest_knn_raw(
+    data: np.ndarray,
+    lo: np.ndarray,
+    f: np.ndarray,
+    groups: np.ndarray,
+    n_indexed: int,
+    nodes: np.ndarray,
+    splits: np.ndarray,
+    perm: np.ndarray,
+    trees: np.ndarray,
+    boxes: np.ndarray,
+    levels: np.ndarray,
+    level_groups: np.ndarray,
+    fscr: np.ndarray,
+    iscr: np.ndarray,
+    n: int,
+    raw: np.ndarray,
+    k: int,
+    group: int,
+) -> tuple[np.ndarray, np.ndarray]:
+    """``forest_knn`` of the first ``n`` rows of ``data`` for the raw query ``raw``."""
+    return forest_knn(
+        data[:n],
+        lo,
+        f,
+        groups,
+        n_indexed,
+        nodes,
+        splits,
+        perm,
+        trees,
+        boxes,
+        levels,
+        level_groups,
+        _scaled(raw, lo, f),
+        k,
+        group,
+        fscr,
+        iscr,
+    )
