@@ -44,7 +44,6 @@ from worker.learners.config import LearnerConfig
 from worker.learners.credit import credited
 from worker.learners.factory import make_world
 from worker.learners.interest_model import InterestModel
-from worker.learners.interest_tree import GOAL, OUTCOME
 from worker.learners.memory import EpisodicMemory
 from worker.learners.procedural_memory import ProceduralMemory
 from worker.learners.procedure_fields import procedure_field_values, procedure_record_fields
@@ -293,9 +292,7 @@ class Learner:
         )
         # memory: D_before - D_after, never negative; sgim-acts: the attempt's competence.
         value = d_goal - min(d_goal, d_att) if self.config_.progress == "memory" else -d_att
-        interest.add(g, plan.goal_normalized, value, s, GOAL)
-        for (i, v), d in zip(points, before, strict=True):
-            interest.add(i, memory.metric(i).normalize(v), d, s, OUTCOME)
+        interest.add_episode(g, plan.goal_normalized, value, s, points, before)
 
 
 class RandomPolicy(Learner):

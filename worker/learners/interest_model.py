@@ -26,7 +26,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from worker.learners.config import LearnerConfig
-from worker.learners.interest_tree import SLOT, RegionTree, pick
+from worker.learners.interest_tree import GOAL, OUTCOME, SLOT, RegionTree, pick
 from worker.world.spaces import OutcomeSpace
 
 
@@ -69,6 +69,8 @@ class InterestModel:
         ]
         self._slot_node: list[int] = []  # a slot's leaf: its node in its space's tree
         self._slot_space: list[int] = []
+        # Metric.normalize's operands, for the raw outcome points (``add_episode``).
+        self._bounds = [(s.lo_array, s.hi_array - s.lo_array) for s in self.spaces]
         self._table = np.zeros((64, n_s))
         self._sums = np.empty(0)  # mode 2's running sums (scratch)
         for i in range(len(self.trees)):
@@ -103,8 +105,43 @@ class InterestModel:
         leaf, children = tree.insert(
             point, value / self.costs[strategy], strategy, kind, self._table
         )
-        if children is None:
-            return
+        if children is not None:
+            self._split(space, leaf, children)
+
+    def add_episode(
+        self,
+        goal_space: int,
+        goal: np.ndarray,
+        value: float,
+        strategy: int,
+        points: Sequence[tuple[int, np.ndarray]],
+        novelties: Sequence[float],
+    ) -> None:
+        """An iteration's points: its goal (normalized) valued ``value``, then each credited
+        ``(space, raw outcome)`` point valued its novelty, all of ``strategy``; the same as
+        ``add`` of each in that order, with each outcome normalized by ``Metric.normalize``.
+
+        One call an iteration; each point is a single compiled call that also normalizes it,
+        with no numpy call of its own (an insert's cost is mostly per-call overhead)."""
+        cost = self.costs[strategy]
+        leaf, children = self.trees[goal_space].insert(
+            goal, value / cost, strategy, GOAL, self._table
+        )
+        if children is not None:
+            self._split(goal_space, leaf, children)
+        bounds, trees = self._bounds, self.trees
+        for (space, raw), novelty in zip(points, novelties, strict=True):
+            lo, width = bounds[space]
+            # ``self._table`` read at each point: a split may have grown it.
+            leaf, children = trees[space].insert(
+                raw, novelty / cost, strategy, OUTCOME, self._table, lo, width
+            )
+            if children is not None:
+                self._split(space, leaf, children)
+
+    def _split(self, space: int, leaf: int, children: tuple[int, int]) -> None:
+        """Give a leaf's slot to its left child and a new slot to its right child."""
+        tree = self.trees[space]
         slot = int(tree.nodes[leaf, SLOT])
         left, right = children
         tree.set_slot(leaf, -1)

@@ -219,6 +219,8 @@ STRATEGY, KIND, PREV, SERIES_PREV = 0, 1, 2, 3
 LEFT, RIGHT, DIM, HEAD, COUNT, SLOT, FLOORED, SERIES = 0, 1, 2, 3, 4, 5, 6, 7
 MEMORY, SGIM_ACTS = 0, 1
 MEASURES: dict[str, int] = {"memory": MEMORY, "sgim-acts": SGIM_ACTS}
+NORMALIZED = np.empty(0)
+"""``insert``'s bounds for a point already in normalized units (no width: nothing to scale)."""
 
 
 @njit(cache=True)
@@ -324,6 +326,8 @@ def _link(k: int, node: int, meta: np.ndarray, nodes: np.ndarray) -> None:
 @njit(cache=True)
 def _insert(
     point: np.ndarray,
+    lo: np.ndarray,
+    width: np.ndarray,
     value: float,
     strategy: int,
     kind: int,
@@ -338,15 +342,21 @@ def _insert(
     table: np.ndarray,
     measure: int,
     window: int,
+    threshold: int,
 ) -> tuple[int, bool]:
-    """Store point ``k`` (its row has room; ``point`` clipped to the unit box as
+    """Store point ``k`` (its row has room) and link it into its leaf, whose interest for
+    ``strategy`` goes to ``table[slot, strategy]``. Returns the leaf and whether it is due a cut:
+    more than ``threshold`` points, and no floor showing that no cut is allowed.
+
+    ``point`` is normalized, or raw when ``width`` is not empty: then normalized first as
+    ``Metric.normalize`` does it, ``(point - lo) / width``, so that one call per point does what
+    the caller's numpy did. Then clipped to the unit box as
     ``np.minimum(np.maximum(point, 0.0), 1.0)`` does it: NaN kept, a zero of either sign made
-    ``0.0``) and link it into its leaf, whose interest for
-    ``strategy`` goes to ``table[slot, strategy]``. Returns the leaf and whether its floor shows
-    that no cut is allowed."""
+    ``0.0``."""
     x = np.empty(point.shape[0])
+    raw = width.shape[0] > 0
     for j in range(point.shape[0]):
-        p = point[j]
+        p = (point[j] - lo[j]) / width[j] if raw else point[j]
         p = p if p > 0.0 or np.isnan(p) else 0.0  # np.maximum(-0.0, 0.0) is 0.0
         x[j] = p if p < 1.0 or np.isnan(p) else 1.0
     coords[k] = x
@@ -370,7 +380,7 @@ def _insert(
     interest = _interest(leaf, strategy, nodes, values, meta, measure, window)
     if nodes[leaf, SLOT] >= 0:
         table[nodes[leaf, SLOT], strategy] = interest
-    return leaf, refused
+    return leaf, not refused and nodes[leaf, COUNT] > threshold
 
 
 @njit(cache=True)
@@ -764,8 +774,11 @@ class RegionTree:
         strategy: int,
         kind: int,
         table: np.ndarray | None = None,
+        lo: np.ndarray = NORMALIZED,
+        width: np.ndarray = NORMALIZED,
     ) -> tuple[int, tuple[int, int] | None]:
-        """Add a point (normalized coordinates, clipped to the unit box). Returns its leaf and,
+        """Add a point (normalized coordinates, clipped to the unit box; raw ones with the
+        space's ``lo`` and ``width``, normalized by the same kernel). Returns its leaf and,
         if the leaf split, its two children (the leaf is then inner). The leaf's new interest
         for ``strategy`` is written to ``table`` at the leaf's slot (``set_slot``)."""
         if table is None:
@@ -775,8 +788,10 @@ class RegionTree:
             points.reserve(1)
         k = points.n
         a = self._nodes.arrays
-        leaf, refused = _insert(
+        leaf, due = _insert(
             x,
+            lo,
+            width,
             value,
             strategy,
             kind,
@@ -791,9 +806,10 @@ class RegionTree:
             table,
             self.measure,
             self.window,
+            self.threshold,
         )
         points.n = k + 1
-        if not refused and a[2][leaf, COUNT] > self.threshold:
+        if due:
             return leaf, self._split(leaf)
         return leaf, None
 

@@ -48,13 +48,16 @@ def test_points_follow_the_measure(algorithm: str, progress: str):
     learner.run(20)  # a sparse memory: goals are still progressed on now and then
     spaces = learner.spaces_
     calls: list[tuple[int, np.ndarray, float, int, int]] = []
-    real_add = learner.interest_.add
+    real_add = learner.interest_.add_episode
 
-    def spy(space: int, point: np.ndarray, value: float, strategy: int, kind: int) -> None:
-        calls.append((space, np.array(point), value, strategy, kind))
-        real_add(space, point, value, strategy, kind)
+    def spy(g: int, goal: np.ndarray, value: float, strategy: int, points, novelties) -> None:
+        """Each point of the iteration as (space, normalized point, value, strategy, kind)."""
+        calls.append((g, np.array(goal), value, strategy, GOAL))
+        for (i, raw), d in zip(points, novelties, strict=True):
+            calls.append((i, spaces[i].normalize(raw), d, strategy, OUTCOME))
+        real_add(g, goal, value, strategy, points, novelties)
 
-    learner.interest_.add = spy
+    learner.interest_.add_episode = spy
     seen_positive, seen_earlier = 0, 0
     for _ in range(150):
         before = [learner.memory_.space_outcomes(i).copy() for i in range(len(spaces))]

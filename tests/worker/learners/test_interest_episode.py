@@ -1,0 +1,67 @@
+"""The interest model's compiled per-iteration steps against the numpy they replaced, bit for
+bit (hypothesis): an iteration's points added at once (``InterestModel.add_episode``, each raw
+outcome normalized by the insert kernel) against ``add`` of each point after
+``Metric.normalize``."""
+
+from __future__ import annotations
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from worker.learners.config import LearnerConfig
+from worker.learners.distance import Metric
+from worker.learners.interest_model import InterestModel
+from worker.learners.interest_model_state import interest_model_state
+from worker.learners.interest_tree import GOAL, OUTCOME
+from worker.world.spaces import SPACES
+
+# Raw outcomes inside and around each space's bounds (clipped after normalization), -0.0 and
+# the bounds themselves; values with repeats and signs.
+unit = st.one_of(st.sampled_from([0.0, -0.0, 1.0, 0.5, -0.25, 1.25]), st.floats(-0.5, 1.5))
+value = st.one_of(st.sampled_from([0.0, -1.0, 0.5]), st.floats(-2, 2))
+episode = st.tuples(
+    st.integers(0, len(SPACES) - 1),  # goal space
+    st.lists(unit, min_size=4, max_size=4),  # goal (normalized)
+    value,
+    st.integers(0, 1),  # strategy
+    st.lists(  # credited points: space, position in it (mapped to raw units), novelty
+        st.tuples(st.integers(0, len(SPACES) - 1), st.lists(unit, min_size=4, max_size=4), value),
+        max_size=4,
+    ),
+)
+
+
+def _raw(space: int, u: list[float]) -> np.ndarray:
+    s = SPACES[space]
+    return s.lo_array + np.array(u[: s.dim]) * (s.hi_array - s.lo_array)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    progress=st.sampled_from(["memory", "sgim-acts"]),
+    threshold=st.integers(2, 8),
+    episodes=st.lists(episode, min_size=1, max_size=60),
+)
+def test_an_episode_added_at_once_is_its_points_added_one_by_one(progress, threshold, episodes):
+    config = LearnerConfig(progress=progress, interest_window=4, split_threshold=threshold)
+    strategies, costs = ("policy", "procedure"), (1.0, 3.0)
+    at_once = InterestModel(SPACES, strategies, costs, config)
+    one_by_one = InterestModel(SPACES, strategies, costs, config)
+    metrics = [Metric(s) for s in SPACES]
+    for g, goal, v, s, credited in episodes:
+        x = np.array(goal[: SPACES[g].dim])
+        points = [(i, _raw(i, u)) for i, u, _ in credited]
+        novelties = [d for _, _, d in credited]
+        at_once.add_episode(g, x, v, s, points, novelties)
+        one_by_one.add(g, x, v, s, GOAL)
+        for (i, raw), d in zip(points, novelties, strict=True):
+            one_by_one.add(i, metrics[i].normalize(raw), d, s, OUTCOME)
+    a, b = interest_model_state(at_once), interest_model_state(one_by_one)
+    assert a["table"].tobytes() == b["table"].tobytes()
+    assert a["slot_node"].tolist() == b["slot_node"].tolist()
+    assert a["slot_space"].tolist() == b["slot_space"].tolist()
+    for ta, tb in zip(a["trees"], b["trees"], strict=True):
+        assert ta.keys() == tb.keys()
+        for name in ta:
+            assert ta[name].dtype == tb[name].dtype and ta[name].tobytes() == tb[name].tobytes()
