@@ -71,17 +71,24 @@ class InterestModel:
         self._slot_space: list[int] = []
         # Metric.normalize's operands, for the raw outcome points (``add_episode``).
         self._bounds = [(s.lo_array, s.hi_array - s.lo_array) for s in self.spaces]
-        self._table = np.zeros((64, n_s))
-        self._sums = np.empty(0)  # mode 2's running sums (scratch)
+        self._dims = tuple(s.dim for s in self.spaces)
+        self._set_table(np.zeros((64, n_s)))
         for i in range(len(self.trees)):
             self._new_slot(0, i)
+
+    def _set_table(self, table: np.ndarray) -> None:
+        """Make ``table`` (rows past the leaves' zero) the interest table, with its flat view
+        (modes 2 and 3 read it whole, ``(slot, strategy)`` in order) and mode 2's scratch."""
+        self._table = table
+        self._flat = table.ravel()
+        self._sums = np.empty(table.size)  # mode 2's running sums (``pick``)
 
     def _new_slot(self, node: int, space: int) -> int:
         slot = len(self._slot_node)
         if slot >= self._table.shape[0]:
             table = np.zeros((2 * self._table.shape[0], self._table.shape[1]))
             table[:slot] = self._table
-            self._table = table
+            self._set_table(table)
         self.trees[space].set_slot(node, slot)
         self._slot_node.append(node)
         self._slot_space.append(space)
@@ -160,31 +167,26 @@ class InterestModel:
         n_s = len(self.strategies)
         if u < c.p_mode1:
             space = int(rng.integers(len(self.spaces)))
-            goal = rng.random(self.spaces[space].dim)
+            goal = rng.random(self._dims[space])
             return Choice(1, space, goal, int(rng.integers(n_s)))
-        table = self.table().ravel()
+        table = self._flat[: len(self._slot_node) * n_s]  # ``table().ravel()``
         if u < c.p_mode1 + c.p_mode2:
             total = float(table.sum())
             if total > 0:
-                if self._sums.shape[0] < table.size:
-                    self._sums = np.empty(self._table.size)
                 k = min(pick(table, rng.random() * total, self._sums), table.size - 1)
             else:
                 k = int(rng.integers(table.size))
             space, strategy = self._slot_space[k // n_s], k % n_s
             tree, node = self.trees[space], self._slot_node[k // n_s]
-            lo, hi = tree.lo(node), tree.hi(node)
-            return Choice(2, space, lo + rng.random(lo.shape[0]) * (hi - lo), strategy)
-        k = int(np.argmax(table))
+            return Choice(2, space, tree.point_in(node, rng.random(tree.dim)), strategy)
+        k = int(table.argmax())
         space, strategy = self._slot_space[k // n_s], k % n_s
         tree, node = self.trees[space], self._slot_node[k // n_s]
-        lo, hi = tree.lo(node), tree.hi(node)
-        best = tree.best_point(node, strategy)
-        if best is None:
-            goal = lo + rng.random(lo.shape[0]) * (hi - lo)
+        best = tree.best_index(node, strategy)
+        if best < 0:
+            goal = tree.point_in(node, rng.random(tree.dim))
         else:
-            noise = rng.normal(0.0, c.mode3_noise, best.shape[0])
-            goal = np.clip(best + noise, lo, hi)
+            goal = tree.aim(node, best, rng.normal(0.0, c.mode3_noise, tree.dim))
         return Choice(3, space, goal, strategy)
 
     # -- reporting -------------------------------------------------------------------------------

@@ -80,7 +80,7 @@ def restore_interest_model(model: InterestModel, state: dict[str, Any]) -> None:
         raise ValueError(f"interest state: a table of {list(table.shape)} in {rows} rows")
     full = np.zeros((rows, table.shape[1]))  # rows past the leaves are zero (``_new_slot``)
     full[: table.shape[0]] = table
-    model._table = full
+    model._set_table(full)
     model._slot_node = [int(v) for v in state["slot_node"].tolist()]
     model._slot_space = [int(v) for v in state["slot_space"].tolist()]
     if not len(model._slot_node) == len(model._slot_space) == table.shape[0]:

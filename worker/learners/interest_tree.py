@@ -385,23 +385,54 @@ def _insert(
 
 @njit(cache=True)
 def pick(table: np.ndarray, target: float, sums: np.ndarray) -> int:
-    """``np.searchsorted(np.cumsum(table), target, side="right")``: the same sequential sums
-    (into ``sums``, scratch at least as long as ``table``) and numpy's binary search (NaN
-    sorts last), whatever the signs; without the two calls' allocations and overhead."""
+    """``np.searchsorted(np.cumsum(table), target, side="right")``: numpy's binary search (NaN
+    sorts last), whatever the signs, on the same sequential sums (into ``sums``, scratch at least
+    as long as ``table``); without the two calls' allocations and overhead. A sum is computed
+    once the search first reaches it: the sums past its last probe, never read, are not."""
     n = table.shape[0]
+    done = 0  # sums[:done] are computed
     total = 0.0
-    for k in range(n):
-        total += table[k]
-        sums[k] = total
     lo, hi = 0, n
     while lo < hi:
         mid = lo + ((hi - lo) >> 1)
+        while done <= mid:
+            total += table[done]
+            sums[done] = total
+            done += 1
         v = sums[mid]
         if target < v or (v != v and target == target):  # numpy's less(target, v)
             hi = mid
         else:
             lo = mid + 1
     return lo
+
+
+@njit(cache=True)
+def _in_box(node: int, lo: np.ndarray, hi: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """``lo[node] + u * (hi[node] - lo[node])``, element by element as numpy computes it (no
+    fused multiply-add: numba without fast-math)."""
+    out = np.empty(u.shape[0])
+    for j in range(u.shape[0]):
+        out[j] = lo[node, j] + u[j] * (hi[node, j] - lo[node, j])
+    return out
+
+
+@njit(cache=True)
+def _aim(
+    k: int, coords: np.ndarray, noise: np.ndarray, node: int, lo: np.ndarray, hi: np.ndarray
+) -> np.ndarray:
+    """``np.clip(coords[k] + noise, lo[node], hi[node])``: numpy's clip of floats, the
+    maximum with ``lo`` then the minimum with ``hi``, each keeping a NaN of its first operand
+    and otherwise the second operand unless the first is strictly beyond it (so
+    ``clip(-0.0, 0.0, 1.0)`` is ``0.0``)."""
+    out = np.empty(noise.shape[0])
+    for j in range(noise.shape[0]):
+        a = coords[k, j] + noise[j]
+        b = lo[node, j]
+        m = a if np.isnan(a) or a > b else b
+        c = hi[node, j]
+        out[j] = m if np.isnan(m) or m < c else c
+    return out
 
 
 @njit(cache=True)
@@ -573,7 +604,11 @@ def warm() -> None:
             x = np.array([0.5, 0.5]) if i < 12 else rng.random(2)
             t.insert(x, float(rng.random()), i % 2, i % 3 % 2)
         for leaf in t.leaf_nodes():
-            t.best_point(leaf, 0)
+            k = t.best_index(leaf, 0)
+            t.point_in(leaf, rng.random(2))
+            if k >= 0:
+                t.aim(leaf, k, rng.normal(0.0, 0.05, 2))
+    pick(np.ones(3), 1.5, np.empty(3))
 
 
 class _Rows:
@@ -868,6 +903,27 @@ class RegionTree:
 
     def interest_row(self, node: int) -> list[float]:
         return [self.interest(node, s) for s in range(self.n_strategies)]
+
+    def point_in(self, node: int, u: np.ndarray) -> np.ndarray:
+        """``lo + u * (hi - lo)`` of a node's box (``u`` uniform in ``[0, 1)^dim``: a uniform
+        draw in the box)."""
+        a = self._nodes.arrays
+        point: np.ndarray = _in_box(node, a[0], a[1], u)
+        return point
+
+    def best_index(self, node: int, strategy: int) -> int:
+        """Mode 3's point number for ``strategy`` (``best_point``'s), -1 if none."""
+        return int(
+            _best_point(
+                node, strategy, self.nodes, self.values, self.meta, self.measure, self.window
+            )
+        )
+
+    def aim(self, node: int, k: int, noise: np.ndarray) -> np.ndarray:
+        """Point ``k`` moved by ``noise``, clipped to a node's box as ``np.clip`` does."""
+        a = self._nodes.arrays
+        point: np.ndarray = _aim(k, self.coords, noise, node, a[0], a[1])
+        return point
 
     def best_point(self, node: int, strategy: int) -> np.ndarray | None:
         """Mode 3's point for ``strategy`` (normalized coordinates), or ``None``."""

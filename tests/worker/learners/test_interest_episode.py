@@ -1,7 +1,8 @@
 """The interest model's compiled per-iteration steps against the numpy they replaced, bit for
 bit (hypothesis): an iteration's points added at once (``InterestModel.add_episode``, each raw
 outcome normalized by the insert kernel) against ``add`` of each point after
-``Metric.normalize``."""
+``Metric.normalize``; mode 2's ``pick`` against ``np.searchsorted(np.cumsum(...))``; the goal
+drawn in a box and mode 3's clipped aim against their numpy expressions."""
 
 from __future__ import annotations
 
@@ -13,7 +14,7 @@ from worker.learners.config import LearnerConfig
 from worker.learners.distance import Metric
 from worker.learners.interest_model import InterestModel
 from worker.learners.interest_model_state import interest_model_state
-from worker.learners.interest_tree import GOAL, OUTCOME
+from worker.learners.interest_tree import GOAL, OUTCOME, _aim, _in_box, pick
 from worker.world.spaces import SPACES
 
 # Raw outcomes inside and around each space's bounds (clipped after normalization), -0.0 and
@@ -65,3 +66,36 @@ def test_an_episode_added_at_once_is_its_points_added_one_by_one(progress, thres
         assert ta.keys() == tb.keys()
         for name in ta:
             assert ta[name].dtype == tb[name].dtype and ta[name].tobytes() == tb[name].tobytes()
+
+
+entry = st.one_of(st.sampled_from([0.0, -0.0, 1.0, 0.25, np.nan, np.inf, -1.0]), st.floats(-10, 10))
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(entry, min_size=1, max_size=200), st.floats(0, 1), st.booleans())
+def test_pick_is_searchsorted_of_the_cumulative_sum(table, u, scaled):
+    t = np.array(table)
+    total = float(t.sum())
+    target = u * total if scaled else u * 10 - 5
+    expected = int(np.searchsorted(np.cumsum(t), target, side="right"))
+    assert pick(t, target, np.empty(t.size)) == expected
+
+
+bound = st.one_of(st.sampled_from([0.0, -0.0, 1.0, 0.5]), st.floats(0, 1))
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    st.integers(1, 4).flatmap(
+        lambda d: st.lists(st.tuples(bound, bound, st.floats(0, 1), entry), min_size=d, max_size=d)
+    )
+)
+def test_the_box_draw_and_the_aim_are_numpys(rows):
+    lo = np.array([[9.0] * len(rows), [min(r[0], r[1]) for r in rows]])  # node 1
+    hi = np.array([[9.0] * len(rows), [max(r[0], r[1]) for r in rows]])
+    u = np.array([r[2] for r in rows])
+    want = lo[1] + u * (hi[1] - lo[1])
+    assert _in_box(1, lo, hi, u).tobytes() == want.tobytes()
+    coords = np.array([[7.0] * len(rows), u])  # point 1
+    noise = np.array([r[3] for r in rows])
+    assert _aim(1, coords, noise, 1, lo, hi).tobytes() == np.clip(u + noise, lo[1], hi[1]).tobytes()
