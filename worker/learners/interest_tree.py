@@ -195,7 +195,8 @@ def choose_competence_cut(
 #
 # A tree is arrays, not objects (docs/model.md, "Interest model"): a Python leaf with deque
 # windows and a list of its points' numbers cost ~9 KB and ~10 us a point; these arrays cost
-# ~40 bytes a point and ~150 a node, and adding a point is one compiled call.
+# ~40 bytes a point and ~150 a node plus its rings (``16 * strategies * window`` bytes: 640 for
+# IM-PB's defaults), and adding a point is one compiled call.
 #
 # Points (arrival order): ``coords (n, dim)``, ``values (n,)`` and ``meta (n, 4)``: strategy,
 # kind, the previous point of the same leaf and the previous point of the same leaf and series
@@ -208,6 +209,12 @@ def choose_competence_cut(
 # left child, right child (-1 for a leaf), cut dimension, newest point, point count, slot in the
 # interest model's table, whether its floor is kept, then the newest point of each series.
 #
+# A leaf's rings: per series (``sgim-acts``) or per strategy (``memory``), the values of its last
+# ``window`` points of it, oldest first (``ring (m, 2 * strategies, window)``, ``ring_n (m,
+# 2 * strategies)`` how many). A leaf's interest is summed from them, contiguous, rather than from
+# a walk of its linked points, one dependent read per point; a state does not keep them (they
+# are its points' values again: ``_fill_rings``).
+#
 # The floor of a leaf whose cut was refused: per dimension, its least coordinate and how many of
 # its points have it (``floor``, ``floor_n``), kept exact point by point from then on. A median
 # equal to the least value leaves no point on the left (``_candidates``' ``n_left > 0``): while
@@ -219,6 +226,8 @@ STRATEGY, KIND, PREV, SERIES_PREV = 0, 1, 2, 3
 LEFT, RIGHT, DIM, HEAD, COUNT, SLOT, FLOORED, SERIES = 0, 1, 2, 3, 4, 5, 6, 7
 MEMORY, SGIM_ACTS = 0, 1
 MEASURES: dict[str, int] = {"memory": MEMORY, "sgim-acts": SGIM_ACTS}
+NORMALIZED = np.empty(0)
+"""``insert``'s bounds for a point already in normalized units (no width: nothing to scale)."""
 
 
 @njit(cache=True)
@@ -227,17 +236,6 @@ def _descend(x: np.ndarray, nodes: np.ndarray, cuts: np.ndarray) -> int:
     while nodes[node, LEFT] >= 0:
         node = nodes[node, LEFT] if x[nodes[node, DIM]] < cuts[node] else nodes[node, RIGHT]
     return int(node)
-
-
-@njit(cache=True)
-def _sum_oldest_first(newest_first: np.ndarray, start: int, stop: int) -> float:
-    """``plain_sum(v[start:stop])`` of the series ``v`` in arrival order, from its newest-first
-    copy."""
-    m = newest_first.shape[0]
-    total = 0.0
-    for j in range(start, stop):
-        total += newest_first[m - 1 - j]
-    return total
 
 
 @njit(cache=True)
@@ -273,57 +271,87 @@ def _strategy_window(
 
 
 @njit(cache=True)
-def _mean_oldest_first(ids: np.ndarray, m: int, values: np.ndarray) -> float:
+def _ring_sum(ring: np.ndarray, node: int, r: int, start: int, stop: int) -> float:
+    """``plain_sum`` of a ring's values ``start:stop`` (oldest first)."""
     total = 0.0
-    for j in range(m - 1, -1, -1):
-        total += values[ids[j]]
-    return total / m if m else 0.0
+    for j in range(start, stop):
+        total += ring[node, r, j]
+    return total
 
 
 @njit(cache=True)
 def _interest(
-    node: int,
-    strategy: int,
-    nodes: np.ndarray,
-    values: np.ndarray,
-    meta: np.ndarray,
-    measure: int,
-    window: int,
+    node: int, strategy: int, ring: np.ndarray, ring_n: np.ndarray, measure: int
 ) -> float:
     """A leaf's interest for ``strategy``: ``memory``, the mean of its last ``window`` points of
     that strategy; ``sgim-acts``, ``competence_interest`` of its last ``window`` goal and
-    outcome points of that strategy. Same sums in the same order as those definitions."""
-    ids = np.empty(window, np.int64)  # newest first
+    outcome points of that strategy. Same sums in the same order as those definitions, on the
+    leaf's rings (``_push``)."""
     if measure == MEMORY:
-        m = _strategy_window(node, strategy, nodes, meta, ids)
-        return _mean_oldest_first(ids, m, values)
-    n = _window(node, 2 * strategy + GOAL, nodes, meta, ids)
+        m = ring_n[node, strategy]
+        return _ring_sum(ring, node, strategy, 0, m) / m if m else 0.0
+    goals, outcomes = 2 * strategy + GOAL, 2 * strategy + OUTCOME
+    n = ring_n[node, goals]
     lp = 0.0
     if n >= 2:
-        g = np.empty(n)
-        for j in range(n):
-            g[j] = values[ids[j]]
         h = n // 2
-        new = _sum_oldest_first(g, h, n) / (n - h)
-        lp = abs(new - _sum_oldest_first(g, 0, h) / h)
-    m = _window(node, 2 * strategy + OUTCOME, nodes, meta, ids)
-    return lp + _mean_oldest_first(ids, m, values)
+        new = _ring_sum(ring, node, goals, h, n) / (n - h)
+        lp = abs(new - _ring_sum(ring, node, goals, 0, h) / h)
+    m = ring_n[node, outcomes]
+    return lp + (_ring_sum(ring, node, outcomes, 0, m) / m if m else 0.0)
 
 
 @njit(cache=True)
-def _link(k: int, node: int, meta: np.ndarray, nodes: np.ndarray) -> None:
-    """Make point ``k`` the newest of leaf ``node`` and of its series there."""
+def _push(
+    k: int,
+    node: int,
+    values: np.ndarray,
+    meta: np.ndarray,
+    ring: np.ndarray,
+    ring_n: np.ndarray,
+    measure: int,
+) -> None:
+    """Make point ``k``'s value the newest of its ring in leaf ``node`` (the oldest dropped once
+    the ring holds ``window``): its strategy's under ``memory``, its series' under
+    ``sgim-acts``."""
+    r = meta[k, STRATEGY] if measure == MEMORY else 2 * meta[k, STRATEGY] + meta[k, KIND]
+    w = ring.shape[2]
+    n = ring_n[node, r]
+    if n < w:
+        ring[node, r, n] = values[k]
+        ring_n[node, r] = n + 1
+    else:
+        for j in range(w - 1):
+            ring[node, r, j] = ring[node, r, j + 1]
+        ring[node, r, w - 1] = values[k]
+
+
+@njit(cache=True)
+def _link(
+    k: int,
+    node: int,
+    values: np.ndarray,
+    meta: np.ndarray,
+    nodes: np.ndarray,
+    ring: np.ndarray,
+    ring_n: np.ndarray,
+    measure: int,
+) -> None:
+    """Make point ``k`` the newest of leaf ``node``, of its series and of its ring there."""
     series = SERIES + 2 * meta[k, STRATEGY] + meta[k, KIND]
     meta[k, PREV] = nodes[node, HEAD]
     meta[k, SERIES_PREV] = nodes[node, series]
     nodes[node, HEAD] = k
     nodes[node, series] = k
     nodes[node, COUNT] += 1
+    _push(k, node, values, meta, ring, ring_n, measure)
 
 
 @njit(cache=True)
 def _insert(
     point: np.ndarray,
+    lo: np.ndarray,
+    width: np.ndarray,
     value: float,
     strategy: int,
     kind: int,
@@ -335,18 +363,25 @@ def _insert(
     cuts: np.ndarray,
     floor: np.ndarray,
     floor_n: np.ndarray,
+    ring: np.ndarray,
+    ring_n: np.ndarray,
     table: np.ndarray,
     measure: int,
-    window: int,
+    threshold: int,
 ) -> tuple[int, bool]:
-    """Store point ``k`` (its row has room; ``point`` clipped to the unit box as
+    """Store point ``k`` (its row has room) and link it into its leaf, whose interest for
+    ``strategy`` goes to ``table[slot, strategy]``. Returns the leaf and whether it is due a cut:
+    more than ``threshold`` points, and no floor showing that no cut is allowed.
+
+    ``point`` is normalized, or raw when ``width`` is not empty: then normalized first as
+    ``Metric.normalize`` does it, ``(point - lo) / width``, so that one call per point does what
+    the caller's numpy did. Then clipped to the unit box as
     ``np.minimum(np.maximum(point, 0.0), 1.0)`` does it: NaN kept, a zero of either sign made
-    ``0.0``) and link it into its leaf, whose interest for
-    ``strategy`` goes to ``table[slot, strategy]``. Returns the leaf and whether its floor shows
-    that no cut is allowed."""
+    ``0.0``."""
     x = np.empty(point.shape[0])
+    raw = width.shape[0] > 0
     for j in range(point.shape[0]):
-        p = point[j]
+        p = (point[j] - lo[j]) / width[j] if raw else point[j]
         p = p if p > 0.0 or np.isnan(p) else 0.0  # np.maximum(-0.0, 0.0) is 0.0
         x[j] = p if p < 1.0 or np.isnan(p) else 1.0
     coords[k] = x
@@ -354,7 +389,7 @@ def _insert(
     meta[k, STRATEGY] = strategy
     meta[k, KIND] = kind
     leaf = _descend(x, nodes, cuts)
-    _link(k, leaf, meta, nodes)
+    _link(k, leaf, values, meta, nodes, ring, ring_n, measure)
     refused = False
     if nodes[leaf, FLOORED]:
         n = nodes[leaf, COUNT]
@@ -367,31 +402,62 @@ def _insert(
                 floor_n[leaf, j] = 1
             if 2 * floor_n[leaf, j] <= n:  # the median may be above the floor here
                 refused = False
-    interest = _interest(leaf, strategy, nodes, values, meta, measure, window)
+    interest = _interest(leaf, strategy, ring, ring_n, measure)
     if nodes[leaf, SLOT] >= 0:
         table[nodes[leaf, SLOT], strategy] = interest
-    return leaf, refused
+    return leaf, not refused and nodes[leaf, COUNT] > threshold
 
 
 @njit(cache=True)
 def pick(table: np.ndarray, target: float, sums: np.ndarray) -> int:
-    """``np.searchsorted(np.cumsum(table), target, side="right")``: the same sequential sums
-    (into ``sums``, scratch at least as long as ``table``) and numpy's binary search (NaN
-    sorts last), whatever the signs; without the two calls' allocations and overhead."""
+    """``np.searchsorted(np.cumsum(table), target, side="right")``: numpy's binary search (NaN
+    sorts last), whatever the signs, on the same sequential sums (into ``sums``, scratch at least
+    as long as ``table``); without the two calls' allocations and overhead. A sum is computed
+    once the search first reaches it: the sums past its last probe, never read, are not."""
     n = table.shape[0]
+    done = 0  # sums[:done] are computed
     total = 0.0
-    for k in range(n):
-        total += table[k]
-        sums[k] = total
     lo, hi = 0, n
     while lo < hi:
         mid = lo + ((hi - lo) >> 1)
+        while done <= mid:
+            total += table[done]
+            sums[done] = total
+            done += 1
         v = sums[mid]
         if target < v or (v != v and target == target):  # numpy's less(target, v)
             hi = mid
         else:
             lo = mid + 1
     return lo
+
+
+@njit(cache=True)
+def _in_box(node: int, lo: np.ndarray, hi: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """``lo[node] + u * (hi[node] - lo[node])``, element by element as numpy computes it (no
+    fused multiply-add: numba without fast-math)."""
+    out = np.empty(u.shape[0])
+    for j in range(u.shape[0]):
+        out[j] = lo[node, j] + u[j] * (hi[node, j] - lo[node, j])
+    return out
+
+
+@njit(cache=True)
+def _aim(
+    k: int, coords: np.ndarray, noise: np.ndarray, node: int, lo: np.ndarray, hi: np.ndarray
+) -> np.ndarray:
+    """``np.clip(coords[k] + noise, lo[node], hi[node])``: numpy's clip of floats, the
+    maximum with ``lo`` then the minimum with ``hi``, each keeping a NaN of its first operand
+    and otherwise the second operand unless the first is strictly beyond it (so
+    ``clip(-0.0, 0.0, 1.0)`` is ``0.0``)."""
+    out = np.empty(noise.shape[0])
+    for j in range(noise.shape[0]):
+        a = coords[k, j] + noise[j]
+        b = lo[node, j]
+        m = a if np.isnan(a) or a > b else b
+        c = hi[node, j]
+        out[j] = m if np.isnan(m) or m < c else c
+    return out
 
 
 @njit(cache=True)
@@ -507,18 +573,43 @@ def _hand_down(
     left: int,
     right: int,
     coords: np.ndarray,
+    values: np.ndarray,
     meta: np.ndarray,
     nodes: np.ndarray,
     cuts: np.ndarray,
+    ring: np.ndarray,
+    ring_n: np.ndarray,
+    measure: int,
 ) -> None:
     """Cut ``node`` at ``coords[:, dim] < cut`` (left): its points go to its two (new, empty)
-    children in arrival order, and it becomes an inner node."""
+    children in arrival order, and it becomes an inner node (its rings empty)."""
     for k in ids:
-        _link(k, left if coords[k, dim] < cut else right, meta, nodes)
+        _link(
+            k, left if coords[k, dim] < cut else right, values, meta, nodes, ring, ring_n, measure
+        )
     nodes[node, LEFT], nodes[node, RIGHT], nodes[node, DIM] = left, right, dim
     nodes[node, HEAD], nodes[node, COUNT], nodes[node, FLOORED] = -1, 0, 0
     nodes[node, SERIES:] = -1
+    ring_n[node] = 0
     cuts[node] = cut
+
+
+@njit(cache=True)
+def _fill_rings(
+    n_nodes: int,
+    values: np.ndarray,
+    meta: np.ndarray,
+    nodes: np.ndarray,
+    ring: np.ndarray,
+    ring_n: np.ndarray,
+    measure: int,
+) -> None:
+    """Every node's rings from its points (a restored tree's: the rings are not in a state)."""
+    for node in range(n_nodes):
+        ring_n[node] = 0
+        if nodes[node, LEFT] < 0:
+            for k in _point_ids(node, nodes, meta):
+                _push(k, node, values, meta, ring, ring_n, measure)
 
 
 @njit(cache=True)
@@ -563,7 +654,11 @@ def warm() -> None:
             x = np.array([0.5, 0.5]) if i < 12 else rng.random(2)
             t.insert(x, float(rng.random()), i % 2, i % 3 % 2)
         for leaf in t.leaf_nodes():
-            t.best_point(leaf, 0)
+            k = t.best_index(leaf, 0)
+            t.point_in(leaf, rng.random(2))
+            if k >= 0:
+                t.aim(leaf, k, rng.normal(0.0, 0.05, 2))
+    pick(np.ones(3), 1.5, np.empty(3))
 
 
 class _Rows:
@@ -707,6 +802,8 @@ class RegionTree:
             np.empty(16),  # cuts
             np.empty((16, dim)),  # floor
             np.empty((16, dim), np.int64),  # floor_n
+            np.empty((16, 2 * n_strategies, window)),  # ring: a leaf's last values (``_push``)
+            np.empty((16, 2 * n_strategies), np.int64),  # ring_n: how many each ring holds
         )
         self._new_node(np.zeros(dim), np.ones(dim))
         self._no_table = np.zeros((1, n_strategies))  # for a tree without a model's table
@@ -753,6 +850,7 @@ class RegionTree:
         rows.arrays[2][node] = -1
         rows.arrays[2][node, COUNT] = rows.arrays[2][node, FLOORED] = 0
         rows.arrays[3][node] = 0.0
+        rows.arrays[7][node] = 0
         rows.n = node + 1
         return node
 
@@ -764,8 +862,11 @@ class RegionTree:
         strategy: int,
         kind: int,
         table: np.ndarray | None = None,
+        lo: np.ndarray = NORMALIZED,
+        width: np.ndarray = NORMALIZED,
     ) -> tuple[int, tuple[int, int] | None]:
-        """Add a point (normalized coordinates, clipped to the unit box). Returns its leaf and,
+        """Add a point (normalized coordinates, clipped to the unit box; raw ones with the
+        space's ``lo`` and ``width``, normalized by the same kernel). Returns its leaf and,
         if the leaf split, its two children (the leaf is then inner). The leaf's new interest
         for ``strategy`` is written to ``table`` at the leaf's slot (``set_slot``)."""
         if table is None:
@@ -775,8 +876,10 @@ class RegionTree:
             points.reserve(1)
         k = points.n
         a = self._nodes.arrays
-        leaf, refused = _insert(
+        leaf, due = _insert(
             x,
+            lo,
+            width,
             value,
             strategy,
             kind,
@@ -788,12 +891,14 @@ class RegionTree:
             a[3],
             a[4],
             a[5],
+            a[6],
+            a[7],
             table,
             self.measure,
-            self.window,
+            self.threshold,
         )
         points.n = k + 1
-        if not refused and a[2][leaf, COUNT] > self.threshold:
+        if due:
             return leaf, self._split(leaf)
         return leaf, None
 
@@ -839,19 +944,58 @@ class RegionTree:
         lo_right[dim] = value
         left = self._new_node(lo, hi_left)
         right = self._new_node(lo_right, hi)
+        a = self._nodes.arrays
         _hand_down(
-            leaf, ids, dim, value, left, right, self.coords, self.meta, self.nodes, self.cuts
+            leaf,
+            ids,
+            dim,
+            value,
+            left,
+            right,
+            self.coords,
+            self.values,
+            self.meta,
+            a[2],
+            a[3],
+            a[6],
+            a[7],
+            self.measure,
         )
         return left, right
 
     # -- reading --------------------------------------------------------------------------------
     def interest(self, node: int, strategy: int) -> float:
-        return float(
-            _interest(node, strategy, self.nodes, self.values, self.meta, self.measure, self.window)
-        )
+        a = self._nodes.arrays
+        return float(_interest(node, strategy, a[6], a[7], self.measure))
+
+    def fill_rings(self) -> None:
+        """Rebuild every node's rings from its points (after its arrays were replaced)."""
+        a = self._nodes.arrays
+        _fill_rings(self._nodes.n, self.values, self.meta, a[2], a[6], a[7], self.measure)
 
     def interest_row(self, node: int) -> list[float]:
         return [self.interest(node, s) for s in range(self.n_strategies)]
+
+    def point_in(self, node: int, u: np.ndarray) -> np.ndarray:
+        """``lo + u * (hi - lo)`` of a node's box (``u`` uniform in ``[0, 1)^dim``: a uniform
+        draw in the box)."""
+        a = self._nodes.arrays
+        point: np.ndarray = _in_box(node, a[0], a[1], u)
+        return point
+
+    def best_index(self, node: int, strategy: int) -> int:
+        """Mode 3's point number for ``strategy`` (``best_point``'s), -1 if none."""
+        return int(
+            _best_point(
+                node, strategy, self.nodes, self.values, self.meta, self.measure, self.window
+            )
+        )
+
+    def aim(self, node: int, k: int, noise: np.ndarray) -> np.ndarray:
+        """Point ``k`` moved by ``noise``, clipped to a node's box as ``np.clip`` does."""
+        a = self._nodes.arrays
+        point: np.ndarray = _aim(k, self.coords, noise, node, a[0], a[1])
+        return point
 
     def best_point(self, node: int, strategy: int) -> np.ndarray | None:
         """Mode 3's point for ``strategy`` (normalized coordinates), or ``None``."""
