@@ -40,6 +40,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from worker.learners.attained import attained_distance
 from worker.learners.config import LearnerConfig
 from worker.learners.credit import credited
 from worker.learners.factory import make_world
@@ -283,13 +284,9 @@ class Learner:
         assert interest is not None and g is not None and plan.goal_normalized is not None
         assert plan.goal is not None
         s = self.strategies.index(plan.strategy)
-        metric = memory.metric(g)
-        rows = reached[:, g]
         # d_att: the least dn to the goal over the episode's records reaching its space.
-        d_att = (
-            float(np.min(metric.dn(outcomes[rows, self.spaces_[g].slice], plan.goal)))
-            if rows.any()
-            else 1.0
+        d_att = attained_distance(
+            outcomes, reached, g, self.spaces_[g].offset, plan.goal, memory.metric(g)
         )
         # memory: D_before - D_after, never negative; sgim-acts: the attempt's competence.
         value = d_goal - min(d_goal, d_att) if self.config_.progress == "memory" else -d_att

@@ -29,7 +29,8 @@ def credited(
     """The ``(space, raw outcome)`` points an episode is credited with, by space then record."""
     if credit == "final":
         final = outcomes[-1]
-        return [(i, final[spaces[i].slice]) for i in np.flatnonzero(reached[-1]).tolist()]
+        last = reached[-1].tolist()
+        return [(i, final[s.slice]) for i, s in enumerate(spaces) if last[i]]
     out: list[tuple[int, np.ndarray]] = []
     for i in np.flatnonzero(reached.any(axis=0)).tolist():
         values = outcomes[reached[:, i], spaces[i].slice]

@@ -41,6 +41,35 @@ class BestProcedure(NamedTuple):
     spaces: tuple[int, ...]
 
 
+class SubtaskLayout(NamedTuple):
+    """The subtasks of one tuple of spaces side by side (``d1 + ... + dk`` numbers): their
+    columns among a procedure's flattened NaN-padded rows, each number's space's bounds, and
+    where each subtask starts and stops."""
+
+    columns: np.ndarray
+    lo: np.ndarray
+    width: np.ndarray
+    cuts: tuple[tuple[int, int], ...]
+
+
+def _subtask_layout(
+    all_spaces: Sequence[OutcomeSpace], spaces: tuple[int, ...], width: int
+) -> SubtaskLayout:
+    columns: list[int] = []
+    cuts = []
+    for j, s in enumerate(spaces):
+        dim = all_spaces[s].dim
+        cuts.append((len(columns), len(columns) + dim))
+        columns += range(j * width, j * width + dim)
+    metrics = [Metric(all_spaces[s]) for s in spaces]
+    return SubtaskLayout(
+        np.array(columns, dtype=np.intp),
+        np.concatenate([m.lo for m in metrics]),
+        np.concatenate([m.width for m in metrics]),
+        tuple(cuts),
+    )
+
+
 def tuple_code(spaces: Sequence[int], n_spaces: int) -> int:
     """A tuple of spaces as one group number: ``a * n + b`` for a pair, and so on."""
     code = 0
@@ -87,6 +116,7 @@ class ProceduralMemory:
         tuple_dtype = np.int16 if codes <= np.iinfo(np.int16).max else np.int64
         self._stores = [_GoalSpaceStore(s, tuple_dtype) for s in self.spaces]
         self._weights = integer_powers(gamma, 16)
+        self._layouts: dict[tuple[int, ...], SubtaskLayout] = {}  # derived, made as needed
 
     def __len__(self) -> int:
         return len(self._sizes)
@@ -138,19 +168,25 @@ class ProceduralMemory:
         self, i: int, goal: np.ndarray, k: int, spaces: Sequence[int]
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The ``k`` procedures of the tuple ``spaces`` credited in space ``i`` nearest to
-        ``goal``: ``(dn ascending, their normalized outcomes in i, their procedure ids)``."""
+        ``goal``: ``(dn ascending, their raw outcomes in i, their procedure ids)``."""
         store = self._stores[i]
-        metric = store.metric
-        d, pos = store.by_tuple.knn(metric.scale(goal), k, tuple_code(spaces, self.n_spaces))
-        return d, metric.normalize(store.raw.view[pos]), store.ids.view[pos]
+        d, pos = store.by_tuple.knn(store.metric.scale(goal), k, tuple_code(spaces, self.n_spaces))
+        return d, store.raw.view[pos], store.ids.view[pos]
 
-    def subtasks(self, ids: np.ndarray, spaces: Sequence[int]) -> np.ndarray:
+    def subtasks(self, ids: np.ndarray, spaces: tuple[int, ...]) -> np.ndarray:
         """Normalized ``(t1', ..., tk')`` of procedures of one tuple, side by side
         ``(m, d1 + ... + dk)``."""
-        sub = self._subtasks.view[ids]
-        return np.concatenate(
-            [sub[:, j, : self.spaces[s].dim] for j, s in enumerate(spaces)], axis=1
-        )
+        data = self._subtasks.data  # rows past len are never indexed: ids are stored ones
+        flat = data.reshape(data.shape[0], self.arity * self.width)
+        rows: np.ndarray = flat[ids[:, None], self.layout(spaces).columns]
+        return rows
+
+    def layout(self, spaces: tuple[int, ...]) -> SubtaskLayout:
+        """Where the subtasks of a tuple ``spaces`` lie side by side (made once per tuple)."""
+        layout = self._layouts.get(spaces)
+        if layout is None:
+            layout = self._layouts[spaces] = _subtask_layout(self.spaces, spaces, self.width)
+        return layout
 
     def spaces_of(self, pid: int) -> tuple[int, ...]:
         return tuple(self._tuples.view[pid].tolist())

@@ -49,6 +49,65 @@ def local_linear_regression(
     return out
 
 
+def perturbed_prediction(
+    goal: np.ndarray,
+    x: np.ndarray,
+    lo: np.ndarray,
+    width: np.ndarray,
+    y: np.ndarray,
+    distances: np.ndarray,
+    noise: np.ndarray,
+    low: float,
+    high: float,
+    *,
+    ridge: float = 1e-3,
+    floor: float = 1e-12,
+) -> np.ndarray:
+    """A strategy's local optimization in one compiled call: the prediction of
+    ``local_linear_regression`` from raw ``goal`` and neighbours ``x`` normalized in the call
+    (``(raw - lo) / width``, as ``Metric.normalize``), plus ``noise (q,)``, clipped to
+    ``[low, high]`` (as ``np.clip``); the same bits as those numpy steps around
+    ``local_linear_regression``. Returns ``(q,)``."""
+    out = np.empty(y.shape[1])
+    _predict_perturbed(
+        goal, x, lo, width, y, distances, float(ridge), float(floor), noise, low, high, out
+    )
+    return out
+
+
+@njit(cache=True)
+def _predict_perturbed(
+    goal: np.ndarray,
+    x: np.ndarray,
+    lo: np.ndarray,
+    width: np.ndarray,
+    y: np.ndarray,
+    distances: np.ndarray,
+    ridge: float,
+    floor: float,
+    noise: np.ndarray,
+    low: float,
+    high: float,
+    out: np.ndarray,
+) -> None:
+    m, d = x.shape
+    g = np.empty(d)
+    for a in range(d):
+        g[a] = (goal[a] - lo[a]) / width[a]
+    xn = np.empty((m, d))
+    for j in range(m):
+        for a in range(d):
+            xn[j, a] = (x[j, a] - lo[a]) / width[a]
+    _predict(g, xn, y, distances, ridge, floor, out)
+    for c in range(out.shape[0]):
+        v = out[c] + noise[c]
+        if v < low:  # np.clip: NaN stays NaN
+            v = low
+        elif v > high:
+            v = high
+        out[c] = v
+
+
 @njit(cache=True)
 def _predict(
     goal: np.ndarray,
@@ -99,3 +158,14 @@ def warm() -> None:
     """Compile (or load from numba's cache) the fit, as the policy optimization calls it."""
     rng = np.random.default_rng(0)
     local_linear_regression(rng.random(2), rng.random((5, 2)), rng.random((5, 3)), np.arange(5.0))
+    perturbed_prediction(
+        rng.random(2),
+        rng.random((5, 2)),
+        np.zeros(2),
+        np.ones(2),
+        rng.random((5, 3)),
+        np.arange(5.0),
+        rng.random(3),
+        0.0,
+        1.0,
+    )

@@ -30,7 +30,7 @@ from worker.errors import LearnerStateError
 from worker.learners.config import LearnerConfig
 from worker.learners.memory import EpisodicMemory
 from worker.learners.procedural_memory import ProceduralMemory
-from worker.learners.regression import local_linear_regression
+from worker.learners.regression import perturbed_prediction
 
 
 @dataclass(frozen=True)
@@ -218,22 +218,27 @@ def optimize_policy(
     size = best.size
     metric = memory.metric(space)
     dists, positions = memory.knn(space, goal, config.neighbours, size)
-    if positions.shape[0] < metric.dim + 1:
-        y = memory.policy(space, best.position).ravel()
-    else:
-        x = metric.normalize(memory.outcomes_at(space, positions))
-        ys = memory.policies(space, positions, size).reshape(positions.shape[0], size * P)
-        y = local_linear_regression(
-            metric.normalize(goal),
-            x,
-            ys,
-            dists,
-            ridge=config.ridge,
-            floor=config.distance_floor,
-        )
-    # sigma in normalized units: a parameter in [-1, 1] spans 2.
-    y = y + rng.normal(0.0, 2.0 * config.local_noise, y.shape[0])
-    return np.clip(y, -1.0, 1.0).reshape(size, P), "local"
+    # sigma in normalized units: a parameter in [-1, 1] spans 2. Drawn before the fit, which
+    # draws nothing: the stream is that of drawing it after.
+    noise = rng.normal(0.0, 2.0 * config.local_noise, size * P)
+    m = positions.shape[0]
+    if m < metric.dim + 1:
+        y = memory.policy(space, best.position).ravel() + noise
+        return np.minimum(np.maximum(y, -1.0), 1.0).reshape(size, P), "local"  # np.clip's bits
+    y = perturbed_prediction(
+        goal,
+        memory.outcomes_at(space, positions),
+        metric.lo,
+        metric.width,
+        memory.policies(space, positions, size).reshape(m, size * P),
+        dists,
+        noise,
+        -1.0,
+        1.0,
+        ridge=config.ridge,
+        floor=config.distance_floor,
+    )
+    return y.reshape(size, P), "local"
 
 
 def optimize_procedure(
@@ -262,23 +267,26 @@ def optimize_procedure(
         return random_procedure(rng, memory, config.procedure_arity), "random"
     spaces = best.spaces
     metric = memory.metric(space)
+    layout = procedures.layout(spaces)
     dists, x, ids = procedures.knn(space, goal, config.neighbours, spaces)
+    # Drawn before the fit, which draws nothing: the stream is that of drawing it after.
+    noise = rng.normal(0.0, config.local_noise, int(layout.lo.shape[0]))
     if ids.shape[0] < metric.dim + 1:
-        y = procedures.subtasks(np.array([best.procedure]), spaces)[0]
+        y = procedures.subtasks(np.array([best.procedure]), spaces)[0] + noise
+        y = np.minimum(np.maximum(y, 0.0), 1.0)  # np.clip's bits
     else:
-        y = local_linear_regression(
-            metric.normalize(goal),
+        y = perturbed_prediction(
+            goal,
             x,
+            metric.lo,
+            metric.width,
             procedures.subtasks(ids, spaces),
             dists,
+            noise,
+            0.0,
+            1.0,
             ridge=config.ridge,
             floor=config.distance_floor,
         )
-    y = np.clip(y + rng.normal(0.0, config.local_noise, y.shape[0]), 0.0, 1.0)
-    targets = []
-    at = 0
-    for s in spaces:
-        m = memory.metric(s)
-        targets.append(m.denormalize(y[at : at + m.dim]))
-        at += m.dim
-    return ProcedureDraft(spaces, tuple(targets)), "local"
+    raw = layout.lo + y * layout.width  # each space's Metric.denormalize, side by side
+    return ProcedureDraft(spaces, tuple(raw[a:b] for a, b in layout.cuts)), "local"
