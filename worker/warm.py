@@ -12,7 +12,7 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from worker.evaluation import cell_search, weighted_search
-from worker.learners import interest_tree, memory_append, regression
+from worker.learners import attained, interest_tree, memory_append, regression
 from worker.learners.nn import build, index
 from worker.world import world
 
@@ -23,6 +23,7 @@ WARM_UPS: tuple[Callable[[], None], ...] = (
     memory_append.warm,  # the episodic memory's writes
     interest_tree.warm,  # the interest model's region trees
     regression.warm,  # the local linear regression and its solvers
+    attained.warm,  # a goal's attained distance
     weighted_search.warm,  # the policy-size analysis' tree
     cell_search.warm,  # and its search, a grid cell of goals at a time
 )
