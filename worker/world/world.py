@@ -94,18 +94,30 @@ class World:
         Raises ``ValueError`` naming the problem for a malformed policy.
         """
         cfg = self.config
-        pol = as_policy(policy, cfg)
         if not trajectory:
-            outcomes, reached, clean = _records(
-                np.ascontiguousarray(pol),
+            # A learner's policy is already a float (n, P) array: the kernel checks its values
+            # (as_policy's test), and as_policy names the problem of any other.
+            if not (
+                type(policy) is np.ndarray
+                and policy.dtype == np.float64
+                and policy.ndim == 2
+                and policy.shape[0]
+                and policy.shape[1] == cfg.primitive_size
+            ):
+                policy = as_policy(policy, cfg)
+            outcomes, reached, status = _records(
+                np.ascontiguousarray(policy),
                 self._kinematics.kernel_args,
                 cfg.steps,
                 self._contacts.kernel_args,
                 _SPACE_DIM,
             )
-            if not clean:
+            if status != _CLEAN:
+                if status == _OUT_OF_RANGE:
+                    as_policy(policy, cfg)  # raises, naming the value
                 outcomes, reached = only_finite_reached(outcomes, reached)
             return Execution(outcomes, reached)
+        pol = as_policy(policy, cfg)
         n, T = pol.shape[0], cfg.steps
         tips, angles = self._kinematics.tips(pol)
         z_cmd = pol[:, -1]
@@ -136,6 +148,11 @@ def only_finite_reached(outcomes: np.ndarray, reached: np.ndarray) -> tuple[np.n
     return np.where(np.repeat(good, _SPACE_DIM, axis=1), outcomes, np.nan), good
 
 
+# _records' verdicts: every outcome of a reached space finite and none other, not so, or not
+# executed because a policy value is NaN or outside [-1, 1].
+_CLEAN, _NOT_FINITE, _OUT_OF_RANGE = 0, 1, 2
+
+
 @njit(cache=True)
 def _records(
     policy: np.ndarray,
@@ -143,12 +160,16 @@ def _records(
     T: int,
     contacts: tuple[np.ndarray, np.ndarray, np.ndarray, float, float, float, float],
     space_dim: np.ndarray,
-) -> tuple[np.ndarray, np.ndarray, bool]:
+) -> tuple[np.ndarray, np.ndarray, int]:
     """``execute``'s records in one compiled call (a learner's every execution: the three calls
-    and the dozen arrays of the step-by-step path cost more than the arithmetic): the tips
-    (``kinematics``: ``Kinematics.kernel_args``), the contacts' records (``contacts``:
-    ``Contacts.kernel_args``) and ``only_finite_reached``'s test, True when it holds (every
-    outcome of a reached space finite, none other); the same values as that path's."""
+    and the dozen arrays of the step-by-step path cost more than the arithmetic): ``as_policy``'s
+    test of the values, the tips (``kinematics``: ``Kinematics.kernel_args``), the contacts'
+    records (``contacts``: ``Contacts.kernel_args``) and ``only_finite_reached``'s test
+    (``_CLEAN`` when it holds); the same values as that path's."""
+    for k in range(policy.shape[0]):
+        for c in range(policy.shape[1]):
+            if not abs(policy[k, c]) <= 1.0:  # False for NaN too
+                return np.empty((0, 0)), np.empty((0, 0), dtype=np.bool_), _OUT_OF_RANGE
     drive_t, from_start, reset_angles, B, L, floor = kinematics
     reset_tip, pen_rest, centres, half, r2, contact_floor, break_press = contacts
     tips = rollout_tips(policy, drive_t, from_start, reset_angles, B, L, floor)
@@ -174,7 +195,7 @@ def _records(
         for i in range(reached.shape[1]):
             if reached[k, i]:
                 width += space_dim[i]
-    return outcomes, reached, finite == width
+    return outcomes, reached, _CLEAN if finite == width else _NOT_FINITE
 
 
 def warm() -> None:
