@@ -164,13 +164,6 @@ def _from_field_json(value: Any) -> np.ndarray:
     return np.asarray(back(value))
 
 
-def _pad(values: tuple[float, ...] | None, width: int) -> np.ndarray:
-    out = np.full(width, np.nan)
-    if values is not None:
-        out[: len(values)] = values
-    return out
-
-
 def _unpad(row: np.ndarray) -> tuple[float, ...]:
     return tuple(float(v) for v in row[~np.isnan(row)])
 
@@ -432,13 +425,17 @@ class EpisodeBatch:
         gw = layout.goal_width
         m = len(records)
         proc_spaces = np.full((m, 2), -1, dtype=np.int8)
-        proc_subtasks = np.full((m, 4, gw), np.nan)
+        proc_subtasks = np.full((m, 4, gw), np.nan)  # NaN-padded, written in place
+        goal = np.full((m, gw), np.nan)
         for i, r in enumerate(records):
+            if r.goal is not None:
+                goal[i, : len(r.goal)] = r.goal
             if r.procedure is not None:
                 p = r.procedure
                 proc_spaces[i] = (p.space_a, p.space_b)
+                row = proc_subtasks[i]
                 for j, v in enumerate((p.target_a, p.target_b, p.refined_a, p.refined_b)):
-                    proc_subtasks[i, j] = _pad(v, gw)
+                    row[j, : len(v)] = v
         return cls(
             iteration=np.array([r.iteration for r in records], dtype=np.int64),
             strategy=np.array([STRATEGIES.index(r.strategy) for r in records], dtype=np.int8),
@@ -446,7 +443,7 @@ class EpisodeBatch:
             goal_space=np.array(
                 [-1 if r.goal_space is None else r.goal_space for r in records], dtype=np.int8
             ),
-            goal=np.array([_pad(r.goal, gw) for r in records]).reshape(m, gw),
+            goal=goal,
             exploration=np.array(
                 [
                     -1 if r.exploration is None else EXPLORATIONS.index(r.exploration)
