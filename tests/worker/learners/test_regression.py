@@ -4,10 +4,10 @@ answer of the numpy/LAPACK solve it replaced (our own compiled one, the same on 
 from __future__ import annotations
 
 import numpy as np
-from hypothesis import assume, given
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from worker.learners.regression import local_linear_regression
+from worker.learners.regression import local_linear_regression, perturbed_prediction
 
 
 def test_recovers_an_exactly_linear_map():
@@ -125,3 +125,34 @@ def test_singular_system_gives_the_minimum_norm_answer():
     got = local_linear_regression(goal, x, y, dist, ridge=0.0)
     np.testing.assert_allclose(got, want, atol=1e-9)
     np.testing.assert_allclose(got, [2.5], atol=1e-9)  # on the line, y = 10 x_0
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    st.integers(1, 4),  # outcome dimension
+    st.integers(1, 12),  # neighbours
+    st.integers(1, 26),  # predicted numbers
+    st.integers(0, 2**32 - 1),
+    st.sampled_from([(-1.0, 1.0), (0.0, 1.0)]),
+    st.sampled_from([0.0, 1e-3]),
+)
+def test_the_perturbed_prediction_is_the_numpy_steps_around_the_fit(d, m, q, seed, bounds, ridge):
+    """``perturbed_prediction`` (raw outcomes normalized, fit, noise, clip in one call) against
+    the numpy steps it replaced around ``local_linear_regression``, bit for bit."""
+    rng = np.random.default_rng(seed)
+    lo = rng.uniform(-1.0, 0.0, d)
+    width = rng.uniform(0.5, 2.0, d)
+    x = lo + rng.random((m, d)) * width
+    goal = lo + rng.random(d) * width
+    y = rng.uniform(-1.0, 1.0, (m, q))
+    dist = np.sort(rng.random(m))
+    noise = rng.normal(0.0, 0.3, q)
+    low, high = bounds
+    want = np.clip(
+        local_linear_regression((goal - lo) / width, (x - lo) / width, y, dist, ridge=ridge)
+        + noise,
+        low,
+        high,
+    )
+    got = perturbed_prediction(goal, x, lo, width, y, dist, noise, low, high, ridge=ridge)
+    assert got.tobytes() == want.tobytes()

@@ -33,6 +33,10 @@ def test_outcome_spaces_as_data():
         (np.full(13, 1.5), "outside [-1, 1]"),
         (np.r_[np.zeros(12), np.nan], "NaN"),
         (np.r_[np.zeros(12), np.inf], "outside"),
+        # (n, 13) float arrays, whose values the compiled records test
+        (np.full((2, 13), -1.5), "outside [-1, 1]"),
+        (np.r_[np.zeros(25), np.nan].reshape(2, 13), "NaN"),
+        (np.r_[np.zeros(12), -np.inf].reshape(1, 13), "outside"),
         (np.zeros(0), "empty"),
         (np.zeros((0, 13)), "empty"),
         (np.zeros((1, 1, 13)), "shape"),
