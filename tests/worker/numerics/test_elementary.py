@@ -87,6 +87,7 @@ import numba, numpy as np
 from numba import njit
 from worker.world.world import World
 from worker.learners.regression import local_linear_regression, _predict
+from worker.learners import attained, regression
 from worker.numerics import elementary, symmetric_solve
 from worker.world import contacts, kinematics
 from worker.world import world as world_module
@@ -95,6 +96,7 @@ rng = np.random.default_rng(0)
 World().execute(rng.uniform(-1, 1, (3, 13)))
 x = rng.random((10, 2)); goal = rng.random(2); d = np.sort(np.linalg.norm(x - goal, axis=1))
 local_linear_regression(goal, x, rng.random((10, 5)), d)
+regression.warm(); attained.warm()
 symmetric_solve.pseudo_inverse_last_row(np.eye(3), np.ones((3, 2)), np.empty(2))
 elementary.exp_array(np.ones(3)); elementary.sincos_array(np.ones(3))
 from worker.evaluation import analysis, cell_search, weighted_search
@@ -102,7 +104,8 @@ from worker.world.spaces import SPACES
 analysis.best_sizes(rng.random((40, 3)), rng.integers(1, 5, 40), SPACES[0], 1.2, rng.random((9, 3)))
 fma = re.compile(r"\bv?f(n)?m(add|sub)(\d+)?[sp]d\b")
 kernels = [_predict, kinematics._rollout, elementary._exp_into, elementary._sincos_into,
-           symmetric_solve.cholesky_last_row, symmetric_solve.pseudo_inverse_last_row]
+           symmetric_solve.cholesky_last_row, symmetric_solve.pseudo_inverse_last_row,
+           regression._predict_perturbed, attained._attained]
 CPUDispatcher = numba.core.registry.CPUDispatcher
 kernels += [
     v
