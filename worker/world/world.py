@@ -199,5 +199,10 @@ def _records(
 
 
 def warm() -> None:
-    """Compile (or load from numba's cache) the world's kernels, as an execution calls them."""
-    World().execute(np.random.default_rng(0).uniform(-1, 1, (3, 13)))
+    """Compile (or load from numba's cache) the world's kernels, as an execution calls them: for
+    a policy array of its own and for a read-only one (a chained procedure's, which numba
+    types apart)."""
+    policy = np.random.default_rng(0).uniform(-1, 1, (3, 13))
+    World().execute(policy)
+    policy.flags.writeable = False
+    World().execute(policy)
