@@ -14,8 +14,7 @@ from worker.learners.interest_tree import FLOORED, RegionTree
 
 def tree_state(tree: RegionTree) -> dict[str, Any]:
     points, nodes = tree._points, tree._nodes
-    # The rings after them (``nodes.arrays[6:]``) are the points' values again: not kept.
-    lo, hi, table, cuts, floor, floor_n = (a[: nodes.n].copy() for a in nodes.arrays[:6])
+    lo, hi, table, cuts, floor, floor_n = (a[: nodes.n].copy() for a in nodes.arrays)
     # A floor is kept only once a leaf's cut was refused; other rows are spare (never read):
     # zeros, so that the same run gives the same state bytes.
     floored = table[:, FLOORED] != 0
@@ -43,23 +42,18 @@ def restore_tree(tree: RegionTree, state: dict[str, Any]) -> None:
     ):
         arrays = [np.asarray(state[name]) for name in names]
         n = arrays[0].shape[0]
-        kept = rows.arrays[: len(names)]  # the nodes' rings after them are rebuilt below
-        for name, a, old in zip(names, arrays, kept, strict=True):
+        for name, a, old in zip(names, arrays, rows.arrays, strict=True):
             if a.shape[0] != n or a.shape[1:] != old.shape[1:] or a.dtype != old.dtype:
                 raise ValueError(f"interest tree state: {name} is {a.dtype}{list(a.shape)}")
         cap = max(n, rows.cap)
         grown = []
-        for a, old in zip(arrays, kept, strict=True):
+        for a, old in zip(arrays, rows.arrays, strict=True):
             g = np.empty((cap, *old.shape[1:]), dtype=old.dtype)
             g[:n] = a
             grown.append(g)
-        grown += [
-            np.empty((cap, *old.shape[1:]), dtype=old.dtype) for old in rows.arrays[len(names) :]
-        ]
         rows.arrays = grown
         rows.cap = cap
         rows.n = n
-    tree.fill_rings()
 
 
 def interest_model_state(model: InterestModel) -> dict[str, Any]:

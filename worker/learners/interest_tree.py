@@ -195,8 +195,7 @@ def choose_competence_cut(
 #
 # A tree is arrays, not objects (docs/model.md, "Interest model"): a Python leaf with deque
 # windows and a list of its points' numbers cost ~9 KB and ~10 us a point; these arrays cost
-# ~40 bytes a point and ~150 a node plus its rings (``16 * strategies * window`` bytes: 640 for
-# IM-PB's defaults), and adding a point is one compiled call.
+# ~40 bytes a point and ~150 a node, and adding a point is one compiled call.
 #
 # Points (arrival order): ``coords (n, dim)``, ``values (n,)`` and ``meta (n, 4)``: strategy,
 # kind, the previous point of the same leaf and the previous point of the same leaf and series
@@ -208,12 +207,6 @@ def choose_competence_cut(
 # Nodes: ``lo``, ``hi`` (normalized bounds), ``cuts (m,)`` and ``nodes (m, 7 + 2 * strategies)``:
 # left child, right child (-1 for a leaf), cut dimension, newest point, point count, slot in the
 # interest model's table, whether its floor is kept, then the newest point of each series.
-#
-# A leaf's rings: per series (``sgim-acts``) or per strategy (``memory``), the values of its last
-# ``window`` points of it, oldest first (``ring (m, 2 * strategies, window)``, ``ring_n (m,
-# 2 * strategies)`` how many). A leaf's interest is summed from them, contiguous, rather than from
-# a walk of its linked points, one dependent read per point; a state does not keep them (they
-# are its points' values again: ``_fill_rings``).
 #
 # The floor of a leaf whose cut was refused: per dimension, its least coordinate and how many of
 # its points have it (``floor``, ``floor_n``), kept exact point by point from then on. A median
@@ -236,6 +229,17 @@ def _descend(x: np.ndarray, nodes: np.ndarray, cuts: np.ndarray) -> int:
     while nodes[node, LEFT] >= 0:
         node = nodes[node, LEFT] if x[nodes[node, DIM]] < cuts[node] else nodes[node, RIGHT]
     return int(node)
+
+
+@njit(cache=True)
+def _sum_oldest_first(newest_first: np.ndarray, start: int, stop: int) -> float:
+    """``plain_sum(v[start:stop])`` of the series ``v`` in arrival order, from its newest-first
+    copy."""
+    m = newest_first.shape[0]
+    total = 0.0
+    for j in range(start, stop):
+        total += newest_first[m - 1 - j]
+    return total
 
 
 @njit(cache=True)
@@ -271,80 +275,52 @@ def _strategy_window(
 
 
 @njit(cache=True)
-def _ring_sum(ring: np.ndarray, node: int, r: int, start: int, stop: int) -> float:
-    """``plain_sum`` of a ring's values ``start:stop`` (oldest first)."""
+def _mean_oldest_first(ids: np.ndarray, m: int, values: np.ndarray) -> float:
     total = 0.0
-    for j in range(start, stop):
-        total += ring[node, r, j]
-    return total
+    for j in range(m - 1, -1, -1):
+        total += values[ids[j]]
+    return total / m if m else 0.0
 
 
 @njit(cache=True)
 def _interest(
-    node: int, strategy: int, ring: np.ndarray, ring_n: np.ndarray, measure: int
+    node: int,
+    strategy: int,
+    nodes: np.ndarray,
+    values: np.ndarray,
+    meta: np.ndarray,
+    measure: int,
+    window: int,
 ) -> float:
     """A leaf's interest for ``strategy``: ``memory``, the mean of its last ``window`` points of
     that strategy; ``sgim-acts``, ``competence_interest`` of its last ``window`` goal and
-    outcome points of that strategy. Same sums in the same order as those definitions, on the
-    leaf's rings (``_push``)."""
+    outcome points of that strategy. Same sums in the same order as those definitions."""
+    ids = np.empty(window, np.int64)  # newest first
     if measure == MEMORY:
-        m = ring_n[node, strategy]
-        return _ring_sum(ring, node, strategy, 0, m) / m if m else 0.0
-    goals, outcomes = 2 * strategy + GOAL, 2 * strategy + OUTCOME
-    n = ring_n[node, goals]
+        m = _strategy_window(node, strategy, nodes, meta, ids)
+        return _mean_oldest_first(ids, m, values)
+    n = _window(node, 2 * strategy + GOAL, nodes, meta, ids)
     lp = 0.0
     if n >= 2:
+        g = np.empty(n)
+        for j in range(n):
+            g[j] = values[ids[j]]
         h = n // 2
-        new = _ring_sum(ring, node, goals, h, n) / (n - h)
-        lp = abs(new - _ring_sum(ring, node, goals, 0, h) / h)
-    m = ring_n[node, outcomes]
-    return lp + (_ring_sum(ring, node, outcomes, 0, m) / m if m else 0.0)
+        new = _sum_oldest_first(g, h, n) / (n - h)
+        lp = abs(new - _sum_oldest_first(g, 0, h) / h)
+    m = _window(node, 2 * strategy + OUTCOME, nodes, meta, ids)
+    return lp + _mean_oldest_first(ids, m, values)
 
 
 @njit(cache=True)
-def _push(
-    k: int,
-    node: int,
-    values: np.ndarray,
-    meta: np.ndarray,
-    ring: np.ndarray,
-    ring_n: np.ndarray,
-    measure: int,
-) -> None:
-    """Make point ``k``'s value the newest of its ring in leaf ``node`` (the oldest dropped once
-    the ring holds ``window``): its strategy's under ``memory``, its series' under
-    ``sgim-acts``."""
-    r = meta[k, STRATEGY] if measure == MEMORY else 2 * meta[k, STRATEGY] + meta[k, KIND]
-    w = ring.shape[2]
-    n = ring_n[node, r]
-    if n < w:
-        ring[node, r, n] = values[k]
-        ring_n[node, r] = n + 1
-    else:
-        for j in range(w - 1):
-            ring[node, r, j] = ring[node, r, j + 1]
-        ring[node, r, w - 1] = values[k]
-
-
-@njit(cache=True)
-def _link(
-    k: int,
-    node: int,
-    values: np.ndarray,
-    meta: np.ndarray,
-    nodes: np.ndarray,
-    ring: np.ndarray,
-    ring_n: np.ndarray,
-    measure: int,
-) -> None:
-    """Make point ``k`` the newest of leaf ``node``, of its series and of its ring there."""
+def _link(k: int, node: int, meta: np.ndarray, nodes: np.ndarray) -> None:
+    """Make point ``k`` the newest of leaf ``node`` and of its series there."""
     series = SERIES + 2 * meta[k, STRATEGY] + meta[k, KIND]
     meta[k, PREV] = nodes[node, HEAD]
     meta[k, SERIES_PREV] = nodes[node, series]
     nodes[node, HEAD] = k
     nodes[node, series] = k
     nodes[node, COUNT] += 1
-    _push(k, node, values, meta, ring, ring_n, measure)
 
 
 @njit(cache=True)
@@ -363,10 +339,9 @@ def _insert(
     cuts: np.ndarray,
     floor: np.ndarray,
     floor_n: np.ndarray,
-    ring: np.ndarray,
-    ring_n: np.ndarray,
     table: np.ndarray,
     measure: int,
+    window: int,
     threshold: int,
 ) -> tuple[int, bool]:
     """Store point ``k`` (its row has room) and link it into its leaf, whose interest for
@@ -389,7 +364,7 @@ def _insert(
     meta[k, STRATEGY] = strategy
     meta[k, KIND] = kind
     leaf = _descend(x, nodes, cuts)
-    _link(k, leaf, values, meta, nodes, ring, ring_n, measure)
+    _link(k, leaf, meta, nodes)
     refused = False
     if nodes[leaf, FLOORED]:
         n = nodes[leaf, COUNT]
@@ -402,7 +377,7 @@ def _insert(
                 floor_n[leaf, j] = 1
             if 2 * floor_n[leaf, j] <= n:  # the median may be above the floor here
                 refused = False
-    interest = _interest(leaf, strategy, ring, ring_n, measure)
+    interest = _interest(leaf, strategy, nodes, values, meta, measure, window)
     if nodes[leaf, SLOT] >= 0:
         table[nodes[leaf, SLOT], strategy] = interest
     return leaf, not refused and nodes[leaf, COUNT] > threshold
@@ -573,43 +548,18 @@ def _hand_down(
     left: int,
     right: int,
     coords: np.ndarray,
-    values: np.ndarray,
     meta: np.ndarray,
     nodes: np.ndarray,
     cuts: np.ndarray,
-    ring: np.ndarray,
-    ring_n: np.ndarray,
-    measure: int,
 ) -> None:
     """Cut ``node`` at ``coords[:, dim] < cut`` (left): its points go to its two (new, empty)
-    children in arrival order, and it becomes an inner node (its rings empty)."""
+    children in arrival order, and it becomes an inner node."""
     for k in ids:
-        _link(
-            k, left if coords[k, dim] < cut else right, values, meta, nodes, ring, ring_n, measure
-        )
+        _link(k, left if coords[k, dim] < cut else right, meta, nodes)
     nodes[node, LEFT], nodes[node, RIGHT], nodes[node, DIM] = left, right, dim
     nodes[node, HEAD], nodes[node, COUNT], nodes[node, FLOORED] = -1, 0, 0
     nodes[node, SERIES:] = -1
-    ring_n[node] = 0
     cuts[node] = cut
-
-
-@njit(cache=True)
-def _fill_rings(
-    n_nodes: int,
-    values: np.ndarray,
-    meta: np.ndarray,
-    nodes: np.ndarray,
-    ring: np.ndarray,
-    ring_n: np.ndarray,
-    measure: int,
-) -> None:
-    """Every node's rings from its points (a restored tree's: the rings are not in a state)."""
-    for node in range(n_nodes):
-        ring_n[node] = 0
-        if nodes[node, LEFT] < 0:
-            for k in _point_ids(node, nodes, meta):
-                _push(k, node, values, meta, ring, ring_n, measure)
 
 
 @njit(cache=True)
@@ -802,8 +752,6 @@ class RegionTree:
             np.empty(16),  # cuts
             np.empty((16, dim)),  # floor
             np.empty((16, dim), np.int64),  # floor_n
-            np.empty((16, 2 * n_strategies, window)),  # ring: a leaf's last values (``_push``)
-            np.empty((16, 2 * n_strategies), np.int64),  # ring_n: how many each ring holds
         )
         self._new_node(np.zeros(dim), np.ones(dim))
         self._no_table = np.zeros((1, n_strategies))  # for a tree without a model's table
@@ -850,7 +798,6 @@ class RegionTree:
         rows.arrays[2][node] = -1
         rows.arrays[2][node, COUNT] = rows.arrays[2][node, FLOORED] = 0
         rows.arrays[3][node] = 0.0
-        rows.arrays[7][node] = 0
         rows.n = node + 1
         return node
 
@@ -891,10 +838,9 @@ class RegionTree:
             a[3],
             a[4],
             a[5],
-            a[6],
-            a[7],
             table,
             self.measure,
+            self.window,
             self.threshold,
         )
         points.n = k + 1
@@ -944,34 +890,16 @@ class RegionTree:
         lo_right[dim] = value
         left = self._new_node(lo, hi_left)
         right = self._new_node(lo_right, hi)
-        a = self._nodes.arrays
         _hand_down(
-            leaf,
-            ids,
-            dim,
-            value,
-            left,
-            right,
-            self.coords,
-            self.values,
-            self.meta,
-            a[2],
-            a[3],
-            a[6],
-            a[7],
-            self.measure,
+            leaf, ids, dim, value, left, right, self.coords, self.meta, self.nodes, self.cuts
         )
         return left, right
 
     # -- reading --------------------------------------------------------------------------------
     def interest(self, node: int, strategy: int) -> float:
-        a = self._nodes.arrays
-        return float(_interest(node, strategy, a[6], a[7], self.measure))
-
-    def fill_rings(self) -> None:
-        """Rebuild every node's rings from its points (after its arrays were replaced)."""
-        a = self._nodes.arrays
-        _fill_rings(self._nodes.n, self.values, self.meta, a[2], a[6], a[7], self.measure)
+        return float(
+            _interest(node, strategy, self.nodes, self.values, self.meta, self.measure, self.window)
+        )
 
     def interest_row(self, node: int) -> list[float]:
         return [self.interest(node, s) for s in range(self.n_strategies)]
