@@ -158,7 +158,7 @@ class ProceduralMemory:
     def best(self, i: int, goal: np.ndarray) -> BestProcedure | None:
         """The procedure of least ``perf`` for raw ``goal`` in space ``i`` (None if none)."""
         store = self._stores[i]
-        perf, d, j, _ = store.by_size.best(store.metric.scale(goal), self._weights)
+        perf, d, j, _, _ = store.by_size.best_raw(goal, self._weights)
         if j < 0:
             return None
         pid = int(store.ids.view[j])
@@ -170,7 +170,7 @@ class ProceduralMemory:
         """The ``k`` procedures of the tuple ``spaces`` credited in space ``i`` nearest to
         ``goal``: ``(dn ascending, their raw outcomes in i, their procedure ids)``."""
         store = self._stores[i]
-        d, pos = store.by_tuple.knn(store.metric.scale(goal), k, tuple_code(spaces, self.n_spaces))
+        d, pos = store.by_tuple.knn_raw(goal, k, tuple_code(spaces, self.n_spaces))
         return d, store.raw.view[pos], store.ids.view[pos]
 
     def subtasks(self, ids: np.ndarray, spaces: tuple[int, ...]) -> np.ndarray:

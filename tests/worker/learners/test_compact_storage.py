@@ -79,16 +79,19 @@ def test_an_index_of_raw_points_answers_as_one_of_scaled_points(
         scaled = (pts - lo) * factor
         plain.add(scaled, grp)
         plain2.add(scaled, grp2)
-        x = rng.integers(0, 5, dim) / 4.0 if kind == 1 else rng.random(dim)
+        # the memories' queries are raw (scaled in the search), the others scaled
+        q = _points(rng, kind, 1, dim)[0]
+        x = (q - lo) * factor
         assert raw.nearest(x) == plain.nearest(x)
-        assert raw.nearest_mixed(x, len(raw) // 2) == plain.nearest_mixed(x, len(plain) // 2)
+        half = len(raw) // 2
+        assert raw.nearest_mixed_raw(q, half) == plain.nearest_mixed_raw(x, half)
         for cap in (None, int(rng.integers(1, 7))):
-            assert raw.best(x, weights, cap) == plain.best(x, weights, cap)
-            assert shared.best(x, weights, cap) == plain2.best(x, weights, cap)
+            assert raw.best_raw(q, weights, cap) == plain.best_raw(x, weights, cap)
+            assert shared.best_raw(q, weights, cap) == plain2.best_raw(x, weights, cap)
         g, k = int(rng.integers(0, 7)), int(rng.integers(1, 12))
-        for a, b in zip(raw.knn(x, k, g), plain.knn(x, k, g), strict=True):
+        for a, b in zip(raw.knn_raw(q, k, g), plain.knn_raw(x, k, g), strict=True):
             np.testing.assert_array_equal(a, b)
-        for a, b in zip(shared.knn(x, k, g), plain2.knn(x, k, g), strict=True):
+        for a, b in zip(shared.knn_raw(q, k, g), plain2.knn_raw(x, k, g), strict=True):
             np.testing.assert_array_equal(a, b)
         queries = rng.random((3, dim))
         for bound in (np.inf, 0.3):
@@ -116,8 +119,8 @@ def test_narrow_group_types_answer_as_int64(dtype):
         narrow.add(pts, grp)
         wide.add(pts, grp)
         x = rng.random(3)
-        assert narrow.best(x, weights, None) == wide.best(x, weights, None)
-        assert narrow.best(x, weights, 50) == wide.best(x, weights, 50)
-        for a, b in zip(narrow.knn(x, 5, 42), wide.knn(x, 5, 42), strict=True):
+        assert narrow.best_raw(x, weights, None) == wide.best_raw(x, weights, None)
+        assert narrow.best_raw(x, weights, 50) == wide.best_raw(x, weights, 50)
+        for a, b in zip(narrow.knn_raw(x, 5, 42), wide.knn_raw(x, 5, 42), strict=True):
             np.testing.assert_array_equal(a, b)
     assert narrow.groups.dtype == dtype

@@ -118,9 +118,9 @@ def test_index_answers_as_the_scipy_index_tie_for_tie(
         x = rng.integers(0, 5, dim) / 4.0 if kind == 1 else rng.random(dim)
         assert new.nearest(x) == old.nearest(x)
         for cap in (None, int(rng.integers(1, 7))):
-            assert new.best(x, weights, cap) == old.best(x, weights, cap)
+            assert new.best_raw(x, weights, cap)[:4] == old.best(x, weights, cap)
         g, k = int(rng.integers(1, 7)), int(rng.integers(1, 12))
-        for a, b in zip(new.knn(x, k, g), old.knn(x, k, g), strict=True):
+        for a, b in zip(new.knn_raw(x, k, g), old.knn(x, k, g), strict=True):
             np.testing.assert_array_equal(a, b)
         queries = rng.random((3, dim))
         for bound in (np.inf, 0.3):
@@ -138,9 +138,9 @@ def _compare(new: GroupedIndex, old: ScipyIndex, rng, dim: int, weights: np.ndar
     x = rng.integers(0, 5, dim) / 4.0
     assert new.nearest(x) == old.nearest(x)
     for cap in (None, 3):
-        assert new.best(x, weights, cap) == old.best(x, weights, cap)
+        assert new.best_raw(x, weights, cap)[:4] == old.best(x, weights, cap)
     for g in range(1, 6):
-        for a, b in zip(new.knn(x, 7, g), old.knn(x, 7, g), strict=True):
+        for a, b in zip(new.knn_raw(x, 7, g), old.knn(x, 7, g), strict=True):
             np.testing.assert_array_equal(a, b)
 
 

@@ -53,7 +53,7 @@ def test_index_equals_brute_force(scenario):
 
         max_group = int(rng.integers(1, 7))
         for cap in (None, max_group):
-            perf, dist, j, near = index.best(q, WEIGHTS, cap)
+            perf, dist, j, near, group = index.best_raw(q, WEIGHTS, cap)
             assert np.isclose(near, dists.min(), rtol=0, atol=1e-12)
             expected = brute_best(all_points, all_groups, q, cap)
             if np.isinf(expected):
@@ -63,10 +63,11 @@ def test_index_equals_brute_force(scenario):
             assert np.isclose(dists[j] * WEIGHTS[all_groups[j]], perf, rtol=1e-12, atol=1e-15)
             assert np.isclose(dist, dists[j], rtol=0, atol=1e-12)
             assert cap is None or all_groups[j] <= cap
+            assert group == all_groups[j]
 
         g = int(rng.integers(1, 6))
         k = int(rng.integers(1, 12))
-        kd, kj = index.knn(q, k, g)
+        kd, kj = index.knn_raw(q, k, g)
         members = np.flatnonzero(all_groups == g)
         expected_d = np.sort(dists[members])[:k]
         np.testing.assert_allclose(kd, expected_d, rtol=0, atol=1e-12)
@@ -97,8 +98,9 @@ def test_rebuilds_are_geometric_not_per_query():
 def test_empty_index_answers_nothing():
     index = GroupedIndex(2)
     assert index.nearest(np.zeros(2)) == (np.inf, -1)
-    assert index.best(np.zeros(2), WEIGHTS)[2] == -1
-    d, j = index.knn(np.zeros(2), 3, 1)
+    assert index.best_raw(np.zeros(2), WEIGHTS) == (np.inf, np.inf, -1, np.inf, -1)
+    assert index.nearest_mixed_raw(np.zeros(2), 0) == np.inf
+    d, j = index.knn_raw(np.zeros(2), 3, 1)
     assert d.size == 0 and j.size == 0
 
 
@@ -106,36 +108,34 @@ def test_empty_index_answers_nothing():
 @given(scenarios())
 def test_raw_queries_equal_the_queries_of_numpy_scaled_points(scenario):
     """``best_raw``, ``nearest_mixed_raw`` and ``knn_raw`` scale the query in the compiled call:
-    the same bits and the same entries as ``(raw - lo) * factor`` by numpy, then the query."""
+    the same bits and the same entries as an index of the points scaled by numpy
+    (``(raw - lo) * factor``), asked the query scaled by numpy."""
     dim, seed, batches, min_tail, fraction, brute_group = scenario
     rng = np.random.default_rng(seed)
     lo = rng.normal(0.0, 3.0, dim)
     factor = 1.0 / (rng.random(dim) * 5.0 + 0.1) / np.sqrt(dim)
-    index = GroupedIndex(
-        dim,
-        big_fraction=fraction,
-        min_tail=min_tail,
-        brute_group=brute_group,
-        group_dtype=np.int16,
-        scale=(lo, factor),
-    )
+    kw = {"big_fraction": fraction, "min_tail": min_tail, "brute_group": brute_group}
+    index = GroupedIndex(dim, group_dtype=np.int16, scale=(lo, factor), **kw)
+    plain = GroupedIndex(dim, **kw)
     for m in batches:
         # duplicates included: ties decide which entry is returned
         pts = lo + rng.random((m, dim)) * 4.0
         pts[rng.random(m) < 0.3] = pts[0]
-        index.add(pts, rng.integers(1, 6, m))
+        grp = rng.integers(1, 6, m)
+        index.add(pts, grp)
+        plain.add((pts - lo) * factor, grp)
         raw = lo + rng.random(dim) * 4.0
         q = (raw - lo) * factor
         cap = None if rng.random() < 0.5 else int(rng.integers(1, 7))
-        expected = index.best(q, WEIGHTS, cap)
+        expected = plain.best_raw(q, WEIGHTS, cap)
         got = index.best_raw(raw, WEIGHTS, cap)
-        assert got[:4] == expected
-        assert got[4] == (-1 if expected[2] < 0 else int(index.groups[expected[2]]))
+        assert got == expected
+        assert got[4] == (-1 if got[2] < 0 else int(index.groups[got[2]]))
         boundary = int(rng.integers(0, len(index) + 1))
-        assert index.nearest_mixed_raw(raw, boundary) == index.nearest_mixed(q, boundary)
+        assert index.nearest_mixed_raw(raw, boundary) == plain.nearest_mixed_raw(q, boundary)
         group = int(rng.integers(1, 6))
         d, j = index.knn_raw(raw, 4, group)
-        d_ref, j_ref = index.knn(q, 4, group)
+        d_ref, j_ref = plain.knn_raw(q, 4, group)
         assert d.tolist() == d_ref.tolist()
         assert j.tolist() == j_ref.tolist()
 
@@ -160,8 +160,8 @@ def test_the_tail_scan_is_the_first_least_perf_of_numpy(dim, seed, n, cap):
     d = np.sqrt(np.einsum("ij,ij->i", diff, diff))
     perf = np.where(groups <= (cap if cap is not None else 99), d * WEIGHTS[groups], np.inf)
     j = int(np.argmin(perf))
-    got = index.best(q, WEIGHTS, cap)
+    got = index.best_raw(q, WEIGHTS, cap)
     if np.isinf(perf[j]):
-        assert got == (np.inf, np.inf, -1, d.min())
+        assert got == (np.inf, np.inf, -1, d.min(), -1)
     else:
-        assert got == (perf[j], d[j], j, d.min())
+        assert got == (perf[j], d[j], j, d.min(), groups[j])

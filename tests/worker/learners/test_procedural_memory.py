@@ -41,3 +41,41 @@ def test_subtasks_are_the_slices_concatenated(arity, n, seed) -> None:
     stored = memory._stores[i]
     positions = [int(np.flatnonzero(stored.ids.view == p)[0]) for p in got_ids]
     assert raw.tobytes() == stored.raw.view[positions].tobytes()
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(1, 300), st.integers(0, 2**32 - 1))
+def test_best_and_knn_are_the_queries_of_numpy_scaled_outcomes(n, seed) -> None:
+    """The least-perf procedure and the k nearest of a tuple, asked with the raw goal (scaled in
+    the compiled search), are those an index of the numpy-scaled credited outcomes gives for the
+    numpy-scaled goal: the same distances to the last bit and the same procedures, ties
+    (repeated outcomes) included."""
+    from worker.learners.nn.index import GroupedIndex
+
+    rng = np.random.default_rng(seed)
+    memory = ProceduralMemory(SPACES, 1.2)
+    i = int(rng.integers(len(SPACES)))
+    metric = Metric(SPACES[i])
+    by_size, by_tuple = GroupedIndex(metric.dim), GroupedIndex(metric.dim)
+    pids = []
+    for _ in range(n):
+        spaces = (i, int(rng.integers(len(SPACES))))
+        refined = [rng.uniform(-1, 1, SPACES[s].dim) for s in spaces]
+        raw = rng.uniform(-1, 1, metric.dim) if rng.random() < 0.7 else np.full(metric.dim, 0.5)
+        size = int(rng.integers(1, 6))
+        pids.append(memory.add(spaces, refined, [(i, raw)], size))
+        scaled = metric.scale(raw)[None]
+        by_size.add(scaled, np.array([size]))
+        by_tuple.add(scaled, np.array([spaces[0] * len(SPACES) + spaces[1]]))
+    for _ in range(5):
+        goal = rng.uniform(-1, 1, metric.dim) if rng.random() < 0.7 else np.full(metric.dim, 0.5)
+        q = metric.scale(goal)
+        got = memory.best(i, goal)
+        perf, d, j, _, _ = by_size.best_raw(q, memory._weights)
+        assert got is not None
+        assert (got.procedure, got.perf, got.dn) == (pids[j], perf, d)
+        spaces = memory.spaces_of(got.procedure)
+        dists, _, ids = memory.knn(i, goal, 6, spaces)
+        d_ref, j_ref = by_tuple.knn_raw(q, 6, spaces[0] * len(SPACES) + spaces[1])
+        assert dists.tobytes() == d_ref.tobytes()
+        assert ids.tolist() == [pids[k] for k in j_ref.tolist()]

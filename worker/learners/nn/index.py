@@ -226,7 +226,9 @@ class GroupedIndex:
     ``scale = (lo, factor)``: the points are stored as given (the memories' raw outcomes, which
     they keep anyway) and the index's coordinates are ``(point - lo) * factor``, computed where
     a search or a build reads them, with numpy's roundings (the same bits as scaling them first:
-    one copy of every outcome instead of two). Queries are in the scaled coordinates.
+    one copy of every outcome instead of two). ``nearest``, ``nearest_rows`` and the batched
+    queries take scaled coordinates; the memories' queries (``best_raw``, ``knn_raw``,
+    ``nearest_mixed_raw``) take them as stored and scale them in the compiled call.
     """
 
     def __init__(
@@ -390,64 +392,19 @@ class GroupedIndex:
             f.iscr,
         )
 
-    def nearest_mixed(self, q: np.ndarray, boundary: int) -> float:
-        """The nearest distance, each point's squared distance summed as a tree sums it below
-        row ``boundary`` and as ``einsum`` does from it on (``EpisodicMemory.distances``).
-
-        It never re-indexes: the levels' state decides which entries ``best`` and ``knn`` return
-        among equal ones, and must change only where it did before."""
-        f = self._forest
-        return float(
-            search.forest_nearest_mixed(
-                self._points.view,
-                self._lo,
-                self._factor,
-                self._n_indexed,
-                *f.trees_args,
-                q,
-                boundary,
-                f.fscr,
-                f.iscr,
-            )
-        )
-
-    def best(
-        self, q: np.ndarray, weights: np.ndarray, max_group: int | None = None
-    ) -> tuple[float, float, int, float]:
-        """The point of least ``distance * weights[group]`` among groups ``<= max_group``.
-
-        Returns ``(perf, distance, index, nearest)``: ``nearest`` is the distance to the nearest
-        point of any group (computed on the way, for free). ``(inf, inf, -1, inf)`` when empty.
-        ``weights`` must be positive and indexable by every group present.
-        """
-        if len(self._points) > self._sync_at:
-            self.sync()
-        f = self._forest
-        p, d, j, near = search.forest_best(
-            self._points.view,
-            self._lo,
-            self._factor,
-            self._groups.view,
-            self._n_indexed,
-            *f.trees_args,
-            f.level_groups,
-            q,
-            weights,
-            NO_CAP if max_group is None else max_group,
-            PROBE,
-            f.fscr,
-            f.iscr,
-        )
-        return float(p), float(d), int(j), float(near)
-
-    # -- raw queries (the episodic memory's: see ``search``'s entry points) -------------------
+    # -- the memories' queries, in stored units (see ``search``'s entry points) --------------
 
     def best_raw(
         self, raw: np.ndarray, weights: np.ndarray, max_group: int | None = None
     ) -> tuple[float, float, int, float, int]:
-        """``best`` of the raw query ``raw`` (a 1-D float array, unscaled like the stored
-        points), and the chosen point's group (-1 when none): ``(perf, distance, index,
-        nearest, group)``."""
+        """The point of least ``distance * weights[group]`` among groups ``<= max_group`` for
+        the query ``raw`` (a 1-D float array, as the points are stored: the search scales it).
+
+        Returns ``(perf, distance, index, nearest, group)``: ``nearest`` is the distance to the
+        nearest point of any group (computed on the way, for free), ``group`` the chosen
+        point's. ``(inf, inf, -1, inf, -1)`` when there is none. ``weights`` must be positive
+        and indexable by every group present.
+        """
         points = self._points
         if len(points) > self._sync_at:
             self.sync()
@@ -460,42 +417,26 @@ class GroupedIndex:
         )
 
     def nearest_mixed_raw(self, raw: np.ndarray, boundary: int) -> float:
-        """``nearest_mixed`` of the raw query ``raw`` (never re-indexes either)."""
+        """The nearest distance to the query ``raw`` (stored units), each point's squared
+        distance summed as a tree sums it below row ``boundary`` and as ``einsum`` does from it
+        on (``EpisodicMemory.distances``).
+
+        It never re-indexes: the levels' state decides which entries ``best_raw`` and
+        ``knn_raw`` return among equal ones, and must change only where it did before."""
         a = self._searched()
         return search.forest_nearest_mixed_raw(
             a[0], a[1], a[2], *a[4:11], a[13], a[14], len(self._points), raw, boundary
         )
 
     def knn_raw(self, raw: np.ndarray, k: int, group: int) -> tuple[np.ndarray, np.ndarray]:
-        """``knn`` of the raw query ``raw``."""
+        """The ``k`` points of one group nearest to the query ``raw`` (stored units):
+        ``(distances, indices)``, ascending distance; fewer than ``k`` when the group holds
+        fewer points."""
         points = self._points
         if len(points) > self._sync_at:
             self.sync()
         a = self._searched()
         return search.forest_knn_raw(*a[:12], a[13], a[14], len(points), raw, k, group)
-
-    def knn(self, q: np.ndarray, k: int, group: int) -> tuple[np.ndarray, np.ndarray]:
-        """The ``k`` nearest points of one group: ``(distances, indices)``, ascending distance.
-
-        Fewer than ``k`` when the group holds fewer points.
-        """
-        if len(self._points) > self._sync_at:
-            self.sync()
-        f = self._forest
-        return search.forest_knn(
-            self._points.view,
-            self._lo,
-            self._factor,
-            self._groups.view,
-            self._n_indexed,
-            *f.trees_args,
-            f.level_groups,
-            q,
-            k,
-            group,
-            f.fscr,
-            f.iscr,
-        )
 
     # -- batched queries (evaluation, analysis) ---------------------------------------------------
 
@@ -518,7 +459,7 @@ class GroupedIndex:
     def best_many(
         self, queries: np.ndarray, weights: np.ndarray, max_group: int | None = None
     ) -> tuple[np.ndarray, np.ndarray]:
-        """``best`` for each row of ``queries``: ``(perf, index)`` arrays, exact.
+        """``best_raw`` for each row of ``queries`` (scaled): ``(perf, index)`` arrays, exact.
 
         Rare (tests, reports): the level's trees are built again here as ``cKDTree``s, the same
         trees as the index's since a build is deterministic, and queried in batches.
@@ -560,20 +501,19 @@ def warm() -> None:
     (``worker.warm`` runs it at install time), so that the many worker and test processes
     started next load the kernels instead of each compiling them."""
     rng = np.random.default_rng(0)
-    for grouped in (True, False):
-        index = GroupedIndex(3, min_tail=4, grouped=grouped, brute_group=8)
+    index = GroupedIndex(3, min_tail=4, grouped=False, brute_group=8)
+    index.add(rng.random((64, 3)), rng.integers(1, 4, 64))
+    index.nearest(rng.random(3))
+    index.nearest_rows(rng.random((2, 3)), 1.0)
+    # the memories' queries, on indexes of raw points with their group types (int16; int64 for
+    # a procedural memory of wide tuples)
+    for group_dtype in (np.int16, np.int64):
+        index = GroupedIndex(
+            3, min_tail=4, brute_group=8, group_dtype=group_dtype, scale=(np.zeros(3), np.ones(3))
+        )
         index.add(rng.random((64, 3)), rng.integers(1, 4, 64))
         index.nearest(rng.random(3))
-        index.nearest_rows(rng.random((2, 3)), 1.0)
-        if grouped:
-            index.best(rng.random(3), np.ones(8), None)
-            index.knn(rng.random(3), 5, 1)
-    # the memories' raw queries, on an index of raw points with int16 groups (theirs)
-    index = GroupedIndex(
-        3, min_tail=4, brute_group=8, group_dtype=np.int16, scale=(np.zeros(3), np.ones(3))
-    )
-    index.add(rng.random((64, 3)), rng.integers(1, 4, 64))
-    index.best_raw(rng.random(3), np.ones(8), None)
-    index.best_raw(rng.random(3), np.ones(8), 2)
-    index.nearest_mixed_raw(rng.random(3), 10)
-    index.knn_raw(rng.random(3), 5, 1)
+        index.best_raw(rng.random(3), np.ones(8), None)
+        index.best_raw(rng.random(3), np.ones(8), 2)
+        index.nearest_mixed_raw(rng.random(3), 10)
+        index.knn_raw(rng.random(3), 5, 1)
