@@ -72,6 +72,33 @@ def test_distance_sums_round_as_numpy_and_scipy_do(dim):
     np.testing.assert_array_equal(np.sqrt(seq), d)
 
 
+@settings(max_examples=100, deadline=None)
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    dim=st.integers(1, kd_search.MAX_DIM),
+    n=st.integers(1, 200),
+    kind=st.integers(0, 2),
+)
+def test_scaled_sums_are_numpys_and_scipys_of_the_numpy_scaled_points(seed, dim, n, kind):
+    """The searches' sums of raw points scaled as they read them (dimensions 2 to 4 written
+    out, the others looped) are, to the last bit, ``einsum``'s two-lane sum and the trees'
+    sequential one of the points scaled by numpy beforehand."""
+    rng = np.random.default_rng(seed)
+    lo = rng.normal(0.0, 2.0, dim)
+    f = 1.0 / (rng.uniform(0.1, 10.0, dim) * np.sqrt(dim))
+    raw = lo + _points(rng, kind, n, dim) * rng.uniform(0.5, 20.0)
+    x = (raw[int(rng.integers(n))] - lo) * f + rng.normal(0.0, 0.1, dim) * (kind != 1)
+    scaled = (raw - lo) * f
+    diff = scaled - x
+    lanes = np.array([kd_search.sq_lanes_s(raw, lo, f, i, x) for i in range(n)])
+    assert lanes.tobytes() == np.einsum("ij,ij->i", diff, diff).tobytes()
+    tree = np.array([kd_search.sq_tree_s(raw, lo, f, i, x) for i in range(n)])
+    assert tree.tobytes() == np.array([kd_search.sq_tree(scaled, i, x) for i in range(n)]).tobytes()
+    tree_d, tree_j = kd_search.build_tree(scaled).query(x, k=n)
+    tree_j = np.atleast_1d(tree_j)
+    assert np.sqrt(tree[tree_j]).tobytes() == np.atleast_1d(tree_d).tobytes()
+
+
 def test_node_table_is_read_from_scipys_state():
     rng = np.random.default_rng(0)
     points = rng.random((500, 3))

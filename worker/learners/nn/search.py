@@ -165,8 +165,30 @@ def sq_lanes(points: np.ndarray, row: int, x: np.ndarray) -> float:
 @njit(cache=True, inline="always")
 def sq_tree_s(points: np.ndarray, lo: np.ndarray, f: np.ndarray, row: int, x: np.ndarray) -> float:
     """``sq_tree`` of the point ``(points[row] - lo) * f`` (stored raw, scaled here: the
-    same two roundings as numpy's ``(raw - lo) * factor``, so the same bits)."""
+    same two roundings as numpy's ``(raw - lo) * factor``, so the same bits).
+
+    The outcome spaces' dimensions (2, 3, 4) are written out: the same additions in the same
+    order as the general loops below (whose zero starting sums add exact zeros), without
+    their loop control, a sixth of a tree query's instructions."""
     m = x.shape[0]
+    if m == 3:
+        d0 = (points[row, 0] - lo[0]) * f[0] - x[0]
+        d1 = (points[row, 1] - lo[1]) * f[1] - x[1]
+        d2 = (points[row, 2] - lo[2]) * f[2] - x[2]
+        s3: float = (d0 * d0 + d1 * d1) + d2 * d2  # typed: numpy stubs give Any
+        return s3
+    if m == 2:
+        d0 = (points[row, 0] - lo[0]) * f[0] - x[0]
+        d1 = (points[row, 1] - lo[1]) * f[1] - x[1]
+        s2: float = d0 * d0 + d1 * d1  # typed: numpy stubs give Any
+        return s2
+    if m == 4:
+        d0 = (points[row, 0] - lo[0]) * f[0] - x[0]
+        d1 = (points[row, 1] - lo[1]) * f[1] - x[1]
+        d2 = (points[row, 2] - lo[2]) * f[2] - x[2]
+        d3 = (points[row, 3] - lo[3]) * f[3] - x[3]
+        s4: float = ((d0 * d0 + d1 * d1) + d2 * d2) + d3 * d3  # typed: numpy stubs give Any
+        return s4
     a0 = 0.0
     a1 = 0.0
     a2 = 0.0
@@ -192,8 +214,27 @@ def sq_tree_s(points: np.ndarray, lo: np.ndarray, f: np.ndarray, row: int, x: np
 
 @njit(cache=True, inline="always")
 def sq_lanes_s(points: np.ndarray, lo: np.ndarray, f: np.ndarray, row: int, x: np.ndarray) -> float:
-    """``sq_lanes`` of the point ``(points[row] - lo) * f``."""
+    """``sq_lanes`` of the point ``(points[row] - lo) * f`` (dimensions 2, 3 and 4 written
+    out, as in ``sq_tree_s``: the even lane, then the odd one, then their sum)."""
     m = x.shape[0]
+    if m == 3:
+        d0 = (points[row, 0] - lo[0]) * f[0] - x[0]
+        d1 = (points[row, 1] - lo[1]) * f[1] - x[1]
+        d2 = (points[row, 2] - lo[2]) * f[2] - x[2]
+        s3: float = (d0 * d0 + d2 * d2) + d1 * d1  # typed: numpy stubs give Any
+        return s3
+    if m == 2:
+        d0 = (points[row, 0] - lo[0]) * f[0] - x[0]
+        d1 = (points[row, 1] - lo[1]) * f[1] - x[1]
+        s2: float = d0 * d0 + d1 * d1  # typed: numpy stubs give Any
+        return s2
+    if m == 4:
+        d0 = (points[row, 0] - lo[0]) * f[0] - x[0]
+        d1 = (points[row, 1] - lo[1]) * f[1] - x[1]
+        d2 = (points[row, 2] - lo[2]) * f[2] - x[2]
+        d3 = (points[row, 3] - lo[3]) * f[3] - x[3]
+        s4: float = (d0 * d0 + d2 * d2) + (d1 * d1 + d3 * d3)  # typed: numpy stubs give Any
+        return s4
     even = 0.0
     odd = 0.0
     for k in range(0, m, 2):
@@ -209,21 +250,10 @@ def sq_lanes_s(points: np.ndarray, lo: np.ndarray, f: np.ndarray, row: int, x: n
 
 
 @njit(cache=True, inline="always")
-def _push(pri: np.ndarray, item: np.ndarray, n: int, p: float, it: int) -> int:
-    i = n
-    n += 1
-    pri[i] = p
-    item[i] = it
-    while i > 0 and pri[i] < pri[(i - 1) // 2]:
-        up = (i - 1) // 2
-        pri[i], pri[up] = pri[up], pri[i]
-        item[i], item[up] = item[up], item[i]
-        i = up
-    return n
-
-
-@njit(cache=True, inline="always")
 def _remove(pri: np.ndarray, item: np.ndarray, n: int) -> int:
+    """Remove the top of a binary heap of ``n`` (least ``pri`` first; scipy's ``heappop``):
+    the searches write its sift-down out where they run it per point or node, and the push's
+    sift-up beside it (a call taking arrays costs reference counts every time)."""
     pri[0] = pri[n - 1]
     item[0] = item[n - 1]
     n -= 1
@@ -245,8 +275,13 @@ def _remove(pri: np.ndarray, item: np.ndarray, n: int) -> int:
 # Every tree search walks a tree as scipy's query_single_point does: node records (scipy's
 # nodeinfo pool) hold a node (iscr[r, 0]), the squared distance from the query to the node's
 # cell (fscr[r, 0]) and each dimension's share of it (fscr[r, 2:]); the open records wait in a
-# priority queue (fscr[:, 1], iscr[:, 1]). ``_root_record`` and ``_split`` are that walk, written
-# once; the searches differ only in what they do at a leaf and when they prune.
+# priority queue (fscr[:, 1], iscr[:, 1]). ``_root_record`` starts the walk; each search then
+# writes out the split of an inner node's record (the record becomes the child on the query's
+# side, a new one the other child, its distance grown by the split's, the nearer of the two
+# walked on and the other queued) and the queue's pushes and removals, the same lines in each:
+# as calls taking the arrays (the queue as column views) they cost a seventh of a query's
+# instructions in reference counts and strided indexing. The searches differ only in what they
+# do at a leaf and when they prune.
 
 
 @njit(cache=True, inline="always")
@@ -268,41 +303,6 @@ def _root_record(
         s = s * s
         fscr[0, 2 + i] = s
         fscr[0, 0] += s
-
-
-@njit(cache=True, inline="always")
-def _split(
-    nodes: np.ndarray,
-    splits: np.ndarray,
-    x: np.ndarray,
-    node: int,
-    ni1: int,
-    ni2: int,
-    fscr: np.ndarray,
-    iscr: np.ndarray,
-) -> tuple[int, int]:
-    """Record ``ni1`` (inner node ``node``) becomes the child on ``x``'s side of the split and the
-    new record ``ni2`` the other child, its distance grown by the split's; returns the two
-    records, the nearer first."""
-    for i in range(x.shape[0]):
-        fscr[ni2, 2 + i] = fscr[ni1, 2 + i]
-    fscr[ni2, 0] = fscr[ni1, 0]
-    sd = nodes[node, SPLIT_DIM]
-    split = splits[node]
-    if x[sd] < split:
-        iscr[ni1, 0] = nodes[node, LESS]
-        iscr[ni2, 0] = nodes[node, GREATER]
-        side = split - x[sd]
-    else:
-        iscr[ni1, 0] = nodes[node, GREATER]
-        iscr[ni2, 0] = nodes[node, LESS]
-        side = x[sd] - split
-    side = side * side
-    fscr[ni2, 0] += side - fscr[ni2, 2 + sd]
-    fscr[ni2, 2 + sd] = side
-    if fscr[ni1, 0] > fscr[ni2, 0]:
-        return ni2, ni1
-    return ni1, ni2
 
 
 @njit(cache=True)
@@ -366,17 +366,19 @@ def tree_query_s(
     numbers), its leaves' points ``(points[perm[start:end]] - lo) * f``; ``box`` its data's (mins,
     maxes). Writes the distances (ascending; inf past the found) and the point rows (-1 past
     the found) to ``out_d[:kmax]``, ``out_j[:kmax]`` and returns how many were found.
-    ``fscr (s, dim + 2)`` and ``iscr (s, 2)`` are scratch with ``s`` > the tree's node count.
+    ``fscr (s, dim + 2)`` and ``iscr (s, 2)`` are scratch with ``s`` > the tree's node count;
+    the outputs are the neighbour heap's scratch too.
     """
+    # The walk of "one tree" above; the neighbour heap (scipy's, of -d, at most kmax) lives in
+    # the outputs until its heapsort.
+    m = x.shape[0]
     n_rec = 1
     ni1 = 0
     _root_record(box, x, root, fscr, iscr)
-    qpri = fscr[:, 1]
-    qitem = iscr[:, 1]
     q_n = 0
     dub = bound * bound
-    nb_pri = np.empty(kmax)
-    nb_idx = np.empty(kmax, dtype=np.int64)
+    nb_pri = out_d
+    nb_idx = out_j
     nb_n = 0
     while True:
         node = iscr[ni1, 0]
@@ -385,27 +387,89 @@ def tree_query_s(
                 row = perm[i]
                 d = sq_tree_s(points, lo, f, row, x)
                 if d < dub:
-                    if nb_n == kmax:
-                        nb_n = _remove(nb_pri, nb_idx, nb_n)
-                    nb_n = _push(nb_pri, nb_idx, nb_n, -d, row)
+                    if nb_n == kmax:  # the heap's top (the farthest) out
+                        nb_n -= 1
+                        nb_pri[0] = nb_pri[nb_n]
+                        nb_idx[0] = nb_idx[nb_n]
+                        a = 0
+                        j = 1
+                        k = 2
+                        while (j < nb_n and nb_pri[a] > nb_pri[j]) or (
+                            k < nb_n and nb_pri[a] > nb_pri[k]
+                        ):
+                            c = k if k < nb_n and nb_pri[j] > nb_pri[k] else j
+                            nb_pri[a], nb_pri[c] = nb_pri[c], nb_pri[a]
+                            nb_idx[a], nb_idx[c] = nb_idx[c], nb_idx[a]
+                            a = c
+                            j = 2 * a + 1
+                            k = 2 * a + 2
+                    a = nb_n  # the point in
+                    nb_n += 1
+                    nb_pri[a] = -d
+                    nb_idx[a] = row
+                    while a > 0 and nb_pri[a] < nb_pri[(a - 1) // 2]:
+                        up = (a - 1) // 2
+                        nb_pri[a], nb_pri[up] = nb_pri[up], nb_pri[a]
+                        nb_idx[a], nb_idx[up] = nb_idx[up], nb_idx[a]
+                        a = up
                     if nb_n == kmax:
                         dub = -nb_pri[0]
             if q_n == 0:
                 break
-            ni1 = qitem[0]
-            q_n = _remove(qpri, qitem, q_n)
+            ni1 = iscr[0, 1]
+            q_n -= 1  # the queue's top out
+            fscr[0, 1] = fscr[q_n, 1]
+            iscr[0, 1] = iscr[q_n, 1]
+            a = 0
+            j = 1
+            k = 2
+            while (j < q_n and fscr[a, 1] > fscr[j, 1]) or (k < q_n and fscr[a, 1] > fscr[k, 1]):
+                c = k if k < q_n and fscr[j, 1] > fscr[k, 1] else j
+                fscr[a, 1], fscr[c, 1] = fscr[c, 1], fscr[a, 1]
+                iscr[a, 1], iscr[c, 1] = iscr[c, 1], iscr[a, 1]
+                a = c
+                j = 2 * a + 1
+                k = 2 * a + 2
         else:
             if fscr[ni1, 0] > dub:
                 break
-            ni1, ni2 = _split(nodes, splits, x, node, ni1, n_rec, fscr, iscr)
+            ni2 = n_rec  # the split: ni1 the near child, ni2 the far one
             n_rec += 1
+            for i in range(m):
+                fscr[ni2, 2 + i] = fscr[ni1, 2 + i]
+            fscr[ni2, 0] = fscr[ni1, 0]
+            sd = nodes[node, SPLIT_DIM]
+            split = splits[node]
+            if x[sd] < split:
+                iscr[ni1, 0] = nodes[node, LESS]
+                iscr[ni2, 0] = nodes[node, GREATER]
+                side = split - x[sd]
+            else:
+                iscr[ni1, 0] = nodes[node, GREATER]
+                iscr[ni2, 0] = nodes[node, LESS]
+                side = x[sd] - split
+            side = side * side
+            fscr[ni2, 0] += side - fscr[ni2, 2 + sd]
+            fscr[ni2, 2 + sd] = side
+            if fscr[ni1, 0] > fscr[ni2, 0]:
+                ni1, ni2 = ni2, ni1
             if fscr[ni2, 0] <= dub:
-                q_n = _push(qpri, qitem, q_n, fscr[ni2, 0], ni2)
+                a = q_n  # the far child queued
+                q_n += 1
+                fscr[a, 1] = fscr[ni2, 0]
+                iscr[a, 1] = ni2
+                while a > 0 and fscr[a, 1] < fscr[(a - 1) // 2, 1]:
+                    up = (a - 1) // 2
+                    fscr[a, 1], fscr[up, 1] = fscr[up, 1], fscr[a, 1]
+                    iscr[a, 1], iscr[up, 1] = iscr[up, 1], iscr[a, 1]
+                    a = up
     found = nb_n
     for i in range(found - 1, -1, -1):  # scipy's heapsort, the largest first
-        out_d[i] = np.sqrt(-nb_pri[0])
-        out_j[i] = nb_idx[0]
+        top_p = nb_pri[0]
+        top_j = nb_idx[0]
         nb_n = _remove(nb_pri, nb_idx, nb_n)
+        out_d[i] = np.sqrt(-top_p)
+        out_j[i] = top_j
     for i in range(found, kmax):
         out_d[i] = np.inf
         out_j[i] = -1
@@ -807,14 +871,15 @@ def _nearest_mixed_tree(
 ) -> float:
     """Least squared distance below ``best2`` among one tree's points, each summed as a tree
     sums it if its row is below ``boundary``, else as ``einsum`` does (``sq_lanes``)."""
+    # The walk of "one tree" above.
+    m = x.shape[0]
     ni1 = 0
     n_rec = 1
     _root_record(box, x, root, fscr, iscr)
-    qpri = fscr[:, 1]
-    qitem = iscr[:, 1]
     q_n = 0
     while True:
         node = iscr[ni1, 0]
+        pop = False
         if nodes[node, SPLIT_DIM] == -1:
             for i in range(nodes[node, START], nodes[node, END]):
                 row = perm[i]
@@ -825,21 +890,57 @@ def _nearest_mixed_tree(
                 )
                 if d < best2:
                     best2 = d
+            pop = True
+        elif fscr[ni1, 0] > best2 * _LOOSE:
+            pop = True
+        else:
+            ni2 = n_rec  # the split: ni1 the near child, ni2 the far one
+            n_rec += 1
+            for i in range(m):
+                fscr[ni2, 2 + i] = fscr[ni1, 2 + i]
+            fscr[ni2, 0] = fscr[ni1, 0]
+            sd = nodes[node, SPLIT_DIM]
+            split = splits[node]
+            if x[sd] < split:
+                iscr[ni1, 0] = nodes[node, LESS]
+                iscr[ni2, 0] = nodes[node, GREATER]
+                side = split - x[sd]
+            else:
+                iscr[ni1, 0] = nodes[node, GREATER]
+                iscr[ni2, 0] = nodes[node, LESS]
+                side = x[sd] - split
+            side = side * side
+            fscr[ni2, 0] += side - fscr[ni2, 2 + sd]
+            fscr[ni2, 2 + sd] = side
+            if fscr[ni1, 0] > fscr[ni2, 0]:
+                ni1, ni2 = ni2, ni1
+            if fscr[ni2, 0] <= best2 * _LOOSE:
+                a = q_n  # the far child queued
+                q_n += 1
+                fscr[a, 1] = fscr[ni2, 0]
+                iscr[a, 1] = ni2
+                while a > 0 and fscr[a, 1] < fscr[(a - 1) // 2, 1]:
+                    up = (a - 1) // 2
+                    fscr[a, 1], fscr[up, 1] = fscr[up, 1], fscr[a, 1]
+                    iscr[a, 1], iscr[up, 1] = iscr[up, 1], iscr[a, 1]
+                    a = up
+        if pop:
             if q_n == 0:
                 break
-            ni1 = qitem[0]
-            q_n = _remove(qpri, qitem, q_n)
-        else:
-            if fscr[ni1, 0] > best2 * _LOOSE:
-                if q_n == 0:
-                    break
-                ni1 = qitem[0]
-                q_n = _remove(qpri, qitem, q_n)
-                continue
-            ni1, ni2 = _split(nodes, splits, x, node, ni1, n_rec, fscr, iscr)
-            n_rec += 1
-            if fscr[ni2, 0] <= best2 * _LOOSE:
-                q_n = _push(qpri, qitem, q_n, fscr[ni2, 0], ni2)
+            ni1 = iscr[0, 1]
+            q_n -= 1  # the queue's top out
+            fscr[0, 1] = fscr[q_n, 1]
+            iscr[0, 1] = iscr[q_n, 1]
+            a = 0
+            j = 1
+            k = 2
+            while (j < q_n and fscr[a, 1] > fscr[j, 1]) or (k < q_n and fscr[a, 1] > fscr[k, 1]):
+                c = k if k < q_n and fscr[j, 1] > fscr[k, 1] else j
+                fscr[a, 1], fscr[c, 1] = fscr[c, 1], fscr[a, 1]
+                iscr[a, 1], iscr[c, 1] = iscr[c, 1], iscr[a, 1]
+                a = c
+                j = 2 * a + 1
+                k = 2 * a + 2
     return best2
 
 
