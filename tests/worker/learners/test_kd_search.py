@@ -223,3 +223,23 @@ def test_memory_distances_are_the_former_joint_index_distances():
             block[:, : SPACES[i].dim] = scaled[rows, SPACES[i].slice]
             block[:, -1] = 10.0 * i
             joint.add(block, rows + 1)
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    values=st.lists(
+        st.sampled_from([0.0, 0.25, 0.5, 1.0, np.inf, np.nan]) | st.floats(0, 2), max_size=60
+    ),
+    k=st.integers(1, 12),
+)
+def test_the_kept_candidates_are_the_first_of_a_stable_sort(values, k):
+    """``forest_knn`` keeps, of the candidates in their listed order, the first ``k`` of
+    numpy's stable sort, ties and NaNs (last) included."""
+    d = np.array(values, dtype=float)
+    out_d, out_j = np.empty(k), np.empty(k, dtype=np.int64)
+    c = 0
+    for j, v in enumerate(d):
+        c = kd_search._keep_first(out_d, out_j, c, v, j)
+    want = np.argsort(d, kind="mergesort")[:k]
+    assert out_j[:c].tolist() == want.tolist()
+    assert out_d[:c].tobytes() == d[want].tobytes()

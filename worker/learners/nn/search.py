@@ -792,13 +792,25 @@ def forest_knn(
     fscr: np.ndarray,
     iscr: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """``GroupedIndex.knn``: the ``k`` nearest points of one group, (distances, rows), ascending
-    distance, ties in the order: levels (each as its tree or scan lists them), then the tail."""
+    """``GroupedIndex.knn_raw``: the ``k`` nearest points of one group, (distances, rows),
+    ascending distance, ties in the order: levels (each as its tree or scan lists them), then
+    the tail.
+
+    That is the first ``k`` of a stable sort (``np.argsort(kind="mergesort")``) of the
+    candidates listed in that order: a level's scanned group as its points come, each tree's
+    ``k`` nearest as it returns them, the tail's points of the group as they come. They are
+    kept by ``_keep_first``, so that no candidate list is gathered nor sorted (a scanned group
+    has up to ``BRUTE_GROUP`` points, a stable sort of them was most of a call): the first
+    ``k`` of a stable sort of a list are each part's first ``k``, sorted stably together."""
     n = points.shape[0]
-    cap = k * levels.shape[0] + (n - n_indexed)
-    cand_d = np.empty(cap)
-    cand_j = np.empty(cap, dtype=np.int64)
+    kk = max(k, 0)
+    out_d = np.empty(kk)
+    out_j = np.empty(kk, dtype=np.int64)
+    od = np.empty(kk)
+    oj = np.empty(kk, dtype=np.int64)
     c = 0
+    if kk == 0:
+        return out_d, out_j
     for lv in range(levels.shape[0]):
         if group >= level_groups.shape[1]:
             break
@@ -808,19 +820,11 @@ def forest_knn(
         a = trees[tg, 1]
         b = trees[tg, 2]
         if trees[tg, 0] < 0:
-            d = np.empty(b - a)
             for i in range(a, b):
-                d[i - a] = np.sqrt(sq_lanes_s(points, lo, f, perm[i], x))
-            order = np.argsort(d, kind="mergesort")
-            for r in range(min(k, b - a)):
-                cand_d[c] = d[order[r]]
-                cand_j[c] = perm[a + order[r]]
-                c += 1
+                row = perm[i]
+                c = _keep_first(out_d, out_j, c, np.sqrt(sq_lanes_s(points, lo, f, row, x)), row)
         else:
-            kk = min(k, b - a)
-            od = np.empty(kk)
-            oj = np.empty(kk, dtype=np.int64)
-            tree_query_s(
+            found = tree_query_s(
                 nodes,
                 splits,
                 perm,
@@ -830,24 +834,48 @@ def forest_knn(
                 lo,
                 f,
                 x,
-                kk,
+                min(kk, b - a),
                 np.inf,
                 fscr,
                 iscr,
                 od,
                 oj,
             )
-            for r in range(kk):
-                cand_d[c] = od[r]
-                cand_j[c] = oj[r]
-                c += 1
+            for r in range(found):
+                c = _keep_first(out_d, out_j, c, od[r], oj[r])
     for i in range(n_indexed, n):
         if groups[i] == group:
-            cand_d[c] = np.sqrt(sq_lanes_s(points, lo, f, i, x))
-            cand_j[c] = i
-            c += 1
-    order = np.argsort(cand_d[:c], kind="mergesort")[:k]
-    return cand_d[:c][order], cand_j[:c][order]
+            c = _keep_first(out_d, out_j, c, np.sqrt(sq_lanes_s(points, lo, f, i, x)), i)
+    return out_d[:c], out_j[:c]
+
+
+@njit(cache=True, inline="always")
+def _after(a: float, e: float) -> bool:
+    """Whether ``a`` sorts after ``e`` in numpy's order of floats (NaN last)."""
+    later: bool = a > e or (a != a and e == e)
+    return later
+
+
+@njit(cache=True, inline="always")
+def _keep_first(out_d: np.ndarray, out_j: np.ndarray, c: int, d: float, j: int) -> int:
+    """Candidate ``(d, j)``, the next of a list, into ``out_d[:c]``, ``out_j[:c]``: the list's
+    first ``c`` so far in a stable sort by ``d`` (at most ``out_d``'s length). It goes after
+    every kept candidate it does not sort before, as a stable sort places it; returns ``c``."""
+    k = out_d.shape[0]
+    if c == k:
+        if not _after(out_d[k - 1], d):
+            return c
+        pos = k - 1
+    else:
+        pos = c
+        c += 1
+    while pos > 0 and _after(out_d[pos - 1], d):
+        out_d[pos] = out_d[pos - 1]
+        out_j[pos] = out_j[pos - 1]
+        pos -= 1
+    out_d[pos] = d
+    out_j[pos] = j
+    return c
 
 
 _LOOSE = 1 + 1e-9  # pruning slack of forest_nearest_mixed: visits a little more, never less
