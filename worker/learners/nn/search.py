@@ -275,13 +275,13 @@ def _remove(pri: np.ndarray, item: np.ndarray, n: int) -> int:
 # Every tree search walks a tree as scipy's query_single_point does: node records (scipy's
 # nodeinfo pool) hold a node (iscr[r, 0]), the squared distance from the query to the node's
 # cell (fscr[r, 0]) and each dimension's share of it (fscr[r, 2:]); the open records wait in a
-# priority queue (fscr[:, 1], iscr[:, 1]). ``_root_record`` starts the walk; each search then
-# writes out the split of an inner node's record (the record becomes the child on the query's
-# side, a new one the other child, its distance grown by the split's, the nearer of the two
-# walked on and the other queued) and the queue's pushes and removals, the same lines in each:
-# as calls taking the arrays (the queue as column views) they cost a seventh of a query's
-# instructions in reference counts and strided indexing. The searches differ only in what they
-# do at a leaf and when they prune.
+# priority queue (fscr[:, 1], iscr[:, 1]). ``_walk`` is that walk, written once: the root's
+# record, the split of an inner node's record (the record becomes the child on the query's side,
+# a new one the other child, its distance grown by the split's, the nearer of the two walked on
+# and the other queued) and the queue's pushes and removals, written out in it rather than as
+# calls (calls taking the arrays, the queue as column views, cost a seventh of a query's
+# instructions in reference counts and strided indexing). The two searches differ only in what
+# they do at a leaf and when they prune, a flag each passes as a constant.
 
 
 @njit(cache=True, inline="always")
@@ -342,8 +342,11 @@ def tree_query(
     )
 
 
-@njit(cache=True)
-def tree_query_s(
+_LOOSE = 1 + 1e-9  # pruning slack of forest_nearest_mixed: visits a little more, never less
+
+
+@njit(cache=True, inline="always")
+def _walk(
     nodes: np.ndarray,
     splits: np.ndarray,
     perm: np.ndarray,
@@ -353,38 +356,46 @@ def tree_query_s(
     lo: np.ndarray,
     f: np.ndarray,
     x: np.ndarray,
+    mixed: bool,
     kmax: int,
-    bound: float,
+    dub: float,
+    boundary: int,
+    best2: float,
     fscr: np.ndarray,
     iscr: np.ndarray,
     out_d: np.ndarray,
     out_j: np.ndarray,
-) -> int:
-    """``cKDTree.query(x, k=kmax, distance_upper_bound=bound)`` of one tree of a forest.
-
-    The tree's nodes are rows of ``nodes``/``splits`` from ``root`` on (children as row
-    numbers), its leaves' points ``(points[perm[start:end]] - lo) * f``; ``box`` its data's (mins,
-    maxes). Writes the distances (ascending; inf past the found) and the point rows (-1 past
-    the found) to ``out_d[:kmax]``, ``out_j[:kmax]`` and returns how many were found.
-    ``fscr (s, dim + 2)`` and ``iscr (s, 2)`` are scratch with ``s`` > the tree's node count;
-    the outputs are the neighbour heap's scratch too.
-    """
-    # The walk of "one tree" above; the neighbour heap (scipy's, of -d, at most kmax) lives in
-    # the outputs until its heapsort.
+) -> tuple[int, float]:
+    """The walk of "one tree" above, written once for both searches: ``mixed`` False is
+    ``tree_query_s`` (the ``kmax`` nearest below the squared bound ``dub``, the neighbour heap,
+    scipy's, of -d, in the outputs until its heapsort; a record past the bound ends the walk),
+    True is ``_nearest_mixed_tree`` (the least squared distance below ``best2``; a record past
+    it is dropped and the next one taken). Each caller passes ``mixed`` as a constant, and the
+    walk is inlined into it, so each search is compiled with its own branch only. Returns
+    ``(found, best2)``."""
     m = x.shape[0]
     n_rec = 1
     ni1 = 0
     _root_record(box, x, root, fscr, iscr)
     q_n = 0
-    dub = bound * bound
     nb_pri = out_d
     nb_idx = out_j
     nb_n = 0
     while True:
         node = iscr[ni1, 0]
+        pop = False
         if nodes[node, SPLIT_DIM] == -1:
             for i in range(nodes[node, START], nodes[node, END]):
                 row = perm[i]
+                if mixed:
+                    d = (
+                        sq_tree_s(points, lo, f, row, x)
+                        if row < boundary
+                        else sq_lanes_s(points, lo, f, row, x)
+                    )
+                    if d < best2:
+                        best2 = d
+                    continue
                 d = sq_tree_s(points, lo, f, row, x)
                 if d < dub:
                     if nb_n == kmax:  # the heap's top (the farthest) out
@@ -414,25 +425,12 @@ def tree_query_s(
                         a = up
                     if nb_n == kmax:
                         dub = -nb_pri[0]
-            if q_n == 0:
+            pop = True
+        elif fscr[ni1, 0] > (best2 * _LOOSE if mixed else dub):
+            if not mixed:
                 break
-            ni1 = iscr[0, 1]
-            q_n -= 1  # the queue's top out
-            fscr[0, 1] = fscr[q_n, 1]
-            iscr[0, 1] = iscr[q_n, 1]
-            a = 0
-            j = 1
-            k = 2
-            while (j < q_n and fscr[a, 1] > fscr[j, 1]) or (k < q_n and fscr[a, 1] > fscr[k, 1]):
-                c = k if k < q_n and fscr[j, 1] > fscr[k, 1] else j
-                fscr[a, 1], fscr[c, 1] = fscr[c, 1], fscr[a, 1]
-                iscr[a, 1], iscr[c, 1] = iscr[c, 1], iscr[a, 1]
-                a = c
-                j = 2 * a + 1
-                k = 2 * a + 2
+            pop = True
         else:
-            if fscr[ni1, 0] > dub:
-                break
             ni2 = n_rec  # the split: ni1 the near child, ni2 the far one
             n_rec += 1
             for i in range(m):
@@ -453,7 +451,7 @@ def tree_query_s(
             fscr[ni2, 2 + sd] = side
             if fscr[ni1, 0] > fscr[ni2, 0]:
                 ni1, ni2 = ni2, ni1
-            if fscr[ni2, 0] <= dub:
+            if fscr[ni2, 0] <= (best2 * _LOOSE if mixed else dub):
                 a = q_n  # the far child queued
                 q_n += 1
                 fscr[a, 1] = fscr[ni2, 0]
@@ -463,11 +461,78 @@ def tree_query_s(
                     fscr[a, 1], fscr[up, 1] = fscr[up, 1], fscr[a, 1]
                     iscr[a, 1], iscr[up, 1] = iscr[up, 1], iscr[a, 1]
                     a = up
-    found = nb_n
+        if pop:
+            if q_n == 0:
+                break
+            ni1 = iscr[0, 1]
+            q_n -= 1  # the queue's top out
+            fscr[0, 1] = fscr[q_n, 1]
+            iscr[0, 1] = iscr[q_n, 1]
+            a = 0
+            j = 1
+            k = 2
+            while (j < q_n and fscr[a, 1] > fscr[j, 1]) or (k < q_n and fscr[a, 1] > fscr[k, 1]):
+                c = k if k < q_n and fscr[j, 1] > fscr[k, 1] else j
+                fscr[a, 1], fscr[c, 1] = fscr[c, 1], fscr[a, 1]
+                iscr[a, 1], iscr[c, 1] = iscr[c, 1], iscr[a, 1]
+                a = c
+                j = 2 * a + 1
+                k = 2 * a + 2
+    return nb_n, best2
+
+
+@njit(cache=True)
+def tree_query_s(
+    nodes: np.ndarray,
+    splits: np.ndarray,
+    perm: np.ndarray,
+    root: int,
+    box: np.ndarray,
+    points: np.ndarray,
+    lo: np.ndarray,
+    f: np.ndarray,
+    x: np.ndarray,
+    kmax: int,
+    bound: float,
+    fscr: np.ndarray,
+    iscr: np.ndarray,
+    out_d: np.ndarray,
+    out_j: np.ndarray,
+) -> int:
+    """``cKDTree.query(x, k=kmax, distance_upper_bound=bound)`` of one tree of a forest.
+
+    The tree's nodes are rows of ``nodes``/``splits`` from ``root`` on (children as row
+    numbers), its leaves' points ``(points[perm[start:end]] - lo) * f``; ``box`` its data's (mins,
+    maxes). Writes the distances (ascending; inf past the found) and the point rows (-1 past
+    the found) to ``out_d[:kmax]``, ``out_j[:kmax]`` and returns how many were found.
+    ``fscr (s, dim + 2)`` and ``iscr (s, 2)`` are scratch with ``s`` > the tree's node count;
+    the outputs are the neighbour heap's scratch too.
+    """
+    found, _ = _walk(
+        nodes,
+        splits,
+        perm,
+        root,
+        box,
+        points,
+        lo,
+        f,
+        x,
+        False,
+        kmax,
+        bound * bound,
+        0,
+        0.0,
+        fscr,
+        iscr,
+        out_d,
+        out_j,
+    )
+    nb_n = found
     for i in range(found - 1, -1, -1):  # scipy's heapsort, the largest first
-        top_p = nb_pri[0]
-        top_j = nb_idx[0]
-        nb_n = _remove(nb_pri, nb_idx, nb_n)
+        top_p = out_d[0]
+        top_j = out_j[0]
+        nb_n = _remove(out_d, out_j, nb_n)
         out_d[i] = np.sqrt(-top_p)
         out_j[i] = top_j
     for i in range(found, kmax):
@@ -878,9 +943,6 @@ def _keep_first(out_d: np.ndarray, out_j: np.ndarray, c: int, d: float, j: int) 
     return c
 
 
-_LOOSE = 1 + 1e-9  # pruning slack of forest_nearest_mixed: visits a little more, never less
-
-
 @njit(cache=True)
 def _nearest_mixed_tree(
     nodes: np.ndarray,
@@ -899,76 +961,26 @@ def _nearest_mixed_tree(
 ) -> float:
     """Least squared distance below ``best2`` among one tree's points, each summed as a tree
     sums it if its row is below ``boundary``, else as ``einsum`` does (``sq_lanes``)."""
-    # The walk of "one tree" above.
-    m = x.shape[0]
-    ni1 = 0
-    n_rec = 1
-    _root_record(box, x, root, fscr, iscr)
-    q_n = 0
-    while True:
-        node = iscr[ni1, 0]
-        pop = False
-        if nodes[node, SPLIT_DIM] == -1:
-            for i in range(nodes[node, START], nodes[node, END]):
-                row = perm[i]
-                d = (
-                    sq_tree_s(points, lo, f, row, x)
-                    if row < boundary
-                    else sq_lanes_s(points, lo, f, row, x)
-                )
-                if d < best2:
-                    best2 = d
-            pop = True
-        elif fscr[ni1, 0] > best2 * _LOOSE:
-            pop = True
-        else:
-            ni2 = n_rec  # the split: ni1 the near child, ni2 the far one
-            n_rec += 1
-            for i in range(m):
-                fscr[ni2, 2 + i] = fscr[ni1, 2 + i]
-            fscr[ni2, 0] = fscr[ni1, 0]
-            sd = nodes[node, SPLIT_DIM]
-            split = splits[node]
-            if x[sd] < split:
-                iscr[ni1, 0] = nodes[node, LESS]
-                iscr[ni2, 0] = nodes[node, GREATER]
-                side = split - x[sd]
-            else:
-                iscr[ni1, 0] = nodes[node, GREATER]
-                iscr[ni2, 0] = nodes[node, LESS]
-                side = x[sd] - split
-            side = side * side
-            fscr[ni2, 0] += side - fscr[ni2, 2 + sd]
-            fscr[ni2, 2 + sd] = side
-            if fscr[ni1, 0] > fscr[ni2, 0]:
-                ni1, ni2 = ni2, ni1
-            if fscr[ni2, 0] <= best2 * _LOOSE:
-                a = q_n  # the far child queued
-                q_n += 1
-                fscr[a, 1] = fscr[ni2, 0]
-                iscr[a, 1] = ni2
-                while a > 0 and fscr[a, 1] < fscr[(a - 1) // 2, 1]:
-                    up = (a - 1) // 2
-                    fscr[a, 1], fscr[up, 1] = fscr[up, 1], fscr[a, 1]
-                    iscr[a, 1], iscr[up, 1] = iscr[up, 1], iscr[a, 1]
-                    a = up
-        if pop:
-            if q_n == 0:
-                break
-            ni1 = iscr[0, 1]
-            q_n -= 1  # the queue's top out
-            fscr[0, 1] = fscr[q_n, 1]
-            iscr[0, 1] = iscr[q_n, 1]
-            a = 0
-            j = 1
-            k = 2
-            while (j < q_n and fscr[a, 1] > fscr[j, 1]) or (k < q_n and fscr[a, 1] > fscr[k, 1]):
-                c = k if k < q_n and fscr[j, 1] > fscr[k, 1] else j
-                fscr[a, 1], fscr[c, 1] = fscr[c, 1], fscr[a, 1]
-                iscr[a, 1], iscr[c, 1] = iscr[c, 1], iscr[a, 1]
-                a = c
-                j = 2 * a + 1
-                k = 2 * a + 2
+    _, best2 = _walk(
+        nodes,
+        splits,
+        perm,
+        root,
+        box,
+        points,
+        lo,
+        f,
+        x,
+        True,
+        0,
+        0.0,
+        boundary,
+        best2,
+        fscr,
+        iscr,
+        fscr[0],
+        iscr[0],
+    )
     return best2
 
 
