@@ -28,7 +28,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from worker.learners.nn.search import END, GREATER, LESS, SPLIT_DIM, START
+from worker.learners.nn.search import END, GREATER, LESS, NODE_COLUMNS, SPLIT_DIM, START
 
 LEAF_SIZE = 16
 
@@ -131,8 +131,8 @@ def build(
     data: np.ndarray, leafsize: int = LEAF_SIZE
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """``search.tree_arrays(cKDTree(data, leafsize, balanced_tree=False,
-    compact_nodes=False))``: ``(nodes (k, 5) int32, splits (k,), order (n,) int64,
-    box (2, dim))``."""
+    compact_nodes=False))``: ``(nodes (k, NODE_COLUMNS) int32, splits (k,), order (n,)
+    int64, box (2, dim))``."""
     return _build(data.copy(), leafsize, np.int64)
 
 
@@ -206,7 +206,7 @@ def _build(
     scr_a = np.empty(n // 2 + 1, np.int32)  # positions in the node: < 2**31 points
     scr_b = np.empty(n // 2 + 1, np.int32)
     cap = 2 * (n // leafsize) + 16
-    nodes = np.empty((cap, 5), np.int32)
+    nodes = np.empty((cap, NODE_COLUMNS), np.int32)
     splits = np.empty(cap)
     # The stack of nodes to make: start, end, parent (-1: the root), side (LESS or GREATER).
     s_cap = 64
@@ -228,7 +228,7 @@ def _build(
             hi[i] = s_box[top, 1, i]
         if k == cap:
             cap *= 2
-            grown = np.empty((cap, 5), np.int32)
+            grown = np.empty((cap, NODE_COLUMNS), np.int32)
             grown[:k] = nodes[:k]
             nodes = grown
             grown_s = np.empty(cap)
@@ -236,11 +236,10 @@ def _build(
             splits = grown_s
         node = k
         k += 1
+        # a leaf's range; an inner node's children overwrite it (LESS, GREATER: the same columns)
         nodes[node, SPLIT_DIM] = -1
         nodes[node, START] = start
         nodes[node, END] = end
-        nodes[node, LESS] = -1
-        nodes[node, GREATER] = -1
         splits[node] = 0.0
         if parent >= 0:
             nodes[parent, side] = node

@@ -73,7 +73,7 @@ class _Forest:
 
     def __init__(self, dim: int) -> None:
         self.dim = dim
-        self.nodes = np.empty((0, 5), dtype=np.int32)
+        self.nodes = np.empty((0, search.NODE_COLUMNS), dtype=np.int32)
         self.splits = np.empty(0)
         self.perm = np.empty(0, dtype=np.int32)  # point rows: < 2**31 points
         self.trees = np.empty((0, 3), dtype=np.int64)
@@ -137,10 +137,11 @@ class _Forest:
             block = self.nodes[n_nodes : n_nodes + k]
             block[:] = root_nodes
             inner = block[:, search.SPLIT_DIM] >= 0
+            leaf = ~inner
             block[inner, search.LESS] += n_nodes
             block[inner, search.GREATER] += n_nodes
-            block[:, search.START] += n_perm
-            block[:, search.END] += n_perm
+            block[leaf, search.START] += n_perm
+            block[leaf, search.END] += n_perm
             self.splits[n_nodes : n_nodes + k] = splits
             self.boxes[n_trees] = box
             root = n_nodes

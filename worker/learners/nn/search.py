@@ -44,9 +44,13 @@ from scipy.spatial import cKDTree
 
 MAX_DIM = 7  # sq_lanes reproduces einsum up to here (numpy unrolls further from 8 on)
 
-# Node table columns (int32): split dimension (-1 for a leaf), start and end in the point order,
-# the two children (row numbers in the same table).
-SPLIT_DIM, START, END, LESS, GREATER = range(5)
+# Node table columns (int32): split dimension (-1 for a leaf), then a leaf's start and end in
+# the point order or an inner node's two children (row numbers in the same table). A search reads
+# a leaf's range and an inner node's children only, so they share columns: 12 bytes a node, not
+# 20 (the forests are a fifth of a long run's memory).
+SPLIT_DIM, START, END = range(3)
+LESS, GREATER = START, END
+NODE_COLUMNS = 3
 
 _NODE = np.dtype(
     [
@@ -70,7 +74,8 @@ def build_tree(points: np.ndarray) -> cKDTree:
 
 
 def tree_arrays(tree: cKDTree) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """``(nodes (k, 5) int32, splits (k,), order (n,) int64, box (2, dim))`` of a built tree:
+    """``(nodes (k, NODE_COLUMNS) int32, splits (k,), order (n,) int64, box (2, dim))`` of a
+    built tree:
     its node table, the order of its points (positions in the data it was built on) and the
     data's bounds (mins, maxes), from scipy's pickled state (layout of ckdtree_decl.h's
     ``ckdtreenode``, nine 8-byte words a node; checked here, so a different layout fails loudly
@@ -83,7 +88,7 @@ def tree_arrays(tree: cKDTree) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.n
         raise RuntimeError("scipy's cKDTree node layout is not the one nn.search reads")
     words = np.frombuffer(raw, dtype=np.int64).reshape(-1, 9)
     k = words.shape[0]
-    nodes = np.empty((k, 5), dtype=np.int32)
+    nodes = np.empty((k, NODE_COLUMNS), dtype=np.int32)
     if not _node_table(words, tree.m, n, nodes):
         raise RuntimeError("scipy's cKDTree node layout is not the one nn.search reads")
     splits = np.frombuffer(raw, dtype=np.float64).reshape(-1, 9)[:, 2].copy()
@@ -101,11 +106,9 @@ def _node_table(words: np.ndarray, m: int, n: int, nodes: np.ndarray) -> bool:
     for r in range(k):
         sd = words[r, 0]
         nodes[r, SPLIT_DIM] = sd
-        nodes[r, START] = words[r, 3]
-        nodes[r, END] = words[r, 4]
         if sd == -1:
-            nodes[r, LESS] = -1
-            nodes[r, GREATER] = -1
+            nodes[r, START] = words[r, 3]
+            nodes[r, END] = words[r, 4]
         else:
             nodes[r, LESS] = words[r, 7]
             nodes[r, GREATER] = words[r, 8]
