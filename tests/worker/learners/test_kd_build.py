@@ -64,27 +64,80 @@ def test_build_is_ckdtree_on_the_shapes_the_memories_have() -> None:
     ),
     st.data(),
 )
-def test_build_scaled_is_build_of_the_numpy_scaled_rows(points: np.ndarray, data) -> None:
-    """``build_scaled`` (and ``build_range``, of a range of rows) gathers and scales the rows
-    as numpy's ``(points[rows] - lo) * f`` does: the same tree, bit for bit, without that
-    copy."""
-    from worker.learners.nn.build import build_range, build_scaled
+def test_build_into_is_build_of_the_numpy_scaled_rows(points: np.ndarray, data) -> None:
+    """``build_into`` gathers and scales the rows as numpy's ``(points[rows] - lo) * f`` does
+    and writes the tree where a forest keeps it: its order (``rows[order]``), its nodes from
+    row ``k0`` (children offset by ``k0``, leaves' ranges by the order's place), untouched
+    around them: the same tree as ``build``'s, bit for bit."""
+    from worker.learners.nn.build import build_into, node_room
 
     n, m = points.shape
-    rows = np.array(data.draw(st.lists(st.integers(0, n - 1), min_size=1, max_size=n)))
+    rows = np.array(
+        data.draw(st.lists(st.integers(0, n - 1), min_size=0, max_size=n)), dtype=np.int64
+    )
     lo = np.array(data.draw(st.lists(free, min_size=m, max_size=m)))
     f = np.array(data.draw(st.lists(st.floats(0.01, 10), min_size=m, max_size=m)))
-    want = build((points[rows] - lo) * f, LEAF_SIZE)
-    got = build_scaled(points, rows.astype(np.int64), lo, f, LEAF_SIZE)
-    assert got[2].dtype == np.int32  # the order: half the memory of a rebuild's peak
-    for a, b in zip(got, (*want[:2], want[2].astype(np.int32), want[3]), strict=True):
-        assert a.dtype == b.dtype and a.tobytes() == b.tobytes()
-    start = data.draw(st.integers(0, n - 1))
-    stop = data.draw(st.integers(start + 1, n))
-    want = build((points[start:stop] - lo) * f, LEAF_SIZE)
-    got = build_range(points, start, stop, lo, f, LEAF_SIZE)
-    for a, b in zip(got, (*want[:2], want[2].astype(np.int32), want[3]), strict=True):
-        assert a.dtype == b.dtype and a.tobytes() == b.tobytes()
+    nodes, splits, order, box = build((points[rows] - lo) * f, LEAF_SIZE)
+    a = data.draw(st.integers(0, 5))
+    k0 = data.draw(st.integers(0, 5))
+    perm = np.full(a + rows.shape[0] + 3, -7, dtype=np.int32)
+    perm[a : a + rows.shape[0]] = rows
+    room = k0 + node_room(rows.shape[0]) + 2
+    got_nodes = np.full((room, kd_search.NODE_COLUMNS), -9, dtype=np.int32)
+    got_splits = np.full(room, -9.0)
+    k, got_box = build_into(
+        points, lo, f, perm, a, a + rows.shape[0], got_nodes, got_splits, k0, LEAF_SIZE
+    )
+    assert k == nodes.shape[0]
+    want_perm = np.full_like(perm, -7)
+    want_perm[a : a + rows.shape[0]] = rows[order]
+    assert perm.tobytes() == want_perm.tobytes()
+    want_nodes = np.full_like(got_nodes, -9)
+    want_nodes[k0 : k0 + k] = nodes
+    inner = nodes[:, kd_search.SPLIT_DIM] >= 0
+    block = want_nodes[k0 : k0 + k]
+    block[inner, kd_search.LESS] += k0
+    block[inner, kd_search.GREATER] += k0
+    block[~inner, kd_search.START] += a
+    block[~inner, kd_search.END] += a
+    assert got_nodes.tobytes() == want_nodes.tobytes()
+    want_splits = np.full_like(got_splits, -9.0)
+    want_splits[k0 : k0 + k] = splits
+    assert got_splits.tobytes() == want_splits.tobytes()
+    assert got_box.tobytes() == box.tobytes()
+    with pytest.raises(ValueError, match="room"):
+        build_into(points, lo, f, perm, a, a + rows.shape[0], got_nodes, got_splits, k0 + 3)
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    st.lists(st.integers(0, 40), min_size=0, max_size=200),
+    st.sampled_from([np.int16, np.int64]),
+    st.data(),
+)
+def test_group_rows_is_a_stable_argsort(values: list[int], dtype: type, data) -> None:
+    """``group_rows`` lists rows ``[start, stop)`` as ``start + np.argsort(..., kind="stable")``
+    does, in place, with each group present and where its rows end."""
+    from worker.learners.nn.build import group_rows
+
+    groups = np.array(values, dtype=dtype)
+    n = groups.shape[0]
+    start = data.draw(st.integers(0, n))
+    stop = data.draw(st.integers(start, n))
+    at = data.draw(st.integers(0, 4))
+    out = np.full(at + stop - start + 2, -5, dtype=np.int32)
+    keys = group_rows(groups, start, stop, out, at)
+    order = np.argsort(groups[start:stop], kind="stable")
+    want = np.full_like(out, -5)
+    want[at : at + stop - start] = order + start
+    assert out.tobytes() == want.tobytes()
+    present, counts = np.unique(groups[start:stop], return_counts=True)
+    assert keys[:, 0].tolist() == present.tolist()
+    assert keys[:, 1].tolist() == (at + np.cumsum(counts)).tolist()
+    if n:
+        groups[0] = -1
+        with pytest.raises(ValueError, match=">= 0"):
+            group_rows(groups, 0, n, np.empty(n + at, np.int32), at)
 
 
 def test_build_refuses_points_that_are_not_finite() -> None:

@@ -133,55 +133,71 @@ def build(
     """``search.tree_arrays(cKDTree(data, leafsize, balanced_tree=False,
     compact_nodes=False))``: ``(nodes (k, NODE_COLUMNS) int32, splits (k,), order (n,)
     int64, box (2, dim))``."""
-    return _build(data.copy(), leafsize, np.int64)
+    n = data.shape[0]
+    order = np.arange(n)
+    room = node_room(n)
+    nodes = np.empty((room, NODE_COLUMNS), np.int32)
+    splits = np.empty(room)
+    k, box = _build(data.copy(), leafsize, order, nodes, splits, 0, 0)
+    return nodes[:k].copy(), splits[:k].copy(), order, box
 
 
 @njit(cache=True)
-def build_scaled(
+def node_room(n: int) -> int:
+    """Rows a tree of ``n`` points may take at most: every split leaves points on both sides,
+    so it has at most ``n`` leaves (and one, empty, when ``n`` is 0)."""
+    return 2 * n + 1
+
+
+@njit(cache=True)
+def build_into(
     points: np.ndarray,
-    rows: np.ndarray,
     lo: np.ndarray,
     f: np.ndarray,
+    perm: np.ndarray,
+    a: int,
+    b: int,
+    nodes: np.ndarray,
+    splits: np.ndarray,
+    k0: int,
     leafsize: int = LEAF_SIZE,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """``build((points[rows] - lo) * f)``, the coordinates gathered and scaled (numpy's two
-    roundings, so the same bits) into the one copy the build permutes: an index storing raw
-    points builds its trees without a scaled copy of the level and a gathered copy per group
-    beside it. ``order``: positions in ``rows``, ``int32`` (a level's rebuild is the peak of
-    a run's memory: the order and the scratch at half of ``int64``'s size)."""
+) -> tuple[int, np.ndarray]:
+    """The tree of rows ``perm[a:b]`` (row numbers of ``points``), built where a forest keeps
+    it: ``perm[a:b]`` becomes its point order (row numbers still), its nodes rows ``k0`` on of
+    ``nodes``/``splits`` (children as rows of those arrays, a leaf's range as positions in
+    ``perm``; ``node_room(b - a)`` rows of room). Returns the node count and the data's box.
+
+    The tree is ``build((points[perm[a:b]] - lo) * f)``'s, the coordinates gathered and
+    scaled (numpy's two roundings, so the same bits) into the one copy the build permutes, and
+    the order, nodes and splits written in place: a big level's rebuild, a long run's peak of
+    memory, holds no other copy of them beside the forest's (``test_kd_build.py`` compares
+    it with ``build``)."""
     m = points.shape[1]
-    data = np.empty((rows.shape[0], m))
-    for r in range(rows.shape[0]):
-        row = rows[r]
+    n = b - a
+    if k0 + node_room(n) > nodes.shape[0] or k0 + node_room(n) > splits.shape[0]:
+        raise ValueError("nn.build: no room for the tree's nodes")
+    data = np.empty((n, m))
+    for r in range(n):
+        row = perm[a + r]
         for i in range(m):
             data[r, i] = (points[row, i] - lo[i]) * f[i]
-    return _build(data, leafsize, np.int32)
-
-
-@njit(cache=True)
-def build_range(
-    points: np.ndarray,
-    start: int,
-    stop: int,
-    lo: np.ndarray,
-    f: np.ndarray,
-    leafsize: int = LEAF_SIZE,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """``build_scaled`` of the rows ``[start, stop)``, without an array listing them."""
-    m = points.shape[1]
-    data = np.empty((stop - start, m))
-    for r in range(stop - start):
-        for i in range(m):
-            data[r, i] = (points[start + r, i] - lo[i]) * f[i]
-    return _build(data, leafsize, np.int32)
+    return _build(data, leafsize, perm[a:b], nodes, splits, k0, a)
 
 
 @njit(cache=True)
 def _build(
-    data: np.ndarray, leafsize: int, index_dtype: type
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """``build`` of ``data``, a copy it permutes (row ``i`` follows ``idx[i]``), the order
-    as ``index_dtype``."""
+    data: np.ndarray,
+    leafsize: int,
+    idx: np.ndarray,
+    nodes: np.ndarray,
+    splits: np.ndarray,
+    k0: int,
+    base: int,
+) -> tuple[int, np.ndarray]:
+    """The tree of ``data``, a copy it permutes, with ``idx``, its rows' labels: row ``i``
+    follows ``idx[i]``, which ends as the point order. Nodes are written from row ``k0`` of
+    ``nodes``/``splits`` (``node_room`` rows of room), children as those rows and leaves'
+    ranges offset by ``base``; returns the node count and the data's box."""
     n, m = data.shape
     for r in range(n):
         for i in range(m):
@@ -200,14 +216,8 @@ def _build(
                 most = most if most > v else v
             box[0, i] = least
             box[1, i] = most
-    idx: np.ndarray = np.empty(n, index_dtype)
-    for i in range(n):
-        idx[i] = i
     scr_a = np.empty(n // 2 + 1, np.int32)  # positions in the node: < 2**31 points
     scr_b = np.empty(n // 2 + 1, np.int32)
-    cap = 2 * (n // leafsize) + 16
-    nodes = np.empty((cap, NODE_COLUMNS), np.int32)
-    splits = np.empty(cap)
     # The stack of nodes to make: start, end, parent (-1: the root), side (LESS or GREATER).
     s_cap = 64
     s_int = np.empty((s_cap, 4), np.int64)
@@ -215,7 +225,7 @@ def _build(
     s_int[0, 0], s_int[0, 1], s_int[0, 2], s_int[0, 3] = 0, n, -1, LESS
     s_box[0] = box
     top = 1
-    k = 0
+    k = k0
     lo = np.empty(m)  # the node's box, read off the stack before children overwrite it
     hi = np.empty(m)
     mins = np.empty(m)  # the copy _split may narrow
@@ -226,20 +236,12 @@ def _build(
         for i in range(m):
             lo[i] = s_box[top, 0, i]
             hi[i] = s_box[top, 1, i]
-        if k == cap:
-            cap *= 2
-            grown = np.empty((cap, NODE_COLUMNS), np.int32)
-            grown[:k] = nodes[:k]
-            nodes = grown
-            grown_s = np.empty(cap)
-            grown_s[:k] = splits[:k]
-            splits = grown_s
         node = k
         k += 1
         # a leaf's range; an inner node's children overwrite it (LESS, GREATER: the same columns)
         nodes[node, SPLIT_DIM] = -1
-        nodes[node, START] = start
-        nodes[node, END] = end
+        nodes[node, START] = base + start
+        nodes[node, END] = base + end
         splits[node] = 0.0
         if parent >= 0:
             nodes[parent, side] = node
@@ -272,14 +274,52 @@ def _build(
         s_box[t, 1] = hi
         s_box[t, 1, d] = split
         top += 2
-    return nodes[:k].copy(), splits[:k].copy(), idx, box
+    return k - k0, box
+
+
+@njit(cache=True)
+def group_rows(groups: np.ndarray, start: int, stop: int, out: np.ndarray, at: int) -> np.ndarray:
+    """The rows ``[start, stop)`` by group, each group's in insertion order (``start +
+    np.argsort(groups[start:stop], kind="stable")``), written to ``out[at:at + stop - start]``
+    (a forest's point order, where its group trees are then built in place); returns the
+    groups present, ascending, and where each one's rows end in ``out``: ``(g, (2,))`` rows
+    (group, end). Groups must be ``>= 0``."""
+    top = 0
+    for r in range(start, stop):
+        g = groups[r]
+        if g < 0:
+            raise ValueError("nn.build: groups must be >= 0")
+        if g > top:
+            top = g
+    counts = np.zeros(top + 2, np.int64)  # counts[g + 1]: rows of group g, then the offsets
+    for r in range(start, stop):
+        counts[groups[r] + 1] += 1
+    present = 0
+    for g in range(top + 1):
+        present += counts[g + 1] > 0
+        counts[g + 1] += counts[g]
+    keys = np.empty((present, 2), np.int64)
+    j = 0
+    for g in range(top + 1):
+        if counts[g + 1] > counts[g]:
+            keys[j, 0] = g
+            keys[j, 1] = at + counts[g + 1]
+            j += 1
+    for r in range(start, stop):
+        g = groups[r]
+        out[at + counts[g]] = r
+        counts[g] += 1
+    return keys
 
 
 def warm() -> None:
-    """Compile (or load from the cache) ``build`` and ``build_scaled``, as the index calls
-    them (rows of a level, ``int64``; of a group, ``int64`` too)."""
+    """Compile (or load from the cache) ``build`` and what the index calls (``build_into`` on
+    its ``int32`` point order, ``group_rows`` of its ``int16`` and ``int64`` groups)."""
     rng = np.random.default_rng(0)
     build(rng.random((40, 3)), LEAF_SIZE)
     points = rng.random((40, 3))
-    build_scaled(points, np.arange(5, 40), np.zeros(3), np.ones(3), LEAF_SIZE)
-    build_range(points, 5, 40, np.zeros(3), np.ones(3), LEAF_SIZE)
+    perm = np.arange(40, dtype=np.int32)
+    nodes = np.empty((node_room(35), NODE_COLUMNS), np.int32)
+    build_into(points, np.zeros(3), np.ones(3), perm, 5, 40, nodes, np.empty(nodes.shape[0]), 0)
+    for dtype in (np.int16, np.int64):
+        group_rows(rng.integers(0, 4, 40).astype(dtype), 5, 40, perm, 5)

@@ -111,59 +111,31 @@ class _Forest:
         grown[:used] = a[:used]
         return grown
 
-    def _add_tree(
-        self,
-        root_nodes: np.ndarray | None,
-        splits: np.ndarray | None,
-        order: np.ndarray,
-        box: np.ndarray | None,
-        offset: int = 0,
-    ) -> int:
-        """Append one tree of rows ``order + offset`` (``root_nodes is None``: a brute-force
-        group)."""
-        n_nodes, n_perm, n_trees = self._n
-        m = order.shape[0]
-        self.perm = self._room(self.perm, n_perm + m, n_perm)
-        self.perm[n_perm : n_perm + m] = order
-        if offset:
-            self.perm[n_perm : n_perm + m] += offset
+    def _add_tree(self, root: int, a: int, b: int, box: np.ndarray | None) -> int:
+        """Append the tree record of the points ``perm[a:b]`` (``root`` -1: a group searched
+        by brute force, without a box)."""
+        n_trees = self._n[2]
         self.trees = self._room(self.trees, n_trees + 1, n_trees)
         self.boxes = self._room(self.boxes, n_trees + 1, n_trees)
-        root = -1
-        if root_nodes is not None:
-            k = root_nodes.shape[0]
-            self.nodes = self._room(self.nodes, n_nodes + k, n_nodes)
-            self.splits = self._room(self.splits, n_nodes + k, n_nodes)
-            block = self.nodes[n_nodes : n_nodes + k]
-            block[:] = root_nodes
-            inner = block[:, search.SPLIT_DIM] >= 0
-            leaf = ~inner
-            block[inner, search.LESS] += n_nodes
-            block[inner, search.GREATER] += n_nodes
-            block[leaf, search.START] += n_perm
-            block[leaf, search.END] += n_perm
-            self.splits[n_nodes : n_nodes + k] = splits
+        self.trees[n_trees] = (root, a, b)
+        if box is not None:
             self.boxes[n_trees] = box
-            root = n_nodes
-            if k + 1 > self.fscr.shape[0]:
-                self.fscr = np.empty((k + 1, self.dim + 2))
-                self.iscr = np.empty((k + 1, 2), dtype=np.int64)
-            n_nodes += k
-        self.trees[n_trees] = (root, n_perm, n_perm + m)
-        self._n = [n_nodes, n_perm + m, n_trees + 1]
+        self._n[2] = n_trees + 1
         return n_trees
 
-    def _add_built(
-        self, points: np.ndarray, rows: np.ndarray, lo: np.ndarray, f: np.ndarray
-    ) -> int:
-        nodes, splits, order, box = build.build_scaled(points, rows, lo, f)
-        return self._add_tree(nodes, splits, rows[order], box)
-
-    def _add_built_range(
-        self, points: np.ndarray, start: int, stop: int, lo: np.ndarray, f: np.ndarray
-    ) -> int:
-        nodes, splits, order, box = build.build_range(points, start, stop, lo, f)
-        return self._add_tree(nodes, splits, order, box, start)
+    def _add_built(self, points: np.ndarray, lo: np.ndarray, f: np.ndarray, a: int, b: int) -> int:
+        """Build the tree of the rows ``perm[a:b]`` in place (``build.build_into``: the order
+        and the nodes written where they stay) and append its record."""
+        n_nodes = self._n[0]
+        room = n_nodes + build.node_room(b - a)
+        self.nodes = self._room(self.nodes, room, n_nodes)
+        self.splits = self._room(self.splits, room, n_nodes)
+        k, box = build.build_into(points, lo, f, self.perm, a, b, self.nodes, self.splits, n_nodes)
+        if k + 1 > self.fscr.shape[0]:
+            self.fscr = np.empty((k + 1, self.dim + 2))
+            self.iscr = np.empty((k + 1, 2), dtype=np.int64)
+        self._n[0] = n_nodes + k
+        return self._add_tree(n_nodes, a, b, box)
 
     def add_level(
         self,
@@ -179,24 +151,31 @@ class _Forest:
         ``(point - lo) * factor``, ``scale = (lo, factor)``): one tree over all, one per group
         (or a scan).
 
-        The tree over all first: its build, the largest, is a run's peak of memory, and
-        nothing else of the rebuild (the groups' order) is held meanwhile. Where a tree sits
-        in the packed arrays changes no answer."""
+        The tree over all first: its build, the largest, is a run's peak of memory. Its point
+        order is the rows ``start..stop`` permuted in place, and the groups' orders are the
+        rows listed group by group (``build.group_rows``), each then permuted by its tree's
+        build: no order or node table is made beside the forest's. Where a tree sits in the
+        packed arrays changes no answer."""
         lo, f = scale
         self._marks.append(tuple(self._n))  # type: ignore[arg-type]
-        everything = self._add_built_range(points, start, stop, lo, f)
+        m = stop - start
+        n_perm = self._n[1]
+        self.perm = self._room(self.perm, n_perm + (2 * m if grouped else m), n_perm)
+        self.perm[n_perm : n_perm + m] = np.arange(start, stop, dtype=np.int32)
+        self._n[1] = n_perm + m
+        everything = self._add_built(points, lo, f, n_perm, n_perm + m)
         by_group: dict[int, int] = {}
         if grouped:
-            grp = groups[start:stop]
-            order = np.argsort(grp, kind="stable")
-            keys, starts = np.unique(grp[order], return_index=True)
-            ends = [*starts[1:].tolist(), stop - start]
-            for g, a, b in zip(keys.tolist(), starts.tolist(), ends, strict=True):
-                ids = order[a:b] + start
+            at = n_perm + m
+            keys = build.group_rows(groups, start, stop, self.perm, at)
+            self._n[1] = at + m
+            a = at
+            for g, b in keys.tolist():
                 if b - a > brute_group:
-                    by_group[g] = self._add_built(points, ids, lo, f)
+                    by_group[g] = self._add_built(points, lo, f, a, b)
                 else:
-                    by_group[g] = self._add_tree(None, None, ids, None)
+                    by_group[g] = self._add_tree(-1, a, b, None)
+                a = b
         self.levels = np.concatenate(
             (self.levels, np.array([[start, stop, everything]], dtype=np.int64))
         )
