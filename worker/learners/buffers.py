@@ -9,7 +9,12 @@ view taken earlier (or a KD-tree built on one) stays valid after the buffer real
 ``return_freed_memory``: glibc's allocator raises its mmap threshold each time a large block is
 freed, after which a growing buffer's replaced arrays stay in the process's heap as holes no later
 (larger) array fits: the resident memory of a long run grew by ~4 KB an iteration for ~2.5 of
-data. A fixed threshold gives every large array back to the system when it is replaced.
+data. A fixed threshold gives every large array back to the system when it is replaced. It also
+turns off numpy's transparent-huge-page advice (``madvise(MADV_HUGEPAGE)`` on every array of
+4 MB or more): a growing buffer's or a forest's capacity is untouched and costs nothing until
+written, but under that advice the kernel backs it in 2 MB pages, so each of the dozens of large
+buffers of a long run held up to 2 MB it did not use (IM-PB at 100,000 iterations: 6 MB of
+max RSS, 0.07 KB an iteration from 10,000 on; no slower, measured at 25,000 and 100,000).
 """
 
 from __future__ import annotations
@@ -25,12 +30,23 @@ _MMAP_THRESHOLD = 1 << 17  # glibc's initial value, kept fixed
 
 
 def return_freed_memory() -> bool:
-    """Fix glibc's mmap threshold (see the module's docstring); False where there is no glibc."""
+    """Fix glibc's mmap threshold and turn off numpy's huge-page advice (see the module's
+    docstring); False where there is no glibc."""
+    _no_huge_pages()
     try:
         libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6")
         return bool(libc.mallopt(_M_MMAP_THRESHOLD, _MMAP_THRESHOLD))
     except (OSError, AttributeError):
         return False
+
+
+def _no_huge_pages() -> None:
+    """numpy's switch of its huge-page advice (numpy >= 1.20; absent elsewhere: nothing)."""
+    from numpy._core import multiarray
+
+    switch = getattr(multiarray, "_set_madvise_hugepage", None)
+    if switch is not None:
+        switch(False)
 
 
 class RowBuffer:
