@@ -105,3 +105,20 @@ def test_add_level_packs_what_its_definition_packs(
     for row, table in zip(forest.level_groups.tolist(), by_level, strict=True):
         assert {g: t for g, t in enumerate(row) if t >= 0} == table
     assert forest.fscr.shape[0] > max(nd.shape[0] for nd in nodes)
+
+
+def test_forests_of_one_dimension_share_the_search_scratch() -> None:
+    """Each forest's scratch has a record per node of its largest tree and more; forests of
+    one dimension hold one array between them once each has rebuilt after the largest tree."""
+    rng = np.random.default_rng(3)
+    points = rng.random((3000, 3))
+    groups = np.zeros(3000, dtype=np.int16)
+    small, large = _Forest(3), _Forest(3)
+    small.add_level(points, (np.zeros(3), np.ones(3)), groups, 0, 100, True, 10)
+    large.add_level(points, (np.zeros(3), np.ones(3)), groups, 0, 3000, True, 10)
+    # the large forest's first tree, over all, has as many nodes as its group tree's root row
+    assert small.fscr.shape[0] > small._n[0] and large.fscr.shape[0] > large.trees[1, 0]
+    small.truncate(0)
+    small.add_level(points, (np.zeros(3), np.ones(3)), groups, 0, 200, True, 10)
+    assert small.fscr is large.fscr and small.iscr is large.iscr
+    assert _Forest(2).fscr.shape[1] == 4  # another dimension, other records

@@ -64,6 +64,24 @@ _A = np.ndarray
 _Searched = tuple[_A, _A, _A, _A, int, _A, _A, _A, _A, _A, _A, _A, int, _A, _A]
 
 
+# The searches' scratch (their records of open nodes, ``search``), shared by every forest of
+# one dimension: a search uses it only while it runs and the compiled searches hold the GIL, so
+# no two use it at once. Each forest had its own, sized for its largest tree: a long run's
+# procedural memory held a dozen, written through, ~0.03 KB an iteration.
+_SCRATCH: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+
+
+def _scratch(dim: int, rows: int) -> tuple[np.ndarray, np.ndarray]:
+    """Shared scratch of at least ``rows`` records for trees of ``dim`` dimensions."""
+    have = _SCRATCH.get(dim)
+    if have is None or have[0].shape[0] < rows:
+        if have is not None:
+            rows = max(rows, have[0].shape[0] + have[0].shape[0] // 2)  # fewer reallocations
+        have = (np.empty((rows, dim + 2)), np.empty((rows, 2), dtype=np.int64))
+        _SCRATCH[dim] = have
+    return have
+
+
 class _Forest:
     """The trees of every level, packed for the compiled searches (see ``search``).
 
@@ -82,8 +100,7 @@ class _Forest:
         self.level_groups = np.full((0, 1), -1, dtype=np.int64)
         self._n = [0, 0, 0]  # rows used of nodes, perm, trees
         self._marks: list[tuple[int, int, int]] = []  # the counts before each level
-        self.fscr = np.empty((1, dim + 2))
-        self.iscr = np.empty((1, 2), dtype=np.int64)
+        self.fscr, self.iscr = _scratch(dim, 1)
 
     @property
     def trees_args(
@@ -131,9 +148,8 @@ class _Forest:
         self.nodes = self._room(self.nodes, room, n_nodes)
         self.splits = self._room(self.splits, room, n_nodes)
         k, box = build.build_into(points, lo, f, self.perm, a, b, self.nodes, self.splits, n_nodes)
-        if k + 1 > self.fscr.shape[0]:
-            self.fscr = np.empty((k + 1, self.dim + 2))
-            self.iscr = np.empty((k + 1, 2), dtype=np.int64)
+        # the scratch shared now: at least as large as this forest's (it only grows)
+        self.fscr, self.iscr = _scratch(self.dim, k + 1)
         self._n[0] = n_nodes + k
         return self._add_tree(n_nodes, a, b, box)
 
