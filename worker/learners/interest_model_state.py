@@ -54,6 +54,7 @@ def restore_tree(tree: RegionTree, state: dict[str, Any]) -> None:
         rows.arrays = grown
         rows.cap = cap
         rows.n = n
+    tree.bind()
 
 
 def interest_model_state(model: InterestModel) -> dict[str, Any]:

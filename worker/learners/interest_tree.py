@@ -275,10 +275,49 @@ def _strategy_window(
 
 
 @njit(cache=True)
-def _mean_oldest_first(ids: np.ndarray, m: int, values: np.ndarray) -> float:
+def _series_values(
+    node: int, series: int, nodes: np.ndarray, meta: np.ndarray, values: np.ndarray, out: np.ndarray
+) -> int:
+    """The values of ``_window``'s points (newest first) into ``out``; their count."""
+    m = 0
+    k = nodes[node, SERIES + series]
+    while k >= 0 and m < out.shape[0]:
+        out[m] = values[k]
+        m += 1
+        k = meta[k, SERIES_PREV]
+    return m
+
+
+@njit(cache=True)
+def _strategy_values(
+    node: int,
+    strategy: int,
+    nodes: np.ndarray,
+    meta: np.ndarray,
+    values: np.ndarray,
+    out: np.ndarray,
+) -> int:
+    """The values of ``_strategy_window``'s points (newest first) into ``out``; their count."""
+    m = 0
+    g = nodes[node, SERIES + 2 * strategy + GOAL]
+    o = nodes[node, SERIES + 2 * strategy + OUTCOME]
+    while (g >= 0 or o >= 0) and m < out.shape[0]:
+        if g > o:
+            out[m] = values[g]
+            g = meta[g, SERIES_PREV]
+        else:
+            out[m] = values[o]
+            o = meta[o, SERIES_PREV]
+        m += 1
+    return m
+
+
+@njit(cache=True)
+def _mean_oldest_first(newest_first: np.ndarray, m: int) -> float:
+    """The mean of ``newest_first[:m]`` summed oldest first, 0 if empty."""
     total = 0.0
     for j in range(m - 1, -1, -1):
-        total += values[ids[j]]
+        total += newest_first[j]
     return total / m if m else 0.0
 
 
@@ -294,22 +333,21 @@ def _interest(
 ) -> float:
     """A leaf's interest for ``strategy``: ``memory``, the mean of its last ``window`` points of
     that strategy; ``sgim-acts``, ``competence_interest`` of its last ``window`` goal and
-    outcome points of that strategy. Same sums in the same order as those definitions."""
-    ids = np.empty(window, np.int64)  # newest first
+    outcome points of that strategy. Same sums in the same order as those definitions; the
+    windows' values gathered into one buffer (an insert's only allocation)."""
+    last = np.empty(window)  # a window's values, newest first
     if measure == MEMORY:
-        m = _strategy_window(node, strategy, nodes, meta, ids)
-        return _mean_oldest_first(ids, m, values)
-    n = _window(node, 2 * strategy + GOAL, nodes, meta, ids)
+        m = _strategy_values(node, strategy, nodes, meta, values, last)
+        return _mean_oldest_first(last, m)
+    n = _series_values(node, 2 * strategy + GOAL, nodes, meta, values, last)
     lp = 0.0
     if n >= 2:
-        g = np.empty(n)
-        for j in range(n):
-            g[j] = values[ids[j]]
+        g = last[:n]
         h = n // 2
         new = _sum_oldest_first(g, h, n) / (n - h)
         lp = abs(new - _sum_oldest_first(g, 0, h) / h)
-    m = _window(node, 2 * strategy + OUTCOME, nodes, meta, ids)
-    return lp + _mean_oldest_first(ids, m, values)
+    m = _series_values(node, 2 * strategy + OUTCOME, nodes, meta, values, last)
+    return lp + _mean_oldest_first(last, m)
 
 
 @njit(cache=True)
@@ -353,13 +391,12 @@ def _insert(
     the caller's numpy did. Then clipped to the unit box as
     ``np.minimum(np.maximum(point, 0.0), 1.0)`` does it: NaN kept, a zero of either sign made
     ``0.0``."""
-    x = np.empty(point.shape[0])
+    x = coords[k]  # written in place: no array of its own
     raw = width.shape[0] > 0
     for j in range(point.shape[0]):
         p = (point[j] - lo[j]) / width[j] if raw else point[j]
         p = p if p > 0.0 or np.isnan(p) else 0.0  # np.maximum(-0.0, 0.0) is 0.0
         x[j] = p if p < 1.0 or np.isnan(p) else 1.0
-    coords[k] = x
     values[k] = value
     meta[k, STRATEGY] = strategy
     meta[k, KIND] = kind
@@ -756,6 +793,12 @@ class RegionTree:
         self._new_node(np.zeros(dim), np.ones(dim))
         self._no_table = np.zeros((1, n_strategies))  # for a tree without a model's table
 
+    def bind(self) -> None:
+        """Take the arrays ``insert`` hands its kernel (whenever one of them is replaced: grown
+        or restored), so that an insert does not gather them one attribute at a time."""
+        p, a = self._points.arrays, self._nodes.arrays
+        self._arrays = (p[0], p[1], p[2], a[2], a[3], a[4], a[5])
+
     # -- the arrays (whole: the rows past the filled ones are spare) ----------------------------
     @property
     def coords(self) -> np.ndarray:
@@ -799,6 +842,7 @@ class RegionTree:
         rows.arrays[2][node, COUNT] = rows.arrays[2][node, FLOORED] = 0
         rows.arrays[3][node] = 0.0
         rows.n = node + 1
+        self.bind()  # the node arrays may have grown
         return node
 
     # -- adding ---------------------------------------------------------------------------------
@@ -819,10 +863,10 @@ class RegionTree:
         if table is None:
             table = self._no_table
         points = self._points
-        if points.n == points.cap:
-            points.reserve(1)
         k = points.n
-        a = self._nodes.arrays
+        if k == points.cap:
+            points.reserve(1)
+            self.bind()
         leaf, due = _insert(
             x,
             lo,
@@ -831,13 +875,7 @@ class RegionTree:
             strategy,
             kind,
             k,
-            points.arrays[0],
-            points.arrays[1],
-            points.arrays[2],
-            a[2],
-            a[3],
-            a[4],
-            a[5],
+            *self._arrays,
             table,
             self.measure,
             self.window,
