@@ -26,7 +26,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from worker.learners.config import LearnerConfig
-from worker.learners.interest_tree import GOAL, OUTCOME, SLOT, RegionTree, pick
+from worker.learners.interest_tree import GOAL, OUTCOME, SLOT, RegionTree, pick, total
 from worker.world.spaces import OutcomeSpace
 
 
@@ -70,7 +70,7 @@ class InterestModel:
         self._slot_node: list[int] = []  # a slot's leaf: its node in its space's tree
         self._slot_space: list[int] = []
         # Metric.normalize's operands, for the raw outcome points (``add_episode``).
-        self._bounds = [(s.lo_array, s.hi_array - s.lo_array) for s in self.spaces]
+        self._bounds = [np.stack([s.lo_array, s.hi_array - s.lo_array]) for s in self.spaces]
         self._dims = tuple(s.dim for s in self.spaces)
         self._set_table(np.zeros((64, n_s)))
         for i in range(len(self.trees)):
@@ -138,10 +138,9 @@ class InterestModel:
             self._split(goal_space, leaf, children)
         bounds, trees = self._bounds, self.trees
         for (space, raw), novelty in zip(points, novelties, strict=True):
-            lo, width = bounds[space]
             # ``self._table`` read at each point: a split may have grown it.
             leaf, children = trees[space].insert(
-                raw, novelty / cost, strategy, OUTCOME, self._table, lo, width
+                raw, novelty / cost, strategy, OUTCOME, self._table, bounds[space]
             )
             if children is not None:
                 self._split(space, leaf, children)
@@ -171,9 +170,9 @@ class InterestModel:
             return Choice(1, space, goal, int(rng.integers(n_s)))
         table = self._flat[: len(self._slot_node) * n_s]  # ``table().ravel()``
         if u < c.p_mode1 + c.p_mode2:
-            total = float(table.sum())
-            if total > 0:
-                k = min(pick(table, rng.random() * total, self._sums), table.size - 1)
+            summed = total(table)  # ``table.sum()``, bit for bit
+            if summed > 0:
+                k = min(pick(table, rng.random() * summed, self._sums), table.size - 1)
             else:
                 k = int(rng.integers(table.size))
             space, strategy = self._slot_space[k // n_s], k % n_s

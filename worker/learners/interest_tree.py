@@ -219,8 +219,8 @@ STRATEGY, KIND, PREV, SERIES_PREV = 0, 1, 2, 3
 LEFT, RIGHT, DIM, HEAD, COUNT, SLOT, FLOORED, SERIES = 0, 1, 2, 3, 4, 5, 6, 7
 MEMORY, SGIM_ACTS = 0, 1
 MEASURES: dict[str, int] = {"memory": MEMORY, "sgim-acts": SGIM_ACTS}
-NORMALIZED = np.empty(0)
-"""``insert``'s bounds for a point already in normalized units (no width: nothing to scale)."""
+NORMALIZED = np.empty((0, 0))
+"""``insert``'s bounds for a point already in normalized units (no rows: nothing to scale)."""
 
 
 @njit(cache=True)
@@ -364,8 +364,7 @@ def _link(k: int, node: int, meta: np.ndarray, nodes: np.ndarray) -> None:
 @njit(cache=True)
 def _insert(
     point: np.ndarray,
-    lo: np.ndarray,
-    width: np.ndarray,
+    bounds: np.ndarray,
     value: float,
     strategy: int,
     kind: int,
@@ -386,15 +385,16 @@ def _insert(
     ``strategy`` goes to ``table[slot, strategy]``. Returns the leaf and whether it is due a cut:
     more than ``threshold`` points, and no floor showing that no cut is allowed.
 
-    ``point`` is normalized, or raw when ``width`` is not empty: then normalized first as
+    ``point`` is normalized, or raw when ``bounds`` has rows, ``lo`` and ``width`` (one array:
+    each array argument costs the call ~800 instructions): then normalized first as
     ``Metric.normalize`` does it, ``(point - lo) / width``, so that one call per point does what
     the caller's numpy did. Then clipped to the unit box as
     ``np.minimum(np.maximum(point, 0.0), 1.0)`` does it: NaN kept, a zero of either sign made
     ``0.0``."""
     x = coords[k]  # written in place: no array of its own
-    raw = width.shape[0] > 0
+    raw = bounds.shape[0] > 0
     for j in range(point.shape[0]):
-        p = (point[j] - lo[j]) / width[j] if raw else point[j]
+        p = (point[j] - bounds[0, j]) / bounds[1, j] if raw else point[j]
         p = p if p > 0.0 or np.isnan(p) else 0.0  # np.maximum(-0.0, 0.0) is 0.0
         x[j] = p if p < 1.0 or np.isnan(p) else 1.0
     values[k] = value
@@ -445,31 +445,112 @@ def pick(table: np.ndarray, target: float, sums: np.ndarray) -> int:
 
 
 @njit(cache=True)
-def _in_box(node: int, lo: np.ndarray, hi: np.ndarray, u: np.ndarray) -> np.ndarray:
-    """``lo[node] + u * (hi[node] - lo[node])``, element by element as numpy computes it (no
-    fused multiply-add: numba without fast-math)."""
-    out = np.empty(u.shape[0])
+def _block_sum(a: np.ndarray, start: int, n: int) -> float:
+    """numpy's pairwise sum (``DOUBLE_pairwise_sum``) of a block ``a[start:start + n]`` of at
+    most 128 terms: under 8, left to right from -0.0; else eight running sums over the
+    multiples of 8, added as ``((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))``, then the
+    rest in order."""
+    res = -0.0
+    if n < 8:
+        for i in range(start, start + n):
+            res += a[i]
+        return res
+    r0: float = a[start]
+    r1: float = a[start + 1]
+    r2: float = a[start + 2]
+    r3: float = a[start + 3]
+    r4: float = a[start + 4]
+    r5: float = a[start + 5]
+    r6: float = a[start + 6]
+    r7: float = a[start + 7]
+    i = 8
+    while i < n - n % 8:
+        j = start + i
+        r0 += a[j]
+        r1 += a[j + 1]
+        r2 += a[j + 2]
+        r3 += a[j + 3]
+        r4 += a[j + 4]
+        r5 += a[j + 5]
+        r6 += a[j + 6]
+        r7 += a[j + 7]
+        i += 8
+    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    while i < n:
+        res += a[start + i]
+        i += 1
+    return res
+
+
+@njit(cache=True)
+def _first_half(n: int) -> int:
+    """Where numpy's pairwise sum cuts ``n`` > 128 terms: half, less its remainder by 8."""
+    h = n // 2
+    return h - h % 8
+
+
+@njit(cache=True)
+def total(table: np.ndarray) -> float:
+    """``table.sum()`` of a contiguous float vector, bit for bit: numpy's add reduction starts
+    from its identity 0.0 and adds the pairwise sum of the whole vector (one inner loop: no
+    buffering for a contiguous float64 input), which sums a block of up to 128 terms as
+    ``_block_sum`` and a longer run as its two halves' sums added. One compiled call, where
+    numpy's reduction costs ~9,000 instructions of set-up for a few hundred additions.
+
+    The halves are walked with a stack, not by recursion: numba's cache does not load a
+    recursive function safely."""
+    n = table.shape[0]
+    if n <= 128:
+        return 0.0 + _block_sum(table, 0, n)
+    # Frames: a run's start and length, and its first half's sum once known (``done``).
+    starts = np.empty(64, np.int64)
+    lengths = np.empty(64, np.int64)
+    firsts = np.empty(64)
+    done = np.zeros(64, np.bool_)
+    top = 0
+    starts[0], lengths[0] = 0, n
+    while True:
+        start, length = starts[top], lengths[top]
+        if length > 128:  # descend into its first half
+            top += 1
+            starts[top], lengths[top], done[top] = start, _first_half(length), False
+            continue
+        v = _block_sum(table, start, length)
+        top -= 1
+        while top >= 0 and done[top]:  # a second half: its run's sum is complete
+            v = firsts[top] + v
+            top -= 1
+        if top < 0:
+            return 0.0 + v
+        firsts[top], done[top] = v, True  # a first half: the second is next
+        h = _first_half(lengths[top])
+        starts[top + 1], lengths[top + 1], done[top + 1] = starts[top] + h, lengths[top] - h, False
+        top += 1
+
+
+@njit(cache=True)
+def _in_box(node: int, lo: np.ndarray, hi: np.ndarray, u: np.ndarray) -> None:
+    """``u = lo[node] + u * (hi[node] - lo[node])`` in place, element by element as numpy
+    computes it (no fused multiply-add: numba without fast-math); in place, so that the call
+    makes no array of its own."""
     for j in range(u.shape[0]):
-        out[j] = lo[node, j] + u[j] * (hi[node, j] - lo[node, j])
-    return out
+        u[j] = lo[node, j] + u[j] * (hi[node, j] - lo[node, j])
 
 
 @njit(cache=True)
 def _aim(
     k: int, coords: np.ndarray, noise: np.ndarray, node: int, lo: np.ndarray, hi: np.ndarray
-) -> np.ndarray:
-    """``np.clip(coords[k] + noise, lo[node], hi[node])``: numpy's clip of floats, the
-    maximum with ``lo`` then the minimum with ``hi``, each keeping a NaN of its first operand
-    and otherwise the second operand unless the first is strictly beyond it (so
+) -> None:
+    """``noise = np.clip(coords[k] + noise, lo[node], hi[node])`` in place: numpy's clip of
+    floats, the maximum with ``lo`` then the minimum with ``hi``, each keeping a NaN of its
+    first operand and otherwise the second operand unless the first is strictly beyond it (so
     ``clip(-0.0, 0.0, 1.0)`` is ``0.0``)."""
-    out = np.empty(noise.shape[0])
     for j in range(noise.shape[0]):
         a = coords[k, j] + noise[j]
         b = lo[node, j]
         m = a if np.isnan(a) or a > b else b
         c = hi[node, j]
-        out[j] = m if np.isnan(m) or m < c else c
-    return out
+        noise[j] = m if np.isnan(m) or m < c else c
 
 
 @njit(cache=True)
@@ -646,6 +727,7 @@ def warm() -> None:
             if k >= 0:
                 t.aim(leaf, k, rng.normal(0.0, 0.05, 2))
     pick(np.ones(3), 1.5, np.empty(3))
+    total(np.ones(3))
 
 
 class _Rows:
@@ -853,11 +935,11 @@ class RegionTree:
         strategy: int,
         kind: int,
         table: np.ndarray | None = None,
-        lo: np.ndarray = NORMALIZED,
-        width: np.ndarray = NORMALIZED,
+        bounds: np.ndarray = NORMALIZED,
     ) -> tuple[int, tuple[int, int] | None]:
         """Add a point (normalized coordinates, clipped to the unit box; raw ones with the
-        space's ``lo`` and ``width``, normalized by the same kernel). Returns its leaf and,
+        space's ``bounds``, the ``(2, dim)`` rows ``lo`` and ``hi - lo``, normalized by the
+        same kernel). Returns its leaf and,
         if the leaf split, its two children (the leaf is then inner). The leaf's new interest
         for ``strategy`` is written to ``table`` at the leaf's slot (``set_slot``)."""
         if table is None:
@@ -869,8 +951,7 @@ class RegionTree:
             self.bind()
         leaf, due = _insert(
             x,
-            lo,
-            width,
+            bounds,
             value,
             strategy,
             kind,
@@ -944,10 +1025,10 @@ class RegionTree:
 
     def point_in(self, node: int, u: np.ndarray) -> np.ndarray:
         """``lo + u * (hi - lo)`` of a node's box (``u`` uniform in ``[0, 1)^dim``: a uniform
-        draw in the box)."""
+        draw in the box), written over ``u`` and returned."""
         a = self._nodes.arrays
-        point: np.ndarray = _in_box(node, a[0], a[1], u)
-        return point
+        _in_box(node, a[0], a[1], u)
+        return u
 
     def best_index(self, node: int, strategy: int) -> int:
         """Mode 3's point number for ``strategy`` (``best_point``'s), -1 if none."""
@@ -958,10 +1039,11 @@ class RegionTree:
         )
 
     def aim(self, node: int, k: int, noise: np.ndarray) -> np.ndarray:
-        """Point ``k`` moved by ``noise``, clipped to a node's box as ``np.clip`` does."""
+        """Point ``k`` moved by ``noise``, clipped to a node's box as ``np.clip`` does, written
+        over ``noise`` and returned."""
         a = self._nodes.arrays
-        point: np.ndarray = _aim(k, self.coords, noise, node, a[0], a[1])
-        return point
+        _aim(k, self.coords, noise, node, a[0], a[1])
+        return noise
 
     def best_point(self, node: int, strategy: int) -> np.ndarray | None:
         """Mode 3's point for ``strategy`` (normalized coordinates), or ``None``."""

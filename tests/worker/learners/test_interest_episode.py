@@ -1,8 +1,9 @@
 """The interest model's compiled per-iteration steps against the numpy they replaced, bit for
 bit (hypothesis): an iteration's points added at once (``InterestModel.add_episode``, each raw
 outcome normalized by the insert kernel) against ``add`` of each point after
-``Metric.normalize``; mode 2's ``pick`` against ``np.searchsorted(np.cumsum(...))``; the goal
-drawn in a box and mode 3's clipped aim against their numpy expressions."""
+``Metric.normalize``; mode 2's ``pick`` against ``np.searchsorted(np.cumsum(...))`` and its
+``total`` against ``ndarray.sum``; the goal drawn in a box and mode 3's clipped aim against their
+numpy expressions."""
 
 from __future__ import annotations
 
@@ -14,7 +15,7 @@ from worker.learners.config import LearnerConfig
 from worker.learners.distance import Metric
 from worker.learners.interest_model import InterestModel
 from worker.learners.interest_model_state import interest_model_state
-from worker.learners.interest_tree import GOAL, OUTCOME, _aim, _in_box, pick
+from worker.learners.interest_tree import GOAL, OUTCOME, _aim, _in_box, pick, total
 from worker.world.spaces import SPACES
 
 # Raw outcomes inside and around each space's bounds (clipped after normalization), -0.0 and
@@ -95,7 +96,36 @@ def test_the_box_draw_and_the_aim_are_numpys(rows):
     hi = np.array([[9.0] * len(rows), [max(r[0], r[1]) for r in rows]])
     u = np.array([r[2] for r in rows])
     want = lo[1] + u * (hi[1] - lo[1])
-    assert _in_box(1, lo, hi, u).tobytes() == want.tobytes()
+    box = u.copy()
+    _in_box(1, lo, hi, box)  # in place
+    assert box.tobytes() == want.tobytes()
     coords = np.array([[7.0] * len(rows), u])  # point 1
     noise = np.array([r[3] for r in rows])
-    assert _aim(1, coords, noise, 1, lo, hi).tobytes() == np.clip(u + noise, lo[1], hi[1]).tobytes()
+    want = np.clip(u + noise, lo[1], hi[1])
+    _aim(1, coords, noise, 1, lo, hi)  # in place
+    assert noise.tobytes() == want.tobytes()
+
+
+summand = st.one_of(
+    st.sampled_from([0.0, -0.0, 1.0, 1e-300, 1e300, np.nan, np.inf, -np.inf]),
+    st.floats(-1e6, 1e6),
+    st.floats(0, 1),
+)
+
+
+@settings(max_examples=400, deadline=None)
+@given(st.lists(summand, max_size=700))
+def test_total_is_numpys_sum(values):
+    """Every branch of the pairwise sum: under 8 terms, one block up to 128, halves above,
+    remainders of every length; roundings (terms of mixed magnitudes), -0.0, NaN, infinities."""
+    t = np.array(values, dtype=np.float64)
+    with np.errstate(invalid="ignore"):  # inf - inf
+        want = t.sum()
+    assert np.array(total(t)).tobytes() == np.array(want).tobytes()
+
+
+def test_total_of_a_long_table_is_numpys_sum():
+    rng = np.random.default_rng(3)
+    for n in (0, 1, 7, 8, 9, 127, 128, 129, 255, 256, 257, 1031, 8191, 8192, 8193, 40_001):
+        t = rng.random(n) * 10.0 ** rng.integers(-8, 8, n)
+        assert np.array(total(t)).tobytes() == np.array(t.sum()).tobytes(), n
