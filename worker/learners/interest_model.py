@@ -154,8 +154,9 @@ class InterestModel:
         tree.set_slot(left, slot)
         self._slot_node[slot] = left
         right_slot = self._new_slot(right, space)
-        self._table[slot] = tree.interest_row(left)
-        self._table[right_slot] = tree.interest_row(right)
+        rows = tree.split_rows  # the children's interests, computed by the split
+        self._table[slot] = rows[0]
+        self._table[right_slot] = rows[1]
 
     # -- choosing --------------------------------------------------------------------------------
 

@@ -681,6 +681,71 @@ def _hand_down(
 
 
 @njit(cache=True)
+def _child_interests(
+    left: int,
+    right: int,
+    nodes: np.ndarray,
+    values: np.ndarray,
+    meta: np.ndarray,
+    measure: int,
+    window: int,
+    n_strategies: int,
+) -> np.ndarray:
+    """The interest rows of a split's two children (``_interest`` of each strategy)."""
+    out = np.empty((2, n_strategies))
+    for s in range(n_strategies):
+        out[0, s] = _interest(left, s, nodes, values, meta, measure, window)
+        out[1, s] = _interest(right, s, nodes, values, meta, measure, window)
+    return out
+
+
+@njit(cache=True)
+def _split_competence(
+    leaf: int,
+    first: int,
+    coords: np.ndarray,
+    values: np.ndarray,
+    meta: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    nodes: np.ndarray,
+    cuts: np.ndarray,
+    floor: np.ndarray,
+    floor_n: np.ndarray,
+    min_width: float,
+    n_strategies: int,
+    window: int,
+) -> tuple[int, np.ndarray]:
+    """A due leaf's split under ``sgim-acts``, whole, in one call: its points, its cut
+    (``_competence_cut``); refused, its floor kept (once); else its children made at node rows
+    ``first`` and ``first + 1`` (which have room: the boxes of ``RegionTree._split``, the rows
+    of ``RegionTree._new_node``), its points handed down, and the children's interest rows.
+    Returns ``(dim, rows)``, dim -1 when the cut is refused. One call where the same steps
+    from Python cost some twenty calls of numba and numpy."""
+    ids = _point_ids(leaf, nodes, meta)
+    dim, cut = _competence_cut(
+        ids, coords, values, meta, lo[leaf], hi[leaf], min_width, n_strategies, window
+    )
+    if dim < 0:
+        if not nodes[leaf, FLOORED]:
+            _keep_floor(leaf, ids, coords, nodes, floor, floor_n)
+        return -1, np.empty((0, n_strategies))
+    left, right = first, first + 1
+    for node in (left, right):
+        lo[node] = lo[leaf]
+        hi[node] = hi[leaf]
+        nodes[node] = -1
+        nodes[node, COUNT] = 0
+        nodes[node, FLOORED] = 0
+        cuts[node] = 0.0
+    hi[left, dim] = cut
+    lo[right, dim] = cut
+    _hand_down(leaf, ids, dim, cut, left, right, coords, meta, nodes, cuts)
+    rows = _child_interests(left, right, nodes, values, meta, SGIM_ACTS, window, n_strategies)
+    return dim, rows
+
+
+@njit(cache=True)
 def _best_point(
     node: int,
     strategy: int,
@@ -874,6 +939,7 @@ class RegionTree:
         )
         self._new_node(np.zeros(dim), np.ones(dim))
         self._no_table = np.zeros((1, n_strategies))  # for a tree without a model's table
+        self.split_rows = np.zeros((2, n_strategies))  # the last split's children's interests
 
     def bind(self) -> None:
         """Take the arrays ``insert`` hands its kernel (whenever one of them is replaced: grown
@@ -977,23 +1043,41 @@ class RegionTree:
         return Region(self, leaf), (Region(self, children[0]), Region(self, children[1]))
 
     def _cut(self, leaf: int, ids: np.ndarray) -> tuple[int, float] | None:
-        lo, hi = self.lo(leaf), self.hi(leaf)
+        """The ``memory`` measure's cut (``sgim-acts`` cuts inside ``_split_competence``)."""
+        return choose_cut(
+            self.coords[ids], self.values[ids], self.lo(leaf), self.hi(leaf), self.min_width
+        )
+
+    def _split(self, leaf: int) -> tuple[int, int] | None:
+        """Cut a due leaf, or refuse (keeping its floor); its children's interest rows are then
+        ``split_rows`` (the model writes them to its table)."""
         if self.measure == SGIM_ACTS:
-            dim, cut = _competence_cut(
-                ids,
+            rows = self._nodes
+            rows.reserve(2)  # the children's rows, at the capacities two ``_new_node`` give
+            a = rows.arrays
+            dim, interests = _split_competence(
+                leaf,
+                rows.n,
                 self.coords,
                 self.values,
                 self.meta,
-                lo,
-                hi,
+                a[0],
+                a[1],
+                a[2],
+                a[3],
+                a[4],
+                a[5],
                 self.min_width,
                 self.n_strategies,
                 self.window,
             )
-            return None if dim < 0 else (int(dim), float(cut))
-        return choose_cut(self.coords[ids], self.values[ids], lo, hi, self.min_width)
-
-    def _split(self, leaf: int) -> tuple[int, int] | None:
+            self.bind()  # the node arrays may have grown
+            if dim < 0:
+                return None
+            left = rows.n
+            rows.n = left + 2
+            self.split_rows = interests
+            return left, left + 1
         ids = _point_ids(leaf, self.nodes, self.meta)
         found = self._cut(leaf, ids)
         if found is None:
@@ -1012,6 +1096,16 @@ class RegionTree:
         _hand_down(
             leaf, ids, dim, value, left, right, self.coords, self.meta, self.nodes, self.cuts
         )
+        self.split_rows = _child_interests(
+            left,
+            right,
+            self.nodes,
+            self.values,
+            self.meta,
+            self.measure,
+            self.window,
+            self.n_strategies,
+        )
         return left, right
 
     # -- reading --------------------------------------------------------------------------------
@@ -1019,9 +1113,6 @@ class RegionTree:
         return float(
             _interest(node, strategy, self.nodes, self.values, self.meta, self.measure, self.window)
         )
-
-    def interest_row(self, node: int) -> list[float]:
-        return [self.interest(node, s) for s in range(self.n_strategies)]
 
     def point_in(self, node: int, u: np.ndarray) -> np.ndarray:
         """``lo + u * (hi - lo)`` of a node's box (``u`` uniform in ``[0, 1)^dim``: a uniform
