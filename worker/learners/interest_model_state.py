@@ -9,7 +9,30 @@ from typing import Any
 import numpy as np
 
 from worker.learners.interest_model import InterestModel
-from worker.learners.interest_tree import FLOORED, RegionTree
+from worker.learners.interest_tree import FLOORED, POINT_SERIES, PREV, SERIES_PREV, RegionTree
+
+
+def _stored_meta(meta: np.ndarray) -> np.ndarray:
+    """A tree's ``(n, 3)`` point meta as the state stores it, ``(n, 4)``: strategy, kind, the
+    previous point of the leaf and of the leaf and series (the series, ``2 * strategy + kind``,
+    split in two: the state's format, which checkpoints of earlier runs hold)."""
+    out = np.empty((meta.shape[0], 4), np.int32)
+    out[:, 0] = meta[:, POINT_SERIES] >> 1
+    out[:, 1] = meta[:, POINT_SERIES] & 1
+    out[:, 2] = meta[:, PREV]
+    out[:, 3] = meta[:, SERIES_PREV]
+    return out
+
+
+def _tree_meta(stored: np.ndarray) -> np.ndarray:
+    """``_stored_meta``'s inverse: the ``(n, 3)`` meta a tree keeps."""
+    if stored.ndim != 2 or stored.shape[1] != 4 or stored.dtype != np.int32:
+        raise ValueError(f"interest tree state: meta is {stored.dtype}{list(stored.shape)}")
+    out = np.empty((stored.shape[0], 3), np.int32)
+    out[:, POINT_SERIES] = 2 * stored[:, 0] + stored[:, 1]
+    out[:, PREV] = stored[:, 2]
+    out[:, SERIES_PREV] = stored[:, 3]
+    return out
 
 
 def tree_state(tree: RegionTree) -> dict[str, Any]:
@@ -20,11 +43,11 @@ def tree_state(tree: RegionTree) -> dict[str, Any]:
     floored = table[:, FLOORED] != 0
     floor[~floored] = 0.0
     floor_n[~floored] = 0
-    coords, values, meta = (a[: points.n].copy() for a in points.arrays)
+    coords, values = (a[: points.n].copy() for a in points.arrays[:2])
     return {
         "coords": coords,
         "values": values,
-        "meta": meta,
+        "meta": _stored_meta(points.arrays[2][: points.n]),
         "lo": lo,
         "hi": hi,
         "nodes": table,
@@ -40,7 +63,10 @@ def restore_tree(tree: RegionTree, state: dict[str, Any]) -> None:
         (tree._points, ("coords", "values", "meta")),
         (tree._nodes, ("lo", "hi", "nodes", "cuts", "floor", "floor_n")),
     ):
-        arrays = [np.asarray(state[name]) for name in names]
+        arrays = [
+            _tree_meta(np.asarray(state[name])) if name == "meta" else np.asarray(state[name])
+            for name in names
+        ]
         n = arrays[0].shape[0]
         for name, a, old in zip(names, arrays, rows.arrays, strict=True):
             if a.shape[0] != n or a.shape[1:] != old.shape[1:] or a.dtype != old.dtype:

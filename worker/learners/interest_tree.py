@@ -195,11 +195,12 @@ def choose_competence_cut(
 #
 # A tree is arrays, not objects (docs/model.md, "Interest model"): a Python leaf with deque
 # windows and a list of its points' numbers cost ~9 KB and ~10 us a point; these arrays cost
-# ~40 bytes a point and ~150 a node, and adding a point is one compiled call.
+# ~44 bytes a point and ~150 a node, and adding a point is one compiled call.
 #
-# Points (arrival order): ``coords (n, dim)``, ``values (n,)`` and ``meta (n, 4)``: strategy,
-# kind, the previous point of the same leaf and the previous point of the same leaf and series
-# (-1 for none). A series is a strategy and a kind, ``2 * strategy + kind``: a leaf's points are
+# Points (arrival order): ``coords (n, dim)``, ``values (n,)`` and ``meta (n, 3)`` int32: the
+# point's series, the previous point of the same leaf and the previous point of the same leaf and
+# series (-1 for none). A series is a strategy and a kind, ``2 * strategy + kind`` (one column,
+# not two: 4 bytes a point; the state keeps the two, ``interest_model_state``): a leaf's points are
 # a list linked from its newest point back (its points in arrival order are that walk reversed,
 # for a split), and each of its series too, so a window (a series' last points) is at most
 # ``window`` steps whatever the leaf's size.
@@ -215,7 +216,7 @@ def choose_competence_cut(
 # refusal is known without computing the cut. Leaves of equal points (an outcome space's resting
 # value) grow to thousands of points; trying their cut at every point grew with them.
 
-STRATEGY, KIND, PREV, SERIES_PREV = 0, 1, 2, 3
+POINT_SERIES, PREV, SERIES_PREV = 0, 1, 2
 LEFT, RIGHT, DIM, HEAD, COUNT, SLOT, FLOORED, SERIES = 0, 1, 2, 3, 4, 5, 6, 7
 MEMORY, SGIM_ACTS = 0, 1
 MEASURES: dict[str, int] = {"memory": MEMORY, "sgim-acts": SGIM_ACTS}
@@ -353,7 +354,7 @@ def _interest(
 @njit(cache=True)
 def _link(k: int, node: int, meta: np.ndarray, nodes: np.ndarray) -> None:
     """Make point ``k`` the newest of leaf ``node`` and of its series there."""
-    series = SERIES + 2 * meta[k, STRATEGY] + meta[k, KIND]
+    series = SERIES + meta[k, POINT_SERIES]
     meta[k, PREV] = nodes[node, HEAD]
     meta[k, SERIES_PREV] = nodes[node, series]
     nodes[node, HEAD] = k
@@ -398,8 +399,7 @@ def _insert(
         p = p if p > 0.0 or np.isnan(p) else 0.0  # np.maximum(-0.0, 0.0) is 0.0
         x[j] = p if p < 1.0 or np.isnan(p) else 1.0
     values[k] = value
-    meta[k, STRATEGY] = strategy
-    meta[k, KIND] = kind
+    meta[k, POINT_SERIES] = 2 * strategy + kind
     leaf = _descend(x, nodes, cuts)
     _link(k, leaf, meta, nodes)
     refused = False
@@ -623,7 +623,7 @@ def _competence_cut(
     for i in range(n):
         c[i] = coords[ids[i]]
         v[i] = values[ids[i]]
-        series[i] = 2 * meta[ids[i], STRATEGY] + meta[ids[i], KIND]
+        series[i] = meta[ids[i], POINT_SERIES]
     cut_at = np.empty(d)
     sides = np.zeros((n, 2 * d), np.bool_)
     ok = np.zeros(d, np.bool_)
@@ -892,12 +892,12 @@ class Region:
 
     @property
     def strategies(self) -> np.ndarray:
-        out: np.ndarray = self.tree.meta[self.ids, STRATEGY].astype(np.int8)
+        out: np.ndarray = (self.tree.meta[self.ids, POINT_SERIES] >> 1).astype(np.int8)
         return out
 
     @property
     def kinds(self) -> np.ndarray:
-        out: np.ndarray = self.tree.meta[self.ids, KIND].astype(np.int8)
+        out: np.ndarray = (self.tree.meta[self.ids, POINT_SERIES] & 1).astype(np.int8)
         return out
 
     def interest(self, strategy: int) -> float:
@@ -928,7 +928,7 @@ class RegionTree:
         self.min_width = min_width
         self.progress = progress
         self.measure = MEASURES[progress]
-        self._points = _Rows(np.empty((64, dim)), np.empty(64), np.empty((64, 4), np.int32))
+        self._points = _Rows(np.empty((64, dim)), np.empty(64), np.empty((64, 3), np.int32))
         self._nodes = _Rows(
             np.empty((16, dim)),  # lo
             np.empty((16, dim)),  # hi

@@ -111,7 +111,8 @@ def test_the_compiled_competence_cut_is_the_definition(rows, window, min_width):
     values = np.array([r[1] for r in rows])
     strategies = np.array([r[2] for r in rows], np.int8)
     kinds = np.array([r[3] for r in rows], np.int8)
-    meta = np.stack([strategies, kinds, np.full(len(rows), -1)], axis=1).astype(np.int32)
+    none = np.full(len(rows), -1)
+    meta = np.stack([2 * strategies + kinds, none, none], axis=1).astype(np.int32)  # series
     lo, hi = np.zeros(2), np.ones(2)
     expected = choose_competence_cut(
         coords, values, strategies, kinds, lo, hi, min_width, 3, window

@@ -1,0 +1,68 @@
+"""An interest model's state: the trees' point meta stored in the format the state has always
+had, ``(n, 4)`` int32 (strategy, kind, the previous point of the leaf, the previous point of the
+leaf and series), whatever the trees keep; and a restored model is the one it was taken of
+(hypothesis)."""
+
+from __future__ import annotations
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from worker.learners.config import LearnerConfig
+from worker.learners.interest_model import InterestModel
+from worker.learners.interest_model_state import interest_model_state, restore_interest_model
+from worker.learners.interest_tree import GOAL, OUTCOME
+from worker.world.spaces import SPACES
+
+coordinate = st.one_of(st.sampled_from([0.0, 0.5, 1.0]), st.floats(0, 1))
+point = st.tuples(
+    st.integers(0, len(SPACES) - 1),
+    st.lists(coordinate, min_size=4, max_size=4),
+    st.floats(-1, 1),
+    st.integers(0, 1),
+    st.sampled_from((GOAL, OUTCOME)),
+)
+
+
+def _model(progress: str) -> InterestModel:
+    config = LearnerConfig(progress=progress, interest_window=3, split_threshold=6)
+    return InterestModel(SPACES, ("policy", "procedure"), (1.0, 2.0), config)
+
+
+def _add(model: InterestModel, points: list) -> None:
+    for space, xyz, v, s, kind in points:
+        model.add(space, np.array(xyz[: SPACES[space].dim]), v, s, kind)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    progress=st.sampled_from(["memory", "sgim-acts"]),
+    points=st.lists(point, max_size=120),
+    more=st.lists(point, max_size=40),
+)
+def test_the_stored_meta_is_the_points_and_their_links(progress, points, more):
+    model = _model(progress)
+    _add(model, points)
+    state = interest_model_state(model)
+    for space, (tree, stored) in enumerate(zip(model.trees, state["trees"], strict=True)):
+        mine = [p for p in points if p[0] == space]  # this tree's points, in arrival order
+        meta = stored["meta"]
+        assert meta.dtype == np.int32 and meta.shape == (len(mine), 4)
+        assert meta[:, 0].tolist() == [p[3] for p in mine]  # strategy
+        assert meta[:, 1].tolist() == [p[4] for p in mine]  # kind
+        for leaf in tree.leaves():
+            ids = leaf.ids.tolist()
+            assert meta[ids, 2].tolist() == [-1, *ids][: len(ids)]  # the leaf's previous point
+            for series in {(p[3], p[4]) for p in mine}:
+                of = [k for k in ids if (meta[k, 0], meta[k, 1]) == series]
+                assert meta[of, 3].tolist() == [-1, *of][: len(of)]  # ... of the same series
+    restored = _model(progress)
+    restore_interest_model(restored, state)
+    _add(model, more)
+    _add(restored, more)
+    a, b = interest_model_state(model), interest_model_state(restored)
+    assert a["table"].tobytes() == b["table"].tobytes()
+    for ta, tb in zip(a["trees"], b["trees"], strict=True):
+        for name in ta:
+            assert ta[name].dtype == tb[name].dtype and ta[name].tobytes() == tb[name].tobytes()
