@@ -195,11 +195,12 @@ def choose_competence_cut(
 #
 # A tree is arrays, not objects (docs/model.md, "Interest model"): a Python leaf with deque
 # windows and a list of its points' numbers cost ~9 KB and ~10 us a point; these arrays cost
-# ~40 bytes a point and ~150 a node, and adding a point is one compiled call.
+# ~44 bytes a point and ~150 a node, and adding a point is one compiled call.
 #
-# Points (arrival order): ``coords (n, dim)``, ``values (n,)`` and ``meta (n, 4)``: strategy,
-# kind, the previous point of the same leaf and the previous point of the same leaf and series
-# (-1 for none). A series is a strategy and a kind, ``2 * strategy + kind``: a leaf's points are
+# Points (arrival order): ``coords (n, dim)``, ``values (n,)`` and ``meta (n, 3)`` int32: the
+# point's series, the previous point of the same leaf and the previous point of the same leaf and
+# series (-1 for none). A series is a strategy and a kind, ``2 * strategy + kind`` (one column,
+# not two: 4 bytes a point; the state keeps the two, ``interest_model_state``): a leaf's points are
 # a list linked from its newest point back (its points in arrival order are that walk reversed,
 # for a split), and each of its series too, so a window (a series' last points) is at most
 # ``window`` steps whatever the leaf's size.
@@ -215,12 +216,12 @@ def choose_competence_cut(
 # refusal is known without computing the cut. Leaves of equal points (an outcome space's resting
 # value) grow to thousands of points; trying their cut at every point grew with them.
 
-STRATEGY, KIND, PREV, SERIES_PREV = 0, 1, 2, 3
+POINT_SERIES, PREV, SERIES_PREV = 0, 1, 2
 LEFT, RIGHT, DIM, HEAD, COUNT, SLOT, FLOORED, SERIES = 0, 1, 2, 3, 4, 5, 6, 7
 MEMORY, SGIM_ACTS = 0, 1
 MEASURES: dict[str, int] = {"memory": MEMORY, "sgim-acts": SGIM_ACTS}
-NORMALIZED = np.empty(0)
-"""``insert``'s bounds for a point already in normalized units (no width: nothing to scale)."""
+NORMALIZED = np.empty((0, 0))
+"""``insert``'s bounds for a point already in normalized units (no rows: nothing to scale)."""
 
 
 @njit(cache=True)
@@ -275,10 +276,49 @@ def _strategy_window(
 
 
 @njit(cache=True)
-def _mean_oldest_first(ids: np.ndarray, m: int, values: np.ndarray) -> float:
+def _series_values(
+    node: int, series: int, nodes: np.ndarray, meta: np.ndarray, values: np.ndarray, out: np.ndarray
+) -> int:
+    """The values of ``_window``'s points (newest first) into ``out``; their count."""
+    m = 0
+    k = nodes[node, SERIES + series]
+    while k >= 0 and m < out.shape[0]:
+        out[m] = values[k]
+        m += 1
+        k = meta[k, SERIES_PREV]
+    return m
+
+
+@njit(cache=True)
+def _strategy_values(
+    node: int,
+    strategy: int,
+    nodes: np.ndarray,
+    meta: np.ndarray,
+    values: np.ndarray,
+    out: np.ndarray,
+) -> int:
+    """The values of ``_strategy_window``'s points (newest first) into ``out``; their count."""
+    m = 0
+    g = nodes[node, SERIES + 2 * strategy + GOAL]
+    o = nodes[node, SERIES + 2 * strategy + OUTCOME]
+    while (g >= 0 or o >= 0) and m < out.shape[0]:
+        if g > o:
+            out[m] = values[g]
+            g = meta[g, SERIES_PREV]
+        else:
+            out[m] = values[o]
+            o = meta[o, SERIES_PREV]
+        m += 1
+    return m
+
+
+@njit(cache=True)
+def _mean_oldest_first(newest_first: np.ndarray, m: int) -> float:
+    """The mean of ``newest_first[:m]`` summed oldest first, 0 if empty."""
     total = 0.0
     for j in range(m - 1, -1, -1):
-        total += values[ids[j]]
+        total += newest_first[j]
     return total / m if m else 0.0
 
 
@@ -294,28 +334,27 @@ def _interest(
 ) -> float:
     """A leaf's interest for ``strategy``: ``memory``, the mean of its last ``window`` points of
     that strategy; ``sgim-acts``, ``competence_interest`` of its last ``window`` goal and
-    outcome points of that strategy. Same sums in the same order as those definitions."""
-    ids = np.empty(window, np.int64)  # newest first
+    outcome points of that strategy. Same sums in the same order as those definitions; the
+    windows' values gathered into one buffer (an insert's only allocation)."""
+    last = np.empty(window)  # a window's values, newest first
     if measure == MEMORY:
-        m = _strategy_window(node, strategy, nodes, meta, ids)
-        return _mean_oldest_first(ids, m, values)
-    n = _window(node, 2 * strategy + GOAL, nodes, meta, ids)
+        m = _strategy_values(node, strategy, nodes, meta, values, last)
+        return _mean_oldest_first(last, m)
+    n = _series_values(node, 2 * strategy + GOAL, nodes, meta, values, last)
     lp = 0.0
     if n >= 2:
-        g = np.empty(n)
-        for j in range(n):
-            g[j] = values[ids[j]]
+        g = last[:n]
         h = n // 2
         new = _sum_oldest_first(g, h, n) / (n - h)
         lp = abs(new - _sum_oldest_first(g, 0, h) / h)
-    m = _window(node, 2 * strategy + OUTCOME, nodes, meta, ids)
-    return lp + _mean_oldest_first(ids, m, values)
+    m = _series_values(node, 2 * strategy + OUTCOME, nodes, meta, values, last)
+    return lp + _mean_oldest_first(last, m)
 
 
 @njit(cache=True)
 def _link(k: int, node: int, meta: np.ndarray, nodes: np.ndarray) -> None:
     """Make point ``k`` the newest of leaf ``node`` and of its series there."""
-    series = SERIES + 2 * meta[k, STRATEGY] + meta[k, KIND]
+    series = SERIES + meta[k, POINT_SERIES]
     meta[k, PREV] = nodes[node, HEAD]
     meta[k, SERIES_PREV] = nodes[node, series]
     nodes[node, HEAD] = k
@@ -326,8 +365,7 @@ def _link(k: int, node: int, meta: np.ndarray, nodes: np.ndarray) -> None:
 @njit(cache=True)
 def _insert(
     point: np.ndarray,
-    lo: np.ndarray,
-    width: np.ndarray,
+    bounds: np.ndarray,
     value: float,
     strategy: int,
     kind: int,
@@ -348,21 +386,20 @@ def _insert(
     ``strategy`` goes to ``table[slot, strategy]``. Returns the leaf and whether it is due a cut:
     more than ``threshold`` points, and no floor showing that no cut is allowed.
 
-    ``point`` is normalized, or raw when ``width`` is not empty: then normalized first as
+    ``point`` is normalized, or raw when ``bounds`` has rows, ``lo`` and ``width`` (one array:
+    each array argument costs the call ~800 instructions): then normalized first as
     ``Metric.normalize`` does it, ``(point - lo) / width``, so that one call per point does what
     the caller's numpy did. Then clipped to the unit box as
     ``np.minimum(np.maximum(point, 0.0), 1.0)`` does it: NaN kept, a zero of either sign made
     ``0.0``."""
-    x = np.empty(point.shape[0])
-    raw = width.shape[0] > 0
+    x = coords[k]  # written in place: no array of its own
+    raw = bounds.shape[0] > 0
     for j in range(point.shape[0]):
-        p = (point[j] - lo[j]) / width[j] if raw else point[j]
+        p = (point[j] - bounds[0, j]) / bounds[1, j] if raw else point[j]
         p = p if p > 0.0 or np.isnan(p) else 0.0  # np.maximum(-0.0, 0.0) is 0.0
         x[j] = p if p < 1.0 or np.isnan(p) else 1.0
-    coords[k] = x
     values[k] = value
-    meta[k, STRATEGY] = strategy
-    meta[k, KIND] = kind
+    meta[k, POINT_SERIES] = 2 * strategy + kind
     leaf = _descend(x, nodes, cuts)
     _link(k, leaf, meta, nodes)
     refused = False
@@ -408,31 +445,112 @@ def pick(table: np.ndarray, target: float, sums: np.ndarray) -> int:
 
 
 @njit(cache=True)
-def _in_box(node: int, lo: np.ndarray, hi: np.ndarray, u: np.ndarray) -> np.ndarray:
-    """``lo[node] + u * (hi[node] - lo[node])``, element by element as numpy computes it (no
-    fused multiply-add: numba without fast-math)."""
-    out = np.empty(u.shape[0])
+def _block_sum(a: np.ndarray, start: int, n: int) -> float:
+    """numpy's pairwise sum (``DOUBLE_pairwise_sum``) of a block ``a[start:start + n]`` of at
+    most 128 terms: under 8, left to right from -0.0; else eight running sums over the
+    multiples of 8, added as ``((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))``, then the
+    rest in order."""
+    res = -0.0
+    if n < 8:
+        for i in range(start, start + n):
+            res += a[i]
+        return res
+    r0: float = a[start]
+    r1: float = a[start + 1]
+    r2: float = a[start + 2]
+    r3: float = a[start + 3]
+    r4: float = a[start + 4]
+    r5: float = a[start + 5]
+    r6: float = a[start + 6]
+    r7: float = a[start + 7]
+    i = 8
+    while i < n - n % 8:
+        j = start + i
+        r0 += a[j]
+        r1 += a[j + 1]
+        r2 += a[j + 2]
+        r3 += a[j + 3]
+        r4 += a[j + 4]
+        r5 += a[j + 5]
+        r6 += a[j + 6]
+        r7 += a[j + 7]
+        i += 8
+    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    while i < n:
+        res += a[start + i]
+        i += 1
+    return res
+
+
+@njit(cache=True)
+def _first_half(n: int) -> int:
+    """Where numpy's pairwise sum cuts ``n`` > 128 terms: half, less its remainder by 8."""
+    h = n // 2
+    return h - h % 8
+
+
+@njit(cache=True)
+def total(table: np.ndarray) -> float:
+    """``table.sum()`` of a contiguous float vector, bit for bit: numpy's add reduction starts
+    from its identity 0.0 and adds the pairwise sum of the whole vector (one inner loop: no
+    buffering for a contiguous float64 input), which sums a block of up to 128 terms as
+    ``_block_sum`` and a longer run as its two halves' sums added. One compiled call, where
+    numpy's reduction costs ~9,000 instructions of set-up for a few hundred additions.
+
+    The halves are walked with a stack, not by recursion: numba's cache does not load a
+    recursive function safely."""
+    n = table.shape[0]
+    if n <= 128:
+        return 0.0 + _block_sum(table, 0, n)
+    # Frames: a run's start and length, and its first half's sum once known (``done``).
+    starts = np.empty(64, np.int64)
+    lengths = np.empty(64, np.int64)
+    firsts = np.empty(64)
+    done = np.zeros(64, np.bool_)
+    top = 0
+    starts[0], lengths[0] = 0, n
+    while True:
+        start, length = starts[top], lengths[top]
+        if length > 128:  # descend into its first half
+            top += 1
+            starts[top], lengths[top], done[top] = start, _first_half(length), False
+            continue
+        v = _block_sum(table, start, length)
+        top -= 1
+        while top >= 0 and done[top]:  # a second half: its run's sum is complete
+            v = firsts[top] + v
+            top -= 1
+        if top < 0:
+            return 0.0 + v
+        firsts[top], done[top] = v, True  # a first half: the second is next
+        h = _first_half(lengths[top])
+        starts[top + 1], lengths[top + 1], done[top + 1] = starts[top] + h, lengths[top] - h, False
+        top += 1
+
+
+@njit(cache=True)
+def _in_box(node: int, lo: np.ndarray, hi: np.ndarray, u: np.ndarray) -> None:
+    """``u = lo[node] + u * (hi[node] - lo[node])`` in place, element by element as numpy
+    computes it (no fused multiply-add: numba without fast-math); in place, so that the call
+    makes no array of its own."""
     for j in range(u.shape[0]):
-        out[j] = lo[node, j] + u[j] * (hi[node, j] - lo[node, j])
-    return out
+        u[j] = lo[node, j] + u[j] * (hi[node, j] - lo[node, j])
 
 
 @njit(cache=True)
 def _aim(
     k: int, coords: np.ndarray, noise: np.ndarray, node: int, lo: np.ndarray, hi: np.ndarray
-) -> np.ndarray:
-    """``np.clip(coords[k] + noise, lo[node], hi[node])``: numpy's clip of floats, the
-    maximum with ``lo`` then the minimum with ``hi``, each keeping a NaN of its first operand
-    and otherwise the second operand unless the first is strictly beyond it (so
+) -> None:
+    """``noise = np.clip(coords[k] + noise, lo[node], hi[node])`` in place: numpy's clip of
+    floats, the maximum with ``lo`` then the minimum with ``hi``, each keeping a NaN of its
+    first operand and otherwise the second operand unless the first is strictly beyond it (so
     ``clip(-0.0, 0.0, 1.0)`` is ``0.0``)."""
-    out = np.empty(noise.shape[0])
     for j in range(noise.shape[0]):
         a = coords[k, j] + noise[j]
         b = lo[node, j]
         m = a if np.isnan(a) or a > b else b
         c = hi[node, j]
-        out[j] = m if np.isnan(m) or m < c else c
-    return out
+        noise[j] = m if np.isnan(m) or m < c else c
 
 
 @njit(cache=True)
@@ -505,7 +623,7 @@ def _competence_cut(
     for i in range(n):
         c[i] = coords[ids[i]]
         v[i] = values[ids[i]]
-        series[i] = 2 * meta[ids[i], STRATEGY] + meta[ids[i], KIND]
+        series[i] = meta[ids[i], POINT_SERIES]
     cut_at = np.empty(d)
     sides = np.zeros((n, 2 * d), np.bool_)
     ok = np.zeros(d, np.bool_)
@@ -563,6 +681,71 @@ def _hand_down(
 
 
 @njit(cache=True)
+def _child_interests(
+    left: int,
+    right: int,
+    nodes: np.ndarray,
+    values: np.ndarray,
+    meta: np.ndarray,
+    measure: int,
+    window: int,
+    n_strategies: int,
+) -> np.ndarray:
+    """The interest rows of a split's two children (``_interest`` of each strategy)."""
+    out = np.empty((2, n_strategies))
+    for s in range(n_strategies):
+        out[0, s] = _interest(left, s, nodes, values, meta, measure, window)
+        out[1, s] = _interest(right, s, nodes, values, meta, measure, window)
+    return out
+
+
+@njit(cache=True)
+def _split_competence(
+    leaf: int,
+    first: int,
+    coords: np.ndarray,
+    values: np.ndarray,
+    meta: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    nodes: np.ndarray,
+    cuts: np.ndarray,
+    floor: np.ndarray,
+    floor_n: np.ndarray,
+    min_width: float,
+    n_strategies: int,
+    window: int,
+) -> tuple[int, np.ndarray]:
+    """A due leaf's split under ``sgim-acts``, whole, in one call: its points, its cut
+    (``_competence_cut``); refused, its floor kept (once); else its children made at node rows
+    ``first`` and ``first + 1`` (which have room: the boxes of ``RegionTree._split``, the rows
+    of ``RegionTree._new_node``), its points handed down, and the children's interest rows.
+    Returns ``(dim, rows)``, dim -1 when the cut is refused. One call where the same steps
+    from Python cost some twenty calls of numba and numpy."""
+    ids = _point_ids(leaf, nodes, meta)
+    dim, cut = _competence_cut(
+        ids, coords, values, meta, lo[leaf], hi[leaf], min_width, n_strategies, window
+    )
+    if dim < 0:
+        if not nodes[leaf, FLOORED]:
+            _keep_floor(leaf, ids, coords, nodes, floor, floor_n)
+        return -1, np.empty((0, n_strategies))
+    left, right = first, first + 1
+    for node in (left, right):
+        lo[node] = lo[leaf]
+        hi[node] = hi[leaf]
+        nodes[node] = -1
+        nodes[node, COUNT] = 0
+        nodes[node, FLOORED] = 0
+        cuts[node] = 0.0
+    hi[left, dim] = cut
+    lo[right, dim] = cut
+    _hand_down(leaf, ids, dim, cut, left, right, coords, meta, nodes, cuts)
+    rows = _child_interests(left, right, nodes, values, meta, SGIM_ACTS, window, n_strategies)
+    return dim, rows
+
+
+@njit(cache=True)
 def _best_point(
     node: int,
     strategy: int,
@@ -609,6 +792,7 @@ def warm() -> None:
             if k >= 0:
                 t.aim(leaf, k, rng.normal(0.0, 0.05, 2))
     pick(np.ones(3), 1.5, np.empty(3))
+    total(np.ones(3))
 
 
 class _Rows:
@@ -708,12 +892,12 @@ class Region:
 
     @property
     def strategies(self) -> np.ndarray:
-        out: np.ndarray = self.tree.meta[self.ids, STRATEGY].astype(np.int8)
+        out: np.ndarray = (self.tree.meta[self.ids, POINT_SERIES] >> 1).astype(np.int8)
         return out
 
     @property
     def kinds(self) -> np.ndarray:
-        out: np.ndarray = self.tree.meta[self.ids, KIND].astype(np.int8)
+        out: np.ndarray = (self.tree.meta[self.ids, POINT_SERIES] & 1).astype(np.int8)
         return out
 
     def interest(self, strategy: int) -> float:
@@ -744,7 +928,7 @@ class RegionTree:
         self.min_width = min_width
         self.progress = progress
         self.measure = MEASURES[progress]
-        self._points = _Rows(np.empty((64, dim)), np.empty(64), np.empty((64, 4), np.int32))
+        self._points = _Rows(np.empty((64, dim)), np.empty(64), np.empty((64, 3), np.int32))
         self._nodes = _Rows(
             np.empty((16, dim)),  # lo
             np.empty((16, dim)),  # hi
@@ -755,6 +939,13 @@ class RegionTree:
         )
         self._new_node(np.zeros(dim), np.ones(dim))
         self._no_table = np.zeros((1, n_strategies))  # for a tree without a model's table
+        self.split_rows = np.zeros((2, n_strategies))  # the last split's children's interests
+
+    def bind(self) -> None:
+        """Take the arrays ``insert`` hands its kernel (whenever one of them is replaced: grown
+        or restored), so that an insert does not gather them one attribute at a time."""
+        p, a = self._points.arrays, self._nodes.arrays
+        self._arrays = (p[0], p[1], p[2], a[2], a[3], a[4], a[5])
 
     # -- the arrays (whole: the rows past the filled ones are spare) ----------------------------
     @property
@@ -799,6 +990,7 @@ class RegionTree:
         rows.arrays[2][node, COUNT] = rows.arrays[2][node, FLOORED] = 0
         rows.arrays[3][node] = 0.0
         rows.n = node + 1
+        self.bind()  # the node arrays may have grown
         return node
 
     # -- adding ---------------------------------------------------------------------------------
@@ -809,35 +1001,28 @@ class RegionTree:
         strategy: int,
         kind: int,
         table: np.ndarray | None = None,
-        lo: np.ndarray = NORMALIZED,
-        width: np.ndarray = NORMALIZED,
+        bounds: np.ndarray = NORMALIZED,
     ) -> tuple[int, tuple[int, int] | None]:
         """Add a point (normalized coordinates, clipped to the unit box; raw ones with the
-        space's ``lo`` and ``width``, normalized by the same kernel). Returns its leaf and,
+        space's ``bounds``, the ``(2, dim)`` rows ``lo`` and ``hi - lo``, normalized by the
+        same kernel). Returns its leaf and,
         if the leaf split, its two children (the leaf is then inner). The leaf's new interest
         for ``strategy`` is written to ``table`` at the leaf's slot (``set_slot``)."""
         if table is None:
             table = self._no_table
         points = self._points
-        if points.n == points.cap:
-            points.reserve(1)
         k = points.n
-        a = self._nodes.arrays
+        if k == points.cap:
+            points.reserve(1)
+            self.bind()
         leaf, due = _insert(
             x,
-            lo,
-            width,
+            bounds,
             value,
             strategy,
             kind,
             k,
-            points.arrays[0],
-            points.arrays[1],
-            points.arrays[2],
-            a[2],
-            a[3],
-            a[4],
-            a[5],
+            *self._arrays,
             table,
             self.measure,
             self.window,
@@ -858,23 +1043,41 @@ class RegionTree:
         return Region(self, leaf), (Region(self, children[0]), Region(self, children[1]))
 
     def _cut(self, leaf: int, ids: np.ndarray) -> tuple[int, float] | None:
-        lo, hi = self.lo(leaf), self.hi(leaf)
+        """The ``memory`` measure's cut (``sgim-acts`` cuts inside ``_split_competence``)."""
+        return choose_cut(
+            self.coords[ids], self.values[ids], self.lo(leaf), self.hi(leaf), self.min_width
+        )
+
+    def _split(self, leaf: int) -> tuple[int, int] | None:
+        """Cut a due leaf, or refuse (keeping its floor); its children's interest rows are then
+        ``split_rows`` (the model writes them to its table)."""
         if self.measure == SGIM_ACTS:
-            dim, cut = _competence_cut(
-                ids,
+            rows = self._nodes
+            rows.reserve(2)  # the children's rows, at the capacities two ``_new_node`` give
+            a = rows.arrays
+            dim, interests = _split_competence(
+                leaf,
+                rows.n,
                 self.coords,
                 self.values,
                 self.meta,
-                lo,
-                hi,
+                a[0],
+                a[1],
+                a[2],
+                a[3],
+                a[4],
+                a[5],
                 self.min_width,
                 self.n_strategies,
                 self.window,
             )
-            return None if dim < 0 else (int(dim), float(cut))
-        return choose_cut(self.coords[ids], self.values[ids], lo, hi, self.min_width)
-
-    def _split(self, leaf: int) -> tuple[int, int] | None:
+            self.bind()  # the node arrays may have grown
+            if dim < 0:
+                return None
+            left = rows.n
+            rows.n = left + 2
+            self.split_rows = interests
+            return left, left + 1
         ids = _point_ids(leaf, self.nodes, self.meta)
         found = self._cut(leaf, ids)
         if found is None:
@@ -893,6 +1096,16 @@ class RegionTree:
         _hand_down(
             leaf, ids, dim, value, left, right, self.coords, self.meta, self.nodes, self.cuts
         )
+        self.split_rows = _child_interests(
+            left,
+            right,
+            self.nodes,
+            self.values,
+            self.meta,
+            self.measure,
+            self.window,
+            self.n_strategies,
+        )
         return left, right
 
     # -- reading --------------------------------------------------------------------------------
@@ -901,15 +1114,12 @@ class RegionTree:
             _interest(node, strategy, self.nodes, self.values, self.meta, self.measure, self.window)
         )
 
-    def interest_row(self, node: int) -> list[float]:
-        return [self.interest(node, s) for s in range(self.n_strategies)]
-
     def point_in(self, node: int, u: np.ndarray) -> np.ndarray:
         """``lo + u * (hi - lo)`` of a node's box (``u`` uniform in ``[0, 1)^dim``: a uniform
-        draw in the box)."""
+        draw in the box), written over ``u`` and returned."""
         a = self._nodes.arrays
-        point: np.ndarray = _in_box(node, a[0], a[1], u)
-        return point
+        _in_box(node, a[0], a[1], u)
+        return u
 
     def best_index(self, node: int, strategy: int) -> int:
         """Mode 3's point number for ``strategy`` (``best_point``'s), -1 if none."""
@@ -920,10 +1130,11 @@ class RegionTree:
         )
 
     def aim(self, node: int, k: int, noise: np.ndarray) -> np.ndarray:
-        """Point ``k`` moved by ``noise``, clipped to a node's box as ``np.clip`` does."""
+        """Point ``k`` moved by ``noise``, clipped to a node's box as ``np.clip`` does, written
+        over ``noise`` and returned."""
         a = self._nodes.arrays
-        point: np.ndarray = _aim(k, self.coords, noise, node, a[0], a[1])
-        return point
+        _aim(k, self.coords, noise, node, a[0], a[1])
+        return noise
 
     def best_point(self, node: int, strategy: int) -> np.ndarray | None:
         """Mode 3's point for ``strategy`` (normalized coordinates), or ``None``."""
