@@ -251,6 +251,12 @@ class EpisodicMemory:
     def metric(self, i: int) -> Metric:
         return self._stores[i].metric
 
+    def index_if_due(self, i: int) -> None:
+        """Rebuild space ``i``'s index if a query of it would now: what a caller skipping a
+        query whose answer it does not need does instead, since the rebuild schedule decides
+        the tie order of later queries (``GroupedIndex.sync``)."""
+        self._stores[i].index.sync()
+
     def origin(self, i: int, position: int) -> int:
         """The procedure whose whole execution entry ``position`` of space ``i`` is, -1 if
         none (a memory keeping origins)."""

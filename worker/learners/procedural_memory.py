@@ -164,6 +164,11 @@ class ProceduralMemory:
         pid = int(store.ids.view[j])
         return BestProcedure(pid, perf, d, self.spaces_of(pid))
 
+    def index_if_due(self, i: int) -> None:
+        """Rebuild the index ``best`` reads in space ``i`` if ``best`` would now (a caller
+        skipping a ``best`` it does not need: see ``EpisodicMemory.index_if_due``)."""
+        self._stores[i].by_size.sync()
+
     def knn(
         self, i: int, goal: np.ndarray, k: int, spaces: Sequence[int]
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -107,8 +107,19 @@ def random_procedure(
 
 def explores_randomly(rng: np.random.Generator, config: LearnerConfig, dstar: float) -> bool:
     """Random with probability ``min(1, explore_base + explore_slope * d*)``."""
-    p = min(1.0, config.explore_base + config.explore_slope * dstar)
-    return bool(rng.random() < p)
+    return _random_given(rng.random(), config, dstar)
+
+
+def _random_given(u: float, config: LearnerConfig, dstar: float) -> bool:
+    """``explores_randomly``'s verdict for its draw ``u``."""
+    return u < min(1.0, config.explore_base + config.explore_slope * dstar)
+
+
+def _random_whatever_dstar(u: float, config: LearnerConfig) -> bool:
+    """Whether draw ``u`` explores randomly for every ``d*``: the probability is never below
+    ``min(1, explore_base)`` (``explore_slope * d*`` is >= 0, or NaN, for which ``min`` gives 1),
+    so a draw below ``explore_base`` needs no search for ``d*``."""
+    return u < config.explore_base
 
 
 @dataclass(frozen=True)
@@ -209,11 +220,19 @@ def optimize_policy(
     """Goal-directed policy optimization (SAGG-RIAC's low level): ``(policy, exploration)``.
 
     Local: the candidates are the entries of the best entry's size reaching the goal's space;
-    ``x`` = their normalized outcome, ``y`` = their policy parameters."""
-    best = memory.best(space, goal)
-    dstar = 1.0 if best is None else best.dn
+    ``x`` = their normalized outcome, ``y`` = their policy parameters.
+
+    The random-or-local draw comes first (the searches draw nothing, so the stream is that of
+    drawing it after ``d*``'s search): a draw random whatever ``d*`` makes no search, the index
+    rebuilt only if the search would have rebuilt it (the rebuild schedule is part of a run's
+    bits)."""
+    u = rng.random()
     P = memory.primitive_size
-    if explores_randomly(rng, config, dstar) or best is None:
+    if _random_whatever_dstar(u, config):
+        memory.index_if_due(space)
+        return random_policy(rng, config, P), "random"
+    best = memory.best(space, goal)
+    if best is None or _random_given(u, config, best.dn):
         return random_policy(rng, config, P), "random"
     size = best.size
     metric = memory.metric(space)
@@ -259,11 +278,22 @@ def optimize_procedure(
     ``dn`` of the best
     *entry* of the episodic memory for the goal (1 where the space has none), not of the best
     procedure; with no procedure reaching the goal's space there is nothing to optimize locally
-    and the procedure is random."""
-    best_entry = memory.best(space, goal)
-    dstar = 1.0 if best_entry is None else best_entry.dn
-    best = procedures.best(space, goal)
-    if explores_randomly(rng, config, dstar) or best is None:
+    and the procedure is random.
+
+    As in ``optimize_policy`` the draw comes first, and a search whose answer the draw leaves
+    unread is not made (``d*``'s when the draw is random whatever ``d*``, the best procedure's
+    when it is random), its index rebuilt only where the search would have."""
+    u = rng.random()
+    if _random_whatever_dstar(u, config):
+        memory.index_if_due(space)
+        random = True
+    else:
+        best_entry = memory.best(space, goal)
+        random = _random_given(u, config, 1.0 if best_entry is None else best_entry.dn)
+    best = None if random else procedures.best(space, goal)
+    if best is None:
+        if random:
+            procedures.index_if_due(space)
         return random_procedure(rng, memory, config.procedure_arity), "random"
     spaces = best.spaces
     metric = memory.metric(space)

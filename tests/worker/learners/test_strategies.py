@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import numpy as np
+from hypothesis import example, given, settings
+from hypothesis import strategies as st
 
 from tests.helpers.memories import add_entry, new_memory, policy_of
 from worker.learners.config import LearnerConfig
@@ -10,6 +12,7 @@ from worker.learners.strategies import (
     ProcedureDraft,
     explores_randomly,
     optimize_policy,
+    optimize_procedure,
     random_procedure,
     refine,
 )
@@ -116,3 +119,74 @@ def test_procedure_random_or_local_reads_the_best_entry_not_the_best_procedure()
     kinds = [optimize_procedure(rng, config, memory, procedures, 3, T1)[1] for _ in range(400)]
     local = kinds.count("local") / len(kinds)
     assert 0.85 < local < 0.95  # min(1, 0.1 + 9 * 0) = 0.1 random
+
+
+def _indexes(learner) -> list[tuple[int, int, int]]:
+    """Every index's rebuild state: how many rebuilds, when the next is due, what it covers."""
+    out = []
+    for store in learner.memory_._stores:
+        out.append(store.index)
+    for store in learner.procedures_._stores:
+        out += [store.by_size, store.by_tuple]
+    return [(ix.rebuilds, ix._sync_at, ix._n_indexed) for ix in out]
+
+
+def _run(algorithm: str, seed: int, n: int, learner: dict, reference: bool):
+    """``n`` iterations' digest, generator state and indexes' rebuild states, with the
+    optimizations of the strategies module or of the reference (the first implementation)."""
+    from unittest import mock
+
+    from tests.helpers import strategies_reference as ref
+    from worker.learners import algorithms, make_learner
+    from worker.protocol import EpisodeBatch
+    from worker.settings import RunSettings
+
+    settings = RunSettings.model_validate(
+        {"algorithm": algorithm, "seed": seed, "iterations": n, "learner": learner}
+    )
+    with (
+        mock.patch.object(
+            algorithms, "optimize_policy", ref.optimize_policy if reference else optimize_policy
+        ),
+        mock.patch.object(
+            algorithms,
+            "optimize_procedure",
+            ref.optimize_procedure if reference else optimize_procedure,
+        ),
+    ):
+        run = make_learner(settings)
+        records = run.run(n)
+    digest = EpisodeBatch.from_records(records, record_fields=run.fields_).digest()
+    return digest, run.rng_.bit_generator.state, _indexes(run)
+
+
+@settings(max_examples=12, deadline=None)
+@given(
+    st.sampled_from(["IM-PB", "SAGG-RIAC"]),
+    st.integers(0, 2**16),
+    st.integers(150, 700),
+    st.sampled_from([0.0, 0.1, 0.4, 1.0]),
+    st.sampled_from([0.0, 2.0, 9.0]),
+    st.sampled_from([1, 2]),
+)
+# Every draw random: no best procedure searched, and enough procedures for its index's rebuilds.
+@example("IM-PB", 0, 900, 1.0, 9.0, 1)
+def test_the_searches_left_out_change_nothing(algorithm, seed, n, base, slope, depth) -> None:
+    """A search whose answer the random-or-local draw leaves unread is not made, the index
+    rebuilt where it would have been: the same run as the reference's, record for record, with
+    the same draws and the same rebuilds of every index."""
+    learner = {"explore_base": base, "explore_slope": slope}
+    if algorithm == "IM-PB":
+        learner["procedure_depth"] = depth
+    assert _run(algorithm, seed, n, learner, False) == _run(algorithm, seed, n, learner, True)
+
+
+def test_a_draw_random_whatever_dstar_makes_no_search() -> None:
+    from unittest import mock
+
+    memory = new_memory()
+    add_entry(memory, policy_of(0.1, 1), 3, T1)
+    config = LearnerConfig(explore_base=1.0)
+    with mock.patch.object(memory, "best", side_effect=AssertionError("searched")):
+        _, exploration = optimize_policy(np.random.default_rng(0), config, memory, 3, T1)
+    assert exploration == "random"
