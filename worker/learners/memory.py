@@ -303,23 +303,26 @@ class EpisodicMemory:
         ``(dn ascending, positions)``."""
         return self._stores[i].index.knn_raw(goal, k, size)
 
+    # The gathers below index with ``take``, a copy as fancy indexing makes, at a fraction of its
+    # cost for a few rows. Positions are read from the filled rows' views (one out of range
+    # raises); the primitives' arrays are read whole, at the rows those entries refer to.
+
     def policies(self, i: int, positions: np.ndarray, size: int) -> np.ndarray:
-        """Policies of entries of one size, stacked ``(m, size, P)``."""
-        starts: np.ndarray = self._stores[i].starts.view[positions]
-        rows: np.ndarray = self._primitives.view[
-            self._prim_ids.view[starts[:, None] + np.arange(size)]
-        ]
+        """Policies of entries of one size, stacked ``(m, size, P)`` (a new array)."""
+        starts = self._stores[i].starts.view.take(positions)
+        ids = self._prim_ids.data.take(starts[:, None] + np.arange(size))
+        rows: np.ndarray = self._primitives.data.take(ids, axis=0)
         return rows
 
     def _entry_ids(self, i: int, position: int) -> np.ndarray:
         store = self._stores[i]
-        a = int(store.starts.view[position])
-        ids: np.ndarray = self._prim_ids.view[a : a + int(store.sizes.view[position])]
+        a = store.starts.view.item(position)
+        ids: np.ndarray = self._prim_ids.data[a : a + store.sizes.view.item(position)]
         return ids
 
     def policy(self, i: int, position: int) -> np.ndarray:
         """The policy of one entry ``(size, P)`` (a new array)."""
-        rows: np.ndarray = self._primitives.view[self._entry_ids(i, position)]
+        rows: np.ndarray = self._primitives.data.take(self._entry_ids(i, position), axis=0)
         return rows
 
     def chain(self, parts: Sequence[tuple[int, int]]) -> np.ndarray:
@@ -328,14 +331,22 @@ class EpisodicMemory:
         The next ``add`` of this very array (a refined procedure executed) stores it as
         references to those entries' primitives, not as copies. The array is read-only so that
         it stays what it refers to."""
-        ids = np.concatenate([self._entry_ids(i, j) for i, j in parts])
-        policy: np.ndarray = self._primitives.view[ids]
+        rows: list[int] = []  # the entries' rows of _prim_ids, in order
+        stores = self._stores
+        for i, j in parts:
+            store = stores[i]
+            a = store.starts.view.item(j)
+            rows += range(a, a + store.sizes.view.item(j))
+        ids = self._prim_ids.data.take(rows)
+        policy: np.ndarray = self._primitives.data.take(ids, axis=0)
         policy.flags.writeable = False
         self._chained = (policy, ids)
         return policy
 
     def outcomes_at(self, i: int, positions: np.ndarray | int) -> np.ndarray:
-        rows: np.ndarray = self._stores[i].raw.view[positions]
+        """Raw outcomes of entries of space ``i``: one ``(dim,)`` or stacked ``(m, dim)``; a new
+        array."""
+        rows: np.ndarray = self._stores[i].raw.view.take(positions, axis=0)
         return rows
 
     # -- batched queries for the evaluation (exact) -----------------------------------------------

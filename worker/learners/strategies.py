@@ -22,7 +22,7 @@ Choices where the spec is silent or would fail:
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -33,10 +33,10 @@ from worker.learners.procedural_memory import ProceduralMemory
 from worker.learners.regression import perturbed_prediction
 
 
-@dataclass(frozen=True)
-class ProcedureDraft:
+class ProcedureDraft(NamedTuple):
     """Subtasks (raw units) in spaces, before refinement: the paper's pair, or
-    ``procedure_arity`` of them."""
+    ``procedure_arity`` of them (a named tuple, as ``Refined``: made every procedure
+    iteration, a third of a frozen dataclass's cost)."""
 
     spaces: tuple[int, ...]
     targets: tuple[np.ndarray, ...]
@@ -58,8 +58,7 @@ class ProcedureDraft:
         return self.targets[1]
 
 
-@dataclass(frozen=True)
-class Refined:
+class Refined(NamedTuple):
     """A procedure after refinement: the policy to execute and, per subtask reached, the chosen
     entry's outcome (``refined``) and the stored procedure that reached it (``via``, -1 for a
     policy). ``complete`` is False when the first subtask left no room for the others: then
@@ -122,8 +121,7 @@ def _random_whatever_dstar(u: float, config: LearnerConfig) -> bool:
     return u < config.explore_base
 
 
-@dataclass(frozen=True)
-class _Tree:
+class _Tree(NamedTuple):
     """A refined procedure before it is chained: its entries, in execution order."""
 
     parts: list[tuple[int, int]]  # (space, position) of each entry chained
@@ -159,7 +157,7 @@ def refine(
         )
     pos = only.position
     policy = memory.chain([(a, pos)])
-    return Refined(policy, (memory.outcomes_at(a, pos).copy(),), (-1,), 1, False)
+    return Refined(policy, (memory.outcomes_at(a, pos),), (-1,), 1, False)
 
 
 def _refine(
@@ -172,14 +170,19 @@ def _refine(
 ) -> _Tree | None:
     """The subtasks refined within ``cap`` primitives; None when the first leaves no room for
     the others (a later one always fits: each earlier one left room for it)."""
-    mins = [memory.min_size(s) for s in spaces]
+    k = len(spaces)
+    # later[j]: the least room the subtasks after j need, the sum of their smallest sizes.
+    later = [0] * k
+    for j in range(k - 1, 0, -1):
+        later[j - 1] = later[j] + memory.min_size(spaces[j])
     parts: list[tuple[int, int]] = []
     refined: list[np.ndarray] = []
     via: list[int] = []
     used, levels = 0, 1
-    for j, (space, target) in enumerate(zip(spaces, targets, strict=True)):
-        budget = cap - used - sum(mins[j + 1 :])
-        best = memory.best(space, target, max_size=budget)
+    for j in range(k):
+        space = spaces[j]
+        budget = cap - used - later[j]
+        best = memory.best(space, targets[j], max_size=budget)
         if best is None:
             if j == 0:
                 return None
@@ -187,10 +190,11 @@ def _refine(
                 f"refine: no entry of space {space} fits after {used} primitives of spaces "
                 f"{list(spaces[:j])}"
             )
-        piece, size, by = [(space, best.position)], best.size, -1
+        position = best.position
+        by = -1
         if depth > 1:
             assert procedures is not None
-            pid = memory.origin(space, best.position)
+            pid = memory.origin(space, position)
             if pid >= 0:
                 sub = _refine(
                     memory,
@@ -201,11 +205,14 @@ def _refine(
                     depth - 1,
                 )
                 if sub is not None:
-                    piece, size, by = sub.parts, sub.size, pid
+                    parts += sub.parts
+                    used += sub.size
+                    by = pid
                     levels = max(levels, sub.depth + 1)
-        parts += piece
-        used += size
-        refined.append(memory.outcomes_at(space, best.position).copy())
+        if by < 0:
+            parts.append((space, position))
+            used += best.size
+        refined.append(memory.outcomes_at(space, position))
         via.append(by)
     return _Tree(parts, used, tuple(refined), tuple(via), levels)
 

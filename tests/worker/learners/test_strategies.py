@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
@@ -190,3 +191,43 @@ def test_a_draw_random_whatever_dstar_makes_no_search() -> None:
     with mock.patch.object(memory, "best", side_effect=AssertionError("searched")):
         _, exploration = optimize_policy(np.random.default_rng(0), config, memory, 3, T1)
     assert exploration == "random"
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    st.integers(0, 2**16),
+    st.integers(20, 400),
+    st.sampled_from([(1, 2), (2, 2), (1, 3), (3, 4)]),
+    st.sampled_from([2, 3, 6, 10]),
+)
+def test_the_refinement_is_the_reference_one(seed, n, shape, cap) -> None:
+    """``refine`` against the first implementation, on memories a run filled (nested and wider
+    procedures included), for drafts of random subtasks under caps tight and loose: the same
+    policy, refined subtasks, sub-procedures and depth, bit for bit, or the same error."""
+    from tests.helpers import strategies_reference as ref
+    from worker.errors import LearnerStateError
+    from worker.learners import make_learner
+    from worker.settings import RunSettings
+
+    depth, arity = shape
+    learner = {"procedure_depth": depth, "procedure_arity": arity}
+    settings_ = RunSettings.model_validate(
+        {"algorithm": "IM-PB", "seed": seed, "iterations": n, "learner": learner}
+    )
+    run = make_learner(settings_)
+    run.run(n)
+    config = run.config_.model_copy(update={"max_policy_size": max(cap, arity)})
+    rng = np.random.default_rng(seed)
+    for _ in range(20):
+        draft = random_procedure(rng, run.memory_, arity)
+        try:
+            want = ref.refine(run.memory_, config, draft, run.procedures_)
+        except LearnerStateError as e:
+            with pytest.raises(LearnerStateError, match=str(e)):
+                refine(run.memory_, config, draft, run.procedures_)
+            continue
+        got = refine(run.memory_, config, draft, run.procedures_)
+        assert got.policy.tobytes() == want.policy.tobytes()
+        assert got.policy.shape == want.policy.shape
+        assert [r.tobytes() for r in got.refined] == [r.tobytes() for r in want.refined]
+        assert (got.via, got.depth, got.complete) == (want.via, want.depth, want.complete)
