@@ -45,7 +45,7 @@ versions.
 """
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, init=False)
 class ProcedureRecord:
     """A procedure as executed: its two spaces, the subtasks drawn or optimized (``target_*``)
     and the subtasks after refinement (``refined_*``: the outcomes of the two chosen entries)."""
@@ -57,8 +57,26 @@ class ProcedureRecord:
     refined_a: tuple[float, ...]
     refined_b: tuple[float, ...]
 
+    def __init__(
+        self,
+        space_a: int,
+        space_b: int,
+        target_a: tuple[float, ...],
+        target_b: tuple[float, ...],
+        refined_a: tuple[float, ...],
+        refined_b: tuple[float, ...],
+    ) -> None:
+        # The instance's dict written directly (see EpisodeRecord.__init__).
+        d = self.__dict__
+        d["space_a"] = space_a
+        d["space_b"] = space_b
+        d["target_a"] = target_a
+        d["target_b"] = target_b
+        d["refined_a"] = refined_a
+        d["refined_b"] = refined_b
 
-@dataclass(frozen=True)
+
+@dataclass(frozen=True, init=False)
 class EpisodeRecord:
     """One iteration of a learner: what it chose, what it executed, what each primitive reached.
 
@@ -79,6 +97,34 @@ class EpisodeRecord:
     policy: np.ndarray
     outcomes: np.ndarray
     fields: Mapping[str, np.ndarray | tuple[Any, ...] | float | int] = field(default_factory=dict)
+
+    def __init__(
+        self,
+        iteration: int,
+        strategy: Strategy,
+        mode: int | None,
+        goal_space: int | None,
+        goal: tuple[float, ...] | None,
+        exploration: Exploration | None,
+        procedure: ProcedureRecord | None,
+        policy: np.ndarray,
+        outcomes: np.ndarray,
+        fields: Mapping[str, np.ndarray | tuple[Any, ...] | float | int] | None = None,
+    ) -> None:
+        # The fields written into the instance's dict directly: a frozen dataclass's generated
+        # __init__ sets each through object.__setattr__, at twice the cost, and a learner makes
+        # a record every iteration. Still frozen: attributes cannot be set after.
+        d = self.__dict__
+        d["iteration"] = iteration
+        d["strategy"] = strategy
+        d["mode"] = mode
+        d["goal_space"] = goal_space
+        d["goal"] = goal
+        d["exploration"] = exploration
+        d["procedure"] = procedure
+        d["policy"] = policy
+        d["outcomes"] = outcomes
+        d["fields"] = {} if fields is None else fields
 
     @property
     def size(self) -> int:

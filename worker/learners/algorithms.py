@@ -63,7 +63,7 @@ from worker.settings import RunSettings, run_shape
 from worker.world import Execution, World
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, init=False)
 class Plan:
     """What the algorithm decided for one iteration, before execution."""
 
@@ -77,6 +77,30 @@ class Plan:
     draft: ProcedureDraft | None = None
     refined: Refined | None = None
 
+    def __init__(
+        self,
+        policy: np.ndarray,
+        strategy: Strategy,
+        mode: int | None = None,
+        goal_space: int | None = None,
+        goal: np.ndarray | None = None,
+        goal_normalized: np.ndarray | None = None,
+        exploration: str | None = None,
+        draft: ProcedureDraft | None = None,
+        refined: Refined | None = None,
+    ) -> None:
+        # Written into the instance's dict directly, as EpisodeRecord's (a plan an iteration).
+        d = self.__dict__
+        d["policy"] = policy
+        d["strategy"] = strategy
+        d["mode"] = mode
+        d["goal_space"] = goal_space
+        d["goal"] = goal
+        d["goal_normalized"] = goal_normalized
+        d["exploration"] = exploration
+        d["draft"] = draft
+        d["refined"] = refined
+
     def record(
         self,
         iteration: int,
@@ -85,27 +109,29 @@ class Plan:
     ) -> EpisodeRecord:
         """The iteration's record; ``fields``: the learner's procedure record fields."""
         procedure = None
-        if self.draft is not None and self.refined is not None:
-            d, r = self.draft, self.refined
+        d, r = self.draft, self.refined
+        if d is not None and r is not None:
+            spaces, targets, refined = d.spaces, d.targets, r.refined
             procedure = ProcedureRecord(
-                d.space_a,
-                d.space_b,
-                tuple(d.target_a.tolist()),
-                tuple(d.target_b.tolist()),
-                tuple(r.refined_a.tolist()),
-                tuple(r.refined_b.tolist()),
+                spaces[0],
+                spaces[1],
+                tuple(targets[0].tolist()),
+                tuple(targets[1].tolist()),
+                tuple(refined[0].tolist()),
+                tuple(refined[1].tolist()) if len(refined) > 1 else (),  # Refined.refined_b
             )
+        goal = self.goal
         return EpisodeRecord(
-            iteration=iteration,
-            strategy=self.strategy,
-            mode=self.mode,
-            goal_space=self.goal_space,
-            goal=None if self.goal is None else tuple(self.goal.tolist()),
-            exploration=self.exploration,  # type: ignore[arg-type]
-            procedure=procedure,
-            policy=self.policy,
-            outcomes=outcomes,
-            fields=self._field_values(fields) if fields else {},
+            iteration,
+            self.strategy,
+            self.mode,
+            self.goal_space,
+            None if goal is None else tuple(goal.tolist()),
+            self.exploration,  # type: ignore[arg-type]
+            procedure,
+            self.policy,
+            outcomes,
+            self._field_values(fields) if fields else {},
         )
 
     def _field_values(self, fields: tuple[RecordField, ...]) -> dict[str, np.ndarray]:
