@@ -343,6 +343,14 @@ class EpisodicMemory:
         self._chained = (policy, ids)
         return policy
 
+    def entry_arrays(self, i: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Space ``i``'s raw outcomes and entries' starts, the policies' primitive ids and the
+        primitives: the buffers whole (their rows past the filled ones too), for a compiled
+        reader of entries at positions in range (``regression.gathered_prediction``). Valid
+        until the next ``add``."""
+        store = self._stores[i]
+        return store.raw.data, store.starts.data, self._prim_ids.data, self._primitives.data
+
     def outcomes_at(self, i: int, positions: np.ndarray | int) -> np.ndarray:
         """Raw outcomes of entries of space ``i``: one ``(dim,)`` or stacked ``(m, dim)``; a new
         array."""

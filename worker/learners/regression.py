@@ -75,6 +75,88 @@ def perturbed_prediction(
     return out
 
 
+def gathered_prediction(
+    goal: np.ndarray,
+    points: np.ndarray,
+    starts: np.ndarray,
+    prim_ids: np.ndarray,
+    primitives: np.ndarray,
+    positions: np.ndarray,
+    size: int,
+    lo: np.ndarray,
+    width: np.ndarray,
+    distances: np.ndarray,
+    noise: np.ndarray,
+    low: float,
+    high: float,
+    *,
+    ridge: float = 1e-3,
+    floor: float = 1e-12,
+) -> np.ndarray:
+    """``perturbed_prediction`` of the policy entries at ``positions`` (of one ``size``),
+    gathered in the call: ``x`` their raw outcomes ``points[positions]``, ``y`` their policies
+    flattened, ``primitives[prim_ids[starts[p] + k]]`` for ``k < size``
+    (``EpisodicMemory.entry_arrays``; as ``outcomes_at`` and ``policies`` gather them). The same
+    bits as that call on those gathers, without making them in numpy first (a local policy
+    optimization's most costly glue). Returns ``(size * P,)``."""
+    out = np.empty(size * primitives.shape[1])
+    _predict_gathered(
+        goal,
+        points,
+        starts,
+        prim_ids,
+        primitives,
+        positions,
+        size,
+        lo,
+        width,
+        distances,
+        float(ridge),
+        float(floor),
+        noise,
+        low,
+        high,
+        out,
+    )
+    return out
+
+
+@njit(cache=True)
+def _predict_gathered(
+    goal: np.ndarray,
+    points: np.ndarray,
+    starts: np.ndarray,
+    prim_ids: np.ndarray,
+    primitives: np.ndarray,
+    positions: np.ndarray,
+    size: int,
+    lo: np.ndarray,
+    width: np.ndarray,
+    distances: np.ndarray,
+    ridge: float,
+    floor: float,
+    noise: np.ndarray,
+    low: float,
+    high: float,
+    out: np.ndarray,
+) -> None:
+    m = positions.shape[0]
+    d = points.shape[1]
+    P = primitives.shape[1]
+    x = np.empty((m, d))
+    y = np.empty((m, size * P))
+    for j in range(m):
+        p = positions[j]
+        for a in range(d):
+            x[j, a] = points[p, a]
+        first = starts[p]
+        for k in range(size):
+            row = prim_ids[first + k]
+            for c in range(P):
+                y[j, k * P + c] = primitives[row, c]
+    _predict_perturbed(goal, x, lo, width, y, distances, ridge, floor, noise, low, high, out)
+
+
 @njit(cache=True)
 def _predict_perturbed(
     goal: np.ndarray,
@@ -155,7 +237,7 @@ def _predict(
 
 
 def warm() -> None:
-    """Compile (or load from numba's cache) the fit, as the policy optimization calls it."""
+    """Compile (or load from numba's cache) the fits, as the optimizations call them."""
     rng = np.random.default_rng(0)
     local_linear_regression(rng.random(2), rng.random((5, 2)), rng.random((5, 3)), np.arange(5.0))
     perturbed_prediction(
@@ -167,5 +249,20 @@ def warm() -> None:
         np.arange(5.0),
         rng.random(3),
         0.0,
+        1.0,
+    )
+    gathered_prediction(
+        rng.random(2),
+        rng.random((6, 2)),
+        np.arange(6, dtype=np.int32),
+        np.arange(8, dtype=np.int32),
+        rng.random((8, 3)),
+        np.arange(5, dtype=np.int64),
+        2,
+        np.zeros(2),
+        np.ones(2),
+        np.arange(5.0),
+        rng.random(6),
+        -1.0,
         1.0,
     )

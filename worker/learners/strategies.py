@@ -30,7 +30,7 @@ from worker.errors import LearnerStateError
 from worker.learners.config import LearnerConfig
 from worker.learners.memory import EpisodicMemory
 from worker.learners.procedural_memory import ProceduralMemory
-from worker.learners.regression import perturbed_prediction
+from worker.learners.regression import gathered_prediction, perturbed_prediction
 
 
 class ProcedureDraft(NamedTuple):
@@ -251,12 +251,18 @@ def optimize_policy(
     if m < metric.dim + 1:
         y = memory.policy(space, best.position).ravel() + noise
         return np.minimum(np.maximum(y, -1.0), 1.0).reshape(size, P), "local"  # np.clip's bits
-    y = perturbed_prediction(
+    # x: the candidates' raw outcomes, y: their policies, gathered by the fit's call.
+    points, starts, prim_ids, primitives = memory.entry_arrays(space)
+    y = gathered_prediction(
         goal,
-        memory.outcomes_at(space, positions),
+        points,
+        starts,
+        prim_ids,
+        primitives,
+        positions,
+        size,
         metric.lo,
         metric.width,
-        memory.policies(space, positions, size).reshape(m, size * P),
         dists,
         noise,
         -1.0,

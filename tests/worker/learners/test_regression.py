@@ -7,7 +7,11 @@ import numpy as np
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from worker.learners.regression import local_linear_regression, perturbed_prediction
+from worker.learners.regression import (
+    gathered_prediction,
+    local_linear_regression,
+    perturbed_prediction,
+)
 
 
 def test_recovers_an_exactly_linear_map():
@@ -155,4 +159,52 @@ def test_the_perturbed_prediction_is_the_numpy_steps_around_the_fit(d, m, q, see
         high,
     )
     got = perturbed_prediction(goal, x, lo, width, y, dist, noise, low, high, ridge=ridge)
+    assert got.tobytes() == want.tobytes()
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    st.integers(1, 4),  # outcome dimension
+    st.integers(1, 12),  # neighbours
+    st.integers(1, 5),  # the entries' size
+    st.integers(1, 13),  # a primitive's parameters
+    st.integers(0, 2**32 - 1),
+    st.sampled_from([0.0, 1e-3]),
+)
+def test_the_gathered_prediction_is_the_perturbed_one_of_the_gathers(d, m, size, P, seed, ridge):
+    """``gathered_prediction`` against ``perturbed_prediction`` of the same entries gathered in
+    numpy first (their raw outcomes, their policies flattened), bit for bit."""
+    rng = np.random.default_rng(seed)
+    n, rows = 3 * m + 2, 40
+    lo = rng.uniform(-1.0, 0.0, d)
+    width = rng.uniform(0.5, 2.0, d)
+    points = lo + rng.random((n + 5, d)) * width  # rows past n: a buffer's room
+    primitives = rng.uniform(-1.0, 1.0, (rows, P))
+    prim_ids = rng.integers(0, rows, 4 * n + size).astype(np.int32)
+    starts = rng.integers(0, 3 * n, n + 5).astype(np.int32)
+    positions = rng.choice(n, m, replace=False).astype(np.int64)
+    goal = lo + rng.random(d) * width
+    dist = np.sort(rng.random(m))
+    noise = rng.normal(0.0, 0.3, size * P)
+    gathered_ids = prim_ids[starts[positions][:, None] + np.arange(size)]
+    y = primitives[gathered_ids].reshape(m, size * P)
+    want = perturbed_prediction(
+        goal, points[positions], lo, width, y, dist, noise, -1.0, 1.0, ridge=ridge
+    )
+    got = gathered_prediction(
+        goal,
+        points,
+        starts,
+        prim_ids,
+        primitives,
+        positions,
+        size,
+        lo,
+        width,
+        dist,
+        noise,
+        -1.0,
+        1.0,
+        ridge=ridge,
+    )
     assert got.tobytes() == want.tobytes()

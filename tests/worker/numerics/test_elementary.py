@@ -105,7 +105,7 @@ analysis.best_sizes(rng.random((40, 3)), rng.integers(1, 5, 40), SPACES[0], 1.2,
 fma = re.compile(r"\bv?f(n)?m(add|sub)(\d+)?[sp]d\b")
 kernels = [_predict, kinematics._rollout, elementary._exp_into, elementary._sincos_into,
            symmetric_solve.cholesky_last_row, symmetric_solve.pseudo_inverse_last_row,
-           regression._predict_perturbed, attained._attained]
+           regression._predict_perturbed, regression._predict_gathered, attained._attained]
 CPUDispatcher = numba.core.registry.CPUDispatcher
 kernels += [
     v
