@@ -76,6 +76,7 @@ _PIO2_2T = 2.02226624879595063154e-21
 _PIO2_3 = 2.02226624871116645580e-21  # third 33 bits
 _PIO2_3T = 8.47842766036889956997e-32
 _PIO4 = _from_bits(0x3FE921FC00000000)  # fdlibm: high word <= 0x3fe921fb, |x| ~<= pi/4
+_TWO_M16 = 2.0**-16
 
 
 @njit(cache=True)
@@ -152,19 +153,23 @@ def sincos(x: float) -> tuple[float, float]:
     r = ax - fn * _PIO2_1
     w = fn * _PIO2_1T  # first round: good to 85 bits
     y0 = r - w
-    j = math.frexp(ax)[1]
-    if j - math.frexp(y0)[1] > 16:  # cancellation: second round, good to 118 bits
-        t = r
-        w = fn * _PIO2_2
-        r = t - w
-        w = fn * _PIO2_2T - ((t - r) - w)
-        y0 = r - w
-        if j - math.frexp(y0)[1] > 49:  # third round, 151 bits: covers every case
+    # fdlibm compares exponents (frexp, a library call each): ``j - e(y0) > 16``. It cannot hold
+    # when ``|y0| >= ax * 2**-16`` (``ax < 2**j``, so then ``|y0| >= 2**(j - 17)``, whose
+    # exponent is at least ``j - 16``; the product is exact), the common case, tested first.
+    if abs(y0) < ax * _TWO_M16:
+        j = math.frexp(ax)[1]
+        if j - math.frexp(y0)[1] > 16:  # cancellation: second round, good to 118 bits
             t = r
-            w = fn * _PIO2_3
+            w = fn * _PIO2_2
             r = t - w
-            w = fn * _PIO2_3T - ((t - r) - w)
+            w = fn * _PIO2_2T - ((t - r) - w)
             y0 = r - w
+            if j - math.frexp(y0)[1] > 49:  # third round, 151 bits: covers every case
+                t = r
+                w = fn * _PIO2_3
+                r = t - w
+                w = fn * _PIO2_3T - ((t - r) - w)
+                y0 = r - w
     y1 = (r - y0) - w
     quadrant = int(fn - 4.0 * math.floor(fn * 0.25))  # fn mod 4, exact
     if x < 0.0:
