@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cached_property
+from typing import Any
 
 import numpy as np
 from numba import njit
@@ -51,7 +52,7 @@ class Trajectory:
         }
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, init=False)
 class Execution:
     """The ``n`` outcome records of a policy of ``n`` primitives.
 
@@ -62,6 +63,16 @@ class Execution:
     outcomes: np.ndarray  # (n, TOTAL_DIM)
     reached: np.ndarray  # (n, N_SPACES) bool
     trajectory: Trajectory | None = None
+
+    def __init__(
+        self, outcomes: np.ndarray, reached: np.ndarray, trajectory: Trajectory | None = None
+    ) -> None:
+        # Written into the instance's dict directly: the generated __init__ of a frozen
+        # dataclass sets each field through object.__setattr__, and every iteration executes.
+        d = self.__dict__
+        d["outcomes"] = outcomes
+        d["reached"] = reached
+        d["trajectory"] = trajectory
 
 
 class World:
@@ -88,6 +99,15 @@ class World:
     def _contacts(self) -> Contacts:
         return Contacts(self.config, self.reset_tip)
 
+    @cached_property
+    def _primitive_size(self) -> int:
+        return self.config.primitive_size
+
+    @cached_property
+    def _records_args(self) -> tuple[Any, int, Any]:
+        """``_records``' arguments after the policy (the configuration's, made once)."""
+        return (self._kinematics.kernel_args, self.config.steps, self._contacts.kernel_args)
+
     def execute(self, policy: object, trajectory: bool = False) -> Execution:
         """Execute a complex policy (``n x 13`` or flat ``13 n``, values in ``[-1, 1]``).
 
@@ -102,16 +122,13 @@ class World:
                 and policy.dtype == np.float64
                 and policy.ndim == 2
                 and policy.shape[0]
-                and policy.shape[1] == cfg.primitive_size
+                and policy.shape[1] == self._primitive_size
             ):
                 policy = as_policy(policy, cfg)
-            outcomes, reached, status = _records(
-                np.ascontiguousarray(policy),
-                self._kinematics.kernel_args,
-                cfg.steps,
-                self._contacts.kernel_args,
-                _SPACE_DIM,
-            )
+            if not policy.flags.c_contiguous:
+                policy = np.ascontiguousarray(policy)
+            kinematics, steps, contacts = self._records_args
+            outcomes, reached, status = _records(policy, kinematics, steps, contacts, _SPACE_DIM)
             if status != _CLEAN:
                 if status == _OUT_OF_RANGE:
                     as_policy(policy, cfg)  # raises, naming the value

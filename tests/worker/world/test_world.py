@@ -156,3 +156,25 @@ def test_the_compiled_records_are_the_step_by_step_path_s(policy, heights):
     assert fast.outcomes.tobytes() == full.outcomes.tobytes()
     assert fast.reached.dtype == full.reached.dtype and np.array_equal(fast.reached, full.reached)
     assert fast.trajectory is None
+
+
+@settings(max_examples=40, deadline=None)
+@given(arrays(float, st.tuples(st.integers(1, 6), st.just(26)), elements=st.floats(-1, 1)))
+def test_a_strided_or_read_only_policy_executes_as_its_contiguous_copy(wide):
+    """The execution reads a policy that is not C-contiguous (a column slice, a transpose's
+    transpose) or not writeable as the contiguous copy of it, bit for bit; an ``Execution`` is
+    still a frozen dataclass."""
+    import dataclasses
+
+    world = World()
+    strided = wide[:, ::2]
+    fortran = np.asfortranarray(wide[:, :13])
+    frozen = wide[:, 13:].copy()
+    frozen.flags.writeable = False
+    for policy in (strided, fortran, frozen):
+        got, want = world.execute(policy), world.execute(np.array(policy, order="C"))
+        assert got.outcomes.tobytes() == want.outcomes.tobytes()
+        assert np.array_equal(got.reached, want.reached) and got.trajectory is None
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        got.outcomes = want.outcomes  # type: ignore[misc]
+    assert [f.name for f in dataclasses.fields(got)] == ["outcomes", "reached", "trajectory"]
