@@ -347,22 +347,28 @@ class _GoalDriven(Learner):
     def _plan(self) -> Plan:
         assert self.interest_ is not None
         choice = self.interest_.choose(self.rng_)
-        space = choice.space
-        goal = self.memory_.metric(space).denormalize(choice.goal)
-        fields: dict[str, Any] = {
-            "mode": choice.mode,
-            "goal_space": space,
-            "goal": goal,
-            "goal_normalized": choice.goal,
-        }
+        space, mode, normalized = choice.space, choice.mode, choice.goal
+        goal = self.memory_.metric(space).denormalize(normalized)
         strategy = self.strategies[choice.strategy]
+        # Plans made with positional fields: no keyword dict built and unpacked an iteration.
         if strategy == "procedure" and self.memory_.reached_spaces():
             draft, exploration = optimize_procedure(
                 self.rng_, self.config_, self.memory_, self.procedures_, space, goal
             )
-            return self._procedure_plan(draft, exploration=exploration, **fields)
+            refined = refine(self.memory_, self.config_, draft, self.procedures_)
+            return Plan(
+                refined.policy,
+                "procedure",
+                mode,
+                space,
+                goal,
+                normalized,
+                exploration,
+                draft,
+                refined,
+            )
         policy, exploration = optimize_policy(self.rng_, self.config_, self.memory_, space, goal)
-        return Plan(policy, "policy", exploration=exploration, **fields)
+        return Plan(policy, "policy", mode, space, goal, normalized, exploration)
 
 
 class SaggRiac(_GoalDriven):

@@ -30,7 +30,12 @@ def credited(
     if credit == "final":
         final = outcomes[-1]
         last = reached[-1].tolist()
-        return [(i, final[s.slice]) for i, s in enumerate(spaces) if last[i]]
+        # ``final[s.slice]``, without the two properties' calls (every iteration, each space).
+        return [
+            (i, final[s.offset : s.offset + len(s.components)])
+            for i, s in enumerate(spaces)
+            if last[i]
+        ]
     out: list[tuple[int, np.ndarray]] = []
     for i in np.flatnonzero(reached.any(axis=0)).tolist():
         values = outcomes[reached[:, i], spaces[i].slice]
