@@ -111,6 +111,7 @@ class Contacts:
             trace.character,
             trace.outcomes,
             trace.reached,
+            True,
         )
         return trace
 
@@ -140,8 +141,8 @@ def walk_records(
     floor: float,
     break_press: float,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """``Contacts.simulate``'s records only, ``(outcomes, reached)``: the step arrays are the
-    walk's scratch here, allocated as ``simulate`` allocates them (a learner reads no step)."""
+    """``Contacts.simulate``'s records only, ``(outcomes, reached)``: the walk writes no step's
+    state (a learner reads none), so its step arrays are empty."""
     S = tips.shape[0]
     n = S // T
     outcomes = np.full((n, TOTAL_DIM), np.nan)
@@ -159,17 +160,18 @@ def walk_records(
         floor,
         break_press,
         _OFFSETS,
-        np.zeros(S, dtype=np.int8),
-        np.empty((S, 3)),
-        np.empty(S, dtype=np.bool_),
-        np.empty(S, dtype=np.bool_),
-        np.full((S, 4), np.nan),
-        np.zeros(S, dtype=np.bool_),
-        np.empty((2, S, 3)),
+        np.empty(0, dtype=np.int8),
+        np.empty((0, 3)),
+        np.empty(0, dtype=np.bool_),
+        np.empty(0, dtype=np.bool_),
+        np.empty((0, 4)),
+        np.empty(0, dtype=np.bool_),
+        np.empty((2, 0, 3)),
         np.zeros((2, n), dtype=np.bool_),
         np.empty((n, 2)),
         outcomes,
         reached,
+        False,
     )
     return outcomes, reached
 
@@ -212,8 +214,11 @@ def _walk(
     out_character: np.ndarray,
     outcomes: np.ndarray,
     reached: np.ndarray,
+    steps: bool,
 ) -> None:
-    """The step loop, literally (docs/model.md, "Contacts" and "Outcome spaces")."""
+    """The step loop, literally (docs/model.md, "Contacts" and "Outcome spaces"). With ``steps``
+    each step's state is written to the ``out_*`` step arrays (``(S, ...)``); without, those
+    are never written (nor read: the walk's state is in its locals), and may be empty."""
     S = tips.shape[0]
     n = S // T
     pen = pen_rest.copy()
@@ -288,14 +293,15 @@ def _walk(
                 ever_moved[j] = True
             if not drew:
                 in_progress = False
-            out_hand[s] = hand
-            out_pen[s, :] = pen
-            out_functional[s] = functional
-            out_held_ever[s] = held_ever
-            if has_line:
-                out_line[s, :] = line
-            out_drawing[s] = drew
-            out_handles[:, s, :] = handle
+            if steps:
+                out_hand[s] = hand
+                out_pen[s, :] = pen
+                out_functional[s] = functional
+                out_held_ever[s] = held_ever
+                if has_line:
+                    out_line[s, :] = line
+                out_drawing[s] = drew
+                out_handles[:, s, :] = handle
             px, py, pz = x, y, z
         # 3. End of the primitive: the character, then the record.
         if out_moved[0, k]:
