@@ -251,6 +251,12 @@ class EpisodicMemory:
     def metric(self, i: int) -> Metric:
         return self._stores[i].metric
 
+    def index_if_due(self, i: int) -> None:
+        """Rebuild space ``i``'s index if a query of it would now: what a caller skipping a
+        query whose answer it does not need does instead, since the rebuild schedule decides
+        the tie order of later queries (``GroupedIndex.sync``)."""
+        self._stores[i].index.sync()
+
     def origin(self, i: int, position: int) -> int:
         """The procedure whose whole execution entry ``position`` of space ``i`` is, -1 if
         none (a memory keeping origins)."""
@@ -297,23 +303,26 @@ class EpisodicMemory:
         ``(dn ascending, positions)``."""
         return self._stores[i].index.knn_raw(goal, k, size)
 
+    # The gathers below index with ``take``, a copy as fancy indexing makes, at a fraction of its
+    # cost for a few rows. Positions are read from the filled rows' views (one out of range
+    # raises); the primitives' arrays are read whole, at the rows those entries refer to.
+
     def policies(self, i: int, positions: np.ndarray, size: int) -> np.ndarray:
-        """Policies of entries of one size, stacked ``(m, size, P)``."""
-        starts: np.ndarray = self._stores[i].starts.view[positions]
-        rows: np.ndarray = self._primitives.view[
-            self._prim_ids.view[starts[:, None] + np.arange(size)]
-        ]
+        """Policies of entries of one size, stacked ``(m, size, P)`` (a new array)."""
+        starts = self._stores[i].starts.view.take(positions)
+        ids = self._prim_ids.data.take(starts[:, None] + np.arange(size))
+        rows: np.ndarray = self._primitives.data.take(ids, axis=0)
         return rows
 
     def _entry_ids(self, i: int, position: int) -> np.ndarray:
         store = self._stores[i]
-        a = int(store.starts.view[position])
-        ids: np.ndarray = self._prim_ids.view[a : a + int(store.sizes.view[position])]
+        a = store.starts.view.item(position)
+        ids: np.ndarray = self._prim_ids.data[a : a + store.sizes.view.item(position)]
         return ids
 
     def policy(self, i: int, position: int) -> np.ndarray:
         """The policy of one entry ``(size, P)`` (a new array)."""
-        rows: np.ndarray = self._primitives.view[self._entry_ids(i, position)]
+        rows: np.ndarray = self._primitives.data.take(self._entry_ids(i, position), axis=0)
         return rows
 
     def chain(self, parts: Sequence[tuple[int, int]]) -> np.ndarray:
@@ -322,14 +331,30 @@ class EpisodicMemory:
         The next ``add`` of this very array (a refined procedure executed) stores it as
         references to those entries' primitives, not as copies. The array is read-only so that
         it stays what it refers to."""
-        ids = np.concatenate([self._entry_ids(i, j) for i, j in parts])
-        policy: np.ndarray = self._primitives.view[ids]
+        rows: list[int] = []  # the entries' rows of _prim_ids, in order
+        stores = self._stores
+        for i, j in parts:
+            store = stores[i]
+            a = store.starts.view.item(j)
+            rows += range(a, a + store.sizes.view.item(j))
+        ids = self._prim_ids.data.take(rows)
+        policy: np.ndarray = self._primitives.data.take(ids, axis=0)
         policy.flags.writeable = False
         self._chained = (policy, ids)
         return policy
 
+    def entry_arrays(self, i: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Space ``i``'s raw outcomes and entries' starts, the policies' primitive ids and the
+        primitives: the buffers whole (their rows past the filled ones too), for a compiled
+        reader of entries at positions in range (``regression.gathered_prediction``). Valid
+        until the next ``add``."""
+        store = self._stores[i]
+        return store.raw.data, store.starts.data, self._prim_ids.data, self._primitives.data
+
     def outcomes_at(self, i: int, positions: np.ndarray | int) -> np.ndarray:
-        rows: np.ndarray = self._stores[i].raw.view[positions]
+        """Raw outcomes of entries of space ``i``: one ``(dim,)`` or stacked ``(m, dim)``; a new
+        array."""
+        rows: np.ndarray = self._stores[i].raw.view.take(positions, axis=0)
         return rows
 
     # -- batched queries for the evaluation (exact) -----------------------------------------------

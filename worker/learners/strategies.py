@@ -22,7 +22,7 @@ Choices where the spec is silent or would fail:
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -30,13 +30,13 @@ from worker.errors import LearnerStateError
 from worker.learners.config import LearnerConfig
 from worker.learners.memory import EpisodicMemory
 from worker.learners.procedural_memory import ProceduralMemory
-from worker.learners.regression import perturbed_prediction
+from worker.learners.regression import gathered_prediction, perturbed_prediction
 
 
-@dataclass(frozen=True)
-class ProcedureDraft:
+class ProcedureDraft(NamedTuple):
     """Subtasks (raw units) in spaces, before refinement: the paper's pair, or
-    ``procedure_arity`` of them."""
+    ``procedure_arity`` of them (a named tuple, as ``Refined``: made every procedure
+    iteration, a third of a frozen dataclass's cost)."""
 
     spaces: tuple[int, ...]
     targets: tuple[np.ndarray, ...]
@@ -58,8 +58,7 @@ class ProcedureDraft:
         return self.targets[1]
 
 
-@dataclass(frozen=True)
-class Refined:
+class Refined(NamedTuple):
     """A procedure after refinement: the policy to execute and, per subtask reached, the chosen
     entry's outcome (``refined``) and the stored procedure that reached it (``via``, -1 for a
     policy). ``complete`` is False when the first subtask left no room for the others: then
@@ -107,12 +106,22 @@ def random_procedure(
 
 def explores_randomly(rng: np.random.Generator, config: LearnerConfig, dstar: float) -> bool:
     """Random with probability ``min(1, explore_base + explore_slope * d*)``."""
-    p = min(1.0, config.explore_base + config.explore_slope * dstar)
-    return bool(rng.random() < p)
+    return _random_given(rng.random(), config, dstar)
 
 
-@dataclass(frozen=True)
-class _Tree:
+def _random_given(u: float, config: LearnerConfig, dstar: float) -> bool:
+    """``explores_randomly``'s verdict for its draw ``u``."""
+    return u < min(1.0, config.explore_base + config.explore_slope * dstar)
+
+
+def _random_whatever_dstar(u: float, config: LearnerConfig) -> bool:
+    """Whether draw ``u`` explores randomly for every ``d*``: the probability is never below
+    ``min(1, explore_base)`` (``explore_slope * d*`` is >= 0, or NaN, for which ``min`` gives 1),
+    so a draw below ``explore_base`` needs no search for ``d*``."""
+    return u < config.explore_base
+
+
+class _Tree(NamedTuple):
     """A refined procedure before it is chained: its entries, in execution order."""
 
     parts: list[tuple[int, int]]  # (space, position) of each entry chained
@@ -148,7 +157,7 @@ def refine(
         )
     pos = only.position
     policy = memory.chain([(a, pos)])
-    return Refined(policy, (memory.outcomes_at(a, pos).copy(),), (-1,), 1, False)
+    return Refined(policy, (memory.outcomes_at(a, pos),), (-1,), 1, False)
 
 
 def _refine(
@@ -161,14 +170,19 @@ def _refine(
 ) -> _Tree | None:
     """The subtasks refined within ``cap`` primitives; None when the first leaves no room for
     the others (a later one always fits: each earlier one left room for it)."""
-    mins = [memory.min_size(s) for s in spaces]
+    k = len(spaces)
+    # later[j]: the least room the subtasks after j need, the sum of their smallest sizes.
+    later = [0] * k
+    for j in range(k - 1, 0, -1):
+        later[j - 1] = later[j] + memory.min_size(spaces[j])
     parts: list[tuple[int, int]] = []
     refined: list[np.ndarray] = []
     via: list[int] = []
     used, levels = 0, 1
-    for j, (space, target) in enumerate(zip(spaces, targets, strict=True)):
-        budget = cap - used - sum(mins[j + 1 :])
-        best = memory.best(space, target, max_size=budget)
+    for j in range(k):
+        space = spaces[j]
+        budget = cap - used - later[j]
+        best = memory.best(space, targets[j], max_size=budget)
         if best is None:
             if j == 0:
                 return None
@@ -176,10 +190,11 @@ def _refine(
                 f"refine: no entry of space {space} fits after {used} primitives of spaces "
                 f"{list(spaces[:j])}"
             )
-        piece, size, by = [(space, best.position)], best.size, -1
+        position = best.position
+        by = -1
         if depth > 1:
             assert procedures is not None
-            pid = memory.origin(space, best.position)
+            pid = memory.origin(space, position)
             if pid >= 0:
                 sub = _refine(
                     memory,
@@ -190,11 +205,14 @@ def _refine(
                     depth - 1,
                 )
                 if sub is not None:
-                    piece, size, by = sub.parts, sub.size, pid
+                    parts += sub.parts
+                    used += sub.size
+                    by = pid
                     levels = max(levels, sub.depth + 1)
-        parts += piece
-        used += size
-        refined.append(memory.outcomes_at(space, best.position).copy())
+        if by < 0:
+            parts.append((space, position))
+            used += best.size
+        refined.append(memory.outcomes_at(space, position))
         via.append(by)
     return _Tree(parts, used, tuple(refined), tuple(via), levels)
 
@@ -209,11 +227,19 @@ def optimize_policy(
     """Goal-directed policy optimization (SAGG-RIAC's low level): ``(policy, exploration)``.
 
     Local: the candidates are the entries of the best entry's size reaching the goal's space;
-    ``x`` = their normalized outcome, ``y`` = their policy parameters."""
-    best = memory.best(space, goal)
-    dstar = 1.0 if best is None else best.dn
+    ``x`` = their normalized outcome, ``y`` = their policy parameters.
+
+    The random-or-local draw comes first (the searches draw nothing, so the stream is that of
+    drawing it after ``d*``'s search): a draw random whatever ``d*`` makes no search, the index
+    rebuilt only if the search would have rebuilt it (the rebuild schedule is part of a run's
+    bits)."""
+    u = rng.random()
     P = memory.primitive_size
-    if explores_randomly(rng, config, dstar) or best is None:
+    if _random_whatever_dstar(u, config):
+        memory.index_if_due(space)
+        return random_policy(rng, config, P), "random"
+    best = memory.best(space, goal)
+    if best is None or _random_given(u, config, best.dn):
         return random_policy(rng, config, P), "random"
     size = best.size
     metric = memory.metric(space)
@@ -225,12 +251,18 @@ def optimize_policy(
     if m < metric.dim + 1:
         y = memory.policy(space, best.position).ravel() + noise
         return np.minimum(np.maximum(y, -1.0), 1.0).reshape(size, P), "local"  # np.clip's bits
-    y = perturbed_prediction(
+    # x: the candidates' raw outcomes, y: their policies, gathered by the fit's call.
+    points, starts, prim_ids, primitives = memory.entry_arrays(space)
+    y = gathered_prediction(
         goal,
-        memory.outcomes_at(space, positions),
+        points,
+        starts,
+        prim_ids,
+        primitives,
+        positions,
+        size,
         metric.lo,
         metric.width,
-        memory.policies(space, positions, size).reshape(m, size * P),
         dists,
         noise,
         -1.0,
@@ -259,11 +291,22 @@ def optimize_procedure(
     ``dn`` of the best
     *entry* of the episodic memory for the goal (1 where the space has none), not of the best
     procedure; with no procedure reaching the goal's space there is nothing to optimize locally
-    and the procedure is random."""
-    best_entry = memory.best(space, goal)
-    dstar = 1.0 if best_entry is None else best_entry.dn
-    best = procedures.best(space, goal)
-    if explores_randomly(rng, config, dstar) or best is None:
+    and the procedure is random.
+
+    As in ``optimize_policy`` the draw comes first, and a search whose answer the draw leaves
+    unread is not made (``d*``'s when the draw is random whatever ``d*``, the best procedure's
+    when it is random), its index rebuilt only where the search would have."""
+    u = rng.random()
+    if _random_whatever_dstar(u, config):
+        memory.index_if_due(space)
+        random = True
+    else:
+        best_entry = memory.best(space, goal)
+        random = _random_given(u, config, 1.0 if best_entry is None else best_entry.dn)
+    best = None if random else procedures.best(space, goal)
+    if best is None:
+        if random:
+            procedures.index_if_due(space)
         return random_procedure(rng, memory, config.procedure_arity), "random"
     spaces = best.spaces
     metric = memory.metric(space)
