@@ -272,9 +272,29 @@ class Learner:
     def _random_policy_plan(self) -> Plan:
         return Plan(random_policy(self.rng_, self.config_, self.primitive_size_), "random")
 
-    def _procedure_plan(self, draft: ProcedureDraft, **fields: Any) -> Plan:
+    def _procedure_plan(
+        self,
+        draft: ProcedureDraft,
+        exploration: str,
+        mode: int | None = None,
+        goal_space: int | None = None,
+        goal: np.ndarray | None = None,
+        goal_normalized: np.ndarray | None = None,
+    ) -> Plan:
+        """``draft`` refined, as the plan to execute (its fields positional: no keyword dict
+        built and unpacked an iteration)."""
         refined = refine(self.memory_, self.config_, draft, self.procedures_)
-        return Plan(refined.policy, "procedure", draft=draft, refined=refined, **fields)
+        return Plan(
+            refined.policy,
+            "procedure",
+            mode,
+            goal_space,
+            goal,
+            goal_normalized,
+            exploration,
+            draft,
+            refined,
+        )
 
     def _learn(self, plan: Plan, execution: Execution) -> None:
         memory = self.memory_
@@ -337,7 +357,7 @@ class RandomPB(Learner):
         procedure = self.rng_.random() < self.config_.p_random_procedure
         if procedure and self.memory_.reached_spaces():
             draft = random_procedure(self.rng_, self.memory_, self.arity_)
-            return self._procedure_plan(draft, exploration="random")
+            return self._procedure_plan(draft, "random")
         return self._random_policy_plan()
 
 
@@ -355,18 +375,7 @@ class _GoalDriven(Learner):
             draft, exploration = optimize_procedure(
                 self.rng_, self.config_, self.memory_, self.procedures_, space, goal
             )
-            refined = refine(self.memory_, self.config_, draft, self.procedures_)
-            return Plan(
-                refined.policy,
-                "procedure",
-                mode,
-                space,
-                goal,
-                normalized,
-                exploration,
-                draft,
-                refined,
-            )
+            return self._procedure_plan(draft, exploration, mode, space, goal, normalized)
         policy, exploration = optimize_policy(self.rng_, self.config_, self.memory_, space, goal)
         return Plan(policy, "policy", mode, space, goal, normalized, exploration)
 
