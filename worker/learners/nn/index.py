@@ -47,7 +47,8 @@ import math
 import numpy as np
 
 from worker.learners.buffers import RowBuffer
-from worker.learners.nn import build, search
+from worker.learners.nn import build, search, search_entry
+from worker.numerics.array_table import ArrayTable
 
 BIG_FRACTION = 0.2
 PROBE = 16  # points examined by the first query of a least-perf search
@@ -57,11 +58,6 @@ NO_CAP = 2**62  # max_group when there is none
 
 
 _tree = search.build_tree
-
-_A = np.ndarray
-# The leading arguments of ``search.forest_best_raw`` (points and groups buffers with their
-# scaling, the level count, the forest's arrays, the probe and the scratch), bound once.
-_Searched = tuple[_A, _A, _A, _A, int, _A, _A, _A, _A, _A, _A, _A, int, _A, _A]
 
 
 # The searches' scratch (their records of open nodes, ``search``), shared by every forest of
@@ -211,8 +207,9 @@ class GroupedIndex:
     """Exact nearest, k-nearest-in-group and least-weighted-distance queries over a growing set.
 
     Point ``j`` (insertion order, from 0) has coordinates ``points[j]`` and integer group
-    ``groups[j] >= 0``, stored as ``group_dtype`` (the memories' groups fit in 16 bits: 6 bytes
-    a point saved). With ``grouped=False`` no per-group trees are built: only ``nearest`` and
+    ``groups[j] >= 0``, stored as ``group_dtype``, int16, int32 or int64 (the searches'
+    entries take those, ``search_entry``; the memories' groups fit in 16 bits: 6 bytes a point
+    saved). With ``grouped=False`` no per-group trees are built: only ``nearest`` and
     ``nearest_rows`` may be asked.
 
     ``points``: another index's points buffer, shared (two groupings of the same points: the
@@ -241,6 +238,8 @@ class GroupedIndex:
     ) -> None:
         if not 1 <= dim <= search.MAX_DIM:
             raise ValueError(f"dim must be in 1..{search.MAX_DIM}, got {dim}")
+        if np.dtype(group_dtype) not in search_entry.GROUP_DTYPES:
+            raise ValueError(f"group_dtype must be int16, int32 or int64, got {group_dtype}")
         self.dim = dim
         self.grouped = grouped
         self.brute_group = brute_group
@@ -257,7 +256,7 @@ class GroupedIndex:
         self._n_indexed = 0
         self._sync_at = min_tail  # index once the tail exceeds this many points
         self.rebuilds = 0
-        self._bound: tuple[np.ndarray, np.ndarray, _Searched] | None = None
+        self._bound: tuple[np.ndarray, np.ndarray, ArrayTable] | None = None
 
     def __len__(self) -> int:
         return len(self._points)
@@ -332,19 +331,31 @@ class GroupedIndex:
         self.rebuilds += 1
         self._bound = None
 
-    def _searched(self) -> _Searched:
-        """The leading arguments of the raw searches (``search.forest_best_raw``'s order, the
-        others take a subsequence): bound again only after a rebuild or a reallocation of the
-        points or groups, so that a query packs no ~15 arrays anew."""
+    def _searched(self) -> np.ndarray:
+        """The table of the raw searches' arrays (``search_entry.forest_table``): bound again
+        only after a rebuild or a reallocation of the points or groups, so that a query hands
+        numba one array instead of 13 (``worker.numerics.array_table``: why, and why it is
+        safe). ``_bound`` holds the table's ``ArrayTable``, which keeps the arrays alive."""
         data = self._points.data
         gdata = self._groups.data
         bound = self._bound
         if bound is None or bound[0] is not data or bound[1] is not gdata:
             f = self._forest
-            args = (data, self._lo, self._factor, gdata, self._n_indexed, *f.trees_args)
-            bound = (data, gdata, (*args, f.level_groups, PROBE, f.fscr, f.iscr))
+            table = search_entry.forest_table(
+                data,
+                self._lo,
+                self._factor,
+                gdata,
+                self._n_indexed,
+                *f.trees_args,
+                f.level_groups,
+                PROBE,
+                f.fscr,
+                f.iscr,
+            )
+            bound = (data, gdata, table)
             self._bound = bound
-        return bound[2]
+        return bound[2].table
 
     def rebind(self) -> None:
         """Forget the bound arrays (after the forest was replaced, by a restore)."""
@@ -404,12 +415,8 @@ class GroupedIndex:
         points = self._points
         if len(points) > self._sync_at:
             self.sync()
-        return search.forest_best_raw(
-            *self._searched(),
-            len(points),
-            weights,
-            raw,
-            NO_CAP if max_group is None else max_group,
+        return search_entry.best_raw(
+            self._searched(), len(points), weights, raw, NO_CAP if max_group is None else max_group
         )
 
     def nearest_mixed_raw(self, raw: np.ndarray, boundary: int) -> float:
@@ -419,10 +426,7 @@ class GroupedIndex:
 
         It never re-indexes: the levels' state decides which entries ``best_raw`` and
         ``knn_raw`` return among equal ones, and must change only where it did before."""
-        a = self._searched()
-        return search.forest_nearest_mixed_raw(
-            a[0], a[1], a[2], *a[4:11], a[13], a[14], len(self._points), raw, boundary
-        )
+        return search_entry.nearest_mixed_raw(self._searched(), len(self._points), raw, boundary)
 
     def knn_raw(self, raw: np.ndarray, k: int, group: int) -> tuple[np.ndarray, np.ndarray]:
         """The ``k`` points of one group nearest to the query ``raw`` (stored units):
@@ -431,8 +435,7 @@ class GroupedIndex:
         points = self._points
         if len(points) > self._sync_at:
             self.sync()
-        a = self._searched()
-        return search.forest_knn_raw(*a[:12], a[13], a[14], len(points), raw, k, group)
+        return search_entry.knn_raw(self._searched(), len(points), raw, k, group)
 
     # -- batched queries (evaluation, analysis) ---------------------------------------------------
 
