@@ -23,6 +23,7 @@ from numba import njit
 
 from worker.learners.buffers import GROWTH
 from worker.learners.config import Progress
+from worker.numerics.array_table import ArrayTable, array1, array2
 
 GOAL, OUTCOME = 0, 1
 """A point's kind: the goal of an episode, or an outcome it reached."""
@@ -418,6 +419,55 @@ def _insert(
     if nodes[leaf, SLOT] >= 0:
         table[nodes[leaf, SLOT], strategy] = interest
     return leaf, not refused and nodes[leaf, COUNT] > threshold
+
+
+# The arrays ``RegionTree.bind`` puts in its table for ``_insert_bound``, in ``_insert``'s order.
+_BOUND_LAYOUT = (
+    (np.float64, 2),  # coords
+    (np.float64, 1),  # values
+    (np.int32, 2),  # meta
+    (np.int64, 2),  # nodes
+    (np.float64, 1),  # cuts
+    (np.float64, 2),  # floor
+    (np.int64, 2),  # floor_n
+)
+
+
+@njit(cache=True)
+def _insert_bound(
+    point: np.ndarray,
+    bounds: np.ndarray,
+    value: float,
+    strategy: int,
+    kind: int,
+    k: int,
+    t: np.ndarray,
+    table: np.ndarray,
+    measure: int,
+    window: int,
+    threshold: int,
+) -> tuple[int, bool]:
+    """``_insert`` with the tree's seven arrays taken from the table ``t`` of ``_BOUND_LAYOUT``
+    (``worker.numerics.array_table``: numba unboxes each array argument, ~800 instructions)."""
+    return _insert(
+        point,
+        bounds,
+        value,
+        strategy,
+        kind,
+        k,
+        array2(t, 0, np.float64),
+        array1(t, 1, np.float64),
+        array2(t, 2, np.int32),
+        array2(t, 3, np.int64),
+        array1(t, 4, np.float64),
+        array2(t, 5, np.float64),
+        array2(t, 6, np.int64),
+        table,
+        measure,
+        window,
+        threshold,
+    )
 
 
 @njit(cache=True)
@@ -942,10 +992,11 @@ class RegionTree:
         self.split_rows = np.zeros((2, n_strategies))  # the last split's children's interests
 
     def bind(self) -> None:
-        """Take the arrays ``insert`` hands its kernel (whenever one of them is replaced: grown
-        or restored), so that an insert does not gather them one attribute at a time."""
+        """Take the arrays ``insert`` hands its kernel, in one table (whenever one of them is
+        replaced: grown or restored), so that an insert neither gathers them one attribute at a
+        time nor has numba unbox seven arrays (``_insert_bound``); the table holds them alive."""
         p, a = self._points.arrays, self._nodes.arrays
-        self._arrays = (p[0], p[1], p[2], a[2], a[3], a[4], a[5])
+        self._bound = ArrayTable(_BOUND_LAYOUT, (p[0], p[1], p[2], a[2], a[3], a[4], a[5]))
 
     # -- the arrays (whole: the rows past the filled ones are spare) ----------------------------
     @property
@@ -1015,14 +1066,14 @@ class RegionTree:
         if k == points.cap:
             points.reserve(1)
             self.bind()
-        leaf, due = _insert(
+        leaf, due = _insert_bound(
             x,
             bounds,
             value,
             strategy,
             kind,
             k,
-            *self._arrays,
+            self._bound.table,
             table,
             self.measure,
             self.window,
