@@ -412,11 +412,11 @@ class GroupedIndex:
         point's. ``(inf, inf, -1, inf, -1)`` when there is none. ``weights`` must be positive
         and indexable by every group present.
         """
-        points = self._points
-        if len(points) > self._sync_at:
+        n = len(self._points)
+        if n > self._sync_at:
             self.sync()
         return search_entry.best_raw(
-            self._searched(), len(points), weights, raw, NO_CAP if max_group is None else max_group
+            self._searched(), n, weights, raw, NO_CAP if max_group is None else max_group
         )
 
     def nearest_mixed_raw(self, raw: np.ndarray, boundary: int) -> float:
@@ -432,10 +432,10 @@ class GroupedIndex:
         """The ``k`` points of one group nearest to the query ``raw`` (stored units):
         ``(distances, indices)``, ascending distance; fewer than ``k`` when the group holds
         fewer points."""
-        points = self._points
-        if len(points) > self._sync_at:
+        n = len(self._points)
+        if n > self._sync_at:
             self.sync()
-        return search_entry.knn_raw(self._searched(), len(points), raw, k, group)
+        return search_entry.knn_raw(self._searched(), n, raw, k, group)
 
     # -- batched queries (evaluation, analysis) ---------------------------------------------------
 
