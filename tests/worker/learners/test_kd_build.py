@@ -177,9 +177,9 @@ def _std_partition(idx: list[int], first: int, last: int, column: np.ndarray, pi
     st.data(),
 )
 def test_the_branchless_partition_orders_as_std_partition(values, pivot, data) -> None:
-    """``_partition`` (count, then swap the misplaced pairwise) leaves every sub-range in
-    the order of the literal algorithm, with the same split point, and the data's rows (in
-    the order's order) moved with it."""
+    """``_partition`` (one scan listing both kinds, then the misplaced swapped pairwise)
+    leaves every sub-range in the order of the literal algorithm, with the same split point,
+    and the data's rows (in the order's order) moved with it."""
     from worker.learners.nn.build import _partition
 
     n = len(values)
@@ -191,8 +191,7 @@ def test_the_branchless_partition_orders_as_std_partition(values, pivot, data) -
     p_want = _std_partition(want, first, last, column[:, 0], pivot)
     got = order.astype(np.int64)
     rows = column[got]
-    scratch = np.empty(n // 2 + 1, np.int64), np.empty(n // 2 + 1, np.int64)
-    p = _partition(got, first, last, rows, 0, pivot, *scratch)
+    p = _partition(got, first, last, rows, 0, pivot, np.empty(n, np.int32))
     assert p == p_want
     assert got.tolist() == want
     assert rows.tobytes() == column[got].tobytes()

@@ -41,8 +41,7 @@ def _partition(
     data: np.ndarray,
     d: int,
     pivot: float,
-    a: np.ndarray,
-    b: np.ndarray,
+    s: np.ndarray,
 ) -> int:
     """libstdc++'s ``std::__partition`` (bidirectional iterators) of ``idx[first:last]`` by
     ``data[i, d] < pivot``; returns the first index of the second part. ``data`` is in the
@@ -52,27 +51,31 @@ def _partition(
 
     Its result, computed without its data-dependent branches (mispredicted half the time: most
     of a build's time): it swaps the ``k``-th point failing the test from the front with the
-    ``k``-th point passing it from the back until the two meet, which is at the count of points
-    passing it. So: count them, list the misplaced points on each side of the count (``a``,
-    ``b``: scratch of ``(last - first) // 2 + 1`` rows), swap them pairwise -- the same order."""
-    p = first
+    ``k``-th point passing it from the back until the two meet, which is at ``p``, the count
+    of points passing it. So one scan lists both kinds in ``s`` (scratch of ``last - first``
+    rows or more): the failing positions ascending from ``s[0]``, the passing ones from the
+    end down (every position written to both slots, only the slot of its kind kept, so the
+    scan has no branch), and the ``k``-th failing one before ``p`` is swapped with the
+    ``k``-th passing one from the back -- the same pairs, so the same order."""
+    n = last - first
+    nf = 0  # failing positions so far: s[:nf]
+    top = n - 1  # passing positions so far: s[top + 1 : n], the latest at s[top + 1]
     for i in range(first, last):
-        p += data[i, d] < pivot
-    na = 0
-    for i in range(first, p):
-        a[na] = i
-        na += not data[i, d] < pivot
-    nb = 0
-    for i in range(last - 1, p - 1, -1):
-        b[nb] = i
-        nb += data[i, d] < pivot
+        passes = data[i, d] < pivot
+        s[nf] = i
+        s[top] = i
+        nf += not passes
+        top -= passes
+    p = first + (n - 1 - top)
     m = data.shape[1]
-    for k in range(na):
-        x = a[k]
-        y = b[k]
+    k = 0
+    while k < nf and s[k] < p:
+        x = s[k]
+        y = s[top + 1 + k]
         idx[x], idx[y] = idx[y], idx[x]
         for c in range(m):
             data[x, c], data[y, c] = data[y, c], data[x, c]
+        k += 1
     return p
 
 
@@ -84,8 +87,7 @@ def _split(
     data: np.ndarray,
     mins: np.ndarray,
     maxes: np.ndarray,
-    a: np.ndarray,
-    b: np.ndarray,
+    s: np.ndarray,
 ) -> tuple[int, int, float]:
     """scipy's ``split_and_partition`` without compaction or median: ``(p, d, split)``, ``p``
     -1 for a leaf. ``mins``/``maxes``: the node's box, a copy this may change. ``data``: in
@@ -103,21 +105,21 @@ def _split(
         if maxval == minval:
             return -1, -1, 0.0
         split = (maxval + minval) / 2
-        p = _partition(idx, start, end, data, d, split, a, b)
+        p = _partition(idx, start, end, data, d, split, s)
         if p == start:  # nothing below: slide up to the least value
             j = start
             for r in range(start + 1, end):
                 if data[r, d] < data[j, d]:
                     j = r
             split = np.nextafter(data[j, d], np.inf)
-            p = _partition(idx, start, end, data, d, split, a, b)
+            p = _partition(idx, start, end, data, d, split, s)
         elif p == end:  # nothing above: slide down to the largest value
             j = start
             for r in range(start + 1, end):
                 if data[j, d] < data[r, d]:
                     j = r
             split = data[j, d]
-            p = _partition(idx, start, end, data, d, split, a, b)
+            p = _partition(idx, start, end, data, d, split, s)
         if p in (start, end):  # all equal in d: try again without that dimension
             fixed = data[start, d]
             mins[d] = fixed
@@ -138,7 +140,7 @@ def build(
     room = node_room(n)
     nodes = np.empty((room, NODE_COLUMNS), np.int32)
     splits = np.empty(room)
-    k, box = _build(data.copy(), leafsize, order, nodes, splits, 0, 0)
+    k, box = _build(data.copy(), _bounds(data), leafsize, order, nodes, splits, 0, 0)
     return nodes[:k].copy(), splits[:k].copy(), order, box
 
 
@@ -177,27 +179,30 @@ def build_into(
     if k0 + node_room(n) > nodes.shape[0] or k0 + node_room(n) > splits.shape[0]:
         raise ValueError("nn.build: no room for the tree's nodes")
     data = np.empty((n, m))
+    box = np.zeros((2, m))
+    finite = True
     for r in range(n):
         row = perm[a + r]
         for i in range(m):
-            data[r, i] = (points[row, i] - lo[i]) * f[i]
-    return _build(data, leafsize, perm[a:b], nodes, splits, k0, a)
+            v = (points[row, i] - lo[i]) * f[i]
+            data[r, i] = v
+            finite &= np.isfinite(v)
+            if r == 0:
+                box[0, i] = v
+                box[1, i] = v
+            else:  # _bounds' reduction: the same comparisons, row after row
+                least = box[0, i]
+                most = box[1, i]
+                box[0, i] = least if least < v else v
+                box[1, i] = most if most > v else v
+    if not finite:
+        raise ValueError("nn.build: the points must be finite")
+    return _build(data, box, leafsize, perm[a:b], nodes, splits, k0, a)
 
 
 @njit(cache=True)
-def _build(
-    data: np.ndarray,
-    leafsize: int,
-    idx: np.ndarray,
-    nodes: np.ndarray,
-    splits: np.ndarray,
-    k0: int,
-    base: int,
-) -> tuple[int, np.ndarray]:
-    """The tree of ``data``, a copy it permutes, with ``idx``, its rows' labels: row ``i``
-    follows ``idx[i]``, which ends as the point order. Nodes are written from row ``k0`` of
-    ``nodes``/``splits`` (``node_room`` rows of room), children as those rows and leaves'
-    ranges offset by ``base``; returns the node count and the data's box."""
+def _bounds(data: np.ndarray) -> np.ndarray:
+    """The bounds ``(mins, maxes)`` of finite ``data`` as ``cKDTree`` computes them."""
     n, m = data.shape
     for r in range(n):
         for i in range(m):
@@ -216,8 +221,27 @@ def _build(
                 most = most if most > v else v
             box[0, i] = least
             box[1, i] = most
-    scr_a = np.empty(n // 2 + 1, np.int32)  # positions in the node: < 2**31 points
-    scr_b = np.empty(n // 2 + 1, np.int32)
+    return box
+
+
+@njit(cache=True)
+def _build(
+    data: np.ndarray,
+    box: np.ndarray,
+    leafsize: int,
+    idx: np.ndarray,
+    nodes: np.ndarray,
+    splits: np.ndarray,
+    k0: int,
+    base: int,
+) -> tuple[int, np.ndarray]:
+    """The tree of ``data`` (finite; ``box``: its bounds, ``_bounds``'), a copy it permutes,
+    with ``idx``, its rows' labels: row ``i`` follows ``idx[i]``, which ends as the point
+    order. Nodes are written from row ``k0`` of ``nodes``/``splits`` (``node_room`` rows of
+    room), children as those rows and leaves' ranges offset by ``base``; returns the node
+    count and ``box``."""
+    n, m = data.shape
+    scr = np.empty(n, np.int32)  # _partition's positions: < 2**31 points
     # The stack of nodes to make: start, end, parent (-1: the root), side (LESS or GREATER).
     s_cap = 64
     s_int = np.empty((s_cap, 4), np.int64)
@@ -250,7 +274,7 @@ def _build(
         for i in range(m):
             mins[i] = lo[i]
             maxes[i] = hi[i]
-        p, d, split = _split(idx, start, end, data, mins, maxes, scr_a, scr_b)
+        p, d, split = _split(idx, start, end, data, mins, maxes, scr)
         if p < 0:
             continue
         nodes[node, SPLIT_DIM] = d
