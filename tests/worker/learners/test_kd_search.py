@@ -97,6 +97,12 @@ def test_scaled_sums_are_numpys_and_scipys_of_the_numpy_scaled_points(seed, dim,
     tree_d, tree_j = kd_search.build_tree(scaled).query(x, k=n)
     tree_j = np.atleast_1d(tree_j)
     assert np.sqrt(tree[tree_j]).tobytes() == np.atleast_1d(tree_d).tobytes()
+    # the scans' forms with lo, f and x read once (_hoist): the same bits
+    q = kd_search._hoist(lo, f, x)
+    lanes_q = np.array([kd_search.sq_lanes_q(raw, lo, f, i, x, q) for i in range(n)])
+    assert lanes_q.tobytes() == lanes.tobytes()
+    tree_q = np.array([kd_search.sq_tree_q(raw, lo, f, i, x, q) for i in range(n)])
+    assert tree_q.tobytes() == tree.tobytes()
 
 
 def test_node_table_is_read_from_scipys_state():

@@ -249,6 +249,84 @@ def sq_lanes_s(points: np.ndarray, lo: np.ndarray, f: np.ndarray, row: int, x: n
     return even + odd
 
 
+@njit(cache=True, inline="always")
+def _hoist(
+    lo: np.ndarray, f: np.ndarray, x: np.ndarray
+) -> tuple[float, float, float, float, float, float, float, float, float, float, float, float]:
+    """``lo``, ``f`` and ``x``'s first four components as scalars (zeros past the dimension),
+    read once per scan: a scan's loop stores to arrays, which the compiler cannot tell from
+    these, so it would read them again for every point (a third of a point's loads)."""
+    m = x.shape[0]
+    l1 = lo[1] if m > 1 else 0.0
+    l2 = lo[2] if m > 2 else 0.0
+    l3 = lo[3] if m > 3 else 0.0
+    f1 = f[1] if m > 1 else 0.0
+    f2 = f[2] if m > 2 else 0.0
+    f3 = f[3] if m > 3 else 0.0
+    x1 = x[1] if m > 1 else 0.0
+    x2 = x[2] if m > 2 else 0.0
+    x3 = x[3] if m > 3 else 0.0
+    return (lo[0], l1, l2, l3, f[0], f1, f2, f3, x[0], x1, x2, x3)
+
+
+_Hoisted = tuple[float, float, float, float, float, float, float, float, float, float, float, float]
+
+
+@njit(cache=True, inline="always")
+def sq_tree_q(
+    points: np.ndarray, lo: np.ndarray, f: np.ndarray, row: int, x: np.ndarray, q: _Hoisted
+) -> float:
+    """``sq_tree_s`` with ``q = _hoist(lo, f, x)``: the same operations in the same order,
+    ``lo``, ``f`` and ``x`` read from ``q`` in dimensions 2, 3 and 4."""
+    m = x.shape[0]
+    if m == 3:
+        d0 = (points[row, 0] - q[0]) * q[4] - q[8]
+        d1 = (points[row, 1] - q[1]) * q[5] - q[9]
+        d2 = (points[row, 2] - q[2]) * q[6] - q[10]
+        s3: float = (d0 * d0 + d1 * d1) + d2 * d2  # typed: numpy stubs give Any
+        return s3
+    if m == 2:
+        d0 = (points[row, 0] - q[0]) * q[4] - q[8]
+        d1 = (points[row, 1] - q[1]) * q[5] - q[9]
+        s2: float = d0 * d0 + d1 * d1  # typed: numpy stubs give Any
+        return s2
+    if m == 4:
+        d0 = (points[row, 0] - q[0]) * q[4] - q[8]
+        d1 = (points[row, 1] - q[1]) * q[5] - q[9]
+        d2 = (points[row, 2] - q[2]) * q[6] - q[10]
+        d3 = (points[row, 3] - q[3]) * q[7] - q[11]
+        s4: float = ((d0 * d0 + d1 * d1) + d2 * d2) + d3 * d3  # typed: numpy stubs give Any
+        return s4
+    return sq_tree_s(points, lo, f, row, x)
+
+
+@njit(cache=True, inline="always")
+def sq_lanes_q(
+    points: np.ndarray, lo: np.ndarray, f: np.ndarray, row: int, x: np.ndarray, q: _Hoisted
+) -> float:
+    """``sq_lanes_s`` with ``q = _hoist(lo, f, x)`` (as ``sq_tree_q``)."""
+    m = x.shape[0]
+    if m == 3:
+        d0 = (points[row, 0] - q[0]) * q[4] - q[8]
+        d1 = (points[row, 1] - q[1]) * q[5] - q[9]
+        d2 = (points[row, 2] - q[2]) * q[6] - q[10]
+        s3: float = (d0 * d0 + d2 * d2) + d1 * d1  # typed: numpy stubs give Any
+        return s3
+    if m == 2:
+        d0 = (points[row, 0] - q[0]) * q[4] - q[8]
+        d1 = (points[row, 1] - q[1]) * q[5] - q[9]
+        s2: float = d0 * d0 + d1 * d1  # typed: numpy stubs give Any
+        return s2
+    if m == 4:
+        d0 = (points[row, 0] - q[0]) * q[4] - q[8]
+        d1 = (points[row, 1] - q[1]) * q[5] - q[9]
+        d2 = (points[row, 2] - q[2]) * q[6] - q[10]
+        d3 = (points[row, 3] - q[3]) * q[7] - q[11]
+        s4: float = (d0 * d0 + d2 * d2) + (d1 * d1 + d3 * d3)  # typed: numpy stubs give Any
+        return s4
+    return sq_lanes_s(points, lo, f, row, x)
+
+
 # -- scipy's heaps -------------------------------------------------------------------------------
 
 
@@ -377,6 +455,7 @@ def _walk(
     walk is inlined into it, so each search is compiled with its own branch only. Returns
     ``(found, best2)``."""
     m = x.shape[0]
+    q = _hoist(lo, f, x)
     n_rec = 1
     ni1 = 0
     _root_record(box, x, root, fscr, iscr)
@@ -392,14 +471,14 @@ def _walk(
                 row = perm[i]
                 if mixed:
                     d = (
-                        sq_tree_s(points, lo, f, row, x)
+                        sq_tree_q(points, lo, f, row, x, q)
                         if row < boundary
-                        else sq_lanes_s(points, lo, f, row, x)
+                        else sq_lanes_q(points, lo, f, row, x, q)
                     )
                     if d < best2:
                         best2 = d
                     continue
-                d = sq_tree_s(points, lo, f, row, x)
+                d = sq_tree_q(points, lo, f, row, x, q)
                 if d < dub:
                     if nb_n == kmax:  # the heap's top (the farthest) out
                         nb_n -= 1
@@ -566,10 +645,11 @@ def _brute_nearest(
     x: np.ndarray,
 ) -> tuple[float, int]:
     """First least ``sq_lanes`` among ``points[perm[a:b]]``: (distance, row)."""
+    q = _hoist(lo, f, x)
     best = np.inf
     best_i = a
     for i in range(a, b):
-        d2 = sq_lanes_s(points, lo, f, perm[i], x)
+        d2 = sq_lanes_q(points, lo, f, perm[i], x, q)
         if d2 < best:
             best = d2
             best_i = i
@@ -621,10 +701,11 @@ def forest_nearest(
             best_j = oj[0]
     n = points.shape[0]
     if n > n_indexed:
+        q = _hoist(lo, f, x)
         best2 = np.inf
         j = n_indexed
         for i in range(n_indexed, n):
-            d2 = sq_lanes_s(points, lo, f, i, x)
+            d2 = sq_lanes_q(points, lo, f, i, x, q)
             if d2 < best2:
                 best2 = d2
                 j = i
@@ -684,9 +765,10 @@ def forest_nearest_rows(
             if od[0] < best:
                 best = od[0]
         if n > n_indexed:
+            q = _hoist(lo, f, x)
             best2 = np.inf
             for i in range(n_indexed, n):
-                d2 = sq_lanes_s(points, lo, f, i, x)
+                d2 = sq_lanes_q(points, lo, f, i, x, q)
                 if d2 < best2:
                     best2 = d2
             d = np.sqrt(best2)
@@ -734,8 +816,9 @@ def forest_best(
         j = -1
         near2 = np.inf
         group_d2 = np.full(weights.shape[0], np.inf)  # least d2 so far of each group
+        q = _hoist(lo, f, x)
         for i in range(n_indexed, n):
-            d2 = sq_lanes_s(points, lo, f, i, x)
+            d2 = sq_lanes_q(points, lo, f, i, x, q)
             if d2 < near2:
                 near2 = d2
             g = groups[i]
@@ -879,6 +962,7 @@ def forest_knn(
     c = 0
     if kk == 0:
         return out_d, out_j
+    q = _hoist(lo, f, x)
     for lv in range(levels.shape[0]):
         if group >= level_groups.shape[1]:
             break
@@ -890,7 +974,7 @@ def forest_knn(
         if trees[tg, 0] < 0:
             for i in range(a, b):
                 row = perm[i]
-                c = _keep_first(out_d, out_j, c, np.sqrt(sq_lanes_s(points, lo, f, row, x)), row)
+                c = _keep_first(out_d, out_j, c, np.sqrt(sq_lanes_q(points, lo, f, row, x, q)), row)
         else:
             found = tree_query_s(
                 nodes,
@@ -913,7 +997,7 @@ def forest_knn(
                 c = _keep_first(out_d, out_j, c, od[r], oj[r])
     for i in range(n_indexed, n):
         if groups[i] == group:
-            c = _keep_first(out_d, out_j, c, np.sqrt(sq_lanes_s(points, lo, f, i, x)), i)
+            c = _keep_first(out_d, out_j, c, np.sqrt(sq_lanes_q(points, lo, f, i, x, q)), i)
     return out_d[:c], out_j[:c]
 
 
@@ -1009,9 +1093,14 @@ def forest_nearest_mixed(
     only the value counts, not which point gives it, so any exact search will do: the newest
     points first (the tail, then the mid level, then the big one), which are mostly the nearest
     to an iteration's outcomes, so that the trees' descents start with a small bound."""
+    q = _hoist(lo, f, x)
     best2 = np.inf
     for i in range(n_indexed, points.shape[0]):
-        d = sq_tree_s(points, lo, f, i, x) if i < boundary else sq_lanes_s(points, lo, f, i, x)
+        d = (
+            sq_tree_q(points, lo, f, i, x, q)
+            if i < boundary
+            else sq_lanes_q(points, lo, f, i, x, q)
+        )
         if d < best2:
             best2 = d
     for lv in range(levels.shape[0] - 1, -1, -1):
