@@ -8,10 +8,9 @@ calls, ~400 us; the compiled loop costs a few microseconds and reads like the sp
 (measured: bench/bench_world.py; docs/development.md, "Dependencies, and why", says why numba
 is one).
 
-The kernel also writes each primitive's outcome record, so the world reads no per-step array
-unless a trajectory is asked for: ``walk_records``, which ``World.execute`` calls from one
-compiled call with the kinematics, keeps the steps' states in scratch arrays and returns the
-records alone; ``Contacts.simulate`` returns every step's state, for drawing.
+The kernel also writes each primitive's outcome record. ``Contacts.simulate`` returns every
+step's state, for drawing; a learner's execution reads the records alone, from one compiled
+pass that walks these rules in scalars beside the kinematics (``worker.world.records``).
 """
 
 from __future__ import annotations
@@ -54,7 +53,7 @@ class Contacts:
         self.reset_tip = np.ascontiguousarray(reset_tip, dtype=float)
         self.pen_rest = np.asarray(config.pen_rest, dtype=float)
         self.centres = np.array([config.joystick1_centre, config.joystick2_centre], dtype=float)
-        # The rules' constants in ``walk_records``' argument order (after ``T``).
+        # The rules' constants, in the order ``worker.world.records.constants`` takes them.
         self.kernel_args: tuple[np.ndarray, np.ndarray, np.ndarray, float, float, float, float] = (
             self.reset_tip,
             self.pen_rest,
@@ -125,55 +124,6 @@ def simulate_contacts(
 ) -> ContactTrace:
     """World.md's contact rules over a tip path (``(S, 3)``), e.g. one built by hand in a test."""
     return Contacts(config, reset_tip).simulate(tips, press, at_floor)
-
-
-@njit(cache=True)
-def walk_records(
-    tips: np.ndarray,
-    press: np.ndarray,
-    at_floor: np.ndarray,
-    T: int,
-    reset: np.ndarray,
-    pen_rest: np.ndarray,
-    centres: np.ndarray,
-    half: float,
-    r2: float,
-    floor: float,
-    break_press: float,
-) -> tuple[np.ndarray, np.ndarray]:
-    """``Contacts.simulate``'s records only, ``(outcomes, reached)``: the walk writes no step's
-    state (a learner reads none), so its step arrays are empty."""
-    S = tips.shape[0]
-    n = S // T
-    outcomes = np.full((n, TOTAL_DIM), np.nan)
-    reached = np.zeros((n, N_SPACES), dtype=np.bool_)
-    _walk(
-        tips,
-        press,
-        at_floor,
-        T,
-        reset,
-        pen_rest,
-        centres,
-        half,
-        r2,
-        floor,
-        break_press,
-        _OFFSETS,
-        np.empty(0, dtype=np.int8),
-        np.empty((0, 3)),
-        np.empty(0, dtype=np.bool_),
-        np.empty(0, dtype=np.bool_),
-        np.empty((0, 4)),
-        np.empty(0, dtype=np.bool_),
-        np.empty((2, 0, 3)),
-        np.zeros((2, n), dtype=np.bool_),
-        np.empty((n, 2)),
-        outcomes,
-        reached,
-        False,
-    )
-    return outcomes, reached
 
 
 @njit(cache=True)

@@ -34,7 +34,7 @@ class Kinematics:
         self._drive_t = np.ascontiguousarray(drive.T)  # (B + 1, T)
         self._from_start = M[:, 0].copy()  # (T,)
         self._reset = np.asarray(config.reset_angles, dtype=float)
-        # The map's constants in ``rollout_tips``' argument order (after the policy).
+        # The map's constants, in the order ``worker.world.records.constants`` takes them.
         self.kernel_args: tuple[np.ndarray, np.ndarray, np.ndarray, int, float, float] = (
             self._drive_t,
             self._from_start,
@@ -113,25 +113,6 @@ def _rollout(
             tips[s, 0] = L * xs
             tips[s, 1] = L * ys
             tips[s, 2] = z
-
-
-@njit(cache=True)
-def rollout_tips(
-    policy: np.ndarray,
-    drive_t: np.ndarray,
-    from_start: np.ndarray,
-    reset: np.ndarray,
-    B: int,
-    L: float,
-    floor: float,
-) -> np.ndarray:
-    """``Kinematics.tips``' tips alone, for a compiled caller (``worker.world.world``)."""
-    n = policy.shape[0]
-    T = from_start.shape[0]
-    tips = np.empty((n * T, 3))
-    angles = np.empty((n, reset.shape[0], T))
-    _rollout(policy, drive_t, from_start, reset, B, L, floor, tips, angles)
-    return tips
 
 
 def tip_positions(angles: np.ndarray, link_length: float) -> np.ndarray:

@@ -8,15 +8,14 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cached_property
-from typing import Any
 
 import numpy as np
-from numba import njit
 
 from worker.world.config import WorldConfig
-from worker.world.contacts import Contacts, ContactTrace, walk_records
-from worker.world.kinematics import Kinematics, rollout_tips, tip_positions
+from worker.world.contacts import Contacts, ContactTrace
+from worker.world.kinematics import Kinematics, tip_positions
 from worker.world.policy import as_policy
+from worker.world.records import CLEAN, OUT_OF_RANGE, constants, records
 from worker.world.spaces import SPACES, OutcomeSpace, outcome_spaces
 
 # The width of each space and where it starts among the outcome columns.
@@ -104,9 +103,11 @@ class World:
         return self.config.primitive_size
 
     @cached_property
-    def _records_args(self) -> tuple[Any, int, Any]:
-        """``_records``' arguments after the policy (the configuration's, made once)."""
-        return (self._kinematics.kernel_args, self.config.steps, self._contacts.kernel_args)
+    def _records_args(self) -> tuple[np.ndarray, int, int, int]:
+        """``records``' arguments after the policy (the configuration's, made once)."""
+        c = self.config
+        table = constants(self._kinematics.kernel_args, self._contacts.kernel_args)
+        return (table, c.steps, c.n_basis, c.n_joints)
 
     def execute(self, policy: object, trajectory: bool = False) -> Execution:
         """Execute a complex policy (``n x 13`` or flat ``13 n``, values in ``[-1, 1]``).
@@ -127,10 +128,10 @@ class World:
                 policy = as_policy(policy, cfg)
             if not policy.flags.c_contiguous:
                 policy = np.ascontiguousarray(policy)
-            kinematics, steps, contacts = self._records_args
-            outcomes, reached, status = _records(policy, kinematics, steps, contacts, _SPACE_DIM)
-            if status != _CLEAN:
-                if status == _OUT_OF_RANGE:
+            table, steps, n_basis, n_joints = self._records_args
+            outcomes, reached, status = records(policy, table, steps, n_basis, n_joints)
+            if status != CLEAN:
+                if status == OUT_OF_RANGE:
                     as_policy(policy, cfg)  # raises, naming the value
                 outcomes, reached = only_finite_reached(outcomes, reached)
             return Execution(outcomes, reached)
@@ -163,56 +164,6 @@ def only_finite_reached(outcomes: np.ndarray, reached: np.ndarray) -> tuple[np.n
         return outcomes, reached
     good = reached & np.logical_and.reduceat(finite, _SPACE_START, axis=1)
     return np.where(np.repeat(good, _SPACE_DIM, axis=1), outcomes, np.nan), good
-
-
-# _records' verdicts: every outcome of a reached space finite and none other, not so, or not
-# executed because a policy value is NaN or outside [-1, 1].
-_CLEAN, _NOT_FINITE, _OUT_OF_RANGE = 0, 1, 2
-
-
-@njit(cache=True)
-def _records(
-    policy: np.ndarray,
-    kinematics: tuple[np.ndarray, np.ndarray, np.ndarray, int, float, float],
-    T: int,
-    contacts: tuple[np.ndarray, np.ndarray, np.ndarray, float, float, float, float],
-    space_dim: np.ndarray,
-) -> tuple[np.ndarray, np.ndarray, int]:
-    """``execute``'s records in one compiled call (a learner's every execution: the three calls
-    and the dozen arrays of the step-by-step path cost more than the arithmetic): ``as_policy``'s
-    test of the values, the tips (``kinematics``: ``Kinematics.kernel_args``), the contacts'
-    records (``contacts``: ``Contacts.kernel_args``) and ``only_finite_reached``'s test
-    (``_CLEAN`` when it holds); the same values as that path's."""
-    for k in range(policy.shape[0]):
-        for c in range(policy.shape[1]):
-            if not abs(policy[k, c]) <= 1.0:  # False for NaN too
-                return np.empty((0, 0)), np.empty((0, 0), dtype=np.bool_), _OUT_OF_RANGE
-    drive_t, from_start, reset_angles, B, L, floor = kinematics
-    reset_tip, pen_rest, centres, half, r2, contact_floor, break_press = contacts
-    tips = rollout_tips(policy, drive_t, from_start, reset_angles, B, L, floor)
-    n = policy.shape[0]
-    last = policy.shape[1] - 1
-    press = np.empty(n)
-    at_floor = np.empty(n, dtype=np.bool_)
-    for k in range(n):
-        z = policy[k, last]
-        v = contact_floor - z
-        press[k] = 0.0 if v <= 0.0 else v  # np.maximum(0.0, v), NaN as numpy gives it
-        at_floor[k] = z <= contact_floor
-    outcomes, reached = walk_records(
-        tips, press, at_floor, T, reset_tip, pen_rest, centres, half, r2, contact_floor, break_press
-    )
-    finite = 0
-    for k in range(n):
-        for c in range(outcomes.shape[1]):
-            if np.isfinite(outcomes[k, c]):
-                finite += 1
-    width = 0
-    for k in range(n):
-        for i in range(reached.shape[1]):
-            if reached[k, i]:
-                width += space_dim[i]
-    return outcomes, reached, _CLEAN if finite == width else _NOT_FINITE
 
 
 def warm() -> None:
