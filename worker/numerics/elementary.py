@@ -141,9 +141,12 @@ def _kernel_cos(x: float, y: float) -> float:
     return w + (((1.0 - w) - hz) + (z * r - x * y))
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def sincos(x: float) -> tuple[float, float]:
-    """``(sin x, cos x)`` with one shared argument reduction."""
+    """``(sin x, cos x)`` with one shared argument reduction.
+
+    Inlined into its callers' code (numba's IR, before any arithmetic is compiled): a call per
+    angle costs a tenth of the function, and the operations compiled are the same."""
     if not math.isfinite(x):
         return math.nan, math.nan
     ax = abs(x)
