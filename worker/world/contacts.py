@@ -53,7 +53,7 @@ class Contacts:
         self.reset_tip = np.ascontiguousarray(reset_tip, dtype=float)
         self.pen_rest = np.asarray(config.pen_rest, dtype=float)
         self.centres = np.array([config.joystick1_centre, config.joystick2_centre], dtype=float)
-        # The rules' constants, in the order ``worker.world.records.constants`` takes them.
+        # The rules' constants, in the order ``worker.world.records.pack_constants`` takes them.
         self.kernel_args: tuple[np.ndarray, np.ndarray, np.ndarray, float, float, float, float] = (
             self.reset_tip,
             self.pen_rest,

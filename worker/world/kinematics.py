@@ -34,7 +34,7 @@ class Kinematics:
         self._drive_t = np.ascontiguousarray(drive.T)  # (B + 1, T)
         self._from_start = M[:, 0].copy()  # (T,)
         self._reset = np.asarray(config.reset_angles, dtype=float)
-        # The map's constants, in the order ``worker.world.records.constants`` takes them.
+        # The map's constants, in the order ``worker.world.records.pack_constants`` takes them.
         self.kernel_args: tuple[np.ndarray, np.ndarray, np.ndarray, int, float, float] = (
             self._drive_t,
             self._from_start,

@@ -6,10 +6,11 @@ steps. The step-by-step path (``Kinematics.tips``, then ``Contacts.simulate``) w
 angles, the tips and every object's state at every step, for drawing; this pass computes the
 same quantities with the same operations in the same order (each angle is the same sum of the
 same products, each tip the same sums of the same ``sincos``, each rule the same comparisons)
-and keeps the walk's state in scalars, so a call allocates its two results and one vector of
-joint angles, and the records are those of that path bit for bit (tested against it).
+and keeps the walk's state in scalars, so a call allocates its two results and two vectors (the
+joints' starts, one primitive's angles), and the records are those of that path bit for bit
+(tested against it).
 
-The configuration's constants are one array (``constants``, laid out by ``constants``): a
+The configuration's constants are one array (``constants``, which ``pack_constants`` lays out): a
 compiled call unboxes each array argument at a cost of several hundred instructions, more than
 a short policy's arithmetic by the rules.
 """
@@ -33,7 +34,7 @@ assert [(s.offset, s.dim) for s in SPACES] == [(0, 3), (3, 3), (6, 4), (10, 3), 
 _SCALARS = 18
 
 
-def constants(
+def pack_constants(
     kinematics: tuple[np.ndarray, np.ndarray, np.ndarray, int, float, float],
     contacts: tuple[np.ndarray, np.ndarray, np.ndarray, float, float, float, float],
 ) -> np.ndarray:

@@ -15,7 +15,7 @@ from worker.world.config import WorldConfig
 from worker.world.contacts import Contacts, ContactTrace
 from worker.world.kinematics import Kinematics, tip_positions
 from worker.world.policy import as_policy
-from worker.world.records import CLEAN, OUT_OF_RANGE, constants, records
+from worker.world.records import CLEAN, OUT_OF_RANGE, pack_constants, records
 from worker.world.spaces import SPACES, OutcomeSpace, outcome_spaces
 
 # The width of each space and where it starts among the outcome columns.
@@ -106,7 +106,7 @@ class World:
     def _records_args(self) -> tuple[np.ndarray, int, int, int]:
         """``records``' arguments after the policy (the configuration's, made once)."""
         c = self.config
-        table = constants(self._kinematics.kernel_args, self._contacts.kernel_args)
+        table = pack_constants(self._kinematics.kernel_args, self._contacts.kernel_args)
         return (table, c.steps, c.n_basis, c.n_joints)
 
     def execute(self, policy: object, trajectory: bool = False) -> Execution:

@@ -6,7 +6,7 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 from worker.world import WorldConfig
-from worker.world.records import CLEAN, OUT_OF_RANGE, constants, records
+from worker.world.records import CLEAN, OUT_OF_RANGE, pack_constants, records
 from worker.world.world import World, only_finite_reached
 
 configs = st.builds(
@@ -70,7 +70,7 @@ def test_a_value_outside_the_unit_interval_executes_nothing(policy):
 def test_the_constants_are_the_kernels_arguments_in_their_order():
     world = World(WorldConfig(steps=7, n_basis=4))
     kin, con = world._kinematics.kernel_args, world._contacts.kernel_args
-    table = constants(kin, con)
+    table = pack_constants(kin, con)
     drive_t, from_start, reset, _, L, floor = kin
     reset_tip, pen_rest, centres, half, r2, contact_floor, break_press = con
     want = [drive_t.ravel(), from_start, reset, reset_tip, pen_rest, centres.ravel()]
