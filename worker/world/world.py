@@ -18,6 +18,10 @@ from worker.world.policy import as_policy
 from worker.world.records import CLEAN, OUT_OF_RANGE, pack_constants, records
 from worker.world.spaces import SPACES, OutcomeSpace, outcome_spaces
 
+# The float64 dtype numpy gives its float arrays (one object): a policy of any other dtype, an
+# equal one included (another byte order, metadata), is converted by ``as_policy``.
+_FLOAT64 = np.dtype(np.float64)
+
 # The width of each space and where it starts among the outcome columns.
 _SPACE_DIM = np.array([s.dim for s in SPACES])
 _SPACE_START = np.array([s.offset for s in SPACES])
@@ -120,7 +124,7 @@ class World:
             # (as_policy's test), and as_policy names the problem of any other.
             if not (
                 type(policy) is np.ndarray
-                and policy.dtype == np.float64
+                and policy.dtype is _FLOAT64  # identity: a third of the cost of ==
                 and policy.ndim == 2
                 and policy.shape[0]
                 and policy.shape[1] == self._primitive_size

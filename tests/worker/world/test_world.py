@@ -178,3 +178,16 @@ def test_a_strided_or_read_only_policy_executes_as_its_contiguous_copy(wide):
     with pytest.raises(dataclasses.FrozenInstanceError):
         got.outcomes = want.outcomes  # type: ignore[misc]
     assert [f.name for f in dataclasses.fields(got)] == ["outcomes", "reached", "trajectory"]
+
+
+def test_a_float64_policy_of_another_byte_order_or_with_metadata_executes_as_a_native_one():
+    """Only numpy's own float64 dtype object takes the direct path; an equal dtype of another
+    object (swapped bytes, metadata) executes as the native array of the same values."""
+    policy = np.random.default_rng(4).uniform(-1, 1, (3, 13))
+    want = WORLD.execute(policy)
+    swapped = policy.astype(policy.dtype.newbyteorder())
+    tagged = policy.astype(np.dtype(np.float64, metadata={"unit": "rad"}))
+    for other in (swapped, tagged):
+        got = WORLD.execute(other)
+        assert got.outcomes.tobytes() == want.outcomes.tobytes()
+        assert np.array_equal(got.reached, want.reached)
