@@ -314,10 +314,10 @@ class Learner:
             spaces = [i for i, _ in points]
             values = [v for _, v in points]
             if self.config_.progress == "memory":  # it needs D_before of the goal too
-                d = memory.distances([g, *spaces], [plan.goal, *values])
-                d_goal, before = float(d[0]), d[1:].tolist()
+                d = memory.distance_list([g, *spaces], [plan.goal, *values])
+                d_goal, before = d[0], d[1:]
             else:
-                d_goal, before = 1.0, memory.distances(spaces, values).tolist()
+                d_goal, before = 1.0, memory.distance_list(spaces, values)
         memory.add(plan.policy, outcomes, reached, len(self.procedures_) if stored else -1)
         if stored:
             assert r is not None and draft is not None
@@ -355,7 +355,7 @@ class RandomPB(Learner):
 
     def _plan(self) -> Plan:
         procedure = self.rng_.random() < self.config_.p_random_procedure
-        if procedure and self.memory_.reached_spaces():
+        if procedure and self.memory_.reaches_any():
             draft = random_procedure(self.rng_, self.memory_, self.arity_)
             return self._procedure_plan(draft, "random")
         return self._random_policy_plan()
@@ -371,7 +371,7 @@ class _GoalDriven(Learner):
         goal = self.memory_.metric(space).denormalize(normalized)
         strategy = self.strategies[choice.strategy]
         # Plans made with positional fields: no keyword dict built and unpacked an iteration.
-        if strategy == "procedure" and self.memory_.reached_spaces():
+        if strategy == "procedure" and self.memory_.reaches_any():
             draft, exploration = optimize_procedure(
                 self.rng_, self.config_, self.memory_, self.procedures_, space, goal
             )

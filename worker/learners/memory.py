@@ -63,6 +63,16 @@ class BestEntry(NamedTuple):
     nearest: float  # dn to the nearest outcome of the space, any size (a by-product)
 
 
+class DraftBounds(NamedTuple):
+    """Several spaces' bounds side by side: ``lo + u * width`` is each space's
+    ``Metric.denormalize`` of its part of ``u``, the parts ``u[a:b]`` for ``(a, b)`` in
+    ``cuts``."""
+
+    lo: np.ndarray
+    width: np.ndarray
+    cuts: tuple[tuple[int, int], ...]
+
+
 class PolicyView(Sequence[np.ndarray]):
     """Read access to the policies of one space's entries: item ``j`` is ``(size_j, P)``."""
 
@@ -101,6 +111,10 @@ class _SpaceStore:
         )
         self.raw = self.index.points_buffer
         self.origins = RowBuffer((), np.int32) if track_origins else None
+        # The buffers of one row per entry: the same objects for the store's life (a restore
+        # refills them in place), so listed once.
+        rows = (self.raw, self.sizes, self.starts)
+        self._rows = rows if self.origins is None else (*rows, self.origins)
 
     @property
     def sizes(self) -> RowBuffer:
@@ -108,16 +122,12 @@ class _SpaceStore:
 
     def buffers(self) -> tuple[RowBuffer, ...]:
         """Every buffer of one row per entry (written together by ``append_entries``)."""
-        rows = (self.raw, self.sizes, self.starts)
-        return rows if self.origins is None else (*rows, self.origins)
+        return self._rows
 
     def grew(self, m: int) -> None:
         """``m`` entries were written past the filled rows of ``buffers()``."""
-        self.raw.grew(m)
-        self.sizes.grew(m)
-        self.starts.grew(m)
-        if self.origins is not None:
-            self.origins.grew(m)
+        for buffer in self._rows:
+            buffer.grew(m)
 
 
 class EpisodicMemory:
@@ -153,6 +163,7 @@ class EpisodicMemory:
         self._added = np.zeros(len(self.spaces), dtype=np.int64)
         self._room = 0
         self._bound: tuple[tuple[np.ndarray, ...], ...] = ()
+        self._draft_bounds: dict[tuple[int, ...], DraftBounds] = {}  # derived, made as needed
 
     # -- writing ---------------------------------------------------------------------------------
 
@@ -241,8 +252,32 @@ class EpisodicMemory:
         return len(self._stores[i].sizes)
 
     def reached_spaces(self) -> list[int]:
-        """Indices of the spaces some entry reaches, ascending."""
-        return [i for i, s in enumerate(self._stores) if len(s.sizes)]
+        """Indices of the spaces some entry reaches, ascending (a space's least entry size is
+        0 while it has none)."""
+        return [i for i, m in enumerate(self._min_sizes.tolist()) if m]
+
+    def reaches_any(self) -> bool:
+        """Whether some entry reaches some space (``bool(reached_spaces())``): the stores'
+        entries are counted as they are written, so no list is built to be tested."""
+        return self._joint_n > 0
+
+    def draft_bounds(self, spaces: tuple[int, ...]) -> DraftBounds:
+        """The bounds of a tuple of spaces side by side (made once per tuple), for
+        denormalizing their subtasks in one operation."""
+        bounds = self._draft_bounds.get(spaces)
+        if bounds is None:
+            metrics = [self._stores[s].metric for s in spaces]
+            cuts, at = [], 0
+            for m in metrics:
+                cuts.append((at, at + m.dim))
+                at += m.dim
+            bounds = DraftBounds(
+                np.concatenate([m.lo for m in metrics]),
+                np.concatenate([m.width for m in metrics]),
+                tuple(cuts),
+            )
+            self._draft_bounds[spaces] = bounds
+        return bounds
 
     def min_size(self, i: int) -> int:
         """The smallest size of an entry reaching space ``i`` (0 if none)."""
@@ -286,16 +321,21 @@ class EpisodicMemory:
     def distances(self, spaces: Sequence[int], points: Sequence[np.ndarray]) -> np.ndarray:
         """``D`` of the interest model for several (space, raw point) pairs at once: the ``dn``
         to the nearest outcome of that space, 1 where the space has none (capped at 1)."""
+        return np.array(self.distance_list(spaces, points), dtype=float)
+
+    def distance_list(self, spaces: Sequence[int], points: Sequence[np.ndarray]) -> list[float]:
+        """``distances`` as a list of floats (what a learner reads: no array made and read
+        back)."""
         if self._joint_n > self._joint_sync_at:
             n = self._joint_n
             self._joint_sync_at = n + max(MIN_TAIL, int(2 * math.sqrt(n)))
             self._joint_indexed = [len(store.raw) for store in self._stores]
-        out = np.empty(len(spaces))
         stores = self._stores
         indexed = self._joint_indexed
-        for row, (i, p) in enumerate(zip(spaces, points, strict=True)):
+        out: list[float] = []
+        for i, p in zip(spaces, points, strict=True):
             d = stores[i].index.nearest_mixed_raw(p, indexed[i])
-            out[row] = d if d < 1.0 else 1.0
+            out.append(d if d < 1.0 else 1.0)
         return out
 
     def knn(self, i: int, goal: np.ndarray, k: int, size: int) -> tuple[np.ndarray, np.ndarray]:

@@ -133,11 +133,20 @@ class ProceduralMemory:
         outcome)`` points it is credited with, its size (and, when kept, its drafted raw
         subtasks); its id."""
         pid = len(self._sizes)
-        sub = np.full((self.arity, self.width), np.nan)
+        # The normalized subtasks written in their buffer's next row, in place: the values of
+        # ``Metric.normalize``, ``(t - lo) / width``, NaN-padded.
+        buffer = self._subtasks
+        buffer.reserve(1)
+        sub = buffer.data[len(buffer)]
+        sub.fill(np.nan)
+        metrics = self._metrics
         for j, (space, t) in enumerate(zip(spaces, refined, strict=True)):
-            sub[j, : t.shape[0]] = self._metrics[space].normalize(t)
+            m = metrics[space]
+            row = sub[j, : t.shape[0]]
+            np.subtract(t, m.lo, row)
+            np.divide(row, m.width, row)
+        buffer.grew(1)
         self._tuples.append(tuple(spaces))
-        self._subtasks.append(sub)
         if self._targets is not None:
             drafted = np.full((self.arity, self.width), np.nan)
             assert targets is not None, "this memory keeps the drafted subtasks"

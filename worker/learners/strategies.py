@@ -94,14 +94,16 @@ def random_procedure(
     """``arity`` spaces uniform with replacement among those reached; subtasks uniform in
     bounds, drawn in the spaces' order.
 
-    Before anything but Omega0 is reached, every subtask is therefore in Omega0."""
+    Before anything but Omega0 is reached, every subtask is therefore in Omega0.
+
+    The subtasks are one draw of all their components (the Generator's doubles come one after
+    the other, so ``random(d1 + d2)`` is ``random(d1)`` then ``random(d2)``), denormalized side
+    by side: each part is its space's ``Metric.denormalize`` of its draw."""
     reached = memory.reached_spaces()
     spaces = tuple(reached[k] for k in rng.integers(len(reached), size=arity).tolist())
-    targets = []
-    for space in spaces:
-        metric = memory.metric(space)
-        targets.append(metric.denormalize(rng.random(metric.dim)))
-    return ProcedureDraft(spaces, tuple(targets))
+    lo, width, cuts = memory.draft_bounds(spaces)
+    raw = lo + rng.random(lo.shape[0]) * width
+    return ProcedureDraft(spaces, tuple(raw[a:b] for a, b in cuts))
 
 
 def explores_randomly(rng: np.random.Generator, config: LearnerConfig, dstar: float) -> bool:

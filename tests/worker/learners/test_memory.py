@@ -4,10 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from tests.helpers.memories import add_entry, new_memory, policy_of
 from worker.learners.distance import Metric
-from worker.world.spaces import SPACES
+from worker.learners.memory import EpisodicMemory
+from worker.world.spaces import SPACES, TOTAL_DIM
 
 GOAL = np.array([0.2, -0.4, 0.1])
 
@@ -65,3 +68,29 @@ def test_dn_is_normalized_by_bounds_and_dimension():
     b = np.array([1.0, 1.0, 1.0])
     assert metric.dn(a, b) == pytest.approx(1.0)
     assert np.linalg.norm(metric.scale(a) - metric.scale(b)) == pytest.approx(1.0)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.lists(st.sets(st.integers(0, 5), max_size=6), max_size=8), st.integers(0, 2**32 - 1))
+def test_reached_spaces_and_distances_follow_the_stores(adds, seed):
+    """``reached_spaces`` and ``reaches_any`` are the stores' emptiness; ``distance_list`` is
+    ``distances`` as floats."""
+    rng = np.random.default_rng(seed)
+    memory = EpisodicMemory(SPACES, 1.2, 13)
+    for spaces in adds:
+        n = int(rng.integers(1, 4))
+        reached = np.zeros((n, len(SPACES)), dtype=bool)
+        outcomes = np.full((n, TOTAL_DIM), np.nan)
+        for space in spaces:
+            k = int(rng.integers(n))
+            reached[k, space] = True
+            outcomes[k, SPACES[space].slice] = rng.uniform(-1, 1, SPACES[space].dim)
+        memory.add(rng.uniform(-1, 1, (n, 13)), outcomes, reached)
+        want = [i for i in range(len(SPACES)) if memory.space_count(i)]
+        assert memory.reached_spaces() == want
+        assert memory.reaches_any() == bool(want)
+        asked = [int(i) for i in rng.integers(len(SPACES), size=3)]
+        points = [rng.uniform(-1, 1, SPACES[i].dim) for i in asked]
+        got = memory.distance_list(asked, points)
+        assert all(type(d) is float for d in got)
+        assert np.array(got).tobytes() == memory.distances(asked, points).tobytes()

@@ -14,7 +14,7 @@ from worker.world.spaces import SPACES
 
 
 @settings(max_examples=60, deadline=None)
-@given(st.integers(2, 4), st.integers(1, 40), st.integers(0, 2**32 - 1))
+@given(st.integers(2, 4), st.integers(1, 100), st.integers(0, 2**32 - 1))
 def test_subtasks_are_the_slices_concatenated(arity, n, seed) -> None:
     rng = np.random.default_rng(seed)
     memory = ProceduralMemory(SPACES, 1.2, arity=arity)
@@ -36,6 +36,12 @@ def test_subtasks_are_the_slices_concatenated(arity, n, seed) -> None:
         ]
     )
     assert memory.subtasks(ids, spaces).tobytes() == want.tobytes()
+    # Each stored row is NaN past its subtasks' components.
+    rows = memory._subtasks.view
+    for j, (s, _) in enumerate(kept):
+        for k, space in enumerate(s):
+            assert np.isnan(rows[j, k, SPACES[space].dim :]).all()
+            assert not np.isnan(rows[j, k, : SPACES[space].dim]).any()
     i = spaces[0]
     _, raw, got_ids = memory.knn(i, np.zeros(SPACES[i].dim), 5, spaces)
     stored = memory._stores[i]

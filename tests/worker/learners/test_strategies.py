@@ -78,6 +78,31 @@ def test_random_procedure_draws_among_reached_spaces_only():
         assert np.all(d.target_a >= space.lo_array) and np.all(d.target_a <= space.hi_array)
 
 
+def _random_procedure_reference(rng, memory, arity):
+    """The plain definition: the spaces, then each subtask its own draw, denormalized by its
+    space's metric."""
+    reached = memory.reached_spaces()
+    spaces = tuple(reached[k] for k in rng.integers(len(reached), size=arity).tolist())
+    targets = tuple(memory.metric(s).denormalize(rng.random(memory.metric(s).dim)) for s in spaces)
+    return spaces, targets
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.sets(st.integers(1, 5), max_size=5), st.integers(1, 4), st.integers(0, 2**32 - 1))
+def test_random_procedure_is_its_per_subtask_definition(others, arity, seed):
+    memory = new_memory()
+    add_entry(memory, policy_of(0.1, 1), 0, (0.1, 0.1, 0.1))
+    for space in sorted(others):
+        add_entry(memory, policy_of(0.2, 2), space, memory.spaces[space].lo_array)
+    mine, theirs = np.random.default_rng(seed), np.random.default_rng(seed)
+    for _ in range(5):
+        draft = random_procedure(mine, memory, arity)
+        spaces, targets = _random_procedure_reference(theirs, memory, arity)
+        assert draft.spaces == spaces
+        assert [t.tobytes() for t in draft.targets] == [t.tobytes() for t in targets]
+    assert mine.random() == theirs.random()  # the same draws consumed
+
+
 def test_random_or_local_probability():
     rng = np.random.default_rng(1)
     cfg = LearnerConfig()
