@@ -44,7 +44,14 @@ import numpy as np
 
 from worker.learners.buffers import RowBuffer
 from worker.learners.distance import Metric
-from worker.learners.memory_append import append_entries
+from worker.learners.memory_append import (
+    ADDED,
+    LENGTH,
+    MIN_SIZE,
+    OFFSET,
+    append_entries,
+    append_plain_entries,
+)
 from worker.learners.nn.index import MIN_TAIL, GroupedIndex
 from worker.numerics.elementary import integer_powers
 from worker.world.spaces import OutcomeSpace
@@ -147,6 +154,7 @@ class EpisodicMemory:
         self._prim_ids = RowBuffer((), np.int32)  # the executed policies, primitive by primitive
         self._chained: tuple[np.ndarray, np.ndarray] | None = None  # (policy, its primitives)
         self._stores = [_SpaceStore(s, track_origins) for s in self.spaces]
+        self._keep_origins = track_origins
         self._slices = [s.slice for s in self.spaces]
         self._n_entries = 0
         self._weights = integer_powers(gamma, 16)
@@ -157,10 +165,12 @@ class EpisodicMemory:
         # append_entries' view of the stores: their buffers' arrays, bound by _make_room (the
         # buffers are written by add only), their lengths, their entries' least size, and the
         # rows left before any of them reallocates (0: bind again before the next add).
-        self._offsets = np.array([s.offset for s in self.spaces], dtype=np.int64)
-        self._lengths = np.zeros(len(self.spaces), dtype=np.int64)
-        self._min_sizes = np.zeros(len(self.spaces), dtype=np.int64)  # 0 while empty
-        self._added = np.zeros(len(self.spaces), dtype=np.int64)
+        # Its counters are one table (one array to unbox a call), the rows named below views.
+        self._counts = np.zeros((4, len(self.spaces)), dtype=np.int64)
+        self._counts[OFFSET] = [s.offset for s in self.spaces]
+        self._lengths = self._counts[LENGTH]
+        self._min_sizes = self._counts[MIN_SIZE]  # 0 while empty
+        self._added = self._counts[ADDED]
         self._room = 0
         self._bound: tuple[tuple[np.ndarray, ...], ...] = ()
         self._draft_bounds: dict[tuple[int, ...], DraftBounds] = {}  # derived, made as needed
@@ -189,21 +199,14 @@ class EpisodicMemory:
         if n > self._room:
             self._make_room(n)
         points, sizes, starts, origins = self._bound
-        self._joint_n += append_entries(
-            outcomes,
-            reached,
-            self._offsets,
-            start,
-            origin,
-            points,
-            sizes,
-            starts,
-            origins,
-            self._stores[0].origins is not None,
-            self._lengths,
-            self._min_sizes,
-            self._added,
-        )
+        if self._keep_origins:
+            self._joint_n += append_entries(
+                outcomes, reached, start, origin, points, sizes, starts, origins, self._counts
+            )
+        else:
+            self._joint_n += append_plain_entries(
+                outcomes, reached, start, points, sizes, starts, self._counts
+            )
         self._room -= n
         for store, m in zip(self._stores, self._added.tolist(), strict=True):
             if m:
