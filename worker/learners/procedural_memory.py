@@ -185,14 +185,17 @@ class ProceduralMemory:
         ``goal``: ``(dn ascending, their raw outcomes in i, their procedure ids)``."""
         store = self._stores[i]
         d, pos = store.by_tuple.knn_raw(goal, k, tuple_code(spaces, self.n_spaces))
-        return d, store.raw.view[pos], store.ids.view[pos]
+        # ``take``: the rows fancy indexing gives, at a fraction of its cost for a few.
+        return d, store.raw.view.take(pos, axis=0), store.ids.view.take(pos)
 
     def subtasks(self, ids: np.ndarray, spaces: tuple[int, ...]) -> np.ndarray:
         """Normalized ``(t1', ..., tk')`` of procedures of one tuple, side by side
         ``(m, d1 + ... + dk)``."""
         data = self._subtasks.data  # rows past len are never indexed: ids are stored ones
         flat = data.reshape(data.shape[0], self.arity * self.width)
-        rows: np.ndarray = flat[ids[:, None], self.layout(spaces).columns]
+        # The rows, then their columns: ``flat[ids[:, None], columns]``'s values in two takes,
+        # about half the cost of the broadcast fancy index.
+        rows: np.ndarray = flat.take(ids, axis=0).take(self.layout(spaces).columns, axis=1)
         return rows
 
     def layout(self, spaces: tuple[int, ...]) -> SubtaskLayout:

@@ -36,6 +36,9 @@ def test_subtasks_are_the_slices_concatenated(arity, n, seed) -> None:
         ]
     )
     assert memory.subtasks(ids, spaces).tobytes() == want.tobytes()
+    flat = memory._subtasks.view.reshape(n, -1)  # the broadcast fancy index of the takes
+    fancy = flat[ids[:, None], memory.layout(spaces).columns]
+    assert memory.subtasks(ids, spaces).tobytes() == fancy.tobytes()
     # Each stored row is NaN past its subtasks' components.
     rows = memory._subtasks.view
     for j, (s, _) in enumerate(kept):
@@ -47,6 +50,7 @@ def test_subtasks_are_the_slices_concatenated(arity, n, seed) -> None:
     stored = memory._stores[i]
     positions = [int(np.flatnonzero(stored.ids.view == p)[0]) for p in got_ids]
     assert raw.tobytes() == stored.raw.view[positions].tobytes()
+    assert got_ids.dtype == stored.ids.view.dtype
 
 
 @settings(max_examples=40, deadline=None)
