@@ -44,7 +44,14 @@ import numpy as np
 
 from worker.learners.buffers import RowBuffer
 from worker.learners.distance import Metric
-from worker.learners.memory_append import append_entries
+from worker.learners.memory_append import (
+    ADDED,
+    LENGTH,
+    MIN_SIZE,
+    OFFSET,
+    append_entries,
+    append_plain_entries,
+)
 from worker.learners.nn.index import MIN_TAIL, GroupedIndex
 from worker.numerics.elementary import integer_powers
 from worker.world.spaces import OutcomeSpace
@@ -61,6 +68,16 @@ class BestEntry(NamedTuple):
     dn: float
     size: int
     nearest: float  # dn to the nearest outcome of the space, any size (a by-product)
+
+
+class DraftBounds(NamedTuple):
+    """Several spaces' bounds side by side: ``lo + u * width`` is each space's
+    ``Metric.denormalize`` of its part of ``u``, the parts ``u[a:b]`` for ``(a, b)`` in
+    ``cuts``."""
+
+    lo: np.ndarray
+    width: np.ndarray
+    cuts: tuple[tuple[int, int], ...]
 
 
 class PolicyView(Sequence[np.ndarray]):
@@ -101,6 +118,10 @@ class _SpaceStore:
         )
         self.raw = self.index.points_buffer
         self.origins = RowBuffer((), np.int32) if track_origins else None
+        # The buffers of one row per entry: the same objects for the store's life (a restore
+        # refills them in place), so listed once.
+        rows = (self.raw, self.sizes, self.starts)
+        self._rows = rows if self.origins is None else (*rows, self.origins)
 
     @property
     def sizes(self) -> RowBuffer:
@@ -108,16 +129,12 @@ class _SpaceStore:
 
     def buffers(self) -> tuple[RowBuffer, ...]:
         """Every buffer of one row per entry (written together by ``append_entries``)."""
-        rows = (self.raw, self.sizes, self.starts)
-        return rows if self.origins is None else (*rows, self.origins)
+        return self._rows
 
     def grew(self, m: int) -> None:
         """``m`` entries were written past the filled rows of ``buffers()``."""
-        self.raw.grew(m)
-        self.sizes.grew(m)
-        self.starts.grew(m)
-        if self.origins is not None:
-            self.origins.grew(m)
+        for buffer in self._rows:
+            buffer.grew(m)
 
 
 class EpisodicMemory:
@@ -137,6 +154,7 @@ class EpisodicMemory:
         self._prim_ids = RowBuffer((), np.int32)  # the executed policies, primitive by primitive
         self._chained: tuple[np.ndarray, np.ndarray] | None = None  # (policy, its primitives)
         self._stores = [_SpaceStore(s, track_origins) for s in self.spaces]
+        self._keep_origins = track_origins
         self._slices = [s.slice for s in self.spaces]
         self._n_entries = 0
         self._weights = integer_powers(gamma, 16)
@@ -147,12 +165,15 @@ class EpisodicMemory:
         # append_entries' view of the stores: their buffers' arrays, bound by _make_room (the
         # buffers are written by add only), their lengths, their entries' least size, and the
         # rows left before any of them reallocates (0: bind again before the next add).
-        self._offsets = np.array([s.offset for s in self.spaces], dtype=np.int64)
-        self._lengths = np.zeros(len(self.spaces), dtype=np.int64)
-        self._min_sizes = np.zeros(len(self.spaces), dtype=np.int64)  # 0 while empty
-        self._added = np.zeros(len(self.spaces), dtype=np.int64)
+        # Its counters are one table (one array to unbox a call), the rows named below views.
+        self._counts = np.zeros((4, len(self.spaces)), dtype=np.int64)
+        self._counts[OFFSET] = [s.offset for s in self.spaces]
+        self._lengths = self._counts[LENGTH]
+        self._min_sizes = self._counts[MIN_SIZE]  # 0 while empty
+        self._added = self._counts[ADDED]
         self._room = 0
         self._bound: tuple[tuple[np.ndarray, ...], ...] = ()
+        self._draft_bounds: dict[tuple[int, ...], DraftBounds] = {}  # derived, made as needed
 
     # -- writing ---------------------------------------------------------------------------------
 
@@ -178,21 +199,14 @@ class EpisodicMemory:
         if n > self._room:
             self._make_room(n)
         points, sizes, starts, origins = self._bound
-        self._joint_n += append_entries(
-            outcomes,
-            reached,
-            self._offsets,
-            start,
-            origin,
-            points,
-            sizes,
-            starts,
-            origins,
-            self._stores[0].origins is not None,
-            self._lengths,
-            self._min_sizes,
-            self._added,
-        )
+        if self._keep_origins:
+            self._joint_n += append_entries(
+                outcomes, reached, start, origin, points, sizes, starts, origins, self._counts
+            )
+        else:
+            self._joint_n += append_plain_entries(
+                outcomes, reached, start, points, sizes, starts, self._counts
+            )
         self._room -= n
         for store, m in zip(self._stores, self._added.tolist(), strict=True):
             if m:
@@ -241,8 +255,32 @@ class EpisodicMemory:
         return len(self._stores[i].sizes)
 
     def reached_spaces(self) -> list[int]:
-        """Indices of the spaces some entry reaches, ascending."""
-        return [i for i, s in enumerate(self._stores) if len(s.sizes)]
+        """Indices of the spaces some entry reaches, ascending (a space's least entry size is
+        0 while it has none)."""
+        return [i for i, m in enumerate(self._min_sizes.tolist()) if m]
+
+    def reaches_any(self) -> bool:
+        """Whether some entry reaches some space (``bool(reached_spaces())``): the stores'
+        entries are counted as they are written, so no list is built to be tested."""
+        return self._joint_n > 0
+
+    def draft_bounds(self, spaces: tuple[int, ...]) -> DraftBounds:
+        """The bounds of a tuple of spaces side by side (made once per tuple), for
+        denormalizing their subtasks in one operation."""
+        bounds = self._draft_bounds.get(spaces)
+        if bounds is None:
+            metrics = [self._stores[s].metric for s in spaces]
+            cuts, at = [], 0
+            for m in metrics:
+                cuts.append((at, at + m.dim))
+                at += m.dim
+            bounds = DraftBounds(
+                np.concatenate([m.lo for m in metrics]),
+                np.concatenate([m.width for m in metrics]),
+                tuple(cuts),
+            )
+            self._draft_bounds[spaces] = bounds
+        return bounds
 
     def min_size(self, i: int) -> int:
         """The smallest size of an entry reaching space ``i`` (0 if none)."""
@@ -286,16 +324,21 @@ class EpisodicMemory:
     def distances(self, spaces: Sequence[int], points: Sequence[np.ndarray]) -> np.ndarray:
         """``D`` of the interest model for several (space, raw point) pairs at once: the ``dn``
         to the nearest outcome of that space, 1 where the space has none (capped at 1)."""
+        return np.array(self.distance_list(spaces, points), dtype=float)
+
+    def distance_list(self, spaces: Sequence[int], points: Sequence[np.ndarray]) -> list[float]:
+        """``distances`` as a list of floats (what a learner reads: no array made and read
+        back)."""
         if self._joint_n > self._joint_sync_at:
             n = self._joint_n
             self._joint_sync_at = n + max(MIN_TAIL, int(2 * math.sqrt(n)))
             self._joint_indexed = [len(store.raw) for store in self._stores]
-        out = np.empty(len(spaces))
         stores = self._stores
         indexed = self._joint_indexed
-        for row, (i, p) in enumerate(zip(spaces, points, strict=True)):
+        out: list[float] = []
+        for i, p in zip(spaces, points, strict=True):
             d = stores[i].index.nearest_mixed_raw(p, indexed[i])
-            out[row] = d if d < 1.0 else 1.0
+            out.append(d if d < 1.0 else 1.0)
         return out
 
     def knn(self, i: int, goal: np.ndarray, k: int, size: int) -> tuple[np.ndarray, np.ndarray]:

@@ -133,11 +133,20 @@ class ProceduralMemory:
         outcome)`` points it is credited with, its size (and, when kept, its drafted raw
         subtasks); its id."""
         pid = len(self._sizes)
-        sub = np.full((self.arity, self.width), np.nan)
+        # The normalized subtasks written in their buffer's next row, in place: the values of
+        # ``Metric.normalize``, ``(t - lo) / width``, NaN-padded.
+        buffer = self._subtasks
+        buffer.reserve(1)
+        sub = buffer.data[len(buffer)]
+        sub.fill(np.nan)
+        metrics = self._metrics
         for j, (space, t) in enumerate(zip(spaces, refined, strict=True)):
-            sub[j, : t.shape[0]] = self._metrics[space].normalize(t)
+            m = metrics[space]
+            row = sub[j, : t.shape[0]]
+            np.subtract(t, m.lo, row)
+            np.divide(row, m.width, row)
+        buffer.grew(1)
         self._tuples.append(tuple(spaces))
-        self._subtasks.append(sub)
         if self._targets is not None:
             drafted = np.full((self.arity, self.width), np.nan)
             assert targets is not None, "this memory keeps the drafted subtasks"
@@ -176,14 +185,17 @@ class ProceduralMemory:
         ``goal``: ``(dn ascending, their raw outcomes in i, their procedure ids)``."""
         store = self._stores[i]
         d, pos = store.by_tuple.knn_raw(goal, k, tuple_code(spaces, self.n_spaces))
-        return d, store.raw.view[pos], store.ids.view[pos]
+        # ``take``: the rows fancy indexing gives, at a fraction of its cost for a few.
+        return d, store.raw.view.take(pos, axis=0), store.ids.view.take(pos)
 
     def subtasks(self, ids: np.ndarray, spaces: tuple[int, ...]) -> np.ndarray:
         """Normalized ``(t1', ..., tk')`` of procedures of one tuple, side by side
         ``(m, d1 + ... + dk)``."""
         data = self._subtasks.data  # rows past len are never indexed: ids are stored ones
         flat = data.reshape(data.shape[0], self.arity * self.width)
-        rows: np.ndarray = flat[ids[:, None], self.layout(spaces).columns]
+        # The rows, then their columns: ``flat[ids[:, None], columns]``'s values in two takes,
+        # about half the cost of the broadcast fancy index.
+        rows: np.ndarray = flat.take(ids, axis=0).take(self.layout(spaces).columns, axis=1)
         return rows
 
     def layout(self, spaces: tuple[int, ...]) -> SubtaskLayout:
