@@ -241,15 +241,17 @@ def test_the_claims_check_is_pure_data():
 
 # The nearest-neighbour index (worker/learners/nn/): which of its modules each may import, at
 # module or function level. The searches import none of the others; the build writes the
-# searches' node table (its column numbers come from ``search``); the grouped index builds trees
-# and asks the searches. The package itself imports none of them.
+# searches' node table (its column numbers come from ``search``); the searches' table entries
+# call the searches; the grouped index builds trees and asks the searches, most through those
+# entries. The package itself imports none of them.
 NN = ROOT / "worker" / "learners" / "nn"
 NN_PACKAGE = "worker.learners.nn"
 NN_MAY_IMPORT: dict[str, set[str]] = {
     "__init__": set(),
     "search": set(),
     "build": {"search"},
-    "index": {"search", "build"},
+    "search_entry": {"search"},  # the searches called with one table of the index's arrays
+    "index": {"search", "build", "search_entry"},
     "index_state": {"index"},  # a GroupedIndex's state (its levels rebuilt through index)
 }
 

@@ -69,4 +69,7 @@ def test_every_compiled_kernel_is_reached_from_a_warm_up():
         "worker.numerics.elementary",
         "worker.numerics.symmetric_solve",
         "worker.learners.nn.search",
+        "worker.learners.nn.search_entry",
+        "worker.world.records",
+        "worker.numerics.array_table",
     }
