@@ -110,7 +110,6 @@ class Contacts:
             trace.character,
             trace.outcomes,
             trace.reached,
-            True,
         )
         return trace
 
@@ -164,11 +163,9 @@ def _walk(
     out_character: np.ndarray,
     outcomes: np.ndarray,
     reached: np.ndarray,
-    steps: bool,
 ) -> None:
-    """The step loop, literally (docs/model.md, "Contacts" and "Outcome spaces"). With ``steps``
-    each step's state is written to the ``out_*`` step arrays (``(S, ...)``); without, those
-    are never written (nor read: the walk's state is in its locals), and may be empty."""
+    """The step loop, literally (docs/model.md, "Contacts" and "Outcome spaces"): each step's
+    state is written to the ``out_*`` step arrays (``(S, ...)``)."""
     S = tips.shape[0]
     n = S // T
     pen = pen_rest.copy()
@@ -243,15 +240,14 @@ def _walk(
                 ever_moved[j] = True
             if not drew:
                 in_progress = False
-            if steps:
-                out_hand[s] = hand
-                out_pen[s, :] = pen
-                out_functional[s] = functional
-                out_held_ever[s] = held_ever
-                if has_line:
-                    out_line[s, :] = line
-                out_drawing[s] = drew
-                out_handles[:, s, :] = handle
+            out_hand[s] = hand
+            out_pen[s, :] = pen
+            out_functional[s] = functional
+            out_held_ever[s] = held_ever
+            if has_line:
+                out_line[s, :] = line
+            out_drawing[s] = drew
+            out_handles[:, s, :] = handle
             px, py, pz = x, y, z
         # 3. End of the primitive: the character, then the record.
         if out_moved[0, k]:
