@@ -168,30 +168,9 @@ def sq_lanes(points: np.ndarray, row: int, x: np.ndarray) -> float:
 @njit(cache=True, inline="always")
 def sq_tree_s(points: np.ndarray, lo: np.ndarray, f: np.ndarray, row: int, x: np.ndarray) -> float:
     """``sq_tree`` of the point ``(points[row] - lo) * f`` (stored raw, scaled here: the
-    same two roundings as numpy's ``(raw - lo) * factor``, so the same bits).
-
-    The outcome spaces' dimensions (2, 3, 4) are written out: the same additions in the same
-    order as the general loops below (whose zero starting sums add exact zeros), without
-    their loop control, a sixth of a tree query's instructions."""
+    same two roundings as numpy's ``(raw - lo) * factor``, so the same bits). The scans call
+    ``sq_tree_q``, which writes the outcome spaces' dimensions out."""
     m = x.shape[0]
-    if m == 3:
-        d0 = (points[row, 0] - lo[0]) * f[0] - x[0]
-        d1 = (points[row, 1] - lo[1]) * f[1] - x[1]
-        d2 = (points[row, 2] - lo[2]) * f[2] - x[2]
-        s3: float = (d0 * d0 + d1 * d1) + d2 * d2  # typed: numpy stubs give Any
-        return s3
-    if m == 2:
-        d0 = (points[row, 0] - lo[0]) * f[0] - x[0]
-        d1 = (points[row, 1] - lo[1]) * f[1] - x[1]
-        s2: float = d0 * d0 + d1 * d1  # typed: numpy stubs give Any
-        return s2
-    if m == 4:
-        d0 = (points[row, 0] - lo[0]) * f[0] - x[0]
-        d1 = (points[row, 1] - lo[1]) * f[1] - x[1]
-        d2 = (points[row, 2] - lo[2]) * f[2] - x[2]
-        d3 = (points[row, 3] - lo[3]) * f[3] - x[3]
-        s4: float = ((d0 * d0 + d1 * d1) + d2 * d2) + d3 * d3  # typed: numpy stubs give Any
-        return s4
     a0 = 0.0
     a1 = 0.0
     a2 = 0.0
@@ -217,27 +196,9 @@ def sq_tree_s(points: np.ndarray, lo: np.ndarray, f: np.ndarray, row: int, x: np
 
 @njit(cache=True, inline="always")
 def sq_lanes_s(points: np.ndarray, lo: np.ndarray, f: np.ndarray, row: int, x: np.ndarray) -> float:
-    """``sq_lanes`` of the point ``(points[row] - lo) * f`` (dimensions 2, 3 and 4 written
-    out, as in ``sq_tree_s``: the even lane, then the odd one, then their sum)."""
+    """``sq_lanes`` of the point ``(points[row] - lo) * f`` (scaled as in ``sq_tree_s``;
+    written out for dimensions 2, 3 and 4 in ``sq_lanes_q``)."""
     m = x.shape[0]
-    if m == 3:
-        d0 = (points[row, 0] - lo[0]) * f[0] - x[0]
-        d1 = (points[row, 1] - lo[1]) * f[1] - x[1]
-        d2 = (points[row, 2] - lo[2]) * f[2] - x[2]
-        s3: float = (d0 * d0 + d2 * d2) + d1 * d1  # typed: numpy stubs give Any
-        return s3
-    if m == 2:
-        d0 = (points[row, 0] - lo[0]) * f[0] - x[0]
-        d1 = (points[row, 1] - lo[1]) * f[1] - x[1]
-        s2: float = d0 * d0 + d1 * d1  # typed: numpy stubs give Any
-        return s2
-    if m == 4:
-        d0 = (points[row, 0] - lo[0]) * f[0] - x[0]
-        d1 = (points[row, 1] - lo[1]) * f[1] - x[1]
-        d2 = (points[row, 2] - lo[2]) * f[2] - x[2]
-        d3 = (points[row, 3] - lo[3]) * f[3] - x[3]
-        s4: float = (d0 * d0 + d2 * d2) + (d1 * d1 + d3 * d3)  # typed: numpy stubs give Any
-        return s4
     even = 0.0
     odd = 0.0
     for k in range(0, m, 2):
@@ -277,7 +238,11 @@ def sq_tree_q(
     points: np.ndarray, lo: np.ndarray, f: np.ndarray, row: int, x: np.ndarray, q: _Hoisted
 ) -> float:
     """``sq_tree_s`` with ``q = _hoist(lo, f, x)``: the same operations in the same order,
-    ``lo``, ``f`` and ``x`` read from ``q`` in dimensions 2, 3 and 4."""
+    ``lo``, ``f`` and ``x`` read from ``q`` in dimensions 2, 3 and 4.
+
+    The outcome spaces' dimensions (2, 3, 4) are written out: the same additions in the same
+    order as ``sq_tree_s``'s general loops (whose zero starting sums add exact zeros), without
+    their loop control, a sixth of a tree query's instructions."""
     m = x.shape[0]
     if m == 3:
         d0 = (points[row, 0] - q[0]) * q[4] - q[8]
@@ -304,7 +269,8 @@ def sq_tree_q(
 def sq_lanes_q(
     points: np.ndarray, lo: np.ndarray, f: np.ndarray, row: int, x: np.ndarray, q: _Hoisted
 ) -> float:
-    """``sq_lanes_s`` with ``q = _hoist(lo, f, x)`` (as ``sq_tree_q``)."""
+    """``sq_lanes_s`` with ``q = _hoist(lo, f, x)``, dimensions 2, 3 and 4 written out as in
+    ``sq_tree_q``: the even lane, then the odd one, then their sum."""
     m = x.shape[0]
     if m == 3:
         d0 = (points[row, 0] - q[0]) * q[4] - q[8]
