@@ -7,6 +7,13 @@ lease id it was given and change the run only ``WHERE lease_id = :lease``, so a 
 expired cannot overwrite the run's next attempt. On PostgreSQL the candidate row is read ``FOR
 UPDATE SKIP LOCKED`` so racing workers pick different runs instead of queueing behind one lock.
 
+The row locks are taken in one order, so no two calls can wait on each other: a run's row
+before its worker's. A heartbeat, a completion, a failure, a release, a cancel and a reap lock
+the run, then write its worker's row; a reap takes one run a transaction, and a call that locks
+several runs (``release_worker_runs``) takes them in id order. A claim locks its worker's row
+first (so two claims under one name cannot both pass the count of what it holds), but it takes
+its run ``SKIP LOCKED`` and so never waits on a run while holding the worker.
+
 A lease is bound to who claimed it as well (``LeaseOwner``): the claiming token's id is kept on
 the run (``lease_token_id``) and its worker name is the run's ``worker``, and a call quoting the
 lease from another token, or naming another worker, finds it lost. The lease id never leaves its
@@ -528,54 +535,68 @@ def _free_worker(s: Session, name: str | None) -> None:
 
 
 def reap(db: Database, now: datetime | None = None) -> int:
-    """Runs whose lease expired go back to the queue, or fail after ``max_attempts`` claims."""
+    """Runs whose lease expired go back to the queue, or fail after ``max_attempts`` claims.
+
+    Each run is reaped in a transaction of its own, in id order, so a reaper holds at most one
+    run's row lock at a time (and then its worker's row: the run before the worker, as every
+    other call that locks both takes them). One transaction over every expired run would hold
+    the runs already reaped while waiting on the next: two reapers (two server processes)
+    sweeping in different orders, with a worker's heartbeat queued on a run between them, were
+    a deadlock PostgreSQL broke by aborting the heartbeat."""
     now = now or utcnow()
-    changed = 0
-    with db.transaction() as s:
+    with db.transaction(write=False) as s:
         expired = s.execute(
-            select(Run.id, Run.lease_id, Run.attempts, Run.max_attempts, Run.worker).where(
-                Run.status == RunStatus.RUNNING, Run.lease_expires_at < now
-            )
+            select(Run.id, Run.lease_id, Run.attempts, Run.max_attempts, Run.worker)
+            .where(Run.status == RunStatus.RUNNING, Run.lease_expires_at < now)
+            .order_by(Run.id)
         ).all()
-        for row in expired:
-            lost = f"attempt {row.attempts} lost its lease (worker {row.worker} stopped reporting)"
-            requeued = row.attempts < row.max_attempts
-            if requeued:
-                to = RunStatus.QUEUED
-                values: dict[str, Any] = {
-                    "worker": None,
-                    "lease_id": None,
-                    "lease_expires_at": None,
-                    "error": lost,
-                    **_NO_PROGRESS,
-                }
-            else:
-                to = RunStatus.FAILED
-                values = {
-                    "lease_expires_at": None,
-                    "finished_at": now,
-                    "error": f"{lost}; gave up after {row.attempts} attempts",
-                    "failure_kind": "lost",
-                }
-            # The expiry is tested again in the UPDATE: a heartbeat committed since the SELECT
-            # (another server process, PostgreSQL's READ COMMITTED) has renewed the lease.
-            done = transition(
-                s,
-                Run.id == row.id,
-                Run.lease_id == row.lease_id,
-                Run.lease_expires_at < now,
-                start=RunStatus.RUNNING,
-                to=to,
-                **values,
-            )
-            if done == 1:
-                _free_worker(s, row.worker)
-                if requeued:
-                    run = s.get(Run, row.id, populate_existing=True)
-                    assert run is not None
-                    _cut_log(s, run)
-            changed += done
+    changed = 0
+    for row in expired:
+        with db.transaction() as s:
+            changed += _reap_one(s, row, now)
     return changed
+
+
+def _reap_one(s: Session, row: Any, now: datetime) -> int:
+    """Reap one run read as expired (1), unless a heartbeat or another reaper got to it first
+    (0)."""
+    lost = f"attempt {row.attempts} lost its lease (worker {row.worker} stopped reporting)"
+    requeued = row.attempts < row.max_attempts
+    if requeued:
+        to = RunStatus.QUEUED
+        values: dict[str, Any] = {
+            "worker": None,
+            "lease_id": None,
+            "lease_expires_at": None,
+            "error": lost,
+            **_NO_PROGRESS,
+        }
+    else:
+        to = RunStatus.FAILED
+        values = {
+            "lease_expires_at": None,
+            "finished_at": now,
+            "error": f"{lost}; gave up after {row.attempts} attempts",
+            "failure_kind": "lost",
+        }
+    # The lease and its expiry are tested again in the UPDATE: a heartbeat committed since the
+    # SELECT (another server process, PostgreSQL's READ COMMITTED) has renewed the lease.
+    done = transition(
+        s,
+        Run.id == row.id,
+        Run.lease_id == row.lease_id,
+        Run.lease_expires_at < now,
+        start=RunStatus.RUNNING,
+        to=to,
+        **values,
+    )
+    if done == 1:
+        _free_worker(s, row.worker)
+        if requeued:
+            run = s.get(Run, row.id, populate_existing=True)
+            assert run is not None
+            _cut_log(s, run)
+    return done
 
 
 def release_worker_runs(db: Database, workers: list[str]) -> int:

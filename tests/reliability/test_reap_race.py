@@ -28,11 +28,12 @@ from datetime import datetime, timedelta
 from pathlib import Path
 
 import pytest
-from sqlalchemy import create_engine, text
+from sqlalchemy import create_engine, select, text
 from sqlalchemy.engine import make_url
 
 from server.app import open_database
 from server.db.engine import make_engine
+from server.db.models import Run
 from server.db.session import Database, utcnow
 from server.errors import LeaseLost, StorageError, WorkerBusy
 from server.settings import Settings
@@ -167,3 +168,50 @@ def test_two_servers_reaping_and_claiming_never_double_lease_or_lose_a_run(pg_ur
     assert sorted(c.run_id for c in again if c) == sorted(ids) and again[-1] is None
     for d in servers:
         d.dispose()
+
+
+def test_a_reap_commits_each_run_on_its_own_so_it_never_waits_holding_another(pg_url: str) -> None:
+    """Two expired runs, the second's row locked by another transaction (a heartbeat, another
+    reaper): the reap commits the first run's re-queue before it waits on the second. A reap
+    holding the first while waiting on the second is one half of a deadlock: two reapers in
+    different orders with a heartbeat queued between them."""
+    db = Database(make_engine(pg_url))
+    ids = [
+        store.create_run(
+            db, RunSettings(algorithm="RandomPolicy", seed=i, iterations=5), None, 10**6
+        ).id
+        for i in range(2)
+    ]
+    held = [queue.claim(db, f"w{i}", 30, max_runs=1) for i in range(2)]
+    assert sorted(c.run_id for c in held if c) == ids
+    other = Database(make_engine(pg_url))
+    result: list[int] = []
+    errors: list[BaseException] = []
+
+    def sweep() -> None:
+        try:
+            result.append(queue.reap(db, utcnow() + timedelta(seconds=60)))
+        except BaseException as exc:  # reported below
+            errors.append(exc)
+
+    sweeper = threading.Thread(target=sweep)
+    with other.transaction() as lock:
+        lock.get(Run, ids[1], with_for_update=True)
+        sweeper.start()
+        until = time.monotonic() + 60  # a bound for a hung sweep; a passing one is milliseconds
+        while _status(other, ids[0]) != "queued" and time.monotonic() < until:
+            time.sleep(0.02)
+        first = _status(other, ids[0])
+        waiting = sweeper.is_alive()
+    sweeper.join()
+    assert errors == []
+    assert (first, waiting) == ("queued", True), "the first run's re-queue waited on the second"
+    assert result == [2]
+    assert [_status(other, i) for i in ids] == ["queued", "queued"]
+    for d in (db, other):
+        d.dispose()
+
+
+def _status(db: Database, run_id: int) -> str:
+    with db.transaction(write=False) as s:
+        return str(s.scalar(select(Run.status).where(Run.id == run_id)))
