@@ -14,7 +14,8 @@ run in subprocesses under the settings through which a CPU changes what librarie
 - ``GLIBC_TUNABLES=glibc.cpu.hwcaps=-AVX2,-FMA,...``: glibc's libm without its FMA variants,
   what a CPU without FMA runs;
 - ``NUMBA_CPU_NAME=generic``: numba compiling for a generic x86-64 instead of this CPU (in a
-  numba cache directory of its own: the cache is per CPU name, a reused one proves nothing);
+  numba cache directory of its own, shared only with the other child of that target: the cache
+  is per CPU name, and the default one reused would prove nothing);
 - all of them at once: the oldest x86-64 we can pretend to be.
 
 Each child also reports probes (glibc's exp/sin, numpy's exp, the OpenBLAS kernel set in use,
@@ -54,7 +55,7 @@ def _child(name: str, extra: dict[str, str], cache_root: str) -> dict[str, Any]:
     env.update(extra)
     env.update({"PYTHONPATH": str(ROOT), "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"})
     if "NUMBA_CPU_NAME" in extra:
-        env["NUMBA_CACHE_DIR"] = str(Path(cache_root) / name.replace(" ", "_"))
+        env["NUMBA_CACHE_DIR"] = str(Path(cache_root) / extra["NUMBA_CPU_NAME"])
     done = subprocess.run(
         [sys.executable, "-m", "tests.helpers.run_digest", "--algorithm", ALGORITHMS]
         + ["--iterations", str(ITERATIONS), "--probes"],
@@ -68,11 +69,24 @@ def _child(name: str, extra: dict[str, str], cache_root: str) -> dict[str, Any]:
     return json.loads(done.stdout.strip().splitlines()[-1])
 
 
+def _in_turn(names: list[str], cache_root: str) -> dict[str, dict[str, Any]]:
+    return {n: _child(n, SETTINGS[n], cache_root) for n in names}
+
+
 @pytest.fixture(scope="module")
 def results() -> dict[str, dict[str, Any]]:
+    """Every setting's child, two at a time. The children that ask numba for another target
+    share one cache directory per target and run one after the other: the first compiles every
+    kernel for that target (most of the fixture's time), the next loads what was compiled for
+    the same target (numba's cache index keys an entry by target name and features, never by
+    the other variables), so it still runs that target's code. The default target's cache is
+    never one of them: a child given it would prove nothing."""
+    retarget = [n for n, extra in SETTINGS.items() if "NUMBA_CPU_NAME" in extra]
+    rest = [n for n in SETTINGS if n not in retarget]
     with tempfile.TemporaryDirectory() as cache, ThreadPoolExecutor(max_workers=2) as pool:
-        futures = {n: pool.submit(_child, n, extra, cache) for n, extra in SETTINGS.items()}
-        return {n: f.result() for n, f in futures.items()}
+        chains = [pool.submit(_in_turn, retarget, cache), pool.submit(_in_turn, rest, cache)]
+        done = {n: r for chain in chains for n, r in chain.result().items()}
+    return {n: done[n] for n in SETTINGS}
 
 
 def test_every_setting_changed_what_it_should(results):
