@@ -71,5 +71,6 @@ def test_every_compiled_kernel_is_reached_from_a_warm_up():
         "worker.learners.nn.search",
         "worker.learners.nn.search_entry",
         "worker.world.records",
+        "worker.world.rules",
         "worker.numerics.array_table",
     }

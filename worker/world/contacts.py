@@ -10,7 +10,8 @@ is one).
 
 The kernel also writes each primitive's outcome record. ``Contacts.simulate`` returns every
 step's state, for drawing; a learner's execution reads the records alone, from one compiled
-pass that walks these rules in scalars beside the kinematics (``worker.world.records``).
+pass beside the kinematics (``worker.world.records``). Both walks take each step of the rules
+from ``worker.world.rules``, where they are written once.
 """
 
 from __future__ import annotations
@@ -20,10 +21,11 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from worker.world import rules
 from worker.world.config import WorldConfig
 from worker.world.spaces import N_SPACES, SPACES, TOTAL_DIM
 
-EMPTY, PEN, JOY1, JOY2 = 0, 1, 2, 3
+EMPTY, PEN, JOY1, JOY2 = rules.EMPTY, rules.PEN, rules.JOY1, rules.JOY2
 HAND_NAMES = ("empty", "pen", "joystick1", "joystick2")
 _OFFSETS = np.array([s.offset for s in SPACES], dtype=np.int64)
 
@@ -126,19 +128,6 @@ def simulate_contacts(
 
 
 @njit(cache=True)
-def _in_cube(x: float, y: float, z: float, c: np.ndarray, half: float) -> bool:
-    # Typed locals, not casts: the body is compiled (numpy's stubs type an element as Any).
-    inside: bool = abs(x - c[0]) <= half and abs(y - c[1]) <= half and abs(z - c[2]) <= half
-    return inside
-
-
-@njit(cache=True)
-def _in_ball(x: float, y: float, z: float, p: np.ndarray, r2: float) -> bool:
-    inside: bool = (x - p[0]) ** 2 + (y - p[1]) ** 2 + (z - p[2]) ** 2 <= r2
-    return inside
-
-
-@njit(cache=True)
 def _walk(
     tips: np.ndarray,
     press: np.ndarray,
@@ -164,19 +153,25 @@ def _walk(
     outcomes: np.ndarray,
     reached: np.ndarray,
 ) -> None:
-    """The step loop, literally (docs/model.md, "Contacts" and "Outcome spaces"): each step's
-    state is written to the ``out_*`` step arrays (``(S, ...)``)."""
+    """The step loop (docs/model.md, "Contacts" and "Outcome spaces"), each step the rules'
+    ``rules.step``, its state written to the ``out_*`` step arrays (``(S, ...)``)."""
     S = tips.shape[0]
     n = S // T
-    pen = pen_rest.copy()
+    rules_k = (
+        centres[0, 0],
+        centres[0, 1],
+        centres[0, 2],
+        centres[1, 0],
+        centres[1, 1],
+        centres[1, 2],
+        half,
+        r2,
+        floor,
+        break_press,
+    )
+    state = rules.start(pen_rest[0], pen_rest[1], pen_rest[2])
     handle = np.zeros((2, 3))
-    hand = 0  # EMPTY
-    functional = True
-    held_ever = False
     ever_moved = np.zeros(2, dtype=np.bool_)
-    line = np.full(4, np.nan)
-    has_line = False
-    in_progress = False
     char = np.zeros(2)
     char_moved = False
     px, py, pz = reset[0], reset[1], reset[2]  # `prev`: the reset tip, then the last tip
@@ -186,66 +181,21 @@ def _walk(
         for t in range(T):
             s = k * T + t
             x, y, z = tips[s, 0], tips[s, 1], tips[s, 2]
-            # 1. Grab or release, by what the hand holds at the start of the step.
-            if hand == 0:
-                if functional and _in_ball(x, y, z, pen, r2) and not _in_ball(px, py, pz, pen, r2):
-                    hand = 1
-                    held_ever = True
-                elif _in_cube(x, y, z, centres[0], half) and not _in_cube(
-                    px, py, pz, centres[0], half
-                ):
-                    hand = 2
-                elif _in_cube(x, y, z, centres[1], half) and not _in_cube(
-                    px, py, pz, centres[1], half
-                ):
-                    hand = 3
-            elif hand == 1:
-                for j in range(2):
-                    if _in_cube(x, y, z, centres[j], half) and not _in_cube(
-                        px, py, pz, centres[j], half
-                    ):
-                        hand = 0
-                        pen[2] = floor  # dropped to the floor below where it was
-                        break
-            else:
-                j = hand - 2
-                leaves = not _in_cube(x, y, z, centres[j], half)
-                touches_pen = (
-                    functional and _in_ball(x, y, z, pen, r2) and not _in_ball(px, py, pz, pen, r2)
-                )
-                if leaves or touches_pen:
-                    hand = 0  # the handle stays where it was; the pen is not grabbed
-            # 2. Effects.
-            drew = False
-            if hand == 1:
-                if pressing > break_press:
-                    functional = False
-                    pen[2] = floor
-                    hand = 0
-                else:
-                    pen[0], pen[1], pen[2] = x, y, z
-                    if floor_k:
-                        if not in_progress:
-                            line[0], line[1] = x, y
-                        line[2], line[3] = x, y
-                        in_progress = True
-                        has_line = True
-                        drew = True
-            elif hand >= 2:
-                j = hand - 2
+            state, drew = rules.step(x, y, z, px, py, pz, pressing, floor_k, state, rules_k)
+            hand, functional, held_ever, pen_x, pen_y, pen_z, _, has_line, la, lb, lc, ld = state
+            if hand >= rules.JOY1:
+                j = hand - rules.JOY1
                 handle[j, 0] = (x - centres[j, 0]) / half
                 handle[j, 1] = (y - centres[j, 1]) / half
                 handle[j, 2] = (z - centres[j, 2]) / half
                 out_moved[j, k] = True
                 ever_moved[j] = True
-            if not drew:
-                in_progress = False
             out_hand[s] = hand
-            out_pen[s, :] = pen
+            out_pen[s, 0], out_pen[s, 1], out_pen[s, 2] = pen_x, pen_y, pen_z
             out_functional[s] = functional
             out_held_ever[s] = held_ever
             if has_line:
-                out_line[s, :] = line
+                out_line[s, 0], out_line[s, 1], out_line[s, 2], out_line[s, 3] = la, lb, lc, ld
             out_drawing[s] = drew
             out_handles[:, s, :] = handle
             px, py, pz = x, y, z
@@ -257,15 +207,22 @@ def _walk(
             char[1] = handle[1, 1]
             char_moved = True
         out_character[k, :] = char
+        _, functional, held_ever, pen_x, pen_y, pen_z, _, has_line, la, lb, lc, ld = state
         e = k * T + T - 1
         o = offsets
         outcomes[k, o[0] : o[0] + 3] = tips[e]
         reached[k, 0] = True
         if held_ever and functional:
-            outcomes[k, o[1] : o[1] + 3] = pen
+            outcomes[k, o[1]], outcomes[k, o[1] + 1], outcomes[k, o[1] + 2] = pen_x, pen_y, pen_z
             reached[k, 1] = True
         if has_line and functional:
-            outcomes[k, o[2] : o[2] + 4] = line
+            p = o[2]
+            outcomes[k, p], outcomes[k, p + 1], outcomes[k, p + 2], outcomes[k, p + 3] = (
+                la,
+                lb,
+                lc,
+                ld,
+            )
             reached[k, 2] = True
         for j in range(2):
             if ever_moved[j]:

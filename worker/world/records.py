@@ -21,6 +21,7 @@ import numpy as np
 from numba import njit
 
 from worker.numerics.elementary import sincos
+from worker.world import rules
 from worker.world.spaces import N_SPACES, SPACES, TOTAL_DIM
 
 # ``records``' verdicts: every outcome of a reached space finite and none other, not so, or not
@@ -52,24 +53,12 @@ def pack_constants(
 
 
 @njit(cache=True)
-def _in_ball(x: float, y: float, z: float, px: float, py: float, pz: float, r2: float) -> bool:
-    inside: bool = (x - px) ** 2 + (y - py) ** 2 + (z - pz) ** 2 <= r2
-    return inside
-
-
-@njit(cache=True)
-def _in_cube(x: float, y: float, z: float, cx: float, cy: float, cz: float, half: float) -> bool:
-    inside: bool = abs(x - cx) <= half and abs(y - cy) <= half and abs(z - cz) <= half
-    return inside
-
-
-@njit(cache=True)
 def records(
     policy: np.ndarray, constants: np.ndarray, T: int, B: int, J: int
 ) -> tuple[np.ndarray, np.ndarray, int]:
     """The outcome records ``(n, TOTAL_DIM)``, ``reached`` ``(n, N_SPACES)`` and the verdict:
     ``as_policy``'s test of the values first (``OUT_OF_RANGE``: nothing executed), then the
-    tips (``kinematics._rollout``), the rules (``contacts._walk``, docs/model.md, "Contacts" and
+    tips (``kinematics._rollout``), the rules (``rules.step``, docs/model.md, "Contacts" and
     "Outcome spaces") and ``only_finite_reached``'s test (``CLEAN`` when it holds)."""
     n = policy.shape[0]
     last = policy.shape[1] - 1
@@ -91,15 +80,11 @@ def records(
     outcomes = np.full((n, TOTAL_DIM), np.nan)
     reached = np.zeros((n, N_SPACES), dtype=np.bool_)
     h0x = h0y = h0z = h1x = h1y = h1z = 0.0  # the handles
-    hand = 0  # EMPTY, PEN, JOY1, JOY2
-    functional = True
-    held_ever = False
     ever0 = ever1 = False
-    la = lb = lc = ld = np.nan  # the last line
-    has_line = False
-    in_progress = False
     char0 = char1 = 0.0
     char_moved = False
+    rules_k = (c0x, c0y, c0z, c1x, c1y, c1z, half, r2, floor, break_press)
+    state = rules.start(pen_x, pen_y, pen_z)
     px, py, pz = rx, ry, rz  # `prev`: the reset tip, then the last tip
     x = y = z = 0.0
     for k in range(n):
@@ -133,73 +118,18 @@ def records(
                 ys += sin_phi
             x = L * xs
             y = L * ys
-            # 1. Grab or release, by what the hand holds at the start of the step.
-            if hand == 0:
-                if (
-                    functional
-                    and _in_ball(x, y, z, pen_x, pen_y, pen_z, r2)
-                    and not _in_ball(px, py, pz, pen_x, pen_y, pen_z, r2)
-                ):
-                    hand = 1
-                    held_ever = True
-                elif _in_cube(x, y, z, c0x, c0y, c0z, half) and not _in_cube(
-                    px, py, pz, c0x, c0y, c0z, half
-                ):
-                    hand = 2
-                elif _in_cube(x, y, z, c1x, c1y, c1z, half) and not _in_cube(
-                    px, py, pz, c1x, c1y, c1z, half
-                ):
-                    hand = 3
-            elif hand == 1:
-                if (
-                    _in_cube(x, y, z, c0x, c0y, c0z, half)
-                    and not _in_cube(px, py, pz, c0x, c0y, c0z, half)
-                ) or (
-                    _in_cube(x, y, z, c1x, c1y, c1z, half)
-                    and not _in_cube(px, py, pz, c1x, c1y, c1z, half)
-                ):
-                    hand = 0
-                    pen_z = floor  # dropped to the floor below where it was
-            else:
-                if hand == 2:
-                    leaves = not _in_cube(x, y, z, c0x, c0y, c0z, half)
-                else:
-                    leaves = not _in_cube(x, y, z, c1x, c1y, c1z, half)
-                touches_pen = (
-                    functional
-                    and _in_ball(x, y, z, pen_x, pen_y, pen_z, r2)
-                    and not _in_ball(px, py, pz, pen_x, pen_y, pen_z, r2)
-                )
-                if leaves or touches_pen:
-                    hand = 0  # the handle stays where it was; the pen is not grabbed
-            # 2. Effects.
-            drew = False
-            if hand == 1:
-                if pressing > break_press:
-                    functional = False
-                    pen_z = floor
-                    hand = 0
-                else:
-                    pen_x, pen_y, pen_z = x, y, z
-                    if floor_k:
-                        if not in_progress:
-                            la, lb = x, y
-                        lc, ld = x, y
-                        in_progress = True
-                        has_line = True
-                        drew = True
-            elif hand == 2:
+            state, _ = rules.step(x, y, z, px, py, pz, pressing, floor_k, state, rules_k)
+            hand = state[0]
+            if hand == rules.JOY1:
                 h0x = (x - c0x) / half
                 h0y = (y - c0y) / half
                 h0z = (z - c0z) / half
                 moved0 = ever0 = True
-            elif hand == 3:
+            elif hand == rules.JOY2:
                 h1x = (x - c1x) / half
                 h1y = (y - c1y) / half
                 h1z = (z - c1z) / half
                 moved1 = ever1 = True
-            if not drew:
-                in_progress = False
             px, py, pz = x, y, z
         # 3. End of the primitive: the character, then the record.
         if moved0:
@@ -208,6 +138,7 @@ def records(
         if moved1:
             char1 = h1y
             char_moved = True
+        _, functional, held_ever, pen_x, pen_y, pen_z, _, has_line, la, lb, lc, ld = state
         out = outcomes[k]
         out[0], out[1], out[2] = x, y, z
         reached[k, 0] = True
