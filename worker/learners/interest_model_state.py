@@ -9,30 +9,41 @@ from typing import Any
 import numpy as np
 
 from worker.learners.interest_model import InterestModel
-from worker.learners.interest_tree import FLOORED, POINT_SERIES, PREV, SERIES_PREV, RegionTree
+from worker.learners.interest_tree import FLOORED, MAX_STRATEGIES, SERIES, RegionTree, leaf_prev
 
 
-def _stored_meta(meta: np.ndarray) -> np.ndarray:
-    """A tree's ``(n, 3)`` point meta as the state stores it, ``(n, 4)``: strategy, kind, the
-    previous point of the leaf and of the leaf and series (the series, ``2 * strategy + kind``,
-    split in two: the state's format, which checkpoints of earlier runs hold)."""
-    out = np.empty((meta.shape[0], 4), np.int32)
-    out[:, 0] = meta[:, POINT_SERIES] >> 1
-    out[:, 1] = meta[:, POINT_SERIES] & 1
-    out[:, 2] = meta[:, PREV]
-    out[:, 3] = meta[:, SERIES_PREV]
+def _stored_meta(tree: RegionTree) -> np.ndarray:
+    """A tree's point links as the state stores them, ``(n, 4)`` int32: strategy, kind, the
+    previous point of the leaf and of the leaf and series (the state's format, which
+    checkpoints of earlier runs hold). The tree keeps the series as one int8 and only the last
+    link; the leaf's link is derived (``leaf_prev``)."""
+    n = tree.n_points
+    series = tree.point_series[:n]
+    out = np.empty((n, 4), np.int32)
+    out[:, 0] = series >> 1
+    out[:, 1] = series & 1
+    out[:, 2] = leaf_prev(tree.nodes, tree._nodes.n, tree.prev, n)
+    out[:, 3] = tree.prev[:n]
     return out
 
 
-def _tree_meta(stored: np.ndarray) -> np.ndarray:
-    """``_stored_meta``'s inverse: the ``(n, 3)`` meta a tree keeps."""
+def _tree_links(stored: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``_stored_meta``'s inverse, the tree's ``point_series`` and ``prev`` (the leaf's link,
+    derived, is checked against the stored one once the nodes are restored)."""
     if stored.ndim != 2 or stored.shape[1] != 4 or stored.dtype != np.int32:
         raise ValueError(f"interest tree state: meta is {stored.dtype}{list(stored.shape)}")
-    out = np.empty((stored.shape[0], 3), np.int32)
-    out[:, POINT_SERIES] = 2 * stored[:, 0] + stored[:, 1]
-    out[:, PREV] = stored[:, 2]
-    out[:, SERIES_PREV] = stored[:, 3]
-    return out
+    strategy, kind, links = stored[:, 0], stored[:, 1], stored[:, 2:]
+    if stored.shape[0] and (
+        strategy.min() < 0 or strategy.max() >= MAX_STRATEGIES or kind.min() < 0 or kind.max() > 1
+    ):
+        raise ValueError("interest tree state: meta holds a strategy or kind out of range")
+    # A link goes to an earlier point or none: the lists the kernels walk end, in bounds.
+    if ((links < -1) | (links >= np.arange(stored.shape[0])[:, None])).any():
+        raise ValueError("interest tree state: meta links a point to no earlier point")
+    return (2 * strategy + kind).astype(np.int8), stored[:, 3].copy()
+
+
+_NODE_ARRAYS = ("lo", "hi", "nodes", "cuts", "floor", "floor_n")  # ``RegionTree._nodes``' order
 
 
 def tree_state(tree: RegionTree) -> dict[str, Any]:
@@ -47,7 +58,7 @@ def tree_state(tree: RegionTree) -> dict[str, Any]:
     return {
         "coords": coords,
         "values": values,
-        "meta": _stored_meta(points.arrays[2][: points.n]),
+        "meta": _stored_meta(tree),
         "lo": lo,
         "hi": hi,
         "nodes": table,
@@ -59,28 +70,37 @@ def tree_state(tree: RegionTree) -> dict[str, Any]:
 
 def restore_tree(tree: RegionTree, state: dict[str, Any]) -> None:
     """Make a fresh ``tree`` (same dimension, strategies, settings) ``state``'s."""
-    for rows, names in (
-        (tree._points, ("coords", "values", "meta")),
-        (tree._nodes, ("lo", "hi", "nodes", "cuts", "floor", "floor_n")),
-    ):
-        arrays = [
-            _tree_meta(np.asarray(state[name])) if name == "meta" else np.asarray(state[name])
-            for name in names
-        ]
-        n = arrays[0].shape[0]
-        for name, a, old in zip(names, arrays, rows.arrays, strict=True):
+    stored = np.asarray(state["meta"])
+    point_series, prev = _tree_links(stored)
+    points = {
+        "coords": np.asarray(state["coords"]),
+        "values": np.asarray(state["values"]),
+        "point_series": point_series,
+        "prev": prev,
+    }
+    nodes = {name: np.asarray(state[name]) for name in _NODE_ARRAYS}
+    for rows, arrays in ((tree._points, points), (tree._nodes, nodes)):
+        n = next(iter(arrays.values())).shape[0]
+        for (name, a), old in zip(arrays.items(), rows.arrays, strict=True):
             if a.shape[0] != n or a.shape[1:] != old.shape[1:] or a.dtype != old.dtype:
                 raise ValueError(f"interest tree state: {name} is {a.dtype}{list(a.shape)}")
         cap = max(n, rows.cap)
         grown = []
-        for a, old in zip(arrays, rows.arrays, strict=True):
+        for a, old in zip(arrays.values(), rows.arrays, strict=True):
             g = np.empty((cap, *old.shape[1:]), dtype=old.dtype)
             g[:n] = a
             grown.append(g)
         rows.arrays = grown
         rows.cap = cap
         rows.n = n
+    heads = nodes["nodes"][:, SERIES:]  # shapes checked above
+    if heads.size and (heads.min() < -1 or heads.max() >= stored.shape[0]):
+        raise ValueError("interest tree state: nodes list a point the state does not hold")
     tree.bind()
+    if not np.array_equal(
+        leaf_prev(tree.nodes, tree._nodes.n, tree.prev, tree.n_points), stored[:, 2]
+    ):
+        raise ValueError("interest tree state: the leaves' links disagree with their series'")
 
 
 def interest_model_state(model: InterestModel) -> dict[str, Any]:

@@ -198,13 +198,15 @@ def choose_competence_cut(
 # windows and a list of its points' numbers cost ~9 KB and ~10 us a point; these arrays cost
 # ~44 bytes a point and ~150 a node, and adding a point is one compiled call.
 #
-# Points (arrival order): ``coords (n, dim)``, ``values (n,)`` and ``meta (n, 3)`` int32: the
-# point's series, the previous point of the same leaf and the previous point of the same leaf and
-# series (-1 for none). A series is a strategy and a kind, ``2 * strategy + kind`` (one column,
-# not two: 4 bytes a point; the state keeps the two, ``interest_model_state``): a leaf's points are
-# a list linked from its newest point back (its points in arrival order are that walk reversed,
-# for a split), and each of its series too, so a window (a series' last points) is at most
-# ``window`` steps whatever the leaf's size.
+# Points (arrival order): ``coords (n, dim)``, ``values (n,)``, ``point_series (n,)`` int8 and
+# ``prev (n,)`` int32: the point's series and the previous point of the same leaf and series (-1
+# for none). A series is a strategy and a kind, ``2 * strategy + kind`` (one int8: at most
+# ``MAX_STRATEGIES`` strategies; the state keeps the two, ``interest_model_state``). Each series
+# of a leaf is a list linked from its newest point back, so a window (a series' last points) is at
+# most ``window`` steps whatever the leaf's size; the leaf's points in arrival order (for a split)
+# are its series' lists merged, newest (largest number) first, and reversed (``_point_ids``): a
+# point is in exactly one series. 5 bytes a point where a third link, to the previous point of
+# the leaf, made 12: interest points are a fifth of a long run's memory.
 #
 # Nodes: ``lo``, ``hi`` (normalized bounds), ``cuts (m,)`` and ``nodes (m, 7 + 2 * strategies)``:
 # left child, right child (-1 for a leaf), cut dimension, newest point, point count, slot in the
@@ -217,10 +219,10 @@ def choose_competence_cut(
 # refusal is known without computing the cut. Leaves of equal points (an outcome space's resting
 # value) grow to thousands of points; trying their cut at every point grew with them.
 
-POINT_SERIES, PREV, SERIES_PREV = 0, 1, 2
 LEFT, RIGHT, DIM, HEAD, COUNT, SLOT, FLOORED, SERIES = 0, 1, 2, 3, 4, 5, 6, 7
 MEMORY, SGIM_ACTS = 0, 1
 MEASURES: dict[str, int] = {"memory": MEMORY, "sgim-acts": SGIM_ACTS}
+MAX_STRATEGIES = 64  # a series, ``2 * strategy + kind``, is one int8
 NORMALIZED = np.empty((0, 0))
 """``insert``'s bounds for a point already in normalized units (no rows: nothing to scale)."""
 
@@ -245,20 +247,20 @@ def _sum_oldest_first(newest_first: np.ndarray, start: int, stop: int) -> float:
 
 
 @njit(cache=True)
-def _window(node: int, series: int, nodes: np.ndarray, meta: np.ndarray, out: np.ndarray) -> int:
+def _window(node: int, series: int, nodes: np.ndarray, prev: np.ndarray, out: np.ndarray) -> int:
     """The last ``len(out)`` point numbers of one series of a leaf, newest first; their count."""
     m = 0
     k = nodes[node, SERIES + series]
     while k >= 0 and m < out.shape[0]:
         out[m] = k
         m += 1
-        k = meta[k, SERIES_PREV]
+        k = prev[k]
     return m
 
 
 @njit(cache=True)
 def _strategy_window(
-    node: int, strategy: int, nodes: np.ndarray, meta: np.ndarray, out: np.ndarray
+    node: int, strategy: int, nodes: np.ndarray, prev: np.ndarray, out: np.ndarray
 ) -> int:
     """The last ``len(out)`` point numbers of a strategy in a leaf, goals and outcomes merged
     (newest first: the larger number first); their count."""
@@ -268,17 +270,17 @@ def _strategy_window(
     while (g >= 0 or o >= 0) and m < out.shape[0]:
         if g > o:
             out[m] = g
-            g = meta[g, SERIES_PREV]
+            g = prev[g]
         else:
             out[m] = o
-            o = meta[o, SERIES_PREV]
+            o = prev[o]
         m += 1
     return m
 
 
 @njit(cache=True)
 def _series_values(
-    node: int, series: int, nodes: np.ndarray, meta: np.ndarray, values: np.ndarray, out: np.ndarray
+    node: int, series: int, nodes: np.ndarray, prev: np.ndarray, values: np.ndarray, out: np.ndarray
 ) -> int:
     """The values of ``_window``'s points (newest first) into ``out``; their count."""
     m = 0
@@ -286,7 +288,7 @@ def _series_values(
     while k >= 0 and m < out.shape[0]:
         out[m] = values[k]
         m += 1
-        k = meta[k, SERIES_PREV]
+        k = prev[k]
     return m
 
 
@@ -295,7 +297,7 @@ def _strategy_values(
     node: int,
     strategy: int,
     nodes: np.ndarray,
-    meta: np.ndarray,
+    prev: np.ndarray,
     values: np.ndarray,
     out: np.ndarray,
 ) -> int:
@@ -306,10 +308,10 @@ def _strategy_values(
     while (g >= 0 or o >= 0) and m < out.shape[0]:
         if g > o:
             out[m] = values[g]
-            g = meta[g, SERIES_PREV]
+            g = prev[g]
         else:
             out[m] = values[o]
-            o = meta[o, SERIES_PREV]
+            o = prev[o]
         m += 1
     return m
 
@@ -329,7 +331,7 @@ def _interest(
     strategy: int,
     nodes: np.ndarray,
     values: np.ndarray,
-    meta: np.ndarray,
+    prev: np.ndarray,
     measure: int,
     window: int,
 ) -> float:
@@ -339,25 +341,24 @@ def _interest(
     windows' values gathered into one buffer (an insert's only allocation)."""
     last = np.empty(window)  # a window's values, newest first
     if measure == MEMORY:
-        m = _strategy_values(node, strategy, nodes, meta, values, last)
+        m = _strategy_values(node, strategy, nodes, prev, values, last)
         return _mean_oldest_first(last, m)
-    n = _series_values(node, 2 * strategy + GOAL, nodes, meta, values, last)
+    n = _series_values(node, 2 * strategy + GOAL, nodes, prev, values, last)
     lp = 0.0
     if n >= 2:
         g = last[:n]
         h = n // 2
         new = _sum_oldest_first(g, h, n) / (n - h)
         lp = abs(new - _sum_oldest_first(g, 0, h) / h)
-    m = _series_values(node, 2 * strategy + OUTCOME, nodes, meta, values, last)
+    m = _series_values(node, 2 * strategy + OUTCOME, nodes, prev, values, last)
     return lp + _mean_oldest_first(last, m)
 
 
 @njit(cache=True)
-def _link(k: int, node: int, meta: np.ndarray, nodes: np.ndarray) -> None:
+def _link(k: int, node: int, point_series: np.ndarray, prev: np.ndarray, nodes: np.ndarray) -> None:
     """Make point ``k`` the newest of leaf ``node`` and of its series there."""
-    series = SERIES + meta[k, POINT_SERIES]
-    meta[k, PREV] = nodes[node, HEAD]
-    meta[k, SERIES_PREV] = nodes[node, series]
+    series = SERIES + point_series[k]
+    prev[k] = nodes[node, series]
     nodes[node, HEAD] = k
     nodes[node, series] = k
     nodes[node, COUNT] += 1
@@ -373,7 +374,8 @@ def _insert(
     k: int,
     coords: np.ndarray,
     values: np.ndarray,
-    meta: np.ndarray,
+    point_series: np.ndarray,
+    prev: np.ndarray,
     nodes: np.ndarray,
     cuts: np.ndarray,
     floor: np.ndarray,
@@ -400,9 +402,9 @@ def _insert(
         p = p if p > 0.0 or np.isnan(p) else 0.0  # np.maximum(-0.0, 0.0) is 0.0
         x[j] = p if p < 1.0 or np.isnan(p) else 1.0
     values[k] = value
-    meta[k, POINT_SERIES] = 2 * strategy + kind
+    point_series[k] = 2 * strategy + kind
     leaf = _descend(x, nodes, cuts)
-    _link(k, leaf, meta, nodes)
+    _link(k, leaf, point_series, prev, nodes)
     refused = False
     if nodes[leaf, FLOORED]:
         n = nodes[leaf, COUNT]
@@ -415,7 +417,7 @@ def _insert(
                 floor_n[leaf, j] = 1
             if 2 * floor_n[leaf, j] <= n:  # the median may be above the floor here
                 refused = False
-    interest = _interest(leaf, strategy, nodes, values, meta, measure, window)
+    interest = _interest(leaf, strategy, nodes, values, prev, measure, window)
     if nodes[leaf, SLOT] >= 0:
         table[nodes[leaf, SLOT], strategy] = interest
     return leaf, not refused and nodes[leaf, COUNT] > threshold
@@ -425,7 +427,8 @@ def _insert(
 _BOUND_LAYOUT = (
     (np.float64, 2),  # coords
     (np.float64, 1),  # values
-    (np.int32, 2),  # meta
+    (np.int8, 1),  # point_series
+    (np.int32, 1),  # prev
     (np.int64, 2),  # nodes
     (np.float64, 1),  # cuts
     (np.float64, 2),  # floor
@@ -447,7 +450,7 @@ def _insert_bound(
     window: int,
     threshold: int,
 ) -> tuple[int, bool]:
-    """``_insert`` with the tree's seven arrays taken from the table ``t`` of ``_BOUND_LAYOUT``
+    """``_insert`` with the tree's eight arrays taken from the table ``t`` of ``_BOUND_LAYOUT``
     (``worker.numerics.array_table``: numba unboxes each array argument, ~800 instructions)."""
     return _insert(
         point,
@@ -458,11 +461,12 @@ def _insert_bound(
         k,
         array2(t, 0, np.float64),
         array1(t, 1, np.float64),
-        array2(t, 2, np.int32),
-        array2(t, 3, np.int64),
-        array1(t, 4, np.float64),
-        array2(t, 5, np.float64),
-        array2(t, 6, np.int64),
+        array1(t, 2, np.int8),
+        array1(t, 3, np.int32),
+        array2(t, 4, np.int64),
+        array1(t, 5, np.float64),
+        array2(t, 6, np.float64),
+        array2(t, 7, np.int64),
         table,
         measure,
         window,
@@ -627,14 +631,43 @@ def _keep_floor(
 
 
 @njit(cache=True)
-def _point_ids(node: int, nodes: np.ndarray, meta: np.ndarray) -> np.ndarray:
-    """A leaf's point numbers in arrival order."""
+def _point_ids(node: int, nodes: np.ndarray, prev: np.ndarray) -> np.ndarray:
+    """A leaf's point numbers in arrival order: its series' lists merged, the newest (largest
+    number) of their heads taken at each step, from the last place back."""
     n = nodes[node, COUNT]
-    out = np.empty(n, np.int64)
-    k = nodes[node, HEAD]
+    out = np.full(n, -1, np.int64)
+    heads = nodes[node, SERIES:].copy()
     for i in range(n - 1, -1, -1):
+        s = 0
+        for j in range(1, heads.shape[0]):
+            if heads[j] > heads[s]:
+                s = j
+        k = heads[s]
+        if k < 0:  # lists shorter than the count: a restored state's, refused (``leaf_prev``)
+            break
         out[i] = k
-        k = meta[k, PREV]
+        heads[s] = prev[k]
+    return out
+
+
+@njit(cache=True)
+def leaf_prev(nodes: np.ndarray, n_nodes: int, prev: np.ndarray, n_points: int) -> np.ndarray:
+    """Each point's previous point of its leaf in arrival order (-1 for a leaf's first): the
+    link the state's format holds (``interest_model_state``), which the tree derives from its
+    series' lists rather than keeps. A point no leaf lists, or one listed twice, is -2: a tree
+    whose counts and lists disagree (only a restored state's can)."""
+    out = np.full(n_points, -2, np.int32)
+    for node in range(n_nodes):
+        if nodes[node, LEFT] < 0 and nodes[node, COUNT] > 0:
+            ids = _point_ids(node, nodes, prev)
+            for i in range(ids.shape[0]):
+                k = ids[i]
+                if k < 0:
+                    break
+                out[k] = (ids[i - 1] if i else -1) if out[k] == -2 else -3
+    for k in range(n_points):
+        if out[k] < -1:
+            out[k] = -2
     return out
 
 
@@ -655,7 +688,7 @@ def _competence_cut(
     ids: np.ndarray,
     coords: np.ndarray,
     values: np.ndarray,
-    meta: np.ndarray,
+    point_series: np.ndarray,
     lo: np.ndarray,
     hi: np.ndarray,
     min_width: float,
@@ -673,7 +706,7 @@ def _competence_cut(
     for i in range(n):
         c[i] = coords[ids[i]]
         v[i] = values[ids[i]]
-        series[i] = meta[ids[i], POINT_SERIES]
+        series[i] = point_series[ids[i]]
     cut_at = np.empty(d)
     sides = np.zeros((n, 2 * d), np.bool_)
     ok = np.zeros(d, np.bool_)
@@ -716,14 +749,15 @@ def _hand_down(
     left: int,
     right: int,
     coords: np.ndarray,
-    meta: np.ndarray,
+    point_series: np.ndarray,
+    prev: np.ndarray,
     nodes: np.ndarray,
     cuts: np.ndarray,
 ) -> None:
     """Cut ``node`` at ``coords[:, dim] < cut`` (left): its points go to its two (new, empty)
     children in arrival order, and it becomes an inner node."""
     for k in ids:
-        _link(k, left if coords[k, dim] < cut else right, meta, nodes)
+        _link(k, left if coords[k, dim] < cut else right, point_series, prev, nodes)
     nodes[node, LEFT], nodes[node, RIGHT], nodes[node, DIM] = left, right, dim
     nodes[node, HEAD], nodes[node, COUNT], nodes[node, FLOORED] = -1, 0, 0
     nodes[node, SERIES:] = -1
@@ -736,7 +770,7 @@ def _child_interests(
     right: int,
     nodes: np.ndarray,
     values: np.ndarray,
-    meta: np.ndarray,
+    prev: np.ndarray,
     measure: int,
     window: int,
     n_strategies: int,
@@ -744,8 +778,8 @@ def _child_interests(
     """The interest rows of a split's two children (``_interest`` of each strategy)."""
     out = np.empty((2, n_strategies))
     for s in range(n_strategies):
-        out[0, s] = _interest(left, s, nodes, values, meta, measure, window)
-        out[1, s] = _interest(right, s, nodes, values, meta, measure, window)
+        out[0, s] = _interest(left, s, nodes, values, prev, measure, window)
+        out[1, s] = _interest(right, s, nodes, values, prev, measure, window)
     return out
 
 
@@ -755,7 +789,8 @@ def _split_competence(
     first: int,
     coords: np.ndarray,
     values: np.ndarray,
-    meta: np.ndarray,
+    point_series: np.ndarray,
+    prev: np.ndarray,
     lo: np.ndarray,
     hi: np.ndarray,
     nodes: np.ndarray,
@@ -772,9 +807,9 @@ def _split_competence(
     of ``RegionTree._new_node``), its points handed down, and the children's interest rows.
     Returns ``(dim, rows)``, dim -1 when the cut is refused. One call where the same steps
     from Python cost some twenty calls of numba and numpy."""
-    ids = _point_ids(leaf, nodes, meta)
+    ids = _point_ids(leaf, nodes, prev)
     dim, cut = _competence_cut(
-        ids, coords, values, meta, lo[leaf], hi[leaf], min_width, n_strategies, window
+        ids, coords, values, point_series, lo[leaf], hi[leaf], min_width, n_strategies, window
     )
     if dim < 0:
         if not nodes[leaf, FLOORED]:
@@ -790,8 +825,8 @@ def _split_competence(
         cuts[node] = 0.0
     hi[left, dim] = cut
     lo[right, dim] = cut
-    _hand_down(leaf, ids, dim, cut, left, right, coords, meta, nodes, cuts)
-    rows = _child_interests(left, right, nodes, values, meta, SGIM_ACTS, window, n_strategies)
+    _hand_down(leaf, ids, dim, cut, left, right, coords, point_series, prev, nodes, cuts)
+    rows = _child_interests(left, right, nodes, values, prev, SGIM_ACTS, window, n_strategies)
     return dim, rows
 
 
@@ -801,7 +836,7 @@ def _best_point(
     strategy: int,
     nodes: np.ndarray,
     values: np.ndarray,
-    meta: np.ndarray,
+    prev: np.ndarray,
     measure: int,
     window: int,
 ) -> int:
@@ -812,14 +847,14 @@ def _best_point(
     best, best_value = -1, -np.inf
     if measure == MEMORY:
         ids = np.empty(nodes[node, COUNT], np.int64)
-        m = _strategy_window(node, strategy, nodes, meta, ids)
+        m = _strategy_window(node, strategy, nodes, prev, ids)
         for j in range(m):  # newest to oldest, ``>=``: the oldest of ties
             v = values[ids[j]]
             if v > -np.inf and v >= best_value:
                 best, best_value = ids[j], v
         return int(best)
     ids = np.empty(window, np.int64)
-    m = _window(node, 2 * strategy + OUTCOME, nodes, meta, ids)
+    m = _window(node, 2 * strategy + OUTCOME, nodes, prev, ids)
     for j in range(m):  # newest to oldest, ``>``: the newest of ties
         v = values[ids[j]]
         if (best < 0 and v >= best_value) or v > best_value:
@@ -947,12 +982,12 @@ class Region:
 
     @property
     def strategies(self) -> np.ndarray:
-        out: np.ndarray = (self.tree.meta[self.ids, POINT_SERIES] >> 1).astype(np.int8)
+        out: np.ndarray = self.tree.point_series[self.ids] >> 1
         return out
 
     @property
     def kinds(self) -> np.ndarray:
-        out: np.ndarray = (self.tree.meta[self.ids, POINT_SERIES] & 1).astype(np.int8)
+        out: np.ndarray = self.tree.point_series[self.ids] & 1
         return out
 
     def interest(self, strategy: int) -> float:
@@ -983,7 +1018,13 @@ class RegionTree:
         self.min_width = min_width
         self.progress = progress
         self.measure = MEASURES[progress]
-        self._points = _Rows(np.empty((64, dim)), np.empty(64), np.empty((64, 3), np.int32))
+        if not 1 <= n_strategies <= MAX_STRATEGIES:
+            raise ValueError(
+                f"an interest tree takes 1 to {MAX_STRATEGIES} strategies, not {n_strategies}"
+            )
+        self._points = _Rows(
+            np.empty((64, dim)), np.empty(64), np.empty(64, np.int8), np.empty(64, np.int32)
+        )
         self._nodes = _Rows(
             np.empty((16, dim)),  # lo
             np.empty((16, dim)),  # hi
@@ -1002,7 +1043,7 @@ class RegionTree:
         replaced: grown or restored), so that an insert neither gathers them one attribute at a
         time nor has numba unbox seven arrays (``_insert_bound``); the table holds them alive."""
         p, a = self._points.arrays, self._nodes.arrays
-        self._bound = ArrayTable(_BOUND_LAYOUT, (p[0], p[1], p[2], a[2], a[3], a[4], a[5]))
+        self._bound = ArrayTable(_BOUND_LAYOUT, (*p, a[2], a[3], a[4], a[5]))
 
     # -- the arrays (whole: the rows past the filled ones are spare) ----------------------------
     @property
@@ -1014,8 +1055,12 @@ class RegionTree:
         return self._points.arrays[1]
 
     @property
-    def meta(self) -> np.ndarray:
+    def point_series(self) -> np.ndarray:
         return self._points.arrays[2]
+
+    @property
+    def prev(self) -> np.ndarray:
+        return self._points.arrays[3]
 
     @property
     def nodes(self) -> np.ndarray:
@@ -1119,7 +1164,8 @@ class RegionTree:
                 rows.n,
                 self.coords,
                 self.values,
-                self.meta,
+                self.point_series,
+                self.prev,
                 a[0],
                 a[1],
                 a[2],
@@ -1138,7 +1184,7 @@ class RegionTree:
             rows.n = left + 2
             self.split_rows = interests
             return left, left + 1
-        ids = _point_ids(leaf, self.nodes, self.meta)
+        ids = _point_ids(leaf, self.nodes, self.prev)
         found = self._cut(leaf, ids)
         if found is None:
             if not self.nodes[leaf, FLOORED]:
@@ -1154,14 +1200,24 @@ class RegionTree:
         left = self._new_node(lo, hi_left)
         right = self._new_node(lo_right, hi)
         _hand_down(
-            leaf, ids, dim, value, left, right, self.coords, self.meta, self.nodes, self.cuts
+            leaf,
+            ids,
+            dim,
+            value,
+            left,
+            right,
+            self.coords,
+            self.point_series,
+            self.prev,
+            self.nodes,
+            self.cuts,
         )
         self.split_rows = _child_interests(
             left,
             right,
             self.nodes,
             self.values,
-            self.meta,
+            self.prev,
             self.measure,
             self.window,
             self.n_strategies,
@@ -1171,7 +1227,7 @@ class RegionTree:
     # -- reading --------------------------------------------------------------------------------
     def interest(self, node: int, strategy: int) -> float:
         return float(
-            _interest(node, strategy, self.nodes, self.values, self.meta, self.measure, self.window)
+            _interest(node, strategy, self.nodes, self.values, self.prev, self.measure, self.window)
         )
 
     def point_in(self, node: int, u: np.ndarray) -> np.ndarray:
@@ -1185,7 +1241,7 @@ class RegionTree:
         """Mode 3's point number for ``strategy`` (``best_point``'s), -1 if none."""
         return int(
             _best_point(
-                node, strategy, self.nodes, self.values, self.meta, self.measure, self.window
+                node, strategy, self.nodes, self.values, self.prev, self.measure, self.window
             )
         )
 
@@ -1199,12 +1255,12 @@ class RegionTree:
     def best_point(self, node: int, strategy: int) -> np.ndarray | None:
         """Mode 3's point for ``strategy`` (normalized coordinates), or ``None``."""
         k = _best_point(
-            node, strategy, self.nodes, self.values, self.meta, self.measure, self.window
+            node, strategy, self.nodes, self.values, self.prev, self.measure, self.window
         )
         return None if k < 0 else self.coords[k].copy()
 
     def point_ids(self, node: int) -> np.ndarray:
-        ids: np.ndarray = _point_ids(node, self.nodes, self.meta)
+        ids: np.ndarray = _point_ids(node, self.nodes, self.prev)
         return ids
 
     def set_slot(self, node: int, slot: int) -> None:

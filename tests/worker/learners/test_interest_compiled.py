@@ -111,14 +111,13 @@ def test_the_compiled_competence_cut_is_the_definition(rows, window, min_width):
     values = np.array([r[1] for r in rows])
     strategies = np.array([r[2] for r in rows], np.int8)
     kinds = np.array([r[3] for r in rows], np.int8)
-    none = np.full(len(rows), -1)
-    meta = np.stack([2 * strategies + kinds, none, none], axis=1).astype(np.int32)  # series
+    series = (2 * strategies + kinds).astype(np.int8)
     lo, hi = np.zeros(2), np.ones(2)
     expected = choose_competence_cut(
         coords, values, strategies, kinds, lo, hi, min_width, 3, window
     )
     ids = np.arange(len(rows))
-    dim, cut = _competence_cut(ids, coords, values, meta, lo, hi, min_width, 3, window)
+    dim, cut = _competence_cut(ids, coords, values, series, lo, hi, min_width, 3, window)
     if expected is None:
         assert dim == -1
     else:

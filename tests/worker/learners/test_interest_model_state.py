@@ -6,13 +6,14 @@ leaf and series), whatever the trees keep; and a restored model is the one it wa
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from worker.learners.config import LearnerConfig
 from worker.learners.interest_model import InterestModel
 from worker.learners.interest_model_state import interest_model_state, restore_interest_model
-from worker.learners.interest_tree import GOAL, OUTCOME
+from worker.learners.interest_tree import GOAL, MAX_STRATEGIES, OUTCOME, SERIES
 from worker.world.spaces import SPACES
 
 coordinate = st.one_of(st.sampled_from([0.0, 0.5, 1.0]), st.floats(0, 1))
@@ -66,3 +67,48 @@ def test_the_stored_meta_is_the_points_and_their_links(progress, points, more):
     for ta, tb in zip(a["trees"], b["trees"], strict=True):
         for name in ta:
             assert ta[name].dtype == tb[name].dtype and ta[name].tobytes() == tb[name].tobytes()
+
+
+def _filled(progress: str) -> tuple[InterestModel, dict]:
+    model = _model(progress)
+    rng = np.random.default_rng(7)
+    for i in range(200):
+        kind = GOAL if i % 3 else OUTCOME
+        model.add(0, rng.random(SPACES[0].dim), float(rng.random()), i % 2, kind)
+    return model, interest_model_state(model)
+
+
+@pytest.mark.parametrize("progress", ["memory", "sgim-acts"])
+@pytest.mark.parametrize(
+    "corrupt",
+    [
+        "a series link to the point itself",
+        "a leaf link to a later point",
+        "a leaf link that its series disagree with",
+        "a node listing a point past the last",
+        "a strategy past the largest",
+    ],
+)
+def test_a_state_whose_links_do_not_hold_is_refused(progress, corrupt):
+    """The tree derives a leaf's links from its series' lists; a state whose stored links are not
+    those, or would send a walk out of the points, is refused before any kernel walks it."""
+    _, state = _filled(progress)
+    tree = dict(state["trees"][0])
+    meta, nodes = tree["meta"].copy(), tree["nodes"].copy()
+    n = meta.shape[0]
+    assert n > 100 and (meta[:, 2] >= 0).sum() > 10
+    k = int(np.flatnonzero(meta[:, 2] >= 0)[5])
+    if corrupt == "a series link to the point itself":
+        meta[k, 3] = k
+    elif corrupt == "a leaf link to a later point":
+        meta[k, 2] = k
+    elif corrupt == "a leaf link that its series disagree with":
+        meta[k, 2] = -1
+    elif corrupt == "a node listing a point past the last":
+        nodes[0, SERIES] = n
+    else:
+        meta[k, 0] = MAX_STRATEGIES
+    tree["meta"], tree["nodes"] = meta, nodes
+    state = {**state, "trees": [tree, *state["trees"][1:]]}
+    with pytest.raises(ValueError, match="interest tree state"):
+        restore_interest_model(_model(progress), state)

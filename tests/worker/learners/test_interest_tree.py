@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -10,7 +11,7 @@ from worker.learners import interest_tree as it
 
 
 def _direct_insert(tree: it.RegionTree, x: np.ndarray, value: float, strategy: int, kind: int):
-    """``RegionTree.insert`` with ``_insert`` handed the tree's seven arrays one by one."""
+    """``RegionTree.insert`` with ``_insert`` handed the tree's eight arrays one by one."""
     points = tree._points
     k = points.n
     if k == points.cap:
@@ -27,6 +28,7 @@ def _direct_insert(tree: it.RegionTree, x: np.ndarray, value: float, strategy: i
         p[0],
         p[1],
         p[2],
+        p[3],
         a[2],
         a[3],
         a[4],
@@ -69,3 +71,42 @@ def test_the_table_path_inserts_what_the_direct_call_does(seed, dim, progress, n
     floored = a.nodes[:m, it.FLOORED] != 0  # a floor is written once its node is floored
     for u, v in zip(a._nodes.arrays[4:], b._nodes.arrays[4:], strict=True):
         assert u[:m][floored].tobytes() == v[:m][floored].tobytes()
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    dim=st.integers(1, 3),
+    n_strategies=st.integers(1, 3),
+    progress=st.sampled_from(["sgim-acts", "memory"]),
+    n=st.integers(0, 400),
+)
+def test_a_leafs_points_are_those_whose_descent_ends_there_in_arrival_order(
+    seed, dim, n_strategies, progress, n
+):
+    """A leaf lists its points by merging its series' lists (``_point_ids``): the reference is
+    each point's descent from the root, which puts it where its insert and every split since
+    did (a cut sends ``x[dim] < cut`` left)."""
+    rng = np.random.default_rng(seed)
+    tree = it.RegionTree(dim, n_strategies, window=4, threshold=5, min_width=0.0, progress=progress)
+    for i in range(n):
+        x = rng.random(dim) if i % 4 else np.full(dim, 0.25)
+        tree.insert(x, float(rng.random()), int(rng.integers(n_strategies)), int(rng.integers(2)))
+    where = [it._descend(tree.coords[k], tree.nodes, tree.cuts) for k in range(n)]
+    leaves = list(tree.leaf_nodes())
+    assert sum(int(tree.nodes[leaf, it.COUNT]) for leaf in leaves) == n
+    expected_prev = np.full(n, -1, np.int32)
+    for leaf in leaves:
+        ids = [k for k in range(n) if where[k] == leaf]
+        assert tree.point_ids(leaf).tolist() == ids
+        expected_prev[ids[1:]] = ids[:-1]
+    got = it.leaf_prev(tree.nodes, tree._nodes.n, tree.prev, n)
+    assert got.tolist() == expected_prev.tolist()
+
+
+def test_a_tree_takes_at_most_max_strategies_strategies():
+    """A point's series, ``2 * strategy + kind``, is one int8."""
+    it.RegionTree(1, it.MAX_STRATEGIES, window=2, threshold=4, min_width=0.0, progress="memory")
+    for n_strategies in (0, it.MAX_STRATEGIES + 1):
+        with pytest.raises(ValueError, match="strategies"):
+            it.RegionTree(1, n_strategies, window=2, threshold=4, min_width=0.0, progress="memory")
