@@ -42,7 +42,7 @@ import numpy as np
 
 from worker.learners.attained import attained_distance
 from worker.learners.config import LearnerConfig
-from worker.learners.credit import credited
+from worker.learners.credit import credited, credited_rows
 from worker.learners.factory import make_world
 from worker.learners.interest_model import InterestModel
 from worker.learners.memory import EpisodicMemory
@@ -182,6 +182,8 @@ class Learner:
         self.interest_: InterestModel | None = (
             InterestModel(self.spaces_, self.strategies, costs, cfg) if self.strategies else None
         )
+        if self.interest_ is not None:  # its outcome points are the memory's rows
+            self.interest_.attach([self.memory_.outcome_rows(i) for i in range(len(self.spaces_))])
         self.iteration_ = 0
         return self
 
@@ -303,8 +305,9 @@ class Learner:
         track = interest is not None and plan.goal_space is not None
         r, draft = plan.refined, plan.draft
         stored = r is not None and r.complete and draft is not None
+        positions: list[int] = []
         points = (
-            credited(outcomes, reached, self.spaces_, self.config_.credit)
+            credited(outcomes, reached, self.spaces_, self.config_.credit, positions)
             if track or stored
             else []
         )
@@ -315,9 +318,12 @@ class Learner:
             values = [v for _, v in points]
             if self.config_.progress == "memory":  # it needs D_before of the goal too
                 d = memory.distance_list([g, *spaces], [plan.goal, *values])
-                d_goal, before = d[0], d[1:]
+                d_goal, d_before = d[0], d[1:]
             else:
-                d_goal, before = 1.0, memory.distance_list(spaces, values)
+                d_goal, d_before = 1.0, memory.distance_list(spaces, values)
+        # Entry counts before the episode, for its credited points' rows in the memory ("final"
+        # credits the last record reaching a space: the last row, known from the counts after).
+        counts = memory.space_counts() if track and self.config_.credit == "every" else None
         memory.add(plan.policy, outcomes, reached, len(self.procedures_) if stored else -1)
         if stored:
             assert r is not None and draft is not None
@@ -335,7 +341,9 @@ class Learner:
         )
         # memory: D_before - D_after, never negative; sgim-acts: the attempt's competence.
         value = d_goal - min(d_goal, d_att) if self.config_.progress == "memory" else -d_att
-        interest.add_episode(g, plan.goal_normalized, value, s, points, before)
+        after = memory.space_counts()
+        rows = credited_rows(points, positions, after if counts is None else counts, after)
+        interest.add_episode(g, plan.goal_normalized, value, s, points, d_before, rows)
 
 
 class RandomPolicy(Learner):

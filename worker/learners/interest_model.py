@@ -25,6 +25,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from worker.learners.buffers import RowBuffer
 from worker.learners.config import LearnerConfig
 from worker.learners.interest_tree import GOAL, OUTCOME, SLOT, RegionTree, pick, total
 from worker.world.spaces import OutcomeSpace
@@ -123,10 +124,13 @@ class InterestModel:
         strategy: int,
         points: Sequence[tuple[int, np.ndarray]],
         novelties: Sequence[float],
+        rows: Sequence[int] | None = None,
     ) -> None:
         """An iteration's points: its goal (normalized) valued ``value``, then each credited
         ``(space, raw outcome)`` point valued its novelty, all of ``strategy``; the same as
         ``add`` of each in that order, with each outcome normalized by ``Metric.normalize``.
+        ``rows``: each outcome's row in its space's source (``attach``), which then holds it:
+        the trees keep the row's number, not a copy.
 
         One call an iteration; each point is a single compiled call that also normalizes it,
         with no numpy call of its own (an insert's cost is mostly per-call overhead)."""
@@ -137,13 +141,30 @@ class InterestModel:
         if children is not None:
             self._split(goal_space, leaf, children)
         bounds, trees = self._bounds, self.trees
-        for (space, raw), novelty in zip(points, novelties, strict=True):
-            # ``self._table`` read at each point: a split may have grown it.
-            leaf, children = trees[space].insert(
-                raw, novelty / cost, strategy, OUTCOME, self._table, bounds[space]
+        if rows is None:
+            for (space, raw), novelty in zip(points, novelties, strict=True):
+                # ``self._table`` read at each point: a split may have grown it.
+                leaf, children = trees[space].insert(
+                    raw, novelty / cost, strategy, OUTCOME, self._table, bounds[space]
+                )
+                if children is not None:
+                    self._split(space, leaf, children)
+            return
+        for (space, _), novelty, row in zip(points, novelties, rows, strict=True):
+            leaf, children = trees[space].insert_row(
+                row, novelty / cost, strategy, OUTCOME, self._table
             )
             if children is not None:
                 self._split(space, leaf, children)
+
+    def attach(self, sources: Sequence[RowBuffer]) -> None:
+        """Take each space's raw outcome rows (an episodic memory's, ``EpisodicMemory.
+        outcome_rows``) as where ``add_episode``'s ``rows`` are, normalized with the space's
+        bounds."""
+        if len(sources) != len(self.trees):
+            raise ValueError(f"interest model: {len(sources)} sources for {len(self.trees)} spaces")
+        for tree, source, bounds in zip(self.trees, sources, self._bounds, strict=True):
+            tree.attach(source, bounds)
 
     def _split(self, space: int, leaf: int, children: tuple[int, int]) -> None:
         """Give a leaf's slot to its left child and a new slot to its right child."""

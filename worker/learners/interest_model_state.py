@@ -47,6 +47,10 @@ _NODE_ARRAYS = ("lo", "hi", "nodes", "cuts", "floor", "floor_n")  # ``RegionTree
 
 
 def tree_state(tree: RegionTree) -> dict[str, Any]:
+    """A tree's arrays as filled. The coordinates are the tree's own rows (``own``) and each
+    point's source row (``rows``, -1 for a point of its own), not every point's: the rows are
+    the source's (the episodic memory's, restored first). The node table and the floors'
+    counts are stored as int64, the state's format (the tree keeps them as int32)."""
     points, nodes = tree._points, tree._nodes
     lo, hi, table, cuts, floor, floor_n = (a[: nodes.n].copy() for a in nodes.arrays)
     # A floor is kept only once a leaf's cut was refused; other rows are spare (never read):
@@ -54,47 +58,78 @@ def tree_state(tree: RegionTree) -> dict[str, Any]:
     floored = table[:, FLOORED] != 0
     floor[~floored] = 0.0
     floor_n[~floored] = 0
-    coords, values = (a[: points.n].copy() for a in points.arrays[:2])
+    refs = tree.refs[: points.n]
     return {
-        "coords": coords,
-        "values": values,
+        "own": tree.own[: tree.n_own].copy(),
+        "rows": np.where(refs >= 0, refs, -1).astype(np.int32),
+        "values": tree.values[: points.n].copy(),
         "meta": _stored_meta(tree),
         "lo": lo,
         "hi": hi,
-        "nodes": table,
+        "nodes": table.astype(np.int64),
         "cuts": cuts,
         "floor": floor,
-        "floor_n": floor_n,
+        "floor_n": floor_n.astype(np.int64),
     }
+
+
+def _int32(a: np.ndarray, name: str) -> np.ndarray:
+    """A stored int64 array as the tree's int32 (the state's format is int64)."""
+    if a.dtype != np.int64:
+        raise ValueError(f"interest tree state: {name} is {a.dtype}{list(a.shape)}")
+    if a.size and (a.min() < np.iinfo(np.int32).min or a.max() > np.iinfo(np.int32).max):
+        raise ValueError(f"interest tree state: {name} holds a value past int32")
+    return a.astype(np.int32)
 
 
 def restore_tree(tree: RegionTree, state: dict[str, Any]) -> None:
-    """Make a fresh ``tree`` (same dimension, strategies, settings) ``state``'s."""
+    """Make a fresh ``tree`` (same dimension, strategies, settings, and its source, restored
+    first) ``state``'s. A state without ``rows`` (one written before the trees kept source
+    rows) holds every point's coordinates, ``coords``: its points are restored as own rows."""
     stored = np.asarray(state["meta"])
     point_series, prev = _tree_links(stored)
+    n = stored.shape[0]
+    if "rows" in state:
+        rows, own = np.asarray(state["rows"]), np.asarray(state["own"])
+    else:
+        rows, own = np.full(n, -1, np.int32), np.asarray(state["coords"])
+    if rows.shape != (n,) or rows.dtype != np.int32:
+        raise ValueError(f"interest tree state: rows is {rows.dtype}{list(rows.shape)}")
+    source_rows = tree.source_rows
+    if n and (rows.min() < -1 or rows.max() >= source_rows):
+        raise ValueError(f"interest tree state: rows name a source row past its {source_rows}")
+    mine = rows < 0
+    if own.ndim != 2 or own.shape[0] != int(mine.sum()):
+        raise ValueError(
+            f"interest tree state: {list(own.shape)} own rows for {int(mine.sum())} points"
+        )
     points = {
-        "coords": np.asarray(state["coords"]),
         "values": np.asarray(state["values"]),
         "point_series": point_series,
         "prev": prev,
+        "refs": np.where(mine, -np.cumsum(mine, dtype=np.int64), rows).astype(
+            np.int32
+        ),  # own r: -1 - r
     }
     nodes = {name: np.asarray(state[name]) for name in _NODE_ARRAYS}
-    for rows, arrays in ((tree._points, points), (tree._nodes, nodes)):
-        n = next(iter(arrays.values())).shape[0]
-        for (name, a), old in zip(arrays.items(), rows.arrays, strict=True):
-            if a.shape[0] != n or a.shape[1:] != old.shape[1:] or a.dtype != old.dtype:
+    nodes["nodes"] = _int32(nodes["nodes"], "nodes")
+    nodes["floor_n"] = _int32(nodes["floor_n"], "floor_n")
+    for rows_, arrays in ((tree._points, points), (tree._own, {"own": own}), (tree._nodes, nodes)):
+        m = next(iter(arrays.values())).shape[0]
+        for (name, a), old in zip(arrays.items(), rows_.arrays, strict=True):
+            if a.shape[0] != m or a.shape[1:] != old.shape[1:] or a.dtype != old.dtype:
                 raise ValueError(f"interest tree state: {name} is {a.dtype}{list(a.shape)}")
-        cap = max(n, rows.cap)
+        cap = max(m, rows_.cap)
         grown = []
-        for a, old in zip(arrays.values(), rows.arrays, strict=True):
+        for a, old in zip(arrays.values(), rows_.arrays, strict=True):
             g = np.empty((cap, *old.shape[1:]), dtype=old.dtype)
-            g[:n] = a
+            g[:m] = a
             grown.append(g)
-        rows.arrays = grown
-        rows.cap = cap
-        rows.n = n
+        rows_.arrays = grown
+        rows_.cap = cap
+        rows_.n = m
     heads = nodes["nodes"][:, SERIES:]  # shapes checked above
-    if heads.size and (heads.min() < -1 or heads.max() >= stored.shape[0]):
+    if heads.size and (heads.min() < -1 or heads.max() >= n):
         raise ValueError("interest tree state: nodes list a point the state does not hold")
     tree.bind()
     if not np.array_equal(

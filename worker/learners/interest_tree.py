@@ -21,7 +21,7 @@ from collections.abc import Iterable, Iterator, Sequence
 import numpy as np
 from numba import njit
 
-from worker.learners.buffers import GROWTH, grow
+from worker.learners.buffers import GROWTH, RowBuffer, grow
 from worker.learners.config import Progress
 from worker.numerics.array_table import ArrayTable, array1, array2
 
@@ -196,21 +196,30 @@ def choose_competence_cut(
 #
 # A tree is arrays, not objects (docs/model.md, "Interest model"): a Python leaf with deque
 # windows and a list of its points' numbers cost ~9 KB and ~10 us a point; these arrays cost
-# ~44 bytes a point and ~150 a node, and adding a point is one compiled call.
+# 17 bytes a point (and the coordinates of a point of its own) and ~130 a node, and adding a
+# point is one compiled call.
 #
-# Points (arrival order): ``coords (n, dim)``, ``values (n,)``, ``point_series (n,)`` int8 and
-# ``prev (n,)`` int32: the point's series and the previous point of the same leaf and series (-1
-# for none). A series is a strategy and a kind, ``2 * strategy + kind`` (one int8: at most
-# ``MAX_STRATEGIES`` strategies; the state keeps the two, ``interest_model_state``). Each series
-# of a leaf is a list linked from its newest point back, so a window (a series' last points) is at
-# most ``window`` steps whatever the leaf's size; the leaf's points in arrival order (for a split)
-# are its series' lists merged, newest (largest number) first, and reversed (``_point_ids``): a
-# point is in exactly one series. 5 bytes a point where a third link, to the previous point of
-# the leaf, made 12: interest points are a fifth of a long run's memory.
+# Points (arrival order): ``values (n,)``, ``point_series (n,)`` int8, ``prev (n,)`` int32 and
+# ``refs (n,)`` int32: the point's series, the previous point of the same leaf and series (-1
+# for none), and where its coordinates are. A series is a strategy and a kind,
+# ``2 * strategy + kind`` (one int8: at most ``MAX_STRATEGIES`` strategies; the state keeps the
+# two, ``interest_model_state``). Each series of a leaf is a list linked from its newest point
+# back, so a window (a series' last points) is at most ``window`` steps whatever the leaf's size;
+# the leaf's points in arrival order (for a split) are its series' lists merged, newest (largest
+# number) first, and reversed (``_point_ids``): a point is in exactly one series.
 #
-# Nodes: ``lo``, ``hi`` (normalized bounds), ``cuts (m,)`` and ``nodes (m, 7 + 2 * strategies)``:
-# left child, right child (-1 for a leaf), cut dimension, newest point, point count, slot in the
-# interest model's table, whether its floor is kept, then the newest point of each series.
+# Coordinates: a point given by value (a goal) has a row of its own, ``own (r, dim)``, and
+# ``refs`` is ``-1 - r``; an outcome point given as a row of the tree's source (``attach``: the
+# episodic memory's raw outcomes of the space, rows that never change) keeps only that row's
+# number, and its normalized coordinates are computed again from the row, by the same kernel
+# as at its insert (``_normalize``), whenever a split or an aim reads them (``_coords_of``).
+# Outcome points are three quarters of a tree's points, and their copies were the largest part
+# of the trees' memory; reading a row again costs a split a few divisions a point.
+#
+# Nodes: ``lo``, ``hi`` (normalized bounds), ``cuts (m,)`` and ``nodes (m, 7 + 2 * strategies)``
+# int32: left child, right child (-1 for a leaf), cut dimension, newest point, point count, slot
+# in the interest model's table, whether its floor is kept, then the newest point of each
+# series.
 #
 # The floor of a leaf whose cut was refused: per dimension, its least coordinate and how many of
 # its points have it (``floor``, ``floor_n``), kept exact point by point from then on. A median
@@ -365,6 +374,37 @@ def _link(k: int, node: int, point_series: np.ndarray, prev: np.ndarray, nodes: 
 
 
 @njit(cache=True)
+def _normalize(point: np.ndarray, bounds: np.ndarray, x: np.ndarray) -> None:
+    """``x`` = ``point`` normalized as ``Metric.normalize`` does it, ``(point - lo) / width``
+    when ``bounds`` has those two rows (a raw point), then clipped to the unit box as
+    ``np.minimum(np.maximum(point, 0.0), 1.0)`` does it: NaN kept, a zero of either sign made
+    ``0.0``. One function for the insert and for every later read of a source row's point, so
+    that both give the same bits."""
+    raw = bounds.shape[0] > 0
+    for j in range(point.shape[0]):
+        p = (point[j] - bounds[0, j]) / bounds[1, j] if raw else point[j]
+        p = p if p > 0.0 or np.isnan(p) else 0.0  # np.maximum(-0.0, 0.0) is 0.0
+        x[j] = p if p < 1.0 or np.isnan(p) else 1.0
+
+
+@njit(cache=True)
+def _coords_of(
+    ids: np.ndarray, own: np.ndarray, refs: np.ndarray, source: np.ndarray, bounds: np.ndarray
+) -> np.ndarray:
+    """The normalized coordinates of points ``ids``, one row each: an own row copied, a source
+    row normalized again with the source's ``bounds`` (``_normalize``, as when it was
+    inserted)."""
+    out = np.empty((ids.shape[0], own.shape[1]))
+    for i in range(ids.shape[0]):
+        r = refs[ids[i]]
+        if r < 0:
+            out[i] = own[-1 - r]
+        else:
+            _normalize(source[r], bounds, out[i])
+    return out
+
+
+@njit(cache=True)
 def _insert(
     point: np.ndarray,
     bounds: np.ndarray,
@@ -372,22 +412,29 @@ def _insert(
     strategy: int,
     kind: int,
     k: int,
-    coords: np.ndarray,
+    ref: int,
+    own: np.ndarray,
     values: np.ndarray,
     point_series: np.ndarray,
     prev: np.ndarray,
+    refs: np.ndarray,
     nodes: np.ndarray,
     cuts: np.ndarray,
     floor: np.ndarray,
     floor_n: np.ndarray,
+    scratch: np.ndarray,
     table: np.ndarray,
     measure: int,
     window: int,
     threshold: int,
 ) -> tuple[int, bool]:
-    """Store point ``k`` (its row has room) and link it into its leaf, whose interest for
+    """Store point ``k`` (its rows have room) and link it into its leaf, whose interest for
     ``strategy`` goes to ``table[slot, strategy]``. Returns the leaf and whether it is due a cut:
     more than ``threshold`` points, and no floor showing that no cut is allowed.
+
+    ``ref`` is what ``refs[k]`` keeps: a source row (the point is that row, normalized into
+    ``scratch`` and read back from the row when needed) or ``-1 - r`` for own row ``r``, where
+    the normalized point is written.
 
     ``point`` is normalized, or raw when ``bounds`` has rows, ``lo`` and ``width`` (one array:
     each array argument costs the call ~800 instructions): then normalized first as
@@ -395,14 +442,11 @@ def _insert(
     the caller's numpy did. Then clipped to the unit box as
     ``np.minimum(np.maximum(point, 0.0), 1.0)`` does it: NaN kept, a zero of either sign made
     ``0.0``."""
-    x = coords[k]  # written in place: no array of its own
-    raw = bounds.shape[0] > 0
-    for j in range(point.shape[0]):
-        p = (point[j] - bounds[0, j]) / bounds[1, j] if raw else point[j]
-        p = p if p > 0.0 or np.isnan(p) else 0.0  # np.maximum(-0.0, 0.0) is 0.0
-        x[j] = p if p < 1.0 or np.isnan(p) else 1.0
+    x = own[-1 - ref] if ref < 0 else scratch  # written in place: no array of its own
+    _normalize(point, bounds, x)
     values[k] = value
     point_series[k] = 2 * strategy + kind
+    refs[k] = ref
     leaf = _descend(x, nodes, cuts)
     _link(k, leaf, point_series, prev, nodes)
     refused = False
@@ -425,14 +469,16 @@ def _insert(
 
 # The arrays ``RegionTree.bind`` puts in its table for ``_insert_bound``, in ``_insert``'s order.
 _BOUND_LAYOUT = (
-    (np.float64, 2),  # coords
+    (np.float64, 2),  # own
     (np.float64, 1),  # values
     (np.int8, 1),  # point_series
     (np.int32, 1),  # prev
-    (np.int64, 2),  # nodes
+    (np.int32, 1),  # refs
+    (np.int32, 2),  # nodes
     (np.float64, 1),  # cuts
     (np.float64, 2),  # floor
-    (np.int64, 2),  # floor_n
+    (np.int32, 2),  # floor_n
+    (np.float64, 1),  # scratch
 )
 
 
@@ -444,13 +490,14 @@ def _insert_bound(
     strategy: int,
     kind: int,
     k: int,
+    ref: int,
     t: np.ndarray,
     table: np.ndarray,
     measure: int,
     window: int,
     threshold: int,
 ) -> tuple[int, bool]:
-    """``_insert`` with the tree's eight arrays taken from the table ``t`` of ``_BOUND_LAYOUT``
+    """``_insert`` with the tree's ten arrays taken from the table ``t`` of ``_BOUND_LAYOUT``
     (``worker.numerics.array_table``: numba unboxes each array argument, ~800 instructions)."""
     return _insert(
         point,
@@ -459,14 +506,17 @@ def _insert_bound(
         strategy,
         kind,
         k,
+        ref,
         array2(t, 0, np.float64),
         array1(t, 1, np.float64),
         array1(t, 2, np.int8),
         array1(t, 3, np.int32),
-        array2(t, 4, np.int64),
-        array1(t, 5, np.float64),
-        array2(t, 6, np.float64),
-        array2(t, 7, np.int64),
+        array1(t, 4, np.int32),
+        array2(t, 5, np.int32),
+        array1(t, 6, np.float64),
+        array2(t, 7, np.float64),
+        array2(t, 8, np.int32),
+        array1(t, 9, np.float64),
         table,
         measure,
         window,
@@ -592,15 +642,13 @@ def _in_box(node: int, lo: np.ndarray, hi: np.ndarray, u: np.ndarray) -> None:
 
 
 @njit(cache=True)
-def _aim(
-    k: int, coords: np.ndarray, noise: np.ndarray, node: int, lo: np.ndarray, hi: np.ndarray
-) -> None:
-    """``noise = np.clip(coords[k] + noise, lo[node], hi[node])`` in place: numpy's clip of
+def _aim(x: np.ndarray, noise: np.ndarray, node: int, lo: np.ndarray, hi: np.ndarray) -> None:
+    """``noise = np.clip(x + noise, lo[node], hi[node])`` in place: numpy's clip of
     floats, the maximum with ``lo`` then the minimum with ``hi``, each keeping a NaN of its
     first operand and otherwise the second operand unless the first is strictly beyond it (so
     ``clip(-0.0, 0.0, 1.0)`` is ``0.0``)."""
     for j in range(noise.shape[0]):
-        a = coords[k, j] + noise[j]
+        a = x[j] + noise[j]
         b = lo[node, j]
         m = a if np.isnan(a) or a > b else b
         c = hi[node, j]
@@ -609,21 +657,17 @@ def _aim(
 
 @njit(cache=True)
 def _keep_floor(
-    node: int,
-    ids: np.ndarray,
-    coords: np.ndarray,
-    nodes: np.ndarray,
-    floor: np.ndarray,
-    floor_n: np.ndarray,
+    node: int, c: np.ndarray, nodes: np.ndarray, floor: np.ndarray, floor_n: np.ndarray
 ) -> None:
-    """Start keeping a leaf's floor (its cut was just refused)."""
-    for j in range(coords.shape[1]):
+    """Start keeping a leaf's floor (its cut was just refused; ``c``: its points' coordinates,
+    ``_coords_of``)."""
+    for j in range(c.shape[1]):
         least = np.inf
         count = 0
-        for k in ids:
-            if coords[k, j] < least:
-                least, count = coords[k, j], 1
-            elif coords[k, j] == least:
+        for i in range(c.shape[0]):
+            if c[i, j] < least:
+                least, count = c[i, j], 1
+            elif c[i, j] == least:
                 count += 1
         floor[node, j] = least
         floor_n[node, j] = count
@@ -686,7 +730,7 @@ def _median(column: np.ndarray) -> float:
 @njit(cache=True)
 def _competence_cut(
     ids: np.ndarray,
-    coords: np.ndarray,
+    c: np.ndarray,
     values: np.ndarray,
     point_series: np.ndarray,
     lo: np.ndarray,
@@ -695,16 +739,15 @@ def _competence_cut(
     n_strategies: int,
     window: int,
 ) -> tuple[int, float]:
-    """``choose_competence_cut`` of the leaf holding ``ids``, compiled: ``(dim, cut)``, dim -1
-    when no cut is allowed. Same candidates, same interests (``_series_interests``), same
-    first maximum (``np.argmax``: a NaN wins, else the first of equal maxima)."""
+    """``choose_competence_cut`` of the leaf holding ``ids`` (``c``: their coordinates,
+    ``_coords_of``), compiled: ``(dim, cut)``, dim -1 when no cut is allowed. Same candidates,
+    same interests (``_series_interests``), same first maximum (``np.argmax``: a NaN wins, else
+    the first of equal maxima)."""
     n = ids.shape[0]
-    d = coords.shape[1]
-    c = np.empty((n, d))
+    d = c.shape[1]
     v = np.empty(n)
     series = np.empty(n, np.int64)
     for i in range(n):
-        c[i] = coords[ids[i]]
         v[i] = values[ids[i]]
         series[i] = point_series[ids[i]]
     cut_at = np.empty(d)
@@ -744,20 +787,21 @@ def _competence_cut(
 def _hand_down(
     node: int,
     ids: np.ndarray,
+    c: np.ndarray,
     dim: int,
     cut: float,
     left: int,
     right: int,
-    coords: np.ndarray,
     point_series: np.ndarray,
     prev: np.ndarray,
     nodes: np.ndarray,
     cuts: np.ndarray,
 ) -> None:
-    """Cut ``node`` at ``coords[:, dim] < cut`` (left): its points go to its two (new, empty)
-    children in arrival order, and it becomes an inner node."""
-    for k in ids:
-        _link(k, left if coords[k, dim] < cut else right, point_series, prev, nodes)
+    """Cut ``node`` at ``c[:, dim] < cut`` (left; ``c``: the coordinates of its points ``ids``):
+    its points go to its two (new, empty) children in arrival order, and it becomes an inner
+    node."""
+    for i in range(ids.shape[0]):
+        _link(ids[i], left if c[i, dim] < cut else right, point_series, prev, nodes)
     nodes[node, LEFT], nodes[node, RIGHT], nodes[node, DIM] = left, right, dim
     nodes[node, HEAD], nodes[node, COUNT], nodes[node, FLOORED] = -1, 0, 0
     nodes[node, SERIES:] = -1
@@ -787,7 +831,10 @@ def _child_interests(
 def _split_competence(
     leaf: int,
     first: int,
-    coords: np.ndarray,
+    own: np.ndarray,
+    refs: np.ndarray,
+    source: np.ndarray,
+    bounds: np.ndarray,
     values: np.ndarray,
     point_series: np.ndarray,
     prev: np.ndarray,
@@ -808,12 +855,13 @@ def _split_competence(
     Returns ``(dim, rows)``, dim -1 when the cut is refused. One call where the same steps
     from Python cost some twenty calls of numba and numpy."""
     ids = _point_ids(leaf, nodes, prev)
+    c = _coords_of(ids, own, refs, source, bounds)
     dim, cut = _competence_cut(
-        ids, coords, values, point_series, lo[leaf], hi[leaf], min_width, n_strategies, window
+        ids, c, values, point_series, lo[leaf], hi[leaf], min_width, n_strategies, window
     )
     if dim < 0:
         if not nodes[leaf, FLOORED]:
-            _keep_floor(leaf, ids, coords, nodes, floor, floor_n)
+            _keep_floor(leaf, c, nodes, floor, floor_n)
         return -1, np.empty((0, n_strategies))
     left, right = first, first + 1
     for node in (left, right):
@@ -825,7 +873,7 @@ def _split_competence(
         cuts[node] = 0.0
     hi[left, dim] = cut
     lo[right, dim] = cut
-    _hand_down(leaf, ids, dim, cut, left, right, coords, point_series, prev, nodes, cuts)
+    _hand_down(leaf, ids, c, dim, cut, left, right, point_series, prev, nodes, cuts)
     rows = _child_interests(left, right, nodes, values, prev, SGIM_ACTS, window, n_strategies)
     return dim, rows
 
@@ -868,9 +916,13 @@ def warm() -> None:
     progress: Progress
     for progress in ("sgim-acts", "memory"):
         t = RegionTree(2, 2, window=3, threshold=4, min_width=0.0, progress=progress)
+        source = RowBuffer((2,))
+        source.extend(rng.random((12, 2)))
+        t.attach(source, np.array([[0.0, 0.0], [1.0, 1.0]]))
         for i in range(24):
             x = np.array([0.5, 0.5]) if i < 12 else rng.random(2)
             t.insert(x, float(rng.random()), i % 2, i % 3 % 2)
+            t.insert_row(i % 12, float(rng.random()), i % 2, OUTCOME)
         for leaf in t.leaf_nodes():
             k = t.best_index(leaf, 0)
             t.point_in(leaf, rng.random(2))
@@ -972,8 +1024,7 @@ class Region:
 
     @property
     def coords(self) -> np.ndarray:
-        out: np.ndarray = self.tree.coords[self.ids]
-        return out
+        return self.tree.coords_of(self.ids)
 
     @property
     def values(self) -> np.ndarray:
@@ -1022,45 +1073,105 @@ class RegionTree:
             raise ValueError(
                 f"an interest tree takes 1 to {MAX_STRATEGIES} strategies, not {n_strategies}"
             )
+        # Points: values, series, series link, and where the coordinates are (``refs``); the
+        # own coordinates (goals, and points given without a source row) in rows of their own.
         self._points = _Rows(
-            np.empty((64, dim)), np.empty(64), np.empty(64, np.int8), np.empty(64, np.int32)
+            np.empty(64), np.empty(64, np.int8), np.empty(64, np.int32), np.empty(64, np.int32)
         )
+        self._own = _Rows(np.empty((64, dim)))
         self._nodes = _Rows(
             np.empty((16, dim)),  # lo
             np.empty((16, dim)),  # hi
-            np.empty((16, SERIES + 2 * n_strategies), np.int64),
+            np.empty((16, SERIES + 2 * n_strategies), np.int32),
             np.empty(16),  # cuts
             np.empty((16, dim)),  # floor
-            np.empty((16, dim), np.int64),  # floor_n
+            np.empty((16, dim), np.int32),  # floor_n
         )
+        self._scratch = np.empty(dim)  # a source row's point, normalized for its insert
+        self._source: RowBuffer | None = None
+        self._source_bounds = NORMALIZED
         self._new_node(np.zeros(dim), np.ones(dim))
         self.bind()
         self._no_table = np.zeros((1, n_strategies))  # for a tree without a model's table
         self.split_rows = np.zeros((2, n_strategies))  # the last split's children's interests
 
+    def attach(self, source: RowBuffer, bounds: np.ndarray) -> None:
+        """Take ``source`` (raw points, ``(rows, dim)``, whose written rows never change: an
+        episodic memory's outcomes of this space) as where ``insert_row``'s points are, with
+        the ``(2, dim)`` ``bounds`` (``lo``, ``hi - lo``) that normalize them. The buffer is
+        held, not its array: the array is read at each call, so that the source may grow (and
+        give its old rows back, ``buffers.grow``) between calls."""
+        self._source = source
+        self._source_bounds = np.ascontiguousarray(bounds, dtype=np.float64)
+
+    @property
+    def source_rows(self) -> int:
+        """How many rows the source has (0 without one)."""
+        return 0 if self._source is None else len(self._source)
+
+    def _source_rows(self) -> np.ndarray:
+        return NORMALIZED if self._source is None else self._source.data
+
     def bind(self) -> None:
         """Take the arrays ``insert`` hands its kernel, in one table (whenever one of them is
         replaced: grown or restored), so that an insert neither gathers them one attribute at a
-        time nor has numba unbox seven arrays (``_insert_bound``); the table holds them alive."""
+        time nor has numba unbox ten arrays (``_insert_bound``); the table holds them alive."""
         p, a = self._points.arrays, self._nodes.arrays
-        self._bound = ArrayTable(_BOUND_LAYOUT, (*p, a[2], a[3], a[4], a[5]))
+        own = self._own.arrays[0]
+        self._bound = ArrayTable(_BOUND_LAYOUT, (own, *p, a[2], a[3], a[4], a[5], self._scratch))
 
     # -- the arrays (whole: the rows past the filled ones are spare) ----------------------------
     @property
-    def coords(self) -> np.ndarray:
+    def values(self) -> np.ndarray:
         return self._points.arrays[0]
 
     @property
-    def values(self) -> np.ndarray:
+    def point_series(self) -> np.ndarray:
         return self._points.arrays[1]
 
     @property
-    def point_series(self) -> np.ndarray:
+    def prev(self) -> np.ndarray:
         return self._points.arrays[2]
 
     @property
-    def prev(self) -> np.ndarray:
+    def refs(self) -> np.ndarray:
+        """Where each point's coordinates are: a source row (>= 0), or own row ``-1 - ref``."""
         return self._points.arrays[3]
+
+    @property
+    def own(self) -> np.ndarray:
+        """The own coordinates' rows (``refs``)."""
+        return self._own.arrays[0]
+
+    @property
+    def n_own(self) -> int:
+        return self._own.n
+
+    def coords_of(self, ids: np.ndarray) -> np.ndarray:
+        """The normalized coordinates of points ``ids`` (a copy, one row each)."""
+        out: np.ndarray = _coords_of(
+            np.ascontiguousarray(ids, dtype=np.int64),
+            self.own,
+            self.refs,
+            self._source_rows(),
+            self._source_bounds,
+        )
+        return out
+
+    @property
+    def coords(self) -> np.ndarray:
+        """Every point's normalized coordinates, ``(n_points, dim)`` (a copy: read for tests,
+        reports and the state, not by the kernels)."""
+        return self.coords_of(np.arange(self.n_points))
+
+    def _point(self, k: int) -> np.ndarray:
+        r = int(self.refs[k])
+        if r < 0:
+            own: np.ndarray = self.own[-1 - r]
+            return own
+        x = np.empty(self.dim)
+        _normalize(self._source_rows()[r], self._source_bounds, x)
+        return x
 
     @property
     def nodes(self) -> np.ndarray:
@@ -1108,15 +1219,50 @@ class RegionTree:
     ) -> tuple[int, tuple[int, int] | None]:
         """Add a point (normalized coordinates, clipped to the unit box; raw ones with the
         space's ``bounds``, the ``(2, dim)`` rows ``lo`` and ``hi - lo``, normalized by the
-        same kernel). Returns its leaf and,
+        same kernel), kept in an own row. Returns its leaf and,
         if the leaf split, its two children (the leaf is then inner). The leaf's new interest
         for ``strategy`` is written to ``table`` at the leaf's slot (``set_slot``)."""
+        own = self._own
+        if own.n == own.cap:
+            self._bound = _NOTHING_BOUND  # its references would keep the old rows whole
+            own.reserve(1)
+            self.bind()
+        r = own.n
+        found = self._insert(x, bounds, value, strategy, kind, table, -1 - r)
+        own.n = r + 1
+        return found
+
+    def insert_row(
+        self, row: int, value: float, strategy: int, kind: int, table: np.ndarray | None = None
+    ) -> tuple[int, tuple[int, int] | None]:
+        """``insert`` of the source's raw point ``row`` (``attach``), normalized with the
+        source's bounds; the tree keeps the row's number, not the coordinates, and reads them
+        from the row again (through the same kernel: the same bits) when a split or an aim
+        needs them. An interest tree's outcome points are the memory's outcome rows: keeping a
+        number instead of a copy saves ``8 * dim - 4`` bytes a point."""
+        source = self._source
+        if source is None or not 0 <= row < len(source):
+            raise IndexError(f"interest tree: no source row {row}")
+        return self._insert(
+            source.data[row], self._source_bounds, value, strategy, kind, table, row
+        )
+
+    def _insert(
+        self,
+        x: np.ndarray,
+        bounds: np.ndarray,
+        value: float,
+        strategy: int,
+        kind: int,
+        table: np.ndarray | None,
+        ref: int,
+    ) -> tuple[int, tuple[int, int] | None]:
         if table is None:
             table = self._no_table
         points = self._points
         k = points.n
         if k == points.cap:
-            self._bound = _NOTHING_BOUND  # its references would keep the old rows whole
+            self._bound = _NOTHING_BOUND
             points.reserve(1)
             self.bind()
         leaf, due = _insert_bound(
@@ -1126,6 +1272,7 @@ class RegionTree:
             strategy,
             kind,
             k,
+            ref,
             self._bound.table,
             table,
             self.measure,
@@ -1146,12 +1293,6 @@ class RegionTree:
             return Region(self, leaf), None
         return Region(self, leaf), (Region(self, children[0]), Region(self, children[1]))
 
-    def _cut(self, leaf: int, ids: np.ndarray) -> tuple[int, float] | None:
-        """The ``memory`` measure's cut (``sgim-acts`` cuts inside ``_split_competence``)."""
-        return choose_cut(
-            self.coords[ids], self.values[ids], self.lo(leaf), self.hi(leaf), self.min_width
-        )
-
     def _split(self, leaf: int) -> tuple[int, int] | None:
         """Cut a due leaf, or refuse (keeping its floor); its children's interest rows are then
         ``split_rows`` (the model writes them to its table)."""
@@ -1162,7 +1303,10 @@ class RegionTree:
             dim, interests = _split_competence(
                 leaf,
                 rows.n,
-                self.coords,
+                self.own,
+                self.refs,
+                self._source_rows(),
+                self._source_bounds,
                 self.values,
                 self.point_series,
                 self.prev,
@@ -1184,12 +1328,14 @@ class RegionTree:
             rows.n = left + 2
             self.split_rows = interests
             return left, left + 1
+        # The ``memory`` measure's cut (``sgim-acts`` cuts inside ``_split_competence``).
         ids = _point_ids(leaf, self.nodes, self.prev)
-        found = self._cut(leaf, ids)
+        c = self.coords_of(ids)
+        found = choose_cut(c, self.values[ids], self.lo(leaf), self.hi(leaf), self.min_width)
         if found is None:
             if not self.nodes[leaf, FLOORED]:
                 a = self._nodes.arrays
-                _keep_floor(leaf, ids, self.coords, a[2], a[4], a[5])
+                _keep_floor(leaf, c, a[2], a[4], a[5])
             return None
         dim, value = found
         lo, hi = self.lo(leaf).copy(), self.hi(leaf).copy()
@@ -1202,11 +1348,11 @@ class RegionTree:
         _hand_down(
             leaf,
             ids,
+            c,
             dim,
             value,
             left,
             right,
-            self.coords,
             self.point_series,
             self.prev,
             self.nodes,
@@ -1249,7 +1395,7 @@ class RegionTree:
         """Point ``k`` moved by ``noise``, clipped to a node's box as ``np.clip`` does, written
         over ``noise`` and returned."""
         a = self._nodes.arrays
-        _aim(k, self.coords, noise, node, a[0], a[1])
+        _aim(self._point(k), noise, node, a[0], a[1])
         return noise
 
     def best_point(self, node: int, strategy: int) -> np.ndarray | None:
@@ -1257,7 +1403,7 @@ class RegionTree:
         k = _best_point(
             node, strategy, self.nodes, self.values, self.prev, self.measure, self.window
         )
-        return None if k < 0 else self.coords[k].copy()
+        return None if k < 0 else self._point(k).copy()
 
     def point_ids(self, node: int) -> np.ndarray:
         ids: np.ndarray = _point_ids(node, self.nodes, self.prev)

@@ -248,6 +248,13 @@ class EpisodicMemory:
         """Raw outcomes ``(m_i, dim_i)`` of every entry reaching space ``i``, insertion order."""
         return self._stores[i].raw.readonly()
 
+    def outcome_rows(self, i: int) -> RowBuffer:
+        """The buffer of space ``i``'s raw outcomes (the rows of ``space_outcomes``): the same
+        object for the memory's life, its written rows never changed (a restore refills it in
+        place), so that another structure can keep row numbers into it instead of copies (the
+        interest trees, ``InterestModel.attach``)."""
+        return self._stores[i].raw
+
     def space_sizes(self, i: int) -> np.ndarray:
         """Sizes ``(m_i,)`` of those entries."""
         return self._stores[i].sizes.readonly()
@@ -259,6 +266,10 @@ class EpisodicMemory:
 
     def space_count(self, i: int) -> int:
         return len(self._stores[i].sizes)
+
+    def space_counts(self) -> list[int]:
+        """Every space's entry count (``space_count``), in the spaces' order."""
+        return [len(s.sizes) for s in self._stores]
 
     def reached_spaces(self) -> list[int]:
         """Indices of the spaces some entry reaches, ascending (a space's least entry size is

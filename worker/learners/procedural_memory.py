@@ -107,10 +107,14 @@ class ProceduralMemory:
         self.n_spaces = len(self.spaces)
         self.width = max(s.dim for s in self.spaces)  # subtasks are NaN-padded to the widest
         self._metrics = [Metric(s) for s in self.spaces]
-        self._tuples = RowBuffer((arity,), np.int64)
+        # A procedure's spaces and size in 16 bits each (sizes <= max_policy_size <= 100; the
+        # state stores both as int64, ``procedural_memory_state``).
+        if self.n_spaces > np.iinfo(np.int16).max:
+            raise ValueError(f"a procedural memory takes at most 32767 spaces, not {self.n_spaces}")
+        self._tuples = RowBuffer((arity,), np.int16)
         self._subtasks = RowBuffer((arity, self.width))  # normalized t1'..tk', NaN-padded
         self._targets = RowBuffer((arity, self.width)) if keep_targets else None  # raw, padded
-        self._sizes = RowBuffer((), np.int64)
+        self._sizes = RowBuffer((), np.int16)
         # Pairs of the arm's six spaces are < 36; wider tuples of more spaces need more bits.
         codes = self.n_spaces**arity
         tuple_dtype = np.int16 if codes <= np.iinfo(np.int16).max else np.int64

@@ -13,9 +13,10 @@ from worker.learners.procedural_memory import ProceduralMemory
 
 def procedural_memory_state(memory: ProceduralMemory) -> dict[str, Any]:
     out: dict[str, Any] = {
-        "tuples": memory._tuples.state(),
+        # int64, the state's format, whatever the memory keeps them as.
+        "tuples": memory._tuples.state().astype(np.int64),
         "subtasks": memory._subtasks.state(),
-        "sizes": memory._sizes.state(),
+        "sizes": memory._sizes.state().astype(np.int64),
         "weights": memory._weights.copy(),
         "stores": [
             {
@@ -31,6 +32,15 @@ def procedural_memory_state(memory: ProceduralMemory) -> dict[str, Any]:
     return out
 
 
+def _int16(a: np.ndarray, name: str) -> np.ndarray:
+    """A stored int64 array as the memory's int16."""
+    if a.dtype != np.int64:
+        raise ValueError(f"procedure state: {name} is {a.dtype}{list(a.shape)}")
+    if a.size and (a.min() < 0 or a.max() > np.iinfo(np.int16).max):
+        raise ValueError(f"procedure state: {name} holds a value out of 0..32767")
+    return a.astype(np.int16)
+
+
 def restore_procedural_memory(memory: ProceduralMemory, state: dict[str, Any]) -> None:
     """Make a fresh ``memory`` (same spaces, gamma, arity, targets kept) ``state``'s."""
     stores = state["stores"]
@@ -38,9 +48,9 @@ def restore_procedural_memory(memory: ProceduralMemory, state: dict[str, Any]) -
         raise ValueError(f"procedure state: {len(stores)} spaces for {len(memory._stores)}")
     if (memory._targets is None) != ("targets" not in state):
         raise ValueError("procedure state: drafted subtasks kept by one memory, not the other")
-    memory._tuples.restore(state["tuples"])
+    memory._tuples.restore(_int16(np.asarray(state["tuples"]), "tuples"))
     memory._subtasks.restore(state["subtasks"])
-    memory._sizes.restore(state["sizes"])
+    memory._sizes.restore(_int16(np.asarray(state["sizes"]), "sizes"))
     if memory._targets is not None:
         memory._targets.restore(state["targets"])
     memory._weights = np.array(state["weights"], dtype=float)

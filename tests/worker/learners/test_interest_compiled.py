@@ -117,7 +117,7 @@ def test_the_compiled_competence_cut_is_the_definition(rows, window, min_width):
         coords, values, strategies, kinds, lo, hi, min_width, 3, window
     )
     ids = np.arange(len(rows))
-    dim, cut = _competence_cut(ids, coords, values, series, lo, hi, min_width, 3, window)
+    dim, cut = _competence_cut(ids, coords[ids], values, series, lo, hi, min_width, 3, window)
     if expected is None:
         assert dim == -1
     else:

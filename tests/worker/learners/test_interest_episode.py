@@ -102,7 +102,7 @@ def test_the_box_draw_and_the_aim_are_numpys(rows):
     coords = np.array([[7.0] * len(rows), u])  # point 1
     noise = np.array([r[3] for r in rows])
     want = np.clip(u + noise, lo[1], hi[1])
-    _aim(1, coords, noise, 1, lo, hi)  # in place
+    _aim(coords[1], noise, 1, lo, hi)  # in place
     assert noise.tobytes() == want.tobytes()
 
 

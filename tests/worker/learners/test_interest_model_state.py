@@ -10,6 +10,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from worker.learners.buffers import RowBuffer
 from worker.learners.config import LearnerConfig
 from worker.learners.interest_model import InterestModel
 from worker.learners.interest_model_state import interest_model_state, restore_interest_model
@@ -112,3 +113,85 @@ def test_a_state_whose_links_do_not_hold_is_refused(progress, corrupt):
     state = {**state, "trees": [tree, *state["trees"][1:]]}
     with pytest.raises(ValueError, match="interest tree state"):
         restore_interest_model(_model(progress), state)
+
+
+def _with_rows(progress: str, seed: int = 3) -> tuple[InterestModel, list[RowBuffer], dict]:
+    """A model whose outcome points are rows of its sources (one buffer per space, as an
+    episodic memory's outcome rows are), and its state."""
+    rng = np.random.default_rng(seed)
+    sources = [RowBuffer((s.dim,)) for s in SPACES]
+    model = _model(progress)
+    model.attach(sources)
+    for i in range(300):
+        g, space = i % len(SPACES), (3 * i) % len(SPACES)
+        raw = SPACES[space].lo_array + rng.random(SPACES[space].dim) * 2.0
+        sources[space].extend(raw[None])
+        row = len(sources[space]) - 1
+        model.add_episode(g, rng.random(SPACES[g].dim), 0.5, i % 2, [(space, raw)], [0.1], [row])
+    return model, sources, interest_model_state(model)
+
+
+def _copies(sources: list[RowBuffer]) -> list[RowBuffer]:
+    out = []
+    for s in sources:
+        c = RowBuffer(s.view.shape[1:])
+        c.extend(s.view.copy())
+        out.append(c)
+    return out
+
+
+@pytest.mark.parametrize("progress", ["memory", "sgim-acts"])
+@pytest.mark.parametrize("with_rows", [True, False])
+def test_a_state_of_source_rows_restores_the_same_model(progress, with_rows):
+    """The state names each outcome point's source row and keeps the goals' coordinates;
+    restored over the same rows (or, as a state of the earlier format, with every point's
+    coordinates and no rows: as own coordinates) the model goes on as the original, bit for
+    bit."""
+    model, sources, state = _with_rows(progress)
+    tree_states = state["trees"]
+    assert sum(int((t["rows"] >= 0).sum()) for t in tree_states) == 300
+    assert sum(t["own"].shape[0] for t in tree_states) == 300
+    if not with_rows:
+        earlier = []
+        for tree, t in zip(model.trees, tree_states, strict=True):
+            t = {k: v for k, v in t.items() if k not in ("rows", "own")}
+            earlier.append({**t, "coords": tree.coords})
+        state = {**state, "trees": earlier}
+    restored = _model(progress)
+    restored.attach(_copies(sources))
+    restore_interest_model(restored, state)
+    held = [t.n_own for t in restored.trees]
+    assert sum(held) == (300 if with_rows else 600)
+    for m in (model, restored):
+        m.add(0, np.full(SPACES[0].dim, 0.25), 1.0, 0, GOAL)
+        for leaf in m.trees[0].leaf_nodes():
+            m.trees[0].best_index(leaf, 0)
+    a, b = interest_model_state(model), interest_model_state(restored)
+    for ta, tb, x, y in zip(a["trees"], b["trees"], model.trees, restored.trees, strict=True):
+        assert x.coords.tobytes() == y.coords.tobytes()
+        for name in ("values", "meta", "nodes", "cuts", "lo", "hi"):
+            assert ta[name].tobytes() == tb[name].tobytes()
+
+
+@pytest.mark.parametrize(
+    "corrupt", ["a row past the source's", "a point of its own without its row", "nodes as int32"]
+)
+def test_a_state_whose_rows_do_not_hold_is_refused(corrupt):
+    _, sources, state = _with_rows("sgim-acts")
+    space = next(i for i, t in enumerate(state["trees"]) if (t["rows"] >= 0).any())
+    tree = dict(state["trees"][space])
+    rows = tree["rows"].copy()
+    k = int(np.flatnonzero(rows >= 0)[3])
+    if corrupt == "a row past the source's":
+        rows[k] = len(sources[space])
+    elif corrupt == "a point of its own without its row":
+        rows[k] = -1
+    else:
+        tree["nodes"] = tree["nodes"].astype(np.int32)
+    tree["rows"] = rows
+    trees = list(state["trees"])
+    trees[space] = tree
+    restored = _model("sgim-acts")
+    restored.attach(_copies(sources))
+    with pytest.raises(ValueError, match="interest tree state"):
+        restore_interest_model(restored, {**state, "trees": trees})

@@ -8,15 +8,18 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from worker.learners import interest_tree as it
+from worker.learners.buffers import RowBuffer
 
 
 def _direct_insert(tree: it.RegionTree, x: np.ndarray, value: float, strategy: int, kind: int):
-    """``RegionTree.insert`` with ``_insert`` handed the tree's eight arrays one by one."""
-    points = tree._points
-    k = points.n
+    """``RegionTree.insert`` with ``_insert`` handed the tree's ten arrays one by one."""
+    points, own = tree._points, tree._own
+    k, r = points.n, own.n
     if k == points.cap:
         points.reserve(1)
-        tree.bind()
+    if r == own.cap:
+        own.reserve(1)
+    tree.bind()
     p, a = tree._points.arrays, tree._nodes.arrays
     leaf, due = it._insert(
         x,
@@ -25,6 +28,8 @@ def _direct_insert(tree: it.RegionTree, x: np.ndarray, value: float, strategy: i
         strategy,
         kind,
         k,
+        -1 - r,
+        own.arrays[0],
         p[0],
         p[1],
         p[2],
@@ -33,12 +38,13 @@ def _direct_insert(tree: it.RegionTree, x: np.ndarray, value: float, strategy: i
         a[3],
         a[4],
         a[5],
+        tree._scratch,
         tree._no_table,
         tree.measure,
         tree.window,
         tree.threshold,
     )
-    points.n = k + 1
+    points.n, own.n = k + 1, r + 1
     return leaf, (tree._split(leaf) if due else None)
 
 
@@ -65,6 +71,7 @@ def test_the_table_path_inserts_what_the_direct_call_does(seed, dim, progress, n
     assert (a._points.n, a._nodes.n) == (b._points.n, b._nodes.n)
     for u, v in zip(a._points.arrays, b._points.arrays, strict=True):
         assert u[: a._points.n].tobytes() == v[: b._points.n].tobytes()
+    assert a.own[: a.n_own].tobytes() == b.own[: b.n_own].tobytes()
     m = a._nodes.n
     for u, v in zip(a._nodes.arrays[:4], b._nodes.arrays[:4], strict=True):
         assert u[:m].tobytes() == v[:m].tobytes()
@@ -110,3 +117,71 @@ def test_a_tree_takes_at_most_max_strategies_strategies():
     for n_strategies in (0, it.MAX_STRATEGIES + 1):
         with pytest.raises(ValueError, match="strategies"):
             it.RegionTree(1, n_strategies, window=2, threshold=4, min_width=0.0, progress="memory")
+
+
+@settings(max_examples=30, deadline=None)
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    dim=st.integers(1, 3),
+    progress=st.sampled_from(["sgim-acts", "memory"]),
+    n=st.integers(1, 400),
+)
+def test_a_tree_of_source_rows_is_the_tree_of_their_copies(seed, dim, progress, n):
+    """Points kept as rows of a growing source (``insert_row``: an episodic memory's outcome
+    rows) make the tree that the same raw points given by value make: the same leaves, cuts,
+    floors, interests and aims, bit for bit; only the coordinates' storage differs."""
+    rng = np.random.default_rng(seed)
+    lo = rng.uniform(-2.0, 0.0, dim)
+    bounds = np.stack([lo, rng.uniform(0.5, 3.0, dim)])
+    source = RowBuffer((dim,))
+    by_row, by_value = (
+        it.RegionTree(dim, 2, window=4, threshold=5, min_width=1e-3, progress=progress)
+        for _ in range(2)
+    )
+    by_row.attach(source, bounds)
+    table_a, table_b = np.zeros((1, 2)), np.zeros((1, 2))
+    for i in range(n):
+        raw = lo + rng.random(dim) * bounds[1] * 1.2 - 0.1  # some out of the box: clipped
+        if i % 7 == 0:
+            raw[:] = lo  # a resting value: equal points, floors
+        source.extend(raw[None])  # the source grows (and reallocates) as the points arrive
+        value, strategy = float(rng.random()), int(rng.integers(2))
+        if i % 3 == 0:  # a goal: coordinates of its own in both trees
+            g = rng.random(dim)
+            assert by_row.insert(g, value, strategy, it.GOAL, table_a) == by_value.insert(
+                g, value, strategy, it.GOAL, table_b
+            )
+        assert by_row.insert_row(len(source) - 1, value, strategy, it.OUTCOME, table_a) == (
+            by_value.insert(raw, value, strategy, it.OUTCOME, table_b, bounds)
+        )
+    assert by_row.coords.tobytes() == by_value.coords.tobytes()
+    assert by_row.n_own == by_row.n_points - n < by_value.n_own == by_value.n_points
+    m = by_row._nodes.n
+    assert m == by_value._nodes.n
+    for u, v in zip(by_row._nodes.arrays[:4], by_value._nodes.arrays[:4], strict=True):
+        assert u[:m].tobytes() == v[:m].tobytes()
+    floored = by_row.nodes[:m, it.FLOORED] != 0  # a floor is written once its node is floored
+    for u, v in zip(by_row._nodes.arrays[4:], by_value._nodes.arrays[4:], strict=True):
+        assert u[:m][floored].tobytes() == v[:m][floored].tobytes()
+    for leaf in by_row.leaf_nodes():
+        for s in range(2):
+            k = by_row.best_index(leaf, s)
+            assert k == by_value.best_index(leaf, s)
+            if k >= 0:
+                noise = rng.normal(0.0, 0.05, dim)
+                assert by_row.aim(leaf, k, noise.copy()).tobytes() == (
+                    by_value.aim(leaf, k, noise.copy()).tobytes()
+                )
+
+
+def test_a_row_the_source_does_not_hold_is_refused():
+    tree = it.RegionTree(1, 1, window=2, threshold=4, min_width=0.0, progress="memory")
+    with pytest.raises(IndexError, match="no source row 0"):
+        tree.insert_row(0, 1.0, 0, it.OUTCOME)
+    source = RowBuffer((1,))
+    source.extend(np.zeros((2, 1)))
+    tree.attach(source, np.array([[0.0], [1.0]]))
+    tree.insert_row(1, 1.0, 0, it.OUTCOME)
+    with pytest.raises(IndexError, match="no source row 2"):
+        tree.insert_row(2, 1.0, 0, it.OUTCOME)
+    assert tree.n_points == 1

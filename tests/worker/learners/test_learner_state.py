@@ -122,3 +122,42 @@ def test_a_subclass_with_state_of_its_own_has_none_to_give() -> None:
     lr = Remembering(settings, make_world(settings)).reset()
     with pytest.raises(StateUnsupported, match="seen_"):
         lr.state()
+
+
+def test_a_state_of_the_earlier_tree_format_continues_bit_for_bit() -> None:
+    """A state whose interest trees hold every point's coordinates and no source rows (the
+    format before the trees kept the memory's rows) restores, its outcome points as
+    coordinates of their own, and the learner goes on as the run does."""
+    run = learner("IM-PB", {})
+    run.run(BEFORE)
+    state = run.state()
+    trees = []
+    for tree, t in zip(run.interest_.trees, state["interest"]["trees"], strict=True):
+        earlier = {k: v for k, v in t.items() if k not in ("rows", "own")}
+        trees.append({**earlier, "coords": tree.coords})
+    earlier = {**state, "interest": {**state["interest"], "trees": trees}}
+    restored = learner("IM-PB", {}).restore(decode(encode(earlier).to_bytes()))
+    assert sum(t.n_own for t in restored.interest_.trees) == sum(
+        t.n_points for t in run.interest_.trees
+    )
+    assert same_records(restored.run(AFTER), run.run(AFTER))
+
+
+@pytest.mark.parametrize(
+    ("where", "corrupt", "match"),
+    [
+        ("tuples", lambda a: a.astype(np.int32), "tuples is int32"),
+        ("sizes", lambda a: a + 40_000, "sizes holds a value out of 0..32767"),
+    ],
+)
+def test_a_procedural_state_out_of_its_16_bits_is_refused(
+    where: str, corrupt: Any, match: str
+) -> None:
+    run = learner("IM-PB", {})
+    run.run(200)
+    state = run.state()
+    procedures = {**state["procedures"], where: corrupt(state["procedures"][where])}
+    fresh = learner("IM-PB", {})
+    with pytest.raises(StateRefused, match=f"malformed .*{match}"):
+        fresh.restore({**state, "procedures": procedures})
+    assert fresh.iteration_ == 0

@@ -50,12 +50,14 @@ def test_points_follow_the_measure(algorithm: str, progress: str):
     calls: list[tuple[int, np.ndarray, float, int, int]] = []
     real_add = learner.interest_.add_episode
 
-    def spy(g: int, goal: np.ndarray, value: float, strategy: int, points, novelties) -> None:
-        """Each point of the iteration as (space, normalized point, value, strategy, kind)."""
+    def spy(g: int, goal: np.ndarray, value: float, strategy: int, points, novelties, rows):
+        """Each point of the iteration as (space, normalized point, value, strategy, kind);
+        each outcome's row in the memory is that outcome."""
         calls.append((g, np.array(goal), value, strategy, GOAL))
-        for (i, raw), d in zip(points, novelties, strict=True):
+        for (i, raw), d, row in zip(points, novelties, rows, strict=True):
             calls.append((i, spaces[i].normalize(raw), d, strategy, OUTCOME))
-        real_add(g, goal, value, strategy, points, novelties)
+            assert learner.memory_.space_outcomes(i)[row].tobytes() == raw.tobytes()
+        real_add(g, goal, value, strategy, points, novelties, rows)
 
     learner.interest_.add_episode = spy
     seen_positive, seen_earlier = 0, 0
