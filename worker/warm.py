@@ -12,7 +12,7 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from worker.evaluation import cell_search, weighted_search
-from worker.learners import attained, interest_tree, memory_append, regression
+from worker.learners import attained, entry_starts, interest_tree, memory_append, regression
 from worker.learners.nn import build, index
 from worker.world import world
 
@@ -21,6 +21,7 @@ WARM_UPS: tuple[Callable[[], None], ...] = (
     build.warm,  # the nearest-neighbour index's k-d tree build
     index.warm,  # its searches, through the index
     memory_append.warm,  # the episodic memory's writes
+    entry_starts.warm,  # and its entries' starts' reader
     interest_tree.warm,  # the interest model's region trees
     regression.warm,  # the local linear regression and its solvers
     attained.warm,  # a goal's attained distance

@@ -10,8 +10,9 @@ Entries are stored without copying policies: an executed policy is a row of prim
 The primitives themselves (``_primitives``, 13 floats) are stored once each: a new policy's go
 there as it is executed, while a refined procedure, which chains prefixes of two stored entries
 (``chain``), refers to theirs -- a third of the executed primitives, 104 bytes each, are such
-copies. Each space keeps, in insertion order, the entries reaching it: their sizes and offsets,
-and a ``GroupedIndex`` of their outcomes grouped by size (for ``dn`` nearest and least-``perf``
+copies. Each space keeps, in insertion order, the entries reaching it: their sizes and offsets
+(an offset once per episode, the entries of one episode sharing it: ``entry_starts``), and a
+``GroupedIndex`` of their outcomes grouped by size (for ``dn`` nearest and least-``perf``
 queries), which stores them raw, once, and scales them where it reads them. An iteration's
 entries are written to every space's buffers by one compiled call
 (``worker.learners.memory_append``): the memory makes room in all of them first, so that the
@@ -44,19 +45,24 @@ import numpy as np
 
 from worker.learners.buffers import RowBuffer
 from worker.learners.distance import Metric
+from worker.learners.entry_starts import EntryStarts
 from worker.learners.memory_append import (
     ADDED,
     LENGTH,
     MIN_SIZE,
     OFFSET,
+    RUNS,
+    STARTS_LAYOUT,
     append_entries,
     append_plain_entries,
 )
 from worker.learners.nn.index import MIN_TAIL, GroupedIndex
+from worker.numerics.array_table import ArrayTable
 from worker.numerics.elementary import integer_powers
 from worker.world.spaces import OutcomeSpace
 
 _ROOM = 256  # rows made at least when the stores need room (a rebinding every few hundred adds)
+_NO_TABLE = ArrayTable((), ())
 
 
 class BestEntry(NamedTuple):
@@ -68,6 +74,16 @@ class BestEntry(NamedTuple):
     dn: float
     size: int
     nearest: float  # dn to the nearest outcome of the space, any size (a by-product)
+
+
+class _Bound(NamedTuple):
+    """``append_entries``' arrays: every space's outcome, size and origin buffers, and the table
+    of their starts' arrays."""
+
+    points: tuple[np.ndarray, ...]
+    sizes: tuple[np.ndarray, ...]
+    runs: np.ndarray
+    origins: tuple[np.ndarray, ...]
 
 
 class DraftBounds(NamedTuple):
@@ -84,7 +100,7 @@ class PolicyView(Sequence[np.ndarray]):
     """Read access to the policies of one space's entries: item ``j`` is ``(size_j, P)``."""
 
     def __init__(
-        self, primitives: np.ndarray, prim_ids: np.ndarray, starts: np.ndarray, sizes: np.ndarray
+        self, primitives: np.ndarray, prim_ids: np.ndarray, starts: EntryStarts, sizes: np.ndarray
     ) -> None:
         self._primitives = primitives
         self._prim_ids = prim_ids
@@ -92,7 +108,7 @@ class PolicyView(Sequence[np.ndarray]):
         self._sizes = sizes
 
     def __len__(self) -> int:
-        return int(self._starts.shape[0])
+        return int(self._sizes.shape[0])
 
     @overload
     def __getitem__(self, j: int) -> np.ndarray: ...
@@ -101,8 +117,9 @@ class PolicyView(Sequence[np.ndarray]):
     def __getitem__(self, j: int | slice) -> np.ndarray | list[np.ndarray]:
         if isinstance(j, slice):
             return [self[i] for i in range(*j.indices(len(self)))]
-        a = int(self._starts[j])
-        rows: np.ndarray = self._primitives[self._prim_ids[a : a + int(self._sizes[j])]]
+        size = int(self._sizes[j])  # an index out of range raises here
+        a = self._starts.start_of(j, len(self))
+        rows: np.ndarray = self._primitives[self._prim_ids[a : a + size]]
         return rows
 
 
@@ -111,7 +128,7 @@ class _SpaceStore:
 
     def __init__(self, space: OutcomeSpace, track_origins: bool) -> None:
         self.metric = Metric(space)
-        self.starts = RowBuffer((), np.int32)  # < 2**31 primitives: 10**8 iterations
+        self.starts = EntryStarts()  # where each entry's policy begins, once per episode
         # Raw outcomes, searched in scaled units; sizes (<= 100) as the groups.
         self.index = GroupedIndex(
             space.dim, group_dtype=np.int16, scale=(self.metric.lo, self.metric.factor)
@@ -119,22 +136,29 @@ class _SpaceStore:
         self.raw = self.index.points_buffer
         self.origins = RowBuffer((), np.int32) if track_origins else None
         # The buffers of one row per entry: the same objects for the store's life (a restore
-        # refills them in place), so listed once.
-        rows = (self.raw, self.sizes, self.starts)
+        # refills them in place), so listed once; with the starts', every buffer the append
+        # writes (at most one row of each per entry).
+        rows = (self.raw, self.sizes)
         self._rows = rows if self.origins is None else (*rows, self.origins)
+        self._buffers = (*self._rows, *self.starts.buffers())
 
     @property
     def sizes(self) -> RowBuffer:
         return self.index.group_buffer
 
+    def __len__(self) -> int:
+        return len(self.sizes)
+
     def buffers(self) -> tuple[RowBuffer, ...]:
-        """Every buffer of one row per entry (written together by ``append_entries``)."""
-        return self._rows
+        """Every buffer ``append_entries`` writes: an entry adds at most one row to each."""
+        return self._buffers
 
     def grew(self, m: int) -> None:
-        """``m`` entries were written past the filled rows of ``buffers()``."""
+        """``m`` entries (one episode's) were written past the filled rows."""
+        n = len(self.sizes)
         for buffer in self._rows:
             buffer.grew(m)
+        self.starts.grew(n, m)
 
 
 class EpisodicMemory:
@@ -166,13 +190,14 @@ class EpisodicMemory:
         # buffers are written by add only), their lengths, their entries' least size, and the
         # rows left before any of them reallocates (0: bind again before the next add).
         # Its counters are one table (one array to unbox a call), the rows named below views.
-        self._counts = np.zeros((4, len(self.spaces)), dtype=np.int64)
+        self._counts = np.zeros((5, len(self.spaces)), dtype=np.int64)
         self._counts[OFFSET] = [s.offset for s in self.spaces]
         self._lengths = self._counts[LENGTH]
         self._min_sizes = self._counts[MIN_SIZE]  # 0 while empty
         self._added = self._counts[ADDED]
         self._room = 0
-        self._bound: tuple[tuple[np.ndarray, ...], ...] = ()
+        self._bound: _Bound | None = None
+        self._starts_table = _NO_TABLE  # holds the arrays whose addresses ``_bound`` passes
         self._draft_bounds: dict[tuple[int, ...], DraftBounds] = {}  # derived, made as needed
 
     # -- writing ---------------------------------------------------------------------------------
@@ -198,14 +223,15 @@ class EpisodicMemory:
             self._weights = integer_powers(self.gamma, 2 * n)
         if n > self._room:
             self._make_room(n)
-        points, sizes, starts, origins = self._bound
+        assert self._bound is not None  # bound by _make_room, which the room test calls
+        points, sizes, runs, origins = self._bound
         if self._keep_origins:
             self._joint_n += append_entries(
-                outcomes, reached, start, origin, points, sizes, starts, origins, self._counts
+                outcomes, reached, start, origin, points, sizes, runs, origins, self._counts
             )
         else:
             self._joint_n += append_plain_entries(
-                outcomes, reached, start, points, sizes, starts, self._counts
+                outcomes, reached, start, points, sizes, runs, self._counts
             )
         self._room -= n
         for store, m in zip(self._stores, self._added.tolist(), strict=True):
@@ -216,7 +242,8 @@ class EpisodicMemory:
         """Room for ``n`` more entries in every store, and ``append_entries`` bound to the
         buffers' arrays as they now are. The bindings go first: a buffer referred to by nothing
         else gives its old rows back as it copies them (``buffers.grow``)."""
-        self._bound = ()
+        self._bound = None
+        self._starts_table = _NO_TABLE
         need = max(n, _ROOM)
         for store in self._stores:
             buffers = store.buffers()
@@ -225,15 +252,19 @@ class EpisodicMemory:
             for buffer in buffers:
                 buffer.reserve(need)
         self._room = min(b.room for store in self._stores for b in store.buffers())
-        self._lengths[:] = [len(store.starts) for store in self._stores]
+        self._lengths[:] = [len(store) for store in self._stores]
+        self._counts[RUNS] = [len(store.starts.runs) for store in self._stores]
         points = tuple(store.raw.data for store in self._stores)
         sizes = tuple(store.sizes.data for store in self._stores)
-        starts = tuple(store.starts.data for store in self._stores)
+        self._starts_table = ArrayTable(
+            STARTS_LAYOUT * len(self._stores),
+            tuple(b.data for store in self._stores for b in store.starts.buffers()),
+        )
         origins = tuple(
-            starts[i] if store.origins is None else store.origins.data
+            sizes[i] if store.origins is None else store.origins.data
             for i, store in enumerate(self._stores)
         )
-        self._bound = (points, sizes, starts, origins)
+        self._bound = _Bound(points, sizes, self._starts_table.table, origins)
 
     # -- the required read API -------------------------------------------------------------------
 
@@ -262,7 +293,7 @@ class EpisodicMemory:
     def space_policies(self, i: int) -> PolicyView:
         """Those entries' policies: item ``j`` is ``(size_j, P)``."""
         s = self._stores[i]
-        return PolicyView(self._primitives.view, self._prim_ids.view, s.starts.view, s.sizes.view)
+        return PolicyView(self._primitives.view, self._prim_ids.view, s.starts, s.sizes.view)
 
     def space_count(self, i: int) -> int:
         return len(self._stores[i].sizes)
@@ -369,15 +400,17 @@ class EpisodicMemory:
 
     def policies(self, i: int, positions: np.ndarray, size: int) -> np.ndarray:
         """Policies of entries of one size, stacked ``(m, size, P)`` (a new array)."""
-        starts = self._stores[i].starts.view.take(positions)
+        store = self._stores[i]
+        starts = store.starts.starts_at(positions, len(store))
         ids = self._prim_ids.data.take(starts[:, None] + np.arange(size))
         rows: np.ndarray = self._primitives.data.take(ids, axis=0)
         return rows
 
     def _entry_ids(self, i: int, position: int) -> np.ndarray:
         store = self._stores[i]
-        a = store.starts.view.item(position)
-        ids: np.ndarray = self._prim_ids.data[a : a + store.sizes.view.item(position)]
+        size = store.sizes.view.item(position)  # a position out of range raises here
+        a = store.starts.start_of(position, len(store))
+        ids: np.ndarray = self._prim_ids.data[a : a + size]
         return ids
 
     def policy(self, i: int, position: int) -> np.ndarray:
@@ -395,21 +428,28 @@ class EpisodicMemory:
         stores = self._stores
         for i, j in parts:
             store = stores[i]
-            a = store.starts.view.item(j)
-            rows += range(a, a + store.sizes.view.item(j))
+            size = store.sizes.view.item(j)
+            a = store.starts.start_of(j, len(store))
+            rows += range(a, a + size)
         ids = self._prim_ids.data.take(rows)
         policy: np.ndarray = self._primitives.data.take(ids, axis=0)
         policy.flags.writeable = False
         self._chained = (policy, ids)
         return policy
 
-    def entry_arrays(self, i: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Space ``i``'s raw outcomes and entries' starts, the policies' primitive ids and the
-        primitives: the buffers whole (their rows past the filled ones too), for a compiled
-        reader of entries at positions in range (``regression.gathered_prediction``). Valid
-        until the next ``add``."""
+    def entry_arrays(self, i: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Space ``i``'s raw outcomes, the policies' primitive ids and the primitives: the
+        buffers whole (their rows past the filled ones too), for a compiled reader of entries
+        at positions in range (``regression.gathered_prediction``, with ``entry_starts``).
+        Valid until the next ``add``."""
         store = self._stores[i]
-        return store.raw.data, store.starts.data, self._prim_ids.data, self._primitives.data
+        return store.raw.data, self._prim_ids.data, self._primitives.data
+
+    def entry_starts(self, i: int, positions: np.ndarray) -> np.ndarray:
+        """Where the policies of space ``i``'s entries ``positions`` begin among the primitive
+        ids (``entry_arrays``), int64."""
+        store = self._stores[i]
+        return store.starts.starts_at(positions, len(store))
 
     def outcomes_at(self, i: int, positions: np.ndarray | int) -> np.ndarray:
         """Raw outcomes of entries of space ``i``: one ``(dim,)`` or stacked ``(m, dim)``; a new

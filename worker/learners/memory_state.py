@@ -18,7 +18,7 @@ def memory_state(memory: EpisodicMemory) -> dict[str, Any]:
     stores = []
     for i, store in enumerate(memory._stores):
         s: dict[str, Any] = {
-            "starts": store.starts.state(),
+            **store.starts.state(),  # the runs of starts (a state before them held "starts")
             "index": index_state(store.index),
             "min_size": memory.min_size(i),
         }
@@ -51,8 +51,8 @@ def restore_memory(memory: EpisodicMemory, state: dict[str, Any]) -> None:
     memory._joint_sync_at = int(state["joint_sync_at"])
     memory._joint_indexed = [int(v) for v in state["joint_indexed"].tolist()]
     for i, (store, s) in enumerate(zip(memory._stores, stores, strict=True)):
-        store.starts.restore(s["starts"])
         restore_index(store.index, s["index"])  # the entries' outcomes and sizes
+        store.starts.restore(s, len(store))
         memory._min_sizes[i] = int(s["min_size"])
         if (store.origins is None) != ("origins" not in s):
             raise ValueError("memory state: origins kept by one memory and not the other")

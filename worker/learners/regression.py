@@ -78,7 +78,7 @@ def perturbed_prediction(
 def gathered_prediction(
     goal: np.ndarray,
     points: np.ndarray,
-    starts: np.ndarray,
+    firsts: np.ndarray,
     prim_ids: np.ndarray,
     primitives: np.ndarray,
     positions: np.ndarray,
@@ -95,15 +95,16 @@ def gathered_prediction(
 ) -> np.ndarray:
     """``perturbed_prediction`` of the policy entries at ``positions`` (of one ``size``),
     gathered in the call: ``x`` their raw outcomes ``points[positions]``, ``y`` their policies
-    flattened, ``primitives[prim_ids[starts[p] + k]]`` for ``k < size``
-    (``EpisodicMemory.entry_arrays``; as ``outcomes_at`` and ``policies`` gather them). The same
+    flattened, ``primitives[prim_ids[firsts[j] + k]]`` for ``k < size``, ``firsts[j]`` where
+    entry ``positions[j]``'s policy begins (``EpisodicMemory.entry_arrays`` and
+    ``entry_starts``; as ``outcomes_at`` and ``policies`` gather them). The same
     bits as that call on those gathers, without making them in numpy first (a local policy
     optimization's most costly glue). Returns ``(size * P,)``."""
     out = np.empty(size * primitives.shape[1])
     _predict_gathered(
         goal,
         points,
-        starts,
+        np.ascontiguousarray(firsts, dtype=np.int64),
         prim_ids,
         primitives,
         positions,
@@ -125,7 +126,7 @@ def gathered_prediction(
 def _predict_gathered(
     goal: np.ndarray,
     points: np.ndarray,
-    starts: np.ndarray,
+    firsts: np.ndarray,
     prim_ids: np.ndarray,
     primitives: np.ndarray,
     positions: np.ndarray,
@@ -149,7 +150,7 @@ def _predict_gathered(
         p = positions[j]
         for a in range(d):
             x[j, a] = points[p, a]
-        first = starts[p]
+        first = firsts[j]
         for k in range(size):
             row = prim_ids[first + k]
             for c in range(P):
@@ -254,7 +255,7 @@ def warm() -> None:
     gathered_prediction(
         rng.random(2),
         rng.random((6, 2)),
-        np.arange(6, dtype=np.int32),
+        np.arange(5, dtype=np.int64),
         np.arange(8, dtype=np.int32),
         rng.random((8, 3)),
         np.arange(5, dtype=np.int64),

@@ -254,11 +254,11 @@ def optimize_policy(
         y = memory.policy(space, best.position).ravel() + noise
         return np.minimum(np.maximum(y, -1.0), 1.0).reshape(size, P), "local"  # np.clip's bits
     # x: the candidates' raw outcomes, y: their policies, gathered by the fit's call.
-    points, starts, prim_ids, primitives = memory.entry_arrays(space)
+    points, prim_ids, primitives = memory.entry_arrays(space)
     y = gathered_prediction(
         goal,
         points,
-        starts,
+        memory.entry_starts(space, positions),
         prim_ids,
         primitives,
         positions,

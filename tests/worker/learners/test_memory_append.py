@@ -9,13 +9,14 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from worker.learners.entry_starts import encode
 from worker.learners.memory import EpisodicMemory
 from worker.world.spaces import SPACES, TOTAL_DIM
 
 P = 13
 
 episode = st.tuples(
-    st.integers(1, 7),  # primitives
+    st.integers(1, 70),  # primitives (a run longer than a word of 64 entries too)
     st.integers(0, 2**32 - 1),  # the draws of its outcomes and reached spaces
     st.booleans(),  # executed as a chain of stored entries
     st.integers(-1, 40),  # origin
@@ -69,7 +70,16 @@ def test_the_entries_are_those_of_the_numpy_writes(episodes, origins) -> None:
         np.testing.assert_array_equal(memory.space_outcomes(i), raw)
         np.testing.assert_array_equal(memory.space_sizes(i), want[i]["sizes"])
         assert memory.space_sizes(i).dtype == np.int16
-        np.testing.assert_array_equal(memory._stores[i].starts.view, want[i]["starts"])
+        count = memory.space_count(i)
+        starts = memory.entry_starts(i, np.arange(count))
+        np.testing.assert_array_equal(starts, want[i]["starts"])
+        store = memory._stores[i].starts
+        assert [store.start_of(p, count) for p in range(count)] == want[i]["starts"]
+        # the runs written one episode at a time are those of the plain array of starts
+        runs, bits, ranks = encode(np.array(want[i]["starts"], dtype=np.int32))
+        assert store.runs.view.tobytes() == runs.tobytes()
+        assert store.bits.view.tobytes() == bits.tobytes()
+        assert store.ranks.view.tobytes() == ranks.tobytes()
         if origins:
             np.testing.assert_array_equal(memory._stores[i].origins.view, want[i]["origins"])
         least = min(want[i]["sizes"], default=0)

@@ -194,7 +194,7 @@ def test_the_gathered_prediction_is_the_perturbed_one_of_the_gathers(d, m, size,
     got = gathered_prediction(
         goal,
         points,
-        starts,
+        starts[positions],
         prim_ids,
         primitives,
         positions,
