@@ -43,12 +43,16 @@ def entry_start(p: int, runs: np.ndarray, bits: np.ndarray, ranks: np.ndarray) -
 
 @njit(cache=True)
 def entry_starts(
-    positions: np.ndarray, runs: np.ndarray, bits: np.ndarray, ranks: np.ndarray
+    positions: np.ndarray, n: int, runs: np.ndarray, bits: np.ndarray, ranks: np.ndarray
 ) -> np.ndarray:
-    """``entry_start`` of each of ``positions`` (int64)."""
+    """``entry_start`` of each of ``positions`` of the ``n`` entries (int64); a position out of
+    them is refused."""
     out = np.empty(positions.shape[0], np.int64)
     for j in range(positions.shape[0]):
-        out[j] = entry_start(positions[j], runs, bits, ranks)
+        p = positions[j]
+        if p < 0 or p >= n:
+            raise IndexError("entry starts: a position out of the entries")
+        out[j] = entry_start(p, runs, bits, ranks)
     return out
 
 
@@ -99,10 +103,13 @@ class EntryStarts:
     def starts_at(self, positions: np.ndarray, n: int) -> np.ndarray:
         """The starts of entries ``positions`` of the ``n`` (int64; a position out of them is
         refused, as a view's ``take`` refuses it)."""
-        positions = np.asarray(positions, dtype=np.int64)
-        if positions.size and (positions.min() < 0 or positions.max() >= n):
-            raise IndexError(f"entry starts: a position out of the {n} entries")
-        out: np.ndarray = entry_starts(positions, self.runs.view, self.bits.view, self.ranks.view)
+        out: np.ndarray = entry_starts(
+            np.asarray(positions, dtype=np.int64),
+            n,
+            self.runs.data,
+            self.bits.data,
+            self.ranks.data,
+        )
         return out
 
     def state(self) -> dict[str, np.ndarray]:
@@ -179,4 +186,4 @@ def _check(runs: np.ndarray, bits: np.ndarray, ranks: np.ndarray, n: int) -> Non
 def warm() -> None:
     """Compile (or load from the cache) the reader (the append is warmed with the memory)."""
     runs, bits, ranks = encode(np.array([0, 0, 3], dtype=np.int32))
-    entry_starts(np.arange(3), runs, bits, ranks)
+    entry_starts(np.arange(3), 3, runs, bits, ranks)

@@ -134,6 +134,7 @@ class _SpaceStore:
             space.dim, group_dtype=np.int16, scale=(self.metric.lo, self.metric.factor)
         )
         self.raw = self.index.points_buffer
+        self.sizes = self.index.group_buffer  # the same object for the index's life
         self.origins = RowBuffer((), np.int32) if track_origins else None
         # The buffers of one row per entry: the same objects for the store's life (a restore
         # refills them in place), so listed once; with the starts', every buffer the append
@@ -141,10 +142,6 @@ class _SpaceStore:
         rows = (self.raw, self.sizes)
         self._rows = rows if self.origins is None else (*rows, self.origins)
         self._buffers = (*self._rows, *self.starts.buffers())
-
-    @property
-    def sizes(self) -> RowBuffer:
-        return self.index.group_buffer
 
     def __len__(self) -> int:
         return len(self.sizes)
