@@ -20,6 +20,7 @@ Choices where the spec is silent:
 
 from __future__ import annotations
 
+from array import array
 from collections.abc import Sequence
 from typing import Any, NamedTuple
 
@@ -68,8 +69,10 @@ class InterestModel:
             )
             for s in self.spaces
         ]
-        self._slot_node: list[int] = []  # a slot's leaf: its node in its space's tree
-        self._slot_space: list[int] = []
+        # A slot's leaf: its node in its space's tree, and the space (machine ints, 4 bytes a
+        # leaf, where a list held a pointer and an int object: ~5 bytes an IM-PB iteration).
+        self._slot_node = array("i")
+        self._slot_space = array("i")
         # Metric.normalize's operands, for the raw outcome points (``add_episode``).
         self._bounds = [np.stack([s.lo_array, s.hi_array - s.lo_array]) for s in self.spaces]
         self._dims = tuple(s.dim for s in self.spaces)

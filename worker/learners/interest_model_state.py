@@ -4,6 +4,7 @@ leaves and spaces and the interest table: plain arrays and numbers."""
 
 from __future__ import annotations
 
+from array import array
 from typing import Any
 
 import numpy as np
@@ -43,7 +44,50 @@ def _tree_links(stored: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return (2 * strategy + kind).astype(np.int8), stored[:, 3].copy()
 
 
-_NODE_ARRAYS = ("lo", "hi", "nodes", "cuts", "floor", "floor_n")  # ``RegionTree._nodes``' order
+_NODE_ARRAYS = ("lo", "hi", "nodes", "cuts")  # ``RegionTree._nodes``' order
+# The state's node table is the tree's with a column more, the newest point of the node (its
+# series' newest, -1 for an inner node), at ``_HEAD``; its floor column is 0 or 1, and its floors
+# are rows of every node (zeros where none is kept), where the tree keeps a row per floored leaf.
+_HEAD = 3
+STATE_SERIES = SERIES + 1  # where the series' newest points begin in the state's node table
+
+
+def _stored_nodes(tree: RegionTree) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The node table, floors and floors' counts in the state's format (int64)."""
+    m = tree._nodes.n
+    table = tree.nodes[:m]
+    out = np.empty((m, table.shape[1] + 1), np.int64)
+    out[:, :_HEAD] = table[:, :_HEAD]
+    out[:, _HEAD + 1 :] = table[:, _HEAD:]
+    out[:, _HEAD] = table[:, SERIES:].max(axis=1)  # -1 where every series is empty
+    row = table[:, FLOORED].astype(np.int64) - 1
+    floored = row >= 0
+    out[:, FLOORED + 1] = floored
+    floor = np.zeros((m, tree.dim))
+    floor_n = np.zeros((m, tree.dim), np.int64)
+    floor[floored] = tree._floors.arrays[0][row[floored]]
+    floor_n[floored] = tree._floors.arrays[1][row[floored]]
+    return out, floor, floor_n
+
+
+def _tree_nodes(
+    stored: np.ndarray, floor: np.ndarray, floor_n: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``_stored_nodes``' inverse: the tree's node table (int32), its floors and counts."""
+    stored = _int32(stored, "nodes")
+    if stored.ndim != 2 or stored.shape[1] <= SERIES + 1:
+        raise ValueError(f"interest tree state: nodes is {stored.dtype}{list(stored.shape)}")
+    m = stored.shape[0]
+    if floor.shape != (m, *floor.shape[1:]) or floor_n.shape != floor.shape:
+        raise ValueError(f"interest tree state: floors {list(floor.shape)} for {m} nodes")
+    table = np.delete(stored, _HEAD, axis=1)
+    if m and not np.array_equal(stored[:, _HEAD], table[:, SERIES:].max(axis=1)):
+        raise ValueError("interest tree state: a node's newest point is not its series' newest")
+    floored = table[:, FLOORED] != 0
+    if ((table[:, FLOORED] != 0) & (table[:, FLOORED] != 1)).any():
+        raise ValueError("interest tree state: a node's floor mark is not 0 or 1")
+    table[:, FLOORED] = np.where(floored, np.cumsum(floored), 0)  # floor row + 1
+    return table, floor[floored], _int32(np.asarray(floor_n)[floored], "floor_n")
 
 
 def tree_state(tree: RegionTree) -> dict[str, Any]:
@@ -52,12 +96,8 @@ def tree_state(tree: RegionTree) -> dict[str, Any]:
     the source's (the episodic memory's, restored first). The node table and the floors'
     counts are stored as int64, the state's format (the tree keeps them as int32)."""
     points, nodes = tree._points, tree._nodes
-    lo, hi, table, cuts, floor, floor_n = (a[: nodes.n].copy() for a in nodes.arrays)
-    # A floor is kept only once a leaf's cut was refused; other rows are spare (never read):
-    # zeros, so that the same run gives the same state bytes.
-    floored = table[:, FLOORED] != 0
-    floor[~floored] = 0.0
-    floor_n[~floored] = 0
+    lo, hi, cuts = (nodes.arrays[i][: nodes.n].copy() for i in (0, 1, 3))
+    table, floor, floor_n = _stored_nodes(tree)
     refs = tree.refs[: points.n]
     return {
         "own": tree.own[: tree.n_own].copy(),
@@ -66,10 +106,10 @@ def tree_state(tree: RegionTree) -> dict[str, Any]:
         "meta": _stored_meta(tree),
         "lo": lo,
         "hi": hi,
-        "nodes": table.astype(np.int64),
+        "nodes": table,
         "cuts": cuts,
         "floor": floor,
-        "floor_n": floor_n.astype(np.int64),
+        "floor_n": floor_n,
     }
 
 
@@ -112,9 +152,17 @@ def restore_tree(tree: RegionTree, state: dict[str, Any]) -> None:
         ),  # own r: -1 - r
     }
     nodes = {name: np.asarray(state[name]) for name in _NODE_ARRAYS}
-    nodes["nodes"] = _int32(nodes["nodes"], "nodes")
-    nodes["floor_n"] = _int32(nodes["floor_n"], "floor_n")
-    for rows_, arrays in ((tree._points, points), (tree._own, {"own": own}), (tree._nodes, nodes)):
+    table, floor, floor_n = _tree_nodes(
+        nodes["nodes"], np.asarray(state["floor"]), np.asarray(state["floor_n"])
+    )
+    nodes["nodes"] = table
+    floors = {"floor": floor, "floor_n": floor_n}
+    for rows_, arrays in (
+        (tree._points, points),
+        (tree._own, {"own": own}),
+        (tree._nodes, nodes),
+        (tree._floors, floors),
+    ):
         m = next(iter(arrays.values())).shape[0]
         for (name, a), old in zip(arrays.items(), rows_.arrays, strict=True):
             if a.shape[0] != m or a.shape[1:] != old.shape[1:] or a.dtype != old.dtype:
@@ -163,7 +211,16 @@ def restore_interest_model(model: InterestModel, state: dict[str, Any]) -> None:
     full = np.zeros((rows, table.shape[1]))  # rows past the leaves are zero (``_new_slot``)
     full[: table.shape[0]] = table
     model._set_table(full)
-    model._slot_node = [int(v) for v in state["slot_node"].tolist()]
-    model._slot_space = [int(v) for v in state["slot_space"].tolist()]
+    slot_node = np.asarray(state["slot_node"], dtype=np.int64)
+    slot_space = np.asarray(state["slot_space"], dtype=np.int64)
+    if slot_node.shape != slot_space.shape or slot_node.ndim != 1:
+        raise ValueError("interest state: slots' nodes and spaces differ in shape")
+    if slot_space.size and (slot_space.min() < 0 or slot_space.max() >= len(model.trees)):
+        raise ValueError("interest state: a slot in a space the model does not have")
+    n_nodes = np.array([t._nodes.n for t in model.trees], dtype=np.int64)
+    if slot_node.size and ((slot_node < 0) | (slot_node >= n_nodes[slot_space])).any():
+        raise ValueError("interest state: a slot of a node its tree does not have")
+    model._slot_node = array("i", slot_node.tolist())
+    model._slot_space = array("i", slot_space.tolist())
     if not len(model._slot_node) == len(model._slot_space) == table.shape[0]:
         raise ValueError("interest state: slots and table rows differ in number")

@@ -196,7 +196,7 @@ def choose_competence_cut(
 #
 # A tree is arrays, not objects (docs/model.md, "Interest model"): a Python leaf with deque
 # windows and a list of its points' numbers cost ~9 KB and ~10 us a point; these arrays cost
-# 17 bytes a point (and the coordinates of a point of its own) and ~130 a node, and adding a
+# 17 bytes a point (and the coordinates of a point of its own) and ~110 a node, and adding a
 # point is one compiled call.
 #
 # Points (arrival order): ``values (n,)``, ``point_series (n,)`` int8, ``prev (n,)`` int32 and
@@ -216,19 +216,21 @@ def choose_competence_cut(
 # Outcome points are three quarters of a tree's points, and their copies were the largest part
 # of the trees' memory; reading a row again costs a split a few divisions a point.
 #
-# Nodes: ``lo``, ``hi`` (normalized bounds), ``cuts (m,)`` and ``nodes (m, 7 + 2 * strategies)``
-# int32: left child, right child (-1 for a leaf), cut dimension, newest point, point count, slot
-# in the interest model's table, whether its floor is kept, then the newest point of each
-# series.
+# Nodes: ``lo``, ``hi`` (normalized bounds), ``cuts (m,)`` and ``nodes (m, 6 + 2 * strategies)``
+# int32: left child, right child (-1 for a leaf), cut dimension, point count, slot in the interest
+# model's table, its floor's row plus one (0: none kept), then the newest point of each series
+# (the leaf's newest point is the largest of those; the state stores it as a column of its own,
+# ``interest_model_state``).
 #
 # The floor of a leaf whose cut was refused: per dimension, its least coordinate and how many of
-# its points have it (``floor``, ``floor_n``), kept exact point by point from then on. A median
-# equal to the least value leaves no point on the left (``_candidates``' ``n_left > 0``): while
-# more than half the points of every dimension sit on the floor, no cut is allowed, and the
-# refusal is known without computing the cut. Leaves of equal points (an outcome space's resting
-# value) grow to thousands of points; trying their cut at every point grew with them.
+# its points have it (``floor``, ``floor_n``: a row of their own per floored leaf, a few in a
+# thousand leaves), kept exact point by point from then on. A median equal to the least value
+# leaves no point on the left (``_candidates``' ``n_left > 0``): while more than half the points
+# of every dimension sit on the floor, no cut is allowed, and the refusal is known without
+# computing the cut. Leaves of equal points (an outcome space's resting value) grow to
+# thousands of points; trying their cut at every point grew with them.
 
-LEFT, RIGHT, DIM, HEAD, COUNT, SLOT, FLOORED, SERIES = 0, 1, 2, 3, 4, 5, 6, 7
+LEFT, RIGHT, DIM, COUNT, SLOT, FLOORED, SERIES = 0, 1, 2, 3, 4, 5, 6
 MEMORY, SGIM_ACTS = 0, 1
 MEASURES: dict[str, int] = {"memory": MEMORY, "sgim-acts": SGIM_ACTS}
 MAX_STRATEGIES = 64  # a series, ``2 * strategy + kind``, is one int8
@@ -368,7 +370,6 @@ def _link(k: int, node: int, point_series: np.ndarray, prev: np.ndarray, nodes: 
     """Make point ``k`` the newest of leaf ``node`` and of its series there."""
     series = SERIES + point_series[k]
     prev[k] = nodes[node, series]
-    nodes[node, HEAD] = k
     nodes[node, series] = k
     nodes[node, COUNT] += 1
 
@@ -450,16 +451,17 @@ def _insert(
     leaf = _descend(x, nodes, cuts)
     _link(k, leaf, point_series, prev, nodes)
     refused = False
-    if nodes[leaf, FLOORED]:
+    f = nodes[leaf, FLOORED] - 1  # the leaf's floor row, -1 for none
+    if f >= 0:
         n = nodes[leaf, COUNT]
         refused = True
         for j in range(x.shape[0]):
-            if x[j] == floor[leaf, j]:
-                floor_n[leaf, j] += 1
-            elif x[j] < floor[leaf, j]:
-                floor[leaf, j] = x[j]
-                floor_n[leaf, j] = 1
-            if 2 * floor_n[leaf, j] <= n:  # the median may be above the floor here
+            if x[j] == floor[f, j]:
+                floor_n[f, j] += 1
+            elif x[j] < floor[f, j]:
+                floor[f, j] = x[j]
+                floor_n[f, j] = 1
+            if 2 * floor_n[f, j] <= n:  # the median may be above the floor here
                 refused = False
     interest = _interest(leaf, strategy, nodes, values, prev, measure, window)
     if nodes[leaf, SLOT] >= 0:
@@ -657,10 +659,10 @@ def _aim(x: np.ndarray, noise: np.ndarray, node: int, lo: np.ndarray, hi: np.nda
 
 @njit(cache=True)
 def _keep_floor(
-    node: int, c: np.ndarray, nodes: np.ndarray, floor: np.ndarray, floor_n: np.ndarray
+    node: int, c: np.ndarray, nodes: np.ndarray, floor: np.ndarray, floor_n: np.ndarray, row: int
 ) -> None:
     """Start keeping a leaf's floor (its cut was just refused; ``c``: its points' coordinates,
-    ``_coords_of``)."""
+    ``_coords_of``) in floor row ``row``, which has room."""
     for j in range(c.shape[1]):
         least = np.inf
         count = 0
@@ -669,9 +671,9 @@ def _keep_floor(
                 least, count = c[i, j], 1
             elif c[i, j] == least:
                 count += 1
-        floor[node, j] = least
-        floor_n[node, j] = count
-    nodes[node, FLOORED] = 1
+        floor[row, j] = least
+        floor_n[row, j] = count
+    nodes[node, FLOORED] = row + 1
 
 
 @njit(cache=True)
@@ -803,7 +805,7 @@ def _hand_down(
     for i in range(ids.shape[0]):
         _link(ids[i], left if c[i, dim] < cut else right, point_series, prev, nodes)
     nodes[node, LEFT], nodes[node, RIGHT], nodes[node, DIM] = left, right, dim
-    nodes[node, HEAD], nodes[node, COUNT], nodes[node, FLOORED] = -1, 0, 0
+    nodes[node, COUNT], nodes[node, FLOORED] = 0, 0  # its floor row, if any, is not read again
     nodes[node, SERIES:] = -1
     cuts[node] = cut
 
@@ -844,12 +846,14 @@ def _split_competence(
     cuts: np.ndarray,
     floor: np.ndarray,
     floor_n: np.ndarray,
+    floor_row: int,
     min_width: float,
     n_strategies: int,
     window: int,
 ) -> tuple[int, np.ndarray]:
     """A due leaf's split under ``sgim-acts``, whole, in one call: its points, its cut
-    (``_competence_cut``); refused, its floor kept (once); else its children made at node rows
+    (``_competence_cut``); refused, its floor kept (once, in floor row ``floor_row``, which has
+    room); else its children made at node rows
     ``first`` and ``first + 1`` (which have room: the boxes of ``RegionTree._split``, the rows
     of ``RegionTree._new_node``), its points handed down, and the children's interest rows.
     Returns ``(dim, rows)``, dim -1 when the cut is refused. One call where the same steps
@@ -861,7 +865,7 @@ def _split_competence(
     )
     if dim < 0:
         if not nodes[leaf, FLOORED]:
-            _keep_floor(leaf, c, nodes, floor, floor_n)
+            _keep_floor(leaf, c, nodes, floor, floor_n, floor_row)
         return -1, np.empty((0, n_strategies))
     left, right = first, first + 1
     for node in (left, right):
@@ -1084,9 +1088,9 @@ class RegionTree:
             np.empty((16, dim)),  # hi
             np.empty((16, SERIES + 2 * n_strategies), np.int32),
             np.empty(16),  # cuts
-            np.empty((16, dim)),  # floor
-            np.empty((16, dim), np.int32),  # floor_n
         )
+        # The floors of the leaves whose cut was refused (a few in a thousand), a row each.
+        self._floors = _Rows(np.empty((4, dim)), np.empty((4, dim), np.int32))
         self._scratch = np.empty(dim)  # a source row's point, normalized for its insert
         self._source: RowBuffer | None = None
         self._source_bounds = NORMALIZED
@@ -1116,9 +1120,9 @@ class RegionTree:
         """Take the arrays ``insert`` hands its kernel, in one table (whenever one of them is
         replaced: grown or restored), so that an insert neither gathers them one attribute at a
         time nor has numba unbox ten arrays (``_insert_bound``); the table holds them alive."""
-        p, a = self._points.arrays, self._nodes.arrays
+        p, a, f = self._points.arrays, self._nodes.arrays, self._floors.arrays
         own = self._own.arrays[0]
-        self._bound = ArrayTable(_BOUND_LAYOUT, (own, *p, a[2], a[3], a[4], a[5], self._scratch))
+        self._bound = ArrayTable(_BOUND_LAYOUT, (own, *p, a[2], a[3], f[0], f[1], self._scratch))
 
     # -- the arrays (whole: the rows past the filled ones are spare) ----------------------------
     @property
@@ -1296,10 +1300,12 @@ class RegionTree:
     def _split(self, leaf: int) -> tuple[int, int] | None:
         """Cut a due leaf, or refuse (keeping its floor); its children's interest rows are then
         ``split_rows`` (the model writes them to its table)."""
+        floors = self._floors
         if self.measure == SGIM_ACTS:
             rows = self._nodes
             grown = rows.reserve(2)  # the children's rows, at the capacities two ``_new_node`` give
-            a = rows.arrays
+            grown = floors.reserve(1) or grown  # a floor row, in case the cut is refused
+            a, f = rows.arrays, floors.arrays
             dim, interests = _split_competence(
                 leaf,
                 rows.n,
@@ -1314,8 +1320,9 @@ class RegionTree:
                 a[1],
                 a[2],
                 a[3],
-                a[4],
-                a[5],
+                f[0],
+                f[1],
+                floors.n,
                 self.min_width,
                 self.n_strategies,
                 self.window,
@@ -1323,6 +1330,8 @@ class RegionTree:
             if grown:
                 self.bind()
             if dim < 0:
+                if self.nodes[leaf, FLOORED] == floors.n + 1:  # its floor was kept just now
+                    floors.n += 1
                 return None
             left = rows.n
             rows.n = left + 2
@@ -1334,8 +1343,10 @@ class RegionTree:
         found = choose_cut(c, self.values[ids], self.lo(leaf), self.hi(leaf), self.min_width)
         if found is None:
             if not self.nodes[leaf, FLOORED]:
-                a = self._nodes.arrays
-                _keep_floor(leaf, c, a[2], a[4], a[5])
+                if floors.reserve(1):
+                    self.bind()
+                _keep_floor(leaf, c, self.nodes, floors.arrays[0], floors.arrays[1], floors.n)
+                floors.n += 1
             return None
         dim, value = found
         lo, hi = self.lo(leaf).copy(), self.hi(leaf).copy()

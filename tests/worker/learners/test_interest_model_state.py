@@ -13,8 +13,12 @@ from hypothesis import strategies as st
 from worker.learners.buffers import RowBuffer
 from worker.learners.config import LearnerConfig
 from worker.learners.interest_model import InterestModel
-from worker.learners.interest_model_state import interest_model_state, restore_interest_model
-from worker.learners.interest_tree import GOAL, MAX_STRATEGIES, OUTCOME, SERIES
+from worker.learners.interest_model_state import (
+    STATE_SERIES,
+    interest_model_state,
+    restore_interest_model,
+)
+from worker.learners.interest_tree import GOAL, MAX_STRATEGIES, OUTCOME
 from worker.world.spaces import SPACES
 
 coordinate = st.one_of(st.sampled_from([0.0, 0.5, 1.0]), st.floats(0, 1))
@@ -88,6 +92,8 @@ def _filled(progress: str) -> tuple[InterestModel, dict]:
         "a leaf link that its series disagree with",
         "a node listing a point past the last",
         "a strategy past the largest",
+        "a node's newest point not its series' newest",
+        "a floor mark neither 0 nor 1",
     ],
 )
 def test_a_state_whose_links_do_not_hold_is_refused(progress, corrupt):
@@ -106,9 +112,14 @@ def test_a_state_whose_links_do_not_hold_is_refused(progress, corrupt):
     elif corrupt == "a leaf link that its series disagree with":
         meta[k, 2] = -1
     elif corrupt == "a node listing a point past the last":
-        nodes[0, SERIES] = n
-    else:
+        nodes[0, STATE_SERIES] = n
+    elif corrupt == "a strategy past the largest":
         meta[k, 0] = MAX_STRATEGIES
+    elif corrupt == "a node's newest point not its series' newest":
+        leaf = int(np.flatnonzero(nodes[:, STATE_SERIES:].max(axis=1) > 0)[0])
+        nodes[leaf, STATE_SERIES - 4] -= 1  # the state's column of the node's newest point
+    else:
+        nodes[0, STATE_SERIES - 1] = 2  # the state's floor column
     tree["meta"], tree["nodes"] = meta, nodes
     state = {**state, "trees": [tree, *state["trees"][1:]]}
     with pytest.raises(ValueError, match="interest tree state"):
@@ -195,3 +206,12 @@ def test_a_state_whose_rows_do_not_hold_is_refused(corrupt):
     restored.attach(_copies(sources))
     with pytest.raises(ValueError, match="interest tree state"):
         restore_interest_model(restored, {**state, "trees": trees})
+
+
+@pytest.mark.parametrize("corrupt", ["slot_node", "slot_space"])
+def test_a_slot_of_a_node_or_space_the_model_lacks_is_refused(corrupt):
+    _, state = _filled("memory")
+    bad = state[corrupt].copy()
+    bad[-1] = 2**40  # past any tree's nodes, any space, and a machine int's range
+    with pytest.raises(ValueError, match="interest state: a slot"):
+        restore_interest_model(_model("memory"), {**state, corrupt: bad})

@@ -36,8 +36,8 @@ def _direct_insert(tree: it.RegionTree, x: np.ndarray, value: float, strategy: i
         p[3],
         a[2],
         a[3],
-        a[4],
-        a[5],
+        tree._floors.arrays[0],
+        tree._floors.arrays[1],
         tree._scratch,
         tree._no_table,
         tree.measure,
@@ -72,12 +72,12 @@ def test_the_table_path_inserts_what_the_direct_call_does(seed, dim, progress, n
     for u, v in zip(a._points.arrays, b._points.arrays, strict=True):
         assert u[: a._points.n].tobytes() == v[: b._points.n].tobytes()
     assert a.own[: a.n_own].tobytes() == b.own[: b.n_own].tobytes()
-    m = a._nodes.n
-    for u, v in zip(a._nodes.arrays[:4], b._nodes.arrays[:4], strict=True):
+    m, f = a._nodes.n, a._floors.n
+    assert f == b._floors.n
+    for u, v in zip(a._nodes.arrays, b._nodes.arrays, strict=True):
         assert u[:m].tobytes() == v[:m].tobytes()
-    floored = a.nodes[:m, it.FLOORED] != 0  # a floor is written once its node is floored
-    for u, v in zip(a._nodes.arrays[4:], b._nodes.arrays[4:], strict=True):
-        assert u[:m][floored].tobytes() == v[:m][floored].tobytes()
+    for u, v in zip(a._floors.arrays, b._floors.arrays, strict=True):
+        assert u[:f].tobytes() == v[:f].tobytes()
 
 
 @settings(max_examples=40, deadline=None)
@@ -158,11 +158,12 @@ def test_a_tree_of_source_rows_is_the_tree_of_their_copies(seed, dim, progress, 
     assert by_row.n_own == by_row.n_points - n < by_value.n_own == by_value.n_points
     m = by_row._nodes.n
     assert m == by_value._nodes.n
-    for u, v in zip(by_row._nodes.arrays[:4], by_value._nodes.arrays[:4], strict=True):
+    for u, v in zip(by_row._nodes.arrays, by_value._nodes.arrays, strict=True):
         assert u[:m].tobytes() == v[:m].tobytes()
-    floored = by_row.nodes[:m, it.FLOORED] != 0  # a floor is written once its node is floored
-    for u, v in zip(by_row._nodes.arrays[4:], by_value._nodes.arrays[4:], strict=True):
-        assert u[:m][floored].tobytes() == v[:m][floored].tobytes()
+    f = by_row._floors.n
+    assert f == by_value._floors.n
+    for u, v in zip(by_row._floors.arrays, by_value._floors.arrays, strict=True):
+        assert u[:f].tobytes() == v[:f].tobytes()
     for leaf in by_row.leaf_nodes():
         for s in range(2):
             k = by_row.best_index(leaf, s)
