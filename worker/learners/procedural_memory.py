@@ -112,7 +112,11 @@ class ProceduralMemory:
         if self.n_spaces > np.iinfo(np.int16).max:
             raise ValueError(f"a procedural memory takes at most 32767 spaces, not {self.n_spaces}")
         self._tuples = RowBuffer((arity,), np.int16)
-        self._subtasks = RowBuffer((arity, self.width))  # normalized t1'..tk', NaN-padded
+        # The normalized t1'..tk' side by side (d1 + ... + dk numbers), one buffer per tuple of
+        # spaces (in the order the tuples first came), and each procedure's row in its tuple's:
+        # padded to the widest space, a quarter of the numbers were NaN.
+        self._subtasks: dict[tuple[int, ...], RowBuffer] = {}
+        self._subtask_rows = RowBuffer((), np.int32)
         self._targets = RowBuffer((arity, self.width)) if keep_targets else None  # raw, padded
         self._sizes = RowBuffer((), np.int16)
         # Pairs of the arm's six spaces are < 36; wider tuples of more spaces need more bits.
@@ -137,20 +141,23 @@ class ProceduralMemory:
         outcome)`` points it is credited with, its size (and, when kept, its drafted raw
         subtasks); its id."""
         pid = len(self._sizes)
-        # The normalized subtasks written in their buffer's next row, in place: the values of
-        # ``Metric.normalize``, ``(t - lo) / width``, NaN-padded.
-        buffer = self._subtasks
+        # The normalized subtasks written in their tuple's buffer's next row, in place: the
+        # values of ``Metric.normalize``, ``(t - lo) / width``.
+        key = tuple(spaces)
+        buffer = self._subtasks.get(key)
+        if buffer is None:
+            buffer = self._subtasks[key] = RowBuffer((int(self.layout(key).lo.shape[0]),))
         buffer.reserve(1)
         sub = buffer.data[len(buffer)]
-        sub.fill(np.nan)
         metrics = self._metrics
-        for j, (space, t) in enumerate(zip(spaces, refined, strict=True)):
+        for (a, b), space, t in zip(self.layout(key).cuts, spaces, refined, strict=True):
             m = metrics[space]
-            row = sub[j, : t.shape[0]]
-            np.subtract(t, m.lo, row)
-            np.divide(row, m.width, row)
+            part = sub[a:b]
+            np.subtract(t, m.lo, part)
+            np.divide(part, m.width, part)
+        self._subtask_rows.append(len(buffer))
         buffer.grew(1)
-        self._tuples.append(tuple(spaces))
+        self._tuples.append(key)
         if self._targets is not None:
             drafted = np.full((self.arity, self.width), np.nan)
             assert targets is not None, "this memory keeps the drafted subtasks"
@@ -193,13 +200,12 @@ class ProceduralMemory:
         return d, store.raw.view.take(pos, axis=0), store.ids.view.take(pos)
 
     def subtasks(self, ids: np.ndarray, spaces: tuple[int, ...]) -> np.ndarray:
-        """Normalized ``(t1', ..., tk')`` of procedures of one tuple, side by side
-        ``(m, d1 + ... + dk)``."""
-        data = self._subtasks.data  # rows past len are never indexed: ids are stored ones
-        flat = data.reshape(data.shape[0], self.arity * self.width)
-        # The rows, then their columns: ``flat[ids[:, None], columns]``'s values in two takes,
-        # about half the cost of the broadcast fancy index.
-        rows: np.ndarray = flat.take(ids, axis=0).take(self.layout(spaces).columns, axis=1)
+        """Normalized ``(t1', ..., tk')`` of procedures of the tuple ``spaces`` (every one of
+        ``ids`` is of it: the same-tuple queries give them), side by side ``(m, d1 + ... + dk)``
+        (a new array)."""
+        rows: np.ndarray = self._subtasks[spaces].view.take(
+            self._subtask_rows.view.take(ids), axis=0
+        )
         return rows
 
     def layout(self, spaces: tuple[int, ...]) -> SubtaskLayout:

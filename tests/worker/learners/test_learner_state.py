@@ -124,22 +124,48 @@ def test_a_subclass_with_state_of_its_own_has_none_to_give() -> None:
         lr.state()
 
 
-def test_a_state_of_the_earlier_tree_format_continues_bit_for_bit() -> None:
-    """A state whose interest trees hold every point's coordinates and no source rows (the
-    format before the trees kept the memory's rows) restores, its outcome points as
-    coordinates of their own, and the learner goes on as the run does."""
-    run = learner("IM-PB", {})
-    run.run(BEFORE)
-    state = run.state()
+def _earlier_format(run: Any, state: dict) -> dict:
+    """``state`` as the format before this one stored it: every interest point's coordinates
+    (no source rows), every entry's start, and one NaN-padded subtask row per procedure."""
     trees = []
     for tree, t in zip(run.interest_.trees, state["interest"]["trees"], strict=True):
         earlier = {k: v for k, v in t.items() if k not in ("rows", "own")}
         trees.append({**earlier, "coords": tree.coords})
-    earlier = {**state, "interest": {**state["interest"], "trees": trees}}
+    memory = run.memory_
+    stores = []
+    for i, st in enumerate(state["memory"]["stores"]):
+        plain = {k: v for k, v in st.items() if k not in ("runs", "run_bits", "run_ranks")}
+        starts = memory.entry_starts(i, np.arange(memory.space_count(i))).astype(np.int32)
+        stores.append({**plain, "starts": starts})
+    p = run.procedures_
+    padded = np.full((len(p), p.arity, p.width), np.nan)
+    for pid in range(len(p)):
+        spaces = p.spaces_of(pid)
+        row = p.subtasks(np.array([pid]), spaces)[0]
+        for j, (a, b) in enumerate(p.layout(spaces).cuts):
+            padded[pid, j, : b - a] = row[a:b]
+    procedures = {k: v for k, v in state["procedures"].items() if k != "subtasks_by_tuple"}
+    return {
+        **state,
+        "interest": {**state["interest"], "trees": trees},
+        "memory": {**state["memory"], "stores": stores},
+        "procedures": {**procedures, "subtasks": padded},
+    }
+
+
+def test_a_state_of_the_earlier_format_continues_bit_for_bit() -> None:
+    """A state of the format before the memory kept its starts by run, the procedures their
+    subtasks by tuple and the interest trees their outcome points as memory rows restores (its
+    interest points as coordinates of their own), and the learner goes on as the run does."""
+    run = learner("IM-PB", {})
+    run.run(BEFORE)
+    state = run.state()
+    earlier = _earlier_format(run, state)
     restored = learner("IM-PB", {}).restore(decode(encode(earlier).to_bytes()))
     assert sum(t.n_own for t in restored.interest_.trees) == sum(
         t.n_points for t in run.interest_.trees
     )
+    assert forests(restored) == forests(run)
     assert same_records(restored.run(AFTER), run.run(AFTER))
 
 

@@ -1,5 +1,5 @@
 """The procedural memory's gathers against their numpy definitions: a tuple's subtasks side by
-side (one gather through the tuple's layout) are the per-subtask slices concatenated, and the
+side (rows of the tuple's own buffer) are the per-subtask slices concatenated, and the
 k-nearest procedures' raw outcomes are the stored ones (hypothesis)."""
 
 from __future__ import annotations
@@ -36,15 +36,16 @@ def test_subtasks_are_the_slices_concatenated(arity, n, seed) -> None:
         ]
     )
     assert memory.subtasks(ids, spaces).tobytes() == want.tobytes()
-    flat = memory._subtasks.view.reshape(n, -1)  # the broadcast fancy index of the takes
-    fancy = flat[ids[:, None], memory.layout(spaces).columns]
-    assert memory.subtasks(ids, spaces).tobytes() == fancy.tobytes()
-    # Each stored row is NaN past its subtasks' components.
-    rows = memory._subtasks.view
-    for j, (s, _) in enumerate(kept):
-        for k, space in enumerate(s):
-            assert np.isnan(rows[j, k, SPACES[space].dim :]).all()
-            assert not np.isnan(rows[j, k, : SPACES[space].dim]).any()
+    # One buffer per tuple, in the order the tuples came, a row per procedure of it, in order,
+    # holding only its subtasks' components (no padding).
+    tuples = list(dict.fromkeys(s for s, _ in kept))
+    assert list(memory._subtasks) == tuples
+    for key in tuples:
+        mine = [j for j, (s, _) in enumerate(kept) if s == key]
+        rows = memory._subtasks[key].view
+        assert rows.shape == (len(mine), sum(SPACES[s].dim for s in key))
+        assert not np.isnan(rows).any()
+        assert memory._subtask_rows.view[mine].tolist() == list(range(len(mine)))
     i = spaces[0]
     _, raw, got_ids = memory.knn(i, np.zeros(SPACES[i].dim), 5, spaces)
     stored = memory._stores[i]
