@@ -115,7 +115,9 @@ class EntryStarts:
     def state(self) -> dict[str, np.ndarray]:
         return {
             "runs": self.runs.state(),
-            "run_bits": self.bits.state(),
+            # A copy: a word's bits change as runs begin in it (the other two are views of rows
+            # that never change once written, as a state's arrays must be).
+            "run_bits": self.bits.view.copy(),
             "run_ranks": self.ranks.state(),
         }
 

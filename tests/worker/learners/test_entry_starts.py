@@ -86,3 +86,16 @@ def test_arrays_that_are_not_the_entries_runs_are_refused(corrupt: str, match: s
         state["run_ranks"] = state["run_ranks"].astype(np.int64)
     with pytest.raises(ValueError, match=match):
         EntryStarts().restore(state, 200)
+
+
+def test_a_state_taken_is_not_changed_by_later_runs() -> None:
+    """A state's arrays are what the checkpoint's digest was computed on, however long after it
+    is written: runs begun later in the same 64-entry word must not show in it."""
+    s, _ = _filled([3, 2])
+    state = s.state()
+    before = {k: v.tobytes() for k, v in state.items()}
+    for b in s.buffers():
+        b.reserve(2)
+    append_run(5, 1, 99, len(s.runs), s.runs.data, s.bits.data, s.ranks.data)  # same word
+    s.grew(5, 1)
+    assert {k: v.tobytes() for k, v in state.items()} == before
