@@ -305,7 +305,8 @@ class Learner:
         track = interest is not None and plan.goal_space is not None
         r, draft = plan.refined, plan.draft
         stored = r is not None and r.complete and draft is not None
-        positions: list[int] = []
+        every = self.config_.credit == "every"
+        positions: list[int] = []  # "every": each point's place among its space's records
         points = (
             credited(outcomes, reached, self.spaces_, self.config_.credit, positions)
             if track or stored
@@ -323,7 +324,7 @@ class Learner:
                 d_goal, d_before = 1.0, memory.distance_list(spaces, values)
         # Entry counts before the episode, for its credited points' rows in the memory ("final"
         # credits the last record reaching a space: the last row, known from the counts after).
-        counts = memory.space_counts() if track and self.config_.credit == "every" else None
+        counts = memory.space_counts() if track and every else None
         memory.add(plan.policy, outcomes, reached, len(self.procedures_) if stored else -1)
         if stored:
             assert r is not None and draft is not None
@@ -341,8 +342,10 @@ class Learner:
         )
         # memory: D_before - D_after, never negative; sgim-acts: the attempt's competence.
         value = d_goal - min(d_goal, d_att) if self.config_.progress == "memory" else -d_att
-        after = memory.space_counts()
-        rows = credited_rows(points, positions, after if counts is None else counts, after)
+        if counts is None:  # "final": each point is its space's last row
+            rows = [memory.space_count(i) - 1 for i in spaces]
+        else:
+            rows = credited_rows(points, positions, counts, memory.space_counts())
         interest.add_episode(g, plan.goal_normalized, value, s, points, d_before, rows)
 
 

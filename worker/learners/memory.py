@@ -150,12 +150,12 @@ class _SpaceStore:
         """Every buffer ``append_entries`` writes: an entry adds at most one row to each."""
         return self._buffers
 
-    def grew(self, m: int) -> None:
-        """``m`` entries (one episode's) were written past the filled rows."""
-        n = len(self.sizes)
+    def grew(self, m: int, length: int) -> None:
+        """``m`` entries (one episode's) were written past the filled rows, which are now
+        ``length`` (one call an episode and space: the starts' run written in line)."""
         for buffer in self._rows:
             buffer.grew(m)
-        self.starts.grew(n, m)
+        self.starts.grew(length - m, m)
 
 
 class EpisodicMemory:
@@ -231,17 +231,22 @@ class EpisodicMemory:
                 outcomes, reached, start, points, sizes, runs, self._counts
             )
         self._room -= n
-        for store, m in zip(self._stores, self._added.tolist(), strict=True):
+        lengths = self._lengths.tolist()
+        for store, m, length in zip(self._stores, self._added.tolist(), lengths, strict=True):
             if m:
-                store.grew(m)
+                store.grew(m, length)
 
     def _make_room(self, n: int) -> None:
         """Room for ``n`` more entries in every store, and ``append_entries`` bound to the
         buffers' arrays as they now are. The bindings go first: a buffer referred to by nothing
         else gives its old rows back as it copies them (``buffers.grow``)."""
         self._bound = None
-        self._starts_table = _NO_TABLE
         need = max(n, _ROOM)
+        # The starts' table is kept unless one of its arrays is about to be replaced (then it
+        # goes first, as the bindings do: it refers to them).
+        starts_grow = any(b.room < need for st in self._stores for b in st.starts.buffers())
+        kept = None if starts_grow else self._starts_table
+        self._starts_table = _NO_TABLE
         for store in self._stores:
             buffers = store.buffers()
             if any(buffer.room < need for buffer in buffers):
@@ -253,10 +258,15 @@ class EpisodicMemory:
         self._counts[RUNS] = [len(store.starts.runs) for store in self._stores]
         points = tuple(store.raw.data for store in self._stores)
         sizes = tuple(store.sizes.data for store in self._stores)
-        self._starts_table = ArrayTable(
-            STARTS_LAYOUT * len(self._stores),
-            tuple(b.data for store in self._stores for b in store.starts.buffers()),
-        )
+        starts = tuple(b.data for store in self._stores for b in store.starts.buffers())
+        held = () if kept is None else kept.arrays
+        if (
+            kept is None
+            or len(held) != len(starts)
+            or any(a is not b for a, b in zip(held, starts, strict=True))
+        ):  # grown, or replaced by a restore
+            kept = ArrayTable(STARTS_LAYOUT * len(self._stores), starts)
+        self._starts_table = kept
         origins = tuple(
             sizes[i] if store.origins is None else store.origins.data
             for i, store in enumerate(self._stores)
