@@ -96,9 +96,9 @@ class EntryStarts:
         if not -n <= p < n:
             raise IndexError(f"entry starts: entry {p} of {n}")
         p %= n
-        w = p >> 6
-        word = int(self.bits.view[w]) & ((2 << (p & 63)) - 1)
-        return int(self.runs.view[int(self.ranks.view[w]) + word.bit_count() - 1])
+        w = p >> 6  # the whole arrays (no view made per call): p is in the filled rows
+        word = int(self.bits.data[w]) & ((2 << (p & 63)) - 1)
+        return int(self.runs.data[int(self.ranks.data[w]) + word.bit_count() - 1])
 
     def starts_at(self, positions: np.ndarray, n: int) -> np.ndarray:
         """The starts of entries ``positions`` of the ``n`` (int64; a position out of them is
