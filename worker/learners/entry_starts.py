@@ -56,6 +56,20 @@ def entry_starts(
     return out
 
 
+@njit(cache=True)
+def last_end(
+    n: int, runs: np.ndarray, bits: np.ndarray, ranks: np.ndarray, sizes: np.ndarray
+) -> int:
+    """The largest ``start + size`` of the ``n`` entries: where the furthest of their policies
+    ends among the primitive ids (a restored state's must be within them)."""
+    out = 0
+    for p in range(n):
+        end = entry_start(p, runs, bits, ranks) + sizes[p]
+        if end > out:
+            out = end
+    return out
+
+
 @njit(cache=True, inline="always")
 def append_run(
     at: int, m: int, start: int, n_runs: int, runs: np.ndarray, bits: np.ndarray, ranks: np.ndarray
@@ -93,6 +107,7 @@ class EntryStarts:
     def start_of(self, p: int, n: int) -> int:
         """``entry_start`` from Python, for entry ``p`` of the ``n`` (negative: from the end, as
         a sequence counts), without a compiled call's dispatch."""
+        p = int(p)  # a numpy integer's arithmetic below would overflow at bit 63
         if not -n <= p < n:
             raise IndexError(f"entry starts: entry {p} of {n}")
         p %= n
@@ -183,9 +198,12 @@ def _check(runs: np.ndarray, bits: np.ndarray, ranks: np.ndarray, n: int) -> Non
         raise ValueError("entry starts: the words' ranks are not their runs before")
     if int(counts.sum()) != runs.shape[0]:
         raise ValueError(f"entry starts: {int(counts.sum())} runs begun, {runs.shape[0]} stored")
+    if runs[0] < 0 or (runs[1:] <= runs[:-1]).any():
+        raise ValueError("entry starts: the runs' starts do not grow from 0 on")
 
 
 def warm() -> None:
     """Compile (or load from the cache) the reader (the append is warmed with the memory)."""
     runs, bits, ranks = encode(np.array([0, 0, 3], dtype=np.int32))
     entry_starts(np.arange(3), 3, runs, bits, ranks)
+    last_end(3, runs, bits, ranks, np.ones(3, np.int16))

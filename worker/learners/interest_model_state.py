@@ -10,7 +10,17 @@ from typing import Any
 import numpy as np
 
 from worker.learners.interest_model import InterestModel
-from worker.learners.interest_tree import FLOORED, MAX_STRATEGIES, SERIES, RegionTree, leaf_prev
+from worker.learners.interest_tree import (
+    COUNT,
+    DIM,
+    FLOORED,
+    LEFT,
+    RIGHT,
+    SERIES,
+    SLOT,
+    RegionTree,
+    leaf_prev,
+)
 
 
 def _stored_meta(tree: RegionTree) -> np.ndarray:
@@ -28,20 +38,27 @@ def _stored_meta(tree: RegionTree) -> np.ndarray:
     return out
 
 
-def _tree_links(stored: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _tree_links(stored: np.ndarray, n_strategies: int) -> tuple[np.ndarray, np.ndarray]:
     """``_stored_meta``'s inverse, the tree's ``point_series`` and ``prev`` (the leaf's link,
-    derived, is checked against the stored one once the nodes are restored)."""
+    derived, is checked against the stored one once the nodes are restored). A series out of
+    the tree's, or a series link to a point of another series, is refused: the kernels index a
+    node's columns by series and walk the links unchecked."""
     if stored.ndim != 2 or stored.shape[1] != 4 or stored.dtype != np.int32:
         raise ValueError(f"interest tree state: meta is {stored.dtype}{list(stored.shape)}")
     strategy, kind, links = stored[:, 0], stored[:, 1], stored[:, 2:]
     if stored.shape[0] and (
-        strategy.min() < 0 or strategy.max() >= MAX_STRATEGIES or kind.min() < 0 or kind.max() > 1
+        strategy.min() < 0 or strategy.max() >= n_strategies or kind.min() < 0 or kind.max() > 1
     ):
         raise ValueError("interest tree state: meta holds a strategy or kind out of range")
     # A link goes to an earlier point or none: the lists the kernels walk end, in bounds.
     if ((links < -1) | (links >= np.arange(stored.shape[0])[:, None])).any():
         raise ValueError("interest tree state: meta links a point to no earlier point")
-    return (2 * strategy + kind).astype(np.int8), stored[:, 3].copy()
+    series = 2 * strategy + kind
+    prev = stored[:, 3]
+    linked = prev >= 0
+    if (series[prev[linked]] != series[linked]).any():
+        raise ValueError("interest tree state: a series link to a point of another series")
+    return series.astype(np.int8), prev.copy()
 
 
 _NODE_ARRAYS = ("lo", "hi", "nodes", "cuts")  # ``RegionTree._nodes``' order
@@ -122,12 +139,36 @@ def _int32(a: np.ndarray, name: str) -> np.ndarray:
     return a.astype(np.int32)
 
 
+def _check_nodes(table: np.ndarray, point_series: np.ndarray, n: int, dim: int) -> None:
+    """Refuse a node table the kernels would walk out of bounds: children after their node
+    (both or neither), a cut dimension of the space's, counts of the points held, and each
+    series' newest point a point of that series."""
+    m = table.shape[0]
+    if not m:
+        raise ValueError("interest tree state: no root node")
+    left, right, cut_dim, count = (table[:, c] for c in (LEFT, RIGHT, DIM, COUNT))
+    rows = np.arange(m)
+    leaf = left < 0
+    inner_ok = (left > rows) & (left < m) & (right > rows) & (right < m) & (cut_dim >= 0)
+    if not (np.where(leaf, right < 0, inner_ok & (cut_dim < dim))).all():
+        raise ValueError("interest tree state: a node's children or cut dimension out of range")
+    if count.min() < 0 or count.max() > n:
+        raise ValueError("interest tree state: a node counts points the state does not hold")
+    heads = table[:, SERIES:]
+    if heads.min() < -1 or heads.max() >= n:
+        raise ValueError("interest tree state: nodes list a point the state does not hold")
+    listed = heads >= 0
+    of = np.broadcast_to(np.arange(heads.shape[1]), heads.shape)
+    if (point_series[heads[listed]] != of[listed]).any():
+        raise ValueError("interest tree state: a series' newest point is of another series")
+
+
 def restore_tree(tree: RegionTree, state: dict[str, Any]) -> None:
     """Make a fresh ``tree`` (same dimension, strategies, settings, and its source, restored
     first) ``state``'s. A state without ``rows`` (one written before the trees kept source
     rows) holds every point's coordinates, ``coords``: its points are restored as own rows."""
     stored = np.asarray(state["meta"])
-    point_series, prev = _tree_links(stored)
+    point_series, prev = _tree_links(stored, tree.n_strategies)
     n = stored.shape[0]
     if "rows" in state:
         rows, own = np.asarray(state["rows"]), np.asarray(state["own"])
@@ -176,9 +217,7 @@ def restore_tree(tree: RegionTree, state: dict[str, Any]) -> None:
         rows_.arrays = grown
         rows_.cap = cap
         rows_.n = m
-    heads = nodes["nodes"][:, SERIES:]  # shapes checked above
-    if heads.size and (heads.min() < -1 or heads.max() >= n):
-        raise ValueError("interest tree state: nodes list a point the state does not hold")
+    _check_nodes(nodes["nodes"], point_series, n, tree.dim)
     tree.bind()
     if not np.array_equal(
         leaf_prev(tree.nodes, tree._nodes.n, tree.prev, tree.n_points), stored[:, 2]
@@ -222,5 +261,14 @@ def restore_interest_model(model: InterestModel, state: dict[str, Any]) -> None:
         raise ValueError("interest state: a slot of a node its tree does not have")
     model._slot_node = array("i", slot_node.tolist())
     model._slot_space = array("i", slot_space.tolist())
+    # Each leaf's slot is the one naming it: an insert writes its leaf's slot row unchecked.
+    for space, tree in enumerate(model.trees):
+        slots = tree.nodes[: tree._nodes.n, SLOT]
+        has = np.flatnonzero(slots >= 0)
+        if (slots < -1).any() or (slots[has] >= slot_node.shape[0]).any():
+            raise ValueError("interest state: a node's slot out of the table")
+        mine = slots[has]
+        if (slot_node[mine] != has).any() or (slot_space[mine] != space).any():
+            raise ValueError("interest state: a node's slot names another node")
     if not len(model._slot_node) == len(model._slot_space) == table.shape[0]:
         raise ValueError("interest state: slots and table rows differ in number")

@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 
+from worker.learners.entry_starts import last_end
 from worker.learners.memory import EpisodicMemory
 from worker.learners.nn.index_state import index_state, restore_index
 
@@ -59,3 +60,16 @@ def restore_memory(memory: EpisodicMemory, state: dict[str, Any]) -> None:
         if store.origins is not None:
             store.origins.restore(s["origins"])
     memory._room = 0  # the next add binds the restored buffers afresh (EpisodicMemory._make_room)
+    # The reads gather primitives through these unchecked (compiled): every policy within the
+    # primitive ids, every id a primitive.
+    ids = memory._prim_ids.view
+    if ids.size and (ids.min() < 0 or ids.max() >= len(memory._primitives)):
+        raise ValueError("memory state: a policy's primitive id past the primitives")
+    for store in memory._stores:
+        st = store.starts
+        n = len(store)
+        if (
+            n
+            and last_end(n, st.runs.data, st.bits.data, st.ranks.data, store.sizes.data) > ids.size
+        ):
+            raise ValueError("memory state: an entry's policy past the primitive ids")

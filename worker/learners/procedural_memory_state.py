@@ -94,7 +94,10 @@ def restore_procedural_memory(memory: ProceduralMemory, state: dict[str, Any]) -
         raise ValueError(f"procedure state: {len(stores)} spaces for {len(memory._stores)}")
     if (memory._targets is None) != ("targets" not in state):
         raise ValueError("procedure state: drafted subtasks kept by one memory, not the other")
-    memory._tuples.restore(_int16(np.asarray(state["tuples"]), "tuples"))
+    tuples = _int16(np.asarray(state["tuples"]), "tuples")
+    if tuples.size and tuples.max() >= memory.n_spaces:
+        raise ValueError(f"procedure state: a tuple names a space past the {memory.n_spaces}")
+    memory._tuples.restore(tuples)
     _restore_subtasks(memory, state)
     memory._sizes.restore(_int16(np.asarray(state["sizes"]), "sizes"))
     if memory._targets is not None:

@@ -43,6 +43,7 @@ def test_every_entry_reads_its_runs_start(lengths: list[int]) -> None:
     picks = np.arange(n)[::7]
     assert [s.start_of(int(p), n) for p in picks] == plain[picks].tolist()
     assert s.start_of(-1, n) == plain[-1]
+    assert s.start_of(np.int64(n - 1), n) == s.start_of(np.int32(n - 1), n) == plain[-1]
     runs, bits, ranks = encode(plain)
     assert runs.tobytes() == s.runs.view.tobytes()
     assert bits.tobytes() == s.bits.view.tobytes()
@@ -66,6 +67,7 @@ def test_every_entry_reads_its_runs_start(lengths: list[int]) -> None:
         ("the first entry no run's", "first entry"),
         ("a word short", "for 200 entries"),
         ("ranks as int64", "for 200 entries"),
+        ("runs not growing", "do not grow"),
     ],
 )
 def test_arrays_that_are_not_the_entries_runs_are_refused(corrupt: str, match: str) -> None:
@@ -82,8 +84,10 @@ def test_arrays_that_are_not_the_entries_runs_are_refused(corrupt: str, match: s
         state["run_bits"][0] &= ~np.uint64(1)
     elif corrupt == "a word short":
         state["run_bits"] = state["run_bits"][:-1]
-    else:
+    elif corrupt == "ranks as int64":
         state["run_ranks"] = state["run_ranks"].astype(np.int64)
+    else:
+        state["runs"][2] = state["runs"][1]
     with pytest.raises(ValueError, match=match):
         EntryStarts().restore(state, 200)
 

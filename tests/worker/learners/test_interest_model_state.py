@@ -18,7 +18,7 @@ from worker.learners.interest_model_state import (
     interest_model_state,
     restore_interest_model,
 )
-from worker.learners.interest_tree import GOAL, MAX_STRATEGIES, OUTCOME
+from worker.learners.interest_tree import GOAL, OUTCOME
 from worker.world.spaces import SPACES
 
 coordinate = st.one_of(st.sampled_from([0.0, 0.5, 1.0]), st.floats(0, 1))
@@ -91,9 +91,13 @@ def _filled(progress: str) -> tuple[InterestModel, dict]:
         "a leaf link to a later point",
         "a leaf link that its series disagree with",
         "a node listing a point past the last",
-        "a strategy past the largest",
+        "a strategy past the tree's",
         "a node's newest point not its series' newest",
         "a floor mark neither 0 nor 1",
+        "a series link to a point of another series",
+        "a series' newest point of another series",
+        "a child before its node",
+        "a count past the points",
     ],
 )
 def test_a_state_whose_links_do_not_hold_is_refused(progress, corrupt):
@@ -113,8 +117,21 @@ def test_a_state_whose_links_do_not_hold_is_refused(progress, corrupt):
         meta[k, 2] = -1
     elif corrupt == "a node listing a point past the last":
         nodes[0, STATE_SERIES] = n
-    elif corrupt == "a strategy past the largest":
-        meta[k, 0] = MAX_STRATEGIES
+    elif corrupt == "a strategy past the tree's":
+        meta[k, 0] = 2  # the model has two strategies: a series column past the node's row
+    elif corrupt == "a series link to a point of another series":
+        linked = np.flatnonzero(meta[:, 3] >= 0)
+        j = next(int(i) for i in linked if meta[i, 3] > 0)
+        other = next(q for q in range(j) if (meta[q, 0], meta[q, 1]) != (meta[j, 0], meta[j, 1]))
+        meta[j, 3] = other
+    elif corrupt == "a series' newest point of another series":
+        leaf = int(np.flatnonzero(nodes[:, STATE_SERIES] >= 0)[0])
+        nodes[leaf, STATE_SERIES] = nodes[leaf, STATE_SERIES + 1 :].max()
+    elif corrupt == "a child before its node":
+        inner = int(np.flatnonzero(nodes[:, 0] >= 0)[-1])
+        nodes[inner, 0] = inner
+    elif corrupt == "a count past the points":
+        nodes[-1, STATE_SERIES - 3] = n + 1  # the state's count column
     elif corrupt == "a node's newest point not its series' newest":
         leaf = int(np.flatnonzero(nodes[:, STATE_SERIES:].max(axis=1) > 0)[0])
         nodes[leaf, STATE_SERIES - 4] -= 1  # the state's column of the node's newest point
@@ -215,3 +232,19 @@ def test_a_slot_of_a_node_or_space_the_model_lacks_is_refused(corrupt):
     bad[-1] = 2**40  # past any tree's nodes, any space, and a machine int's range
     with pytest.raises(ValueError, match="interest state: a slot"):
         restore_interest_model(_model("memory"), {**state, corrupt: bad})
+
+
+def test_a_leaf_whose_slot_names_another_node_is_refused():
+    """An insert writes its leaf's interest to the leaf's slot row unchecked: a slot column that
+    is not the slot naming that leaf, or past the table, is refused."""
+    _, state = _filled("sgim-acts")
+    for bad in (lambda s: s + 1 if s >= 0 else s, lambda s: 10**6 if s >= 0 else s):
+        tree = dict(state["trees"][0])
+        nodes = tree["nodes"].copy()
+        leaf = int(np.flatnonzero(nodes[:, STATE_SERIES - 2] >= 0)[0])  # the state's slot column
+        nodes[leaf, STATE_SERIES - 2] = bad(nodes[leaf, STATE_SERIES - 2])
+        tree["nodes"] = nodes
+        with pytest.raises(ValueError, match="interest state: a node's slot"):
+            restore_interest_model(
+                _model("sgim-acts"), {**state, "trees": [tree, *state["trees"][1:]]}
+            )

@@ -174,6 +174,7 @@ def test_a_state_of_the_earlier_format_continues_bit_for_bit() -> None:
     [
         ("tuples", lambda a: a.astype(np.int32), "tuples is int32"),
         ("sizes", lambda a: a + 40_000, "sizes holds a value out of 0..32767"),
+        ("tuples", lambda a: a + 6, "a tuple names a space past the 6"),
     ],
 )
 def test_a_procedural_state_out_of_its_16_bits_is_refused(
@@ -186,4 +187,36 @@ def test_a_procedural_state_out_of_its_16_bits_is_refused(
     fresh = learner("IM-PB", {})
     with pytest.raises(StateRefused, match=f"malformed .*{match}"):
         fresh.restore({**state, "procedures": procedures})
+    assert fresh.iteration_ == 0
+
+
+@pytest.mark.parametrize(
+    ("corrupt", "match"),
+    [
+        ("a primitive id past the primitives", "primitive id past the primitives"),
+        ("a run past the primitive ids", "policy past the primitive ids"),
+    ],
+)
+def test_a_memory_state_whose_policies_leave_the_primitives_is_refused(
+    corrupt: str, match: str
+) -> None:
+    """The memory's reads gather primitives through ids and starts unchecked (compiled): a
+    state whose ids or entries point past them is refused."""
+    run = learner("IM-PB", {})
+    run.run(200)
+    state = run.state()
+    memory = dict(state["memory"])
+    if corrupt == "a primitive id past the primitives":
+        ids = memory["prim_ids"].copy()
+        ids[-1] = memory["primitives"].shape[0]
+        memory["prim_ids"] = ids
+    else:
+        stores = [dict(s) for s in memory["stores"]]
+        runs = stores[0]["runs"].copy()
+        runs[-1] = memory["prim_ids"].shape[0]
+        stores[0]["runs"] = runs
+        memory["stores"] = stores
+    fresh = learner("IM-PB", {})
+    with pytest.raises(StateRefused, match=f"malformed .*{match}"):
+        fresh.restore({**state, "memory": memory})
     assert fresh.iteration_ == 0
