@@ -305,7 +305,6 @@ class Learner:
         track = interest is not None and plan.goal_space is not None
         r, draft = plan.refined, plan.draft
         stored = r is not None and r.complete and draft is not None
-        every = self.config_.credit == "every"
         positions: list[int] = []  # "every": each point's place among its space's records
         points = (
             credited(outcomes, reached, self.spaces_, self.config_.credit, positions)
@@ -324,7 +323,7 @@ class Learner:
                 d_goal, d_before = 1.0, memory.distance_list(spaces, values)
         # Entry counts before the episode, for its credited points' rows in the memory ("final"
         # credits the last record reaching a space: the last row, known from the counts after).
-        counts = memory.space_counts() if track and every else None
+        counts = memory.space_counts() if track and self.config_.credit == "every" else None
         memory.add(plan.policy, outcomes, reached, len(self.procedures_) if stored else -1)
         if stored:
             assert r is not None and draft is not None
