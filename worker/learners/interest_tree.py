@@ -1164,8 +1164,8 @@ class RegionTree:
 
     @property
     def coords(self) -> np.ndarray:
-        """Every point's normalized coordinates, ``(n_points, dim)`` (a copy: read for tests,
-        reports and the state, not by the kernels)."""
+        """Every point's normalized coordinates, ``(n_points, dim)`` (a copy: read for tests and
+        reports, not by the kernels; the state keeps the own rows and the source rows)."""
         return self.coords_of(np.arange(self.n_points))
 
     def _point(self, k: int) -> np.ndarray:

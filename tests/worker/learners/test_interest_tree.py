@@ -48,6 +48,16 @@ def _direct_insert(tree: it.RegionTree, x: np.ndarray, value: float, strategy: i
     return leaf, (tree._split(leaf) if due else None)
 
 
+def _assert_same_nodes(a: it.RegionTree, b: it.RegionTree) -> None:
+    """The two trees' node and floor rows, as filled, bit for bit."""
+    m, f = a._nodes.n, a._floors.n
+    assert (m, f) == (b._nodes.n, b._floors.n)
+    for u, v in zip(a._nodes.arrays, b._nodes.arrays, strict=True):
+        assert u[:m].tobytes() == v[:m].tobytes()
+    for u, v in zip(a._floors.arrays, b._floors.arrays, strict=True):
+        assert u[:f].tobytes() == v[:f].tobytes()
+
+
 @settings(max_examples=30, deadline=None)
 @given(
     seed=st.integers(0, 2**32 - 1),
@@ -72,12 +82,7 @@ def test_the_table_path_inserts_what_the_direct_call_does(seed, dim, progress, n
     for u, v in zip(a._points.arrays, b._points.arrays, strict=True):
         assert u[: a._points.n].tobytes() == v[: b._points.n].tobytes()
     assert a.own[: a.n_own].tobytes() == b.own[: b.n_own].tobytes()
-    m, f = a._nodes.n, a._floors.n
-    assert f == b._floors.n
-    for u, v in zip(a._nodes.arrays, b._nodes.arrays, strict=True):
-        assert u[:m].tobytes() == v[:m].tobytes()
-    for u, v in zip(a._floors.arrays, b._floors.arrays, strict=True):
-        assert u[:f].tobytes() == v[:f].tobytes()
+    _assert_same_nodes(a, b)
 
 
 @settings(max_examples=40, deadline=None)
@@ -156,14 +161,7 @@ def test_a_tree_of_source_rows_is_the_tree_of_their_copies(seed, dim, progress, 
         )
     assert by_row.coords.tobytes() == by_value.coords.tobytes()
     assert by_row.n_own == by_row.n_points - n < by_value.n_own == by_value.n_points
-    m = by_row._nodes.n
-    assert m == by_value._nodes.n
-    for u, v in zip(by_row._nodes.arrays, by_value._nodes.arrays, strict=True):
-        assert u[:m].tobytes() == v[:m].tobytes()
-    f = by_row._floors.n
-    assert f == by_value._floors.n
-    for u, v in zip(by_row._floors.arrays, by_value._floors.arrays, strict=True):
-        assert u[:f].tobytes() == v[:f].tobytes()
+    _assert_same_nodes(by_row, by_value)
     for leaf in by_row.leaf_nodes():
         for s in range(2):
             k = by_row.best_index(leaf, s)
