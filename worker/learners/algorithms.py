@@ -341,10 +341,8 @@ class Learner:
         )
         # memory: D_before - D_after, never negative; sgim-acts: the attempt's competence.
         value = d_goal - min(d_goal, d_att) if self.config_.progress == "memory" else -d_att
-        if counts is None:  # "final": each point is its space's last row
-            rows = [memory.space_count(i) - 1 for i in spaces]
-        else:
-            rows = credited_rows(points, positions, counts, memory.space_counts())
+        after = memory.space_counts()  # "final": each point is its space's last row
+        rows = credited_rows(points, positions, after if counts is None else counts, after)
         interest.add_episode(g, plan.goal_normalized, value, s, points, d_before, rows)
 
 
